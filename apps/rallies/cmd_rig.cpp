@@ -1,0 +1,5 @@
+#include "commands.hpp"
+
+namespace rallies::cli {
+void addRigCommand(CLI::App& app) { app.add_subcommand("rig", "Camera rigs"); }
+}  // namespace rallies::cli

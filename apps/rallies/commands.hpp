@@ -1,0 +1,12 @@
+#pragma once
+// Subcommands of the `rallies` CLI. Each add*Command registers its subcommand and options on the
+// app and sets its callback; errors are thrown as rallies::Error and reported by main.
+#include <CLI/CLI.hpp>
+
+namespace rallies::cli {
+
+void addRigCommand(CLI::App& app);
+void addPhysicsCommand(CLI::App& app);
+void addRallyCommand(CLI::App& app);
+
+}  // namespace rallies::cli

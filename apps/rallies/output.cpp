@@ -1,0 +1,45 @@
+#include "output.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "rallies/core/error.hpp"
+
+namespace rallies::cli {
+
+void emitJson(const nlohmann::json& j, const std::string& file) {
+  const std::string text = j.dump(2) + "\n";
+  if (file.empty()) {
+    std::fwrite(text.data(), 1, text.size(), stdout);
+    return;
+  }
+  std::ofstream out(file);
+  if (!out) throw Error("cannot write '" + file + "'");
+  out << text;
+}
+
+std::string Table::str() const {
+  std::vector<std::size_t> w(header_.size(), 0);
+  for (std::size_t i = 0; i < header_.size(); ++i) w[i] = header_[i].size();
+  for (const auto& r : rows_) {
+    for (std::size_t i = 0; i < r.size() && i < w.size(); ++i) w[i] = std::max(w[i], r[i].size());
+  }
+  std::ostringstream os;
+  const auto line = [&](const std::vector<std::string>& cells) {
+    for (std::size_t i = 0; i < w.size(); ++i) {
+      const std::string c = i < cells.size() ? cells[i] : "";
+      os << (i ? "  " : "") << c << std::string(w[i] - c.size(), ' ');
+    }
+    os << "\n";
+  };
+  line(header_);
+  std::size_t total = 0;
+  for (auto x : w) total += x + 2;
+  os << std::string(total > 2 ? total - 2 : 0, '-') << "\n";
+  for (const auto& r : rows_) line(r);
+  return os.str();
+}
+
+}  // namespace rallies::cli

@@ -1,0 +1,26 @@
+#pragma once
+// Writing reports: JSON to stdout or a file, and aligned text tables for people.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace rallies::cli {
+
+/// Prints JSON (indented) to stdout, or writes it to `file` when not empty.
+void emitJson(const nlohmann::json& j, const std::string& file = "");
+
+/// A text table with a header row; columns are padded to their widest cell.
+class Table {
+ public:
+  explicit Table(std::vector<std::string> header) : header_(std::move(header)) {}
+  void row(std::vector<std::string> cells) { rows_.push_back(std::move(cells)); }
+  [[nodiscard]] std::string str() const;
+
+ private:
+  std::vector<std::string> header_;
+  std::vector<std::vector<std::string>> rows_;
+};
+
+}  // namespace rallies::cli

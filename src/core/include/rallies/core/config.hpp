@@ -1,0 +1,70 @@
+#pragma once
+// Validated reading of YAML configuration. Every error names the file, line, the key path and
+// what was expected, e.g. "configs/lab_a.yaml:12: cameras[2].intrinsics: expected 4 numbers".
+// Include only from .cpp files: it pulls in yaml-cpp.
+#include <filesystem>
+#include <initializer_list>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <yaml-cpp/yaml.h>
+
+#include "rallies/core/types.hpp"
+
+namespace rallies::config {
+
+class Node {
+ public:
+  Node(YAML::Node node, std::string path, std::string source);
+
+  /// Parses a file; throws Error if it cannot be read or is not valid YAML.
+  static Node loadFile(const std::filesystem::path& file);
+  /// Parses text; `source` names it in errors.
+  static Node parse(const std::string& text, const std::string& source);
+
+  [[nodiscard]] bool has(const std::string& key) const;
+  /// Required child; throws "missing field".
+  [[nodiscard]] Node operator[](const std::string& key) const;
+  [[nodiscard]] std::optional<Node> get(const std::string& key) const;
+  [[nodiscard]] std::size_t size() const;
+  [[nodiscard]] Node at(std::size_t i) const;
+  [[nodiscard]] bool isMap() const { return node_.IsMap(); }
+  [[nodiscard]] bool isSequence() const { return node_.IsSequence(); }
+
+  [[nodiscard]] double asDouble() const;
+  [[nodiscard]] int asInt() const;
+  [[nodiscard]] std::uint64_t asUInt64() const;
+  [[nodiscard]] bool asBool() const;
+  [[nodiscard]] std::string asString() const;
+  /// A sequence of numbers; `expected` = 0 accepts any length.
+  [[nodiscard]] std::vector<double> asDoubles(std::size_t expected = 0) const;
+  [[nodiscard]] Vec3 asVec3() const;
+
+  /// Shorthands for an optional child with a default.
+  [[nodiscard]] double number(const std::string& key, double fallback) const;
+  [[nodiscard]] int integer(const std::string& key, int fallback) const;
+  [[nodiscard]] std::string string(const std::string& key, const std::string& fallback) const;
+  [[nodiscard]] bool boolean(const std::string& key, bool fallback) const;
+
+  /// Requires this node to be a map and every key to be one of `allowed`; an unknown key (a typo)
+  /// is an error that lists the allowed ones.
+  void allowKeys(std::initializer_list<const char*> allowed) const;
+
+  /// Throws Error with this node's location prefixed.
+  [[noreturn]] void fail(const std::string& message) const;
+
+  [[nodiscard]] const std::string& path() const { return path_; }
+  [[nodiscard]] const std::string& source() const { return source_; }
+  [[nodiscard]] const YAML::Node& raw() const { return node_; }
+
+ private:
+  YAML::Node node_;
+  std::string path_;
+  std::string source_;
+};
+
+/// Checks that `value` lies in [lo, hi]; else fails on `node` naming `what`.
+double inRange(const Node& node, double value, double lo, double hi);
+
+}  // namespace rallies::config

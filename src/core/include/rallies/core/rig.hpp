@@ -1,0 +1,57 @@
+#pragma once
+// A rig: the calibrated cameras of one lab, and the play volume they must cover.
+// World frame: origin at the centre of the table surface, x along the table's length (player A
+// at x < 0, player B at x > 0), y along the net, z up. Metres.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "rallies/core/camera.hpp"
+
+namespace rallies {
+
+/// Axis-aligned box of ball-centre positions that the rig must observe.
+struct PlayVolume {
+  Vec3 min_m{-2.87, -1.0, -0.36};
+  Vec3 max_m{2.87, 1.0, 1.24};
+  /// Points below the table surface and over the table are hidden by it and not counted.
+  bool exclude_under_table = true;
+};
+
+struct Rig {
+  std::string name;
+  std::string description;
+  std::vector<CameraModel> cameras;
+  PlayVolume volume;
+
+  [[nodiscard]] std::vector<std::size_t> indicesOf(CameraKind kind) const;
+  [[nodiscard]] const CameraModel& camera(const std::string& name) const;  ///< throws Error
+};
+
+/// Reads and validates a rig file. Errors name the file, line and key.
+Rig loadRig(const std::filesystem::path& file);
+Rig parseRig(const std::string& yaml_text, const std::string& source);
+/// Writes a rig as YAML that parseRig reads back exactly (rotations written as matrices).
+std::string rigToYaml(const Rig& rig);
+void saveRig(const Rig& rig, const std::filesystem::path& file);
+/// Checks every camera and that names are unique.
+void validate(const Rig& rig);
+
+/// How many cameras of each kind see each point of a grid over the play volume.
+struct CoveragePoint {
+  Vec3 p_m;
+  int event_cameras = 0;
+  int frame_cameras = 0;
+};
+struct Coverage {
+  double step_m = 0;
+  std::vector<CoveragePoint> points;
+  int min_event = 0;
+  int min_frame = 0;
+  double share_frame_at_least_3 = 0;  ///< share of points seen by >= 3 frame cameras
+  double share_event_at_least_2 = 0;  ///< share of points seen by >= 2 event cameras
+};
+/// A point counts as seen when it projects inside the image with `margin_px` to spare.
+Coverage computeCoverage(const Rig& rig, double step_m, double margin_px = 10.0);
+
+}  // namespace rallies

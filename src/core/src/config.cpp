@@ -1,0 +1,173 @@
+#include "rallies/core/config.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "rallies/core/error.hpp"
+
+namespace rallies::config {
+
+Node::Node(YAML::Node node, std::string path, std::string source)
+    : node_(std::move(node)), path_(std::move(path)), source_(std::move(source)) {}
+
+Node Node::loadFile(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  if (!in) throw Error("cannot read config file '" + file.string() + "'");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse(ss.str(), file.string());
+}
+
+Node Node::parse(const std::string& text, const std::string& source) {
+  try {
+    YAML::Node root = YAML::Load(text);
+    if (!root.IsMap()) {
+      throw Error(source + ": expected a YAML mapping at the top level");
+    }
+    return Node(root, "", source);
+  } catch (const YAML::Exception& e) {
+    throw Error(source + ":" + std::to_string(e.mark.line + 1) + ": invalid YAML: " + e.msg);
+  }
+}
+
+void Node::fail(const std::string& message) const {
+  std::ostringstream os;
+  os << source_;
+  const auto mark = node_.Mark();
+  if (mark.line >= 0) os << ":" << (mark.line + 1);
+  os << ": ";
+  if (!path_.empty()) os << path_ << ": ";
+  os << message;
+  throw Error(os.str());
+}
+
+bool Node::has(const std::string& key) const { return node_.IsMap() && node_[key]; }
+
+Node Node::operator[](const std::string& key) const {
+  if (!node_.IsMap()) fail("expected a mapping");
+  YAML::Node child = node_[key];
+  if (!child) fail("missing field '" + key + "'");
+  return Node(child, path_.empty() ? key : path_ + "." + key, source_);
+}
+
+std::optional<Node> Node::get(const std::string& key) const {
+  if (!has(key)) return std::nullopt;
+  return (*this)[key];
+}
+
+std::size_t Node::size() const {
+  if (!node_.IsSequence()) fail("expected a list");
+  return node_.size();
+}
+
+Node Node::at(std::size_t i) const {
+  if (!node_.IsSequence()) fail("expected a list");
+  if (i >= node_.size()) fail("index " + std::to_string(i) + " out of range");
+  return Node(node_[i], path_ + "[" + std::to_string(i) + "]", source_);
+}
+
+double Node::asDouble() const {
+  if (!node_.IsScalar()) fail("expected a number");
+  try {
+    const double v = node_.as<double>();
+    if (!std::isfinite(v)) fail("expected a finite number, got '" + node_.Scalar() + "'");
+    return v;
+  } catch (const YAML::Exception&) {
+    fail("expected a number, got '" + node_.Scalar() + "'");
+  }
+}
+
+int Node::asInt() const {
+  if (!node_.IsScalar()) fail("expected an integer");
+  try {
+    return node_.as<int>();
+  } catch (const YAML::Exception&) {
+    fail("expected an integer, got '" + node_.Scalar() + "'");
+  }
+}
+
+std::uint64_t Node::asUInt64() const {
+  if (!node_.IsScalar()) fail("expected a non-negative integer");
+  try {
+    return node_.as<std::uint64_t>();
+  } catch (const YAML::Exception&) {
+    fail("expected a non-negative integer, got '" + node_.Scalar() + "'");
+  }
+}
+
+bool Node::asBool() const {
+  if (!node_.IsScalar()) fail("expected true or false");
+  try {
+    return node_.as<bool>();
+  } catch (const YAML::Exception&) {
+    fail("expected true or false, got '" + node_.Scalar() + "'");
+  }
+}
+
+std::string Node::asString() const {
+  if (!node_.IsScalar()) fail("expected a string");
+  return node_.Scalar();
+}
+
+std::vector<double> Node::asDoubles(std::size_t expected) const {
+  if (!node_.IsSequence()) {
+    fail(expected ? "expected a list of " + std::to_string(expected) + " numbers"
+                  : "expected a list of numbers");
+  }
+  if (expected != 0 && node_.size() != expected) {
+    fail("expected " + std::to_string(expected) + " numbers, got " + std::to_string(node_.size()));
+  }
+  std::vector<double> out;
+  out.reserve(node_.size());
+  for (std::size_t i = 0; i < node_.size(); ++i) out.push_back(at(i).asDouble());
+  return out;
+}
+
+Vec3 Node::asVec3() const {
+  const auto v = asDoubles(3);
+  return {v[0], v[1], v[2]};
+}
+
+double Node::number(const std::string& key, double fallback) const {
+  const auto n = get(key);
+  return n ? n->asDouble() : fallback;
+}
+int Node::integer(const std::string& key, int fallback) const {
+  const auto n = get(key);
+  return n ? n->asInt() : fallback;
+}
+std::string Node::string(const std::string& key, const std::string& fallback) const {
+  const auto n = get(key);
+  return n ? n->asString() : fallback;
+}
+bool Node::boolean(const std::string& key, bool fallback) const {
+  const auto n = get(key);
+  return n ? n->asBool() : fallback;
+}
+
+void Node::allowKeys(std::initializer_list<const char*> allowed) const {
+  if (!node_.IsMap()) fail("expected a mapping");
+  for (const auto& kv : node_) {
+    const std::string key = kv.first.as<std::string>();
+    bool ok = false;
+    for (const char* a : allowed) ok = ok || key == a;
+    if (!ok) {
+      std::string list;
+      for (const char* a : allowed) list += std::string(list.empty() ? "" : ", ") + a;
+      Node(kv.first, path_.empty() ? key : path_ + "." + key, source_)
+          .fail("unknown key '" + key + "' (allowed: " + list + ")");
+    }
+  }
+}
+
+double inRange(const Node& node, double value, double lo, double hi) {
+  if (!(value >= lo && value <= hi)) {
+    std::ostringstream os;
+    os << "value " << value << " out of range [" << lo << ", " << hi << "]";
+    node.fail(os.str());
+  }
+  return value;
+}
+
+}  // namespace rallies::config

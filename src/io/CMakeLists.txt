@@ -1,0 +1,1 @@
+rallies_module(io DEPS rallies::core PRIVATE_DEPS fmt::fmt)

@@ -1,0 +1,1 @@
+rallies_module(sim DEPS rallies::physics PRIVATE_DEPS yaml-cpp fmt::fmt)
