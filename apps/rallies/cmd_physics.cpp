@@ -1,5 +1,283 @@
+// rallies physics fit: calibrates the flight and table constants on measured flights.
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+
+#include <fmt/format.h>
+
 #include "commands.hpp"
+#include "output.hpp"
+#include "rallies/core/error.hpp"
+#include "rallies/io/flights.hpp"
+#include "rallies/physics/calibration.hpp"
+#include "rallies/physics/environment.hpp"
+#include "rallies/viz/canvas.hpp"
 
 namespace rallies::cli {
-void addPhysicsCommand(CLI::App& app) { app.add_subcommand("physics", "Ball physics"); }
+namespace {
+
+using physics::CalibrationResult;
+using physics::ConventionResult;
+using physics::GlobalConstants;
+
+struct FitArgs {
+  std::string trajectories;
+  std::string physics_file;
+  std::string png;
+  std::string out_config;
+  std::string json_file;
+  std::vector<std::string> conventions;
+  bool json = false;
+  bool quiet = false;
+  bool diagnose_spin = false;
+  bool fit_spin_rotation = false;
+  bool no_time_scale = false;
+  bool no_tilt = false;
+  bool no_spin_scale = false;
+  int threads = 2;
+  int max_flights = 0;
+  int max_iterations = 100;
+};
+
+nlohmann::json constantsJson(const GlobalConstants& g) {
+  return {{"k_drag_per_m", g.k_drag_per_m}, {"k_magnus", g.k_magnus},
+          {"table_restitution", g.restitution}, {"table_friction", g.friction},
+          {"data_z_offset_m", g.z_offset_m},
+          {"spin_rotation_deg", g.spin_rotation.norm() * 180.0 / kPi},
+          {"data_time_scale", g.time_scale},
+          {"spin_scale", g.spin_scale},
+          {"data_tilt_deg", {g.tilt_x_rad * 180.0 / kPi, g.tilt_y_rad * 180.0 / kPi}},
+          {"spin_rotation_axis_angle_rad",
+           {g.spin_rotation.x(), g.spin_rotation.y(), g.spin_rotation.z()}}};
+}
+
+nlohmann::json summaryJson(const physics::EvaluationSummary& s) {
+  return {{"median_pre_bounce_rms_m", s.median_pre_m},
+          {"median_post_bounce_100ms_rms_m", s.median_post_m},
+          {"mean_pre_bounce_rms_m", s.mean_pre_m},
+          {"mean_post_bounce_100ms_rms_m", s.mean_post_m},
+          {"flights", s.flights.size()},
+          {"flights_with_bounce", s.flights_with_bounce}};
+}
+
+std::string mm(double m) { return fmt::format("{:.1f}", 1e3 * m); }
+
+void writeOverlay(const std::vector<io::MeasuredFlight>& flights, const physics::Environment& base,
+                  const ConventionResult& best, const std::string& file) {
+  // Up to six flights with a bounce, spread over the set: side view (x along the table, z).
+  std::vector<std::size_t> pick;
+  std::vector<std::size_t> with_bounce;
+  for (std::size_t i = 0; i < best.evaluation.flights.size(); ++i) {
+    if (best.evaluation.flights[i].has_bounce && best.evaluation.flights[i].post_samples > 0) {
+      with_bounce.push_back(i);
+    }
+  }
+  const std::size_t n_show = std::min<std::size_t>(6, with_bounce.size());
+  for (std::size_t k = 0; k < n_show; ++k) {
+    pick.push_back(with_bounce[k * with_bounce.size() / std::max<std::size_t>(1, n_show)]);
+  }
+  const int panel_w = 560, panel_h = 330, cols = 2;
+  const int rows = std::max(1, int((pick.size() + 1) / 2));
+  viz::Canvas canvas(cols * panel_w, rows * panel_h + 40);
+  canvas.text({20, 28},
+              fmt::format("Measured (dots) vs model (line): pre-bounce fit, then predicted through "
+                          "the bounce. Spin {}.",
+                          physics::toString(best.convention)),
+              viz::colors::kBlack, 0.55);
+  for (std::size_t k = 0; k < pick.size(); ++k) {
+    const auto& ev = best.evaluation.flights[pick[k]];
+    const io::MeasuredFlight* f = nullptr;
+    for (const auto& fl : flights) {
+      if (fl.id == ev.id) f = &fl;
+    }
+    if (!f) continue;
+    const auto pred = physics::predictFlight(*f, base, best.constants, ev.initial, ev.t0_s);
+    double x0 = 1e9, x1 = -1e9, z0 = 1e9, z1 = -1e9;
+    for (const auto& p : f->p_m) {
+      x0 = std::min(x0, p.x());
+      x1 = std::max(x1, p.x());
+      z0 = std::min(z0, p.z());
+      z1 = std::max(z1, p.z());
+    }
+    const int left = int(k % 2) * panel_w + 70;
+    const int top = int(k / 2) * panel_h + 40 + 40;
+    const auto frame = viz::PlotFrame(left, top, panel_w - 100, panel_h - 100, x0 - 0.05,
+                                      x1 + 0.05, z0 - 0.05, z1 + 0.05);
+    frame.drawAxes(canvas, "x (m)", "z (m)",
+                   fmt::format("flight {}: pre {} mm, post {} mm", ev.id, mm(ev.rms_pre_m),
+                               mm(ev.rms_post_m)));
+    std::vector<Vec2> line;
+    for (const auto& p : pred) line.push_back(frame.toPx(p.x(), p.z()));
+    canvas.polyline(line, viz::colors::kRed, 2);
+    for (std::size_t j = 0; j < f->p_m.size(); ++j) {
+      const bool pre = j < ev.pre_samples;
+      canvas.circle(frame.toPx(f->p_m[j].x(), f->p_m[j].z()), 2.5,
+                    pre ? viz::colors::kBlue : viz::colors::kGreen, -1);
+    }
+  }
+  canvas.savePng(file);
+}
+
+void runFit(const FitArgs& a) {
+  if (a.trajectories.empty()) throw Error("--trajectories DIR is required");
+  auto flights = io::readSpinDoeTrajectories(a.trajectories);
+  if (a.max_flights > 0 && std::size_t(a.max_flights) < flights.size()) {
+    flights.resize(std::size_t(a.max_flights));
+  }
+  physics::Environment base =
+      a.physics_file.empty() ? physics::Environment{} : physics::loadEnvironment(a.physics_file);
+  physics::CalibrationOptions opt;
+  opt.threads = a.threads;
+  opt.verbose = !a.quiet;
+  opt.max_iterations = a.max_iterations;
+  opt.fit_spin_rotation = a.fit_spin_rotation;
+  opt.fit_time_scale = !a.no_time_scale;
+  opt.fit_tilt = !a.no_tilt;
+  opt.fit_spin_scale = !a.no_spin_scale;
+  if (!a.conventions.empty()) {
+    opt.conventions.clear();
+    for (const auto& name : a.conventions) {
+      bool found = false;
+      for (auto c : {physics::SpinConvention::AsGiven, physics::SpinConvention::Negated,
+                     physics::SpinConvention::SwappedXY, physics::SpinConvention::SwappedXYNegated,
+                     physics::SpinConvention::Perpendicular, physics::SpinConvention::Ignored}) {
+        if (name == physics::toString(c)) {
+          opt.conventions.push_back(c);
+          found = true;
+        }
+      }
+      if (!found) {
+        throw Error("unknown spin convention '" + name +
+                    "' (as-given, negated, swapped-xy, swapped-xy-negated, perpendicular, ignored)");
+      }
+    }
+  }
+  if (!a.quiet) std::fprintf(stderr, "physics fit: %zu flights from %s\n", flights.size(),
+                             a.trajectories.c_str());
+  const CalibrationResult res = physics::calibrate(flights, base, opt);
+  const ConventionResult& best = res.bestResult();
+
+  if (a.diagnose_spin) {
+    const auto d = physics::diagnoseSpin(flights, base, best.constants, opt);
+    std::cerr << "spin diagnostic over " << d.ids.size() << " flights: median post-bounce RMS "
+              << mm(d.median_post_m) << " mm with freely fitted spins\nA (fitted = A measured):\n"
+              << d.map << "\nR:\n" << d.rotation << "\ndet R = " << d.rotation.determinant()
+              << "\nS:\n" << d.stretch << "\nmedian angle(fitted, R measured) = "
+              << d.median_angle_deg << " deg\n";
+    for (std::size_t i = 0; i < d.ids.size(); ++i) {
+      std::cerr << d.ids[i] << " measured " << d.measured_radps[i].transpose() << "  fitted "
+                << d.fitted_radps[i].transpose() << "\n";
+    }
+  }
+  if (!a.out_config.empty()) {
+    std::ofstream out(a.out_config);
+    if (!out) throw Error("cannot write '" + a.out_config + "'");
+    out << fmt::format(
+        "# Physics constants fitted by `rallies physics fit` on {} measured flights\n"
+        "# (spin convention: {}). Median pre-bounce RMS {} mm, post-bounce (100 ms) RMS {} mm.\n"
+        "flight:\n  k_drag_per_m: {:.5f}\n  k_magnus: {:.6f}\n"
+        "table:\n  restitution: {:.4f}\n  friction: {:.4f}\n",
+        flights.size(), physics::toString(best.convention), mm(best.evaluation.median_pre_m),
+        mm(best.evaluation.median_post_m), best.constants.k_drag_per_m, best.constants.k_magnus,
+        best.constants.restitution, best.constants.friction);
+  }
+  if (!a.png.empty()) writeOverlay(flights, base, best, a.png);
+
+  if (a.json || !a.json_file.empty()) {
+    nlohmann::json j;
+    j["flights"] = flights.size();
+    j["best_convention"] = physics::toString(best.convention);
+    j["constants"] = constantsJson(best.constants);
+    j["summary"] = summaryJson(best.evaluation);
+    j["textbook"] = {{"constants", constantsJson(physics::textbookConstants())},
+                     {"summary", summaryJson(res.textbook)}};
+    j["targets"] = {{"median_pre_bounce_rms_m", 0.005}, {"median_post_bounce_100ms_rms_m", 0.020}};
+    for (const auto& c : res.candidates) {
+      j["conventions"].push_back({{"convention", physics::toString(c.convention)},
+                                  {"cost", c.final_cost},
+                                  {"iterations", c.iterations},
+                                  {"constants", constantsJson(c.constants)},
+                                  {"summary", summaryJson(c.evaluation)}});
+    }
+    for (const auto& f : best.evaluation.flights) {
+      j["per_flight"].push_back({{"id", f.id},
+                                 {"samples", f.samples},
+                                 {"pre_samples", f.pre_samples},
+                                 {"post_samples", f.post_samples},
+                                 {"has_bounce", f.has_bounce},
+                                 {"rms_pre_m", f.rms_pre_m},
+                                 {"rms_post_m", f.has_bounce ? nlohmann::json(f.rms_post_m)
+                                                             : nlohmann::json(nullptr)}});
+    }
+    emitJson(j, a.json_file);
+    if (a.json) return;
+  }
+  Table conv({"spin convention", "cost", "k_d (1/m)", "k_m", "e", "mu", "z offset (m)",
+              "spin rot (deg)", "time scale", "tilt (deg)", "median pre (mm)", "median post 100 ms (mm)"});
+  const auto addRow = [&](const std::string& name, const std::string& cost,
+                          const GlobalConstants& g, const physics::EvaluationSummary& s) {
+    conv.row({name, cost, fmt::format("{:.4f}", g.k_drag_per_m), fmt::format("{:.5f}", g.k_magnus),
+              fmt::format("{:.4f}", g.restitution), fmt::format("{:.4f}", g.friction),
+              fmt::format("{:.4f}", g.z_offset_m),
+              fmt::format("{:.1f}", g.spin_rotation.norm() * 180.0 / kPi),
+              fmt::format("{:.4f}", g.time_scale),
+              fmt::format("{:.2f},{:.2f}", g.tilt_x_rad * 180 / kPi, g.tilt_y_rad * 180 / kPi),
+              mm(s.median_pre_m),
+              mm(s.median_post_m)});
+  };
+  addRow("textbook (as-given)", "-", physics::textbookConstants(), res.textbook);
+  for (const auto& c : res.candidates) {
+    addRow(physics::toString(c.convention) +
+               std::string(&c == &best ? " (best)" : ""),
+           fmt::format("{:.4g}", c.final_cost), c.constants, c.evaluation);
+  }
+  std::cout << "Calibration on " << flights.size() << " flights (targets: median pre <= 5 mm, "
+            << "median post <= 20 mm)\n\n"
+            << conv.str() << "\n";
+  Table per({"flight", "samples", "pre", "post", "rms pre (mm)", "rms post 100 ms (mm)"});
+  for (const auto& f : best.evaluation.flights) {
+    per.row({f.id, std::to_string(f.samples), std::to_string(f.pre_samples),
+             std::to_string(f.post_samples), mm(f.rms_pre_m),
+             f.has_bounce && f.post_samples ? mm(f.rms_post_m) : "-"});
+  }
+  std::cout << per.str();
+}
+
+}  // namespace
+
+void addPhysicsCommand(CLI::App& app) {
+  auto* physics = app.add_subcommand("physics", "Ball physics: calibration on measured flights");
+  physics->require_subcommand(1);
+  auto args = std::make_shared<FitArgs>();
+  auto* fit = physics->add_subcommand(
+      "fit", "Fit drag, Magnus, table restitution and friction on measured flights (SpinDOE set)");
+  fit->add_option("--trajectories", args->trajectories,
+                  "Folder with index.csv and NNN.csv files (SpinDOE format)")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  fit->add_option("--physics", args->physics_file, "Physics YAML with the other constants");
+  fit->add_flag("--json", args->json, "Print the report as JSON");
+  fit->add_option("--json-file", args->json_file, "Also write the JSON report to this file");
+  fit->add_option("--png", args->png, "Write a PNG overlaying measured and simulated flights");
+  fit->add_option("--out-config", args->out_config, "Write the fitted constants as physics YAML");
+  fit->add_option("--conventions", args->conventions,
+                  "Spin conventions to try (as-given, negated, swapped-xy, swapped-xy-negated, "
+                  "ignored); default all");
+  fit->add_option("--threads", args->threads, "Solver threads")->check(CLI::Range(1, 64));
+  fit->add_option("--max-flights", args->max_flights, "Use only the first N flights (0 = all)")
+      ->check(CLI::NonNegativeNumber);
+  fit->add_option("--max-iterations", args->max_iterations, "Solver iterations per fit")
+      ->check(CLI::Range(1, 10000));
+  fit->add_flag("--quiet", args->quiet, "No progress output");
+  fit->add_flag("--fit-spin-rotation", args->fit_spin_rotation,
+                "Also fit a rotation between the spin's frame and the world (non-convex)");
+  fit->add_flag("--no-time-scale", args->no_time_scale, "Do not fit the data's clock rate");
+  fit->add_flag("--no-tilt", args->no_tilt, "Do not fit the tilt of the data's frame");
+  fit->add_flag("--no-spin-scale", args->no_spin_scale, "Do not fit a factor on the spin");
+  fit->add_flag("--diagnose-spin", args->diagnose_spin,
+                "Also fit each flight's spin freely and relate it to the measured spin (stderr)");
+  fit->callback([args] { runFit(*args); });
+}
+
 }  // namespace rallies::cli

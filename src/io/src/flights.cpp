@@ -58,8 +58,9 @@ MeasuredFlight readSpinDoeFlight(const std::filesystem::path& file) {
     const double t = parseNumber(cols[0], where);
     const Vec3 p{parseNumber(cols[1], where), parseNumber(cols[2], where),
                  parseNumber(cols[3], where)};
-    if (!f.t_s.empty() && !(t > f.t_s.back())) {
-      throw Error(where + ": time does not increase (" + cols[0] + ")");
+    // Times are stored rounded to 1 ms, so two samples may share one; going back is an error.
+    if (!f.t_s.empty() && t < f.t_s.back()) {
+      throw Error(where + ": time goes backwards (" + cols[0] + ")");
     }
     f.t_s.push_back(t);
     f.p_m.push_back(spinDoeToWorld(p));

@@ -12,7 +12,7 @@ namespace rallies::io {
 
 struct MeasuredFlight {
   std::string id;
-  std::vector<double> t_s;  ///< strictly increasing
+  std::vector<double> t_s;  ///< non-decreasing (the SpinDOE files round times to 1 ms)
   std::vector<Vec3> p_m;    ///< rallies world frame
   Vec3 spin_radps = Vec3::Zero();
   bool has_spin = false;
@@ -24,7 +24,7 @@ struct MeasuredFlight {
 Vec3 spinDoeToWorld(const Vec3& v);
 
 /// Reads every flight listed in `dir/index.csv`. Throws Error naming the file and line on any
-/// malformed line, missing file, non-finite value or time that does not increase.
+/// malformed line, missing file, non-finite value or time going backwards.
 std::vector<MeasuredFlight> readSpinDoeTrajectories(const std::filesystem::path& dir);
 
 /// Reads one `t;x;y;z` file (SpinDOE frame, converted to the world frame).

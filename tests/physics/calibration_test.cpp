@@ -1,0 +1,129 @@
+// The calibration recovers known constants from flights simulated with them.
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "rallies/core/error.hpp"
+#include "rallies/physics/calibration.hpp"
+#include "rallies/physics/propagator.hpp"
+
+namespace rallies::physics {
+namespace {
+
+/// Flights launched towards -x over the table (like the SpinDOE set), sampled every 7 ms with
+/// Gaussian noise, stored in the data frame of `truth` (z offset and tilt removed).
+std::vector<io::MeasuredFlight> simulate(const GlobalConstants& truth, int n, double noise_m,
+                                         std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::normal_distribution<double> noise(0.0, noise_m);
+  Environment env = withConstants(Environment{}, truth);
+  PropagatorOptions opt;
+  opt.contacts = maskOf(ContactType::Table);
+  const Propagator prop(env, opt);
+  std::vector<io::MeasuredFlight> out;
+  for (int i = 0; i < n; ++i) {
+    io::MeasuredFlight f;
+    f.id = std::to_string(i);
+    // Spin in the world frame (as given), a mix of top/back/side spin up to ~60 rps.
+    f.spin_radps = Vec3(40 * u(rng), 300 * u(rng), 150 * u(rng));
+    f.has_spin = true;
+    BallState s{Vec3(1.0 + 0.1 * u(rng), 0.2 * u(rng), 0.3 + 0.1 * u(rng)),
+                Vec3(-7.5 + 1.5 * u(rng), 0.3 * u(rng), -0.5 + 0.8 * u(rng)),
+                truth.spinInWorld(SpinConvention::AsGiven, f.spin_radps)};
+    double t = 0;
+    for (int k = 0; k < 60; ++k) {
+      const double tk = 0.007 * k;
+      s = prop.propagate(s, t, tk).state;
+      t = tk;
+      const Vec3 data = truth.toData(s.p_m) + Vec3(noise(rng), noise(rng), noise(rng));
+      f.t_s.push_back(tk / truth.time_scale);
+      f.p_m.push_back(data);
+    }
+    out.push_back(std::move(f));
+  }
+  return out;
+}
+
+TEST(Calibration, RecoversKnownConstantsFromSimulatedFlights) {
+  GlobalConstants truth;
+  truth.k_drag_per_m = 0.155;
+  truth.k_magnus = 0.003;
+  truth.restitution = 0.93;
+  truth.friction = 0.21;
+  truth.z_offset_m = 0.021;
+  truth.time_scale = 0.95;
+  truth.tilt_x_rad = 0.004;
+  truth.tilt_y_rad = -0.003;
+  const auto flights = simulate(truth, 16, 0.001, 7);
+  CalibrationOptions opt;
+  opt.conventions = {SpinConvention::AsGiven};
+  opt.fit_spin_scale = false;
+  const auto res = calibrate(flights, Environment{}, opt);
+  const GlobalConstants& g = res.bestResult().constants;
+  EXPECT_NEAR(g.k_drag_per_m, truth.k_drag_per_m, 0.01);
+  EXPECT_NEAR(g.k_magnus, truth.k_magnus, 0.0006);
+  EXPECT_NEAR(g.restitution, truth.restitution, 0.01);
+  EXPECT_NEAR(g.friction, truth.friction, 0.02);
+  EXPECT_NEAR(g.z_offset_m, truth.z_offset_m, 0.001);
+  EXPECT_NEAR(g.time_scale, truth.time_scale, 0.01);
+  EXPECT_NEAR(g.tilt_x_rad, truth.tilt_x_rad, 0.002);
+  EXPECT_NEAR(g.tilt_y_rad, truth.tilt_y_rad, 0.002);
+  // With the right model the errors are at the noise level (1 mm per axis -> 1.7 mm in 3D).
+  EXPECT_LT(res.bestResult().evaluation.median_pre_m, 0.0025);
+  EXPECT_LT(res.bestResult().evaluation.median_post_m, 0.004);
+  // The textbook constants are measurably worse on the same flights.
+  EXPECT_GT(res.textbook.median_post_m, 2.0 * res.bestResult().evaluation.median_post_m);
+}
+
+TEST(Calibration, WrongSpinSignFitsWorse) {
+  GlobalConstants truth;
+  truth.k_magnus = 0.004;
+  const auto flights = simulate(truth, 12, 0.001, 11);
+  CalibrationOptions opt;
+  opt.conventions = {SpinConvention::AsGiven, SpinConvention::Negated};
+  opt.fit_time_scale = false;
+  opt.fit_tilt = false;
+  opt.fit_spin_scale = false;
+  const auto res = calibrate(flights, Environment{}, opt);
+  EXPECT_EQ(res.bestResult().convention, SpinConvention::AsGiven);
+  EXPECT_LT(res.candidates[0].evaluation.median_post_m,
+            0.5 * res.candidates[1].evaluation.median_post_m);
+}
+
+TEST(Calibration, FindsTheBounceAndCutsAtAnImpact) {
+  GlobalConstants truth;
+  auto flights = simulate(truth, 1, 0.0, 3);
+  io::MeasuredFlight f = flights[0];
+  const BounceSplit split = findBounce(f);
+  ASSERT_TRUE(split.has_bounce);
+  // The sample at the split is the lowest point near the table, the one before is higher.
+  EXPECT_LT(f.p_m[split.first_after].z(), 0.02);
+  EXPECT_GT(f.p_m[split.first_after - 1].z(), f.p_m[split.first_after].z());
+  EXPECT_EQ(usableEnd(f, split), f.t_s.size());
+  // A racket-like reversal of the velocity 10 samples after the bounce ends the usable part.
+  const std::size_t hit = split.first_after + 10;
+  for (std::size_t j = hit + 1; j < f.p_m.size(); ++j) {
+    f.p_m[j] = f.p_m[hit] - (f.p_m[j] - f.p_m[hit]);
+  }
+  EXPECT_EQ(usableEnd(f, split), hit + 1);
+}
+
+TEST(Calibration, ConventionsAndFrames) {
+  const Vec3 w(1, 2, 3);
+  EXPECT_EQ(applyConvention(SpinConvention::Negated, w), Vec3(-1, -2, -3));
+  EXPECT_EQ(applyConvention(SpinConvention::SwappedXY, w), Vec3(2, 1, 3));
+  EXPECT_EQ(applyConvention(SpinConvention::Ignored, w), Vec3::Zero());
+  const Vec3 perp = applyConvention(SpinConvention::Perpendicular, w, Vec3(2, 0, 0));
+  EXPECT_EQ(perp, Vec3(0, 2, 3));
+  GlobalConstants g;
+  g.tilt_x_rad = 0.01;
+  g.tilt_y_rad = -0.02;
+  g.z_offset_m = 0.02;
+  const Vec3 p(0.3, -0.4, 0.25);
+  EXPECT_LT((g.toData(g.toWorld(p)) - p).norm(), 1e-15);
+  EXPECT_THROW((void)calibrate({}, Environment{}, CalibrationOptions{}), Error);
+}
+
+}  // namespace
+}  // namespace rallies::physics
