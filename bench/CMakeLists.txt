@@ -1,0 +1,4 @@
+# Google Benchmark programs; figures go to docs/benchmarks.md with the machine and command.
+add_executable(bench_physics bench_physics.cpp)
+target_link_libraries(bench_physics PRIVATE rallies::physics benchmark::benchmark)
+rallies_warnings(bench_physics)

@@ -25,5 +25,6 @@ function(rallies_test module)
   target_compile_definitions(test_${module} PRIVATE
     RALLIES_SOURCE_DIR="${RALLIES_SOURCE_DIR}" RALLIES_SHARED_DIR="${RALLIES_SHARED_DIR}")
   rallies_warnings(test_${module})
-  gtest_discover_tests(test_${module} DISCOVERY_TIMEOUT 60)
+  # Test names carry the module ("core.Camera.Projects") so that `ctest -R core` selects them.
+  gtest_discover_tests(test_${module} TEST_PREFIX "${module}." DISCOVERY_TIMEOUT 60)
 endfunction()

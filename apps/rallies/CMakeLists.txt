@@ -4,3 +4,4 @@ target_link_libraries(rallies PRIVATE rallies::core rallies::io rallies::physics
                                       rallies::viz CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
 target_compile_definitions(rallies PRIVATE RALLIES_VERSION="${PROJECT_VERSION}")
 rallies_warnings(rallies)
+target_compile_definitions(rallies PRIVATE RALLIES_CONFIG_DIR="${CMAKE_SOURCE_DIR}/configs")

@@ -32,7 +32,7 @@ struct FitArgs {
   bool quiet = false;
   bool diagnose_spin = false;
   bool fit_spin_rotation = false;
-  bool no_time_scale = false;
+  bool fit_time_scale = false;
   bool no_tilt = false;
   bool no_spin_scale = false;
   int threads = 2;
@@ -132,7 +132,7 @@ void runFit(const FitArgs& a) {
   opt.verbose = !a.quiet;
   opt.max_iterations = a.max_iterations;
   opt.fit_spin_rotation = a.fit_spin_rotation;
-  opt.fit_time_scale = !a.no_time_scale;
+  opt.fit_time_scale = a.fit_time_scale;
   opt.fit_tilt = !a.no_tilt;
   opt.fit_spin_scale = !a.no_spin_scale;
   if (!a.conventions.empty()) {
@@ -272,7 +272,7 @@ void addPhysicsCommand(CLI::App& app) {
   fit->add_flag("--quiet", args->quiet, "No progress output");
   fit->add_flag("--fit-spin-rotation", args->fit_spin_rotation,
                 "Also fit a rotation between the spin's frame and the world (non-convex)");
-  fit->add_flag("--no-time-scale", args->no_time_scale, "Do not fit the data's clock rate");
+  fit->add_flag("--fit-time-scale", args->fit_time_scale, "Also fit the data's clock rate");
   fit->add_flag("--no-tilt", args->no_tilt, "Do not fit the tilt of the data's frame");
   fit->add_flag("--no-spin-scale", args->no_spin_scale, "Do not fit a factor on the spin");
   fit->add_flag("--diagnose-spin", args->diagnose_spin,

@@ -168,14 +168,20 @@ void validate(const CameraModel& cam) {
       throw Error(who + "exposure_us must be positive and at most one frame period");
     }
   }
-  // The distortion must stay invertible over the image, else unprojection is meaningless.
-  for (const Vec2& corner : {Vec2{0, 0}, Vec2{double(cam.width_px), 0}, Vec2{0, double(cam.height_px)},
-                            Vec2{double(cam.width_px), double(cam.height_px)}}) {
-    const Vec2 xn = pixelToNormalised(cam, corner);
-    if (!xn.allFinite() || (normalisedToPixel(cam, xn) - corner).norm() > 1e-3 ||
-        distortJacobian(d, xn).determinant() <= 0.0) {
-      throw Error(who + "distortion is not invertible at the image corners");
+  // The distortion must stay invertible over the image, else unprojection is meaningless: the
+  // border's pixels must unproject consistently, and the map must not fold over between the
+  // principal point and them (a positive Jacobian determinant all along the way; a strong k1 can
+  // bring far-out points back into the image).
+  const double w = cam.width_px;
+  const double h = cam.height_px;
+  for (const Vec2& border : {Vec2{0, 0}, Vec2{w, 0}, Vec2{0, h}, Vec2{w, h}, Vec2{0.5 * w, 0},
+                             Vec2{0.5 * w, h}, Vec2{0, 0.5 * h}, Vec2{w, 0.5 * h}}) {
+    const Vec2 xn = pixelToNormalised(cam, border);
+    bool ok = xn.allFinite() && (normalisedToPixel(cam, xn) - border).norm() <= 1e-3;
+    for (int i = 1; ok && i <= 64; ++i) {
+      ok = distortJacobian(d, (i / 64.0) * xn).determinant() > 0.0;
     }
+    if (!ok) throw Error(who + "distortion is not invertible over the image (it folds over)");
   }
 }
 

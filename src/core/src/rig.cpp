@@ -158,6 +158,14 @@ std::string vec(const Eigen::Ref<const Eigen::VectorXd>& v) {
 std::string quoted(const std::string& s) {
   std::string out = "\"";
   for (char ch : s) {
+    if (ch == '\n') {
+      out += "\\n";
+      continue;
+    }
+    if (ch == '\t') {
+      out += "\\t";
+      continue;
+    }
     if (ch == '"' || ch == '\\') out += '\\';
     out += ch;
   }
@@ -209,21 +217,36 @@ void validate(const Rig& rig) {
 }
 
 Coverage computeCoverage(const Rig& rig, double step_m, double margin_px) {
-  if (!(step_m > 0)) throw Error("coverage grid step must be positive");
+  if (!(step_m > 0) || !std::isfinite(step_m)) {
+    throw Error("coverage grid step must be a positive number of metres");
+  }
   Coverage cov;
   cov.step_m = step_m;
   const Vec3 lo = rig.volume.min_m;
-  const Vec3 hi = rig.volume.max_m;
-  const Vec3 n_steps = ((hi - lo) / step_m).array().floor();
+  const Vec3 span = rig.volume.max_m - lo;
+  double n_points = 1;
+  for (int a = 0; a < 3; ++a) {
+    // Intervals per axis; the small tolerance keeps 2.0 / 0.1 at 20 intervals, not 21.
+    const double intervals = std::max(1.0, std::ceil(span[a] / step_m - 1e-9));
+    n_points *= intervals + 1;
+    if (n_points > 2e7) {
+      std::ostringstream os;
+      os << "coverage grid step " << step_m
+         << " m gives more than 2e7 points over the play volume; use a coarser step";
+      throw Error(os.str());
+    }
+    cov.size[a] = static_cast<int>(intervals) + 1;
+    cov.spacing_m[a] = span[a] / intervals;
+  }
   cov.min_event = 1 << 30;
   cov.min_frame = 1 << 30;
   int n3 = 0;
   int n2 = 0;
   const TableGeometry table;
-  for (int i = 0; i <= int(n_steps.x()); ++i) {
-    for (int j = 0; j <= int(n_steps.y()); ++j) {
-      for (int k = 0; k <= int(n_steps.z()); ++k) {
-        const Vec3 p = lo + step_m * Vec3(i, j, k);
+  for (int i = 0; i < cov.size.x(); ++i) {
+    for (int j = 0; j < cov.size.y(); ++j) {
+      for (int k = 0; k < cov.size.z(); ++k) {
+        const Vec3 p = lo + cov.spacing_m.cwiseProduct(Vec3(i, j, k));
         if (rig.volume.exclude_under_table && p.z() < table.surface_z_m &&
             table.over(p.x(), p.y())) {
           continue;
@@ -241,7 +264,7 @@ Coverage computeCoverage(const Rig& rig, double step_m, double margin_px) {
       }
     }
   }
-  if (cov.points.empty()) throw Error("coverage grid is empty");
+  if (cov.points.empty()) throw Error("coverage grid is empty (every point lies under the table)");
   cov.share_frame_at_least_3 = double(n3) / double(cov.points.size());
   cov.share_event_at_least_2 = double(n2) / double(cov.points.size());
   return cov;

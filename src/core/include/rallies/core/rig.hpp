@@ -44,14 +44,21 @@ struct CoveragePoint {
   int frame_cameras = 0;
 };
 struct Coverage {
-  double step_m = 0;
+  double step_m = 0;              ///< the requested grid step
+  Vec3 spacing_m{0, 0, 0};        ///< the grid's actual spacing per axis, at most step_m
+  Eigen::Vector3i size{0, 0, 0};  ///< grid points per axis, before excluding any
   std::vector<CoveragePoint> points;
   int min_event = 0;
   int min_frame = 0;
   double share_frame_at_least_3 = 0;  ///< share of points seen by >= 3 frame cameras
   double share_event_at_least_2 = 0;  ///< share of points seen by >= 2 event cameras
 };
-/// A point counts as seen when it projects inside the image with `margin_px` to spare.
+/// Counts the cameras that see each point of a regular grid over the play volume. Along each axis
+/// the grid runs from the volume's min to its max, both included, with the largest spacing not
+/// above `step_m` that divides the span evenly. Points under the table are left out when the
+/// volume says so. A point counts as seen when it projects inside the image with `margin_px` to
+/// spare; occlusion (by the table, the net, players) is not modelled. Throws Error for a step that
+/// is not positive or gives more than 2e7 points.
 Coverage computeCoverage(const Rig& rig, double step_m, double margin_px = 10.0);
 
 }  // namespace rallies

@@ -83,7 +83,7 @@ struct CalibrationOptions {
                                           SpinConvention::Perpendicular,
                                           SpinConvention::Ignored};
   bool fit_spin_rotation = false;  ///< also fit a rotation of the spin frame (3 parameters)
-  bool fit_time_scale = true;     ///< also fit the data's clock rate
+  bool fit_time_scale = false;    ///< also fit the data's clock rate
   bool fit_tilt = true;           ///< also fit the tilt of the data's frame against gravity
   bool fit_spin_scale = true;     ///< also fit a factor on the measured spin
   bool verbose = false;  ///< progress lines on stderr

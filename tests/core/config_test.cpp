@@ -1,0 +1,142 @@
+// config::Node: typed getters and the location in their error messages.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "rallies/core/config.hpp"
+#include "rallies/core/error.hpp"
+
+namespace rallies::config {
+namespace {
+
+const char* kText =
+    "text: abc\n"                // 1
+    "half: 1.5\n"                // 2
+    "big: 3000000000\n"          // 3
+    "negative: -1\n"             // 4
+    "flag: maybe\n"              // 5
+    "short: [1, 2]\n"            // 6
+    "mixed: [1, x, 3]\n"         // 7
+    "nan: .nan\n"                // 8
+    "inf: .inf\n"                // 9
+    "nested:\n"                  // 10
+    "  value: 7\n"               // 11
+    "  list: [1.5, 2.5, 3.5]\n"  // 12
+    "  enabled: true\n"          // 13
+    "map: {a: 1}\n";             // 14
+
+Node root() {
+  return Node::parse(kText, "settings.yaml");
+}
+
+/// Runs `f`, expects an Error whose message contains every one of `needles`.
+template <typename F>
+void expectError(F f, std::initializer_list<std::string> needles) {
+  try {
+    f();
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    const std::string msg = e.what();
+    for (const auto& n : needles) EXPECT_NE(msg.find(n), std::string::npos) << msg << " / " << n;
+    EXPECT_EQ(msg.find('\n'), std::string::npos) << "one line: " << msg;
+  }
+}
+
+TEST(ConfigNode, ReadsTypedValues) {
+  const Node r = root();
+  EXPECT_EQ(r["half"].asDouble(), 1.5);
+  EXPECT_EQ(r["nested"]["value"].asInt(), 7);
+  EXPECT_EQ(r["big"].asUInt64(), 3000000000ULL);
+  EXPECT_TRUE(r["nested"]["enabled"].asBool());
+  EXPECT_EQ(r["text"].asString(), "abc");
+  EXPECT_EQ(r["nested"]["list"].asDoubles(3), (std::vector<double>{1.5, 2.5, 3.5}));
+  EXPECT_EQ(r["nested"]["list"].asVec3(), Vec3(1.5, 2.5, 3.5));
+  EXPECT_EQ(r.number("absent", 4.25), 4.25);
+  EXPECT_EQ(r.number("half", 4.25), 1.5);
+  EXPECT_EQ(r.integer("absent", -3), -3);
+  EXPECT_EQ(r.string("absent", "x"), "x");
+  EXPECT_FALSE(r.boolean("absent", false));
+  EXPECT_TRUE(r.has("nested"));
+  EXPECT_FALSE(r.has("absent"));
+  EXPECT_FALSE(r.get("absent").has_value());
+  EXPECT_EQ(r["nested"]["list"].size(), 3u);
+  EXPECT_EQ(r["nested"]["list"].at(1).asDouble(), 2.5);
+}
+
+TEST(ConfigNode, NotANumber) {
+  const Node r = root();
+  expectError([&] { (void)r["text"].asDouble(); },
+              {"settings.yaml:1:", "text:", "expected a number, got 'abc'"});
+  expectError([&] { (void)r["map"].asDouble(); }, {"settings.yaml:14:", "expected a number"});
+  expectError([&] { (void)r["nan"].asDouble(); }, {"settings.yaml:8:", "finite"});
+  expectError([&] { (void)r["inf"].asDouble(); }, {"settings.yaml:9:", "finite"});
+  expectError([&] { (void)r["mixed"].asDoubles(); },
+              {"settings.yaml:7:", "mixed[1]", "expected a number, got 'x'"});
+}
+
+TEST(ConfigNode, NotAnInteger) {
+  const Node r = root();
+  expectError([&] { (void)r["half"].asInt(); },
+              {"settings.yaml:2:", "half:", "expected an integer, got '1.5'"});
+  expectError([&] { (void)r["big"].asInt(); }, {"settings.yaml:3:", "expected an integer"});
+  expectError([&] { (void)r["negative"].asUInt64(); },
+              {"settings.yaml:4:", "expected a non-negative integer, got '-1'"});
+  expectError([&] { (void)r["flag"].asBool(); },
+              {"settings.yaml:5:", "expected true or false, got 'maybe'"});
+  expectError([&] { (void)r["map"].asString(); }, {"settings.yaml:14:", "expected a string"});
+}
+
+TEST(ConfigNode, WrongListLength) {
+  const Node r = root();
+  expectError([&] { (void)r["short"].asDoubles(3); },
+              {"settings.yaml:6:", "short:", "expected 3 numbers, got 2"});
+  expectError([&] { (void)r["short"].asVec3(); }, {"expected 3 numbers, got 2"});
+  expectError([&] { (void)r["text"].asDoubles(2); }, {"expected a list of 2 numbers"});
+  expectError([&] { (void)r["short"].at(5); }, {"index 5 out of range"});
+}
+
+TEST(ConfigNode, OutOfRange) {
+  const Node r = root();
+  const Node v = r["nested"]["value"];
+  EXPECT_EQ(inRange(v, v.asDouble(), 0, 10), 7.0);
+  EXPECT_EQ(inRange(v, v.asDouble(), 7, 7), 7.0);
+  expectError([&] { inRange(v, v.asDouble(), 0, 5); },
+              {"settings.yaml:11:", "nested.value:", "value 7 out of range [0, 5]"});
+  expectError([&] { inRange(v, std::nan(""), 0, 5); }, {"out of range"});
+}
+
+TEST(ConfigNode, MissingAndUnknownKeys) {
+  const Node r = root();
+  expectError([&] { (void)r["nested"]["valeu"]; },
+              {"settings.yaml:11:", "nested:", "missing field 'valeu'"});
+  expectError(
+      [&] {
+        r["nested"].allowKeys({"value", "list"});
+      },
+      {"settings.yaml:13:", "nested.enabled:", "unknown key 'enabled'", "allowed: value, list"});
+  EXPECT_NO_THROW(r["nested"].allowKeys({"value", "list", "enabled"}));
+}
+
+TEST(ConfigNode, ParseAndLoadErrors) {
+  expectError([] { Node::parse("a: [1, 2\nb: 3\n", "broken.yaml"); },
+              {"broken.yaml:", "invalid YAML"});
+  expectError([] { Node::parse("- 1\n- 2\n", "list.yaml"); },
+              {"list.yaml", "expected a YAML mapping at the top level"});
+  expectError([] { Node::loadFile("/nonexistent/dir/none.yaml"); },
+              {"cannot read config file '/nonexistent/dir/none.yaml'"});
+
+  const auto file = std::filesystem::temp_directory_path() / "rallies_config_test.yaml";
+  {
+    std::ofstream out(file);
+    out << "x: 1\ny: oops\n";
+  }
+  const Node n = Node::loadFile(file);
+  EXPECT_EQ(n["x"].asInt(), 1);
+  expectError([&] { (void)n["y"].asDouble(); }, {file.string() + ":2:", "y:"});
+  std::filesystem::remove(file);
+}
+
+}  // namespace
+}  // namespace rallies::config
