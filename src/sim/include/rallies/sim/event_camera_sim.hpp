@@ -1,0 +1,62 @@
+#pragma once
+// Drives an EventSensor with the rendered lab over a rally: the players and rackets are rendered
+// every `player_step_us` inside the screen rectangles they cover, the ball in sub-steps short
+// enough that its image moves at most `ball_max_px_per_step` between two renders, noise is added
+// per millisecond, and the 200 Hz frame trigger is recorded as trigger events. Rendering is
+// restricted to what moves, so the static background costs nothing per step.
+#include <vector>
+
+#include "rallies/core/event.hpp"
+#include "rallies/sim/event_sensor.hpp"
+#include "rallies/sim/render.hpp"
+
+namespace rallies::sim {
+
+struct EventCameraSimOptions {
+  TimeUs player_step_us = 1000;       ///< render period of players and rackets
+  double ball_max_px_per_step = 0.5;  ///< ball image motion per sub-step
+  TimeUs ball_min_step_us = 10;
+  TimeUs trailing_us = 3000;  ///< regions keep being rendered this long after an object left
+  double trigger_rate_hz = 200.0;  ///< frame trigger recorded as trigger events (0 = none)
+  TimeUs trigger_pulse_us = 100;   ///< rising edge at the trigger time, falling edge after this
+};
+
+struct EventCameraSimStats {
+  std::uint64_t renders = 0;          ///< region renders
+  std::uint64_t rendered_pixels = 0;  ///< pixels rendered in total
+  std::uint64_t ball_substeps = 0;
+};
+
+struct EventCameraRecording {
+  std::vector<Event> events;  ///< time-ordered
+  std::vector<TriggerEvent> triggers;
+  EventSensorStats sensor;
+  EventCameraSimStats sim;
+};
+
+/// Simulates one event camera over [t0_us, t1_us) of the scene (times on the rig's clock: seconds
+/// of the rally times 1e6).
+EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const DynamicScene& scene,
+                                         const EventSensorConfig& sensor_config,
+                                         std::uint64_t seed, TimeUs t0_us, TimeUs t1_us,
+                                         const EventCameraSimOptions& options = {});
+
+/// What an event camera sees of the ball at one time: exact truth for labels and evaluation.
+struct BallView {
+  TimeUs t_us = 0;
+  bool in_front = false;      ///< in front of the camera
+  bool in_image = false;      ///< centre projects inside the image
+  Vec2 centre_px = Vec2::Zero();
+  double radius_px = 0;
+  Vec2 velocity_px_per_ms = Vec2::Zero();
+  double occluded = 0;        ///< share of the ball's silhouette hidden (players, racket, net, table)
+  [[nodiscard]] bool visible(double max_occluded = 0.8) const {
+    return in_image && occluded <= max_occluded;
+  }
+};
+
+/// The ball's projection and visibility in a camera at time t (occlusion from 17 rays: the centre
+/// and 16 points on the silhouette's rim, against the static scene and the players).
+BallView viewBall(const CameraRenderer& renderer, const DynamicScene& scene, double t_s);
+
+}  // namespace rallies::sim

@@ -1,0 +1,90 @@
+#pragma once
+// Ray-cast rendering of the lab for one camera. The static room is rendered once (per-pixel ray,
+// depth and shade cached); moving things are rendered only inside the screen rectangles they
+// cover, over the cached background, so the cost scales with what moves.
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "rallies/core/camera.hpp"
+#include "rallies/sim/player.hpp"
+#include "rallies/sim/scene.hpp"
+
+namespace rallies::sim {
+
+/// Half-open pixel rectangle [x0, x1) x [y0, y1).
+struct PixelRect {
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+  [[nodiscard]] bool empty() const { return x1 <= x0 || y1 <= y0; }
+  [[nodiscard]] int width() const { return x1 - x0; }
+  [[nodiscard]] int height() const { return y1 - y0; }
+  [[nodiscard]] long area() const { return empty() ? 0 : long(width()) * height(); }
+  [[nodiscard]] PixelRect unite(const PixelRect& o) const;
+  [[nodiscard]] PixelRect intersect(const PixelRect& o) const;
+};
+
+class CameraRenderer {
+ public:
+  CameraRenderer(const CameraModel& cam, std::vector<Primitive> static_scene, LabLook look);
+
+  [[nodiscard]] const CameraModel& camera() const { return cam_; }
+  [[nodiscard]] const LabLook& look() const { return look_; }
+  [[nodiscard]] const std::vector<Primitive>& staticPrimitives() const { return static_; }
+  /// Linear luminance of the static scene, width x height, row-major.
+  [[nodiscard]] const std::vector<float>& background() const { return bg_luma_; }
+  /// Linear RGB of the static scene (frame cameras), 3 floats per pixel.
+  [[nodiscard]] const std::vector<float>& backgroundRgb() const { return bg_rgb_; }
+
+  /// Screen rectangle that covers a primitive, clipped to the image; empty if outside.
+  [[nodiscard]] PixelRect rectOf(const Primitive& p) const;
+  /// Luminance of the pixels of `rect` with `dynamic` in front of the static scene, row-major
+  /// into `out` (rect.area() floats).
+  void renderLuma(const PixelRect& rect, const std::vector<Primitive>& dynamic, float* out) const;
+  /// The same as linear RGB (3 floats per pixel).
+  void renderRgb(const PixelRect& rect, const std::vector<Primitive>& dynamic, float* out) const;
+
+  /// Ray of pixel (x, y) (through its centre), world frame.
+  [[nodiscard]] Vec3 rayDirection(int x, int y) const;
+  /// Depth (ray parameter) of the static scene at a pixel.
+  [[nodiscard]] float staticDepth(int x, int y) const { return depth_[std::size_t(y) * w_ + x]; }
+
+ private:
+  template <typename Out>
+  void render(const PixelRect& rect, const std::vector<Primitive>& dynamic, Out&& out) const;
+
+  CameraModel cam_;
+  std::vector<Primitive> static_;
+  LabLook look_;
+  int w_ = 0, h_ = 0;
+  std::vector<Eigen::Vector3f> dirs_;
+  std::vector<float> depth_;
+  std::vector<float> bg_luma_;
+  std::vector<float> bg_rgb_;
+};
+
+/// Everything that moves in a rally, at any time: the ball (with its orientation, for the dots)
+/// and the players with their rackets.
+class DynamicScene {
+ public:
+  DynamicScene(const Rally& rally, std::vector<PlayerAnimator> players, LabLook look);
+
+  /// The ball alone (object 0) at time t; empty when the rally is not under way.
+  void ballPrimitives(double t_s, std::vector<Primitive>& out) const;
+  /// Players and rackets (objects 1, 2, ...).
+  void playerPrimitives(double t_s, std::vector<Primitive>& out) const;
+  /// Everything.
+  void primitives(double t_s, std::vector<Primitive>& out) const;
+
+  /// World from ball body frame at time t (spin integrated from the start of the rally).
+  [[nodiscard]] Mat3 ballOrientation(double t_s) const;
+  [[nodiscard]] const Rally& rally() const { return *rally_; }
+  [[nodiscard]] const std::vector<PlayerAnimator>& players() const { return players_; }
+
+ private:
+  const Rally* rally_;
+  std::vector<PlayerAnimator> players_;
+  LabLook look_;
+  std::vector<Mat3> orientation_;  ///< at each trajectory sample
+};
+
+}  // namespace rallies::sim

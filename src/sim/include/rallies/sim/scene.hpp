@@ -1,0 +1,80 @@
+#pragma once
+// The lab as geometry for rendering: shaded primitives (spheres, capsules, boxes, discs) for the
+// static room (floor, cage walls, table with lines, legs, net) and for moving things (ball,
+// players' limbs, rackets). Ray casting against them gives what a camera pixel sees.
+#include <cstdint>
+#include <vector>
+
+#include "rallies/core/table.hpp"
+#include "rallies/core/types.hpp"
+
+namespace rallies::sim {
+
+enum class Texture : std::uint8_t {
+  None,
+  TableLines,  ///< white border, centre line
+  BallDots,    ///< the dotted ball (orientation given per object)
+  Floor,       ///< faint tiles
+};
+
+struct Primitive {
+  enum class Kind : std::uint8_t { Sphere, Capsule, Box, Disc };
+  Kind kind = Kind::Sphere;
+  Vec3 a = Vec3::Zero();  ///< sphere/disc/box centre, capsule end A
+  Vec3 b = Vec3::Zero();  ///< capsule end B; disc normal (unit)
+  double radius_m = 0;    ///< sphere, capsule, disc
+  Mat3 R = Mat3::Identity();  ///< box: world from box axes
+  Vec3 half_m = Vec3::Zero(); ///< box half extents
+  Vec3 rgb{0.5, 0.5, 0.5};    ///< albedo, linear 0..1
+  Texture texture = Texture::None;
+  Mat3 orientation = Mat3::Identity();  ///< ball: world from ball body frame (for the dots)
+  int object = -1;  ///< what it belongs to (ball 0, players 1.., static -1)
+};
+
+Primitive sphere(const Vec3& c, double r, const Vec3& rgb, int object = -1);
+Primitive capsule(const Vec3& a, const Vec3& b, double r, const Vec3& rgb, int object = -1);
+Primitive box(const Vec3& centre, const Vec3& half, const Vec3& rgb, const Mat3& R = Mat3::Identity());
+Primitive disc(const Vec3& centre, const Vec3& normal, double r, const Vec3& rgb, int object = -1);
+
+struct Hit {
+  double t = 0;  ///< ray parameter (metres along a unit direction)
+  Vec3 n = Vec3::Zero();
+  Vec3 rgb = Vec3::Zero();
+  int object = -1;
+};
+
+/// Nearest intersection of the ray o + t d (d unit) with t in (1e-6, t_max); updates `hit`.
+bool intersect(const Primitive& p, const Vec3& o, const Vec3& d, double t_max, Hit& hit);
+
+/// Bounding sphere of a primitive (centre, radius), for culling.
+void boundingSphere(const Primitive& p, Vec3& centre, double& radius);
+
+/// Appearance of a lab: colours and light.
+struct LabLook {
+  Vec3 floor_rgb{0.30, 0.18, 0.12};
+  Vec3 wall_rgb{0.08, 0.08, 0.10};
+  Vec3 table_rgb{0.05, 0.12, 0.30};
+  Vec3 net_rgb{0.15, 0.15, 0.15};
+  Vec3 leg_rgb{0.10, 0.10, 0.10};
+  Vec3 ball_rgb{1.0, 0.45, 0.05};  ///< orange
+  Vec3 light_dir{0.2, 0.1, 1.0};   ///< towards the main light (normalised on use)
+  double ambient = 0.35;
+  double light_level = 1.0;        ///< overall brightness scale (lab B is dimmer)
+  double cage_half_x_m = 5.0;      ///< cage walls at +-x, +-y
+  double cage_half_y_m = 3.5;
+  double cage_height_m = 3.0;      ///< above the floor
+};
+LabLook labLook(char lab);  ///< 'A' or 'B'
+
+/// The static room: floor, cage walls, table top with lines, legs, net.
+std::vector<Primitive> staticScene(const LabLook& look, const TableGeometry& table = {});
+
+/// Shaded linear RGB of a hit under the lab's light.
+Vec3 shade(const Hit& hit, const LabLook& look);
+/// Luminance of linear RGB (Rec. 709 weights).
+inline double luminance(const Vec3& rgb) { return 0.2126 * rgb.x() + 0.7152 * rgb.y() + 0.0722 * rgb.z(); }
+
+/// Unit vectors of the ball's dots in its body frame (SpinDOE-like stencil plus a logo patch).
+const std::vector<Vec3>& ballDots();
+
+}  // namespace rallies::sim

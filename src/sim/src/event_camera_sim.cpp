@@ -1,0 +1,190 @@
+#include "rallies/sim/event_camera_sim.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace rallies::sim {
+
+namespace {
+
+double toSeconds(TimeUs t) { return double(t) * 1e-6; }
+
+/// Union of the screen rectangles of the primitives of `objects` (empty = all) at several times.
+PixelRect regionOf(const CameraRenderer& r, const std::vector<Primitive>& prims) {
+  PixelRect u;
+  for (const auto& p : prims) u = u.unite(r.rectOf(p));
+  return u;
+}
+
+}  // namespace
+
+EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const DynamicScene& scene,
+                                         const EventSensorConfig& sensor_config,
+                                         std::uint64_t seed, TimeUs t0_us, TimeUs t1_us,
+                                         const EventCameraSimOptions& opt) {
+  const CameraModel& cam = renderer.camera();
+  EventCameraRecording rec;
+  EventSensor sensor(cam.width_px, cam.height_px, sensor_config, seed);
+
+  // Initial image: background with everything at t0.
+  std::vector<float> image = renderer.background();
+  std::vector<Primitive> prims;
+  scene.primitives(toSeconds(t0_us), prims);
+  {
+    const PixelRect all{0, 0, cam.width_px, cam.height_px};
+    const PixelRect reg = regionOf(renderer, prims).intersect(all);
+    if (!reg.empty()) {
+      std::vector<float> buf(std::size_t(reg.area()));
+      renderer.renderLuma(reg, prims, buf.data());
+      for (int y = reg.y0; y < reg.y1; ++y) {
+        std::copy_n(&buf[std::size_t(y - reg.y0) * reg.width()], reg.width(),
+                    &image[std::size_t(y) * cam.width_px + reg.x0]);
+      }
+    }
+  }
+  sensor.reset(image.data(), t0_us);
+
+  std::vector<float> buf;
+  const auto renderAndUpdate = [&](const PixelRect& reg, const std::vector<Primitive>& all,
+                                   TimeUs t) {
+    if (reg.empty()) return;
+    buf.resize(std::size_t(reg.area()));
+    renderer.renderLuma(reg, all, buf.data());
+    sensor.update(reg.x0, reg.y0, reg.width(), reg.height(), buf.data(), t);
+    rec.sim.renders++;
+    rec.sim.rendered_pixels += std::uint64_t(reg.area());
+  };
+
+  // Screen region of the players at a time, and of the ball.
+  std::vector<Primitive> tmp;
+  const auto playerRegion = [&](TimeUs t) {
+    tmp.clear();
+    scene.playerPrimitives(toSeconds(t), tmp);
+    return regionOf(renderer, tmp);
+  };
+  const auto ballRegion = [&](TimeUs t) {
+    tmp.clear();
+    scene.ballPrimitives(toSeconds(t), tmp);
+    return regionOf(renderer, tmp);
+  };
+  const auto ballPixel = [&](TimeUs t, Vec2& uv) {
+    tmp.clear();
+    scene.ballPrimitives(toSeconds(t), tmp);
+    if (tmp.empty()) return false;
+    const auto p = project(cam, tmp.front().a);
+    if (!p) return false;
+    uv = *p;
+    return true;
+  };
+
+  const TimeUs step = std::max<TimeUs>(1, opt.player_step_us);
+  const int trail_steps = int((opt.trailing_us + step - 1) / step);
+  std::vector<Event> drained;
+  TimeUs next_trigger = 0;
+  const TimeUs trigger_period =
+      opt.trigger_rate_hz > 0 ? TimeUs(std::llround(1e6 / opt.trigger_rate_hz)) : 0;
+  if (trigger_period > 0) next_trigger = ((t0_us + trigger_period - 1) / trigger_period) * trigger_period;
+
+  for (TimeUs tk_prev = t0_us; tk_prev < t1_us; tk_prev += step) {
+    const TimeUs tk = std::min(t1_us, tk_prev + step);
+    // Ball sub-steps in (tk_prev, tk).
+    Vec2 uv0, uv1;
+    int m = 1;
+    if (ballPixel(tk_prev, uv0) && ballPixel(tk, uv1)) {
+      const double px = (uv1 - uv0).norm();
+      m = std::max(1, int(std::ceil(px / opt.ball_max_px_per_step)));
+      m = std::min<int>(m, int(std::max<TimeUs>(1, (tk - tk_prev) / opt.ball_min_step_us)));
+    }
+    for (int j = 1; j < m; ++j) {
+      const TimeUs tj = tk_prev + (tk - tk_prev) * j / m;
+      const TimeUs dj = (tk - tk_prev) / m;
+      PixelRect reg = ballRegion(tj).unite(ballRegion(tj - dj)).unite(ballRegion(tj + dj));
+      reg = reg.unite(ballRegion(tj - opt.trailing_us / 2)).unite(ballRegion(tj - opt.trailing_us));
+      prims.clear();
+      scene.primitives(toSeconds(tj), prims);
+      renderAndUpdate(reg, prims, tj);
+      rec.sim.ball_substeps++;
+    }
+    // Full step: players (with look-ahead and trailing rectangles) and the ball.
+    PixelRect reg = playerRegion(tk).unite(playerRegion(tk + step));
+    for (int s = 1; s <= trail_steps; ++s) reg = reg.unite(playerRegion(tk - s * step));
+    reg = reg.unite(ballRegion(tk)).unite(ballRegion(tk + step));
+    for (int s = 1; s <= trail_steps; ++s) reg = reg.unite(ballRegion(tk - s * step));
+    prims.clear();
+    scene.primitives(toSeconds(tk), prims);
+    renderAndUpdate(reg, prims, tk);
+    sensor.addNoise(tk_prev, tk);
+    // Triggers in [tk_prev, tk).
+    while (trigger_period > 0 && next_trigger < tk) {
+      if (next_trigger >= tk_prev) {
+        rec.triggers.push_back(TriggerEvent{next_trigger, 1, 0});
+        rec.triggers.push_back(TriggerEvent{next_trigger + opt.trigger_pulse_us, 0, 0});
+      }
+      next_trigger += trigger_period;
+    }
+    // Events older than the trailing window cannot be produced any more.
+    sensor.drain(tk - opt.trailing_us - step, rec.events);
+  }
+  sensor.drain(t1_us + 1, rec.events);
+  std::sort(rec.triggers.begin(), rec.triggers.end(),
+            [](const TriggerEvent& a, const TriggerEvent& b) { return a.t_us < b.t_us; });
+  while (!rec.triggers.empty() && rec.triggers.back().t_us >= t1_us) rec.triggers.pop_back();
+  rec.sensor = sensor.eventCount();
+  return rec;
+}
+
+BallView viewBall(const CameraRenderer& renderer, const DynamicScene& scene, double t_s) {
+  BallView v;
+  v.t_us = TimeUs(std::llround(t_s * 1e6));
+  const auto& traj = scene.rally().trajectory;
+  if (traj.empty() || t_s < traj.startTime() || t_s > traj.endTime()) return v;
+  const CameraModel& cam = renderer.camera();
+  const auto s = traj.stateAt(t_s);
+  const double r = traj.flight().radius_m;
+  const auto pr = projectWithJacobian(cam, s.p_m);
+  if (!pr) return v;
+  v.in_front = true;
+  v.centre_px = pr->uv_px;
+  v.in_image = inImage(cam, v.centre_px);
+  v.radius_px = apparentRadius(cam, s.p_m, r);
+  v.velocity_px_per_ms = pr->J_px_per_m * s.v_mps * 1e-3;
+  // Occlusion: rays from the camera to the centre and to 16 points on the rim of the silhouette.
+  std::vector<Primitive> others;
+  scene.playerPrimitives(t_s, others);
+  const Vec3 o = cam.world_from_camera.t;
+  const Vec3 to_ball = s.p_m - o;
+  const double dist = to_ball.norm();
+  const Vec3 axis = to_ball / dist;
+  Vec3 e1 = axis.cross(Vec3::UnitZ());
+  if (e1.norm() < 1e-6) e1 = axis.cross(Vec3::UnitX());
+  e1.normalize();
+  const Vec3 e2 = axis.cross(e1);
+  int hidden = 0, total = 0;
+  const std::vector<Primitive>& statics = renderer.staticPrimitives();
+  for (int k = -1; k < 16; ++k) {
+    Vec3 target = s.p_m;
+    if (k >= 0) {
+      const double a = 2 * kPi * k / 16.0;
+      target += 0.9 * r * (std::cos(a) * e1 + std::sin(a) * e2);
+    }
+    const Vec3 d = (target - o).normalized();
+    const double t_ball = (target - o).norm() - 0.9 * r;
+    bool blocked = false;
+    Hit h;
+    for (const auto& p : others) {
+      if (intersect(p, o, d, t_ball, h)) {
+        blocked = true;
+        break;
+      }
+    }
+    for (std::size_t i = 0; !blocked && i < statics.size(); ++i) {
+      if (intersect(statics[i], o, d, t_ball, h)) blocked = true;
+    }
+    hidden += blocked;
+    ++total;
+  }
+  v.occluded = double(hidden) / double(total);
+  return v;
+}
+
+}  // namespace rallies::sim

@@ -1,0 +1,186 @@
+#include "rallies/sim/player.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace rallies::sim {
+
+PlayerLook randomPlayerLook(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const auto colour = [&] {
+    return Vec3(0.05 + 0.9 * u(rng), 0.05 + 0.9 * u(rng), 0.05 + 0.9 * u(rng));
+  };
+  PlayerLook look;
+  look.shirt_rgb = colour();
+  look.shorts_rgb = colour() * 0.5;
+  const double tone = 0.35 + 0.55 * u(rng);
+  look.skin_rgb = Vec3(0.95, 0.75, 0.6) * tone;
+  look.height_m = 1.6 + 0.3 * u(rng);
+  look.right_handed = u(rng) < 0.85;
+  return look;
+}
+
+PlayerAnimator::PlayerAnimator(Side side, std::vector<RacketHit> hits, PlayerLook look)
+    : side_(side), hits_(std::move(hits)), look_(look), facing_(side == Side::A ? 1.0 : -1.0) {
+  std::sort(hits_.begin(), hits_.end(),
+            [](const RacketHit& a, const RacketHit& b) { return a.t_s < b.t_s; });
+}
+
+namespace {
+
+constexpr double kSwingHalfS = 0.07;   // backswing / follow-through duration
+constexpr double kSwingMaxM = 0.45;    // longest straight sweep on each side of the hit
+constexpr double kRacketRadiusM = 0.075;
+
+double smooth5(double s) {
+  s = std::clamp(s, 0.0, 1.0);
+  return s * s * s * (10.0 + s * (-15.0 + 6.0 * s));
+}
+
+Vec3 lerp(const Vec3& a, const Vec3& b, double s) { return a + (b - a) * s; }
+
+Vec3 nlerp(const Vec3& a, const Vec3& b, double s) {
+  Vec3 v = lerp(a, b, s);
+  if (v.norm() < 1e-9) v = b;
+  return v.normalized();
+}
+
+}  // namespace
+
+PlayerAnimator::Pose PlayerAnimator::readyPose(double t_s) const {
+  const double sway = 0.02 * std::sin(2.0 * kPi * 0.9 * t_s + (side_ == Side::A ? 0.0 : 1.3));
+  const double hand_side = look_.right_handed ? -1.0 : 1.0;  // right of a player facing +x is -y
+  Pose p;
+  p.centre = Vec3(-facing_ * 1.85, facing_ * hand_side * 0.25 + sway, 0.25 + 0.5 * sway);
+  p.normal = Vec3(facing_, 0, 0.15).normalized();
+  return p;
+}
+
+PlayerAnimator::Pose PlayerAnimator::racketPose(double t) const {
+  if (hits_.empty()) return readyPose(t);
+  // Sweep pose of hit i at time t (valid within its swing window).
+  const auto sweep = [&](std::size_t i, double tt) {
+    const auto& h = hits_[i];
+    const double speed = std::max(0.5, h.racket.velocity_mps.norm());
+    const double half = std::min(kSwingHalfS, kSwingMaxM / speed);
+    const double dt = std::clamp(tt - h.t_s, -half, half);
+    return Pose{h.racket.centre_m + h.racket.velocity_mps * dt, h.racket.normal.normalized()};
+  };
+  const auto halfOf = [&](std::size_t i) {
+    const double speed = std::max(0.5, hits_[i].racket.velocity_mps.norm());
+    return std::min(kSwingHalfS, kSwingMaxM / speed);
+  };
+  // Next hit at or after t.
+  std::size_t next = 0;
+  while (next < hits_.size() && hits_[next].t_s < t) ++next;
+  // Inside a swing window?
+  for (std::size_t i : {next, next == 0 ? std::size_t(0) : next - 1}) {
+    if (i < hits_.size() && std::abs(t - hits_[i].t_s) <= halfOf(i)) return sweep(i, t);
+  }
+  const Pose ready = readyPose(t);
+  // After the previous swing: recover to ready; before the next swing: prepare from ready.
+  if (next > 0) {
+    const std::size_t i = next - 1;
+    const double t_end = hits_[i].t_s + halfOf(i);
+    const double recover = 0.25;
+    if (t < t_end + recover) {
+      const Pose from = sweep(i, t_end);
+      const double s = smooth5((t - t_end) / recover);
+      return Pose{lerp(from.centre, ready.centre, s), nlerp(from.normal, ready.normal, s)};
+    }
+  }
+  if (next < hits_.size()) {
+    const double t_start = hits_[next].t_s - halfOf(next);
+    const double prepare = 0.25;
+    if (t > t_start - prepare) {
+      const Pose to = sweep(next, t_start);
+      const double s = smooth5((t - (t_start - prepare)) / prepare);
+      return Pose{lerp(ready.centre, to.centre, s), nlerp(ready.normal, to.normal, s)};
+    }
+  }
+  return ready;
+}
+
+physics::RacketState PlayerAnimator::racketAt(double t_s) const {
+  const Pose p = racketPose(t_s);
+  const double h = 1e-3;
+  physics::RacketState r;
+  r.centre_m = p.centre;
+  r.normal = p.normal;
+  r.velocity_mps = (racketPose(t_s + h).centre - racketPose(t_s - h).centre) / (2 * h);
+  r.radius_m = kRacketRadiusM;
+  return r;
+}
+
+Vec3 PlayerAnimator::handOf(const Pose& racket) const {
+  // The handle points away from the blade, roughly downwards and towards the body.
+  Vec3 up = Vec3::UnitZ() - racket.normal * racket.normal.z();
+  if (up.norm() < 1e-6) up = Vec3::UnitX();
+  up.normalize();
+  return racket.centre - up * (kRacketRadiusM + 0.08);
+}
+
+void PlayerAnimator::primitives(double t, int object, std::vector<Primitive>& out) const {
+  const Pose racket = racketPose(t);
+  const Vec3 hand = handOf(racket);
+  const double H = look_.height_m;
+  const double floor_z = -0.76;
+  const Vec3 fwd(facing_, 0, 0);
+  const Vec3 right = look_.right_handed ? Vec3(0, -facing_, 0) : Vec3(0, facing_, 0);
+  // The body follows the hand, a little behind it, and never stands over the table.
+  Vec3 hips = 0.5 * (hand + racketPose(t - 0.15).centre) - 0.45 * fwd - 0.30 * right;
+  const double min_x = 1.37 + 0.25;
+  if (facing_ * hips.x() > -min_x) hips.x() = -facing_ * min_x;
+  hips.z() = floor_z + 0.53 * H;
+  const double lean = 0.08 * std::sin(2.0 * kPi * 0.9 * t);
+  const Vec3 neck = hips + Vec3(0, 0, 0.30 * H) + (0.10 + 0.03 * lean) * fwd;
+  const Vec3 head = neck + Vec3(0, 0, 0.10 * H) + 0.02 * fwd;
+  const Vec3 shoulder_r = neck - Vec3(0, 0, 0.03 * H) + 0.12 * H * right;
+  const Vec3 shoulder_l = neck - Vec3(0, 0, 0.03 * H) - 0.12 * H * right;
+  // Two-link arm to the hand.
+  const double l1 = 0.19 * H, l2 = 0.17 * H;
+  Vec3 to_hand = hand - shoulder_r;
+  double d = to_hand.norm();
+  Vec3 hand_pt = hand;
+  if (d > l1 + l2 - 1e-3) {
+    hand_pt = shoulder_r + to_hand * ((l1 + l2 - 1e-3) / d);
+    to_hand = hand_pt - shoulder_r;
+    d = to_hand.norm();
+  }
+  const Vec3 axis = to_hand / std::max(d, 1e-6);
+  Vec3 pole = (-Vec3::UnitZ() + 0.5 * right);
+  pole = (pole - axis * pole.dot(axis));
+  if (pole.norm() < 1e-6) pole = right;
+  pole.normalize();
+  const double a = (l1 * l1 - l2 * l2 + d * d) / (2 * std::max(d, 1e-6));
+  const double hgt = std::sqrt(std::max(0.0, l1 * l1 - a * a));
+  const Vec3 elbow = shoulder_r + axis * a + pole * hgt;
+  // Free arm forward for balance.
+  const Vec3 elbow_l = shoulder_l - Vec3(0, 0, 0.16 * H) + 0.08 * fwd;
+  const Vec3 hand_l = elbow_l + 0.14 * H * fwd + Vec3(0, 0, 0.03);
+  // Legs, knees slightly bent.
+  const Vec3 hip_r = hips + 0.07 * H * right, hip_l = hips - 0.07 * H * right;
+  const Vec3 foot_r = Vec3(hip_r.x(), hip_r.y(), floor_z + 0.05) + 0.10 * right - 0.10 * fwd;
+  const Vec3 foot_l = Vec3(hip_l.x(), hip_l.y(), floor_z + 0.05) - 0.10 * right + 0.15 * fwd;
+  const Vec3 knee_r = 0.5 * (hip_r + foot_r) + 0.10 * fwd;
+  const Vec3 knee_l = 0.5 * (hip_l + foot_l) + 0.12 * fwd;
+  const double limb = 0.035 * H / 1.75;
+  const auto& L = look_;
+  out.push_back(sphere(head, 0.11, L.skin_rgb, object));
+  out.push_back(capsule(hips + Vec3(0, 0, 0.05), neck - Vec3(0, 0, 0.04), 0.14, L.shirt_rgb, object));
+  out.push_back(capsule(shoulder_r, elbow, limb * 1.2, L.shirt_rgb, object));
+  out.push_back(capsule(elbow, hand_pt, limb, L.skin_rgb, object));
+  out.push_back(capsule(shoulder_l, elbow_l, limb * 1.2, L.shirt_rgb, object));
+  out.push_back(capsule(elbow_l, hand_l, limb, L.skin_rgb, object));
+  out.push_back(capsule(hip_r, knee_r, limb * 2.0, L.shorts_rgb, object));
+  out.push_back(capsule(knee_r, foot_r, limb * 1.5, L.skin_rgb, object));
+  out.push_back(capsule(hip_l, knee_l, limb * 2.0, L.shorts_rgb, object));
+  out.push_back(capsule(knee_l, foot_l, limb * 1.5, L.skin_rgb, object));
+  out.push_back(sphere(foot_r, 0.05, L.shoe_rgb, object));
+  out.push_back(sphere(foot_l, 0.05, L.shoe_rgb, object));
+  // Racket: blade and handle.
+  out.push_back(disc(racket.centre, racket.normal, kRacketRadiusM, L.racket_rgb, object));
+  out.push_back(capsule(hand_pt, hand, 0.015, Vec3(0.55, 0.4, 0.25), object));
+}
+
+}  // namespace rallies::sim

@@ -1,0 +1,286 @@
+#include "rallies/sim/scene.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace rallies::sim {
+
+Primitive sphere(const Vec3& c, double r, const Vec3& rgb, int object) {
+  Primitive p;
+  p.kind = Primitive::Kind::Sphere;
+  p.a = c;
+  p.radius_m = r;
+  p.rgb = rgb;
+  p.object = object;
+  return p;
+}
+
+Primitive capsule(const Vec3& a, const Vec3& b, double r, const Vec3& rgb, int object) {
+  Primitive p;
+  p.kind = Primitive::Kind::Capsule;
+  p.a = a;
+  p.b = b;
+  p.radius_m = r;
+  p.rgb = rgb;
+  p.object = object;
+  return p;
+}
+
+Primitive box(const Vec3& centre, const Vec3& half, const Vec3& rgb, const Mat3& R) {
+  Primitive p;
+  p.kind = Primitive::Kind::Box;
+  p.a = centre;
+  p.half_m = half;
+  p.R = R;
+  p.rgb = rgb;
+  return p;
+}
+
+Primitive disc(const Vec3& centre, const Vec3& normal, double r, const Vec3& rgb, int object) {
+  Primitive p;
+  p.kind = Primitive::Kind::Disc;
+  p.a = centre;
+  p.b = normal.normalized();
+  p.radius_m = r;
+  p.rgb = rgb;
+  p.object = object;
+  return p;
+}
+
+const std::vector<Vec3>& ballDots() {
+  // Eight dots on the vertices of a twisted cube-like stencil, plus a larger logo patch: enough
+  // structure for the orientation to be recoverable from any view.
+  static const std::vector<Vec3> dots = [] {
+    std::vector<Vec3> d;
+    for (int i = 0; i < 4; ++i) {
+      const double az = kPi / 2.0 * i;
+      d.push_back(Vec3(std::cos(az) * 0.8, std::sin(az) * 0.8, 0.6).normalized());
+      d.push_back(Vec3(std::cos(az + 0.6) * 0.8, std::sin(az + 0.6) * 0.8, -0.6).normalized());
+    }
+    return d;
+  }();
+  return dots;
+}
+
+namespace {
+
+constexpr double kEps = 1e-6;
+constexpr double kDotCos = 0.985;   // dot angular radius ~10 degrees
+constexpr double kLogoCos = 0.94;   // logo patch ~20 degrees around -z
+
+bool sphereHit(const Vec3& c, double r, const Vec3& o, const Vec3& d, double t_max, double& t) {
+  const Vec3 oc = o - c;
+  const double b = oc.dot(d);
+  const double cc = oc.squaredNorm() - r * r;
+  const double disc = b * b - cc;
+  if (disc < 0) return false;
+  const double s = std::sqrt(disc);
+  double tt = -b - s;
+  if (tt < kEps) tt = -b + s;
+  if (tt < kEps || tt >= t_max) return false;
+  t = tt;
+  return true;
+}
+
+Vec3 texturedRgb(const Primitive& p, const Vec3& x) {
+  switch (p.texture) {
+    case Texture::None:
+      return p.rgb;
+    case Texture::TableLines: {
+      const Vec3 q = p.R.transpose() * (x - p.a);
+      const bool top = q.z() > p.half_m.z() - 1e-4;
+      if (!top) return p.rgb;
+      const bool border = std::abs(q.x()) > p.half_m.x() - 0.02 ||
+                          std::abs(q.y()) > p.half_m.y() - 0.02;
+      const bool centre = std::abs(q.y()) < 0.0015;
+      return (border || centre) ? Vec3(0.85, 0.85, 0.85) : p.rgb;
+    }
+    case Texture::BallDots: {
+      const Vec3 u = p.orientation.transpose() * (x - p.a).normalized();
+      for (const Vec3& dot : ballDots()) {
+        if (u.dot(dot) > kDotCos) return Vec3(0.04, 0.03, 0.03);
+      }
+      if (-u.z() > kLogoCos && std::abs(u.x()) < 0.25) return Vec3(0.05, 0.04, 0.03);
+      return p.rgb;
+    }
+    case Texture::Floor: {
+      const int ix = static_cast<int>(std::floor(x.x() / 0.5));
+      const int iy = static_cast<int>(std::floor(x.y() / 0.5));
+      return ((ix + iy) & 1) ? p.rgb : p.rgb * 0.9;
+    }
+  }
+  return p.rgb;
+}
+
+}  // namespace
+
+bool intersect(const Primitive& p, const Vec3& o, const Vec3& d, double t_max, Hit& hit) {
+  double t = 0;
+  Vec3 n = Vec3::Zero();
+  switch (p.kind) {
+    case Primitive::Kind::Sphere: {
+      if (!sphereHit(p.a, p.radius_m, o, d, t_max, t)) return false;
+      n = (o + t * d - p.a) / p.radius_m;
+      break;
+    }
+    case Primitive::Kind::Capsule: {
+      // Infinite cylinder around the axis, then the end spheres.
+      const Vec3 ba = p.b - p.a;
+      const double baba = ba.squaredNorm();
+      const Vec3 oa = o - p.a;
+      const double bard = ba.dot(d);
+      const double baoa = ba.dot(oa);
+      const double rdoa = d.dot(oa);
+      const double oaoa = oa.squaredNorm();
+      const double r = p.radius_m;
+      const double a = baba - bard * bard;
+      const double b = baba * rdoa - baoa * bard;
+      const double c = baba * oaoa - baoa * baoa - r * r * baba;
+      const double h = b * b - a * c;
+      if (h < 0) return false;
+      bool found = false;
+      if (a > 1e-12) {
+        const double tc = (-b - std::sqrt(h)) / a;
+        const double y = baoa + tc * bard;
+        if (tc > kEps && tc < t_max && y > 0 && y < baba) {
+          t = tc;
+          const Vec3 x = o + t * d;
+          const Vec3 axis_pt = p.a + ba * (y / baba);
+          n = (x - axis_pt) / r;
+          found = true;
+        }
+      }
+      if (!found) {
+        double ts = 0;
+        double best = t_max;
+        for (const Vec3* end : {&p.a, &p.b}) {
+          if (sphereHit(*end, r, o, d, best, ts)) {
+            best = ts;
+            t = ts;
+            n = (o + t * d - *end) / r;
+            found = true;
+          }
+        }
+      }
+      if (!found) return false;
+      break;
+    }
+    case Primitive::Kind::Box: {
+      const Vec3 ol = p.R.transpose() * (o - p.a);
+      const Vec3 dl = p.R.transpose() * d;
+      double t0 = -1e300, t1 = 1e300;
+      int axis = -1;
+      double sign = 1;
+      for (int i = 0; i < 3; ++i) {
+        if (std::abs(dl[i]) < 1e-15) {
+          if (std::abs(ol[i]) > p.half_m[i]) return false;
+          continue;
+        }
+        double ta = (-p.half_m[i] - ol[i]) / dl[i];
+        double tb = (p.half_m[i] - ol[i]) / dl[i];
+        double s = -1;
+        if (ta > tb) {
+          std::swap(ta, tb);
+          s = 1;
+        }
+        if (ta > t0) {
+          t0 = ta;
+          axis = i;
+          sign = s;
+        }
+        t1 = std::min(t1, tb);
+        if (t0 > t1) return false;
+      }
+      if (t0 < kEps || t0 >= t_max || axis < 0) return false;  // inside or behind: ignore
+      t = t0;
+      Vec3 nl = Vec3::Zero();
+      nl[axis] = sign;
+      n = p.R * nl;
+      break;
+    }
+    case Primitive::Kind::Disc: {
+      const double denom = p.b.dot(d);
+      if (std::abs(denom) < 1e-12) return false;
+      t = p.b.dot(p.a - o) / denom;
+      if (t < kEps || t >= t_max) return false;
+      if ((o + t * d - p.a).squaredNorm() > p.radius_m * p.radius_m) return false;
+      n = denom < 0 ? p.b : Vec3(-p.b);
+      break;
+    }
+  }
+  hit.t = t;
+  hit.n = n;
+  hit.rgb = texturedRgb(p, o + t * d);
+  hit.object = p.object;
+  return true;
+}
+
+void boundingSphere(const Primitive& p, Vec3& centre, double& radius) {
+  switch (p.kind) {
+    case Primitive::Kind::Sphere:
+    case Primitive::Kind::Disc:
+      centre = p.a;
+      radius = p.radius_m;
+      return;
+    case Primitive::Kind::Capsule:
+      centre = 0.5 * (p.a + p.b);
+      radius = 0.5 * (p.b - p.a).norm() + p.radius_m;
+      return;
+    case Primitive::Kind::Box:
+      centre = p.a;
+      radius = p.half_m.norm();
+      return;
+  }
+}
+
+LabLook labLook(char lab) {
+  LabLook look;
+  if (lab == 'B' || lab == 'b') {
+    look.floor_rgb = Vec3(0.20, 0.22, 0.26);
+    look.wall_rgb = Vec3(0.15, 0.14, 0.12);
+    look.table_rgb = Vec3(0.05, 0.22, 0.10);
+    look.light_dir = Vec3(-0.3, 0.4, 1.0);
+    look.ambient = 0.30;
+    look.light_level = 0.45;
+    look.cage_half_x_m = 4.2;
+    look.cage_half_y_m = 3.0;
+    look.cage_height_m = 2.8;
+  }
+  return look;
+}
+
+std::vector<Primitive> staticScene(const LabLook& look, const TableGeometry& t) {
+  std::vector<Primitive> s;
+  const double fz = t.floor_z_m;
+  Primitive floor = box(Vec3(0, 0, fz - 0.05), Vec3(20, 20, 0.05), look.floor_rgb);
+  floor.texture = Texture::Floor;
+  s.push_back(floor);
+  const double hx = look.cage_half_x_m, hy = look.cage_half_y_m, h = look.cage_height_m;
+  const double zc = fz + 0.5 * h;
+  s.push_back(box(Vec3(hx + 0.05, 0, zc), Vec3(0.05, hy + 0.1, 0.5 * h), look.wall_rgb));
+  s.push_back(box(Vec3(-hx - 0.05, 0, zc), Vec3(0.05, hy + 0.1, 0.5 * h), look.wall_rgb));
+  s.push_back(box(Vec3(0, hy + 0.05, zc), Vec3(hx + 0.1, 0.05, 0.5 * h), look.wall_rgb * 1.2));
+  s.push_back(box(Vec3(0, -hy - 0.05, zc), Vec3(hx + 0.1, 0.05, 0.5 * h), look.wall_rgb * 1.2));
+  Primitive top = box(Vec3(0, 0, t.surface_z_m - 0.0125),
+                      Vec3(t.halfLength(), t.halfWidth(), 0.0125), look.table_rgb);
+  top.texture = Texture::TableLines;
+  s.push_back(top);
+  for (double sx : {-1.0, 1.0}) {
+    for (double sy : {-1.0, 1.0}) {
+      s.push_back(box(Vec3(sx * (t.halfLength() - 0.25), sy * (t.halfWidth() - 0.15),
+                           0.5 * (fz + t.surface_z_m - 0.025)),
+                      Vec3(0.03, 0.03, 0.5 * (t.surface_z_m - 0.025 - fz)), look.leg_rgb));
+    }
+  }
+  s.push_back(box(Vec3(0, 0, t.surface_z_m + 0.5 * t.net_height_m),
+                  Vec3(0.002, t.netHalfWidth(), 0.5 * t.net_height_m), look.net_rgb));
+  return s;
+}
+
+Vec3 shade(const Hit& hit, const LabLook& look) {
+  const Vec3 l = look.light_dir.normalized();
+  const double diffuse = std::max(0.0, hit.n.dot(l));
+  return hit.rgb * (look.light_level * (look.ambient + (1.0 - look.ambient) * diffuse));
+}
+
+}  // namespace rallies::sim
