@@ -22,6 +22,9 @@ find_package(nlohmann_json 3.10 REQUIRED)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 find_package(OpenCVParts REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(Threads REQUIRED)
+# Event files in HDF5 (C API, used inside rallies_io only). FindHDF5 probes with a C compiler.
+enable_language(C)
+find_package(HDF5 REQUIRED COMPONENTS C)
 
 # Source-relative paths used by tests and benchmarks (configs, shared real data).
 set(RALLIES_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})

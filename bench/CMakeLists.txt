@@ -2,3 +2,7 @@
 add_executable(bench_physics bench_physics.cpp)
 target_link_libraries(bench_physics PRIVATE rallies::physics benchmark::benchmark)
 rallies_warnings(bench_physics)
+
+add_executable(bench_event_sensor bench_event_sensor.cpp)
+target_link_libraries(bench_event_sensor PRIVATE rallies::sim benchmark::benchmark)
+rallies_warnings(bench_event_sensor)

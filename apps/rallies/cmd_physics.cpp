@@ -41,8 +41,10 @@ struct FitArgs {
 };
 
 nlohmann::json constantsJson(const GlobalConstants& g) {
-  return {{"k_drag_per_m", g.k_drag_per_m}, {"k_magnus", g.k_magnus},
-          {"table_restitution", g.restitution}, {"table_friction", g.friction},
+  return {{"k_drag_per_m", g.k_drag_per_m},
+          {"k_magnus", g.k_magnus},
+          {"table_restitution", g.restitution},
+          {"table_friction", g.friction},
           {"data_z_offset_m", g.z_offset_m},
           {"spin_rotation_deg", g.spin_rotation.norm() * 180.0 / kPi},
           {"data_time_scale", g.time_scale},
@@ -61,7 +63,9 @@ nlohmann::json summaryJson(const physics::EvaluationSummary& s) {
           {"flights_with_bounce", s.flights_with_bounce}};
 }
 
-std::string mm(double m) { return fmt::format("{:.1f}", 1e3 * m); }
+std::string mm(double m) {
+  return fmt::format("{:.1f}", 1e3 * m);
+}
 
 void writeOverlay(const std::vector<io::MeasuredFlight>& flights, const physics::Environment& base,
                   const ConventionResult& best, const std::string& file) {
@@ -102,8 +106,8 @@ void writeOverlay(const std::vector<io::MeasuredFlight>& flights, const physics:
     }
     const int left = int(k % 2) * panel_w + 70;
     const int top = int(k / 2) * panel_h + 40 + 40;
-    const auto frame = viz::PlotFrame(left, top, panel_w - 100, panel_h - 100, x0 - 0.05,
-                                      x1 + 0.05, z0 - 0.05, z1 + 0.05);
+    const auto frame = viz::PlotFrame(left, top, panel_w - 100, panel_h - 100, x0 - 0.05, x1 + 0.05,
+                                      z0 - 0.05, z1 + 0.05);
     frame.drawAxes(canvas, "x (m)", "z (m)",
                    fmt::format("flight {}: pre {} mm, post {} mm", ev.id, mm(ev.rms_pre_m),
                                mm(ev.rms_post_m)));
@@ -148,13 +152,15 @@ void runFit(const FitArgs& a) {
         }
       }
       if (!found) {
-        throw Error("unknown spin convention '" + name +
-                    "' (as-given, negated, swapped-xy, swapped-xy-negated, perpendicular, ignored)");
+        throw Error(
+            "unknown spin convention '" + name +
+            "' (as-given, negated, swapped-xy, swapped-xy-negated, perpendicular, ignored)");
       }
     }
   }
-  if (!a.quiet) std::fprintf(stderr, "physics fit: %zu flights from %s\n", flights.size(),
-                             a.trajectories.c_str());
+  if (!a.quiet)
+    std::fprintf(stderr, "physics fit: %zu flights from %s\n", flights.size(),
+                 a.trajectories.c_str());
   const CalibrationResult res = physics::calibrate(flights, base, opt);
   const ConventionResult& best = res.bestResult();
 
@@ -162,9 +168,10 @@ void runFit(const FitArgs& a) {
     const auto d = physics::diagnoseSpin(flights, base, best.constants, opt);
     std::cerr << "spin diagnostic over " << d.ids.size() << " flights: median post-bounce RMS "
               << mm(d.median_post_m) << " mm with freely fitted spins\nA (fitted = A measured):\n"
-              << d.map << "\nR:\n" << d.rotation << "\ndet R = " << d.rotation.determinant()
-              << "\nS:\n" << d.stretch << "\nmedian angle(fitted, R measured) = "
-              << d.median_angle_deg << " deg\n";
+              << d.map << "\nR:\n"
+              << d.rotation << "\ndet R = " << d.rotation.determinant() << "\nS:\n"
+              << d.stretch << "\nmedian angle(fitted, R measured) = " << d.median_angle_deg
+              << " deg\n";
     for (std::size_t i = 0; i < d.ids.size(); ++i) {
       std::cerr << d.ids[i] << " measured " << d.measured_radps[i].transpose() << "  fitted "
                 << d.fitted_radps[i].transpose() << "\n";
@@ -201,20 +208,21 @@ void runFit(const FitArgs& a) {
                                   {"summary", summaryJson(c.evaluation)}});
     }
     for (const auto& f : best.evaluation.flights) {
-      j["per_flight"].push_back({{"id", f.id},
-                                 {"samples", f.samples},
-                                 {"pre_samples", f.pre_samples},
-                                 {"post_samples", f.post_samples},
-                                 {"has_bounce", f.has_bounce},
-                                 {"rms_pre_m", f.rms_pre_m},
-                                 {"rms_post_m", f.has_bounce ? nlohmann::json(f.rms_post_m)
-                                                             : nlohmann::json(nullptr)}});
+      j["per_flight"].push_back(
+          {{"id", f.id},
+           {"samples", f.samples},
+           {"pre_samples", f.pre_samples},
+           {"post_samples", f.post_samples},
+           {"has_bounce", f.has_bounce},
+           {"rms_pre_m", f.rms_pre_m},
+           {"rms_post_m", f.has_bounce ? nlohmann::json(f.rms_post_m) : nlohmann::json(nullptr)}});
     }
     emitJson(j, a.json_file);
     if (a.json) return;
   }
   Table conv({"spin convention", "cost", "k_d (1/m)", "k_m", "e", "mu", "z offset (m)",
-              "spin rot (deg)", "time scale", "tilt (deg)", "median pre (mm)", "median post 100 ms (mm)"});
+              "spin rot (deg)", "time scale", "tilt (deg)", "median pre (mm)",
+              "median post 100 ms (mm)"});
   const auto addRow = [&](const std::string& name, const std::string& cost,
                           const GlobalConstants& g, const physics::EvaluationSummary& s) {
     conv.row({name, cost, fmt::format("{:.4f}", g.k_drag_per_m), fmt::format("{:.5f}", g.k_magnus),
@@ -223,13 +231,11 @@ void runFit(const FitArgs& a) {
               fmt::format("{:.1f}", g.spin_rotation.norm() * 180.0 / kPi),
               fmt::format("{:.4f}", g.time_scale),
               fmt::format("{:.2f},{:.2f}", g.tilt_x_rad * 180 / kPi, g.tilt_y_rad * 180 / kPi),
-              mm(s.median_pre_m),
-              mm(s.median_post_m)});
+              mm(s.median_pre_m), mm(s.median_post_m)});
   };
   addRow("textbook (as-given)", "-", physics::textbookConstants(), res.textbook);
   for (const auto& c : res.candidates) {
-    addRow(physics::toString(c.convention) +
-               std::string(&c == &best ? " (best)" : ""),
+    addRow(physics::toString(c.convention) + std::string(&c == &best ? " (best)" : ""),
            fmt::format("{:.4g}", c.final_cost), c.constants, c.evaluation);
   }
   std::cout << "Calibration on " << flights.size() << " flights (targets: median pre <= 5 mm, "

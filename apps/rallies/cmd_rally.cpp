@@ -91,8 +91,12 @@ void runRally(const RallyArgs& a) {
                         {"server", sim::toString(r.server)},
                         {"end", sim::toString(r.end)},
                         {"duration_s", r.duration_s()},
-                        {"contacts", r.contacts.size()},
                         {"samples", r.trajectory.samples().size()}};
+      jr["contacts"] = nlohmann::json::array();
+      for (const auto& c : r.contacts) {
+        jr["contacts"].push_back(
+            {{"type", physics::toString(c.type)}, {"t_s", c.t_s}, {"p_m", vec(c.before.p_m)}});
+      }
       jr["shots"] = nlohmann::json::array();
       for (const auto& s : r.shots) jr["shots"].push_back(shotJson(s));
       j["rallies"].push_back(jr);

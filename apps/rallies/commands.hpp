@@ -8,5 +8,6 @@ namespace rallies::cli {
 void addRigCommand(CLI::App& app);
 void addPhysicsCommand(CLI::App& app);
 void addRallyCommand(CLI::App& app);
+void addConvertCommand(CLI::App& app);
 
 }  // namespace rallies::cli

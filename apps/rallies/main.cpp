@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   rallies::cli::addRigCommand(app);
   rallies::cli::addPhysicsCommand(app);
   rallies::cli::addRallyCommand(app);
+  rallies::cli::addConvertCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -94,7 +94,7 @@ void plotRally(const sim::Rally& rally, const physics::Environment& env,
   z_max = std::min(z_max, 3.0);
 
   // Top view.
-  const auto top = PlotFrame::equalAspect(90, 70, W - 140, 470, -x_max, x_max, -y_max, y_max);
+  const auto top = PlotFrame::equalAspect(90, 85, W - 140, 470, -x_max, x_max, -y_max, y_max);
   c.fillPolygon({top.toPx(-hl, -hw), top.toPx(hl, -hw), top.toPx(hl, hw), top.toPx(-hl, hw)},
                 colors::kTableBlue);
   c.polyline({top.toPx(-hl, -hw), top.toPx(hl, -hw), top.toPx(hl, hw), top.toPx(-hl, hw)},

@@ -7,7 +7,7 @@ players: {a: cannon, b: robot}
 max_shots: 2
 cannon:
   position_m: [-1.70, 0.0, 0.30]
-  direction: [0.9336, 0.0, 0.3584]  # 21 degrees up along +x: first bounce near x = 0.65
+  direction: [0.9563, 0.0, 0.2924]  # 17 degrees up along +x: first bounce near x = 0.7
   speed_mps: 6.5
   speed_jitter_mps: 0.05
   spin_rps: [0.0, 15.0, 0.0]        # light topspin

@@ -59,6 +59,7 @@ TEST(Calibration, RecoversKnownConstantsFromSimulatedFlights) {
   CalibrationOptions opt;
   opt.conventions = {SpinConvention::AsGiven};
   opt.fit_spin_scale = false;
+  opt.fit_time_scale = true;  // off by default; here the flights are made with a clock error
   const auto res = calibrate(flights, Environment{}, opt);
   const GlobalConstants& g = res.bestResult().constants;
   EXPECT_NEAR(g.k_drag_per_m, truth.k_drag_per_m, 0.01);

@@ -11,7 +11,9 @@ namespace {
 constexpr double kR = 0.02;
 const ContactParams kParams{0.9, 0.2};  // e, mu
 
-BallState ball(const Vec3& v, const Vec3& w) { return BallState{Vec3(0, 0, kR), v, w}; }
+BallState ball(const Vec3& v, const Vec3& w) {
+  return BallState{Vec3(0, 0, kR), v, w};
+}
 
 TEST(Rebound, NoSpinVerticalDropKeepsDirectionAndScalesSpeed) {
   // GIVEN a ball falling straight down without spin WHEN it bounces THEN v_z+ = -e v_z, no spin.

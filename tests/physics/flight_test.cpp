@@ -54,7 +54,9 @@ TEST(Flight, SpinDecaysExponentially) {
   EXPECT_NEAR(s.w_radps.y(), 100.0 * std::exp(-2.0), 1e-8);
 }
 
-Environment tableOnlyEnv() { return Environment{}; }
+Environment tableOnlyEnv() {
+  return Environment{};
+}
 
 TEST(Propagator, BounceInsideAStepAgreesWithAMicrosecondReference) {
   // The bounce point with 1 ms steps must agree with a 1 us-step integration within 0.1 mm, for
@@ -169,8 +171,8 @@ TEST(Propagator, RepeatedBouncesComeToRest) {
 }
 
 TEST(Environment, YamlOverridesAndValidation) {
-  const auto env = parseEnvironment("flight:\n  k_drag_per_m: 0.12\ntable:\n  restitution: 0.9\n",
-                                    "test.yaml");
+  const auto env =
+      parseEnvironment("flight:\n  k_drag_per_m: 0.12\ntable:\n  restitution: 0.9\n", "test.yaml");
   EXPECT_DOUBLE_EQ(env.flight.k_drag_per_m, 0.12);
   EXPECT_DOUBLE_EQ(env.table_contact.restitution, 0.9);
   try {

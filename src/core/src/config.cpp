@@ -42,7 +42,9 @@ void Node::fail(const std::string& message) const {
   throw Error(os.str());
 }
 
-bool Node::has(const std::string& key) const { return node_.IsMap() && node_[key]; }
+bool Node::has(const std::string& key) const {
+  return node_.IsMap() && node_[key];
+}
 
 Node Node::operator[](const std::string& key) const {
   if (!node_.IsMap()) fail("expected a mapping");

@@ -10,7 +10,9 @@
 
 namespace rallies::io {
 
-Vec3 spinDoeToWorld(const Vec3& v) { return {v.y(), -v.x(), v.z()}; }
+Vec3 spinDoeToWorld(const Vec3& v) {
+  return {v.y(), -v.x(), v.z()};
+}
 
 namespace {
 
@@ -72,7 +74,8 @@ MeasuredFlight readSpinDoeFlight(const std::filesystem::path& file) {
 std::vector<MeasuredFlight> readSpinDoeTrajectories(const std::filesystem::path& dir) {
   const auto index = dir / "index.csv";
   std::ifstream in(index);
-  if (!in) throw Error("cannot read '" + index.string() + "' (is this a SpinDOE trajectory folder?)");
+  if (!in)
+    throw Error("cannot read '" + index.string() + "' (is this a SpinDOE trajectory folder?)");
   std::string line;
   int line_no = 0;
   std::vector<MeasuredFlight> out;

@@ -21,8 +21,8 @@ BallState rk4Step(const FlightParams& f, const BallState& s, double h) {
 }
 
 double kineticEnergyPerKg(const BallState& s, double radius_m) {
-  return 0.5 * s.v_mps.squaredNorm() + 0.5 * (2.0 / 3.0) * radius_m * radius_m *
-                                           s.w_radps.squaredNorm();
+  return 0.5 * s.v_mps.squaredNorm() +
+         0.5 * (2.0 / 3.0) * radius_m * radius_m * s.w_radps.squaredNorm();
 }
 
 }  // namespace rallies::physics

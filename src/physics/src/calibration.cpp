@@ -122,8 +122,8 @@ std::size_t usableEnd(const io::MeasuredFlight& f, const BounceSplit& split, dou
     const double dt = f.t_s[k + 1] - f.t_s[k];
     if (dt < 0.002) continue;  // duplicate or jittered time stamps
     const Vec3 v = (f.p_m[k + 1] - f.p_m[k]) / dt;
-    const bool near_bounce = split.has_bounce && k + 2 >= split.first_after &&
-                             k <= split.first_after + 1;
+    const bool near_bounce =
+        split.has_bounce && k + 2 >= split.first_after && k <= split.first_after + 1;
     if (prev_v && !near_bounce && (v - *prev_v).norm() > jump_mps) return k + 1;
     prev_v = v;
   }
@@ -267,8 +267,8 @@ std::array<double, 6> initialGuess(const io::MeasuredFlight& f, std::size_t n_pr
   const Eigen::MatrixXd C = A.colPivHouseholderQr().solve(B);
   const Vec3 p0 = g.toWorld(C.row(0).transpose());
   const Vec3 v0 = g.toWorld(C.row(1).transpose()) - g.toWorld(Vec3::Zero());
-  return {p0.x(), p0.y(), p0.z(), v0.x() / g.time_scale, v0.y() / g.time_scale,
-          v0.z() / g.time_scale};
+  return {
+      p0.x(), p0.y(), p0.z(), v0.x() / g.time_scale, v0.y() / g.time_scale, v0.z() / g.time_scale};
 }
 
 void setGlobalBounds(ceres::Problem& problem, double* g) {
@@ -384,8 +384,8 @@ EvaluationSummary evaluateConstants(const std::vector<io::MeasuredFlight>& fligh
     ev.has_bounce = parts.has_bounce;
     ev.t0_s = f.t_s.front();
     const Vec3 v0(x0[3], x0[4], x0[5]);
-    ev.initial = BallState{Vec3(x0[0], x0[1], x0[2]), v0,
-                           g.spinInWorld(convention, f.spin_radps, v0)};
+    ev.initial =
+        BallState{Vec3(x0[0], x0[1], x0[2]), v0, g.spinInWorld(convention, f.spin_radps, v0)};
     const auto pred = predictFlight(f, base, g, ev.initial, ev.t0_s);
     ev.rms_pre_m = rms(pred, f, 0, n_pre);
     pre.push_back(ev.rms_pre_m);
@@ -407,8 +407,8 @@ EvaluationSummary evaluateConstants(const std::vector<io::MeasuredFlight>& fligh
   return sum;
 }
 
-CalibrationResult calibrate(const std::vector<io::MeasuredFlight>& flights,
-                            const Environment& base, const CalibrationOptions& opt) {
+CalibrationResult calibrate(const std::vector<io::MeasuredFlight>& flights, const Environment& base,
+                            const CalibrationOptions& opt) {
   if (flights.empty()) throw Error("calibration needs at least one flight");
   if (opt.conventions.empty()) throw Error("calibration needs at least one spin convention");
   CalibrationResult result;
@@ -430,8 +430,8 @@ CalibrationResult calibrate(const std::vector<io::MeasuredFlight>& flights,
       auto* cost = new FlightCost{&f, {}, conv, &base};
       for (std::size_t j = 0; j < parts.post_end; ++j) cost->samples.push_back(j);
       x0s.push_back(initialGuess(f, n_pre, start));
-      problem.AddResidualBlock(makeCost(cost), new ceres::HuberLoss(opt.huber_m),
-                               x0s.back().data(), g);
+      problem.AddResidualBlock(makeCost(cost), new ceres::HuberLoss(opt.huber_m), x0s.back().data(),
+                               g);
       any = true;
     }
     if (!any) throw Error("no flight long enough to calibrate on");
@@ -476,9 +476,8 @@ CalibrationResult calibrate(const std::vector<io::MeasuredFlight>& flights,
   return result;
 }
 
-SpinDiagnostic diagnoseSpin(const std::vector<io::MeasuredFlight>& flights,
-                            const Environment& base, const GlobalConstants& g,
-                            const CalibrationOptions& opt) {
+SpinDiagnostic diagnoseSpin(const std::vector<io::MeasuredFlight>& flights, const Environment& base,
+                            const GlobalConstants& g, const CalibrationOptions& opt) {
   SpinDiagnostic d;
   std::vector<double> post;
   for (const auto& f : flights) {

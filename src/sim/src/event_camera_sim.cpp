@@ -7,7 +7,9 @@ namespace rallies::sim {
 
 namespace {
 
-double toSeconds(TimeUs t) { return double(t) * 1e-6; }
+double toSeconds(TimeUs t) {
+  return double(t) * 1e-6;
+}
 
 /// Union of the screen rectangles of the primitives of `objects` (empty = all) at several times.
 PixelRect regionOf(const CameraRenderer& r, const std::vector<Primitive>& prims) {
@@ -16,11 +18,82 @@ PixelRect regionOf(const CameraRenderer& r, const std::vector<Primitive>& prims)
   return u;
 }
 
+/// Coarse mask of 16 x 16 pixel tiles that moving things touch; turned into row runs to render.
+class TileMask {
+ public:
+  static constexpr int kTile = 16;
+  TileMask(int w, int h)
+      : tw_((w + kTile - 1) / kTile), th_((h + kTile - 1) / kTile), w_(w), h_(h) {
+    bits_.assign(std::size_t(tw_) * th_, 0);
+  }
+  void clear() { std::fill(bits_.begin(), bits_.end(), 0); }
+  void markDisc(const Vec2& c, double r) {
+    const int x0 = std::max(0, int(std::floor((c.x() - r) / kTile)));
+    const int x1 = std::min(tw_ - 1, int(std::floor((c.x() + r) / kTile)));
+    const int y0 = std::max(0, int(std::floor((c.y() - r) / kTile)));
+    const int y1 = std::min(th_ - 1, int(std::floor((c.y() + r) / kTile)));
+    for (int y = y0; y <= y1; ++y) {
+      for (int x = x0; x <= x1; ++x) bits_[std::size_t(y) * tw_ + x] = 1;
+    }
+  }
+  void markRect(const PixelRect& r) {
+    if (r.empty()) return;
+    for (int y = r.y0 / kTile; y <= (r.y1 - 1) / kTile && y < th_; ++y) {
+      for (int x = r.x0 / kTile; x <= (r.x1 - 1) / kTile && x < tw_; ++x) {
+        bits_[std::size_t(y) * tw_ + x] = 1;
+      }
+    }
+  }
+  /// Row runs of marked tiles as pixel rectangles.
+  void runs(std::vector<PixelRect>& out) const {
+    out.clear();
+    for (int y = 0; y < th_; ++y) {
+      int x = 0;
+      while (x < tw_) {
+        if (!bits_[std::size_t(y) * tw_ + x]) {
+          ++x;
+          continue;
+        }
+        int x_end = x;
+        while (x_end < tw_ && bits_[std::size_t(y) * tw_ + x_end]) ++x_end;
+        out.push_back(PixelRect{x * kTile, y * kTile, std::min(w_, x_end * kTile),
+                                std::min(h_, (y + 1) * kTile)});
+        x = x_end;
+      }
+    }
+  }
+
+ private:
+  int tw_, th_, w_, h_;
+  std::vector<std::uint8_t> bits_;
+};
+
+/// Marks the tiles a primitive covers: capsules along their projected axis, others by their
+/// bounding sphere's image.
+void markPrimitive(const CameraRenderer& r, const Primitive& p, TileMask& mask) {
+  const CameraModel& cam = r.camera();
+  if (p.kind == Primitive::Kind::Capsule) {
+    const auto ua = projectWithJacobian(cam, p.a);
+    const auto ub = projectWithJacobian(cam, p.b);
+    if (ua && ub && ua->depth_m > p.radius_m + 0.05 && ub->depth_m > p.radius_m + 0.05) {
+      const double z = std::min(ua->depth_m, ub->depth_m) - p.radius_m;
+      const double rad = 1.15 * std::max(cam.fx_px, cam.fy_px) * p.radius_m / z + 2.0;
+      const double len = (ub->uv_px - ua->uv_px).norm();
+      const int n = std::max(1, int(std::ceil(len / 8.0)));
+      for (int i = 0; i <= n; ++i) {
+        mask.markDisc(ua->uv_px + (ub->uv_px - ua->uv_px) * (double(i) / n), rad + 4.0);
+      }
+      return;
+    }
+  }
+  mask.markRect(r.rectOf(p));
+}
+
 }  // namespace
 
 EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const DynamicScene& scene,
-                                         const EventSensorConfig& sensor_config,
-                                         std::uint64_t seed, TimeUs t0_us, TimeUs t1_us,
+                                         const EventSensorConfig& sensor_config, std::uint64_t seed,
+                                         TimeUs t0_us, TimeUs t1_us,
                                          const EventCameraSimOptions& opt) {
   const CameraModel& cam = renderer.camera();
   EventCameraRecording rec;
@@ -57,11 +130,6 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
 
   // Screen region of the players at a time, and of the ball.
   std::vector<Primitive> tmp;
-  const auto playerRegion = [&](TimeUs t) {
-    tmp.clear();
-    scene.playerPrimitives(toSeconds(t), tmp);
-    return regionOf(renderer, tmp);
-  };
   const auto ballRegion = [&](TimeUs t) {
     tmp.clear();
     scene.ballPrimitives(toSeconds(t), tmp);
@@ -78,12 +146,15 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
   };
 
   const TimeUs step = std::max<TimeUs>(1, opt.player_step_us);
+  TileMask mask(cam.width_px, cam.height_px);
+  std::vector<PixelRect> runs;
   const int trail_steps = int((opt.trailing_us + step - 1) / step);
   std::vector<Event> drained;
   TimeUs next_trigger = 0;
   const TimeUs trigger_period =
       opt.trigger_rate_hz > 0 ? TimeUs(std::llround(1e6 / opt.trigger_rate_hz)) : 0;
-  if (trigger_period > 0) next_trigger = ((t0_us + trigger_period - 1) / trigger_period) * trigger_period;
+  if (trigger_period > 0)
+    next_trigger = ((t0_us + trigger_period - 1) / trigger_period) * trigger_period;
 
   for (TimeUs tk_prev = t0_us; tk_prev < t1_us; tk_prev += step) {
     const TimeUs tk = std::min(t1_us, tk_prev + step);
@@ -105,14 +176,18 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
       renderAndUpdate(reg, prims, tj);
       rec.sim.ball_substeps++;
     }
-    // Full step: players (with look-ahead and trailing rectangles) and the ball.
-    PixelRect reg = playerRegion(tk).unite(playerRegion(tk + step));
-    for (int s = 1; s <= trail_steps; ++s) reg = reg.unite(playerRegion(tk - s * step));
-    reg = reg.unite(ballRegion(tk)).unite(ballRegion(tk + step));
-    for (int s = 1; s <= trail_steps; ++s) reg = reg.unite(ballRegion(tk - s * step));
+    // Full step: the tiles that moving things touch now, one step ahead (so that a pixel is
+    // updated just before it changes) and over the trailing window (so that it settles).
+    mask.clear();
+    for (int s = -1; s <= trail_steps; ++s) {
+      tmp.clear();
+      scene.primitives(toSeconds(tk - s * step), tmp);
+      for (const auto& p : tmp) markPrimitive(renderer, p, mask);
+    }
+    mask.runs(runs);
     prims.clear();
     scene.primitives(toSeconds(tk), prims);
-    renderAndUpdate(reg, prims, tk);
+    for (const auto& reg : runs) renderAndUpdate(reg, prims, tk);
     sensor.addNoise(tk_prev, tk);
     // Triggers in [tk_prev, tk).
     while (trigger_period > 0 && next_trigger < tk) {

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <limits>
 #include <optional>
-#include <cstdio>
 
 #include "rallies/core/error.hpp"
 
@@ -191,8 +190,10 @@ void adjust(Failure f, const Range& speeds, double max_topspin_rps, double& spee
     case Failure::Low:
       // A higher arc: slower and, for a topspin shot, more dip.
       speed_mps = std::max(speeds.min, speed_mps * kSlower);
-      spin.topspin_radps = std::min(spin.topspin_radps * kMoreSpin,
-                                    std::max(spin.topspin_radps, kTwoPi * max_topspin_rps));
+      if (spin.topspin_radps > 0) {
+        spin.topspin_radps = std::min(spin.topspin_radps * kMoreSpin,
+                                      std::max(spin.topspin_radps, kTwoPi * max_topspin_rps));
+      }
       break;
     case Failure::Short:
       speed_mps = std::min(speeds.max, speed_mps / kSlower);
@@ -348,71 +349,80 @@ Rally RallyGenerator::generate(std::size_t index) const {
   } else {
     const auto& sp = preset_.serve;
     const double ss = sideSign(server);
-    physics::BallState toss;
-    toss.p_m = Vec3(ss * (half_l + S.in(sp.behind_end_m)), S.in(sp.lateral_m),
-                    surface + S.in(sp.height_m));
-    toss.v_mps = Vec3(0, 0, std::sqrt(2.0 * env_.flight.gravity_mps2 * S.in(sp.toss_m)));
-    rec.start(toss, 0.0);
-    HitRule toss_rule;
-    toss_rule.enabled = true;
-    toss_rule.need_bounce = false;
-    toss_rule.side_sign = ss;
-    toss_rule.min_height_m = toss.p_m.z() - surface;
-    toss_rule.max_wait_s = 5.0;
-    const auto in = rec.follow(toss_rule, 5.0);
-    if (!in) throw Error("serve: the tossed ball was not hit");
-    const double t_hit = rec.time();
     std::optional<Planned> plan;
+    std::optional<physics::BallState> in;
     const double y_max = half_w - sp.side_margin_m;
-    for (int attempt = 0; attempt < 2 * opt_.max_solver_tries && !plan; ++attempt) {
-      SpinKind kind = SpinKind::Flat;
-      ShotSpin spin;
-      Vec2 target;
-      double second_x = 0;
-      if (attempt + 1 == 2 * opt_.max_solver_tries) {
-        // Last resort: a flat serve through the middle of the ranges.
-        target = Vec2(ss * (half_l - 0.5 * (sp.first_bounce_m.min + sp.first_bounce_m.max)),
-                      0.5 * in->p_m.y());
-        second_x = -ss * 0.5 * (sp.second_bounce_m.min + sp.second_bounce_m.max);
-      } else {
-        // Aim the first bounce on the line from the hit to a second-bounce point on the
-        // receiver's half (sidespin bends the path a little).
-        spin = sampleSpin(S, sp.spin_mix, sp.spin_rps, sp.spin_rps, sp.flat_spin_max_rps, kind);
-        const double x1 = ss * (half_l - S.in(sp.first_bounce_m));
-        second_x = -ss * S.in(sp.second_bounce_m);
-        const double y2 = S.uniform(-y_max, y_max);
-        const Vec3& h = in->p_m;
-        target = Vec2(x1, h.y() + (y2 - h.y()) * (x1 - h.x()) / (second_x - h.x()));
+    constexpr int kTosses = 5;
+    for (int toss_try = 0; toss_try < kTosses && !plan; ++toss_try) {
+      // The toss: straight up from the hand, hit on the way down at the hand's height.
+      physics::BallState toss;
+      toss.p_m = Vec3(ss * (half_l + S.in(sp.behind_end_m)), S.in(sp.lateral_m),
+                      surface + S.in(sp.height_m));
+      toss.v_mps = Vec3(0, 0, std::sqrt(2.0 * env_.flight.gravity_mps2 * S.in(sp.toss_m)));
+      rally.contacts.clear();
+      rec.start(toss, 0.0);
+      HitRule toss_rule;
+      toss_rule.enabled = true;
+      toss_rule.need_bounce = false;
+      toss_rule.side_sign = ss;
+      toss_rule.min_height_m = toss.p_m.z() - surface;
+      toss_rule.max_wait_s = 5.0;
+      in = rec.follow(toss_rule, 5.0);
+      if (!in) throw Error("serve: the tossed ball was not hit");
+      const double t_hit = rec.time();
+      for (int attempt = 0; attempt < 2 * opt_.max_solver_tries && !plan; ++attempt) {
+        SpinKind kind = SpinKind::Flat;
+        ShotSpin spin;
+        Vec2 target;
+        double second_x = 0;
+        if (attempt + 1 == 2 * opt_.max_solver_tries) {
+          // Last resort: a flat serve through the middle of the ranges.
+          target = Vec2(ss * (half_l - 0.5 * (sp.first_bounce_m.min + sp.first_bounce_m.max)),
+                        0.5 * in->p_m.y());
+          second_x = -ss * 0.5 * (sp.second_bounce_m.min + sp.second_bounce_m.max);
+        } else {
+          // Aim the first bounce on the line from the hit to a second-bounce point on the
+          // receiver's half (sidespin bends the path a little).
+          spin = sampleSpin(S, sp.spin_mix, sp.spin_rps, sp.spin_rps, sp.flat_spin_max_rps, kind);
+          const double x1 = ss * (half_l - S.in(sp.first_bounce_m));
+          second_x = -ss * S.in(sp.second_bounce_m);
+          const double y2 = S.uniform(-y_max, y_max);
+          const Vec3& h = in->p_m;
+          target = Vec2(x1, h.y() + (y2 - h.y()) * (x1 - h.x()) / (second_x - h.x()));
+        }
+        const auto sol =
+            solver_.solveServe(in->p_m, target, second_x, spin, sp.speed_mps.min, sp.speed_mps.max);
+        if (!sol || sol->net_clearance_m < sp.net_clearance_m ||
+            sol->shot.elevation_rad > sp.max_elevation_deg * kPi / 180.0) {
+          continue;
+        }
+        // Check on the real table and net.
+        const auto b1 = firstContact(sol->shot.launch, t_hit);
+        if (b1.stop != physics::Stop::Contact || b1.contact.type != physics::ContactType::Table ||
+            ss * b1.contact.before.p_m.x() <= 0 ||
+            (b1.contact.before.p_m.head<2>() - target).norm() > kTargetTolM) {
+          continue;
+        }
+        const auto b2 = firstContact(b1.state, b1.t_s);
+        if (b2.stop != physics::Stop::Contact || b2.contact.type != physics::ContactType::Table ||
+            ss * b2.contact.before.p_m.x() >= 0) {
+          continue;
+        }
+        Planned p;
+        p.out = sol->shot.launch;
+        p.target_m = Vec3(target.x(), target.y(), surface + r);
+        p.landing_m = b2.contact.before.p_m;
+        p.landing = physics::ContactType::Table;
+        p.net_clearance_m = sol->net_clearance_m;
+        p.spin_kind = kind;
+        p.tries = toss_try * 2 * opt_.max_solver_tries + attempt + 1;
+        plan = p;
       }
-      const auto sol =
-          solver_.solveServe(in->p_m, target, second_x, spin, sp.speed_mps.min, sp.speed_mps.max);
-      if (!sol || sol->net_clearance_m < sp.net_clearance_m ||
-          sol->shot.elevation_rad > sp.max_elevation_deg * kPi / 180.0) {
-        continue;
-      }
-      // Check on the real table and net.
-      const auto b1 = firstContact(sol->shot.launch, t_hit);
-      if (b1.stop != physics::Stop::Contact || b1.contact.type != physics::ContactType::Table ||
-          ss * b1.contact.before.p_m.x() <= 0 ||
-          (b1.contact.before.p_m.head<2>() - target).norm() > kTargetTolM) {
-        continue;
-      }
-      const auto b2 = firstContact(b1.state, b1.t_s);
-      if (b2.stop != physics::Stop::Contact || b2.contact.type != physics::ContactType::Table ||
-          ss * b2.contact.before.p_m.x() >= 0) {
-        continue;
-      }
-      Planned p;
-      p.out = sol->shot.launch;
-      p.target_m = Vec3(target.x(), target.y(), surface + r);
-      p.landing_m = b2.contact.before.p_m;
-      p.landing = physics::ContactType::Table;
-      p.net_clearance_m = sol->net_clearance_m;
-      p.spin_kind = kind;
-      p.tries = attempt + 1;
-      plan = p;
     }
-    if (!plan) throw Error("serve: no serve could be solved from this toss");
+    if (!plan) {
+      throw Error("serve: no legal serve found for preset '" + preset_.name +
+                  "' (check the serve speed, height and bounce ranges)");
+    }
     recordHit(server, ShotKind::Serve, *in, *plan);
   }
 
@@ -561,7 +571,6 @@ Rally RallyGenerator::generate(std::size_t index) const {
       plan = p;
     }
     if (!plan) {
-      std::fprintf(stderr, "GIVEUP prev %s hit %.2f %.2f %.2f vin %.2f %.2f %.2f\n", toString(rally.shots.back().kind), in->p_m.x(), in->p_m.y(), in->p_m.z(), in->v_mps.x(), in->v_mps.y(), in->v_mps.z());
       // No shot found: the receiver misses the ball.
       rally.shots.back().outcome = Outcome::Missed;
       rally.end = RallyEnd::Miss;

@@ -19,7 +19,10 @@ PixelRect PixelRect::intersect(const PixelRect& o) const {
 
 CameraRenderer::CameraRenderer(const CameraModel& cam, std::vector<Primitive> static_scene,
                                LabLook look)
-    : cam_(cam), static_(std::move(static_scene)), look_(look), w_(cam.width_px),
+    : cam_(cam),
+      static_(std::move(static_scene)),
+      look_(look),
+      w_(cam.width_px),
       h_(cam.height_px) {
   const std::size_t n = std::size_t(w_) * std::size_t(h_);
   dirs_.resize(n);
@@ -71,15 +74,77 @@ PixelRect CameraRenderer::rectOf(const Primitive& p) const {
   return rect.intersect(PixelRect{0, 0, w_, h_});
 }
 
+namespace {
+
+/// A primitive that can touch the rendered rectangle, with a cheap 2D test: its pixel rectangle,
+/// and for capsules the projected axis and a conservative pixel radius.
+struct ActivePrimitive {
+  const Primitive* p = nullptr;
+  PixelRect rect;
+  bool segment = false;
+  Vec2 a = Vec2::Zero();
+  Vec2 ab = Vec2::Zero();
+  double inv_len2 = 0;
+  double r2_px = 0;
+};
+
+bool mayCover(const ActivePrimitive& ap, int x, int y) {
+  if (x < ap.rect.x0 || x >= ap.rect.x1 || y < ap.rect.y0 || y >= ap.rect.y1) return false;
+  if (!ap.segment) return true;
+  const Vec2 q(x + 0.5 - ap.a.x(), y + 0.5 - ap.a.y());
+  const double s = std::clamp(q.dot(ap.ab) * ap.inv_len2, 0.0, 1.0);
+  return (q - s * ap.ab).squaredNorm() <= ap.r2_px;
+}
+
+}  // namespace
+
 template <typename Out>
 void CameraRenderer::render(const PixelRect& rect, const std::vector<Primitive>& dynamic,
                             Out&& out) const {
   // Primitives that can touch the rectangle.
-  thread_local std::vector<std::pair<const Primitive*, PixelRect>> active;
+  thread_local std::vector<ActivePrimitive> active;
   active.clear();
   for (const auto& p : dynamic) {
     const PixelRect r = rectOf(p).intersect(rect);
-    if (!r.empty()) active.emplace_back(&p, r);
+    if (r.empty()) continue;
+    ActivePrimitive ap;
+    ap.p = &p;
+    ap.rect = r;
+    if (p.kind == Primitive::Kind::Capsule && cam_.distortion.isZero()) {
+      // Without distortion a capsule's image lies within its projected axis swept by the image
+      // radius of its nearest end cap (plus a pixel of margin).
+      const auto ua = projectWithJacobian(cam_, p.a);
+      const auto ub = projectWithJacobian(cam_, p.b);
+      if (ua && ub && std::min(ua->depth_m, ub->depth_m) > 2.0 * p.radius_m) {
+        const double z = std::min(ua->depth_m, ub->depth_m) - p.radius_m;
+        const double rad = std::max(cam_.fx_px, cam_.fy_px) * p.radius_m / z * 1.05 + 1.5;
+        ap.segment = true;
+        ap.a = ua->uv_px;
+        ap.ab = ub->uv_px - ua->uv_px;
+        const double l2 = ap.ab.squaredNorm();
+        ap.inv_len2 = l2 > 1e-12 ? 1.0 / l2 : 0.0;
+        ap.r2_px = rad * rad;
+      }
+    } else if (p.kind == Primitive::Kind::Capsule) {
+      // With distortion, bound the axis through its distorted end points with a wider margin.
+      const auto ua = projectWithJacobian(cam_, p.a);
+      const auto ub = projectWithJacobian(cam_, p.b);
+      if (ua && ub && std::min(ua->depth_m, ub->depth_m) > 2.0 * p.radius_m) {
+        const double z = std::min(ua->depth_m, ub->depth_m) - p.radius_m;
+        const Vec3 mid = 0.5 * (p.a + p.b);
+        const auto um = project(cam_, mid);
+        const double bow = um ? (*um - 0.5 * (ua->uv_px + ub->uv_px)).norm() : 1e9;
+        const double rad =
+            1.15 * std::max(cam_.fx_px, cam_.fy_px) * p.radius_m / z + 2.0 + 2.0 * bow;
+        ap.segment = true;
+        ap.a = ua->uv_px;
+        ap.ab = ub->uv_px - ua->uv_px;
+        const double l2 = ap.ab.squaredNorm();
+        ap.inv_len2 = l2 > 1e-12 ? 1.0 / l2 : 0.0;
+        ap.r2_px = rad * rad;
+      }
+    }
+    active.push_back(ap);
   }
   const Vec3 o = cam_.world_from_camera.t;
   for (int y = rect.y0; y < rect.y1; ++y) {
@@ -88,23 +153,16 @@ void CameraRenderer::render(const PixelRect& rect, const std::vector<Primitive>&
       Hit best;
       best.t = depth_[i];
       bool any = false;
-      if (!active.empty()) {
-        const Vec3 d = dirs_[i].cast<double>();
-        for (const auto& [p, r] : active) {
-          if (x < r.x0 || x >= r.x1 || y < r.y0 || y >= r.y1) continue;
-          Hit h;
-          if (intersect(*p, o, d, best.t, h)) {
-            best = h;
-            any = true;
-          }
+      for (const auto& ap : active) {
+        if (!mayCover(ap, x, y)) continue;
+        Hit h;
+        if (intersect(*ap.p, o, dirs_[i].cast<double>(), best.t, h)) {
+          best = h;
+          any = true;
         }
       }
       const std::size_t k = std::size_t(y - rect.y0) * rect.width() + (x - rect.x0);
-      if (any) {
-        out(k, i, &best);
-      } else {
-        out(k, i, nullptr);
-      }
+      out(k, i, any ? &best : nullptr);
     }
   }
 }

@@ -11,10 +11,9 @@
 namespace rallies::viz {
 
 Color palette(std::size_t i) {
-  static constexpr Color kColors[] = {{31, 119, 180}, {255, 127, 14}, {44, 160, 44},
-                                      {214, 39, 40},  {148, 103, 189}, {140, 86, 75},
-                                      {227, 119, 194}, {127, 127, 127}, {188, 189, 34},
-                                      {23, 190, 207}};
+  static constexpr Color kColors[] = {
+      {31, 119, 180}, {255, 127, 14},  {44, 160, 44},   {214, 39, 40},  {148, 103, 189},
+      {140, 86, 75},  {227, 119, 194}, {127, 127, 127}, {188, 189, 34}, {23, 190, 207}};
   return kColors[i % (sizeof(kColors) / sizeof(kColors[0]))];
 }
 
@@ -31,7 +30,9 @@ struct Canvas::Impl {
 };
 
 namespace {
-cv::Scalar bgr(Color c) { return cv::Scalar(c.b, c.g, c.r); }
+cv::Scalar bgr(Color c) {
+  return cv::Scalar(c.b, c.g, c.r);
+}
 cv::Point px(const Vec2& p) {
   return cv::Point(static_cast<int>(std::lround(p.x() * 16.0)),
                    static_cast<int>(std::lround(p.y() * 16.0)));
@@ -49,8 +50,12 @@ Canvas::~Canvas() = default;
 Canvas::Canvas(Canvas&&) noexcept = default;
 Canvas& Canvas::operator=(Canvas&&) noexcept = default;
 
-int Canvas::width() const { return impl_->img.cols; }
-int Canvas::height() const { return impl_->img.rows; }
+int Canvas::width() const {
+  return impl_->img.cols;
+}
+int Canvas::height() const {
+  return impl_->img.rows;
+}
 
 void Canvas::line(const Vec2& a, const Vec2& b, Color c, int thickness) {
   if (!a.allFinite() || !b.allFinite()) return;

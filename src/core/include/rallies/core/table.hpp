@@ -5,10 +5,10 @@
 namespace rallies {
 
 struct TableGeometry {
-  double length_m = 2.74;      ///< along x
-  double width_m = 1.525;      ///< along y
-  double surface_z_m = 0.0;    ///< height of the playing surface
-  double floor_z_m = -0.76;    ///< floor height (the surface is 0.76 m above it)
+  double length_m = 2.74;    ///< along x
+  double width_m = 1.525;    ///< along y
+  double surface_z_m = 0.0;  ///< height of the playing surface
+  double floor_z_m = -0.76;  ///< floor height (the surface is 0.76 m above it)
   double net_height_m = 0.1525;
   double net_overhang_m = 0.1525;  ///< the net extends this far beyond each side line
 
@@ -17,8 +17,7 @@ struct TableGeometry {
   [[nodiscard]] double netHalfWidth() const { return 0.5 * width_m + net_overhang_m; }
   /// True when (x, y) lies over the playing surface.
   [[nodiscard]] bool over(double x_m, double y_m) const {
-    return x_m >= -halfLength() && x_m <= halfLength() && y_m >= -halfWidth() &&
-           y_m <= halfWidth();
+    return x_m >= -halfLength() && x_m <= halfLength() && y_m >= -halfWidth() && y_m <= halfWidth();
   }
 };
 

@@ -14,12 +14,12 @@ namespace rallies::physics {
 
 /// How the measured spin vector is read, to find out which convention the data uses.
 enum class SpinConvention {
-  AsGiven,         ///< w as stored
-  Negated,         ///< -w
-  SwappedXY,       ///< (w_y, w_x, w_z): spin stored in a frame with x and y exchanged
-  SwappedXYNegated,///< -(w_y, w_x, w_z)
-  Ignored,         ///< spin set to zero (reference: what spin explains)
-  Perpendicular,   ///< as given, less its component along the flight direction at the start
+  AsGiven,           ///< w as stored
+  Negated,           ///< -w
+  SwappedXY,         ///< (w_y, w_x, w_z): spin stored in a frame with x and y exchanged
+  SwappedXYNegated,  ///< -(w_y, w_x, w_z)
+  Ignored,           ///< spin set to zero (reference: what spin explains)
+  Perpendicular,     ///< as given, less its component along the flight direction at the start
 };
 const char* toString(SpinConvention c);
 /// The spin under a convention; `v_start` is the flight's initial velocity (for Perpendicular).
@@ -77,16 +77,14 @@ struct CalibrationOptions {
   double huber_m = 0.005;            ///< Huber loss scale on position residuals
   int max_iterations = 100;
   int threads = 2;
-  std::vector<SpinConvention> conventions{SpinConvention::AsGiven, SpinConvention::Negated,
-                                          SpinConvention::SwappedXY,
-                                          SpinConvention::SwappedXYNegated,
-                                          SpinConvention::Perpendicular,
-                                          SpinConvention::Ignored};
+  std::vector<SpinConvention> conventions{
+      SpinConvention::AsGiven,          SpinConvention::Negated,       SpinConvention::SwappedXY,
+      SpinConvention::SwappedXYNegated, SpinConvention::Perpendicular, SpinConvention::Ignored};
   bool fit_spin_rotation = false;  ///< also fit a rotation of the spin frame (3 parameters)
-  bool fit_time_scale = false;    ///< also fit the data's clock rate
-  bool fit_tilt = true;           ///< also fit the tilt of the data's frame against gravity
-  bool fit_spin_scale = true;     ///< also fit a factor on the measured spin
-  bool verbose = false;  ///< progress lines on stderr
+  bool fit_time_scale = false;     ///< also fit the data's clock rate
+  bool fit_tilt = true;            ///< also fit the tilt of the data's frame against gravity
+  bool fit_spin_scale = true;      ///< also fit a factor on the measured spin
+  bool verbose = false;            ///< progress lines on stderr
 };
 
 struct FlightEvaluation {
@@ -130,13 +128,13 @@ struct CalibrationResult {
   /// (Ignored is a reference only, unless it is the only one tried): prediction through the
   /// bounce is what the constants are for.
   std::size_t best = 0;
-  EvaluationSummary textbook;                ///< textbook constants, spin as given
+  EvaluationSummary textbook;  ///< textbook constants, spin as given
   [[nodiscard]] const ConventionResult& bestResult() const { return candidates.at(best); }
 };
 
 /// Fits the constants for each convention in `opt.conventions` and evaluates them.
-CalibrationResult calibrate(const std::vector<io::MeasuredFlight>& flights,
-                            const Environment& base, const CalibrationOptions& opt);
+CalibrationResult calibrate(const std::vector<io::MeasuredFlight>& flights, const Environment& base,
+                            const CalibrationOptions& opt);
 
 /// Diagnostic of the spin convention: with the constants fixed, each flight's spin is fitted
 /// freely (with its initial state) over the pre- and post-bounce samples; the linear map A with
@@ -152,9 +150,8 @@ struct SpinDiagnostic {
   double median_post_m = 0;          ///< post-bounce RMS with the freely fitted spins
   double median_angle_deg = 0;       ///< median angle between fitted and R * measured spin
 };
-SpinDiagnostic diagnoseSpin(const std::vector<io::MeasuredFlight>& flights,
-                            const Environment& base, const GlobalConstants& g,
-                            const CalibrationOptions& opt);
+SpinDiagnostic diagnoseSpin(const std::vector<io::MeasuredFlight>& flights, const Environment& base,
+                            const GlobalConstants& g, const CalibrationOptions& opt);
 
 /// Predicted ball positions at the flight's sample times from `initial` at `t0_s`, in the data's
 /// frame (the z offset removed) so that they compare with the stored samples. Table contacts only.

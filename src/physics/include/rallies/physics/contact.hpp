@@ -26,8 +26,8 @@ ReboundResult rebound(const BallState& before, const Vec3& n, const Vec3& surfac
 /// A racket at the moment of a hit: a disc with a normal facing the ball.
 struct RacketState {
   Vec3 centre_m = Vec3::Zero();
-  Vec3 normal = Vec3::UnitX();      ///< unit, pointing towards the ball
-  Vec3 velocity_mps = Vec3::Zero(); ///< velocity of the racket face
+  Vec3 normal = Vec3::UnitX();       ///< unit, pointing towards the ball
+  Vec3 velocity_mps = Vec3::Zero();  ///< velocity of the racket face
   double radius_m = 0.08;
 };
 

@@ -20,7 +20,9 @@ const char* toString(ContactType type);
 
 /// Bit mask of contact types.
 using ContactMask = std::uint8_t;
-constexpr ContactMask maskOf(ContactType t) { return ContactMask(1u << unsigned(t)); }
+constexpr ContactMask maskOf(ContactType t) {
+  return ContactMask(1u << unsigned(t));
+}
 inline constexpr ContactMask kStaticContacts =
     maskOf(ContactType::Table) | maskOf(ContactType::Net) | maskOf(ContactType::Floor);
 
@@ -33,10 +35,10 @@ struct ContactEvent {
 };
 
 struct PropagatorOptions {
-  double max_step_s = 1e-3;     ///< RK4 step in free flight
-  double time_tol_s = 1e-10;    ///< contact time tolerance of the root finder
+  double max_step_s = 1e-3;                ///< RK4 step in free flight
+  double time_tol_s = 1e-10;               ///< contact time tolerance of the root finder
   ContactMask contacts = kStaticContacts;  ///< obstacles that exist (others pass through)
-  double rest_speed_mps = 0.05; ///< below this normal speed after a bounce the ball comes to rest
+  double rest_speed_mps = 0.05;  ///< below this normal speed after a bounce the ball comes to rest
 };
 
 /// Why propagation stopped.

@@ -7,9 +7,8 @@
 // be solved, or whose solution does not clear the net, is retried with a lower speed (or, when
 // the ball cannot reach the target, a higher speed and less spin), then with a new target, speed
 // and spin, and in the last tries as a safe ball (slow, light topspin); a hit that cannot be
-// solved at all counts as a miss. The rally
-// ends on a miss, a net, an out or at the shot limit; the ball is then followed until it reaches
-// the floor or comes to rest.
+// solved at all counts as a miss. The rally ends on a miss, a net, an out or at the shot limit;
+// the ball is then followed until it reaches the floor or comes to rest.
 //
 // Rally k is generated from its own std::mt19937_64 seeded from (seed, k), so it does not depend
 // on how many rallies are generated.

@@ -1,0 +1,129 @@
+// `rallies convert`: event files from one format to another (RAW EVT 2.0/2.1/3.0, DAT, HDF5 in;
+// EVT 3.0 RAW, HDF5 out), streamed chunk by chunk, with a summary of what was read.
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include <fmt/format.h>
+
+#include "commands.hpp"
+#include "output.hpp"
+#include "rallies/core/error.hpp"
+#include "rallies/io/event_file.hpp"
+
+namespace rallies::cli {
+namespace {
+
+struct ConvertOptions {
+  std::string input;
+  std::string output;
+  std::string format;
+  std::string geometry;
+  bool skip_invalid = false;
+  bool json = false;
+};
+
+io::EventFormat outputFormat(const ConvertOptions& o) {
+  if (o.format.empty()) return io::writerFormatFor(o.output);
+  if (o.format == "evt3") return io::EventFormat::Evt3;
+  if (o.format == "hdf5") return io::EventFormat::Hdf5;
+  throw Error("--format: expected evt3 or hdf5, got '" + o.format + "'");
+}
+
+std::string timeRange(const io::ConvertSummary& s) {
+  if (!s.t_first_us) return "empty";
+  return fmt::format("{} .. {} us ({:.6f} s)", *s.t_first_us, *s.t_last_us,
+                     1e-6 * double(*s.t_last_us - *s.t_first_us));
+}
+
+void printText(const ConvertOptions& o, const io::ConvertSummary& s) {
+  const auto& st = s.stats;
+  std::string text =
+      fmt::format("converted {} ({}, {}x{}) -> {} ({})\n", o.input, io::formatName(s.input.format),
+                  s.input.geometry.width_px, s.input.geometry.height_px, o.output,
+                  io::formatName(s.output_format));
+  const auto line = [&](const char* key, const std::string& value) {
+    text += fmt::format("  {:<19}{}\n", key, value);
+  };
+  line("events", std::to_string(st.events));
+  line("triggers", std::to_string(st.triggers));
+  line("time range", timeRange(s));
+  line("words read", std::to_string(st.words));
+  line("ignored words", fmt::format("{} (OTHERS, CONTINUED, IMU)", st.ignored_words));
+  line("before first time", fmt::format("{} (dropped: no valid time yet)", st.before_first_time));
+  line("skipped", fmt::format("{} invalid words, {} invalid events, {} truncated bytes",
+                              st.invalid_words, st.invalid_events, st.truncated_bytes));
+  if (!st.first_issue.empty()) line("first problem", st.first_issue);
+  std::fwrite(text.data(), 1, text.size(), stdout);
+}
+
+nlohmann::json toJson(const ConvertOptions& o, const io::ConvertSummary& s) {
+  const auto& st = s.stats;
+  nlohmann::json j = {
+      {"input",
+       {{"path", o.input},
+        {"format", io::formatName(s.input.format)},
+        {"geometry", {s.input.geometry.width_px, s.input.geometry.height_px}}}},
+      {"output", {{"path", o.output}, {"format", io::formatName(s.output_format)}}},
+      {"events", st.events},
+      {"triggers", st.triggers},
+      {"t_first_us", nullptr},
+      {"t_last_us", nullptr},
+      {"words", st.words},
+      {"ignored_words", st.ignored_words},
+      {"before_first_time", st.before_first_time},
+      {"skipped",
+       {{"invalid_words", st.invalid_words},
+        {"invalid_events", st.invalid_events},
+        {"truncated_bytes", st.truncated_bytes},
+        {"total", st.skipped()}}},
+      {"first_problem", st.first_issue},
+  };
+  if (s.t_first_us) {
+    j["t_first_us"] = *s.t_first_us;
+    j["t_last_us"] = *s.t_last_us;
+  }
+  return j;
+}
+
+void runConvert(const ConvertOptions& o) {
+  io::ReadOptions ro;
+  ro.skip_invalid = o.skip_invalid;
+  if (!o.geometry.empty()) {
+    const SensorGeometry g = io::parseGeometry(o.geometry);
+    if (!g.valid())
+      throw Error("--geometry: expected WxH, e.g. 1280x720, got '" + o.geometry + "'");
+    ro.geometry = g;
+  }
+  const io::ConvertSummary s = io::convertEventFile(o.input, o.output, outputFormat(o), ro);
+  if (o.json) {
+    emitJson(toJson(o, s));
+  } else {
+    printText(o, s);
+  }
+}
+
+}  // namespace
+
+void addConvertCommand(CLI::App& app) {
+  auto opt = std::make_shared<ConvertOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "convert",
+      "Convert an event file: reads RAW (EVT 2.0, 2.1, 3.0), DAT and HDF5; writes EVT 3.0 RAW "
+      "or HDF5 (Prophesee's layout, deflate). Times are kept absolute.");
+  cmd->add_option("IN", opt->input, "input event file (.raw, .dat, .hdf5, .h5)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("OUT", opt->output, "output file (.raw for EVT 3.0, .hdf5/.h5 for HDF5)")
+      ->required();
+  cmd->add_option("--format", opt->format,
+                  "output format: evt3 or hdf5 (default: from the output extension)");
+  cmd->add_flag("--skip-invalid", opt->skip_invalid,
+                "skip and count invalid words and events instead of failing");
+  cmd->add_option("--geometry", opt->geometry,
+                  "sensor size WxH for input files whose header does not give it");
+  cmd->add_flag("--json", opt->json, "print the summary as JSON");
+  cmd->callback([opt] { runConvert(*opt); });
+}
+
+}  // namespace rallies::cli

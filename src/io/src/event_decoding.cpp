@@ -1,0 +1,36 @@
+#include "rallies/io/event_decoding.hpp"
+
+#include <fmt/format.h>
+
+namespace rallies::io {
+
+std::string DecoderBase::where(std::uint64_t offset) const {
+  return fmt::format("{}: byte {}", source_, offset);
+}
+
+void DecoderBase::fail(std::uint64_t offset, const std::string& what) const {
+  throw Error(where(offset) + ": " + what);
+}
+
+void DecoderBase::finish(std::size_t trailing_bytes, std::uint64_t offset, std::size_t word_bytes) {
+  if (trailing_bytes == 0) return;
+  report(offset, stats_.truncated_bytes, trailing_bytes, [&] {
+    return fmt::format("file truncated: {} byte(s) of a partial {}-byte word at the end",
+                       trailing_bytes, word_bytes);
+  });
+}
+
+std::string DecoderBase::offSensor(int x, int y) const {
+  return fmt::format("event at (x {}, y {}) outside the {}x{} sensor", x, y, geometry_.width_px,
+                     geometry_.height_px);
+}
+
+std::string DecoderBase::backwards(const char* what, TimeUs t, TimeUs last) {
+  return fmt::format("time goes backwards: {} at t = {} us after t = {} us", what, t, last);
+}
+
+std::string hex(std::uint64_t value, int digits) {
+  return fmt::format("0x{:0{}x}", value, digits);
+}
+
+}  // namespace rallies::io

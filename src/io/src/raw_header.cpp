@@ -1,0 +1,219 @@
+#include "rallies/io/raw_header.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <fstream>
+#include <map>
+
+#include <fmt/format.h>
+
+#include "rallies/core/error.hpp"
+
+namespace rallies::io {
+
+namespace {
+
+constexpr std::size_t kMaxHeaderBytes = 1 << 20;
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) {
+    s.remove_suffix(1);
+  }
+  return s;
+}
+
+std::string upper(std::string_view s) {
+  std::string out(s);
+  for (auto& c : out) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  return out;
+}
+
+bool parseInt(std::string_view s, long long& v) {
+  s = trim(s);
+  const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+  return ec == std::errc() && ptr == s.data() + s.size() && !s.empty();
+}
+
+int dimension(std::string_view text, const char* what, const std::string& source) {
+  long long v = 0;
+  if (!parseInt(text, v) || v <= 0 || v > 2048) {
+    throw Error(
+        fmt::format("{}: header: bad {} '{}' (expected 1 to 2048 pixels)", source, what, text));
+  }
+  return static_cast<int>(v);
+}
+
+EventFormat formatFromName(std::string_view name, const std::string& source) {
+  const std::string n = upper(trim(name));
+  if (n == "EVT2" || n == "EVT20" || n == "EVT2.0" || n == "2.0") return EventFormat::Evt2;
+  if (n == "EVT21" || n == "EVT2.1" || n == "2.1") return EventFormat::Evt21;
+  if (n == "EVT3" || n == "EVT30" || n == "EVT3.0" || n == "3.0") return EventFormat::Evt3;
+  throw Error(
+      fmt::format("{}: header: unsupported event format '{}' (rallies reads EVT 2.0, "
+                  "EVT 2.1 and EVT 3.0 RAW files)",
+                  source, name));
+}
+
+}  // namespace
+
+std::string_view formatName(EventFormat format) {
+  switch (format) {
+    case EventFormat::Evt2:
+      return "EVT 2.0";
+    case EventFormat::Evt21:
+      return "EVT 2.1";
+    case EventFormat::Evt3:
+      return "EVT 3.0";
+    case EventFormat::Dat:
+      return "DAT";
+    case EventFormat::Hdf5:
+      return "HDF5";
+  }
+  return "?";
+}
+
+const std::string* RawHeader::find(std::string_view key) const {
+  for (const auto& [k, v] : entries) {
+    if (k == key) return &v;
+  }
+  return nullptr;
+}
+
+RawHeader parseRawHeader(std::string_view bytes, bool at_eof, const std::string& source) {
+  RawHeader h;
+  std::size_t pos = 0;
+  while (pos + 2 <= bytes.size() && bytes[pos] == '%' && bytes[pos + 1] == ' ') {
+    const std::size_t nl = bytes.find('\n', pos);
+    if (nl == std::string_view::npos && !at_eof) {
+      throw Error(fmt::format("{}: header line at byte {} is not terminated within {} bytes",
+                              source, pos, bytes.size()));
+    }
+    const std::size_t end = nl == std::string_view::npos ? bytes.size() : nl;
+    const std::string_view line = trim(bytes.substr(pos + 2, end - pos - 2));
+    pos = nl == std::string_view::npos ? bytes.size() : nl + 1;
+    const std::size_t sp = line.find_first_of(" \t");
+    const std::string_view key = line.substr(0, sp);
+    const std::string_view value = sp == std::string_view::npos ? "" : trim(line.substr(sp + 1));
+    if (key == "end") {
+      h.has_end = true;
+      break;
+    }
+    if (!key.empty()) h.entries.emplace_back(std::string(key), std::string(value));
+  }
+  h.size_bytes = pos;
+  return h;
+}
+
+RawHeader readRawHeader(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw Error("cannot read '" + file.string() + "'");
+  std::string buf(kMaxHeaderBytes, '\0');
+  in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+  buf.resize(static_cast<std::size_t>(in.gcount()));
+  return parseRawHeader(buf, buf.size() < kMaxHeaderBytes, file.string());
+}
+
+SensorGeometry parseGeometry(std::string_view text) {
+  text = trim(text);
+  const std::size_t x = text.find('x');
+  long long w = 0, h = 0;
+  if (x == std::string_view::npos || !parseInt(text.substr(0, x), w) ||
+      !parseInt(text.substr(x + 1), h) || w <= 0 || h <= 0 || w > 65535 || h > 65535) {
+    return {};
+  }
+  return {static_cast<int>(w), static_cast<int>(h)};
+}
+
+RawFormat rawFormat(const RawHeader& header, const std::string& source) {
+  RawFormat f;
+  if (const std::string* fmt_value = header.find("format")) {
+    // "EVT3;height=720;width=1280": the name, then key=value options.
+    std::string_view rest = *fmt_value;
+    bool first = true;
+    int width = 0, height = 0;
+    while (true) {
+      const std::size_t semi = rest.find(';');
+      const std::string_view item = trim(rest.substr(0, semi));
+      if (first) {
+        f.format = formatFromName(item, source);
+        first = false;
+      } else if (!item.empty()) {
+        const std::size_t eq = item.find('=');
+        const std::string_view k = trim(item.substr(0, eq));
+        const std::string_view v = eq == std::string_view::npos ? "" : trim(item.substr(eq + 1));
+        if (k == "width") width = dimension(v, "width", source);
+        if (k == "height") height = dimension(v, "height", source);
+        if (k == "endianness") f.legacy_byte_order = upper(v) == "LEGACY";
+      }
+      if (semi == std::string_view::npos) break;
+      rest.remove_prefix(semi + 1);
+    }
+    if (width > 0 && height > 0) f.geometry = {width, height};
+  } else if (const std::string* evt = header.find("evt")) {
+    f.format = formatFromName(*evt, source);
+  } else {
+    throw Error(fmt::format("{}: header names no event format (no 'format' or 'evt' key){}", source,
+                            header.entries.empty() ? "; is this a RAW file?" : ""));
+  }
+  if (!f.geometry.valid()) {
+    if (const std::string* g = header.find("geometry")) {
+      f.geometry = parseGeometry(*g);
+      if (!f.geometry.valid()) {
+        throw Error(fmt::format("{}: header: bad geometry '{}' (expected WxH)", source, *g));
+      }
+    }
+  }
+  if (const std::string* tb = header.find("time_base_us")) {
+    long long v = 0;
+    if (!parseInt(*tb, v) || v < 0) {
+      throw Error(fmt::format("{}: header: bad time_base_us '{}'", source, *tb));
+    }
+    f.time_base_us = v;
+  }
+  return f;
+}
+
+std::string formatRawHeader(const Metadata& entries) {
+  std::string out;
+  for (const auto& [k, v] : entries) {
+    out += "% ";
+    out += k;
+    if (!v.empty()) {
+      out += ' ';
+      out += v;
+    }
+    out += '\n';
+  }
+  out += "% end\n";
+  return out;
+}
+
+Metadata cameraMetadata(const Metadata& entries) {
+  Metadata out;
+  for (const auto& [k, v] : entries) {
+    if (k == "format" || k == "evt" || k == "geometry" || k == "time_base_us" || k == "end") {
+      continue;
+    }
+    out.emplace_back(k, v);
+  }
+  return out;
+}
+
+Metadata evt3HeaderEntries(SensorGeometry geometry, const Metadata& metadata, TimeUs time_base_us) {
+  std::map<std::string, std::string> sorted;
+  for (const auto& [k, v] : cameraMetadata(metadata)) {
+    // Keys and values must stay on their header line.
+    const bool bad_key = k.empty() || k.find_first_of(" \t\r\n") != std::string::npos;
+    if (bad_key || v.find_first_of("\r\n") != std::string::npos) continue;
+    sorted.emplace(k, v);
+  }
+  sorted["evt"] = "3.0";
+  sorted["format"] = fmt::format("EVT3;height={};width={}", geometry.height_px, geometry.width_px);
+  sorted["geometry"] = fmt::format("{}x{}", geometry.width_px, geometry.height_px);
+  if (time_base_us != 0) sorted["time_base_us"] = std::to_string(time_base_us);
+  return {sorted.begin(), sorted.end()};
+}
+
+}  // namespace rallies::io

@@ -1,0 +1,187 @@
+// Malformed event files: each problem gives an Error naming the file and the byte, or, with
+// skip_invalid, is skipped and counted; never a crash and never a wrong event.
+#include <gtest/gtest.h>
+
+#include "event_test_util.hpp"
+#include "rallies/io/event_file.hpp"
+#include "rallies/io/evt2.hpp"
+#include "rallies/io/evt3.hpp"
+
+namespace rallies::io::test {
+namespace {
+
+using namespace evt3;
+using W16 = std::vector<std::uint16_t>;
+
+const std::size_t kHeaderBytes = kEvt3Header.size();
+
+ReadOptions skipping() {
+  ReadOptions o;
+  o.skip_invalid = true;
+  return o;
+}
+
+class BadFiles : public EventFiles {
+ protected:
+  /// Reads `name` strictly (expects an Error) and skipping (returns the events and stats).
+  std::string strictError(const fs::path& file) {
+    return errorOf([&] { readEventFile(file); });
+  }
+  EventChunk skipRead(const fs::path& file, DecodeStats& st) {
+    return readEventFile(file, skipping(), &st);
+  }
+};
+
+TEST_F(BadFiles, TruncatedLastWord) {
+  const W16 words = {timeHigh(1), timeLow(2), addrY(3), addrX(4, 1)};
+  const auto file = writeFile("t.raw", kEvt3Header + bytesOf(words) + "\x05");
+  const std::string msg = strictError(file);
+  EXPECT_NE(msg.find(file.string() + ": byte " + std::to_string(kHeaderBytes + 8)),
+            std::string::npos)
+      << msg;
+  EXPECT_NE(msg.find("truncated: 1 byte(s) of a partial 2-byte word"), std::string::npos) << msg;
+  DecodeStats st;
+  const auto out = skipRead(file, st);
+  EXPECT_EQ(out.events.size(), 1u);
+  EXPECT_EQ(st.truncated_bytes, 1u);
+  EXPECT_NE(st.first_issue.find("truncated"), std::string::npos);
+}
+
+TEST_F(BadFiles, MissingOrWrongHeader) {
+  const std::string data = bytesOf(W16{timeHigh(1), addrY(3), addrX(4, 1)});
+  const std::string none = strictError(writeFile("none.raw", data));
+  EXPECT_NE(none.find("none.raw: header names no event format"), std::string::npos) << none;
+  EXPECT_NE(none.find("is this a RAW file?"), std::string::npos) << none;
+
+  const std::string unknown =
+      strictError(writeFile("evt4.raw", "% format EVT4;height=720;width=1280\n" + data));
+  EXPECT_NE(unknown.find("evt4.raw: header: unsupported event format 'EVT4'"), std::string::npos)
+      << unknown;
+
+  const std::string no_size = strictError(writeFile("nosize.raw", "% evt 3.0\n% end\n" + data));
+  EXPECT_NE(no_size.find("nosize.raw: the RAW header gives no sensor geometry"), std::string::npos)
+      << no_size;
+  // ... unless the caller gives it.
+  ReadOptions with_size;
+  with_size.geometry = kEvk4;
+  EXPECT_EQ(readEventFile(path("nosize.raw"), with_size).events.size(), 1u);
+
+  const std::string bad_size =
+      strictError(writeFile("bad.raw", "% format EVT3;height=0;width=1280\n" + data));
+  EXPECT_NE(bad_size.find("bad height '0'"), std::string::npos) << bad_size;
+
+  const std::string other = strictError(writeFile("x.txt", "hello\n"));
+  EXPECT_NE(other.find("x.txt: not a known event file"), std::string::npos) << other;
+
+  const std::string missing = strictError(path("absent.raw"));
+  EXPECT_NE(missing.find("cannot read"), std::string::npos) << missing;
+}
+
+TEST_F(BadFiles, UnknownWordType) {
+  const W16 words = {timeHigh(1), addrY(3), addrX(4, 1), 0x9ABC, addrX(5, 1), 0xD001};
+  const auto file = writeFile("u.raw", kEvt3Header + bytesOf(words));
+  const std::string msg = strictError(file);
+  EXPECT_NE(msg.find(file.string() + ": byte " + std::to_string(kHeaderBytes + 6) +
+                     ": EVT 3.0: unknown word type 0x9 (word 0x9abc)"),
+            std::string::npos)
+      << msg;
+  DecodeStats st;
+  const auto out = skipRead(file, st);
+  EXPECT_EQ(out.events.size(), 2u);
+  EXPECT_EQ(st.invalid_words, 2u);
+  // The unchecked path ignores them too, without crashing.
+  ReadOptions trusted;
+  trusted.validate = false;
+  EXPECT_EQ(readEventFile(file, trusted).events, out.events);
+}
+
+TEST_F(BadFiles, TimeGoingBackwards) {
+  // TIME_HIGH back by 2 (not a wrap): the events under it have no trustworthy time.
+  const W16 words = {timeHigh(0x010), timeLow(5),  addrY(3),    addrX(4, 1),     timeHigh(0x00E),
+                     timeLow(9),      addrX(5, 1), addrX(6, 1), timeHigh(0x011), addrX(7, 1)};
+  const auto file = writeFile("b.raw", kEvt3Header + bytesOf(words));
+  const std::string msg = strictError(file);
+  EXPECT_NE(msg.find(": byte " + std::to_string(kHeaderBytes + 8) +
+                     ": time goes backwards: TIME_HIGH 0x00e after 0x010"),
+            std::string::npos)
+      << msg;
+  DecodeStats st;
+  const auto out = skipRead(file, st);
+  const std::vector<Event> expected = {{0x10005, 4, 3, 1}, {0x11000, 7, 3, 1}};
+  EXPECT_EQ(out.events, expected);
+  EXPECT_EQ(st.invalid_words, 2u);   // the TIME_HIGH and its TIME_LOW
+  EXPECT_EQ(st.invalid_events, 2u);  // the two events under them
+
+  // TIME_LOW back within one TIME_HIGH.
+  const W16 low = {timeHigh(1), timeLow(50), addrY(3), addrX(4, 1), timeLow(40), addrX(5, 1)};
+  const std::string low_msg = strictError(writeFile("l.raw", kEvt3Header + bytesOf(low)));
+  EXPECT_NE(low_msg.find("time goes backwards: TIME_LOW at t = 4136 us after t = 4146 us"),
+            std::string::npos)
+      << low_msg;
+
+  // EVT 2.0: an event earlier than the one before it.
+  const std::vector<std::uint32_t> w2 = {evt2::timeHighWord(3), evt2::cdWord(1, 1, 1, 9),
+                                         evt2::cdWord(1, 2, 2, 8)};
+  const auto f2 = writeFile("b2.raw", "% evt 2.0\n% geometry 1280x720\n" + bytesOf(w2));
+  const std::string msg2 = strictError(f2);
+  EXPECT_NE(msg2.find("byte 38: time goes backwards: event at t = 200 us after t = 201 us"),
+            std::string::npos)
+      << msg2;
+  DecodeStats st2;
+  EXPECT_EQ(skipRead(f2, st2).events.size(), 1u);
+  EXPECT_EQ(st2.invalid_events, 1u);
+}
+
+TEST_F(BadFiles, CoordinatesOutsideTheSensor) {
+  const W16 words = {timeHigh(1), addrY(719), addrX(1279, 1),     addrX(1280, 1), addrY(720),
+                     addrX(0, 0), addrY(5),   vectBaseX(1270, 0), vect12(0xFFF),  addrX(3, 0)};
+  const auto file = writeFile("o.raw", kEvt3Header + bytesOf(words));
+  const std::string msg = strictError(file);
+  EXPECT_NE(msg.find("byte " + std::to_string(kHeaderBytes + 6) +
+                     ": event at (x 1280, y 719) outside the 1280x720 sensor"),
+            std::string::npos)
+      << msg;
+  DecodeStats st;
+  const auto out = skipRead(file, st);
+  // Kept: (1279, 719), the vector's x 1270..1279 on row 5, and (3, 5).
+  EXPECT_EQ(out.events.size(), 1u + 10u + 1u);
+  EXPECT_EQ(st.invalid_events, 1u + 1u + 2u);
+  for (const auto& e : out.events) EXPECT_TRUE(kEvk4.contains(e.x, e.y));
+}
+
+TEST_F(BadFiles, GrammarErrorsAndEventsBeforeTime) {
+  const W16 words = {addrX(1, 1),               // before any time: dropped by design, counted
+                     timeHigh(1), addrX(2, 1),  // no ADDR_Y yet: grammar error
+                     vect12(0x1),               // no VECT_BASE_X: grammar error
+                     addrY(2),    addrX(3, 0)};
+  const auto file = writeFile("g.raw", kEvt3Header + bytesOf(words));
+  const std::string msg = strictError(file);
+  EXPECT_NE(msg.find("ADDR_X word 0x2802 before any ADDR_Y"), std::string::npos) << msg;
+  DecodeStats st;
+  const auto out = skipRead(file, st);
+  ASSERT_EQ(out.events.size(), 1u);
+  EXPECT_EQ(out.events[0], (Event{4096, 3, 2, 0}));
+  EXPECT_EQ(st.before_first_time, 1u);
+  EXPECT_EQ(st.invalid_words, 2u);
+}
+
+TEST_F(BadFiles, ConvertFailsCleanlyOrCountsSkips) {
+  const W16 words = {timeHigh(1), addrY(3), addrX(4, 1), 0x9ABC, addrX(5, 1)};
+  const auto in = writeFile("in.raw", kEvt3Header + bytesOf(words));
+  const auto out = path("out.hdf5");
+  const std::string msg = errorOf([&] { convertEventFile(in, out, EventFormat::Hdf5); });
+  EXPECT_NE(msg.find("unknown word type"), std::string::npos) << msg;
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_FALSE(fs::exists(out.string() + ".part"));
+
+  const auto s = convertEventFile(in, out, EventFormat::Hdf5, skipping());
+  EXPECT_EQ(s.stats.invalid_words, 1u);
+  EXPECT_EQ(s.events_written, 2u);
+  EXPECT_EQ(readEventFile(out).events.size(), 2u);
+
+  EXPECT_NE(errorOf([&] { convertEventFile(in, in, EventFormat::Evt3); }).find("same file"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace rallies::io::test

@@ -1,0 +1,132 @@
+// HDF5 event files: exact round trip, the layout of the index, time-range reads through the
+// index, and chunked reading through the format-agnostic front.
+#include <gtest/gtest.h>
+
+#include "event_test_util.hpp"
+#include "rallies/io/event_file.hpp"
+#include "rallies/io/hdf5_events.hpp"
+
+namespace rallies::io::test {
+namespace {
+
+class Hdf5Files : public EventFiles {
+ protected:
+  void SetUp() override {
+    EventFiles::SetUp();
+    events_ = randomEvents(120000, 5'000'000'000, 3'000'000, kEvk4, 11);
+    triggers_ = triggerEdges(4'999'000'000, events_.back().t_us + 3000, 2500, 1);
+    file_ = path("e.hdf5");
+    Hdf5EventWriter w(file_, kEvk4, {{"serial_number", "0042"}, {"plugin_name", "evk4"}});
+    // Uneven pieces, crossing the 16384-event chunks.
+    std::size_t i = 0, j = 0;
+    for (std::size_t step = 7; i < events_.size(); step = step * 2 + 5) {
+      const std::size_t n = std::min(step, events_.size() - i);
+      w.write(std::span(events_).subspan(i, n));
+      i += n;
+      const std::size_t m = std::min<std::size_t>(step / 50 + 1, triggers_.size() - j);
+      w.writeTriggers(std::span(triggers_).subspan(j, m));
+      j += m;
+    }
+    w.writeTriggers(std::span(triggers_).subspan(j));
+    w.close();
+    EXPECT_EQ(w.eventsWritten(), events_.size());
+  }
+  std::vector<Event> events_;
+  std::vector<TriggerEvent> triggers_;
+  fs::path file_;
+};
+
+TEST_F(Hdf5Files, WriteThenReadIsExact) {
+  Hdf5EventReader r(file_);
+  EXPECT_EQ(r.geometry(), kEvk4);
+  EXPECT_EQ(r.eventCount(), events_.size());
+  EXPECT_EQ(r.triggerCount(), triggers_.size());
+  EXPECT_TRUE(r.hasIndex());
+  std::vector<Event> ev;
+  r.readEvents(0, r.eventCount(), ev);
+  EXPECT_EQ(ev, events_);
+  std::vector<TriggerEvent> tr;
+  r.readTriggers(0, r.triggerCount(), tr);
+  EXPECT_EQ(tr, triggers_);
+  const Metadata expected = {{"plugin_name", "evk4"}, {"serial_number", "0042"}};
+  EXPECT_EQ(r.metadata(), expected);
+
+  // The front reads it in chunks and gives the same streams.
+  EXPECT_EQ(detectEventFormat(file_), EventFormat::Hdf5);
+  DecodeStats st;
+  const auto all = readEventFile(file_, {}, &st);
+  EXPECT_EQ(all.events, events_);
+  EXPECT_EQ(all.triggers, triggers_);
+  EXPECT_EQ(st.events, events_.size());
+  EXPECT_EQ(st.skipped(), 0u);
+}
+
+TEST_F(Hdf5Files, TheIndexPointsAtTheFirstEventOfEachPeriod) {
+  Hdf5EventReader r(file_);
+  // lowerBoundEvents goes through the index; compare with the definition on the events.
+  std::mt19937_64 rng(5);
+  const TimeUs a = events_.front().t_us - 5000, b = events_.back().t_us + 5000;
+  for (int k = 0; k < 200; ++k) {
+    TimeUs t = a + TimeUs(rng() % std::uint64_t(b - a));
+    if (k % 3 == 0) t = t / kHdf5IndexPeriodUs * kHdf5IndexPeriodUs;  // on index entries
+    if (k % 7 == 0) t = events_[rng() % events_.size()].t_us;         // on event times
+    const auto expected =
+        std::uint64_t(std::lower_bound(events_.begin(), events_.end(), t,
+                                       [](const Event& e, TimeUs v) { return e.t_us < v; }) -
+                      events_.begin());
+    ASSERT_EQ(r.lowerBoundEvents(t), expected) << "t = " << t;
+  }
+  EXPECT_EQ(r.lowerBoundEvents(std::numeric_limits<TimeUs>::min() / 2), 0u);
+  EXPECT_EQ(r.lowerBoundEvents(std::numeric_limits<TimeUs>::max() / 2), events_.size());
+}
+
+TEST_F(Hdf5Files, TimeRangeReadsEqualAFilteredFullRead) {
+  std::mt19937_64 rng(9);
+  const TimeUs a = events_.front().t_us - 3000, b = events_.back().t_us + 3000;
+  for (int k = 0; k < 25; ++k) {
+    TimeUs t0 = a + TimeUs(rng() % std::uint64_t(b - a));
+    TimeUs t1 = t0 + TimeUs(rng() % 400'000);
+    if (k == 0) {
+      t0 = a;
+      t1 = b;
+    }
+    if (k == 1) t1 = t0;  // empty
+    const auto got = readEventTimeRange(file_, t0, t1);
+    std::vector<Event> ev;
+    for (const auto& e : events_) {
+      if (e.t_us >= t0 && e.t_us < t1) ev.push_back(e);
+    }
+    std::vector<TriggerEvent> tr;
+    for (const auto& x : triggers_) {
+      if (x.t_us >= t0 && x.t_us < t1) tr.push_back(x);
+    }
+    ASSERT_EQ(got.events, ev) << "[" << t0 << ", " << t1 << ")";
+    ASSERT_EQ(got.triggers, tr) << "[" << t0 << ", " << t1 << ")";
+  }
+}
+
+TEST_F(EventFiles, Hdf5RefusesUnsortedEventsAndNonHdf5Files) {
+  {
+    Hdf5EventWriter w(path("u.hdf5"), kEvk4);
+    w.write(std::vector<Event>{{10, 1, 1, 1}});
+    const std::string msg = errorOf([&] { w.write(std::vector<Event>{{9, 1, 1, 1}}); });
+    EXPECT_NE(msg.find("u.hdf5: event 1 at t = 9 us is out of time order"), std::string::npos)
+        << msg;
+  }
+  const auto fake = writeFile("fake.hdf5", "% evt 3.0\nnot hdf5 at all");
+  const std::string msg = errorOf([&] { openEventFile(fake); });
+  EXPECT_NE(msg.find("fake.hdf5: not an HDF5 file"), std::string::npos) << msg;
+}
+
+TEST_F(EventFiles, EmptyHdf5FileReadsEmpty) {
+  Hdf5EventWriter w(path("empty.h5"), SensorGeometry{640, 480});
+  w.close();
+  const auto reader = openEventFile(path("empty.h5"));
+  EXPECT_EQ(reader->info().geometry, (SensorGeometry{640, 480}));
+  EventChunk c;
+  EXPECT_FALSE(reader->next(c));
+  EXPECT_TRUE(readEventTimeRange(path("empty.h5"), 0, 1000).empty());
+}
+
+}  // namespace
+}  // namespace rallies::io::test

@@ -1,0 +1,88 @@
+// RAW headers: parsing EVK4-style and older headers, the authoritative `format` key, writing.
+#include <gtest/gtest.h>
+
+#include "event_test_util.hpp"
+#include "rallies/io/raw_header.hpp"
+
+namespace rallies::io::test {
+namespace {
+
+const std::string kEvk4Header =
+    "% camera_integrator_name Prophesee\n"
+    "% date 2024-03-01 10:11:12\n"
+    "% evt 3.0\n"
+    "% format EVT3;height=720;width=1280\n"
+    "% generation 4.2\n"
+    "% geometry 1280x720\n"
+    "% integrator_name Prophesee\n"
+    "% plugin_name hal_plugin_imx636_evk4\n"
+    "% serial_number 00050abc\n"
+    "% system_ID 49\n"
+    "% end\n";
+
+TEST(RawHeader, ParsesAnEvk4Header) {
+  const std::string data = "\x01\x80";
+  const RawHeader h = parseRawHeader(kEvk4Header + data, true, "cam.raw");
+  EXPECT_EQ(h.size_bytes, kEvk4Header.size());
+  EXPECT_TRUE(h.has_end);
+  ASSERT_EQ(h.entries.size(), 10u);
+  EXPECT_EQ(*h.find("date"), "2024-03-01 10:11:12");
+  EXPECT_EQ(*h.find("system_ID"), "49");
+  const RawFormat f = rawFormat(h, "cam.raw");
+  EXPECT_EQ(f.format, EventFormat::Evt3);
+  EXPECT_EQ(f.geometry, kEvk4);
+  EXPECT_FALSE(f.legacy_byte_order);
+  EXPECT_EQ(f.time_base_us, 0);
+}
+
+TEST(RawHeader, StopsAtTheFirstLineThatIsNotAHeaderLine) {
+  // No "% end": the data starts at the first byte that does not begin "% ".
+  const std::string head = "% evt 2.0\r\n% geometry 640x480\n";
+  const RawHeader h = parseRawHeader(head + "%x binary", true, "a.raw");
+  EXPECT_EQ(h.size_bytes, head.size());
+  EXPECT_FALSE(h.has_end);
+  const RawFormat f = rawFormat(h, "a.raw");
+  EXPECT_EQ(f.format, EventFormat::Evt2);
+  EXPECT_EQ(f.geometry, (SensorGeometry{640, 480}));
+}
+
+TEST(RawHeader, FormatKeyWinsOverTheOldEvtKey) {
+  const RawHeader h = parseRawHeader(
+      "% evt 3.0\n% format EVT21;height=720;width=1280;endianness=legacy\n% end\n", true, "b.raw");
+  const RawFormat f = rawFormat(h, "b.raw");
+  EXPECT_EQ(f.format, EventFormat::Evt21);
+  EXPECT_TRUE(f.legacy_byte_order);
+  EXPECT_EQ(f.geometry, kEvk4);
+  EXPECT_EQ(rawFormat(parseRawHeader("% evt 2.1\n", true, "c"), "c").format, EventFormat::Evt21);
+}
+
+TEST(RawHeader, UnterminatedLineInALongHeaderIsAnError) {
+  const std::string msg =
+      errorOf([] { parseRawHeader("% evt 3.0\n% serial 123", false, "d.raw"); });
+  EXPECT_NE(msg.find("d.raw: header line at byte 10 is not terminated"), std::string::npos) << msg;
+}
+
+TEST(RawHeader, WritesAnEvk4LikeHeaderThatParsesBack) {
+  const Metadata camera = {{"serial_number", "00050abc"},
+                           {"plugin_name", "hal_plugin_imx636_evk4"},
+                           {"format", "EVT21;height=1;width=1"},  // replaced
+                           {"bad key", "dropped"},
+                           {"note", "two\nlines"}};  // dropped: would break the header
+  const Metadata entries = evt3HeaderEntries(kEvk4, camera, 1 << 24);
+  const std::string text = formatRawHeader(entries);
+  EXPECT_EQ(text,
+            "% evt 3.0\n"
+            "% format EVT3;height=720;width=1280\n"
+            "% geometry 1280x720\n"
+            "% plugin_name hal_plugin_imx636_evk4\n"
+            "% serial_number 00050abc\n"
+            "% time_base_us 16777216\n"
+            "% end\n");
+  const RawHeader h = parseRawHeader(text, true, "e.raw");
+  EXPECT_EQ(h.entries, entries);
+  EXPECT_EQ(rawFormat(h, "e.raw").time_base_us, 1 << 24);
+  EXPECT_EQ(cameraMetadata(h.entries).size(), 2u);
+}
+
+}  // namespace
+}  // namespace rallies::io::test

@@ -1,0 +1,150 @@
+// Scene primitives, the renderer, ball truth and the event-camera driver.
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "rallies/sim/event_camera_sim.hpp"
+
+namespace rallies::sim {
+namespace {
+
+TEST(Primitives, RayIntersections) {
+  Hit h;
+  const Vec3 o = Vec3::Zero(), d = Vec3::UnitX();
+  ASSERT_TRUE(intersect(sphere(Vec3(5, 0, 0), 1.0, Vec3::Ones()), o, d, 100, h));
+  EXPECT_NEAR(h.t, 4.0, 1e-12);
+  EXPECT_LT((h.n - Vec3(-1, 0, 0)).norm(), 1e-12);
+  EXPECT_FALSE(intersect(sphere(Vec3(5, 0, 0), 1.0, Vec3::Ones()), o, d, 3.9, h));
+  // Capsule along y through x = 3: the cylinder part, then an end cap.
+  ASSERT_TRUE(intersect(capsule(Vec3(3, -1, 0), Vec3(3, 1, 0), 0.5, Vec3::Ones()), o, d, 100, h));
+  EXPECT_NEAR(h.t, 2.5, 1e-12);
+  const Vec3 d2 = Vec3(3, 1.4, 0).normalized();  // towards the cap at y = 1
+  ASSERT_TRUE(intersect(capsule(Vec3(3, -1, 0), Vec3(3, 1, 0), 0.5, Vec3::Ones()), o, d2, 100, h));
+  EXPECT_NEAR((o + h.t * d2 - Vec3(3, 1, 0)).norm(), 0.5, 1e-9);
+  // Box face and its normal.
+  ASSERT_TRUE(intersect(box(Vec3(4, 0, 0), Vec3(1, 1, 1), Vec3::Ones()), o, d, 100, h));
+  EXPECT_NEAR(h.t, 3.0, 1e-12);
+  EXPECT_LT((h.n - Vec3(-1, 0, 0)).norm(), 1e-12);
+  // Disc: inside and outside its radius.
+  EXPECT_TRUE(intersect(disc(Vec3(2, 0.05, 0), Vec3(-1, 0, 0), 0.1, Vec3::Ones()), o, d, 100, h));
+  EXPECT_FALSE(intersect(disc(Vec3(2, 0.2, 0), Vec3(-1, 0, 0), 0.1, Vec3::Ones()), o, d, 100, h));
+}
+
+CameraModel downCamera() {
+  CameraModel c;
+  c.name = "test";
+  c.kind = CameraKind::Event;
+  c.width_px = 160;
+  c.height_px = 120;
+  c.fx_px = c.fy_px = 200;
+  c.cx_px = 80;
+  c.cy_px = 60;
+  c.world_from_camera = lookAt(Vec3(0, 0, 3), Vec3(0, 0, 0), Vec3::UnitX());
+  return c;
+}
+
+Rally flyingBall(const physics::BallState& s, double duration_s) {
+  Rally r;
+  r.trajectory = BallTrajectory(physics::FlightParams{});
+  const physics::Propagator prop{physics::Environment{}};
+  r.trajectory.start(s, 0.0);
+  physics::BallState x = s;
+  for (int k = 1; k <= int(duration_s * 1000); ++k) {
+    x = prop.propagate(x, (k - 1) * 1e-3, k * 1e-3).state;
+    r.trajectory.addSample(x, k * 1e-3);
+  }
+  r.trajectory.finish(duration_s);
+  return r;
+}
+
+TEST(Renderer, BallOverTheTableSeenFromAbove) {
+  const CameraModel cam = downCamera();
+  const LabLook look = labLook('A');
+  const CameraRenderer r(cam, staticScene(look), look);
+  const Rally rally = flyingBall({Vec3(0.3, 0.2, 0.3), Vec3::Zero(), Vec3::Zero()}, 0.01);
+  const DynamicScene scene(rally, {}, look);
+  std::vector<Primitive> prims;
+  scene.primitives(0.0, prims);
+  ASSERT_EQ(prims.size(), 1u);
+  const auto uv = project(cam, Vec3(0.3, 0.2, 0.3));
+  ASSERT_TRUE(uv);
+  const PixelRect rect = r.rectOf(prims[0]);
+  EXPECT_TRUE(uv->x() > rect.x0 && uv->x() < rect.x1 && uv->y() > rect.y0 && uv->y() < rect.y1);
+  const PixelRect all{0, 0, cam.width_px, cam.height_px};
+  std::vector<float> img(std::size_t(all.area()));
+  r.renderLuma(all, prims, img.data());
+  const int cx = int(uv->x()), cy = int(uv->y());
+  // The orange ball is brighter than the dark blue table; far from it the background remains.
+  EXPECT_GT(img[std::size_t(cy) * cam.width_px + cx],
+            2.0f * r.background()[std::size_t(cy) * cam.width_px + cx]);
+  EXPECT_FLOAT_EQ(img[5 * std::size_t(cam.width_px) + 5],
+                  r.background()[5 * std::size_t(cam.width_px) + 5]);
+  // Truth: centre, radius, visibility.
+  const BallView v = viewBall(r, scene, 0.0);
+  EXPECT_TRUE(v.in_image);
+  EXPECT_LT((v.centre_px - *uv).norm(), 1e-9);
+  EXPECT_NEAR(v.radius_px, apparentRadius(cam, Vec3(0.3, 0.2, 0.3), kBallRadiusM), 1e-12);
+  EXPECT_EQ(v.occluded, 0.0);
+}
+
+TEST(Renderer, BallUnderTheTableIsOccluded) {
+  const CameraModel cam = downCamera();
+  const LabLook look = labLook('A');
+  const CameraRenderer r(cam, staticScene(look), look);
+  const Rally rally = flyingBall({Vec3(0.3, 0.2, -0.3), Vec3::Zero(), Vec3::Zero()}, 0.01);
+  const DynamicScene scene(rally, {}, look);
+  EXPECT_EQ(viewBall(r, scene, 0.0).occluded, 1.0);
+}
+
+TEST(Truth, ImageVelocityMatchesFiniteDifferences) {
+  const CameraModel cam = downCamera();
+  const LabLook look = labLook('A');
+  const CameraRenderer r(cam, staticScene(look), look);
+  const Rally rally = flyingBall({Vec3(-0.3, 0.0, 0.4), Vec3(6, 1, 1), Vec3(0, 100, 0)}, 0.1);
+  const DynamicScene scene(rally, {}, look);
+  const double t = 0.05, h = 1e-4;
+  const Vec2 fd =
+      (viewBall(r, scene, t + h).centre_px - viewBall(r, scene, t - h).centre_px) / (2 * h * 1e3);
+  EXPECT_LT((viewBall(r, scene, t).velocity_px_per_ms - fd).norm(), 1e-3);
+}
+
+TEST(DynamicScene, BallOrientationFollowsTheSpin) {
+  const Rally rally = flyingBall({Vec3(0, 0, 0.3), Vec3(1, 0, 3), Vec3(0, 0, 50)}, 0.2);
+  const DynamicScene scene(rally, {}, labLook('A'));
+  const Mat3 R = scene.ballOrientation(0.0534);
+  const double angle = Eigen::AngleAxisd(R).angle();
+  EXPECT_NEAR(angle, 50 * 0.0534, 1e-9);  // below pi, no wrap
+}
+
+TEST(EventCameraSim, AFlyingBallMakesEventsAlongItsPathAndNothingElse) {
+  const CameraModel cam = downCamera();
+  const LabLook look = labLook('A');
+  const CameraRenderer r(cam, staticScene(look), look);
+  const Rally rally = flyingBall({Vec3(-0.4, 0.0, 0.4), Vec3(8, 0.5, 0), Vec3::Zero()}, 0.1);
+  const DynamicScene scene(rally, {}, look);
+  EventSensorConfig cfg;
+  cfg.shot_noise_rate_hz = 0;
+  cfg.leak_rate_hz = 0;
+  cfg.hot_pixel_fraction = 0;
+  const auto rec = simulateEventCamera(r, scene, cfg, 3, 0, 100000);
+  ASSERT_GT(rec.events.size(), 200u);
+  EXPECT_TRUE(std::is_sorted(rec.events.begin(), rec.events.end(),
+                             [](const Event& a, const Event& b) { return a.t_us < b.t_us; }));
+  // Every event lies within a few ball radii of the ball's image at its time.
+  int far = 0;
+  for (const auto& e : rec.events) {
+    const BallView v = viewBall(r, scene, double(e.t_us) * 1e-6);
+    if ((Vec2(e.x + 0.5, e.y + 0.5) - v.centre_px).norm() > 3 * v.radius_px + 4) ++far;
+  }
+  EXPECT_LT(far, int(rec.events.size() / 100));
+  // 200 Hz trigger: rising and falling edges.
+  EXPECT_EQ(rec.triggers.size(), 40u);
+  EXPECT_EQ(rec.triggers[0].t_us, 0);
+  EXPECT_EQ(rec.triggers[2].t_us, 5000);
+  // Deterministic by seed.
+  const auto again = simulateEventCamera(r, scene, cfg, 3, 0, 100000);
+  EXPECT_EQ(again.events, rec.events);
+}
+
+}  // namespace
+}  // namespace rallies::sim
