@@ -9,5 +9,10 @@ void addRigCommand(CLI::App& app);
 void addPhysicsCommand(CLI::App& app);
 void addRallyCommand(CLI::App& app);
 void addConvertCommand(CLI::App& app);
+void addSimulateCommand(CLI::App& app);
+void addStatsCommand(CLI::App& app);
+void addRenderCommand(CLI::App& app);
+void addBenchCommand(CLI::App& app);
+void addEvalCommand(CLI::App& app);
 
 }  // namespace rallies::cli

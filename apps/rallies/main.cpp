@@ -14,6 +14,11 @@ int main(int argc, char** argv) {
   rallies::cli::addPhysicsCommand(app);
   rallies::cli::addRallyCommand(app);
   rallies::cli::addConvertCommand(app);
+  rallies::cli::addSimulateCommand(app);
+  rallies::cli::addStatsCommand(app);
+  rallies::cli::addRenderCommand(app);
+  rallies::cli::addBenchCommand(app);
+  rallies::cli::addEvalCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

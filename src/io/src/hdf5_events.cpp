@@ -4,6 +4,8 @@
 
 #include <hdf5.h>
 
+#include "hdf5_handle.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cstring>
@@ -17,6 +19,8 @@
 namespace rallies::io {
 
 namespace {
+
+using namespace hdf5;  // NOLINT(google-build-using-namespace): private helpers of this module
 
 constexpr unsigned kEcfFilterId = 0x8ECF;
 constexpr const char* kFileVersion = "1.0";
@@ -37,64 +41,6 @@ struct TriggerRecord {
   std::int16_t p;
   std::int64_t t;
   std::int16_t id;
-};
-
-/// Owns an HDF5 identifier.
-template <herr_t (*Close)(hid_t)>
-class Handle {
- public:
-  Handle() = default;
-  explicit Handle(hid_t id) : id_(id) {}
-  Handle(Handle&& o) noexcept : id_(o.id_) { o.id_ = -1; }
-  Handle& operator=(Handle&& o) noexcept {
-    if (this != &o) {
-      reset();
-      id_ = o.id_;
-      o.id_ = -1;
-    }
-    return *this;
-  }
-  Handle(const Handle&) = delete;
-  Handle& operator=(const Handle&) = delete;
-  ~Handle() { reset(); }
-  void reset() {
-    if (id_ >= 0) Close(id_);
-    id_ = -1;
-  }
-  [[nodiscard]] hid_t get() const { return id_; }
-  /// Gives up ownership.
-  hid_t release() {
-    const hid_t id = id_;
-    id_ = -1;
-    return id;
-  }
-  [[nodiscard]] bool ok() const { return id_ >= 0; }
-
- private:
-  hid_t id_ = -1;
-};
-using File = Handle<H5Fclose>;
-using Group = Handle<H5Gclose>;
-using Dataset = Handle<H5Dclose>;
-using Space = Handle<H5Sclose>;
-using Type = Handle<H5Tclose>;
-using Plist = Handle<H5Pclose>;
-using Attr = Handle<H5Aclose>;
-
-/// Keeps HDF5 from printing its error stack; our errors say what went wrong.
-class QuietErrors {
- public:
-  QuietErrors() {
-    H5Eget_auto2(H5E_DEFAULT, &func_, &data_);
-    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-  }
-  QuietErrors(const QuietErrors&) = delete;
-  QuietErrors& operator=(const QuietErrors&) = delete;
-  ~QuietErrors() { H5Eset_auto2(H5E_DEFAULT, func_, data_); }
-
- private:
-  H5E_auto2_t func_ = nullptr;
-  void* data_ = nullptr;
 };
 
 [[noreturn]] void fail(const std::filesystem::path& file, const std::string& what) {

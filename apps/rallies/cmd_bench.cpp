@@ -1,0 +1,114 @@
+// rallies bench sim: wall seconds per recorded second of the simulator on this machine.
+#include <fmt/format.h>
+
+#include <chrono>
+#include <iostream>
+#include <thread>
+
+#include "commands.hpp"
+#include "output.hpp"
+#include "rallies/sim/recording.hpp"
+
+namespace rallies::cli {
+namespace {
+
+struct BenchArgs {
+  double seconds = 1.0;
+  int jobs = 2;
+  std::uint64_t seed = 7;
+  bool json = false;
+};
+
+double secondsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void runSim(const BenchArgs& a) {
+  const std::filesystem::path config_dir = RALLIES_CONFIG_DIR;
+  const Rig rig = loadRig(config_dir / "lab_a.yaml");
+  const auto preset = sim::loadPreset(config_dir / "presets" / "elite.yaml");
+  const sim::RallyGenerator gen(preset, physics::Environment{}, a.seed);
+  // The first rally that lasts long enough, from its second shot on (players moving).
+  sim::Rally rally = gen.generate(0);
+  for (std::size_t k = 1; k < 50 && (rally.shots.size() < 2 || rally.duration_s() < a.seconds + 1);
+       ++k) {
+    rally = gen.generate(k);
+  }
+  const auto look = sim::labLook('A');
+  const sim::DynamicScene scene(rally, sim::makePlayers(rally, a.seed), look);
+  const double t_start = rally.shots.size() > 1 ? rally.shots[1].t_s : rally.trajectory.startTime();
+  const double t_end = std::min(rally.trajectory.endTime(), t_start + a.seconds);
+  const double recorded = t_end - t_start;
+  const TimeUs t0 = TimeUs(std::llround(t_start * 1e6)), t1 = TimeUs(std::llround(t_end * 1e6));
+  const auto events = rig.indicesOf(CameraKind::Event);
+
+  // (a) one event camera, one thread (renderer set-up excluded and reported apart).
+  auto s0 = std::chrono::steady_clock::now();
+  const sim::CameraRenderer r0(rig.cameras[events.at(0)], sim::staticScene(look), look);
+  const double setup = secondsSince(s0);
+  s0 = std::chrono::steady_clock::now();
+  const auto rec0 = sim::simulateEventCamera(r0, scene, sim::EventSensorConfig{}, 1, t0, t1);
+  const double one = secondsSince(s0);
+
+  // (b) all event cameras over `jobs` threads, set-up included.
+  s0 = std::chrono::steady_clock::now();
+  std::atomic<std::size_t> next{0};
+  std::atomic<std::uint64_t> total_events{0};
+  const auto worker = [&] {
+    for (std::size_t k = next++; k < events.size(); k = next++) {
+      const sim::CameraRenderer r(rig.cameras[events[k]], sim::staticScene(look), look);
+      total_events +=
+          sim::simulateEventCamera(r, scene, sim::EventSensorConfig{}, 1 + k, t0, t1).events.size();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int i = 1; i < a.jobs; ++i) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  const double all = secondsSince(s0);
+
+  nlohmann::json j{{"recorded_s", recorded},
+                   {"machine_threads", std::thread::hardware_concurrency()},
+                   {"jobs", a.jobs},
+                   {"one_event_camera_wall_s_per_recorded_s", one / recorded},
+                   {"one_event_camera_setup_s", setup},
+                   {"one_event_camera_events_per_s", double(rec0.events.size()) / recorded},
+                   {"all_event_cameras", events.size()},
+                   {"all_event_cameras_wall_s_per_recorded_s", all / recorded},
+                   {"all_event_cameras_events_per_s", double(total_events) / recorded},
+                   {"frame_cameras_wall_s_per_recorded_s", nullptr},
+                   {"target_all_event_cameras_wall_s_per_recorded_s", 8.0}};
+  if (a.json) {
+    emitJson(j);
+    return;
+  }
+  Table t({"case", "wall s per recorded s", "notes"});
+  t.row({"(a) 1 event camera, 1 thread", fmt::format("{:.2f}", one / recorded),
+         fmt::format("+ {:.2f} s set-up (background render), {:.2f} Mev/s", setup,
+                     double(rec0.events.size()) / recorded * 1e-6)});
+  t.row({fmt::format("(b) {} event cameras, {} threads", events.size(), a.jobs),
+         fmt::format("{:.2f}", all / recorded), "set-up included; target <= 8"});
+  t.row({"(c) 14 frame cameras", "-", "frame-camera simulation not available yet"});
+  std::cout << fmt::format("lab A, elite rally, {:.2f} s recorded\n", recorded) << t.str();
+}
+
+}  // namespace
+
+void addBenchCommand(CLI::App& app) {
+  auto a = std::make_shared<BenchArgs>();
+  auto* bench = app.add_subcommand("bench", "Speed measurements on this machine");
+  bench->require_subcommand(1);
+  auto* s =
+      bench->add_subcommand("sim", "Simulator: wall seconds per recorded second, lab A elite");
+  s->add_option("--seconds", a->seconds, "Recorded seconds to simulate")
+      ->check(CLI::Range(0.05, 60.0))
+      ->capture_default_str();
+  s->add_option("--jobs", a->jobs, "Threads for case (b)")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  s->add_option("--seed", a->seed, "Rally seed")->capture_default_str();
+  s->add_flag("--json", a->json, "Print JSON");
+  s->callback([a] { runSim(*a); });
+}
+
+}  // namespace rallies::cli

@@ -1,0 +1,132 @@
+// rallies simulate: writes simulated recordings (one folder per rally).
+#include <fmt/format.h>
+
+#include <iostream>
+
+#include "commands.hpp"
+#include "output.hpp"
+#include "progress.hpp"
+#include "rallies/core/error.hpp"
+#include "rallies/sim/recording.hpp"
+
+namespace rallies::cli {
+namespace {
+
+struct SimulateArgs {
+  std::string lab = "A";
+  std::string rig;
+  std::string preset = "elite";
+  std::string physics;
+  std::string out;
+  std::string events = "evt3";
+  std::vector<std::string> cameras;
+  std::size_t rallies = 1;
+  std::size_t first = 0;
+  std::uint64_t seed = 1;
+  int jobs = 2;
+  double max_duration_s = 0;
+  bool no_randomise = false;
+  bool json = false;
+  bool quiet = false;
+};
+
+void run(const SimulateArgs& a) {
+  if (a.lab != "A" && a.lab != "B") throw Error("--lab must be A or B, got '" + a.lab + "'");
+  const std::filesystem::path config_dir = RALLIES_CONFIG_DIR;
+  sim::RecordingConfig cfg;
+  cfg.lab = a.lab[0];
+  cfg.rig = loadRig(a.rig.empty() ? config_dir / (a.lab == "A" ? "lab_a.yaml" : "lab_b.yaml")
+                                  : std::filesystem::path(a.rig));
+  cfg.preset_name = a.preset;
+  cfg.preset = sim::loadPreset(sim::resolvePreset(a.preset, config_dir));
+  cfg.environment =
+      a.physics.empty() ? physics::Environment{} : physics::loadEnvironment(a.physics);
+  cfg.seed = a.seed;
+  cfg.randomise_sensor = !a.no_randomise;
+  cfg.event_cameras = a.cameras;
+  cfg.max_duration_s = a.max_duration_s;
+  cfg.threads = a.jobs;
+  cfg.version = RALLIES_VERSION;
+  if (a.events == "evt3") {
+    cfg.event_files = sim::EventFileKind::Evt3;
+  } else if (a.events == "hdf5") {
+    cfg.event_files = sim::EventFileKind::Hdf5;
+  } else if (a.events == "both") {
+    cfg.event_files = sim::EventFileKind::Both;
+  } else {
+    throw Error("--events must be evt3, hdf5 or both, got '" + a.events + "'");
+  }
+  Progress bar("simulate", double(a.rallies), !a.quiet);
+  nlohmann::json j;
+  j["out"] = a.out;
+  Table table({"recording", "duration (s)", "shots", "max speed (m/s)", "events (M)",
+               "mean rate (Mev/s per camera)", "wall (s)"});
+  for (std::size_t k = 0; k < a.rallies; ++k) {
+    cfg.rally_index = a.first + k;
+    const auto dir = std::filesystem::path(a.out) / fmt::format("rally_{:05d}", cfg.rally_index);
+    const auto s = sim::writeRecording(cfg, dir, [&](double f) { bar.update(double(k) + f); });
+    std::uint64_t events = 0;
+    double rate = 0;
+    nlohmann::json cams;
+    for (const auto& c : s.cameras) {
+      events += c.events;
+      rate += c.mean_rate_mevps / double(s.cameras.size());
+      cams.push_back({{"name", c.name},
+                      {"events", c.events},
+                      {"mean_rate_mevps", c.mean_rate_mevps},
+                      {"file", c.file}});
+    }
+    j["recordings"].push_back({{"dir", dir.string()},
+                               {"rally", cfg.rally_index},
+                               {"duration_s", s.duration_s},
+                               {"shots", s.shots},
+                               {"max_speed_mps", s.max_speed_mps},
+                               {"max_spin_rps", s.max_spin_rps},
+                               {"cameras", cams},
+                               {"wall_s", s.wall_s}});
+    table.row({dir.filename().string(), fmt::format("{:.2f}", s.duration_s),
+               std::to_string(s.shots), fmt::format("{:.1f}", s.max_speed_mps),
+               fmt::format("{:.2f}", double(events) * 1e-6), fmt::format("{:.2f}", rate),
+               fmt::format("{:.1f}", s.wall_s)});
+  }
+  bar.finish();
+  if (a.json) {
+    emitJson(j);
+  } else {
+    std::cout << table.str();
+  }
+}
+
+}  // namespace
+
+void addSimulateCommand(CLI::App& app) {
+  auto a = std::make_shared<SimulateArgs>();
+  auto* c = app.add_subcommand(
+      "simulate", "Simulate recordings of the lab: event cameras (EVT 3.0 / HDF5) and exact truth");
+  c->add_option("--lab", a->lab, "Lab: A (4 event cameras) or B (3)")->capture_default_str();
+  c->add_option("--rig", a->rig, "Rig file instead of the lab's configs/lab_*.yaml");
+  c->add_option("--preset", a->preset, "Rally preset: elite, amateur, robot or a YAML file")
+      ->capture_default_str();
+  c->add_option("--physics", a->physics, "Physics YAML (default: calibrated constants)");
+  c->add_option("--out", a->out, "Output folder (one sub-folder per rally)")->required();
+  c->add_option("--rallies", a->rallies, "Number of rallies")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  c->add_option("--first", a->first, "Index of the first rally (shards: disjoint ranges)")
+      ->capture_default_str();
+  c->add_option("--seed", a->seed, "Data set seed")->capture_default_str();
+  c->add_option("--jobs", a->jobs, "Threads (event cameras in parallel)")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  c->add_option("--cameras", a->cameras, "Only these event cameras (names)");
+  c->add_option("--events", a->events, "Event file format: evt3, hdf5 or both")
+      ->capture_default_str();
+  c->add_option("--max-duration", a->max_duration_s, "Cut each rally after this many seconds")
+      ->check(CLI::NonNegativeNumber);
+  c->add_flag("--no-randomise", a->no_randomise, "Use the nominal sensor parameters everywhere");
+  c->add_flag("--json", a->json, "Print the summary as JSON");
+  c->add_flag("--quiet", a->quiet, "No progress bar");
+  c->callback([a] { run(*a); });
+}
+
+}  // namespace rallies::cli

@@ -1,0 +1,26 @@
+#pragma once
+// A progress bar with ETA on stderr, for long commands. Silent when stderr is not a terminal,
+// except for a line at each 10 % step, so logs stay readable.
+#include <chrono>
+#include <string>
+
+namespace rallies::cli {
+
+class Progress {
+ public:
+  Progress(std::string label, double total, bool enabled = true);
+  /// Sets the amount done (0..total) and redraws.
+  void update(double done);
+  /// Completes the bar and ends the line.
+  void finish();
+
+ private:
+  std::string label_;
+  double total_;
+  bool enabled_;
+  bool tty_;
+  int last_decile_ = -1;
+  std::chrono::steady_clock::time_point start_;
+};
+
+}  // namespace rallies::cli

@@ -1,0 +1,88 @@
+#pragma once
+// A simulated recording on disk, laid out as a real rig's recording plus the exact truth:
+//
+//   DIR/recording.yaml        metadata: version, lab, preset, seed, rally, times, cameras, files
+//   DIR/rig.yaml              the rig (cameras, poses, intrinsics)
+//   DIR/truth.h5              tables: ball (1 kHz), contacts, shots, cameras/<name> (1 kHz)
+//   DIR/events/<camera>.raw   per event camera, Prophesee EVT 3.0 (and/or .hdf5)
+//
+// One rally is one recording: each is an independent unit with its own seed, so a data set is a
+// folder of recordings that shards across processes and machines (docs/formats.md).
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "rallies/core/rig.hpp"
+#include "rallies/physics/environment.hpp"
+#include "rallies/sim/event_camera_sim.hpp"
+#include "rallies/sim/generator.hpp"
+
+namespace rallies::sim {
+
+enum class EventFileKind : std::uint8_t { Evt3, Hdf5, Both };
+
+struct RecordingConfig {
+  Rig rig;
+  char lab = 'A';  ///< appearance of the room (LabLook)
+  std::string preset_name;
+  RallyPreset preset;
+  physics::Environment environment;
+  std::uint64_t seed = 0;        ///< data set seed
+  std::size_t rally_index = 0;   ///< which rally of the data set (its own random stream)
+  EventSensorConfig sensor;      ///< base sensor parameters of the event cameras
+  bool randomise_sensor = true;  ///< draw each camera's parameters around the base (randomise())
+  EventCameraSimOptions event_options;
+  std::vector<std::string> event_cameras;  ///< empty: every event camera of the rig
+  EventFileKind event_files = EventFileKind::Evt3;
+  double truth_rate_hz = 1000.0;
+  double max_duration_s = 0.0;  ///< 0: the whole rally; else cut after this long
+  int threads = 1;              ///< event cameras simulated in parallel
+  std::string version;          ///< written into the metadata
+};
+
+struct CameraSummary {
+  std::string name;
+  std::uint64_t events = 0;
+  std::uint64_t triggers = 0;
+  double mean_rate_mevps = 0;
+  std::string file;
+};
+
+struct RecordingSummary {
+  std::filesystem::path dir;
+  double duration_s = 0;
+  std::size_t shots = 0;
+  double max_speed_mps = 0;
+  double max_spin_rps = 0;
+  std::vector<CameraSummary> cameras;
+  double wall_s = 0;
+};
+
+/// Generates the rally, simulates the cameras and writes the recording folder (created; it must
+/// not exist or be empty). `progress(done_fraction)` is called from the calling thread.
+RecordingSummary writeRecording(const RecordingConfig& config, const std::filesystem::path& dir,
+                                const std::function<void(double)>& progress = {});
+
+/// Players of a rally with looks drawn from the rally's seed (deterministic).
+std::vector<PlayerAnimator> makePlayers(const Rally& rally, std::uint64_t seed);
+
+/// A recording read back: metadata, rig, and where its files are.
+struct RecordingInfo {
+  std::filesystem::path dir;
+  Rig rig;
+  std::string lab;
+  std::string preset;
+  std::uint64_t seed = 0;
+  std::size_t rally_index = 0;
+  TimeUs start_us = 0;
+  TimeUs end_us = 0;
+  std::vector<std::pair<std::string, std::filesystem::path>> event_files;  ///< camera, file
+};
+/// Reads DIR/recording.yaml and DIR/rig.yaml; throws Error naming what is missing.
+RecordingInfo readRecordingInfo(const std::filesystem::path& dir);
+/// The recording folders under `dir` (dir itself when it is one), sorted by name.
+std::vector<std::filesystem::path> findRecordings(const std::filesystem::path& dir);
+
+}  // namespace rallies::sim

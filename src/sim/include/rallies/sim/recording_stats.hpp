@@ -1,0 +1,45 @@
+#pragma once
+// Event-rate statistics of recordings (the paper's Table I): per event camera the mean rate
+// (events / duration) and the maximum rate over 100 ms windows, and how many events the ball
+// makes (those within its image disc, from the truth, plus a margin) against the rest.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "rallies/core/types.hpp"
+
+namespace rallies::sim {
+
+struct CameraStats {
+  std::string name;
+  std::uint64_t events = 0;
+  std::uint64_t ball_events = 0;
+  double duration_s = 0;
+  double mean_rate_mevps = 0;
+  double max_rate_100ms_mevps = 0;
+};
+
+struct RecordingStats {
+  std::filesystem::path dir;
+  double duration_s = 0;
+  double max_speed_mps = 0;
+  double max_spin_rps = 0;
+  std::vector<CameraStats> cameras;
+};
+
+struct DatasetStats {
+  std::vector<RecordingStats> recordings;
+  double duration_s = 0;
+  double mean_rate_mevps = 0;       ///< over cameras and time
+  double max_rate_100ms_mevps = 0;  ///< over cameras and windows
+  double ball_share = 0;            ///< share of events made by the ball
+  double max_speed_mps = 0;
+  double max_spin_rps = 0;
+};
+
+/// `ball_margin_px`: events within r + margin of the ball's image centre count as the ball's.
+RecordingStats recordingStats(const std::filesystem::path& dir, double ball_margin_px = 3.0);
+DatasetStats datasetStats(const std::vector<std::filesystem::path>& dirs,
+                          double ball_margin_px = 3.0);
+
+}  // namespace rallies::sim

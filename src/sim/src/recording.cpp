@@ -1,0 +1,279 @@
+#include "rallies/sim/recording.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <mutex>
+#include <thread>
+
+#include <yaml-cpp/yaml.h>
+
+#include "rallies/core/config.hpp"
+#include "rallies/core/error.hpp"
+#include "rallies/io/event_file.hpp"
+#include "rallies/io/hdf5_tables.hpp"
+
+namespace rallies::sim {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::uint64_t mix(std::uint64_t a, std::uint64_t b) {
+  // splitmix64 of a combination: independent streams per (seed, rally, camera).
+  std::uint64_t z = a * 0x9E3779B97F4A7C15ull + b + 0x632BE59BD9B4E019ull;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+TimeUs toUs(double t_s) {
+  return TimeUs(std::llround(t_s * 1e6));
+}
+
+void emitSensor(YAML::Emitter& y, const EventSensorConfig& c) {
+  y << YAML::BeginMap;
+  y << YAML::Key << "contrast_on" << YAML::Value << c.contrast_on;
+  y << YAML::Key << "contrast_off" << YAML::Value << c.contrast_off;
+  y << YAML::Key << "threshold_mismatch" << YAML::Value << c.threshold_mismatch;
+  y << YAML::Key << "refractory_us" << YAML::Value << c.refractory_us;
+  y << YAML::Key << "cutoff_hz" << YAML::Value << c.cutoff_hz;
+  y << YAML::Key << "shot_noise_rate_hz" << YAML::Value << c.shot_noise_rate_hz;
+  y << YAML::Key << "leak_rate_hz" << YAML::Value << c.leak_rate_hz;
+  y << YAML::Key << "hot_pixel_fraction" << YAML::Value << c.hot_pixel_fraction;
+  y << YAML::Key << "hot_pixel_rate_hz" << YAML::Value << c.hot_pixel_rate_hz;
+  y << YAML::EndMap;
+}
+
+}  // namespace
+
+std::vector<PlayerAnimator> makePlayers(const Rally& rally, std::uint64_t seed) {
+  std::mt19937_64 rng(mix(seed, rally.index + 1000003));
+  std::vector<PlayerAnimator> players;
+  players.emplace_back(Side::A, rally.rackets[0], randomPlayerLook(rng));
+  players.emplace_back(Side::B, rally.rackets[1], randomPlayerLook(rng));
+  return players;
+}
+
+RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
+                                const std::function<void(double)>& progress) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  if (fs::exists(dir) && !fs::is_empty(dir)) {
+    throw Error("recording folder '" + dir.string() + "' exists and is not empty");
+  }
+  fs::create_directories(dir / "events");
+
+  const RallyGenerator gen(cfg.preset, cfg.environment, cfg.seed);
+  const Rally rally = gen.generate(cfg.rally_index);
+  const LabLook look = labLook(cfg.lab);
+  const DynamicScene scene(rally, makePlayers(rally, cfg.seed), look);
+  const double t_start = rally.trajectory.startTime();
+  double t_end = rally.trajectory.endTime();
+  if (cfg.max_duration_s > 0) t_end = std::min(t_end, t_start + cfg.max_duration_s);
+  const TimeUs t0 = toUs(t_start), t1 = toUs(t_end);
+  if (t0 < 0) throw Error("rally starts before time zero");
+
+  // Which event cameras.
+  std::vector<std::size_t> cams;
+  for (std::size_t i : cfg.rig.indicesOf(CameraKind::Event)) {
+    const auto& name = cfg.rig.cameras[i].name;
+    if (cfg.event_cameras.empty() || std::find(cfg.event_cameras.begin(), cfg.event_cameras.end(),
+                                               name) != cfg.event_cameras.end()) {
+      cams.push_back(i);
+    }
+  }
+  for (const auto& want : cfg.event_cameras) (void)cfg.rig.camera(want);  // unknown name: Error
+  if (cams.empty()) throw Error("the rig has no event camera to simulate");
+
+  // Sensor parameters per camera, deterministic by (seed, rally, camera).
+  std::vector<EventSensorConfig> sensors;
+  for (std::size_t k = 0; k < cams.size(); ++k) {
+    std::mt19937_64 rng(mix(mix(cfg.seed, cfg.rally_index), 17 + k));
+    sensors.push_back(cfg.randomise_sensor ? randomise(cfg.sensor, rng) : cfg.sensor);
+  }
+
+  RecordingSummary summary;
+  summary.dir = dir;
+  summary.duration_s = t_end - t_start;
+  summary.shots = rally.shots.size();
+  for (const auto& s : rally.shots) {
+    summary.max_speed_mps = std::max(summary.max_speed_mps, s.speed_mps);
+    summary.max_spin_rps = std::max(summary.max_spin_rps, s.spin_rps);
+  }
+  summary.cameras.resize(cams.size());
+
+  // Truth tables.
+  std::vector<io::NamedTable> tables;
+  {
+    io::Table ball{{"t_us", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "wx_radps",
+                    "wy_radps", "wz_radps"},
+                   {}};
+    const double dt = 1.0 / cfg.truth_rate_hz;
+    for (double t = t_start; t <= t_end + 1e-9; t += dt) {
+      const auto s = rally.trajectory.stateAt(std::min(t, t_end));
+      ball.addRow({double(toUs(t)), s.p_m.x(), s.p_m.y(), s.p_m.z(), s.v_mps.x(), s.v_mps.y(),
+                   s.v_mps.z(), s.w_radps.x(), s.w_radps.y(), s.w_radps.z()});
+    }
+    tables.push_back({"ball", std::move(ball)});
+    io::Table contacts{{"t_us", "type", "x_m", "y_m", "z_m", "vx_in_mps", "vy_in_mps", "vz_in_mps",
+                        "vx_out_mps", "vy_out_mps", "vz_out_mps"},
+                       {}};
+    for (const auto& c : rally.contacts) {
+      if (c.t_s > t_end) break;
+      contacts.addRow({double(toUs(c.t_s)), double(int(c.type)), c.before.p_m.x(), c.before.p_m.y(),
+                       c.before.p_m.z(), c.before.v_mps.x(), c.before.v_mps.y(), c.before.v_mps.z(),
+                       c.after.v_mps.x(), c.after.v_mps.y(), c.after.v_mps.z()});
+    }
+    tables.push_back({"contacts", std::move(contacts)});
+    io::Table shots{{"t_us", "hitter", "kind", "outcome", "speed_mps", "spin_rps", "wx_radps",
+                     "wy_radps", "wz_radps", "target_x_m", "target_y_m", "target_z_m"},
+                    {}};
+    for (const auto& s : rally.shots) {
+      shots.addRow({double(toUs(s.t_s)), double(int(s.hitter)), double(int(s.kind)),
+                    double(int(s.outcome)), s.speed_mps, s.spin_rps, s.spin_radps.x(),
+                    s.spin_radps.y(), s.spin_radps.z(), s.target_m.x(), s.target_m.y(),
+                    s.target_m.z()});
+    }
+    tables.push_back({"shots", std::move(shots)});
+  }
+
+  // Event cameras, in parallel.
+  std::vector<io::Table> views(cams.size());
+  std::atomic<std::size_t> next{0};
+  std::atomic<std::size_t> done{0};
+  std::mutex err_mutex;
+  std::string first_error;
+  const auto worker = [&] {
+    for (std::size_t k = next++; k < cams.size(); k = next++) {
+      try {
+        const CameraModel& cam = cfg.rig.cameras[cams[k]];
+        const CameraRenderer renderer(cam, staticScene(look), look);
+        const auto rec = simulateEventCamera(renderer, scene, sensors[k],
+                                             mix(mix(cfg.seed, cfg.rally_index), 101 + k), t0, t1,
+                                             cfg.event_options);
+        io::Metadata meta{{"camera_name", cam.name},
+                          {"integrator_name", "rallies"},
+                          {"plugin_name", "rallies_simulator"},
+                          {"serial_number", "sim-" + cam.name}};
+        const SensorGeometry geom{cam.width_px, cam.height_px};
+        std::string file;
+        const auto write = [&](const std::string& ext, io::EventFormat fmt) {
+          const fs::path path = dir / "events" / (cam.name + ext);
+          auto w = io::createEventWriter(path, fmt, geom, meta);
+          w->write(rec.events, rec.triggers);
+          w->close();
+          if (file.empty()) file = "events/" + cam.name + ext;
+        };
+        if (cfg.event_files != EventFileKind::Hdf5) write(".raw", io::EventFormat::Evt3);
+        if (cfg.event_files != EventFileKind::Evt3) write(".hdf5", io::EventFormat::Hdf5);
+        CameraSummary& cs = summary.cameras[k];
+        cs.name = cam.name;
+        cs.events = rec.events.size();
+        cs.triggers = rec.triggers.size();
+        cs.mean_rate_mevps =
+            summary.duration_s > 0 ? double(rec.events.size()) / summary.duration_s * 1e-6 : 0.0;
+        cs.file = file;
+        io::Table v{{"t_us", "u_px", "v_px", "r_px", "vu_px_per_ms", "vv_px_per_ms", "in_image",
+                     "occluded"},
+                    {}};
+        const double dt = 1.0 / cfg.truth_rate_hz;
+        for (double t = t_start; t <= t_end + 1e-9; t += dt) {
+          const BallView b = viewBall(renderer, scene, std::min(t, t_end));
+          v.addRow({double(toUs(t)), b.centre_px.x(), b.centre_px.y(), b.radius_px,
+                    b.velocity_px_per_ms.x(), b.velocity_px_per_ms.y(), b.in_image ? 1.0 : 0.0,
+                    b.occluded});
+        }
+        views[k] = std::move(v);
+      } catch (const std::exception& e) {
+        std::lock_guard<std::mutex> lock(err_mutex);
+        if (first_error.empty()) first_error = e.what();
+      }
+      ++done;
+    }
+  };
+  const int n_threads = std::max(1, std::min<int>(cfg.threads, int(cams.size())));
+  std::vector<std::thread> pool;
+  for (int i = 1; i < n_threads; ++i) pool.emplace_back(worker);
+  if (progress) progress(0.0);
+  worker();
+  for (auto& t : pool) t.join();
+  if (progress) progress(1.0);
+  if (!first_error.empty()) throw Error(dir.string() + ": " + first_error);
+  for (std::size_t k = 0; k < cams.size(); ++k) {
+    tables.push_back({"cameras/" + cfg.rig.cameras[cams[k]].name, std::move(views[k])});
+  }
+  io::writeTables(dir / "truth.h5", tables);
+  saveRig(cfg.rig, dir / "rig.yaml");
+
+  YAML::Emitter y;
+  y << YAML::BeginMap;
+  y << YAML::Key << "rallies_version" << YAML::Value << cfg.version;
+  y << YAML::Key << "lab" << YAML::Value << std::string(1, cfg.lab);
+  y << YAML::Key << "preset" << YAML::Value << cfg.preset_name;
+  y << YAML::Key << "seed" << YAML::Value << cfg.seed;
+  y << YAML::Key << "rally" << YAML::Value << cfg.rally_index;
+  y << YAML::Key << "start_us" << YAML::Value << t0;
+  y << YAML::Key << "end_us" << YAML::Value << t1;
+  y << YAML::Key << "duration_s" << YAML::Value << summary.duration_s;
+  y << YAML::Key << "shots" << YAML::Value << summary.shots;
+  y << YAML::Key << "max_ball_speed_mps" << YAML::Value << summary.max_speed_mps;
+  y << YAML::Key << "max_spin_rps" << YAML::Value << summary.max_spin_rps;
+  y << YAML::Key << "truth" << YAML::Value << "truth.h5";
+  y << YAML::Key << "rig" << YAML::Value << "rig.yaml";
+  y << YAML::Key << "event_cameras" << YAML::Value << YAML::BeginSeq;
+  for (std::size_t k = 0; k < cams.size(); ++k) {
+    y << YAML::BeginMap;
+    y << YAML::Key << "name" << YAML::Value << summary.cameras[k].name;
+    y << YAML::Key << "file" << YAML::Value << summary.cameras[k].file;
+    y << YAML::Key << "events" << YAML::Value << summary.cameras[k].events;
+    y << YAML::Key << "sensor" << YAML::Value;
+    emitSensor(y, sensors[k]);
+    y << YAML::EndMap;
+  }
+  y << YAML::EndSeq << YAML::EndMap;
+  std::ofstream meta(dir / "recording.yaml");
+  meta << "# Simulated recording written by rallies simulate\n" << y.c_str() << "\n";
+  if (!meta) throw Error("cannot write '" + (dir / "recording.yaml").string() + "'");
+  summary.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  return summary;
+}
+
+RecordingInfo readRecordingInfo(const fs::path& dir) {
+  const fs::path meta = dir / "recording.yaml";
+  if (!fs::exists(meta))
+    throw Error("'" + dir.string() + "' is not a recording (no recording.yaml)");
+  const auto root = config::Node::loadFile(meta);
+  RecordingInfo info;
+  info.dir = dir;
+  info.lab = root["lab"].asString();
+  info.preset = root.string("preset", "");
+  info.seed = root["seed"].asUInt64();
+  info.rally_index = std::size_t(root["rally"].asUInt64());
+  info.start_us = TimeUs(root["start_us"].asDouble());
+  info.end_us = TimeUs(root["end_us"].asDouble());
+  info.rig = loadRig(dir / root.string("rig", "rig.yaml"));
+  const auto cams = root["event_cameras"];
+  for (std::size_t i = 0; i < cams.size(); ++i) {
+    const auto c = cams.at(i);
+    const fs::path file = dir / c["file"].asString();
+    if (!fs::exists(file)) c["file"].fail("file '" + file.string() + "' is missing");
+    info.event_files.emplace_back(c["name"].asString(), file);
+  }
+  return info;
+}
+
+std::vector<fs::path> findRecordings(const fs::path& dir) {
+  if (!fs::is_directory(dir)) throw Error("'" + dir.string() + "' is not a folder");
+  if (fs::exists(dir / "recording.yaml")) return {dir};
+  std::vector<fs::path> out;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    if (e.is_directory() && fs::exists(e.path() / "recording.yaml")) out.push_back(e.path());
+  }
+  std::sort(out.begin(), out.end());
+  if (out.empty()) throw Error("no recording found in '" + dir.string() + "'");
+  return out;
+}
+
+}  // namespace rallies::sim

@@ -1,0 +1,85 @@
+#include "rallies/sim/recording_stats.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "rallies/io/event_file.hpp"
+#include "rallies/io/hdf5_tables.hpp"
+#include "rallies/sim/recording.hpp"
+
+namespace rallies::sim {
+
+RecordingStats recordingStats(const std::filesystem::path& dir, double ball_margin_px) {
+  const RecordingInfo info = readRecordingInfo(dir);
+  RecordingStats rs;
+  rs.dir = dir;
+  rs.duration_s = double(info.end_us - info.start_us) * 1e-6;
+  const auto truth = dir / "truth.h5";
+  const io::Table ball = io::readTable(truth, "ball");
+  const std::size_t cvx = ball.column("vx_mps"), cwx = ball.column("wx_radps");
+  for (std::size_t r = 0; r < ball.rows(); ++r) {
+    rs.max_speed_mps = std::max(
+        rs.max_speed_mps, Vec3(ball.at(r, cvx), ball.at(r, cvx + 1), ball.at(r, cvx + 2)).norm());
+    rs.max_spin_rps = std::max(
+        rs.max_spin_rps,
+        Vec3(ball.at(r, cwx), ball.at(r, cwx + 1), ball.at(r, cwx + 2)).norm() / (2 * kPi));
+  }
+  for (const auto& [name, file] : info.event_files) {
+    const io::Table view = io::readTable(truth, "cameras/" + name);
+    const std::size_t ct = view.column("t_us"), cu = view.column("u_px"), cr = view.column("r_px"),
+                      ci = view.column("in_image");
+    const double t_first = view.rows() ? view.at(0, ct) : 0.0;
+    const double dt = view.rows() > 1 ? view.at(1, ct) - view.at(0, ct) : 1000.0;
+    CameraStats cs;
+    cs.name = name;
+    cs.duration_s = rs.duration_s;
+    const TimeUs window = 100000;
+    std::vector<std::uint64_t> bins(std::size_t((info.end_us - info.start_us) / window) + 1, 0);
+    io::forEachEventChunk(file, io::ReadOptions{}, [&](const io::EventChunk& chunk) {
+      for (const auto& e : chunk.events) {
+        ++cs.events;
+        const TimeUs rel = e.t_us - info.start_us;
+        if (rel >= 0) bins[std::min(bins.size() - 1, std::size_t(rel / window))]++;
+        if (view.rows() == 0) continue;
+        const double k = std::round((double(e.t_us) - t_first) / dt);
+        if (k < 0 || k >= double(view.rows())) continue;
+        const std::size_t row = std::size_t(k);
+        if (view.at(row, ci) < 0.5) continue;
+        const double du = e.x + 0.5 - view.at(row, cu), dv = e.y + 0.5 - view.at(row, cu + 1);
+        const double lim = view.at(row, cr) + ball_margin_px;
+        if (du * du + dv * dv <= lim * lim) ++cs.ball_events;
+      }
+    });
+    cs.mean_rate_mevps = rs.duration_s > 0 ? double(cs.events) / rs.duration_s * 1e-6 : 0.0;
+    // Full windows only (the last, partial one would understate or overstate the rate).
+    const std::size_t full = std::size_t((info.end_us - info.start_us) / window);
+    for (std::size_t b = 0; b < std::max<std::size_t>(1, full) && b < bins.size(); ++b) {
+      cs.max_rate_100ms_mevps = std::max(cs.max_rate_100ms_mevps, double(bins[b]) / 0.1 * 1e-6);
+    }
+    rs.cameras.push_back(cs);
+  }
+  return rs;
+}
+
+DatasetStats datasetStats(const std::vector<std::filesystem::path>& dirs, double ball_margin_px) {
+  DatasetStats ds;
+  double events = 0, camera_seconds = 0, ball = 0;
+  for (const auto& d : dirs) {
+    RecordingStats rs = recordingStats(d, ball_margin_px);
+    ds.duration_s += rs.duration_s;
+    ds.max_speed_mps = std::max(ds.max_speed_mps, rs.max_speed_mps);
+    ds.max_spin_rps = std::max(ds.max_spin_rps, rs.max_spin_rps);
+    for (const auto& c : rs.cameras) {
+      events += double(c.events);
+      ball += double(c.ball_events);
+      camera_seconds += c.duration_s;
+      ds.max_rate_100ms_mevps = std::max(ds.max_rate_100ms_mevps, c.max_rate_100ms_mevps);
+    }
+    ds.recordings.push_back(std::move(rs));
+  }
+  ds.mean_rate_mevps = camera_seconds > 0 ? events / camera_seconds * 1e-6 : 0.0;
+  ds.ball_share = events > 0 ? ball / events : 0.0;
+  return ds;
+}
+
+}  // namespace rallies::sim
