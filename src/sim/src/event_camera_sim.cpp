@@ -148,7 +148,15 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
   const TimeUs step = std::max<TimeUs>(1, opt.player_step_us);
   TileMask mask(cam.width_px, cam.height_px);
   std::vector<PixelRect> runs;
-  const int trail_steps = int((opt.trailing_us + step - 1) / step);
+  // Pixels keep being rendered after a moving thing has left them until their photoreceptor
+  // low-pass has settled (8 time constants), so that no late crossing can fall behind the drain
+  // watermark.
+  TimeUs trailing = opt.trailing_us;
+  if (sensor_config.cutoff_hz > 0) {
+    trailing = std::max<TimeUs>(
+        trailing, TimeUs(std::ceil(8.0 * 1e6 / (2.0 * kPi * sensor_config.cutoff_hz))));
+  }
+  const int trail_steps = int((trailing + step - 1) / step);
   std::vector<Event> drained;
   TimeUs next_trigger = 0;
   const TimeUs trigger_period =
@@ -170,7 +178,7 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
       const TimeUs tj = tk_prev + (tk - tk_prev) * j / m;
       const TimeUs dj = (tk - tk_prev) / m;
       PixelRect reg = ballRegion(tj).unite(ballRegion(tj - dj)).unite(ballRegion(tj + dj));
-      reg = reg.unite(ballRegion(tj - opt.trailing_us / 2)).unite(ballRegion(tj - opt.trailing_us));
+      reg = reg.unite(ballRegion(tj - trailing / 2)).unite(ballRegion(tj - trailing));
       prims.clear();
       scene.primitives(toSeconds(tj), prims);
       renderAndUpdate(reg, prims, tj);
@@ -198,7 +206,7 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
       next_trigger += trigger_period;
     }
     // Events older than the trailing window cannot be produced any more.
-    sensor.drain(tk - opt.trailing_us - step, rec.events);
+    sensor.drain(tk - trailing - step, rec.events);
   }
   sensor.drain(t1_us + 1, rec.events);
   std::sort(rec.triggers.begin(), rec.triggers.end(),

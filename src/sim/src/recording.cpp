@@ -91,7 +91,7 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
   std::vector<EventSensorConfig> sensors;
   for (std::size_t k = 0; k < cams.size(); ++k) {
     std::mt19937_64 rng(mix(mix(cfg.seed, cfg.rally_index), 17 + k));
-    sensors.push_back(cfg.randomise_sensor ? randomise(cfg.sensor, rng) : cfg.sensor);
+    sensors.push_back(cfg.randomise_sensor ? randomise(cfg.sensor, rng, cfg.ranges) : cfg.sensor);
   }
 
   RecordingSummary summary;

@@ -234,13 +234,17 @@ void boundingSphere(const Primitive& p, Vec3& centre, double& radius) {
 }
 
 LabLook labLook(char lab) {
+  // Lab A: a hall lit by many diffuse ceiling lights (ambient share 0.6). The ambient share and
+  // the event cameras' nominal contrast (RecordingConfig) set the event rates; they were chosen
+  // so that simulated rates come near the paper's Table I (docs/simulation.md).
   LabLook look;
+  look.ambient = 0.6;
   if (lab == 'B' || lab == 'b') {
     look.floor_rgb = Vec3(0.20, 0.22, 0.26);
     look.wall_rgb = Vec3(0.15, 0.14, 0.12);
     look.table_rgb = Vec3(0.05, 0.22, 0.10);
     look.light_dir = Vec3(-0.3, 0.4, 1.0);
-    look.ambient = 0.30;
+    look.ambient = 0.5;
     look.light_level = 0.45;
     look.cage_half_x_m = 4.2;
     look.cage_half_y_m = 3.0;

@@ -16,7 +16,9 @@ struct EventCameraSimOptions {
   TimeUs player_step_us = 1000;       ///< render period of players and rackets
   double ball_max_px_per_step = 0.5;  ///< ball image motion per sub-step
   TimeUs ball_min_step_us = 10;
-  TimeUs trailing_us = 3000;  ///< regions keep being rendered this long after an object left
+  /// Regions keep being rendered this long after an object left (at least 8 time constants of
+  /// the sensor's low-pass).
+  TimeUs trailing_us = 3000;
   double trigger_rate_hz = 200.0;  ///< frame trigger recorded as trigger events (0 = none)
   TimeUs trigger_pulse_us = 100;   ///< rising edge at the trigger time, falling edge after this
 };

@@ -31,8 +31,23 @@ struct RecordingConfig {
   physics::Environment environment;
   std::uint64_t seed = 0;        ///< data set seed
   std::size_t rally_index = 0;   ///< which rally of the data set (its own random stream)
-  EventSensorConfig sensor;      ///< base sensor parameters of the event cameras
-  bool randomise_sensor = true;  ///< draw each camera's parameters around the base (randomise())
+  /// Base sensor parameters of the event cameras: the pixel model's defaults with a nominal
+  /// contrast of 0.4 (docs/simulation.md, event rates).
+  EventSensorConfig sensor = [] {
+    EventSensorConfig c;
+    c.contrast_on = c.contrast_off = 0.4;
+    return c;
+  }();
+  bool randomise_sensor = true;  ///< draw each camera's parameters from `ranges` (randomise())
+  /// Ranges of the randomisation: those of the pixel model, with the contrast around 0.4 and
+  /// shot noise up to 0.3 Hz per pixel (calibrated on the paper's Table I rates).
+  EventSensorRanges ranges = [] {
+    EventSensorRanges r;
+    r.contrast_lo = 0.3;
+    r.contrast_hi = 0.55;
+    r.shot_hi_hz = 0.3;
+    return r;
+  }();
   EventCameraSimOptions event_options;
   std::vector<std::string> event_cameras;  ///< empty: every event camera of the rig
   EventFileKind event_files = EventFileKind::Evt3;

@@ -1,0 +1,349 @@
+// rallies eval sim-vs-real: statistics of simulated event crops against the real set.
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include <fmt/format.h>
+
+#include "commands.hpp"
+#include "output.hpp"
+#include "rallies/core/error.hpp"
+#include "rallies/core/table.hpp"
+#include "rallies/eval/crop_figure.hpp"
+#include "rallies/eval/crop_stats.hpp"
+#include "rallies/eval/sim_crops.hpp"
+#include "rallies/io/event_crops.hpp"
+
+namespace rallies::cli {
+namespace {
+
+constexpr double kTolerance = 0.25;  ///< simulated median active pixels within +-25 % of real
+
+struct SimVsRealArgs {
+  std::string real;
+  std::string png;
+  std::string write_sim;
+  bool json = false;
+  bool md = false;
+  bool sweep = false;
+  bool randomise = false;
+  int samples = 300;
+  std::uint64_t seed = 1;
+  double speed_min_mps = 3.0;
+  double speed_max_mps = 10.0;
+  double spin_max_rps = 100.0;
+  double contrast = 0.0;  ///< 0 = the sensor default
+  double cutoff_hz = -1.0;
+  double light_level = -1.0;
+  double cutoff_full_intensity = -1.0;
+  double table_brightness = 1.0;
+  int refractory_us = -1;
+  double label_interval_ms = 1.0;
+};
+
+struct SimSet {
+  std::string name;
+  eval::SimCropOptions options;
+  std::vector<eval::SimCrop> crops;
+  eval::SetSummary summary;
+  eval::Quantiles image_speed_px_per_ms, radius_px, speed_mps;
+  [[nodiscard]] double ratio(double real_median) const {
+    return real_median > 0 ? summary.active_px.median / real_median : 0.0;
+  }
+};
+
+SimSet runSim(const std::string& name, const eval::SimCropOptions& o) {
+  SimSet s;
+  s.name = name;
+  s.options = o;
+  s.crops = eval::simulateCrops(o);
+  std::vector<eval::CropStats> stats;
+  std::vector<double> speed_px, radius, speed;
+  for (const auto& c : s.crops) {
+    stats.push_back(eval::cropStats(c.crop));
+    speed_px.push_back(c.image_speed_px_per_ms);
+    radius.push_back(c.radius_px);
+    speed.push_back(c.speed_mps);
+  }
+  s.summary = eval::summarise(stats);
+  s.image_speed_px_per_ms = eval::quantiles(speed_px);
+  s.radius_px = eval::quantiles(radius);
+  s.speed_mps = eval::quantiles(speed);
+  return s;
+}
+
+/// The parameters the sweep varies, each alone from the main settings.
+std::vector<std::pair<std::string, std::function<void(eval::SimCropOptions&)>>> sweepVariants() {
+  return {
+      {"as run", [](eval::SimCropOptions&) {}},
+      {"speed 10-20 m/s",
+       [](eval::SimCropOptions& o) {
+         o.speed_min_mps = 10;
+         o.speed_max_mps = 20;
+       }},
+      {"speed 15-30 m/s",
+       [](eval::SimCropOptions& o) {
+         o.speed_min_mps = 15;
+         o.speed_max_mps = 30;
+       }},
+      {"threshold C = 0.15",
+       [](eval::SimCropOptions& o) { o.sensor.contrast_on = o.sensor.contrast_off = 0.15; }},
+      {"threshold C = 0.5",
+       [](eval::SimCropOptions& o) { o.sensor.contrast_on = o.sensor.contrast_off = 0.5; }},
+      {"cut-off 100 Hz", [](eval::SimCropOptions& o) { o.sensor.cutoff_hz = 100; }},
+      {"cut-off 2 kHz", [](eval::SimCropOptions& o) { o.sensor.cutoff_hz = 2000; }},
+      {"refractory 1 ms", [](eval::SimCropOptions& o) { o.sensor.refractory_us = 1000; }},
+      {"light level 0.3, cut-off scales below I = 0.3",
+       [](eval::SimCropOptions& o) {
+         o.look.light_level = 0.3;
+         o.sensor.cutoff_full_intensity = 0.3;
+       }},
+      {"table 3x brighter (less ball contrast)",
+       [](eval::SimCropOptions& o) { o.look.table_rgb = o.look.table_rgb * 3.0; }},
+      {"ball 2x darker (less ball contrast)",
+       [](eval::SimCropOptions& o) { o.look.ball_rgb = o.look.ball_rgb * 0.5; }},
+      {"no spin", [](eval::SimCropOptions& o) { o.spin_max_rps = 0; }},
+      {"sensor randomised (sim::randomise)",
+       [](eval::SimCropOptions& o) { o.randomise_sensor = true; }},
+  };
+}
+
+std::string q3(const eval::Quantiles& q, const char* format) {
+  if (q.n == 0) return "-";
+  return fmt::format(fmt::runtime(std::string(format) + " / " + format + " / " + format), q.q25,
+                     q.median, q.q75);
+}
+
+nlohmann::json quantilesJson(const eval::Quantiles& q) {
+  return {{"n", q.n}, {"q25", q.q25}, {"median", q.median}, {"q75", q.q75}, {"mean", q.mean}};
+}
+
+nlohmann::json summaryJson(const eval::SetSummary& s) {
+  return {{"crops", s.crops},
+          {"empty_crops", s.empty_crops},
+          {"direction_from_principal_axis", s.principal_axis},
+          {"without_trail", s.without_direction},
+          {"active_px", quantilesJson(s.active_px)},
+          {"inside_disc_share", quantilesJson(s.inside_share)},
+          {"trail_px", quantilesJson(s.trail_px)},
+          {"centre_offset_px", quantilesJson(s.offset_px)}};
+}
+
+std::string settings(const eval::SimCropOptions& o) {
+  const auto& c = o.sensor;
+  return fmt::format(
+      "{} samples (seed {}): horizontal speed uniform {:g}-{:g} m/s, vertical +-{:g} m/s, spin "
+      "0-{:g} rps about a random axis; camera straight down at {:.3f} m (f = {:g} px, ball radius "
+      "{:g} px), lab A look (light level {:g}); crop centred on the ball {:g} ms before the label, "
+      "events of the last {:g} ms; sensor {}C = {:g}/{:g}, mismatch {:g}, cut-off {:g} Hz, "
+      "refractory {} us",
+      o.samples, o.seed, o.speed_min_mps, o.speed_max_mps, o.vertical_speed_max_mps, o.spin_max_rps,
+      eval::cameraDistance(o.focal_px, o.ball_radius_px, kBallRadiusM), o.focal_px,
+      o.ball_radius_px, o.look.light_level, double(o.label_interval_us) * 1e-3,
+      double(o.window_us) * 1e-3, o.randomise_sensor ? "randomised around " : "", c.contrast_on,
+      c.contrast_off, c.threshold_mismatch, c.cutoff_hz, c.refractory_us);
+}
+
+void runSimVsReal(const SimVsRealArgs& a) {
+  if (a.samples < 1) throw Error("--samples must be at least 1");
+  const auto real_crops = io::readEventCrops(a.real);
+  std::vector<eval::CropStats> real_stats;
+  real_stats.reserve(real_crops.size());
+  for (const auto& c : real_crops) real_stats.push_back(eval::cropStats(c));
+  const eval::SetSummary real = eval::summarise(real_stats);
+
+  eval::SimCropOptions o;
+  o.samples = a.samples;
+  o.seed = a.seed;
+  o.speed_min_mps = a.speed_min_mps;
+  o.speed_max_mps = a.speed_max_mps;
+  o.spin_max_rps = a.spin_max_rps;
+  o.randomise_sensor = a.randomise;
+  o.label_interval_us = TimeUs(std::llround(a.label_interval_ms * 1000.0));
+  if (a.contrast > 0) o.sensor.contrast_on = o.sensor.contrast_off = a.contrast;
+  if (a.cutoff_hz >= 0) o.sensor.cutoff_hz = a.cutoff_hz;
+  if (a.light_level > 0) o.look.light_level = a.light_level;
+  if (a.cutoff_full_intensity >= 0) o.sensor.cutoff_full_intensity = a.cutoff_full_intensity;
+  if (a.refractory_us >= 0) o.sensor.refractory_us = a.refractory_us;
+  o.look.table_rgb = o.look.table_rgb * a.table_brightness;
+  sim::validate(o.sensor);
+
+  const SimSet main = runSim("as run", o);
+  std::vector<SimSet> sweep;
+  if (a.sweep) {
+    for (const auto& [name, modify] : sweepVariants()) {
+      if (name == "as run") {
+        sweep.push_back(main);
+        continue;
+      }
+      eval::SimCropOptions v = o;
+      modify(v);
+      if (!a.json) std::fprintf(stderr, "sweep: %s\n", name.c_str());
+      sweep.push_back(runSim(name, v));
+    }
+  }
+  const double ratio = main.ratio(real.active_px.median);
+  const bool pass = std::abs(ratio - 1.0) <= kTolerance;
+
+  if (!a.png.empty()) {
+    std::vector<io::EventCrop> real_pick, sim_pick;
+    const std::size_t n = 8;
+    for (std::size_t i = 0; i < n && !real_crops.empty(); ++i) {
+      real_pick.push_back(real_crops[(2 * i + 1) * real_crops.size() / (2 * n)]);
+    }
+    for (std::size_t i = 0; i < n && i < main.crops.size(); ++i) {
+      sim_pick.push_back(main.crops[i].crop);
+    }
+    eval::writeCropFigure(real_pick, sim_pick, a.png);
+  }
+  if (!a.write_sim.empty()) {
+    std::vector<io::EventCrop> crops;
+    for (const auto& c : main.crops) crops.push_back(c.crop);
+    io::writeEventCrops(a.write_sim, crops);
+  }
+
+  if (a.json) {
+    nlohmann::json j;
+    j["real"] = summaryJson(real);
+    j["real"]["folder"] = a.real;
+    j["simulated"] = summaryJson(main.summary);
+    j["simulated"]["settings"] = settings(o);
+    j["simulated"]["image_speed_px_per_ms"] = quantilesJson(main.image_speed_px_per_ms);
+    j["simulated"]["radius_px"] = quantilesJson(main.radius_px);
+    j["simulated"]["speed_mps"] = quantilesJson(main.speed_mps);
+    j["target"] = {{"statistic", "median active pixels per crop"},
+                   {"real", real.active_px.median},
+                   {"simulated", main.summary.active_px.median},
+                   {"ratio", ratio},
+                   {"tolerance", kTolerance},
+                   {"pass", pass}};
+    for (const auto& s : sweep) {
+      j["sweep"].push_back({{"variant", s.name},
+                            {"settings", settings(s.options)},
+                            {"ratio", s.ratio(real.active_px.median)},
+                            {"summary", summaryJson(s.summary)}});
+    }
+    emitJson(j);
+    return;
+  }
+
+  const std::string verdict = fmt::format(
+      "simulated median active pixels {:g} vs real {:g}: ratio {:.2f}, target +-{:.0f} %: {}",
+      main.summary.active_px.median, real.active_px.median, ratio, 100 * kTolerance,
+      pass ? "PASS" : "FAIL");
+  struct Row {
+    std::string name, real, sim;
+  };
+  const std::vector<Row> rows = {
+      {"active pixels per crop", q3(real.active_px, "{:.0f}"),
+       q3(main.summary.active_px, "{:.0f}")},
+      {"share of active pixels inside the ball's disc (r = 8 px)", q3(real.inside_share, "{:.2f}"),
+       q3(main.summary.inside_share, "{:.2f}")},
+      {"trailing length behind the disc (px)", q3(real.trail_px, "{:.1f}"),
+       q3(main.summary.trail_px, "{:.1f}")},
+      {"ball centre offset from the crop centre (px)", q3(real.offset_px, "{:.1f}"),
+       q3(main.summary.offset_px, "{:.1f}")},
+      {"ball image speed (px/ms)", "-", q3(main.image_speed_px_per_ms, "{:.1f}")},
+      {"ball radius (px)", "about 8", q3(main.radius_px, "{:.2f}")},
+      {"crops (empty / direction from the principal axis)",
+       fmt::format("{} ({} / {})", real.crops, real.empty_crops, real.principal_axis),
+       fmt::format("{} ({} / {})", main.summary.crops, main.summary.empty_crops,
+                   main.summary.principal_axis)},
+  };
+  if (a.md) {
+    std::ostringstream os;
+    os << "| statistic (q25 / median / q75) | real | simulated |\n|---|---|---|\n";
+    for (const auto& r : rows) os << "| " << r.name << " | " << r.real << " | " << r.sim << " |\n";
+    os << "\nSimulated: " << settings(o) << ".\n\n**Target**: " << verdict << ".\n";
+    if (!sweep.empty()) {
+      os << "\nOne parameter at a time (same samples and seeds):\n\n"
+         << "| variant | active px (q25 / median / q75) | ratio to real | inside disc | "
+            "trail (px) |\n|---|---|---|---|---|\n";
+      for (const auto& s : sweep) {
+        os << "| " << s.name << " | " << q3(s.summary.active_px, "{:.0f}") << " | "
+           << fmt::format("{:.2f}", s.ratio(real.active_px.median)) << " | "
+           << fmt::format("{:.2f}", s.summary.inside_share.median) << " | "
+           << fmt::format("{:.1f}", s.summary.trail_px.median) << " |\n";
+      }
+    }
+    std::cout << os.str();
+    return;
+  }
+  Table t({"statistic (q25 / median / q75)", "real", "simulated"});
+  for (const auto& r : rows) t.row({r.name, r.real, r.sim});
+  std::cout << "Simulated event crops against the real set " << a.real << "\n\n"
+            << t.str() << "\nsimulated: " << settings(o) << "\n\n"
+            << verdict << "\n";
+  if (!sweep.empty()) {
+    Table s({"variant", "active px", "ratio", "inside disc", "trail (px)", "offset (px)"});
+    for (const auto& v : sweep) {
+      s.row({v.name, q3(v.summary.active_px, "{:.0f}"),
+             fmt::format("{:.2f}", v.ratio(real.active_px.median)),
+             fmt::format("{:.2f}", v.summary.inside_share.median),
+             fmt::format("{:.1f}", v.summary.trail_px.median),
+             fmt::format("{:.1f}", v.summary.offset_px.median)});
+    }
+    std::cout << "\nOne parameter at a time (same samples and seeds):\n\n" << s.str();
+  }
+}
+
+}  // namespace
+
+void addEvalCommand(CLI::App& app) {
+  auto* eval = app.add_subcommand("eval", "Evaluations: the simulator against real data");
+  eval->require_subcommand(1);
+  auto args = std::make_shared<SimVsRealArgs>();
+  auto* svr = eval->add_subcommand(
+      "sim-vs-real",
+      "Statistics of simulated 1 ms event crops of a flying ball against the real event crops");
+  svr->add_option("--real", args->real,
+                  "Folder of the real crops (crops.bin, gt.csv), e.g. "
+                  "../shared/data/real/tuebingen-event-crops")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  svr->add_flag("--json", args->json, "Print the report as JSON");
+  svr->add_flag("--md", args->md, "Print the report as markdown tables");
+  svr->add_option("--png", args->png, "Write a PNG of 8 real crops above 8 simulated ones");
+  svr->add_option("--samples", args->samples, "Simulated crops")->check(CLI::Range(1, 100000));
+  svr->add_option("--seed", args->seed, "Seed of the simulated crops");
+  svr->add_option("--speed-min", args->speed_min_mps, "Lowest horizontal ball speed (m/s)")
+      ->check(CLI::Range(0.0, 60.0));
+  svr->add_option("--speed-max", args->speed_max_mps, "Highest horizontal ball speed (m/s)")
+      ->check(CLI::Range(0.0, 60.0));
+  svr->add_option("--spin-max", args->spin_max_rps, "Highest spin (rev/s)")
+      ->check(CLI::Range(0.0, 300.0));
+  svr->add_option("--contrast", args->contrast, "Sensor thresholds C+ = C- (log units)")
+      ->check(CLI::Range(0.001, 5.0));
+  svr->add_option("--cutoff", args->cutoff_hz, "Photoreceptor cut-off (Hz, 0 = off)")
+      ->check(CLI::Range(0.0, 1e6));
+  svr->add_option("--light-level", args->light_level, "Lab light level (lab A: 1)")
+      ->check(CLI::Range(0.01, 10.0));
+  svr->add_option("--cutoff-full", args->cutoff_full_intensity,
+                  "Intensity at and above which the cut-off is full; below it scales down (0 = "
+                  "constant cut-off)")
+      ->check(CLI::Range(0.0, 1e9));
+  svr->add_option("--refractory", args->refractory_us, "Sensor refractory period (us)")
+      ->check(CLI::Range(0, 1000000));
+  svr->add_option("--table-brightness", args->table_brightness,
+                  "Factor on the table's colour (the ball's background)")
+      ->check(CLI::Range(0.01, 20.0));
+  svr->add_option("--label-interval", args->label_interval_ms,
+                  "Time between the crop centre's label and the label (ms)")
+      ->check(CLI::Range(0.0, 5.0));
+  svr->add_flag("--randomise", args->randomise, "Draw the sensor per sample (sim::randomise)");
+  svr->add_flag("--sweep", args->sweep,
+                "Also vary one parameter at a time (speed, threshold, cut-off, light, contrast)");
+  svr->add_option("--write-sim", args->write_sim,
+                  "Write the simulated crops to this folder (crops.bin, gt.csv)");
+  svr->callback([args] {
+    if (args->speed_max_mps < args->speed_min_mps) {
+      throw Error("--speed-max must not be below --speed-min");
+    }
+    runSimVsReal(*args);
+  });
+}
+
+}  // namespace rallies::cli
