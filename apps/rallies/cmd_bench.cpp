@@ -7,6 +7,7 @@
 
 #include "commands.hpp"
 #include "output.hpp"
+#include "rallies/sim/frame_camera_sim.hpp"
 #include "rallies/sim/recording.hpp"
 
 namespace rallies::cli {
@@ -67,6 +68,28 @@ void runSim(const BenchArgs& a) {
   for (auto& t : pool) t.join();
   const double all = secondsSince(s0);
 
+  // (c) all frame cameras at their trigger rate over `jobs` threads, set-up included.
+  const auto frames = rig.indicesOf(CameraKind::Frame);
+  s0 = std::chrono::steady_clock::now();
+  next = 0;
+  std::atomic<std::uint64_t> n_frames{0};
+  const auto frame_worker = [&] {
+    for (std::size_t k = next++; k < frames.size(); k = next++) {
+      const CameraModel& cam = rig.cameras[frames[k]];
+      const sim::CameraRenderer r(cam, sim::staticScene(look), look);
+      const double period = 1.0 / cam.frame_rate_hz;
+      for (double t = std::ceil(t_start / period) * period; t < t_end; t += period) {
+        (void)sim::renderBayerFrame(r, scene, t, sim::FrameCameraSimOptions{}, k);
+        ++n_frames;
+      }
+    }
+  };
+  pool.clear();
+  for (int i = 1; i < a.jobs; ++i) pool.emplace_back(frame_worker);
+  frame_worker();
+  for (auto& t : pool) t.join();
+  const double all_frames = secondsSince(s0);
+
   nlohmann::json j{{"recorded_s", recorded},
                    {"machine_threads", std::thread::hardware_concurrency()},
                    {"jobs", a.jobs},
@@ -76,7 +99,9 @@ void runSim(const BenchArgs& a) {
                    {"all_event_cameras", events.size()},
                    {"all_event_cameras_wall_s_per_recorded_s", all / recorded},
                    {"all_event_cameras_events_per_s", double(total_events) / recorded},
-                   {"frame_cameras_wall_s_per_recorded_s", nullptr},
+                   {"frame_cameras", frames.size()},
+                   {"frames", n_frames.load()},
+                   {"frame_cameras_wall_s_per_recorded_s", all_frames / recorded},
                    {"target_all_event_cameras_wall_s_per_recorded_s", 8.0}};
   if (a.json) {
     emitJson(j);
@@ -88,7 +113,9 @@ void runSim(const BenchArgs& a) {
                      double(rec0.events.size()) / recorded * 1e-6)});
   t.row({fmt::format("(b) {} event cameras, {} threads", events.size(), a.jobs),
          fmt::format("{:.2f}", all / recorded), "set-up included; target <= 8"});
-  t.row({"(c) 14 frame cameras", "-", "frame-camera simulation not available yet"});
+  t.row({fmt::format("(c) {} frame cameras, {} threads", frames.size(), a.jobs),
+         fmt::format("{:.2f}", all_frames / recorded),
+         fmt::format("{} frames of 1440x1080, set-up included", n_frames.load())});
   std::cout << fmt::format("lab A, elite rally, {:.2f} s recorded\n", recorded) << t.str();
 }
 

@@ -30,18 +30,20 @@ struct SimVsRealArgs {
   bool md = false;
   bool sweep = false;
   bool randomise = false;
+  bool calibrated = false;
   int samples = 300;
   std::uint64_t seed = 1;
-  double speed_min_mps = 3.0;
-  double speed_max_mps = 10.0;
-  double spin_max_rps = 100.0;
-  double contrast = 0.0;  ///< 0 = the sensor default
-  double cutoff_hz = -1.0;
-  double light_level = -1.0;
-  double cutoff_full_intensity = -1.0;
-  double table_brightness = 1.0;
+  // Negative: not given (the defaults, or those of --calibrated).
+  double speed_min_mps = -1;
+  double speed_max_mps = -1;
+  double spin_max_rps = -1;
+  double contrast = -1;
+  double cutoff_hz = -1;
+  double cutoff_full_intensity = -1;
+  double light_level = -1;
+  double table_brightness = -1;
   int refractory_us = -1;
-  double label_interval_ms = 1.0;
+  double label_interval_ms = -1;
 };
 
 struct SimSet {
@@ -75,39 +77,40 @@ SimSet runSim(const std::string& name, const eval::SimCropOptions& o) {
   return s;
 }
 
-/// The parameters the sweep varies, each alone from the main settings.
+/// The parameters the sweep varies, each alone from the settings of the run, then all of the
+/// calibration together.
 std::vector<std::pair<std::string, std::function<void(eval::SimCropOptions&)>>> sweepVariants() {
+  using O = eval::SimCropOptions;
   return {
-      {"as run", [](eval::SimCropOptions&) {}},
       {"speed 10-20 m/s",
-       [](eval::SimCropOptions& o) {
+       [](O& o) {
          o.speed_min_mps = 10;
          o.speed_max_mps = 20;
        }},
       {"speed 15-30 m/s",
-       [](eval::SimCropOptions& o) {
+       [](O& o) {
          o.speed_min_mps = 15;
          o.speed_max_mps = 30;
        }},
-      {"threshold C = 0.15",
-       [](eval::SimCropOptions& o) { o.sensor.contrast_on = o.sensor.contrast_off = 0.15; }},
-      {"threshold C = 0.5",
-       [](eval::SimCropOptions& o) { o.sensor.contrast_on = o.sensor.contrast_off = 0.5; }},
-      {"cut-off 100 Hz", [](eval::SimCropOptions& o) { o.sensor.cutoff_hz = 100; }},
-      {"cut-off 2 kHz", [](eval::SimCropOptions& o) { o.sensor.cutoff_hz = 2000; }},
-      {"refractory 1 ms", [](eval::SimCropOptions& o) { o.sensor.refractory_us = 1000; }},
-      {"light level 0.3, cut-off scales below I = 0.3",
-       [](eval::SimCropOptions& o) {
+      {"no spin", [](O& o) { o.spin_max_rps = 0; }},
+      {"threshold C = 0.15", [](O& o) { o.sensor.contrast_on = o.sensor.contrast_off = 0.15; }},
+      {"threshold C = 0.35", [](O& o) { o.sensor.contrast_on = o.sensor.contrast_off = 0.35; }},
+      {"threshold C = 0.5", [](O& o) { o.sensor.contrast_on = o.sensor.contrast_off = 0.5; }},
+      {"cut-off 100 Hz", [](O& o) { o.sensor.cutoff_hz = 100; }},
+      {"cut-off 2 kHz", [](O& o) { o.sensor.cutoff_hz = 2000; }},
+      {"cut-off scales below I = 0.5", [](O& o) { o.sensor.cutoff_full_intensity = 0.5; }},
+      {"refractory 1 ms", [](O& o) { o.sensor.refractory_us = 1000; }},
+      {"light level 0.3", [](O& o) { o.look.light_level = 0.3; }},
+      {"light level 0.3, cut-off scales below I = 0.5",
+       [](O& o) {
          o.look.light_level = 0.3;
-         o.sensor.cutoff_full_intensity = 0.3;
+         o.sensor.cutoff_full_intensity = 0.5;
        }},
-      {"table 3x brighter (less ball contrast)",
-       [](eval::SimCropOptions& o) { o.look.table_rgb = o.look.table_rgb * 3.0; }},
-      {"ball 2x darker (less ball contrast)",
-       [](eval::SimCropOptions& o) { o.look.ball_rgb = o.look.ball_rgb * 0.5; }},
-      {"no spin", [](eval::SimCropOptions& o) { o.spin_max_rps = 0; }},
-      {"sensor randomised (sim::randomise)",
-       [](eval::SimCropOptions& o) { o.randomise_sensor = true; }},
+      {"table 2x brighter (less ball contrast)", [](O& o) { o.look.table_rgb *= 2.0; }},
+      {"ball 2x darker (less ball contrast)", [](O& o) { o.look.ball_rgb *= 0.5; }},
+      {"label interval 3.5 ms", [](O& o) { o.label_interval_us = 3500; }},
+      {"sensor randomised (sim::randomise)", [](O& o) { o.randomise_sensor = true; }},
+      {"calibration (eval::realCropsCalibration)", [](O& o) { o = eval::realCropsCalibration(o); }},
   };
 }
 
@@ -128,23 +131,30 @@ nlohmann::json summaryJson(const eval::SetSummary& s) {
           {"without_trail", s.without_direction},
           {"active_px", quantilesJson(s.active_px)},
           {"inside_disc_share", quantilesJson(s.inside_share)},
+          {"best_disc_share", quantilesJson(s.best_disc_share)},
           {"trail_px", quantilesJson(s.trail_px)},
           {"centre_offset_px", quantilesJson(s.offset_px)}};
 }
 
 std::string settings(const eval::SimCropOptions& o) {
   const auto& c = o.sensor;
+  const std::string cutoff =
+      c.cutoff_full_intensity > 0
+          ? fmt::format("{:g} Hz, proportional to the intensity below I = {:g}", c.cutoff_hz,
+                        c.cutoff_full_intensity)
+          : fmt::format("{:g} Hz", c.cutoff_hz);
   return fmt::format(
       "{} samples (seed {}): horizontal speed uniform {:g}-{:g} m/s, vertical +-{:g} m/s, spin "
       "0-{:g} rps about a random axis; camera straight down at {:.3f} m (f = {:g} px, ball radius "
-      "{:g} px), lab A look (light level {:g}); crop centred on the ball {:g} ms before the label, "
-      "events of the last {:g} ms; sensor {}C = {:g}/{:g}, mismatch {:g}, cut-off {:g} Hz, "
-      "refractory {} us",
+      "{:g} px); lab A look, table colour x{:g}, light level {:g}; crop centred on the ball {:g} "
+      "ms before the label, events of the last {:g} ms; sensor {}C = {:g}/{:g}, mismatch {:g}, "
+      "cut-off {}, refractory {} us",
       o.samples, o.seed, o.speed_min_mps, o.speed_max_mps, o.vertical_speed_max_mps, o.spin_max_rps,
       eval::cameraDistance(o.focal_px, o.ball_radius_px, kBallRadiusM), o.focal_px,
-      o.ball_radius_px, o.look.light_level, double(o.label_interval_us) * 1e-3,
-      double(o.window_us) * 1e-3, o.randomise_sensor ? "randomised around " : "", c.contrast_on,
-      c.contrast_off, c.threshold_mismatch, c.cutoff_hz, c.refractory_us);
+      o.ball_radius_px, o.look.table_rgb.z() / sim::labLook('A').table_rgb.z(), o.look.light_level,
+      double(o.label_interval_us) * 1e-3, double(o.window_us) * 1e-3,
+      o.randomise_sensor ? "randomised around " : "", c.contrast_on, c.contrast_off,
+      c.threshold_mismatch, cutoff, c.refractory_us);
 }
 
 void runSimVsReal(const SimVsRealArgs& a) {
@@ -156,29 +166,29 @@ void runSimVsReal(const SimVsRealArgs& a) {
   const eval::SetSummary real = eval::summarise(real_stats);
 
   eval::SimCropOptions o;
+  if (a.calibrated) o = eval::realCropsCalibration(o);
   o.samples = a.samples;
   o.seed = a.seed;
-  o.speed_min_mps = a.speed_min_mps;
-  o.speed_max_mps = a.speed_max_mps;
-  o.spin_max_rps = a.spin_max_rps;
   o.randomise_sensor = a.randomise;
-  o.label_interval_us = TimeUs(std::llround(a.label_interval_ms * 1000.0));
+  if (a.speed_min_mps >= 0) o.speed_min_mps = a.speed_min_mps;
+  if (a.speed_max_mps >= 0) o.speed_max_mps = a.speed_max_mps;
+  if (o.speed_max_mps < o.speed_min_mps) throw Error("--speed-max must not be below --speed-min");
+  if (a.spin_max_rps >= 0) o.spin_max_rps = a.spin_max_rps;
+  if (a.label_interval_ms >= 0)
+    o.label_interval_us = TimeUs(std::llround(a.label_interval_ms * 1e3));
   if (a.contrast > 0) o.sensor.contrast_on = o.sensor.contrast_off = a.contrast;
   if (a.cutoff_hz >= 0) o.sensor.cutoff_hz = a.cutoff_hz;
-  if (a.light_level > 0) o.look.light_level = a.light_level;
   if (a.cutoff_full_intensity >= 0) o.sensor.cutoff_full_intensity = a.cutoff_full_intensity;
   if (a.refractory_us >= 0) o.sensor.refractory_us = a.refractory_us;
-  o.look.table_rgb = o.look.table_rgb * a.table_brightness;
+  if (a.light_level > 0) o.look.light_level = a.light_level;
+  if (a.table_brightness > 0) o.look.table_rgb = sim::labLook('A').table_rgb * a.table_brightness;
   sim::validate(o.sensor);
 
   const SimSet main = runSim("as run", o);
   std::vector<SimSet> sweep;
   if (a.sweep) {
+    sweep.push_back(main);
     for (const auto& [name, modify] : sweepVariants()) {
-      if (name == "as run") {
-        sweep.push_back(main);
-        continue;
-      }
       eval::SimCropOptions v = o;
       modify(v);
       if (!a.json) std::fprintf(stderr, "sweep: %s\n", name.c_str());
@@ -242,6 +252,8 @@ void runSimVsReal(const SimVsRealArgs& a) {
        q3(main.summary.active_px, "{:.0f}")},
       {"share of active pixels inside the ball's disc (r = 8 px)", q3(real.inside_share, "{:.2f}"),
        q3(main.summary.inside_share, "{:.2f}")},
+      {"share inside the best-placed disc (within 4 px of the centre)",
+       q3(real.best_disc_share, "{:.2f}"), q3(main.summary.best_disc_share, "{:.2f}")},
       {"trailing length behind the disc (px)", q3(real.trail_px, "{:.1f}"),
        q3(main.summary.trail_px, "{:.1f}")},
       {"ball centre offset from the crop centre (px)", q3(real.offset_px, "{:.1f}"),
@@ -261,12 +273,14 @@ void runSimVsReal(const SimVsRealArgs& a) {
     if (!sweep.empty()) {
       os << "\nOne parameter at a time (same samples and seeds):\n\n"
          << "| variant | active px (q25 / median / q75) | ratio to real | inside disc | "
-            "trail (px) |\n|---|---|---|---|---|\n";
+            "best-placed disc | trail (px) | offset (px) |\n|---|---|---|---|---|---|---|\n";
       for (const auto& s : sweep) {
         os << "| " << s.name << " | " << q3(s.summary.active_px, "{:.0f}") << " | "
            << fmt::format("{:.2f}", s.ratio(real.active_px.median)) << " | "
            << fmt::format("{:.2f}", s.summary.inside_share.median) << " | "
-           << fmt::format("{:.1f}", s.summary.trail_px.median) << " |\n";
+           << fmt::format("{:.2f}", s.summary.best_disc_share.median) << " | "
+           << fmt::format("{:.1f}", s.summary.trail_px.median) << " | "
+           << fmt::format("{:.1f}", s.summary.offset_px.median) << " |\n";
       }
     }
     std::cout << os.str();
@@ -278,11 +292,13 @@ void runSimVsReal(const SimVsRealArgs& a) {
             << t.str() << "\nsimulated: " << settings(o) << "\n\n"
             << verdict << "\n";
   if (!sweep.empty()) {
-    Table s({"variant", "active px", "ratio", "inside disc", "trail (px)", "offset (px)"});
+    Table s({"variant", "active px", "ratio", "inside disc", "best-placed disc", "trail (px)",
+             "offset (px)"});
     for (const auto& v : sweep) {
       s.row({v.name, q3(v.summary.active_px, "{:.0f}"),
              fmt::format("{:.2f}", v.ratio(real.active_px.median)),
              fmt::format("{:.2f}", v.summary.inside_share.median),
+             fmt::format("{:.2f}", v.summary.best_disc_share.median),
              fmt::format("{:.1f}", v.summary.trail_px.median),
              fmt::format("{:.1f}", v.summary.offset_px.median)});
     }
@@ -328,22 +344,20 @@ void addEvalCommand(CLI::App& app) {
   svr->add_option("--refractory", args->refractory_us, "Sensor refractory period (us)")
       ->check(CLI::Range(0, 1000000));
   svr->add_option("--table-brightness", args->table_brightness,
-                  "Factor on the table's colour (the ball's background)")
+                  "Factor on lab A's table colour (the ball's background)")
       ->check(CLI::Range(0.01, 20.0));
   svr->add_option("--label-interval", args->label_interval_ms,
                   "Time between the crop centre's label and the label (ms)")
       ->check(CLI::Range(0.0, 5.0));
+  svr->add_flag("--calibrated", args->calibrated,
+                "Start from the settings calibrated on the real set (eval::realCropsCalibration); "
+                "the options above override them");
   svr->add_flag("--randomise", args->randomise, "Draw the sensor per sample (sim::randomise)");
   svr->add_flag("--sweep", args->sweep,
                 "Also vary one parameter at a time (speed, threshold, cut-off, light, contrast)");
   svr->add_option("--write-sim", args->write_sim,
                   "Write the simulated crops to this folder (crops.bin, gt.csv)");
-  svr->callback([args] {
-    if (args->speed_max_mps < args->speed_min_mps) {
-      throw Error("--speed-max must not be below --speed-min");
-    }
-    runSimVsReal(*args);
-  });
+  svr->callback([args] { runSimVsReal(*args); });
 }
 
 }  // namespace rallies::cli

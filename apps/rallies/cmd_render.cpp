@@ -6,7 +6,9 @@
 #include "commands.hpp"
 #include "rallies/core/error.hpp"
 #include "rallies/io/event_file.hpp"
+#include "rallies/io/hdf5_frames.hpp"
 #include "rallies/io/hdf5_tables.hpp"
+#include "rallies/sim/frame_camera_sim.hpp"
 #include "rallies/sim/recording.hpp"
 #include "rallies/viz/canvas.hpp"
 
@@ -21,8 +23,41 @@ struct RenderArgs {
   double window_ms = 5.0;
 };
 
+/// A frame camera: the frame triggered at or just before the time, debayered.
+void renderFrame(const RenderArgs& a, const sim::RecordingInfo& info,
+                 const std::filesystem::path& file) {
+  const io::Hdf5FrameReader reader(file);
+  const double duration = double(info.end_us - info.start_us) * 1e-6;
+  const double t = a.time_s < 0 ? 0.5 * duration : a.time_s;
+  const TimeUs at = info.start_us + TimeUs(std::llround(t * 1e6));
+  std::uint64_t k = reader.lowerBound(at);
+  const auto& triggers = reader.triggerTimes();
+  if (k >= reader.frameCount() || (triggers[k] > at && k > 0)) k = k > 0 ? k - 1 : 0;
+  if (reader.frameCount() == 0) throw Error(file.string() + " holds no frames");
+  const auto raw = reader.readFrame(k);
+  const auto& fi = reader.info();
+  const auto rgb = sim::debayerBilinear(raw, fi.width_px, fi.height_px, fi.bayer_pattern,
+                                        fi.bit_depth, double(1 << fi.bit_depth) / 64.0);
+  viz::Canvas c(fi.width_px, fi.height_px);
+  for (int y = 0; y < fi.height_px; ++y) {
+    for (int x = 0; x < fi.width_px; ++x) {
+      const std::size_t i = 3 * (std::size_t(y) * fi.width_px + x);
+      c.setPixel(x, y, {rgb[i], rgb[i + 1], rgb[i + 2]});
+    }
+  }
+  c.text({10, 26},
+         fmt::format("{}  frame {} triggered at t = {:.3f} s", a.camera, k,
+                     double(triggers[k] - info.start_us) * 1e-6),
+         {255, 255, 255}, 0.7, 2);
+  c.savePng(a.png);
+  std::cout << "wrote " << a.png << " (frame " << k << ")\n";
+}
+
 void run(const RenderArgs& a) {
   const auto info = sim::readRecordingInfo(a.dir);
+  for (const auto& [name, f] : info.frame_files) {
+    if (name == a.camera) return renderFrame(a, info, f);
+  }
   std::filesystem::path file;
   for (const auto& [name, f] : info.event_files) {
     if (name == a.camera) file = f;
@@ -30,7 +65,8 @@ void run(const RenderArgs& a) {
   if (file.empty()) {
     std::string names;
     for (const auto& [name, f] : info.event_files) names += (names.empty() ? "" : ", ") + name;
-    throw Error("recording has no event camera '" + a.camera + "' (event cameras: " + names + ")");
+    for (const auto& [name, f] : info.frame_files) names += (names.empty() ? "" : ", ") + name;
+    throw Error("recording has no camera '" + a.camera + "' with data (cameras: " + names + ")");
   }
   const CameraModel& cam = info.rig.camera(a.camera);
   const double duration = double(info.end_us - info.start_us) * 1e-6;

@@ -26,6 +26,7 @@ struct SimulateArgs {
   int jobs = 2;
   double max_duration_s = 0;
   bool no_randomise = false;
+  bool frames = false;
   bool json = false;
   bool quiet = false;
 };
@@ -45,6 +46,7 @@ void run(const SimulateArgs& a) {
   cfg.randomise_sensor = !a.no_randomise;
   cfg.event_cameras = a.cameras;
   cfg.max_duration_s = a.max_duration_s;
+  cfg.frames = a.frames;
   cfg.threads = a.jobs;
   cfg.version = RALLIES_VERSION;
   if (a.events == "evt3") {
@@ -123,6 +125,8 @@ void addSimulateCommand(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--max-duration", a->max_duration_s, "Cut each rally after this many seconds")
       ->check(CLI::NonNegativeNumber);
+  c->add_flag("--frames", a->frames,
+              "Also simulate the frame cameras (Bayer frames at the 200 Hz trigger; slow)");
   c->add_flag("--no-randomise", a->no_randomise, "Use the nominal sensor parameters everywhere");
   c->add_flag("--json", a->json, "Print the summary as JSON");
   c->add_flag("--quiet", a->quiet, "No progress bar");

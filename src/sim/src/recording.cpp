@@ -13,6 +13,7 @@
 #include "rallies/core/config.hpp"
 #include "rallies/core/error.hpp"
 #include "rallies/io/event_file.hpp"
+#include "rallies/io/hdf5_frames.hpp"
 #include "rallies/io/hdf5_tables.hpp"
 
 namespace rallies::sim {
@@ -139,14 +140,69 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
     tables.push_back({"shots", std::move(shots)});
   }
 
+  // Frame cameras (optional).
+  std::vector<std::size_t> frame_cams;
+  if (cfg.frames) {
+    for (std::size_t i : cfg.rig.indicesOf(CameraKind::Frame)) {
+      const auto& name = cfg.rig.cameras[i].name;
+      if (cfg.frame_cameras.empty() || std::find(cfg.frame_cameras.begin(), cfg.frame_cameras.end(),
+                                                 name) != cfg.frame_cameras.end()) {
+        frame_cams.push_back(i);
+      }
+    }
+    for (const auto& want : cfg.frame_cameras) (void)cfg.rig.camera(want);
+    fs::create_directories(dir / "frames");
+  }
+  summary.frame_cameras.resize(frame_cams.size());
+
   // Event cameras, in parallel.
   std::vector<io::Table> views(cams.size());
   std::atomic<std::size_t> next{0};
   std::atomic<std::size_t> done{0};
   std::mutex err_mutex;
   std::string first_error;
+  const std::size_t jobs = cams.size() + frame_cams.size();
+  const auto frameJob = [&](std::size_t f) {
+    const CameraModel& cam = cfg.rig.cameras[frame_cams[f]];
+    const CameraRenderer renderer(cam, staticScene(look), look);
+    io::FrameFileInfo fi;
+    fi.width_px = cam.width_px;
+    fi.height_px = cam.height_px;
+    fi.bit_depth = cfg.frame_options.bit_depth;
+    fi.bayer_pattern = cam.bayer_pattern.empty() ? "RGGB" : cam.bayer_pattern;
+    fi.camera_name = cam.name;
+    fi.exposure_us =
+        cfg.frame_options.exposure_us > 0 ? cfg.frame_options.exposure_us : cam.exposure_us;
+    const fs::path path = dir / "frames" / (cam.name + ".h5");
+    io::Hdf5FrameWriter writer(path, fi);
+    const TimeUs period = TimeUs(std::llround(1e6 / cam.frame_rate_hz));
+    std::uint64_t n = 0;
+    for (TimeUs t = ((t0 + period - 1) / period) * period; t + TimeUs(fi.exposure_us) <= t1;
+         t += period) {
+      const auto frame = renderBayerFrame(
+          renderer, scene, double(t) * 1e-6, cfg.frame_options,
+          mix(mix(cfg.seed, cfg.rally_index), 5000 + f * 100003 + std::uint64_t(t)));
+      writer.write(t, frame);
+      ++n;
+    }
+    writer.close();
+    CameraSummary& cs = summary.frame_cameras[f];
+    cs.name = cam.name;
+    cs.events = n;
+    cs.file = "frames/" + cam.name + ".h5";
+  };
   const auto worker = [&] {
-    for (std::size_t k = next++; k < cams.size(); k = next++) {
+    for (std::size_t k = next++; k < jobs; k = next++) {
+      if (k >= cams.size()) {
+        try {
+          frameJob(k - cams.size());
+        } catch (const std::exception& e) {
+          std::lock_guard<std::mutex> lock(err_mutex);
+          if (first_error.empty()) first_error = e.what();
+        }
+        ++done;
+        continue;
+      }
       try {
         const CameraModel& cam = cfg.rig.cameras[cams[k]];
         const CameraRenderer renderer(cam, staticScene(look), look);
@@ -193,7 +249,7 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
       ++done;
     }
   };
-  const int n_threads = std::max(1, std::min<int>(cfg.threads, int(cams.size())));
+  const int n_threads = std::max(1, std::min<int>(cfg.threads, int(jobs)));
   std::vector<std::thread> pool;
   for (int i = 1; i < n_threads; ++i) pool.emplace_back(worker);
   if (progress) progress(0.0);
@@ -232,6 +288,13 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
     emitSensor(y, sensors[k]);
     y << YAML::EndMap;
   }
+  y << YAML::EndSeq;
+  y << YAML::Key << "frame_cameras" << YAML::Value << YAML::BeginSeq;
+  for (const auto& fc : summary.frame_cameras) {
+    y << YAML::BeginMap << YAML::Key << "name" << YAML::Value << fc.name << YAML::Key << "file"
+      << YAML::Value << fc.file << YAML::Key << "frames" << YAML::Value << fc.events
+      << YAML::EndMap;
+  }
   y << YAML::EndSeq << YAML::EndMap;
   std::ofstream meta(dir / "recording.yaml");
   meta << "# Simulated recording written by rallies simulate\n" << y.c_str() << "\n";
@@ -260,6 +323,14 @@ RecordingInfo readRecordingInfo(const fs::path& dir) {
     const fs::path file = dir / c["file"].asString();
     if (!fs::exists(file)) c["file"].fail("file '" + file.string() + "' is missing");
     info.event_files.emplace_back(c["name"].asString(), file);
+  }
+  if (const auto frames = root.get("frame_cameras")) {
+    for (std::size_t i = 0; i < frames->size(); ++i) {
+      const auto c = frames->at(i);
+      const fs::path file = dir / c["file"].asString();
+      if (!fs::exists(file)) c["file"].fail("file '" + file.string() + "' is missing");
+      info.frame_files.emplace_back(c["name"].asString(), file);
+    }
   }
   return info;
 }

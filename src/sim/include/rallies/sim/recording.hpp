@@ -5,6 +5,7 @@
 //   DIR/rig.yaml              the rig (cameras, poses, intrinsics)
 //   DIR/truth.h5              tables: ball (1 kHz), contacts, shots, cameras/<name> (1 kHz)
 //   DIR/events/<camera>.raw   per event camera, Prophesee EVT 3.0 (and/or .hdf5)
+//   DIR/frames/<camera>.h5    per frame camera (optional): Bayer frames at the 200 Hz trigger
 //
 // One rally is one recording: each is an independent unit with its own seed, so a data set is a
 // folder of recordings that shards across processes and machines (docs/formats.md).
@@ -17,6 +18,7 @@
 #include "rallies/core/rig.hpp"
 #include "rallies/physics/environment.hpp"
 #include "rallies/sim/event_camera_sim.hpp"
+#include "rallies/sim/frame_camera_sim.hpp"
 #include "rallies/sim/generator.hpp"
 
 namespace rallies::sim {
@@ -29,8 +31,8 @@ struct RecordingConfig {
   std::string preset_name;
   RallyPreset preset;
   physics::Environment environment;
-  std::uint64_t seed = 0;        ///< data set seed
-  std::size_t rally_index = 0;   ///< which rally of the data set (its own random stream)
+  std::uint64_t seed = 0;       ///< data set seed
+  std::size_t rally_index = 0;  ///< which rally of the data set (its own random stream)
   /// Base sensor parameters of the event cameras: the pixel model's defaults with a nominal
   /// contrast of 0.4 (docs/simulation.md, event rates).
   EventSensorConfig sensor = [] {
@@ -51,6 +53,9 @@ struct RecordingConfig {
   EventCameraSimOptions event_options;
   std::vector<std::string> event_cameras;  ///< empty: every event camera of the rig
   EventFileKind event_files = EventFileKind::Evt3;
+  bool frames = false;                     ///< also simulate the frame cameras (200 Hz Bayer)
+  std::vector<std::string> frame_cameras;  ///< with `frames`: empty = every frame camera
+  FrameCameraSimOptions frame_options;
   double truth_rate_hz = 1000.0;
   double max_duration_s = 0.0;  ///< 0: the whole rally; else cut after this long
   int threads = 1;              ///< event cameras simulated in parallel
@@ -72,6 +77,7 @@ struct RecordingSummary {
   double max_speed_mps = 0;
   double max_spin_rps = 0;
   std::vector<CameraSummary> cameras;
+  std::vector<CameraSummary> frame_cameras;  ///< `events` holds the number of frames
   double wall_s = 0;
 };
 
@@ -94,6 +100,7 @@ struct RecordingInfo {
   TimeUs start_us = 0;
   TimeUs end_us = 0;
   std::vector<std::pair<std::string, std::filesystem::path>> event_files;  ///< camera, file
+  std::vector<std::pair<std::string, std::filesystem::path>> frame_files;  ///< camera, file
 };
 /// Reads DIR/recording.yaml and DIR/rig.yaml; throws Error naming what is missing.
 RecordingInfo readRecordingInfo(const std::filesystem::path& dir);

@@ -1,0 +1,92 @@
+#pragma once
+// Simulated event crops in the representation of the real set `tuebingen-event-crops`
+// (io::EventCrop): a ball flying over the table, seen from above by an event camera at the
+// distance where its apparent radius is `ball_radius_px`, simulated with sim::simulateEventCamera;
+// the events of the last `window_us` before the label time, in a 64 x 64 crop centred on the
+// ball's position `label_interval_us` earlier, as binary occupancy of either polarity.
+//
+// Each sample is its own short flight (warm-up, then the window), drawn from its own random
+// stream (seed and sample index), so that a sample does not depend on how many are drawn:
+//
+// - ball centre at the label time: x uniform in +-ball_x_max_m, y in +-ball_y_max_m, height
+//   above the table uniform in [height_min_m, height_max_m];
+// - velocity: horizontal speed uniform in [speed_min_mps, speed_max_mps] with a uniform heading,
+//   vertical speed uniform in +-vertical_speed_max_mps;
+// - spin: magnitude uniform in [0, spin_max_rps] rev/s about a uniformly random axis;
+// - camera: optical axis straight down, optical centre `lateral_max_m` at most beside the ball
+//   (uniform over a disc) and as high above it as makes the distance `cameraDistance()`; only a
+//   sensor_width_px x sensor_height_px window of the sensor around the ball is simulated (the
+//   principal point is shifted by a whole number of pixels so that the ball lies near its middle);
+// - sensor: `sensor`, or a draw of sim::randomise(sensor) per sample when `randomise_sensor`.
+#include <cstdint>
+#include <vector>
+
+#include "rallies/io/event_crops.hpp"
+#include "rallies/sim/event_sensor.hpp"
+#include "rallies/sim/scene.hpp"
+
+namespace rallies::eval {
+
+struct SimCropOptions {
+  int samples = 300;
+  std::uint64_t seed = 1;
+  double focal_px = 850.0;      ///< EVK4 with the lab's lenses
+  double ball_radius_px = 8.0;  ///< apparent radius the camera distance is chosen for
+  int sensor_width_px = 160;    ///< simulated window of the sensor
+  int sensor_height_px = 160;
+  double speed_min_mps = 3.0;  ///< horizontal speed range
+  double speed_max_mps = 10.0;
+  double vertical_speed_max_mps = 1.0;
+  double spin_max_rps = 100.0;
+  double ball_x_max_m = 1.1;  ///< ball positions over the table
+  double ball_y_max_m = 0.6;
+  double height_min_m = 0.10;  ///< ball centre above the table surface
+  double height_max_m = 0.40;
+  double lateral_max_m = 0.25;      ///< optical centre beside the ball
+  TimeUs warmup_us = 6000;          ///< flight before the window (the sensor settles)
+  TimeUs window_us = 1000;          ///< events of this window before the label time
+  TimeUs label_interval_us = 1000;  ///< the crop is centred on the ball this long before
+  sim::EventSensorConfig sensor;
+  bool randomise_sensor = false;
+  sim::EventSensorRanges ranges;
+  sim::LabLook look = sim::labLook('A');
+};
+
+/// The table's colour relative to sim::labLook('A') in realCropsCalibration().
+inline constexpr double kRealCropsTableBrightness = 2.0;
+
+/// `base` with the settings calibrated on the whole real set `tuebingen-event-crops` (median
+/// active pixels, share inside the best-placed disc, trailing length and centre offset; see
+/// docs/simulation.md, "Realism against real event crops"):
+/// - label interval 3.5 ms: the crops' centre offsets (median 9.1 px) for the 3 to 10 m/s of
+///   `base` (the real set does not record the time between its labels);
+/// - photoreceptor cut-off proportional to the intensity below I = 0.5 (cutoff_full_intensity):
+///   dark pixels lag, which spreads the OFF events behind the ball into a long, sparse trail;
+/// - ball-to-background contrast: the table kRealCropsTableBrightness times brighter (luminance
+///   0.23 under the ball's 0.53, a log contrast of 0.83 instead of 1.52);
+/// - thresholds C+ = C- = 0.35.
+SimCropOptions realCropsCalibration(SimCropOptions base = {});
+
+/// One simulated crop with what produced it.
+struct SimCrop {
+  io::EventCrop crop;    ///< centre_px: the true ball centre at the label time
+  double speed_mps = 0;  ///< |v| at the label time
+  double spin_rps = 0;
+  double radius_px = 0;  ///< apparent radius at the label time
+  double image_speed_px_per_ms = 0;
+  Vec2 image_velocity_px_per_ms = Vec2::Zero();
+  std::uint64_t events = 0;  ///< events in the crop during the window (before binarising)
+  sim::EventSensorConfig sensor;
+};
+
+/// Distance from the optical centre to the ball centre at which a ball of radius
+/// `ball_radius_m` on the optical axis has the apparent radius `radius_px` (see
+/// core::apparentRadius: r = f R / sqrt(d^2 - R^2)).
+double cameraDistance(double focal_px, double radius_px, double ball_radius_m);
+
+/// Sample `index` of the set described by `options` (samples, seed: see the file comment).
+SimCrop simulateCrop(const SimCropOptions& options, std::uint64_t index);
+/// Samples 0 .. options.samples - 1.
+std::vector<SimCrop> simulateCrops(const SimCropOptions& options);
+
+}  // namespace rallies::eval

@@ -1,0 +1,66 @@
+// Simulated event crops: camera distance, the ball near the crop centre, determinism.
+#include <cmath>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "rallies/core/camera.hpp"
+#include "rallies/core/table.hpp"
+#include "rallies/eval/crop_figure.hpp"
+#include "rallies/eval/crop_stats.hpp"
+#include "rallies/eval/sim_crops.hpp"
+
+namespace rallies::eval {
+namespace {
+
+TEST(SimCrops, CameraDistanceGivesTheRadius) {
+  const double d = cameraDistance(850.0, 8.0, kBallRadiusM);
+  EXPECT_NEAR(d, 2.125, 0.001);
+  CameraModel cam;
+  cam.width_px = cam.height_px = 100;
+  cam.fx_px = cam.fy_px = 850.0;
+  cam.cx_px = cam.cy_px = 50.0;
+  cam.world_from_camera = lookAt(Vec3(0, 0, d), Vec3::Zero(), Vec3::UnitX());
+  EXPECT_NEAR(apparentRadius(cam, Vec3::Zero(), kBallRadiusM), 8.0, 1e-9);
+}
+
+TEST(SimCrops, TheBallIsNearTheCentreAndMakesEvents) {
+  SimCropOptions o;
+  o.samples = 3;
+  o.seed = 7;
+  o.warmup_us = 4000;
+  const auto crops = simulateCrops(o);
+  ASSERT_EQ(crops.size(), 3u);
+  for (const auto& s : crops) {
+    // Moved from the crop centre by what the ball travels in a label interval (1 ms).
+    const double offset = (s.crop.centre_px - Vec2(31, 31)).norm();
+    EXPECT_LT(offset, s.image_speed_px_per_ms * 1.0 + 1.0);
+    EXPECT_GT(s.speed_mps, 2.9);
+    EXPECT_LT(s.speed_mps, 10.2);
+    EXPECT_NEAR(s.radius_px, 8.0, 0.3);
+    const CropStats st = cropStats(s.crop);
+    EXPECT_GT(st.active_px, 30);
+    // The events are the ball's: nearly all within a few radii of it.
+    int near = 0;
+    for (int r = 0; r < io::kCropSizePx; ++r) {
+      for (int c = 0; c < io::kCropSizePx; ++c) {
+        near += s.crop.at(c, r) && (Vec2(c, r) - s.crop.centre_px).norm() < 24.0;
+      }
+    }
+    EXPECT_GE(near, st.active_px - 3);
+    ASSERT_TRUE(st.inside_share);
+    EXPECT_GT(*st.inside_share, 0.3);
+  }
+  // A sample does not depend on how many are drawn.
+  const SimCrop again = simulateCrop(o, 2);
+  EXPECT_EQ(again.crop.active, crops[2].crop.active);
+  EXPECT_EQ(again.crop.centre_px, crops[2].crop.centre_px);
+
+  const auto png = std::filesystem::temp_directory_path() / "rallies_eval_crops_test.png";
+  writeCropFigure({crops[0].crop}, {crops[1].crop, crops[2].crop}, png);
+  EXPECT_GT(std::filesystem::file_size(png), 1000u);
+  std::filesystem::remove(png);
+}
+
+}  // namespace
+}  // namespace rallies::eval
