@@ -347,7 +347,7 @@ void addEvalCommand(CLI::App& app) {
                   "Factor on lab A's table colour (the ball's background)")
       ->check(CLI::Range(0.01, 20.0));
   svr->add_option("--label-interval", args->label_interval_ms,
-                  "Time between the crop centre's label and the label (ms)")
+                  "The crop is centred on the ball this long before the label (ms)")
       ->check(CLI::Range(0.0, 5.0));
   svr->add_flag("--calibrated", args->calibrated,
                 "Start from the settings calibrated on the real set (eval::realCropsCalibration); "

@@ -13,11 +13,25 @@ namespace rallies::cli {
 void addStatsCommand(CLI::App& app) {
   auto dir = std::make_shared<std::string>();
   auto json = std::make_shared<bool>(false);
+  auto md = std::make_shared<bool>(false);
   auto* c = app.add_subcommand("stats", "Event rates of recordings: mean, max over 100 ms, ball");
   c->add_option("DIR", *dir, "A recording or a folder of recordings")->required();
   c->add_flag("--json", *json, "Print JSON");
-  c->callback([dir, json] {
+  c->add_flag("--md", *md, "Print a markdown table against the paper's Table I");
+  c->callback([dir, json, md] {
     const auto ds = sim::datasetStats(sim::findRecordings(*dir));
+    if (*md) {
+      std::cout << "| | recordings | duration (s) | mean rate (Mev/s per camera) | max rate, 100 ms "
+                   "(Mev/s) | ball events | max ball speed (m/s) | max spin (rps) |\n"
+                   "|---|---|---|---|---|---|---|---|\n"
+                << fmt::format("| simulated | {} | {:.1f} | {:.2f} | {:.2f} | {:.1f} % | {:.1f} | "
+                               "{:.0f} |\n",
+                               ds.recordings.size(), ds.duration_s, ds.mean_rate_mevps,
+                               ds.max_rate_100ms_mevps, 100.0 * ds.ball_share, ds.max_speed_mps,
+                               ds.max_spin_rps)
+                << "| paper, Table I (elite, lab A) | 1167 | 16590 | 0.8 | 1.5 | - | 25.9 | - |\n";
+      return;
+    }
     if (*json) {
       nlohmann::json j;
       j["recordings"] = ds.recordings.size();

@@ -62,5 +62,26 @@ TEST(SimCrops, TheBallIsNearTheCentreAndMakesEvents) {
   std::filesystem::remove(png);
 }
 
+TEST(SimCrops, TheCalibrationThinsTheCropsAndMovesTheCentre) {
+  SimCropOptions o;
+  o.samples = 24;
+  const SimCropOptions cal = realCropsCalibration(o);
+  EXPECT_EQ(cal.label_interval_us, 3500);
+  EXPECT_EQ(cal.samples, 24);
+  EXPECT_GT(cal.sensor.cutoff_full_intensity, 0.0);
+  const auto summary = [](const std::vector<SimCrop>& crops) {
+    std::vector<CropStats> stats;
+    for (const auto& c : crops) stats.push_back(cropStats(c.crop));
+    return summarise(stats);
+  };
+  const SetSummary base = summary(simulateCrops(o));
+  const SetSummary thin = summary(simulateCrops(cal));
+  // Less ball contrast and higher thresholds: fewer active pixels; the slower dark pixels leave a
+  // longer trail; the crop centre is the ball 3.5 ms earlier.
+  EXPECT_LT(thin.active_px.median, 0.8 * base.active_px.median);
+  EXPECT_GT(thin.trail_px.median, base.trail_px.median);
+  EXPECT_GT(thin.offset_px.median, 2.5 * base.offset_px.median);
+}
+
 }  // namespace
 }  // namespace rallies::eval

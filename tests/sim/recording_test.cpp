@@ -1,0 +1,118 @@
+// A short recording written to disk and read back: layout, events, truth, stats.
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "rallies/core/error.hpp"
+#include "rallies/io/event_file.hpp"
+#include "rallies/io/hdf5_tables.hpp"
+#include "rallies/sim/recording.hpp"
+#include "rallies/sim/recording_stats.hpp"
+
+namespace rallies::sim {
+namespace {
+
+namespace fs = std::filesystem;
+
+/// A small rig: one low-resolution event camera above the table.
+Rig smallRig() {
+  Rig rig;
+  rig.name = "small";
+  CameraModel c;
+  c.name = "ev_top";
+  c.kind = CameraKind::Event;
+  c.width_px = 200;
+  c.height_px = 120;
+  c.fx_px = c.fy_px = 110;
+  c.cx_px = 100;
+  c.cy_px = 60;
+  c.world_from_camera = lookAt(Vec3(0, 0, 3.2), Vec3(0, 0, 0), Vec3::UnitX());
+  rig.cameras.push_back(c);
+  return rig;
+}
+
+RecordingConfig smallConfig() {
+  RecordingConfig cfg;
+  cfg.rig = smallRig();
+  cfg.preset_name = "elite";
+  cfg.preset = loadPreset(fs::path(RALLIES_SOURCE_DIR) / "configs/presets/elite.yaml");
+  cfg.seed = 11;
+  cfg.max_duration_s = 0.6;
+  cfg.version = "test";
+  cfg.event_files = EventFileKind::Both;
+  return cfg;
+}
+
+class RecordingTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("rallies_rec_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path dir_;
+};
+
+TEST_F(RecordingTest, WritesAReadableRecordingWithTruth) {
+  const auto summary = writeRecording(smallConfig(), dir_ / "rally_00000");
+  ASSERT_EQ(summary.cameras.size(), 1u);
+  EXPECT_NEAR(summary.duration_s, 0.6, 1e-6);
+  const auto info = readRecordingInfo(dir_ / "rally_00000");
+  EXPECT_EQ(info.rig.cameras.size(), 1u);
+  ASSERT_EQ(info.event_files.size(), 1u);
+  EXPECT_EQ(info.event_files[0].first, "ev_top");
+  // Both files hold the same, time-ordered events and the 200 Hz triggers.
+  const auto raw = io::readEventFile(dir_ / "rally_00000/events/ev_top.raw");
+  const auto h5 = io::readEventFile(dir_ / "rally_00000/events/ev_top.hdf5");
+  EXPECT_EQ(raw.events.size(), summary.cameras[0].events);
+  EXPECT_EQ(raw.events, h5.events);
+  EXPECT_TRUE(std::is_sorted(raw.events.begin(), raw.events.end(),
+                             [](const Event& a, const Event& b) { return a.t_us < b.t_us; }));
+  EXPECT_EQ(raw.triggers.size(), 2u * 120u);  // rising and falling edge every 5 ms over 0.6 s
+  // Truth: 1 kHz ball states and the camera's view of the ball.
+  const auto ball = io::readTable(dir_ / "rally_00000/truth.h5", "ball");
+  EXPECT_EQ(ball.rows(), 601u);
+  const auto view = io::readTable(dir_ / "rally_00000/truth.h5", "cameras/ev_top");
+  EXPECT_EQ(view.rows(), 601u);
+  // Stats see the same events, and the ball makes some of them.
+  const auto st = recordingStats(dir_ / "rally_00000");
+  ASSERT_EQ(st.cameras.size(), 1u);
+  EXPECT_EQ(st.cameras[0].events, raw.events.size());
+  EXPECT_GT(st.cameras[0].ball_events, 0u);
+  EXPECT_LT(st.cameras[0].ball_events, st.cameras[0].events);
+  EXPECT_NEAR(st.cameras[0].mean_rate_mevps, double(raw.events.size()) / 0.6 * 1e-6, 1e-9);
+  EXPECT_GE(st.cameras[0].max_rate_100ms_mevps, st.cameras[0].mean_rate_mevps * 0.99);
+  EXPECT_EQ(findRecordings(dir_).size(), 1u);
+}
+
+TEST_F(RecordingTest, DeterministicBySeed) {
+  auto cfg = smallConfig();
+  cfg.max_duration_s = 0.2;
+  cfg.event_files = EventFileKind::Evt3;
+  writeRecording(cfg, dir_ / "a");
+  writeRecording(cfg, dir_ / "b");
+  EXPECT_EQ(io::readEventFile(dir_ / "a/events/ev_top.raw").events,
+            io::readEventFile(dir_ / "b/events/ev_top.raw").events);
+}
+
+TEST_F(RecordingTest, BadRequestsFailClearly) {
+  auto cfg = smallConfig();
+  cfg.max_duration_s = 0.05;
+  cfg.event_cameras = {"nope"};
+  EXPECT_THROW(writeRecording(cfg, dir_ / "x"), Error);
+  fs::create_directories(dir_ / "full");
+  std::ofstream(dir_ / "full/file") << "x";
+  try {
+    writeRecording(smallConfig(), dir_ / "full");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("not empty"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW((void)readRecordingInfo(dir_ / "full"), Error);
+  EXPECT_THROW((void)findRecordings(dir_ / "missing"), Error);
+}
+
+}  // namespace
+}  // namespace rallies::sim
