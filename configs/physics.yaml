@@ -1,5 +1,5 @@
 # Physics constants fitted by `rallies physics fit` on 112 measured flights
-# (spin convention: perpendicular). Median pre-bounce RMS 5.5 mm, post-bounce (100 ms) RMS 33.8 mm.
+# (spin convention: perpendicular). Median pre-bounce RMS 4.4 mm, post-bounce (100 ms) RMS 27.7 mm.
 flight:
   k_drag_per_m: 0.14928
   k_magnus: 0.001492

@@ -33,6 +33,7 @@ struct FitArgs {
   bool diagnose_spin = false;
   bool fit_spin_rotation = false;
   bool fit_time_scale = false;
+  double spin_prior = 100.0;
   bool no_tilt = false;
   bool no_spin_scale = false;
   int threads = 2;
@@ -137,6 +138,7 @@ void runFit(const FitArgs& a) {
   opt.max_iterations = a.max_iterations;
   opt.fit_spin_rotation = a.fit_spin_rotation;
   opt.fit_time_scale = a.fit_time_scale;
+  opt.spin_prior_radps = a.spin_prior;
   opt.fit_tilt = !a.no_tilt;
   opt.fit_spin_scale = !a.no_spin_scale;
   if (!a.conventions.empty()) {
@@ -278,6 +280,11 @@ void addPhysicsCommand(CLI::App& app) {
   fit->add_flag("--quiet", args->quiet, "No progress output");
   fit->add_flag("--fit-spin-rotation", args->fit_spin_rotation,
                 "Also fit a rotation between the spin's frame and the world (non-convex)");
+  fit->add_option("--spin-prior", args->spin_prior,
+                  "Refine each flight's spin on its pre-bounce part with the measured spin as a "
+                  "prior of this sigma (rad/s); 0 = use the measured spin as it is")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   fit->add_flag("--fit-time-scale", args->fit_time_scale, "Also fit the data's clock rate");
   fit->add_flag("--no-tilt", args->no_tilt, "Do not fit the tilt of the data's frame");
   fit->add_flag("--no-spin-scale", args->no_spin_scale, "Do not fit a factor on the spin");

@@ -243,6 +243,20 @@ struct FreeSpinCost {
   }
 };
 
+/// Prior on a flight's spin: (w - w_measured) scaled so that one standard deviation of spin
+/// weighs like one standard deviation of a position residual.
+struct SpinPrior {
+  Vec3 w0;
+  double sigma_radps;
+  double position_sigma_m;
+  template <typename T>
+  bool operator()(const T* w, T* r) const {
+    const T scale = T(position_sigma_m / sigma_radps);
+    for (int i = 0; i < 3; ++i) r[i] = (w[i] - T(w0[i])) * scale;
+    return true;
+  }
+};
+
 ceres::CostFunction* makeCost(FlightCost* cost) {
   auto* cf = new ceres::DynamicNumericDiffCostFunction<FlightCost, ceres::CENTRAL>(
       cost, ceres::TAKE_OWNERSHIP);
@@ -362,13 +376,36 @@ EvaluationSummary evaluateConstants(const std::vector<io::MeasuredFlight>& fligh
     const Parts parts = partsOf(f, opt.post_eval_window_s);
     const std::size_t n_pre = parts.pre;
     if (n_pre < 4) continue;  // too short to fit six unknowns robustly
-    auto* cost = new FlightCost{&f, {}, convention, &base};
-    for (std::size_t j = 0; j < n_pre; ++j) cost->samples.push_back(j);
     auto x0 = initialGuess(f, n_pre, g);
     double gv[kGlobals];
     pack(g, gv);
+    const Vec3 v_guess(x0[3], x0[4], x0[5]);
+    const Vec3 w_prior = g.spinInWorld(convention, f.spin_radps, v_guess);
+    std::array<double, 3> w{w_prior.x(), w_prior.y(), w_prior.z()};
     ceres::Problem problem;
-    problem.AddResidualBlock(makeCost(cost), nullptr, x0.data(), gv);
+    const bool fit_spin = opt.spin_prior_radps > 0 && convention != SpinConvention::Ignored;
+    if (fit_spin) {
+      // The spin is refined on the pre-bounce samples too, with the measured spin as a prior of
+      // standard deviation spin_prior_radps (only pre-bounce data: no look at the bounce).
+      auto* cost = new FreeSpinCost{FlightCost{&f, {}, convention, &base}};
+      for (std::size_t j = 0; j < n_pre; ++j) cost->inner.samples.push_back(j);
+      auto* cf = new ceres::DynamicNumericDiffCostFunction<FreeSpinCost, ceres::CENTRAL>(
+          cost, ceres::TAKE_OWNERSHIP);
+      cf->AddParameterBlock(6);
+      cf->AddParameterBlock(kGlobals);
+      cf->AddParameterBlock(3);
+      cf->SetNumResiduals(static_cast<int>(3 * n_pre));
+      problem.AddResidualBlock(cf, nullptr, x0.data(), gv, w.data());
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<SpinPrior, 3, 3>(new SpinPrior{w_prior,
+                                                                         opt.spin_prior_radps,
+                                                                         opt.position_sigma_m}),
+          nullptr, w.data());
+    } else {
+      auto* cost = new FlightCost{&f, {}, convention, &base};
+      for (std::size_t j = 0; j < n_pre; ++j) cost->samples.push_back(j);
+      problem.AddResidualBlock(makeCost(cost), nullptr, x0.data(), gv);
+    }
     problem.SetParameterBlockConstant(gv);
     ceres::Solver::Options so;
     so.max_num_iterations = opt.max_iterations;
@@ -384,8 +421,9 @@ EvaluationSummary evaluateConstants(const std::vector<io::MeasuredFlight>& fligh
     ev.has_bounce = parts.has_bounce;
     ev.t0_s = f.t_s.front();
     const Vec3 v0(x0[3], x0[4], x0[5]);
-    ev.initial =
-        BallState{Vec3(x0[0], x0[1], x0[2]), v0, g.spinInWorld(convention, f.spin_radps, v0)};
+    ev.initial = BallState{Vec3(x0[0], x0[1], x0[2]), v0,
+                           fit_spin ? Vec3(w[0], w[1], w[2])
+                                    : g.spinInWorld(convention, f.spin_radps, v0)};
     const auto pred = predictFlight(f, base, g, ev.initial, ev.t0_s);
     ev.rms_pre_m = rms(pred, f, 0, n_pre);
     pre.push_back(ev.rms_pre_m);

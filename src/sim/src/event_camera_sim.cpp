@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace rallies::sim {
 
@@ -158,6 +159,37 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
   }
   const int trail_steps = int((trailing + step - 1) / step);
   std::vector<Event> drained;
+  // Events wait in `window` (time-ordered) until they are older than the reorder window; a drained
+  // batch normally starts after the window's end and is appended, a late one is merged in.
+  std::vector<Event> window;
+  const auto byTime = [](const Event& a, const Event& b) {
+    return a.t_us != b.t_us ? a.t_us < b.t_us : (a.y != b.y ? a.y < b.y : a.x < b.x);
+  };
+  const auto accept = [&](TimeUs emit_before) {
+    if (!drained.empty()) {
+      TimeUs floor = rec.events.empty() ? std::numeric_limits<TimeUs>::min() : rec.events.back().t_us;
+      std::size_t keep = 0;
+      for (const auto& e : drained) {
+        if (e.t_us < floor) {
+          ++rec.sim.late_dropped;
+        } else {
+          drained[keep++] = e;
+        }
+      }
+      drained.resize(keep);
+      const std::size_t mid = window.size();
+      window.insert(window.end(), drained.begin(), drained.end());
+      if (mid > 0 && mid < window.size() && byTime(window[mid], window[mid - 1])) {
+        std::inplace_merge(window.begin(), window.begin() + long(mid), window.end(), byTime);
+      }
+    }
+    std::size_t n = 0;
+    while (n < window.size() && window[n].t_us < emit_before) ++n;
+    if (n > 0) {
+      rec.events.insert(rec.events.end(), window.begin(), window.begin() + long(n));
+      window.erase(window.begin(), window.begin() + long(n));
+    }
+  };
   TimeUs next_trigger = 0;
   const TimeUs trigger_period =
       opt.trigger_rate_hz > 0 ? TimeUs(std::llround(1e6 / opt.trigger_rate_hz)) : 0;
@@ -206,9 +238,13 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
       next_trigger += trigger_period;
     }
     // Events older than the trailing window cannot be produced any more.
-    sensor.drain(tk - trailing - step, rec.events);
+    drained.clear();
+    sensor.drain(tk - trailing - step, drained);
+    accept(tk - trailing - step - opt.reorder_window_us);
   }
-  sensor.drain(t1_us + 1, rec.events);
+  drained.clear();
+  sensor.drain(t1_us + 1, drained);
+  accept(std::numeric_limits<TimeUs>::max());
   std::sort(rec.triggers.begin(), rec.triggers.end(),
             [](const TriggerEvent& a, const TriggerEvent& b) { return a.t_us < b.t_us; });
   while (!rec.triggers.empty() && rec.triggers.back().t_us >= t1_us) rec.triggers.pop_back();

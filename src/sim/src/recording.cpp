@@ -231,6 +231,7 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
         cs.mean_rate_mevps =
             summary.duration_s > 0 ? double(rec.events.size()) / summary.duration_s * 1e-6 : 0.0;
         cs.file = file;
+        cs.late_dropped = rec.sim.late_dropped;
         io::Table v{{"t_us", "u_px", "v_px", "r_px", "vu_px_per_ms", "vv_px_per_ms", "in_image",
                      "occluded"},
                     {}};
@@ -284,6 +285,7 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
     y << YAML::Key << "name" << YAML::Value << summary.cameras[k].name;
     y << YAML::Key << "file" << YAML::Value << summary.cameras[k].file;
     y << YAML::Key << "events" << YAML::Value << summary.cameras[k].events;
+    y << YAML::Key << "late_events_dropped" << YAML::Value << summary.cameras[k].late_dropped;
     y << YAML::Key << "sensor" << YAML::Value;
     emitSensor(y, sensors[k]);
     y << YAML::EndMap;

@@ -84,7 +84,11 @@ struct CalibrationOptions {
   bool fit_time_scale = false;     ///< also fit the data's clock rate
   bool fit_tilt = true;            ///< also fit the tilt of the data's frame against gravity
   bool fit_spin_scale = true;      ///< also fit a factor on the measured spin
-  bool verbose = false;            ///< progress lines on stderr
+  /// When > 0, the evaluation refines each flight's spin on its pre-bounce samples with the
+  /// measured spin as a Gaussian prior of this standard deviation (rad/s); 0 keeps it fixed.
+  double spin_prior_radps = 0.0;
+  double position_sigma_m = 0.004;  ///< position noise that weighs the spin prior
+  bool verbose = false;             ///< progress lines on stderr
 };
 
 struct FlightEvaluation {

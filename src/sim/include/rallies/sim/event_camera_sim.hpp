@@ -21,12 +21,17 @@ struct EventCameraSimOptions {
   TimeUs trailing_us = 3000;
   double trigger_rate_hz = 200.0;  ///< frame trigger recorded as trigger events (0 = none)
   TimeUs trigger_pulse_us = 100;   ///< rising edge at the trigger time, falling edge after this
+  TimeUs reorder_window_us = 500000;  ///< late events within this are put back in order
 };
 
 struct EventCameraSimStats {
   std::uint64_t renders = 0;          ///< region renders
   std::uint64_t rendered_pixels = 0;  ///< pixels rendered in total
   std::uint64_t ball_substeps = 0;
+  /// Events the sensor produced more than `reorder_window_us` behind ones already output: they
+  /// are dropped (and counted) so that the stream stays time-ordered. Expected to be 0; a pixel
+  /// left unrendered while its low-pass was still settling produces them.
+  std::uint64_t late_dropped = 0;
 };
 
 struct EventCameraRecording {

@@ -68,6 +68,7 @@ struct CameraSummary {
   std::uint64_t triggers = 0;
   double mean_rate_mevps = 0;
   std::string file;
+  std::uint64_t late_dropped = 0;  ///< see EventCameraSimStats::late_dropped
 };
 
 struct RecordingSummary {
