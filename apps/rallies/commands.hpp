@@ -14,5 +14,6 @@ void addStatsCommand(CLI::App& app);
 void addRenderCommand(CLI::App& app);
 void addBenchCommand(CLI::App& app);
 void addEvalCommand(CLI::App& app);
+void addLabelCommand(CLI::App& app);
 
 }  // namespace rallies::cli

@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   rallies::cli::addRenderCommand(app);
   rallies::cli::addBenchCommand(app);
   rallies::cli::addEvalCommand(app);
+  rallies::cli::addLabelCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

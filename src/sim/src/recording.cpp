@@ -157,6 +157,7 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
 
   // Event cameras, in parallel.
   std::vector<io::Table> views(cams.size());
+  std::vector<io::Table> frame_views(frame_cams.size());
   std::atomic<std::size_t> next{0};
   std::atomic<std::size_t> done{0};
   std::mutex err_mutex;
@@ -177,14 +178,21 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
     io::Hdf5FrameWriter writer(path, fi);
     const TimeUs period = TimeUs(std::llround(1e6 / cam.frame_rate_hz));
     std::uint64_t n = 0;
+    // Truth of what the camera sees of the ball at mid-exposure, per frame.
+    io::Table fv{{"trigger_us", "t_us", "u_px", "v_px", "r_px", "in_image", "occluded"}, {}};
     for (TimeUs t = ((t0 + period - 1) / period) * period; t + TimeUs(fi.exposure_us) <= t1;
          t += period) {
       const auto frame = renderBayerFrame(
           renderer, scene, double(t) * 1e-6, cfg.frame_options,
           mix(mix(cfg.seed, cfg.rally_index), 5000 + f * 100003 + std::uint64_t(t)));
       writer.write(t, frame);
+      const double t_mid = double(t) * 1e-6 + 0.5 * fi.exposure_us * 1e-6;
+      const BallView b = viewBall(renderer, scene, t_mid);
+      fv.addRow({double(t), double(toUs(t_mid)), b.centre_px.x(), b.centre_px.y(), b.radius_px,
+                 b.in_image ? 1.0 : 0.0, b.occluded});
       ++n;
     }
+    frame_views[f] = std::move(fv);
     writer.close();
     CameraSummary& cs = summary.frame_cameras[f];
     cs.name = cam.name;
@@ -261,6 +269,9 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
   for (std::size_t k = 0; k < cams.size(); ++k) {
     tables.push_back({"cameras/" + cfg.rig.cameras[cams[k]].name, std::move(views[k])});
   }
+  for (std::size_t f = 0; f < frame_cams.size(); ++f)
+    tables.push_back({"frame_cameras/" + cfg.rig.cameras[frame_cams[f]].name,
+                      std::move(frame_views[f])});
   io::writeTables(dir / "truth.h5", tables);
   saveRig(cfg.rig, dir / "rig.yaml");
 

@@ -1,0 +1,229 @@
+// rallies label: frame cameras -> 1 kHz event-camera labels, and --check against the truth.
+#include <fmt/format.h>
+
+#include <iostream>
+
+#include "commands.hpp"
+#include "output.hpp"
+#include "progress.hpp"
+#include "rallies/label/check.hpp"
+#include "rallies/label/labeller.hpp"
+
+namespace rallies::cli {
+
+namespace {
+
+nlohmann::json toJson(const label::ErrorStats& s) {
+  return {{"mean", s.mean}, {"median", s.median}, {"p95", s.p95}, {"max", s.max}, {"n", s.n}};
+}
+
+std::string fmtStats(const label::ErrorStats& s, const char* unit, int digits = 2) {
+  if (s.n == 0) return "-";
+  return fmt::format("{:.{}f} / {:.{}f} / {:.{}f} {} (n {})", s.mean, digits, s.median, digits,
+                     s.p95, digits, unit, s.n);
+}
+
+struct Target {
+  std::string what;
+  std::string ours;
+  std::string target;
+  bool met;
+};
+
+std::vector<Target> targets(const label::LabelCheck& c) {
+  const auto& d = c.detection.back();
+  std::vector<Target> t;
+  t.push_back({"frame detection recall (>= 80 % visible)",
+               fmt::format("{:.2f} %", 100 * d.recall()), ">= 99 %", d.recall() >= 0.99});
+  t.push_back({"frame detection precision (candidates)",
+               fmt::format("{:.2f} %", 100 * d.precision()), ">= 99.5 %", d.precision() >= 0.995});
+  t.push_back({"triangulation mean 3D error",
+               fmt::format("{:.2f} mm", c.triangulation_error_mm.mean), "<= 3 mm",
+               c.triangulation_error_mm.mean <= 3.0});
+  t.push_back({"fit residual RMS per axis (max over segments)",
+               fmt::format("{:.2f} mm", c.fit_rms_mm.max), "< 1 mm", c.fit_rms_mm.max < 1.0});
+  t.push_back({"1 kHz position mean error", fmt::format("{:.2f} mm", c.position_error_mm.mean),
+               "<= 2 mm", c.position_error_mm.mean <= 2.0});
+  t.push_back({"1 kHz velocity mean error", fmt::format("{:.3f} m/s", c.velocity_error_mps.mean),
+               "<= 0.1 m/s", c.velocity_error_mps.mean <= 0.1});
+  double ce = 0, re = 0, ae = 0;
+  std::size_t n = 0, na = 0;
+  for (const auto& e : c.event_cameras) {
+    ce += e.centre_error_px.mean * double(e.centre_error_px.n);
+    re += e.radius_error_px.mean * double(e.radius_error_px.n);
+    n += e.centre_error_px.n;
+    ae += e.velocity_angle_deg.mean * double(e.velocity_angle_deg.n);
+    na += e.velocity_angle_deg.n;
+  }
+  if (n) {
+    t.push_back({"event-camera centre mean error", fmt::format("{:.3f} px", ce / double(n)),
+                 "<= 0.3 px", ce / double(n) <= 0.3});
+    t.push_back({"event-camera radius mean error", fmt::format("{:.3f} px", re / double(n)),
+                 "<= 0.3 px", re / double(n) <= 0.3});
+  }
+  if (na)
+    t.push_back({"event-camera velocity angle mean error",
+                 fmt::format("{:.2f} deg", ae / double(na)), "<= 3 deg", ae / double(na) <= 3.0});
+  const auto& m = c.contacts;
+  const double found = m.reference ? double(m.found) / m.reference : 1.0;
+  const double false_share = m.estimated ? double(m.false_found) / m.estimated : 0.0;
+  t.push_back({"automatic contacts found within 5 ms",
+               fmt::format("{:.1f} % ({}/{})", 100 * found, m.found, m.reference), ">= 95 %",
+               found >= 0.95});
+  t.push_back({"automatic contacts false",
+               fmt::format("{:.1f} % ({}/{})", 100 * false_share, m.false_found, m.estimated),
+               "<= 2 %", false_share <= 0.02});
+  return t;
+}
+
+}  // namespace
+
+void addLabelCommand(CLI::App& app) {
+  auto dir = std::make_shared<std::string>();
+  auto cfg_file = std::make_shared<std::string>();
+  auto check = std::make_shared<bool>(false);
+  auto json = std::make_shared<bool>(false);
+  auto quiet = std::make_shared<bool>(false);
+  auto contacts = std::make_shared<std::string>();
+  auto* c = app.add_subcommand(
+      "label",
+      "Label a recording from its frame cameras: 3D trajectory and 1 kHz event-camera labels");
+  c->add_option("REC", *dir, "A recording folder (simulated with --frames) or a folder of them")
+      ->required();
+  c->add_option("--config", *cfg_file,
+                "Label configuration YAML (default: built-in, see "
+                "configs/label.yaml)");
+  c->add_option("--contacts", *contacts, "Segment at the recording's contacts or automatic ones")
+      ->check(CLI::IsMember({"recording", "auto"}));
+  c->add_flag("--check", *check, "Compare every stage with the recording's truth");
+  c->add_flag("--json", *json, "Print the summary (and the check) as JSON");
+  c->add_flag("--quiet", *quiet, "No progress bar");
+  c->callback([=] {
+    label::LabelConfig cfg =
+        cfg_file->empty() ? label::LabelConfig{} : label::loadLabelConfig(*cfg_file);
+    if (*contacts == "auto") cfg.contacts = label::ContactSource::Auto;
+    if (*contacts == "recording") cfg.contacts = label::ContactSource::Recording;
+    nlohmann::json all = nlohmann::json::array();
+    for (const auto& rec_dir : sim::findRecordings(*dir)) {
+      const auto info = sim::readRecordingInfo(rec_dir);
+      Progress bar("label " + rec_dir.filename().string(), 1.0, !*quiet && !*json);
+      const auto res = label::labelRecording(info, cfg, [&](double f) { bar.update(f); });
+      bar.finish();
+      const auto file = label::writeLabels(rec_dir, res, info.rig);
+      const double recorded_s = double(info.end_us - info.start_us) * 1e-6;
+      nlohmann::json j{
+          {"recording", rec_dir.string()},
+          {"labels", file.string()},
+          {"frame_cameras", res.frame_cameras.size()},
+          {"frames", res.frames},
+          {"full_frames", res.full_frames},
+          {"detections", res.detections.size()},
+          {"points", res.points.size()},
+          {"segments", res.segments.size()},
+          {"contacts_used",
+           res.contacts_used == label::ContactSource::Recording ? "recording" : "auto"},
+          {"auto_contacts", res.auto_contacts.size()},
+          {"label_samples", res.trajectory.size()},
+          {"recorded_s", recorded_s},
+          {"wall_s", res.timings.total_s},
+          {"wall_s_per_recorded_s", recorded_s > 0 ? res.timings.total_s / recorded_s : 0},
+          {"timings_s",
+           {{"read", res.timings.read_s},
+            {"detect", res.timings.detect_s},
+            {"triangulate", res.timings.triangulate_s},
+            {"fit_and_project", res.timings.fit_s}}}};
+      if (!*json) {
+        std::cout << fmt::format(
+            "{}: {} frames ({} searched whole) from {} cameras, {} detections, {} 3D points, {} "
+            "segments ({} contacts), {} label samples -> {}\n"
+            "  {:.1f} s for {:.2f} recorded s ({:.1f} s per s: read {:.1f}, detect {:.1f}, "
+            "triangulate {:.2f}, fit {:.2f})\n",
+            rec_dir.filename().string(), res.frames, res.full_frames, res.frame_cameras.size(),
+            res.detections.size(), res.points.size(), res.segments.size(),
+            res.contacts_used == label::ContactSource::Recording ? "recording's" : "automatic",
+            res.trajectory.size(), file.string(), res.timings.total_s, recorded_s,
+            recorded_s > 0 ? res.timings.total_s / recorded_s : 0.0, res.timings.read_s,
+            res.timings.detect_s, res.timings.triangulate_s, res.timings.fit_s);
+      }
+      if (*check) {
+        const auto ck = label::checkLabels(info, res);
+        nlohmann::json cj;
+        for (const auto& d : ck.detection) {
+          cj["detection"].push_back({{"camera", d.camera.empty() ? "all" : d.camera},
+                                     {"visible", d.visible},
+                                     {"found", d.found},
+                                     {"recall", d.recall()},
+                                     {"candidates", d.candidates},
+                                     {"precision", d.precision()},
+                                     {"used", d.used},
+                                     {"used_precision", d.usedPrecision()},
+                                     {"centre_error_px", toJson(d.centre_error_px)}});
+        }
+        cj["detection_tolerance_px"] = ck.detection_tolerance_px;
+        cj["triangulation_error_mm"] = toJson(ck.triangulation_error_mm);
+        cj["triangulation_error_near_contact_mm"] = toJson(ck.triangulation_error_near_contact_mm);
+        cj["fit_rms_mm"] = toJson(ck.fit_rms_mm);
+        cj["position_error_mm"] = toJson(ck.position_error_mm);
+        cj["velocity_error_mps"] = toJson(ck.velocity_error_mps);
+        cj["velocity_error_away_from_contacts_mps"] = toJson(ck.velocity_error_away_mps);
+        cj["truth_samples"] = ck.truth_samples;
+        cj["labelled_samples"] = ck.labelled_samples;
+        cj["contacts"] = {{"reference", ck.contacts.reference},
+                          {"found", ck.contacts.found},
+                          {"estimated", ck.contacts.estimated},
+                          {"false", ck.contacts.false_found},
+                          {"mean_abs_dt_ms", ck.contacts.mean_abs_dt_ms},
+                          {"tolerance_ms", ck.contact_tolerance_ms}};
+        for (const auto& e : ck.event_cameras) {
+          cj["event_cameras"].push_back(
+              {{"camera", e.camera},
+               {"labels", e.labels},
+               {"centre_error_px", toJson(e.centre_error_px)},
+               {"radius_error_px", toJson(e.radius_error_px)},
+               {"velocity_angle_deg", toJson(e.velocity_angle_deg)},
+               {"velocity_error_px_per_ms", toJson(e.velocity_error_px_per_ms)},
+               {"visibility_agreement", e.visibility_agreement}});
+        }
+        const auto ts = targets(ck);
+        for (const auto& t : ts)
+          cj["targets"].push_back(
+              {{"what", t.what}, {"ours", t.ours}, {"target", t.target}, {"met", t.met}});
+        j["check"] = cj;
+        if (!*json) {
+          Table tab({"camera", "visible", "recall", "candidates", "precision", "used precision",
+                     "centre error mean/median/p95"});
+          for (const auto& d : ck.detection)
+            tab.row({d.camera.empty() ? "all" : d.camera, std::to_string(d.visible),
+                     fmt::format("{:.2f} %", 100 * d.recall()), std::to_string(d.candidates),
+                     fmt::format("{:.2f} %", 100 * d.precision()),
+                     fmt::format("{:.2f} %", 100 * d.usedPrecision()),
+                     fmtStats(d.centre_error_px, "px")});
+          std::cout << "\nframe-camera detection (tolerance max(2 px, r))\n" << tab.str();
+          std::cout << "\ntriangulation error  " << fmtStats(ck.triangulation_error_mm, "mm")
+                    << "   within 5 ms of a contact "
+                    << fmtStats(ck.triangulation_error_near_contact_mm, "mm")
+                    << "\nfit residual RMS     " << fmtStats(ck.fit_rms_mm, "mm")
+                    << "\n1 kHz position error " << fmtStats(ck.position_error_mm, "mm")
+                    << "\n1 kHz velocity error " << fmtStats(ck.velocity_error_mps, "m/s", 3)
+                    << "   away from contacts " << fmtStats(ck.velocity_error_away_mps, "m/s", 3)
+                    << fmt::format("\ncovered              {} of {} truth samples\n",
+                                   ck.labelled_samples, ck.truth_samples);
+          Table et({"event camera", "labels", "centre error", "radius error", "velocity angle",
+                    "visibility agreement"});
+          for (const auto& e : ck.event_cameras)
+            et.row({e.camera, std::to_string(e.labels), fmtStats(e.centre_error_px, "px", 3),
+                    fmtStats(e.radius_error_px, "px", 3), fmtStats(e.velocity_angle_deg, "deg"),
+                    fmt::format("{:.1f} %", 100 * e.visibility_agreement)});
+          std::cout << "\n" << et.str();
+          Table tt({"target", "ours", "wanted", "met"});
+          for (const auto& t : ts) tt.row({t.what, t.ours, t.target, t.met ? "yes" : "NO"});
+          std::cout << "\n" << tt.str();
+        }
+      }
+      all.push_back(j);
+    }
+    if (*json) emitJson(all.size() == 1 ? all[0] : all);
+  });
+}
+
+}  // namespace rallies::cli

@@ -1,0 +1,113 @@
+#pragma once
+// Ball detection in the frame cameras' raw Bayer frames (the paper's section III-B, first stage):
+// Bayer -> BGR, Gaussian blur, HSV threshold for the orange ball, a temporal motion filter against
+// stationary orange things, connected components, a circularity test, the minimum enclosing
+// circle and a radius plausibility test from the focal length and the ball's size.
+//
+// The motion filter gates whole colour components instead of intersecting pixel masks: a
+// component counts when at least `min_moving_fraction` of its pixels changed against the
+// camera's previous frame. The intersection the paper describes leaves only a crescent of a slow
+// ball (its old and new images overlap) and would bias the centre; gating keeps the full blob.
+// OpenCV stays inside the sources.
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "rallies/core/camera.hpp"
+
+namespace rallies::label {
+
+struct FrameDetectorConfig {
+  double blur_sigma_px = 0.8;  ///< Gaussian blur before thresholding; 0: none
+  /// Digital numbers are mapped to 8 bits as (v - black) * 255 / (full - black) * gain.
+  double gain = 1.0;
+  /// HSV window on OpenCV's 8-bit scale (hue 0..180, saturation and value 0..255).
+  int hue_min = 4;
+  int hue_max = 22;
+  int saturation_min = 170;
+  int value_min = 30;
+  bool motion_filter = true;
+  double motion_threshold = 8.0;     ///< grey-level change (8-bit) that counts as motion
+  double min_moving_fraction = 0.2;  ///< share of a component's pixels that must have changed
+  double min_area_px = 4.0;          ///< smallest component kept
+  double min_circularity = 0.45;     ///< area / area of the minimum enclosing circle
+  /// Radius plausibility: the blob's equal-area radius must lie within
+  /// [(1 - tol) f R / d_max, (1 + tol) f R / d_min + blur allowance].
+  double min_distance_m = 0.5;
+  double max_distance_m = 15.0;
+  double radius_tolerance = 0.5;
+  double max_blur_px = 40.0;  ///< allowance for motion blur in the enclosing circle
+};
+
+/// Checks ranges; throws Error naming the field.
+void validate(const FrameDetectorConfig& config);
+
+/// A blob that passed every test.
+struct BallCandidate {
+  Vec2 centre_px{0, 0};  ///< centroid of the colour blob (mid-exposure position)
+  double radius_px = 0;  ///< equal-area radius
+  double enclosing_radius_px = 0;
+  double area_px = 0;
+  double circularity = 0;
+  double moving_fraction = 1.0;  ///< 1 when there was no previous frame
+};
+
+/// Rectangle of pixels, [x0, x1) x [y0, y1).
+struct PixelBox {
+  int x0 = 0;
+  int y0 = 0;
+  int x1 = 0;
+  int y1 = 0;
+  [[nodiscard]] int width() const { return x1 - x0; }
+  [[nodiscard]] int height() const { return y1 - y0; }
+  [[nodiscard]] bool empty() const { return x1 <= x0 || y1 <= y0; }
+};
+
+/// How a frame camera stores its frames.
+struct BayerFormat {
+  int width_px = 0;
+  int height_px = 0;
+  int bit_depth = 12;
+  std::string pattern = "RGGB";
+  double black_level_dn = 64.0;
+};
+
+/// Statistics of the work done.
+struct DetectorStats {
+  std::uint64_t frames = 0;
+  std::uint64_t full_frames = 0;  ///< frames searched whole
+  std::uint64_t pixels_processed = 0;
+  std::uint64_t components = 0;  ///< colour components seen
+  std::uint64_t rejected_motion = 0;
+  std::uint64_t rejected_shape = 0;  ///< circularity or radius
+};
+
+/// Detector for one frame camera; keeps the previous frame for the motion filter.
+class FrameBallDetector {
+ public:
+  FrameBallDetector(const CameraModel& camera, BayerFormat format, FrameDetectorConfig config);
+  ~FrameBallDetector();
+  FrameBallDetector(FrameBallDetector&&) noexcept;
+  FrameBallDetector& operator=(FrameBallDetector&&) noexcept;
+
+  /// Detects balls in a frame (width x height raw values) inside `roi` (the whole frame when
+  /// empty), then keeps the frame as the previous one. Throws Error on a wrong frame size.
+  std::vector<BallCandidate> detect(std::span<const std::uint16_t> frame,
+                                    std::optional<PixelBox> roi = std::nullopt);
+  /// Forgets the previous frame (after a gap).
+  void reset();
+
+  [[nodiscard]] const DetectorStats& stats() const;
+  [[nodiscard]] const CameraModel& camera() const;
+  /// The equal-area radius range the plausibility test accepts (px).
+  [[nodiscard]] std::pair<double, double> radiusRange() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace rallies::label

@@ -1,0 +1,242 @@
+#include "rallies/label/check.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include "rallies/core/error.hpp"
+#include "rallies/io/hdf5_tables.hpp"
+
+namespace fs = std::filesystem;
+
+namespace rallies::label {
+
+ErrorStats errorStats(std::vector<double> v) {
+  ErrorStats s;
+  s.n = v.size();
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  double sum = 0;
+  for (double x : v) sum += x;
+  s.mean = sum / double(v.size());
+  const auto q = [&](double f) {
+    const double pos = f * double(v.size() - 1);
+    const auto i = std::size_t(pos);
+    const double w = pos - double(i);
+    return i + 1 < v.size() ? v[i] * (1 - w) + v[i + 1] * w : v[i];
+  };
+  s.median = q(0.5);
+  s.p95 = q(0.95);
+  s.max = v.back();
+  return s;
+}
+
+namespace {
+
+// The truth ball table, interpolated linearly in time.
+class TruthBall {
+ public:
+  explicit TruthBall(const io::Table& t)
+      : t_(t), ct_(t.column("t_us")), cx_(t.column("x_m")), cv_(t.column("vx_mps")) {}
+  [[nodiscard]] bool covers(TimeUs t) const {
+    return t_.rows() > 1 && double(t) >= t_.at(0, ct_) && double(t) <= t_.at(t_.rows() - 1, ct_);
+  }
+  void at(TimeUs t, Vec3& p, Vec3& v) const {
+    std::size_t lo = 0;
+    std::size_t hi = t_.rows() - 1;
+    while (hi - lo > 1) {
+      const std::size_t mid = (lo + hi) / 2;
+      (t_.at(mid, ct_) <= double(t) ? lo : hi) = mid;
+    }
+    const double t0 = t_.at(lo, ct_);
+    const double t1 = t_.at(hi, ct_);
+    const double w = t1 > t0 ? std::clamp((double(t) - t0) / (t1 - t0), 0.0, 1.0) : 0.0;
+    for (int a = 0; a < 3; ++a) {
+      p(a) = (1 - w) * t_.at(lo, cx_ + std::size_t(a)) + w * t_.at(hi, cx_ + std::size_t(a));
+      v(a) = (1 - w) * t_.at(lo, cv_ + std::size_t(a)) + w * t_.at(hi, cv_ + std::size_t(a));
+    }
+  }
+  [[nodiscard]] std::size_t rows() const { return t_.rows(); }
+  [[nodiscard]] TimeUs time(std::size_t r) const { return TimeUs(std::llround(t_.at(r, ct_))); }
+
+ private:
+  const io::Table& t_;
+  std::size_t ct_, cx_, cv_;
+};
+
+bool hasTable(const std::vector<std::string>& names, const std::string& n) {
+  return std::find(names.begin(), names.end(), n) != names.end();
+}
+
+}  // namespace
+
+LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
+  const fs::path truth_file = rec.dir / "truth.h5";
+  if (!fs::exists(truth_file))
+    throw Error("'" + rec.dir.string() + "' has no truth.h5: --check needs a simulated recording");
+  const auto names = io::listTables(truth_file);
+  LabelCheck out;
+  const io::Table ball_table = io::readTable(truth_file, "ball");
+  const TruthBall ball(ball_table);
+  const auto contacts = readRecordingContacts(rec.dir);
+  const auto nearContact = [&](TimeUs t, TimeUs tol) {
+    for (const auto& c : contacts)
+      if (std::abs(c.t_us - t) <= tol) return true;
+    return false;
+  };
+
+  // Frame-camera detection.
+  DetectionCheck total;
+  std::vector<double> all_centre;
+  for (const auto& name : res.frame_cameras) {
+    const std::string tname = "frame_cameras/" + name;
+    if (!hasTable(names, tname))
+      throw Error(truth_file.string() + ": no table '" + tname +
+                  "' (recordings simulated before frame-camera truth existed: simulate again)");
+    const io::Table fv = io::readTable(truth_file, tname);
+    const auto c_trig = fv.column("trigger_us"), c_u = fv.column("u_px"), c_r = fv.column("r_px"),
+               c_in = fv.column("in_image"), c_occ = fv.column("occluded");
+    const std::size_t cam = std::size_t(&rec.rig.camera(name) - rec.rig.cameras.data());
+    std::map<TimeUs, std::vector<const FrameDetection*>> by_trigger;
+    for (const auto& d : res.detections)
+      if (d.camera == cam) by_trigger[d.trigger_us].push_back(&d);
+    DetectionCheck dc;
+    dc.camera = name;
+    std::vector<double> centre;
+    for (std::size_t r = 0; r < fv.rows(); ++r) {
+      const TimeUs trig = TimeUs(std::llround(fv.at(r, c_trig)));
+      const Vec2 uv(fv.at(r, c_u), fv.at(r, c_u + 1));
+      const double rad = fv.at(r, c_r);
+      const double tol = std::max(2.0, rad);
+      out.detection_tolerance_px = std::max(out.detection_tolerance_px, tol);
+      const bool in_image = fv.at(r, c_in) > 0.5;
+      const bool visible = in_image && fv.at(r, c_occ) <= 0.2;
+      const auto it = by_trigger.find(trig);
+      bool found = false;
+      if (it != by_trigger.end()) {
+        for (const FrameDetection* d : it->second) {
+          const double e = (d->candidate.centre_px - uv).norm();
+          const bool ok = in_image && e <= tol;
+          ++dc.candidates;
+          if (ok) {
+            ++dc.true_candidates;
+            centre.push_back(e);
+            found = true;
+          }
+          if (d->used) {
+            ++dc.used;
+            if (ok) ++dc.true_used;
+          }
+        }
+      }
+      if (visible) {
+        ++dc.visible;
+        if (found) ++dc.found;
+      }
+    }
+    dc.centre_error_px = errorStats(centre);
+    all_centre.insert(all_centre.end(), centre.begin(), centre.end());
+    total.visible += dc.visible;
+    total.found += dc.found;
+    total.candidates += dc.candidates;
+    total.true_candidates += dc.true_candidates;
+    total.used += dc.used;
+    total.true_used += dc.true_used;
+    out.detection.push_back(dc);
+  }
+  total.centre_error_px = errorStats(all_centre);
+  out.detection.push_back(total);
+
+  // Triangulation.
+  std::vector<double> tri, tri_near;
+  for (const auto& p : res.points) {
+    if (!ball.covers(p.t_us)) continue;
+    Vec3 pt, vt;
+    ball.at(p.t_us, pt, vt);
+    const double e = (p.p_m - pt).norm() * 1e3;
+    (nearContact(p.t_us, 5000) ? tri_near : tri).push_back(e);
+  }
+  out.triangulation_error_mm = errorStats(tri);
+  out.triangulation_error_near_contact_mm = errorStats(tri_near);
+
+  std::vector<double> fit;
+  for (const auto& s : res.segments)
+    for (int a = 0; a < 3; ++a) fit.push_back(s.rms_m(a) * 1e3);
+  out.fit_rms_mm = errorStats(fit);
+
+  // 1 kHz trajectory.
+  std::map<TimeUs, const TrajectorySample*> traj;
+  for (const auto& s : res.trajectory)
+    if (s.segment >= 0) traj[s.t_us] = &s;
+  std::vector<double> pe, ve, ve_away;
+  for (std::size_t r = 0; r < ball.rows(); ++r) {
+    const TimeUs t = ball.time(r);
+    ++out.truth_samples;
+    const auto it = traj.find(t);
+    if (it == traj.end()) continue;
+    ++out.labelled_samples;
+    Vec3 pt, vt;
+    ball.at(t, pt, vt);
+    pe.push_back((it->second->p_m - pt).norm() * 1e3);
+    const double dv = (it->second->v_mps - vt).norm();
+    ve.push_back(dv);
+    if (!nearContact(t, 5000)) ve_away.push_back(dv);
+  }
+  out.position_error_mm = errorStats(pe);
+  out.velocity_error_mps = errorStats(ve);
+  out.velocity_error_away_mps = errorStats(ve_away);
+
+  // Automatic contacts against the recording's, inside the tracked span.
+  if (!res.points.empty()) {
+    std::vector<ContactEstimate> ref;
+    for (const auto& c : contacts)
+      if (c.t_us > res.points.front().t_us && c.t_us < res.points.back().t_us) ref.push_back(c);
+    out.contacts = matchContacts(ref, res.auto_contacts, TimeUs(out.contact_tolerance_ms * 1000));
+  }
+
+  // Event-camera labels.
+  for (const auto& cl : res.cameras) {
+    const std::string tname = "cameras/" + cl.camera;
+    if (!hasTable(names, tname)) continue;  // camera not simulated
+    const io::Table tv = io::readTable(truth_file, tname);
+    const auto c_t = tv.column("t_us"), c_u = tv.column("u_px"), c_r = tv.column("r_px"),
+               c_vu = tv.column("vu_px_per_ms"), c_in = tv.column("in_image"),
+               c_occ = tv.column("occluded");
+    std::map<TimeUs, std::size_t> rows;
+    for (std::size_t r = 0; r < tv.rows(); ++r) rows[TimeUs(std::llround(tv.at(r, c_t)))] = r;
+    EventCameraCheck ec;
+    ec.camera = cl.camera;
+    std::vector<double> ce, re, ae, vel;
+    std::size_t agree = 0, compared = 0;
+    for (const auto& l : cl.labels) {
+      const auto it = rows.find(l.t_us);
+      if (it == rows.end()) continue;
+      const std::size_t r = it->second;
+      const bool in_image = tv.at(r, c_in) > 0.5;
+      const bool truth_visible = in_image && tv.at(r, c_occ) <= 0.8;
+      ++compared;
+      if (truth_visible == l.visible()) ++agree;
+      if (!in_image || !l.in_image) continue;
+      ++ec.labels;
+      const Vec2 uv(tv.at(r, c_u), tv.at(r, c_u + 1));
+      const Vec2 v(tv.at(r, c_vu), tv.at(r, c_vu + 1));
+      ce.push_back((l.centre_px - uv).norm());
+      re.push_back(std::abs(l.radius_px - tv.at(r, c_r)));
+      vel.push_back((l.velocity_px_per_ms - v).norm());
+      if (v.norm() > 0.5 && l.velocity_px_per_ms.norm() > 1e-9) {
+        const double c = std::clamp(
+            v.dot(l.velocity_px_per_ms) / (v.norm() * l.velocity_px_per_ms.norm()), -1.0, 1.0);
+        ae.push_back(std::acos(c) * 180.0 / kPi);
+      }
+    }
+    ec.centre_error_px = errorStats(ce);
+    ec.radius_error_px = errorStats(re);
+    ec.velocity_angle_deg = errorStats(ae);
+    ec.velocity_error_px_per_ms = errorStats(vel);
+    ec.visibility_agreement = compared ? double(agree) / double(compared) : 0;
+    out.event_cameras.push_back(ec);
+  }
+  return out;
+}
+
+}  // namespace rallies::label

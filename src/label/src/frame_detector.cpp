@@ -1,0 +1,235 @@
+#include "rallies/label/frame_detector.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "rallies/core/error.hpp"
+#include "rallies/core/table.hpp"
+
+namespace rallies::label {
+
+void validate(const FrameDetectorConfig& c) {
+  const auto need = [](bool ok, const char* what) {
+    if (!ok) throw Error(std::string("frame detector: ") + what);
+  };
+  need(c.blur_sigma_px >= 0 && c.blur_sigma_px <= 10, "blur_sigma_px must lie in [0, 10]");
+  need(c.gain > 0, "gain must be positive");
+  need(c.hue_min >= 0 && c.hue_max <= 180 && c.hue_min <= c.hue_max,
+       "hue_min..hue_max must lie in [0, 180] and be ordered");
+  need(c.saturation_min >= 0 && c.saturation_min <= 255, "saturation_min must lie in [0, 255]");
+  need(c.value_min >= 0 && c.value_min <= 255, "value_min must lie in [0, 255]");
+  need(c.motion_threshold >= 0, "motion_threshold must not be negative");
+  need(c.min_moving_fraction >= 0 && c.min_moving_fraction <= 1,
+       "min_moving_fraction must lie in [0, 1]");
+  need(c.min_area_px >= 1, "min_area_px must be at least 1");
+  need(c.min_circularity >= 0 && c.min_circularity <= 1, "min_circularity must lie in [0, 1]");
+  need(c.min_distance_m > 0 && c.max_distance_m > c.min_distance_m,
+       "need 0 < min_distance_m < max_distance_m");
+  need(c.radius_tolerance >= 0 && c.radius_tolerance < 1, "radius_tolerance must lie in [0, 1)");
+  need(c.max_blur_px >= 0, "max_blur_px must not be negative");
+}
+
+namespace {
+
+int bayerToBgrCode(const std::string& pattern) {
+  // OpenCV names a pattern after the second row's second and third sites.
+  if (pattern == "RGGB") return cv::COLOR_BayerBG2BGR;
+  if (pattern == "BGGR") return cv::COLOR_BayerRG2BGR;
+  if (pattern == "GRBG") return cv::COLOR_BayerGB2BGR;
+  if (pattern == "GBRG") return cv::COLOR_BayerGR2BGR;
+  throw Error("frame detector: unknown Bayer pattern '" + pattern +
+              "' (expected RGGB, BGGR, GRBG or GBRG)");
+}
+
+int bayerToGrayCode(const std::string& pattern) {
+  if (pattern == "RGGB") return cv::COLOR_BayerBG2GRAY;
+  if (pattern == "BGGR") return cv::COLOR_BayerRG2GRAY;
+  if (pattern == "GRBG") return cv::COLOR_BayerGB2GRAY;
+  return cv::COLOR_BayerGR2GRAY;
+}
+
+}  // namespace
+
+struct FrameBallDetector::Impl {
+  CameraModel camera;
+  BayerFormat format;
+  FrameDetectorConfig config;
+  int bgr_code = 0;
+  int gray_code = 0;
+  double scale = 1.0;
+  std::vector<std::uint16_t> previous;
+  bool has_previous = false;
+  DetectorStats stats;
+  double r_min = 0;
+  double r_max = 0;
+
+  cv::Mat to8(std::span<const std::uint16_t> frame, const PixelBox& b) const {
+    cv::Mat out(b.height(), b.width(), CV_8UC1);
+    const double black = format.black_level_dn;
+    for (int y = 0; y < b.height(); ++y) {
+      const std::uint16_t* src = frame.data() + std::size_t(b.y0 + y) * format.width_px + b.x0;
+      auto* dst = out.ptr<std::uint8_t>(y);
+      for (int x = 0; x < b.width(); ++x) {
+        const double v = (double(src[x]) - black) * scale;
+        dst[x] = std::uint8_t(int(std::clamp(v, 0.0, 255.0) + 0.5));
+      }
+    }
+    return out;
+  }
+};
+
+FrameBallDetector::FrameBallDetector(const CameraModel& camera, BayerFormat format,
+                                     FrameDetectorConfig config)
+    : impl_(std::make_unique<Impl>()) {
+  validate(config);
+  if (format.width_px <= 0 || format.height_px <= 0 || format.width_px % 2 || format.height_px % 2)
+    throw Error("frame detector: frame size must be positive and even, got " +
+                std::to_string(format.width_px) + "x" + std::to_string(format.height_px));
+  if (format.bit_depth < 1 || format.bit_depth > 16)
+    throw Error("frame detector: bit depth must lie in [1, 16]");
+  impl_->camera = camera;
+  impl_->bgr_code = bayerToBgrCode(format.pattern);
+  impl_->gray_code = bayerToGrayCode(format.pattern);
+  const double full = std::ldexp(1.0, format.bit_depth) - 1.0;
+  if (format.black_level_dn < 0 || format.black_level_dn >= full)
+    throw Error("frame detector: black level must lie in [0, full scale)");
+  impl_->scale = 255.0 * config.gain / (full - format.black_level_dn);
+  impl_->format = std::move(format);
+  impl_->config = config;
+  const double f = 0.5 * (camera.fx_px + camera.fy_px);
+  impl_->r_min = (1.0 - config.radius_tolerance) * f * kBallRadiusM / config.max_distance_m;
+  impl_->r_max = (1.0 + config.radius_tolerance) * f * kBallRadiusM / config.min_distance_m;
+}
+
+FrameBallDetector::~FrameBallDetector() = default;
+FrameBallDetector::FrameBallDetector(FrameBallDetector&&) noexcept = default;
+FrameBallDetector& FrameBallDetector::operator=(FrameBallDetector&&) noexcept = default;
+
+void FrameBallDetector::reset() {
+  impl_->has_previous = false;
+}
+const DetectorStats& FrameBallDetector::stats() const {
+  return impl_->stats;
+}
+const CameraModel& FrameBallDetector::camera() const {
+  return impl_->camera;
+}
+std::pair<double, double> FrameBallDetector::radiusRange() const {
+  return {impl_->r_min, impl_->r_max};
+}
+
+std::vector<BallCandidate> FrameBallDetector::detect(std::span<const std::uint16_t> frame,
+                                                     std::optional<PixelBox> roi) {
+  Impl& m = *impl_;
+  const int W = m.format.width_px;
+  const int H = m.format.height_px;
+  if (frame.size() != std::size_t(W) * std::size_t(H))
+    throw Error("frame detector (" + m.camera.name + "): frame has " +
+                std::to_string(frame.size()) + " values, expected " + std::to_string(W) + "x" +
+                std::to_string(H));
+  PixelBox b{0, 0, W, H};
+  if (roi && !roi->empty()) {
+    // Even offsets keep the Bayer phase; clamp to the image.
+    b.x0 = std::clamp(roi->x0 & ~1, 0, W);
+    b.y0 = std::clamp(roi->y0 & ~1, 0, H);
+    b.x1 = std::clamp((roi->x1 + 1) & ~1, 0, W);
+    b.y1 = std::clamp((roi->y1 + 1) & ~1, 0, H);
+  }
+  ++m.stats.frames;
+  std::vector<BallCandidate> out;
+  const bool full = b.x0 == 0 && b.y0 == 0 && b.x1 == W && b.y1 == H;
+  if (full) ++m.stats.full_frames;
+  if (b.width() < 4 || b.height() < 4) {
+    m.previous.assign(frame.begin(), frame.end());
+    m.has_previous = true;
+    return out;
+  }
+  m.stats.pixels_processed += std::uint64_t(b.width()) * std::uint64_t(b.height());
+  const FrameDetectorConfig& c = m.config;
+
+  const cv::Mat raw = m.to8(frame, b);
+  cv::Mat bgr;
+  cv::cvtColor(raw, bgr, m.bgr_code);
+  if (c.blur_sigma_px > 0) cv::GaussianBlur(bgr, bgr, cv::Size(0, 0), c.blur_sigma_px);
+  cv::Mat hsv;
+  cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+  cv::Mat mask;
+  cv::inRange(hsv, cv::Scalar(c.hue_min, c.saturation_min, c.value_min),
+              cv::Scalar(c.hue_max, 255, 255), mask);
+
+  cv::Mat motion;
+  const bool use_motion = c.motion_filter && m.has_previous;
+  if (use_motion) {
+    cv::Mat g1;
+    cv::Mat g0;
+    cv::cvtColor(raw, g1, m.gray_code);
+    cv::cvtColor(m.to8(m.previous, b), g0, m.gray_code);
+    if (c.blur_sigma_px > 0) {
+      cv::GaussianBlur(g1, g1, cv::Size(0, 0), c.blur_sigma_px);
+      cv::GaussianBlur(g0, g0, cv::Size(0, 0), c.blur_sigma_px);
+    }
+    cv::Mat diff;
+    cv::absdiff(g1, g0, diff);
+    cv::threshold(diff, motion, c.motion_threshold, 255, cv::THRESH_BINARY);
+    cv::dilate(motion, motion, cv::Mat(), cv::Point(-1, -1), 1);
+  }
+
+  cv::Mat labels;
+  cv::Mat comp_stats;
+  cv::Mat centroids;
+  const int n = cv::connectedComponentsWithStats(mask, labels, comp_stats, centroids, 8, CV_32S);
+  std::vector<cv::Point2f> pts;
+  for (int k = 1; k < n; ++k) {
+    const int area = comp_stats.at<int>(k, cv::CC_STAT_AREA);
+    if (area < c.min_area_px) continue;
+    ++m.stats.components;
+    const int bx = comp_stats.at<int>(k, cv::CC_STAT_LEFT);
+    const int by = comp_stats.at<int>(k, cv::CC_STAT_TOP);
+    const int bw = comp_stats.at<int>(k, cv::CC_STAT_WIDTH);
+    const int bh = comp_stats.at<int>(k, cv::CC_STAT_HEIGHT);
+    pts.clear();
+    int moving = 0;
+    for (int y = by; y < by + bh; ++y) {
+      const int* lab = labels.ptr<int>(y);
+      const std::uint8_t* mo = use_motion ? motion.ptr<std::uint8_t>(y) : nullptr;
+      for (int x = bx; x < bx + bw; ++x) {
+        if (lab[x] != k) continue;
+        pts.emplace_back(float(x), float(y));
+        if (mo && mo[x]) ++moving;
+      }
+    }
+    const double moving_fraction = use_motion ? double(moving) / double(area) : 1.0;
+    if (moving_fraction < c.min_moving_fraction) {
+      ++m.stats.rejected_motion;
+      continue;
+    }
+    cv::Point2f centre;
+    float r_enc = 0;
+    cv::minEnclosingCircle(pts, centre, r_enc);
+    const double enclosing = double(r_enc) + 0.5;  // pixel centres -> pixel extent
+    const double circularity = double(area) / (kPi * enclosing * enclosing);
+    const double r_eq = std::sqrt(double(area) / kPi);
+    if (circularity < c.min_circularity || r_eq < m.r_min || r_eq > m.r_max ||
+        enclosing > m.r_max + c.max_blur_px) {
+      ++m.stats.rejected_shape;
+      continue;
+    }
+    BallCandidate cand;
+    // Pixel (x, y) covers [x, x + 1) x [y, y + 1): its centre is at x + 0.5.
+    cand.centre_px =
+        Vec2(centroids.at<double>(k, 0) + b.x0 + 0.5, centroids.at<double>(k, 1) + b.y0 + 0.5);
+    cand.radius_px = r_eq;
+    cand.enclosing_radius_px = enclosing;
+    cand.area_px = area;
+    cand.circularity = circularity;
+    cand.moving_fraction = moving_fraction;
+    out.push_back(cand);
+  }
+  m.previous.assign(frame.begin(), frame.end());
+  m.has_previous = true;
+  return out;
+}
+
+}  // namespace rallies::label

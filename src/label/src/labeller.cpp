@@ -1,0 +1,444 @@
+#include "rallies/label/labeller.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <memory>
+
+#include "rallies/core/config.hpp"
+#include "rallies/core/error.hpp"
+#include "rallies/core/table.hpp"
+#include "rallies/io/hdf5_frames.hpp"
+#include "rallies/io/hdf5_tables.hpp"
+
+namespace fs = std::filesystem;
+
+namespace rallies::label {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+void readDetector(const config::Node& n, FrameDetectorConfig& d) {
+  n.allowKeys({"blur_sigma_px", "gain", "hue_min", "hue_max", "saturation_min", "value_min",
+               "motion_filter", "motion_threshold", "min_moving_fraction", "min_area_px",
+               "min_circularity", "min_distance_m", "max_distance_m", "radius_tolerance",
+               "max_blur_px"});
+  d.blur_sigma_px = n.number("blur_sigma_px", d.blur_sigma_px);
+  d.gain = n.number("gain", d.gain);
+  d.hue_min = n.integer("hue_min", d.hue_min);
+  d.hue_max = n.integer("hue_max", d.hue_max);
+  d.saturation_min = n.integer("saturation_min", d.saturation_min);
+  d.value_min = n.integer("value_min", d.value_min);
+  d.motion_filter = n.boolean("motion_filter", d.motion_filter);
+  d.motion_threshold = n.number("motion_threshold", d.motion_threshold);
+  d.min_moving_fraction = n.number("min_moving_fraction", d.min_moving_fraction);
+  d.min_area_px = n.number("min_area_px", d.min_area_px);
+  d.min_circularity = n.number("min_circularity", d.min_circularity);
+  d.min_distance_m = n.number("min_distance_m", d.min_distance_m);
+  d.max_distance_m = n.number("max_distance_m", d.max_distance_m);
+  d.radius_tolerance = n.number("radius_tolerance", d.radius_tolerance);
+  d.max_blur_px = n.number("max_blur_px", d.max_blur_px);
+  try {
+    validate(d);
+  } catch (const Error& e) {
+    n.fail(e.what());
+  }
+}
+
+}  // namespace
+
+LabelConfig parseLabelConfig(const std::string& text, const std::string& source) {
+  const auto root = config::Node::parse(text, source);
+  LabelConfig c;
+  if (root.raw().IsNull()) return c;
+  root.allowKeys({"detector", "black_level_dn", "triangulation", "contacts", "contact_detection",
+                  "fit", "velocity", "label_rate_hz", "roi_tracking", "roi_margin_px",
+                  "visibility_margin_px"});
+  if (const auto d = root.get("detector")) readDetector(*d, c.detector);
+  c.black_level_dn = root.number("black_level_dn", c.black_level_dn);
+  if (const auto t = root.get("triangulation")) {
+    t->allowKeys({"inlier_px", "min_views", "sigma_px", "robust"});
+    c.triangulation.inlier_px =
+        config::inRange(*t, t->number("inlier_px", c.triangulation.inlier_px), 0.1, 100);
+    c.triangulation.min_views = t->integer("min_views", c.triangulation.min_views);
+    if (c.triangulation.min_views < 2) t->fail("min_views must be at least 2");
+    c.detection_sigma_px =
+        config::inRange(*t, t->number("sigma_px", c.detection_sigma_px), 0.01, 10);
+    c.triangulation.robust = t->boolean("robust", c.triangulation.robust);
+  }
+  if (root.has("contacts")) {
+    const auto s = root["contacts"].asString();
+    if (s == "recording")
+      c.contacts = ContactSource::Recording;
+    else if (s == "auto")
+      c.contacts = ContactSource::Auto;
+    else
+      root["contacts"].fail("expected 'recording' or 'auto', got '" + s + "'");
+  }
+  if (const auto cd = root.get("contact_detection")) {
+    cd->allowKeys({"break_m", "window", "confirm", "max_gap_ms", "table_band_m", "net_band_m"});
+    auto& d = c.contact_detection;
+    d.break_m = config::inRange(*cd, cd->number("break_m", d.break_m), 1e-4, 1.0);
+    d.window = cd->integer("window", d.window);
+    if (d.window < 4) cd->fail("window must be at least 4");
+    d.confirm = cd->integer("confirm", d.confirm);
+    if (d.confirm < 1) cd->fail("confirm must be at least 1");
+    d.max_gap_us = TimeUs(
+        1000 * config::inRange(*cd, cd->number("max_gap_ms", double(d.max_gap_us) / 1000), 1, 1e4));
+    d.table_band_m = config::inRange(*cd, cd->number("table_band_m", d.table_band_m), 0, 1);
+    d.net_band_m = config::inRange(*cd, cd->number("net_band_m", d.net_band_m), 0, 1);
+  }
+  if (const auto f = root.get("fit")) {
+    f->allowKeys({"degree", "min_points", "contact_guard_ms", "outlier_m", "extrapolate_ms"});
+    auto& d = c.fit;
+    d.degree = f->integer("degree", d.degree);
+    if (d.degree < 1 || d.degree > 3) f->fail("degree must be 1, 2 or 3");
+    d.min_points = f->integer("min_points", d.min_points);
+    if (d.min_points < 3) f->fail("min_points must be at least 3");
+    d.contact_guard_us = TimeUs(
+        1000 * config::inRange(*f, f->number("contact_guard_ms", double(d.contact_guard_us) / 1000),
+                               0, 100));
+    d.outlier_m = config::inRange(*f, f->number("outlier_m", d.outlier_m), 1e-4, 10);
+    d.extrapolate_us = TimeUs(
+        1000 *
+        config::inRange(*f, f->number("extrapolate_ms", double(d.extrapolate_us) / 1000), 0, 1000));
+  }
+  if (root.has("velocity")) {
+    const auto s = root["velocity"].asString();
+    if (s == "backward_difference")
+      c.velocity = VelocityMethod::BackwardDifference;
+    else if (s == "analytic")
+      c.velocity = VelocityMethod::Analytic;
+    else
+      root["velocity"].fail("expected 'backward_difference' or 'analytic', got '" + s + "'");
+  }
+  if (root.has("label_rate_hz")) {
+    const double hz =
+        config::inRange(root["label_rate_hz"], root["label_rate_hz"].asDouble(), 1, 1e6);
+    c.label_period_us = TimeUs(std::llround(1e6 / hz));
+  }
+  c.roi_tracking = root.boolean("roi_tracking", c.roi_tracking);
+  c.roi_margin_px = config::inRange(root, root.number("roi_margin_px", c.roi_margin_px), 0, 5000);
+  c.visibility_margin_px = root.number("visibility_margin_px", c.visibility_margin_px);
+  return c;
+}
+
+LabelConfig loadLabelConfig(const fs::path& file) {
+  if (!fs::exists(file)) throw Error("label config '" + file.string() + "' does not exist");
+  const auto n = config::Node::loadFile(file);
+  return parseLabelConfig(YAML::Dump(n.raw()), file.string());
+}
+
+std::vector<ContactEstimate> readRecordingContacts(const fs::path& dir) {
+  const fs::path truth = dir / "truth.h5";
+  std::vector<ContactEstimate> out;
+  if (!fs::exists(truth)) return out;
+  const auto names = io::listTables(truth);
+  if (std::find(names.begin(), names.end(), "contacts") == names.end()) return out;
+  const io::Table t = io::readTable(truth, "contacts");
+  const auto ct = t.column("t_us"), cty = t.column("type"), cx = t.column("x_m"),
+             cy = t.column("y_m"), cz = t.column("z_m");
+  for (std::size_t r = 0; r < t.rows(); ++r) {
+    ContactEstimate c;
+    c.t_us = TimeUs(std::llround(t.at(r, ct)));
+    const int type = int(t.at(r, cty));
+    // physics::ContactType: Table 0, Net 1, Floor 2, Racket 3.
+    c.kind = type == 0   ? ContactKind::Table
+             : type == 1 ? ContactKind::Net
+             : type == 2 ? ContactKind::Floor
+             : type == 3 ? ContactKind::Racket
+                         : ContactKind::Unknown;
+    c.p_m = Vec3(t.at(r, cx), t.at(r, cy), t.at(r, cz));
+    out.push_back(c);
+  }
+  return out;
+}
+
+bool hiddenByTableOrNet(const CameraModel& cam, const Vec3& p) {
+  const TableGeometry table;
+  const Vec3 o = cam.world_from_camera.t;
+  const Vec3 d = p - o;
+  // Table top: the plane z = surface over the table's rectangle.
+  if (std::abs(d.z()) > 1e-12) {
+    const double s = (table.surface_z_m - o.z()) / d.z();
+    if (s > 0 && s < 1) {
+      const Vec3 q = o + s * d;
+      if (table.over(q.x(), q.y())) return true;
+    }
+  }
+  // Net: the plane x = 0 between the surface and the net's top, across its width.
+  if (std::abs(d.x()) > 1e-12) {
+    const double s = -o.x() / d.x();
+    if (s > 0 && s < 1) {
+      const Vec3 q = o + s * d;
+      if (std::abs(q.y()) <= table.netHalfWidth() && q.z() >= table.surface_z_m &&
+          q.z() <= table.surface_z_m + table.net_height_m)
+        return true;
+    }
+  }
+  return false;
+}
+
+CameraLabels projectLabels(const CameraModel& cam, const std::vector<TrajectorySample>& traj,
+                           double margin_px) {
+  CameraLabels out;
+  out.camera = cam.name;
+  for (const auto& s : traj) {
+    if (s.segment < 0) continue;
+    EventLabel l;
+    l.t_us = s.t_us;
+    l.p_m = s.p_m;
+    l.v_mps = s.v_mps;
+    l.segment = s.segment;
+    if (const auto pr = projectWithJacobian(cam, s.p_m)) {
+      l.centre_px = pr->uv_px;
+      l.velocity_px_per_ms = pr->J_px_per_m * s.v_mps * 1e-3;
+      l.radius_px = apparentRadius(cam, s.p_m, kBallRadiusM);
+      l.in_image = inImage(cam, pr->uv_px, margin_px);
+      l.hidden_static = hiddenByTableOrNet(cam, s.p_m);
+    }
+    out.labels.push_back(l);
+  }
+  return out;
+}
+
+LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg,
+                           const std::function<void(double)>& progress) {
+  const auto t_all = Clock::now();
+  if (rec.frame_files.empty())
+    throw Error("recording '" + rec.dir.string() +
+                "' has no frame files (simulate it with --frames)");
+  LabelResult res;
+  const Rig& rig = rec.rig;
+  struct Cam {
+    std::size_t rig_index;
+    std::unique_ptr<io::Hdf5FrameReader> reader;
+    std::unique_ptr<FrameBallDetector> detector;
+    TimeUs exposure_us;
+  };
+  std::vector<Cam> cams;
+  for (const auto& [name, file] : rec.frame_files) {
+    Cam c;
+    const auto& model = rig.camera(name);
+    c.rig_index = std::size_t(&model - rig.cameras.data());
+    c.reader = std::make_unique<io::Hdf5FrameReader>(file);
+    const auto& fi = c.reader->info();
+    if (fi.width_px != model.width_px || fi.height_px != model.height_px)
+      throw Error(file.string() + ": frames are " + std::to_string(fi.width_px) + "x" +
+                  std::to_string(fi.height_px) + " but the rig's camera '" + name + "' is " +
+                  std::to_string(model.width_px) + "x" + std::to_string(model.height_px));
+    BayerFormat bf;
+    bf.width_px = fi.width_px;
+    bf.height_px = fi.height_px;
+    bf.bit_depth = fi.bit_depth;
+    bf.pattern = fi.bayer_pattern;
+    bf.black_level_dn =
+        cfg.black_level_dn >= 0 ? cfg.black_level_dn : std::ldexp(1.0, fi.bit_depth) / 64.0;
+    c.detector = std::make_unique<FrameBallDetector>(model, bf, cfg.detector);
+    c.exposure_us = TimeUs(std::llround(fi.exposure_us > 0 ? fi.exposure_us : model.exposure_us));
+    res.frame_cameras.push_back(name);
+    cams.push_back(std::move(c));
+  }
+  res.exposure_us = cams.front().exposure_us;
+
+  // Every trigger time of any camera, in order.
+  std::vector<TimeUs> triggers;
+  for (const auto& c : cams)
+    triggers.insert(triggers.end(), c.reader->triggerTimes().begin(),
+                    c.reader->triggerTimes().end());
+  std::sort(triggers.begin(), triggers.end());
+  triggers.erase(std::unique(triggers.begin(), triggers.end()), triggers.end());
+
+  const std::span<const CameraModel> models(rig.cameras);
+  std::vector<std::uint16_t> frame;
+  std::vector<Observation> obs;
+  std::vector<std::size_t> obs_detection;
+  double period_us = 5000;
+  if (triggers.size() > 1)
+    period_us = double(triggers.back() - triggers.front()) / double(triggers.size() - 1);
+  for (std::size_t k = 0; k < triggers.size(); ++k) {
+    const TimeUs T = triggers[k];
+    // Prediction from the last two points, for the regions of interest.
+    std::optional<Vec3> predicted;
+    Vec3 v_pred = Vec3::Zero();
+    if (cfg.roi_tracking && !res.points.empty() &&
+        double(T - res.points.back().t_us) < 1.6 * period_us) {
+      const TrackPoint& a = res.points.back();
+      if (res.points.size() > 1) {
+        const TrackPoint& b = res.points[res.points.size() - 2];
+        if (a.t_us - b.t_us < TimeUs(2.5 * period_us))
+          v_pred = (a.p_m - b.p_m) / (double(a.t_us - b.t_us) * 1e-6);
+      }
+      predicted = a.p_m + v_pred * (double(T + res.exposure_us / 2 - a.t_us) * 1e-6);
+    }
+    obs.clear();
+    obs_detection.clear();
+    for (auto& c : cams) {
+      const auto idx = c.reader->findFrame(T);
+      if (!idx) {
+        c.detector->reset();  // dropped frame: the next one has no valid predecessor
+        continue;
+      }
+      const auto t_read = Clock::now();
+      frame.resize(std::size_t(c.reader->info().width_px) *
+                   std::size_t(c.reader->info().height_px));
+      c.reader->readFrame(*idx, frame);
+      res.timings.read_s += since(t_read);
+      const auto t_det = Clock::now();
+      std::optional<PixelBox> roi;
+      const CameraModel& model = rig.cameras[c.rig_index];
+      if (predicted) {
+        if (const auto pr = projectWithJacobian(model, *predicted)) {
+          const double r = apparentRadius(model, *predicted, kBallRadiusM);
+          const double motion =
+              (pr->J_px_per_m * v_pred).norm() * double(period_us + double(c.exposure_us)) * 1e-6;
+          const double half = cfg.roi_margin_px + 4 * r + motion;
+          PixelBox b{int(std::floor(pr->uv_px.x() - half)), int(std::floor(pr->uv_px.y() - half)),
+                     int(std::ceil(pr->uv_px.x() + half)), int(std::ceil(pr->uv_px.y() + half))};
+          b.x0 = std::max(b.x0, 0);
+          b.y0 = std::max(b.y0, 0);
+          b.x1 = std::min(b.x1, model.width_px);
+          b.y1 = std::min(b.y1, model.height_px);
+          roi = b.empty() ? PixelBox{0, 0, 2, 2} : b;  // ball predicted outside: skip the frame
+        }
+      }
+      const auto cands = c.detector->detect(frame, roi);
+      res.timings.detect_s += since(t_det);
+      for (const auto& cand : cands) {
+        FrameDetection d;
+        d.camera = c.rig_index;
+        d.trigger_us = T;
+        d.candidate = cand;
+        obs.push_back({c.rig_index, cand.centre_px, cfg.detection_sigma_px});
+        obs_detection.push_back(res.detections.size());
+        res.detections.push_back(d);
+      }
+    }
+    const auto t_tri = Clock::now();
+    if (obs.size() >= 2) {
+      const Triangulation tr = triangulate(models, obs, cfg.triangulation);
+      if (tr.ok()) {
+        TrackPoint p;
+        p.t_us = T + res.exposure_us / 2;
+        p.p_m = tr.p_m;
+        p.cov_m2 = tr.cov_m2 * cfg.detection_sigma_px * cfg.detection_sigma_px;
+        p.views = tr.views;
+        p.rms_px = tr.rms_px;
+        res.points.push_back(p);
+        for (std::size_t i = 0; i < obs.size(); ++i)
+          if (tr.inlier[i]) res.detections[obs_detection[i]].used = true;
+      }
+    }
+    res.timings.triangulate_s += since(t_tri);
+    if (progress && (k % 50 == 0 || k + 1 == triggers.size()))
+      progress(0.95 * double(k + 1) / double(triggers.size()));
+  }
+  for (const auto& c : cams) {
+    res.frames += c.detector->stats().frames;
+    res.full_frames += c.detector->stats().full_frames;
+    res.pixels_processed += c.detector->stats().pixels_processed;
+  }
+
+  // Contacts, segments, fits, upsampling, back-projection.
+  const auto t_fit = Clock::now();
+  res.recording_contacts = readRecordingContacts(rec.dir);
+  res.auto_contacts = detectContacts(res.points, cfg.contact_detection, &res.point_outliers);
+  std::vector<TrackPoint> clean;
+  {
+    std::vector<bool> out(res.points.size(), false);
+    for (std::size_t i : res.point_outliers) out[i] = true;
+    for (std::size_t i = 0; i < res.points.size(); ++i)
+      if (!out[i]) clean.push_back(res.points[i]);
+  }
+  const bool use_recording =
+      cfg.contacts == ContactSource::Recording && !res.recording_contacts.empty();
+  res.contacts_used = use_recording ? ContactSource::Recording : ContactSource::Auto;
+  res.segments =
+      fitSegments(clean, use_recording ? res.recording_contacts : res.auto_contacts, cfg.fit);
+  if (!res.segments.empty()) {
+    res.trajectory = upsample(res.segments, res.segments.front().start_us,
+                              res.segments.back().end_us, cfg.label_period_us, cfg.velocity);
+  }
+  for (std::size_t i : rig.indicesOf(CameraKind::Event))
+    res.cameras.push_back(projectLabels(rig.cameras[i], res.trajectory, cfg.visibility_margin_px));
+  res.timings.fit_s = since(t_fit);
+  res.timings.total_s = since(t_all);
+  if (progress) progress(1.0);
+  return res;
+}
+
+fs::path writeLabels(const fs::path& dir, const LabelResult& res, const Rig& rig) {
+  std::vector<io::NamedTable> tables;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  {
+    io::Table t{{"t_us", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "segment"}, {}};
+    for (const auto& s : res.trajectory) {
+      if (s.segment < 0) {
+        t.addRow({double(s.t_us), nan, nan, nan, nan, nan, nan, -1});
+      } else {
+        t.addRow({double(s.t_us), s.p_m.x(), s.p_m.y(), s.p_m.z(), s.v_mps.x(), s.v_mps.y(),
+                  s.v_mps.z(), double(s.segment)});
+      }
+    }
+    tables.push_back({"trajectory", std::move(t)});
+  }
+  {
+    io::Table t{
+        {"t_us", "x_m", "y_m", "z_m", "var_x_m2", "var_y_m2", "var_z_m2", "views", "rms_px"}, {}};
+    for (const auto& p : res.points)
+      t.addRow({double(p.t_us), p.p_m.x(), p.p_m.y(), p.p_m.z(), p.cov_m2(0, 0), p.cov_m2(1, 1),
+                p.cov_m2(2, 2), double(p.views), p.rms_px});
+    tables.push_back({"points", std::move(t)});
+  }
+  {
+    io::Table t{{"start_us", "end_us", "first_point_us", "last_point_us", "points", "dropped",
+                 "degree", "rms_x_m", "rms_y_m", "rms_z_m"},
+                {}};
+    for (const auto& s : res.segments)
+      t.addRow({double(s.start_us), double(s.end_us), double(s.first_point_us),
+                double(s.last_point_us), double(s.points), double(s.dropped), double(s.degree),
+                s.rms_m.x(), s.rms_m.y(), s.rms_m.z()});
+    tables.push_back({"segments", std::move(t)});
+  }
+  const auto contactTable = [](const std::vector<ContactEstimate>& cs) {
+    io::Table t{{"t_us", "kind", "x_m", "y_m", "z_m"}, {}};
+    for (const auto& c : cs)
+      t.addRow({double(c.t_us), double(int(c.kind)), c.p_m.x(), c.p_m.y(), c.p_m.z()});
+    return t;
+  };
+  tables.push_back({"contacts_auto", contactTable(res.auto_contacts)});
+  {
+    io::Table t{{"trigger_us", "u_px", "v_px", "r_px", "circularity", "used"}, {}};
+    std::map<std::size_t, io::Table> per;
+    for (const auto& d : res.detections) {
+      auto it = per.try_emplace(d.camera, t).first;
+      it->second.addRow({double(d.trigger_us), d.candidate.centre_px.x(), d.candidate.centre_px.y(),
+                         d.candidate.radius_px, d.candidate.circularity, d.used ? 1.0 : 0.0});
+    }
+    for (auto& [cam, table] : per)
+      tables.push_back({"detections/" + rig.cameras[cam].name, std::move(table)});
+  }
+  for (const auto& cl : res.cameras) {
+    io::Table t{
+        {"t_us", "x_px", "y_px", "r_px", "vx_px_per_ms", "vy_px_per_ms", "visible", "x_m", "y_m",
+         "z_m", "vx_mps", "vy_mps", "vz_mps", "wx_radps", "wy_radps", "wz_radps", "segment"},
+        {}};
+    for (const auto& l : cl.labels)
+      t.addRow({double(l.t_us), l.centre_px.x(), l.centre_px.y(), l.radius_px,
+                l.velocity_px_per_ms.x(), l.velocity_px_per_ms.y(), l.visible() ? 1.0 : 0.0,
+                l.p_m.x(), l.p_m.y(), l.p_m.z(), l.v_mps.x(), l.v_mps.y(), l.v_mps.z(), nan, nan,
+                nan, double(l.segment)});
+    tables.push_back({"cameras/" + cl.camera, std::move(t)});
+  }
+  fs::create_directories(dir / "labels");
+  const fs::path file = dir / "labels" / "labels.h5";
+  io::writeTables(file, tables);
+  return file;
+}
+
+}  // namespace rallies::label
