@@ -90,6 +90,17 @@ TEST_F(FrameFiles, WriteThenReadIsExact) {
             std::string::npos);
   EXPECT_NE(errorOf([&] { (void)r.readFrameAt(42); }).find("no frame triggered at 42 us"),
             std::string::npos);
+  // Rows of a frame, across chunk boundaries, into a buffer whose other rows stay untouched.
+  std::vector<std::uint16_t> part(160 * 120, 7);
+  r.readRows(2, 30, 71, part);
+  for (int y = 0; y < 120; ++y) {
+    for (int x = 0; x < 160; ++x) {
+      const std::size_t i = std::size_t(y) * 160 + x;
+      ASSERT_EQ(part[i], y >= 30 && y < 71 ? frames[2][i] : 7) << x << "," << y;
+    }
+  }
+  EXPECT_NE(errorOf([&] { r.readRows(2, 100, 121, part); }).find("rows [100, 121)"),
+            std::string::npos);
 }
 
 TEST_F(FrameFiles, EightBitFramesAndAnEmptyFile) {

@@ -78,6 +78,32 @@ TEST(FrameDetector, FindsTheBallCentreToSubpixelAccuracyForEveryBayerPattern) {
   }
 }
 
+TEST(FrameDetector, FillsTheDotsOfADottedBall) {
+  FrameBallDetector det(camera(), format(), {});
+  const Vec2 c(140.6, 100.2);
+  const Vec3 dark(0.04, 0.03, 0.03);
+  // Dots of 1.5 px radius inside the ball and on its silhouette, symmetric about the centre.
+  const std::vector<Disc> ball{{c, 8.0, kOrange},
+                               {c + Vec2(3, 2), 1.5, dark},
+                               {c - Vec2(3, 2), 1.5, dark},
+                               {c + Vec2(7.5, 0), 1.5, dark},
+                               {c - Vec2(7.5, 0), 1.5, dark}};
+  (void)det.detect(bayerFrame({}));
+  const auto found = det.detect(bayerFrame(ball));
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_LT((found[0].centre_px - c).norm(), 0.2);
+  EXPECT_NEAR(found[0].radius_px, 8.0, 1.0);
+}
+
+TEST(FrameDetector, AnExpectedRadiusNarrowsTheSizeTest) {
+  FrameBallDetector det(camera(), format(), {});
+  const auto frame = bayerFrame({{Vec2(100, 100), 6.0, kOrange}});
+  (void)det.detect(bayerFrame({}));
+  EXPECT_EQ(det.detect(frame, std::nullopt, 6.0).size(), 1u);
+  (void)det.detect(bayerFrame({}));
+  EXPECT_TRUE(det.detect(frame, std::nullopt, 12.0).empty());
+}
+
 TEST(FrameDetector, IgnoresOtherColours) {
   FrameBallDetector det(camera(), format(), {});
   (void)det.detect(bayerFrame({}));
@@ -110,8 +136,8 @@ TEST(FrameDetector, RejectsElongatedAndImplausiblySizedBlobs) {
   EXPECT_TRUE(found.empty());
   EXPECT_EQ(det.stats().rejected_shape, 2u);
   const auto [lo, hi] = det.radiusRange();
-  EXPECT_NEAR(lo, 0.5 * 1000 * 0.02 / 15.0, 1e-9);
-  EXPECT_NEAR(hi, 1.5 * 1000 * 0.02 / 0.5, 1e-9);
+  EXPECT_NEAR(lo, 0.6 * 1000 * 0.02 / 9.0, 1e-9);
+  EXPECT_NEAR(hi, 1.4 * 1000 * 0.02 / 0.5, 1e-9);
 }
 
 TEST(FrameDetector, SearchesOnlyTheRegionOfInterest) {

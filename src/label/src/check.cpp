@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <map>
 
 #include "rallies/core/error.hpp"
@@ -118,6 +120,11 @@ LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
           const double e = (d->candidate.centre_px - uv).norm();
           const bool ok = in_image && e <= tol;
           ++dc.candidates;
+          if (!ok && std::getenv("RALLIES_DEBUG_CHECK"))
+            std::fprintf(stderr, "false %s %lld cand %.1f,%.1f r %.1f circ %.2f mov %.2f | truth %.1f,%.1f r %.1f in %d occ %.2f\n",
+                         name.c_str(), (long long)trig, d->candidate.centre_px.x(), d->candidate.centre_px.y(),
+                         d->candidate.radius_px, d->candidate.circularity, d->candidate.moving_fraction, uv.x(), uv.y(), rad,
+                         int(in_image), fv.at(r, c_occ));
           if (ok) {
             ++dc.true_candidates;
             centre.push_back(e);
@@ -131,6 +138,9 @@ LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
       }
       if (visible) {
         ++dc.visible;
+        if (!found && std::getenv("RALLIES_DEBUG_CHECK"))
+          std::fprintf(stderr, "miss %s %lld truth %.1f,%.1f r %.1f occ %.2f ncand %zu\n", name.c_str(), (long long)trig,
+                       uv.x(), uv.y(), rad, fv.at(r, c_occ), it == by_trigger.end() ? size_t(0) : it->second.size());
         if (found) ++dc.found;
       }
     }
@@ -160,9 +170,17 @@ LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
   out.triangulation_error_near_contact_mm = errorStats(tri_near);
 
   std::vector<double> fit;
-  for (const auto& s : res.segments)
-    for (int a = 0; a < 3; ++a) fit.push_back(s.rms_m(a) * 1e3);
+  double sum2 = 0;
+  double count = 0;
+  for (const auto& s : res.segments) {
+    for (int a = 0; a < 3; ++a) {
+      fit.push_back(s.rms_m(a) * 1e3);
+      sum2 += double(s.points) * s.rms_m(a) * s.rms_m(a) * 1e6;
+      count += s.points;
+    }
+  }
   out.fit_rms_mm = errorStats(fit);
+  out.fit_rms_pooled_mm = count > 0 ? std::sqrt(sum2 / count) : 0.0;
 
   // 1 kHz trajectory.
   std::map<TimeUs, const TrajectorySample*> traj;

@@ -29,6 +29,7 @@ void validate(const FrameDetectorConfig& c) {
        "need 0 < min_distance_m < max_distance_m");
   need(c.radius_tolerance >= 0 && c.radius_tolerance < 1, "radius_tolerance must lie in [0, 1)");
   need(c.max_blur_px >= 0, "max_blur_px must not be negative");
+  need(c.close_px >= 0 && c.close_px <= 5, "close_px must lie in [0, 5]");
 }
 
 namespace {
@@ -110,6 +111,12 @@ FrameBallDetector& FrameBallDetector::operator=(FrameBallDetector&&) noexcept = 
 void FrameBallDetector::reset() {
   impl_->has_previous = false;
 }
+void FrameBallDetector::remember(std::span<const std::uint16_t> frame) {
+  if (frame.size() != std::size_t(impl_->format.width_px) * std::size_t(impl_->format.height_px))
+    throw Error("frame detector (" + impl_->camera.name + "): wrong frame size");
+  impl_->previous.assign(frame.begin(), frame.end());
+  impl_->has_previous = true;
+}
 const DetectorStats& FrameBallDetector::stats() const {
   return impl_->stats;
 }
@@ -121,7 +128,9 @@ std::pair<double, double> FrameBallDetector::radiusRange() const {
 }
 
 std::vector<BallCandidate> FrameBallDetector::detect(std::span<const std::uint16_t> frame,
-                                                     std::optional<PixelBox> roi) {
+                                                     std::optional<PixelBox> roi,
+                                                     std::optional<double> expected_radius_px,
+                                                     bool require_motion) {
   Impl& m = *impl_;
   const int W = m.format.width_px;
   const int H = m.format.height_px;
@@ -160,7 +169,7 @@ std::vector<BallCandidate> FrameBallDetector::detect(std::span<const std::uint16
               cv::Scalar(c.hue_max, 255, 255), mask);
 
   cv::Mat motion;
-  const bool use_motion = c.motion_filter && m.has_previous;
+  const bool use_motion = c.motion_filter && require_motion && m.has_previous;
   if (use_motion) {
     cv::Mat g1;
     cv::Mat g0;
@@ -176,53 +185,78 @@ std::vector<BallCandidate> FrameBallDetector::detect(std::span<const std::uint16
     cv::dilate(motion, motion, cv::Mat(), cv::Point(-1, -1), 1);
   }
 
+  // Close small gaps (the ball's dark dots at its silhouette) before the components.
+  if (c.close_px > 0) {
+    const int k = 2 * c.close_px + 1;
+    cv::morphologyEx(mask, mask, cv::MORPH_CLOSE,
+                     cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k, k)));
+  }
+
+  double r_lo = m.r_min;
+  double r_hi = m.r_max;
+  if (expected_radius_px && *expected_radius_px > 0) {
+    r_lo = (1.0 - c.radius_tolerance) * *expected_radius_px;
+    r_hi = (1.0 + c.radius_tolerance) * *expected_radius_px;
+  }
   cv::Mat labels;
   cv::Mat comp_stats;
   cv::Mat centroids;
   const int n = cv::connectedComponentsWithStats(mask, labels, comp_stats, centroids, 8, CV_32S);
-  std::vector<cv::Point2f> pts;
+  std::vector<std::vector<cv::Point>> contours;
   for (int k = 1; k < n; ++k) {
-    const int area = comp_stats.at<int>(k, cv::CC_STAT_AREA);
-    if (area < c.min_area_px) continue;
+    if (comp_stats.at<int>(k, cv::CC_STAT_AREA) < c.min_area_px) continue;
     ++m.stats.components;
     const int bx = comp_stats.at<int>(k, cv::CC_STAT_LEFT);
     const int by = comp_stats.at<int>(k, cv::CC_STAT_TOP);
     const int bw = comp_stats.at<int>(k, cv::CC_STAT_WIDTH);
     const int bh = comp_stats.at<int>(k, cv::CC_STAT_HEIGHT);
-    pts.clear();
+    // The component alone, with a one-pixel border, its holes (dots inside the ball) filled.
+    cv::Mat blob = cv::Mat::zeros(bh + 2, bw + 2, CV_8UC1);
     int moving = 0;
+    int own = 0;
     for (int y = by; y < by + bh; ++y) {
       const int* lab = labels.ptr<int>(y);
       const std::uint8_t* mo = use_motion ? motion.ptr<std::uint8_t>(y) : nullptr;
+      auto* dst = blob.ptr<std::uint8_t>(y - by + 1);
       for (int x = bx; x < bx + bw; ++x) {
         if (lab[x] != k) continue;
-        pts.emplace_back(float(x), float(y));
+        dst[x - bx + 1] = 255;
+        ++own;
         if (mo && mo[x]) ++moving;
       }
     }
-    const double moving_fraction = use_motion ? double(moving) / double(area) : 1.0;
+    const double moving_fraction = use_motion ? double(moving) / double(own) : 1.0;
     if (moving_fraction < c.min_moving_fraction) {
       ++m.stats.rejected_motion;
       continue;
     }
+    contours.clear();
+    cv::findContours(blob, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+    if (contours.empty()) continue;
+    cv::drawContours(blob, contours, -1, cv::Scalar(255), cv::FILLED);
+    const cv::Moments mo = cv::moments(blob, true);
+    if (mo.m00 <= 0) continue;
+    std::vector<cv::Point> all;
+    for (const auto& ct : contours) all.insert(all.end(), ct.begin(), ct.end());
     cv::Point2f centre;
     float r_enc = 0;
-    cv::minEnclosingCircle(pts, centre, r_enc);
+    cv::minEnclosingCircle(all, centre, r_enc);
+    const double area = mo.m00;
     const double enclosing = double(r_enc) + 0.5;  // pixel centres -> pixel extent
-    const double circularity = double(area) / (kPi * enclosing * enclosing);
-    const double r_eq = std::sqrt(double(area) / kPi);
-    if (circularity < c.min_circularity || r_eq < m.r_min || r_eq > m.r_max ||
-        enclosing > m.r_max + c.max_blur_px) {
+    const double circularity = std::min(1.0, area / (kPi * enclosing * enclosing));
+    const double r_eq = std::sqrt(area / kPi);
+    if (circularity < c.min_circularity || r_eq < r_lo || r_eq > r_hi ||
+        enclosing > r_hi + c.max_blur_px) {
       ++m.stats.rejected_shape;
       continue;
     }
     BallCandidate cand;
-    // Pixel (x, y) covers [x, x + 1) x [y, y + 1): its centre is at x + 0.5.
+    // Blob coordinates are offset by the border; pixel (x, y) covers [x, x + 1) x [y, y + 1).
     cand.centre_px =
-        Vec2(centroids.at<double>(k, 0) + b.x0 + 0.5, centroids.at<double>(k, 1) + b.y0 + 0.5);
+        Vec2(mo.m10 / mo.m00 - 1 + bx + b.x0 + 0.5, mo.m01 / mo.m00 - 1 + by + b.y0 + 0.5);
     cand.radius_px = r_eq;
-    cand.enclosing_radius_px = enclosing;
     cand.area_px = area;
+    cand.enclosing_radius_px = enclosing;
     cand.circularity = circularity;
     cand.moving_fraction = moving_fraction;
     out.push_back(cand);

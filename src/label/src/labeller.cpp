@@ -25,7 +25,7 @@ double since(Clock::time_point t0) {
 
 void readDetector(const config::Node& n, FrameDetectorConfig& d) {
   n.allowKeys({"blur_sigma_px", "gain", "hue_min", "hue_max", "saturation_min", "value_min",
-               "motion_filter", "motion_threshold", "min_moving_fraction", "min_area_px",
+               "motion_filter", "motion_threshold", "min_moving_fraction", "close_px", "min_area_px",
                "min_circularity", "min_distance_m", "max_distance_m", "radius_tolerance",
                "max_blur_px"});
   d.blur_sigma_px = n.number("blur_sigma_px", d.blur_sigma_px);
@@ -37,6 +37,7 @@ void readDetector(const config::Node& n, FrameDetectorConfig& d) {
   d.motion_filter = n.boolean("motion_filter", d.motion_filter);
   d.motion_threshold = n.number("motion_threshold", d.motion_threshold);
   d.min_moving_fraction = n.number("min_moving_fraction", d.min_moving_fraction);
+  d.close_px = n.integer("close_px", d.close_px);
   d.min_area_px = n.number("min_area_px", d.min_area_px);
   d.min_circularity = n.number("min_circularity", d.min_circularity);
   d.min_distance_m = n.number("min_distance_m", d.min_distance_m);
@@ -220,6 +221,9 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
     std::unique_ptr<io::Hdf5FrameReader> reader;
     std::unique_ptr<FrameBallDetector> detector;
     TimeUs exposure_us;
+    std::vector<std::uint16_t> frame;  ///< the latest frame (only the rows read are current)
+    bool partial = false;              ///< the latest read was a region
+    std::uint64_t last_index = 0;
   };
   std::vector<Cam> cams;
   for (const auto& [name, file] : rec.frame_files) {
@@ -255,7 +259,6 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
   triggers.erase(std::unique(triggers.begin(), triggers.end()), triggers.end());
 
   const std::span<const CameraModel> models(rig.cameras);
-  std::vector<std::uint16_t> frame;
   std::vector<Observation> obs;
   std::vector<std::size_t> obs_detection;
   double period_us = 5000;
@@ -284,13 +287,9 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
         c.detector->reset();  // dropped frame: the next one has no valid predecessor
         continue;
       }
-      const auto t_read = Clock::now();
-      frame.resize(std::size_t(c.reader->info().width_px) *
-                   std::size_t(c.reader->info().height_px));
-      c.reader->readFrame(*idx, frame);
-      res.timings.read_s += since(t_read);
-      const auto t_det = Clock::now();
+      const auto t_det0 = Clock::now();
       std::optional<PixelBox> roi;
+      std::optional<double> expected_r;
       const CameraModel& model = rig.cameras[c.rig_index];
       if (predicted) {
         if (const auto pr = projectWithJacobian(model, *predicted)) {
@@ -300,14 +299,37 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
           const double half = cfg.roi_margin_px + 4 * r + motion;
           PixelBox b{int(std::floor(pr->uv_px.x() - half)), int(std::floor(pr->uv_px.y() - half)),
                      int(std::ceil(pr->uv_px.x() + half)), int(std::ceil(pr->uv_px.y() + half))};
-          b.x0 = std::max(b.x0, 0);
-          b.y0 = std::max(b.y0, 0);
-          b.x1 = std::min(b.x1, model.width_px);
-          b.y1 = std::min(b.y1, model.height_px);
+          b.x0 = std::max(b.x0, 0) & ~1;
+          b.y0 = std::max(b.y0, 0) & ~1;
+          b.x1 = std::min((b.x1 + 1) & ~1, model.width_px);
+          b.y1 = std::min((b.y1 + 1) & ~1, model.height_px);
           roi = b.empty() ? PixelBox{0, 0, 2, 2} : b;  // ball predicted outside: skip the frame
+          // Equal-area radius of the blurred image: a disc swept over the exposure.
+          const double blur_px = (pr->J_px_per_m * v_pred).norm() * double(c.exposure_us) * 1e-6;
+          expected_r = std::sqrt(r * r + 2.0 * r * blur_px / kPi);
         }
       }
-      const auto cands = c.detector->detect(frame, roi);
+      res.timings.detect_s += since(t_det0);
+      const auto t_read = Clock::now();
+      auto& frame = c.frame;
+      frame.resize(std::size_t(model.width_px) * std::size_t(model.height_px));
+      if (roi) {
+        // Only the rows of the region: the file's row-band chunks keep this cheap.
+        c.reader->readRows(*idx, roi->y0, std::max(roi->y1, roi->y0 + 2), frame);
+        c.partial = true;
+      } else {
+        if (c.partial && *idx > 0 && c.last_index + 1 == *idx) {
+          // The motion filter needs the whole previous frame.
+          c.reader->readFrame(*idx - 1, frame);
+          c.detector->remember(frame);
+        }
+        c.reader->readFrame(*idx, frame);
+        c.partial = false;
+      }
+      c.last_index = *idx;
+      res.timings.read_s += since(t_read);
+      const auto t_det = Clock::now();
+      const auto cands = c.detector->detect(frame, roi, expected_r, !predicted.has_value());
       res.timings.detect_s += since(t_det);
       for (const auto& cand : cands) {
         FrameDetection d;

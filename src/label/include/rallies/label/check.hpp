@@ -50,6 +50,7 @@ struct LabelCheck {
   ErrorStats triangulation_error_mm;
   ErrorStats triangulation_error_near_contact_mm;  ///< points within 5 ms of a contact
   ErrorStats fit_rms_mm;         ///< per-axis residual RMS of every segment and axis
+  double fit_rms_pooled_mm = 0;  ///< RMS of every residual of every segment and axis
   ErrorStats position_error_mm;  ///< 1 kHz trajectory against truth
   ErrorStats velocity_error_mps;
   ErrorStats velocity_error_away_mps;  ///< at least 5 ms away from any contact

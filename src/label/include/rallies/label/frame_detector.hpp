@@ -32,20 +32,21 @@ struct FrameDetectorConfig {
   bool motion_filter = true;
   double motion_threshold = 8.0;     ///< grey-level change (8-bit) that counts as motion
   double min_moving_fraction = 0.2;  ///< share of a component's pixels that must have changed
-  double min_area_px = 4.0;          ///< smallest component kept
+  int close_px = 1;                  ///< radius of the closing of the colour mask (0: none)
+  double min_area_px = 8.0;          ///< smallest component kept (holes filled)
   double min_circularity = 0.45;     ///< area / area of the minimum enclosing circle
   /// Radius plausibility: the blob's equal-area radius must lie within
   /// [(1 - tol) f R / d_max, (1 + tol) f R / d_min + blur allowance].
   double min_distance_m = 0.5;
-  double max_distance_m = 15.0;
-  double radius_tolerance = 0.5;
+  double max_distance_m = 9.0;   ///< the far corner of the hall from a camera
+  double radius_tolerance = 0.4;
   double max_blur_px = 40.0;  ///< allowance for motion blur in the enclosing circle
 };
 
 /// Checks ranges; throws Error naming the field.
 void validate(const FrameDetectorConfig& config);
 
-/// A blob that passed every test.
+/// A blob that passed every test (holes such as the ball's dots filled).
 struct BallCandidate {
   Vec2 centre_px{0, 0};  ///< centroid of the colour blob (mid-exposure position)
   double radius_px = 0;  ///< equal-area radius
@@ -95,10 +96,18 @@ class FrameBallDetector {
 
   /// Detects balls in a frame (width x height raw values) inside `roi` (the whole frame when
   /// empty), then keeps the frame as the previous one. Throws Error on a wrong frame size.
+  /// `expected_radius_px` (from a prediction) narrows the radius test to within the tolerance of
+  /// it. With `require_motion` false the motion filter is skipped: a search around a predicted
+  /// ball is itself a temporal filter, and a ball that hardly moves (the start of a toss) fails
+  /// the frame difference.
   std::vector<BallCandidate> detect(std::span<const std::uint16_t> frame,
-                                    std::optional<PixelBox> roi = std::nullopt);
+                                    std::optional<PixelBox> roi = std::nullopt,
+                                    std::optional<double> expected_radius_px = std::nullopt,
+                                    bool require_motion = true);
   /// Forgets the previous frame (after a gap).
   void reset();
+  /// Takes `frame` as the previous frame without searching it.
+  void remember(std::span<const std::uint16_t> frame);
 
   [[nodiscard]] const DetectorStats& stats() const;
   [[nodiscard]] const CameraModel& camera() const;
