@@ -41,8 +41,8 @@ std::vector<Target> targets(const label::LabelCheck& c) {
                fmt::format("{:.2f} mm", c.triangulation_error_mm.mean), "<= 3 mm",
                c.triangulation_error_mm.mean <= 3.0});
   t.push_back({"fit residual RMS per axis (all residuals; worst segment axis)",
-               fmt::format("{:.2f} mm ({:.2f} mm)", c.fit_rms_pooled_mm, c.fit_rms_mm.max), "< 1 mm",
-               c.fit_rms_pooled_mm < 1.0});
+               fmt::format("{:.2f} mm ({:.2f} mm)", c.fit_rms_pooled_mm, c.fit_rms_mm.max),
+               "< 1 mm", c.fit_rms_pooled_mm < 1.0});
   t.push_back({"1 kHz position mean error", fmt::format("{:.2f} mm", c.position_error_mm.mean),
                "<= 2 mm", c.position_error_mm.mean <= 2.0});
   t.push_back({"1 kHz velocity mean error", fmt::format("{:.3f} m/s", c.velocity_error_mps.mean),

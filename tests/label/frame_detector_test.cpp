@@ -128,6 +128,15 @@ TEST(FrameDetector, MotionFilterRejectsAStationaryOrangeBall) {
   EXPECT_EQ(both.detect(bayerFrame({floor_ball, flying})).size(), 2u);
 }
 
+TEST(FrameDetector, TheFirstFrameOnlyPrimesTheMotionFilter) {
+  FrameBallDetector det(camera(), format(), {});
+  const auto frame = bayerFrame({{Vec2(100, 100), 6.0, kOrange}});
+  EXPECT_TRUE(det.detect(frame).empty());
+  det.reset();
+  EXPECT_TRUE(det.detect(frame).empty());
+  EXPECT_EQ(det.detect(frame, std::nullopt, std::nullopt, false).size(), 1u);
+}
+
 TEST(FrameDetector, RejectsElongatedAndImplausiblySizedBlobs) {
   FrameBallDetector det(camera(), format(), {});
   (void)det.detect(bayerFrame({}));

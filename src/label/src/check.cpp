@@ -121,10 +121,13 @@ LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
           const bool ok = in_image && e <= tol;
           ++dc.candidates;
           if (!ok && std::getenv("RALLIES_DEBUG_CHECK"))
-            std::fprintf(stderr, "false %s %lld cand %.1f,%.1f r %.1f circ %.2f mov %.2f | truth %.1f,%.1f r %.1f in %d occ %.2f\n",
-                         name.c_str(), (long long)trig, d->candidate.centre_px.x(), d->candidate.centre_px.y(),
-                         d->candidate.radius_px, d->candidate.circularity, d->candidate.moving_fraction, uv.x(), uv.y(), rad,
-                         int(in_image), fv.at(r, c_occ));
+            std::fprintf(stderr,
+                         "false %s %lld cand %.1f,%.1f r %.1f circ %.2f mov %.2f | truth %.1f,%.1f "
+                         "r %.1f in %d occ %.2f\n",
+                         name.c_str(), (long long)trig, d->candidate.centre_px.x(),
+                         d->candidate.centre_px.y(), d->candidate.radius_px,
+                         d->candidate.circularity, d->candidate.moving_fraction, uv.x(), uv.y(),
+                         rad, int(in_image), fv.at(r, c_occ));
           if (ok) {
             ++dc.true_candidates;
             centre.push_back(e);
@@ -139,8 +142,9 @@ LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
       if (visible) {
         ++dc.visible;
         if (!found && std::getenv("RALLIES_DEBUG_CHECK"))
-          std::fprintf(stderr, "miss %s %lld truth %.1f,%.1f r %.1f occ %.2f ncand %zu\n", name.c_str(), (long long)trig,
-                       uv.x(), uv.y(), rad, fv.at(r, c_occ), it == by_trigger.end() ? size_t(0) : it->second.size());
+          std::fprintf(stderr, "miss %s %lld truth %.1f,%.1f r %.1f occ %.2f ncand %zu\n",
+                       name.c_str(), (long long)trig, uv.x(), uv.y(), rad, fv.at(r, c_occ),
+                       it == by_trigger.end() ? size_t(0) : it->second.size());
         if (found) ++dc.found;
       }
     }

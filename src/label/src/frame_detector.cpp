@@ -155,6 +155,13 @@ std::vector<BallCandidate> FrameBallDetector::detect(std::span<const std::uint16
     m.has_previous = true;
     return out;
   }
+  if (m.config.motion_filter && require_motion && !m.has_previous) {
+    // Nothing to compare with: this frame only primes the motion filter (searching it unfiltered
+    // would report every stationary orange thing).
+    m.previous.assign(frame.begin(), frame.end());
+    m.has_previous = true;
+    return out;
+  }
   m.stats.pixels_processed += std::uint64_t(b.width()) * std::uint64_t(b.height());
   const FrameDetectorConfig& c = m.config;
 

@@ -25,9 +25,9 @@ double since(Clock::time_point t0) {
 
 void readDetector(const config::Node& n, FrameDetectorConfig& d) {
   n.allowKeys({"blur_sigma_px", "gain", "hue_min", "hue_max", "saturation_min", "value_min",
-               "motion_filter", "motion_threshold", "min_moving_fraction", "close_px", "min_area_px",
-               "min_circularity", "min_distance_m", "max_distance_m", "radius_tolerance",
-               "max_blur_px"});
+               "motion_filter", "motion_threshold", "min_moving_fraction", "close_px",
+               "min_area_px", "min_circularity", "min_distance_m", "max_distance_m",
+               "radius_tolerance", "max_blur_px"});
   d.blur_sigma_px = n.number("blur_sigma_px", d.blur_sigma_px);
   d.gain = n.number("gain", d.gain);
   d.hue_min = n.integer("hue_min", d.hue_min);
@@ -329,7 +329,7 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
       c.last_index = *idx;
       res.timings.read_s += since(t_read);
       const auto t_det = Clock::now();
-      const auto cands = c.detector->detect(frame, roi, expected_r, !predicted.has_value());
+      const auto cands = c.detector->detect(frame, roi, expected_r);
       res.timings.detect_s += since(t_det);
       for (const auto& cand : cands) {
         FrameDetection d;

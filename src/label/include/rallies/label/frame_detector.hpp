@@ -34,11 +34,11 @@ struct FrameDetectorConfig {
   double min_moving_fraction = 0.2;  ///< share of a component's pixels that must have changed
   int close_px = 1;                  ///< radius of the closing of the colour mask (0: none)
   double min_area_px = 8.0;          ///< smallest component kept (holes filled)
-  double min_circularity = 0.45;     ///< area / area of the minimum enclosing circle
+  double min_circularity = 0.5;      ///< area / area of the minimum enclosing circle
   /// Radius plausibility: the blob's equal-area radius must lie within
   /// [(1 - tol) f R / d_max, (1 + tol) f R / d_min + blur allowance].
   double min_distance_m = 0.5;
-  double max_distance_m = 9.0;   ///< the far corner of the hall from a camera
+  double max_distance_m = 9.0;  ///< the far corner of the hall from a camera
   double radius_tolerance = 0.4;
   double max_blur_px = 40.0;  ///< allowance for motion blur in the enclosing circle
 };
@@ -53,7 +53,7 @@ struct BallCandidate {
   double enclosing_radius_px = 0;
   double area_px = 0;
   double circularity = 0;
-  double moving_fraction = 1.0;  ///< 1 when there was no previous frame
+  double moving_fraction = 1.0;  ///< 1 when the motion filter was not applied
 };
 
 /// Rectangle of pixels, [x0, x1) x [y0, y1).
@@ -99,7 +99,8 @@ class FrameBallDetector {
   /// `expected_radius_px` (from a prediction) narrows the radius test to within the tolerance of
   /// it. With `require_motion` false the motion filter is skipped: a search around a predicted
   /// ball is itself a temporal filter, and a ball that hardly moves (the start of a toss) fails
-  /// the frame difference.
+  /// the frame difference. With the filter on and no previous frame (the first frame, or after
+  /// reset()), the frame is only remembered and nothing is reported.
   std::vector<BallCandidate> detect(std::span<const std::uint16_t> frame,
                                     std::optional<PixelBox> roi = std::nullopt,
                                     std::optional<double> expected_radius_px = std::nullopt,

@@ -1,0 +1,183 @@
+// The labelling pipeline end to end on a short simulated recording (ball cannon, one bounce), its
+// check against the exact truth, the label file, and robustness to a missing camera.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include "rallies/core/error.hpp"
+#include "rallies/io/hdf5_tables.hpp"
+#include "rallies/label/check.hpp"
+#include "rallies/label/labeller.hpp"
+#include "rallies/sim/preset.hpp"
+#include "rallies/sim/recording.hpp"
+
+namespace rallies::label {
+namespace {
+
+namespace fs = std::filesystem;
+
+CameraModel frameCamera(const std::string& name, const Vec3& at) {
+  CameraModel c;
+  c.name = name;
+  c.kind = CameraKind::Frame;
+  c.width_px = 640;
+  c.height_px = 480;
+  c.fx_px = c.fy_px = 560;
+  c.cx_px = 320;
+  c.cy_px = 240;
+  c.distortion = RadTan{-0.05, 0.02, 0, 0};
+  c.world_from_camera = lookAt(at, Vec3(-0.4, 0, 0.2));
+  c.frame_rate_hz = 200;
+  c.exposure_us = 1000;
+  c.bayer_pattern = "RGGB";
+  return c;
+}
+
+Rig testRig() {
+  Rig rig;
+  rig.name = "label_test";
+  rig.cameras.push_back(frameCamera("fr_1", Vec3(-1.0, -2.6, 1.6)));
+  rig.cameras.push_back(frameCamera("fr_2", Vec3(-1.0, 2.6, 1.5)));
+  rig.cameras.push_back(frameCamera("fr_3", Vec3(1.8, -1.8, 1.9)));
+  rig.cameras.push_back(frameCamera("fr_4", Vec3(-3.2, 0.3, 1.7)));
+  CameraModel ev;
+  ev.name = "ev_1";
+  ev.kind = CameraKind::Event;
+  ev.width_px = 320;
+  ev.height_px = 180;
+  ev.fx_px = ev.fy_px = 240;
+  ev.cx_px = 160;
+  ev.cy_px = 90;
+  ev.world_from_camera = lookAt(Vec3(0.5, -2.5, 2.2), Vec3(-0.2, 0, 0.1));
+  rig.cameras.push_back(ev);
+  return rig;
+}
+
+class LabelPipeline : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / "rallies_label_pipeline" / "rally_00000";
+    fs::remove_all(dir_.parent_path());
+    sim::RecordingConfig cfg;
+    cfg.rig = testRig();
+    cfg.preset_name = "robot";
+    cfg.preset = sim::loadPreset(fs::path(RALLIES_SOURCE_DIR) / "configs/presets/robot.yaml");
+    cfg.seed = 5;
+    cfg.max_duration_s = 0.6;
+    cfg.frames = true;
+    cfg.threads = 2;
+    cfg.version = "test";
+    (void)sim::writeRecording(cfg, dir_);
+  }
+  static void TearDownTestSuite() {
+    if (!std::getenv("RALLIES_KEEP_TEST_DATA")) fs::remove_all(dir_.parent_path());
+  }
+  static fs::path dir_;
+};
+fs::path LabelPipeline::dir_;
+
+TEST_F(LabelPipeline, LabelsMatchTheTruth) {
+  const auto info = sim::readRecordingInfo(dir_);
+  ASSERT_EQ(info.frame_files.size(), 4u);
+  LabelConfig cfg;
+  cfg.contacts = ContactSource::Auto;
+  const auto res = labelRecording(info, cfg);
+  EXPECT_EQ(res.frame_cameras.size(), 4u);
+  EXPECT_GT(res.points.size(), 60u);
+  EXPECT_LT(res.full_frames, res.frames / 4) << "tracking must search regions, not whole frames";
+  const auto ck = checkLabels(info, res);
+  const auto& all = ck.detection.back();
+  EXPECT_GT(all.recall(), 0.9);
+  EXPECT_GT(all.precision(), 0.99);
+  EXPECT_LT(ck.triangulation_error_mm.mean, 3.0);
+  EXPECT_LT(ck.fit_rms_pooled_mm, 1.0);
+  EXPECT_LT(ck.position_error_mm.mean, 2.0);
+  EXPECT_LT(ck.velocity_error_mps.mean, 0.1);
+  EXPECT_GT(ck.labelled_samples, ck.truth_samples * 8 / 10);
+  // The cannon ball bounces once on the table: found automatically within 5 ms.
+  EXPECT_EQ(ck.contacts.reference, 1);
+  EXPECT_EQ(ck.contacts.found, 1);
+  EXPECT_EQ(ck.contacts.false_found, 0);
+  ASSERT_EQ(ck.event_cameras.size(), 1u);
+  EXPECT_GT(ck.event_cameras[0].labels, 200u);
+  EXPECT_LT(ck.event_cameras[0].centre_error_px.mean, 0.3);
+  EXPECT_LT(ck.event_cameras[0].radius_error_px.mean, 0.3);
+  EXPECT_LT(ck.event_cameras[0].velocity_angle_deg.mean, 3.0);
+
+  const fs::path file = writeLabels(dir_, res, info.rig);
+  const io::Table t = io::readTable(file, "cameras/ev_1");
+  EXPECT_EQ(t.rows(), res.cameras[0].labels.size());
+  EXPECT_NO_THROW((void)t.column("vx_px_per_ms"));
+  EXPECT_EQ(io::readTable(file, "trajectory").rows(), res.trajectory.size());
+}
+
+TEST_F(LabelPipeline, SurvivesAMissingCamera) {
+  auto info = sim::readRecordingInfo(dir_);
+  info.frame_files.erase(info.frame_files.begin() + 1);
+  const auto res = labelRecording(info, LabelConfig{});
+  const auto ck = checkLabels(info, res);
+  EXPECT_LT(ck.triangulation_error_mm.mean, 4.0);
+  EXPECT_LT(ck.position_error_mm.mean, 3.0);
+  EXPECT_EQ(res.contacts_used, ContactSource::Recording);
+}
+
+TEST(LabelConfigFile, ReadsValuesAndRejectsMistakes) {
+  const auto c = parseLabelConfig(
+      "detector: {hue_min: 3, saturation_min: 150}\ncontacts: auto\nvelocity: analytic\n"
+      "fit: {degree: 2}\nlabel_rate_hz: 500\n",
+      "test.yaml");
+  EXPECT_EQ(c.detector.hue_min, 3);
+  EXPECT_EQ(c.detector.saturation_min, 150);
+  EXPECT_EQ(c.contacts, ContactSource::Auto);
+  EXPECT_EQ(c.velocity, VelocityMethod::Analytic);
+  EXPECT_EQ(c.fit.degree, 2);
+  EXPECT_EQ(c.label_period_us, 2000);
+  const auto error = [](const std::string& text) {
+    try {
+      (void)parseLabelConfig(text, "bad.yaml");
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  EXPECT_NE(error("detectr: {}\n").find("detectr"), std::string::npos);
+  EXPECT_NE(error("contacts: hand\n").find("'recording' or 'auto'"), std::string::npos);
+  EXPECT_NE(error("fit: {degree: 5}\n").find("degree"), std::string::npos);
+  EXPECT_NE(error("detector: {hue_min: 40, hue_max: 10}\n").find("hue"), std::string::npos);
+  EXPECT_NE(error("label_rate_hz: 0\n").find("label_rate_hz"), std::string::npos);
+  EXPECT_THROW((void)loadLabelConfig("/nonexistent/label.yaml"), Error);
+}
+
+TEST(Visibility, TheTableHidesABallBelowItFromACameraAbove) {
+  CameraModel cam = frameCamera("c", Vec3(0, -0.2, 3.0));
+  cam.world_from_camera = lookAt(Vec3(0.3, -0.2, 3.0), Vec3(0.3, 0, 0));
+  EXPECT_TRUE(hiddenByTableOrNet(cam, Vec3(0.3, 0.1, -0.3)));
+  EXPECT_FALSE(hiddenByTableOrNet(cam, Vec3(0.3, 0.1, 0.3)));
+  // Behind the net, seen from low at one end.
+  cam.world_from_camera = lookAt(Vec3(-2.5, 0, 0.08), Vec3(0, 0, 0.08));
+  EXPECT_TRUE(hiddenByTableOrNet(cam, Vec3(1.0, 0.0, 0.06)));
+  EXPECT_FALSE(hiddenByTableOrNet(cam, Vec3(1.0, 0.0, 0.5)));
+}
+
+TEST(ProjectLabels, ImageVelocityIsTheDerivativeOfTheProjection) {
+  const CameraModel cam = testRig().cameras.back();
+  std::vector<TrajectorySample> traj(1);
+  traj[0].t_us = 1000;
+  traj[0].p_m = Vec3(-0.2, 0.1, 0.3);
+  traj[0].v_mps = Vec3(5.0, -1.0, 2.0);
+  traj[0].segment = 0;
+  const auto labels = projectLabels(cam, traj);
+  ASSERT_EQ(labels.labels.size(), 1u);
+  const double h = 1e-6;
+  const Vec2 fd = (*project(cam, traj[0].p_m + traj[0].v_mps * h) -
+                   *project(cam, traj[0].p_m - traj[0].v_mps * h)) /
+                  (2 * h) * 1e-3;
+  EXPECT_LT((labels.labels[0].velocity_px_per_ms - fd).norm(), 1e-5);
+  EXPECT_NEAR(labels.labels[0].radius_px, apparentRadius(cam, traj[0].p_m, kBallRadiusM), 1e-12);
+  EXPECT_TRUE(labels.labels[0].visible());
+}
+
+}  // namespace
+}  // namespace rallies::label
