@@ -85,6 +85,7 @@ void addLabelCommand(CLI::App& app) {
   auto check = std::make_shared<bool>(false);
   auto json = std::make_shared<bool>(false);
   auto quiet = std::make_shared<bool>(false);
+  auto md = std::make_shared<bool>(false);
   auto contacts = std::make_shared<std::string>();
   auto* c = app.add_subcommand(
       "label",
@@ -98,6 +99,7 @@ void addLabelCommand(CLI::App& app) {
       ->check(CLI::IsMember({"recording", "auto"}));
   c->add_flag("--check", *check, "Compare every stage with the recording's truth");
   c->add_flag("--json", *json, "Print the summary (and the check) as JSON");
+  c->add_flag("--md", *md, "With --check: print the targets as a markdown table (docs/results.md)");
   c->add_flag("--quiet", *quiet, "No progress bar");
   c->callback([=] {
     label::LabelConfig cfg =
@@ -107,7 +109,7 @@ void addLabelCommand(CLI::App& app) {
     nlohmann::json all = nlohmann::json::array();
     for (const auto& rec_dir : sim::findRecordings(*dir)) {
       const auto info = sim::readRecordingInfo(rec_dir);
-      Progress bar("label " + rec_dir.filename().string(), 1.0, !*quiet && !*json);
+      Progress bar("label " + rec_dir.filename().string(), 1.0, !*quiet && !*json && !*md);
       const auto res = label::labelRecording(info, cfg, [&](double f) { bar.update(f); });
       bar.finish();
       const auto file = label::writeLabels(rec_dir, res, info.rig);
@@ -133,7 +135,7 @@ void addLabelCommand(CLI::App& app) {
             {"detect", res.timings.detect_s},
             {"triangulate", res.timings.triangulate_s},
             {"fit_and_project", res.timings.fit_s}}}};
-      if (!*json) {
+      if (!*json && !*md) {
         std::cout << fmt::format(
             "{}: {} frames ({} searched whole) from {} cameras, {} detections, {} 3D points, {} "
             "segments ({} contacts), {} label samples -> {}\n"
@@ -191,7 +193,22 @@ void addLabelCommand(CLI::App& app) {
           cj["targets"].push_back(
               {{"what", t.what}, {"ours", t.ours}, {"target", t.target}, {"met", t.met}});
         j["check"] = cj;
-        if (!*json) {
+        if (*md) {
+          std::cout << fmt::format("\n**{}** ({} frame cameras, {:.2f} s, {} contacts)\n\n",
+                                   rec_dir.filename().string(), res.frame_cameras.size(),
+                                   recorded_s,
+                                   res.contacts_used == label::ContactSource::Recording
+                                       ? "the recording's"
+                                       : "automatic")
+                    << "| stage | ours | target | met |\n|---|---|---|---|\n";
+          for (const auto& t : ts)
+            std::cout << fmt::format("| {} | {} | {} | {} |\n", t.what, t.ours, t.target,
+                                     t.met ? "yes" : "**no**");
+          std::cout << fmt::format(
+              "| labelling speed | {:.1f} s per recorded s | - | - |\n",
+              recorded_s > 0 ? res.timings.total_s / recorded_s : 0.0);
+        }
+        if (!*json && !*md) {
           Table tab({"camera", "visible", "recall", "candidates", "precision", "used precision",
                      "centre error mean/median/p95"});
           for (const auto& d : ck.detection)

@@ -181,3 +181,35 @@ TEST(ProjectLabels, ImageVelocityIsTheDerivativeOfTheProjection) {
 
 }  // namespace
 }  // namespace rallies::label
+
+namespace rallies::label {
+namespace {
+
+TEST(LabelConfigFile, TheShippedConfigHoldsTheDefaults) {
+  const auto c = loadLabelConfig(std::filesystem::path(RALLIES_SOURCE_DIR) / "configs/label.yaml");
+  const LabelConfig d;
+  EXPECT_EQ(c.detector.hue_min, d.detector.hue_min);
+  EXPECT_EQ(c.detector.hue_max, d.detector.hue_max);
+  EXPECT_EQ(c.detector.saturation_min, d.detector.saturation_min);
+  EXPECT_EQ(c.detector.value_min, d.detector.value_min);
+  EXPECT_EQ(c.detector.close_px, d.detector.close_px);
+  EXPECT_DOUBLE_EQ(c.detector.min_circularity, d.detector.min_circularity);
+  EXPECT_DOUBLE_EQ(c.detector.min_area_px, d.detector.min_area_px);
+  EXPECT_DOUBLE_EQ(c.detector.max_distance_m, d.detector.max_distance_m);
+  EXPECT_DOUBLE_EQ(c.detector.radius_tolerance, d.detector.radius_tolerance);
+  EXPECT_DOUBLE_EQ(c.detector.min_moving_fraction, d.detector.min_moving_fraction);
+  EXPECT_DOUBLE_EQ(c.triangulation.inlier_px, d.triangulation.inlier_px);
+  EXPECT_DOUBLE_EQ(c.detection_sigma_px, d.detection_sigma_px);
+  EXPECT_EQ(c.contacts, d.contacts);
+  EXPECT_DOUBLE_EQ(c.contact_detection.break_m, d.contact_detection.break_m);
+  EXPECT_EQ(c.contact_detection.max_gap_us, d.contact_detection.max_gap_us);
+  EXPECT_EQ(c.fit.degree, d.fit.degree);
+  EXPECT_EQ(c.fit.contact_guard_us, d.fit.contact_guard_us);
+  EXPECT_EQ(c.fit.extrapolate_us, d.fit.extrapolate_us);
+  EXPECT_EQ(c.velocity, d.velocity);
+  EXPECT_EQ(c.label_period_us, d.label_period_us);
+  EXPECT_DOUBLE_EQ(c.roi_margin_px, d.roi_margin_px);
+}
+
+}  // namespace
+}  // namespace rallies::label
