@@ -2,6 +2,7 @@
 // check against the exact truth, the label file, and robustness to a missing camera.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -58,7 +59,9 @@ Rig testRig() {
 class LabelPipeline : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = fs::temp_directory_path() / "rallies_label_pipeline" / "rally_00000";
+    // One folder per process: ctest runs each test in its own process, in parallel.
+    dir_ = fs::temp_directory_path() / ("rallies_label_pipeline_" + std::to_string(::getpid())) /
+           "rally_00000";
     fs::remove_all(dir_.parent_path());
     sim::RecordingConfig cfg;
     cfg.rig = testRig();
