@@ -14,6 +14,7 @@ detector:                  # frame-camera ball detection (OpenCV scale: hue 0..1
   close_px: 1              # closing radius of the colour mask (the ball's dark dots)
   min_area_px: 8.0         # smallest blob, holes filled
   min_circularity: 0.5     # area / area of the minimum enclosing circle
+  min_circularity_still: 0.7  # for a blob that did not move, near a predicted ball
   min_distance_m: 0.5      # radius test: f R / d for d in [min, max], +- radius_tolerance
   max_distance_m: 9.0
   radius_tolerance: 0.4

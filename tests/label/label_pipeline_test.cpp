@@ -197,6 +197,7 @@ TEST(LabelConfigFile, TheShippedConfigHoldsTheDefaults) {
   EXPECT_EQ(c.detector.value_min, d.detector.value_min);
   EXPECT_EQ(c.detector.close_px, d.detector.close_px);
   EXPECT_DOUBLE_EQ(c.detector.min_circularity, d.detector.min_circularity);
+  EXPECT_DOUBLE_EQ(c.detector.min_circularity_still, d.detector.min_circularity_still);
   EXPECT_DOUBLE_EQ(c.detector.min_area_px, d.detector.min_area_px);
   EXPECT_DOUBLE_EQ(c.detector.max_distance_m, d.detector.max_distance_m);
   EXPECT_DOUBLE_EQ(c.detector.radius_tolerance, d.detector.radius_tolerance);

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -25,6 +27,8 @@ void validate(const FrameDetectorConfig& c) {
        "min_moving_fraction must lie in [0, 1]");
   need(c.min_area_px >= 1, "min_area_px must be at least 1");
   need(c.min_circularity >= 0 && c.min_circularity <= 1, "min_circularity must lie in [0, 1]");
+  need(c.min_circularity_still >= 0 && c.min_circularity_still <= 1,
+       "min_circularity_still must lie in [0, 1]");
   need(c.min_distance_m > 0 && c.max_distance_m > c.min_distance_m,
        "need 0 < min_distance_m < max_distance_m");
   need(c.radius_tolerance >= 0 && c.radius_tolerance < 1, "radius_tolerance must lie in [0, 1)");
@@ -176,7 +180,9 @@ std::vector<BallCandidate> FrameBallDetector::detect(std::span<const std::uint16
               cv::Scalar(c.hue_max, 255, 255), mask);
 
   cv::Mat motion;
-  const bool use_motion = c.motion_filter && require_motion && m.has_previous;
+  // Motion is computed whenever there is a previous frame; without `require_motion` a still blob
+  // may pass, but only with the stricter circularity.
+  const bool use_motion = c.motion_filter && m.has_previous;
   if (use_motion) {
     cv::Mat g1;
     cv::Mat g0;
@@ -233,7 +239,8 @@ std::vector<BallCandidate> FrameBallDetector::detect(std::span<const std::uint16
       }
     }
     const double moving_fraction = use_motion ? double(moving) / double(own) : 1.0;
-    if (moving_fraction < c.min_moving_fraction) {
+    const bool still = moving_fraction < c.min_moving_fraction;
+    if (still && require_motion) {
       ++m.stats.rejected_motion;
       continue;
     }
@@ -252,8 +259,15 @@ std::vector<BallCandidate> FrameBallDetector::detect(std::span<const std::uint16
     const double enclosing = double(r_enc) + 0.5;  // pixel centres -> pixel extent
     const double circularity = std::min(1.0, area / (kPi * enclosing * enclosing));
     const double r_eq = std::sqrt(area / kPi);
-    if (circularity < c.min_circularity || r_eq < r_lo || r_eq > r_hi ||
-        enclosing > r_hi + c.max_blur_px) {
+    if (const char* dbg = std::getenv("RALLIES_DEBUG_DETECT"); dbg && m.camera.name == dbg)
+      std::fprintf(stderr,
+                   "%s frame %llu comp at %.1f,%.1f area %.0f circ %.2f r_eq %.2f [%.2f, %.2f] enc "
+                   "%.2f mov %.2f roi %d,%d-%d,%d\n",
+                   dbg, (unsigned long long)m.stats.frames, mo.m10 / mo.m00 - 1 + bx + b.x0,
+                   mo.m01 / mo.m00 - 1 + by + b.y0, area, circularity, r_eq, r_lo, r_hi, enclosing,
+                   moving_fraction, b.x0, b.y0, b.x1, b.y1);
+    if (circularity < (still ? c.min_circularity_still : c.min_circularity) || r_eq < r_lo ||
+        r_eq > r_hi || enclosing > r_hi + c.max_blur_px) {
       ++m.stats.rejected_shape;
       continue;
     }

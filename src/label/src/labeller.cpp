@@ -26,8 +26,8 @@ double since(Clock::time_point t0) {
 void readDetector(const config::Node& n, FrameDetectorConfig& d) {
   n.allowKeys({"blur_sigma_px", "gain", "hue_min", "hue_max", "saturation_min", "value_min",
                "motion_filter", "motion_threshold", "min_moving_fraction", "close_px",
-               "min_area_px", "min_circularity", "min_distance_m", "max_distance_m",
-               "radius_tolerance", "max_blur_px"});
+               "min_area_px", "min_circularity", "min_circularity_still", "min_distance_m",
+               "max_distance_m", "radius_tolerance", "max_blur_px"});
   d.blur_sigma_px = n.number("blur_sigma_px", d.blur_sigma_px);
   d.gain = n.number("gain", d.gain);
   d.hue_min = n.integer("hue_min", d.hue_min);
@@ -40,6 +40,7 @@ void readDetector(const config::Node& n, FrameDetectorConfig& d) {
   d.close_px = n.integer("close_px", d.close_px);
   d.min_area_px = n.number("min_area_px", d.min_area_px);
   d.min_circularity = n.number("min_circularity", d.min_circularity);
+  d.min_circularity_still = n.number("min_circularity_still", d.min_circularity_still);
   d.min_distance_m = n.number("min_distance_m", d.min_distance_m);
   d.max_distance_m = n.number("max_distance_m", d.max_distance_m);
   d.radius_tolerance = n.number("radius_tolerance", d.radius_tolerance);
@@ -329,7 +330,7 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
       c.last_index = *idx;
       res.timings.read_s += since(t_read);
       const auto t_det = Clock::now();
-      const auto cands = c.detector->detect(frame, roi, expected_r);
+      const auto cands = c.detector->detect(frame, roi, expected_r, !predicted.has_value());
       res.timings.detect_s += since(t_det);
       for (const auto& cand : cands) {
         FrameDetection d;

@@ -7,8 +7,20 @@ namespace rallies::sim {
 
 PlayerLook randomPlayerLook(std::mt19937_64& rng) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
+  // ITTF rules ask for clothing of a colour clearly different from the ball's: colours with an
+  // orange-to-yellow hue (10 to 60 degrees) and a clear saturation are drawn again.
   const auto colour = [&] {
-    return Vec3(0.05 + 0.9 * u(rng), 0.05 + 0.9 * u(rng), 0.05 + 0.9 * u(rng));
+    for (;;) {
+      const Vec3 c(0.05 + 0.9 * u(rng), 0.05 + 0.9 * u(rng), 0.05 + 0.9 * u(rng));
+      const double hi = c.maxCoeff();
+      const double lo = c.minCoeff();
+      const double sat = (hi - lo) / hi;
+      double hue = 0;
+      if (hi == c.x()) hue = 60.0 * (c.y() - c.z()) / (hi - lo);
+      if (hue < 0) hue += 360.0;
+      const bool ball_like = hi == c.x() && sat > 0.35 && hue >= 10.0 && hue <= 60.0;
+      if (!ball_like) return c;
+    }
   };
   PlayerLook look;
   look.shirt_rgb = colour();
@@ -28,8 +40,8 @@ PlayerAnimator::PlayerAnimator(Side side, std::vector<RacketHit> hits, PlayerLoo
 
 namespace {
 
-constexpr double kSwingHalfS = 0.07;   // backswing / follow-through duration
-constexpr double kSwingMaxM = 0.45;    // longest straight sweep on each side of the hit
+constexpr double kSwingHalfS = 0.07;  // backswing / follow-through duration
+constexpr double kSwingMaxM = 0.45;   // longest straight sweep on each side of the hit
 constexpr double kRacketRadiusM = 0.075;
 
 double smooth5(double s) {
@@ -37,7 +49,9 @@ double smooth5(double s) {
   return s * s * s * (10.0 + s * (-15.0 + 6.0 * s));
 }
 
-Vec3 lerp(const Vec3& a, const Vec3& b, double s) { return a + (b - a) * s; }
+Vec3 lerp(const Vec3& a, const Vec3& b, double s) {
+  return a + (b - a) * s;
+}
 
 Vec3 nlerp(const Vec3& a, const Vec3& b, double s) {
   Vec3 v = lerp(a, b, s);
@@ -167,7 +181,8 @@ void PlayerAnimator::primitives(double t, int object, std::vector<Primitive>& ou
   const double limb = 0.035 * H / 1.75;
   const auto& L = look_;
   out.push_back(sphere(head, 0.11, L.skin_rgb, object));
-  out.push_back(capsule(hips + Vec3(0, 0, 0.05), neck - Vec3(0, 0, 0.04), 0.14, L.shirt_rgb, object));
+  out.push_back(
+      capsule(hips + Vec3(0, 0, 0.05), neck - Vec3(0, 0, 0.04), 0.14, L.shirt_rgb, object));
   out.push_back(capsule(shoulder_r, elbow, limb * 1.2, L.shirt_rgb, object));
   out.push_back(capsule(elbow, hand_pt, limb, L.skin_rgb, object));
   out.push_back(capsule(shoulder_l, elbow_l, limb * 1.2, L.shirt_rgb, object));

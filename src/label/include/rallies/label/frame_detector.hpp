@@ -35,6 +35,10 @@ struct FrameDetectorConfig {
   int close_px = 1;                  ///< radius of the closing of the colour mask (0: none)
   double min_area_px = 8.0;          ///< smallest component kept (holes filled)
   double min_circularity = 0.5;      ///< area / area of the minimum enclosing circle
+  /// For a blob that did not move, when motion is not required (a search around a predicted
+  /// ball): a ball at the top of a toss hardly moves, demosaicing artefacts on thin lines are
+  /// less round.
+  double min_circularity_still = 0.7;
   /// Radius plausibility: the blob's equal-area radius must lie within
   /// [(1 - tol) f R / d_max, (1 + tol) f R / d_min + blur allowance].
   double min_distance_m = 0.5;
@@ -97,10 +101,10 @@ class FrameBallDetector {
   /// Detects balls in a frame (width x height raw values) inside `roi` (the whole frame when
   /// empty), then keeps the frame as the previous one. Throws Error on a wrong frame size.
   /// `expected_radius_px` (from a prediction) narrows the radius test to within the tolerance of
-  /// it. With `require_motion` false the motion filter is skipped: a search around a predicted
-  /// ball is itself a temporal filter, and a ball that hardly moves (the start of a toss) fails
-  /// the frame difference. With the filter on and no previous frame (the first frame, or after
-  /// reset()), the frame is only remembered and nothing is reported.
+  /// it. With `require_motion` false a blob that did not move may pass with the stricter
+  /// `min_circularity_still`: a search around a predicted ball is itself a temporal filter, and a
+  /// ball at the top of a toss hardly moves. With the filter on, `require_motion` and no previous
+  /// frame (the first frame, or after reset()), the frame is only remembered.
   std::vector<BallCandidate> detect(std::span<const std::uint16_t> frame,
                                     std::optional<PixelBox> roi = std::nullopt,
                                     std::optional<double> expected_radius_px = std::nullopt,
