@@ -90,16 +90,20 @@ TEST_F(FrameFiles, WriteThenReadIsExact) {
             std::string::npos);
   EXPECT_NE(errorOf([&] { (void)r.readFrameAt(42); }).find("no frame triggered at 42 us"),
             std::string::npos);
-  // Rows of a frame, across chunk boundaries, into a buffer whose other rows stay untouched.
+  // A region of a frame, across chunk boundaries, into a buffer whose other pixels stay as they
+  // were.
   std::vector<std::uint16_t> part(160 * 120, 7);
-  r.readRows(2, 30, 71, part);
+  r.readRegion(2, 13, 30, 101, 71, part);
   for (int y = 0; y < 120; ++y) {
     for (int x = 0; x < 160; ++x) {
       const std::size_t i = std::size_t(y) * 160 + x;
-      ASSERT_EQ(part[i], y >= 30 && y < 71 ? frames[2][i] : 7) << x << "," << y;
+      const bool inside = y >= 30 && y < 71 && x >= 13 && x < 101;
+      ASSERT_EQ(part[i], inside ? frames[2][i] : 7) << x << "," << y;
     }
   }
-  EXPECT_NE(errorOf([&] { r.readRows(2, 100, 121, part); }).find("rows [100, 121)"),
+  EXPECT_NE(errorOf([&] {
+              r.readRegion(2, 0, 100, 160, 121, part);
+            }).find("region [0, 160) x [100, 121)"),
             std::string::npos);
 }
 

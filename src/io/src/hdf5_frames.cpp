@@ -237,9 +237,10 @@ Hdf5FrameWriter::Hdf5FrameWriter(const std::filesystem::path& file, FrameFileInf
     const hsize_t maxdims[3] = {H5S_UNLIMITED, hsize_t(height), hsize_t(width)};
     Space space(H5Screate_simple(3, dims, maxdims));
     Plist dcpl(H5Pcreate(H5P_DATASET_CREATE));
-    // Bands of rows: a reader of a region decompresses only the bands it touches.
-    const hsize_t band = hsize_t(std::min(height, kFrameChunkRows));
-    H5Pset_chunk(dcpl.get(), 3, std::array<hsize_t, 3>{1, band, hsize_t(width)}.data());
+    // Tiles: a reader of a region decompresses only the tiles it touches.
+    const hsize_t rows = hsize_t(std::min(height, kFrameChunkRows));
+    const hsize_t cols = hsize_t(std::min(width, kFrameChunkCols));
+    H5Pset_chunk(dcpl.get(), 3, std::array<hsize_t, 3>{1, rows, cols}.data());
     if (options.shuffle) H5Pset_shuffle(dcpl.get());
     if (level > 0) H5Pset_deflate(dcpl.get(), unsigned(level));
     m.frames = Dataset(H5Dcreate2(root, "frames", H5T_STD_U16LE, space.get(), H5P_DEFAULT,
@@ -473,8 +474,8 @@ void Hdf5FrameReader::readFrame(std::uint64_t index, std::span<std::uint16_t> ou
   }
 }
 
-void Hdf5FrameReader::readRows(std::uint64_t index, int y0, int y1,
-                               std::span<std::uint16_t> out) const {
+void Hdf5FrameReader::readRegion(std::uint64_t index, int x0, int y0, int x1, int y1,
+                                 std::span<std::uint16_t> out) const {
   const Impl& m = *impl_;
   if (index >= m.n) {
     fail(m.path, fmt::format("frame {} does not exist ({} frames)", index, m.n));
@@ -483,20 +484,24 @@ void Hdf5FrameReader::readRows(std::uint64_t index, int y0, int y1,
   if (out.size() != w * h) {
     fail(m.path, fmt::format("frame buffer of {} values for {}x{} frames", out.size(), w, h));
   }
-  if (y0 < 0 || y1 > int(h) || y0 >= y1) {
-    fail(m.path, fmt::format("rows [{}, {}) are not inside a frame of {} rows", y0, y1, h));
+  if (x0 < 0 || y0 < 0 || x1 > int(w) || y1 > int(h) || x0 >= x1 || y0 >= y1) {
+    fail(m.path, fmt::format("region [{}, {}) x [{}, {}) is not inside a {}x{} frame", x0, x1, y0,
+                             y1, w, h));
   }
   QuietErrors quiet;
   Space fs(H5Dget_space(m.frames.get()));
-  const hsize_t start[3] = {index, hsize_t(y0), 0};
-  const hsize_t count[3] = {1, hsize_t(y1 - y0), w};
+  const hsize_t start[3] = {index, hsize_t(y0), hsize_t(x0)};
+  const hsize_t count[3] = {1, hsize_t(y1 - y0), hsize_t(x1 - x0)};
   if (H5Sselect_hyperslab(fs.get(), H5S_SELECT_SET, start, nullptr, count, nullptr) < 0) {
-    fail(m.path, fmt::format("cannot select rows of frame {}", index));
+    fail(m.path, fmt::format("cannot select a region of frame {}", index));
   }
-  Space ms(H5Screate_simple(3, count, nullptr));
-  if (H5Dread(m.frames.get(), H5T_NATIVE_UINT16, ms.get(), fs.get(), H5P_DEFAULT,
-              out.data() + std::size_t(y0) * w) < 0) {
-    fail(m.path, fmt::format("cannot read rows of frame {} of /frames", index));
+  // The same region of the caller's whole-frame buffer.
+  const hsize_t full[3] = {1, h, w};
+  Space ms(H5Screate_simple(3, full, nullptr));
+  const hsize_t mstart[3] = {0, hsize_t(y0), hsize_t(x0)};
+  if (H5Sselect_hyperslab(ms.get(), H5S_SELECT_SET, mstart, nullptr, count, nullptr) < 0 ||
+      H5Dread(m.frames.get(), H5T_NATIVE_UINT16, ms.get(), fs.get(), H5P_DEFAULT, out.data()) < 0) {
+    fail(m.path, fmt::format("cannot read a region of frame {} of /frames", index));
   }
 }
 

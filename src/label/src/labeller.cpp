@@ -315,8 +315,9 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
       auto& frame = c.frame;
       frame.resize(std::size_t(model.width_px) * std::size_t(model.height_px));
       if (roi) {
-        // Only the rows of the region: the file's row-band chunks keep this cheap.
-        c.reader->readRows(*idx, roi->y0, std::max(roi->y1, roi->y0 + 2), frame);
+        // Only the region: the file's tiled chunks keep this cheap.
+        c.reader->readRegion(*idx, roi->x0, roi->y0, std::max(roi->x1, roi->x0 + 2),
+                             std::max(roi->y1, roi->y0 + 2), frame);
         c.partial = true;
       } else {
         if (c.partial && *idx > 0 && c.last_index + 1 == *idx) {

@@ -1,8 +1,8 @@
 #pragma once
 // Frame files in HDF5: the raw Bayer frames of one frame camera (docs/formats.md, "Frame files").
-//   /frames      uint16 [N, H, W], extendible, chunks of 32 rows of a frame, shuffle + deflate
-//   /trigger_us  int64 [N], strictly increasing: each frame's trigger time on the rig's clock
-//   root attributes  width, height, bit_depth (int32), bayer_pattern, camera_name (strings),
+//   /frames      uint16 [N, H, W], extendible, chunks of 32 x 256 pixels of a frame, shuffle +
+//   deflate /trigger_us  int64 [N], strictly increasing: each frame's trigger time on the rig's
+//   clock root attributes  width, height, bit_depth (int32), bayer_pattern, camera_name (strings),
 //                    exposure_us (float64)
 // The writer appends a frame at a time; the reader reads frames by index or by trigger time
 // without loading the file. The HDF5 library stays out of this header.
@@ -18,8 +18,9 @@
 
 namespace rallies::io {
 
-/// Rows per chunk of /frames (each chunk: one frame, this many rows, the full width).
+/// Chunks of /frames: tiles of one frame, this many rows and columns.
 inline constexpr int kFrameChunkRows = 32;
+inline constexpr int kFrameChunkCols = 256;
 
 /// What a frame file says about its camera.
 struct FrameFileInfo {
@@ -80,9 +81,11 @@ class Hdf5FrameReader {
   [[nodiscard]] std::vector<std::uint16_t> readFrame(std::uint64_t index) const;
   /// Into `out` (exactly width x height values).
   void readFrame(std::uint64_t index, std::span<std::uint16_t> out) const;
-  /// Rows [y0, y1) of frame `index` into the same rows of `out` (a full width x height buffer);
-  /// the other rows are left as they are. Only the chunks holding those rows are decompressed.
-  void readRows(std::uint64_t index, int y0, int y1, std::span<std::uint16_t> out) const;
+  /// The region [x0, x1) x [y0, y1) of frame `index` into the same pixels of `out` (a whole
+  /// width x height buffer); the other pixels are left as they are. Only the chunks holding the
+  /// region are decompressed.
+  void readRegion(std::uint64_t index, int x0, int y0, int x1, int y1,
+                  std::span<std::uint16_t> out) const;
 
   /// The frame triggered exactly at `trigger_us`, if any.
   [[nodiscard]] std::optional<std::uint64_t> findFrame(TimeUs trigger_us) const;
