@@ -38,6 +38,7 @@ add_subdirectory(src/physics)
 add_subdirectory(src/sim)
 add_subdirectory(src/viz)
 add_subdirectory(src/label)
+add_subdirectory(src/track)
 add_subdirectory(src/eval)
 add_subdirectory(apps/rallies)
 

@@ -6,3 +6,7 @@ rallies_warnings(bench_physics)
 add_executable(bench_event_sensor bench_event_sensor.cpp)
 target_link_libraries(bench_event_sensor PRIVATE rallies::sim benchmark::benchmark)
 rallies_warnings(bench_event_sensor)
+
+add_executable(bench_track bench_track.cpp)
+target_link_libraries(bench_track PRIVATE rallies::track benchmark::benchmark)
+rallies_warnings(bench_track)
