@@ -309,7 +309,7 @@ void runSimVsReal(const SimVsRealArgs& a) {
 }  // namespace
 
 void addEvalCommand(CLI::App& app) {
-  auto* eval = app.add_subcommand("eval", "Evaluations: the simulator against real data");
+  auto* eval = app.add_subcommand("eval", "Evaluations: the simulator against real data, tracking");
   eval->require_subcommand(1);
   auto args = std::make_shared<SimVsRealArgs>();
   auto* svr = eval->add_subcommand(
@@ -358,6 +358,7 @@ void addEvalCommand(CLI::App& app) {
   svr->add_option("--write-sim", args->write_sim,
                   "Write the simulated crops to this folder (crops.bin, gt.csv)");
   svr->callback([args] { runSimVsReal(*args); });
+  addEvalTrackingCommand(*eval);
 }
 
 }  // namespace rallies::cli

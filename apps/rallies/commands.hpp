@@ -15,5 +15,6 @@ void addRenderCommand(CLI::App& app);
 void addBenchCommand(CLI::App& app);
 void addEvalCommand(CLI::App& app);
 void addLabelCommand(CLI::App& app);
+void addEvalTrackingCommand(CLI::App& eval);  ///< under `rallies eval`
 
 }  // namespace rallies::cli

@@ -107,6 +107,24 @@ TEST(Triangulation, PicksTheConsistentCandidateAmongSeveralPerCamera) {
   EXPECT_FALSE(t.inlier[1]);
 }
 
+TEST(Triangulation, VelocityFromImageVelocities) {
+  const auto cams = ring(3);
+  const Vec3 p(0.2, -0.1, 0.4);
+  const Vec3 v(6.0, -1.0, 2.5);
+  std::vector<ImageVelocity> vel;
+  const double h = 1e-6;
+  for (std::size_t i = 0; i < cams.size(); ++i) {
+    const Vec2 u = (*project(cams[i], p + h * v) - *project(cams[i], p - h * v)) / (2 * h);
+    vel.push_back({i, u, 50.0});
+  }
+  Mat3 cov;
+  const auto est = triangulateVelocity(cams, p, vel, &cov);
+  ASSERT_TRUE(est.has_value());
+  EXPECT_LT((*est - v).norm(), 1e-4);
+  EXPECT_GT(cov.trace(), 0.0);
+  EXPECT_FALSE(triangulateVelocity(cams, p, std::span(vel).first(1)).has_value());
+}
+
 TEST(Triangulation, NeedsTwoCameras) {
   const auto cams = ring(3);
   const Vec3 p(0, 0, 0.3);

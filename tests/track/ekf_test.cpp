@@ -88,7 +88,7 @@ TEST(Initialisation, RecoversTheStateFromExactPositions) {
   EXPECT_LT((r.estimate.state.p_m - s0.p_m).norm(), 1e-6);
   EXPECT_LT((r.estimate.state.v_mps - s0.v_mps).norm(), 1e-4);
   EXPECT_LT(r.rms_m, 1e-6);
-  EXPECT_THROW((void)fitInitialState(prop, std::vector<Measurement>(m.begin(), m.begin() + 2)),
+  EXPECT_THROW((void)fitInitialState(prop, std::vector<Measurement>(m.begin(), m.begin() + 1)),
                Error);
 }
 

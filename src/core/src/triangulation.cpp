@@ -214,4 +214,22 @@ Triangulation triangulate(std::span<const CameraModel> cameras, std::span<const 
   return out;
 }
 
+std::optional<Vec3> triangulateVelocity(std::span<const CameraModel> cameras, const Vec3& p,
+                                        std::span<const ImageVelocity> vel, Mat3* cov) {
+  if (vel.size() < 2) return std::nullopt;
+  Mat3 H = Mat3::Zero();
+  Vec3 g = Vec3::Zero();
+  for (const auto& u : vel) {
+    const auto pr = projectWithJacobian(cameras[u.camera], p);
+    if (!pr) return std::nullopt;
+    const double w = 1.0 / (u.sigma_px_per_s * u.sigma_px_per_s);
+    H += w * pr->J_px_per_m.transpose() * pr->J_px_per_m;
+    g += w * pr->J_px_per_m.transpose() * u.uv_px_per_s;
+  }
+  const Eigen::FullPivLU<Mat3> lu(H);
+  if (!lu.isInvertible() || lu.rcond() < 1e-12) return std::nullopt;
+  if (cov) *cov = lu.inverse();
+  return Vec3(lu.solve(g));
+}
+
 }  // namespace rallies

@@ -18,6 +18,7 @@ struct FitCost {
   const std::vector<Measurement>* m;
   std::vector<Mat3> wp;  // whitening: L^-1 of each covariance
   std::vector<Mat3> wv;
+  std::vector<Mat3> ww;
   double spin_sigma;
   bool operator()(const double* const* params, double* residuals) const {
     const Vec9 x = Eigen::Map<const Vec9>(params[0]);
@@ -36,6 +37,10 @@ struct FitCost {
         const Vec3 ev = wv[i] * (s.v_mps - *mi.v_mps);
         for (int k = 0; k < 3; ++k) residuals[r++] = ev(k);
       }
+      if (mi.w_radps) {
+        const Vec3 ew = ww[i] * (s.w_radps - *mi.w_radps);
+        for (int k = 0; k < 3; ++k) residuals[r++] = ew(k);
+      }
     }
     for (int k = 0; k < 3; ++k) residuals[r++] = x(6 + k) / spin_sigma;
     return true;
@@ -53,15 +58,16 @@ Mat3 whitening(const Mat3& cov) {
 
 InitResult fitInitialState(const physics::Propagator& prop, const std::vector<Measurement>& m,
                            const InitConfig& cfg) {
-  if (m.size() < 3) throw Error("initialisation needs at least 3 measurements");
+  if (m.size() < 2) throw Error("initialisation needs at least 2 measurements");
   for (std::size_t i = 1; i < m.size(); ++i)
     if (m[i].t_s <= m[i - 1].t_s) throw Error("initialisation: measurement times must increase");
-  auto* cost = new FitCost{&prop, &m, {}, {}, cfg.spin_prior_radps};
+  auto* cost = new FitCost{&prop, &m, {}, {}, {}, cfg.spin_prior_radps};
   int n_res = 3;
   for (const auto& mi : m) {
     cost->wp.push_back(whitening(mi.cov_p_m2));
     cost->wv.push_back(mi.v_mps ? whitening(mi.cov_v_m2ps2) : Mat3::Identity());
-    n_res += mi.v_mps ? 6 : 3;
+    cost->ww.push_back(mi.w_radps ? whitening(mi.cov_w_rad2ps2) : Mat3::Identity());
+    n_res += 3 + (mi.v_mps ? 3 : 0) + (mi.w_radps ? 3 : 0);
   }
   // Start: finite differences of the first and last positions, gravity corrected, no spin.
   const double T = m.back().t_s - m.front().t_s;
@@ -130,6 +136,7 @@ InitResult initialiseFilter(BallEkf& ekf, const std::vector<Measurement>& m,
   for (const auto& mi : m) {
     (void)ekf.updatePosition(mi.t_s, mi.p_m, mi.cov_p_m2);
     if (mi.v_mps) (void)ekf.updateVelocity(mi.t_s, *mi.v_mps, mi.cov_v_m2ps2);
+    if (mi.w_radps) (void)ekf.updateSpin(mi.t_s, *mi.w_radps, mi.cov_w_rad2ps2);
   }
   return r;
 }

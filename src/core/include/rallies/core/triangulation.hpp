@@ -6,6 +6,7 @@
 // observations in different cameras, the one with the most consistent cameras wins, and each
 // camera contributes at most its one best observation.
 #include <cstddef>
+#include <optional>
 #include <span>
 #include <vector>
 #include "rallies/core/camera.hpp"
@@ -58,5 +59,18 @@ Triangulation refineTriangulation(std::span<const CameraModel> cameras,
 /// The full method (see the file comment).
 Triangulation triangulate(std::span<const CameraModel> cameras, std::span<const Observation> obs,
                           const TriangulationOptions& options = {});
+
+/// 3D velocity of a point from its image-plane velocities in several cameras: with J_i the
+/// projection Jacobian at `p_m`, J_i v = u_i (px/s) for each camera, solved in least squares
+/// weighted by `sigma_px_per_s`. Fills `cov_m2ps2` when given. Empty with fewer than two cameras
+/// or a degenerate geometry.
+struct ImageVelocity {
+  std::size_t camera = 0;
+  Vec2 uv_px_per_s{0, 0};
+  double sigma_px_per_s = 100.0;
+};
+std::optional<Vec3> triangulateVelocity(std::span<const CameraModel> cameras, const Vec3& p_m,
+                                        std::span<const ImageVelocity> velocities,
+                                        Mat3* cov_m2ps2 = nullptr);
 
 }  // namespace rallies

@@ -17,6 +17,8 @@ struct Measurement {
   Mat3 cov_p_m2 = Mat3::Identity() * 1e-6;
   std::optional<Vec3> v_mps;
   Mat3 cov_v_m2ps2 = Mat3::Identity() * 0.01;
+  std::optional<Vec3> w_radps;  ///< spin, e.g. from the labelling pipeline
+  Mat3 cov_w_rad2ps2 = Mat3::Identity() * 100.0;
 };
 
 struct InitConfig {
@@ -33,12 +35,13 @@ struct InitResult {
   int iterations = 0;
 };
 
-/// Fits the state at `measurements.front().t_s`. Needs at least 3 measurements in time order.
+/// Fits the state at `measurements.front().t_s`. Needs at least 2 measurements in time order
+/// (with two, the spin prior makes the problem determined).
 InitResult fitInitialState(const physics::Propagator& prop,
                            const std::vector<Measurement>& measurements,
                            const InitConfig& config = {});
 
-/// Fits, initialises `ekf` at t0 and replays the measurements (positions and velocities).
+/// Fits, initialises `ekf` at t0 and replays the measurements (positions, velocities, spins).
 InitResult initialiseFilter(BallEkf& ekf, const std::vector<Measurement>& measurements,
                             const InitConfig& config = {});
 

@@ -1,0 +1,230 @@
+// rallies eval tracking: bounce prediction with the EKF (the paper's Table VI layout and Fig. 4).
+#include <fmt/format.h>
+
+#include <iostream>
+
+#include "commands.hpp"
+#include "output.hpp"
+#include "progress.hpp"
+#include "rallies/core/error.hpp"
+#include "rallies/eval/tracking_eval.hpp"
+
+namespace rallies::cli {
+
+namespace {
+
+struct TrackingArgs {
+  std::string lab = "A";
+  std::string preset = "elite";
+  std::uint64_t seed = 1;
+  std::size_t segments = 100;
+  double rate_hz = 400;
+  double mismatch = 0.05;
+  double pixel_noise_px = 0.6;
+  double velocity_noise_px_per_ms = 0.74;
+  std::string real;
+  std::string png;
+  bool json = false;
+  bool md = false;
+  bool quiet = false;
+};
+
+nlohmann::json toJson(const eval::BounceErrors& b) {
+  return {{"error_cm_mean", b.error_cm_mean},
+          {"error_cm_std", b.error_cm_std},
+          {"rmse_cm", b.rmse_cm},
+          {"dt_ms_mean", b.dt_ms_mean},
+          {"dt_ms_std", b.dt_ms_std},
+          {"n", b.n},
+          {"failed", b.failed}};
+}
+
+std::string cell(const eval::BounceErrors& b) {
+  if (b.n == 0) return "-";
+  return fmt::format("{:.1f} +- {:.1f} cm, {:+.1f} +- {:.1f} ms", b.error_cm_mean, b.error_cm_std,
+                     b.dt_ms_mean, b.dt_ms_std);
+}
+
+void run(const TrackingArgs& a) {
+  if (a.lab != "A" && a.lab != "B") throw Error("--lab must be A or B, got '" + a.lab + "'");
+  const std::filesystem::path config_dir = RALLIES_CONFIG_DIR;
+  eval::TrackingEvalConfig cfg;
+  cfg.rig = loadRig(config_dir / (a.lab == "A" ? "lab_a.yaml" : "lab_b.yaml"));
+  cfg.preset = sim::loadPreset(sim::resolvePreset(a.preset, config_dir));
+  cfg.seed = a.seed;
+  cfg.segments = a.segments;
+  cfg.rate_hz = a.rate_hz;
+  cfg.mismatch = a.mismatch;
+  cfg.pixel_sigma_px = a.pixel_noise_px;
+  cfg.velocity_sigma_px_per_ms = a.velocity_noise_px_per_ms;
+  Progress bar("eval tracking", 1.0, !a.quiet && !a.json && !a.md);
+  const auto res = eval::evaluateTracking(cfg, [&](double f) { bar.update(f); });
+  bar.finish();
+  std::optional<eval::RealFlightEval> real;
+  if (!a.real.empty()) {
+    const auto flights = io::readSpinDoeTrajectories(a.real);
+    real =
+        eval::evaluateRealFlights(flights, cfg.environment, {50, 100, 150}, 20.0, 0.003, cfg.ekf);
+  }
+  if (!a.png.empty()) eval::drawRateStudy(res, a.png);
+  const eval::MeasurementSource sources[eval::kMeasurementSources] = {
+      eval::MeasurementSource::EventPositionVelocity, eval::MeasurementSource::EventPosition,
+      eval::MeasurementSource::FramePosition, eval::MeasurementSource::EventPositionVelocitySpin};
+  if (a.json) {
+    nlohmann::json j{{"segments", res.segments}, {"lab", a.lab},         {"preset", a.preset},
+                     {"seed", a.seed},           {"rate_hz", a.rate_hz}, {"mismatch", a.mismatch},
+                     {"wall_s", res.wall_s}};
+    for (int s = 0; s < eval::kMeasurementSources; ++s) {
+      for (std::size_t i = 0; i < res.init_ms.size(); ++i)
+        for (std::size_t h = 0; h < res.horizons_ms.size(); ++h) {
+          auto c = toJson(res.table[std::size_t(s)][i][h]);
+          c["source"] = eval::toString(sources[s]);
+          c["init_ms"] = res.init_ms[i];
+          c["horizon_ms"] = res.horizons_ms[h];
+          j["table"].push_back(c);
+        }
+    }
+    for (const auto& r : res.rates)
+      j["rates"].push_back({{"rate_hz", r.rate_hz},
+                            {"position_velocity", toJson(r.position_velocity)},
+                            {"position", toJson(r.position)}});
+    if (real) {
+      j["real"]["flights"] = real->flights;
+      j["real"]["usable"] = real->usable;
+      j["real"]["position_sigma_m"] = real->position_sigma_m;
+      for (std::size_t h = 0; h < real->horizons_ms.size(); ++h) {
+        auto c = toJson(real->errors[h]);
+        c["horizon_ms"] = real->horizons_ms[h];
+        j["real"]["horizons"].push_back(c);
+      }
+    }
+    emitJson(j);
+    return;
+  }
+  const auto idx = [](const std::vector<double>& v, double x) {
+    for (std::size_t i = 0; i < v.size(); ++i)
+      if (v[i] == x) return i;
+    return v.size();
+  };
+  const std::size_t i10 = idx(res.init_ms, 10.0), h100 = idx(res.horizons_ms, 100.0);
+  if (a.md) {
+    std::cout << fmt::format(
+        "Command: `rallies eval tracking --lab {} --preset {} --segments {} --seed {} "
+        "--pixel-noise {} --velocity-noise {} --md{}` ({} segments with a table bounce; "
+        "event-camera measurements at {:.0f} Hz; truth drag and Magnus off by {:.0f} %; spin "
+        "measurements with {:.0f} rad/s noise per axis; {:.0f} s)\n\n",
+        a.lab, a.preset, a.segments, a.seed, a.pixel_noise_px, a.velocity_noise_px_per_ms,
+        a.real.empty() ? "" : " --real " + a.real, res.segments, a.rate_hz, 100 * a.mismatch,
+        cfg.spin_sigma_radps, res.wall_s);
+    std::cout
+        << "| measurements | bounce error, 100 ms ahead (cm) | Delta T (ms) | paper: RMSE (cm) | "
+           "paper: Delta T (ms) |\n|---|---|---|---|---|\n";
+    const char* paper[eval::kMeasurementSources][2] = {
+        {"7.7", "+-23"}, {"12.1", "+-36"}, {"-", "-"}, {"-", "-"}};
+    for (int s = 0; s < eval::kMeasurementSources; ++s) {
+      if (i10 >= res.init_ms.size() || h100 >= res.horizons_ms.size()) break;
+      const auto& b = res.table[std::size_t(s)][i10][h100];
+      std::cout << fmt::format(
+          "| {} | {:.1f} +- {:.1f} (RMSE {:.1f}) | {:+.1f} +- {:.1f} | {} | {} |\n",
+          eval::toString(sources[s]), b.error_cm_mean, b.error_cm_std, b.rmse_cm, b.dt_ms_mean,
+          b.dt_ms_std, paper[s][0], paper[s][1]);
+    }
+    std::cout << "\nBounce error (cm, mean +- std) by initialisation interval and horizon:\n\n| "
+                 "measurements | init (ms) |";
+    for (double h : res.horizons_ms) std::cout << fmt::format(" {:.0f} ms |", h);
+    std::cout << "\n|---|---|" << std::string(res.horizons_ms.size() * 4, '-') << "\n";
+    for (int s = 0; s < eval::kMeasurementSources; ++s)
+      for (std::size_t i = 0; i < res.init_ms.size(); ++i) {
+        std::cout << fmt::format("| {} | {:.0f} |", eval::toString(sources[s]), res.init_ms[i]);
+        for (std::size_t h = 0; h < res.horizons_ms.size(); ++h) {
+          const auto& b = res.table[std::size_t(s)][i][h];
+          std::cout << fmt::format(" {:.1f} +- {:.1f} |", b.error_cm_mean, b.error_cm_std);
+        }
+        std::cout << "\n";
+      }
+    std::cout
+        << "\nUpdate rate (10 ms initialisation, 100 ms ahead):\n\n| rate (Hz) | pos + vel (cm) "
+           "| pos + vel Delta T (ms) | pos only (cm) | pos only Delta T (ms) |\n"
+           "|---|---|---|---|---|\n";
+    for (const auto& r : res.rates)
+      std::cout << fmt::format(
+          "| {:.0f} | {:.1f} +- {:.1f} | {:+.1f} +- {:.1f} | {:.1f} +- {:.1f} | "
+          "{:+.1f} +- {:.1f} |\n",
+          r.rate_hz, r.position_velocity.error_cm_mean, r.position_velocity.error_cm_std,
+          r.position_velocity.dt_ms_mean, r.position_velocity.dt_ms_std, r.position.error_cm_mean,
+          r.position.error_cm_std, r.position.dt_ms_mean, r.position.dt_ms_std);
+    if (real) {
+      std::cout << fmt::format(
+          "\nReal SpinDOE flights ({} of {} usable; measured positions with sigma {:.1f} mm "
+          "assumed; "
+          "20 ms initialisation):\n\n| horizon (ms) | bounce error (cm) | Delta T (ms) | n |\n"
+          "|---|---|---|---|\n",
+          real->usable, real->flights, 1e3 * real->position_sigma_m);
+      for (std::size_t h = 0; h < real->horizons_ms.size(); ++h) {
+        const auto& b = real->errors[h];
+        std::cout << fmt::format("| {:.0f} | {:.1f} +- {:.1f} | {:+.1f} +- {:.1f} | {} |\n",
+                                 real->horizons_ms[h], b.error_cm_mean, b.error_cm_std,
+                                 b.dt_ms_mean, b.dt_ms_std, b.n);
+      }
+    }
+    return;
+  }
+  std::cout << fmt::format("{} segments with a table bounce, {:.1f} s\n\n", res.segments,
+                           res.wall_s);
+  Table t({"measurements", "init (ms)", "horizon (ms)", "bounce error, Delta T", "failed"});
+  for (int s = 0; s < eval::kMeasurementSources; ++s)
+    for (std::size_t i = 0; i < res.init_ms.size(); ++i)
+      for (std::size_t h = 0; h < res.horizons_ms.size(); ++h) {
+        const auto& b = res.table[std::size_t(s)][i][h];
+        t.row({eval::toString(sources[s]), fmt::format("{:.0f}", res.init_ms[i]),
+               fmt::format("{:.0f}", res.horizons_ms[h]), cell(b), std::to_string(b.failed)});
+      }
+  std::cout << t.str() << "\n";
+  Table r({"rate (Hz)", "position + velocity", "position only"});
+  for (const auto& p : res.rates)
+    r.row({fmt::format("{:.0f}", p.rate_hz), cell(p.position_velocity), cell(p.position)});
+  std::cout << r.str();
+  if (real) {
+    Table rt({"real flights: horizon (ms)", "bounce error, Delta T", "n"});
+    for (std::size_t h = 0; h < real->horizons_ms.size(); ++h)
+      rt.row({fmt::format("{:.0f}", real->horizons_ms[h]), cell(real->errors[h]),
+              std::to_string(real->errors[h].n)});
+    std::cout << "\n" << rt.str();
+  }
+}
+
+}  // namespace
+
+void addEvalTrackingCommand(CLI::App& eval) {
+  auto a = std::make_shared<TrackingArgs>();
+  auto* c = eval.add_subcommand("tracking",
+                                "Bounce prediction with the EKF: position + velocity against "
+                                "position only, update-rate study, real flights");
+  c->add_option("--lab", a->lab, "Lab: A or B");
+  c->add_option("--preset", a->preset, "Rally preset: elite, amateur, robot or a YAML file");
+  c->add_option("--seed", a->seed, "Seed of the rallies and the measurement noise");
+  c->add_option("--segments", a->segments, "Segments with a table bounce")
+      ->check(CLI::Range(1, 100000));
+  c->add_option("--rate", a->rate_hz, "Event-camera measurement rate (Hz)")
+      ->check(CLI::Range(10.0, 10000.0));
+  c->add_option("--mismatch", a->mismatch,
+                "Share by which the truth's drag (up) and Magnus (down) constants differ")
+      ->check(CLI::Range(0.0, 0.5));
+  c->add_option("--pixel-noise", a->pixel_noise_px,
+                "Detection noise per axis (px; default: the paper's 0.75 px MAE)")
+      ->check(CLI::Range(0.0, 100.0));
+  c->add_option("--velocity-noise", a->velocity_noise_px_per_ms,
+                "Image-velocity noise per axis (px/ms; default: the paper's 0.93 px/ms MAE)")
+      ->check(CLI::Range(0.0, 100.0));
+  c->add_option(
+       "--real", a->real,
+       "Also predict the bounces of real flights (../shared/data/real/spindoe-trajectories)")
+      ->check(CLI::ExistingDirectory);
+  c->add_option("--png", a->png, "Write the update-rate figure");
+  c->add_flag("--json", a->json, "Print JSON");
+  c->add_flag("--md", a->md, "Print markdown tables (docs/results.md)");
+  c->add_flag("--quiet", a->quiet, "No progress bar");
+  c->callback([a] { run(*a); });
+}
+
+}  // namespace rallies::cli
