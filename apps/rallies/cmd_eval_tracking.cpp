@@ -61,10 +61,13 @@ void run(const TrackingArgs& a) {
   const auto res = eval::evaluateTracking(cfg, [&](double f) { bar.update(f); });
   bar.finish();
   std::optional<eval::RealFlightEval> real;
+  std::optional<eval::RealFlightEval> real_spin;
   if (!a.real.empty()) {
     const auto flights = io::readSpinDoeTrajectories(a.real);
     real =
         eval::evaluateRealFlights(flights, cfg.environment, {50, 100, 150}, 20.0, 0.003, cfg.ekf);
+    real_spin = eval::evaluateRealFlights(flights, cfg.environment, {50, 100, 150}, 20.0, 0.003,
+                                          cfg.ekf, 0.02, 10.0);
   }
   if (!a.png.empty()) eval::drawRateStudy(res, a.png);
   const eval::MeasurementSource sources[eval::kMeasurementSources] = {
@@ -96,6 +99,9 @@ void run(const TrackingArgs& a) {
         auto c = toJson(real->errors[h]);
         c["horizon_ms"] = real->horizons_ms[h];
         j["real"]["horizons"].push_back(c);
+        auto cs = toJson(real_spin->errors[h]);
+        cs["horizon_ms"] = real_spin->horizons_ms[h];
+        j["real"]["horizons_with_measured_spin"].push_back(cs);
       }
     }
     emitJson(j);
@@ -156,15 +162,19 @@ void run(const TrackingArgs& a) {
     if (real) {
       std::cout << fmt::format(
           "\nReal SpinDOE flights ({} of {} usable; measured positions with sigma {:.1f} mm "
-          "assumed; "
-          "20 ms initialisation):\n\n| horizon (ms) | bounce error (cm) | Delta T (ms) | n |\n"
-          "|---|---|---|---|\n",
+          "assumed; 20 ms initialisation; with spin: the measured spin as a measurement, 10 rad/s "
+          "per axis):\n\n| horizon (ms) | positions: bounce error (cm) | Delta T (ms) | "
+          "positions + spin: bounce error (cm) | Delta T (ms) | n |\n|---|---|---|---|---|---|\n",
           real->usable, real->flights, 1e3 * real->position_sigma_m);
       for (std::size_t h = 0; h < real->horizons_ms.size(); ++h) {
         const auto& b = real->errors[h];
-        std::cout << fmt::format("| {:.0f} | {:.1f} +- {:.1f} | {:+.1f} +- {:.1f} | {} |\n",
-                                 real->horizons_ms[h], b.error_cm_mean, b.error_cm_std,
-                                 b.dt_ms_mean, b.dt_ms_std, b.n);
+        const auto& w = real_spin->errors[h];
+        std::cout << fmt::format(
+            "| {:.0f} | {:.1f} +- {:.1f} | {:+.1f} +- {:.1f} | {:.1f} +- {:.1f} | {:+.1f} +- "
+            "{:.1f} "
+            "| {} |\n",
+            real->horizons_ms[h], b.error_cm_mean, b.error_cm_std, b.dt_ms_mean, b.dt_ms_std,
+            w.error_cm_mean, w.error_cm_std, w.dt_ms_mean, w.dt_ms_std, b.n);
       }
     }
     return;

@@ -269,15 +269,27 @@ TrackingEvalResult evaluateTracking(const TrackingEvalConfig& cfg,
 }
 
 RealFlightEval evaluateRealFlights(const std::vector<io::MeasuredFlight>& flights,
-                                   const physics::Environment& env,
+                                   const physics::Environment& env_in,
                                    const std::vector<double>& horizons_ms, double init_ms,
-                                   double sigma_m, const track::EkfConfig& ekf) {
+                                   double sigma_m, const track::EkfConfig& ekf_in,
+                                   double z_offset_m, double spin_sigma_radps) {
+  // The data's table is not where ours is (its origin is not the table centre): the bounce
+  // plane z = 0 is all the prediction needs, so the table is made large and the only obstacle.
+  physics::Environment env = env_in;
+  env.table.length_m = 100.0;
+  env.table.width_m = 100.0;
+  track::EkfConfig ekf = ekf_in;
+  ekf.propagator.contacts = physics::maskOf(physics::ContactType::Table);
   RealFlightEval out;
   out.horizons_ms = horizons_ms;
   out.flights = flights.size();
   out.position_sigma_m = sigma_m;
   std::vector<Acc> acc(horizons_ms.size());
-  for (const auto& f : flights) {
+  for (const auto& raw : flights) {
+    // The SpinDOE z axis is the ball centre's height minus its radius (the offset the physics
+    // calibration fits, docs/physics.md): shift to ball-centre heights.
+    io::MeasuredFlight f = raw;
+    for (auto& p : f.p_m) p.z() += z_offset_m;
     const std::size_t n = f.t_s.size();
     if (n < 10) continue;
     // The bounce: the lowest point near the table height with rising neighbours.
@@ -334,6 +346,10 @@ RealFlightEval evaluateRealFlights(const std::vector<io::MeasuredFlight>& flight
         mi.t_s = f.t_s[i];
         mi.p_m = f.p_m[i];
         mi.cov_p_m2 = Mat3::Identity() * sigma_m * sigma_m;
+        if (spin_sigma_radps > 0 && f.has_spin) {
+          mi.w_radps = f.spin_radps;
+          mi.cov_w_rad2ps2 = Mat3::Identity() * spin_sigma_radps * spin_sigma_radps;
+        }
         m.push_back(mi);
       }
       if (m.size() < 3) continue;

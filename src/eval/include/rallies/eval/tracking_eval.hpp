@@ -79,8 +79,11 @@ struct TrackingEvalResult {
 TrackingEvalResult evaluateTracking(const TrackingEvalConfig& config,
                                     const std::function<void(double)>& progress = {});
 
-/// Real flights: each flight's bounce (its lowest measured point near the table) predicted from
-/// the measurements up to `horizon` before it, after an initialisation over `init_ms`.
+/// Real flights: each flight's bounce (its lowest measured point near the table, refined by a
+/// quadratic through the points before it) predicted from the measurements up to `horizon`
+/// before it, after an initialisation over `init_ms`. `z_offset_m` is added to the data's z
+/// (SpinDOE's z is the centre height minus the radius). With `spin_sigma_radps` > 0 the flight's
+/// measured spin is a measurement too, with that noise per axis.
 struct RealFlightEval {
   std::vector<double> horizons_ms;
   std::vector<BounceErrors> errors;
@@ -91,7 +94,8 @@ struct RealFlightEval {
 RealFlightEval evaluateRealFlights(const std::vector<io::MeasuredFlight>& flights,
                                    const physics::Environment& environment,
                                    const std::vector<double>& horizons_ms, double init_ms,
-                                   double position_sigma_m, const track::EkfConfig& ekf = {});
+                                   double position_sigma_m, const track::EkfConfig& ekf = {},
+                                   double z_offset_m = 0.02, double spin_sigma_radps = 0.0);
 
 /// The update-rate figure (the paper's Fig. 4): bounce error and timing spread against rate.
 void drawRateStudy(const TrackingEvalResult& result, const std::filesystem::path& png);
