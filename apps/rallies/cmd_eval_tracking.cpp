@@ -138,7 +138,9 @@ void run(const TrackingArgs& a) {
     std::cout << "\nBounce error (cm, mean +- std) by initialisation interval and horizon:\n\n| "
                  "measurements | init (ms) |";
     for (double h : res.horizons_ms) std::cout << fmt::format(" {:.0f} ms |", h);
-    std::cout << "\n|---|---|" << std::string(res.horizons_ms.size() * 4, '-') << "\n";
+    std::cout << "\n|---|---|";
+    for (std::size_t h = 0; h < res.horizons_ms.size(); ++h) std::cout << "---|";
+    std::cout << "\n";
     for (int s = 0; s < eval::kMeasurementSources; ++s)
       for (std::size_t i = 0; i < res.init_ms.size(); ++i) {
         std::cout << fmt::format("| {} | {:.0f} |", eval::toString(sources[s]), res.init_ms[i]);

@@ -43,9 +43,14 @@ Eigen::Matrix4d propagateCovariance(const G& g, const BallEstimate& e, const Ekf
 
 BouncePrediction predictBounce(const physics::Propagator& prop, const BallEstimate& e,
                                double horizon_s, const EkfConfig& c) {
+  // The covariance's finite differences run with twice the integration step: their Jacobian is
+  // that of a slightly coarser integrator (differences of 1e-4 relative), at half the cost.
+  physics::PropagatorOptions coarse_opt = prop.options();
+  coarse_opt.max_step_s *= 2.0;
+  const physics::Propagator coarse(prop.environment(), coarse_opt);
   const auto bounce = [&](const physics::BallState& s) -> std::optional<Out4> {
-    const auto r = prop.untilContact(s, e.t_s, e.t_s + horizon_s,
-                                     physics::maskOf(physics::ContactType::Table));
+    const auto r = coarse.untilContact(s, e.t_s, e.t_s + horizon_s,
+                                       physics::maskOf(physics::ContactType::Table));
     if (r.stop != physics::Stop::Contact) return std::nullopt;
     Out4 o;
     o << r.t_s, r.contact.before.p_m;
