@@ -18,7 +18,8 @@ BallEstimate start() {
   return e;
 }
 
-void BM_EkfStepPosition(benchmark::State& state) {
+// Filter steps along a simulated flight at 400 Hz, restarting every 300 ms.
+void ekfSteps(benchmark::State& state, bool velocity) {
   const physics::Propagator truth{physics::Environment{}};
   BallEkf ekf;
   ekf.initialise(start());
@@ -33,27 +34,17 @@ void BM_EkfStepPosition(benchmark::State& state) {
     s = truth.propagate(s, t, t + 0.0025).state;
     t += 0.0025;
     benchmark::DoNotOptimize(ekf.updatePosition(t, s.p_m, Mat3::Identity() * 4e-6));
+    if (velocity) benchmark::DoNotOptimize(ekf.updateVelocity(t, s.v_mps, Mat3::Identity() * 0.04));
   }
+}
+
+void BM_EkfStepPosition(benchmark::State& state) {
+  ekfSteps(state, false);
 }
 BENCHMARK(BM_EkfStepPosition)->Unit(benchmark::kMicrosecond);
 
 void BM_EkfStepPositionVelocity(benchmark::State& state) {
-  const physics::Propagator truth{physics::Environment{}};
-  BallEkf ekf;
-  ekf.initialise(start());
-  double t = 0;
-  physics::BallState s = kShot;
-  for (auto _ : state) {
-    if (t > 0.3) {
-      ekf.initialise(start());
-      t = 0;
-      s = kShot;
-    }
-    s = truth.propagate(s, t, t + 0.0025).state;
-    t += 0.0025;
-    benchmark::DoNotOptimize(ekf.updatePosition(t, s.p_m, Mat3::Identity() * 4e-6));
-    benchmark::DoNotOptimize(ekf.updateVelocity(t, s.v_mps, Mat3::Identity() * 0.04));
-  }
+  ekfSteps(state, true);
 }
 BENCHMARK(BM_EkfStepPositionVelocity)->Unit(benchmark::kMicrosecond);
 

@@ -9,6 +9,7 @@
 #include "rallies/track/ekf.hpp"
 #include "rallies/track/init.hpp"
 #include "rallies/track/prediction.hpp"
+#include "rallies/track/tracker.hpp"
 
 namespace rallies::track {
 namespace {
@@ -190,6 +191,65 @@ TEST(Prediction, CrossesAHittingPlaneBehindTheTable) {
   const auto at = prop.propagate(e.state, 0, p.t_s).state;
   EXPECT_LT((at.p_m - p.state.p_m).norm(), 1e-6);
   EXPECT_FALSE(predictAtPlane(prop, e, -3.0, 1.5).found);  // behind the ball
+}
+
+}  // namespace
+}  // namespace rallies::track
+
+namespace rallies::track {
+namespace {
+
+TEST(Tracker, InitialisesTracksAndStartsANewSegmentAfterAHit) {
+  const physics::Propagator prop{physics::Environment{}};
+  std::mt19937_64 rng(21);
+  std::normal_distribution<double> g(0.0, 0.002);
+  BallTracker tracker;
+  // A flight, then a "hit" at t = 0.15 s: the velocity reverses.
+  physics::BallState s;
+  s.p_m = Vec3(-1.4, 0.1, 0.30);
+  s.v_mps = Vec3(7.0, -0.4, 1.5);
+  s.w_radps = Vec3(20.0, 120.0, -30.0);
+  physics::BallState hit;
+  int initialised = 0, updated = 0, new_segments = 0;
+  for (int i = 0; i <= 120; ++i) {
+    const double t = 0.0025 * i;
+    physics::BallState now;
+    if (t < 0.15) {
+      now = prop.propagate(s, 0, t).state;
+    } else {
+      if (hit.v_mps.isZero()) {
+        hit = prop.propagate(s, 0, 0.15).state;
+        hit.v_mps = Vec3(-8.0, 0.5, 2.0);
+      }
+      now = prop.propagate(hit, 0.15, t).state;
+    }
+    Measurement m;
+    m.t_s = t;
+    m.p_m = now.p_m + Vec3(g(rng), g(rng), g(rng));
+    m.cov_p_m2 = Mat3::Identity() * 4e-6;
+    switch (tracker.accept(m)) {
+      case Accepted::Initialised:
+        ++initialised;
+        break;
+      case Accepted::Updated:
+        ++updated;
+        break;
+      case Accepted::NewSegment:
+        ++new_segments;
+        break;
+      default:
+        break;
+    }
+  }
+  EXPECT_EQ(new_segments, 1);
+  EXPECT_EQ(initialised, 2);
+  EXPECT_EQ(tracker.segments(), 2);
+  EXPECT_GT(updated, 90);
+  ASSERT_TRUE(tracker.estimate().has_value());
+  EXPECT_LT(tracker.estimate()->state.v_mps.x(), -5.0);  // the new flight's direction
+  Measurement late;
+  late.t_s = 0.1;
+  EXPECT_THROW(tracker.accept(late), Error);
 }
 
 }  // namespace

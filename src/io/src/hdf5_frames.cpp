@@ -453,25 +453,7 @@ const std::vector<TimeUs>& Hdf5FrameReader::triggerTimes() const {
 }
 
 void Hdf5FrameReader::readFrame(std::uint64_t index, std::span<std::uint16_t> out) const {
-  const Impl& m = *impl_;
-  if (index >= m.n) {
-    fail(m.path, fmt::format("frame {} does not exist ({} frames)", index, m.n));
-  }
-  const auto w = hsize_t(m.info.width_px), h = hsize_t(m.info.height_px);
-  if (out.size() != w * h) {
-    fail(m.path, fmt::format("frame buffer of {} values for {}x{} frames", out.size(), w, h));
-  }
-  QuietErrors quiet;
-  Space fs(H5Dget_space(m.frames.get()));
-  const hsize_t start[3] = {index, 0, 0};
-  const hsize_t count[3] = {1, h, w};
-  if (H5Sselect_hyperslab(fs.get(), H5S_SELECT_SET, start, nullptr, count, nullptr) < 0) {
-    fail(m.path, fmt::format("cannot select frame {}", index));
-  }
-  Space ms(H5Screate_simple(3, count, nullptr));
-  if (H5Dread(m.frames.get(), H5T_NATIVE_UINT16, ms.get(), fs.get(), H5P_DEFAULT, out.data()) < 0) {
-    fail(m.path, fmt::format("cannot read frame {} of /frames", index));
-  }
+  readRegion(index, 0, 0, impl_->info.width_px, impl_->info.height_px, out);
 }
 
 void Hdf5FrameReader::readRegion(std::uint64_t index, int x0, int y0, int x1, int y1,
