@@ -11,6 +11,7 @@ detector:                  # frame-camera ball detection (OpenCV scale: hue 0..1
   motion_filter: true      # gate colour blobs by the grey difference to the previous frame
   motion_threshold: 8.0    # grey-level change that counts as motion
   min_moving_fraction: 0.2 # share of a blob's pixels that must have changed
+  open_px: 1               # opening radius of the colour mask (thin, false-coloured lines)
   close_px: 1              # closing radius of the colour mask (the ball's dark dots)
   min_area_px: 8.0         # smallest blob, holes filled
   min_circularity: 0.5     # area / area of the minimum enclosing circle

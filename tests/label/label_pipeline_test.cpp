@@ -196,6 +196,7 @@ TEST(LabelConfigFile, TheShippedConfigHoldsTheDefaults) {
   EXPECT_EQ(c.detector.saturation_min, d.detector.saturation_min);
   EXPECT_EQ(c.detector.value_min, d.detector.value_min);
   EXPECT_EQ(c.detector.close_px, d.detector.close_px);
+  EXPECT_EQ(c.detector.open_px, d.detector.open_px);
   EXPECT_DOUBLE_EQ(c.detector.min_circularity, d.detector.min_circularity);
   EXPECT_DOUBLE_EQ(c.detector.min_circularity_still, d.detector.min_circularity_still);
   EXPECT_DOUBLE_EQ(c.detector.min_area_px, d.detector.min_area_px);

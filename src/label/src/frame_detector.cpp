@@ -34,6 +34,7 @@ void validate(const FrameDetectorConfig& c) {
   need(c.radius_tolerance >= 0 && c.radius_tolerance < 1, "radius_tolerance must lie in [0, 1)");
   need(c.max_blur_px >= 0, "max_blur_px must not be negative");
   need(c.close_px >= 0 && c.close_px <= 5, "close_px must lie in [0, 5]");
+  need(c.open_px >= 0 && c.open_px <= 5, "open_px must lie in [0, 5]");
 }
 
 namespace {
@@ -198,7 +199,14 @@ std::vector<BallCandidate> FrameBallDetector::detect(std::span<const std::uint16
     cv::dilate(motion, motion, cv::Mat(), cv::Point(-1, -1), 1);
   }
 
-  // Close small gaps (the ball's dark dots at its silhouette) before the components.
+  // Open first: thin structures (demosaicing colours thin white lines such as the table's centre
+  // line) go, a ball of a few pixels' radius stays; then close small gaps (the ball's dark dots
+  // at its silhouette).
+  if (c.open_px > 0) {
+    const int k = 2 * c.open_px + 1;
+    cv::morphologyEx(mask, mask, cv::MORPH_OPEN,
+                     cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k, k)));
+  }
   if (c.close_px > 0) {
     const int k = 2 * c.close_px + 1;
     cv::morphologyEx(mask, mask, cv::MORPH_CLOSE,

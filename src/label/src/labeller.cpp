@@ -25,7 +25,7 @@ double since(Clock::time_point t0) {
 
 void readDetector(const config::Node& n, FrameDetectorConfig& d) {
   n.allowKeys({"blur_sigma_px", "gain", "hue_min", "hue_max", "saturation_min", "value_min",
-               "motion_filter", "motion_threshold", "min_moving_fraction", "close_px",
+               "motion_filter", "motion_threshold", "min_moving_fraction", "open_px", "close_px",
                "min_area_px", "min_circularity", "min_circularity_still", "min_distance_m",
                "max_distance_m", "radius_tolerance", "max_blur_px"});
   d.blur_sigma_px = n.number("blur_sigma_px", d.blur_sigma_px);
@@ -37,6 +37,7 @@ void readDetector(const config::Node& n, FrameDetectorConfig& d) {
   d.motion_filter = n.boolean("motion_filter", d.motion_filter);
   d.motion_threshold = n.number("motion_threshold", d.motion_threshold);
   d.min_moving_fraction = n.number("min_moving_fraction", d.min_moving_fraction);
+  d.open_px = n.integer("open_px", d.open_px);
   d.close_px = n.integer("close_px", d.close_px);
   d.min_area_px = n.number("min_area_px", d.min_area_px);
   d.min_circularity = n.number("min_circularity", d.min_circularity);

@@ -32,9 +32,10 @@ struct FrameDetectorConfig {
   bool motion_filter = true;
   double motion_threshold = 8.0;     ///< grey-level change (8-bit) that counts as motion
   double min_moving_fraction = 0.2;  ///< share of a component's pixels that must have changed
-  int close_px = 1;                  ///< radius of the closing of the colour mask (0: none)
-  double min_area_px = 8.0;          ///< smallest component kept (holes filled)
-  double min_circularity = 0.5;      ///< area / area of the minimum enclosing circle
+  int open_px = 1;           ///< radius of the opening of the colour mask (thin lines go; 0: none)
+  int close_px = 1;          ///< radius of the closing of the colour mask (0: none)
+  double min_area_px = 8.0;  ///< smallest component kept (holes filled)
+  double min_circularity = 0.5;  ///< area / area of the minimum enclosing circle
   /// For a blob that did not move, when motion is not required (a search around a predicted
   /// ball): a ball at the top of a toss hardly moves, demosaicing artefacts on thin lines are
   /// less round.
