@@ -20,6 +20,7 @@ struct SimulateArgs {
   std::string out;
   std::string events = "evt3";
   std::vector<std::string> cameras;
+  std::vector<std::string> frame_cameras;
   std::size_t rallies = 1;
   std::size_t first = 0;
   std::uint64_t seed = 1;
@@ -46,7 +47,8 @@ void run(const SimulateArgs& a) {
   cfg.randomise_sensor = !a.no_randomise;
   cfg.event_cameras = a.cameras;
   cfg.max_duration_s = a.max_duration_s;
-  cfg.frames = a.frames;
+  cfg.frames = a.frames || !a.frame_cameras.empty();
+  cfg.frame_cameras = a.frame_cameras;
   cfg.threads = a.jobs;
   cfg.version = RALLIES_VERSION;
   if (a.events == "evt3") {
@@ -127,6 +129,8 @@ void addSimulateCommand(CLI::App& app) {
       ->check(CLI::NonNegativeNumber);
   c->add_flag("--frames", a->frames,
               "Also simulate the frame cameras (Bayer frames at the 200 Hz trigger; slow)");
+  c->add_option("--frame-cameras", a->frame_cameras,
+                "Only these frame cameras (names; implies --frames)");
   c->add_flag("--no-randomise", a->no_randomise, "Use the nominal sensor parameters everywhere");
   c->add_flag("--json", a->json, "Print the summary as JSON");
   c->add_flag("--quiet", a->quiet, "No progress bar");
