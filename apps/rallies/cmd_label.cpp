@@ -86,6 +86,7 @@ void addLabelCommand(CLI::App& app) {
   auto json = std::make_shared<bool>(false);
   auto quiet = std::make_shared<bool>(false);
   auto md = std::make_shared<bool>(false);
+  auto errors = std::make_shared<bool>(false);
   auto contacts = std::make_shared<std::string>();
   auto* c = app.add_subcommand(
       "label",
@@ -99,6 +100,8 @@ void addLabelCommand(CLI::App& app) {
       ->check(CLI::IsMember({"recording", "auto"}));
   c->add_flag("--check", *check, "Compare every stage with the recording's truth");
   c->add_flag("--json", *json, "Print the summary (and the check) as JSON");
+  c->add_flag("--errors", *errors,
+              "With --check: list every missed ball and false candidate of the frame cameras");
   c->add_flag("--md", *md, "With --check: print the targets as a markdown table (docs/results.md)");
   c->add_flag("--quiet", *quiet, "No progress bar");
   c->callback([=] {
@@ -163,6 +166,19 @@ void addLabelCommand(CLI::App& app) {
                                      {"centre_error_px", toJson(d.centre_error_px)}});
         }
         cj["detection_tolerance_px"] = ck.detection_tolerance_px;
+        if (*errors) {
+          for (const auto& e : ck.detection_errors)
+            cj["detection_errors"].push_back(
+                {{"camera", e.camera},
+                 {"trigger_us", e.trigger_us},
+                 {"kind", e.kind == label::DetectionError::Kind::Miss ? "miss" : "false"},
+                 {"candidate_px", {e.candidate_px.x(), e.candidate_px.y()}},
+                 {"candidate_radius_px", e.candidate_radius_px},
+                 {"truth_px", {e.truth_px.x(), e.truth_px.y()}},
+                 {"truth_radius_px", e.truth_radius_px},
+                 {"truth_occluded", e.truth_occluded},
+                 {"used", e.used}});
+        }
         cj["triangulation_error_mm"] = toJson(ck.triangulation_error_mm);
         cj["triangulation_error_near_contact_mm"] = toJson(ck.triangulation_error_near_contact_mm);
         cj["fit_rms_mm"] = toJson(ck.fit_rms_mm);
@@ -194,19 +210,17 @@ void addLabelCommand(CLI::App& app) {
               {{"what", t.what}, {"ours", t.ours}, {"target", t.target}, {"met", t.met}});
         j["check"] = cj;
         if (*md) {
-          std::cout << fmt::format("\n**{}** ({} frame cameras, {:.2f} s, {} contacts)\n\n",
-                                   rec_dir.filename().string(), res.frame_cameras.size(),
-                                   recorded_s,
-                                   res.contacts_used == label::ContactSource::Recording
-                                       ? "the recording's"
-                                       : "automatic")
+          std::cout << fmt::format(
+                           "\n**{}** ({} frame cameras, {:.2f} s, {} contacts)\n\n",
+                           rec_dir.filename().string(), res.frame_cameras.size(), recorded_s,
+                           res.contacts_used == label::ContactSource::Recording ? "the recording's"
+                                                                                : "automatic")
                     << "| stage | ours | target | met |\n|---|---|---|---|\n";
           for (const auto& t : ts)
             std::cout << fmt::format("| {} | {} | {} | {} |\n", t.what, t.ours, t.target,
                                      t.met ? "yes" : "**no**");
-          std::cout << fmt::format(
-              "| labelling speed | {:.1f} s per recorded s | - | - |\n",
-              recorded_s > 0 ? res.timings.total_s / recorded_s : 0.0);
+          std::cout << fmt::format("| labelling speed | {:.1f} s per recorded s | - | - |\n",
+                                   recorded_s > 0 ? res.timings.total_s / recorded_s : 0.0);
         }
         if (!*json && !*md) {
           Table tab({"camera", "visible", "recall", "candidates", "precision", "used precision",
@@ -237,6 +251,22 @@ void addLabelCommand(CLI::App& app) {
           Table tt({"target", "ours", "wanted", "met"});
           for (const auto& t : ts) tt.row({t.what, t.ours, t.target, t.met ? "yes" : "NO"});
           std::cout << "\n" << tt.str();
+          if (*errors) {
+            Table er({"camera", "trigger (us)", "kind", "candidate (px)", "truth (px)",
+                      "truth r (px)", "occluded"});
+            for (const auto& e : ck.detection_errors)
+              er.row({e.camera, std::to_string(e.trigger_us),
+                      e.kind == label::DetectionError::Kind::Miss
+                          ? "miss"
+                          : (e.used ? "false, used" : "false"),
+                      e.kind == label::DetectionError::Kind::Miss
+                          ? "-"
+                          : fmt::format("{:.1f}, {:.1f}", e.candidate_px.x(), e.candidate_px.y()),
+                      fmt::format("{:.1f}, {:.1f}", e.truth_px.x(), e.truth_px.y()),
+                      fmt::format("{:.1f}", e.truth_radius_px),
+                      fmt::format("{:.2f}", e.truth_occluded)});
+            std::cout << "\n" << er.str();
+          }
         }
       }
       all.push_back(j);

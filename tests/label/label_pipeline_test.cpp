@@ -95,6 +95,12 @@ TEST_F(LabelPipeline, LabelsMatchTheTruth) {
   EXPECT_GT(all.recall(), 0.9);
   EXPECT_GT(all.precision(), 0.99);
   EXPECT_LT(ck.triangulation_error_mm.mean, 3.0);
+  // Every miss and false candidate is listed.
+  std::size_t misses = 0, falses = 0;
+  for (const auto& e : ck.detection_errors)
+    (e.kind == DetectionError::Kind::Miss ? misses : falses)++;
+  EXPECT_EQ(misses, all.visible - all.found);
+  EXPECT_EQ(falses, all.candidates - all.true_candidates);
   EXPECT_LT(ck.fit_rms_pooled_mm, 1.0);
   EXPECT_LT(ck.position_error_mm.mean, 2.0);
   EXPECT_LT(ck.velocity_error_mps.mean, 0.1);

@@ -2,8 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <map>
 
 #include "rallies/core/error.hpp"
@@ -120,14 +118,10 @@ LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
           const double e = (d->candidate.centre_px - uv).norm();
           const bool ok = in_image && e <= tol;
           ++dc.candidates;
-          if (!ok && std::getenv("RALLIES_DEBUG_CHECK"))
-            std::fprintf(stderr,
-                         "false %s %lld cand %.1f,%.1f r %.1f circ %.2f mov %.2f | truth %.1f,%.1f "
-                         "r %.1f in %d occ %.2f\n",
-                         name.c_str(), (long long)trig, d->candidate.centre_px.x(),
-                         d->candidate.centre_px.y(), d->candidate.radius_px,
-                         d->candidate.circularity, d->candidate.moving_fraction, uv.x(), uv.y(),
-                         rad, int(in_image), fv.at(r, c_occ));
+          if (!ok)
+            out.detection_errors.push_back({name, trig, DetectionError::Kind::False,
+                                            d->candidate.centre_px, d->candidate.radius_px, uv, rad,
+                                            fv.at(r, c_occ), d->used});
           if (ok) {
             ++dc.true_candidates;
             centre.push_back(e);
@@ -141,10 +135,9 @@ LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
       }
       if (visible) {
         ++dc.visible;
-        if (!found && std::getenv("RALLIES_DEBUG_CHECK"))
-          std::fprintf(stderr, "miss %s %lld truth %.1f,%.1f r %.1f occ %.2f ncand %zu\n",
-                       name.c_str(), (long long)trig, uv.x(), uv.y(), rad, fv.at(r, c_occ),
-                       it == by_trigger.end() ? size_t(0) : it->second.size());
+        if (!found)
+          out.detection_errors.push_back({name, trig, DetectionError::Kind::Miss, Vec2::Zero(), 0.0,
+                                          uv, rad, fv.at(r, c_occ), false});
         if (found) ++dc.found;
       }
     }

@@ -2,8 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -267,13 +265,6 @@ std::vector<BallCandidate> FrameBallDetector::detect(std::span<const std::uint16
     const double enclosing = double(r_enc) + 0.5;  // pixel centres -> pixel extent
     const double circularity = std::min(1.0, area / (kPi * enclosing * enclosing));
     const double r_eq = std::sqrt(area / kPi);
-    if (const char* dbg = std::getenv("RALLIES_DEBUG_DETECT"); dbg && m.camera.name == dbg)
-      std::fprintf(stderr,
-                   "%s frame %llu comp at %.1f,%.1f area %.0f circ %.2f r_eq %.2f [%.2f, %.2f] enc "
-                   "%.2f mov %.2f roi %d,%d-%d,%d\n",
-                   dbg, (unsigned long long)m.stats.frames, mo.m10 / mo.m00 - 1 + bx + b.x0,
-                   mo.m01 / mo.m00 - 1 + by + b.y0, area, circularity, r_eq, r_lo, r_hi, enclosing,
-                   moving_fraction, b.x0, b.y0, b.x1, b.y1);
     if (circularity < (still ? c.min_circularity_still : c.min_circularity) || r_eq < r_lo ||
         r_eq > r_hi || enclosing > r_hi + c.max_blur_px) {
       ++m.stats.rejected_shape;

@@ -3,8 +3,6 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <limits>
 
 #include "rallies/core/error.hpp"
@@ -217,12 +215,6 @@ std::vector<ContactEstimate> detectContacts(const std::vector<TrackPoint>& track
         t_best = t;
       }
     }
-    if (std::getenv("RALLIES_DEBUG_CONTACTS"))
-      fprintf(stderr,
-              "i=%zu t=%lld split=%zu ta=%f tb=%f dbest=%f L(ta)=%f,%f,%f R(ta)=%f,%f,%f cost=%g\n",
-              i, (long long)track[i].t_us, best_split, ta, tb, d_best, best_l.at(ta).x(),
-              best_l.at(ta).y(), best_l.at(ta).z(), best_r.at(ta).x(), best_r.at(ta).y(),
-              best_r.at(ta).z(), best_cost);
     ContactEstimate c;
     c.t_us = TimeUs(std::llround(t_best * 1e6));
     c.p_m = 0.5 * (best_l.at(t_best) + best_r.at(t_best));

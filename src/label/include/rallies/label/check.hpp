@@ -35,6 +35,20 @@ struct DetectionCheck {
   [[nodiscard]] double usedPrecision() const { return used ? double(true_used) / double(used) : 0; }
 };
 
+/// A missed ball or a false candidate, for looking at what the detector got wrong.
+struct DetectionError {
+  enum class Kind : std::uint8_t { Miss, False };
+  std::string camera;
+  TimeUs trigger_us = 0;
+  Kind kind = Kind::Miss;
+  Vec2 candidate_px{0, 0};  ///< False only
+  double candidate_radius_px = 0;
+  Vec2 truth_px{0, 0};
+  double truth_radius_px = 0;
+  double truth_occluded = 0;
+  bool used = false;  ///< False only: the triangulation used it
+};
+
 struct EventCameraCheck {
   std::string camera;
   std::size_t labels = 0;  ///< label samples compared (truth visible, label exists)
@@ -46,7 +60,8 @@ struct EventCameraCheck {
 };
 
 struct LabelCheck {
-  std::vector<DetectionCheck> detection;  ///< per camera, then the total (camera "")
+  std::vector<DetectionCheck> detection;         ///< per camera, then the total (camera "")
+  std::vector<DetectionError> detection_errors;  ///< every miss and false candidate
   ErrorStats triangulation_error_mm;
   ErrorStats triangulation_error_near_contact_mm;  ///< points within 5 ms of a contact
   ErrorStats fit_rms_mm;         ///< per-axis residual RMS of every segment and axis
