@@ -39,6 +39,7 @@ add_subdirectory(src/sim)
 add_subdirectory(src/viz)
 add_subdirectory(src/label)
 add_subdirectory(src/track)
+add_subdirectory(src/repr)
 add_subdirectory(src/eval)
 add_subdirectory(apps/rallies)
 

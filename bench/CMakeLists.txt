@@ -10,3 +10,7 @@ rallies_warnings(bench_event_sensor)
 add_executable(bench_track bench_track.cpp)
 target_link_libraries(bench_track PRIVATE rallies::track benchmark::benchmark)
 rallies_warnings(bench_track)
+
+add_executable(bench_repr bench_repr.cpp)
+target_link_libraries(bench_repr PRIVATE rallies::repr benchmark::benchmark)
+rallies_warnings(bench_repr)
