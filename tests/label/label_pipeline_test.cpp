@@ -122,6 +122,17 @@ TEST_F(LabelPipeline, LabelsMatchTheTruth) {
   EXPECT_EQ(io::readTable(file, "trajectory").rows(), res.trajectory.size());
 }
 
+TEST_F(LabelPipeline, ARecordingWithoutFramesIsAClearError) {
+  auto info = sim::readRecordingInfo(dir_);
+  info.frame_files.clear();
+  try {
+    (void)labelRecording(info, LabelConfig{});
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no frame files"), std::string::npos) << e.what();
+  }
+}
+
 TEST_F(LabelPipeline, SurvivesAMissingCamera) {
   auto info = sim::readRecordingInfo(dir_);
   info.frame_files.erase(info.frame_files.begin() + 1);

@@ -7,6 +7,7 @@
 
 #include "rallies/core/error.hpp"
 #include "rallies/core/triangulation.hpp"
+#include "rallies/label/trajectory_fit.hpp"
 #include "rallies/sim/generator.hpp"
 #include "rallies/track/init.hpp"
 #include "rallies/track/prediction.hpp"
@@ -306,24 +307,14 @@ RealFlightEval evaluateRealFlights(const std::vector<io::MeasuredFlight>& flight
       z.push_back(f.p_m[i].z());
     }
     if (t.size() < 4) continue;
-    Eigen::MatrixXd A(Eigen::Index(t.size()), 3);
-    Eigen::VectorXd bz(Eigen::Index(t.size())), bx(Eigen::Index(t.size())),
-        by(Eigen::Index(t.size()));
     const double tr = t.back();
-    for (std::size_t i = 0; i < t.size(); ++i) {
-      const double u = t[i] - tr;
-      A.row(Eigen::Index(i)) << 1, u, u * u;
-      bz(Eigen::Index(i)) = z[i];
-      bx(Eigen::Index(i)) = x[i];
-      by(Eigen::Index(i)) = y[i];
-    }
-    const Eigen::Vector3d cz = A.colPivHouseholderQr().solve(bz);
-    const Eigen::Vector3d cx = A.colPivHouseholderQr().solve(bx);
-    const Eigen::Vector3d cy = A.colPivHouseholderQr().solve(by);
+    const auto cx = label::fitPolynomial(t, x, 2, tr);
+    const auto cy = label::fitPolynomial(t, y, 2, tr);
+    const auto cz = label::fitPolynomial(t, z, 2, tr);
     // Root of cz0 + cz1 u + cz2 u^2 = R after the last point, within one sample interval.
     double u_b = 0;
     {
-      const double a2 = cz(2), a1 = cz(1), a0 = cz(0) - kBallRadiusM;
+      const double a2 = cz[2], a1 = cz[1], a0 = cz[0] - kBallRadiusM;
       double best = 1e9;
       const double disc = a1 * a1 - 4 * a2 * a0;
       if (std::abs(a2) > 1e-12 && disc >= 0) {
@@ -334,7 +325,7 @@ RealFlightEval evaluateRealFlights(const std::vector<io::MeasuredFlight>& flight
       u_b = best;
     }
     const double t_b = tr + u_b;
-    const Vec3 p_b(cx(0) + cx(1) * u_b + cx(2) * u_b * u_b, cy(0) + cy(1) * u_b + cy(2) * u_b * u_b,
+    const Vec3 p_b(cx[0] + cx[1] * u_b + cx[2] * u_b * u_b, cy[0] + cy[1] * u_b + cy[2] * u_b * u_b,
                    kBallRadiusM);
     bool used = false;
     for (std::size_t h = 0; h < horizons_ms.size(); ++h) {

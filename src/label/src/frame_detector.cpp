@@ -69,6 +69,25 @@ struct FrameBallDetector::Impl {
   double r_min = 0;
   double r_max = 0;
 
+  // Keeps the frame as the previous one. Only the searched box is read back from it (the next
+  // search compares its own box, which overlaps), so after the first frame only that box is
+  // copied: a whole 1440 x 1080 frame per call is 3 MB on the hot path.
+  void keep(std::span<const std::uint16_t> frame, const PixelBox& b) {
+    const bool whole =
+        !has_previous || previous.size() != frame.size() ||
+        (b.x0 == 0 && b.y0 == 0 && b.x1 == format.width_px && b.y1 == format.height_px);
+    if (whole) {
+      previous.assign(frame.begin(), frame.end());
+    } else {
+      const auto W = std::size_t(format.width_px);
+      for (int y = b.y0; y < b.y1; ++y) {
+        const std::size_t o = std::size_t(y) * W + std::size_t(b.x0);
+        std::copy_n(frame.data() + o, b.width(), previous.data() + o);
+      }
+    }
+    has_previous = true;
+  }
+
   cv::Mat to8(std::span<const std::uint16_t> frame, const PixelBox& b) const {
     cv::Mat out(b.height(), b.width(), CV_8UC1);
     const double black = format.black_level_dn;
@@ -154,15 +173,13 @@ std::vector<BallCandidate> FrameBallDetector::detect(std::span<const std::uint16
   const bool full = b.x0 == 0 && b.y0 == 0 && b.x1 == W && b.y1 == H;
   if (full) ++m.stats.full_frames;
   if (b.width() < 4 || b.height() < 4) {
-    m.previous.assign(frame.begin(), frame.end());
-    m.has_previous = true;
+    m.keep(frame, b);
     return out;
   }
   if (m.config.motion_filter && require_motion && !m.has_previous) {
     // Nothing to compare with: this frame only primes the motion filter (searching it unfiltered
     // would report every stationary orange thing).
-    m.previous.assign(frame.begin(), frame.end());
-    m.has_previous = true;
+    m.keep(frame, b);
     return out;
   }
   m.stats.pixels_processed += std::uint64_t(b.width()) * std::uint64_t(b.height());
@@ -281,8 +298,7 @@ std::vector<BallCandidate> FrameBallDetector::detect(std::span<const std::uint16
     cand.moving_fraction = moving_fraction;
     out.push_back(cand);
   }
-  m.previous.assign(frame.begin(), frame.end());
-  m.has_previous = true;
+  m.keep(frame, b);
   return out;
 }
 

@@ -11,6 +11,7 @@
 #include "rallies/core/table.hpp"
 #include "rallies/io/hdf5_frames.hpp"
 #include "rallies/io/hdf5_tables.hpp"
+#include "rallies/sim/frame_camera_sim.hpp"
 
 namespace fs = std::filesystem;
 
@@ -243,8 +244,11 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
     bf.height_px = fi.height_px;
     bf.bit_depth = fi.bit_depth;
     bf.pattern = fi.bayer_pattern;
-    bf.black_level_dn =
-        cfg.black_level_dn >= 0 ? cfg.black_level_dn : std::ldexp(1.0, fi.bit_depth) / 64.0;
+    // Unset: the simulator's default for the file's bit depth (frame files do not store it).
+    sim::FrameCameraSimOptions sim_frames;
+    sim_frames.bit_depth = fi.bit_depth;
+    sim_frames.black_level_dn = cfg.black_level_dn;
+    bf.black_level_dn = sim::blackLevelDn(sim_frames);
     c.detector = std::make_unique<FrameBallDetector>(model, bf, cfg.detector);
     c.exposure_us = TimeUs(std::llround(fi.exposure_us > 0 ? fi.exposure_us : model.exposure_us));
     res.frame_cameras.push_back(name);
