@@ -145,6 +145,8 @@ TEST(Ekf, GatesOutliersAndRejectsBadInput) {
             UpdateResult::BadInput);
   EXPECT_EQ(ekf.updatePosition(t, truth.p_m, -Mat3::Identity()), UpdateResult::BadInput);
   EXPECT_EQ(ekf.updatePosition(t, truth.p_m, Mat3::Identity() * 1e-6), UpdateResult::Accepted);
+  EXPECT_EQ(ekf.updatePosition(t - 0.001, truth.p_m, Mat3::Identity() * 1e-6),
+            UpdateResult::BadInput);  // older than the estimate
 }
 
 TEST(Prediction, BounceMatchesThePropagatorAndItsSpread) {

@@ -77,7 +77,8 @@ void BallEkf::predict(double t_s) {
 
 UpdateResult BallEkf::update(double t_s, int block, const Vec3& z, const Mat3& R) {
   if (!initialised_) return UpdateResult::NotInitialised;
-  if (!z.allFinite() || !R.allFinite()) return UpdateResult::BadInput;
+  if (!z.allFinite() || !R.allFinite() || !std::isfinite(t_s)) return UpdateResult::BadInput;
+  if (t_s < est_.t_s - 1e-9) return UpdateResult::BadInput;  // the filter cannot go back
   const Eigen::LLT<Mat3> llt_r(R);
   if (llt_r.info() != Eigen::Success) return UpdateResult::BadInput;
   predict(t_s);

@@ -49,7 +49,8 @@ enum class UpdateResult : std::uint8_t {
   Accepted,
   Gated,           ///< rejected by the Mahalanobis gate
   NotInitialised,  ///< initialise() first
-  BadInput,        ///< not finite, or a covariance that is not positive definite
+  BadInput,        ///< not finite, before the estimate's time, or a covariance that is not
+                   ///< positive definite
 };
 const char* toString(UpdateResult r);
 
