@@ -40,6 +40,7 @@ add_subdirectory(src/viz)
 add_subdirectory(src/label)
 add_subdirectory(src/track)
 add_subdirectory(src/repr)
+add_subdirectory(src/detect)
 add_subdirectory(src/eval)
 add_subdirectory(apps/rallies)
 

@@ -1,7 +1,7 @@
 file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(rallies ${sources})
 target_link_libraries(rallies PRIVATE rallies::core rallies::io rallies::physics rallies::sim
-                                      rallies::viz rallies::label rallies::eval CLI11::CLI11 fmt::fmt
+                                      rallies::viz rallies::label rallies::detect rallies::eval CLI11::CLI11 fmt::fmt
                                       nlohmann_json::nlohmann_json)
 target_compile_definitions(rallies PRIVATE RALLIES_VERSION="${PROJECT_VERSION}")
 rallies_warnings(rallies)

@@ -136,6 +136,7 @@ void addBenchCommand(CLI::App& app) {
   s->add_option("--seed", a->seed, "Rally seed")->capture_default_str();
   s->add_flag("--json", a->json, "Print JSON");
   s->callback([a] { runSim(*a); });
+  addBenchDetectCommand(*bench);
 }
 
 }  // namespace rallies::cli

@@ -309,7 +309,7 @@ void runSimVsReal(const SimVsRealArgs& a) {
 }  // namespace
 
 void addEvalCommand(CLI::App& app) {
-  auto* eval = app.add_subcommand("eval", "Evaluations: the simulator against real data, tracking");
+  auto* eval = app.add_subcommand("eval", "Evaluations: the simulator against real data, tracking, the detector");
   eval->require_subcommand(1);
   auto args = std::make_shared<SimVsRealArgs>();
   auto* svr = eval->add_subcommand(
@@ -359,6 +359,7 @@ void addEvalCommand(CLI::App& app) {
                   "Write the simulated crops to this folder (crops.bin, gt.csv)");
   svr->callback([args] { runSimVsReal(*args); });
   addEvalTrackingCommand(*eval);
+  addEvalDetectorCommands(*eval);
 }
 
 }  // namespace rallies::cli

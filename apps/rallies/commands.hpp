@@ -16,5 +16,9 @@ void addBenchCommand(CLI::App& app);
 void addEvalCommand(CLI::App& app);
 void addLabelCommand(CLI::App& app);
 void addEvalTrackingCommand(CLI::App& eval);  ///< under `rallies eval`
+/// train, detect; the training report records the command line.
+void addDetectorCommands(CLI::App& app, int argc, const char* const* argv);
+void addEvalDetectorCommands(CLI::App& eval);  ///< eval detector, eval real-crops
+void addBenchDetectCommand(CLI::App& bench);   ///< bench detect
 
 }  // namespace rallies::cli

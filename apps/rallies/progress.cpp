@@ -14,6 +14,11 @@ Progress::Progress(std::string label, double total, bool enabled)
       tty_(isatty(STDERR_FILENO) != 0),
       start_(std::chrono::steady_clock::now()) {}
 
+void Progress::update(double done, const std::string& note) {
+  note_ = note;
+  update(done);
+}
+
 void Progress::update(double done) {
   if (!enabled_) return;
   const double f = std::clamp(done / total_, 0.0, 1.0);
@@ -23,16 +28,17 @@ void Progress::update(double done) {
   if (tty_) {
     const int width = 30;
     const int filled = int(f * width);
-    std::fprintf(stderr, "\r%s [%s%s] %5.1f%%  %6.1f s elapsed, ETA %6.1f s", label_.c_str(),
+    std::fprintf(stderr, "\r%s [%s%s] %5.1f%%  %6.1f s elapsed, ETA %6.1f s %s", label_.c_str(),
                  std::string(std::size_t(filled), '#').c_str(),
-                 std::string(std::size_t(width - filled), '.').c_str(), 100.0 * f, elapsed, eta);
+                 std::string(std::size_t(width - filled), '.').c_str(), 100.0 * f, elapsed, eta,
+                 note_.c_str());
     std::fflush(stderr);
   } else {
     const int decile = int(f * 10.0);
     if (decile != last_decile_) {
       last_decile_ = decile;
-      std::fprintf(stderr, "%s: %3d%%  %.1f s elapsed, ETA %.1f s\n", label_.c_str(), decile * 10,
-                   elapsed, eta);
+      std::fprintf(stderr, "%s: %3d%%  %.1f s elapsed, ETA %.1f s %s\n", label_.c_str(),
+                   decile * 10, elapsed, eta, note_.c_str());
     }
   }
 }

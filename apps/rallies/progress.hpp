@@ -11,6 +11,8 @@ class Progress {
   Progress(std::string label, double total, bool enabled = true);
   /// Sets the amount done (0..total) and redraws.
   void update(double done);
+  /// The same, with a note after the ETA (loss terms, say).
+  void update(double done, const std::string& note);
   /// Completes the bar and ends the line.
   void finish();
 
@@ -20,6 +22,7 @@ class Progress {
   bool enabled_;
   bool tty_;
   int last_decile_ = -1;
+  std::string note_;
   std::chrono::steady_clock::time_point start_;
 };
 

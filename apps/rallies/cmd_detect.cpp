@@ -1,0 +1,652 @@
+// rallies train / detect / eval detector / eval real-crops / bench detect: the learned detector.
+#include <fmt/format.h>
+
+#include <chrono>
+#include <fstream>
+#include <iostream>
+#include <optional>
+#include <thread>
+
+#include "commands.hpp"
+#include "output.hpp"
+#include "progress.hpp"
+#include "rallies/core/error.hpp"
+#include "rallies/detect/model.hpp"
+#include "rallies/eval/detector_eval.hpp"
+#include "rallies/eval/sim_crops.hpp"
+#include "rallies/io/event_crops.hpp"
+#include "rallies/repr/event_window.hpp"
+#include "rallies/sim/recording.hpp"
+
+namespace rallies::cli {
+namespace fs = std::filesystem;
+
+namespace {
+
+std::vector<fs::path> expandRecordings(const std::vector<std::string>& args) {
+  std::vector<fs::path> out;
+  for (const auto& a : args) {
+    if (!fs::is_directory(a)) throw Error(a + ": not a folder");
+    const auto found = sim::findRecordings(a);
+    if (found.empty()) throw Error(a + ": no recording (recording.yaml) in this folder");
+    out.insert(out.end(), found.begin(), found.end());
+  }
+  return out;
+}
+
+detect::LabelSource parseLabels(const std::string& s) {
+  if (s == "pipeline") return detect::LabelSource::Pipeline;
+  if (s == "truth") return detect::LabelSource::Truth;
+  throw Error("--labels must be pipeline or truth, got '" + s + "'");
+}
+
+std::string commandLine(int argc, const char* const* argv) {
+  std::string s = "rallies";
+  for (int i = 1; i < argc; ++i) s += std::string(" ") + argv[i];
+  return s;
+}
+
+nlohmann::json lossJson(const detect::LossTerms& l) {
+  return {{"total", l.total},
+          {"objectness", l.objectness},
+          {"position", l.position},
+          {"radius", l.radius},
+          {"velocity", l.velocity}};
+}
+
+// ------------------------------------------------------------------------------------------
+// train
+
+struct TrainArgs {
+  std::vector<std::string> data;
+  std::string out;
+  double width = 0.25;
+  int crop = 64;
+  std::int64_t steps = 4000;
+  int batch = 12;
+  int accumulation = 2;
+  double lr = 1e-4;
+  std::uint64_t seed = 1;
+  int threads = 2;
+  std::string labels = "pipeline";
+  std::vector<std::string> cameras;
+  int label_stride = 1;
+  bool resume = false;
+  std::int64_t checkpoint_every = 250;
+  int sim_crops = 0;
+  bool json = false;
+  bool quiet = false;
+  std::string command;
+};
+
+void runTrain(const TrainArgs& a) {
+  if (a.out.empty()) throw Error("--out is required");
+  detect::ModelConfig mc;
+  mc.width = a.width;
+  std::unique_ptr<detect::SampleSource> source;
+  nlohmann::json data;
+  const auto t_load = std::chrono::steady_clock::now();
+  if (a.sim_crops > 0) {
+    // The real crops' representation: 1 ms binary occupancy, 64 x 64, one channel.
+    mc.in_channels = 1;
+    mc.input.channels = 1;
+    mc.input.width_px = mc.input.height_px = io::kCropSizePx;
+    mc.input.window_us = 1000;
+    eval::SimCropOptions o = eval::realCropsCalibration();
+    o.samples = a.sim_crops;
+    o.seed = a.seed;
+    o.randomise_sensor = true;
+    if (!a.quiet) std::cerr << fmt::format("train: simulating {} crops (seed {})\n", o.samples, o.seed);
+    std::vector<detect::ImageSamples::Item> items;
+    for (int i = 0; i < o.samples; ++i) {
+      const eval::SimCrop c = eval::simulateCrop(o, std::uint64_t(i));
+      detect::ImageSamples::Item it;
+      it.input.assign(mc.input.size(), 0.0F);
+      for (int y = 0; y < io::kCropSizePx; ++y)
+        for (int x = 0; x < io::kCropSizePx; ++x)
+          if (c.crop.at(x, y)) it.input[std::size_t(y * io::kCropSizePx + x)] = 1.0F;
+      it.ball = {c.crop.centre_px.x(),         c.crop.centre_px.y(),
+                 c.radius_px,                  c.image_velocity_px_per_ms.x(),
+                 c.image_velocity_px_per_ms.y(), true};
+      items.push_back(std::move(it));
+    }
+    data = {{"kind", "simulated real-crop representation"},
+            {"crops", o.samples},
+            {"seed", o.seed},
+            {"calibration", "eval::realCropsCalibration, sensor randomised per crop"}};
+    detect::Augmentation aug;
+    aug.p_flip_x = aug.p_flip_y = 0.5;
+    source = std::make_unique<detect::ImageSamples>(mc.input, std::move(items), 10, aug);
+  } else {
+    if (a.data.empty()) throw Error("train: give recordings or data-set folders (or --sim-crops)");
+    if (a.crop <= 0 || a.crop % 16 != 0)
+      throw Error("--crop must be a positive multiple of 16, got " + std::to_string(a.crop));
+    mc.input.width_px = mc.input.height_px = a.crop;
+    const auto recs = expandRecordings(a.data);
+    std::vector<detect::CameraData> cams;
+    for (const auto& r : recs) {
+      const sim::RecordingInfo info = sim::readRecordingInfo(r);
+      auto c = detect::loadRecordingCameras(r, parseLabels(a.labels), a.cameras);
+      nlohmann::json cj = nlohmann::json::array();
+      for (const auto& cam : c) cj.push_back(cam.camera);
+      data["recordings"].push_back({{"path", r.string()},
+                                    {"lab", info.lab},
+                                    {"preset", info.preset},
+                                    {"seed", info.seed},
+                                    {"rally", info.rally_index},
+                                    {"cameras", cj}});
+      for (auto& cam : c) cams.push_back(std::move(cam));
+      if (!a.quiet) std::cerr << "train: loaded " << r.string() << "\n";
+    }
+    detect::RecordingSampleConfig rc;
+    rc.spec = mc.input;
+    rc.labels = parseLabels(a.labels);
+    rc.label_stride = a.label_stride;
+    auto rs = std::make_unique<detect::RecordingSamples>(std::move(cams), rc);
+    data["labels"] = a.labels;
+    data["positive_windows"] = rs->positives();
+    data["absent_windows"] = rs->absent();
+    if (!a.quiet)
+      std::cerr << fmt::format("train: {} windows with a visible ball, {} without\n",
+                               rs->positives(), rs->absent());
+    source = std::move(rs);
+  }
+  const double load_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_load).count();
+  detect::TrainConfig tc;
+  tc.steps = a.steps;
+  tc.batch = a.batch;
+  tc.accumulation = a.accumulation;
+  tc.lr = a.lr;
+  tc.seed = a.seed;
+  tc.threads = a.threads;
+  tc.checkpoint = a.out;
+  tc.checkpoint_every = a.checkpoint_every;
+  tc.resume = a.resume;
+  // Curriculum over the run: radius weight rises over the first half, velocity enters after a
+  // tenth and reaches full weight at three quarters.
+  tc.w_radius = {0.5, 2.0, 0, a.steps / 2};
+  tc.w_velocity = {0.0, 2.0, a.steps / 10, a.steps * 3 / 4};
+  detect::Detector model(mc, a.seed);
+  Progress bar("train", double(a.steps), !a.quiet && !a.json);
+  const auto res = detect::train(model, *source, tc, [&](const detect::TrainProgress& p) {
+    bar.update(double(p.step), fmt::format("loss {:.3f} (obj {:.3f} pos {:.3f} r {:.3f} v {:.3f})",
+                                           p.loss.total, p.loss.objectness, p.loss.position,
+                                           p.loss.radius, p.loss.velocity));
+  });
+  bar.finish();
+  nlohmann::json j{{"command", a.command},
+                   {"model", a.out},
+                   {"width", mc.width},
+                   {"input", {{"channels", mc.input.channels},
+                              {"width_px", mc.input.width_px},
+                              {"height_px", mc.input.height_px},
+                              {"window_us", mc.input.window_us}}},
+                   {"parameters", detect::parameterCount(mc)},
+                   {"data", data},
+                   {"data_load_s", load_s},
+                   {"steps", res.steps},
+                   {"first_step", res.first_step},
+                   {"batch", tc.batch},
+                   {"accumulation", tc.accumulation},
+                   {"lr", tc.lr},
+                   {"seed", tc.seed},
+                   {"threads", tc.threads},
+                   {"hardware_threads", std::thread::hardware_concurrency()},
+                   {"wall_s", res.wall_s},
+                   {"first_loss", lossJson(res.first_loss)},
+                   {"last_loss", lossJson(res.last_loss)}};
+  std::ofstream(a.out + ".json") << j.dump(2) << "\n";
+  if (a.json) {
+    emitJson(j);
+    return;
+  }
+  std::cout << fmt::format(
+      "trained {} steps ({} to {}) in {:.0f} s: loss {:.3f} -> {:.3f}\nmodel: {} ({} "
+      "parameters), report: {}.json\n",
+      res.steps - res.first_step, res.first_step, res.steps, res.wall_s, res.first_loss.total,
+      res.last_loss.total, a.out, detect::parameterCount(mc), a.out);
+}
+
+// ------------------------------------------------------------------------------------------
+// detect
+
+struct DetectArgs {
+  std::string recording;
+  std::string model;
+  std::string camera;
+  TimeUs period_us = 2500;
+  int crop = 0;  // 0: full frame
+  double threshold = 0.1;
+  int threads = 2;
+  double start_s = -1, duration_s = -1;
+  bool json = false;
+  bool quiet = false;
+};
+
+void runDetect(const DetectArgs& a) {
+  detect::setTorchThreads(a.threads);
+  detect::Detector model{fs::path(a.model)};
+  const detect::ModelConfig& mc = model.config();
+  if (mc.in_channels != 2)
+    throw Error(a.model + ": a " + std::to_string(mc.in_channels) +
+                "-channel model; recordings need the 2-channel surface model");
+  auto cams = detect::loadRecordingCameras(a.recording, detect::LabelSource::Truth, {a.camera});
+  const detect::CameraData& cam = cams.front();
+  if (cam.events.empty()) throw Error(a.recording + ": camera " + a.camera + " has no events");
+  const int m = mc.heads.multiple();
+  if (a.crop < 0 || a.crop % m != 0)
+    throw Error("--crop must be 0 (full frame) or a multiple of " + std::to_string(m));
+  const int FW = (cam.width_px + m - 1) / m * m, FH = (cam.height_px + m - 1) / m * m;
+  TimeUs t0 = (cam.events.front().t_us / a.period_us + 1) * a.period_us + mc.input.window_us;
+  TimeUs t1 = cam.events.back().t_us;
+  if (a.start_s >= 0) t0 = std::max(t0, TimeUs(std::llround(a.start_s * 1e6)));
+  if (a.duration_s >= 0) t1 = std::min(t1, t0 + TimeUs(std::llround(a.duration_s * 1e6)));
+  if (t1 < t0) throw Error("no window in the requested time range");
+  repr::EventWindow window(mc.input.window_us);
+  window.accept(cam.events);
+  std::vector<detect::Detection> found;
+  detect::Detection last;
+  bool have_last = false;
+  std::size_t windows = 0, full = 0;
+  double infer_s = 0;
+  Progress bar("detect", double(t1 - t0), !a.quiet && !a.json);
+  for (TimeUs t = t0; t <= t1; t += a.period_us) {
+    const auto ev = window.advanceTo(t);
+    detect::InputSpec spec = mc.input;
+    int x0 = 0, y0 = 0;
+    const bool use_crop = a.crop > 0 && have_last;
+    if (use_crop) {
+      // Around the last detection, moved by its velocity.
+      const double dt_ms = double(t - last.t_us) * 1e-3;
+      const double cx = last.x_px + last.vx_px_per_ms * dt_ms;
+      const double cy = last.y_px + last.vy_px_per_ms * dt_ms;
+      spec.width_px = spec.height_px = a.crop;
+      x0 = std::clamp(int(std::lround(cx - a.crop / 2.0)), 0, std::max(0, cam.width_px - a.crop));
+      y0 = std::clamp(int(std::lround(cy - a.crop / 2.0)), 0, std::max(0, cam.height_px - a.crop));
+    } else {
+      spec.width_px = FW;
+      spec.height_px = FH;
+      ++full;
+    }
+    std::vector<float> input(spec.size());
+    detect::renderCrop(ev, t, spec, x0, y0, {}, input);
+    const detect::Detector::Input in{input, x0, y0, t};
+    const auto s0 = std::chrono::steady_clock::now();
+    const auto dets = model.detect(std::span(&in, 1), spec.height_px, spec.width_px, a.threshold);
+    infer_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - s0).count();
+    ++windows;
+    if (!dets[0].empty()) {
+      found.push_back(dets[0].front());
+      last = dets[0].front();
+      have_last = true;
+    } else if (have_last && t - last.t_us > 4 * a.period_us) {
+      have_last = false;  // lost: search the full frame again
+    }
+    bar.update(double(t - t0));
+  }
+  bar.finish();
+  nlohmann::json j{{"recording", a.recording},
+                   {"camera", a.camera},
+                   {"model", a.model},
+                   {"windows", windows},
+                   {"full_frame_windows", full},
+                   {"period_us", a.period_us},
+                   {"threshold", a.threshold},
+                   {"inference_ms_per_window", windows ? 1e3 * infer_s / double(windows) : 0.0}};
+  j["detections"] = nlohmann::json::array();
+  for (const auto& d : found)
+    j["detections"].push_back({{"t_us", d.t_us},
+                               {"x_px", d.x_px},
+                               {"y_px", d.y_px},
+                               {"r_px", d.r_px},
+                               {"vx_px_per_ms", d.vx_px_per_ms},
+                               {"vy_px_per_ms", d.vy_px_per_ms},
+                               {"confidence", d.confidence}});
+  if (a.json) {
+    emitJson(j);
+    return;
+  }
+  std::cout << fmt::format("{} windows ({} full frame), {} with a ball, {:.1f} ms per window\n",
+                           windows, full, found.size(),
+                           windows ? 1e3 * infer_s / double(windows) : 0.0);
+  Table t({"t (us)", "x (px)", "y (px)", "r (px)", "v (px/ms)", "confidence"});
+  for (std::size_t i = 0; i < found.size(); i += std::max<std::size_t>(1, found.size() / 10)) {
+    const auto& d = found[i];
+    t.row({std::to_string(d.t_us), fmt::format("{:.1f}", d.x_px), fmt::format("{:.1f}", d.y_px),
+           fmt::format("{:.1f}", d.r_px),
+           fmt::format("({:+.2f}, {:+.2f})", d.vx_px_per_ms, d.vy_px_per_ms),
+           fmt::format("{:.2f}", d.confidence)});
+  }
+  std::cout << t.str();
+}
+
+// ------------------------------------------------------------------------------------------
+// eval detector / real-crops
+
+struct EvalDetArgs {
+  std::vector<std::string> recordings;
+  std::string model;
+  bool full_frame = false;
+  int crop = 96;
+  double jitter = 12.0;
+  TimeUs period_us = 5000;
+  std::size_t max_windows = 0;
+  double threshold = 0.1;
+  int threads = 2;
+  std::uint64_t seed = 1;
+  bool json = false;
+  bool md = false;
+  bool quiet = false;
+};
+
+nlohmann::json metricsJson(const eval::DetectorMetrics& m) {
+  const auto ms = [](const eval::MeanStd& v) {
+    return nlohmann::json{{"mean", v.mean}, {"std", v.std}, {"n", v.n}};
+  };
+  return {{"windows", m.windows},
+          {"visible", m.visible},
+          {"detected", m.detected},
+          {"detection_rate", m.detectionRate()},
+          {"error_px", ms(m.error_px)},
+          {"median_error_px", m.median_error_px},
+          {"iou", ms(m.iou)},
+          {"radius_error_px", ms(m.radius_error_px)},
+          {"speed_error_px_per_ms", ms(m.speed_error_px_per_ms)},
+          {"angle_error_deg", ms(m.angle_error_deg)},
+          {"absent", m.absent},
+          {"false_positives", m.false_positives},
+          {"false_positive_rate", m.falsePositiveRate()}};
+}
+
+void runEvalDetector(const EvalDetArgs& a) {
+  detect::setTorchThreads(a.threads);
+  detect::Detector model{fs::path(a.model)};
+  if (model.config().in_channels != 2)
+    throw Error(a.model + ": recordings need a 2-channel surface model");
+  const auto recs = expandRecordings(a.recordings);
+  // One group per lab, in the order met.
+  std::vector<std::pair<std::string, std::vector<fs::path>>> labs;
+  for (const auto& r : recs) {
+    const std::string lab = sim::readRecordingInfo(r).lab;
+    auto it = std::find_if(labs.begin(), labs.end(), [&](const auto& g) { return g.first == lab; });
+    if (it == labs.end()) {
+      labs.push_back({lab, {}});
+      it = labs.end() - 1;
+    }
+    it->second.push_back(r);
+  }
+  eval::DetectorEvalConfig cfg;
+  cfg.full_frame = a.full_frame;
+  cfg.crop_px = a.crop;
+  cfg.crop_jitter_px = a.jitter;
+  cfg.period_us = a.period_us;
+  cfg.max_windows_per_camera = a.max_windows;
+  cfg.threshold = a.threshold;
+  cfg.seed = a.seed;
+  std::vector<std::pair<std::string, eval::DetectorEvalResult>> results;
+  for (std::size_t g = 0; g < labs.size(); ++g) {
+    Progress bar("eval detector, lab " + labs[g].first, 1.0, !a.quiet && !a.json && !a.md);
+    results.emplace_back(labs[g].first, eval::evaluateDetector(model, labs[g].second, cfg,
+                                                               [&](double f) { bar.update(f); }));
+    bar.finish();
+  }
+  if (a.json) {
+    nlohmann::json j{{"model", a.model},
+                     {"mode", a.full_frame ? "full frame" : "crop"},
+                     {"crop_px", a.crop},
+                     {"jitter_px", a.jitter},
+                     {"period_us", a.period_us},
+                     {"threshold", a.threshold}};
+    for (const auto& [lab, r] : results) {
+      nlohmann::json l = metricsJson(r.all);
+      l["lab"] = lab;
+      l["inference_ms_per_window"] = r.inference_ms_per_window;
+      l["wall_s"] = r.wall_s;
+      for (const auto& [name, m] : r.per_recording) {
+        auto pj = metricsJson(m);
+        pj["name"] = name;
+        l["cameras"].push_back(pj);
+      }
+      j["labs"].push_back(l);
+    }
+    emitJson(j);
+    return;
+  }
+  const auto pm = [](const eval::MeanStd& v, int digits) {
+    return v.n ? fmt::format("{:.{}f} +- {:.{}f}", v.mean, digits, v.std, digits) : "-";
+  };
+  if (a.md) {
+    std::cout << "| lab | windows (ball visible / not) | error (px) | IoU | detection | "
+                 "velocity magnitude error (px/ms) | velocity angle error (deg) | radius error "
+                 "(px) | false positives |\n|---|---|---|---|---|---|---|---|---|\n";
+    for (const auto& [lab, r] : results) {
+      const auto& m = r.all;
+      std::cout << fmt::format("| {} | {} / {} | {} | {} | {:.1f} % | {} | {} | {} | {:.1f} % |\n",
+                               lab, m.visible, m.absent, pm(m.error_px, 2), pm(m.iou, 2),
+                               100 * m.detectionRate(), pm(m.speed_error_px_per_ms, 2),
+                               pm(m.angle_error_deg, 1), pm(m.radius_error_px, 2),
+                               100 * m.falsePositiveRate());
+    }
+    std::cout << "| paper, lab A | | 0.75 | 0.79 | - | 0.93 | 12.37 | | |\n"
+                 "| paper, lab B (unseen) | | 0.76 | 0.81 | - | 0.95 | 12.18 | | |\n";
+    return;
+  }
+  for (const auto& [lab, r] : results) {
+    std::cout << fmt::format("lab {}: {} windows, {:.2f} ms inference per window, {:.0f} s\n", lab,
+                             r.all.windows, r.inference_ms_per_window, r.wall_s);
+    Table t({"camera", "visible", "detection", "error (px)", "IoU", "speed error (px/ms)",
+             "angle error (deg)", "absent", "false positives"});
+    auto rows = r.per_recording;
+    rows.emplace_back("all", r.all);
+    for (const auto& [name, m] : rows)
+      t.row({name, std::to_string(m.visible), fmt::format("{:.1f} %", 100 * m.detectionRate()),
+             pm(m.error_px, 2), pm(m.iou, 2), pm(m.speed_error_px_per_ms, 2),
+             pm(m.angle_error_deg, 1), std::to_string(m.absent),
+             fmt::format("{:.1f} %", 100 * m.falsePositiveRate())});
+    std::cout << t.str() << "\n";
+  }
+}
+
+struct RealCropsArgs {
+  std::string crops;
+  std::string model;
+  double threshold = 0.1;
+  int threads = 2;
+  bool json = false;
+};
+
+void runRealCrops(const RealCropsArgs& a) {
+  detect::setTorchThreads(a.threads);
+  detect::Detector model{fs::path(a.model)};
+  const auto& in = model.config().input;
+  if (in.channels != 1 || in.window_us != 1000)
+    throw Error(a.model + ": the real crops need a model of their representation (1 ms binary "
+                          "occupancy, one channel; `rallies train --sim-crops N`)");
+  const auto crops = io::readEventCrops(a.crops);
+  const auto r = eval::evaluateRealCrops(model, crops, a.threshold);
+  if (a.json) {
+    emitJson({{"model", a.model},
+              {"crops", r.crops},
+              {"detected", r.detected},
+              {"detection_rate", r.detectionRate()},
+              {"median_error_px", r.median_error_px},
+              {"mean_error_px", r.mean_error_px},
+              {"centroid_median_error_px", r.centroid_median_error_px},
+              {"centroid_mean_error_px", r.centroid_mean_error_px},
+              {"median_radius_px", r.median_radius_px},
+              {"target_median_error_px", 1.5}});
+    return;
+  }
+  Table t({"", "median error (px)", "mean error (px)", "detection"});
+  t.row({"model", fmt::format("{:.2f}", r.median_error_px), fmt::format("{:.2f}", r.mean_error_px),
+         fmt::format("{:.1f} %", 100 * r.detectionRate())});
+  t.row({"event centroid", fmt::format("{:.2f}", r.centroid_median_error_px),
+         fmt::format("{:.2f}", r.centroid_mean_error_px), "-"});
+  std::cout << fmt::format("{} real crops; target: median <= 1.5 px\n", r.crops) << t.str();
+}
+
+// ------------------------------------------------------------------------------------------
+// bench detect
+
+struct BenchDetArgs {
+  std::string model;
+  double width = 0.25;
+  int threads = 2;
+  int repeats = 20;
+  bool json = false;
+};
+
+void runBenchDetect(const BenchDetArgs& a) {
+  detect::setTorchThreads(a.threads);
+  std::optional<detect::Detector> model;
+  if (!a.model.empty()) {
+    model.emplace(fs::path(a.model));
+  } else {
+    detect::ModelConfig mc;
+    mc.width = a.width;
+    model.emplace(mc, 1);
+  }
+  const int C = model->config().in_channels;
+  struct Case {
+    std::string name;
+    int batch, h, w, repeats;
+  };
+  const std::vector<Case> cases{{"full frame 1280x720", 1, 720, 1280, std::max(2, a.repeats / 10)},
+                                {"crop 64x64", 1, 64, 64, a.repeats * 5},
+                                {"crop 96x96", 1, 96, 96, a.repeats * 5},
+                                {"crop 128x128", 1, 128, 128, a.repeats * 2},
+                                {"3 cameras, crops 96x96, batched", 3, 96, 96, a.repeats * 2}};
+  nlohmann::json j{{"model", a.model.empty() ? "untrained" : a.model},
+                   {"width", model->config().width},
+                   {"threads", a.threads},
+                   {"parameters", detect::parameterCount(model->config())}};
+  Table t({"case", "ms per call", "ms per window"});
+  for (const auto& c : cases) {
+    std::vector<float> x(std::size_t(c.batch) * C * c.h * c.w, 0.0F);
+    for (std::size_t i = 0; i < x.size(); i += 97) x[i] = 0.8F;
+    model->forward(x, c.batch, c.h, c.w);  // warm-up
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int r = 0; r < c.repeats; ++r) model->forward(x, c.batch, c.h, c.w);
+    const double ms =
+        1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() /
+        c.repeats;
+    j["cases"].push_back({{"case", c.name},
+                          {"batch", c.batch},
+                          {"height_px", c.h},
+                          {"width_px", c.w},
+                          {"ms_per_call", ms},
+                          {"ms_per_window", ms / c.batch}});
+    t.row({c.name, fmt::format("{:.2f}", ms), fmt::format("{:.2f}", ms / c.batch)});
+  }
+  if (a.json) {
+    emitJson(j);
+    return;
+  }
+  std::cout << fmt::format("LibTorch, width {}, {} threads\n", model->config().width, a.threads)
+            << t.str();
+}
+
+}  // namespace
+
+void addDetectorCommands(CLI::App& app, int argc, const char* const* argv) {
+  auto ta = std::make_shared<TrainArgs>();
+  ta->command = commandLine(argc, argv);
+  auto* tr = app.add_subcommand("train", "Train the ball detector (LibTorch, CPU)");
+  tr->add_option("data", ta->data, "Recordings or data-set folders (labelled: rallies label)");
+  tr->add_option("--out", ta->out, "Model file to write (checkpoints go there too)")->required();
+  tr->add_option("--width", ta->width, "Width multiplier (1: the paper's network)")
+      ->check(CLI::Range(0.05, 2.0))
+      ->capture_default_str();
+  tr->add_option("--crop", ta->crop, "Training crop size (px, multiple of 16)")->capture_default_str();
+  tr->add_option("--steps", ta->steps, "Optimiser steps")->check(CLI::Range(1, 100000000))->capture_default_str();
+  tr->add_option("--batch", ta->batch, "Batch size")->check(CLI::Range(1, 1024))->capture_default_str();
+  tr->add_option("--accumulation", ta->accumulation, "Batches per optimiser step")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  tr->add_option("--lr", ta->lr, "AdamW learning rate")->check(CLI::Range(1e-7, 1.0))->capture_default_str();
+  tr->add_option("--seed", ta->seed, "Seed (weights, samples)")->capture_default_str();
+  tr->add_option("--threads", ta->threads, "LibTorch threads")->check(CLI::Range(1, 256))->capture_default_str();
+  tr->add_option("--labels", ta->labels,
+                 "Labels to learn: pipeline (labels.h5, the default) or truth (truth.h5)")
+      ->capture_default_str();
+  tr->add_option("--cameras", ta->cameras, "Only these event cameras");
+  tr->add_option("--label-stride", ta->label_stride, "Use every n-th 1 kHz label")
+      ->check(CLI::Range(1, 1000));
+  tr->add_flag("--resume", ta->resume, "Continue from the checkpoint at --out");
+  tr->add_option("--checkpoint-every", ta->checkpoint_every, "Steps between checkpoints")
+      ->check(CLI::Range(0, 100000000));
+  tr->add_option("--sim-crops", ta->sim_crops,
+                 "Train on this many simulated crops of the real crops' representation (1 ms "
+                 "binary occupancy, 64 x 64) instead of recordings")
+      ->check(CLI::Range(0, 10000000));
+  tr->add_flag("--json", ta->json, "Print the training report as JSON");
+  tr->add_flag("--quiet", ta->quiet, "No progress output");
+  tr->callback([ta] { runTrain(*ta); });
+
+  auto da = std::make_shared<DetectArgs>();
+  auto* dc = app.add_subcommand("detect", "Run the ball detector on a recording's event camera");
+  dc->add_option("recording", da->recording, "Recording folder")->required()->check(CLI::ExistingDirectory);
+  dc->add_option("--model", da->model, "Model file")->required();
+  dc->add_option("--camera", da->camera, "Event camera name")->required();
+  dc->add_option("--period-us", da->period_us, "Window end spacing (us; 2500 = 400 Hz)")
+      ->check(CLI::Range(100, 1000000));
+  dc->add_option("--crop", da->crop,
+                 "Crop size (px) around the last detection moved by its velocity; 0: full frames "
+                 "only (a lost ball is searched in the full frame)");
+  dc->add_option("--threshold", da->threshold, "Confidence threshold")->check(CLI::Range(0.0, 1.0));
+  dc->add_option("--threads", da->threads, "LibTorch threads")->check(CLI::Range(1, 256));
+  dc->add_option("--start", da->start_s, "First window end (s, recording time)");
+  dc->add_option("--duration", da->duration_s, "Seconds to process")->check(CLI::Range(0.0, 1e6));
+  dc->add_flag("--json", da->json, "Print the detections as JSON");
+  dc->add_flag("--quiet", da->quiet, "No progress bar");
+  dc->callback([da] { runDetect(*da); });
+}
+
+void addEvalDetectorCommands(CLI::App& eval) {
+  auto a = std::make_shared<EvalDetArgs>();
+  auto* c = eval.add_subcommand("detector",
+                                "The detector against the recordings' exact truth (Table V)");
+  c->add_option("recordings", a->recordings, "Recordings or data-set folders")->required();
+  c->add_option("--model", a->model, "Model file")->required();
+  c->add_flag("--full-frame", a->full_frame, "Full-frame inference (default: crops)");
+  c->add_option("--crop", a->crop, "Crop size (px, multiple of 16)")->capture_default_str();
+  c->add_option("--jitter", a->jitter, "Crop placement error per axis (px)")
+      ->check(CLI::Range(0.0, 1000.0))
+      ->capture_default_str();
+  c->add_option("--period-us", a->period_us, "Window spacing (us, multiple of 1000)")
+      ->check(CLI::Range(1000, 1000000))
+      ->capture_default_str();
+  c->add_option("--max-windows", a->max_windows, "At most this many windows per camera (0: all)");
+  c->add_option("--threshold", a->threshold, "Confidence threshold")->check(CLI::Range(0.0, 1.0));
+  c->add_option("--threads", a->threads, "LibTorch threads")->check(CLI::Range(1, 256));
+  c->add_option("--seed", a->seed, "Seed of the crop placement errors");
+  c->add_flag("--json", a->json, "Print JSON");
+  c->add_flag("--md", a->md, "Print the markdown table of docs/results.md");
+  c->add_flag("--quiet", a->quiet, "No progress bar");
+  c->callback([a] { runEvalDetector(*a); });
+
+  auto r = std::make_shared<RealCropsArgs>();
+  auto* rc = eval.add_subcommand("real-crops", "A model on the real event crops of a ball");
+  rc->add_option("--crops", r->crops, "Folder of the real crops (crops.bin, gt.csv)")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  rc->add_option("--model", r->model, "Model trained with --sim-crops")->required();
+  rc->add_option("--threshold", r->threshold, "Confidence threshold")->check(CLI::Range(0.0, 1.0));
+  rc->add_option("--threads", r->threads, "LibTorch threads")->check(CLI::Range(1, 256));
+  rc->add_flag("--json", r->json, "Print JSON");
+  rc->callback([r] { runRealCrops(*r); });
+}
+
+void addBenchDetectCommand(CLI::App& bench) {
+  auto a = std::make_shared<BenchDetArgs>();
+  auto* c = bench.add_subcommand("detect", "Detector inference: ms per window, full frame and crops");
+  c->add_option("--model", a->model, "Model file (default: an untrained network of --width)");
+  c->add_option("--width", a->width, "Width multiplier without --model")->check(CLI::Range(0.05, 2.0));
+  c->add_option("--threads", a->threads, "LibTorch threads")->check(CLI::Range(1, 256));
+  c->add_option("--repeats", a->repeats, "Repetitions (scaled per case)")->check(CLI::Range(1, 100000));
+  c->add_flag("--json", a->json, "Print JSON");
+  c->callback([a] { runBenchDetect(*a); });
+}
+
+}  // namespace rallies::cli

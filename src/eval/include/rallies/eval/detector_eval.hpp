@@ -1,0 +1,94 @@
+#pragma once
+// The detector's evaluation (the paper's Table V) against a recording's exact truth, and on the
+// real event crops.
+//
+// Windows end every `period_us` (on the truth's 1 kHz grid) in every event camera. The truth
+// ball is visible when it is in the image and less than half of its silhouette is hidden
+// (truth.h5). Per window the most confident detection is the answer:
+//   - detected: a visible ball and an answer at confidence >= threshold whose centre lies
+//     within `match_radius_factor` radii (at least `match_min_px`) of the truth;
+//   - localisation error: centre distance (px), circle IoU, velocity magnitude error (px/ms)
+//     and velocity angle error (deg; only where the true image speed is at least
+//     `min_speed_for_angle_px_per_ms`), over detected windows;
+//   - false positive: a window without a visible ball and an answer >= threshold.
+// Modes: full frame (the paper's) or a crop of `crop_px` around a predicted position, the true
+// centre plus a uniform error of up to +-`crop_jitter_px` per axis (a tracker's prediction; for
+// windows without a visible ball the true centre clamped into the image).
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "rallies/detect/model.hpp"
+#include "rallies/io/event_crops.hpp"
+
+namespace rallies::eval {
+
+struct DetectorEvalConfig {
+  bool full_frame = false;
+  int crop_px = 96;
+  double crop_jitter_px = 12.0;
+  double threshold = 0.1;
+  double nms_iou = 0.3;
+  TimeUs period_us = 5000;
+  std::size_t max_windows_per_camera = 0;  ///< 0: all
+  double match_radius_factor = 2.0;
+  double match_min_px = 4.0;
+  double min_speed_for_angle_px_per_ms = 0.5;
+  int batch = 8;
+  std::uint64_t seed = 1;
+};
+
+struct MeanStd {
+  double mean = 0, std = 0;
+  std::size_t n = 0;
+};
+
+struct DetectorMetrics {
+  std::size_t windows = 0;
+  std::size_t visible = 0, detected = 0;
+  std::size_t absent = 0, false_positives = 0;
+  MeanStd error_px, iou, speed_error_px_per_ms, angle_error_deg, radius_error_px;
+  double median_error_px = 0;
+  [[nodiscard]] double detectionRate() const {
+    return visible ? double(detected) / double(visible) : 0.0;
+  }
+  [[nodiscard]] double falsePositiveRate() const {
+    return absent ? double(false_positives) / double(absent) : 0.0;
+  }
+};
+
+struct DetectorEvalResult {
+  DetectorMetrics all;
+  std::vector<std::pair<std::string, DetectorMetrics>> per_recording;  ///< "rally_x/ev_a1"
+  double inference_ms_per_window = 0;
+  double wall_s = 0;
+};
+
+/// Evaluates `model` on recordings (folders with truth.h5).
+DetectorEvalResult evaluateDetector(detect::Detector& model,
+                                    const std::vector<std::filesystem::path>& recordings,
+                                    const DetectorEvalConfig& config,
+                                    const std::function<void(double)>& progress = {});
+
+/// The real crops (binary occupancy, 64 x 64): the model's most confident detection per crop
+/// (a miss below `threshold`), error against the labelled centre; and the naive baseline, the
+/// centroid of the active pixels.
+struct RealCropsResult {
+  std::size_t crops = 0, detected = 0;
+  double median_error_px = 0, mean_error_px = 0;  ///< over detected crops
+  double centroid_median_error_px = 0, centroid_mean_error_px = 0;
+  double median_radius_px = 0;
+  [[nodiscard]] double detectionRate() const {
+    return crops ? double(detected) / double(crops) : 0.0;
+  }
+};
+RealCropsResult evaluateRealCrops(detect::Detector& model, const std::vector<io::EventCrop>& crops,
+                                  double threshold = 0.1);
+
+/// The statistics of values (mean, population std).
+MeanStd meanAndStd(const std::vector<double>& v);
+double medianOf(std::vector<double> v);
+
+}  // namespace rallies::eval

@@ -1,0 +1,230 @@
+#include "rallies/eval/detector_eval.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "rallies/core/error.hpp"
+#include "rallies/detect/samples.hpp"
+
+namespace rallies::eval {
+namespace fs = std::filesystem;
+
+MeanStd meanAndStd(const std::vector<double>& v) {
+  MeanStd m;
+  m.n = v.size();
+  if (v.empty()) return m;
+  for (double x : v) m.mean += x / double(v.size());
+  for (double x : v) m.std += (x - m.mean) * (x - m.mean) / double(v.size());
+  m.std = std::sqrt(m.std);
+  return m;
+}
+
+double medianOf(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  const auto mid = v.begin() + std::ptrdiff_t(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  if (v.size() % 2 == 1) return *mid;
+  return 0.5 * (*mid + *std::max_element(v.begin(), mid));
+}
+
+namespace {
+
+struct Collector {
+  DetectorMetrics m;
+  std::vector<double> err, iou, speed, angle, radius;
+
+  void add(const detect::CameraData::Label& truth, const std::vector<detect::Detection>& dets,
+           const DetectorEvalConfig& cfg) {
+    ++m.windows;
+    const detect::Detection* best = nullptr;
+    for (const auto& d : dets)
+      if (d.confidence >= cfg.threshold && (!best || d.confidence > best->confidence)) best = &d;
+    if (!truth.visible) {
+      ++m.absent;
+      if (best) ++m.false_positives;
+      return;
+    }
+    ++m.visible;
+    if (!best) return;
+    const auto& b = truth.ball;
+    const double e = std::hypot(best->x_px - b.x_px, best->y_px - b.y_px);
+    if (e > std::max(cfg.match_min_px, cfg.match_radius_factor * b.r_px)) return;
+    ++m.detected;
+    err.push_back(e);
+    iou.push_back(detect::circleIoU(best->x_px, best->y_px, best->r_px, b.x_px, b.y_px, b.r_px));
+    radius.push_back(std::abs(best->r_px - b.r_px));
+    const double ts = std::hypot(b.vx_px_per_ms, b.vy_px_per_ms);
+    const double ps = std::hypot(best->vx_px_per_ms, best->vy_px_per_ms);
+    speed.push_back(std::abs(ps - ts));
+    if (ts >= cfg.min_speed_for_angle_px_per_ms) {
+      const double dot = best->vx_px_per_ms * b.vx_px_per_ms + best->vy_px_per_ms * b.vy_px_per_ms;
+      const double c = ps > 0 ? std::clamp(dot / (ps * ts), -1.0, 1.0) : -1.0;
+      angle.push_back(std::acos(c) * 180.0 / std::numbers::pi);
+    }
+  }
+  void merge(const Collector& o) {
+    m.windows += o.m.windows;
+    m.visible += o.m.visible;
+    m.detected += o.m.detected;
+    m.absent += o.m.absent;
+    m.false_positives += o.m.false_positives;
+    for (auto [dst, src] : {std::pair{&err, &o.err}, {&iou, &o.iou}, {&speed, &o.speed},
+                            {&angle, &o.angle}, {&radius, &o.radius}})
+      dst->insert(dst->end(), src->begin(), src->end());
+  }
+  DetectorMetrics finish() const {
+    DetectorMetrics r = m;
+    r.error_px = meanAndStd(err);
+    r.median_error_px = medianOf(err);
+    r.iou = meanAndStd(iou);
+    r.speed_error_px_per_ms = meanAndStd(speed);
+    r.angle_error_deg = meanAndStd(angle);
+    r.radius_error_px = meanAndStd(radius);
+    return r;
+  }
+};
+
+}  // namespace
+
+DetectorEvalResult evaluateDetector(detect::Detector& model,
+                                    const std::vector<fs::path>& recordings,
+                                    const DetectorEvalConfig& cfg,
+                                    const std::function<void(double)>& progress) {
+  const auto t_start = std::chrono::steady_clock::now();
+  const detect::ModelConfig& mc = model.config();
+  const int m = mc.heads.multiple();
+  if (!cfg.full_frame && (cfg.crop_px <= 0 || cfg.crop_px % m != 0))
+    throw Error("detector evaluation: the crop size must be a positive multiple of " +
+                std::to_string(m) + " px, got " + std::to_string(cfg.crop_px));
+  if (cfg.period_us <= 0) throw Error("detector evaluation: the window period must be positive");
+  if (recordings.empty()) throw Error("detector evaluation: no recording");
+  DetectorEvalResult res;
+  Collector total;
+  double infer_s = 0;
+  std::size_t infer_windows = 0;
+  std::mt19937_64 rng(cfg.seed);
+  for (std::size_t r = 0; r < recordings.size(); ++r) {
+    auto cams = detect::loadRecordingCameras(recordings[r], detect::LabelSource::Truth);
+    for (std::size_t c = 0; c < cams.size(); ++c) {
+      const detect::CameraData& cam = cams[c];
+      Collector col;
+      int W = cfg.crop_px, H = cfg.crop_px;
+      if (cfg.full_frame) {
+        W = (cam.width_px + m - 1) / m * m;
+        H = (cam.height_px + m - 1) / m * m;
+      }
+      detect::InputSpec spec = mc.input;
+      spec.width_px = W;
+      spec.height_px = H;
+      std::vector<const detect::CameraData::Label*> labels;
+      const TimeUs t_first = cam.events.empty() ? 0 : cam.events.front().t_us + spec.window_us;
+      for (const auto& l : cam.labels)
+        if (!cam.events.empty() && l.t_us >= t_first && l.t_us <= cam.events.back().t_us &&
+            l.t_us % cfg.period_us == 0)
+          labels.push_back(&l);
+      if (cfg.max_windows_per_camera > 0 && labels.size() > cfg.max_windows_per_camera) {
+        // An even subsample, deterministic.
+        std::vector<const detect::CameraData::Label*> sub;
+        for (std::size_t i = 0; i < cfg.max_windows_per_camera; ++i)
+          sub.push_back(labels[i * labels.size() / cfg.max_windows_per_camera]);
+        labels = std::move(sub);
+      }
+      std::uniform_real_distribution<double> jit(-cfg.crop_jitter_px, cfg.crop_jitter_px);
+      for (std::size_t i0 = 0; i0 < labels.size(); i0 += std::size_t(cfg.batch)) {
+        const std::size_t n = std::min<std::size_t>(std::size_t(cfg.batch), labels.size() - i0);
+        std::vector<std::vector<float>> data(n, std::vector<float>(spec.size()));
+        std::vector<detect::Detector::Input> inputs(n);
+        for (std::size_t k = 0; k < n; ++k) {
+          const auto& l = *labels[i0 + k];
+          int x0 = 0, y0 = 0;
+          if (!cfg.full_frame) {
+            double cx = std::clamp(l.ball.x_px, 0.0, double(cam.width_px - 1));
+            double cy = std::clamp(l.ball.y_px, 0.0, double(cam.height_px - 1));
+            if (!std::isfinite(cx) || !std::isfinite(cy)) {
+              cx = cam.width_px / 2.0;
+              cy = cam.height_px / 2.0;
+            }
+            if (l.visible) {
+              cx += jit(rng);
+              cy += jit(rng);
+            }
+            x0 = std::clamp(int(std::lround(cx - W / 2.0)), 0, std::max(0, cam.width_px - W));
+            y0 = std::clamp(int(std::lround(cy - H / 2.0)), 0, std::max(0, cam.height_px - H));
+          }
+          detect::renderCrop(cam.window(l.t_us, spec.window_us), l.t_us, spec, x0, y0, {},
+                             data[k]);
+          inputs[k] = {data[k], x0, y0, l.t_us};
+        }
+        const auto t0 = std::chrono::steady_clock::now();
+        const auto dets = model.detect(inputs, H, W, cfg.threshold, cfg.nms_iou);
+        infer_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        infer_windows += n;
+        for (std::size_t k = 0; k < n; ++k) col.add(*labels[i0 + k], dets[k], cfg);
+        if (progress)
+          progress((double(r) + (double(c) + double(i0 + n) / double(labels.size())) /
+                                    double(cams.size())) /
+                   double(recordings.size()));
+      }
+      res.per_recording.emplace_back(recordings[r].filename().string() + "/" + cam.camera,
+                                     col.finish());
+      total.merge(col);
+    }
+  }
+  res.all = total.finish();
+  res.inference_ms_per_window = infer_windows ? 1e3 * infer_s / double(infer_windows) : 0.0;
+  res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  return res;
+}
+
+RealCropsResult evaluateRealCrops(detect::Detector& model, const std::vector<io::EventCrop>& crops,
+                                  double threshold) {
+  const detect::ModelConfig& mc = model.config();
+  constexpr int S = io::kCropSizePx;
+  RealCropsResult res;
+  res.crops = crops.size();
+  std::vector<double> err, cerr, radii;
+  const std::size_t per = std::size_t(mc.in_channels) * S * S;
+  const std::size_t batch = 32;
+  for (std::size_t i0 = 0; i0 < crops.size(); i0 += batch) {
+    const std::size_t n = std::min(batch, crops.size() - i0);
+    std::vector<std::vector<float>> data(n, std::vector<float>(per, 0.0F));
+    std::vector<detect::Detector::Input> inputs(n);
+    for (std::size_t k = 0; k < n; ++k) {
+      const io::EventCrop& c = crops[i0 + k];
+      double sx = 0, sy = 0;
+      int count = 0;
+      for (int y = 0; y < S; ++y)
+        for (int x = 0; x < S; ++x)
+          if (c.at(x, y)) {
+            for (int ch = 0; ch < mc.in_channels; ++ch)
+              data[k][std::size_t((ch * S + y) * S + x)] = 1.0F;
+            sx += x;
+            sy += y;
+            ++count;
+          }
+      if (count > 0)
+        cerr.push_back(std::hypot(sx / count - c.centre_px.x(), sy / count - c.centre_px.y()));
+      inputs[k] = {data[k], 0, 0, 0};
+    }
+    const auto dets = model.detect(inputs, S, S, threshold);
+    for (std::size_t k = 0; k < n; ++k) {
+      if (dets[k].empty()) continue;  // sorted by confidence after suppression
+      const auto& d = dets[k].front();
+      ++res.detected;
+      err.push_back(std::hypot(d.x_px - crops[i0 + k].centre_px.x(),
+                               d.y_px - crops[i0 + k].centre_px.y()));
+      radii.push_back(d.r_px);
+    }
+  }
+  res.median_error_px = medianOf(err);
+  res.mean_error_px = meanAndStd(err).mean;
+  res.centroid_median_error_px = medianOf(cerr);
+  res.centroid_mean_error_px = meanAndStd(cerr).mean;
+  res.median_radius_px = medianOf(radii);
+  return res;
+}
+
+}  // namespace rallies::eval

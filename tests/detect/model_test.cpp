@@ -1,0 +1,154 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "rallies/core/error.hpp"
+#include "rallies/detect/model.hpp"
+
+namespace rallies::detect {
+namespace {
+namespace fs = std::filesystem;
+
+ModelConfig tinyConfig() {
+  ModelConfig c;
+  c.width = 0.125;
+  c.input.width_px = 32;
+  c.input.height_px = 32;
+  return c;
+}
+
+// Rings of events (ON on the leading half, OFF behind) at random places, radius 4-8 px; one
+// sample in five is empty.
+class RingSource final : public SampleSource {
+ public:
+  explicit RingSource(InputSpec spec) : spec_(spec) {}
+  const InputSpec& spec() const override { return spec_; }
+  TrainingSample draw(std::mt19937_64& rng) override {
+    std::uniform_real_distribution<double> u(0, 1);
+    TrainingSample s;
+    s.input.assign(spec_.size(), 0.0F);
+    if (u(rng) < 0.2) return s;
+    const double x = 6 + u(rng) * 20, y = 6 + u(rng) * 20, r = 4 + 4 * u(rng);
+    const double vx = 4 * u(rng) - 2;
+    for (int k = 0; k < 64; ++k) {
+      const double a = k * 2 * 3.14159265 / 64;
+      const int px = int(std::lround(x + r * std::cos(a))), py = int(std::lround(y + r * std::sin(a)));
+      if (px < 0 || py < 0 || px >= 32 || py >= 32) continue;
+      const int ch = (std::cos(a) * vx > 0) ? 1 : 0;
+      s.input[std::size_t((ch * 32 + py) * 32 + px)] = float(0.5 + 0.5 * u(rng));
+    }
+    s.balls.push_back({x, y, r, vx, 0.0, true});
+    return s;
+  }
+
+ private:
+  InputSpec spec_;
+};
+
+TEST(Model, ShortTrainingReducesTheLoss) {
+  Detector net(tinyConfig(), 1);
+  RingSource src(net.config().input);
+  TrainConfig tc;
+  tc.steps = 60;
+  tc.batch = 8;
+  tc.accumulation = 1;
+  tc.lr = 3e-3;
+  tc.threads = 1;
+  tc.checkpoint_every = 0;
+  tc.w_velocity = {1.0, 1.0, 0, 0};
+  std::vector<double> losses;
+  const TrainResult r = train(net, src, tc, [&](const TrainProgress& p) { losses.push_back(p.loss.total); });
+  std::cerr << "loss " << r.first_loss.total << " (obj " << r.first_loss.objectness << ") -> " << r.last_loss.total
+            << " (obj " << r.last_loss.objectness << ", pos " << r.last_loss.position << ", vel " << r.last_loss.velocity << ")\n";
+  EXPECT_EQ(r.steps, 60);
+  ASSERT_EQ(losses.size(), 60U);
+  EXPECT_LT(r.last_loss.total, 0.5 * r.first_loss.total);
+  EXPECT_LT(r.last_loss.objectness, r.first_loss.objectness);
+}
+
+TEST(Model, TrainingIsDeterministicAndResumes) {
+  const fs::path dir = fs::temp_directory_path() / "rallies_detect_model_test";
+  fs::remove_all(dir);
+  TrainConfig tc;
+  tc.steps = 6;
+  tc.batch = 4;
+  tc.accumulation = 2;
+  tc.threads = 1;
+  tc.checkpoint_every = 3;
+  tc.checkpoint = dir / "a.pt";
+  Detector a(tinyConfig(), 7);
+  RingSource sa(a.config().input);
+  const TrainResult ra = train(a, sa, tc);
+  // The same run interrupted after 3 steps and resumed gives the same weights.
+  TrainConfig half = tc;
+  half.steps = 3;
+  half.checkpoint = dir / "b.pt";
+  Detector b(tinyConfig(), 7);
+  RingSource sb(b.config().input);
+  train(b, sb, half);
+  TrainConfig rest = tc;
+  rest.checkpoint = dir / "b.pt";
+  rest.resume = true;
+  Detector b2(tinyConfig(), 99);  // weights come from the checkpoint
+  RingSource sb2(b2.config().input);
+  const TrainResult rb = train(b2, sb2, rest);
+  EXPECT_EQ(rb.first_step, 3);
+  EXPECT_EQ(rb.steps, 6);
+  std::vector<float> x(2 * 32 * 32, 0.0F);
+  x[5 * 32 + 9] = 1.0F;
+  x[1024 + 20 * 32 + 13] = 0.7F;
+  const auto oa = a.forward(x, 1, 32, 32);
+  const auto ob = b2.forward(x, 1, 32, 32);
+  for (int h = 0; h < kHeads; ++h) {
+    ASSERT_EQ(oa[h].size(), ob[h].size());
+    for (std::size_t i = 0; i < oa[h].size(); ++i) ASSERT_NEAR(oa[h][i], ob[h][i], 1e-5);
+  }
+  EXPECT_GT(ra.wall_s, 0);
+  fs::remove_all(dir);
+}
+
+TEST(Model, SaveLoadRoundTripAndShapes) {
+  const fs::path file = fs::temp_directory_path() / "rallies_detect_roundtrip.pt";
+  ModelConfig cfg = tinyConfig();
+  cfg.heads.radii_px = {{{3.0, 6.0}, {11.0, 19.0}}};
+  Detector a(cfg, 3);
+  a.save(file);
+  Detector b(file);
+  EXPECT_EQ(b.config().heads.radii_px, cfg.heads.radii_px);
+  EXPECT_EQ(b.config().input, cfg.input);
+  std::vector<float> x(2 * 2 * 48 * 64);
+  for (std::size_t i = 0; i < x.size(); ++i) x[i] = float((i * 37) % 11) / 11.0F;
+  const auto oa = a.forward(x, 2, 48, 64);
+  const auto ob = b.forward(x, 2, 48, 64);
+  EXPECT_EQ(oa[0].size(), 2U * 12 * 6 * 8);  // stride 8
+  EXPECT_EQ(oa[1].size(), 2U * 12 * 3 * 4);  // stride 16
+  EXPECT_EQ(oa, ob);
+  EXPECT_THROW(a.forward(x, 2, 40, 64), Error);
+  EXPECT_GT(parameterCount(cfg), 1000);
+  EXPECT_GT(parameterCount(ModelConfig{}), 3 * parameterCount(cfg));  // about quadratic in width
+  fs::remove(file);
+}
+
+TEST(Model, BadModelFileIsAnError) {
+  EXPECT_THROW(Detector("/nonexistent/model.pt"), Error);
+  const fs::path file = fs::temp_directory_path() / "rallies_detect_bad.pt";
+  std::ofstream(file) << "not a model";
+  EXPECT_THROW(Detector{file}, Error);
+  fs::remove(file);
+  ModelConfig bad = tinyConfig();
+  bad.in_channels = 3;
+  EXPECT_THROW(Detector(bad, 1), Error);
+}
+
+TEST(WeightSchedule, InterpolatesLinearly) {
+  const WeightSchedule w{0.0, 2.0, 100, 300};
+  EXPECT_DOUBLE_EQ(w.at(0), 0.0);
+  EXPECT_DOUBLE_EQ(w.at(200), 1.0);
+  EXPECT_DOUBLE_EQ(w.at(400), 2.0);
+}
+
+}  // namespace
+}  // namespace rallies::detect

@@ -1,0 +1,162 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "rallies/core/error.hpp"
+#include "rallies/detect/heads.hpp"
+#include "rallies/detect/samples.hpp"
+
+namespace rallies::detect {
+namespace {
+
+TEST(RenderCrop, ValuesOfHandMadeEvents) {
+  InputSpec spec;
+  spec.width_px = 16;
+  spec.height_px = 16;
+  spec.window_us = 5000;
+  const std::vector<Event> ev{{1000, 3, 4, 1},  {4000, 5, 6, 0}, {5500, 5, 6, 1},
+                              {6000, 7, 7, 1},  {6000, 30, 5, 1}, {7000, 8, 8, 1}};
+  std::vector<float> out(spec.size());
+  renderCrop(ev, 6000, spec, 0, 0, {}, out);
+  const auto at = [&](int c, int x, int y) { return out[(c * 16 + y) * 16 + x]; };
+  EXPECT_EQ(at(1, 3, 4), 0.0F);  // 5 ms old: outside (t_ref - window, t_ref]
+  EXPECT_NEAR(at(0, 5, 6), 1.0F - 2000.0F / 5000.0F, 1e-6);
+  EXPECT_NEAR(at(1, 5, 6), 1.0F - 500.0F / 5000.0F, 1e-6);
+  EXPECT_NEAR(at(1, 7, 7), 1.0F, 1e-6);
+  EXPECT_EQ(at(1, 8, 8), 0.0F);  // after t_ref
+  int nonzero = 0;
+  for (float v : out) nonzero += v > 0 ? 1 : 0;
+  EXPECT_EQ(nonzero, 3);  // the event at x = 30 is outside the crop
+  // Occupancy: one channel, either polarity.
+  spec.channels = 1;
+  std::vector<float> occ(spec.size());
+  renderCrop(ev, 6000, spec, 0, 0, {}, occ);
+  EXPECT_EQ(occ[6 * 16 + 5], 1.0F);
+  EXPECT_EQ(occ[7 * 16 + 7], 1.0F);
+  std::vector<float> wrong(3);
+  EXPECT_THROW(renderCrop(ev, 6000, spec, 0, 0, {}, wrong), Error);
+}
+
+TEST(RenderCrop, FlipTwiceIsIdentityAndTargetsFollowEvents) {
+  InputSpec spec;
+  spec.width_px = 32;
+  spec.height_px = 32;
+  std::vector<Event> ev;
+  for (int i = 0; i < 200; ++i)
+    ev.push_back({TimeUs(100 + i * 20), std::uint16_t(100 + (i * 7) % 32),
+                  std::uint16_t(50 + (i * 11) % 32), std::int16_t(i % 2)});
+  std::vector<float> a(spec.size()), b(spec.size());
+  renderCrop(ev, 4200, spec, 100, 50, {}, a);
+  CropTransform fx;
+  fx.flip_x = true;
+  std::vector<float> flipped(spec.size());
+  renderCrop(ev, 4200, spec, 100, 50, fx, flipped);
+  for (int c = 0; c < 2; ++c)
+    for (int y = 0; y < 32; ++y)
+      for (int x = 0; x < 32; ++x)
+        EXPECT_EQ(flipped[(c * 32 + y) * 32 + x], a[(c * 32 + y) * 32 + (31 - x)]);
+  // Flipping the flipped target gives the target back; velocity along x is negated once.
+  const BallTarget ball{110.0, 60.0, 5.0, 1.5, -0.5, true};
+  const BallTarget f = transformTarget(ball, spec, 100, 50, fx);
+  EXPECT_DOUBLE_EQ(f.x_px, 31.0 - 10.0);
+  EXPECT_DOUBLE_EQ(f.y_px, 10.0);
+  EXPECT_DOUBLE_EQ(f.vx_px_per_ms, -1.5);
+  EXPECT_DOUBLE_EQ(f.vy_px_per_ms, -0.5);
+  // A zoom scales radius and velocity, and an event at the ball's centre lands on the target.
+  CropTransform z;
+  z.zoom = 1.25;
+  z.flip_y = true;
+  const BallTarget zt = transformTarget(ball, spec, 100, 50, z);
+  EXPECT_DOUBLE_EQ(zt.r_px, 6.25);
+  EXPECT_DOUBLE_EQ(zt.vx_px_per_ms, 1.875);
+  EXPECT_DOUBLE_EQ(zt.vy_px_per_ms, 0.625);
+  const std::vector<Event> centre{{1000, 110, 60, 1}};
+  renderCrop(centre, 1000, spec, 100, 50, z, b);
+  const int col = int(std::lround(zt.x_px)), row = int(std::lround(zt.y_px));
+  EXPECT_EQ(b[(32 + row) * 32 + col], 1.0F);
+}
+
+// A camera whose ball is a ring of events moving right, with one stretch where the label says
+// visible but no event supports it (a ball hidden by a player).
+CameraData ringCamera() {
+  CameraData cam;
+  cam.camera = "test";
+  cam.width_px = 320;
+  cam.height_px = 240;
+  for (TimeUs t = 0; t <= 60000; t += 50) {
+    const double x = 40 + 0.004 * double(t), y = 120;  // 4 px per ms
+    const bool hidden = t > 40000 && t < 50000;
+    if (!hidden)
+      for (int k = 0; k < 4; ++k) {
+        const double a = double(t) * 0.01 + k * 1.57;
+        cam.events.push_back({t, std::uint16_t(std::lround(x + 6 * std::cos(a))),
+                              std::uint16_t(std::lround(y + 6 * std::sin(a))), std::int16_t(k % 2)});
+      }
+    cam.events.push_back({t, std::uint16_t(250 + (t / 50) % 50), std::uint16_t(30 + (t / 50) % 7),
+                          1});  // clutter far from the ball
+  }
+  for (TimeUs t = 0; t <= 60000; t += 1000) {
+    CameraData::Label l;
+    l.t_us = t;
+    l.ball = {40 + 0.004 * double(t), 120, 6, 4.0, 0.0, true};
+    l.visible = t < 55000;
+    cam.labels.push_back(l);
+  }
+  return cam;
+}
+
+TEST(RecordingSamples, PositivesAreSupportedAndTargetsSitOnTheBall) {
+  RecordingSampleConfig cfg;
+  cfg.spec.width_px = 48;
+  cfg.spec.height_px = 48;
+  cfg.augmentation = {};
+  cfg.augmentation.p_zoom = 0.3;
+  cfg.augmentation.p_flip_x = 0.3;
+  cfg.augmentation.p_flip_y = 0.3;
+  RecordingSamples samples({ringCamera()}, cfg);
+  // Labels at 5..54 ms are visible (50); those whose window holds no event near the ball
+  // (about 45..49 ms) are dropped.
+  EXPECT_GE(samples.positives(), 42U);
+  EXPECT_LE(samples.positives(), 47U);
+  EXPECT_EQ(samples.absent(), 6U);  // 55..60 ms
+  std::mt19937_64 rng(5);
+  int with_ball = 0, without = 0;
+  for (int i = 0; i < 300; ++i) {
+    const TrainingSample s = samples.draw(rng);
+    ASSERT_EQ(s.input.size(), cfg.spec.size());
+    if (s.balls.empty()) {
+      ++without;
+      continue;
+    }
+    ++with_ball;
+    const BallTarget& b = s.balls[0];
+    EXPECT_NEAR(std::abs(b.vx_px_per_ms) / b.r_px, 4.0 / 6.0, 1e-9);  // zoom scales both
+    // The crop holds events on the ball's ring.
+    double near = 0;
+    for (int c = 0; c < 2; ++c)
+      for (int y = 0; y < 48; ++y)
+        for (int x = 0; x < 48; ++x)
+          if (s.input[(c * 48 + y) * 48 + x] > 0 && std::hypot(x - b.x_px, y - b.y_px) < 1.5 * b.r_px + 1)
+            near += 1;
+    EXPECT_GT(near, 3);
+  }
+  EXPECT_GT(with_ball, 150);
+  EXPECT_GT(without, 30);
+  // Same seed, same samples.
+  std::mt19937_64 r1(9), r2(9);
+  EXPECT_EQ(samples.draw(r1).input, samples.draw(r2).input);
+}
+
+TEST(RecordingSamples, NoSupportedLabelIsAnError) {
+  CameraData cam = ringCamera();
+  for (auto& l : cam.labels) l.ball.x_px += 100;  // labels away from every ring event
+  for (auto& l : cam.labels) l.ball.y_px -= 60;
+  EXPECT_THROW(RecordingSamples({cam}, RecordingSampleConfig{}), Error);
+}
+
+TEST(LoadRecordingCameras, MissingRecordingIsAnError) {
+  EXPECT_THROW(loadRecordingCameras("/nonexistent/rally_00000", LabelSource::Pipeline), Error);
+}
+
+}  // namespace
+}  // namespace rallies::detect
