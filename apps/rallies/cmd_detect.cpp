@@ -450,6 +450,7 @@ void runEvalDetector(const EvalDetArgs& a) {
 
 struct RealCropsArgs {
   std::string crops;
+  std::string per_crop;
   std::string model;
   double threshold = 0.1;
   int threads = 2;
@@ -465,6 +466,19 @@ void runRealCrops(const RealCropsArgs& a) {
                           "occupancy, one channel; `rallies train --sim-crops N`)");
   const auto crops = io::readEventCrops(a.crops);
   const auto r = eval::evaluateRealCrops(model, crops, a.threshold);
+  if (!a.per_crop.empty()) {
+    std::ofstream out(a.per_crop);
+    if (!out) throw Error(a.per_crop + ": cannot write");
+    out << "index,label_x,label_y,x,y,r,vx,vy,confidence,centroid_x,centroid_y\n";
+    for (std::size_t i = 0; i < crops.size(); ++i) {
+      const auto& p = r.per_crop[i];
+      out << fmt::format("{},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.4f},{:.3f},{:.3f}\n", i,
+                         crops[i].centre_px.x(), crops[i].centre_px.y(), p.answer.x_px,
+                         p.answer.y_px, p.answer.r_px, p.answer.vx_px_per_ms,
+                         p.answer.vy_px_per_ms, p.answer.confidence, p.centroid_x_px,
+                         p.centroid_y_px);
+    }
+  }
   if (a.json) {
     emitJson({{"model", a.model},
               {"crops", r.crops},
@@ -634,6 +648,7 @@ void addEvalDetectorCommands(CLI::App& eval) {
   rc->add_option("--model", r->model, "Model trained with --sim-crops")->required();
   rc->add_option("--threshold", r->threshold, "Confidence threshold")->check(CLI::Range(0.0, 1.0));
   rc->add_option("--threads", r->threads, "LibTorch threads")->check(CLI::Range(1, 256));
+  rc->add_option("--per-crop", r->per_crop, "Write each crop's answer and centroid to this CSV");
   rc->add_flag("--json", r->json, "Print JSON");
   rc->callback([r] { runRealCrops(*r); });
 }

@@ -186,6 +186,7 @@ RealCropsResult evaluateRealCrops(detect::Detector& model, const std::vector<io:
   RealCropsResult res;
   res.crops = crops.size();
   std::vector<double> err, cerr, radii;
+  res.per_crop.resize(crops.size());
   const std::size_t per = std::size_t(mc.in_channels) * S * S;
   const std::size_t batch = 32;
   for (std::size_t i0 = 0; i0 < crops.size(); i0 += batch) {
@@ -205,6 +206,10 @@ RealCropsResult evaluateRealCrops(detect::Detector& model, const std::vector<io:
             sy += y;
             ++count;
           }
+      if (count > 0) {
+        res.per_crop[i0 + k].centroid_x_px = sx / count;
+        res.per_crop[i0 + k].centroid_y_px = sy / count;
+      }
       if (count > 0)
         cerr.push_back(std::hypot(sx / count - c.centre_px.x(), sy / count - c.centre_px.y()));
       inputs[k] = {data[k], 0, 0, 0};
@@ -213,6 +218,7 @@ RealCropsResult evaluateRealCrops(detect::Detector& model, const std::vector<io:
     for (std::size_t k = 0; k < n; ++k) {
       if (dets[k].empty()) continue;  // sorted by confidence after suppression
       const auto& d = dets[k].front();
+      res.per_crop[i0 + k].answer = d;
       ++res.detected;
       err.push_back(std::hypot(d.x_px - crops[i0 + k].centre_px.x(),
                                d.y_px - crops[i0 + k].centre_px.y()));

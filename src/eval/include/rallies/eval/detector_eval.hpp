@@ -80,6 +80,12 @@ struct RealCropsResult {
   double median_error_px = 0, mean_error_px = 0;  ///< over detected crops
   double centroid_median_error_px = 0, centroid_mean_error_px = 0;
   double median_radius_px = 0;
+  /// Per crop: the answer (confidence 0 when none) and the active pixels' centroid.
+  struct PerCrop {
+    detect::Detection answer;
+    double centroid_x_px = 0, centroid_y_px = 0;
+  };
+  std::vector<PerCrop> per_crop;
   [[nodiscard]] double detectionRate() const {
     return crops ? double(detected) / double(crops) : 0.0;
   }

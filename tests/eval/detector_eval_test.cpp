@@ -1,0 +1,92 @@
+// The detector's evaluation, and the shipped models on data they were not trained on.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "rallies/core/error.hpp"
+#include "rallies/eval/detector_eval.hpp"
+#include "rallies/eval/sim_crops.hpp"
+#include "rallies/sim/preset.hpp"
+#include "rallies/sim/recording.hpp"
+
+namespace rallies::eval {
+namespace {
+namespace fs = std::filesystem;
+
+const fs::path kModels = fs::path(RALLIES_SOURCE_DIR) / "models";
+
+TEST(DetectorEvalStats, MeanStdAndMedian) {
+  const MeanStd m = meanAndStd({1.0, 2.0, 3.0, 6.0});
+  EXPECT_DOUBLE_EQ(m.mean, 3.0);
+  EXPECT_NEAR(m.std, std::sqrt((4.0 + 1.0 + 0.0 + 9.0) / 4.0), 1e-12);
+  EXPECT_DOUBLE_EQ(medianOf({5.0, 1.0, 3.0}), 3.0);
+  EXPECT_DOUBLE_EQ(medianOf({4.0, 1.0, 3.0, 2.0}), 2.5);
+  EXPECT_DOUBLE_EQ(medianOf({}), 0.0);
+}
+
+TEST(DetectorEval, BadRequestsAreErrors) {
+  detect::ModelConfig mc;
+  mc.width = 0.125;
+  detect::Detector model(mc, 1);
+  DetectorEvalConfig cfg;
+  cfg.crop_px = 90;  // not a multiple of 16
+  EXPECT_THROW(evaluateDetector(model, {"/nonexistent"}, cfg), Error);
+  cfg.crop_px = 96;
+  EXPECT_THROW(evaluateDetector(model, {}, cfg), Error);
+  EXPECT_THROW(evaluateDetector(model, {"/nonexistent/rally_00000"}, cfg), Error);
+}
+
+// The shipped surface model on a short simulated recording (a seed no training set uses),
+// scored against the exact truth in crop mode.
+TEST(ShippedModel, FindsTheBallInASimulatedRecording) {
+  const fs::path model_file = kModels / "ball_w025.pt";
+  ASSERT_TRUE(fs::exists(model_file)) << model_file;
+  detect::Detector model(model_file);
+  detect::setTorchThreads(2);
+  const fs::path dir = fs::temp_directory_path() / "rallies_shipped_model_test" / "rally_00000";
+  fs::remove_all(dir.parent_path());
+  sim::RecordingConfig rc;
+  rc.rig = loadRig(fs::path(RALLIES_SOURCE_DIR) / "configs/lab_a.yaml");
+  rc.preset_name = "elite";
+  rc.preset = sim::loadPreset(fs::path(RALLIES_SOURCE_DIR) / "configs/presets/elite.yaml");
+  rc.seed = 4242;
+  rc.event_cameras = {"ev_a1"};
+  rc.max_duration_s = 0.4;
+  rc.version = "test";
+  sim::writeRecording(rc, dir);
+  DetectorEvalConfig cfg;
+  cfg.period_us = 5000;
+  const DetectorEvalResult r = evaluateDetector(model, {dir}, cfg);
+  ASSERT_GT(r.all.visible, 20U);
+  EXPECT_GT(r.all.detectionRate(), 0.85);
+  EXPECT_LT(r.all.error_px.mean, 1.5);
+  EXPECT_GT(r.all.iou.mean, 0.6);
+  EXPECT_EQ(r.all.visible + r.all.absent, r.all.windows);
+  fs::remove_all(dir.parent_path());
+}
+
+// The shipped real-crop model on simulated crops of a seed it was not trained on, and on the
+// real crops when they are there.
+TEST(ShippedModel, LocatesTheBallInCropsOfTheRealRepresentation) {
+  const fs::path model_file = kModels / "real_crops_w025.pt";
+  ASSERT_TRUE(fs::exists(model_file)) << model_file;
+  detect::Detector model(model_file);
+  SimCropOptions o = realCropsCalibration();
+  o.samples = 150;
+  o.seed = 777;
+  o.randomise_sensor = true;
+  std::vector<io::EventCrop> crops;
+  for (const SimCrop& c : simulateCrops(o)) crops.push_back(c.crop);
+  const RealCropsResult sim = evaluateRealCrops(model, crops);
+  EXPECT_GT(sim.detectionRate(), 0.9);
+  EXPECT_LT(sim.median_error_px, 1.5);
+  EXPECT_LT(sim.median_error_px, sim.centroid_median_error_px);
+  const fs::path real = fs::path(RALLIES_SHARED_DIR) / "data/real/tuebingen-event-crops";
+  if (!fs::exists(real / "crops.bin")) GTEST_SKIP() << "no real crops at " << real;
+  const RealCropsResult r = evaluateRealCrops(model, io::readEventCrops(real));
+  EXPECT_GT(r.detectionRate(), 0.9);
+  EXPECT_LT(r.median_error_px, r.centroid_median_error_px);
+}
+
+}  // namespace
+}  // namespace rallies::eval
