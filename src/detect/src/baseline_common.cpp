@@ -1,12 +1,18 @@
 #include "rallies/detect/baseline.hpp"
 
+#include <algorithm>
+
 namespace rallies::detect {
 
 void MotionHistory::push(TimeUs t_us, double x_px, double y_px) {
   if (size_ > 0) {
     Entry& newest = ring_[(head_ + kCapacity - 1) % kCapacity];
-    if (t_us <= newest.t_us) {
-      newest = {newest.t_us, x_px, y_px};
+    // The newest entry is replaced when it is at the same time or, so that the ring spans
+    // span_us at any update rate, when it is less than span / 8 after the one before it.
+    const bool close =
+        size_ >= 2 && newest.t_us - ring_[(head_ + kCapacity - 2) % kCapacity].t_us < span_us_ / 8;
+    if (t_us <= newest.t_us || close) {
+      newest = {std::max(t_us, newest.t_us), x_px, y_px};
       return;
     }
   }

@@ -105,8 +105,12 @@ std::optional<HoughCircle> HoughCircleDetector::detect(const ErosSurface& surfac
     const double r = radii_[ri];
     const int h = int(std::ceil(2.0 * r));
     const auto [count, area] = boxCount(mx - h, my - h, mx + h + 1, my + h + 1);
-    const double contrast = support - (area > 0 ? count / area : 0.0);
-    if (contrast < config_.min_contrast || (best && contrast <= best->contrast)) continue;
+    const double rho = area > 0 ? count / area : 0.0;
+    const double contrast = support - rho;
+    const double sd = std::sqrt(rho * (1.0 - rho) / double(offs.size()));
+    if (contrast < config_.min_contrast || contrast < config_.min_z * sd ||
+        (best && contrast <= best->contrast))
+      continue;
     // Sub-pixel centre: vote-weighted mean over the 3 x 3 cells around the peak.
     double sw = 0, sx = 0, sy = 0;
     for (int dy = -1; dy <= 1; ++dy)

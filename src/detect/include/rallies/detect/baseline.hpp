@@ -36,13 +36,14 @@ class BaselineTracker {
 };
 
 /// Image velocity from a method's recent positions, for methods that estimate none: the least
-/// squares slope of x(t) and y(t) over the positions of the last `span_us` (at most 16). Fewer
-/// than two positions, or positions all at one time, give zero velocity.
+/// squares slope of x(t) and y(t) over the positions of the last `span_us` (at most 16, kept at
+/// least span / 8 apart: a position closer to the one before the newest replaces the newest).
+/// Fewer than two positions, or positions all at one time, give zero velocity.
 class MotionHistory {
  public:
   explicit MotionHistory(TimeUs span_us = 3000) : span_us_(span_us) {}
   void clear() { size_ = 0; }
-  /// A position at time t (times not decreasing; a position at the newest time replaces it).
+  /// A position at time t (times not decreasing).
   void push(TimeUs t_us, double x_px, double y_px);
   /// Velocity in px/ms over the positions within span_us of the newest.
   [[nodiscard]] std::array<double, 2> velocityPxPerMs() const;

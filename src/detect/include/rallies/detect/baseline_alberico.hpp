@@ -19,15 +19,15 @@ struct AlbericoConfig {
   int roi_half_size_px = 40;  ///< the window: a square of this half-size around the position
   /// Threshold on the smoothed mean-timestamp image (timestamps normalised to [0, 1] over the
   /// batch, 1 at its end; smoothing with the 7-tap kernel normalised to sum 1).
-  double threshold = 0.12;
+  double threshold = 0.1;
   double dbscan_eps = 0.05;      ///< DBSCAN radius in (x / W, y / H, time_weight * t) units
   int dbscan_min_points = 4;     ///< DBSCAN core points need this many neighbours (itself included)
-  double time_weight = 0.5;      ///< weight of the normalised time coordinate in DBSCAN
+  double time_weight = 0.1;      ///< weight of the normalised time coordinate in DBSCAN
   int min_cluster_points = 8;    ///< smaller clusters are ignored
   double min_circularity = 0.6;  ///< 4 pi A / P^2 of the cluster's convex hull
   double r_min_px = 3.0;         ///< hull area in [pi r_min^2, pi r_max^2] and perimeter in
   double r_max_px = 24.0;        ///< [2 pi r_min, 2 pi r_max]
-  int sub_windows = 2;           ///< the cluster is split in this many time slices; the newest fits
+  int sub_windows = 3;           ///< the cluster is split in this many time slices; the newest fits
   int min_fit_points = 6;        ///< a slice with fewer points falls back to the whole cluster
   TimeUs velocity_span_us = 3000;  ///< positions used for the velocity estimate
 };

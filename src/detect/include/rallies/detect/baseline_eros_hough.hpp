@@ -45,10 +45,14 @@ struct HoughCircleConfig {
   int active_threshold = 76;
   /// Share of a circle's points with an active pixel needed (votes / points of the circle; the
   /// vote threshold proportional to 1 / (2 pi r)).
-  double min_support = 0.35;
+  double min_support = 0.3;
   /// Support minus the share of active pixels in the square of half-size 2 r around the centre
   /// needed: a circle must stand out of its surroundings (dense clutter supports every circle).
   double min_contrast = 0.2;
+  /// And the contrast must be this many binomial standard deviations sqrt(rho (1 - rho) / n) of
+  /// the local share rho over the circle's n points: a small circle in clutter is often
+  /// supported by chance.
+  double min_z = 5.0;
 };
 
 /// A circle found by the Hough detector.

@@ -16,7 +16,7 @@ struct MedianFilterConfig {
   int max_events = 256;            ///< and at most this many (the newest)
   int min_events = 12;             ///< fewer events in the window: the ball is lost (no output)
   int update_every_events = 16;    ///< the RoI moves to the median after this many new events
-  TimeUs velocity_span_us = 3000;  ///< positions used for the velocity estimate
+  TimeUs velocity_span_us = 5000;  ///< positions used for the velocity estimate
   /// Initialisation without a hint: the Hough detector of Ziegler et al. over the full sensor.
   ErosHoughConfig bootstrap;
 };

@@ -15,15 +15,15 @@ namespace rallies::detect {
 
 struct ParticleFilterConfig {
   int particles = 32;     ///< number of particles
-  double sigma_px = 1.5;  ///< prediction: uniform noise +-sigma on x, y, +-0.2 sigma on r
+  double sigma_px = 2.0;  ///< prediction: uniform noise +-sigma on x, y, +-0.2 sigma on r
   double r_min_px = 3.0;  ///< radius range of the particles
   double r_max_px = 24.0;
   int bins = 64;               ///< angular bins of the ring likelihood
-  double inlier_px = 1.5;      ///< score 1 for |d| < 1 px, falling to 0 at 1 + inlier px
+  double inlier_px = 1.0;      ///< score 1 for |d| < 1 px, falling to 0 at 1 + inlier px
   double negbias = 3.0;        ///< an event inside the circle subtracts negbias * bins / (pi r^2)
   double truethresh = 0.4;     ///< tracking when the best likelihood exceeds truethresh * bins
   int roi_margin_px = 10;      ///< events are queued inside a square of half-size r + margin
-  int max_queue_events = 512;  ///< the newest-first event queue holds at most this many events
+  int max_queue_events = 128;  ///< the newest-first event queue holds at most this many events
   TimeUs max_queue_age_us = 20000;       ///< and none older than this (relative to the newest)
   double events_per_update_per_r = kPi;  ///< an update every (this * r) new events in the RoI
   int min_events_per_update = 8;         ///< and at least this many

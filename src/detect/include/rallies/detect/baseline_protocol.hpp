@@ -55,8 +55,9 @@ struct ProtocolConfig {
   bool roi_from_truth = true;
 };
 
-/// Runs `tracker` over one trajectory: initialise at the first visible label, then accept the
-/// events up to each later label time and generate there. `events` in time order.
+/// Runs `tracker` over one trajectory: initialise at the first visible label t0 and generate
+/// there, then accept the events up to each later label time and generate there. `events` in
+/// time order.
 TrajectoryResult runTrajectory(BaselineTracker& tracker, std::span<const Event> events,
                                std::span<const TruthSample> truth, const ProtocolConfig& config);
 
