@@ -4,6 +4,7 @@
 #include <chrono>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <optional>
 #include <thread>
 
@@ -12,6 +13,7 @@
 #include "progress.hpp"
 #include "rallies/core/error.hpp"
 #include "rallies/detect/model.hpp"
+#include "rallies/eval/baselines_eval.hpp"
 #include "rallies/eval/detector_eval.hpp"
 #include "rallies/eval/sim_crops.hpp"
 #include "rallies/io/event_crops.hpp"
@@ -501,6 +503,104 @@ void runRealCrops(const RealCropsArgs& a) {
 }
 
 // ------------------------------------------------------------------------------------------
+// eval baselines
+
+struct BaselinesArgs {
+  std::vector<std::string> recordings;
+  std::string model;
+  std::vector<std::string> methods;
+  std::string real_crops;
+  int threads = 1;
+  bool json = false;
+  bool md = false;
+  bool quiet = false;
+};
+
+void runEvalBaselines(const BaselinesArgs& a) {
+  detect::setTorchThreads(a.threads);
+  std::optional<detect::Detector> cnn;
+  if (!a.model.empty()) cnn.emplace(fs::path(a.model));
+  const auto recs = expandRecordings(a.recordings);
+  eval::BaselineEvalConfig cfg;
+  if (!a.methods.empty()) cfg.methods = a.methods;
+  Progress bar("eval baselines", 1.0, !a.quiet && !a.json && !a.md);
+  const auto res = eval::evaluateBaselines(recs, cfg, cnn ? &*cnn : nullptr,
+                                           [&](double f) { bar.update(f); });
+  bar.finish();
+  std::vector<eval::RealCropsBaseline> real;
+  if (!a.real_crops.empty()) real = eval::baselinesOnRealCrops(io::readEventCrops(a.real_crops));
+  if (a.json) {
+    nlohmann::json j{{"recordings", recs.size()},
+                     {"trajectories", res.trajectories},
+                     {"labels", res.labels},
+                     {"wall_s", res.wall_s}};
+    for (const auto& m : res.methods)
+      j["methods"].push_back({{"method", m.method},
+                              {"trajectories", m.trajectories},
+                              {"initialised", m.initialised},
+                              {"detection_rate", m.detection_rate},
+                              {"labels", m.labels},
+                              {"answered", m.answered},
+                              {"error_px", {{"mean", m.error_px.mean}, {"std", m.error_px.std}}},
+                              {"iou", {{"mean", m.iou.mean}, {"std", m.iou.std}}},
+                              {"update_rate_hz", m.update_rate_hz}});
+    for (const auto& r : real)
+      j["real_crops"].push_back({{"method", r.method},
+                                 {"crops", r.crops},
+                                 {"answered", r.answered},
+                                 {"median_error_px", r.median_error_px},
+                                 {"mean_error_px", r.mean_error_px}});
+    emitJson(j);
+    return;
+  }
+  const std::map<std::string, std::string> paper{
+      {"median", "3.13 +- 2.84 | n/a | 36.0 % | 13750"},
+      {"particle", "3.10 +- 2.78 | 0.63 | 36.0 % | 3493"},
+      {"eros-hough", "3.03 +- 2.54 | 0.64 | 36.0 % | 4136"},
+      {"alberico", "4.31 +- 4.22 | 0.75 | 98.2 % | 200"},
+      {"cnn", "0.75 +- 2.95 | 0.80 | 96.8 % | 400 (3 cameras, GPU)"}};
+  if (a.md) {
+    std::cout << fmt::format("{} trajectories ({} labels) in {} recordings\n\n", res.trajectories,
+                             res.labels, recs.size())
+              << "| method | error (px) | IoU | detection rate | update rate (Hz, one thread) | "
+                 "paper: error | IoU | detection | rate |\n|---|---|---|---|---|---|---|---|---|\n";
+    for (const auto& m : res.methods) {
+      const auto it = paper.find(m.method);
+      std::cout << fmt::format("| {} | {:.2f} +- {:.2f} | {:.2f} | {:.1f} % ({}/{}) | {:.0f} | {} |\n",
+                               m.method, m.error_px.mean, m.error_px.std, m.iou.mean,
+                               100 * m.detection_rate,
+                               m.method == "cnn" ? m.answered : m.initialised,
+                               m.method == "cnn" ? m.labels : m.trajectories, m.update_rate_hz,
+                               it == paper.end() ? "- | - | - | -" : it->second);
+    }
+    if (!real.empty()) {
+      std::cout << "\n| method on the real crops | median error (px) | mean error (px) | answered |\n"
+                   "|---|---|---|---|\n";
+      for (const auto& r : real)
+        std::cout << fmt::format("| {} | {:.2f} | {:.2f} | {:.1f} % |\n", r.method,
+                                 r.median_error_px, r.mean_error_px,
+                                 r.crops ? 100.0 * double(r.answered) / double(r.crops) : 0.0);
+    }
+    return;
+  }
+  std::cout << fmt::format("{} trajectories, {} labels, {:.0f} s\n", res.trajectories, res.labels,
+                           res.wall_s);
+  Table t({"method", "error (px)", "IoU", "detection rate", "update rate (Hz)"});
+  for (const auto& m : res.methods)
+    t.row({m.method, fmt::format("{:.2f} +- {:.2f}", m.error_px.mean, m.error_px.std),
+           fmt::format("{:.2f}", m.iou.mean), fmt::format("{:.1f} %", 100 * m.detection_rate),
+           fmt::format("{:.0f}", m.update_rate_hz)});
+  std::cout << t.str();
+  if (!real.empty()) {
+    Table r({"real crops", "median error (px)", "mean error (px)", "answered"});
+    for (const auto& x : real)
+      r.row({x.method, fmt::format("{:.2f}", x.median_error_px),
+             fmt::format("{:.2f}", x.mean_error_px), std::to_string(x.answered)});
+    std::cout << "\n" << r.str();
+  }
+}
+
+// ------------------------------------------------------------------------------------------
 // bench detect
 
 struct BenchDetArgs {
@@ -639,6 +739,20 @@ void addEvalDetectorCommands(CLI::App& eval) {
   c->add_flag("--md", a->md, "Print the markdown table of docs/results.md");
   c->add_flag("--quiet", a->quiet, "No progress bar");
   c->callback([a] { runEvalDetector(*a); });
+
+  auto b = std::make_shared<BaselinesArgs>();
+  auto* bc = eval.add_subcommand(
+      "baselines", "Prior event-based detectors against the CNN, the paper's protocol (Table IV)");
+  bc->add_option("recordings", b->recordings, "Recordings or data-set folders")->required();
+  bc->add_option("--model", b->model, "Also the CNN (a 2-channel surface model)");
+  bc->add_option("--methods", b->methods, "Only these methods (median, particle, eros-hough, alberico)");
+  bc->add_option("--real-crops", b->real_crops, "Also the crop-capable methods on the real crops")
+      ->check(CLI::ExistingDirectory);
+  bc->add_option("--threads", b->threads, "LibTorch threads for the CNN")->check(CLI::Range(1, 256));
+  bc->add_flag("--json", b->json, "Print JSON");
+  bc->add_flag("--md", b->md, "Print the markdown table of docs/results.md");
+  bc->add_flag("--quiet", b->quiet, "No progress bar");
+  bc->callback([b] { runEvalBaselines(*b); });
 
   auto r = std::make_shared<RealCropsArgs>();
   auto* rc = eval.add_subcommand("real-crops", "A model on the real event crops of a ball");

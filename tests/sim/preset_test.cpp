@@ -20,7 +20,7 @@ std::string errorOf(const std::string& yaml) {
 }
 
 TEST(Preset, BundledPresetsLoad) {
-  for (const char* name : {"elite", "amateur", "robot"}) {
+  for (const char* name : {"elite", "amateur", "robot", "launcher"}) {
     const RallyPreset p = loadPreset(resolvePreset(name, kConfigDir));
     EXPECT_EQ(p.name, name);
     EXPECT_NO_THROW(validate(p));
@@ -33,6 +33,10 @@ TEST(Preset, BundledPresetsLoad) {
   const RallyPreset elite = loadPreset(resolvePreset("elite", kConfigDir));
   EXPECT_NEAR(elite.shots.speed_mps.max, 26.0, 1e-12);
   EXPECT_EQ(elite.players[0], PlayerKind::Human);
+  EXPECT_TRUE(elite.show_players);
+  const RallyPreset launcher = loadPreset(resolvePreset("launcher", kConfigDir));
+  EXPECT_FALSE(launcher.show_players);
+  EXPECT_EQ(launcher.max_shots, 1);
 }
 
 TEST(Preset, ParsesValues) {

@@ -230,7 +230,8 @@ void validate(const RallyPreset& p) {
 RallyPreset parsePreset(const std::string& yaml_text, const std::string& source) {
   const Node root = Node::parse(yaml_text, source);
   root.allowKeys(
-      {"name", "description", "players", "max_shots", "shots", "serve", "outcomes", "cannon"});
+      {"name", "description", "players", "show_players", "max_shots", "shots", "serve", "outcomes",
+       "cannon"});
   RallyPreset p;
   p.name = root.string("name", "");
   p.description = root.string("description", "");
@@ -242,6 +243,7 @@ RallyPreset parsePreset(const std::string& yaml_text, const std::string& source)
       pl->fail("at most one side can be a cannon");
     }
   }
+  p.show_players = root.boolean("show_players", true);
   if (const auto m = root.get("max_shots")) {
     p.max_shots = m->asInt();
     inRange(*m, p.max_shots, 1, 500);

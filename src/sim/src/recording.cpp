@@ -58,6 +58,12 @@ std::vector<PlayerAnimator> makePlayers(const Rally& rally, std::uint64_t seed) 
   return players;
 }
 
+std::vector<PlayerAnimator> makePlayers(const Rally& rally, std::uint64_t seed,
+                                        const RallyPreset& preset) {
+  if (!preset.show_players) return {};
+  return makePlayers(rally, seed);
+}
+
 RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
                                 const std::function<void(double)>& progress) {
   const auto wall0 = std::chrono::steady_clock::now();
@@ -69,7 +75,7 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
   const RallyGenerator gen(cfg.preset, cfg.environment, cfg.seed);
   const Rally rally = gen.generate(cfg.rally_index);
   const LabLook look = labLook(cfg.lab);
-  const DynamicScene scene(rally, makePlayers(rally, cfg.seed), look);
+  const DynamicScene scene(rally, makePlayers(rally, cfg.seed, cfg.preset), look);
   const double t_start = rally.trajectory.startTime();
   double t_end = rally.trajectory.endTime();
   if (cfg.max_duration_s > 0) t_end = std::min(t_end, t_start + cfg.max_duration_s);

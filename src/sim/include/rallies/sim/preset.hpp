@@ -118,6 +118,9 @@ struct RallyPreset {
   std::string description;
   std::array<PlayerKind, 2> players{PlayerKind::Human, PlayerKind::Human};  ///< [A, B]
   int max_shots = 30;  ///< the last allowed shot is not returned
+  /// Whether people stand at the table in recordings (false: an empty scene, e.g. a launcher
+  /// set; the robot and cannon themselves are not rendered either way).
+  bool show_players = true;
   ShotParams shots;
   ServeParams serve;
   OutcomeParams outcomes;
@@ -130,7 +133,7 @@ struct RallyPreset {
   }
 };
 
-/// Reads a preset file. Keys: name, description, players {a, b}, max_shots, shots, serve,
+/// Reads a preset file. Keys: name, description, players {a, b}, show_players, max_shots, shots, serve,
 /// outcomes, cannon (see configs/presets/elite.yaml). Unknown keys and out-of-range values are
 /// errors naming file:line: key.
 RallyPreset loadPreset(const std::filesystem::path& file);

@@ -89,6 +89,9 @@ RecordingSummary writeRecording(const RecordingConfig& config, const std::filesy
 
 /// Players of a rally with looks drawn from the rally's seed (deterministic).
 std::vector<PlayerAnimator> makePlayers(const Rally& rally, std::uint64_t seed);
+/// The same, or none when the preset says the scene holds no people.
+std::vector<PlayerAnimator> makePlayers(const Rally& rally, std::uint64_t seed,
+                                        const RallyPreset& preset);
 
 /// A recording read back: metadata, rig, and where its files are.
 struct RecordingInfo {

@@ -1,0 +1,70 @@
+#pragma once
+// The prior event-based detectors against the CNN on the same recordings (the paper's Table IV,
+// docs/baselines.md), with the paper's protocol.
+//
+// Trajectories: in every event camera of every recording, the runs of consecutive visible truth
+// labels (1 kHz; in the image, less than half hidden) between racket contacts, at least
+// `min_trajectory_us` long. Each method is initialised once per trajectory at its first label
+// (detect::runTrajectory): its detection rate is the share of trajectories whose initialisation
+// succeeds, its errors and IoU count the labels of those trajectories it answers. Alberico et
+// al. get the true position as the hint and their window placed at the truth (as in the paper).
+// The CNN answers every label window (crop mode of eval::evaluateDetector: a crop around the
+// truth plus the placement error); its detection rate is the share of labelled windows with an
+// answer at confidence >= 0.1 within the match radius, as in the paper.
+// Update rate: answers per second of processing on one thread (accept + generate, or the CNN's
+// crop and forward pass).
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "rallies/detect/baselines.hpp"
+#include "rallies/eval/detector_eval.hpp"
+
+namespace rallies::eval {
+
+struct BaselineEvalConfig {
+  std::vector<std::string> methods = detect::baselineNames();
+  detect::BaselineConfigs configs;
+  TimeUs min_trajectory_us = 50000;
+  TimeUs init_window_us = 5000;
+  DetectorEvalConfig cnn;  ///< crop size, placement error, threshold, match radius
+};
+
+struct MethodResult {
+  std::string method;
+  std::size_t trajectories = 0, initialised = 0;
+  std::size_t labels = 0, answered = 0;
+  MeanStd error_px, iou;
+  double detection_rate = 0;
+  double update_rate_hz = 0;
+};
+
+struct BaselineEvalResult {
+  std::size_t trajectories = 0;
+  std::size_t labels = 0;
+  std::vector<MethodResult> methods;  ///< the baselines, then the CNN when given
+  double wall_s = 0;
+};
+
+/// Evaluates the configured methods (and `cnn` when not null) on the recordings.
+BaselineEvalResult evaluateBaselines(const std::vector<std::filesystem::path>& recordings,
+                                     const BaselineEvalConfig& config, detect::Detector* cnn,
+                                     const std::function<void(double)>& progress = {});
+
+/// The methods that run on a binary 1 ms crop (median filter, particle filter, EROS + Hough) on
+/// the real crops: the crop's active pixels become events spread over the last millisecond (in
+/// a seeded random order) on a 64 x 64 sensor, and each method initialises itself as it does
+/// without a hint (the Hough detection over the whole crop). A hint at the crop centre is no
+/// help: the crops are centred on the previous label, about 9 px from the ball, beyond the
+/// particle filter's spread.
+struct RealCropsBaseline {
+  std::string method;
+  std::size_t crops = 0, answered = 0;
+  double median_error_px = 0, mean_error_px = 0;
+};
+std::vector<RealCropsBaseline> baselinesOnRealCrops(const std::vector<io::EventCrop>& crops,
+                                                    const detect::BaselineConfigs& configs = {},
+                                                    std::uint64_t seed = 1);
+
+}  // namespace rallies::eval

@@ -1,0 +1,218 @@
+#include "rallies/eval/baselines_eval.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <random>
+
+#include "rallies/core/error.hpp"
+#include "rallies/detect/baseline_protocol.hpp"
+#include "rallies/detect/samples.hpp"
+#include "rallies/io/hdf5_tables.hpp"
+
+namespace rallies::eval {
+namespace fs = std::filesystem;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+struct Trajectory {
+  std::size_t camera = 0;
+  std::size_t first = 0, last = 0;  ///< label indices, inclusive
+};
+
+std::vector<TimeUs> racketContacts(const fs::path& rec) {
+  std::vector<TimeUs> out;
+  const io::Table t = io::readTable(rec / "truth.h5", "contacts");
+  const std::size_t ct = t.column("t_us"), ck = t.column("type");
+  for (std::size_t i = 0; i < t.rows(); ++i)
+    if (std::lround(t.at(i, ck)) == 3) out.push_back(TimeUs(std::llround(t.at(i, ct))));
+  return out;
+}
+
+std::vector<Trajectory> findTrajectories(const std::vector<detect::CameraData>& cams,
+                                         const std::vector<TimeUs>& hits, TimeUs min_us,
+                                         TimeUs init_us) {
+  std::vector<Trajectory> out;
+  for (std::size_t c = 0; c < cams.size(); ++c) {
+    const auto& L = cams[c].labels;
+    if (cams[c].events.empty()) continue;
+    const TimeUs t_ok = cams[c].events.front().t_us + init_us;
+    std::size_t i = 0;
+    while (i < L.size()) {
+      if (!L[i].visible || L[i].t_us < t_ok) {
+        ++i;
+        continue;
+      }
+      std::size_t j = i;
+      while (j + 1 < L.size() && L[j + 1].visible &&
+             std::none_of(hits.begin(), hits.end(), [&](TimeUs h) {
+               return h > L[j].t_us && h <= L[j + 1].t_us;
+             }))
+        ++j;
+      if (L[j].t_us - L[i].t_us >= min_us) out.push_back({c, i, j});
+      i = j + 1;
+    }
+  }
+  return out;
+}
+
+struct Acc {
+  MethodResult r;
+  std::vector<std::vector<detect::TruthSample>> truth;  ///< baselines: per trajectory
+  std::vector<detect::TrajectoryResult> results;
+  std::vector<double> err, iou;
+  double busy_s = 0;
+  std::size_t outputs = 0;
+  void finish() {
+    r.error_px = meanAndStd(err);
+    r.iou = meanAndStd(iou);
+    r.update_rate_hz = busy_s > 0 ? double(outputs) / busy_s : 0.0;
+  }
+};
+
+}  // namespace
+
+BaselineEvalResult evaluateBaselines(const std::vector<fs::path>& recordings,
+                                     const BaselineEvalConfig& cfg, detect::Detector* cnn,
+                                     const std::function<void(double)>& progress) {
+  const auto t_start = Clock::now();
+  if (recordings.empty()) throw Error("baseline evaluation: no recording");
+  for (const auto& m : cfg.methods) (void)detect::makeBaseline(m, {64, 64}, cfg.configs);
+  BaselineEvalResult res;
+  std::vector<Acc> acc(cfg.methods.size() + (cnn ? 1 : 0));
+  for (std::size_t k = 0; k < cfg.methods.size(); ++k) acc[k].r.method = cfg.methods[k];
+  if (cnn) acc.back().r.method = "cnn";
+  std::mt19937_64 rng(cfg.cnn.seed);
+  for (std::size_t ri = 0; ri < recordings.size(); ++ri) {
+    const auto cams = detect::loadRecordingCameras(recordings[ri], detect::LabelSource::Truth);
+    const auto trajs =
+        findTrajectories(cams, racketContacts(recordings[ri]), cfg.min_trajectory_us,
+                         cfg.init_window_us);
+    res.trajectories += trajs.size();
+    for (std::size_t ti = 0; ti < trajs.size(); ++ti) {
+      const Trajectory& tr = trajs[ti];
+      const detect::CameraData& cam = cams[tr.camera];
+      std::vector<detect::TruthSample> truth;
+      for (std::size_t i = tr.first; i <= tr.last; ++i) {
+        const auto& l = cam.labels[i];
+        truth.push_back({l.t_us, l.ball.x_px, l.ball.y_px, l.ball.r_px, l.visible});
+      }
+      res.labels += truth.size();
+      const TimeUs t0 = truth.front().t_us - cfg.init_window_us, t1 = truth.back().t_us;
+      const auto lo = std::upper_bound(cam.events.begin(), cam.events.end(), t0,
+                                       [](TimeUs t, const Event& e) { return t < e.t_us; });
+      const auto hi = std::upper_bound(lo, cam.events.end(), t1,
+                                       [](TimeUs t, const Event& e) { return t < e.t_us; });
+      const std::span<const Event> events(lo, hi);
+      const SensorGeometry sensor{cam.width_px, cam.height_px};
+      for (std::size_t k = 0; k < cfg.methods.size(); ++k) {
+        auto tracker = detect::makeBaseline(cfg.methods[k], sensor, cfg.configs);
+        detect::ProtocolConfig pc;
+        pc.init_window_us = cfg.init_window_us;
+        pc.hint_from_truth = tracker->roiFromOutside();
+        const auto s0 = Clock::now();
+        const detect::TrajectoryResult out = detect::runTrajectory(*tracker, events, truth, pc);
+        acc[k].busy_s += since(s0);
+        acc[k].truth.push_back(truth);
+        acc[k].results.push_back(out);
+        acc[k].outputs += truth.size();  // label times processed
+      }
+      if (cnn) {
+        Acc& a = acc.back();
+        ++a.r.trajectories;
+        const detect::ModelConfig& mc = cnn->config();
+        detect::InputSpec spec = mc.input;
+        spec.width_px = spec.height_px = cfg.cnn.crop_px;
+        std::uniform_real_distribution<double> jit(-cfg.cnn.crop_jitter_px, cfg.cnn.crop_jitter_px);
+        std::vector<float> input(spec.size());
+        bool any = false;
+        for (std::size_t i = 0; i < truth.size(); ++i) {
+          const auto& l = truth[i];
+          const int W = spec.width_px;
+          const int x0 = std::clamp(int(std::lround(l.x_px + jit(rng) - W / 2.0)), 0,
+                                    std::max(0, cam.width_px - W));
+          const int y0 = std::clamp(int(std::lround(l.y_px + jit(rng) - W / 2.0)), 0,
+                                    std::max(0, cam.height_px - W));
+          const auto s0 = Clock::now();
+          detect::renderCrop(cam.window(l.t_us, spec.window_us), l.t_us, spec, x0, y0, {}, input);
+          const detect::Detector::Input in{input, x0, y0, l.t_us};
+          const auto dets = cnn->detect(std::span(&in, 1), W, W, cfg.cnn.threshold, cfg.cnn.nms_iou);
+          a.busy_s += since(s0);
+          ++a.outputs;
+          ++a.r.labels;
+          if (dets[0].empty()) continue;
+          const auto& d = dets[0].front();
+          const double e = std::hypot(d.x_px - l.x_px, d.y_px - l.y_px);
+          if (e > std::max(cfg.cnn.match_min_px, cfg.cnn.match_radius_factor * l.r_px)) continue;
+          any = true;
+          ++a.r.answered;
+          a.err.push_back(e);
+          a.iou.push_back(detect::circleIoU(d.x_px, d.y_px, d.r_px, l.x_px, l.y_px, l.r_px));
+        }
+        if (any) ++a.r.initialised;
+      }
+      if (progress)
+        progress((double(ri) + double(ti + 1) / double(trajs.size())) / double(recordings.size()));
+    }
+  }
+  for (std::size_t k = 0; k < acc.size(); ++k) {
+    const bool is_cnn = cnn && k + 1 == acc.size();
+    acc[k].finish();
+    MethodResult r = acc[k].r;
+    if (is_cnn) {
+      r.detection_rate = r.labels ? double(r.answered) / double(r.labels) : 0.0;
+    } else {
+      const detect::ProtocolScores s = detect::scoreBaselines(acc[k].truth, acc[k].results);
+      r.trajectories = s.trajectories;
+      r.initialised = s.initialised;
+      r.detection_rate = s.detection_rate;
+      r.answered = s.scored;
+      r.labels = s.scored + s.missed;
+      r.error_px = {s.error_mean_px, s.error_std_px, s.scored};
+      r.iou = {s.iou_mean, s.iou_std, s.scored};
+    }
+    res.methods.push_back(r);
+  }
+  res.wall_s = since(t_start);
+  return res;
+}
+
+std::vector<RealCropsBaseline> baselinesOnRealCrops(const std::vector<io::EventCrop>& crops,
+                                                    const detect::BaselineConfigs& configs,
+                                                    std::uint64_t seed) {
+  constexpr int S = io::kCropSizePx;
+  std::vector<RealCropsBaseline> out;
+  for (const std::string name : {"median", "particle", "eros-hough"}) {
+    RealCropsBaseline r;
+    r.method = name;
+    r.crops = crops.size();
+    std::vector<double> err;
+    std::mt19937_64 rng(seed);
+    for (const io::EventCrop& c : crops) {
+      std::vector<Event> ev;
+      for (int y = 0; y < S; ++y)
+        for (int x = 0; x < S; ++x)
+          if (c.at(x, y)) ev.push_back({0, std::uint16_t(x), std::uint16_t(y), 1});
+      std::shuffle(ev.begin(), ev.end(), rng);
+      for (std::size_t i = 0; i < ev.size(); ++i)
+        ev[i].t_us = 1 + TimeUs(i * 1000 / std::max<std::size_t>(1, ev.size()));
+      auto tracker = detect::makeBaseline(name, {S, S}, configs);
+      if (!tracker->initialise(ev, 1000, nullptr)) continue;
+      const auto d = tracker->generate(1000);
+      if (!d) continue;
+      ++r.answered;
+      err.push_back(std::hypot(d->x_px - c.centre_px.x(), d->y_px - c.centre_px.y()));
+    }
+    r.median_error_px = medianOf(err);
+    r.mean_error_px = meanAndStd(err).mean;
+    out.push_back(r);
+  }
+  return out;
+}
+
+}  // namespace rallies::eval

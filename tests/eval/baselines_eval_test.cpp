@@ -1,0 +1,70 @@
+// The baselines' evaluation on a generated launcher recording and on hand-made crops.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "rallies/core/error.hpp"
+#include "rallies/eval/baselines_eval.hpp"
+#include "rallies/sim/preset.hpp"
+#include "rallies/sim/recording.hpp"
+
+namespace rallies::eval {
+namespace {
+namespace fs = std::filesystem;
+
+TEST(BaselinesEval, LauncherRecordingGivesScoredTrajectories) {
+  const fs::path dir = fs::temp_directory_path() / "rallies_baselines_eval_test" / "rally_00000";
+  fs::remove_all(dir.parent_path());
+  sim::RecordingConfig rc;
+  rc.rig = loadRig(fs::path(RALLIES_SOURCE_DIR) / "configs/lab_a.yaml");
+  rc.preset_name = "launcher";
+  rc.preset = sim::loadPreset(fs::path(RALLIES_SOURCE_DIR) / "configs/presets/launcher.yaml");
+  rc.seed = 301;
+  rc.event_cameras = {"ev_b1"};
+  rc.max_duration_s = 0.5;
+  rc.version = "test";
+  sim::writeRecording(rc, dir);
+  BaselineEvalConfig cfg;
+  cfg.methods = {"median", "alberico"};
+  const BaselineEvalResult r = evaluateBaselines({dir}, cfg, nullptr);
+  ASSERT_GE(r.trajectories, 1U);
+  ASSERT_EQ(r.methods.size(), 2U);
+  for (const MethodResult& m : r.methods) {
+    EXPECT_EQ(m.trajectories, r.trajectories) << m.method;
+    EXPECT_LE(m.initialised, m.trajectories);
+    EXPECT_GE(m.detection_rate, 0.0);
+    EXPECT_LE(m.detection_rate, 1.0);
+    EXPECT_GT(m.update_rate_hz, 0.0);
+  }
+  // Alberico et al. start at the true position: on a clean launcher ball they succeed and stay
+  // within a few pixels.
+  const MethodResult& alb = r.methods[1];
+  EXPECT_EQ(alb.initialised, alb.trajectories);
+  EXPECT_GT(alb.answered, 0U);
+  EXPECT_LT(alb.error_px.mean, 4.0);
+  EXPECT_THROW(evaluateBaselines({}, cfg, nullptr), Error);
+  cfg.methods = {"no-such-method"};
+  EXPECT_THROW(evaluateBaselines({dir}, cfg, nullptr), Error);
+  fs::remove_all(dir.parent_path());
+}
+
+TEST(BaselinesEval, CropMethodsFindAHandMadeRing) {
+  io::EventCrop crop;
+  const double cx = 30.4, cy = 35.2, r = 8.0;
+  for (int k = 0; k < 120; ++k) {
+    const double a = k * 2 * 3.14159265358979 / 120;
+    crop.set(int(std::lround(cx + r * std::cos(a))), int(std::lround(cy + r * std::sin(a))));
+  }
+  crop.centre_px = Vec2(cx, cy);
+  const auto res = baselinesOnRealCrops({crop, crop});
+  ASSERT_EQ(res.size(), 3U);
+  for (const auto& m : res) {
+    EXPECT_EQ(m.crops, 2U);
+    ASSERT_EQ(m.answered, 2U) << m.method;
+    EXPECT_LT(m.median_error_px, 1.5) << m.method;
+  }
+}
+
+}  // namespace
+}  // namespace rallies::eval
