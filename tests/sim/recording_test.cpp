@@ -112,6 +112,15 @@ TEST_F(RecordingTest, BadRequestsFailClearly) {
   }
   EXPECT_THROW((void)readRecordingInfo(dir_ / "full"), Error);
   EXPECT_THROW((void)findRecordings(dir_ / "missing"), Error);
+  // Data sets of data sets: found at any depth, a recording's own folders not searched.
+  for (const char* sub : {"set_b/rally_00001", "set_a/rally_00000", "set_a/rally_00000/events/x"}) {
+    fs::create_directories(dir_ / "nested" / sub);
+    std::ofstream(dir_ / "nested" / sub / "recording.yaml") << "{}\n";
+  }
+  const auto nested = findRecordings(dir_ / "nested");
+  ASSERT_EQ(nested.size(), 2u);
+  EXPECT_EQ(nested[0], dir_ / "nested/set_a/rally_00000");
+  EXPECT_EQ(nested[1], dir_ / "nested/set_b/rally_00001");
 }
 
 }  // namespace

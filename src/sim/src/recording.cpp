@@ -358,8 +358,14 @@ std::vector<fs::path> findRecordings(const fs::path& dir) {
   if (!fs::is_directory(dir)) throw Error("'" + dir.string() + "' is not a folder");
   if (fs::exists(dir / "recording.yaml")) return {dir};
   std::vector<fs::path> out;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    if (e.is_directory() && fs::exists(e.path() / "recording.yaml")) out.push_back(e.path());
+  // Depth first: a recording's own folder is not searched further (its events/, frames/).
+  for (auto it = fs::recursive_directory_iterator(dir); it != fs::recursive_directory_iterator();
+       ++it) {
+    if (!it->is_directory()) continue;
+    if (fs::exists(it->path() / "recording.yaml")) {
+      out.push_back(it->path());
+      it.disable_recursion_pending();
+    }
   }
   std::sort(out.begin(), out.end());
   if (out.empty()) throw Error("no recording found in '" + dir.string() + "'");

@@ -108,7 +108,8 @@ struct RecordingInfo {
 };
 /// Reads DIR/recording.yaml and DIR/rig.yaml; throws Error naming what is missing.
 RecordingInfo readRecordingInfo(const std::filesystem::path& dir);
-/// The recording folders under `dir` (dir itself when it is one), sorted by name.
+/// The recording folders under `dir` at any depth (dir itself when it is one; a data set of data
+/// sets works), sorted by path. Throws Error when there is none.
 std::vector<std::filesystem::path> findRecordings(const std::filesystem::path& dir);
 
 }  // namespace rallies::sim
