@@ -73,6 +73,7 @@ struct TrainArgs {
   std::string labels = "pipeline";
   std::vector<std::string> cameras;
   int label_stride = 1;
+  double negatives = 0.2;
   bool resume = false;
   std::int64_t checkpoint_every = 250;
   int sim_crops = 0;
@@ -144,8 +145,10 @@ void runTrain(const TrainArgs& a) {
     rc.spec = mc.input;
     rc.labels = parseLabels(a.labels);
     rc.label_stride = a.label_stride;
+    rc.p_negative = a.negatives;
     auto rs = std::make_unique<detect::RecordingSamples>(std::move(cams), rc);
     data["labels"] = a.labels;
+    data["negative_share"] = a.negatives;
     data["positive_windows"] = rs->positives();
     data["absent_windows"] = rs->absent();
     if (!a.quiet)
@@ -358,7 +361,10 @@ nlohmann::json metricsJson(const eval::DetectorMetrics& m) {
           {"angle_error_deg", ms(m.angle_error_deg)},
           {"absent", m.absent},
           {"false_positives", m.false_positives},
-          {"false_positive_rate", m.falsePositiveRate()}};
+          {"false_positive_rate", m.falsePositiveRate()},
+          {"ball_free_crops", m.ball_free},
+          {"ball_free_false_positives", m.ball_free_false_positives},
+          {"ball_free_false_positive_rate", m.ballFreeFalsePositiveRate()}};
 }
 
 void runEvalDetector(const EvalDetArgs& a) {
@@ -421,14 +427,16 @@ void runEvalDetector(const EvalDetArgs& a) {
   if (a.md) {
     std::cout << "| lab | windows (ball visible / not) | error (px) | IoU | detection | "
                  "velocity magnitude error (px/ms) | velocity angle error (deg) | radius error "
-                 "(px) | false positives |\n|---|---|---|---|---|---|---|---|---|\n";
+                 "(px) | false positives (no visible ball / crops away from it) |\n"
+                 "|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& [lab, r] : results) {
       const auto& m = r.all;
-      std::cout << fmt::format("| {} | {} / {} | {} | {} | {:.1f} % | {} | {} | {} | {:.1f} % |\n",
-                               lab, m.visible, m.absent, pm(m.error_px, 2), pm(m.iou, 2),
-                               100 * m.detectionRate(), pm(m.speed_error_px_per_ms, 2),
-                               pm(m.angle_error_deg, 1), pm(m.radius_error_px, 2),
-                               100 * m.falsePositiveRate());
+      std::cout << fmt::format(
+          "| {} | {} / {} | {} | {} | {:.1f} % | {} | {} | {} | {} / {:.1f} % of {} |\n", lab,
+          m.visible, m.absent, pm(m.error_px, 2), pm(m.iou, 2), 100 * m.detectionRate(),
+          pm(m.speed_error_px_per_ms, 2), pm(m.angle_error_deg, 1), pm(m.radius_error_px, 2),
+          m.absent ? fmt::format("{:.1f} %", 100 * m.falsePositiveRate()) : std::string("-"),
+          100 * m.ballFreeFalsePositiveRate(), m.ball_free);
     }
     std::cout << "| paper, lab A | | 0.75 | 0.79 | - | 0.93 | 12.37 | | |\n"
                  "| paper, lab B (unseen) | | 0.76 | 0.81 | - | 0.95 | 12.18 | | |\n";
@@ -438,14 +446,15 @@ void runEvalDetector(const EvalDetArgs& a) {
     std::cout << fmt::format("lab {}: {} windows, {:.2f} ms inference per window, {:.0f} s\n", lab,
                              r.all.windows, r.inference_ms_per_window, r.wall_s);
     Table t({"camera", "visible", "detection", "error (px)", "IoU", "speed error (px/ms)",
-             "angle error (deg)", "absent", "false positives"});
+             "angle error (deg)", "absent", "false positives", "ball-free crops: FP"});
     auto rows = r.per_recording;
     rows.emplace_back("all", r.all);
     for (const auto& [name, m] : rows)
       t.row({name, std::to_string(m.visible), fmt::format("{:.1f} %", 100 * m.detectionRate()),
              pm(m.error_px, 2), pm(m.iou, 2), pm(m.speed_error_px_per_ms, 2),
              pm(m.angle_error_deg, 1), std::to_string(m.absent),
-             fmt::format("{:.1f} %", 100 * m.falsePositiveRate())});
+             fmt::format("{:.1f} %", 100 * m.falsePositiveRate()),
+             fmt::format("{:.1f} % of {}", 100 * m.ballFreeFalsePositiveRate(), m.ball_free)});
     std::cout << t.str() << "\n";
   }
 }
@@ -687,6 +696,10 @@ void addDetectorCommands(CLI::App& app, int argc, const char* const* argv) {
   tr->add_option("--cameras", ta->cameras, "Only these event cameras");
   tr->add_option("--label-stride", ta->label_stride, "Use every n-th 1 kHz label")
       ->check(CLI::Range(1, 1000));
+  tr->add_option("--negatives", ta->negatives,
+                 "Share of negative crops (centred on events away from the ball)")
+      ->check(CLI::Range(0.0, 0.8))
+      ->capture_default_str();
   tr->add_flag("--resume", ta->resume, "Continue from the checkpoint at --out");
   tr->add_option("--checkpoint-every", ta->checkpoint_every, "Steps between checkpoints")
       ->check(CLI::Range(0, 100000000));

@@ -10,7 +10,10 @@
 //   - localisation error: centre distance (px), circle IoU, velocity magnitude error (px/ms)
 //     and velocity angle error (deg; only where the true image speed is at least
 //     `min_speed_for_angle_px_per_ms`), over detected windows;
-//   - false positive: a window without a visible ball and an answer >= threshold.
+//   - false positive: a window without a visible ball and an answer >= threshold;
+//   - in crop mode also, per window, a crop away from the ball (`ball_free_crops`): centred on a
+//     random event of the window more than a crop size from the ball (players, rackets, the net;
+//     the sensor centre when there is none); any answer there is a false positive.
 // Modes: full frame (the paper's) or a crop of `crop_px` around a predicted position, the true
 // centre plus a uniform error of up to +-`crop_jitter_px` per axis (a tracker's prediction; for
 // windows without a visible ball the true centre clamped into the image).
@@ -38,6 +41,7 @@ struct DetectorEvalConfig {
   double min_speed_for_angle_px_per_ms = 0.5;
   int batch = 8;
   std::uint64_t seed = 1;
+  bool ball_free_crops = true;
 };
 
 struct MeanStd {
@@ -49,6 +53,7 @@ struct DetectorMetrics {
   std::size_t windows = 0;
   std::size_t visible = 0, detected = 0;
   std::size_t absent = 0, false_positives = 0;
+  std::size_t ball_free = 0, ball_free_false_positives = 0;  ///< crops away from the ball
   MeanStd error_px, iou, speed_error_px_per_ms, angle_error_deg, radius_error_px;
   double median_error_px = 0;
   [[nodiscard]] double detectionRate() const {
@@ -56,6 +61,9 @@ struct DetectorMetrics {
   }
   [[nodiscard]] double falsePositiveRate() const {
     return absent ? double(false_positives) / double(absent) : 0.0;
+  }
+  [[nodiscard]] double ballFreeFalsePositiveRate() const {
+    return ball_free ? double(ball_free_false_positives) / double(ball_free) : 0.0;
   }
 };
 
