@@ -99,7 +99,8 @@ void runTrain(const TrainArgs& a) {
     o.samples = a.sim_crops;
     o.seed = a.seed;
     o.randomise_sensor = true;
-    if (!a.quiet) std::cerr << fmt::format("train: simulating {} crops (seed {})\n", o.samples, o.seed);
+    if (!a.quiet)
+      std::cerr << fmt::format("train: simulating {} crops (seed {})\n", o.samples, o.seed);
     std::vector<detect::ImageSamples::Item> items;
     for (int i = 0; i < o.samples; ++i) {
       const eval::SimCrop c = eval::simulateCrop(o, std::uint64_t(i));
@@ -108,9 +109,8 @@ void runTrain(const TrainArgs& a) {
       for (int y = 0; y < io::kCropSizePx; ++y)
         for (int x = 0; x < io::kCropSizePx; ++x)
           if (c.crop.at(x, y)) it.input[std::size_t(y * io::kCropSizePx + x)] = 1.0F;
-      it.ball = {c.crop.centre_px.x(),         c.crop.centre_px.y(),
-                 c.radius_px,                  c.image_velocity_px_per_ms.x(),
-                 c.image_velocity_px_per_ms.y(), true};
+      it.ball = {c.crop.centre_px.x(),           c.crop.centre_px.y(),           c.radius_px,
+                 c.image_velocity_px_per_ms.x(), c.image_velocity_px_per_ms.y(), true};
       items.push_back(std::move(it));
     }
     data = {{"kind", "simulated real-crop representation"},
@@ -175,18 +175,19 @@ void runTrain(const TrainArgs& a) {
   detect::Detector model(mc, a.seed);
   Progress bar("train", double(a.steps), !a.quiet && !a.json);
   const auto res = detect::train(model, *source, tc, [&](const detect::TrainProgress& p) {
-    bar.update(double(p.step), fmt::format("loss {:.3f} (obj {:.3f} pos {:.3f} r {:.3f} v {:.3f})",
-                                           p.loss.total, p.loss.objectness, p.loss.position,
-                                           p.loss.radius, p.loss.velocity));
+    bar.update(double(p.step),
+               fmt::format("loss {:.3f} (obj {:.3f} pos {:.3f} r {:.3f} v {:.3f})", p.loss.total,
+                           p.loss.objectness, p.loss.position, p.loss.radius, p.loss.velocity));
   });
   bar.finish();
   nlohmann::json j{{"command", a.command},
                    {"model", a.out},
                    {"width", mc.width},
-                   {"input", {{"channels", mc.input.channels},
-                              {"width_px", mc.input.width_px},
-                              {"height_px", mc.input.height_px},
-                              {"window_us", mc.input.window_us}}},
+                   {"input",
+                    {{"channels", mc.input.channels},
+                     {"width_px", mc.input.width_px},
+                     {"height_px", mc.input.height_px},
+                     {"window_us", mc.input.window_us}}},
                    {"parameters", detect::parameterCount(mc)},
                    {"data", data},
                    {"data_load_s", load_s},
@@ -400,12 +401,9 @@ void runEvalDetector(const EvalDetArgs& a) {
     bar.finish();
   }
   if (a.json) {
-    nlohmann::json j{{"model", a.model},
-                     {"mode", a.full_frame ? "full frame" : "crop"},
-                     {"crop_px", a.crop},
-                     {"jitter_px", a.jitter},
-                     {"period_us", a.period_us},
-                     {"threshold", a.threshold}};
+    nlohmann::json j{{"model", a.model},         {"mode", a.full_frame ? "full frame" : "crop"},
+                     {"crop_px", a.crop},        {"jitter_px", a.jitter},
+                     {"period_us", a.period_us}, {"threshold", a.threshold}};
     for (const auto& [lab, r] : results) {
       nlohmann::json l = metricsJson(r.all);
       l["lab"] = lab;
@@ -473,8 +471,9 @@ void runRealCrops(const RealCropsArgs& a) {
   detect::Detector model{fs::path(a.model)};
   const auto& in = model.config().input;
   if (in.channels != 1 || in.window_us != 1000)
-    throw Error(a.model + ": the real crops need a model of their representation (1 ms binary "
-                          "occupancy, one channel; `rallies train --sim-crops N`)");
+    throw Error(a.model +
+                ": the real crops need a model of their representation (1 ms binary "
+                "occupancy, one channel; `rallies train --sim-crops N`)");
   const auto crops = io::readEventCrops(a.crops);
   const auto r = eval::evaluateRealCrops(model, crops, a.threshold);
   if (!a.per_crop.empty()) {
@@ -483,11 +482,11 @@ void runRealCrops(const RealCropsArgs& a) {
     out << "index,label_x,label_y,x,y,r,vx,vy,confidence,centroid_x,centroid_y\n";
     for (std::size_t i = 0; i < crops.size(); ++i) {
       const auto& p = r.per_crop[i];
-      out << fmt::format("{},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.4f},{:.3f},{:.3f}\n", i,
-                         crops[i].centre_px.x(), crops[i].centre_px.y(), p.answer.x_px,
-                         p.answer.y_px, p.answer.r_px, p.answer.vx_px_per_ms,
-                         p.answer.vy_px_per_ms, p.answer.confidence, p.centroid_x_px,
-                         p.centroid_y_px);
+      out << fmt::format(
+          "{},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.4f},{:.3f},{:.3f}\n", i,
+          crops[i].centre_px.x(), crops[i].centre_px.y(), p.answer.x_px, p.answer.y_px,
+          p.answer.r_px, p.answer.vx_px_per_ms, p.answer.vy_px_per_ms, p.answer.confidence,
+          p.centroid_x_px, p.centroid_y_px);
     }
   }
   if (a.json) {
@@ -533,8 +532,8 @@ void runEvalBaselines(const BaselinesArgs& a) {
   eval::BaselineEvalConfig cfg;
   if (!a.methods.empty()) cfg.methods = a.methods;
   Progress bar("eval baselines", 1.0, !a.quiet && !a.json && !a.md);
-  const auto res = eval::evaluateBaselines(recs, cfg, cnn ? &*cnn : nullptr,
-                                           [&](double f) { bar.update(f); });
+  const auto res =
+      eval::evaluateBaselines(recs, cfg, cnn ? &*cnn : nullptr, [&](double f) { bar.update(f); });
   bar.finish();
   std::vector<eval::RealCropsBaseline> real;
   if (!a.real_crops.empty()) real = eval::baselinesOnRealCrops(io::readEventCrops(a.real_crops));
@@ -575,16 +574,17 @@ void runEvalBaselines(const BaselinesArgs& a) {
                  "paper: error | IoU | detection | rate |\n|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& m : res.methods) {
       const auto it = paper.find(m.method);
-      std::cout << fmt::format("| {} | {:.2f} +- {:.2f} | {:.2f} | {:.1f} % ({}/{}) | {:.0f} | {} |\n",
-                               m.method, m.error_px.mean, m.error_px.std, m.iou.mean,
-                               100 * m.detection_rate,
-                               m.method == "cnn" ? m.answered : m.initialised,
-                               m.method == "cnn" ? m.labels : m.trajectories, m.update_rate_hz,
-                               it == paper.end() ? "- | - | - | -" : it->second);
+      std::cout << fmt::format(
+          "| {} | {:.2f} +- {:.2f} | {:.2f} | {:.1f} % ({}/{}) | {:.0f} | {} |\n", m.method,
+          m.error_px.mean, m.error_px.std, m.iou.mean, 100 * m.detection_rate,
+          m.method == "cnn" ? m.answered : m.initialised,
+          m.method == "cnn" ? m.labels : m.trajectories, m.update_rate_hz,
+          it == paper.end() ? "- | - | - | -" : it->second);
     }
     if (!real.empty()) {
-      std::cout << "\n| method on the real crops | median error (px) | mean error (px) | answered |\n"
-                   "|---|---|---|---|\n";
+      std::cout
+          << "\n| method on the real crops | median error (px) | mean error (px) | answered |\n"
+             "|---|---|---|---|\n";
       for (const auto& r : real)
         std::cout << fmt::format("| {} | {:.2f} | {:.2f} | {:.1f} % |\n", r.method,
                                  r.median_error_px, r.mean_error_px,
@@ -651,9 +651,9 @@ void runBenchDetect(const BenchDetArgs& a) {
     model->forward(x, c.batch, c.h, c.w);  // warm-up
     const auto t0 = std::chrono::steady_clock::now();
     for (int r = 0; r < c.repeats; ++r) model->forward(x, c.batch, c.h, c.w);
-    const double ms =
-        1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() /
-        c.repeats;
+    const double ms = 1e3 *
+                      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() /
+                      c.repeats;
     j["cases"].push_back({{"case", c.name},
                           {"batch", c.batch},
                           {"height_px", c.h},
@@ -681,15 +681,24 @@ void addDetectorCommands(CLI::App& app, int argc, const char* const* argv) {
   tr->add_option("--width", ta->width, "Width multiplier (1: the paper's network)")
       ->check(CLI::Range(0.05, 2.0))
       ->capture_default_str();
-  tr->add_option("--crop", ta->crop, "Training crop size (px, multiple of 16)")->capture_default_str();
-  tr->add_option("--steps", ta->steps, "Optimiser steps")->check(CLI::Range(1, 100000000))->capture_default_str();
-  tr->add_option("--batch", ta->batch, "Batch size")->check(CLI::Range(1, 1024))->capture_default_str();
+  tr->add_option("--crop", ta->crop, "Training crop size (px, multiple of 16)")
+      ->capture_default_str();
+  tr->add_option("--steps", ta->steps, "Optimiser steps")
+      ->check(CLI::Range(1, 100000000))
+      ->capture_default_str();
+  tr->add_option("--batch", ta->batch, "Batch size")
+      ->check(CLI::Range(1, 1024))
+      ->capture_default_str();
   tr->add_option("--accumulation", ta->accumulation, "Batches per optimiser step")
       ->check(CLI::Range(1, 64))
       ->capture_default_str();
-  tr->add_option("--lr", ta->lr, "AdamW learning rate")->check(CLI::Range(1e-7, 1.0))->capture_default_str();
+  tr->add_option("--lr", ta->lr, "AdamW learning rate")
+      ->check(CLI::Range(1e-7, 1.0))
+      ->capture_default_str();
   tr->add_option("--seed", ta->seed, "Seed (weights, samples)")->capture_default_str();
-  tr->add_option("--threads", ta->threads, "LibTorch threads")->check(CLI::Range(1, 256))->capture_default_str();
+  tr->add_option("--threads", ta->threads, "LibTorch threads")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
   tr->add_option("--labels", ta->labels,
                  "Labels to learn: pipeline (labels.h5, the default) or truth (truth.h5)")
       ->capture_default_str();
@@ -713,7 +722,9 @@ void addDetectorCommands(CLI::App& app, int argc, const char* const* argv) {
 
   auto da = std::make_shared<DetectArgs>();
   auto* dc = app.add_subcommand("detect", "Run the ball detector on a recording's event camera");
-  dc->add_option("recording", da->recording, "Recording folder")->required()->check(CLI::ExistingDirectory);
+  dc->add_option("recording", da->recording, "Recording folder")
+      ->required()
+      ->check(CLI::ExistingDirectory);
   dc->add_option("--model", da->model, "Model file")->required();
   dc->add_option("--camera", da->camera, "Event camera name")->required();
   dc->add_option("--period-us", da->period_us, "Window end spacing (us; 2500 = 400 Hz)")
@@ -732,8 +743,8 @@ void addDetectorCommands(CLI::App& app, int argc, const char* const* argv) {
 
 void addEvalDetectorCommands(CLI::App& eval) {
   auto a = std::make_shared<EvalDetArgs>();
-  auto* c = eval.add_subcommand("detector",
-                                "The detector against the recordings' exact truth (Table V)");
+  auto* c =
+      eval.add_subcommand("detector", "The detector against the recordings' exact truth (Table V)");
   c->add_option("recordings", a->recordings, "Recordings or data-set folders")->required();
   c->add_option("--model", a->model, "Model file")->required();
   c->add_flag("--full-frame", a->full_frame, "Full-frame inference (default: crops)");
@@ -758,10 +769,12 @@ void addEvalDetectorCommands(CLI::App& eval) {
       "baselines", "Prior event-based detectors against the CNN, the paper's protocol (Table IV)");
   bc->add_option("recordings", b->recordings, "Recordings or data-set folders")->required();
   bc->add_option("--model", b->model, "Also the CNN (a 2-channel surface model)");
-  bc->add_option("--methods", b->methods, "Only these methods (median, particle, eros-hough, alberico)");
+  bc->add_option("--methods", b->methods,
+                 "Only these methods (median, particle, eros-hough, alberico)");
   bc->add_option("--real-crops", b->real_crops, "Also the crop-capable methods on the real crops")
       ->check(CLI::ExistingDirectory);
-  bc->add_option("--threads", b->threads, "LibTorch threads for the CNN")->check(CLI::Range(1, 256));
+  bc->add_option("--threads", b->threads, "LibTorch threads for the CNN")
+      ->check(CLI::Range(1, 256));
   bc->add_flag("--json", b->json, "Print JSON");
   bc->add_flag("--md", b->md, "Print the markdown table of docs/results.md");
   bc->add_flag("--quiet", b->quiet, "No progress bar");
@@ -782,11 +795,14 @@ void addEvalDetectorCommands(CLI::App& eval) {
 
 void addBenchDetectCommand(CLI::App& bench) {
   auto a = std::make_shared<BenchDetArgs>();
-  auto* c = bench.add_subcommand("detect", "Detector inference: ms per window, full frame and crops");
+  auto* c =
+      bench.add_subcommand("detect", "Detector inference: ms per window, full frame and crops");
   c->add_option("--model", a->model, "Model file (default: an untrained network of --width)");
-  c->add_option("--width", a->width, "Width multiplier without --model")->check(CLI::Range(0.05, 2.0));
+  c->add_option("--width", a->width, "Width multiplier without --model")
+      ->check(CLI::Range(0.05, 2.0));
   c->add_option("--threads", a->threads, "LibTorch threads")->check(CLI::Range(1, 256));
-  c->add_option("--repeats", a->repeats, "Repetitions (scaled per case)")->check(CLI::Range(1, 100000));
+  c->add_option("--repeats", a->repeats, "Repetitions (scaled per case)")
+      ->check(CLI::Range(1, 100000));
   c->add_flag("--json", a->json, "Print JSON");
   c->callback([a] { runBenchDetect(*a); });
 }

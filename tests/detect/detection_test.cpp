@@ -27,7 +27,7 @@ double gridIoU(double x1, double y1, double r1, double x2, double y2, double r2)
 TEST(CircleIoU, KnownCases) {
   EXPECT_DOUBLE_EQ(circleIoU(0, 0, 5, 0, 0, 5), 1.0);
   EXPECT_DOUBLE_EQ(circleIoU(0, 0, 5, 20, 0, 5), 0.0);
-  EXPECT_NEAR(circleIoU(1, 2, 4, 1, 2, 8), 0.25, 1e-12);  // concentric: (4 / 8)^2
+  EXPECT_NEAR(circleIoU(1, 2, 4, 1, 2, 8), 0.25, 1e-12);        // concentric: (4 / 8)^2
   EXPECT_NEAR(circleIoU(0, 0, 2, 1, 0, 6), 4.0 / 36.0, 1e-12);  // inside
   EXPECT_DOUBLE_EQ(circleIoU(0, 0, 0, 0, 0, 5), 0.0);
 }

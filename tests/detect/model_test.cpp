@@ -35,7 +35,8 @@ class RingSource final : public SampleSource {
     const double vx = 4 * u(rng) - 2;
     for (int k = 0; k < 64; ++k) {
       const double a = k * 2 * 3.14159265 / 64;
-      const int px = int(std::lround(x + r * std::cos(a))), py = int(std::lround(y + r * std::sin(a)));
+      const int px = int(std::lround(x + r * std::cos(a))),
+                py = int(std::lround(y + r * std::sin(a)));
       if (px < 0 || py < 0 || px >= 32 || py >= 32) continue;
       const int ch = (std::cos(a) * vx > 0) ? 1 : 0;
       s.input[std::size_t((ch * 32 + py) * 32 + px)] = float(0.5 + 0.5 * u(rng));
@@ -60,9 +61,11 @@ TEST(Model, ShortTrainingReducesTheLoss) {
   tc.checkpoint_every = 0;
   tc.w_velocity = {1.0, 1.0, 0, 0};
   std::vector<double> losses;
-  const TrainResult r = train(net, src, tc, [&](const TrainProgress& p) { losses.push_back(p.loss.total); });
-  std::cerr << "loss " << r.first_loss.total << " (obj " << r.first_loss.objectness << ") -> " << r.last_loss.total
-            << " (obj " << r.last_loss.objectness << ", pos " << r.last_loss.position << ", vel " << r.last_loss.velocity << ")\n";
+  const TrainResult r =
+      train(net, src, tc, [&](const TrainProgress& p) { losses.push_back(p.loss.total); });
+  std::cerr << "loss " << r.first_loss.total << " (obj " << r.first_loss.objectness << ") -> "
+            << r.last_loss.total << " (obj " << r.last_loss.objectness << ", pos "
+            << r.last_loss.position << ", vel " << r.last_loss.velocity << ")\n";
   EXPECT_EQ(r.steps, 60);
   ASSERT_EQ(losses.size(), 60U);
   EXPECT_LT(r.last_loss.total, 0.5 * r.first_loss.total);

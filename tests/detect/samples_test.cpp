@@ -14,8 +14,8 @@ TEST(RenderCrop, ValuesOfHandMadeEvents) {
   spec.width_px = 16;
   spec.height_px = 16;
   spec.window_us = 5000;
-  const std::vector<Event> ev{{1000, 3, 4, 1},  {4000, 5, 6, 0}, {5500, 5, 6, 1},
-                              {6000, 7, 7, 1},  {6000, 30, 5, 1}, {7000, 8, 8, 1}};
+  const std::vector<Event> ev{{1000, 3, 4, 1}, {4000, 5, 6, 0},  {5500, 5, 6, 1},
+                              {6000, 7, 7, 1}, {6000, 30, 5, 1}, {7000, 8, 8, 1}};
   std::vector<float> out(spec.size());
   renderCrop(ev, 6000, spec, 0, 0, {}, out);
   const auto at = [&](int c, int x, int y) { return out[(c * 16 + y) * 16 + x]; };
@@ -90,7 +90,8 @@ CameraData ringCamera() {
       for (int k = 0; k < 4; ++k) {
         const double a = double(t) * 0.01 + k * 1.57;
         cam.events.push_back({t, std::uint16_t(std::lround(x + 6 * std::cos(a))),
-                              std::uint16_t(std::lround(y + 6 * std::sin(a))), std::int16_t(k % 2)});
+                              std::uint16_t(std::lround(y + 6 * std::sin(a))),
+                              std::int16_t(k % 2)});
       }
     cam.events.push_back({t, std::uint16_t(250 + (t / 50) % 50), std::uint16_t(30 + (t / 50) % 7),
                           1});  // clutter far from the ball
@@ -136,7 +137,8 @@ TEST(RecordingSamples, PositivesAreSupportedAndTargetsSitOnTheBall) {
     for (int c = 0; c < 2; ++c)
       for (int y = 0; y < 48; ++y)
         for (int x = 0; x < 48; ++x)
-          if (s.input[(c * 48 + y) * 48 + x] > 0 && std::hypot(x - b.x_px, y - b.y_px) < 1.5 * b.r_px + 1)
+          if (s.input[(c * 48 + y) * 48 + x] > 0 &&
+              std::hypot(x - b.x_px, y - b.y_px) < 1.5 * b.r_px + 1)
             near += 1;
     EXPECT_GT(near, 3);
   }

@@ -48,7 +48,8 @@ class RecordingTest : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::temp_directory_path() /
-           ("rallies_rec_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+           ("rallies_rec_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     fs::remove_all(dir_);
   }
   void TearDown() override { fs::remove_all(dir_); }

@@ -23,8 +23,9 @@ double circleIoU(double x1, double y1, double r1, double x2, double y2, double r
 
 std::vector<Detection> suppressCircles(std::vector<Detection> detections, double iou_threshold,
                                        bool drop_inside) {
-  std::stable_sort(detections.begin(), detections.end(),
-                   [](const Detection& a, const Detection& b) { return a.confidence > b.confidence; });
+  std::stable_sort(
+      detections.begin(), detections.end(),
+      [](const Detection& a, const Detection& b) { return a.confidence > b.confidence; });
   std::vector<Detection> kept;
   for (const Detection& d : detections) {
     bool keep = true;

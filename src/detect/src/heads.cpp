@@ -9,8 +9,12 @@
 namespace rallies::detect {
 namespace {
 
-float sigmoid(float t) { return 1.0F / (1.0F + std::exp(-t)); }
-float logit(float p) { return std::log(p / (1.0F - p)); }
+float sigmoid(float t) {
+  return 1.0F / (1.0F + std::exp(-t));
+}
+float logit(float p) {
+  return std::log(p / (1.0F - p));
+}
 
 void checkSize(int width, int height, const HeadLayout& layout) {
   const int m = layout.multiple();
@@ -108,7 +112,8 @@ std::vector<Detection> decodeHeads(const std::array<std::span<const float>, kHea
         d.t_us = t_us;
         d.x_px = (x + 2.0 * sigmoid(base[i]) - 0.5) * s - 0.5 + x0_px;
         d.y_px = (y + 2.0 * sigmoid(base[plane + i]) - 0.5) * s - 0.5 + y0_px;
-        d.r_px = layout.radii_px[h][a] * std::exp(std::clamp(double(base[2 * plane + i]), -3.0, 3.0));
+        d.r_px =
+            layout.radii_px[h][a] * std::exp(std::clamp(double(base[2 * plane + i]), -3.0, 3.0));
         d.vx_px_per_ms = base[3 * plane + i] * layout.velocity_scale_px_per_ms;
         d.vy_px_per_ms = base[4 * plane + i] * layout.velocity_scale_px_per_ms;
         d.confidence = sigmoid(base[5 * plane + i]);

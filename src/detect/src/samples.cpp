@@ -81,8 +81,8 @@ BallTarget transformTarget(const BallTarget& ball, const InputSpec& spec, int x0
 std::span<const Event> CameraData::window(TimeUs t_us, TimeUs window_us) const {
   const auto lo = std::upper_bound(events.begin(), events.end(), t_us - window_us,
                                    [](TimeUs t, const Event& e) { return t < e.t_us; });
-  const auto hi = std::upper_bound(lo, events.end(), t_us,
-                                   [](TimeUs t, const Event& e) { return t < e.t_us; });
+  const auto hi =
+      std::upper_bound(lo, events.end(), t_us, [](TimeUs t, const Event& e) { return t < e.t_us; });
   return {lo, hi};
 }
 
@@ -104,9 +104,9 @@ std::vector<CameraData> loadRecordingCameras(const fs::path& recording_dir, Labe
                                   : recording_dir / "truth.h5";
   if (!fs::exists(label_file))
     throw Error(label_file.string() + ": missing" +
-                (labels == LabelSource::Pipeline ? " (run `rallies label " +
-                                                       recording_dir.string() + "` first)"
-                                                 : std::string()));
+                (labels == LabelSource::Pipeline
+                     ? " (run `rallies label " + recording_dir.string() + "` first)"
+                     : std::string()));
   std::vector<CameraData> out;
   for (const auto& [name, file] : info.event_files) {
     if (!only_cameras.empty() &&
@@ -181,14 +181,16 @@ TrainingSample RecordingSamples::draw(std::mt19937_64& rng) {
   const double u = u01(rng);
   const double p_absent = absent_.empty() ? 0.0 : 0.1;
   if (u < config_.p_negative) {
-    const Ref r = positives_[std::uniform_int_distribution<std::size_t>(0, positives_.size() - 1)(rng)];
+    const Ref r =
+        positives_[std::uniform_int_distribution<std::size_t>(0, positives_.size() - 1)(rng)];
     return make(r, true, rng);
   }
   if (u < config_.p_negative + p_absent) {
     const Ref r = absent_[std::uniform_int_distribution<std::size_t>(0, absent_.size() - 1)(rng)];
     return make(r, true, rng);
   }
-  const Ref r = positives_[std::uniform_int_distribution<std::size_t>(0, positives_.size() - 1)(rng)];
+  const Ref r =
+      positives_[std::uniform_int_distribution<std::size_t>(0, positives_.size() - 1)(rng)];
   return make(r, false, rng);
 }
 
@@ -209,7 +211,8 @@ TrainingSample RecordingSamples::make(const Ref& ref, bool negative, std::mt1993
     bool found = false;
     for (int attempt = 0; attempt < 20 && !w.empty(); ++attempt) {
       const Event& e = w[std::uniform_int_distribution<std::size_t>(0, w.size() - 1)(rng)];
-      if (!l.visible || std::abs(e.x - l.ball.x_px) > 0.75 * W || std::abs(e.y - l.ball.y_px) > 0.75 * H) {
+      if (!l.visible || std::abs(e.x - l.ball.x_px) > 0.75 * W ||
+          std::abs(e.y - l.ball.y_px) > 0.75 * H) {
         cx = e.x;
         cy = e.y;
         found = true;
@@ -236,8 +239,8 @@ TrainingSample RecordingSamples::make(const Ref& ref, bool negative, std::mt1993
   if (l.visible) {
     const BallTarget b = transformTarget(l.ball, spec, x0, y0, tr);
     const bool inside = b.x_px >= 0 && b.y_px >= 0 && b.x_px < W && b.y_px < H;
-    if (inside && (!negative || eventsNear(w, l.ball.x_px, l.ball.y_px,
-                                           1.5 * l.ball.r_px + 1.0) >= config_.min_support_events))
+    if (inside && (!negative || eventsNear(w, l.ball.x_px, l.ball.y_px, 1.5 * l.ball.r_px + 1.0) >=
+                                    config_.min_support_events))
       s.balls.push_back(b);
   }
   return s;
@@ -245,7 +248,10 @@ TrainingSample RecordingSamples::make(const Ref& ref, bool negative, std::mt1993
 
 ImageSamples::ImageSamples(InputSpec spec, std::vector<Item> items, int max_shift_px,
                            Augmentation augmentation, double p_empty)
-    : spec_(spec), items_(std::move(items)), max_shift_px_(max_shift_px), aug_(augmentation),
+    : spec_(spec),
+      items_(std::move(items)),
+      max_shift_px_(max_shift_px),
+      aug_(augmentation),
       p_empty_(p_empty) {
   if (items_.empty()) throw Error("training samples: no input");
   for (const Item& it : items_)

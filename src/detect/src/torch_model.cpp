@@ -30,8 +30,9 @@ struct ConvBnImpl : torch::nn::Module {
   torch::nn::BatchNorm2d bn{nullptr};
   ConvBnImpl(std::int64_t in, std::int64_t out, std::int64_t k, std::int64_t stride = 1) {
     conv = register_module(
-        "conv", torch::nn::Conv2d(
-                    torch::nn::Conv2dOptions(in, out, k).stride(stride).padding(k / 2).bias(false)));
+        "conv",
+        torch::nn::Conv2d(
+            torch::nn::Conv2dOptions(in, out, k).stride(stride).padding(k / 2).bias(false)));
     bn = register_module("bn", torch::nn::BatchNorm2d(out));
   }
   torch::Tensor forward(const torch::Tensor& x) {
@@ -81,8 +82,8 @@ struct BallNetImpl : torch::nn::Module {
         "out16", torch::nn::Conv2d(torch::nn::Conv2dOptions(C(512), outs, 1).bias(true)));
     u1 = register_module("u1", ConvBn(C(256), C(128), 1));
     h8conv = register_module("h8conv", ConvBn(C(128) + C(128), C(256), 3));
-    out8 = register_module(
-        "out8", torch::nn::Conv2d(torch::nn::Conv2dOptions(C(256), outs, 1).bias(true)));
+    out8 = register_module("out8",
+                           torch::nn::Conv2d(torch::nn::Conv2dOptions(C(256), outs, 1).bias(true)));
     // Objectness bias at logit(0.01): few cells hold a ball.
     torch::NoGradGuard ng;
     for (auto* conv : {&out16, &out8}) {
@@ -102,10 +103,9 @@ struct BallNetImpl : torch::nn::Module {
     (void)f3;
     const torch::Tensor t2 = n2(n1(y3));
     const torch::Tensor h16 = out16(n3(t2));
-    const torch::Tensor up = F::interpolate(
-        u1(t2), F::InterpolateFuncOptions()
-                    .scale_factor(std::vector<double>{2.0, 2.0})
-                    .mode(torch::kNearest));
+    const torch::Tensor up = F::interpolate(u1(t2), F::InterpolateFuncOptions()
+                                                        .scale_factor(std::vector<double>{2.0, 2.0})
+                                                        .mode(torch::kNearest));
     const torch::Tensor h8 = out8(h8conv(torch::cat({up, f2}, 1)));
     return {h8, h16};
   }
@@ -137,7 +137,8 @@ ModelConfig configFromJson(const nlohmann::json& j) {
   c.width = j.at("width").get<double>();
   c.in_channels = j.at("in_channels").get<int>();
   c.heads.strides = j.at("strides").get<std::array<int, kHeads>>();
-  c.heads.radii_px = j.at("radii_px").get<std::array<std::array<double, kAnchorsPerHead>, kHeads>>();
+  c.heads.radii_px =
+      j.at("radii_px").get<std::array<std::array<double, kAnchorsPerHead>, kHeads>>();
   c.heads.velocity_scale_px_per_ms = j.at("velocity_scale_px_per_ms").get<double>();
   c.heads.anchor_ratio_max = j.at("anchor_ratio_max").get<double>();
   const auto& in = j.at("input");
@@ -146,7 +147,7 @@ ModelConfig configFromJson(const nlohmann::json& j) {
   c.input.height_px = in.at("height_px").get<int>();
   c.input.window_us = in.at("window_us").get<TimeUs>();
   c.input.decay = in.at("decay").get<std::string>() == "linear" ? repr::Decay::Linear
-                                                                 : repr::Decay::Exponential;
+                                                                : repr::Decay::Exponential;
   return c;
 }
 
@@ -171,7 +172,8 @@ struct TrainAccess {
   static BallNet& net(Detector& d) { return d.impl_->net; }
 };
 
-Detector::Detector(const ModelConfig& config, std::uint64_t seed) : impl_(std::make_unique<Impl>()) {
+Detector::Detector(const ModelConfig& config, std::uint64_t seed)
+    : impl_(std::make_unique<Impl>()) {
   checkConfig(config);
   impl_->config = config;
   torch::manual_seed(seed);
@@ -204,7 +206,9 @@ Detector::~Detector() = default;
 Detector::Detector(Detector&&) noexcept = default;
 Detector& Detector::operator=(Detector&&) noexcept = default;
 
-const ModelConfig& Detector::config() const { return impl_->config; }
+const ModelConfig& Detector::config() const {
+  return impl_->config;
+}
 
 void Detector::save(const fs::path& model_file) const {
   torch::serialize::OutputArchive archive;
@@ -265,8 +269,10 @@ std::vector<std::vector<Detection>> Detector::detect(std::span<const Input> inpu
   for (std::size_t i = 0; i < inputs.size(); ++i) {
     if (inputs[i].data.size() != per)
       throw Error("detector input " + std::to_string(i) + " holds " +
-                  std::to_string(inputs[i].data.size()) + " floats, expected " + std::to_string(per));
-    std::copy(inputs[i].data.begin(), inputs[i].data.end(), batch.begin() + std::ptrdiff_t(i * per));
+                  std::to_string(inputs[i].data.size()) + " floats, expected " +
+                  std::to_string(per));
+    std::copy(inputs[i].data.begin(), inputs[i].data.end(),
+              batch.begin() + std::ptrdiff_t(i * per));
   }
   const auto heads = forward(batch, int(inputs.size()), height, width);
   const HeadLayout& L = impl_->config.heads;
@@ -337,7 +343,8 @@ LossTensors computeLoss(const std::array<torch::Tensor, 2>& heads, const BatchTa
   for (int h = 0; h < kHeads; ++h) {
     const auto hi = std::size_t(h);
     const torch::Tensor& o = heads[hi];
-    const torch::Tensor v = o.view({o.size(0), kAnchorsPerHead, kOutputsPerAnchor, o.size(2), o.size(3)});
+    const torch::Tensor v =
+        o.view({o.size(0), kAnchorsPerHead, kOutputsPerAnchor, o.size(2), o.size(3)});
     const torch::Tensor tx = v.select(2, 0), ty = v.select(2, 1), tr = v.select(2, 2);
     const torch::Tensor tvx = v.select(2, 3), tvy = v.select(2, 4), tobj = v.select(2, 5);
     L.obj = L.obj + F::binary_cross_entropy_with_logits(
@@ -350,8 +357,8 @@ LossTensors computeLoss(const std::array<torch::Tensor, 2>& heads, const BatchTa
     L.pos = L.pos + (t.pos[hi] * ((px - t.ox[hi]).square() + (py - t.oy[hi]).square())).sum() / np;
     L.rad = L.rad + (t.pos[hi] * (tr - t.lr[hi]).square()).sum() / np;
     const torch::Tensor nv = t.vmask[hi].sum().clamp_min(1.0);
-    L.vel = L.vel +
-            (t.vmask[hi] * ((tvx - t.vx[hi]).square() + (tvy - t.vy[hi]).square())).sum() / nv;
+    L.vel =
+        L.vel + (t.vmask[hi] * ((tvx - t.vx[hi]).square() + (tvy - t.vy[hi]).square())).sum() / nv;
   }
   return L;
 }
@@ -430,13 +437,13 @@ TrainResult train(Detector& model, SampleSource& source, const TrainConfig& conf
         std::copy(s.input.begin(), s.input.end(), data.begin() + std::ptrdiff_t(b * spec.size()));
         targets.push_back(encodeTargets(s.balls, spec.width_px, spec.height_px, mc.heads));
       }
-      const torch::Tensor x = torch::from_blob(data.data(),
-                                               {config.batch, spec.channels, spec.height_px, spec.width_px},
-                                               torch::kFloat32);
+      const torch::Tensor x = torch::from_blob(
+          data.data(), {config.batch, spec.channels, spec.height_px, spec.width_px},
+          torch::kFloat32);
       const auto heads = net->forward(x);
       const LossTensors L = computeLoss(heads, stackTargets(targets), config.batch);
-      const torch::Tensor total = (wo * L.obj + wp * L.pos + wr * L.rad + wv * L.vel) /
-                                  double(config.accumulation);
+      const torch::Tensor total =
+          (wo * L.obj + wp * L.pos + wr * L.rad + wv * L.vel) / double(config.accumulation);
       total.backward();
       const double a = 1.0 / config.accumulation;
       terms.objectness += a * L.obj.item<double>();
@@ -463,9 +470,12 @@ TrainResult train(Detector& model, SampleSource& source, const TrainConfig& conf
     };
     const LossTerms mean = meanOf(recent.begin(), recent.end());
     const std::int64_t done = step - first;
-    const std::int64_t edge = std::max<std::int64_t>(1, std::min<std::int64_t>(10, (config.steps - first) / 2));
+    const std::int64_t edge =
+        std::max<std::int64_t>(1, std::min<std::int64_t>(10, (config.steps - first) / 2));
     if (done == edge) result.first_loss = meanOf(recent.end() - std::ptrdiff_t(edge), recent.end());
-    result.last_loss = meanOf(recent.end() - std::ptrdiff_t(std::min<std::int64_t>(edge, std::int64_t(recent.size()))), recent.end());
+    result.last_loss = meanOf(
+        recent.end() - std::ptrdiff_t(std::min<std::int64_t>(edge, std::int64_t(recent.size()))),
+        recent.end());
     const double elapsed =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (progress) {

@@ -50,9 +50,8 @@ std::vector<Trajectory> findTrajectories(const std::vector<detect::CameraData>& 
       }
       std::size_t j = i;
       while (j + 1 < L.size() && L[j + 1].visible &&
-             std::none_of(hits.begin(), hits.end(), [&](TimeUs h) {
-               return h > L[j].t_us && h <= L[j + 1].t_us;
-             }))
+             std::none_of(hits.begin(), hits.end(),
+                          [&](TimeUs h) { return h > L[j].t_us && h <= L[j + 1].t_us; }))
         ++j;
       if (L[j].t_us - L[i].t_us >= min_us) out.push_back({c, i, j});
       i = j + 1;
@@ -90,9 +89,8 @@ BaselineEvalResult evaluateBaselines(const std::vector<fs::path>& recordings,
   std::mt19937_64 rng(cfg.cnn.seed);
   for (std::size_t ri = 0; ri < recordings.size(); ++ri) {
     const auto cams = detect::loadRecordingCameras(recordings[ri], detect::LabelSource::Truth);
-    const auto trajs =
-        findTrajectories(cams, racketContacts(recordings[ri]), cfg.min_trajectory_us,
-                         cfg.init_window_us);
+    const auto trajs = findTrajectories(cams, racketContacts(recordings[ri]), cfg.min_trajectory_us,
+                                        cfg.init_window_us);
     res.trajectories += trajs.size();
     for (std::size_t ti = 0; ti < trajs.size(); ++ti) {
       const Trajectory& tr = trajs[ti];
@@ -141,7 +139,8 @@ BaselineEvalResult evaluateBaselines(const std::vector<fs::path>& recordings,
           const auto s0 = Clock::now();
           detect::renderCrop(cam.window(l.t_us, spec.window_us), l.t_us, spec, x0, y0, {}, input);
           const detect::Detector::Input in{input, x0, y0, l.t_us};
-          const auto dets = cnn->detect(std::span(&in, 1), W, W, cfg.cnn.threshold, cfg.cnn.nms_iou);
+          const auto dets =
+              cnn->detect(std::span(&in, 1), W, W, cfg.cnn.threshold, cfg.cnn.nms_iou);
           a.busy_s += since(s0);
           ++a.outputs;
           ++a.r.labels;

@@ -73,8 +73,11 @@ struct Collector {
     m.false_positives += o.m.false_positives;
     m.ball_free += o.m.ball_free;
     m.ball_free_false_positives += o.m.ball_free_false_positives;
-    for (auto [dst, src] : {std::pair{&err, &o.err}, {&iou, &o.iou}, {&speed, &o.speed},
-                            {&angle, &o.angle}, {&radius, &o.radius}})
+    for (auto [dst, src] : {std::pair{&err, &o.err},
+                            {&iou, &o.iou},
+                            {&speed, &o.speed},
+                            {&angle, &o.angle},
+                            {&radius, &o.radius}})
       dst->insert(dst->end(), src->begin(), src->end());
   }
   DetectorMetrics finish() const {
@@ -156,8 +159,7 @@ DetectorEvalResult evaluateDetector(detect::Detector& model,
             x0 = std::clamp(int(std::lround(cx - W / 2.0)), 0, std::max(0, cam.width_px - W));
             y0 = std::clamp(int(std::lround(cy - H / 2.0)), 0, std::max(0, cam.height_px - H));
           }
-          detect::renderCrop(cam.window(l.t_us, spec.window_us), l.t_us, spec, x0, y0, {},
-                             data[k]);
+          detect::renderCrop(cam.window(l.t_us, spec.window_us), l.t_us, spec, x0, y0, {}, data[k]);
           inputs[k] = {data[k], x0, y0, l.t_us};
         }
         const auto t0 = std::chrono::steady_clock::now();
@@ -172,28 +174,33 @@ DetectorEvalResult evaluateDetector(detect::Detector& model,
             double cx = cam.width_px / 2.0, cy = cam.height_px / 2.0;
             for (int attempt = 0; attempt < 30 && !w.empty(); ++attempt) {
               const Event& e = w[std::uniform_int_distribution<std::size_t>(0, w.size() - 1)(rng)];
-              if (!l.visible || std::abs(e.x - l.ball.x_px) > W || std::abs(e.y - l.ball.y_px) > H) {
+              if (!l.visible || std::abs(e.x - l.ball.x_px) > W ||
+                  std::abs(e.y - l.ball.y_px) > H) {
                 cx = e.x;
                 cy = e.y;
                 break;
               }
             }
-            const int x0 = std::clamp(int(std::lround(cx - W / 2.0)), 0, std::max(0, cam.width_px - W));
-            const int y0 = std::clamp(int(std::lround(cy - H / 2.0)), 0, std::max(0, cam.height_px - H));
+            const int x0 =
+                std::clamp(int(std::lround(cx - W / 2.0)), 0, std::max(0, cam.width_px - W));
+            const int y0 =
+                std::clamp(int(std::lround(cy - H / 2.0)), 0, std::max(0, cam.height_px - H));
             // Skip a crop that still holds the ball.
-            if (l.visible && l.ball.x_px + l.ball.r_px >= x0 && l.ball.x_px - l.ball.r_px < x0 + W &&
-                l.ball.y_px + l.ball.r_px >= y0 && l.ball.y_px - l.ball.r_px < y0 + H)
+            if (l.visible && l.ball.x_px + l.ball.r_px >= x0 &&
+                l.ball.x_px - l.ball.r_px < x0 + W && l.ball.y_px + l.ball.r_px >= y0 &&
+                l.ball.y_px - l.ball.r_px < y0 + H)
               continue;
             detect::renderCrop(w, l.t_us, spec, x0, y0, {}, data[k]);
             inputs[k] = {data[k], x0, y0, l.t_us};
-            const auto free_dets = model.detect(std::span(&inputs[k], 1), H, W, cfg.threshold, cfg.nms_iou);
+            const auto free_dets =
+                model.detect(std::span(&inputs[k], 1), H, W, cfg.threshold, cfg.nms_iou);
             ++col.m.ball_free;
             if (!free_dets[0].empty()) ++col.m.ball_free_false_positives;
           }
         }
         if (progress)
-          progress((double(r) + (double(c) + double(i0 + n) / double(labels.size())) /
-                                    double(cams.size())) /
+          progress((double(r) +
+                    (double(c) + double(i0 + n) / double(labels.size())) / double(cams.size())) /
                    double(recordings.size()));
       }
       res.per_recording.emplace_back(recordings[r].filename().string() + "/" + cam.camera,
@@ -248,8 +255,8 @@ RealCropsResult evaluateRealCrops(detect::Detector& model, const std::vector<io:
       const auto& d = dets[k].front();
       res.per_crop[i0 + k].answer = d;
       ++res.detected;
-      err.push_back(std::hypot(d.x_px - crops[i0 + k].centre_px.x(),
-                               d.y_px - crops[i0 + k].centre_px.y()));
+      err.push_back(
+          std::hypot(d.x_px - crops[i0 + k].centre_px.x(), d.y_px - crops[i0 + k].centre_px.y()));
       radii.push_back(d.r_px);
     }
   }

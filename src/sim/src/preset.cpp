@@ -229,9 +229,8 @@ void validate(const RallyPreset& p) {
 
 RallyPreset parsePreset(const std::string& yaml_text, const std::string& source) {
   const Node root = Node::parse(yaml_text, source);
-  root.allowKeys(
-      {"name", "description", "players", "show_players", "max_shots", "shots", "serve", "outcomes",
-       "cannon"});
+  root.allowKeys({"name", "description", "players", "show_players", "max_shots", "shots", "serve",
+                  "outcomes", "cannon"});
   RallyPreset p;
   p.name = root.string("name", "");
   p.description = root.string("description", "");

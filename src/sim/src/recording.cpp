@@ -276,8 +276,8 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
     tables.push_back({"cameras/" + cfg.rig.cameras[cams[k]].name, std::move(views[k])});
   }
   for (std::size_t f = 0; f < frame_cams.size(); ++f)
-    tables.push_back({"frame_cameras/" + cfg.rig.cameras[frame_cams[f]].name,
-                      std::move(frame_views[f])});
+    tables.push_back(
+        {"frame_cameras/" + cfg.rig.cameras[frame_cams[f]].name, std::move(frame_views[f])});
   io::writeTables(dir / "truth.h5", tables);
   saveRig(cfg.rig, dir / "rig.yaml");
 

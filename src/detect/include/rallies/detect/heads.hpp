@@ -40,8 +40,8 @@ struct HeadTargets {
   std::vector<float> objectness;  ///< 1 at assigned cells, 0 elsewhere
   std::vector<float> positive;    ///< 1 where position and radius are trained
   std::vector<float> velocity_mask;
-  std::vector<float> offset_x, offset_y;  ///< decoded centre offset in cells: 2 sigmoid - 0.5
-  std::vector<float> log_radius;          ///< log(r / r_anchor), the raw t_r
+  std::vector<float> offset_x, offset_y;      ///< decoded centre offset in cells: 2 sigmoid - 0.5
+  std::vector<float> log_radius;              ///< log(r / r_anchor), the raw t_r
   std::vector<float> velocity_x, velocity_y;  ///< v / velocity_scale, the raw t_v
 };
 

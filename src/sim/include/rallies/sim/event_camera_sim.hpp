@@ -19,8 +19,8 @@ struct EventCameraSimOptions {
   /// Regions keep being rendered this long after an object left (at least 8 time constants of
   /// the sensor's low-pass).
   TimeUs trailing_us = 3000;
-  double trigger_rate_hz = 200.0;  ///< frame trigger recorded as trigger events (0 = none)
-  TimeUs trigger_pulse_us = 100;   ///< rising edge at the trigger time, falling edge after this
+  double trigger_rate_hz = 200.0;     ///< frame trigger recorded as trigger events (0 = none)
+  TimeUs trigger_pulse_us = 100;      ///< rising edge at the trigger time, falling edge after this
   TimeUs reorder_window_us = 500000;  ///< late events within this are put back in order
 };
 
@@ -44,19 +44,19 @@ struct EventCameraRecording {
 /// Simulates one event camera over [t0_us, t1_us) of the scene (times on the rig's clock: seconds
 /// of the rally times 1e6).
 EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const DynamicScene& scene,
-                                         const EventSensorConfig& sensor_config,
-                                         std::uint64_t seed, TimeUs t0_us, TimeUs t1_us,
+                                         const EventSensorConfig& sensor_config, std::uint64_t seed,
+                                         TimeUs t0_us, TimeUs t1_us,
                                          const EventCameraSimOptions& options = {});
 
 /// What an event camera sees of the ball at one time: exact truth for labels and evaluation.
 struct BallView {
   TimeUs t_us = 0;
-  bool in_front = false;      ///< in front of the camera
-  bool in_image = false;      ///< centre projects inside the image
+  bool in_front = false;  ///< in front of the camera
+  bool in_image = false;  ///< centre projects inside the image
   Vec2 centre_px = Vec2::Zero();
   double radius_px = 0;
   Vec2 velocity_px_per_ms = Vec2::Zero();
-  double occluded = 0;        ///< share of the ball's silhouette hidden (players, racket, net, table)
+  double occluded = 0;  ///< share of the ball's silhouette hidden (players, racket, net, table)
   [[nodiscard]] bool visible(double max_occluded = 0.8) const {
     return in_image && occluded <= max_occluded;
   }

@@ -133,9 +133,9 @@ struct RallyPreset {
   }
 };
 
-/// Reads a preset file. Keys: name, description, players {a, b}, show_players, max_shots, shots, serve,
-/// outcomes, cannon (see configs/presets/elite.yaml). Unknown keys and out-of-range values are
-/// errors naming file:line: key.
+/// Reads a preset file. Keys: name, description, players {a, b}, show_players, max_shots, shots,
+/// serve, outcomes, cannon (see configs/presets/elite.yaml). Unknown keys and out-of-range values
+/// are errors naming file:line: key.
 RallyPreset loadPreset(const std::filesystem::path& file);
 RallyPreset parsePreset(const std::string& yaml_text, const std::string& source);
 /// Whole-preset checks (throws Error): ranges ordered, probabilities summing to at most 1, at

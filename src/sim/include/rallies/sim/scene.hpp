@@ -20,20 +20,21 @@ enum class Texture : std::uint8_t {
 struct Primitive {
   enum class Kind : std::uint8_t { Sphere, Capsule, Box, Disc };
   Kind kind = Kind::Sphere;
-  Vec3 a = Vec3::Zero();  ///< sphere/disc/box centre, capsule end A
-  Vec3 b = Vec3::Zero();  ///< capsule end B; disc normal (unit)
-  double radius_m = 0;    ///< sphere, capsule, disc
-  Mat3 R = Mat3::Identity();  ///< box: world from box axes
-  Vec3 half_m = Vec3::Zero(); ///< box half extents
-  Vec3 rgb{0.5, 0.5, 0.5};    ///< albedo, linear 0..1
+  Vec3 a = Vec3::Zero();       ///< sphere/disc/box centre, capsule end A
+  Vec3 b = Vec3::Zero();       ///< capsule end B; disc normal (unit)
+  double radius_m = 0;         ///< sphere, capsule, disc
+  Mat3 R = Mat3::Identity();   ///< box: world from box axes
+  Vec3 half_m = Vec3::Zero();  ///< box half extents
+  Vec3 rgb{0.5, 0.5, 0.5};     ///< albedo, linear 0..1
   Texture texture = Texture::None;
   Mat3 orientation = Mat3::Identity();  ///< ball: world from ball body frame (for the dots)
-  int object = -1;  ///< what it belongs to (ball 0, players 1.., static -1)
+  int object = -1;                      ///< what it belongs to (ball 0, players 1.., static -1)
 };
 
 Primitive sphere(const Vec3& c, double r, const Vec3& rgb, int object = -1);
 Primitive capsule(const Vec3& a, const Vec3& b, double r, const Vec3& rgb, int object = -1);
-Primitive box(const Vec3& centre, const Vec3& half, const Vec3& rgb, const Mat3& R = Mat3::Identity());
+Primitive box(const Vec3& centre, const Vec3& half, const Vec3& rgb,
+              const Mat3& R = Mat3::Identity());
 Primitive disc(const Vec3& centre, const Vec3& normal, double r, const Vec3& rgb, int object = -1);
 
 struct Hit {
@@ -59,10 +60,10 @@ struct LabLook {
   Vec3 ball_rgb{1.0, 0.45, 0.05};  ///< orange
   Vec3 light_dir{0.2, 0.1, 1.0};   ///< towards the main light (normalised on use)
   double ambient = 0.35;
-  double light_level = 1.0;        ///< overall brightness scale (lab B is dimmer)
-  double cage_half_x_m = 5.0;      ///< cage walls at +-x, +-y
+  double light_level = 1.0;    ///< overall brightness scale (lab B is dimmer)
+  double cage_half_x_m = 5.0;  ///< cage walls at +-x, +-y
   double cage_half_y_m = 3.5;
-  double cage_height_m = 3.0;      ///< above the floor
+  double cage_height_m = 3.0;  ///< above the floor
 };
 LabLook labLook(char lab);  ///< 'A' or 'B'
 
@@ -72,7 +73,9 @@ std::vector<Primitive> staticScene(const LabLook& look, const TableGeometry& tab
 /// Shaded linear RGB of a hit under the lab's light.
 Vec3 shade(const Hit& hit, const LabLook& look);
 /// Luminance of linear RGB (Rec. 709 weights).
-inline double luminance(const Vec3& rgb) { return 0.2126 * rgb.x() + 0.7152 * rgb.y() + 0.0722 * rgb.z(); }
+inline double luminance(const Vec3& rgb) {
+  return 0.2126 * rgb.x() + 0.7152 * rgb.y() + 0.0722 * rgb.z();
+}
 
 /// Unit vectors of the ball's dots in its body frame (SpinDOE-like stencil plus a logo patch).
 const std::vector<Vec3>& ballDots();
