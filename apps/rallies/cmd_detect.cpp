@@ -5,6 +5,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <optional>
 #include <thread>
 
@@ -173,13 +174,20 @@ void runTrain(const TrainArgs& a) {
   tc.w_radius = {0.5, 2.0, 0, a.steps / 2};
   tc.w_velocity = {0.0, 2.0, a.steps / 10, a.steps * 3 / 4};
   detect::Detector model(mc, a.seed);
-  Progress bar("train", double(a.steps), !a.quiet && !a.json);
+  // The bar counts this run's steps (a resumed run starts at its checkpoint's step).
+  std::unique_ptr<Progress> bar;
+  std::int64_t first = 0;
   const auto res = detect::train(model, *source, tc, [&](const detect::TrainProgress& p) {
-    bar.update(double(p.step),
-               fmt::format("loss {:.3f} (obj {:.3f} pos {:.3f} r {:.3f} v {:.3f})", p.loss.total,
-                           p.loss.objectness, p.loss.position, p.loss.radius, p.loss.velocity));
+    if (!bar) {
+      first = p.step - 1;
+      bar = std::make_unique<Progress>("train", double(p.steps - first), !a.quiet && !a.json);
+    }
+    bar->update(double(p.step - first),
+                fmt::format("step {} of {}, loss {:.3f} (obj {:.3f} pos {:.3f} r {:.3f} v {:.3f})",
+                            p.step, p.steps, p.loss.total, p.loss.objectness, p.loss.position,
+                            p.loss.radius, p.loss.velocity));
   });
-  bar.finish();
+  if (bar) bar->finish();
   nlohmann::json j{{"command", a.command},
                    {"model", a.out},
                    {"width", mc.width},

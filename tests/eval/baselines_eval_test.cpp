@@ -6,25 +6,15 @@
 
 #include "rallies/core/error.hpp"
 #include "rallies/eval/baselines_eval.hpp"
-#include "rallies/sim/preset.hpp"
-#include "rallies/sim/recording.hpp"
+#include "short_recording.hpp"
 
 namespace rallies::eval {
 namespace {
 namespace fs = std::filesystem;
 
 TEST(BaselinesEval, LauncherRecordingGivesScoredTrajectories) {
-  const fs::path dir = fs::temp_directory_path() / "rallies_baselines_eval_test" / "rally_00000";
-  fs::remove_all(dir.parent_path());
-  sim::RecordingConfig rc;
-  rc.rig = loadRig(fs::path(RALLIES_SOURCE_DIR) / "configs/lab_a.yaml");
-  rc.preset_name = "launcher";
-  rc.preset = sim::loadPreset(fs::path(RALLIES_SOURCE_DIR) / "configs/presets/launcher.yaml");
-  rc.seed = 301;
-  rc.event_cameras = {"ev_b1"};
-  rc.max_duration_s = 0.5;
-  rc.version = "test";
-  sim::writeRecording(rc, dir);
+  const fs::path dir =
+      testing::writeShortRecording("rallies_baselines_eval_test", "launcher", 301, "ev_b1", 0.5);
   BaselineEvalConfig cfg;
   cfg.methods = {"median", "alberico"};
   const BaselineEvalResult r = evaluateBaselines({dir}, cfg, nullptr);

@@ -6,8 +6,7 @@
 #include "rallies/core/error.hpp"
 #include "rallies/eval/detector_eval.hpp"
 #include "rallies/eval/sim_crops.hpp"
-#include "rallies/sim/preset.hpp"
-#include "rallies/sim/recording.hpp"
+#include "short_recording.hpp"
 
 namespace rallies::eval {
 namespace {
@@ -43,17 +42,8 @@ TEST(ShippedModel, FindsTheBallInASimulatedRecording) {
   ASSERT_TRUE(fs::exists(model_file)) << model_file;
   detect::Detector model(model_file);
   detect::setTorchThreads(2);
-  const fs::path dir = fs::temp_directory_path() / "rallies_shipped_model_test" / "rally_00000";
-  fs::remove_all(dir.parent_path());
-  sim::RecordingConfig rc;
-  rc.rig = loadRig(fs::path(RALLIES_SOURCE_DIR) / "configs/lab_a.yaml");
-  rc.preset_name = "elite";
-  rc.preset = sim::loadPreset(fs::path(RALLIES_SOURCE_DIR) / "configs/presets/elite.yaml");
-  rc.seed = 4242;
-  rc.event_cameras = {"ev_a1"};
-  rc.max_duration_s = 0.4;
-  rc.version = "test";
-  sim::writeRecording(rc, dir);
+  const fs::path dir =
+      testing::writeShortRecording("rallies_shipped_model_test", "elite", 4242, "ev_a1", 0.4);
   DetectorEvalConfig cfg;
   cfg.period_us = 5000;
   const DetectorEvalResult r = evaluateDetector(model, {dir}, cfg);

@@ -1,0 +1,32 @@
+#pragma once
+// A short lab A recording of one event camera written into a fresh temporary folder, for the
+// evaluations' tests.
+#include <filesystem>
+#include <string>
+
+#include "rallies/sim/preset.hpp"
+#include "rallies/sim/recording.hpp"
+
+namespace rallies::eval::testing {
+
+/// Writes `<tmp>/<name>/rally_00000` (removing what was there) and returns its path.
+inline std::filesystem::path writeShortRecording(const std::string& name, const std::string& preset,
+                                                 std::uint64_t seed, const std::string& camera,
+                                                 double seconds) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / name / "rally_00000";
+  fs::remove_all(dir.parent_path());
+  sim::RecordingConfig rc;
+  rc.rig = loadRig(fs::path(RALLIES_SOURCE_DIR) / "configs/lab_a.yaml");
+  rc.preset_name = preset;
+  rc.preset =
+      sim::loadPreset(fs::path(RALLIES_SOURCE_DIR) / "configs/presets" / (preset + ".yaml"));
+  rc.seed = seed;
+  rc.event_cameras = {camera};
+  rc.max_duration_s = seconds;
+  rc.version = "test";
+  sim::writeRecording(rc, dir);
+  return dir;
+}
+
+}  // namespace rallies::eval::testing
