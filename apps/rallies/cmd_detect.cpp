@@ -16,6 +16,7 @@
 #include "rallies/detect/model.hpp"
 #include "rallies/eval/baselines_eval.hpp"
 #include "rallies/eval/detector_eval.hpp"
+#include "rallies/eval/detector_tracking.hpp"
 #include "rallies/eval/sim_crops.hpp"
 #include "rallies/io/event_crops.hpp"
 #include "rallies/repr/event_window.hpp"
@@ -465,6 +466,53 @@ void runEvalDetector(const EvalDetArgs& a) {
   }
 }
 
+struct DetTrackArgs {
+  std::vector<std::string> recordings;
+  std::string model;
+  int threads = 2;
+  bool json = false;
+};
+
+void runDetectorTracking(const DetTrackArgs& a) {
+  detect::setTorchThreads(a.threads);
+  detect::Detector model{fs::path(a.model)};
+  if (model.config().in_channels != 2)
+    throw Error(a.model + ": recordings need a 2-channel surface model");
+  const auto recs = expandRecordings(a.recordings);
+  eval::DetectorTrackingConfig cfg;
+  nlohmann::json j{{"model", a.model}, {"period_us", cfg.period_us}};
+  const auto ms = [](const eval::MeanStd& v) {
+    return nlohmann::json{{"mean", v.mean}, {"std", v.std}, {"n", v.n}};
+  };
+  Table t({"recording", "ticks", "measured", "3D position (mm)", "median (mm)", "3D velocity (m/s)",
+           "tracked position (mm)", "tracked velocity (m/s)"});
+  for (const auto& r : recs) {
+    const auto res = eval::evaluateDetectorTracking(model, r, cfg);
+    j["recordings"].push_back({{"path", r.string()},
+                               {"ticks", res.ticks},
+                               {"measured", res.measured},
+                               {"with_velocity", res.with_velocity},
+                               {"position_error_mm", ms(res.position_error_mm)},
+                               {"median_position_error_mm", res.median_position_error_mm},
+                               {"velocity_error_mps", ms(res.velocity_error_mps)},
+                               {"tracked_position_error_mm", ms(res.tracked_position_error_mm)},
+                               {"tracked_velocity_error_mps", ms(res.tracked_velocity_error_mps)},
+                               {"segments", res.segments}});
+    const auto pm = [](const eval::MeanStd& v, int d) {
+      return fmt::format("{:.{}f} +- {:.{}f}", v.mean, d, v.std, d);
+    };
+    t.row({r.string(), std::to_string(res.ticks), std::to_string(res.measured),
+           pm(res.position_error_mm, 1), fmt::format("{:.1f}", res.median_position_error_mm),
+           pm(res.velocity_error_mps, 2), pm(res.tracked_position_error_mm, 1),
+           pm(res.tracked_velocity_error_mps, 2)});
+  }
+  if (a.json) {
+    emitJson(j);
+    return;
+  }
+  std::cout << t.str();
+}
+
 struct RealCropsArgs {
   std::string crops;
   std::string per_crop;
@@ -771,6 +819,17 @@ void addEvalDetectorCommands(CLI::App& eval) {
   c->add_flag("--md", a->md, "Print the markdown table of docs/results.md");
   c->add_flag("--quiet", a->quiet, "No progress bar");
   c->callback([a] { runEvalDetector(*a); });
+
+  auto dt = std::make_shared<DetTrackArgs>();
+  auto* dtc = eval.add_subcommand(
+      "detector-tracking",
+      "3D measurements from the detector in every event camera, triangulated, and the tracker on "
+      "them, against the truth");
+  dtc->add_option("recordings", dt->recordings, "Recordings or data-set folders")->required();
+  dtc->add_option("--model", dt->model, "Model file")->required();
+  dtc->add_option("--threads", dt->threads, "LibTorch threads")->check(CLI::Range(1, 256));
+  dtc->add_flag("--json", dt->json, "Print JSON");
+  dtc->callback([dt] { runDetectorTracking(*dt); });
 
   auto b = std::make_shared<BaselinesArgs>();
   auto* bc = eval.add_subcommand(

@@ -14,7 +14,7 @@ namespace fs = std::filesystem;
 
 TEST(BaselinesEval, LauncherRecordingGivesScoredTrajectories) {
   const fs::path dir =
-      testing::writeShortRecording("rallies_baselines_eval_test", "launcher", 301, "ev_b1", 0.5);
+      testing::writeShortRecording("rallies_baselines_eval_test", "launcher", 301, {"ev_b1"}, 0.5);
   BaselineEvalConfig cfg;
   cfg.methods = {"median", "alberico"};
   const BaselineEvalResult r = evaluateBaselines({dir}, cfg, nullptr);

@@ -5,6 +5,7 @@
 
 #include "rallies/core/error.hpp"
 #include "rallies/eval/detector_eval.hpp"
+#include "rallies/eval/detector_tracking.hpp"
 #include "rallies/eval/sim_crops.hpp"
 #include "short_recording.hpp"
 
@@ -43,7 +44,7 @@ TEST(ShippedModel, FindsTheBallInASimulatedRecording) {
   detect::Detector model(model_file);
   detect::setTorchThreads(2);
   const fs::path dir =
-      testing::writeShortRecording("rallies_shipped_model_test", "elite", 4242, "ev_a1", 0.4);
+      testing::writeShortRecording("rallies_shipped_model_test", "elite", 4242, {"ev_a1"}, 0.4);
   DetectorEvalConfig cfg;
   cfg.period_us = 5000;
   const DetectorEvalResult r = evaluateDetector(model, {dir}, cfg);
@@ -52,6 +53,20 @@ TEST(ShippedModel, FindsTheBallInASimulatedRecording) {
   EXPECT_LT(r.all.error_px.mean, 1.5);
   EXPECT_GT(r.all.iou.mean, 0.6);
   EXPECT_EQ(r.all.visible + r.all.absent, r.all.windows);
+  fs::remove_all(dir.parent_path());
+}
+
+// The shipped model's detections in two cameras, triangulated and tracked, against the 3D truth.
+TEST(ShippedModel, GivesTheTrackerMillimetreMeasurements) {
+  detect::Detector model(kModels / "ball_w025.pt");
+  const fs::path dir = testing::writeShortRecording("rallies_detector_tracking_test", "elite", 4243,
+                                                    {"ev_a1", "ev_b1"}, 0.3);
+  const DetectorTrackingResult r = evaluateDetectorTracking(model, dir, DetectorTrackingConfig{});
+  ASSERT_GT(r.ticks, 50U);
+  EXPECT_GT(r.measured, r.ticks / 2);
+  EXPECT_LT(r.median_position_error_mm, 10.0);
+  EXPECT_GT(r.tracked_position_error_mm.n, 0U);
+  EXPECT_LT(r.tracked_velocity_error_mps.mean, 1.0);
   fs::remove_all(dir.parent_path());
 }
 

@@ -3,6 +3,7 @@
 // evaluations' tests.
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "rallies/sim/preset.hpp"
 #include "rallies/sim/recording.hpp"
@@ -11,7 +12,8 @@ namespace rallies::eval::testing {
 
 /// Writes `<tmp>/<name>/rally_00000` (removing what was there) and returns its path.
 inline std::filesystem::path writeShortRecording(const std::string& name, const std::string& preset,
-                                                 std::uint64_t seed, const std::string& camera,
+                                                 std::uint64_t seed,
+                                                 const std::vector<std::string>& cameras,
                                                  double seconds) {
   namespace fs = std::filesystem;
   const fs::path dir = fs::temp_directory_path() / name / "rally_00000";
@@ -22,7 +24,7 @@ inline std::filesystem::path writeShortRecording(const std::string& name, const 
   rc.preset =
       sim::loadPreset(fs::path(RALLIES_SOURCE_DIR) / "configs/presets" / (preset + ".yaml"));
   rc.seed = seed;
-  rc.event_cameras = {camera};
+  rc.event_cameras = cameras;
   rc.max_duration_s = seconds;
   rc.version = "test";
   sim::writeRecording(rc, dir);

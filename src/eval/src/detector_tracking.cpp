@@ -1,0 +1,119 @@
+#include "rallies/eval/detector_tracking.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include "rallies/core/error.hpp"
+#include "rallies/core/triangulation.hpp"
+#include "rallies/detect/samples.hpp"
+#include "rallies/io/hdf5_tables.hpp"
+#include "rallies/sim/recording.hpp"
+
+namespace rallies::eval {
+namespace fs = std::filesystem;
+
+DetectorTrackingResult evaluateDetectorTracking(detect::Detector& model, const fs::path& recording,
+                                                const DetectorTrackingConfig& cfg) {
+  if (cfg.period_us <= 0) throw Error("detector tracking: the period must be positive");
+  const sim::RecordingInfo info = sim::readRecordingInfo(recording);
+  const auto cams = detect::loadRecordingCameras(recording, detect::LabelSource::Truth);
+  std::vector<CameraModel> models;
+  for (const auto& c : cams) models.push_back(info.rig.camera(c.camera));
+  const io::Table ball = io::readTable(recording / "truth.h5", "ball");
+  const std::size_t ct = ball.column("t_us"), cx = ball.column("x_m"), cvx = ball.column("vx_mps");
+  if (ball.rows() < 2) throw Error(recording.string() + ": truth.h5 ball table too short");
+  const auto truthAt = [&](TimeUs t, Vec3& p, Vec3& v) {
+    const double t0 = ball.at(0, ct), dt = ball.at(1, ct) - t0;
+    const double f = (double(t) - t0) / dt;
+    const std::size_t i = std::min(ball.rows() - 2, std::size_t(std::max(0.0, std::floor(f))));
+    const double a = std::clamp(f - double(i), 0.0, 1.0);
+    for (int k = 0; k < 3; ++k) {
+      p[k] = (1 - a) * ball.at(i, cx + std::size_t(k)) + a * ball.at(i + 1, cx + std::size_t(k));
+      v[k] = (1 - a) * ball.at(i, cvx + std::size_t(k)) + a * ball.at(i + 1, cvx + std::size_t(k));
+    }
+  };
+  const detect::ModelConfig& mc = model.config();
+  detect::InputSpec spec = mc.input;
+  spec.width_px = spec.height_px = cfg.detector.crop_px;
+  const int W = cfg.detector.crop_px;
+  TimeUs t_begin = 0, t_end = 0;
+  for (const auto& c : cams) {
+    if (c.events.empty() || c.labels.empty()) continue;
+    t_begin = std::max(t_begin, c.events.front().t_us + spec.window_us);
+    t_end = t_end == 0 ? c.labels.back().t_us : std::min(t_end, c.labels.back().t_us);
+  }
+  t_begin = (t_begin / cfg.period_us + 1) * cfg.period_us;
+  std::mt19937_64 rng(cfg.detector.seed);
+  std::uniform_real_distribution<double> jit(-cfg.detector.crop_jitter_px,
+                                             cfg.detector.crop_jitter_px);
+  track::BallTracker tracker(cfg.environment, cfg.tracker);
+  std::vector<double> ep, ev, tp, tv;
+  DetectorTrackingResult res;
+  std::vector<std::vector<float>> data(cams.size(), std::vector<float>(spec.size()));
+  for (TimeUs t = t_begin; t <= t_end; t += cfg.period_us) {
+    ++res.ticks;
+    std::vector<detect::Detector::Input> inputs;
+    std::vector<std::size_t> which;
+    for (std::size_t c = 0; c < cams.size(); ++c) {
+      const auto& L = cams[c].labels;
+      // The camera's truth label nearest to t places the crop (visible labels only).
+      const auto it = std::lower_bound(L.begin(), L.end(), t,
+                                       [](const auto& l, TimeUs x) { return l.t_us < x; });
+      if (it == L.end() || !it->visible) continue;
+      const int x0 = std::clamp(int(std::lround(it->ball.x_px + jit(rng) - W / 2.0)), 0,
+                                std::max(0, cams[c].width_px - W));
+      const int y0 = std::clamp(int(std::lround(it->ball.y_px + jit(rng) - W / 2.0)), 0,
+                                std::max(0, cams[c].height_px - W));
+      detect::renderCrop(cams[c].window(t, spec.window_us), t, spec, x0, y0, {}, data[c]);
+      inputs.push_back({data[c], x0, y0, t});
+      which.push_back(c);
+    }
+    if (inputs.size() < 2) continue;
+    const auto dets = model.detect(inputs, W, W, cfg.detector.threshold, cfg.detector.nms_iou);
+    std::vector<Observation> obs;
+    std::vector<ImageVelocity> vel;
+    for (std::size_t k = 0; k < dets.size(); ++k) {
+      if (dets[k].empty()) continue;
+      const auto& d = dets[k].front();
+      obs.push_back({which[k], Vec2(d.x_px, d.y_px), cfg.pixel_sigma_px});
+      vel.push_back({which[k], Vec2(d.vx_px_per_ms, d.vy_px_per_ms) * 1e3,
+                     cfg.velocity_sigma_px_per_ms * 1e3});
+    }
+    if (obs.size() < 2) continue;
+    const Triangulation tri = triangulate(models, obs);
+    if (!tri.ok()) continue;
+    ++res.measured;
+    Vec3 p_true, v_true;
+    truthAt(t, p_true, v_true);
+    ep.push_back(1e3 * (tri.p_m - p_true).norm());
+    track::Measurement m;
+    m.t_s = double(t) * 1e-6;
+    m.p_m = tri.p_m;
+    m.cov_p_m2 = tri.cov_m2;
+    std::vector<ImageVelocity> used;
+    for (std::size_t i = 0; i < obs.size(); ++i)
+      if (tri.inlier[i]) used.push_back(vel[i]);
+    Mat3 cov_v;
+    if (const auto v = triangulateVelocity(models, tri.p_m, used, &cov_v)) {
+      ++res.with_velocity;
+      ev.push_back((*v - v_true).norm());
+      m.v_mps = *v;
+      m.cov_v_m2ps2 = cov_v;
+    }
+    tracker.accept(m);
+    if (const auto e = tracker.estimate()) {
+      tp.push_back(1e3 * (e->state.p_m - p_true).norm());
+      tv.push_back((e->state.v_mps - v_true).norm());
+    }
+  }
+  res.position_error_mm = meanAndStd(ep);
+  res.median_position_error_mm = medianOf(ep);
+  res.velocity_error_mps = meanAndStd(ev);
+  res.tracked_position_error_mm = meanAndStd(tp);
+  res.tracked_velocity_error_mps = meanAndStd(tv);
+  res.segments = tracker.segments();
+  return res;
+}
+
+}  // namespace rallies::eval
