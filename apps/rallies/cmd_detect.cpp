@@ -277,8 +277,8 @@ void runDetect(const DetectArgs& a) {
       const double cx = last.x_px + last.vx_px_per_ms * dt_ms;
       const double cy = last.y_px + last.vy_px_per_ms * dt_ms;
       spec.width_px = spec.height_px = a.crop;
-      x0 = std::clamp(int(std::lround(cx - a.crop / 2.0)), 0, std::max(0, cam.width_px - a.crop));
-      y0 = std::clamp(int(std::lround(cy - a.crop / 2.0)), 0, std::max(0, cam.height_px - a.crop));
+      x0 = detect::cropOrigin(cx, a.crop, cam.width_px);
+      y0 = detect::cropOrigin(cy, a.crop, cam.height_px);
     } else {
       spec.width_px = FW;
       spec.height_px = FH;

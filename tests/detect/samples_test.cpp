@@ -162,3 +162,53 @@ TEST(LoadRecordingCameras, MissingRecordingIsAnError) {
 
 }  // namespace
 }  // namespace rallies::detect
+
+namespace rallies::detect {
+namespace {
+
+TEST(CropOrigin, CentresAndStaysInsideTheSensor) {
+  EXPECT_EQ(cropOrigin(100.0, 64, 1280), 68);
+  EXPECT_EQ(cropOrigin(5.0, 64, 1280), 0);
+  EXPECT_EQ(cropOrigin(1275.0, 64, 1280), 1216);
+  EXPECT_EQ(cropOrigin(10.0, 96, 64), 0);  // crop larger than the sensor
+}
+
+TEST(ImageSamples, ShiftsAndFlipsKeepTheBallOnItsPixels) {
+  InputSpec spec;
+  spec.channels = 1;
+  spec.width_px = spec.height_px = 32;
+  ImageSamples::Item item;
+  item.input.assign(spec.size(), 0.0F);
+  item.input[12 * 32 + 10] = 1.0F;  // the ball's one pixel: column 10, row 12
+  item.ball = {10.0, 12.0, 4.0, 1.5, -0.5, true};
+  Augmentation aug;
+  aug.p_flip_x = aug.p_flip_y = 0.5;
+  ImageSamples samples(spec, {item}, 6, aug, 0.2);
+  std::mt19937_64 rng(3);
+  int empty = 0, flipped_x = 0;
+  for (int i = 0; i < 200; ++i) {
+    const TrainingSample s = samples.draw(rng);
+    ASSERT_EQ(s.input.size(), spec.size());
+    if (s.balls.empty()) {
+      ++empty;
+      continue;
+    }
+    const BallTarget& b = s.balls[0];
+    // The target lies on the only lit pixel, and the velocity changed sign with each flip.
+    const int col = int(std::lround(b.x_px)), row = int(std::lround(b.y_px));
+    EXPECT_EQ(s.input[std::size_t(row * 32 + col)], 1.0F);
+    EXPECT_DOUBLE_EQ(std::abs(b.vx_px_per_ms), 1.5);
+    EXPECT_DOUBLE_EQ(std::abs(b.vy_px_per_ms), 0.5);
+    EXPECT_LE(std::abs(b.x_px - (b.vx_px_per_ms > 0 ? 10.0 : 21.0)), 6.0);
+    flipped_x += b.vx_px_per_ms < 0 ? 1 : 0;
+  }
+  EXPECT_GT(empty, 15);
+  EXPECT_GT(flipped_x, 40);
+  EXPECT_THROW(ImageSamples(spec, {}), Error);
+  ImageSamples::Item wrong;
+  wrong.input.assign(3, 0.0F);
+  EXPECT_THROW(ImageSamples(spec, {wrong}), Error);
+}
+
+}  // namespace
+}  // namespace rallies::detect

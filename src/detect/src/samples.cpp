@@ -66,6 +66,11 @@ void renderCrop(std::span<const Event> events, TimeUs t_ref_us, const InputSpec&
   }
 }
 
+int cropOrigin(double centre_px, int crop_px, int sensor_px) {
+  return std::clamp(int(std::lround(centre_px - crop_px / 2.0)), 0,
+                    std::max(0, sensor_px - crop_px));
+}
+
 BallTarget transformTarget(const BallTarget& ball, const InputSpec& spec, int x0, int y0,
                            const CropTransform& transform) {
   const Map m = makeMap(spec, x0, y0, transform);
@@ -235,10 +240,8 @@ TrainingSample RecordingSamples::make(const Ref& ref, bool negative, std::mt1993
       cy = u01(rng) * cam.height_px;
     }
   }
-  int x0 = int(std::lround(cx - W / 2));
-  int y0 = int(std::lround(cy - H / 2));
-  x0 = std::clamp(x0, 0, std::max(0, cam.width_px - spec.width_px));
-  y0 = std::clamp(y0, 0, std::max(0, cam.height_px - spec.height_px));
+  const int x0 = cropOrigin(cx, spec.width_px, cam.width_px);
+  const int y0 = cropOrigin(cy, spec.height_px, cam.height_px);
   const Augmentation& a = config_.augmentation;
   CropTransform tr;
   if (u01(rng) < a.p_zoom) tr.zoom = a.zoom_min * std::pow(a.zoom_max / a.zoom_min, u01(rng));

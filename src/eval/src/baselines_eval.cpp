@@ -132,10 +132,8 @@ BaselineEvalResult evaluateBaselines(const std::vector<fs::path>& recordings,
         for (std::size_t i = 0; i < truth.size(); ++i) {
           const auto& l = truth[i];
           const int W = spec.width_px;
-          const int x0 = std::clamp(int(std::lround(l.x_px + jit(rng) - W / 2.0)), 0,
-                                    std::max(0, cam.width_px - W));
-          const int y0 = std::clamp(int(std::lround(l.y_px + jit(rng) - W / 2.0)), 0,
-                                    std::max(0, cam.height_px - W));
+          const int x0 = detect::cropOrigin(l.x_px + jit(rng), W, cam.width_px);
+          const int y0 = detect::cropOrigin(l.y_px + jit(rng), W, cam.height_px);
           const auto s0 = Clock::now();
           detect::renderCrop(cam.window(l.t_us, spec.window_us), l.t_us, spec, x0, y0, {}, input);
           const detect::Detector::Input in{input, x0, y0, l.t_us};

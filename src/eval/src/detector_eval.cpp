@@ -8,6 +8,7 @@
 
 #include "rallies/core/error.hpp"
 #include "rallies/detect/samples.hpp"
+#include "rallies/eval/crop_stats.hpp"
 
 namespace rallies::eval {
 namespace fs = std::filesystem;
@@ -23,11 +24,7 @@ MeanStd meanAndStd(const std::vector<double>& v) {
 }
 
 double medianOf(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  const auto mid = v.begin() + std::ptrdiff_t(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  if (v.size() % 2 == 1) return *mid;
-  return 0.5 * (*mid + *std::max_element(v.begin(), mid));
+  return quantiles(std::move(v)).median;
 }
 
 namespace {
@@ -104,7 +101,11 @@ DetectorEvalResult evaluateDetector(detect::Detector& model,
   if (!cfg.full_frame && (cfg.crop_px <= 0 || cfg.crop_px % m != 0))
     throw Error("detector evaluation: the crop size must be a positive multiple of " +
                 std::to_string(m) + " px, got " + std::to_string(cfg.crop_px));
-  if (cfg.period_us <= 0) throw Error("detector evaluation: the window period must be positive");
+  if (cfg.period_us <= 0 || cfg.period_us % 1000 != 0)
+    throw Error(
+        "detector evaluation: the window period must be a positive multiple of 1000 us "
+        "(the truth's 1 kHz grid), got " +
+        std::to_string(cfg.period_us));
   if (recordings.empty()) throw Error("detector evaluation: no recording");
   DetectorEvalResult res;
   Collector total;
@@ -156,8 +157,8 @@ DetectorEvalResult evaluateDetector(detect::Detector& model,
               cx += jit(rng);
               cy += jit(rng);
             }
-            x0 = std::clamp(int(std::lround(cx - W / 2.0)), 0, std::max(0, cam.width_px - W));
-            y0 = std::clamp(int(std::lround(cy - H / 2.0)), 0, std::max(0, cam.height_px - H));
+            x0 = detect::cropOrigin(cx, W, cam.width_px);
+            y0 = detect::cropOrigin(cy, H, cam.height_px);
           }
           detect::renderCrop(cam.window(l.t_us, spec.window_us), l.t_us, spec, x0, y0, {}, data[k]);
           inputs[k] = {data[k], x0, y0, l.t_us};
@@ -168,6 +169,8 @@ DetectorEvalResult evaluateDetector(detect::Detector& model,
         infer_windows += n;
         for (std::size_t k = 0; k < n; ++k) col.add(*labels[i0 + k], dets[k], cfg);
         if (!cfg.full_frame && cfg.ball_free_crops) {
+          // One crop per window away from the ball, all of the batch in one call.
+          std::vector<detect::Detector::Input> free;
           for (std::size_t k = 0; k < n; ++k) {
             const auto& l = *labels[i0 + k];
             const auto w = cam.window(l.t_us, spec.window_us);
@@ -181,22 +184,19 @@ DetectorEvalResult evaluateDetector(detect::Detector& model,
                 break;
               }
             }
-            const int x0 =
-                std::clamp(int(std::lround(cx - W / 2.0)), 0, std::max(0, cam.width_px - W));
-            const int y0 =
-                std::clamp(int(std::lround(cy - H / 2.0)), 0, std::max(0, cam.height_px - H));
+            const int x0 = detect::cropOrigin(cx, W, cam.width_px);
+            const int y0 = detect::cropOrigin(cy, H, cam.height_px);
             // Skip a crop that still holds the ball.
             if (l.visible && l.ball.x_px + l.ball.r_px >= x0 &&
                 l.ball.x_px - l.ball.r_px < x0 + W && l.ball.y_px + l.ball.r_px >= y0 &&
                 l.ball.y_px - l.ball.r_px < y0 + H)
               continue;
             detect::renderCrop(w, l.t_us, spec, x0, y0, {}, data[k]);
-            inputs[k] = {data[k], x0, y0, l.t_us};
-            const auto free_dets =
-                model.detect(std::span(&inputs[k], 1), H, W, cfg.threshold, cfg.nms_iou);
-            ++col.m.ball_free;
-            if (!free_dets[0].empty()) ++col.m.ball_free_false_positives;
+            free.push_back({data[k], x0, y0, l.t_us});
           }
+          const auto free_dets = model.detect(free, H, W, cfg.threshold, cfg.nms_iou);
+          col.m.ball_free += free.size();
+          for (const auto& d : free_dets) col.m.ball_free_false_positives += d.empty() ? 0 : 1;
         }
         if (progress)
           progress((double(r) +

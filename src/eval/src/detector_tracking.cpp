@@ -61,10 +61,8 @@ DetectorTrackingResult evaluateDetectorTracking(detect::Detector& model, const f
       const auto it = std::lower_bound(L.begin(), L.end(), t,
                                        [](const auto& l, TimeUs x) { return l.t_us < x; });
       if (it == L.end() || !it->visible) continue;
-      const int x0 = std::clamp(int(std::lround(it->ball.x_px + jit(rng) - W / 2.0)), 0,
-                                std::max(0, cams[c].width_px - W));
-      const int y0 = std::clamp(int(std::lround(it->ball.y_px + jit(rng) - W / 2.0)), 0,
-                                std::max(0, cams[c].height_px - W));
+      const int x0 = detect::cropOrigin(it->ball.x_px + jit(rng), W, cams[c].width_px);
+      const int y0 = detect::cropOrigin(it->ball.y_px + jit(rng), W, cams[c].height_px);
       detect::renderCrop(cams[c].window(t, spec.window_us), t, spec, x0, y0, {}, data[c]);
       inputs.push_back({data[c], x0, y0, t});
       which.push_back(c);

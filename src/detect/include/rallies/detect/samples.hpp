@@ -57,6 +57,10 @@ struct CropTransform {
 void renderCrop(std::span<const Event> events, TimeUs t_ref_us, const InputSpec& spec, int x0,
                 int y0, const CropTransform& transform, std::span<float> out);
 
+/// The first pixel, along one axis, of a crop of `crop_px` centred at `centre_px`, kept inside a
+/// sensor of `sensor_px` (0 when the crop is larger than the sensor).
+int cropOrigin(double centre_px, int crop_px, int sensor_px);
+
 /// A ball in sensor coordinates mapped into the crop (position, radius and velocity).
 BallTarget transformTarget(const BallTarget& ball, const InputSpec& spec, int x0, int y0,
                            const CropTransform& transform);

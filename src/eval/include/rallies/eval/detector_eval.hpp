@@ -34,7 +34,7 @@ struct DetectorEvalConfig {
   double crop_jitter_px = 12.0;
   double threshold = 0.1;
   double nms_iou = 0.3;
-  TimeUs period_us = 5000;
+  TimeUs period_us = 5000;                 ///< a multiple of 1000 (the truth's 1 kHz grid)
   std::size_t max_windows_per_camera = 0;  ///< 0: all
   double match_radius_factor = 2.0;
   double match_min_px = 4.0;
@@ -103,6 +103,6 @@ RealCropsResult evaluateRealCrops(detect::Detector& model, const std::vector<io:
 
 /// The statistics of values (mean, population std).
 MeanStd meanAndStd(const std::vector<double>& v);
-double medianOf(std::vector<double> v);
+double medianOf(std::vector<double> v);  ///< eval::quantiles' median
 
 }  // namespace rallies::eval
