@@ -73,6 +73,12 @@ TEST(Calibration, RecoversKnownConstantsFromSimulatedFlights) {
   // With the right model the errors are at the noise level (1 mm per axis -> 1.7 mm in 3D).
   EXPECT_LT(res.bestResult().evaluation.median_pre_m, 0.0025);
   EXPECT_LT(res.bestResult().evaluation.median_post_m, 0.004);
+  // The per-axis split is a rotation of the same error: its squares add up to the total.
+  for (const auto& ev : res.bestResult().evaluation.flights) {
+    if (!ev.has_bounce || ev.post_samples == 0) continue;
+    EXPECT_NEAR(ev.rms_post_axes_m.norm(), ev.rms_post_m, 1e-9) << ev.id;
+  }
+  for (int a = 0; a < 3; ++a) EXPECT_LT(res.bestResult().evaluation.median_post_axes_m[a], 0.003);
   // The textbook constants are measurably worse on the same flights.
   EXPECT_GT(res.textbook.median_post_m, 2.0 * res.bestResult().evaluation.median_post_m);
 }

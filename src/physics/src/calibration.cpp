@@ -1,6 +1,7 @@
 #include "rallies/physics/calibration.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -372,6 +373,7 @@ EvaluationSummary evaluateConstants(const std::vector<io::MeasuredFlight>& fligh
                                     SpinConvention convention, const CalibrationOptions& opt) {
   EvaluationSummary sum;
   std::vector<double> pre, post;
+  std::array<std::vector<double>, 3> post_axes;
   for (const auto& f : flights) {
     const Parts parts = partsOf(f, opt.post_eval_window_s);
     const std::size_t n_pre = parts.pre;
@@ -431,7 +433,14 @@ EvaluationSummary evaluateConstants(const std::vector<io::MeasuredFlight>& fligh
       ev.post_samples = parts.post_end - parts.pre;
       if (ev.post_samples > 0) {
         ev.rms_post_m = rms(pred, f, parts.pre, parts.post_end);
+        Vec3 sq = Vec3::Zero();
+        for (std::size_t j = parts.pre; j < parts.post_end; ++j) {
+          const Vec3 d = g.toWorld(pred[j]) - g.toWorld(f.p_m[j]);
+          sq += d.cwiseProduct(d);
+        }
+        ev.rms_post_axes_m = (sq / double(ev.post_samples)).cwiseSqrt();
         post.push_back(ev.rms_post_m);
+        for (int a = 0; a < 3; ++a) post_axes[a].push_back(ev.rms_post_axes_m[a]);
         ++sum.flights_with_bounce;
       }
     }
@@ -440,6 +449,7 @@ EvaluationSummary evaluateConstants(const std::vector<io::MeasuredFlight>& fligh
   if (sum.flights.empty()) throw Error("no flight long enough to evaluate");
   sum.median_pre_m = median(pre);
   sum.median_post_m = median(post);
+  for (int a = 0; a < 3; ++a) sum.median_post_axes_m[a] = median(post_axes[a]);
   sum.mean_pre_m = mean(pre);
   sum.mean_post_m = mean(post);
   return sum;

@@ -99,6 +99,9 @@ struct FlightEvaluation {
   bool has_bounce = false;
   double rms_pre_m = 0;   ///< initial state fitted on the pre-bounce part
   double rms_post_m = 0;  ///< predicted through the bounce from the pre-bounce fit alone
+  /// The same error per world axis (x along the table, y across it, z up): the squares add up to
+  /// rms_post_m squared.
+  Vec3 rms_post_axes_m = Vec3::Zero();
   BallState initial;      ///< fitted pre-bounce initial state (world frame, at the first sample)
   double t0_s = 0;
 };
@@ -107,6 +110,7 @@ struct EvaluationSummary {
   std::vector<FlightEvaluation> flights;
   double median_pre_m = 0;
   double median_post_m = 0;
+  Vec3 median_post_axes_m = Vec3::Zero();  ///< median over flights of rms_post_axes_m, per axis
   double mean_pre_m = 0;
   double mean_post_m = 0;
   std::size_t flights_with_bounce = 0;
