@@ -27,17 +27,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::vector<fs::path> expandRecordings(const std::vector<std::string>& args) {
-  std::vector<fs::path> out;
-  for (const auto& a : args) {
-    if (!fs::is_directory(a)) throw Error(a + ": not a folder");
-    const auto found = sim::findRecordings(a);
-    if (found.empty()) throw Error(a + ": no recording (recording.yaml) in this folder");
-    out.insert(out.end(), found.begin(), found.end());
-  }
-  return out;
-}
-
 detect::LabelSource parseLabels(const std::string& s) {
   if (s == "pipeline") return detect::LabelSource::Pipeline;
   if (s == "truth") return detect::LabelSource::Truth;

@@ -1,12 +1,15 @@
 // rallies eval tracking: bounce prediction with the EKF (the paper's Table VI layout and Fig. 4).
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <iostream>
 
 #include "commands.hpp"
 #include "output.hpp"
 #include "progress.hpp"
 #include "rallies/core/error.hpp"
+#include "rallies/detect/model.hpp"
+#include "rallies/eval/detector_bounces.hpp"
 #include "rallies/eval/tracking_eval.hpp"
 
 namespace rallies::cli {
@@ -205,6 +208,122 @@ void run(const TrackingArgs& a) {
   }
 }
 
+struct DetectorBouncesArgs {
+  std::vector<std::string> recordings;
+  std::string model;
+  std::vector<double> init_ms{10};
+  std::vector<double> horizons_ms{50, 100};
+  double mismatch = 0.05;
+  std::uint64_t seed = 1;
+  int threads = 2;
+  bool json = false;
+  bool md = false;
+  bool quiet = false;
+};
+
+void runDetectorBounces(const DetectorBouncesArgs& a) {
+  detect::setTorchThreads(a.threads);
+  detect::Detector model{std::filesystem::path(a.model)};
+  if (model.config().in_channels != 2)
+    throw Error(a.model + ": recordings need a 2-channel surface model");
+  const auto recs = expandRecordings(a.recordings);
+  eval::DetectorBounceConfig cfg;
+  cfg.init_ms = a.init_ms;
+  cfg.horizons_ms = a.horizons_ms;
+  cfg.mismatch = a.mismatch;
+  cfg.seed = a.seed;
+  Progress bar("eval detector-bounces", 1.0, !a.quiet && !a.json && !a.md);
+  const auto res =
+      eval::evaluateDetectorBounces(model, recs, cfg, [&bar](double f) { bar.update(f); });
+  bar.finish();
+  constexpr eval::DetectorBounceSource sources[eval::kDetectorBounceSources] = {
+      eval::DetectorBounceSource::DetectorPositionVelocity,
+      eval::DetectorBounceSource::DetectorPosition,
+      eval::DetectorBounceSource::StandInPositionVelocity,
+      eval::DetectorBounceSource::StandInPosition};
+  if (a.json) {
+    nlohmann::json j{{"model", a.model},
+                     {"recordings", res.recordings},
+                     {"segments", res.segments},
+                     {"measurements", res.measurements},
+                     {"position_error_mm",
+                      {{"mean", res.position_error_mm.mean},
+                       {"std", res.position_error_mm.std},
+                       {"median", res.median_position_error_mm}}},
+                     {"velocity_error_mps",
+                      {{"mean", res.velocity_error_mps.mean}, {"std", res.velocity_error_mps.std}}},
+                     {"mismatch", a.mismatch},
+                     {"wall_s", res.wall_s}};
+    for (int s = 0; s < eval::kDetectorBounceSources; ++s)
+      for (std::size_t i = 0; i < res.init_ms.size(); ++i)
+        for (std::size_t h = 0; h < res.horizons_ms.size(); ++h) {
+          nlohmann::json row = toJson(res.table[std::size_t(s)][i][h]);
+          row["source"] = eval::toString(sources[s]);
+          row["init_ms"] = res.init_ms[i];
+          row["horizon_ms"] = res.horizons_ms[h];
+          j["cells"].push_back(row);
+        }
+    emitJson(j);
+    return;
+  }
+  const auto join = [](const std::vector<double>& v) {
+    std::string out;
+    for (double x : v) out += fmt::format("{}{:g}", out.empty() ? "" : " ", x);
+    return out;
+  };
+  if (a.md) {
+    std::string args;
+    for (const auto& r : a.recordings) args += " " + r;
+    std::cout << fmt::format(
+        "Command: `rallies eval detector-bounces{} --model {} --init-ms {} --horizons-ms {} "
+        "--md` ({} recordings, {} table bounces with at least {:g} ms of flight before them; "
+        "{} detector measurements at 400 Hz, 3D position error {:.1f} +- {:.1f} mm (median "
+        "{:.1f}), velocity error {:.2f} +- {:.2f} m/s; the filter's drag and Magnus off by "
+        "{:.0f} %; {:.0f} s)\n\n",
+        args, a.model, join(a.init_ms), join(a.horizons_ms), res.recordings, res.segments,
+        *std::max_element(a.init_ms.begin(), a.init_ms.end()) +
+            *std::max_element(a.horizons_ms.begin(), a.horizons_ms.end()) + 2,
+        res.measurements, res.position_error_mm.mean, res.position_error_mm.std,
+        res.median_position_error_mm, res.velocity_error_mps.mean, res.velocity_error_mps.std,
+        100 * a.mismatch, res.wall_s);
+    std::cout << "| measurements | init (ms) |";
+    for (double h : res.horizons_ms) std::cout << fmt::format(" {:.0f} ms ahead |", h);
+    std::cout << "\n|---|---|";
+    for (std::size_t h = 0; h < res.horizons_ms.size(); ++h) std::cout << "---|";
+    std::cout << "\n";
+    for (int s = 0; s < eval::kDetectorBounceSources; ++s)
+      for (std::size_t i = 0; i < res.init_ms.size(); ++i) {
+        std::cout << fmt::format("| {} | {:g} |", eval::toString(sources[s]), res.init_ms[i]);
+        for (std::size_t h = 0; h < res.horizons_ms.size(); ++h) {
+          const auto& b = res.table[std::size_t(s)][i][h];
+          std::cout << (b.n ? fmt::format(" {:.1f} +- {:.1f} cm (RMSE {:.1f}), {:+.1f} +- {:.1f} "
+                                          "ms, n {} |",
+                                          b.error_cm_mean, b.error_cm_std, b.rmse_cm, b.dt_ms_mean,
+                                          b.dt_ms_std, b.n)
+                            : std::string(" - |"));
+        }
+        std::cout << "\n";
+      }
+    return;
+  }
+  std::vector<std::string> header{"measurements", "init (ms)"};
+  for (double h : res.horizons_ms) header.push_back(fmt::format("{:g} ms ahead", h));
+  Table t(header);
+  for (int s = 0; s < eval::kDetectorBounceSources; ++s)
+    for (std::size_t i = 0; i < res.init_ms.size(); ++i) {
+      std::vector<std::string> row{eval::toString(sources[s]), fmt::format("{:g}", res.init_ms[i])};
+      for (std::size_t h = 0; h < res.horizons_ms.size(); ++h)
+        row.push_back(cell(res.table[std::size_t(s)][i][h]));
+      t.row(row);
+    }
+  std::cout << fmt::format(
+                   "{} recordings, {} table bounces, {} detector measurements (3D position {:.1f} "
+                   "+- {:.1f} mm, median {:.1f})\n\n",
+                   res.recordings, res.segments, res.measurements, res.position_error_mm.mean,
+                   res.position_error_mm.std, res.median_position_error_mm)
+            << t.str();
+}
+
 }  // namespace
 
 void addEvalTrackingCommand(CLI::App& eval) {
@@ -237,6 +356,30 @@ void addEvalTrackingCommand(CLI::App& eval) {
   c->add_flag("--md", a->md, "Print markdown tables (docs/results.md)");
   c->add_flag("--quiet", a->quiet, "No progress bar");
   c->callback([a] { run(*a); });
+
+  auto d = std::make_shared<DetectorBouncesArgs>();
+  auto* dc = eval.add_subcommand(
+      "detector-bounces",
+      "Bounce prediction from the learned detector's measurements on simulated recordings, "
+      "beside the Gaussian stand-in of `eval tracking` on the same bounces");
+  dc->add_option("recordings", d->recordings, "Recordings or data-set folders")->required();
+  dc->add_option("--model", d->model, "Model file (2-channel surface)")->required();
+  dc->add_option("--init-ms", d->init_ms, "Initialisation intervals (ms)")
+      ->check(CLI::Range(2.5, 500.0))
+      ->capture_default_str();
+  dc->add_option("--horizons-ms", d->horizons_ms, "Prediction horizons (ms before the bounce)")
+      ->check(CLI::Range(0.0, 1000.0))
+      ->capture_default_str();
+  dc->add_option("--mismatch", d->mismatch,
+                 "Share by which the filter's drag (down) and Magnus (up) constants differ from "
+                 "the recordings'")
+      ->check(CLI::Range(0.0, 0.5));
+  dc->add_option("--seed", d->seed, "Seed of the stand-in measurement noise");
+  dc->add_option("--threads", d->threads, "LibTorch threads")->check(CLI::Range(1, 256));
+  dc->add_flag("--json", d->json, "Print JSON");
+  dc->add_flag("--md", d->md, "Print the markdown table of docs/results.md");
+  dc->add_flag("--quiet", d->quiet, "No progress bar");
+  dc->callback([d] { runDetectorBounces(*d); });
 }
 
 }  // namespace rallies::cli

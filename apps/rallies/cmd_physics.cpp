@@ -220,10 +220,10 @@ void runFit(const FitArgs& a) {
            {"has_bounce", f.has_bounce},
            {"rms_pre_m", f.rms_pre_m},
            {"rms_post_m", f.has_bounce ? nlohmann::json(f.rms_post_m) : nlohmann::json(nullptr)},
-           {"rms_post_xyz_m", f.has_bounce ? nlohmann::json({f.rms_post_axes_m.x(),
-                                                             f.rms_post_axes_m.y(),
-                                                             f.rms_post_axes_m.z()})
-                                           : nlohmann::json(nullptr)}});
+           {"rms_post_xyz_m", f.has_bounce
+                                  ? nlohmann::json({f.rms_post_axes_m.x(), f.rms_post_axes_m.y(),
+                                                    f.rms_post_axes_m.z()})
+                                  : nlohmann::json(nullptr)}});
     }
     emitJson(j, a.json_file);
     if (a.json) return;
@@ -249,12 +249,13 @@ void runFit(const FitArgs& a) {
   std::cout << "Calibration on " << flights.size() << " flights (targets: median pre <= 5 mm, "
             << "median post <= 20 mm)\n\n"
             << conv.str() << "\n"
-            << fmt::format("Post-bounce error of the best convention per world axis (median of the "
-                           "per-flight RMS): along the table x {} mm, across y {} mm, vertical z "
-                           "{} mm\n\n",
-                           mm(best.evaluation.median_post_axes_m.x()),
-                           mm(best.evaluation.median_post_axes_m.y()),
-                           mm(best.evaluation.median_post_axes_m.z()));
+            << fmt::format(
+                   "Post-bounce error of the best convention per world axis (median of the "
+                   "per-flight RMS): along the table x {} mm, across y {} mm, vertical z "
+                   "{} mm\n\n",
+                   mm(best.evaluation.median_post_axes_m.x()),
+                   mm(best.evaluation.median_post_axes_m.y()),
+                   mm(best.evaluation.median_post_axes_m.z()));
   Table per({"flight", "samples", "pre", "post", "rms pre (mm)", "rms post 100 ms (mm)"});
   for (const auto& f : best.evaluation.flights) {
     per.row({f.id, std::to_string(f.samples), std::to_string(f.pre_samples),

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "rallies/core/error.hpp"
+#include "rallies/sim/recording.hpp"
 
 namespace rallies::cli {
 
@@ -40,6 +41,17 @@ std::string Table::str() const {
   os << std::string(total > 2 ? total - 2 : 0, '-') << "\n";
   for (const auto& r : rows_) line(r);
   return os.str();
+}
+
+std::vector<std::filesystem::path> expandRecordings(const std::vector<std::string>& args) {
+  std::vector<std::filesystem::path> out;
+  for (const auto& a : args) {
+    if (!std::filesystem::is_directory(a)) throw Error(a + ": not a folder");
+    const auto found = sim::findRecordings(a);
+    if (found.empty()) throw Error(a + ": no recording (recording.yaml) in this folder");
+    out.insert(out.end(), found.begin(), found.end());
+  }
+  return out;
 }
 
 }  // namespace rallies::cli

@@ -4,9 +4,11 @@
 #include <filesystem>
 
 #include "rallies/core/error.hpp"
+#include "rallies/eval/detector_bounces.hpp"
 #include "rallies/eval/detector_eval.hpp"
 #include "rallies/eval/detector_tracking.hpp"
 #include "rallies/eval/sim_crops.hpp"
+#include "rallies/sim/truth.hpp"
 #include "short_recording.hpp"
 
 namespace rallies::eval {
@@ -67,6 +69,40 @@ TEST(ShippedModel, GivesTheTrackerMillimetreMeasurements) {
   EXPECT_LT(r.median_position_error_mm, 10.0);
   EXPECT_GT(r.tracked_position_error_mm.n, 0U);
   EXPECT_LT(r.tracked_velocity_error_mps.mean, 1.0);
+  fs::remove_all(dir.parent_path());
+}
+
+// Bounces predicted from the detector's own measurements, beside the stand-in on the same bounces.
+TEST(DetectorBounces, PredictsTheBouncesOfARecordingFromTheDetectorsMeasurements) {
+  detect::Detector model(kModels / "ball_w025.pt");
+  const fs::path dir = testing::writeShortRecording("rallies_detector_bounces_test", "elite", 4243,
+                                                    {"ev_a1", "ev_b1"}, 0.85);
+  DetectorBounceConfig cfg;
+  cfg.init_ms = {10};
+  cfg.horizons_ms = {20};
+  // The segments are the truth's table bounces with at least init + horizon + 2 ms of flight.
+  const auto contacts = sim::readTruthContacts(dir);
+  std::size_t expected = 0;
+  for (std::size_t k = 1; k < contacts.size(); ++k)
+    expected += contacts[k].type == physics::ContactType::Table &&
+                contacts[k].t_us - contacts[k - 1].t_us >= 32000;
+  ASSERT_GT(expected, 0U) << "the recording should hold the serve's first bounce";
+  const DetectorBounceResult r = evaluateDetectorBounces(model, {dir}, cfg);
+  EXPECT_EQ(r.segments, expected);
+  EXPECT_GT(r.measurements, 100U);
+  EXPECT_LT(r.median_position_error_mm, 10.0);
+  ASSERT_EQ(r.table.size(), std::size_t(kDetectorBounceSources));
+  for (int s = 0; s < kDetectorBounceSources; ++s) {
+    const BounceErrors& b = r.table[std::size_t(s)][0][0];
+    EXPECT_EQ(b.n + b.failed, int(expected)) << toString(DetectorBounceSource(s));
+    EXPECT_GT(b.n, 0) << toString(DetectorBounceSource(s));
+    // 20 ms ahead the bounce point is known to a few centimetres and milliseconds.
+    EXPECT_LT(b.error_cm_mean, 5.0) << toString(DetectorBounceSource(s));
+    EXPECT_LT(std::abs(b.dt_ms_mean), 5.0) << toString(DetectorBounceSource(s));
+  }
+  // A horizon no flight in the recording is long enough for.
+  cfg.horizons_ms = {900};
+  EXPECT_THROW(evaluateDetectorBounces(model, {dir}, cfg), Error);
   fs::remove_all(dir.parent_path());
 }
 

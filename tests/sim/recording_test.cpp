@@ -9,6 +9,7 @@
 #include "rallies/io/hdf5_tables.hpp"
 #include "rallies/sim/recording.hpp"
 #include "rallies/sim/recording_stats.hpp"
+#include "rallies/sim/truth.hpp"
 
 namespace rallies::sim {
 namespace {
@@ -86,6 +87,69 @@ TEST_F(RecordingTest, WritesAReadableRecordingWithTruth) {
   EXPECT_NEAR(st.cameras[0].mean_rate_mevps, double(raw.events.size()) / 0.6 * 1e-6, 1e-9);
   EXPECT_GE(st.cameras[0].max_rate_100ms_mevps, st.cameras[0].mean_rate_mevps * 0.99);
   EXPECT_EQ(findRecordings(dir_).size(), 1u);
+  // The truth readers see the same table: states on the 1 kHz rows, contacts in time order.
+  const TruthBall truth = TruthBall::read(dir_ / "rally_00000");
+  EXPECT_EQ(truth.rows(), ball.rows());
+  const std::size_t r = 300;
+  const auto st300 = truth.at(truth.time(r));
+  EXPECT_DOUBLE_EQ(st300.p_m.x(), ball.at(r, ball.column("x_m")));
+  EXPECT_DOUBLE_EQ(st300.v_mps.z(), ball.at(r, ball.column("vz_mps")));
+  EXPECT_DOUBLE_EQ(st300.w_radps.y(), ball.at(r, ball.column("wy_radps")));
+  const auto contacts = readTruthContacts(dir_ / "rally_00000");
+  EXPECT_EQ(contacts.size(), io::readTable(dir_ / "rally_00000/truth.h5", "contacts").rows());
+  for (std::size_t k = 1; k < contacts.size(); ++k)
+    EXPECT_LE(contacts[k - 1].t_us, contacts[k].t_us);
+  for (const auto& c : contacts) {
+    if (c.type == physics::ContactType::Table) {
+      EXPECT_NEAR(c.p_m.z(), kBallRadiusM, 1e-3);
+    }
+  }
+  EXPECT_THROW(TruthBall::read(dir_), Error);  // not a recording
+}
+
+TEST(TruthBall, InterpolatesLinearlyAndHoldsAtTheEnds) {
+  io::Table t{{"t_us", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "wx_radps", "wy_radps",
+               "wz_radps"},
+              {}};
+  t.addRow({1000, 0, 0, 0, 1, 2, 3, 10, 20, 30});
+  t.addRow({2000, 1, -2, 4, 3, 2, 1, 30, 20, 10});
+  const TruthBall b(t);
+  EXPECT_TRUE(b.covers(1500));
+  EXPECT_FALSE(b.covers(999));
+  EXPECT_FALSE(b.covers(2001));
+  const auto mid = b.at(1250);
+  EXPECT_NEAR(mid.p_m.x(), 0.25, 1e-12);
+  EXPECT_NEAR(mid.p_m.y(), -0.5, 1e-12);
+  EXPECT_NEAR(mid.v_mps.x(), 1.5, 1e-12);
+  EXPECT_NEAR(mid.w_radps.z(), 25.0, 1e-12);
+  EXPECT_NEAR(b.at(0).p_m.z(), 0.0, 1e-12);     // held before the first row
+  EXPECT_NEAR(b.at(9000).p_m.z(), 4.0, 1e-12);  // and after the last
+  io::Table one = t;
+  one.values.resize(one.columns.size());
+  EXPECT_THROW(TruthBall{one}, Error);
+  io::Table no_spin{{"t_us", "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps"}, {}};
+  EXPECT_THROW(TruthBall{no_spin}, Error);
+}
+
+TEST(TruthContacts, RejectsAnUnknownContactType) {
+  const fs::path dir = fs::temp_directory_path() / "rallies_truth_contacts_test";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  io::Table c{{"t_us", "type", "x_m", "y_m", "z_m", "vx_in_mps", "vy_in_mps", "vz_in_mps",
+               "vx_out_mps", "vy_out_mps", "vz_out_mps"},
+              {}};
+  c.addRow({2000, 0, 0.1, 0.2, 0.02, 1, 0, -2, 1, 0, 2});
+  c.addRow({1000, 3, 1.5, 0, 0.3, -5, 0, 0, 5, 0, 1});
+  io::writeTables(dir / "truth.h5", {{"contacts", c}});
+  const auto ok = readTruthContacts(dir);
+  ASSERT_EQ(ok.size(), 2u);
+  EXPECT_EQ(ok[0].type, physics::ContactType::Racket);  // sorted by time
+  EXPECT_EQ(ok[1].type, physics::ContactType::Table);
+  EXPECT_DOUBLE_EQ(ok[1].v_out_mps.z(), 2.0);
+  c.addRow({3000, 7, 0, 0, 0, 0, 0, 0, 0, 0, 0});
+  io::writeTables(dir / "truth.h5", {{"contacts", c}});
+  EXPECT_THROW(readTruthContacts(dir), Error);
+  fs::remove_all(dir);
 }
 
 TEST_F(RecordingTest, DeterministicBySeed) {

@@ -7,32 +7,20 @@
 #include "rallies/core/error.hpp"
 #include "rallies/core/triangulation.hpp"
 #include "rallies/detect/samples.hpp"
-#include "rallies/io/hdf5_tables.hpp"
 #include "rallies/sim/recording.hpp"
+#include "rallies/sim/truth.hpp"
 
 namespace rallies::eval {
 namespace fs = std::filesystem;
 
-DetectorTrackingResult evaluateDetectorTracking(detect::Detector& model, const fs::path& recording,
-                                                const DetectorTrackingConfig& cfg) {
+DetectorMeasurements detectorMeasurements(detect::Detector& model, const fs::path& recording,
+                                          const DetectorTrackingConfig& cfg) {
   if (cfg.period_us <= 0) throw Error("detector tracking: the period must be positive");
   const sim::RecordingInfo info = sim::readRecordingInfo(recording);
   const auto cams = detect::loadRecordingCameras(recording, detect::LabelSource::Truth);
   std::vector<CameraModel> models;
   for (const auto& c : cams) models.push_back(info.rig.camera(c.camera));
-  const io::Table ball = io::readTable(recording / "truth.h5", "ball");
-  const std::size_t ct = ball.column("t_us"), cx = ball.column("x_m"), cvx = ball.column("vx_mps");
-  if (ball.rows() < 2) throw Error(recording.string() + ": truth.h5 ball table too short");
-  const auto truthAt = [&](TimeUs t, Vec3& p, Vec3& v) {
-    const double t0 = ball.at(0, ct), dt = ball.at(1, ct) - t0;
-    const double f = (double(t) - t0) / dt;
-    const std::size_t i = std::min(ball.rows() - 2, std::size_t(std::max(0.0, std::floor(f))));
-    const double a = std::clamp(f - double(i), 0.0, 1.0);
-    for (int k = 0; k < 3; ++k) {
-      p[k] = (1 - a) * ball.at(i, cx + std::size_t(k)) + a * ball.at(i + 1, cx + std::size_t(k));
-      v[k] = (1 - a) * ball.at(i, cvx + std::size_t(k)) + a * ball.at(i + 1, cvx + std::size_t(k));
-    }
-  };
+  const sim::TruthBall truth = sim::TruthBall::read(recording);
   const detect::ModelConfig& mc = model.config();
   detect::InputSpec spec = mc.input;
   spec.width_px = spec.height_px = cfg.detector.crop_px;
@@ -47,12 +35,10 @@ DetectorTrackingResult evaluateDetectorTracking(detect::Detector& model, const f
   std::mt19937_64 rng(cfg.detector.seed);
   std::uniform_real_distribution<double> jit(-cfg.detector.crop_jitter_px,
                                              cfg.detector.crop_jitter_px);
-  track::BallTracker tracker(cfg.environment, cfg.tracker);
-  std::vector<double> ep, ev, tp, tv;
-  DetectorTrackingResult res;
+  DetectorMeasurements out;
   std::vector<std::vector<float>> data(cams.size(), std::vector<float>(spec.size()));
   for (TimeUs t = t_begin; t <= t_end; t += cfg.period_us) {
-    ++res.ticks;
+    ++out.ticks;
     std::vector<detect::Detector::Input> inputs;
     std::vector<std::size_t> which;
     for (std::size_t c = 0; c < cams.size(); ++c) {
@@ -81,10 +67,8 @@ DetectorTrackingResult evaluateDetectorTracking(detect::Detector& model, const f
     if (obs.size() < 2) continue;
     const Triangulation tri = triangulate(models, obs);
     if (!tri.ok()) continue;
-    ++res.measured;
-    Vec3 p_true, v_true;
-    truthAt(t, p_true, v_true);
-    ep.push_back(1e3 * (tri.p_m - p_true).norm());
+    const physics::BallState s = truth.at(t);
+    out.position_error_mm.push_back(1e3 * (tri.p_m - s.p_m).norm());
     track::Measurement m;
     m.t_s = double(t) * 1e-6;
     m.p_m = tri.p_m;
@@ -94,20 +78,36 @@ DetectorTrackingResult evaluateDetectorTracking(detect::Detector& model, const f
       if (tri.inlier[i]) used.push_back(vel[i]);
     Mat3 cov_v;
     if (const auto v = triangulateVelocity(models, tri.p_m, used, &cov_v)) {
-      ++res.with_velocity;
-      ev.push_back((*v - v_true).norm());
+      out.velocity_error_mps.push_back((*v - s.v_mps).norm());
       m.v_mps = *v;
       m.cov_v_m2ps2 = cov_v;
     }
+    out.measurements.push_back(m);
+  }
+  return out;
+}
+
+DetectorTrackingResult evaluateDetectorTracking(detect::Detector& model, const fs::path& recording,
+                                                const DetectorTrackingConfig& cfg) {
+  const DetectorMeasurements dm = detectorMeasurements(model, recording, cfg);
+  const sim::TruthBall truth = sim::TruthBall::read(recording);
+  DetectorTrackingResult res;
+  res.ticks = dm.ticks;
+  res.measured = dm.measurements.size();
+  res.with_velocity = dm.velocity_error_mps.size();
+  track::BallTracker tracker(cfg.environment, cfg.tracker);
+  std::vector<double> tp, tv;
+  for (const auto& m : dm.measurements) {
     tracker.accept(m);
     if (const auto e = tracker.estimate()) {
-      tp.push_back(1e3 * (e->state.p_m - p_true).norm());
-      tv.push_back((e->state.v_mps - v_true).norm());
+      const physics::BallState s = truth.at(TimeUs(std::llround(m.t_s * 1e6)));
+      tp.push_back(1e3 * (e->state.p_m - s.p_m).norm());
+      tv.push_back((e->state.v_mps - s.v_mps).norm());
     }
   }
-  res.position_error_mm = meanAndStd(ep);
-  res.median_position_error_mm = medianOf(ep);
-  res.velocity_error_mps = meanAndStd(ev);
+  res.position_error_mm = meanAndStd(dm.position_error_mm);
+  res.median_position_error_mm = medianOf(dm.position_error_mm);
+  res.velocity_error_mps = meanAndStd(dm.velocity_error_mps);
   res.tracked_position_error_mm = meanAndStd(tp);
   res.tracked_velocity_error_mps = meanAndStd(tv);
   res.segments = tracker.segments();

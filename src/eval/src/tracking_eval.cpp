@@ -5,6 +5,8 @@
 #include <cmath>
 #include <random>
 
+#include "bounce_scoring.hpp"
+
 #include "rallies/core/error.hpp"
 #include "rallies/core/triangulation.hpp"
 #include "rallies/label/trajectory_fit.hpp"
@@ -39,118 +41,33 @@ struct Segment {
   std::uint64_t id = 0;
 };
 
-// Accumulates prediction errors.
-struct Acc {
-  std::vector<double> e_cm, dt_ms;
-  int failed = 0;
-  [[nodiscard]] BounceErrors done() const {
-    BounceErrors b;
-    b.n = int(e_cm.size());
-    b.failed = failed;
-    if (e_cm.empty()) return b;
-    const auto meanStd = [](const std::vector<double>& v, double& m, double& s) {
-      m = 0;
-      for (double x : v) m += x;
-      m /= double(v.size());
-      s = 0;
-      for (double x : v) s += (x - m) * (x - m);
-      s = std::sqrt(s / double(v.size()));
-    };
-    meanStd(e_cm, b.error_cm_mean, b.error_cm_std);
-    meanStd(dt_ms, b.dt_ms_mean, b.dt_ms_std);
-    double s2 = 0;
-    for (double x : e_cm) s2 += x * x;
-    b.rmse_cm = std::sqrt(s2 / double(e_cm.size()));
-    return b;
-  }
-};
+using Acc = detail::BounceAcc;
+using detail::predictAndScore;
 
-// Runs the filter on measurements and predicts the bounce; adds the error to `acc`.
-void predictAndScore(const track::EkfConfig& ekf_cfg, const physics::Environment& env,
-                     const std::vector<track::Measurement>& m, double horizon_s, double bounce_s,
-                     const Vec3& bounce_p, std::size_t n_init, Acc& acc) {
-  if (m.size() < 2) {
-    ++acc.failed;
-    return;
-  }
-  track::BallEkf ekf(env, ekf_cfg);
-  const std::size_t k = std::min(std::max<std::size_t>(n_init, 2), m.size());
-  const std::vector<track::Measurement> first(m.begin(), m.begin() + std::ptrdiff_t(k));
-  track::InitResult init;
-  try {
-    init = track::initialiseFilter(ekf, first);
-  } catch (const Error&) {
-    ++acc.failed;
-    return;
-  }
-  if (!init.ok) {
-    ++acc.failed;
-    return;
-  }
-  for (std::size_t i = k; i < m.size(); ++i) {
-    (void)ekf.updatePosition(m[i].t_s, m[i].p_m, m[i].cov_p_m2);
-    if (m[i].v_mps) (void)ekf.updateVelocity(m[i].t_s, *m[i].v_mps, m[i].cov_v_m2ps2);
-  }
-  const auto b = track::predictBounce(ekf.propagator(), ekf.estimate(), horizon_s + 0.15, ekf_cfg);
-  if (!b.found) {
-    ++acc.failed;
-    return;
-  }
-  acc.e_cm.push_back((b.p_m - bounce_p).norm() * 100.0);
-  acc.dt_ms.push_back((b.t_s - bounce_s) * 1000.0);
+std::vector<CameraModel> eventCameras(const Rig& rig) {
+  std::vector<CameraModel> cams;
+  for (std::size_t i : rig.indicesOf(CameraKind::Event)) cams.push_back(rig.cameras[i]);
+  return cams;
 }
 
+// The stand-in event-camera measurements of a generated rally, and the frame cameras' pseudo
+// ground truth.
 class Measurer {
  public:
-  Measurer(const TrackingEvalConfig& c) : c_(c) {
-    for (std::size_t i : c.rig.indicesOf(CameraKind::Event)) cams_.push_back(c.rig.cameras[i]);
-    if (cams_.size() < 2) throw Error("tracking evaluation: the rig needs two event cameras");
-  }
+  explicit Measurer(const TrackingEvalConfig& c)
+      : c_(c),
+        events_(eventCameras(c.rig), c.pixel_sigma_px, c.velocity_sigma_px_per_ms,
+                c.spin_sigma_radps) {}
   // Event-camera measurements at `rate` over [t0, t1].
-  std::vector<track::Measurement> events(const sim::Rally& r, double t0, double t1, double rate,
-                                         bool velocity, std::mt19937_64& rng) const {
-    std::normal_distribution<double> g(0.0, 1.0);
-    std::vector<track::Measurement> out;
-    const double dt = 1.0 / rate;
-    for (double t = t0; t <= t1 + 1e-9; t += dt) {
-      const auto s = r.trajectory.stateAt(t);
-      std::vector<Observation> obs;
-      std::vector<ImageVelocity> vel;
-      for (std::size_t k = 0; k < cams_.size(); ++k) {
-        const auto pr = projectWithJacobian(cams_[k], s.p_m);
-        if (!pr || !inImage(cams_[k], pr->uv_px)) continue;
-        obs.push_back({k, pr->uv_px + c_.pixel_sigma_px * Vec2(g(rng), g(rng)), c_.pixel_sigma_px});
-        const Vec2 u =
-            pr->J_px_per_m * s.v_mps + 1e3 * c_.velocity_sigma_px_per_ms * Vec2(g(rng), g(rng));
-        vel.push_back({k, u, 1e3 * c_.velocity_sigma_px_per_ms});
-      }
-      if (obs.size() < 2) continue;
-      TriangulationOptions opt;
-      opt.robust = false;
-      const auto tr = triangulate(cams_, obs, opt);
-      if (!tr.ok()) continue;
-      track::Measurement m;
-      m.t_s = t;
-      m.p_m = tr.p_m;
-      m.cov_p_m2 = tr.cov_m2;
-      if (velocity) {
-        Mat3 cov;
-        if (const auto v = triangulateVelocity(cams_, tr.p_m, vel, &cov)) {
-          m.v_mps = *v;
-          m.cov_v_m2ps2 = cov;
-        }
-      }
-      if (c_.spin_sigma_radps > 0) {
-        m.w_radps = s.w_radps + c_.spin_sigma_radps * Vec3(g(rng), g(rng), g(rng));
-        m.cov_w_rad2ps2 = Mat3::Identity() * c_.spin_sigma_radps * c_.spin_sigma_radps;
-      }
-      out.push_back(m);
-    }
-    return out;
+  [[nodiscard]] std::vector<track::Measurement> events(const sim::Rally& r, double t0, double t1,
+                                                       double rate, bool velocity,
+                                                       std::mt19937_64& rng) const {
+    return events_.events([&r](double t) { return r.trajectory.stateAt(t); }, t0, t1, rate,
+                          velocity, rng);
   }
   // Frame-camera pseudo ground truth on the trigger grid.
-  std::vector<track::Measurement> frames(const sim::Rally& r, double t0, double t1,
-                                         std::mt19937_64& rng) const {
+  [[nodiscard]] std::vector<track::Measurement> frames(const sim::Rally& r, double t0, double t1,
+                                                       std::mt19937_64& rng) const {
     std::normal_distribution<double> g(0.0, 1.0);
     std::vector<track::Measurement> out;
     const double dt = 1.0 / c_.frame_rate_hz;
@@ -166,7 +83,7 @@ class Measurer {
 
  private:
   const TrackingEvalConfig& c_;
-  std::vector<CameraModel> cams_;
+  detail::StandInMeasurer events_;
 };
 
 }  // namespace

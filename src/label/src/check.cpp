@@ -6,6 +6,7 @@
 
 #include "rallies/core/error.hpp"
 #include "rallies/io/hdf5_tables.hpp"
+#include "rallies/sim/truth.hpp"
 
 namespace fs = std::filesystem;
 
@@ -33,37 +34,6 @@ ErrorStats errorStats(std::vector<double> v) {
 
 namespace {
 
-// The truth ball table, interpolated linearly in time.
-class TruthBall {
- public:
-  explicit TruthBall(const io::Table& t)
-      : t_(t), ct_(t.column("t_us")), cx_(t.column("x_m")), cv_(t.column("vx_mps")) {}
-  [[nodiscard]] bool covers(TimeUs t) const {
-    return t_.rows() > 1 && double(t) >= t_.at(0, ct_) && double(t) <= t_.at(t_.rows() - 1, ct_);
-  }
-  void at(TimeUs t, Vec3& p, Vec3& v) const {
-    std::size_t lo = 0;
-    std::size_t hi = t_.rows() - 1;
-    while (hi - lo > 1) {
-      const std::size_t mid = (lo + hi) / 2;
-      (t_.at(mid, ct_) <= double(t) ? lo : hi) = mid;
-    }
-    const double t0 = t_.at(lo, ct_);
-    const double t1 = t_.at(hi, ct_);
-    const double w = t1 > t0 ? std::clamp((double(t) - t0) / (t1 - t0), 0.0, 1.0) : 0.0;
-    for (int a = 0; a < 3; ++a) {
-      p(a) = (1 - w) * t_.at(lo, cx_ + std::size_t(a)) + w * t_.at(hi, cx_ + std::size_t(a));
-      v(a) = (1 - w) * t_.at(lo, cv_ + std::size_t(a)) + w * t_.at(hi, cv_ + std::size_t(a));
-    }
-  }
-  [[nodiscard]] std::size_t rows() const { return t_.rows(); }
-  [[nodiscard]] TimeUs time(std::size_t r) const { return TimeUs(std::llround(t_.at(r, ct_))); }
-
- private:
-  const io::Table& t_;
-  std::size_t ct_, cx_, cv_;
-};
-
 bool hasTable(const std::vector<std::string>& names, const std::string& n) {
   return std::find(names.begin(), names.end(), n) != names.end();
 }
@@ -76,8 +46,7 @@ LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
     throw Error("'" + rec.dir.string() + "' has no truth.h5: --check needs a simulated recording");
   const auto names = io::listTables(truth_file);
   LabelCheck out;
-  const io::Table ball_table = io::readTable(truth_file, "ball");
-  const TruthBall ball(ball_table);
+  const sim::TruthBall ball(io::readTable(truth_file, "ball"));
   const auto contacts = readRecordingContacts(rec.dir);
   const auto nearContact = [&](TimeUs t, TimeUs tol) {
     for (const auto& c : contacts)
@@ -158,8 +127,7 @@ LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
   std::vector<double> tri, tri_near;
   for (const auto& p : res.points) {
     if (!ball.covers(p.t_us)) continue;
-    Vec3 pt, vt;
-    ball.at(p.t_us, pt, vt);
+    const Vec3 pt = ball.at(p.t_us).p_m;
     const double e = (p.p_m - pt).norm() * 1e3;
     (nearContact(p.t_us, 5000) ? tri_near : tri).push_back(e);
   }
@@ -190,8 +158,9 @@ LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
     const auto it = traj.find(t);
     if (it == traj.end()) continue;
     ++out.labelled_samples;
-    Vec3 pt, vt;
-    ball.at(t, pt, vt);
+    const auto truth = ball.at(t);
+    const Vec3& pt = truth.p_m;
+    const Vec3& vt = truth.v_mps;
     pe.push_back((it->second->p_m - pt).norm() * 1e3);
     const double dv = (it->second->v_mps - vt).norm();
     ve.push_back(dv);

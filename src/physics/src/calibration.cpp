@@ -398,11 +398,9 @@ EvaluationSummary evaluateConstants(const std::vector<io::MeasuredFlight>& fligh
       cf->AddParameterBlock(3);
       cf->SetNumResiduals(static_cast<int>(3 * n_pre));
       problem.AddResidualBlock(cf, nullptr, x0.data(), gv, w.data());
-      problem.AddResidualBlock(
-          new ceres::AutoDiffCostFunction<SpinPrior, 3, 3>(new SpinPrior{w_prior,
-                                                                         opt.spin_prior_radps,
-                                                                         opt.position_sigma_m}),
-          nullptr, w.data());
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SpinPrior, 3, 3>(new SpinPrior{
+                                   w_prior, opt.spin_prior_radps, opt.position_sigma_m}),
+                               nullptr, w.data());
     } else {
       auto* cost = new FlightCost{&f, {}, convention, &base};
       for (std::size_t j = 0; j < n_pre; ++j) cost->samples.push_back(j);
@@ -423,9 +421,9 @@ EvaluationSummary evaluateConstants(const std::vector<io::MeasuredFlight>& fligh
     ev.has_bounce = parts.has_bounce;
     ev.t0_s = f.t_s.front();
     const Vec3 v0(x0[3], x0[4], x0[5]);
-    ev.initial = BallState{Vec3(x0[0], x0[1], x0[2]), v0,
-                           fit_spin ? Vec3(w[0], w[1], w[2])
-                                    : g.spinInWorld(convention, f.spin_radps, v0)};
+    ev.initial =
+        BallState{Vec3(x0[0], x0[1], x0[2]), v0,
+                  fit_spin ? Vec3(w[0], w[1], w[2]) : g.spinInWorld(convention, f.spin_radps, v0)};
     const auto pred = predictFlight(f, base, g, ev.initial, ev.t0_s);
     ev.rms_pre_m = rms(pred, f, 0, n_pre);
     pre.push_back(ev.rms_pre_m);

@@ -34,6 +34,18 @@ struct DetectorTrackingResult {
   int segments = 0;
 };
 
+/// The detector's 3D measurements of one recording, one per tick where at least two cameras
+/// answered and the answers triangulate, with their errors against the truth.
+struct DetectorMeasurements {
+  std::vector<track::Measurement> measurements;  ///< in time order; velocity where it solves
+  std::vector<double> position_error_mm;         ///< per measurement
+  std::vector<double> velocity_error_mps;        ///< per measurement with a velocity
+  std::size_t ticks = 0;                         ///< ticks tried
+};
+DetectorMeasurements detectorMeasurements(detect::Detector& model,
+                                          const std::filesystem::path& recording,
+                                          const DetectorTrackingConfig& config);
+
 DetectorTrackingResult evaluateDetectorTracking(detect::Detector& model,
                                                 const std::filesystem::path& recording,
                                                 const DetectorTrackingConfig& config);

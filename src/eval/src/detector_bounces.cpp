@@ -1,0 +1,121 @@
+#include "rallies/eval/detector_bounces.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <random>
+
+#include "bounce_scoring.hpp"
+#include "rallies/core/error.hpp"
+#include "rallies/sim/recording.hpp"
+#include "rallies/sim/truth.hpp"
+
+namespace rallies::eval {
+namespace fs = std::filesystem;
+
+const char* toString(DetectorBounceSource s) {
+  switch (s) {
+    case DetectorBounceSource::DetectorPositionVelocity:
+      return "detector, position + velocity";
+    case DetectorBounceSource::DetectorPosition:
+      return "detector, position only";
+    case DetectorBounceSource::StandInPositionVelocity:
+      return "stand-in (Table V noise), position + velocity";
+    case DetectorBounceSource::StandInPosition:
+      return "stand-in (Table V noise), position only";
+  }
+  return "?";
+}
+
+DetectorBounceResult evaluateDetectorBounces(detect::Detector& model,
+                                             const std::vector<fs::path>& recordings,
+                                             const DetectorBounceConfig& cfg,
+                                             const std::function<void(double)>& progress) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  if (cfg.init_ms.empty() || cfg.horizons_ms.empty())
+    throw Error("detector bounce study: no initialisation interval or horizon");
+  if (recordings.empty()) throw Error("detector bounce study: no recording");
+  const double max_init = *std::max_element(cfg.init_ms.begin(), cfg.init_ms.end()) * 1e-3;
+  const double max_h = *std::max_element(cfg.horizons_ms.begin(), cfg.horizons_ms.end()) * 1e-3;
+  const double need_s = max_init + max_h + 0.002;
+  const double period_s = double(cfg.measure.period_us) * 1e-6;
+  const std::size_t ni = cfg.init_ms.size(), nh = cfg.horizons_ms.size();
+  std::vector<std::vector<std::vector<detail::BounceAcc>>> acc(
+      kDetectorBounceSources,
+      std::vector<std::vector<detail::BounceAcc>>(ni, std::vector<detail::BounceAcc>(nh)));
+  DetectorBounceResult res;
+  res.recordings = recordings.size();
+  res.init_ms = cfg.init_ms;
+  res.horizons_ms = cfg.horizons_ms;
+  // The recordings fly with measure.environment; the filter's model is off by `mismatch`.
+  physics::Environment filter_env = cfg.measure.environment;
+  filter_env.flight.k_drag_per_m /= 1.0 + cfg.mismatch;
+  filter_env.flight.k_magnus /= 1.0 - cfg.mismatch;
+  std::vector<double> pos_err, vel_err;
+  for (std::size_t r = 0; r < recordings.size(); ++r) {
+    const fs::path& rec = recordings[r];
+    const sim::RecordingInfo info = sim::readRecordingInfo(rec);
+    const sim::TruthBall truth = sim::TruthBall::read(rec);
+    const auto contacts = sim::readTruthContacts(rec);
+    const DetectorMeasurements dm = detectorMeasurements(model, rec, cfg.measure);
+    pos_err.insert(pos_err.end(), dm.position_error_mm.begin(), dm.position_error_mm.end());
+    vel_err.insert(vel_err.end(), dm.velocity_error_mps.begin(), dm.velocity_error_mps.end());
+    res.measurements += dm.measurements.size();
+    std::vector<CameraModel> cams;
+    for (std::size_t i : info.rig.indicesOf(CameraKind::Event)) cams.push_back(info.rig.cameras[i]);
+    const detail::StandInMeasurer stand_in(cams, cfg.measure.pixel_sigma_px,
+                                           cfg.measure.velocity_sigma_px_per_ms, 0.0);
+    const auto state_at = [&truth](double t) { return truth.at(TimeUs(std::llround(t * 1e6))); };
+    for (std::size_t k = 1; k < contacts.size(); ++k) {
+      const auto& c = contacts[k];
+      if (c.type != physics::ContactType::Table) continue;
+      const double bounce_s = double(c.t_us) * 1e-6;
+      if (bounce_s - double(contacts[k - 1].t_us) * 1e-6 < need_s) continue;
+      if (!truth.covers(c.t_us)) continue;
+      ++res.segments;
+      for (std::size_t a = 0; a < ni; ++a) {
+        for (std::size_t b = 0; b < nh; ++b) {
+          const double h = cfg.horizons_ms[b] * 1e-3;
+          const double t_pred = bounce_s - h;
+          const double t0 = t_pred - cfg.init_ms[a] * 1e-3;
+          std::vector<track::Measurement> det;
+          for (const auto& m : dm.measurements)
+            if (m.t_s >= t0 - 1e-9 && m.t_s <= t_pred + 1e-9) det.push_back(m);
+          auto det_pos = det;
+          for (auto& m : det_pos) m.v_mps.reset();
+          // The stand-in on the same tick grid as the detector.
+          std::mt19937_64 rng(cfg.seed * 1000003 + r * 7919 + k * 131 + a * 17 + b);
+          const double t0_grid = std::ceil(t0 / period_s - 1e-9) * period_s;
+          const auto si = stand_in.events(state_at, t0_grid, t_pred, 1.0 / period_s, true, rng);
+          auto si_pos = si;
+          for (auto& m : si_pos) m.v_mps.reset();
+          const std::vector<track::Measurement>* runs[kDetectorBounceSources] = {&det, &det_pos,
+                                                                                 &si, &si_pos};
+          for (int s = 0; s < kDetectorBounceSources; ++s) {
+            // Everything in the initialisation interval initialises (as in the paper).
+            detail::predictAndScore(cfg.ekf, filter_env, *runs[s], h, bounce_s, c.p_m,
+                                    runs[s]->size(), acc[std::size_t(s)][a][b]);
+          }
+        }
+      }
+    }
+    if (progress) progress(double(r + 1) / double(recordings.size()));
+  }
+  if (res.segments == 0)
+    throw Error("detector bounce study: no table bounce with " +
+                std::to_string(int(std::lround(need_s * 1e3))) +
+                " ms of flight before it in the recordings");
+  res.table.assign(kDetectorBounceSources,
+                   std::vector<std::vector<BounceErrors>>(ni, std::vector<BounceErrors>(nh)));
+  for (int s = 0; s < kDetectorBounceSources; ++s)
+    for (std::size_t a = 0; a < ni; ++a)
+      for (std::size_t b = 0; b < nh; ++b)
+        res.table[std::size_t(s)][a][b] = acc[std::size_t(s)][a][b].done();
+  res.position_error_mm = meanAndStd(pos_err);
+  res.median_position_error_mm = medianOf(pos_err);
+  res.velocity_error_mps = meanAndStd(vel_err);
+  res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  return res;
+}
+
+}  // namespace rallies::eval
