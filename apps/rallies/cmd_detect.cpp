@@ -458,6 +458,7 @@ void runEvalDetector(const EvalDetArgs& a) {
 struct DetTrackArgs {
   std::vector<std::string> recordings;
   std::string model;
+  std::string placement = "truth";
   int threads = 2;
   bool json = false;
 };
@@ -469,7 +470,9 @@ void runDetectorTracking(const DetTrackArgs& a) {
     throw Error(a.model + ": recordings need a 2-channel surface model");
   const auto recs = expandRecordings(a.recordings);
   eval::DetectorTrackingConfig cfg;
-  nlohmann::json j{{"model", a.model}, {"period_us", cfg.period_us}};
+  cfg.placement = eval::parseCropPlacement(a.placement);
+  nlohmann::json j{
+      {"model", a.model}, {"period_us", cfg.period_us}, {"placement", toString(cfg.placement)}};
   const auto ms = [](const eval::MeanStd& v) {
     return nlohmann::json{{"mean", v.mean}, {"std", v.std}, {"n", v.n}};
   };
@@ -486,7 +489,9 @@ void runDetectorTracking(const DetTrackArgs& a) {
                                {"velocity_error_mps", ms(res.velocity_error_mps)},
                                {"tracked_position_error_mm", ms(res.tracked_position_error_mm)},
                                {"tracked_velocity_error_mps", ms(res.tracked_velocity_error_mps)},
-                               {"segments", res.segments}});
+                               {"segments", res.segments},
+                               {"searches", res.searches},
+                               {"lost_ticks", res.lost_ticks}});
     const auto pm = [](const eval::MeanStd& v, int d) {
       return fmt::format("{:.{}f} +- {:.{}f}", v.mean, d, v.std, d);
     };
@@ -816,6 +821,11 @@ void addEvalDetectorCommands(CLI::App& eval) {
       "them, against the truth");
   dtc->add_option("recordings", dt->recordings, "Recordings or data-set folders")->required();
   dtc->add_option("--model", dt->model, "Model file")->required();
+  dtc->add_option("--placement", dt->placement,
+                  "Crops around the true ball plus an error (truth) or where the tracker "
+                  "predicts it, with full-frame searches when lost (tracker)")
+      ->check(CLI::IsMember({"truth", "tracker"}))
+      ->capture_default_str();
   dtc->add_option("--threads", dt->threads, "LibTorch threads")->check(CLI::Range(1, 256));
   dtc->add_flag("--json", dt->json, "Print JSON");
   dtc->callback([dt] { runDetectorTracking(*dt); });

@@ -211,6 +211,7 @@ void run(const TrackingArgs& a) {
 struct DetectorBouncesArgs {
   std::vector<std::string> recordings;
   std::string model;
+  std::string placement = "truth";
   std::vector<double> init_ms{10};
   std::vector<double> horizons_ms{50, 100};
   double mismatch = 0.05;
@@ -232,6 +233,7 @@ void runDetectorBounces(const DetectorBouncesArgs& a) {
   cfg.horizons_ms = a.horizons_ms;
   cfg.mismatch = a.mismatch;
   cfg.seed = a.seed;
+  cfg.measure.placement = eval::parseCropPlacement(a.placement);
   Progress bar("eval detector-bounces", 1.0, !a.quiet && !a.json && !a.md);
   const auto res =
       eval::evaluateDetectorBounces(model, recs, cfg, [&bar](double f) { bar.update(f); });
@@ -253,6 +255,8 @@ void runDetectorBounces(const DetectorBouncesArgs& a) {
                      {"velocity_error_mps",
                       {{"mean", res.velocity_error_mps.mean}, {"std", res.velocity_error_mps.std}}},
                      {"mismatch", a.mismatch},
+                     {"placement", a.placement},
+                     {"searches", res.searches},
                      {"wall_s", res.wall_s}};
     for (int s = 0; s < eval::kDetectorBounceSources; ++s)
       for (std::size_t i = 0; i < res.init_ms.size(); ++i)
@@ -275,15 +279,20 @@ void runDetectorBounces(const DetectorBouncesArgs& a) {
     std::string args;
     for (const auto& r : a.recordings) args += " " + r;
     std::cout << fmt::format(
-        "Command: `rallies eval detector-bounces{} --model {} --init-ms {} --horizons-ms {} "
-        "--md` ({} recordings, {} table bounces with at least {:g} ms of flight before them; "
-        "{} detector measurements at 400 Hz, 3D position error {:.1f} +- {:.1f} mm (median "
-        "{:.1f}), velocity error {:.2f} +- {:.2f} m/s; the filter's drag and Magnus off by "
-        "{:.0f} %; {:.0f} s)\n\n",
-        args, a.model, join(a.init_ms), join(a.horizons_ms), res.recordings, res.segments,
+        "Command: `rallies eval detector-bounces{} --model {} --placement {} --init-ms {} "
+        "--horizons-ms {} --md` ({} recordings, {} table bounces with at least {:g} ms of flight "
+        "before them; crops placed {}; {} detector measurements in {} ticks at 400 Hz, 3D "
+        "position error {:.1f} +- {:.1f} mm (median {:.1f}), velocity error {:.2f} +- {:.2f} "
+        "m/s; the filter's drag and Magnus off by {:.0f} %; {:.0f} s)\n\n",
+        args, a.model, a.placement, join(a.init_ms), join(a.horizons_ms), res.recordings,
+        res.segments,
         *std::max_element(a.init_ms.begin(), a.init_ms.end()) +
             *std::max_element(a.horizons_ms.begin(), a.horizons_ms.end()) + 2,
-        res.measurements, res.position_error_mm.mean, res.position_error_mm.std,
+        a.placement == "truth"
+            ? std::string("around the true ball plus up to 12 px of error")
+            : fmt::format("where the tracker predicts the ball ({} full-frame searches)",
+                          res.searches),
+        res.measurements, res.ticks, res.position_error_mm.mean, res.position_error_mm.std,
         res.median_position_error_mm, res.velocity_error_mps.mean, res.velocity_error_mps.std,
         100 * a.mismatch, res.wall_s);
     std::cout << "| measurements | init (ms) |";
@@ -374,6 +383,11 @@ void addEvalTrackingCommand(CLI::App& eval) {
                  "Share by which the filter's drag (down) and Magnus (up) constants differ from "
                  "the recordings'")
       ->check(CLI::Range(0.0, 0.5));
+  dc->add_option("--placement", d->placement,
+                 "Crops around the true ball plus an error (truth) or where the tracker predicts "
+                 "it, with full-frame searches when lost (tracker)")
+      ->check(CLI::IsMember({"truth", "tracker"}))
+      ->capture_default_str();
   dc->add_option("--seed", d->seed, "Seed of the stand-in measurement noise");
   dc->add_option("--threads", d->threads, "LibTorch threads")->check(CLI::Range(1, 256));
   dc->add_flag("--json", d->json, "Print JSON");

@@ -69,6 +69,18 @@ TEST(ShippedModel, GivesTheTrackerMillimetreMeasurements) {
   EXPECT_LT(r.median_position_error_mm, 10.0);
   EXPECT_GT(r.tracked_position_error_mm.n, 0U);
   EXPECT_LT(r.tracked_velocity_error_mps.mean, 1.0);
+  EXPECT_EQ(r.searches, 0U);
+  // Closed loop: the crops follow the tracker's prediction, found first by a full-frame search.
+  DetectorTrackingConfig loop;
+  loop.placement = CropPlacement::Tracker;
+  const DetectorTrackingResult c = evaluateDetectorTracking(model, dir, loop);
+  EXPECT_EQ(c.ticks, r.ticks);
+  EXPECT_GE(c.searches, 1U);
+  EXPECT_GT(c.measured, r.ticks / 2);
+  EXPECT_LT(c.median_position_error_mm, 10.0);
+  EXPECT_LT(c.tracked_velocity_error_mps.mean, 1.0);
+  EXPECT_EQ(parseCropPlacement("tracker"), CropPlacement::Tracker);
+  EXPECT_THROW(parseCropPlacement("oracle"), Error);
   fs::remove_all(dir.parent_path());
 }
 

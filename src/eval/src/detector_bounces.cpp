@@ -61,6 +61,8 @@ DetectorBounceResult evaluateDetectorBounces(detect::Detector& model,
     pos_err.insert(pos_err.end(), dm.position_error_mm.begin(), dm.position_error_mm.end());
     vel_err.insert(vel_err.end(), dm.velocity_error_mps.begin(), dm.velocity_error_mps.end());
     res.measurements += dm.measurements.size();
+    res.ticks += dm.ticks;
+    res.searches += dm.searches;
     std::vector<CameraModel> cams;
     for (std::size_t i : info.rig.indicesOf(CameraKind::Event)) cams.push_back(info.rig.cameras[i]);
     const detail::StandInMeasurer stand_in(cams, cfg.measure.pixel_sigma_px,

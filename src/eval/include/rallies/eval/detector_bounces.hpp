@@ -1,7 +1,8 @@
 #pragma once
 // The bounce-prediction study (tracking_eval.hpp, the paper's section V-B) on the learned
 // detector's own measurements: simulated recordings go through the detector in every event camera
-// (eval::detectorMeasurements, 400 Hz), and each table bounce of the truth's contact list whose
+// (eval::detectorMeasurements, 400 Hz, crops placed at the truth or by the tracker's own
+// prediction: `measure.placement`), and each table bounce of the truth's contact list whose
 // flight is long enough is predicted `horizon` before it after an LM initialisation over `init`,
 // once with positions and velocities and once with positions only. The same segments are also
 // predicted from the stand-in measurements of tracking_eval.hpp (exact projections of the truth
@@ -48,6 +49,7 @@ struct DetectorBounceResult {
   MeanStd position_error_mm, velocity_error_mps;
   double median_position_error_mm = 0;
   std::size_t measurements = 0;
+  std::size_t ticks = 0, searches = 0;  ///< searches: full-frame (Tracker placement)
   double wall_s = 0;
 };
 
