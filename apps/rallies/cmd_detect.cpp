@@ -1,6 +1,7 @@
 // rallies train / detect / eval detector / eval real-crops / bench detect: the learned detector.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
 #include <fstream>
 #include <iostream>
@@ -507,6 +508,67 @@ void runDetectorTracking(const DetTrackArgs& a) {
   std::cout << t.str();
 }
 
+struct TuneBaselinesArgs {
+  std::vector<std::string> recordings;
+  std::string out;
+  std::vector<std::string> methods;
+  double miss_penalty_px = 20.0;
+  int passes = 1;
+  bool json = false;
+  bool quiet = false;
+};
+
+void runTuneBaselines(const TuneBaselinesArgs& a) {
+  const auto recs = expandRecordings(a.recordings);
+  eval::TuningConfig tc;
+  tc.miss_penalty_px = a.miss_penalty_px;
+  tc.passes = a.passes;
+  if (!a.methods.empty()) {
+    for (const auto& m : a.methods) (void)detect::makeBaseline(m, {64, 64});
+    std::erase_if(tc.grid, [&](const eval::TuningParameter& p) {
+      return std::find(a.methods.begin(), a.methods.end(), p.method) == a.methods.end();
+    });
+  }
+  Progress bar("eval tune-baselines", 1.0, !a.quiet && !a.json);
+  const auto res =
+      eval::tuneBaselines(recs, eval::BaselineEvalConfig{}, tc, [&](double f) { bar.update(f); });
+  bar.finish();
+  std::ofstream out(a.out);
+  if (!out) throw Error(a.out + ": cannot write");
+  std::string data;
+  for (const auto& r : a.recordings) data += " " + r;
+  out << "# Parameters of the classical baselines (docs/baselines.md), tuned by\n"
+      << "#   rallies eval tune-baselines" << data << " --out " << a.out << "\n"
+      << fmt::format(
+             "# ({} recordings, miss penalty {:g} px, {} pass(es), {:.0f} s). Objective "
+             "(px) per method, start -> tuned:",
+             recs.size(), a.miss_penalty_px, a.passes, res.wall_s);
+  for (const auto& [m, j] : res.objective_px)
+    out << fmt::format(" {} {:.2f} -> {:.2f};", m, j.first, j.second);
+  out << "\n" << detect::toYaml(res.configs);
+  if (!out) throw Error(a.out + ": write failed");
+  if (a.json) {
+    nlohmann::json j{{"recordings", recs.size()}, {"out", a.out}, {"wall_s", res.wall_s}};
+    for (const auto& t : res.trials)
+      j["trials"].push_back({{"method", t.method},
+                             {"parameter", t.name},
+                             {"value", t.value},
+                             {"objective_px", t.objective_px},
+                             {"detection_rate", t.detection_rate},
+                             {"error_px", t.error_px}});
+    for (const auto& [m, v] : res.objective_px)
+      j["objective_px"][m] = {{"start", v.first}, {"tuned", v.second}};
+    emitJson(j);
+    return;
+  }
+  Table t({"method", "parameter", "value", "objective (px)", "detection rate", "error (px)"});
+  for (const auto& x : res.trials)
+    t.row({x.method, x.name, x.name == "(start)" ? "-" : fmt::format("{:g}", x.value),
+           fmt::format("{:.2f}", x.objective_px), fmt::format("{:.1f} %", 100 * x.detection_rate),
+           fmt::format("{:.2f}", x.error_px)});
+  std::cout << t.str() << fmt::format("\nwrote {} ({:.0f} s)\n", a.out, res.wall_s);
+}
+
 struct RealCropsArgs {
   std::string crops;
   std::string per_crop;
@@ -568,6 +630,7 @@ struct BaselinesArgs {
   std::string model;
   std::vector<std::string> methods;
   std::string real_crops;
+  std::string config;
   int threads = 1;
   bool json = false;
   bool md = false;
@@ -581,14 +644,17 @@ void runEvalBaselines(const BaselinesArgs& a) {
   const auto recs = expandRecordings(a.recordings);
   eval::BaselineEvalConfig cfg;
   if (!a.methods.empty()) cfg.methods = a.methods;
+  if (!a.config.empty()) cfg.configs = detect::loadBaselineConfigs(a.config);
   Progress bar("eval baselines", 1.0, !a.quiet && !a.json && !a.md);
   const auto res =
       eval::evaluateBaselines(recs, cfg, cnn ? &*cnn : nullptr, [&](double f) { bar.update(f); });
   bar.finish();
   std::vector<eval::RealCropsBaseline> real;
-  if (!a.real_crops.empty()) real = eval::baselinesOnRealCrops(io::readEventCrops(a.real_crops));
+  if (!a.real_crops.empty())
+    real = eval::baselinesOnRealCrops(io::readEventCrops(a.real_crops), cfg.configs);
   if (a.json) {
     nlohmann::json j{{"recordings", recs.size()},
+                     {"config", a.config.empty() ? "defaults" : a.config},
                      {"trajectories", res.trajectories},
                      {"labels", res.labels},
                      {"wall_s", res.wall_s}};
@@ -839,12 +905,37 @@ void addEvalDetectorCommands(CLI::App& eval) {
                  "Only these methods (median, particle, eros-hough, alberico)");
   bc->add_option("--real-crops", b->real_crops, "Also the crop-capable methods on the real crops")
       ->check(CLI::ExistingDirectory);
+  bc->add_option("--config", b->config,
+                 "The methods' parameters (YAML, e.g. configs/baselines.yaml; default: the "
+                 "documented defaults)")
+      ->check(CLI::ExistingFile);
   bc->add_option("--threads", b->threads, "LibTorch threads for the CNN")
       ->check(CLI::Range(1, 256));
   bc->add_flag("--json", b->json, "Print JSON");
   bc->add_flag("--md", b->md, "Print the markdown table of docs/results.md");
   bc->add_flag("--quiet", b->quiet, "No progress bar");
   bc->callback([b] { runEvalBaselines(*b); });
+
+  auto tb = std::make_shared<TuneBaselinesArgs>();
+  auto* tbc = eval.add_subcommand(
+      "tune-baselines",
+      "Tune the classical methods' unpublished parameters on a training split (coordinate "
+      "descent over docs/baselines.md's grid) and write them as YAML");
+  tbc->add_option("recordings", tb->recordings, "Training recordings or data-set folders")
+      ->required();
+  tbc->add_option("--out", tb->out, "Write the tuned parameters here (YAML)")->required();
+  tbc->add_option("--methods", tb->methods,
+                  "Only these methods (median, particle, eros-hough, alberico)");
+  tbc->add_option("--miss-penalty", tb->miss_penalty_px,
+                  "Error counted for an unanswered label (px)")
+      ->check(CLI::Range(0.0, 10000.0))
+      ->capture_default_str();
+  tbc->add_option("--passes", tb->passes, "Coordinate-descent rounds")
+      ->check(CLI::Range(1, 10))
+      ->capture_default_str();
+  tbc->add_flag("--json", tb->json, "Print JSON");
+  tbc->add_flag("--quiet", tb->quiet, "No progress bar");
+  tbc->callback([tb] { runTuneBaselines(*tb); });
 
   auto r = std::make_shared<RealCropsArgs>();
   auto* rc = eval.add_subcommand("real-crops", "A model on the real event crops of a ball");

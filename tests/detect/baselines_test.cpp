@@ -358,3 +358,70 @@ TEST(BaselineProtocol, ScoresHandMadeExample) {
 
 }  // namespace
 }  // namespace rallies::detect
+
+namespace rallies::detect {
+namespace {
+
+TEST(BaselineConfigFile, RoundTripsEveryParameter) {
+  BaselineConfigs c;
+  c.median.roi_half_size_px = 21;
+  c.median.window_us = 750;
+  c.particle.sigma_px = 1.25;
+  c.particle.resample_every_step = false;
+  c.particle.seed = 123456789012345ULL;
+  c.eros_hough.eros_alpha = 0.45;
+  c.eros_hough.hough.min_z = 6.5;
+  c.alberico.dbscan_eps = 0.0375;
+  c.alberico.sub_windows = 4;
+  const BaselineConfigs back = parseBaselineConfigs(toYaml(c), "round trip");
+  EXPECT_EQ(toYaml(back), toYaml(c));
+  EXPECT_EQ(back.median.roi_half_size_px, 21);
+  EXPECT_EQ(back.median.window_us, 750);
+  EXPECT_DOUBLE_EQ(back.particle.sigma_px, 1.25);
+  EXPECT_FALSE(back.particle.resample_every_step);
+  EXPECT_EQ(back.particle.seed, 123456789012345ULL);
+  EXPECT_DOUBLE_EQ(back.alberico.dbscan_eps, 0.0375);
+  // The median and particle filters start from the EROS + Hough section's bootstrap.
+  EXPECT_DOUBLE_EQ(back.median.bootstrap.hough.min_z, 6.5);
+  EXPECT_DOUBLE_EQ(back.particle.bootstrap.eros_alpha, 0.45);
+}
+
+TEST(BaselineConfigFile, MissingKeysKeepDefaultsAndBadOnesAreErrors) {
+  const BaselineConfigs d;
+  const BaselineConfigs c = parseBaselineConfigs("alberico:\n  threshold: 0.2\n", "partial");
+  EXPECT_DOUBLE_EQ(c.alberico.threshold, 0.2);
+  EXPECT_EQ(c.alberico.batch_us, d.alberico.batch_us);
+  EXPECT_EQ(toYaml(parseBaselineConfigs("median: {}\n", "empty")), toYaml(d));
+  const auto fails = [](const std::string& yaml, const std::string& needle) {
+    try {
+      (void)parseBaselineConfigs(yaml, "bad.yaml");
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+      return;
+    }
+    ADD_FAILURE() << "accepted: " << yaml;
+  };
+  fails("kalman:\n  sigma: 1\n", "kalman");                       // unknown method
+  fails("median:\n  roi_half_size: 30\n", "roi_half_size");       // typo in a key
+  fails("particle:\n  truethresh: 1.5\n", "truethresh");          // out of range
+  fails("median:\n  min_events: 2.5\n", "integer");               // not an integer
+  fails("alberico:\n  r_min_px: 30\n  r_max_px: 10\n", "r_min");  // inconsistent
+  fails("eros_hough:\n  eros_k: 6\n", "odd");
+  fails("eros_hough:\n  hough:\n    min_zz: 3\n", "min_zz");
+  EXPECT_THROW(loadBaselineConfigs("/nonexistent/baselines.yaml"), Error);
+}
+
+TEST(BaselineConfigFile, WithParameterChangesOneValue) {
+  const BaselineConfigs d;
+  const BaselineConfigs c = withParameter(d, "eros-hough", "hough.min_z", 8);
+  EXPECT_DOUBLE_EQ(c.eros_hough.hough.min_z, 8.0);
+  EXPECT_DOUBLE_EQ(c.median.bootstrap.hough.min_z, 8.0);
+  EXPECT_DOUBLE_EQ(c.eros_hough.hough.min_support, d.eros_hough.hough.min_support);
+  EXPECT_EQ(withParameter(d, "median", "min_events", 24).median.min_events, 24);
+  EXPECT_THROW(withParameter(d, "median", "no_such", 1), Error);
+  EXPECT_THROW(withParameter(d, "kalman", "sigma", 1), Error);
+  EXPECT_THROW(withParameter(d, "particle", "truethresh", 2), Error);  // validated
+}
+
+}  // namespace
+}  // namespace rallies::detect

@@ -39,6 +39,36 @@ TEST(BaselinesEval, LauncherRecordingGivesScoredTrajectories) {
   fs::remove_all(dir.parent_path());
 }
 
+TEST(BaselinesTuning, ObjectiveCountsMissesAtThePenalty) {
+  MethodResult r;
+  r.answered = 30;
+  r.error_px.mean = 2.0;
+  // 30 answered at 2 px, 70 of 100 labels missed at 20 px.
+  EXPECT_DOUBLE_EQ(tuningObjective(r, 100, 20.0), (30 * 2.0 + 70 * 20.0) / 100.0);
+  EXPECT_DOUBLE_EQ(tuningObjective(r, 0, 20.0), 0.0);
+}
+
+TEST(BaselinesTuning, CoordinateDescentNeverEndsWorseThanItStarts) {
+  const fs::path dir = testing::writeShortRecording("rallies_baselines_tuning_test", "launcher",
+                                                    301, {"ev_b1"}, 0.5);
+  TuningConfig tc;
+  // A threshold of 0.95 on the smoothed mean-timestamp image leaves almost nothing to cluster.
+  tc.grid = {{"alberico", "threshold", {0.95, 0.1}}, {"alberico", "min_circularity", {0.6}}};
+  const TuningResult t = tuneBaselines({dir}, BaselineEvalConfig{}, tc);
+  ASSERT_EQ(t.trials.size(), 4U);  // the start, two thresholds, one circularity
+  EXPECT_EQ(t.trials.front().name, "(start)");
+  ASSERT_EQ(t.objective_px.size(), 1U);
+  EXPECT_EQ(t.objective_px[0].first, "alberico");
+  EXPECT_LE(t.objective_px[0].second.second, t.objective_px[0].second.first);
+  EXPECT_GT(t.trials[1].objective_px, t.trials[2].objective_px);  // 0.95 is worse than 0.1
+  EXPECT_DOUBLE_EQ(t.configs.alberico.threshold, 0.1);
+  tc.grid = {};
+  EXPECT_THROW(tuneBaselines({dir}, BaselineEvalConfig{}, tc), Error);
+  tc.grid = {{"alberico", "no_such_parameter", {1}}};
+  EXPECT_THROW(tuneBaselines({dir}, BaselineEvalConfig{}, tc), Error);
+  fs::remove_all(dir.parent_path());
+}
+
 TEST(BaselinesEval, CropMethodsFindAHandMadeRing) {
   io::EventCrop crop;
   const double cx = 30.4, cy = 35.2, r = 8.0;

@@ -213,3 +213,94 @@ std::vector<RealCropsBaseline> baselinesOnRealCrops(const std::vector<io::EventC
 }
 
 }  // namespace rallies::eval
+
+namespace rallies::eval {
+
+std::vector<TuningParameter> defaultTuningGrid() {
+  return {
+      {"eros-hough", "hough.min_z", {3, 5, 8}},
+      {"eros-hough", "hough.min_support", {0.2, 0.3, 0.4}},
+      {"eros-hough", "hough.active_threshold", {50, 76, 120}},
+      {"median", "roi_half_size_px", {20, 30, 45}},
+      {"median", "window_us", {500, 1000, 2000}},
+      {"median", "min_events", {6, 12, 24}},
+      {"particle", "sigma_px", {1, 2, 3}},
+      {"particle", "truethresh", {0.3, 0.4, 0.5}},
+      {"particle", "negbias", {2, 3, 6}},
+      {"alberico", "threshold", {0.05, 0.1, 0.2}},
+      {"alberico", "dbscan_eps", {0.03, 0.05, 0.08}},
+      {"alberico", "min_circularity", {0.5, 0.6, 0.7}},
+  };
+}
+
+double tuningObjective(const MethodResult& r, std::size_t labels, double miss_penalty_px) {
+  if (labels == 0) return 0.0;
+  const double answered = double(std::min(r.answered, labels));
+  return (answered * r.error_px.mean + (double(labels) - answered) * miss_penalty_px) /
+         double(labels);
+}
+
+TuningResult tuneBaselines(const std::vector<fs::path>& recordings, const BaselineEvalConfig& start,
+                           const TuningConfig& tc, const std::function<void(double)>& progress) {
+  const auto t0 = Clock::now();
+  if (tc.grid.empty()) throw Error("baseline tuning: no parameter to tune");
+  if (tc.passes < 1) throw Error("baseline tuning: at least one pass");
+  // Methods in the order of the grid, EROS + Hough (the shared bootstrap) first.
+  std::vector<std::string> methods;
+  for (const auto& p : tc.grid) {
+    if (p.values.empty()) throw Error("baseline tuning: no values for " + p.method + "." + p.name);
+    (void)detect::withParameter(start.configs, p.method, p.name, p.values.front());
+    if (std::find(methods.begin(), methods.end(), p.method) == methods.end())
+      methods.push_back(p.method);
+  }
+  std::stable_partition(methods.begin(), methods.end(),
+                        [](const std::string& m) { return m == "eros-hough"; });
+  std::size_t total = 0, done = 0;
+  for (const auto& p : tc.grid) total += p.values.size() * std::size_t(tc.passes);
+  total += methods.size();
+  TuningResult out;
+  out.configs = start.configs;
+  for (const auto& m : methods) {
+    const auto score = [&](const detect::BaselineConfigs& c, TuningTrial* trial) {
+      BaselineEvalConfig cfg = start;
+      cfg.methods = {m};
+      cfg.configs = c;
+      const BaselineEvalResult r = evaluateBaselines(recordings, cfg, nullptr);
+      const MethodResult& mr = r.methods.front();
+      const double j = tuningObjective(mr, r.labels, tc.miss_penalty_px);
+      if (trial) {
+        trial->objective_px = j;
+        trial->detection_rate = mr.detection_rate;
+        trial->error_px = mr.error_px.mean;
+      }
+      if (progress) progress(double(++done) / double(total));
+      return j;
+    };
+    TuningTrial first{m, "(start)", 0, 0, 0, 0};
+    double best = score(out.configs, &first);
+    out.trials.push_back(first);
+    const double initial = best;
+    for (int pass = 0; pass < tc.passes; ++pass) {
+      for (const auto& p : tc.grid) {
+        if (p.method != m) continue;
+        detect::BaselineConfigs best_c = out.configs;
+        for (double v : p.values) {
+          const detect::BaselineConfigs c = detect::withParameter(out.configs, m, p.name, v);
+          TuningTrial trial{m, p.name, v, 0, 0, 0};
+          const double j = score(c, &trial);
+          out.trials.push_back(trial);
+          if (j < best - 1e-9) {
+            best = j;
+            best_c = c;
+          }
+        }
+        out.configs = best_c;
+      }
+    }
+    out.objective_px.push_back({m, {initial, best}});
+  }
+  out.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  return out;
+}
+
+}  // namespace rallies::eval

@@ -1,5 +1,6 @@
 #pragma once
 // The four prior event-based ball detectors of the paper's Table IV, by name.
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
@@ -19,6 +20,20 @@ struct BaselineConfigs {
   ErosHoughConfig eros_hough;
   AlbericoConfig alberico;
 };
+
+/// Every method's parameters from YAML: optional sections `median`, `particle`, `eros_hough`
+/// (with a `hough` subsection) and `alberico`, each with the fields of its config struct
+/// (docs/baselines.md). Missing keys keep their defaults; an unknown key, a value out of range or
+/// of the wrong type is an Error naming the file, line and key. The median and particle filters'
+/// bootstrap is the `eros_hough` section.
+BaselineConfigs loadBaselineConfigs(const std::filesystem::path& file);
+BaselineConfigs parseBaselineConfigs(const std::string& yaml, const std::string& source);
+/// Every field, in the layout loadBaselineConfigs reads.
+std::string toYaml(const BaselineConfigs& configs);
+/// `configs` with one parameter changed: `method` as in makeBaseline, `key` a field of its
+/// section (a dotted path for a subsection: "hough.min_z"); validated as a file would be.
+BaselineConfigs withParameter(const BaselineConfigs& configs, const std::string& method,
+                              const std::string& key, double value);
 
 /// "median", "particle", "eros-hough", "alberico".
 std::vector<std::string> baselineNames();

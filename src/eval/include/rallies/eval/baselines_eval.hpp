@@ -52,6 +52,51 @@ BaselineEvalResult evaluateBaselines(const std::vector<std::filesystem::path>& r
                                      const BaselineEvalConfig& config, detect::Detector* cnn,
                                      const std::function<void(double)>& progress = {});
 
+/// Tuning of the classical methods' parameters that the publications do not give, on a training
+/// split: per method a few parameters, each over a short list of values, by coordinate descent
+/// (each parameter in turn takes the value with the lowest objective, the others held; `passes`
+/// rounds). Objective (lower is better): the mean centre error over all trajectory labels, an
+/// unanswered label (including every label of a trajectory that fails to initialise) counting as
+/// `miss_penalty_px`. EROS + Hough goes first: its tuned values are also the median and particle
+/// filters' bootstrap. The CNN takes no part.
+struct TuningParameter {
+  std::string method;  ///< "median", "particle", "eros-hough", "alberico"
+  std::string name;    ///< the YAML key path, e.g. "hough.min_z"
+  std::vector<double> values;
+};
+/// The default search (docs/baselines.md, "Tuning").
+std::vector<TuningParameter> defaultTuningGrid();
+
+struct TuningConfig {
+  std::vector<TuningParameter> grid = defaultTuningGrid();
+  double miss_penalty_px = 20.0;
+  int passes = 1;
+};
+
+struct TuningTrial {
+  std::string method, name;
+  double value = 0;
+  double objective_px = 0;
+  double detection_rate = 0;
+  double error_px = 0;  ///< over answered labels
+};
+
+struct TuningResult {
+  detect::BaselineConfigs configs;  ///< the tuned parameters (the rest as given)
+  std::vector<TuningTrial> trials;  ///< every evaluation, in order
+  /// Per method: the objective at the starting parameters and at the tuned ones.
+  std::vector<std::pair<std::string, std::pair<double, double>>> objective_px;
+  double wall_s = 0;
+};
+
+/// The objective of one method's result (see above).
+double tuningObjective(const MethodResult& r, std::size_t labels, double miss_penalty_px);
+
+/// Tunes `start` (methods of `grid` only) on the recordings.
+TuningResult tuneBaselines(const std::vector<std::filesystem::path>& recordings,
+                           const BaselineEvalConfig& start, const TuningConfig& config,
+                           const std::function<void(double)>& progress = {});
+
 /// The methods that run on a binary 1 ms crop (median filter, particle filter, EROS + Hough) on
 /// the real crops: the crop's active pixels become events spread over the last millisecond (in
 /// a seeded random order) on a 64 x 64 sensor, and each method initialises itself as it does
