@@ -15,6 +15,7 @@ void addRenderCommand(CLI::App& app);
 void addBenchCommand(CLI::App& app);
 void addEvalCommand(CLI::App& app);
 void addLabelCommand(CLI::App& app);
+void addTrackCommand(CLI::App& app);  ///< rallies track
 void addEvalTrackingCommand(CLI::App& eval);  ///< under `rallies eval`
 /// train, detect; the training report records the command line.
 void addDetectorCommands(CLI::App& app, int argc, const char* const* argv);

@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   rallies::cli::addBenchCommand(app);
   rallies::cli::addEvalCommand(app);
   rallies::cli::addLabelCommand(app);
+  rallies::cli::addTrackCommand(app);
   rallies::cli::addDetectorCommands(app, argc, argv);
   try {
     app.parse(argc, argv);

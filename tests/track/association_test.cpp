@@ -2,9 +2,12 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <random>
 
+#include "rallies/core/error.hpp"
 #include "rallies/core/rig.hpp"
 #include "rallies/track/association.hpp"
+#include "rallies/track/offline.hpp"
 
 namespace rallies::track {
 namespace {
@@ -56,6 +59,60 @@ TEST(Association, GatesAFalseDetectionAndSurvivesMissingCameras) {
   std::vector<CameraDetection> weak{exact(cams, 0, p, v), exact(cams, 1, p, v)};
   weak[1].confidence = 0.05;
   EXPECT_FALSE(associate(cams, weak, 0.0, std::nullopt).measurement.has_value());
+}
+
+}  // namespace
+}  // namespace rallies::track
+
+namespace rallies::track {
+namespace {
+
+// A flight towards the table, seen by every event camera with small pixel noise and a false
+// detection now and then: the offline tracker follows it and predicts its bounce.
+TEST(OfflineTracking, FollowsAFlightAndPredictsItsBounce) {
+  const auto cams = eventCameras();
+  const physics::Environment env;
+  const physics::Propagator prop(env);
+  const physics::BallState s0{Vec3(-1.2, 0.1, 0.35), Vec3(6.0, -0.3, 0.5), Vec3(0, 60, 0)};
+  std::vector<physics::ContactEvent> events;
+  (void)prop.propagate(s0, 0.0, 0.6, &events);
+  ASSERT_FALSE(events.empty());
+  ASSERT_EQ(events.front().type, physics::ContactType::Table);
+  const double t_bounce = events.front().t_s;
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> g(0.0, 0.3);
+  std::vector<TimedDetections> steps;
+  for (int i = 0; i * 0.0025 < t_bounce - 0.05; ++i) {
+    const double t = i * 0.0025;
+    const auto s = prop.propagate(s0, 0.0, t).state;
+    TimedDetections step{t, {}};
+    for (std::size_t k = 0; k < cams.size(); ++k) {
+      CameraDetection d = exact(cams, k, s.p_m, s.v_mps);
+      d.uv_px += Vec2(g(rng), g(rng));
+      step.detections.push_back(d);
+    }
+    if (i % 10 == 5) step.detections.push_back({1, Vec2(100, 100), Vec2(0, 0), 0.95});
+    if (i % 7 == 3) step.detections.clear();  // a missing step
+    steps.push_back(step);
+  }
+  const auto pts = trackDetections(cams, steps, env);
+  ASSERT_EQ(pts.size(), steps.size());
+  std::size_t measured = 0;
+  for (const auto& p : pts) measured += p.measurement.has_value();
+  EXPECT_GT(measured, steps.size() * 8 / 10);
+  EXPECT_EQ(pts.back().segment, 1);  // one flight, one segment: the false detections are ignored
+  ASSERT_TRUE(pts.back().estimate.has_value());
+  const auto truth = prop.propagate(s0, 0.0, pts.back().t_s).state;
+  EXPECT_LT((pts.back().estimate->state.p_m - truth.p_m).norm(), 0.005);
+  ASSERT_TRUE(pts.back().bounce.has_value());
+  EXPECT_LT((pts.back().bounce->p_m - events.front().before.p_m).norm(), 0.02);
+  EXPECT_NEAR(pts.back().bounce->t_s, t_bounce, 0.003);
+  // Out of order, and a camera that is not there.
+  std::vector<TimedDetections> bad{steps[3], steps[1]};
+  EXPECT_THROW(trackDetections(cams, bad, env), Error);
+  bad = {TimedDetections{0.0, {CameraDetection{9, Vec2(1, 1), std::nullopt, 1.0}}}};
+  EXPECT_THROW(trackDetections(cams, bad, env), Error);
+  EXPECT_THROW(trackDetections(std::span(cams.data(), 1), steps, env), Error);
 }
 
 }  // namespace

@@ -1,0 +1,49 @@
+#include "rallies/track/offline.hpp"
+
+#include "rallies/core/error.hpp"
+
+namespace rallies::track {
+
+std::vector<TrackPoint> trackDetections(std::span<const CameraModel> cameras,
+                                        std::span<const TimedDetections> steps,
+                                        const physics::Environment& env,
+                                        const OfflineTrackConfig& cfg) {
+  if (cameras.size() < 2) throw Error("tracking needs at least two cameras");
+  BallTracker tracker(env, cfg.tracker);
+  std::vector<TrackPoint> out;
+  out.reserve(steps.size());
+  double last_t = -1e300;
+  for (const TimedDetections& step : steps) {
+    if (step.t_s < last_t) throw Error("tracking: detections out of time order");
+    last_t = step.t_s;
+    for (const auto& d : step.detections)
+      if (d.camera >= cameras.size()) throw Error("tracking: detection of an unknown camera");
+    // Gate against the current estimate moved on to this step's time.
+    std::optional<GatePrediction> gate;
+    if (const auto e = tracker.estimate()) {
+      GatePrediction g;
+      g.p_m = tracker.filter().propagator().propagate(e->state, e->t_s, step.t_s).state.p_m;
+      g.cov_m2 =
+          e->cov.topLeftCorner<3, 3>() + Mat3::Identity() * cfg.gate_floor_m * cfg.gate_floor_m;
+      gate = g;
+    }
+    TrackPoint tp;
+    tp.t_s = step.t_s;
+    const Association a = associate(cameras, step.detections, step.t_s, gate, cfg.association);
+    if (a.measurement) {
+      tp.measurement = a.measurement;
+      tp.accepted = tracker.accept(*a.measurement);
+    }
+    tp.estimate = tracker.estimate();
+    tp.segment = tracker.segments();
+    if (tp.estimate) {
+      const auto b = predictBounce(tracker.filter().propagator(), *tp.estimate,
+                                   cfg.bounce_horizon_s, cfg.tracker.ekf);
+      if (b.found) tp.bounce = b;
+    }
+    out.push_back(std::move(tp));
+  }
+  return out;
+}
+
+}  // namespace rallies::track
