@@ -667,7 +667,8 @@ void runEvalBaselines(const BaselinesArgs& a) {
                               {"answered", m.answered},
                               {"error_px", {{"mean", m.error_px.mean}, {"std", m.error_px.std}}},
                               {"iou", {{"mean", m.iou.mean}, {"std", m.iou.std}}},
-                              {"update_rate_hz", m.update_rate_hz}});
+                              {"update_rate_hz", m.update_rate_hz},
+                              {"capped_error_px", m.capped_error_px}});
     for (const auto& r : real)
       j["real_crops"].push_back({{"method", r.method},
                                  {"crops", r.crops},

@@ -33,19 +33,18 @@ TEST(BaselinesEval, LauncherRecordingGivesScoredTrajectories) {
   EXPECT_EQ(alb.initialised, alb.trajectories);
   EXPECT_GT(alb.answered, 0U);
   EXPECT_LT(alb.error_px.mean, 4.0);
+  // The capped error counts every label: answered ones at their error (all below the cap here
+  // when the mean is small), the rest at the cap.
+  const double missed = double(r.labels - alb.answered);
+  EXPECT_LE(
+      alb.capped_error_px,
+      (double(alb.answered) * alb.error_px.mean + missed * cfg.error_cap_px) / double(r.labels) +
+          1e-9);
+  EXPECT_GE(alb.capped_error_px, missed * cfg.error_cap_px / double(r.labels) - 1e-9);
   EXPECT_THROW(evaluateBaselines({}, cfg, nullptr), Error);
   cfg.methods = {"no-such-method"};
   EXPECT_THROW(evaluateBaselines({dir}, cfg, nullptr), Error);
   fs::remove_all(dir.parent_path());
-}
-
-TEST(BaselinesTuning, ObjectiveCountsMissesAtThePenalty) {
-  MethodResult r;
-  r.answered = 30;
-  r.error_px.mean = 2.0;
-  // 30 answered at 2 px, 70 of 100 labels missed at 20 px.
-  EXPECT_DOUBLE_EQ(tuningObjective(r, 100, 20.0), (30 * 2.0 + 70 * 20.0) / 100.0);
-  EXPECT_DOUBLE_EQ(tuningObjective(r, 0, 20.0), 0.0);
 }
 
 TEST(BaselinesTuning, CoordinateDescentNeverEndsWorseThanItStarts) {

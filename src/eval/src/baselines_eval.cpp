@@ -172,6 +172,22 @@ BaselineEvalResult evaluateBaselines(const std::vector<fs::path>& recordings,
       r.labels = s.scored + s.missed;
       r.error_px = {s.error_mean_px, s.error_std_px, s.scored};
       r.iou = {s.iou_mean, s.iou_std, s.scored};
+      double sum = 0;
+      std::size_t n = 0;
+      for (std::size_t t = 0; t < acc[k].truth.size(); ++t) {
+        const auto& truth = acc[k].truth[t];
+        const auto& out = acc[k].results[t];
+        for (std::size_t i = 0; i < truth.size(); ++i) {
+          if (!truth[i].visible) continue;
+          ++n;
+          const bool answered = out.initialised && i < out.outputs.size() && out.outputs[i];
+          sum += answered
+                     ? std::min(cfg.error_cap_px, std::hypot(out.outputs[i]->x_px - truth[i].x_px,
+                                                             out.outputs[i]->y_px - truth[i].y_px))
+                     : cfg.error_cap_px;
+        }
+      }
+      r.capped_error_px = n ? sum / double(n) : cfg.error_cap_px;
     }
     res.methods.push_back(r);
   }
@@ -233,13 +249,6 @@ std::vector<TuningParameter> defaultTuningGrid() {
   };
 }
 
-double tuningObjective(const MethodResult& r, std::size_t labels, double miss_penalty_px) {
-  if (labels == 0) return 0.0;
-  const double answered = double(std::min(r.answered, labels));
-  return (answered * r.error_px.mean + (double(labels) - answered) * miss_penalty_px) /
-         double(labels);
-}
-
 TuningResult tuneBaselines(const std::vector<fs::path>& recordings, const BaselineEvalConfig& start,
                            const TuningConfig& tc, const std::function<void(double)>& progress) {
   const auto t0 = Clock::now();
@@ -265,9 +274,10 @@ TuningResult tuneBaselines(const std::vector<fs::path>& recordings, const Baseli
       BaselineEvalConfig cfg = start;
       cfg.methods = {m};
       cfg.configs = c;
+      cfg.error_cap_px = tc.miss_penalty_px;
       const BaselineEvalResult r = evaluateBaselines(recordings, cfg, nullptr);
       const MethodResult& mr = r.methods.front();
-      const double j = tuningObjective(mr, r.labels, tc.miss_penalty_px);
+      const double j = mr.capped_error_px;
       if (trial) {
         trial->objective_px = j;
         trial->detection_rate = mr.detection_rate;

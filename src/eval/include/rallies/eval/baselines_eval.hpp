@@ -28,6 +28,8 @@ struct BaselineEvalConfig {
   detect::BaselineConfigs configs;
   TimeUs min_trajectory_us = 50000;
   TimeUs init_window_us = 5000;
+  /// MethodResult::capped_error_px counts each label's error up to this, a miss as this.
+  double error_cap_px = 20.0;
   DetectorEvalConfig cnn;  ///< crop size, placement error, threshold, match radius
 };
 
@@ -38,6 +40,9 @@ struct MethodResult {
   MeanStd error_px, iou;
   double detection_rate = 0;
   double update_rate_hz = 0;
+  /// Over every label of every trajectory (initialised or not): the centre error capped at
+  /// error_cap_px, a label without an answer counting as the cap (the tuning objective).
+  double capped_error_px = 0;
 };
 
 struct BaselineEvalResult {
@@ -55,10 +60,12 @@ BaselineEvalResult evaluateBaselines(const std::vector<std::filesystem::path>& r
 /// Tuning of the classical methods' parameters that the publications do not give, on a training
 /// split: per method a few parameters, each over a short list of values, by coordinate descent
 /// (each parameter in turn takes the value with the lowest objective, the others held; `passes`
-/// rounds). Objective (lower is better): the mean centre error over all trajectory labels, an
-/// unanswered label (including every label of a trajectory that fails to initialise) counting as
-/// `miss_penalty_px`. EROS + Hough goes first: its tuned values are also the median and particle
-/// filters' bootstrap. The CNN takes no part.
+/// rounds). Objective (lower is better): MethodResult::capped_error_px with the cap at
+/// `miss_penalty_px`: the mean over every trajectory label of the centre error, an error above
+/// the cap (a lock on a player) and a label without an answer (including every label of a
+/// trajectory that fails to initialise) counting as the cap. So neither never answering nor
+/// answering everywhere wins; tracking the ball on more labels does. EROS + Hough goes first: its
+/// tuned values are also the median and particle filters' bootstrap. The CNN takes no part.
 struct TuningParameter {
   std::string method;  ///< "median", "particle", "eros-hough", "alberico"
   std::string name;    ///< the YAML key path, e.g. "hough.min_z"
@@ -88,9 +95,6 @@ struct TuningResult {
   std::vector<std::pair<std::string, std::pair<double, double>>> objective_px;
   double wall_s = 0;
 };
-
-/// The objective of one method's result (see above).
-double tuningObjective(const MethodResult& r, std::size_t labels, double miss_penalty_px);
 
 /// Tunes `start` (methods of `grid` only) on the recordings.
 TuningResult tuneBaselines(const std::vector<std::filesystem::path>& recordings,
