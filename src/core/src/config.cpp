@@ -11,12 +11,16 @@ namespace rallies::config {
 Node::Node(YAML::Node node, std::string path, std::string source)
     : node_(std::move(node)), path_(std::move(path)), source_(std::move(source)) {}
 
-Node Node::loadFile(const std::filesystem::path& file) {
+std::string readTextFile(const std::filesystem::path& file, const std::string& what) {
   std::ifstream in(file);
-  if (!in) throw Error("cannot read config file '" + file.string() + "'");
+  if (!in) throw Error("cannot read " + what + " '" + file.string() + "'");
   std::stringstream ss;
   ss << in.rdbuf();
-  return parse(ss.str(), file.string());
+  return ss.str();
+}
+
+Node Node::loadFile(const std::filesystem::path& file) {
+  return parse(readTextFile(file, "config file"), file.string());
 }
 
 Node Node::parse(const std::string& text, const std::string& source) {

@@ -140,11 +140,7 @@ Rig parseRig(const std::string& yaml_text, const std::string& source) {
 }
 
 Rig loadRig(const std::filesystem::path& file) {
-  std::ifstream in(file);
-  if (!in) throw Error("cannot read rig file '" + file.string() + "'");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parseRig(ss.str(), file.string());
+  return parseRig(config::readTextFile(file, "rig file"), file.string());
 }
 
 namespace {

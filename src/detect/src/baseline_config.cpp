@@ -165,11 +165,7 @@ BaselineConfigs parseBaselineConfigs(const std::string& yaml, const std::string&
 }
 
 BaselineConfigs loadBaselineConfigs(const std::filesystem::path& file) {
-  std::ifstream in(file);
-  if (!in) throw Error("cannot read baseline config '" + file.string() + "'");
-  std::ostringstream text;
-  text << in.rdbuf();
-  return parseBaselineConfigs(text.str(), file.string());
+  return parseBaselineConfigs(config::readTextFile(file, "baseline config"), file.string());
 }
 
 std::string toYaml(const BaselineConfigs& c) {

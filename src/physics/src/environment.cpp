@@ -58,11 +58,7 @@ Environment parseEnvironment(const std::string& yaml_text, const std::string& so
 }
 
 Environment loadEnvironment(const std::filesystem::path& file) {
-  std::ifstream in(file);
-  if (!in) throw Error("cannot read physics config '" + file.string() + "'");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parseEnvironment(ss.str(), file.string());
+  return parseEnvironment(config::readTextFile(file, "physics config"), file.string());
 }
 
 void validate(const Environment& env) {

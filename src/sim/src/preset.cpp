@@ -268,11 +268,7 @@ RallyPreset parsePreset(const std::string& yaml_text, const std::string& source)
 }
 
 RallyPreset loadPreset(const std::filesystem::path& file) {
-  std::ifstream in(file);
-  if (!in) throw Error("cannot read preset file '" + file.string() + "'");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parsePreset(ss.str(), file.string());
+  return parsePreset(config::readTextFile(file, "preset file"), file.string());
 }
 
 std::filesystem::path resolvePreset(const std::string& name_or_path,

@@ -64,6 +64,9 @@ class Node {
   std::string source_;
 };
 
+/// The whole text of a file; throws Error "cannot read <what> '<file>'" when it cannot be read.
+std::string readTextFile(const std::filesystem::path& file, const std::string& what);
+
 /// Checks that `value` lies in [lo, hi]; else fails on `node` naming `what`.
 double inRange(const Node& node, double value, double lo, double hi);
 
