@@ -381,6 +381,8 @@ TEST(BaselineConfigFile, RoundTripsEveryParameter) {
   EXPECT_FALSE(back.particle.resample_every_step);
   EXPECT_EQ(back.particle.seed, 123456789012345ULL);
   EXPECT_DOUBLE_EQ(back.alberico.dbscan_eps, 0.0375);
+  // Doubles are written in their shortest exact form: nothing is lost.
+  EXPECT_EQ(back.particle.events_per_update_per_r, c.particle.events_per_update_per_r);
   // The median and particle filters start from the EROS + Hough section's bootstrap.
   EXPECT_DOUBLE_EQ(back.median.bootstrap.hough.min_z, 6.5);
   EXPECT_DOUBLE_EQ(back.particle.bootstrap.eros_alpha, 0.45);

@@ -1,10 +1,12 @@
 // Reading and writing the baselines' parameters (BaselineConfigs) as YAML. One field list per
 // method serves both directions, so the file layout and the structs cannot drift apart.
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <fstream>
 #include <sstream>
+#include <string_view>
 #include <type_traits>
 
 #include "rallies/core/config.hpp"
@@ -124,10 +126,9 @@ void write(std::ostream& os, const char* section, C c, const std::string& indent
     if constexpr (std::is_same_v<T, bool>) {
       os << (field ? "true" : "false");
     } else if constexpr (std::is_floating_point_v<T>) {
-      std::ostringstream num;
-      num.precision(10);
-      num << field;
-      os << num.str();
+      char buf[64];
+      const auto r = std::to_chars(buf, buf + sizeof buf, field);  // shortest exact form
+      os << std::string_view(buf, std::size_t(r.ptr - buf));
     } else {
       os << field;
     }
