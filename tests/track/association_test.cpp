@@ -107,6 +107,27 @@ TEST(OfflineTracking, FollowsAFlightAndPredictsItsBounce) {
   ASSERT_TRUE(pts.back().bounce.has_value());
   EXPECT_LT((pts.back().bounce->p_m - events.front().before.p_m).norm(), 0.02);
   EXPECT_NEAR(pts.back().bounce->t_s, t_bounce, 0.003);
+  // A hit: the ball comes back along a new flight from where it was. The gate keeps the new
+  // flight's detections out at first; after a while they are taken without it and the tracker
+  // starts a second segment on them.
+  const double t_hit = steps.back().t_s + 0.0025;
+  const auto at_hit = prop.propagate(s0, 0.0, t_hit).state;
+  const physics::BallState back{at_hit.p_m, Vec3(-5.0, 0.4, 1.5), Vec3(0, -40, 0)};
+  std::vector<TimedDetections> hit = steps;
+  for (int i = 0; i < 40; ++i) {
+    const double t = t_hit + i * 0.0025;
+    const auto s = prop.propagate(back, t_hit, t).state;
+    TimedDetections step{t, {}};
+    for (std::size_t k = 0; k < cams.size(); ++k)
+      step.detections.push_back(exact(cams, k, s.p_m, s.v_mps));
+    hit.push_back(step);
+  }
+  const auto after = trackDetections(cams, hit, env);
+  EXPECT_EQ(after.back().segment, 2);
+  ASSERT_TRUE(after.back().estimate.has_value());
+  const auto truth_back = prop.propagate(back, t_hit, after.back().t_s).state;
+  EXPECT_LT((after.back().estimate->state.p_m - truth_back.p_m).norm(), 0.01);
+  EXPECT_LT((after.back().estimate->state.v_mps - truth_back.v_mps).norm(), 0.5);
   // Out of order, and a camera that is not there.
   std::vector<TimedDetections> bad{steps[3], steps[1]};
   EXPECT_THROW(trackDetections(cams, bad, env), Error);

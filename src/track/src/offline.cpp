@@ -13,6 +13,7 @@ std::vector<TrackPoint> trackDetections(std::span<const CameraModel> cameras,
   std::vector<TrackPoint> out;
   out.reserve(steps.size());
   double last_t = -1e300;
+  double last_measured_t = -1e300;
   for (const TimedDetections& step : steps) {
     if (step.t_s < last_t) throw Error("tracking: detections out of time order");
     last_t = step.t_s;
@@ -29,10 +30,14 @@ std::vector<TrackPoint> trackDetections(std::span<const CameraModel> cameras,
     }
     TrackPoint tp;
     tp.t_s = step.t_s;
-    const Association a = associate(cameras, step.detections, step.t_s, gate, cfg.association);
+    Association a = associate(cameras, step.detections, step.t_s, gate, cfg.association);
+    if (!a.measurement && gate && a.gated_out > 0 &&
+        step.t_s - last_measured_t > cfg.ungated_after_s)
+      a = associate(cameras, step.detections, step.t_s, std::nullopt, cfg.association);
     if (a.measurement) {
       tp.measurement = a.measurement;
       tp.accepted = tracker.accept(*a.measurement);
+      last_measured_t = step.t_s;
     }
     tp.estimate = tracker.estimate();
     tp.segment = tracker.segments();

@@ -2,7 +2,9 @@
 // Tracking a recording's detections after the fact (`rallies track`): per time step the cameras'
 // detections are gated against the tracker's prediction, associated and triangulated
 // (track::associate), fed to the BallTracker, and after each update the next table bounce is
-// predicted from the current estimate. Accept-then-generate over a whole sequence.
+// predicted from the current estimate. When the gate has let nothing through for a while (the
+// ball was hit), the detections are associated without it and the tracker finds the new flight.
+// Accept-then-generate over a whole sequence.
 #include <optional>
 #include <span>
 #include <vector>
@@ -25,6 +27,10 @@ struct OfflineTrackConfig {
   /// Floor of the gate's position covariance (per axis, m): the prediction's own covariance can
   /// be tighter than the detector's errors justify.
   double gate_floor_m = 0.01;
+  /// When the gate has let nothing through for this long (a racket hit: the ball left the
+  /// predicted flight), the step's detections are associated without the gate, so that the
+  /// tracker sees the new flight and starts a segment on it.
+  double ungated_after_s = 0.01;
 };
 
 /// What the tracker knew after one time step.
