@@ -267,6 +267,12 @@ void runDetectorBounces(const DetectorBouncesArgs& a) {
           row["horizon_ms"] = res.horizons_ms[h];
           j["cells"].push_back(row);
         }
+    for (const auto& rp : res.rates) {
+      nlohmann::json row{{"rate_hz", rp.rate_hz}};
+      for (int s = 0; s < eval::kDetectorBounceSources; ++s)
+        row[eval::toString(sources[s])] = toJson(rp.errors[std::size_t(s)]);
+      j["rates"].push_back(row);
+    }
     emitJson(j);
     return;
   }
@@ -313,6 +319,22 @@ void runDetectorBounces(const DetectorBouncesArgs& a) {
         }
         std::cout << "\n";
       }
+    if (!res.rates.empty()) {
+      std::cout << "\nUpdate rate (every n-th detector tick; 10 ms initialisation, 100 ms ahead; "
+                   "bounce error in cm, Delta T in ms):\n\n| rate (Hz) |";
+      for (const auto& src : sources) std::cout << " " << eval::toString(src) << " |";
+      std::cout << "\n|---|";
+      for (int s = 0; s < eval::kDetectorBounceSources; ++s) std::cout << "---|";
+      std::cout << "\n";
+      for (const auto& rp : res.rates) {
+        std::cout << fmt::format("| {:.0f} |", rp.rate_hz);
+        for (const auto& b : rp.errors)
+          std::cout << (b.n ? fmt::format(" {:.1f} +- {:.1f}, {:+.1f} +- {:.1f} |", b.error_cm_mean,
+                                          b.error_cm_std, b.dt_ms_mean, b.dt_ms_std)
+                            : std::string(" - |"));
+        std::cout << "\n";
+      }
+    }
     return;
   }
   std::vector<std::string> header{"measurements", "init (ms)"};
@@ -325,12 +347,21 @@ void runDetectorBounces(const DetectorBouncesArgs& a) {
         row.push_back(cell(res.table[std::size_t(s)][i][h]));
       t.row(row);
     }
+  Table rt(
+      {"rate (Hz)", "detector pos + vel", "detector pos", "stand-in pos + vel", "stand-in pos"});
+  for (const auto& rp : res.rates) {
+    std::vector<std::string> row{fmt::format("{:.0f}", rp.rate_hz)};
+    for (const auto& b : rp.errors) row.push_back(cell(b));
+    rt.row(row);
+  }
   std::cout << fmt::format(
                    "{} recordings, {} table bounces, {} detector measurements (3D position {:.1f} "
                    "+- {:.1f} mm, median {:.1f})\n\n",
                    res.recordings, res.segments, res.measurements, res.position_error_mm.mean,
                    res.position_error_mm.std, res.median_position_error_mm)
             << t.str();
+  if (!res.rates.empty())
+    std::cout << "\nupdate rate (10 ms initialisation, 100 ms ahead)\n" << rt.str();
 }
 
 }  // namespace

@@ -92,6 +92,9 @@ TEST(DetectorBounces, PredictsTheBouncesOfARecordingFromTheDetectorsMeasurements
   DetectorBounceConfig cfg;
   cfg.init_ms = {10};
   cfg.horizons_ms = {20};
+  cfg.rate_divisors = {2};  // 200 Hz
+  cfg.rate_study_init_ms = 10;
+  cfg.rate_study_horizon_ms = 20;
   // The segments are the truth's table bounces with at least init + horizon + 2 ms of flight.
   const auto contacts = sim::readTruthContacts(dir);
   std::size_t expected = 0;
@@ -111,6 +114,12 @@ TEST(DetectorBounces, PredictsTheBouncesOfARecordingFromTheDetectorsMeasurements
     // 20 ms ahead the bounce point is known to a few centimetres and milliseconds.
     EXPECT_LT(b.error_cm_mean, 5.0) << toString(DetectorBounceSource(s));
     EXPECT_LT(std::abs(b.dt_ms_mean), 5.0) << toString(DetectorBounceSource(s));
+  }
+  ASSERT_EQ(r.rates.size(), 1U);
+  EXPECT_DOUBLE_EQ(r.rates[0].rate_hz, 200.0);
+  for (const BounceErrors& b : r.rates[0].errors) {
+    EXPECT_EQ(b.n + b.failed, int(expected));
+    EXPECT_LT(b.error_cm_mean, 5.0);
   }
   // A horizon no flight in the recording is long enough for.
   cfg.horizons_ms = {900};

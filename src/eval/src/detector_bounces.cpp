@@ -1,6 +1,7 @@
 #include "rallies/eval/detector_bounces.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <random>
@@ -37,12 +38,18 @@ DetectorBounceResult evaluateDetectorBounces(detect::Detector& model,
   if (recordings.empty()) throw Error("detector bounce study: no recording");
   const double max_init = *std::max_element(cfg.init_ms.begin(), cfg.init_ms.end()) * 1e-3;
   const double max_h = *std::max_element(cfg.horizons_ms.begin(), cfg.horizons_ms.end()) * 1e-3;
-  const double need_s = max_init + max_h + 0.002;
+  for (int d : cfg.rate_divisors)
+    if (d < 1) throw Error("detector bounce study: a rate divisor must be at least 1");
+  const double need_s =
+      std::max(max_init + max_h, (cfg.rate_study_init_ms + cfg.rate_study_horizon_ms) * 1e-3) +
+      0.002;
   const double period_s = double(cfg.measure.period_us) * 1e-6;
   const std::size_t ni = cfg.init_ms.size(), nh = cfg.horizons_ms.size();
   std::vector<std::vector<std::vector<detail::BounceAcc>>> acc(
       kDetectorBounceSources,
       std::vector<std::vector<detail::BounceAcc>>(ni, std::vector<detail::BounceAcc>(nh)));
+  std::vector<std::array<detail::BounceAcc, kDetectorBounceSources>> rate_acc(
+      cfg.rate_divisors.size());
   DetectorBounceResult res;
   res.recordings = recordings.size();
   res.init_ms = cfg.init_ms;
@@ -75,30 +82,50 @@ DetectorBounceResult evaluateDetectorBounces(detect::Detector& model,
       if (bounce_s - double(contacts[k - 1].t_us) * 1e-6 < need_s) continue;
       if (!truth.covers(c.t_us)) continue;
       ++res.segments;
+      // One cell: the measurements of [t0, t_pred] on every `every`-th tick, both sources.
+      const auto cell = [&](double t0, double t_pred, double h, int every, std::uint64_t seed,
+                            detail::BounceAcc* out) {
+        const auto on_grid = [&](double t) { return std::llround(t / period_s) % every == 0; };
+        std::vector<track::Measurement> det;
+        for (const auto& m : dm.measurements)
+          if (m.t_s >= t0 - 1e-9 && m.t_s <= t_pred + 1e-9 && on_grid(m.t_s)) det.push_back(m);
+        auto det_pos = det;
+        for (auto& m : det_pos) m.v_mps.reset();
+        // The stand-in on the same tick grid as the detector.
+        std::mt19937_64 rng(seed);
+        const double step_s = period_s * every;
+        const double t0_grid = std::ceil(t0 / step_s - 1e-9) * step_s;
+        const auto si = stand_in.events(state_at, t0_grid, t_pred, 1.0 / step_s, true, rng);
+        auto si_pos = si;
+        for (auto& m : si_pos) m.v_mps.reset();
+        const std::vector<track::Measurement>* runs[kDetectorBounceSources] = {&det, &det_pos, &si,
+                                                                               &si_pos};
+        for (int src = 0; src < kDetectorBounceSources; ++src) {
+          // Everything in the initialisation interval initialises (as in the paper).
+          detail::predictAndScore(cfg.ekf, filter_env, *runs[src], h, bounce_s, c.p_m,
+                                  runs[src]->size(), out[src]);
+        }
+      };
       for (std::size_t a = 0; a < ni; ++a) {
         for (std::size_t b = 0; b < nh; ++b) {
           const double h = cfg.horizons_ms[b] * 1e-3;
           const double t_pred = bounce_s - h;
-          const double t0 = t_pred - cfg.init_ms[a] * 1e-3;
-          std::vector<track::Measurement> det;
-          for (const auto& m : dm.measurements)
-            if (m.t_s >= t0 - 1e-9 && m.t_s <= t_pred + 1e-9) det.push_back(m);
-          auto det_pos = det;
-          for (auto& m : det_pos) m.v_mps.reset();
-          // The stand-in on the same tick grid as the detector.
-          std::mt19937_64 rng(cfg.seed * 1000003 + r * 7919 + k * 131 + a * 17 + b);
-          const double t0_grid = std::ceil(t0 / period_s - 1e-9) * period_s;
-          const auto si = stand_in.events(state_at, t0_grid, t_pred, 1.0 / period_s, true, rng);
-          auto si_pos = si;
-          for (auto& m : si_pos) m.v_mps.reset();
-          const std::vector<track::Measurement>* runs[kDetectorBounceSources] = {&det, &det_pos,
-                                                                                 &si, &si_pos};
-          for (int s = 0; s < kDetectorBounceSources; ++s) {
-            // Everything in the initialisation interval initialises (as in the paper).
-            detail::predictAndScore(cfg.ekf, filter_env, *runs[s], h, bounce_s, c.p_m,
-                                    runs[s]->size(), acc[std::size_t(s)][a][b]);
+          detail::BounceAcc out[kDetectorBounceSources];
+          cell(t_pred - cfg.init_ms[a] * 1e-3, t_pred, h, 1,
+               cfg.seed * 1000003 + r * 7919 + k * 131 + a * 17 + b, out);
+          for (int src = 0; src < kDetectorBounceSources; ++src) {
+            auto& into = acc[std::size_t(src)][a][b];
+            into.e_cm.insert(into.e_cm.end(), out[src].e_cm.begin(), out[src].e_cm.end());
+            into.dt_ms.insert(into.dt_ms.end(), out[src].dt_ms.begin(), out[src].dt_ms.end());
+            into.failed += out[src].failed;
           }
         }
+      }
+      for (std::size_t q = 0; q < cfg.rate_divisors.size(); ++q) {
+        const double h = cfg.rate_study_horizon_ms * 1e-3;
+        const double t_pred = bounce_s - h;
+        cell(t_pred - cfg.rate_study_init_ms * 1e-3, t_pred, h, cfg.rate_divisors[q],
+             cfg.seed * 7919 + r * 104729 + k * 31 + q, rate_acc[q].data());
       }
     }
     if (progress) progress(double(r + 1) / double(recordings.size()));
@@ -113,6 +140,13 @@ DetectorBounceResult evaluateDetectorBounces(detect::Detector& model,
     for (std::size_t a = 0; a < ni; ++a)
       for (std::size_t b = 0; b < nh; ++b)
         res.table[std::size_t(s)][a][b] = acc[std::size_t(s)][a][b].done();
+  for (std::size_t q = 0; q < cfg.rate_divisors.size(); ++q) {
+    DetectorBounceResult::RatePoint rp;
+    rp.rate_hz = 1.0 / (period_s * cfg.rate_divisors[q]);
+    for (int src = 0; src < kDetectorBounceSources; ++src)
+      rp.errors[std::size_t(src)] = rate_acc[q][std::size_t(src)].done();
+    res.rates.push_back(rp);
+  }
   res.position_error_mm = meanAndStd(pos_err);
   res.median_position_error_mm = medianOf(pos_err);
   res.velocity_error_mps = meanAndStd(vel_err);

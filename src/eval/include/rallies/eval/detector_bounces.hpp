@@ -8,6 +8,7 @@
 // predicted from the stand-in measurements of tracking_eval.hpp (exact projections of the truth
 // plus Gaussian noise at the paper's detector errors) on the same tick times, so the two compare
 // directly.
+#include <array>
 #include <filesystem>
 #include <functional>
 #include <vector>
@@ -27,6 +28,11 @@ struct DetectorBounceConfig {
   /// share lower and its Magnus coefficient this share higher than the truth's
   /// (measure.environment).
   double mismatch = 0.05;
+  /// Update-rate study: the measurements of every n-th tick (400 Hz / n), initialised over
+  /// rate_study_init_ms and predicting rate_study_horizon_ms ahead.
+  std::vector<int> rate_divisors{4, 2, 1};
+  double rate_study_init_ms = 10;
+  double rate_study_horizon_ms = 100;
 };
 
 enum class DetectorBounceSource : std::uint8_t {
@@ -45,6 +51,11 @@ struct DetectorBounceResult {
   std::vector<double> horizons_ms;
   /// [source][init][horizon]
   std::vector<std::vector<std::vector<BounceErrors>>> table;
+  struct RatePoint {
+    double rate_hz = 0;
+    std::array<BounceErrors, kDetectorBounceSources> errors;  ///< per DetectorBounceSource
+  };
+  std::vector<RatePoint> rates;
   /// The detector's measurements over all recordings, against the truth.
   MeanStd position_error_mm, velocity_error_mps;
   double median_position_error_mm = 0;
