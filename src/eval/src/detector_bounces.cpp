@@ -122,8 +122,11 @@ DetectorBounceResult evaluateDetectorBounces(detect::Detector& model,
         }
       }
       for (std::size_t q = 0; q < cfg.rate_divisors.size(); ++q) {
+        // The interval ends at the last tick of this rate before the prediction time, so that
+        // it holds init * rate + 1 measurements at every rate (two at 100 Hz over 10 ms).
         const double h = cfg.rate_study_horizon_ms * 1e-3;
-        const double t_pred = bounce_s - h;
+        const double step_s = period_s * cfg.rate_divisors[q];
+        const double t_pred = std::floor((bounce_s - h) / step_s + 1e-9) * step_s;
         cell(t_pred - cfg.rate_study_init_ms * 1e-3, t_pred, h, cfg.rate_divisors[q],
              cfg.seed * 7919 + r * 104729 + k * 31 + q, rate_acc[q].data());
       }
