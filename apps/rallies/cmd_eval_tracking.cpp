@@ -291,9 +291,7 @@ void runDetectorBounces(const DetectorBouncesArgs& a) {
         "position error {:.1f} +- {:.1f} mm (median {:.1f}), velocity error {:.2f} +- {:.2f} "
         "m/s; the filter's drag and Magnus off by {:.0f} %; {:.0f} s)\n\n",
         args, a.model, a.placement, join(a.init_ms), join(a.horizons_ms), res.recordings,
-        res.segments,
-        *std::max_element(a.init_ms.begin(), a.init_ms.end()) +
-            *std::max_element(a.horizons_ms.begin(), a.horizons_ms.end()) + 2,
+        res.segments, res.min_flight_ms,
         a.placement == "truth"
             ? std::string("around the true ball plus up to 12 px of error")
             : fmt::format("where the tracker predicts the ball ({} full-frame searches)",

@@ -60,6 +60,7 @@ nlohmann::json summaryJson(const physics::EvaluationSummary& s) {
           {"median_post_bounce_100ms_rms_m", s.median_post_m},
           {"median_post_bounce_100ms_rms_xyz_m",
            {s.median_post_axes_m.x(), s.median_post_axes_m.y(), s.median_post_axes_m.z()}},
+          {"median_post_bounce_100ms_rms_without_y_m", s.median_post_without_y_m},
           {"mean_pre_bounce_rms_m", s.mean_pre_m},
           {"mean_post_bounce_100ms_rms_m", s.mean_post_m},
           {"flights", s.flights.size()},
@@ -252,10 +253,11 @@ void runFit(const FitArgs& a) {
             << fmt::format(
                    "Post-bounce error of the best convention per world axis (median of the "
                    "per-flight RMS): along the table x {} mm, across y {} mm, vertical z "
-                   "{} mm\n\n",
+                   "{} mm; without the across part {} mm\n\n",
                    mm(best.evaluation.median_post_axes_m.x()),
                    mm(best.evaluation.median_post_axes_m.y()),
-                   mm(best.evaluation.median_post_axes_m.z()));
+                   mm(best.evaluation.median_post_axes_m.z()),
+                   mm(best.evaluation.median_post_without_y_m));
   Table per({"flight", "samples", "pre", "post", "rms pre (mm)", "rms post 100 ms (mm)"});
   for (const auto& f : best.evaluation.flights) {
     per.row({f.id, std::to_string(f.samples), std::to_string(f.pre_samples),

@@ -104,6 +104,7 @@ TEST(DetectorBounces, PredictsTheBouncesOfARecordingFromTheDetectorsMeasurements
   ASSERT_GT(expected, 0U) << "the recording should hold the serve's first bounce";
   const DetectorBounceResult r = evaluateDetectorBounces(model, {dir}, cfg);
   EXPECT_EQ(r.segments, expected);
+  EXPECT_DOUBLE_EQ(r.min_flight_ms, 32.0);
   EXPECT_GT(r.measurements, 100U);
   EXPECT_LT(r.median_position_error_mm, 10.0);
   ASSERT_EQ(r.table.size(), std::size_t(kDetectorBounceSources));

@@ -79,6 +79,11 @@ TEST(Calibration, RecoversKnownConstantsFromSimulatedFlights) {
     EXPECT_NEAR(ev.rms_post_axes_m.norm(), ev.rms_post_m, 1e-9) << ev.id;
   }
   for (int a = 0; a < 3; ++a) EXPECT_LT(res.bestResult().evaluation.median_post_axes_m[a], 0.003);
+  // Leaving out a part of the error never makes it larger.
+  EXPECT_LE(res.bestResult().evaluation.median_post_without_y_m,
+            res.bestResult().evaluation.median_post_m);
+  EXPECT_GE(res.bestResult().evaluation.median_post_without_y_m,
+            res.bestResult().evaluation.median_post_axes_m.x());
   // The textbook constants are measurably worse on the same flights.
   EXPECT_GT(res.textbook.median_post_m, 2.0 * res.bestResult().evaluation.median_post_m);
 }

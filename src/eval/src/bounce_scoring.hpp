@@ -9,6 +9,7 @@
 
 #include "rallies/core/camera.hpp"
 #include "rallies/core/error.hpp"
+#include "rallies/core/rig.hpp"
 #include "rallies/core/triangulation.hpp"
 #include "rallies/eval/tracking_eval.hpp"
 #include "rallies/physics/ball.hpp"
@@ -16,6 +17,13 @@
 #include "rallies/track/prediction.hpp"
 
 namespace rallies::eval::detail {
+
+// The rig's event cameras, in rig order.
+inline std::vector<CameraModel> eventCameras(const Rig& rig) {
+  std::vector<CameraModel> cams;
+  for (std::size_t i : rig.indicesOf(CameraKind::Event)) cams.push_back(rig.cameras[i]);
+  return cams;
+}
 
 // Accumulates prediction errors.
 struct BounceAcc {

@@ -54,6 +54,7 @@ DetectorBounceResult evaluateDetectorBounces(detect::Detector& model,
   res.recordings = recordings.size();
   res.init_ms = cfg.init_ms;
   res.horizons_ms = cfg.horizons_ms;
+  res.min_flight_ms = need_s * 1e3;
   // The recordings fly with measure.environment; the filter's model is off by `mismatch`.
   physics::Environment filter_env = cfg.measure.environment;
   filter_env.flight.k_drag_per_m /= 1.0 + cfg.mismatch;
@@ -70,9 +71,8 @@ DetectorBounceResult evaluateDetectorBounces(detect::Detector& model,
     res.measurements += dm.measurements.size();
     res.ticks += dm.ticks;
     res.searches += dm.searches;
-    std::vector<CameraModel> cams;
-    for (std::size_t i : info.rig.indicesOf(CameraKind::Event)) cams.push_back(info.rig.cameras[i]);
-    const detail::StandInMeasurer stand_in(cams, cfg.measure.pixel_sigma_px,
+    const detail::StandInMeasurer stand_in(detail::eventCameras(info.rig),
+                                           cfg.measure.pixel_sigma_px,
                                            cfg.measure.velocity_sigma_px_per_ms, 0.0);
     const auto state_at = [&truth](double t) { return truth.at(TimeUs(std::llround(t * 1e6))); };
     for (std::size_t k = 1; k < contacts.size(); ++k) {
@@ -84,7 +84,7 @@ DetectorBounceResult evaluateDetectorBounces(detect::Detector& model,
       ++res.segments;
       // One cell: the measurements of [t0, t_pred] on every `every`-th tick, both sources.
       const auto cell = [&](double t0, double t_pred, double h, int every, std::uint64_t seed,
-                            detail::BounceAcc* out) {
+                            const std::array<detail::BounceAcc*, kDetectorBounceSources>& out) {
         const auto on_grid = [&](double t) { return std::llround(t / period_s) % every == 0; };
         std::vector<track::Measurement> det;
         for (const auto& m : dm.measurements)
@@ -103,22 +103,16 @@ DetectorBounceResult evaluateDetectorBounces(detect::Detector& model,
         for (int src = 0; src < kDetectorBounceSources; ++src) {
           // Everything in the initialisation interval initialises (as in the paper).
           detail::predictAndScore(cfg.ekf, filter_env, *runs[src], h, bounce_s, c.p_m,
-                                  runs[src]->size(), out[src]);
+                                  runs[src]->size(), *out[std::size_t(src)]);
         }
       };
       for (std::size_t a = 0; a < ni; ++a) {
         for (std::size_t b = 0; b < nh; ++b) {
           const double h = cfg.horizons_ms[b] * 1e-3;
           const double t_pred = bounce_s - h;
-          detail::BounceAcc out[kDetectorBounceSources];
           cell(t_pred - cfg.init_ms[a] * 1e-3, t_pred, h, 1,
-               cfg.seed * 1000003 + r * 7919 + k * 131 + a * 17 + b, out);
-          for (int src = 0; src < kDetectorBounceSources; ++src) {
-            auto& into = acc[std::size_t(src)][a][b];
-            into.e_cm.insert(into.e_cm.end(), out[src].e_cm.begin(), out[src].e_cm.end());
-            into.dt_ms.insert(into.dt_ms.end(), out[src].dt_ms.begin(), out[src].dt_ms.end());
-            into.failed += out[src].failed;
-          }
+               cfg.seed * 1000003 + r * 7919 + k * 131 + a * 17 + b,
+               {&acc[0][a][b], &acc[1][a][b], &acc[2][a][b], &acc[3][a][b]});
         }
       }
       for (std::size_t q = 0; q < cfg.rate_divisors.size(); ++q) {
@@ -127,8 +121,9 @@ DetectorBounceResult evaluateDetectorBounces(detect::Detector& model,
         const double h = cfg.rate_study_horizon_ms * 1e-3;
         const double step_s = period_s * cfg.rate_divisors[q];
         const double t_pred = std::floor((bounce_s - h) / step_s + 1e-9) * step_s;
+        auto& ra = rate_acc[q];
         cell(t_pred - cfg.rate_study_init_ms * 1e-3, t_pred, h, cfg.rate_divisors[q],
-             cfg.seed * 7919 + r * 104729 + k * 31 + q, rate_acc[q].data());
+             cfg.seed * 7919 + r * 104729 + k * 31 + q, {&ra[0], &ra[1], &ra[2], &ra[3]});
       }
     }
     if (progress) progress(double(r + 1) / double(recordings.size()));

@@ -44,19 +44,13 @@ struct Segment {
 using Acc = detail::BounceAcc;
 using detail::predictAndScore;
 
-std::vector<CameraModel> eventCameras(const Rig& rig) {
-  std::vector<CameraModel> cams;
-  for (std::size_t i : rig.indicesOf(CameraKind::Event)) cams.push_back(rig.cameras[i]);
-  return cams;
-}
-
 // The stand-in event-camera measurements of a generated rally, and the frame cameras' pseudo
 // ground truth.
 class Measurer {
  public:
   explicit Measurer(const TrackingEvalConfig& c)
       : c_(c),
-        events_(eventCameras(c.rig), c.pixel_sigma_px, c.velocity_sigma_px_per_ms,
+        events_(detail::eventCameras(c.rig), c.pixel_sigma_px, c.velocity_sigma_px_per_ms,
                 c.spin_sigma_radps) {}
   // Event-camera measurements at `rate` over [t0, t1].
   [[nodiscard]] std::vector<track::Measurement> events(const sim::Rally& r, double t0, double t1,

@@ -374,6 +374,7 @@ EvaluationSummary evaluateConstants(const std::vector<io::MeasuredFlight>& fligh
   EvaluationSummary sum;
   std::vector<double> pre, post;
   std::array<std::vector<double>, 3> post_axes;
+  std::vector<double> post_without_y;
   for (const auto& f : flights) {
     const Parts parts = partsOf(f, opt.post_eval_window_s);
     const std::size_t n_pre = parts.pre;
@@ -439,6 +440,7 @@ EvaluationSummary evaluateConstants(const std::vector<io::MeasuredFlight>& fligh
         ev.rms_post_axes_m = (sq / double(ev.post_samples)).cwiseSqrt();
         post.push_back(ev.rms_post_m);
         for (int a = 0; a < 3; ++a) post_axes[a].push_back(ev.rms_post_axes_m[a]);
+        post_without_y.push_back(std::hypot(ev.rms_post_axes_m.x(), ev.rms_post_axes_m.z()));
         ++sum.flights_with_bounce;
       }
     }
@@ -448,6 +450,7 @@ EvaluationSummary evaluateConstants(const std::vector<io::MeasuredFlight>& fligh
   sum.median_pre_m = median(pre);
   sum.median_post_m = median(post);
   for (int a = 0; a < 3; ++a) sum.median_post_axes_m[a] = median(post_axes[a]);
+  sum.median_post_without_y_m = median(post_without_y);
   sum.mean_pre_m = mean(pre);
   sum.mean_post_m = mean(post);
   return sum;

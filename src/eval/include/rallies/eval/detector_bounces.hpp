@@ -46,7 +46,9 @@ const char* toString(DetectorBounceSource s);
 
 struct DetectorBounceResult {
   std::size_t recordings = 0;
-  std::size_t segments = 0;  ///< table bounces with a flight of at least init + horizon before
+  std::size_t segments = 0;  ///< table bounces with a flight of at least min_flight_ms before
+  /// The longest initialisation + horizon of the table or of the rate study, plus 2 ms.
+  double min_flight_ms = 0;
   std::vector<double> init_ms;
   std::vector<double> horizons_ms;
   /// [source][init][horizon]

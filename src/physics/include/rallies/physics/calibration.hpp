@@ -111,6 +111,9 @@ struct EvaluationSummary {
   double median_pre_m = 0;
   double median_post_m = 0;
   Vec3 median_post_axes_m = Vec3::Zero();  ///< median over flights of rms_post_axes_m, per axis
+  /// Median over flights of the post-bounce RMS without its across-table (y) part: what the
+  /// error would be if the sideways kick of the bounce were predicted exactly.
+  double median_post_without_y_m = 0;
   double mean_pre_m = 0;
   double mean_post_m = 0;
   std::size_t flights_with_bounce = 0;
