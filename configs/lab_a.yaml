@@ -13,19 +13,20 @@
 #   aimed a little towards its own end and rolled by 14 degrees so that its image contains the
 #   whole table and the air above it up to 1 m: every such point is seen by all four (checked
 #   on grids of 0.1 m and 0.05 m).
-# - Frame cameras (1440 x 1080, 200 Hz, f = 1000 px, 71 x 57 degrees): six on the inner cage (one
-#   15 cm under each event camera, looking across the net at the far half, and one on the middle of
-#   each long top beam, looking at one half) and eight on an outer cage, 6.4 m x 4.4 m
-#   (x in [-3.2, 3.2], y in [-2.2, 2.2]) with its top at z = 2.4 (3.16 m above the floor): the four
-#   corners look at their own end, the middles of the long sides at the table, the middles of the
-#   ends over the players' heads along the table.
+# - Frame cameras (1440 x 1080, 200 Hz): six on the inner cage (one 15 cm under each event camera,
+#   f = 1000 px, 71 x 57 degrees, looking across the net at the far half, and two spin cameras
+#   with long lenses on the middles of the long top beams, below) and eight on an outer cage,
+#   6.4 m x 4.4 m (x in [-3.2, 3.2], y in [-2.2, 2.2]) with its top at z = 2.4 (3.16 m above the
+#   floor), f = 1000 px: the four corners look at their own end, the middles of the long sides at
+#   the table, the middles of the ends over the players' heads along the table.
 # - Coverage (`rallies rig show configs/lab_a.yaml`, grid 0.1 m, 10 px margin): every point of the
-#   play volume is seen by at least 7 frame cameras (10.7 on average), so that 3 remain when
+#   play volume is seen by at least 6 frame cameras (9.95 on average), so that 3 remain when
 #   players and the robot hide the ball from several of them.
-# Camera names: ev = event, fi = frame on the inner cage, fo = frame on the outer cage; a / b is
-# the end of player A (x < 0) / B (x > 0), 1 / 2 the side y < 0 / y > 0, m the middle of a side.
+# Camera names: ev = event, fi = frame on the inner cage, fo = frame on the outer cage, si = spin
+# camera on the inner cage; a / b is the end of player A (x < 0) / B (x > 0), 1 / 2 the side
+# y < 0 / y > 0, m the middle of a side.
 name: lab_a
-description: "4 event cameras on an inner cage, 14 frame cameras on an inner and an outer cage"
+description: "4 event cameras on an inner cage, 14 frame cameras (2 of them spin cameras) on an inner and an outer cage"
 play_volume:
   # Ball centres the rig must observe: 1.5 m behind each end line, 0.24 m beyond each side line,
   # from 0.4 m above the floor to 1.24 m above the table. Points under the table are hidden by it.
@@ -119,30 +120,34 @@ cameras:
     frame_rate_hz: 200
     exposure_us: 1000
     bayer: RGGB
-  # Middle of the long top beams; m1 looks at the A half, m2 at the B half.
-  - name: fi_m1
+  # Spin cameras, on the middle of the long top beams: long lenses (f = 3000 px, 27 x 20 degrees)
+  # and a 200 us exposure, for the dotted ball (docs/labelling.md, "Spin"). si_a looks at the air
+  # over the A half, si_b over the B half, 2.4 m away: the ball is about 25 px in radius, a dot
+  # about 2.6 px, over a window of about 1.1 x 0.8 m. Their short exposure keeps them out of the
+  # triangulation (its time base is the 1 ms exposure of the others).
+  - name: si_a
     kind: frame
     resolution: [1440, 1080]
-    intrinsics: [1002.4, 1001.28, 722.6, 541.7]
+    intrinsics: [3004.1, 3003.2, 722.6, 541.7]
     distortion_model: radtan
-    distortion: [-0.104, 0.063, -0.0003, -0.0002]
+    distortion: [-0.021, 0.012, -0.0001, -0.0001]
     position: [0, -1.6, 1.9]
-    look_at: [-1.9, 0, 0.2]
+    look_at: [-0.75, 0, 0.35]
     up: [0, 0, 1]
     frame_rate_hz: 200
-    exposure_us: 1000
+    exposure_us: 200
     bayer: RGGB
-  - name: fi_m2
+  - name: si_b
     kind: frame
     resolution: [1440, 1080]
-    intrinsics: [998.5, 998.55, 719.1, 536.8]
+    intrinsics: [2997.6, 2998.3, 719.1, 536.8]
     distortion_model: radtan
-    distortion: [-0.102, 0.068, 0.0004, 0.0001]
+    distortion: [-0.019, 0.014, 0.0001, 0.0001]
     position: [0, 1.6, 1.9]
-    look_at: [1.9, 0, 0.2]
+    look_at: [0.75, 0, 0.35]
     up: [0, 0, 1]
     frame_rate_hz: 200
-    exposure_us: 1000
+    exposure_us: 200
     bayer: RGGB
   # Frame cameras on the outer cage: top corners, looking at their own end.
   - name: fo_a1

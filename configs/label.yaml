@@ -50,3 +50,20 @@ label_rate_hz: 1000
 roi_tracking: true         # once tracked, search only around the predicted ball
 roi_margin_px: 60
 visibility_margin_px: 0
+
+spin:                      # spin from the dotted ball (docs/labelling.md, stage 6)
+  enabled: true
+  min_ball_radius_px: 12   # smaller balls are not searched for dots
+  dark_ratio: 0.6          # a dot pixel is darker than this share of the ball around it
+  limb_fraction: 0.85      # dots further out than this share of the radius are dropped
+  min_dot_area_px: 2
+  max_dot_area_fraction: 0.08  # of the ball's disc: larger dark patches are not dots
+  hash_bin_deg: 2          # geometric hashing: bins of the angle between two dots
+  pair_tolerance_deg: 4    # an observed pair matches a pattern pair within this
+  inlier_deg: 6            # an observed dot is explained within this of a pattern dot
+  min_inliers: 4           # dots an orientation must explain
+  min_orientations: 4      # per flight
+  max_spin_rps: 160        # aliases up to this are candidates
+  outlier_deg: 12          # orientations further from the fitted rotation are dropped
+  magnus_margin_mps2: 1.5  # Magnus mismatch by which the best alias must beat the next
+  pool_tolerance_us: 20    # cameras' mid-exposure times that pool their dots

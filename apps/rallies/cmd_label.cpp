@@ -1,6 +1,7 @@
 // rallies label: frame cameras -> 1 kHz event-camera labels, and --check against the truth.
 #include <fmt/format.h>
 
+#include <cmath>
 #include <iostream>
 
 #include "commands.hpp"
@@ -21,6 +22,36 @@ std::string fmtStats(const label::ErrorStats& s, const char* unit, int digits = 
   if (s.n == 0) return "-";
   return fmt::format("{:.{}f} / {:.{}f} / {:.{}f} {} (n {})", s.mean, digits, s.median, digits,
                      s.p95, digits, unit, s.n);
+}
+
+nlohmann::json toJson(const label::SpinBin& b) {
+  return {{"lo_rps", b.lo_rps},
+          {"hi_rps", std::isfinite(b.hi_rps) ? nlohmann::json(b.hi_rps) : nlohmann::json()},
+          {"segments", b.segments},
+          {"ok", b.ok},
+          {"ambiguous", b.ambiguous},
+          {"too_few", b.too_few},
+          {"wrong", b.wrong},
+          {"magnitude_error_pct", toJson(b.magnitude_error_pct)},
+          {"magnitude_error_rps", toJson(b.magnitude_error_rps)},
+          {"axis_error_deg", toJson(b.axis_error_deg)}};
+}
+
+std::string binName(const label::SpinBin& b) {
+  if (!std::isfinite(b.hi_rps)) return b.lo_rps > 0 ? fmt::format(">= {:.0f}", b.lo_rps) : "all";
+  return fmt::format("{:.0f}-{:.0f}", b.lo_rps, b.hi_rps);
+}
+
+std::string spinTable(const std::vector<label::SpinBin>& bins) {
+  Table t({"true spin (rps)", "flights", "ok", "flagged", "too few", "wrong", "|w| error median",
+           "(rps)", "axis error median"});
+  for (const auto& b : bins)
+    t.row({binName(b), std::to_string(b.segments), std::to_string(b.ok),
+           std::to_string(b.ambiguous), std::to_string(b.too_few), std::to_string(b.wrong),
+           b.magnitude_error_pct.n ? fmt::format("{:.2f} %", b.magnitude_error_pct.median) : "-",
+           b.magnitude_error_rps.n ? fmt::format("{:.2f}", b.magnitude_error_rps.median) : "-",
+           b.axis_error_deg.n ? fmt::format("{:.2f} deg", b.axis_error_deg.median) : "-"});
+  return t.str();
 }
 
 struct Target {
@@ -74,6 +105,17 @@ std::vector<Target> targets(const label::LabelCheck& c) {
   t.push_back({"automatic contacts false",
                fmt::format("{:.1f} % ({}/{})", 100 * false_share, m.false_found, m.estimated),
                "<= 2 %", false_share <= 0.02});
+  const auto bins = label::summariseSpin(c.spin);
+  const auto& b90 = bins[5];
+  if (b90.magnitude_error_pct.n) {
+    t.push_back(
+        {"spin |w| median error (<= 90 rps)",
+         fmt::format("{:.2f} % (n {})", b90.magnitude_error_pct.median, b90.magnitude_error_pct.n),
+         "<= 10 %", b90.magnitude_error_pct.median <= 10});
+    t.push_back({"spin axis median error (<= 90 rps)",
+                 fmt::format("{:.2f} deg (n {})", b90.axis_error_deg.median, b90.axis_error_deg.n),
+                 "<= 10 deg", b90.axis_error_deg.median <= 10});
+  }
   return t;
 }
 
@@ -110,6 +152,8 @@ void addLabelCommand(CLI::App& app) {
     if (*contacts == "auto") cfg.contacts = label::ContactSource::Auto;
     if (*contacts == "recording") cfg.contacts = label::ContactSource::Recording;
     nlohmann::json all = nlohmann::json::array();
+    std::vector<label::SpinSegmentCheck> all_spin;
+    std::size_t recordings = 0;
     for (const auto& rec_dir : sim::findRecordings(*dir)) {
       const auto info = sim::readRecordingInfo(rec_dir);
       Progress bar("label " + rec_dir.filename().string(), 1.0, !*quiet && !*json && !*md);
@@ -137,7 +181,8 @@ void addLabelCommand(CLI::App& app) {
            {{"read", res.timings.read_s},
             {"detect", res.timings.detect_s},
             {"triangulate", res.timings.triangulate_s},
-            {"fit_and_project", res.timings.fit_s}}}};
+            {"fit_and_project", res.timings.fit_s},
+            {"spin", res.timings.spin_s}}}};
       if (!*json && !*md) {
         std::cout << fmt::format(
             "{}: {} frames ({} searched whole) from {} cameras, {} detections, {} 3D points, {} "
@@ -204,6 +249,28 @@ void addLabelCommand(CLI::App& app) {
                {"velocity_error_px_per_ms", toJson(e.velocity_error_px_per_ms)},
                {"visibility_agreement", e.visibility_agreement}});
         }
+        {
+          nlohmann::json sj;
+          sj["segments_fitted"] = ck.segments;
+          sj["segments"] = nlohmann::json::array();
+          for (const auto& r : ck.spin)
+            sj["segments"].push_back(
+                {{"segment", r.segment},
+                 {"truth_rps", r.truth_rps},
+                 {"status", label::toString(r.status)},
+                 {"orientations", r.orientations},
+                 {"magnitude_error_rps", r.magnitude_error_rps},
+                 {"magnitude_error_pct", std::isfinite(r.magnitude_error_pct)
+                                             ? nlohmann::json(r.magnitude_error_pct)
+                                             : nlohmann::json()},
+                 {"axis_error_deg", std::isfinite(r.axis_error_deg)
+                                        ? nlohmann::json(r.axis_error_deg)
+                                        : nlohmann::json()},
+                 {"wrong", r.wrong()}});
+          for (const auto& b : label::summariseSpin(ck.spin)) sj["bins"].push_back(toJson(b));
+          cj["spin"] = sj;
+          all_spin.insert(all_spin.end(), ck.spin.begin(), ck.spin.end());
+        }
         const auto ts = targets(ck);
         for (const auto& t : ts)
           cj["targets"].push_back(
@@ -248,6 +315,11 @@ void addLabelCommand(CLI::App& app) {
                     fmtStats(e.radius_error_px, "px", 3), fmtStats(e.velocity_angle_deg, "deg"),
                     fmt::format("{:.1f} %", 100 * e.visibility_agreement)});
           std::cout << "\n" << et.str();
+          std::cout << fmt::format(
+                           "\nspin: {} of {} flights seen by the spin cameras (at least one "
+                           "identified orientation)\n",
+                           ck.spin.size(), ck.segments)
+                    << spinTable(label::summariseSpin(ck.spin));
           Table tt({"target", "ours", "wanted", "met"});
           for (const auto& t : ts) tt.row({t.what, t.ours, t.target, t.met ? "yes" : "NO"});
           std::cout << "\n" << tt.str();
@@ -270,6 +342,28 @@ void addLabelCommand(CLI::App& app) {
         }
       }
       all.push_back(j);
+      ++recordings;
+    }
+    if (*check && recordings > 1 && !*json) {
+      const auto bins = label::summariseSpin(all_spin);
+      if (*md) {
+        std::cout
+            << fmt::format("\n**spin, all {} recordings** ({} flights seen)\n\n", recordings,
+                           all_spin.size())
+            << "| true spin (rps) | flights | ok | flagged | too few | wrong | |w| error "
+               "median | (rps) | axis error median |\n|---|---|---|---|---|---|---|---|---|\n";
+        for (const auto& b : bins)
+          std::cout << fmt::format(
+              "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n", binName(b), b.segments, b.ok,
+              b.ambiguous, b.too_few, b.wrong,
+              b.magnitude_error_pct.n ? fmt::format("{:.2f} %", b.magnitude_error_pct.median) : "-",
+              b.magnitude_error_rps.n ? fmt::format("{:.2f}", b.magnitude_error_rps.median) : "-",
+              b.axis_error_deg.n ? fmt::format("{:.2f} deg", b.axis_error_deg.median) : "-");
+      } else {
+        std::cout << fmt::format("\nspin, all {} recordings ({} flights seen)\n", recordings,
+                                 all_spin.size())
+                  << spinTable(bins);
+      }
     }
     if (*json) emitJson(all.size() == 1 ? all[0] : all);
   });

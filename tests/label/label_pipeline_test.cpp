@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <unistd.h>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -43,6 +44,13 @@ Rig testRig() {
   rig.cameras.push_back(frameCamera("fr_2", Vec3(-1.0, 2.6, 1.5)));
   rig.cameras.push_back(frameCamera("fr_3", Vec3(1.8, -1.8, 1.9)));
   rig.cameras.push_back(frameCamera("fr_4", Vec3(-3.2, 0.3, 1.7)));
+  // A spin camera: long lens, short exposure, the ball about 19 px in radius.
+  CameraModel sp = frameCamera("sp_1", Vec3(-0.4, -1.8, 0.9));
+  sp.fx_px = sp.fy_px = 1800;
+  sp.distortion = RadTan{};
+  sp.world_from_camera = lookAt(Vec3(-0.4, -1.8, 0.9), Vec3(-0.4, 0, 0.25));
+  sp.exposure_us = 200;
+  rig.cameras.push_back(sp);
   CameraModel ev;
   ev.name = "ev_1";
   ev.kind = CameraKind::Event;
@@ -83,11 +91,13 @@ fs::path LabelPipeline::dir_;
 
 TEST_F(LabelPipeline, LabelsMatchTheTruth) {
   const auto info = sim::readRecordingInfo(dir_);
-  ASSERT_EQ(info.frame_files.size(), 4u);
+  ASSERT_EQ(info.frame_files.size(), 5u);
   LabelConfig cfg;
   cfg.contacts = ContactSource::Auto;
   const auto res = labelRecording(info, cfg);
-  EXPECT_EQ(res.frame_cameras.size(), 4u);
+  EXPECT_EQ(res.frame_cameras.size(), 5u);
+  // The spin camera's short exposure keeps it out of the triangulation.
+  EXPECT_EQ(res.triangulation_cameras.size(), 4u);
   EXPECT_GT(res.points.size(), 60u);
   EXPECT_LT(res.full_frames, res.frames / 4) << "tracking must search regions, not whole frames";
   const auto ck = checkLabels(info, res);
@@ -115,9 +125,32 @@ TEST_F(LabelPipeline, LabelsMatchTheTruth) {
   EXPECT_LT(ck.event_cameras[0].radius_error_px.mean, 0.3);
   EXPECT_LT(ck.event_cameras[0].velocity_angle_deg.mean, 3.0);
 
+  // The spin camera sees one flight: its spin from the dots, against the truth.
+  int spin_ok = 0;
+  for (const auto& s : ck.spin) {
+    if (s.status != SpinStatus::Ok) continue;
+    ++spin_ok;
+    EXPECT_GT(s.orientations, 8);
+    EXPECT_LT(s.magnitude_error_pct, 10.0);
+    EXPECT_LT(s.axis_error_deg, 10.0);
+  }
+  EXPECT_GE(spin_ok, 1);
+
   const fs::path file = writeLabels(dir_, res, info.rig);
   const io::Table t = io::readTable(file, "cameras/ev_1");
   EXPECT_EQ(t.rows(), res.cameras[0].labels.size());
+  // The labels carry the spin of the flights that have one, NaN elsewhere.
+  const auto cw = t.column("wx_radps"), cseg = t.column("segment");
+  std::size_t with_spin = 0;
+  for (std::size_t r = 0; r < t.rows(); ++r) {
+    const int seg = int(t.at(r, cseg));
+    const bool has = seg >= 0 && res.spins[std::size_t(seg)].status == SpinStatus::Ok;
+    EXPECT_EQ(std::isfinite(t.at(r, cw)), has) << r;
+    with_spin += has;
+  }
+  EXPECT_GT(with_spin, 50u);
+  EXPECT_EQ(io::readTable(file, "spin").rows(), res.segments.size());
+  EXPECT_EQ(io::readTable(file, "orientations").rows(), res.orientations.size());
   EXPECT_NO_THROW((void)t.column("vx_px_per_ms"));
   EXPECT_EQ(io::readTable(file, "trajectory").rows(), res.trajectory.size());
 }
@@ -231,6 +264,21 @@ TEST(LabelConfigFile, TheShippedConfigHoldsTheDefaults) {
   EXPECT_EQ(c.velocity, d.velocity);
   EXPECT_EQ(c.label_period_us, d.label_period_us);
   EXPECT_DOUBLE_EQ(c.roi_margin_px, d.roi_margin_px);
+  EXPECT_EQ(c.spin.enabled, d.spin.enabled);
+  EXPECT_DOUBLE_EQ(c.spin.dots.min_ball_radius_px, d.spin.dots.min_ball_radius_px);
+  EXPECT_DOUBLE_EQ(c.spin.dots.dark_ratio, d.spin.dots.dark_ratio);
+  EXPECT_DOUBLE_EQ(c.spin.dots.limb_fraction, d.spin.dots.limb_fraction);
+  EXPECT_DOUBLE_EQ(c.spin.dots.min_area_px, d.spin.dots.min_area_px);
+  EXPECT_DOUBLE_EQ(c.spin.dots.max_area_fraction, d.spin.dots.max_area_fraction);
+  EXPECT_NEAR(c.spin.hash_bin_rad, d.spin.hash_bin_rad, 1e-12);
+  EXPECT_NEAR(c.spin.pair_tolerance_rad, d.spin.pair_tolerance_rad, 1e-12);
+  EXPECT_NEAR(c.spin.inlier_rad, d.spin.inlier_rad, 1e-12);
+  EXPECT_EQ(c.spin.min_inliers, d.spin.min_inliers);
+  EXPECT_EQ(c.spin.min_orientations, d.spin.min_orientations);
+  EXPECT_DOUBLE_EQ(c.spin.max_spin_rps, d.spin.max_spin_rps);
+  EXPECT_NEAR(c.spin.outlier_rad, d.spin.outlier_rad, 1e-12);
+  EXPECT_DOUBLE_EQ(c.spin.magnus_margin_mps2, d.spin.magnus_margin_mps2);
+  EXPECT_EQ(c.spin.pool_tolerance_us, d.spin.pool_tolerance_us);
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 
 #include "rallies/core/error.hpp"
@@ -220,7 +221,73 @@ LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
     ec.visibility_agreement = compared ? double(agree) / double(compared) : 0;
     out.event_cameras.push_back(ec);
   }
+
+  // Spin of every segment the spin cameras saw.
+  out.segments = res.segments.size();
+  for (std::size_t s = 0; s < res.segments.size() && s < res.spins.size(); ++s) {
+    TimeUs t0 = 0, t1 = 0;
+    int n = 0;
+    for (const auto& o : res.orientations)
+      if (o.segment == int(s) && o.estimate.ok) {
+        t0 = n ? std::min(t0, o.t_us) : o.t_us;
+        t1 = n ? std::max(t1, o.t_us) : o.t_us;
+        ++n;
+      }
+    if (n == 0) continue;
+    const SpinEstimate& e = res.spins[s];
+    SpinSegmentCheck sc;
+    sc.segment = int(s);
+    const Vec3 wt = ball.at((t0 + t1) / 2).w_radps;
+    sc.truth_rps = wt.norm() / (2 * kPi);
+    sc.status = e.status;
+    sc.orientations = n;
+    if (e.status != SpinStatus::TooFew) {
+      const double m = e.w_radps.norm();
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      sc.magnitude_error_rps = std::abs(m - wt.norm()) / (2 * kPi);
+      const bool spins = sc.truth_rps >= 1.0;
+      sc.magnitude_error_pct = spins ? 100.0 * std::abs(m - wt.norm()) / wt.norm() : nan;
+      sc.axis_error_deg =
+          spins && m > 0 ? std::atan2(e.w_radps.cross(wt).norm(), e.w_radps.dot(wt)) * 180 / kPi
+                         : nan;
+    }
+    out.spin.push_back(sc);
+  }
   return out;
+}
+
+std::vector<SpinBin> summariseSpin(const std::vector<SpinSegmentCheck>& rows) {
+  const double inf = std::numeric_limits<double>::infinity();
+  std::vector<SpinBin> bins;
+  for (const auto& [lo, hi] : std::vector<std::pair<double, double>>{
+           {0, 30}, {30, 60}, {60, 90}, {90, 120}, {120, inf}, {0, 90}, {0, inf}}) {
+    SpinBin b;
+    b.lo_rps = lo;
+    b.hi_rps = hi;
+    bins.push_back(b);
+  }
+  for (auto& b : bins) {
+    std::vector<double> mag, mag_rps, axis;
+    for (const auto& r : rows) {
+      if (r.truth_rps < b.lo_rps || r.truth_rps >= b.hi_rps) continue;
+      ++b.segments;
+      b.ok += r.status == SpinStatus::Ok;
+      b.ambiguous += r.status == SpinStatus::Ambiguous;
+      b.too_few += r.status == SpinStatus::TooFew;
+      b.wrong += r.wrong();
+      if (r.status == SpinStatus::Ok) {
+        mag_rps.push_back(r.magnitude_error_rps);
+        if (r.truth_rps >= 1.0) {
+          mag.push_back(r.magnitude_error_pct);
+          axis.push_back(r.axis_error_deg);
+        }
+      }
+    }
+    b.magnitude_error_pct = errorStats(mag);
+    b.magnitude_error_rps = errorStats(mag_rps);
+    b.axis_error_deg = errorStats(axis);
+  }
+  return bins;
 }
 
 }  // namespace rallies::label

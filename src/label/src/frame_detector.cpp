@@ -35,6 +35,17 @@ void validate(const FrameDetectorConfig& c) {
   need(c.open_px >= 0 && c.open_px <= 5, "open_px must lie in [0, 5]");
 }
 
+void validate(const DotDetectorConfig& c) {
+  const auto need = [](bool ok, const char* what) {
+    if (!ok) throw Error(std::string("dot detector: ") + what);
+  };
+  need(c.min_ball_radius_px >= 3, "min_ball_radius_px must be at least 3");
+  need(c.dark_ratio > 0 && c.dark_ratio < 1, "dark_ratio must lie in (0, 1)");
+  need(c.limb_fraction > 0 && c.limb_fraction <= 1, "limb_fraction must lie in (0, 1]");
+  need(c.min_area_px >= 1, "min_area_px must be at least 1");
+  need(c.max_area_fraction > 0 && c.max_area_fraction <= 1, "max_area_fraction must lie in (0, 1]");
+}
+
 namespace {
 
 int bayerToBgrCode(const std::string& pattern) {
@@ -299,6 +310,85 @@ std::vector<BallCandidate> FrameBallDetector::detect(std::span<const std::uint16
     out.push_back(cand);
   }
   m.keep(frame, b);
+  return out;
+}
+
+std::vector<Vec2> FrameBallDetector::findDots(std::span<const std::uint16_t> frame,
+                                              const BallCandidate& ball,
+                                              const DotDetectorConfig& c) const {
+  const Impl& m = *impl_;
+  const int W = m.format.width_px;
+  const int H = m.format.height_px;
+  if (frame.size() != std::size_t(W) * std::size_t(H))
+    throw Error("frame detector (" + m.camera.name + "): wrong frame size");
+  std::vector<Vec2> out;
+  const double r = ball.radius_px;
+  if (r < c.min_ball_radius_px) return out;
+  const double cx = ball.centre_px.x();
+  const double cy = ball.centre_px.y();
+  // A box with a border of 3 px around the disc, even offsets (the Bayer phase).
+  PixelBox b{int(std::floor(cx - r - 3)) & ~1, int(std::floor(cy - r - 3)) & ~1,
+             int(std::ceil(cx + r + 3)), int(std::ceil(cy + r + 3))};
+  b.x1 = (b.x1 + 1) & ~1;
+  b.y1 = (b.y1 + 1) & ~1;
+  if (b.x0 < 0 || b.y0 < 0 || b.x1 > W || b.y1 > H) return out;
+  const cv::Mat raw = m.to8(frame, b);
+  cv::Mat bgr;
+  cv::cvtColor(raw, bgr, m.bgr_code);
+  // Red + green: the orange ball is bright in both, the dots are dark in all channels.
+  cv::Mat v(bgr.rows, bgr.cols, CV_32FC1);
+  for (int y = 0; y < bgr.rows; ++y) {
+    const auto* p = bgr.ptr<cv::Vec3b>(y);
+    auto* q = v.ptr<float>(y);
+    for (int x = 0; x < bgr.cols; ++x) q[x] = float(p[x][1]) + float(p[x][2]);
+  }
+  // The ball without its dots: a closing wider than a dot (a dot's diameter is about 0.28 r).
+  const int k = 2 * int(std::ceil(0.3 * r)) + 1;
+  cv::Mat local;
+  cv::morphologyEx(v, local, cv::MORPH_CLOSE,
+                   cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k, k)));
+  // Dark pixels inside the disc (1.5 px inside the silhouette: its edge is blurred).
+  cv::Mat dark = cv::Mat::zeros(v.size(), CV_8UC1);
+  const double r_in = std::max(1.0, r - 1.5);
+  for (int y = 0; y < v.rows; ++y) {
+    const auto* pv = v.ptr<float>(y);
+    const auto* pl = local.ptr<float>(y);
+    auto* pd = dark.ptr<std::uint8_t>(y);
+    const double py = b.y0 + y + 0.5 - cy;
+    for (int x = 0; x < v.cols; ++x) {
+      const double px = b.x0 + x + 0.5 - cx;
+      if (px * px + py * py > r_in * r_in) continue;
+      if (pv[x] < c.dark_ratio * pl[x]) pd[x] = 255;
+    }
+  }
+  cv::Mat labels;
+  cv::Mat st;
+  cv::Mat cen;
+  const int n = cv::connectedComponentsWithStats(dark, labels, st, cen, 8, CV_32S);
+  const double max_area = c.max_area_fraction * kPi * r * r;
+  std::vector<double> sw(std::size_t(n), 0.0);
+  std::vector<double> sx(std::size_t(n), 0.0);
+  std::vector<double> sy(std::size_t(n), 0.0);
+  for (int y = 0; y < v.rows; ++y) {
+    const int* lab = labels.ptr<int>(y);
+    const auto* pv = v.ptr<float>(y);
+    const auto* pl = local.ptr<float>(y);
+    for (int x = 0; x < v.cols; ++x) {
+      if (lab[x] <= 0) continue;
+      // Weighted by the darkness: the blurred rim of a dot counts less than its core.
+      const double w = std::max(0.0, double(pl[x]) - double(pv[x]));
+      sw[std::size_t(lab[x])] += w;
+      sx[std::size_t(lab[x])] += w * (b.x0 + x + 0.5);
+      sy[std::size_t(lab[x])] += w * (b.y0 + y + 0.5);
+    }
+  }
+  for (int i = 1; i < n; ++i) {
+    const double area = st.at<int>(i, cv::CC_STAT_AREA);
+    if (area < c.min_area_px || area > max_area || sw[std::size_t(i)] <= 0) continue;
+    const Vec2 p(sx[std::size_t(i)] / sw[std::size_t(i)], sy[std::size_t(i)] / sw[std::size_t(i)]);
+    if ((p - ball.centre_px).norm() > c.limb_fraction * r) continue;
+    out.push_back(p);
+  }
   return out;
 }
 

@@ -12,6 +12,7 @@
 #include "rallies/io/hdf5_frames.hpp"
 #include "rallies/io/hdf5_tables.hpp"
 #include "rallies/sim/frame_camera_sim.hpp"
+#include "rallies/sim/scene.hpp"
 
 namespace fs = std::filesystem;
 
@@ -54,6 +55,34 @@ void readDetector(const config::Node& n, FrameDetectorConfig& d) {
   }
 }
 
+void readSpin(const config::Node& n, SpinConfig& c) {
+  constexpr double deg = kPi / 180.0;
+  n.allowKeys({"enabled", "min_ball_radius_px", "dark_ratio", "limb_fraction", "min_dot_area_px",
+               "max_dot_area_fraction", "hash_bin_deg", "pair_tolerance_deg", "inlier_deg",
+               "min_inliers", "min_orientations", "max_spin_rps", "outlier_deg",
+               "magnus_margin_mps2", "pool_tolerance_us"});
+  c.enabled = n.boolean("enabled", c.enabled);
+  c.dots.min_ball_radius_px = n.number("min_ball_radius_px", c.dots.min_ball_radius_px);
+  c.dots.dark_ratio = n.number("dark_ratio", c.dots.dark_ratio);
+  c.dots.limb_fraction = n.number("limb_fraction", c.dots.limb_fraction);
+  c.dots.min_area_px = n.number("min_dot_area_px", c.dots.min_area_px);
+  c.dots.max_area_fraction = n.number("max_dot_area_fraction", c.dots.max_area_fraction);
+  c.hash_bin_rad = deg * n.number("hash_bin_deg", c.hash_bin_rad / deg);
+  c.pair_tolerance_rad = deg * n.number("pair_tolerance_deg", c.pair_tolerance_rad / deg);
+  c.inlier_rad = deg * n.number("inlier_deg", c.inlier_rad / deg);
+  c.min_inliers = n.integer("min_inliers", c.min_inliers);
+  c.min_orientations = n.integer("min_orientations", c.min_orientations);
+  c.max_spin_rps = n.number("max_spin_rps", c.max_spin_rps);
+  c.outlier_rad = deg * n.number("outlier_deg", c.outlier_rad / deg);
+  c.magnus_margin_mps2 = n.number("magnus_margin_mps2", c.magnus_margin_mps2);
+  c.pool_tolerance_us = TimeUs(n.integer("pool_tolerance_us", int(c.pool_tolerance_us)));
+  try {
+    validate(c);
+  } catch (const Error& e) {
+    n.fail(e.what());
+  }
+}
+
 }  // namespace
 
 LabelConfig parseLabelConfig(const std::string& text, const std::string& source) {
@@ -62,7 +91,7 @@ LabelConfig parseLabelConfig(const std::string& text, const std::string& source)
   if (root.raw().IsNull()) return c;
   root.allowKeys({"detector", "black_level_dn", "triangulation", "contacts", "contact_detection",
                   "fit", "velocity", "label_rate_hz", "roi_tracking", "roi_margin_px",
-                  "visibility_margin_px"});
+                  "visibility_margin_px", "spin"});
   if (const auto d = root.get("detector")) readDetector(*d, c.detector);
   c.black_level_dn = root.number("black_level_dn", c.black_level_dn);
   if (const auto t = root.get("triangulation")) {
@@ -129,6 +158,7 @@ LabelConfig parseLabelConfig(const std::string& text, const std::string& source)
   c.roi_tracking = root.boolean("roi_tracking", c.roi_tracking);
   c.roi_margin_px = config::inRange(root, root.number("roi_margin_px", c.roi_margin_px), 0, 5000);
   c.visibility_margin_px = root.number("visibility_margin_px", c.visibility_margin_px);
+  if (const auto sp = root.get("spin")) readSpin(*sp, c.spin);
   return c;
 }
 
@@ -211,6 +241,83 @@ CameraLabels projectLabels(const CameraModel& cam, const std::vector<TrajectoryS
   return out;
 }
 
+namespace {
+
+/// The segment whose points cover t (-1: none).
+int segmentAt(const std::vector<SegmentFit>& segs, TimeUs t) {
+  for (std::size_t i = 0; i < segs.size(); ++i)
+    if (t >= segs[i].first_point_us && t <= segs[i].last_point_us) return int(i);
+  return -1;
+}
+
+/// Orientations from the dots of the detections, then one spin per segment.
+void estimateSpins(const Rig& rig, const SpinConfig& cfg, const physics::FlightParams& flight,
+                   LabelResult& res) {
+  const DotPatternMatcher matcher(sim::ballDots(), cfg);
+  // Pools of dots that share a trigger and a mid-exposure time.
+  struct Pool {
+    TimeUs t_us;
+    int segment;
+    std::vector<Vec3> dirs;
+    std::vector<std::size_t> cams;
+  };
+  std::vector<Pool> pools;
+  for (const auto& d : res.detections) {
+    if (d.dots_px.empty()) continue;
+    const TimeUs t = d.trigger_us + d.exposure_us / 2;
+    const int seg = segmentAt(res.segments, t);
+    if (seg < 0) continue;
+    const CameraModel& cam = rig.cameras[d.camera];
+    const Vec3 c = res.segments[std::size_t(seg)].position(double(t) * 1e-6);
+    // Only the ball itself: its fitted centre must project onto the detection.
+    const auto pr = projectWithJacobian(cam, c);
+    if (!pr ||
+        (pr->uv_px - d.candidate.centre_px).norm() > std::max(3.0, 0.25 * d.candidate.radius_px))
+      continue;
+    const auto dirs = dotDirections(cam, d.dots_px, d.candidate.centre_px, c);
+    Pool* pool = nullptr;
+    for (auto& p : pools)
+      if (std::llabs(p.t_us - t) <= cfg.pool_tolerance_us && p.segment == seg) pool = &p;
+    if (!pool) {
+      pools.push_back({t, seg, {}, {}});
+      pool = &pools.back();
+    }
+    pool->dirs.insert(pool->dirs.end(), dirs.begin(), dirs.end());
+    pool->cams.push_back(d.camera);
+  }
+  std::vector<std::vector<TimedOrientation>> per(res.segments.size());
+  for (const auto& p : pools) {
+    OrientationRecord r;
+    r.t_us = p.t_us;
+    r.segment = p.segment;
+    r.cameras = int(p.cams.size());
+    r.estimate = matcher.match(p.dirs);
+    if (r.estimate.ok) per[std::size_t(p.segment)].push_back({p.t_us, r.estimate.world_from_ball});
+    res.orientations.push_back(r);
+  }
+  std::sort(res.orientations.begin(), res.orientations.end(),
+            [](const auto& a, const auto& b) { return a.t_us < b.t_us; });
+  res.spins.assign(res.segments.size(), SpinEstimate{});
+  for (std::size_t s = 0; s < res.segments.size(); ++s) {
+    if (per[s].empty()) continue;
+    // The flight's motion where it was seen, from its fit, every 5 ms.
+    FlightKinematics kin;
+    TimeUs t0 = per[s].front().t_us, t1 = t0;
+    for (const auto& o : per[s]) {
+      t0 = std::min(t0, o.t_us);
+      t1 = std::max(t1, o.t_us);
+    }
+    const SegmentFit& f = res.segments[s];
+    for (TimeUs t = t0; t <= t1; t += 5000) {
+      kin.v_mps.push_back(f.velocity(double(t) * 1e-6));
+      kin.a_mps2.push_back(f.acceleration(double(t) * 1e-6));
+    }
+    res.spins[s] = regressSpin(per[s], cfg, flight, &kin);
+  }
+}
+
+}  // namespace
+
 LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg,
                            const std::function<void(double)>& progress) {
   const auto t_all = Clock::now();
@@ -227,6 +334,7 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
     std::vector<std::uint16_t> frame;  ///< the latest frame (only the rows read are current)
     bool partial = false;              ///< the latest read was a region
     std::uint64_t last_index = 0;
+    bool triangulate = true;  ///< its mid-exposure time is the common one
   };
   std::vector<Cam> cams;
   for (const auto& [name, file] : rec.frame_files) {
@@ -254,7 +362,22 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
     res.frame_cameras.push_back(name);
     cams.push_back(std::move(c));
   }
-  res.exposure_us = cams.front().exposure_us;
+  {
+    // The most common exposure: the triangulation's time base (the longest among ties).
+    std::map<TimeUs, int> count;
+    for (const auto& c : cams) ++count[c.exposure_us];
+    int most = 0;
+    for (const auto& [e, n] : count)
+      if (n >= most) {
+        most = n;
+        res.exposure_us = e;
+      }
+    for (auto& c : cams) {
+      c.triangulate = std::llabs(c.exposure_us - res.exposure_us) / 2 <=
+                      cfg.triangulation_exposure_tolerance_us;
+      if (c.triangulate) res.triangulation_cameras.push_back(rig.cameras[c.rig_index].name);
+    }
+  }
 
   // Every trigger time of any camera, in order.
   std::vector<TimeUs> triggers;
@@ -343,8 +466,12 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
         d.camera = c.rig_index;
         d.trigger_us = T;
         d.candidate = cand;
-        obs.push_back({c.rig_index, cand.centre_px, cfg.detection_sigma_px});
-        obs_detection.push_back(res.detections.size());
+        d.exposure_us = c.exposure_us;
+        if (cfg.spin.enabled) d.dots_px = c.detector->findDots(frame, cand, cfg.spin.dots);
+        if (c.triangulate) {
+          obs.push_back({c.rig_index, cand.centre_px, cfg.detection_sigma_px});
+          obs_detection.push_back(res.detections.size());
+        }
         res.detections.push_back(d);
       }
     }
@@ -393,9 +520,17 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
     res.trajectory = upsample(res.segments, res.segments.front().start_us,
                               res.segments.back().end_us, cfg.label_period_us, cfg.velocity);
   }
-  for (std::size_t i : rig.indicesOf(CameraKind::Event))
-    res.cameras.push_back(projectLabels(rig.cameras[i], res.trajectory, cfg.visibility_margin_px));
   res.timings.fit_s = since(t_fit);
+  const auto t_spin = Clock::now();
+  if (cfg.spin.enabled) estimateSpins(rig, cfg.spin, physics::FlightParams{}, res);
+  res.timings.spin_s = since(t_spin);
+  for (std::size_t i : rig.indicesOf(CameraKind::Event)) {
+    res.cameras.push_back(projectLabels(rig.cameras[i], res.trajectory, cfg.visibility_margin_px));
+    for (auto& l : res.cameras.back().labels)
+      if (l.segment >= 0 && std::size_t(l.segment) < res.spins.size() &&
+          res.spins[std::size_t(l.segment)].status == SpinStatus::Ok)
+        l.w_radps = res.spins[std::size_t(l.segment)].w_radps;
+  }
   res.timings.total_s = since(t_all);
   if (progress) progress(1.0);
   return res;
@@ -442,15 +577,43 @@ fs::path writeLabels(const fs::path& dir, const LabelResult& res, const Rig& rig
   };
   tables.push_back({"contacts_auto", contactTable(res.auto_contacts)});
   {
-    io::Table t{{"trigger_us", "u_px", "v_px", "r_px", "circularity", "used"}, {}};
+    io::Table t{{"trigger_us", "u_px", "v_px", "r_px", "circularity", "used", "dots"}, {}};
     std::map<std::size_t, io::Table> per;
     for (const auto& d : res.detections) {
       auto it = per.try_emplace(d.camera, t).first;
       it->second.addRow({double(d.trigger_us), d.candidate.centre_px.x(), d.candidate.centre_px.y(),
-                         d.candidate.radius_px, d.candidate.circularity, d.used ? 1.0 : 0.0});
+                         d.candidate.radius_px, d.candidate.circularity, d.used ? 1.0 : 0.0,
+                         double(d.dots_px.size())});
     }
     for (auto& [cam, table] : per)
       tables.push_back({"detections/" + rig.cameras[cam].name, std::move(table)});
+  }
+  {
+    // status: 0 ok, 1 ambiguous (flagged), 2 too few orientations.
+    io::Table t{{"segment", "status", "wx_radps", "wy_radps", "wz_radps", "orientations", "used",
+                 "rms_deg", "candidates", "magnus_mismatch_mps2", "runner_up_mismatch_mps2"},
+                {}};
+    for (std::size_t i = 0; i < res.spins.size(); ++i) {
+      const auto& e = res.spins[i];
+      const bool has = e.status != SpinStatus::TooFew;
+      t.addRow({double(i), double(int(e.status)), has ? e.w_radps.x() : nan,
+                has ? e.w_radps.y() : nan, has ? e.w_radps.z() : nan, double(e.orientations),
+                double(e.used), e.rms_rad * 180.0 / kPi, double(e.candidates),
+                e.magnus_mismatch_mps2, e.runner_up_mismatch_mps2});
+    }
+    tables.push_back({"spin", std::move(t)});
+  }
+  {
+    io::Table t{
+        {"t_us", "segment", "ok", "qw", "qx", "qy", "qz", "cameras", "dots", "inliers", "rms_deg"},
+        {}};
+    for (const auto& o : res.orientations) {
+      const Eigen::Quaterniond q(o.estimate.world_from_ball);
+      t.addRow({double(o.t_us), double(o.segment), o.estimate.ok ? 1.0 : 0.0, q.w(), q.x(), q.y(),
+                q.z(), double(o.cameras), double(o.estimate.observed), double(o.estimate.inliers),
+                o.estimate.rms_rad * 180.0 / kPi});
+    }
+    tables.push_back({"orientations", std::move(t)});
   }
   for (const auto& cl : res.cameras) {
     io::Table t{
@@ -460,8 +623,8 @@ fs::path writeLabels(const fs::path& dir, const LabelResult& res, const Rig& rig
     for (const auto& l : cl.labels)
       t.addRow({double(l.t_us), l.centre_px.x(), l.centre_px.y(), l.radius_px,
                 l.velocity_px_per_ms.x(), l.velocity_px_per_ms.y(), l.visible() ? 1.0 : 0.0,
-                l.p_m.x(), l.p_m.y(), l.p_m.z(), l.v_mps.x(), l.v_mps.y(), l.v_mps.z(), nan, nan,
-                nan, double(l.segment)});
+                l.p_m.x(), l.p_m.y(), l.p_m.z(), l.v_mps.x(), l.v_mps.y(), l.v_mps.z(),
+                l.w_radps.x(), l.w_radps.y(), l.w_radps.z(), double(l.segment)});
     tables.push_back({"cameras/" + cl.camera, std::move(t)});
   }
   fs::create_directories(dir / "labels");

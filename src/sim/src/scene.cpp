@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <random>
 
 namespace rallies::sim {
 
@@ -48,14 +49,24 @@ Primitive disc(const Vec3& centre, const Vec3& normal, double r, const Vec3& rgb
 }
 
 const std::vector<Vec3>& ballDots() {
-  // Eight dots on the vertices of a twisted cube-like stencil, plus a larger logo patch: enough
-  // structure for the orientation to be recoverable from any view.
+  // Random sequential placement on the sphere with a fixed seed (std::mt19937_64's output is
+  // fixed by the standard, and the doubles are made from its bits here), at least
+  // kBallDotMinSeparationRad between dot centres so that neighbours never merge. The seed is the
+  // best of seeds 1 to 1500 for identification: no rotation that maps one pair of dots onto
+  // another maps more than 4 further dots within 5 degrees of dots, and 96 % of random views
+  // (dots within 60 degrees of the line of sight) identify the orientation uniquely.
   static const std::vector<Vec3> dots = [] {
+    std::mt19937_64 gen(429);
+    const auto unit = [&gen] { return double(gen() >> 11) * 0x1.0p-53; };
+    const double max_cos = std::cos(kBallDotMinSeparationRad);
     std::vector<Vec3> d;
-    for (int i = 0; i < 4; ++i) {
-      const double az = kPi / 2.0 * i;
-      d.push_back(Vec3(std::cos(az) * 0.8, std::sin(az) * 0.8, 0.6).normalized());
-      d.push_back(Vec3(std::cos(az + 0.6) * 0.8, std::sin(az + 0.6) * 0.8, -0.6).normalized());
+    while (d.size() < std::size_t(kBallDotCount)) {
+      const double z = 2.0 * unit() - 1.0;
+      const double phi = 2.0 * kPi * unit();
+      const double s = std::sqrt(std::max(0.0, 1.0 - z * z));
+      const Vec3 u(s * std::cos(phi), s * std::sin(phi), z);
+      if (std::all_of(d.begin(), d.end(), [&](const Vec3& x) { return u.dot(x) < max_cos; }))
+        d.push_back(u);
     }
     return d;
   }();
@@ -65,8 +76,6 @@ const std::vector<Vec3>& ballDots() {
 namespace {
 
 constexpr double kEps = 1e-6;
-constexpr double kDotCos = 0.985;   // dot angular radius ~10 degrees
-constexpr double kLogoCos = 0.94;   // logo patch ~20 degrees around -z
 
 bool sphereHit(const Vec3& c, double r, const Vec3& o, const Vec3& d, double t_max, double& t) {
   const Vec3 oc = o - c;
@@ -90,17 +99,17 @@ Vec3 texturedRgb(const Primitive& p, const Vec3& x) {
       const Vec3 q = p.R.transpose() * (x - p.a);
       const bool top = q.z() > p.half_m.z() - 1e-4;
       if (!top) return p.rgb;
-      const bool border = std::abs(q.x()) > p.half_m.x() - 0.02 ||
-                          std::abs(q.y()) > p.half_m.y() - 0.02;
+      const bool border =
+          std::abs(q.x()) > p.half_m.x() - 0.02 || std::abs(q.y()) > p.half_m.y() - 0.02;
       const bool centre = std::abs(q.y()) < 0.0015;
       return (border || centre) ? Vec3(0.85, 0.85, 0.85) : p.rgb;
     }
     case Texture::BallDots: {
+      static const double dot_cos = std::cos(kBallDotRadiusRad);
       const Vec3 u = p.orientation.transpose() * (x - p.a).normalized();
       for (const Vec3& dot : ballDots()) {
-        if (u.dot(dot) > kDotCos) return Vec3(0.04, 0.03, 0.03);
+        if (u.dot(dot) > dot_cos) return Vec3(0.04, 0.03, 0.03);
       }
-      if (-u.z() > kLogoCos && std::abs(u.x()) < 0.25) return Vec3(0.05, 0.04, 0.03);
       return p.rgb;
     }
     case Texture::Floor: {

@@ -59,6 +59,42 @@ struct EventCameraCheck {
   double visibility_agreement = 0;  ///< share of samples where label and truth agree
 };
 
+/// One segment's spin against the truth.
+struct SpinSegmentCheck {
+  int segment = -1;
+  double truth_rps = 0;  ///< |w| / 2 pi of the truth at the middle of the segment's orientations
+  SpinStatus status = SpinStatus::TooFew;
+  int orientations = 0;            ///< identified ones given to the regression
+  double magnitude_error_rps = 0;  ///< ||w| - |w_true|| / 2 pi, when not TooFew
+  /// |(|w| - |w_true|)| / |w_true|, when not TooFew and the truth spins at least 1 rps (NaN
+  /// otherwise: a ball without spin has no relative error).
+  double magnitude_error_pct = 0;
+  double axis_error_deg = 0;  ///< angle between w and w_true, when not TooFew
+  /// Reported ok but off by more than 25 % or 25 degrees (an alias taken for the spin).
+  [[nodiscard]] bool wrong() const {
+    if (status != SpinStatus::Ok) return false;
+    if (truth_rps < 1.0) return magnitude_error_rps > 2.0;
+    return magnitude_error_pct > 25 || axis_error_deg > 25;
+  }
+};
+
+/// Spin rows summarised for a range of true spin rates.
+struct SpinBin {
+  double lo_rps = 0;
+  double hi_rps = 0;
+  std::size_t segments = 0;  ///< observed (at least one identified orientation)
+  std::size_t ok = 0;
+  std::size_t ambiguous = 0;  ///< flagged
+  std::size_t too_few = 0;
+  std::size_t wrong = 0;           ///< ok but off by more than 25 % or 25 degrees
+  ErrorStats magnitude_error_pct;  ///< of the ok ones spinning at least 1 rps
+  ErrorStats magnitude_error_rps;  ///< of the ok ones
+  ErrorStats axis_error_deg;       ///< of the ok ones spinning at least 1 rps
+};
+/// Bins [0, 30), [30, 60), [60, 90), [90, 120), [120, inf) rps, then all spins up to 90 rps
+/// (the target's range), then everything.
+std::vector<SpinBin> summariseSpin(const std::vector<SpinSegmentCheck>& rows);
+
 struct LabelCheck {
   std::vector<DetectionCheck> detection;         ///< per camera, then the total (camera "")
   std::vector<DetectionError> detection_errors;  ///< every miss and false candidate
@@ -75,6 +111,8 @@ struct LabelCheck {
   double contact_tolerance_ms = 5.0;
   std::vector<EventCameraCheck> event_cameras;
   double detection_tolerance_px = 0;
+  std::size_t segments = 0;            ///< fitted segments
+  std::vector<SpinSegmentCheck> spin;  ///< segments with at least one identified orientation
 };
 
 /// Compares a result with the recording's truth. Throws Error when truth.h5 (or the frame-camera

@@ -51,6 +51,22 @@ struct FrameDetectorConfig {
 /// Checks ranges; throws Error naming the field.
 void validate(const FrameDetectorConfig& config);
 
+/// The dark dots on a detected ball (the dotted ball of the spin stage, docs/labelling.md).
+struct DotDetectorConfig {
+  /// Balls smaller than this (equal-area radius) are not searched: their dots are a pixel or two.
+  double min_ball_radius_px = 12.0;
+  /// A dot pixel is darker than this share of the ball's local brightness (a closing of the
+  /// red + green image, which removes the dots).
+  double dark_ratio = 0.6;
+  /// Dots whose centroid lies further out than this share of the radius are dropped: near the
+  /// silhouette they are foreshortened, cut by the edge, and their centroids biased.
+  double limb_fraction = 0.85;
+  double min_area_px = 2.0;
+  /// Dark patches larger than this share of the ball's disc are not dots (glare, occluders).
+  double max_area_fraction = 0.08;
+};
+void validate(const DotDetectorConfig& config);
+
 /// A blob that passed every test (holes such as the ball's dots filled).
 struct BallCandidate {
   Vec2 centre_px{0, 0};  ///< centroid of the colour blob (mid-exposure position)
@@ -110,6 +126,12 @@ class FrameBallDetector {
                                     std::optional<PixelBox> roi = std::nullopt,
                                     std::optional<double> expected_radius_px = std::nullopt,
                                     bool require_motion = true);
+  /// The centroids (px) of the dark dots on `ball`, a candidate of `frame` (the frame just
+  /// searched; only a box around the ball is read). Empty when the ball is smaller than the
+  /// config's minimum radius or lies partly outside the image.
+  [[nodiscard]] std::vector<Vec2> findDots(std::span<const std::uint16_t> frame,
+                                           const BallCandidate& ball,
+                                           const DotDetectorConfig& config) const;
   /// Forgets the previous frame (after a gap).
   void reset();
   /// Takes `frame` as the previous frame without searching it.

@@ -6,11 +6,13 @@
 // the configuration asks for it.
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
 #include "rallies/core/triangulation.hpp"
 #include "rallies/label/frame_detector.hpp"
+#include "rallies/label/spin.hpp"
 #include "rallies/label/trajectory_fit.hpp"
 #include "rallies/sim/recording.hpp"
 
@@ -38,6 +40,12 @@ struct LabelConfig {
   /// The event-camera label is visible when the centre is in the image and the table and net
   /// (the static geometry a real lab also knows) do not hide it. Players are not modelled.
   double visibility_margin_px = 0.0;
+  /// Spin from the dotted ball (dots, identification, orientation, per-flight regression).
+  SpinConfig spin;
+  /// Cameras whose mid-exposure time differs from the most common one by more than this are
+  /// left out of the triangulation (their blob centres belong to another time): the spin
+  /// cameras' short exposures.
+  TimeUs triangulation_exposure_tolerance_us = 50;
 };
 
 /// Reads a label configuration (docs/labelling.md); unknown keys and bad values are errors
@@ -50,7 +58,18 @@ struct FrameDetection {
   std::size_t camera = 0;  ///< index into the rig's cameras
   TimeUs trigger_us = 0;
   BallCandidate candidate;
-  bool used = false;  ///< an inlier of the triangulated point
+  bool used = false;          ///< an inlier of the triangulated point
+  TimeUs exposure_us = 0;     ///< of its camera
+  std::vector<Vec2> dots_px;  ///< dark dots on the ball (large enough balls only)
+};
+
+/// The ball's orientation at one time, from the dots of the cameras that share that
+/// mid-exposure time.
+struct OrientationRecord {
+  TimeUs t_us = 0;  ///< mid-exposure
+  int segment = -1;
+  int cameras = 0;
+  OrientationEstimate estimate;
 };
 
 /// A label in one event camera at one time.
@@ -64,6 +83,9 @@ struct EventLabel {
   [[nodiscard]] bool visible() const { return in_image && !hidden_static; }
   Vec3 p_m{0, 0, 0};
   Vec3 v_mps{0, 0, 0};
+  /// The segment's spin; NaN when it has none (too few orientations, or ambiguous).
+  Vec3 w_radps{std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN(),
+               std::numeric_limits<double>::quiet_NaN()};
   int segment = -1;
 };
 
@@ -77,6 +99,7 @@ struct LabelTimings {
   double detect_s = 0;
   double triangulate_s = 0;
   double fit_s = 0;
+  double spin_s = 0;
   double total_s = 0;
 };
 
@@ -94,7 +117,10 @@ struct LabelResult {
   std::vector<SegmentFit> segments;
   std::vector<TrajectorySample> trajectory;
   std::vector<CameraLabels> cameras;
-  TimeUs exposure_us = 0;
+  std::vector<OrientationRecord> orientations;     ///< every identified orientation (ok or not)
+  std::vector<SpinEstimate> spins;                 ///< one per segment
+  std::vector<std::string> triangulation_cameras;  ///< the frame cameras the triangulation uses
+  TimeUs exposure_us = 0;                          ///< of the triangulation cameras
   LabelTimings timings;
 };
 

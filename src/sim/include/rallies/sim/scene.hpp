@@ -77,7 +77,12 @@ inline double luminance(const Vec3& rgb) {
   return 0.2126 * rgb.x() + 0.7152 * rgb.y() + 0.0722 * rgb.z();
 }
 
-/// Unit vectors of the ball's dots in its body frame (SpinDOE-like stencil plus a logo patch).
+/// The dotted ball (a SpinDOE-like stencil): kBallDotCount dark round dots of angular radius
+/// kBallDotRadiusRad, irregularly placed, no two centres closer than kBallDotMinSeparationRad.
+inline constexpr int kBallDotCount = 20;
+inline constexpr double kBallDotRadiusRad = 6.0 * kPi / 180.0;
+inline constexpr double kBallDotMinSeparationRad = 30.0 * kPi / 180.0;
+/// Unit vectors of the dots' centres in the ball's body frame (fixed: the stencil).
 const std::vector<Vec3>& ballDots();
 
 }  // namespace rallies::sim
