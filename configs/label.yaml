@@ -37,6 +37,7 @@ contact_detection:         # automatic contacts from the triangulated trajectory
   max_gap_ms: 40           # a longer gap ends a flight without a contact
   table_band_m: 0.03       # contact classification bands
   net_band_m: 0.05
+  min_repeat_ms: 30        # a second contact of the same kind this soon is dropped
 
 fit:                       # per-segment, per-axis polynomial
   degree: 3
@@ -66,4 +67,5 @@ spin:                      # spin from the dotted ball (docs/labelling.md, stage
   max_spin_rps: 160        # aliases up to this are candidates
   outlier_deg: 12          # orientations further from the fitted rotation are dropped
   magnus_margin_mps2: 1.5  # Magnus mismatch by which the best alias must beat the next
+  magnus_ratio: 2          # ...and by this factor (else: flagged)
   pool_tolerance_us: 20    # cameras' mid-exposure times that pool their dots

@@ -188,13 +188,13 @@ void addLabelCommand(CLI::App& app) {
             "{}: {} frames ({} searched whole) from {} cameras, {} detections, {} 3D points, {} "
             "segments ({} contacts), {} label samples -> {}\n"
             "  {:.1f} s for {:.2f} recorded s ({:.1f} s per s: read {:.1f}, detect {:.1f}, "
-            "triangulate {:.2f}, fit {:.2f})\n",
+            "triangulate {:.2f}, fit {:.2f}, spin {:.2f})\n",
             rec_dir.filename().string(), res.frames, res.full_frames, res.frame_cameras.size(),
             res.detections.size(), res.points.size(), res.segments.size(),
             res.contacts_used == label::ContactSource::Recording ? "recording's" : "automatic",
             res.trajectory.size(), file.string(), res.timings.total_s, recorded_s,
             recorded_s > 0 ? res.timings.total_s / recorded_s : 0.0, res.timings.read_s,
-            res.timings.detect_s, res.timings.triangulate_s, res.timings.fit_s);
+            res.timings.detect_s, res.timings.triangulate_s, res.timings.fit_s, res.timings.spin_s);
       }
       if (*check) {
         const auto ck = label::checkLabels(info, res);

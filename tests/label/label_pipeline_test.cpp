@@ -278,6 +278,7 @@ TEST(LabelConfigFile, TheShippedConfigHoldsTheDefaults) {
   EXPECT_DOUBLE_EQ(c.spin.max_spin_rps, d.spin.max_spin_rps);
   EXPECT_NEAR(c.spin.outlier_rad, d.spin.outlier_rad, 1e-12);
   EXPECT_DOUBLE_EQ(c.spin.magnus_margin_mps2, d.spin.magnus_margin_mps2);
+  EXPECT_DOUBLE_EQ(c.spin.magnus_ratio, d.spin.magnus_ratio);
   EXPECT_EQ(c.spin.pool_tolerance_us, d.spin.pool_tolerance_us);
 }
 

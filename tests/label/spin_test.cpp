@@ -294,6 +294,10 @@ TEST(RegressSpin, ResolvesAliasesAboveHalfATurnPerFrameWithTheMagnusForce) {
   // Without a trajectory the aliases cannot be told apart: flagged, not guessed.
   const auto blind = regressSpin(o, cfg, flight, nullptr);
   EXPECT_EQ(blind.status, SpinStatus::Ambiguous);
+  // A flight whose fitted acceleration fits no candidate (a short flight's noisy cubic): flagged.
+  auto noisy = kin;
+  for (auto& a : noisy.a_mps2) a += Vec3(0, 0, 40);
+  EXPECT_EQ(regressSpin(o, cfg, flight, &noisy).status, SpinStatus::Ambiguous);
   // A spin along the flight has no Magnus force: flagged too.
   const Vec3 w_along = Vec3(1, 0, 0) * rps(130);
   const auto o2 = spinning(w_along, every5ms(14), 1.0 * kDeg, 10);

@@ -80,6 +80,37 @@ TEST(ContactDetection, TreatsASingleWildPointAsAnOutlierNotAContact) {
   EXPECT_EQ(outliers[0], 30u);
 }
 
+TEST(ContactDetection, DropsASecondHitOfTheSameKindWithinThirtyMilliseconds) {
+  // A ball hit back at z = 0.25 m at t = 0.3 s; the first points after the hit are biased
+  // sideways (the ball partly hidden by the racket), which looks like a second kink.
+  std::vector<TrackPoint> track;
+  for (int k = 0; k < 120; ++k) {
+    const double t = 0.0005 + 0.005 * k;
+    Vec3 p;
+    if (t < 0.3) {
+      p = Vec3(-1.0 + 6.0 * t, 0.1, 0.25 + 0.5 * t - 4.9 * t * t);
+    } else {
+      const Vec3 c(-1.0 + 1.8, 0.1, 0.25 + 0.15 - 4.9 * 0.09);
+      const double s = t - 0.3;
+      p = c + Vec3(-7.0 * s, 0.5 * s, 1.5 * s - 4.9 * s * s);
+      if (s < 0.022) p.y() += 0.02;
+    }
+    TrackPoint tp;
+    tp.t_us = TimeUs(std::llround(t * 1e6));
+    tp.p_m = p;
+    tp.views = 4;
+    track.push_back(tp);
+  }
+  ContactDetectConfig no_rule;
+  no_rule.min_repeat_us = 0;
+  const auto raw = detectContacts(track, no_rule);
+  ASSERT_EQ(raw.size(), 2u);
+  EXPECT_EQ(raw[0].kind, raw[1].kind);
+  const auto contacts = detectContacts(track);
+  ASSERT_EQ(contacts.size(), 1u);
+  EXPECT_NEAR(double(contacts[0].t_us) * 1e-6, 0.3, 0.003);
+}
+
 TEST(ContactDetection, MatchesContactsWithinATolerance) {
   std::vector<ContactEstimate> ref{{1000, ContactKind::Table, Vec3::Zero()},
                                    {50000, ContactKind::Racket, Vec3::Zero()}};

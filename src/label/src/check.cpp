@@ -171,11 +171,17 @@ LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
   out.velocity_error_mps = errorStats(ve);
   out.velocity_error_away_mps = errorStats(ve_away);
 
-  // Automatic contacts against the recording's, inside the tracked span.
+  // Automatic contacts against the recording's, inside the tracked span: a contact needs three
+  // points after it (the deviating one and the two that confirm it) and three before to be
+  // detectable at all; one in the last 15 ms of a recording is not.
   if (!res.points.empty()) {
     std::vector<ContactEstimate> ref;
-    for (const auto& c : contacts)
-      if (c.t_us > res.points.front().t_us && c.t_us < res.points.back().t_us) ref.push_back(c);
+    for (const auto& c : contacts) {
+      const auto before = std::count_if(res.points.begin(), res.points.end(),
+                                        [&](const TrackPoint& p) { return p.t_us < c.t_us; });
+      const auto after = std::ptrdiff_t(res.points.size()) - before;
+      if (before >= 3 && after >= 3) ref.push_back(c);
+    }
     out.contacts = matchContacts(ref, res.auto_contacts, TimeUs(out.contact_tolerance_ms * 1000));
   }
 

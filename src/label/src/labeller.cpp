@@ -60,7 +60,7 @@ void readSpin(const config::Node& n, SpinConfig& c) {
   n.allowKeys({"enabled", "min_ball_radius_px", "dark_ratio", "limb_fraction", "min_dot_area_px",
                "max_dot_area_fraction", "hash_bin_deg", "pair_tolerance_deg", "inlier_deg",
                "min_inliers", "min_orientations", "max_spin_rps", "outlier_deg",
-               "magnus_margin_mps2", "pool_tolerance_us"});
+               "magnus_margin_mps2", "magnus_ratio", "pool_tolerance_us"});
   c.enabled = n.boolean("enabled", c.enabled);
   c.dots.min_ball_radius_px = n.number("min_ball_radius_px", c.dots.min_ball_radius_px);
   c.dots.dark_ratio = n.number("dark_ratio", c.dots.dark_ratio);
@@ -75,6 +75,7 @@ void readSpin(const config::Node& n, SpinConfig& c) {
   c.max_spin_rps = n.number("max_spin_rps", c.max_spin_rps);
   c.outlier_rad = deg * n.number("outlier_deg", c.outlier_rad / deg);
   c.magnus_margin_mps2 = n.number("magnus_margin_mps2", c.magnus_margin_mps2);
+  c.magnus_ratio = n.number("magnus_ratio", c.magnus_ratio);
   c.pool_tolerance_us = TimeUs(n.integer("pool_tolerance_us", int(c.pool_tolerance_us)));
   try {
     validate(c);
@@ -114,7 +115,8 @@ LabelConfig parseLabelConfig(const std::string& text, const std::string& source)
       root["contacts"].fail("expected 'recording' or 'auto', got '" + s + "'");
   }
   if (const auto cd = root.get("contact_detection")) {
-    cd->allowKeys({"break_m", "window", "confirm", "max_gap_ms", "table_band_m", "net_band_m"});
+    cd->allowKeys({"break_m", "window", "confirm", "max_gap_ms", "table_band_m", "net_band_m",
+                   "min_repeat_ms"});
     auto& d = c.contact_detection;
     d.break_m = config::inRange(*cd, cd->number("break_m", d.break_m), 1e-4, 1.0);
     d.window = cd->integer("window", d.window);
@@ -125,6 +127,9 @@ LabelConfig parseLabelConfig(const std::string& text, const std::string& source)
         1000 * config::inRange(*cd, cd->number("max_gap_ms", double(d.max_gap_us) / 1000), 1, 1e4));
     d.table_band_m = config::inRange(*cd, cd->number("table_band_m", d.table_band_m), 0, 1);
     d.net_band_m = config::inRange(*cd, cd->number("net_band_m", d.net_band_m), 0, 1);
+    d.min_repeat_us = TimeUs(
+        1000 *
+        config::inRange(*cd, cd->number("min_repeat_ms", double(d.min_repeat_us) / 1000), 0, 1000));
   }
   if (const auto f = root.get("fit")) {
     f->allowKeys({"degree", "min_points", "contact_guard_ms", "outlier_m", "extrapolate_ms"});

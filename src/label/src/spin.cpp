@@ -36,6 +36,7 @@ void validate(const SpinConfig& c) {
   need(c.max_spin_rps > 0 && c.max_spin_rps <= 1000, "max_spin_rps must lie in (0, 1000]");
   need(c.outlier_rad > 0 && c.outlier_rad <= 90 * kDeg, "outlier_deg must lie in (0, 90]");
   need(c.magnus_margin_mps2 >= 0, "magnus_margin_mps2 must not be negative");
+  need(c.magnus_ratio >= 1, "magnus_ratio must be at least 1");
   need(c.pool_tolerance_us >= 0, "pool_tolerance_us must not be negative");
 }
 
@@ -424,8 +425,9 @@ SpinEstimate regressSpin(std::span<const TimedOrientation> input, const SpinConf
     est.status = SpinStatus::Ok;
   } else {
     est.runner_up_mismatch_mps2 = distinct[1].mismatch;
-    const bool separated =
-        kin && !kin->v_mps.empty() && distinct[1].mismatch - win.mismatch > cfg.magnus_margin_mps2;
+    const bool separated = kin && !kin->v_mps.empty() &&
+                           distinct[1].mismatch - win.mismatch > cfg.magnus_margin_mps2 &&
+                           distinct[1].mismatch >= cfg.magnus_ratio * win.mismatch;
     est.status = separated ? SpinStatus::Ok : SpinStatus::Ambiguous;
   }
   return est;

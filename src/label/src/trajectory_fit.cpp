@@ -223,7 +223,12 @@ std::vector<ContactEstimate> detectContacts(const std::vector<TrackPoint>& track
     start = best_split;
     i = best_split + 1;
   }
-  return out;
+  std::vector<ContactEstimate> kept;
+  for (const auto& c : out)
+    if (kept.empty() || c.kind != kept.back().kind ||
+        c.t_us - kept.back().t_us >= cfg.min_repeat_us)
+      kept.push_back(c);
+  return kept;
 }
 
 ContactMatch matchContacts(const std::vector<ContactEstimate>& reference,

@@ -37,6 +37,9 @@ struct SpinConfig {
   double outlier_rad = 12.0 * kPi / 180.0;
   /// The best candidate wins when the next one's Magnus mismatch exceeds its own by this.
   double magnus_margin_mps2 = 1.5;
+  /// ...and by this factor: a flight whose fitted acceleration no candidate explains (a short
+  /// flight's cubic, a few points over 30 ms) cannot tell them apart.
+  double magnus_ratio = 2.0;
   /// Cameras' mid-exposure times must agree within this to pool their dots in one orientation.
   TimeUs pool_tolerance_us = 20;
 };

@@ -37,6 +37,11 @@ struct ContactDetectConfig {
   TimeUs max_gap_us = 40000;   ///< a longer gap between points ends the flight (no contact)
   double table_band_m = 0.03;  ///< centre height above R counted as a table bounce
   double net_band_m = 0.05;    ///< distance from the net plane counted as a net contact
+  /// A contact of the same kind as the previous one within this is dropped (its flights are
+  /// merged): no ball bounces twice on the table, or is hit twice, within 30 ms; biased points
+  /// just after a hit (the ball partly hidden by the racket or the player) would otherwise split
+  /// the new flight again.
+  TimeUs min_repeat_us = 30000;
 };
 
 /// Finds contacts in a time-ordered track automatically: a point that deviates from the
