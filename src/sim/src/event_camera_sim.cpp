@@ -162,6 +162,7 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
   // Events wait in `window` (time-ordered) until they are older than the reorder window; a drained
   // batch normally starts after the window's end and is appended, a late one is merged in.
   std::vector<Event> window;
+  std::size_t head = 0;  // window[0, head) has been output; compacted now and then
   const auto byTime = [](const Event& a, const Event& b) {
     return a.t_us != b.t_us ? a.t_us < b.t_us : (a.y != b.y ? a.y < b.y : a.x < b.x);
   };
@@ -179,15 +180,21 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
       drained.resize(keep);
       const std::size_t mid = window.size();
       window.insert(window.end(), drained.begin(), drained.end());
-      if (mid > 0 && mid < window.size() && byTime(window[mid], window[mid - 1])) {
-        std::inplace_merge(window.begin(), window.begin() + long(mid), window.end(), byTime);
+      if (mid > head && mid < window.size() && byTime(window[mid], window[mid - 1])) {
+        std::inplace_merge(window.begin() + long(head), window.begin() + long(mid), window.end(),
+                           byTime);
       }
     }
-    std::size_t n = 0;
+    std::size_t n = head;
     while (n < window.size() && window[n].t_us < emit_before) ++n;
-    if (n > 0) {
-      rec.events.insert(rec.events.end(), window.begin(), window.begin() + long(n));
-      window.erase(window.begin(), window.begin() + long(n));
+    if (n > head) {
+      rec.events.insert(rec.events.end(), window.begin() + long(head), window.begin() + long(n));
+      head = n;
+    }
+    // Erasing the output front every step would move the whole reorder window each time.
+    if (head > 0 && head * 2 >= window.size()) {
+      window.erase(window.begin(), window.begin() + long(head));
+      head = 0;
     }
   };
   TimeUs next_trigger = 0;
