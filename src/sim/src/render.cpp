@@ -1,6 +1,7 @@
 #include "rallies/sim/render.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <cmath>
 
 namespace rallies::sim {
@@ -96,6 +97,61 @@ bool mayCover(const ActivePrimitive& ap, int x, int y) {
   return (q - s * ap.ab).squaredNorm() <= ap.r2_px;
 }
 
+/// The pixel columns [x0, x1) of row y that `ap` may cover: its rectangle's, and for capsules
+/// the row's chord through their stadium (convex: the hull of the chords through the two end discs
+/// and the band between them), widened by a pixel each side so that it contains every pixel
+/// `mayCover` accepts.
+void rowSpan(const ActivePrimitive& ap, int y, int& x0, int& x1) {
+  x0 = ap.rect.x0;
+  x1 = ap.rect.x1;
+  if (!ap.segment) return;
+  const double r2 = ap.r2_px;
+  const double r = std::sqrt(r2);
+  const double qy = y + 0.5 - ap.a.y();
+  double lo = std::numeric_limits<double>::infinity();
+  double hi = -lo;
+  const auto disc = [&](double cx, double dy) {
+    if (dy * dy > r2) return;
+    const double h = std::sqrt(r2 - dy * dy);
+    lo = std::min(lo, cx - h);
+    hi = std::max(hi, cx + h);
+  };
+  disc(0.0, qy);
+  disc(ap.ab.x(), qy - ap.ab.y());
+  // The band: 0 <= q . ab <= |ab|^2 and |q x ab| <= r |ab|, with q = (u, qy); both linear in u.
+  const double abx = ap.ab.x(), aby = ap.ab.y();
+  const double L2 = abx * abx + aby * aby;
+  if (L2 > 1e-12) {
+    const double L = std::sqrt(L2);
+    double u0 = -std::numeric_limits<double>::infinity();
+    double u1 = std::numeric_limits<double>::infinity();
+    bool empty = false;
+    const auto within = [&](double k, double lo_c, double hi_c) {  // lo_c <= u k <= hi_c
+      if (std::abs(k) > 1e-12) {
+        double a = lo_c / k, b = hi_c / k;
+        if (a > b) std::swap(a, b);
+        u0 = std::max(u0, a);
+        u1 = std::min(u1, b);
+      } else if (lo_c > 0 || hi_c < 0) {
+        empty = true;
+      }
+    };
+    within(abx, -qy * aby, L2 - qy * aby);
+    within(aby, qy * abx - r * L, qy * abx + r * L);
+    if (!empty && u0 <= u1 && std::isfinite(u0) && std::isfinite(u1)) {
+      lo = std::min(lo, u0);
+      hi = std::max(hi, u1);
+    }
+  }
+  if (!(lo <= hi)) {
+    x1 = x0;  // the row misses the stadium
+    return;
+  }
+  // Pixel x is tested at its centre x + 0.5 = a.x + u.
+  x0 = std::max(x0, int(std::floor(ap.a.x() + lo - 0.5)) - 1);
+  x1 = std::min(x1, int(std::ceil(ap.a.x() + hi - 0.5)) + 2);
+}
+
 }  // namespace
 
 template <typename Out>
@@ -147,13 +203,31 @@ void CameraRenderer::render(const PixelRect& rect, const std::vector<Primitive>&
     active.push_back(ap);
   }
   const Vec3 o = cam_.world_from_camera.t;
+  // Per row, the primitives whose span covers it, with their columns.
+  struct RowEntry {
+    const ActivePrimitive* ap;
+    int x0, x1;
+  };
+  thread_local std::vector<RowEntry> row;
+  // A capsule's chord costs a few square roots per row: worth it on long rows (the event cameras'
+  // runs of tiles), not on the frame cameras' single 16-pixel tiles.
+  const bool chords = rect.width() >= 48;
   for (int y = rect.y0; y < rect.y1; ++y) {
+    row.clear();
+    for (const auto& ap : active) {
+      if (y < ap.rect.y0 || y >= ap.rect.y1) continue;
+      int x0 = ap.rect.x0, x1 = ap.rect.x1;
+      if (chords) rowSpan(ap, y, x0, x1);
+      if (x0 < x1) row.push_back({&ap, x0, x1});
+    }
     for (int x = rect.x0; x < rect.x1; ++x) {
       const std::size_t i = std::size_t(y) * w_ + x;
       Hit best;
       best.t = depth_[i];
       bool any = false;
-      for (const auto& ap : active) {
+      for (const auto& e : row) {
+        if (x < e.x0 || x >= e.x1) continue;
+        const ActivePrimitive& ap = *e.ap;
         if (!mayCover(ap, x, y)) continue;
         Hit h;
         if (intersect(*ap.p, o, dirs_[i].cast<double>(), best.t, h)) {
