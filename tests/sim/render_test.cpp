@@ -1,5 +1,6 @@
 // Scene primitives, the renderer, ball truth and the event-camera driver.
 #include <cmath>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -85,6 +86,52 @@ TEST(Renderer, BallOverTheTableSeenFromAbove) {
   EXPECT_LT((v.centre_px - *uv).norm(), 1e-9);
   EXPECT_NEAR(v.radius_px, apparentRadius(cam, Vec3(0.3, 0.2, 0.3), kBallRadiusM), 1e-12);
   EXPECT_EQ(v.occluded, 0.0);
+}
+
+TEST(Renderer, WideRowsAndSmallTilesRenderTheSameImage) {
+  // Wide rectangles narrow capsules to their chord per row; 16-pixel tiles test every pixel
+  // against every primitive. Both must give the same image, with and without lens distortion.
+  const LabLook look = labLook('A');
+  for (const bool distorted : {false, true}) {
+    CameraModel cam = downCamera();
+    if (distorted) cam.distortion = RadTan{-0.12, 0.05, 0.001, -0.001};
+    const CameraRenderer r(cam, staticScene(look), look);
+    std::mt19937_64 gen(distorted ? 2 : 1);
+    std::uniform_real_distribution<double> u(-0.6, 0.6), z(0.1, 1.2), rad(0.01, 0.12);
+    std::vector<Primitive> prims;
+    for (int k = 0; k < 12; ++k) {
+      const Vec3 a(u(gen), u(gen), z(gen));
+      // Some nearly point-like, some along x or y only, some slanted.
+      Vec3 b = a + Vec3(u(gen), u(gen), 0.3 * u(gen));
+      if (k % 4 == 1) b = a + Vec3(u(gen), 0, 0);
+      if (k % 4 == 2) b = a + Vec3(0, u(gen), 0);
+      if (k % 4 == 3) b = a + Vec3(1e-7, 0, 0);
+      prims.push_back(capsule(a, b, rad(gen), Vec3(0.8, 0.3, 0.1), k + 1));
+    }
+    prims.push_back(sphere(Vec3(0.1, -0.2, 0.4), 0.05, Vec3(0.9, 0.4, 0.1), 0));
+    const PixelRect all{0, 0, cam.width_px, cam.height_px};
+    std::vector<float> wide(std::size_t(all.area()));
+    r.renderLuma(all, prims, wide.data());
+    std::vector<float> tiled(std::size_t(all.area()));
+    std::vector<float> tile(16 * 16);
+    for (int y0 = 0; y0 < cam.height_px; y0 += 16) {
+      for (int x0 = 0; x0 < cam.width_px; x0 += 16) {
+        const PixelRect t{x0, y0, std::min(x0 + 16, cam.width_px),
+                          std::min(y0 + 16, cam.height_px)};
+        r.renderLuma(t, prims, tile.data());
+        for (int y = t.y0; y < t.y1; ++y)
+          for (int x = t.x0; x < t.x1; ++x)
+            tiled[std::size_t(y) * cam.width_px + x] =
+                tile[std::size_t(y - t.y0) * t.width() + (x - t.x0)];
+      }
+    }
+    int covered = 0;
+    for (std::size_t i = 0; i < wide.size(); ++i) {
+      ASSERT_EQ(wide[i], tiled[i]) << "pixel " << i << (distorted ? " (distorted)" : "");
+      covered += wide[i] != r.background()[i];
+    }
+    EXPECT_GT(covered, 2000);  // the capsules cover a good part of the image
+  }
 }
 
 TEST(Renderer, BallUnderTheTableIsOccluded) {

@@ -168,7 +168,8 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
   };
   const auto accept = [&](TimeUs emit_before) {
     if (!drained.empty()) {
-      TimeUs floor = rec.events.empty() ? std::numeric_limits<TimeUs>::min() : rec.events.back().t_us;
+      TimeUs floor =
+          rec.events.empty() ? std::numeric_limits<TimeUs>::min() : rec.events.back().t_us;
       std::size_t keep = 0;
       for (const auto& e : drained) {
         if (e.t_us < floor) {

@@ -1,8 +1,8 @@
 #include "rallies/sim/render.hpp"
 
 #include <algorithm>
-#include <limits>
 #include <cmath>
+#include <limits>
 
 namespace rallies::sim {
 
