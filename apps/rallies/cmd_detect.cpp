@@ -15,6 +15,7 @@
 #include "progress.hpp"
 #include "rallies/core/error.hpp"
 #include "rallies/detect/model.hpp"
+#include "rallies/detect/stream.hpp"
 #include "rallies/eval/baselines_eval.hpp"
 #include "rallies/eval/detector_eval.hpp"
 #include "rallies/eval/detector_tracking.hpp"
@@ -232,65 +233,28 @@ struct DetectArgs {
 void runDetect(const DetectArgs& a) {
   detect::setTorchThreads(a.threads);
   detect::Detector model{fs::path(a.model)};
-  const detect::ModelConfig& mc = model.config();
-  if (mc.in_channels != 2)
-    throw Error(a.model + ": a " + std::to_string(mc.in_channels) +
-                "-channel model; recordings need the 2-channel surface model");
   auto cams = detect::loadRecordingCameras(a.recording, detect::LabelSource::Truth, {a.camera});
   const detect::CameraData& cam = cams.front();
   if (cam.events.empty()) throw Error(a.recording + ": camera " + a.camera + " has no events");
-  const int m = mc.heads.multiple();
-  if (a.crop < 0 || a.crop % m != 0)
-    throw Error("--crop must be 0 (full frame) or a multiple of " + std::to_string(m));
-  const int FW = (cam.width_px + m - 1) / m * m, FH = (cam.height_px + m - 1) / m * m;
-  TimeUs t0 = (cam.events.front().t_us / a.period_us + 1) * a.period_us + mc.input.window_us;
-  TimeUs t1 = cam.events.back().t_us;
-  if (a.start_s >= 0) t0 = std::max(t0, TimeUs(std::llround(a.start_s * 1e6)));
-  if (a.duration_s >= 0) t1 = std::min(t1, t0 + TimeUs(std::llround(a.duration_s * 1e6)));
-  if (t1 < t0) throw Error("no window in the requested time range");
-  repr::EventWindow window(mc.input.window_us);
-  window.accept(cam.events);
-  std::vector<detect::Detection> found;
-  detect::Detection last;
-  bool have_last = false;
-  std::size_t windows = 0, full = 0;
-  double infer_s = 0;
-  Progress bar("detect", double(t1 - t0), !a.quiet && !a.json);
-  for (TimeUs t = t0; t <= t1; t += a.period_us) {
-    const auto ev = window.advanceTo(t);
-    detect::InputSpec spec = mc.input;
-    int x0 = 0, y0 = 0;
-    const bool use_crop = a.crop > 0 && have_last;
-    if (use_crop) {
-      // Around the last detection, moved by its velocity.
-      const double dt_ms = double(t - last.t_us) * 1e-3;
-      const double cx = last.x_px + last.vx_px_per_ms * dt_ms;
-      const double cy = last.y_px + last.vy_px_per_ms * dt_ms;
-      spec.width_px = spec.height_px = a.crop;
-      x0 = detect::cropOrigin(cx, a.crop, cam.width_px);
-      y0 = detect::cropOrigin(cy, a.crop, cam.height_px);
-    } else {
-      spec.width_px = FW;
-      spec.height_px = FH;
-      ++full;
-    }
-    std::vector<float> input(spec.size());
-    detect::renderCrop(ev, t, spec, x0, y0, {}, input);
-    const detect::Detector::Input in{input, x0, y0, t};
-    const auto s0 = std::chrono::steady_clock::now();
-    const auto dets = model.detect(std::span(&in, 1), spec.height_px, spec.width_px, a.threshold);
-    infer_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - s0).count();
-    ++windows;
-    if (!dets[0].empty()) {
-      found.push_back(dets[0].front());
-      last = dets[0].front();
-      have_last = true;
-    } else if (have_last && t - last.t_us > 4 * a.period_us) {
-      have_last = false;  // lost: search the full frame again
-    }
-    bar.update(double(t - t0));
+  detect::StreamOptions so;
+  so.period_us = a.period_us;
+  so.crop_px = a.crop;
+  so.threshold = a.threshold;
+  if (a.start_s >= 0) so.start_us = TimeUs(std::llround(a.start_s * 1e6));
+  if (a.duration_s >= 0) {
+    // The duration counts from the first window.
+    const TimeUs first = std::max(
+        (cam.events.front().t_us / a.period_us + 1) * a.period_us + model.config().input.window_us,
+        so.start_us);
+    so.end_us = first + TimeUs(std::llround(a.duration_s * 1e6));
   }
+  Progress bar("detect", 1.0, !a.quiet && !a.json);
+  const auto r = detect::detectStream(model, cam.events, cam.width_px, cam.height_px, so,
+                                      [&](double f) { bar.update(f); });
   bar.finish();
+  const std::vector<detect::Detection>& found = r.detections;
+  const std::size_t windows = r.windows, full = r.full_frame_windows;
+  const double infer_s = r.inference_s;
   nlohmann::json j{{"recording", a.recording},
                    {"camera", a.camera},
                    {"model", a.model},

@@ -1,0 +1,126 @@
+// The detector over a camera's event stream (`rallies detect`): the shipped model on a short
+// simulated recording, in crop mode (whole sensor until found, then crops that follow the ball)
+// and on the whole sensor, against the simulator's truth; and the errors for bad options.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <string>
+
+#include "rallies/core/error.hpp"
+#include "rallies/detect/samples.hpp"
+#include "rallies/detect/stream.hpp"
+#include "rallies/sim/preset.hpp"
+#include "rallies/sim/recording.hpp"
+
+namespace rallies::detect {
+namespace {
+namespace fs = std::filesystem;
+
+class DetectStream : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / ("rallies_detect_stream_" + std::to_string(::getpid())) /
+           "rally_00000";
+    fs::remove_all(dir_.parent_path());
+    sim::RecordingConfig rc;
+    rc.rig = loadRig(fs::path(RALLIES_SOURCE_DIR) / "configs/lab_a.yaml");
+    rc.preset_name = "elite";
+    rc.preset = sim::loadPreset(fs::path(RALLIES_SOURCE_DIR) / "configs/presets/elite.yaml");
+    rc.seed = 5;
+    rc.event_cameras = {"ev_a1"};
+    rc.max_duration_s = 1.0;
+    rc.threads = 2;
+    rc.version = "test";
+    sim::writeRecording(rc, dir_);
+  }
+  static void TearDownTestSuite() { fs::remove_all(dir_.parent_path()); }
+  static fs::path dir_;
+};
+fs::path DetectStream::dir_;
+
+/// The first time the ball is visible and moving in the camera.
+TimeUs firstFlight(const CameraData& cam) {
+  for (const auto& l : cam.labels)
+    if (l.visible && std::hypot(l.ball.vx_px_per_ms, l.ball.vy_px_per_ms) > 1.0) return l.t_us;
+  return -1;
+}
+
+/// Distance from each detection to the truth at its time (px).
+std::vector<double> errors(const CameraData& cam, const std::vector<Detection>& dets) {
+  std::vector<double> e;
+  for (const auto& d : dets) {
+    const auto it =
+        std::lower_bound(cam.labels.begin(), cam.labels.end(), d.t_us,
+                         [](const CameraData::Label& l, TimeUs t) { return l.t_us < t; });
+    if (it == cam.labels.end() || !it->visible) continue;
+    e.push_back(std::hypot(d.x_px - it->ball.x_px, d.y_px - it->ball.y_px));
+  }
+  return e;
+}
+
+TEST_F(DetectStream, CropsFollowTheBallAfterAWholeSensorSearch) {
+  const auto cams = loadRecordingCameras(dir_, LabelSource::Truth, {"ev_a1"});
+  const CameraData& cam = cams.front();
+  const TimeUs t = firstFlight(cam);
+  ASSERT_GT(t, 0) << "the ball never flies in view";
+  Detector model(fs::path(RALLIES_SOURCE_DIR) / "models/ball_w025.pt");
+  StreamOptions o;
+  o.crop_px = 96;
+  o.start_us = t + 5000;
+  o.end_us = t + 155000;
+  const auto r = detectStream(model, cam.events, cam.width_px, cam.height_px, o);
+  EXPECT_EQ(r.windows, 61u);  // every 2.5 ms over 150 ms
+  EXPECT_GE(r.full_frame_windows, 1u);
+  EXPECT_LT(r.full_frame_windows, r.windows / 4);  // found, then followed in crops
+  EXPECT_GT(r.detections.size(), r.windows * 7 / 10);
+  auto e = errors(cam, r.detections);
+  ASSERT_GT(e.size(), r.windows / 2);
+  std::sort(e.begin(), e.end());
+  EXPECT_LT(e[e.size() / 2], 2.0);  // median error
+  for (std::size_t i = 1; i < r.detections.size(); ++i)
+    EXPECT_GT(r.detections[i].t_us, r.detections[i - 1].t_us);
+
+  // The whole sensor every window: as many windows, all of them whole.
+  StreamOptions full = o;
+  full.crop_px = 0;
+  full.end_us = t + 5000 + 10 * 2500;
+  const auto f = detectStream(model, cam.events, cam.width_px, cam.height_px, full);
+  EXPECT_EQ(f.windows, 11u);
+  EXPECT_EQ(f.full_frame_windows, f.windows);
+  auto ef = errors(cam, f.detections);
+  ASSERT_FALSE(ef.empty());
+  std::sort(ef.begin(), ef.end());
+  EXPECT_LT(ef[ef.size() / 2], 2.0);
+}
+
+TEST_F(DetectStream, BadOptionsAreClearErrors) {
+  const auto cams = loadRecordingCameras(dir_, LabelSource::Truth, {"ev_a1"});
+  const CameraData& cam = cams.front();
+  Detector model(fs::path(RALLIES_SOURCE_DIR) / "models/ball_w025.pt");
+  const auto error = [&](const StreamOptions& o, std::span<const Event> ev) {
+    try {
+      (void)detectStream(model, ev, cam.width_px, cam.height_px, o);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  StreamOptions o;
+  o.crop_px = 50;
+  EXPECT_NE(error(o, cam.events).find("multiple of 16"), std::string::npos);
+  o = StreamOptions{};
+  o.start_us = 900000;
+  o.end_us = 800000;
+  EXPECT_NE(error(o, cam.events).find("time range"), std::string::npos);
+  EXPECT_NE(error(StreamOptions{}, {}).find("no events"), std::string::npos);
+  o = StreamOptions{};
+  o.period_us = 0;
+  EXPECT_NE(error(o, cam.events).find("period"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace rallies::detect
