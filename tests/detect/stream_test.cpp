@@ -97,6 +97,54 @@ TEST_F(DetectStream, CropsFollowTheBallAfterAWholeSensorSearch) {
   EXPECT_LT(ef[ef.size() / 2], 2.0);
 }
 
+TEST_F(DetectStream, NoConfidentBallWhereTheBallsEventsAreRemoved) {
+  // Windows without a visible ball: the crops around the ball with the ball's own events taken
+  // out (within 4 radii of its true position at each event's time), and an empty crop.
+  const auto cams = loadRecordingCameras(dir_, LabelSource::Truth, {"ev_a1"});
+  const CameraData& cam = cams.front();
+  const TimeUs t0 = firstFlight(cam);
+  ASSERT_GT(t0, 0);
+  Detector model(fs::path(RALLIES_SOURCE_DIR) / "models/ball_w025.pt");
+  const InputSpec base = model.config().input;
+  const auto truthAt = [&](TimeUs t) {
+    return *std::lower_bound(cam.labels.begin(), cam.labels.end(), t,
+                             [](const CameraData::Label& l, TimeUs u) { return l.t_us < u; });
+  };
+  int with_ball = 0, without_ball = 0, windows = 0;
+  for (TimeUs t = t0 + 10000; t <= t0 + 100000; t += 10000) {
+    const auto l = truthAt(t);
+    if (!l.visible) continue;
+    ++windows;
+    std::vector<Event> kept;
+    for (const Event& e : cam.window(t, base.window_us)) {
+      const auto le = truthAt(e.t_us);
+      if (std::hypot(e.x - le.ball.x_px, e.y - le.ball.y_px) > 4 * le.ball.r_px + 2)
+        kept.push_back(e);
+    }
+    InputSpec spec = base;
+    spec.width_px = spec.height_px = 96;
+    const int x0 = cropOrigin(l.ball.x_px, 96, cam.width_px);
+    const int y0 = cropOrigin(l.ball.y_px, 96, cam.height_px);
+    for (const bool remove : {false, true}) {
+      std::vector<float> input(spec.size());
+      const auto ev = remove ? std::span<const Event>(kept) : cam.window(t, base.window_us);
+      renderCrop(ev, t, spec, x0, y0, {}, input);
+      const Detector::Input in{input, x0, y0, t};
+      const auto d = model.detect(std::span(&in, 1), 96, 96, 0.5);
+      (remove ? without_ball : with_ball) += !d[0].empty();
+    }
+  }
+  ASSERT_GE(windows, 5);
+  EXPECT_GE(with_ball, windows - 1);  // the same crops with the ball: found
+  EXPECT_LE(without_ball, 1);
+  // An empty crop.
+  InputSpec spec = base;
+  spec.width_px = spec.height_px = 96;
+  std::vector<float> zero(spec.size(), 0.0F);
+  const Detector::Input in{zero, 0, 0, 0};
+  EXPECT_TRUE(model.detect(std::span(&in, 1), 96, 96, 0.5)[0].empty());
+}
+
 TEST_F(DetectStream, BadOptionsAreClearErrors) {
   const auto cams = loadRecordingCameras(dir_, LabelSource::Truth, {"ev_a1"});
   const CameraData& cam = cams.front();
