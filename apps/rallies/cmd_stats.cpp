@@ -1,35 +1,76 @@
 // rallies stats: event rates of recordings (the paper's Table I), ball vs rest.
 #include <fmt/format.h>
 
+#include <fstream>
 #include <iostream>
+#include <set>
 
 #include "commands.hpp"
 #include "output.hpp"
+#include "rallies/core/error.hpp"
 #include "rallies/sim/recording.hpp"
 #include "rallies/sim/recording_stats.hpp"
 
 namespace rallies::cli {
 
+namespace {
+
+// The paper's Table I row for the recordings' preset and lab, or "" when they are mixed or the
+// preset is not one of the paper's.
+std::string paperRow(const sim::DatasetStats& ds) {
+  std::set<std::string> kinds;
+  for (const auto& r : ds.recordings) kinds.insert(r.preset + "/" + r.lab);
+  if (kinds.size() != 1) return "";
+  const std::string& k = *kinds.begin();
+  if (k == "elite/A") return "| paper, Table I (elite, lab A) | 1167 | 16590 | 0.8 | 1.5 | - | 25.9 | - |\n";
+  if (k == "robot/A") return "| paper, Table I (robot, lab A) | 35 | 1740 | 0.6 | 0.9 | - | 6.5 | - |\n";
+  if (k == "amateur/B") return "| paper, Table I (amateur, lab B) | 27 | 318 | 1.4 | 2 | - | 6.5 | - |\n";
+  return "";
+}
+
+void writeSeries(const sim::DatasetStats& ds, const std::string& path) {
+  std::ofstream out(path);
+  if (!out) throw Error("cannot write '" + path + "'");
+  out << "recording,camera,t_ms,events,ball_events,rate_mevps\n";
+  for (const auto& r : ds.recordings) {
+    for (const auto& cs : r.cameras) {
+      for (std::size_t b = 0; b < cs.events_10ms.size(); ++b) {
+        out << r.dir.filename().string() << ',' << cs.name << ',' << b * 10 << ','
+            << cs.events_10ms[b] << ',' << cs.ball_events_10ms[b] << ','
+            << fmt::format("{:.4f}", cs.events_10ms[b] / 0.01 * 1e-6) << '\n';
+      }
+    }
+  }
+  if (!out) throw Error("cannot write '" + path + "'");
+}
+
+}  // namespace
+
 void addStatsCommand(CLI::App& app) {
   auto dir = std::make_shared<std::string>();
   auto json = std::make_shared<bool>(false);
   auto md = std::make_shared<bool>(false);
+  auto series = std::make_shared<std::string>();
   auto* c = app.add_subcommand("stats", "Event rates of recordings: mean, max over 100 ms, ball");
   c->add_option("DIR", *dir, "A recording or a folder of recordings")->required();
   c->add_flag("--json", *json, "Print JSON");
   c->add_flag("--md", *md, "Print a markdown table against the paper's Table I");
-  c->callback([dir, json, md] {
+  c->add_option("--series", *series,
+                 "Also write events per 10 ms bin per recording and camera to this CSV file");
+  c->callback([dir, json, md, series] {
     const auto ds = sim::datasetStats(sim::findRecordings(*dir));
+    if (!series->empty()) writeSeries(ds, *series);
     if (*md) {
       std::cout << "| | recordings | duration (s) | mean rate (Mev/s per camera) | max rate, 100 ms "
-                   "(Mev/s) | ball events | max ball speed (m/s) | max spin (rps) |\n"
+                   "(Mev/s): median over cameras / highest | ball events | max ball speed (m/s) | "
+                   "max spin (rps) |\n"
                    "|---|---|---|---|---|---|---|---|\n"
-                << fmt::format("| simulated | {} | {:.1f} | {:.2f} | {:.2f} | {:.1f} % | {:.1f} | "
-                               "{:.0f} |\n",
+                << fmt::format("| simulated | {} | {:.1f} | {:.2f} | {:.2f} / {:.2f} | {:.1f} % | "
+                               "{:.1f} | {:.0f} |\n",
                                ds.recordings.size(), ds.duration_s, ds.mean_rate_mevps,
-                               ds.max_rate_100ms_mevps, 100.0 * ds.ball_share, ds.max_speed_mps,
-                               ds.max_spin_rps)
-                << "| paper, Table I (elite, lab A) | 1167 | 16590 | 0.8 | 1.5 | - | 25.9 | - |\n";
+                               ds.median_max_rate_100ms_mevps, ds.max_rate_100ms_mevps,
+                               100.0 * ds.ball_share, ds.max_speed_mps, ds.max_spin_rps)
+                << paperRow(ds);
       return;
     }
     if (*json) {
@@ -38,11 +79,14 @@ void addStatsCommand(CLI::App& app) {
       j["duration_s"] = ds.duration_s;
       j["mean_rate_mevps"] = ds.mean_rate_mevps;
       j["max_rate_100ms_mevps"] = ds.max_rate_100ms_mevps;
+      j["median_max_rate_100ms_mevps"] = ds.median_max_rate_100ms_mevps;
       j["ball_event_share"] = ds.ball_share;
       j["max_ball_speed_mps"] = ds.max_speed_mps;
       j["max_spin_rps"] = ds.max_spin_rps;
       for (const auto& r : ds.recordings) {
         nlohmann::json rj{{"dir", r.dir.string()},
+                          {"lab", r.lab},
+                          {"preset", r.preset},
                           {"duration_s", r.duration_s},
                           {"max_ball_speed_mps", r.max_speed_mps},
                           {"max_spin_rps", r.max_spin_rps}};
@@ -69,11 +113,11 @@ void addStatsCommand(CLI::App& app) {
     std::cout << t.str() << "\n"
               << fmt::format(
                      "recordings {}  duration {:.1f} s  mean rate {:.3f} Mev/s per camera  max "
-                     "(100 ms) {:.3f} Mev/s  ball events {:.2f} %  max ball speed {:.1f} m/s  "
+                     "(100 ms) {:.3f} Mev/s (median over cameras {:.3f})  ball events {:.2f} %  max ball speed {:.1f} m/s  "
                      "max spin {:.0f} rps\n",
                      ds.recordings.size(), ds.duration_s, ds.mean_rate_mevps,
-                     ds.max_rate_100ms_mevps, 100.0 * ds.ball_share, ds.max_speed_mps,
-                     ds.max_spin_rps);
+                     ds.max_rate_100ms_mevps, ds.median_max_rate_100ms_mevps,
+                     100.0 * ds.ball_share, ds.max_speed_mps, ds.max_spin_rps);
   });
 }
 

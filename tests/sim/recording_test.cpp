@@ -86,7 +86,31 @@ TEST_F(RecordingTest, WritesAReadableRecordingWithTruth) {
   EXPECT_LT(st.cameras[0].ball_events, st.cameras[0].events);
   EXPECT_NEAR(st.cameras[0].mean_rate_mevps, double(raw.events.size()) / 0.6 * 1e-6, 1e-9);
   EXPECT_GE(st.cameras[0].max_rate_100ms_mevps, st.cameras[0].mean_rate_mevps * 0.99);
+  // The 10 ms series: 60 bins holding every event, the ball's among them, and its largest ten
+  // consecutive bins are at least the largest 100 ms window.
+  const auto& series = st.cameras[0].events_10ms;
+  ASSERT_EQ(series.size(), 60u);
+  ASSERT_EQ(st.cameras[0].ball_events_10ms.size(), 60u);
+  std::uint64_t in_series = 0, ball_in_series = 0, best10 = 0;
+  for (std::size_t b = 0; b < series.size(); ++b) {
+    in_series += series[b];
+    ball_in_series += st.cameras[0].ball_events_10ms[b];
+    EXPECT_LE(st.cameras[0].ball_events_10ms[b], series[b]);
+    if (b + 10 <= series.size()) {
+      std::uint64_t w = 0;
+      for (std::size_t k = b; k < b + 10; ++k) w += series[k];
+      best10 = std::max(best10, w);
+    }
+  }
+  EXPECT_EQ(in_series, raw.events.size());
+  EXPECT_EQ(ball_in_series, st.cameras[0].ball_events);
+  EXPECT_GE(double(best10) / 0.1 * 1e-6, st.cameras[0].max_rate_100ms_mevps - 1e-9);
+  EXPECT_EQ(st.preset, "elite");
   EXPECT_EQ(findRecordings(dir_).size(), 1u);
+  // One recording of one camera: the median of the per-camera maxima is that camera's.
+  const auto ds = datasetStats({dir_ / "rally_00000"});
+  EXPECT_DOUBLE_EQ(ds.median_max_rate_100ms_mevps, st.cameras[0].max_rate_100ms_mevps);
+  EXPECT_DOUBLE_EQ(ds.max_rate_100ms_mevps, st.cameras[0].max_rate_100ms_mevps);
   // The truth readers see the same table: states on the 1 kHz rows, contacts in time order.
   const TruthBall truth = TruthBall::read(dir_ / "rally_00000");
   EXPECT_EQ(truth.rows(), ball.rows());
@@ -186,6 +210,30 @@ TEST_F(RecordingTest, BadRequestsFailClearly) {
   ASSERT_EQ(nested.size(), 2u);
   EXPECT_EQ(nested[0], dir_ / "nested/set_a/rally_00000");
   EXPECT_EQ(nested[1], dir_ / "nested/set_b/rally_00001");
+}
+
+}  // namespace
+}  // namespace rallies::sim
+
+namespace rallies::sim {
+namespace {
+
+TEST(LabSensorRanges, TheDimmerLabHasMoreShotNoise) {
+  const EventSensorRanges a = labSensorRanges('A');
+  const EventSensorRanges b = labSensorRanges('B');
+  EXPECT_GT(b.shot_lo_hz, a.shot_lo_hz);
+  EXPECT_GT(b.shot_hi_hz, a.shot_hi_hz);
+  EXPECT_EQ(a.contrast_lo, b.contrast_lo);
+  EXPECT_EQ(a.contrast_hi, b.contrast_hi);
+  // Every draw from either is a valid sensor (randomise validates).
+  std::mt19937_64 rng(3);
+  for (int i = 0; i < 200; ++i) {
+    EXPECT_NO_THROW(randomise(EventSensorConfig{}, rng, a));
+    const EventSensorConfig c = randomise(EventSensorConfig{}, rng, b);
+    EXPECT_GE(c.shot_noise_rate_hz, b.shot_lo_hz);
+    EXPECT_LE(c.shot_noise_rate_hz, b.shot_hi_hz);
+  }
+  EXPECT_THROW(labSensorRanges('C'), Error);
 }
 
 }  // namespace

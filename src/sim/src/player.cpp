@@ -1,6 +1,7 @@
 #include "rallies/sim/player.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace rallies::sim {
@@ -139,25 +140,85 @@ void PlayerAnimator::primitives(double t, int object, std::vector<Primitive>& ou
   const Vec3 hand = handOf(racket);
   const double H = look_.height_m;
   const double floor_z = -0.76;
+  const double side_phase = side_ == Side::A ? 0.0 : 1.3;
   const Vec3 fwd(facing_, 0, 0);
   const Vec3 right = look_.right_handed ? Vec3(0, -facing_, 0) : Vec3(0, facing_, 0);
-  // The body follows the hand, a little behind it, and never stands over the table.
-  Vec3 hips = 0.5 * (hand + racketPose(t - 0.15).centre) - 0.45 * fwd - 0.30 * right;
+  // The body follows a low-passed racket path (a triangular window from 0.35 s before to 0.1 s
+  // after t, peaking 0.05 s before it): a player steps towards where the ball will be met, but the
+  // trunk does not fly with the racket through a swing. The arm and a trunk rotation take up the
+  // rest.
+  // Samples of the window every 10 ms (sparser samples would each carry the racket's speed).
+  constexpr int kFirst = -35, kLast = 10;
+  constexpr double kStep = 0.01;
+  const auto weight = [](double tau) { return 1.0 - std::abs(tau + 0.05) / 0.36; };
+  Vec3 smooth = Vec3::Zero();
+  double weights = 0;
+  std::array<Vec3, kLast - kFirst + 1> hands;
+  for (int k = kFirst; k <= kLast; ++k) {
+    const double tau = kStep * k;
+    const Pose pose = k == 0 ? racket : racketPose(t + tau);
+    hands[std::size_t(k - kFirst)] = handOf(pose);
+    smooth += weight(tau) * pose.centre;
+    weights += weight(tau);
+  }
+  smooth /= weights;
+  Vec3 hips = smooth - 0.45 * fwd - 0.30 * right;
   const double min_x = 1.37 + 0.25;
   if (facing_ * hips.x() > -min_x) hips.x() = -facing_ * min_x;
-  hips.z() = floor_z + 0.53 * H;
+  // Footwork: players stay light on their feet, bouncing a little all the time.
+  const double bounce = 0.015 * std::sin(2.0 * kPi * 2.2 * t + side_phase);
+  hips.z() = floor_z + 0.53 * H + bounce;
   const double lean = 0.08 * std::sin(2.0 * kPi * 0.9 * t);
-  const Vec3 neck = hips + Vec3(0, 0, 0.30 * H) + (0.10 + 0.03 * lean) * fwd;
-  const Vec3 head = neck + Vec3(0, 0, 0.10 * H) + 0.02 * fwd;
-  const Vec3 shoulder_r = neck - Vec3(0, 0, 0.03 * H) + 0.12 * H * right;
-  const Vec3 shoulder_l = neck - Vec3(0, 0, 0.03 * H) - 0.12 * H * right;
-  // Two-link arm to the hand.
+  Vec3 neck = hips + Vec3(0, 0, 0.30 * H) + (0.10 + 0.03 * lean) * fwd;
+  Vec3 head = neck + Vec3(0, 0, 0.10 * H) + 0.02 * fwd;
+  // The trunk turns towards the racket hand, up to 60 degrees either way (a smooth function of
+  // the hand's direction, so a hand passing behind the body does not flip it).
+  Vec3 to_hand_flat = hand - neck;
+  to_hand_flat.z() = 0;
+  double yaw = 0;
+  if (to_hand_flat.norm() > 1e-6) {
+    // Angles about z from the body's right-hand direction; at rest the hand is forward-right.
+    const auto angle = [&](const Vec3& v) {
+      return std::atan2(right.cross(v).z(), right.dot(v));
+    };
+    yaw = kPi / 3 * std::sin(angle(to_hand_flat) - angle(fwd + right));
+  }
+  const Vec3 shoulder_dir = Eigen::AngleAxisd(yaw, Vec3::UnitZ()) * right;
+  Vec3 shoulder_r = neck - Vec3(0, 0, 0.03 * H) + 0.12 * H * shoulder_dir;
+  Vec3 shoulder_l = neck - Vec3(0, 0, 0.03 * H) - 0.12 * H * shoulder_dir;
+  // Two-link arm to the hand. A hand out of the arm's horizontal reach pulls the body after it (a
+  // lunge), low-passed with the same window as the body so that the trunk never moves with the
+  // racket's speed; what the lunge does not cover, the arm's clamp below does.
   const double l1 = 0.19 * H, l2 = 0.17 * H;
+  {
+    const auto lungeFor = [&](const Vec3& h) -> Vec3 {
+      Vec3 flat = h - shoulder_r;
+      // A hand far below or above the shoulder: the horizontal reach never drops under 60 % of
+      // the arm, and a lunge is at most 0.6 m.
+      const double dz = std::min(std::abs(flat.z()), 0.8 * (l1 + l2));
+      flat.z() = 0;
+      const double reach_flat = std::sqrt(std::pow(0.98 * (l1 + l2), 2) - dz * dz);
+      if (flat.norm() <= reach_flat) return Vec3::Zero();
+      return flat * (std::min(0.6, flat.norm() - reach_flat) / flat.norm());
+    };
+    Vec3 shift = Vec3::Zero();
+    for (int k = kFirst; k <= kLast; ++k) {
+      shift += weight(kStep * k) * lungeFor(hands[std::size_t(k - kFirst)]);
+    }
+    shift /= weights;
+    // Never over the table.
+    const double room = (-facing_ * min_x) - hips.x();  // how far the hips may move along x
+    if (facing_ * (shift.x() - room) > 0) shift.x() = room;
+    for (Vec3* p : {&hips, &neck, &head, &shoulder_r, &shoulder_l}) *p += shift;
+  }
   Vec3 to_hand = hand - shoulder_r;
   double d = to_hand.norm();
   Vec3 hand_pt = hand;
-  if (d > l1 + l2 - 1e-3) {
-    hand_pt = shoulder_r + to_hand * ((l1 + l2 - 1e-3) / d);
+  // The elbow never locks straight (near full extension it would swing fast for a small hand
+  // motion).
+  const double reach = 0.97 * (l1 + l2);
+  if (d > reach) {
+    hand_pt = shoulder_r + to_hand * (reach / d);
     to_hand = hand_pt - shoulder_r;
     d = to_hand.norm();
   }

@@ -64,6 +64,20 @@ std::vector<PlayerAnimator> makePlayers(const Rally& rally, std::uint64_t seed,
   return makePlayers(rally, seed);
 }
 
+EventSensorRanges labSensorRanges(char lab) {
+  EventSensorRanges r;
+  r.contrast_lo = 0.3;
+  r.contrast_hi = 0.55;
+  r.shot_hi_hz = 0.3;
+  if (lab == 'B') {
+    r.shot_lo_hz = 0.15;
+    r.shot_hi_hz = 0.9;
+  } else if (lab != 'A') {
+    throw Error(std::string("unknown lab '") + lab + "' (expected A or B)");
+  }
+  return r;
+}
+
 RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
                                 const std::function<void(double)>& progress) {
   const auto wall0 = std::chrono::steady_clock::now();
@@ -96,9 +110,10 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
 
   // Sensor parameters per camera, deterministic by (seed, rally, camera).
   std::vector<EventSensorConfig> sensors;
+  const EventSensorRanges ranges = cfg.ranges ? *cfg.ranges : labSensorRanges(cfg.lab);
   for (std::size_t k = 0; k < cams.size(); ++k) {
     std::mt19937_64 rng(mix(mix(cfg.seed, cfg.rally_index), 17 + k));
-    sensors.push_back(cfg.randomise_sensor ? randomise(cfg.sensor, rng, cfg.ranges) : cfg.sensor);
+    sensors.push_back(cfg.randomise_sensor ? randomise(cfg.sensor, rng, ranges) : cfg.sensor);
   }
 
   RecordingSummary summary;

@@ -13,6 +13,8 @@ RecordingStats recordingStats(const std::filesystem::path& dir, double ball_marg
   const RecordingInfo info = readRecordingInfo(dir);
   RecordingStats rs;
   rs.dir = dir;
+  rs.lab = info.lab;
+  rs.preset = info.preset;
   rs.duration_s = double(info.end_us - info.start_us) * 1e-6;
   const auto truth = dir / "truth.h5";
   const io::Table ball = io::readTable(truth, "ball");
@@ -35,11 +37,20 @@ RecordingStats recordingStats(const std::filesystem::path& dir, double ball_marg
     cs.duration_s = rs.duration_s;
     const TimeUs window = 100000;
     std::vector<std::uint64_t> bins(std::size_t((info.end_us - info.start_us) / window) + 1, 0);
+    const TimeUs fine = 10000;
+    cs.events_10ms.assign(
+        std::max<std::size_t>(1, std::size_t((info.end_us - info.start_us + fine - 1) / fine)), 0);
+    cs.ball_events_10ms.assign(cs.events_10ms.size(), 0);
     io::forEachEventChunk(file, io::ReadOptions{}, [&](const io::EventChunk& chunk) {
       for (const auto& e : chunk.events) {
         ++cs.events;
         const TimeUs rel = e.t_us - info.start_us;
-        if (rel >= 0) bins[std::min(bins.size() - 1, std::size_t(rel / window))]++;
+        std::size_t fine_bin = 0;
+        if (rel >= 0) {
+          bins[std::min(bins.size() - 1, std::size_t(rel / window))]++;
+          fine_bin = std::min(cs.events_10ms.size() - 1, std::size_t(rel / fine));
+          cs.events_10ms[fine_bin]++;
+        }
         if (view.rows() == 0) continue;
         const double k = std::round((double(e.t_us) - t_first) / dt);
         if (k < 0 || k >= double(view.rows())) continue;
@@ -47,7 +58,10 @@ RecordingStats recordingStats(const std::filesystem::path& dir, double ball_marg
         if (view.at(row, ci) < 0.5) continue;
         const double du = e.x + 0.5 - view.at(row, cu), dv = e.y + 0.5 - view.at(row, cu + 1);
         const double lim = view.at(row, cr) + ball_margin_px;
-        if (du * du + dv * dv <= lim * lim) ++cs.ball_events;
+        if (du * du + dv * dv <= lim * lim) {
+          ++cs.ball_events;
+          if (rel >= 0) cs.ball_events_10ms[fine_bin]++;
+        }
       }
     });
     cs.mean_rate_mevps = rs.duration_s > 0 ? double(cs.events) / rs.duration_s * 1e-6 : 0.0;
@@ -64,6 +78,7 @@ RecordingStats recordingStats(const std::filesystem::path& dir, double ball_marg
 DatasetStats datasetStats(const std::vector<std::filesystem::path>& dirs, double ball_margin_px) {
   DatasetStats ds;
   double events = 0, camera_seconds = 0, ball = 0;
+  std::vector<double> maxima;
   for (const auto& d : dirs) {
     RecordingStats rs = recordingStats(d, ball_margin_px);
     ds.duration_s += rs.duration_s;
@@ -74,11 +89,18 @@ DatasetStats datasetStats(const std::vector<std::filesystem::path>& dirs, double
       ball += double(c.ball_events);
       camera_seconds += c.duration_s;
       ds.max_rate_100ms_mevps = std::max(ds.max_rate_100ms_mevps, c.max_rate_100ms_mevps);
+      maxima.push_back(c.max_rate_100ms_mevps);
     }
     ds.recordings.push_back(std::move(rs));
   }
   ds.mean_rate_mevps = camera_seconds > 0 ? events / camera_seconds * 1e-6 : 0.0;
   ds.ball_share = events > 0 ? ball / events : 0.0;
+  if (!maxima.empty()) {
+    std::sort(maxima.begin(), maxima.end());
+    const std::size_t n = maxima.size();
+    ds.median_max_rate_100ms_mevps =
+        n % 2 ? maxima[n / 2] : 0.5 * (maxima[n / 2 - 1] + maxima[n / 2]);
+  }
   return ds;
 }
 

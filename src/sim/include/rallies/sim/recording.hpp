@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,12 @@
 namespace rallies::sim {
 
 enum class EventFileKind : std::uint8_t { Evt3, Hdf5, Both };
+
+/// The randomisation ranges of a lab's event cameras: those of the pixel model with the contrast
+/// between 0.3 and 0.55 and shot noise from 0.02 to 0.3 Hz per pixel in lab A; lab B, lit at 45 %
+/// of lab A's level, has more shot noise (0.15 to 0.9 Hz per pixel), as a dimmer pixel does.
+/// Calibrated on the paper's Table I rates (docs/simulation.md, event rates).
+EventSensorRanges labSensorRanges(char lab);
 
 struct RecordingConfig {
   Rig rig;
@@ -40,16 +47,9 @@ struct RecordingConfig {
     c.contrast_on = c.contrast_off = 0.4;
     return c;
   }();
-  bool randomise_sensor = true;  ///< draw each camera's parameters from `ranges` (randomise())
-  /// Ranges of the randomisation: those of the pixel model, with the contrast around 0.4 and
-  /// shot noise up to 0.3 Hz per pixel (calibrated on the paper's Table I rates).
-  EventSensorRanges ranges = [] {
-    EventSensorRanges r;
-    r.contrast_lo = 0.3;
-    r.contrast_hi = 0.55;
-    r.shot_hi_hz = 0.3;
-    return r;
-  }();
+  bool randomise_sensor = true;  ///< draw each camera's parameters from the ranges (randomise())
+  /// Ranges of the randomisation; empty: labSensorRanges(lab).
+  std::optional<EventSensorRanges> ranges;
   EventCameraSimOptions event_options;
   std::vector<std::string> event_cameras;  ///< empty: every event camera of the rig
   EventFileKind event_files = EventFileKind::Evt3;

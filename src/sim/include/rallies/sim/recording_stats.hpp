@@ -17,10 +17,15 @@ struct CameraStats {
   double duration_s = 0;
   double mean_rate_mevps = 0;
   double max_rate_100ms_mevps = 0;
+  /// Events and ball events per 10 ms bin from the recording's start (the last bin may be partial).
+  std::vector<std::uint32_t> events_10ms;
+  std::vector<std::uint32_t> ball_events_10ms;
 };
 
 struct RecordingStats {
   std::filesystem::path dir;
+  std::string lab;
+  std::string preset;
   double duration_s = 0;
   double max_speed_mps = 0;
   double max_spin_rps = 0;
@@ -32,6 +37,9 @@ struct DatasetStats {
   double duration_s = 0;
   double mean_rate_mevps = 0;       ///< over cameras and time
   double max_rate_100ms_mevps = 0;  ///< over cameras and windows
+  /// Median over (recording, camera) of each one's max rate over 100 ms windows: unlike the
+  /// maximum over everything it does not grow with the size of the data set.
+  double median_max_rate_100ms_mevps = 0;
   double ball_share = 0;            ///< share of events made by the ball
   double max_speed_mps = 0;
   double max_spin_rps = 0;
