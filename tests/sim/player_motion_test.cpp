@@ -51,15 +51,16 @@ TEST(PlayerMotion, RacketMeetsTheBallAndTheBodyMovesSmoothly) {
         p.primitives(t, 1, cur);
         ASSERT_EQ(cur.size(), prev.size());
         // The last two primitives are the racket's blade and handle.
-        worst_racket = std::max(worst_racket, largestMove({prev.end() - 2, prev.end()},
-                                                    {cur.end() - 2, cur.end()}));
+        worst_racket = std::max(
+            worst_racket, largestMove({prev.end() - 2, prev.end()}, {cur.end() - 2, cur.end()}));
         // Primitives 0 and 1 are the head and the trunk.
         worst_trunk = std::max(worst_trunk, largestMove({prev[0], prev[1]}, {cur[0], cur[1]}));
         std::swap(prev, cur);
       }
       // 1 ms steps: 40 mm per step is 40 m/s (no racket is faster); the trunk and head stay
-      // below 9 m/s (a fast lunge; rare, most steps are far slower). (The elbow is not checked: the two-link arm's elbow can swing
-      // fast about the shoulder-hand axis when the hand passes close under the shoulder.)
+      // below 9 m/s (a fast lunge; rare, most steps are far slower). (The elbow is not checked: the
+      // two-link arm's elbow can swing fast about the shoulder-hand axis when the hand passes close
+      // under the shoulder.)
       EXPECT_LT(worst_racket, 0.040) << "rally " << r;
       EXPECT_LT(worst_trunk, 0.009) << "rally " << r;
     }

@@ -33,12 +33,6 @@ PlayerLook randomPlayerLook(std::mt19937_64& rng) {
   return look;
 }
 
-PlayerAnimator::PlayerAnimator(Side side, std::vector<RacketHit> hits, PlayerLook look)
-    : side_(side), hits_(std::move(hits)), look_(look), facing_(side == Side::A ? 1.0 : -1.0) {
-  std::sort(hits_.begin(), hits_.end(),
-            [](const RacketHit& a, const RacketHit& b) { return a.t_s < b.t_s; });
-}
-
 namespace {
 
 constexpr double kSwingHalfS = 0.07;  // backswing / follow-through duration
@@ -62,17 +56,29 @@ Vec3 nlerp(const Vec3& a, const Vec3& b, double s) {
 
 }  // namespace
 
-PlayerAnimator::Pose PlayerAnimator::readyPose(double t_s) const {
-  const double sway = 0.02 * std::sin(2.0 * kPi * 0.9 * t_s + (side_ == Side::A ? 0.0 : 1.3));
-  const double hand_side = look_.right_handed ? -1.0 : 1.0;  // right of a player facing +x is -y
-  Pose p;
-  p.centre = Vec3(-facing_ * 1.85, facing_ * hand_side * 0.25 + sway, 0.25 + 0.5 * sway);
-  p.normal = Vec3(facing_, 0, 0.15).normalized();
+RacketTimeline::RacketTimeline(std::vector<RacketHit> hits, std::function<Pose(double)> ready)
+    : hits_(std::move(hits)), ready_(std::move(ready)) {
+  std::sort(hits_.begin(), hits_.end(),
+            [](const RacketHit& a, const RacketHit& b) { return a.t_s < b.t_s; });
+}
+
+namespace {
+
+// A player's racket between swings: in front of the body, swaying a little.
+RacketTimeline::Pose playerReadyPose(Side side, bool right_handed, double t_s) {
+  const double facing = side == Side::A ? 1.0 : -1.0;
+  const double sway = 0.02 * std::sin(2.0 * kPi * 0.9 * t_s + (side == Side::A ? 0.0 : 1.3));
+  const double hand_side = right_handed ? -1.0 : 1.0;  // right of a player facing +x is -y
+  RacketTimeline::Pose p;
+  p.centre = Vec3(-facing * 1.85, facing * hand_side * 0.25 + sway, 0.25 + 0.5 * sway);
+  p.normal = Vec3(facing, 0, 0.15).normalized();
   return p;
 }
 
-PlayerAnimator::Pose PlayerAnimator::racketPose(double t) const {
-  if (hits_.empty()) return readyPose(t);
+}  // namespace
+
+RacketTimeline::Pose RacketTimeline::at(double t) const {
+  if (hits_.empty()) return ready_(t);
   // Sweep pose of hit i at time t (valid within its swing window).
   const auto sweep = [&](std::size_t i, double tt) {
     const auto& h = hits_[i];
@@ -92,7 +98,7 @@ PlayerAnimator::Pose PlayerAnimator::racketPose(double t) const {
   for (std::size_t i : {next, next == 0 ? std::size_t(0) : next - 1}) {
     if (i < hits_.size() && std::abs(t - hits_[i].t_s) <= halfOf(i)) return sweep(i, t);
   }
-  const Pose ready = readyPose(t);
+  const Pose ready = ready_(t);
   // After the previous swing: recover to ready; before the next swing: prepare from ready.
   if (next > 0) {
     const std::size_t i = next - 1;
@@ -116,15 +122,27 @@ PlayerAnimator::Pose PlayerAnimator::racketPose(double t) const {
   return ready;
 }
 
-physics::RacketState PlayerAnimator::racketAt(double t_s) const {
-  const Pose p = racketPose(t_s);
+physics::RacketState RacketTimeline::state(double t_s, double radius_m) const {
+  const Pose p = at(t_s);
   const double h = 1e-3;
   physics::RacketState r;
   r.centre_m = p.centre;
   r.normal = p.normal;
-  r.velocity_mps = (racketPose(t_s + h).centre - racketPose(t_s - h).centre) / (2 * h);
-  r.radius_m = kRacketRadiusM;
+  r.velocity_mps = (at(t_s + h).centre - at(t_s - h).centre) / (2 * h);
+  r.radius_m = radius_m;
   return r;
+}
+
+PlayerAnimator::PlayerAnimator(Side side, std::vector<RacketHit> hits, PlayerLook look)
+    : side_(side),
+      look_(look),
+      facing_(side == Side::A ? 1.0 : -1.0),
+      // The ready pose captures values, not `this`: animators are copied and moved.
+      racket_(std::move(hits),
+              [side, rh = look.right_handed](double t) { return playerReadyPose(side, rh, t); }) {}
+
+physics::RacketState PlayerAnimator::racketAt(double t_s) const {
+  return racket_.state(t_s, kRacketRadiusM);
 }
 
 Vec3 PlayerAnimator::handOf(const Pose& racket) const {
@@ -178,9 +196,7 @@ void PlayerAnimator::primitives(double t, int object, std::vector<Primitive>& ou
   double yaw = 0;
   if (to_hand_flat.norm() > 1e-6) {
     // Angles about z from the body's right-hand direction; at rest the hand is forward-right.
-    const auto angle = [&](const Vec3& v) {
-      return std::atan2(right.cross(v).z(), right.dot(v));
-    };
+    const auto angle = [&](const Vec3& v) { return std::atan2(right.cross(v).z(), right.dot(v)); };
     yaw = kPi / 3 * std::sin(angle(to_hand_flat) - angle(fwd + right));
   }
   const Vec3 shoulder_dir = Eigen::AngleAxisd(yaw, Vec3::UnitZ()) * right;

@@ -1,6 +1,7 @@
 #include "rallies/sim/recording.hpp"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -61,7 +62,43 @@ std::vector<PlayerAnimator> makePlayers(const Rally& rally, std::uint64_t seed) 
 std::vector<PlayerAnimator> makePlayers(const Rally& rally, std::uint64_t seed,
                                         const RallyPreset& preset) {
   if (!preset.show_players) return {};
-  return makePlayers(rally, seed);
+  // Looks are drawn for both sides in the same order whoever stands there, so that a preset's
+  // people do not change with the other side's kind.
+  std::mt19937_64 rng(mix(seed, rally.index + 1000003));
+  const std::array<PlayerLook, 2> looks{randomPlayerLook(rng), randomPlayerLook(rng)};
+  std::vector<PlayerAnimator> players;
+  for (const Side side : {Side::A, Side::B}) {
+    const std::size_t i = indexOf(side);
+    switch (preset.players[i]) {
+      case PlayerKind::Human:
+        players.emplace_back(side, rally.rackets[i], looks[i]);
+        break;
+      case PlayerKind::Cannon:
+        players.emplace_back(side, std::vector<RacketHit>{}, looks[i]);
+        break;
+      case PlayerKind::Robot:
+        break;
+    }
+  }
+  return players;
+}
+
+std::vector<RobotAnimator> makeRobots(const Rally& rally, const RallyPreset& preset) {
+  std::vector<RobotAnimator> robots;
+  if (!preset.show_players) return robots;
+  for (const Side side : {Side::A, Side::B}) {
+    const std::size_t i = indexOf(side);
+    if (preset.players[i] == PlayerKind::Robot) {
+      robots.emplace_back(side, rally.rackets[i], rally.trajectory.startTime(),
+                          rally.trajectory.endTime());
+    }
+  }
+  return robots;
+}
+
+std::vector<Primitive> presetStatics(const RallyPreset& preset) {
+  if (!preset.hasCannon()) return {};
+  return cannonPrimitives(preset.cannon);
 }
 
 EventSensorRanges labSensorRanges(char lab) {
@@ -89,7 +126,10 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
   const RallyGenerator gen(cfg.preset, cfg.environment, cfg.seed);
   const Rally rally = gen.generate(cfg.rally_index);
   const LabLook look = labLook(cfg.lab);
-  const DynamicScene scene(rally, makePlayers(rally, cfg.seed, cfg.preset), look);
+  const DynamicScene scene(rally, makePlayers(rally, cfg.seed, cfg.preset), look,
+                           makeRobots(rally, cfg.preset));
+  std::vector<Primitive> statics = staticScene(look);
+  for (const auto& p : presetStatics(cfg.preset)) statics.push_back(p);
   const double t_start = rally.trajectory.startTime();
   double t_end = rally.trajectory.endTime();
   if (cfg.max_duration_s > 0) t_end = std::min(t_end, t_start + cfg.max_duration_s);
@@ -186,7 +226,7 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
   const std::size_t jobs = cams.size() + frame_cams.size();
   const auto frameJob = [&](std::size_t f) {
     const CameraModel& cam = cfg.rig.cameras[frame_cams[f]];
-    const CameraRenderer renderer(cam, staticScene(look), look);
+    const CameraRenderer renderer(cam, statics, look);
     io::FrameFileInfo fi;
     fi.width_px = cam.width_px;
     fi.height_px = cam.height_px;
@@ -234,7 +274,7 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
       }
       try {
         const CameraModel& cam = cfg.rig.cameras[cams[k]];
-        const CameraRenderer renderer(cam, staticScene(look), look);
+        const CameraRenderer renderer(cam, statics, look);
         const auto rec = simulateEventCamera(renderer, scene, sensors[k],
                                              mix(mix(cfg.seed, cfg.rally_index), 101 + k), t0, t1,
                                              cfg.event_options);

@@ -260,8 +260,9 @@ void CameraRenderer::renderRgb(const PixelRect& rect, const std::vector<Primitiv
   });
 }
 
-DynamicScene::DynamicScene(const Rally& rally, std::vector<PlayerAnimator> players, LabLook look)
-    : rally_(&rally), players_(std::move(players)), look_(look) {
+DynamicScene::DynamicScene(const Rally& rally, std::vector<PlayerAnimator> players, LabLook look,
+                           std::vector<RobotAnimator> robots)
+    : rally_(&rally), players_(std::move(players)), look_(look), robots_(std::move(robots)) {
   const auto& samples = rally.trajectory.samples();
   orientation_.resize(samples.size());
   Mat3 R = Mat3::Identity();
@@ -301,6 +302,9 @@ void DynamicScene::ballPrimitives(double t_s, std::vector<Primitive>& out) const
 void DynamicScene::playerPrimitives(double t_s, std::vector<Primitive>& out) const {
   for (std::size_t i = 0; i < players_.size(); ++i) {
     players_[i].primitives(t_s, int(i) + 1, out);
+  }
+  for (std::size_t i = 0; i < robots_.size(); ++i) {
+    robots_[i].primitives(t_s, int(players_.size() + i) + 1, out);
   }
 }
 

@@ -4,6 +4,7 @@
 // around each hit it sweeps along the racket velocity so that it meets the ball at the contact
 // time with the contact pose. The body follows the racket hand; the arm reaches it by two-link
 // inverse kinematics. This is kinematics for rendering (events and frames), not biomechanics.
+#include <functional>
 #include <random>
 #include <vector>
 
@@ -24,6 +25,29 @@ struct PlayerLook {
 /// Clothing and build drawn from `rng` (deterministic by seed).
 PlayerLook randomPlayerLook(std::mt19937_64& rng);
 
+/// A racket's path through a rally from its hits: around each hit the racket sweeps along its
+/// velocity through the contact pose at the contact time (at most 70 ms and 0.45 m each side);
+/// between hits it recovers to a ready pose (0.25 s) and prepares the next swing (0.25 s), with
+/// quintic smoothstep blends. Shared by people and the robot arm.
+class RacketTimeline {
+ public:
+  struct Pose {
+    Vec3 centre;
+    Vec3 normal;
+  };
+  /// `hits` in any order; `ready(t)` is the pose between swings.
+  RacketTimeline(std::vector<RacketHit> hits, std::function<Pose(double)> ready);
+
+  [[nodiscard]] Pose at(double t_s) const;
+  /// Centre, normal and (central-difference) velocity at t; `radius_m` is the blade's.
+  [[nodiscard]] physics::RacketState state(double t_s, double radius_m) const;
+  [[nodiscard]] const std::vector<RacketHit>& hits() const { return hits_; }
+
+ private:
+  std::vector<RacketHit> hits_;
+  std::function<Pose(double)> ready_;
+};
+
 class PlayerAnimator {
  public:
   /// `hits`: the player's racket at each of its hits (Rally::rackets[side]), in time order.
@@ -38,18 +62,14 @@ class PlayerAnimator {
   [[nodiscard]] const PlayerLook& look() const { return look_; }
 
  private:
-  struct Pose {
-    Vec3 centre;
-    Vec3 normal;
-  };
-  [[nodiscard]] Pose racketPose(double t_s) const;
-  [[nodiscard]] Pose readyPose(double t_s) const;
+  using Pose = RacketTimeline::Pose;
+  [[nodiscard]] Pose racketPose(double t_s) const { return racket_.at(t_s); }
   [[nodiscard]] Vec3 handOf(const Pose& racket) const;
 
   Side side_;
-  std::vector<RacketHit> hits_;
   PlayerLook look_;
   double facing_ = 1.0;  ///< +1: player A faces +x; -1: player B faces -x
+  RacketTimeline racket_;
 };
 
 }  // namespace rallies::sim

@@ -118,8 +118,8 @@ struct RallyPreset {
   std::string description;
   std::array<PlayerKind, 2> players{PlayerKind::Human, PlayerKind::Human};  ///< [A, B]
   int max_shots = 30;  ///< the last allowed shot is not returned
-  /// Whether people stand at the table in recordings (false: an empty scene, e.g. a launcher
-  /// set; the robot and cannon themselves are not rendered either way).
+  /// Whether people and robot arms stand at the table in recordings (false: an empty scene, e.g.
+  /// a launcher set; a cannon is drawn either way).
   bool show_players = true;
   ShotParams shots;
   ServeParams serve;

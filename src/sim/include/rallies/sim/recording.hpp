@@ -89,9 +89,15 @@ RecordingSummary writeRecording(const RecordingConfig& config, const std::filesy
 
 /// Players of a rally with looks drawn from the rally's seed (deterministic).
 std::vector<PlayerAnimator> makePlayers(const Rally& rally, std::uint64_t seed);
-/// The same, or none when the preset says the scene holds no people.
+/// The people of a preset's scene: none when the preset says the scene holds nobody; else a
+/// player at each human side, and at a cannon's side an operator standing behind it (no hits). A
+/// robot's side has no person (makeRobots).
 std::vector<PlayerAnimator> makePlayers(const Rally& rally, std::uint64_t seed,
                                         const RallyPreset& preset);
+/// The robot arms of a preset's scene: one at each robot side when the preset shows players.
+std::vector<RobotAnimator> makeRobots(const Rally& rally, const RallyPreset& preset);
+/// What the preset adds to the static room: the ball cannon, if it has one.
+std::vector<Primitive> presetStatics(const RallyPreset& preset);
 
 /// A recording read back: metadata, rig, and where its files are.
 struct RecordingInfo {

@@ -40,7 +40,7 @@ struct DatasetStats {
   /// Median over (recording, camera) of each one's max rate over 100 ms windows: unlike the
   /// maximum over everything it does not grow with the size of the data set.
   double median_max_rate_100ms_mevps = 0;
-  double ball_share = 0;            ///< share of events made by the ball
+  double ball_share = 0;  ///< share of events made by the ball
   double max_speed_mps = 0;
   double max_spin_rps = 0;
 };

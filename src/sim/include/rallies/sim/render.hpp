@@ -8,6 +8,7 @@
 
 #include "rallies/core/camera.hpp"
 #include "rallies/sim/player.hpp"
+#include "rallies/sim/robot.hpp"
 #include "rallies/sim/scene.hpp"
 
 namespace rallies::sim {
@@ -63,14 +64,15 @@ class CameraRenderer {
 };
 
 /// Everything that moves in a rally, at any time: the ball (with its orientation, for the dots)
-/// and the players with their rackets.
+/// and the players and robots with their rackets.
 class DynamicScene {
  public:
-  DynamicScene(const Rally& rally, std::vector<PlayerAnimator> players, LabLook look);
+  DynamicScene(const Rally& rally, std::vector<PlayerAnimator> players, LabLook look,
+               std::vector<RobotAnimator> robots = {});
 
   /// The ball alone (object 0) at time t; empty when the rally is not under way.
   void ballPrimitives(double t_s, std::vector<Primitive>& out) const;
-  /// Players and rackets (objects 1, 2, ...).
+  /// Players and rackets (objects 1, 2, ...), then robots (the next numbers).
   void playerPrimitives(double t_s, std::vector<Primitive>& out) const;
   /// Everything.
   void primitives(double t_s, std::vector<Primitive>& out) const;
@@ -79,11 +81,13 @@ class DynamicScene {
   [[nodiscard]] Mat3 ballOrientation(double t_s) const;
   [[nodiscard]] const Rally& rally() const { return *rally_; }
   [[nodiscard]] const std::vector<PlayerAnimator>& players() const { return players_; }
+  [[nodiscard]] const std::vector<RobotAnimator>& robots() const { return robots_; }
 
  private:
   const Rally* rally_;
   std::vector<PlayerAnimator> players_;
   LabLook look_;
+  std::vector<RobotAnimator> robots_;
   std::vector<Mat3> orientation_;  ///< at each trajectory sample
 };
 
