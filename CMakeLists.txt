@@ -20,7 +20,7 @@ find_package(CLI11 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
-find_package(OpenCVParts REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(OpenCVParts REQUIRED COMPONENTS core imgproc imgcodecs dnn)
 find_package(Threads REQUIRED)
 # Event files in HDF5 (C API, used inside rallies_io only). FindHDF5 probes with a C compiler.
 enable_language(C)

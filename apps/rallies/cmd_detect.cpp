@@ -225,14 +225,18 @@ struct DetectArgs {
   int crop = 0;  // 0: full frame
   double threshold = 0.1;
   int threads = 2;
+  std::string backend = "opencv";
   double start_s = -1, duration_s = -1;
   bool json = false;
   bool quiet = false;
 };
 
 void runDetect(const DetectArgs& a) {
+  const detect::Backend backend = detect::parseBackend(a.backend);
   detect::setTorchThreads(a.threads);
+  detect::setOpenCvThreads(a.threads);
   detect::Detector model{fs::path(a.model)};
+  model.setBackend(backend);
   auto cams = detect::loadRecordingCameras(a.recording, detect::LabelSource::Truth, {a.camera});
   const detect::CameraData& cam = cams.front();
   if (cam.events.empty()) throw Error(a.recording + ": camera " + a.camera + " has no events");
@@ -258,6 +262,7 @@ void runDetect(const DetectArgs& a) {
   nlohmann::json j{{"recording", a.recording},
                    {"camera", a.camera},
                    {"model", a.model},
+                   {"backend", a.backend},
                    {"windows", windows},
                    {"full_frame_windows", full},
                    {"period_us", a.period_us},
@@ -698,11 +703,13 @@ struct BenchDetArgs {
   double width = 0.25;
   int threads = 2;
   int repeats = 20;
+  std::string backend = "both";
   bool json = false;
 };
 
 void runBenchDetect(const BenchDetArgs& a) {
   detect::setTorchThreads(a.threads);
+  detect::setOpenCvThreads(a.threads);
   std::optional<detect::Detector> model;
   if (!a.model.empty()) {
     model.emplace(fs::path(a.model));
@@ -725,29 +732,49 @@ void runBenchDetect(const BenchDetArgs& a) {
                    {"width", model->config().width},
                    {"threads", a.threads},
                    {"parameters", detect::parameterCount(model->config())}};
-  Table t({"case", "ms per call", "ms per window"});
+  std::vector<detect::Backend> backends;
+  if (a.backend == "both") {
+    backends = {detect::Backend::LibTorch, detect::Backend::OpenCv};
+  } else {
+    backends = {detect::parseBackend(a.backend)};
+  }
+  std::vector<std::string> head{"case"};
+  for (const auto b : backends) head.push_back(std::string(detect::toString(b)) + " ms per window");
+  if (backends.size() == 2) head.push_back("opencv / libtorch");
+  Table t(head);
   for (const auto& c : cases) {
     std::vector<float> x(std::size_t(c.batch) * C * c.h * c.w, 0.0F);
     for (std::size_t i = 0; i < x.size(); i += 97) x[i] = 0.8F;
-    model->forward(x, c.batch, c.h, c.w);  // warm-up
-    const auto t0 = std::chrono::steady_clock::now();
-    for (int r = 0; r < c.repeats; ++r) model->forward(x, c.batch, c.h, c.w);
-    const double ms = 1e3 *
-                      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() /
-                      c.repeats;
-    j["cases"].push_back({{"case", c.name},
-                          {"batch", c.batch},
-                          {"height_px", c.h},
-                          {"width_px", c.w},
-                          {"ms_per_call", ms},
-                          {"ms_per_window", ms / c.batch}});
-    t.row({c.name, fmt::format("{:.2f}", ms), fmt::format("{:.2f}", ms / c.batch)});
+    // The backends alternate, three rounds each; the fastest round of each counts.
+    std::vector<double> best(backends.size(), 1e300);
+    for (int round = 0; round < 3; ++round) {
+      for (std::size_t b = 0; b < backends.size(); ++b) {
+        model->setBackend(backends[b]);
+        model->forward(x, c.batch, c.h, c.w);  // warm-up
+        const auto t0 = std::chrono::steady_clock::now();
+        for (int r = 0; r < c.repeats; ++r) model->forward(x, c.batch, c.h, c.w);
+        const double ms =
+            1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() /
+            c.repeats;
+        best[b] = std::min(best[b], ms / c.batch);
+      }
+    }
+    nlohmann::json cj{{"case", c.name}, {"batch", c.batch}, {"height_px", c.h}, {"width_px", c.w}};
+    std::vector<std::string> row{c.name};
+    for (std::size_t b = 0; b < backends.size(); ++b) {
+      cj[std::string(detect::toString(backends[b])) + "_ms_per_window"] = best[b];
+      row.push_back(fmt::format("{:.3f}", best[b]));
+    }
+    if (backends.size() == 2) row.push_back(fmt::format("{:.2f}", best[1] / best[0]));
+    j["cases"].push_back(cj);
+    t.row(row);
   }
   if (a.json) {
     emitJson(j);
     return;
   }
-  std::cout << fmt::format("LibTorch, width {}, {} threads\n", model->config().width, a.threads)
+  std::cout << fmt::format("width {}, {} threads (fastest of three alternating rounds)\n",
+                           model->config().width, a.threads)
             << t.str();
 }
 
@@ -814,7 +841,11 @@ void addDetectorCommands(CLI::App& app, int argc, const char* const* argv) {
                  "Crop size (px) around the last detection moved by its velocity; 0: full frames "
                  "only (a lost ball is searched in the full frame)");
   dc->add_option("--threshold", da->threshold, "Confidence threshold")->check(CLI::Range(0.0, 1.0));
-  dc->add_option("--threads", da->threads, "LibTorch threads")->check(CLI::Range(1, 256));
+  dc->add_option("--threads", da->threads, "Inference threads")->check(CLI::Range(1, 256));
+  dc->add_option("--backend", da->backend,
+                 "Inference backend: opencv (OpenCV DNN, the faster here: docs/benchmarks.md) or "
+                 "libtorch")
+      ->capture_default_str();
   dc->add_option("--start", da->start_s, "First window end (s, recording time)");
   dc->add_option("--duration", da->duration_s, "Seconds to process")->check(CLI::Range(0.0, 1e6));
   dc->add_flag("--json", da->json, "Print the detections as JSON");
@@ -922,7 +953,11 @@ void addBenchDetectCommand(CLI::App& bench) {
   c->add_option("--model", a->model, "Model file (default: an untrained network of --width)");
   c->add_option("--width", a->width, "Width multiplier without --model")
       ->check(CLI::Range(0.05, 2.0));
-  c->add_option("--threads", a->threads, "LibTorch threads")->check(CLI::Range(1, 256));
+  c->add_option("--threads", a->threads, "Inference threads")->check(CLI::Range(1, 256));
+  c->add_option("--backend", a->backend,
+                "libtorch, opencv, or both (alternating in one run; their thread pools can slow "
+                "each other, so time one alone too)")
+      ->capture_default_str();
   c->add_option("--repeats", a->repeats, "Repetitions (scaled per case)")
       ->check(CLI::Range(1, 100000));
   c->add_flag("--json", a->json, "Print JSON");

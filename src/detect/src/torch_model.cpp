@@ -8,9 +8,11 @@
 #include <deque>
 #include <fstream>
 #include <sstream>
+#include <tuple>
 
 #include <nlohmann/json.hpp>
 
+#include "darknet_net.hpp"
 #include "rallies/core/error.hpp"
 #include "rallies/detect/model.hpp"
 
@@ -163,10 +165,162 @@ void checkConfig(const ModelConfig& c) {
 
 }  // namespace
 
+// ---------------------------------------------------------------------------------------------
+// Darknet description of a BallNet (cfg text and weights bytes), layer for layer.
+
+namespace {
+
+constexpr double kOpenCvDarknetBnEps = 1e-6;
+
+class DarknetWriter {
+ public:
+  DarknetWriter(int in_channels) {
+    cfg_ << "[net]\nbatch=1\nwidth=" << 96 << "\nheight=" << 96 << "\nchannels=" << in_channels
+         << "\n\n";
+    // Header: major, minor, revision (int32), images seen (uint64 from version 0.2 on).
+    const std::int32_t head[3] = {0, 2, 0};
+    put(head, sizeof head);
+    const std::uint64_t seen = 0;
+    put(&seen, sizeof seen);
+  }
+  /// Adds a conv + batch norm + leaky layer; returns its index.
+  int convBn(const ConvBnImpl& m) {
+    const auto& w = m.conv->weight;
+    cfg_ << "[convolutional]\nbatch_normalize=1\nfilters=" << w.size(0) << "\nsize=" << w.size(2)
+         << "\nstride=" << m.conv->options.stride()->at(0) << "\npad=1\nactivation=leaky\n\n";
+    // Darknet order: beta, gamma, running mean, running variance, then the weights.
+    putTensor(m.bn->bias);
+    putTensor(m.bn->weight);
+    putTensor(m.bn->running_mean);
+    // OpenCV's Darknet reader normalises with eps = 1e-6, LibTorch with the layer's eps (1e-5):
+    // the difference goes into the variance, so that both divide by the same sqrt(var + eps).
+    putTensor(m.bn->running_var + (m.bn->options.eps() - kOpenCvDarknetBnEps));
+    putTensor(w);
+    return layer_++;
+  }
+  int convLinear(const torch::nn::Conv2dImpl& c) {
+    cfg_ << "[convolutional]\nfilters=" << c.weight.size(0) << "\nsize=" << c.weight.size(2)
+         << "\nstride=1\npad=1\nactivation=linear\n\n";
+    putTensor(c.bias);
+    putTensor(c.weight);
+    return layer_++;
+  }
+  int route(const std::vector<int>& layers, int groups = 1, int group_id = 0) {
+    cfg_ << "[route]\nlayers=";
+    for (std::size_t i = 0; i < layers.size(); ++i) cfg_ << (i ? "," : "") << layers[i];
+    cfg_ << "\n";
+    if (groups > 1) cfg_ << "groups=" << groups << "\ngroup_id=" << group_id << "\n";
+    cfg_ << "\n";
+    return layer_++;
+  }
+  int maxpool() {
+    cfg_ << "[maxpool]\nsize=2\nstride=2\n\n";
+    return layer_++;
+  }
+  int upsample() {
+    cfg_ << "[upsample]\nstride=2\n\n";
+    return layer_++;
+  }
+  /// A CSPDarknet53-tiny block; returns {block output, fused features} layer indices.
+  std::pair<int, int> csp(const CspBlockImpl& b) {
+    const int a = convBn(*b.a);
+    route({a}, 2, 1);  // the second half of a's channels
+    const int yb = convBn(*b.b);
+    const int yc = convBn(*b.c);
+    route({yc, yb});
+    const int f = convBn(*b.fuse);
+    const int out = route({a, f});
+    return {out, f};
+  }
+  [[nodiscard]] std::string cfg() const { return cfg_.str(); }
+  [[nodiscard]] const std::vector<char>& weights() const { return weights_; }
+
+ private:
+  void put(const void* p, std::size_t n) {
+    const char* c = static_cast<const char*>(p);
+    weights_.insert(weights_.end(), c, c + n);
+  }
+  void putTensor(const torch::Tensor& t) {
+    const torch::Tensor c = t.detach().to(torch::kFloat32).contiguous();
+    put(c.data_ptr<float>(), std::size_t(c.numel()) * sizeof(float));
+  }
+  std::ostringstream cfg_;
+  std::vector<char> weights_;
+  int layer_ = 0;
+};
+
+std::pair<std::string, std::vector<char>> darknetDescription(const BallNetImpl& n,
+                                                             int in_channels) {
+  DarknetWriter w(in_channels);
+  w.convBn(*n.c0);
+  w.convBn(*n.c1);
+  const int y1 = w.csp(*n.b1).first;
+  (void)y1;
+  w.maxpool();
+  const int f2 = w.csp(*n.b2).second;
+  w.maxpool();
+  w.csp(*n.b3);
+  w.convBn(*n.n1);
+  const int t2 = w.convBn(*n.n2);
+  w.convBn(*n.n3);
+  w.convLinear(*n.out16);
+  w.route({t2});
+  w.convBn(*n.u1);
+  const int up = w.upsample();
+  w.route({up, f2});
+  w.convBn(*n.h8conv);
+  w.convLinear(*n.out8);
+  return {w.cfg(), w.weights()};
+}
+
+}  // namespace
+
 struct Detector::Impl {
   ModelConfig config;
   BallNet net{nullptr};
+  Backend backend = Backend::LibTorch;
+  std::unique_ptr<internal::DarknetNet> darknet;
 };
+
+const char* toString(Backend backend) {
+  return backend == Backend::LibTorch ? "libtorch" : "opencv";
+}
+
+Backend parseBackend(const std::string& name) {
+  if (name == "libtorch") return Backend::LibTorch;
+  if (name == "opencv") return Backend::OpenCv;
+  throw Error("unknown detector backend '" + name + "' (expected libtorch or opencv)");
+}
+
+int setOpenCvThreads(int threads) {
+  return internal::setOpenCvThreads(threads);
+}
+
+void Detector::setBackend(Backend backend) {
+  impl_->backend = backend;
+  impl_->darknet.reset();
+  if (backend == Backend::OpenCv) {
+    const auto [cfg, weights] = darknetDescription(*impl_->net, impl_->config.in_channels);
+    impl_->darknet =
+        std::make_unique<internal::DarknetNet>(cfg, weights, impl_->config.in_channels);
+  }
+}
+
+Backend Detector::backend() const {
+  return impl_->backend;
+}
+
+void Detector::exportDarknet(const fs::path& cfg_file, const fs::path& weights_file) const {
+  const auto [cfg, weights] = darknetDescription(*impl_->net, impl_->config.in_channels);
+  for (const auto& [path, data, size] :
+       {std::tuple{cfg_file, cfg.data(), cfg.size()},
+        std::tuple{weights_file, weights.data(), weights.size()}}) {
+    if (path.has_parent_path()) fs::create_directories(path.parent_path());
+    std::ofstream out(path, std::ios::binary);
+    out.write(data, std::streamsize(size));
+    if (!out) throw Error("cannot write '" + path.string() + "'");
+  }
+}
 
 struct TrainAccess {
   static BallNet& net(Detector& d) { return d.impl_->net; }
@@ -246,6 +400,8 @@ std::array<std::vector<float>, kHeads> Detector::forward(std::span<const float> 
   if (batch.size() != n)
     throw Error("detector input holds " + std::to_string(batch.size()) + " floats, expected " +
                 std::to_string(n));
+  if (impl_->backend == Backend::OpenCv)
+    return impl_->darknet->forward(batch, batch_size, height, width);
   torch::NoGradGuard ng;
   impl_->net->eval();
   const torch::Tensor x =

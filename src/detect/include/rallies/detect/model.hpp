@@ -35,6 +35,13 @@ struct ModelConfig {
 /// Number of convolution weights and biases.
 std::int64_t parameterCount(const ModelConfig& config);
 
+/// Who runs the network's forward pass: LibTorch, or OpenCV's DNN module on the same weights
+/// converted to a Darknet description in memory (docs/detector.md, "Backends").
+enum class Backend : std::uint8_t { LibTorch, OpenCv };
+const char* toString(Backend backend);
+/// "libtorch" or "opencv"; throws Error otherwise.
+Backend parseBackend(const std::string& name);
+
 /// Inference. Not thread-safe; one per thread.
 class Detector {
  public:
@@ -48,6 +55,17 @@ class Detector {
 
   [[nodiscard]] const ModelConfig& config() const;
   void save(const std::filesystem::path& model_file) const;
+
+  /// The backend of forward() and detect() from now on (default LibTorch). Switching to OpenCV
+  /// converts the current weights (changed weights need a new switch).
+  void setBackend(Backend backend);
+  [[nodiscard]] Backend backend() const;
+  /// Writes the network as a Darknet pair (cfg text, weights binary) that OpenCV's DNN module
+  /// and Darknet-format tools read: convolutional (batch norm, leaky 0.1), route (with groups for
+  /// the CSP split), maxpool, upsample; the two heads are linear 1x1 convolutions, the network's
+  /// unconnected outputs. No [yolo] layers: decoding stays ours.
+  void exportDarknet(const std::filesystem::path& cfg_file,
+                     const std::filesystem::path& weights_file) const;
 
   /// Raw head outputs for a batch of inputs [batch][channels][height][width] (height and width
   /// multiples of the largest stride); per head [batch][anchors * 6][rows][cols].
@@ -72,6 +90,8 @@ class Detector {
 
 /// Sets the number of threads LibTorch uses (intra-op); returns the previous value.
 int setTorchThreads(int threads);
+/// Sets the number of threads OpenCV uses (the OpenCV backend); returns the previous value.
+int setOpenCvThreads(int threads);
 
 /// A loss weight interpolated linearly from `start` to `end` over steps [from, to].
 struct WeightSchedule {
