@@ -17,6 +17,7 @@ struct BenchArgs {
   double seconds = 1.0;
   int jobs = 2;
   std::uint64_t seed = 7;
+  TimeUs player_slow_step_us = sim::EventCameraSimOptions{}.player_slow_step_us;
   bool json = false;
 };
 
@@ -42,13 +43,15 @@ void runSim(const BenchArgs& a) {
   const double recorded = t_end - t_start;
   const TimeUs t0 = TimeUs(std::llround(t_start * 1e6)), t1 = TimeUs(std::llround(t_end * 1e6));
   const auto events = rig.indicesOf(CameraKind::Event);
+  sim::EventCameraSimOptions opt;
+  opt.player_slow_step_us = a.player_slow_step_us;
 
   // (a) one event camera, one thread (renderer set-up excluded and reported apart).
   auto s0 = std::chrono::steady_clock::now();
   const sim::CameraRenderer r0(rig.cameras[events.at(0)], sim::staticScene(look), look);
   const double setup = secondsSince(s0);
   s0 = std::chrono::steady_clock::now();
-  const auto rec0 = sim::simulateEventCamera(r0, scene, sim::EventSensorConfig{}, 1, t0, t1);
+  const auto rec0 = sim::simulateEventCamera(r0, scene, sim::EventSensorConfig{}, 1, t0, t1, opt);
   const double one = secondsSince(s0);
 
   // (b) all event cameras over `jobs` threads, set-up included.
@@ -59,7 +62,8 @@ void runSim(const BenchArgs& a) {
     for (std::size_t k = next++; k < events.size(); k = next++) {
       const sim::CameraRenderer r(rig.cameras[events[k]], sim::staticScene(look), look);
       total_events +=
-          sim::simulateEventCamera(r, scene, sim::EventSensorConfig{}, 1 + k, t0, t1).events.size();
+          sim::simulateEventCamera(r, scene, sim::EventSensorConfig{}, 1 + k, t0, t1, opt)
+              .events.size();
     }
   };
   std::vector<std::thread> pool;
@@ -96,6 +100,9 @@ void runSim(const BenchArgs& a) {
                    {"one_event_camera_wall_s_per_recorded_s", one / recorded},
                    {"one_event_camera_setup_s", setup},
                    {"one_event_camera_events_per_s", double(rec0.events.size()) / recorded},
+                   {"one_event_camera_slow_step_share",
+                    rec0.sim.steps ? double(rec0.sim.slow_steps) / double(rec0.sim.steps) : 0.0},
+                   {"player_slow_step_us", a.player_slow_step_us},
                    {"all_event_cameras", events.size()},
                    {"all_event_cameras_wall_s_per_recorded_s", all / recorded},
                    {"all_event_cameras_events_per_s", double(total_events) / recorded},
@@ -134,6 +141,10 @@ void addBenchCommand(CLI::App& app) {
       ->check(CLI::Range(1, 64))
       ->capture_default_str();
   s->add_option("--seed", a->seed, "Rally seed")->capture_default_str();
+  s->add_option("--player-slow-step-us", a->player_slow_step_us,
+                "Render period of players while they barely move (1000: render every 1 ms)")
+      ->check(CLI::Range(1000, 10000))
+      ->capture_default_str();
   s->add_flag("--json", a->json, "Print JSON");
   s->callback([a] { runSim(*a); });
   addBenchDetectCommand(*bench);

@@ -147,6 +147,32 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
   };
 
   const TimeUs step = std::max<TimeUs>(1, opt.player_step_us);
+  // The slow period is a whole number of steps.
+  const TimeUs slow_step = std::max<TimeUs>(1, opt.player_slow_step_us / step) * step;
+  // Largest image motion of the moving things other than the ball between two times (points of
+  // the primitives: centres and capsule ends); infinite when one leaves the front of the camera.
+  std::vector<Primitive> at_a, at_b;
+  const auto motionPx = [&](TimeUs ta, TimeUs tb) {
+    at_a.clear();
+    at_b.clear();
+    scene.playerPrimitives(toSeconds(ta), at_a);
+    scene.playerPrimitives(toSeconds(tb), at_b);
+    if (at_a.size() != at_b.size()) return std::numeric_limits<double>::infinity();
+    double worst = 0;
+    for (std::size_t i = 0; i < at_a.size(); ++i) {
+      const bool cap = at_a[i].kind == Primitive::Kind::Capsule;
+      for (int e = 0; e < (cap ? 2 : 1); ++e) {
+        const auto ua = project(cam, e ? at_a[i].b : at_a[i].a);
+        const auto ub = project(cam, e ? at_b[i].b : at_b[i].a);
+        if (!ua || !ub) {
+          if (ua.has_value() != ub.has_value()) return std::numeric_limits<double>::infinity();
+          continue;  // behind the camera at both times
+        }
+        worst = std::max(worst, (*ub - *ua).norm());
+      }
+    }
+    return worst;
+  };
   TileMask mask(cam.width_px, cam.height_px);
   std::vector<PixelRect> runs;
   // Pixels keep being rendered after a moving thing has left them until their photoreceptor
@@ -204,8 +230,14 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
   if (trigger_period > 0)
     next_trigger = ((t0_us + trigger_period - 1) / trigger_period) * trigger_period;
 
-  for (TimeUs tk_prev = t0_us; tk_prev < t1_us; tk_prev += step) {
-    const TimeUs tk = std::min(t1_us, tk_prev + step);
+  for (TimeUs tk_prev = t0_us, tk = t0_us; tk_prev < t1_us; tk_prev = tk) {
+    TimeUs this_step = step;
+    if (slow_step > step && motionPx(tk_prev, tk_prev + slow_step) <= opt.player_slow_px_per_step) {
+      this_step = slow_step;
+      rec.sim.slow_steps++;
+    }
+    rec.sim.steps++;
+    tk = std::min(t1_us, tk_prev + this_step);
     // Ball sub-steps in (tk_prev, tk).
     Vec2 uv0, uv1;
     int m = 1;
@@ -226,8 +258,10 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
     }
     // Full step: the tiles that moving things touch now, one step ahead (so that a pixel is
     // updated just before it changes) and over the trailing window (so that it settles).
+    // Ahead by the slow period whatever this step's length: the next step may be a slow one, and
+    // a pixel must have been updated just before the step in which it changes.
     mask.clear();
-    for (int s = -1; s <= trail_steps; ++s) {
+    for (int s = -int(slow_step / step); s <= trail_steps; ++s) {
       tmp.clear();
       scene.primitives(toSeconds(tk - s * step), tmp);
       for (const auto& p : tmp) markPrimitive(renderer, p, mask);
@@ -247,8 +281,8 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
     }
     // Events older than the trailing window cannot be produced any more.
     drained.clear();
-    sensor.drain(tk - trailing - step, drained);
-    accept(tk - trailing - step - opt.reorder_window_us);
+    sensor.drain(tk - trailing - slow_step, drained);
+    accept(tk - trailing - slow_step - opt.reorder_window_us);
   }
   drained.clear();
   sensor.drain(t1_us + 1, drained);

@@ -1,9 +1,10 @@
 #pragma once
 // Drives an EventSensor with the rendered lab over a rally: the players and rackets are rendered
-// every `player_step_us` inside the screen rectangles they cover, the ball in sub-steps short
-// enough that its image moves at most `ball_max_px_per_step` between two renders, noise is added
-// per millisecond, and the 200 Hz frame trigger is recorded as trigger events. Rendering is
-// restricted to what moves, so the static background costs nothing per step.
+// every `player_step_us` (every `player_slow_step_us` while they move less than
+// `player_slow_px_per_step` in the image in that time) inside the screen rectangles they cover, the
+// ball in sub-steps short enough that its image moves at most `ball_max_px_per_step` between two
+// renders, noise is added per millisecond, and the 200 Hz frame trigger is recorded as trigger
+// events. Rendering is restricted to what moves, so the static background costs nothing per step.
 #include <vector>
 
 #include "rallies/core/event.hpp"
@@ -13,7 +14,12 @@
 namespace rallies::sim {
 
 struct EventCameraSimOptions {
-  TimeUs player_step_us = 1000;       ///< render period of players and rackets
+  TimeUs player_step_us = 1000;  ///< render period of players and rackets
+  /// While no moving thing but the ball moves more than `player_slow_px_per_step` in the image
+  /// over this longer period, it is the render period (players between strokes); equal to
+  /// player_step_us: always player_step_us.
+  TimeUs player_slow_step_us = 2000;
+  double player_slow_px_per_step = 2.0;
   double ball_max_px_per_step = 0.5;  ///< ball image motion per sub-step
   TimeUs ball_min_step_us = 10;
   /// Regions keep being rendered this long after an object left (at least 8 time constants of
@@ -28,6 +34,8 @@ struct EventCameraSimStats {
   std::uint64_t renders = 0;          ///< region renders
   std::uint64_t rendered_pixels = 0;  ///< pixels rendered in total
   std::uint64_t ball_substeps = 0;
+  std::uint64_t steps = 0;       ///< full steps (players and rackets rendered)
+  std::uint64_t slow_steps = 0;  ///< of which at the slow period
   /// Events the sensor produced more than `reorder_window_us` behind ones already output: they
   /// are dropped (and counted) so that the stream stays time-ordered. Expected to be 0; a pixel
   /// left unrendered while its low-pass was still settling produces them.
