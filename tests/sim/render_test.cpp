@@ -1,6 +1,7 @@
 // Scene primitives, the renderer, ball truth and the event-camera driver.
 #include <cmath>
 #include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -29,6 +30,48 @@ TEST(Primitives, RayIntersections) {
   // Disc: inside and outside its radius.
   EXPECT_TRUE(intersect(disc(Vec3(2, 0.05, 0), Vec3(-1, 0, 0), 0.1, Vec3::Ones()), o, d, 100, h));
   EXPECT_FALSE(intersect(disc(Vec3(2, 0.2, 0), Vec3(-1, 0, 0), 0.1, Vec3::Ones()), o, d, 100, h));
+}
+
+TEST(Primitives, PreparedRaysFindWhatIntersectFinds) {
+  // Random primitives of every kind and random rays from one origin: hitDistance gives
+  // intersect()'s distance (or none) and hitAt its normal, colour and object.
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const Vec3 o(0.3, -0.2, 2.5);
+  Primitive ball = sphere(Vec3(0.1, 0.0, 0.2), 0.3, Vec3(1, 0.45, 0.05), 0);
+  ball.texture = Texture::BallDots;
+  std::vector<Primitive> prims{
+      ball, capsule(Vec3(-0.5, 0.2, 0.0), Vec3(0.4, -0.3, 0.5), 0.15, Vec3(0.2, 0.3, 0.4), 1),
+      capsule(Vec3(0.2, 0.2, 0.1), Vec3(0.2, 0.2, 0.1), 0.2, Vec3(0.3, 0.3, 0.3), 1),  // a point
+      disc(Vec3(0.0, 0.3, 0.4), Vec3(0.3, 0.2, 0.9).normalized(), 0.25, Vec3(0.6, 0.05, 0.05), 2),
+      box(Vec3(-0.2, -0.4, -0.1), Vec3(0.2, 0.1, 0.3), Vec3(0.5, 0.5, 0.5))};
+  int hits = 0, rays = 0;
+  for (const auto& p : prims) {
+    const int hits_before = hits;
+    const RayPrepared q = prepareRays(p, o);
+    for (int k = 0; k < 3000; ++k) {
+      const Vec3 target = p.a + 0.6 * Vec3(u(rng), u(rng), u(rng));
+      const Vec3 d = (target - o).normalized();
+      const double t_max = k % 5 == 0 ? 2.3 : 100.0;  // sometimes cut before the primitive
+      Hit ref;
+      const bool hit = intersect(p, o, d, t_max, ref);
+      double t = -1;
+      ASSERT_EQ(hitDistance(q, d, t_max, t), hit) << "primitive " << int(p.kind) << " ray " << k;
+      ++rays;
+      if (!hit) continue;
+      ++hits;
+      EXPECT_NEAR(t, ref.t, 1e-9);
+      Hit got;
+      hitAt(q, d, t, got);
+      EXPECT_NEAR(got.t, ref.t, 1e-9);
+      EXPECT_LT((got.n - ref.n).norm(), 1e-6);
+      EXPECT_LT((got.rgb - ref.rgb).norm(), 1e-12);
+      EXPECT_EQ(got.object, ref.object);
+    }
+    EXPECT_GT(hits - hits_before, 50) << "primitive " << int(p.kind);  // each is hit, and missed
+    EXPECT_LT(hits - hits_before, 2900) << "primitive " << int(p.kind);
+  }
+  EXPECT_EQ(rays, 15000);
 }
 
 CameraModel downCamera() {

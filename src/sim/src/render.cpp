@@ -81,6 +81,7 @@ namespace {
 /// and for capsules the projected axis and a conservative pixel radius.
 struct ActivePrimitive {
   const Primitive* p = nullptr;
+  RayPrepared q;  ///< for rays from the camera centre
   PixelRect rect;
   bool segment = false;
   Vec2 a = Vec2::Zero();
@@ -165,6 +166,7 @@ void CameraRenderer::render(const PixelRect& rect, const std::vector<Primitive>&
     if (r.empty()) continue;
     ActivePrimitive ap;
     ap.p = &p;
+    ap.q = prepareRays(p, cam_.world_from_camera.t);
     ap.rect = r;
     if (p.kind == Primitive::Kind::Capsule && cam_.distortion.isZero()) {
       // Without distortion a capsule's image lies within its projected axis swept by the image
@@ -202,7 +204,6 @@ void CameraRenderer::render(const PixelRect& rect, const std::vector<Primitive>&
     }
     active.push_back(ap);
   }
-  const Vec3 o = cam_.world_from_camera.t;
   // Per row, the primitives whose span covers it, with their columns.
   struct RowEntry {
     const ActivePrimitive* ap;
@@ -222,21 +223,28 @@ void CameraRenderer::render(const PixelRect& rect, const std::vector<Primitive>&
     }
     for (int x = rect.x0; x < rect.x1; ++x) {
       const std::size_t i = std::size_t(y) * w_ + x;
-      Hit best;
-      best.t = depth_[i];
-      bool any = false;
+      // The nearest primitive by distance alone; only the winner is shaded.
+      double best_t = depth_[i];
+      const ActivePrimitive* winner = nullptr;
+      const Vec3 d = dirs_[i].cast<double>();
       for (const auto& e : row) {
         if (x < e.x0 || x >= e.x1) continue;
         const ActivePrimitive& ap = *e.ap;
         if (!mayCover(ap, x, y)) continue;
-        Hit h;
-        if (intersect(*ap.p, o, dirs_[i].cast<double>(), best.t, h)) {
-          best = h;
-          any = true;
+        double t = 0;
+        if (hitDistance(ap.q, d, best_t, t)) {
+          best_t = t;
+          winner = &ap;
         }
       }
       const std::size_t k = std::size_t(y - rect.y0) * rect.width() + (x - rect.x0);
-      out(k, i, any ? &best : nullptr);
+      if (winner) {
+        Hit best;
+        hitAt(winner->q, d, best_t, best);
+        out(k, i, &best);
+      } else {
+        out(k, i, nullptr);
+      }
     }
   }
 }

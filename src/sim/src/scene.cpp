@@ -224,6 +224,119 @@ bool intersect(const Primitive& p, const Vec3& o, const Vec3& d, double t_max, H
   return true;
 }
 
+RayPrepared prepareRays(const Primitive& p, const Vec3& origin) {
+  RayPrepared q;
+  q.p = &p;
+  q.o = origin;
+  q.oa = origin - p.a;
+  q.oa2 = q.oa.squaredNorm() - p.radius_m * p.radius_m;
+  if (p.kind == Primitive::Kind::Capsule) {
+    q.ob = origin - p.b;
+    q.ob2 = q.ob.squaredNorm() - p.radius_m * p.radius_m;
+    q.ba = p.b - p.a;
+    q.baba = q.ba.squaredNorm();
+    q.baoa = q.ba.dot(q.oa);
+    q.c_cyl = q.baba * q.oa.squaredNorm() - q.baoa * q.baoa - p.radius_m * p.radius_m * q.baba;
+  }
+  return q;
+}
+
+namespace {
+
+// sphereHit with the origin's part precomputed: oc = o - c, cc = |oc|^2 - r^2.
+bool preparedSphereHit(const Vec3& oc, double cc, const Vec3& d, double t_max, double& t) {
+  const double b = oc.dot(d);
+  const double disc = b * b - cc;
+  if (disc < 0) return false;
+  const double s = std::sqrt(disc);
+  double tt = -b - s;
+  if (tt < kEps) tt = -b + s;
+  if (tt < kEps || tt >= t_max) return false;
+  t = tt;
+  return true;
+}
+
+}  // namespace
+
+bool hitDistance(const RayPrepared& q, const Vec3& d, double t_max, double& t) {
+  const Primitive& p = *q.p;
+  switch (p.kind) {
+    case Primitive::Kind::Sphere:
+      return preparedSphereHit(q.oa, q.oa2, d, t_max, t);
+    case Primitive::Kind::Capsule: {
+      // As intersect(): the infinite cylinder between the end planes, then the end spheres.
+      const double bard = q.ba.dot(d);
+      const double rdoa = d.dot(q.oa);
+      const double a = q.baba - bard * bard;
+      const double b = q.baba * rdoa - q.baoa * bard;
+      const double h = b * b - a * q.c_cyl;
+      if (h < 0) return false;
+      if (a > 1e-12) {
+        const double tc = (-b - std::sqrt(h)) / a;
+        const double y = q.baoa + tc * bard;
+        if (tc > kEps && tc < t_max && y > 0 && y < q.baba) {
+          t = tc;
+          return true;
+        }
+      }
+      bool found = false;
+      double best = t_max, ts = 0;
+      if (preparedSphereHit(q.oa, q.oa2, d, best, ts)) {
+        best = ts;
+        found = true;
+      }
+      if (preparedSphereHit(q.ob, q.ob2, d, best, ts)) {
+        best = ts;
+        found = true;
+      }
+      if (found) t = best;
+      return found;
+    }
+    case Primitive::Kind::Disc: {
+      const double denom = p.b.dot(d);
+      if (std::abs(denom) < 1e-12) return false;
+      const double tt = -p.b.dot(q.oa) / denom;
+      if (tt < kEps || tt >= t_max) return false;
+      if ((q.oa + tt * d).squaredNorm() > p.radius_m * p.radius_m) return false;
+      t = tt;
+      return true;
+    }
+    case Primitive::Kind::Box: {
+      Hit h;
+      if (!intersect(p, q.o, d, t_max, h)) return false;
+      t = h.t;
+      return true;
+    }
+  }
+  return false;
+}
+
+void hitAt(const RayPrepared& q, const Vec3& d, double t, Hit& hit) {
+  const Primitive& p = *q.p;
+  const Vec3 x = q.o + t * d;
+  switch (p.kind) {
+    case Primitive::Kind::Sphere:
+      hit.n = (x - p.a) / p.radius_m;
+      break;
+    case Primitive::Kind::Capsule: {
+      const double y = q.baba > 0 ? std::clamp((x - p.a).dot(q.ba) / q.baba, 0.0, 1.0) : 0.0;
+      hit.n = (x - (p.a + q.ba * y)) / p.radius_m;
+      break;
+    }
+    case Primitive::Kind::Disc:
+      hit.n = p.b.dot(d) < 0 ? p.b : Vec3(-p.b);
+      break;
+    case Primitive::Kind::Box: {
+      Hit h;
+      if (intersect(p, q.o, d, t * (1 + 1e-12) + 1e-12, h)) hit.n = h.n;
+      break;
+    }
+  }
+  hit.t = t;
+  hit.rgb = texturedRgb(p, x);
+  hit.object = p.object;
+}
+
 void boundingSphere(const Primitive& p, Vec3& centre, double& radius) {
   switch (p.kind) {
     case Primitive::Kind::Sphere:

@@ -47,6 +47,25 @@ struct Hit {
 /// Nearest intersection of the ray o + t d (d unit) with t in (1e-6, t_max); updates `hit`.
 bool intersect(const Primitive& p, const Vec3& o, const Vec3& d, double t_max, Hit& hit);
 
+/// A primitive with the parts of its ray tests that depend only on the ray origin computed once:
+/// every ray of a camera starts at its centre. For renderers: hitDistance finds the nearest
+/// primitive along a ray, hitAt shades only the one that wins.
+struct RayPrepared {
+  const Primitive* p = nullptr;
+  Vec3 o = Vec3::Zero();   ///< ray origin
+  Vec3 oa = Vec3::Zero();  ///< o - a
+  double oa2 = 0;          ///< |o - a|^2 - r^2
+  Vec3 ob = Vec3::Zero();  ///< capsule: o - b
+  double ob2 = 0;          ///< capsule: |o - b|^2 - r^2
+  Vec3 ba = Vec3::Zero();  ///< capsule: b - a
+  double baba = 0, baoa = 0, c_cyl = 0;
+};
+RayPrepared prepareRays(const Primitive& p, const Vec3& origin);
+/// The ray parameter of intersect()'s hit for the ray origin + t d (d unit), t in (1e-6, t_max).
+bool hitDistance(const RayPrepared& q, const Vec3& d, double t_max, double& t);
+/// The hit intersect() returns for a ray that meets `q` at `t` (from hitDistance).
+void hitAt(const RayPrepared& q, const Vec3& d, double t, Hit& hit);
+
 /// Bounding sphere of a primitive (centre, radius), for culling.
 void boundingSphere(const Primitive& p, Vec3& centre, double& radius);
 
