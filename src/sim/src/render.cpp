@@ -230,7 +230,9 @@ void CameraRenderer::render(const PixelRect& rect, const std::vector<Primitive>&
       for (const auto& e : row) {
         if (x < e.x0 || x >= e.x1) continue;
         const ActivePrimitive& ap = *e.ap;
-        if (!mayCover(ap, x, y)) continue;
+        // With chords the row's span already bounds the stadium (a pixel wider): the exact test
+        // would cost about as much as the ray test it saves at the span's ends.
+        if (!chords && !mayCover(ap, x, y)) continue;
         double t = 0;
         if (hitDistance(ap.q, d, best_t, t)) {
           best_t = t;
@@ -251,8 +253,17 @@ void CameraRenderer::render(const PixelRect& rect, const std::vector<Primitive>&
 
 void CameraRenderer::renderLuma(const PixelRect& rect, const std::vector<Primitive>& dynamic,
                                 float* out) const {
+  // shade() with the light's direction normalised once, not per pixel (the same arithmetic).
+  const Vec3 l = look_.light_dir.normalized();
   render(rect, dynamic, [&](std::size_t k, std::size_t i, const Hit* hit) {
-    out[k] = hit ? float(luminance(shade(*hit, look_))) : bg_luma_[i];
+    if (!hit) {
+      out[k] = bg_luma_[i];
+      return;
+    }
+    const double diffuse = std::max(0.0, hit->n.dot(l));
+    const Vec3 rgb =
+        hit->rgb * (look_.light_level * (look_.ambient + (1.0 - look_.ambient) * diffuse));
+    out[k] = float(luminance(rgb));
   });
 }
 
