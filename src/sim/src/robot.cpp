@@ -142,8 +142,8 @@ RobotAnimator::RobotAnimator(Side side, std::vector<RacketHit> hits, double t0_s
                              ArmGeometry geometry)
     : side_(side),
       geometry_(mirrored(geometry, side)),
-      racket_(std::move(hits),
-              [ready = robotReadyPose(mirrored(geometry, side))](double) { return ready; }),
+      // geometry_ is initialised before racket_ (declaration order).
+      racket_(std::move(hits), [ready = robotReadyPose(geometry_)](double) { return ready; }),
       t0_s_(t0_s) {
   if (!(t1_s >= t0_s)) throw Error("RobotAnimator: the time range is empty");
   // The ready posture: elbow up, forearm reaching forward, wrist turned so the blade faces the
@@ -168,12 +168,18 @@ physics::RacketState RobotAnimator::racketAt(double t_s) const {
   return racket_.state(t_s, geometry_.racket_radius_m);
 }
 
-ArmIkResult RobotAnimator::jointsAt(double t_s) const {
+ArmJoints RobotAnimator::gridJoints(double t_s) const {
   const double u = std::clamp((t_s - t0_s_) / kGridS, 0.0, double(grid_.size() - 1));
   const std::size_t k = std::min(grid_.size() - 2, std::size_t(u));
   const double f = u - double(k);
+  ArmJoints q;
+  for (std::size_t i = 0; i < 6; ++i) q[i] = (1 - f) * grid_[k][i] + f * grid_[k + 1][i];
+  return q;
+}
+
+ArmIkResult RobotAnimator::jointsAt(double t_s) const {
   ArmIkResult r;
-  for (std::size_t i = 0; i < 6; ++i) r.q[i] = (1 - f) * grid_[k][i] + f * grid_[k + 1][i];
+  r.q = gridJoints(t_s);
   const ArmPose p = forwardKinematics(geometry_, r.q);
   const auto target = racket_.at(t_s);
   r.position_error_m = (p.racket - target.centre).norm();
@@ -183,7 +189,7 @@ ArmIkResult RobotAnimator::jointsAt(double t_s) const {
 }
 
 void RobotAnimator::primitives(double t_s, int object, std::vector<Primitive>& out) const {
-  const ArmPose p = forwardKinematics(geometry_, jointsAt(t_s).q);
+  const ArmPose p = forwardKinematics(geometry_, gridJoints(t_s));
   const Vec3 white(0.82, 0.82, 0.80), grey(0.25, 0.25, 0.27), dark(0.08, 0.08, 0.08);
   const double floor_z = -0.76;
   out.push_back(capsule(Vec3(p.base.x(), p.base.y(), floor_z + 0.1), p.base, 0.14, grey, object));

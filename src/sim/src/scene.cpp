@@ -77,10 +77,10 @@ namespace {
 
 constexpr double kEps = 1e-6;
 
-bool sphereHit(const Vec3& c, double r, const Vec3& o, const Vec3& d, double t_max, double& t) {
-  const Vec3 oc = o - c;
+// Sphere hit with the origin's part given: oc = o - c, cc = |oc|^2 - r^2 (prepared rays share
+// them).
+bool preparedSphereHit(const Vec3& oc, double cc, const Vec3& d, double t_max, double& t) {
   const double b = oc.dot(d);
-  const double cc = oc.squaredNorm() - r * r;
   const double disc = b * b - cc;
   if (disc < 0) return false;
   const double s = std::sqrt(disc);
@@ -89,6 +89,11 @@ bool sphereHit(const Vec3& c, double r, const Vec3& o, const Vec3& d, double t_m
   if (tt < kEps || tt >= t_max) return false;
   t = tt;
   return true;
+}
+
+bool sphereHit(const Vec3& c, double r, const Vec3& o, const Vec3& d, double t_max, double& t) {
+  const Vec3 oc = o - c;
+  return preparedSphereHit(oc, oc.squaredNorm() - r * r, d, t_max, t);
 }
 
 Vec3 texturedRgb(const Primitive& p, const Vec3& x) {
@@ -240,23 +245,6 @@ RayPrepared prepareRays(const Primitive& p, const Vec3& origin) {
   }
   return q;
 }
-
-namespace {
-
-// sphereHit with the origin's part precomputed: oc = o - c, cc = |oc|^2 - r^2.
-bool preparedSphereHit(const Vec3& oc, double cc, const Vec3& d, double t_max, double& t) {
-  const double b = oc.dot(d);
-  const double disc = b * b - cc;
-  if (disc < 0) return false;
-  const double s = std::sqrt(disc);
-  double tt = -b - s;
-  if (tt < kEps) tt = -b + s;
-  if (tt < kEps || tt >= t_max) return false;
-  t = tt;
-  return true;
-}
-
-}  // namespace
 
 bool hitDistance(const RayPrepared& q, const Vec3& d, double t_max, double& t) {
   const Primitive& p = *q.p;

@@ -73,6 +73,9 @@ class RobotAnimator {
   [[nodiscard]] Side side() const { return side_; }
 
  private:
+  /// The grid's joints interpolated at t (no error computation: the render path).
+  [[nodiscard]] ArmJoints gridJoints(double t_s) const;
+
   Side side_;
   ArmGeometry geometry_;
   RacketTimeline racket_;
