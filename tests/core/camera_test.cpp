@@ -98,6 +98,25 @@ TEST(Distortion, DistortUndistortRoundTrip) {
   EXPECT_LT(worst_b, 1e-12);
 }
 
+TEST(Distortion, UndistortFromANeighbourGivesTheSamePoint) {
+  // Started from the answer for a point a pixel away (f = 850 px), as a renderer's ray table does.
+  const RadTan d{-0.081, 0.052, 0.0004, -0.0003};
+  double worst = 0;
+  for (double y = -0.45; y <= 0.45; y += 0.05) {
+    Vec2 prev = undistort(d, Vec2(-0.8, y));
+    for (double x = -0.8 + 1.0 / 850; x <= 0.8; x += 1.0 / 850) {
+      const Vec2 xd(x, y);
+      const Vec2 got = undistort(d, xd, prev);
+      worst = std::max(worst, (got - undistort(d, xd)).norm());
+      EXPECT_LT((distort(d, got) - xd).norm(), 1e-14);
+      prev = got;
+    }
+  }
+  EXPECT_LT(worst, 1e-14);
+  // No distortion: the point itself, whatever the start.
+  EXPECT_EQ(undistort(RadTan{}, Vec2(0.3, -0.2), Vec2(5, 5)), Vec2(0.3, -0.2));
+}
+
 TEST(Distortion, DistortMatchesFormula) {
   // One point by hand: x = 0.3, y = -0.2, r^2 = 0.13.
   const RadTan d{-0.1, 0.05, 0.001, -0.002};

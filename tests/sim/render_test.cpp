@@ -1,6 +1,7 @@
 // Scene primitives, the renderer, ball truth and the event-camera driver.
 #include <cmath>
 #include <random>
+#include <stdexcept>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -67,6 +68,23 @@ TEST(Primitives, PreparedRaysFindWhatIntersectFinds) {
       EXPECT_LT((got.n - ref.n).norm(), 1e-6);
       EXPECT_LT((got.rgb - ref.rgb).norm(), 1e-12);
       EXPECT_EQ(got.object, ref.object);
+    }
+    // The span version over a row of rays gives the same distances and marks the same rays.
+    std::vector<Vec3> dirs;
+    std::vector<double> best, ref_best;
+    std::vector<int> winner;
+    for (int k = 0; k < 400; ++k) {
+      dirs.push_back((p.a + 0.6 * Vec3(u(rng), u(rng), u(rng)) - o).normalized());
+      best.push_back(k % 3 == 0 ? 2.3 : 100.0);
+      winner.push_back(-1);
+    }
+    ref_best = best;
+    nearestHits(q, dirs.data(), int(dirs.size()), best.data(), winner.data(), 7);
+    for (std::size_t k = 0; k < dirs.size(); ++k) {
+      double t = -1;
+      const bool hit = hitDistance(q, dirs[k], ref_best[k], t);
+      EXPECT_EQ(winner[k], hit ? 7 : -1);
+      EXPECT_EQ(best[k], hit ? t : ref_best[k]);
     }
     EXPECT_GT(hits - hits_before, 50) << "primitive " << int(p.kind);  // each is hit, and missed
     EXPECT_LT(hits - hits_before, 2900) << "primitive " << int(p.kind);
@@ -174,6 +192,65 @@ TEST(Renderer, WideRowsAndSmallTilesRenderTheSameImage) {
       covered += wide[i] != r.background()[i];
     }
     EXPECT_GT(covered, 2000);  // the capsules cover a good part of the image
+  }
+}
+
+TEST(Renderer, BackgroundIsTheNearestStaticHitAlongEachPixelsRay) {
+  // The cached ray table and background against unproject() and intersect() at every pixel.
+  const LabLook look = labLook('A');
+  CameraModel cam = downCamera();
+  cam.distortion = RadTan{-0.12, 0.05, 0.001, -0.001};
+  cam.world_from_camera = lookAt(Vec3(-2.0, -1.5, 1.9), Vec3(0, 0, 0), Vec3::UnitZ());
+  const CameraRenderer r(cam, staticScene(look), look);
+  int hit_pixels = 0;
+  for (int y = 0; y < cam.height_px; ++y) {
+    for (int x = 0; x < cam.width_px; ++x) {
+      const Ray ray = unproject(cam, Vec2(x + 0.5, y + 0.5));
+      ASSERT_LT((r.rayDirection(x, y) - ray.direction).norm(), 1e-6);
+      const Vec3& d = ray.direction;
+      Hit best;
+      best.t = 1e9;
+      bool any = false;
+      for (const auto& p : r.staticPrimitives()) {
+        Hit h;
+        if (intersect(p, ray.origin_m, d, best.t, h)) {
+          best = h;
+          any = true;
+        }
+      }
+      const std::size_t i = std::size_t(y) * cam.width_px + x;
+      // Equal up to the last bits of the ray (its undistortion is started from the neighbour).
+      ASSERT_NEAR(r.staticDepth(x, y), any ? best.t : 1e9, 1e-5);
+      ASSERT_NEAR(r.background()[i], any ? luminance(shade(best, look)) : 0.0, 1e-6);
+      hit_pixels += any;
+    }
+  }
+  EXPECT_EQ(hit_pixels, cam.width_px * cam.height_px);  // inside the cage every ray meets a wall
+  // Colour is kept for frame cameras only.
+  EXPECT_THROW((void)r.backgroundRgb(), std::logic_error);
+  cam.kind = CameraKind::Frame;
+  const CameraRenderer f(cam, staticScene(look), look);
+  ASSERT_EQ(f.backgroundRgb().size(), 3 * f.background().size());
+  EXPECT_EQ(f.background(), r.background());
+}
+
+TEST(Renderer, OnePreparedSceneRendersManyRectangles) {
+  const CameraModel cam = downCamera();
+  const LabLook look = labLook('A');
+  const CameraRenderer r(cam, staticScene(look), look);
+  std::vector<Primitive> prims{
+      capsule(Vec3(-0.3, -0.2, 0.5), Vec3(0.3, 0.25, 0.8), 0.08, Vec3(0.2, 0.6, 0.3), 1),
+      sphere(Vec3(0.05, 0.0, 0.6), 0.1, Vec3(0.9, 0.4, 0.1), 0),
+      disc(Vec3(0.2, -0.1, 0.9), Vec3(0, 0, 1), 0.075, Vec3(0.7, 0.1, 0.1), 1)};
+  PreparedScene prepared;
+  r.prepare(prims, prepared);
+  EXPECT_EQ(prepared.prims.size(), prims.size());
+  for (const PixelRect rect :
+       {PixelRect{0, 0, 160, 120}, PixelRect{40, 30, 130, 100}, PixelRect{70, 50, 86, 66}}) {
+    std::vector<float> a(std::size_t(rect.area())), b(a.size());
+    r.renderLuma(rect, prepared, a.data());
+    r.renderLuma(rect, prims, b.data());
+    EXPECT_EQ(a, b);
   }
 }
 

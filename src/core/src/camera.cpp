@@ -41,11 +41,20 @@ Mat2 distortJacobian(const RadTan& d, const Vec2& xn) {
 }
 
 Vec2 undistort(const RadTan& d, const Vec2& xd) {
+  return undistort(d, xd, xd);
+}
+
+Vec2 undistort(const RadTan& d, const Vec2& xd, const Vec2& start) {
   if (d.isZero()) return xd;
-  Vec2 x = xd;
+  // Newton's method; the 2 x 2 system solved in closed form.
+  Vec2 x = start;
   for (int it = 0; it < 50; ++it) {
     const Vec2 r = distort(d, x) - xd;
-    const Vec2 step = distortJacobian(d, x).partialPivLu().solve(r);
+    const Mat2 J = distortJacobian(d, x);
+    const double det = J(0, 0) * J(1, 1) - J(0, 1) * J(1, 0);
+    if (!(std::abs(det) > 1e-300)) break;
+    const Vec2 step((J(1, 1) * r.x() - J(0, 1) * r.y()) / det,
+                    (J(0, 0) * r.y() - J(1, 0) * r.x()) / det);
     x -= step;
     if (step.squaredNorm() < 1e-30) break;
   }

@@ -119,11 +119,11 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
   sensor.reset(image.data(), t0_us);
 
   std::vector<float> buf;
-  const auto renderAndUpdate = [&](const PixelRect& reg, const std::vector<Primitive>& all,
-                                   TimeUs t) {
+  PreparedScene prepared;  // the moving primitives of the current instant, for this camera
+  const auto renderAndUpdate = [&](const PixelRect& reg, const PreparedScene& at, TimeUs t) {
     if (reg.empty()) return;
     buf.resize(std::size_t(reg.area()));
-    renderer.renderLuma(reg, all, buf.data());
+    renderer.renderLuma(reg, at, buf.data());
     sensor.update(reg.x0, reg.y0, reg.width(), reg.height(), buf.data(), t);
     rec.sim.renders++;
     rec.sim.rendered_pixels += std::uint64_t(reg.area());
@@ -253,7 +253,8 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
       reg = reg.unite(ballRegion(tj - trailing / 2)).unite(ballRegion(tj - trailing));
       prims.clear();
       scene.primitives(toSeconds(tj), prims);
-      renderAndUpdate(reg, prims, tj);
+      renderer.prepare(prims, prepared);
+      renderAndUpdate(reg, prepared, tj);
       rec.sim.ball_substeps++;
     }
     // Full step: the tiles that moving things touch now, one step ahead (so that a pixel is
@@ -269,7 +270,8 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
     mask.runs(runs);
     prims.clear();
     scene.primitives(toSeconds(tk), prims);
-    for (const auto& reg : runs) renderAndUpdate(reg, prims, tk);
+    renderer.prepare(prims, prepared);
+    for (const auto& reg : runs) renderAndUpdate(reg, prepared, tk);
     sensor.addNoise(tk_prev, tk);
     // Triggers in [tk_prev, tk).
     while (trigger_period > 0 && next_trigger < tk) {

@@ -255,6 +255,7 @@ void integrateExposure(const CameraRenderer& renderer, const DynamicScene& scene
   std::vector<PixelRect> runs;
   std::vector<std::vector<float>> acc;
   std::vector<float> buf;
+  PreparedScene prepared;
   for (const int n : tiles.levels()) {
     tiles.runs(n, runs);
     acc.resize(runs.size());
@@ -266,9 +267,10 @@ void integrateExposure(const CameraRenderer& renderer, const DynamicScene& scene
       const double t = t0_s + T_s * (j + 0.5) / n;
       prims.clear();
       scene.primitives(t, prims);
+      renderer.prepare(prims, prepared);
       for (std::size_t r = 0; r < runs.size(); ++r) {
         buf.resize(acc[r].size());
-        renderer.renderRgb(runs[r], prims, buf.data());
+        renderer.renderRgb(runs[r], prepared, buf.data());
         for (std::size_t k = 0; k < buf.size(); ++k) acc[r][k] += buf[k];
         st.rendered_pixels += std::uint64_t(runs[r].area());
       }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 namespace rallies::sim {
 
@@ -29,30 +30,56 @@ CameraRenderer::CameraRenderer(const CameraModel& cam, std::vector<Primitive> st
   dirs_.resize(n);
   depth_.resize(n);
   bg_luma_.resize(n);
-  bg_rgb_.resize(3 * n);
+  // Only frame cameras render colour.
+  const bool rgb = cam_.kind == CameraKind::Frame;
+  if (rgb) bg_rgb_.resize(3 * n);
   const Vec3 o = cam_.world_from_camera.t;
+  const Mat3& R = cam_.world_from_camera.R;
+  std::vector<RayPrepared> statics;
+  statics.reserve(static_.size());
+  for (const auto& p : static_) statics.push_back(prepareRays(p, o));
+  const Vec3 l = look_.light_dir.normalized();
   for (int y = 0; y < h_; ++y) {
+    Vec2 xn = Vec2::Zero();
     for (int x = 0; x < w_; ++x) {
       const std::size_t i = std::size_t(y) * w_ + x;
-      const Vec3 d = unproject(cam_, Vec2(x + 0.5, y + 0.5)).direction;
+      // As unproject(), each row's Newton iterations started from the pixel to the left.
+      const Vec2 xd{(x + 0.5 - cam_.cx_px) / cam_.fx_px, (y + 0.5 - cam_.cy_px) / cam_.fy_px};
+      xn = x == 0 ? undistort(cam_.distortion, xd) : undistort(cam_.distortion, xd, xn);
+      const Vec3 d = R * Vec3{xn.x(), xn.y(), 1.0}.normalized();
       dirs_[i] = d.cast<float>();
-      Hit best;
-      best.t = 1e9;
-      best.rgb = Vec3::Zero();
-      bool any = false;
-      for (const auto& p : static_) {
-        Hit h;
-        if (intersect(p, o, d, best.t, h)) {
-          best = h;
-          any = true;
+      // The nearest static primitive by distance alone; only the winner is shaded.
+      double best_t = 1e9;
+      const RayPrepared* winner = nullptr;
+      for (const auto& q : statics) {
+        double t = 0;
+        if (hitDistance(q, d, best_t, t)) {
+          best_t = t;
+          winner = &q;
         }
       }
-      const Vec3 rgb = any ? shade(best, look_) : Vec3::Zero();
-      depth_[i] = any ? float(best.t) : 1e9f;
-      bg_luma_[i] = float(luminance(rgb));
-      for (int c = 0; c < 3; ++c) bg_rgb_[3 * i + c] = float(rgb[c]);
+      Vec3 c = Vec3::Zero();
+      if (winner) {
+        Hit h;
+        hitAt(*winner, d, best_t, h);
+        const double diffuse = std::max(0.0, h.n.dot(l));
+        c = h.rgb * (look_.light_level * (look_.ambient + (1.0 - look_.ambient) * diffuse));
+      }
+      depth_[i] = winner ? float(best_t) : 1e9f;
+      bg_luma_[i] = float(luminance(c));
+      if (rgb) {
+        for (int k = 0; k < 3; ++k) bg_rgb_[3 * i + k] = float(c[k]);
+      }
     }
   }
+}
+
+const std::vector<float>& CameraRenderer::backgroundRgb() const {
+  if (bg_rgb_.empty()) {
+    throw std::logic_error("CameraRenderer: colour is kept for frame cameras only ('" + cam_.name +
+                           "' is an event camera)");
+  }
+  return bg_rgb_;
 }
 
 Vec3 CameraRenderer::rayDirection(int x, int y) const {
@@ -77,21 +104,15 @@ PixelRect CameraRenderer::rectOf(const Primitive& p) const {
 
 namespace {
 
-/// A primitive that can touch the rendered rectangle, with a cheap 2D test: its pixel rectangle,
-/// and for capsules the projected axis and a conservative pixel radius.
+/// A prepared primitive clipped to the rendered rectangle.
 struct ActivePrimitive {
-  const Primitive* p = nullptr;
-  RayPrepared q;  ///< for rays from the camera centre
+  const PreparedPrimitive* pp = nullptr;
   PixelRect rect;
-  bool segment = false;
-  Vec2 a = Vec2::Zero();
-  Vec2 ab = Vec2::Zero();
-  double inv_len2 = 0;
-  double r2_px = 0;
 };
 
-bool mayCover(const ActivePrimitive& ap, int x, int y) {
-  if (x < ap.rect.x0 || x >= ap.rect.x1 || y < ap.rect.y0 || y >= ap.rect.y1) return false;
+bool mayCover(const ActivePrimitive& act, int x, int y) {
+  if (x < act.rect.x0 || x >= act.rect.x1 || y < act.rect.y0 || y >= act.rect.y1) return false;
+  const PreparedPrimitive& ap = *act.pp;
   if (!ap.segment) return true;
   const Vec2 q(x + 0.5 - ap.a.x(), y + 0.5 - ap.a.y());
   const double s = std::clamp(q.dot(ap.ab) * ap.inv_len2, 0.0, 1.0);
@@ -102,9 +123,10 @@ bool mayCover(const ActivePrimitive& ap, int x, int y) {
 /// the row's chord through their stadium (convex: the hull of the chords through the two end discs
 /// and the band between them), widened by a pixel each side so that it contains every pixel
 /// `mayCover` accepts.
-void rowSpan(const ActivePrimitive& ap, int y, int& x0, int& x1) {
-  x0 = ap.rect.x0;
-  x1 = ap.rect.x1;
+void rowSpan(const ActivePrimitive& act, int y, int& x0, int& x1) {
+  x0 = act.rect.x0;
+  x1 = act.rect.x1;
+  const PreparedPrimitive& ap = *act.pp;
   if (!ap.segment) return;
   const double r2 = ap.r2_px;
   const double r = std::sqrt(r2);
@@ -155,16 +177,12 @@ void rowSpan(const ActivePrimitive& ap, int y, int& x0, int& x1) {
 
 }  // namespace
 
-template <typename Out>
-void CameraRenderer::render(const PixelRect& rect, const std::vector<Primitive>& dynamic,
-                            Out&& out) const {
-  // Primitives that can touch the rectangle.
-  thread_local std::vector<ActivePrimitive> active;
-  active.clear();
+void CameraRenderer::prepare(const std::vector<Primitive>& dynamic, PreparedScene& out) const {
+  out.prims.clear();
   for (const auto& p : dynamic) {
-    const PixelRect r = rectOf(p).intersect(rect);
+    const PixelRect r = rectOf(p);
     if (r.empty()) continue;
-    ActivePrimitive ap;
+    PreparedPrimitive ap;
     ap.p = &p;
     ap.q = prepareRays(p, cam_.world_from_camera.t);
     ap.rect = r;
@@ -202,7 +220,18 @@ void CameraRenderer::render(const PixelRect& rect, const std::vector<Primitive>&
         ap.r2_px = rad * rad;
       }
     }
-    active.push_back(ap);
+    out.prims.push_back(ap);
+  }
+}
+
+template <typename Out>
+void CameraRenderer::render(const PixelRect& rect, const PreparedScene& scene, Out&& out) const {
+  // Primitives that can touch the rectangle.
+  thread_local std::vector<ActivePrimitive> active;
+  active.clear();
+  for (const auto& pp : scene.prims) {
+    const PixelRect r = pp.rect.intersect(rect);
+    if (!r.empty()) active.push_back({&pp, r});
   }
   // Per row, the primitives whose span covers it, with their columns.
   struct RowEntry {
@@ -213,6 +242,13 @@ void CameraRenderer::render(const PixelRect& rect, const std::vector<Primitive>&
   // A capsule's chord costs a few square roots per row: worth it on long rows (the event cameras'
   // runs of tiles), not on the frame cameras' single 16-pixel tiles.
   const bool chords = rect.width() >= 48;
+  const int width = rect.width();
+  thread_local std::vector<Vec3> d_row;
+  thread_local std::vector<double> t_row;
+  thread_local std::vector<int> w_row;
+  d_row.resize(std::size_t(width));
+  t_row.resize(std::size_t(width));
+  w_row.resize(std::size_t(width));
   for (int y = rect.y0; y < rect.y1; ++y) {
     row.clear();
     for (const auto& ap : active) {
@@ -221,31 +257,43 @@ void CameraRenderer::render(const PixelRect& rect, const std::vector<Primitive>&
       if (chords) rowSpan(ap, y, x0, x1);
       if (x0 < x1) row.push_back({&ap, x0, x1});
     }
-    for (int x = rect.x0; x < rect.x1; ++x) {
-      const std::size_t i = std::size_t(y) * w_ + x;
-      // The nearest primitive by distance alone; only the winner is shaded.
-      double best_t = depth_[i];
-      const ActivePrimitive* winner = nullptr;
-      const Vec3 d = dirs_[i].cast<double>();
-      for (const auto& e : row) {
-        if (x < e.x0 || x >= e.x1) continue;
-        const ActivePrimitive& ap = *e.ap;
-        // With chords the row's span already bounds the stadium (a pixel wider): the exact test
+    // The nearest primitive of each pixel by distance alone, primitive by primitive over its
+    // columns (each pixel sees the primitives in the same order as a pixel-by-pixel loop would);
+    // only the winner is shaded.
+    const std::size_t row0 = std::size_t(y) * w_ + rect.x0;
+    for (int k = 0; k < width; ++k) {
+      d_row[k] = dirs_[row0 + k].cast<double>();
+      t_row[k] = depth_[row0 + k];
+      w_row[k] = -1;
+    }
+    for (std::size_t e = 0; e < row.size(); ++e) {
+      const RowEntry& en = row[e];
+      const RayPrepared& q = en.ap->pp->q;
+      const int k0 = en.x0 - rect.x0;
+      if (chords) {
+        // The row's span already bounds the stadium (a pixel wider): the exact test per pixel
         // would cost about as much as the ray test it saves at the span's ends.
-        if (!chords && !mayCover(ap, x, y)) continue;
+        nearestHits(q, &d_row[k0], en.x1 - en.x0, &t_row[k0], &w_row[k0], int(e));
+        continue;
+      }
+      for (int x = en.x0; x < en.x1; ++x) {
+        const int k = x - rect.x0;
+        if (!mayCover(*en.ap, x, y)) continue;
         double t = 0;
-        if (hitDistance(ap.q, d, best_t, t)) {
-          best_t = t;
-          winner = &ap;
+        if (hitDistance(q, d_row[k], t_row[k], t)) {
+          t_row[k] = t;
+          w_row[k] = int(e);
         }
       }
-      const std::size_t k = std::size_t(y - rect.y0) * rect.width() + (x - rect.x0);
-      if (winner) {
+    }
+    const std::size_t out0 = std::size_t(y - rect.y0) * width;
+    for (int k = 0; k < width; ++k) {
+      if (w_row[k] >= 0) {
         Hit best;
-        hitAt(winner->q, d, best_t, best);
-        out(k, i, &best);
+        hitAt(row[std::size_t(w_row[k])].ap->pp->q, d_row[k], t_row[k], best);
+        out(out0 + k, row0 + k, &best);
       } else {
-        out(k, i, nullptr);
+        out(out0 + k, row0 + k, nullptr);
       }
     }
   }
@@ -253,9 +301,23 @@ void CameraRenderer::render(const PixelRect& rect, const std::vector<Primitive>&
 
 void CameraRenderer::renderLuma(const PixelRect& rect, const std::vector<Primitive>& dynamic,
                                 float* out) const {
+  thread_local PreparedScene scene;
+  prepare(dynamic, scene);
+  renderLuma(rect, scene, out);
+}
+
+void CameraRenderer::renderRgb(const PixelRect& rect, const std::vector<Primitive>& dynamic,
+                               float* out) const {
+  thread_local PreparedScene scene;
+  prepare(dynamic, scene);
+  renderRgb(rect, scene, out);
+}
+
+void CameraRenderer::renderLuma(const PixelRect& rect, const PreparedScene& scene,
+                                float* out) const {
   // shade() with the light's direction normalised once, not per pixel (the same arithmetic).
   const Vec3 l = look_.light_dir.normalized();
-  render(rect, dynamic, [&](std::size_t k, std::size_t i, const Hit* hit) {
+  render(rect, scene, [&](std::size_t k, std::size_t i, const Hit* hit) {
     if (!hit) {
       out[k] = bg_luma_[i];
       return;
@@ -267,9 +329,10 @@ void CameraRenderer::renderLuma(const PixelRect& rect, const std::vector<Primiti
   });
 }
 
-void CameraRenderer::renderRgb(const PixelRect& rect, const std::vector<Primitive>& dynamic,
+void CameraRenderer::renderRgb(const PixelRect& rect, const PreparedScene& scene,
                                float* out) const {
-  render(rect, dynamic, [&](std::size_t k, std::size_t i, const Hit* hit) {
+  (void)backgroundRgb();  // throws for an event camera
+  render(rect, scene, [&](std::size_t k, std::size_t i, const Hit* hit) {
     if (hit) {
       const Vec3 rgb = shade(*hit, look_);
       for (int c = 0; c < 3; ++c) out[3 * k + c] = float(rgb[c]);

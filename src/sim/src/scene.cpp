@@ -126,6 +126,39 @@ Vec3 texturedRgb(const Primitive& p, const Vec3& x) {
   return p.rgb;
 }
 
+/// Slab test of a box of half extents `half` in its own frame (ray origin ol, direction dl): the
+/// entry parameter in (kEps, t_max) and the entry face (axis, outward sign); rays starting inside
+/// are ignored.
+bool boxSlab(const Vec3& half, const Vec3& ol, const Vec3& dl, double t_max, double& t, int& axis,
+             double& sign) {
+  double t0 = -1e300, t1 = 1e300;
+  axis = -1;
+  sign = 1;
+  for (int i = 0; i < 3; ++i) {
+    if (std::abs(dl[i]) < 1e-15) {
+      if (std::abs(ol[i]) > half[i]) return false;
+      continue;
+    }
+    double ta = (-half[i] - ol[i]) / dl[i];
+    double tb = (half[i] - ol[i]) / dl[i];
+    double s = -1;
+    if (ta > tb) {
+      std::swap(ta, tb);
+      s = 1;
+    }
+    if (ta > t0) {
+      t0 = ta;
+      axis = i;
+      sign = s;
+    }
+    t1 = std::min(t1, tb);
+    if (t0 > t1) return false;
+  }
+  if (t0 < kEps || t0 >= t_max || axis < 0) return false;  // inside or behind: ignore
+  t = t0;
+  return true;
+}
+
 }  // namespace
 
 bool intersect(const Primitive& p, const Vec3& o, const Vec3& d, double t_max, Hit& hit) {
@@ -180,33 +213,12 @@ bool intersect(const Primitive& p, const Vec3& o, const Vec3& d, double t_max, H
       break;
     }
     case Primitive::Kind::Box: {
-      const Vec3 ol = p.R.transpose() * (o - p.a);
-      const Vec3 dl = p.R.transpose() * d;
-      double t0 = -1e300, t1 = 1e300;
       int axis = -1;
       double sign = 1;
-      for (int i = 0; i < 3; ++i) {
-        if (std::abs(dl[i]) < 1e-15) {
-          if (std::abs(ol[i]) > p.half_m[i]) return false;
-          continue;
-        }
-        double ta = (-p.half_m[i] - ol[i]) / dl[i];
-        double tb = (p.half_m[i] - ol[i]) / dl[i];
-        double s = -1;
-        if (ta > tb) {
-          std::swap(ta, tb);
-          s = 1;
-        }
-        if (ta > t0) {
-          t0 = ta;
-          axis = i;
-          sign = s;
-        }
-        t1 = std::min(t1, tb);
-        if (t0 > t1) return false;
+      if (!boxSlab(p.half_m, p.R.transpose() * (o - p.a), p.R.transpose() * d, t_max, t, axis,
+                   sign)) {
+        return false;
       }
-      if (t0 < kEps || t0 >= t_max || axis < 0) return false;  // inside or behind: ignore
-      t = t0;
       Vec3 nl = Vec3::Zero();
       nl[axis] = sign;
       n = p.R * nl;
@@ -235,6 +247,7 @@ RayPrepared prepareRays(const Primitive& p, const Vec3& origin) {
   q.o = origin;
   q.oa = origin - p.a;
   q.oa2 = q.oa.squaredNorm() - p.radius_m * p.radius_m;
+  if (p.kind == Primitive::Kind::Box) q.ol = p.R.transpose() * (origin - p.a);
   if (p.kind == Primitive::Kind::Capsule) {
     q.ob = origin - p.b;
     q.ob2 = q.ob.squaredNorm() - p.radius_m * p.radius_m;
@@ -246,57 +259,99 @@ RayPrepared prepareRays(const Primitive& p, const Vec3& origin) {
   return q;
 }
 
-bool hitDistance(const RayPrepared& q, const Vec3& d, double t_max, double& t) {
-  const Primitive& p = *q.p;
-  switch (p.kind) {
-    case Primitive::Kind::Sphere:
-      return preparedSphereHit(q.oa, q.oa2, d, t_max, t);
-    case Primitive::Kind::Capsule: {
-      // As intersect(): the infinite cylinder between the end planes, then the end spheres.
-      const double bard = q.ba.dot(d);
-      const double rdoa = d.dot(q.oa);
-      const double a = q.baba - bard * bard;
-      const double b = q.baba * rdoa - q.baoa * bard;
-      const double h = b * b - a * q.c_cyl;
-      if (h < 0) return false;
-      if (a > 1e-12) {
-        const double tc = (-b - std::sqrt(h)) / a;
-        const double y = q.baoa + tc * bard;
-        if (tc > kEps && tc < t_max && y > 0 && y < q.baba) {
-          t = tc;
-          return true;
-        }
-      }
-      bool found = false;
-      double best = t_max, ts = 0;
-      if (preparedSphereHit(q.oa, q.oa2, d, best, ts)) {
-        best = ts;
-        found = true;
-      }
-      if (preparedSphereHit(q.ob, q.ob2, d, best, ts)) {
-        best = ts;
-        found = true;
-      }
-      if (found) t = best;
-      return found;
-    }
-    case Primitive::Kind::Disc: {
-      const double denom = p.b.dot(d);
-      if (std::abs(denom) < 1e-12) return false;
-      const double tt = -p.b.dot(q.oa) / denom;
-      if (tt < kEps || tt >= t_max) return false;
-      if ((q.oa + tt * d).squaredNorm() > p.radius_m * p.radius_m) return false;
-      t = tt;
-      return true;
-    }
-    case Primitive::Kind::Box: {
-      Hit h;
-      if (!intersect(p, q.o, d, t_max, h)) return false;
-      t = h.t;
+namespace {
+
+// hitDistance by kind (inlined into the span loops of nearestHits).
+inline bool capsuleDistance(const RayPrepared& q, const Vec3& d, double t_max, double& t) {
+  // As intersect(): the infinite cylinder between the end planes, then the end spheres.
+  const double bard = q.ba.dot(d);
+  const double rdoa = d.dot(q.oa);
+  const double a = q.baba - bard * bard;
+  const double b = q.baba * rdoa - q.baoa * bard;
+  const double h = b * b - a * q.c_cyl;
+  if (h < 0) return false;
+  if (a > 1e-12) {
+    const double tc = (-b - std::sqrt(h)) / a;
+    const double y = q.baoa + tc * bard;
+    if (tc > kEps && tc < t_max && y > 0 && y < q.baba) {
+      t = tc;
       return true;
     }
   }
+  bool found = false;
+  double best = t_max, ts = 0;
+  if (preparedSphereHit(q.oa, q.oa2, d, best, ts)) {
+    best = ts;
+    found = true;
+  }
+  if (preparedSphereHit(q.ob, q.ob2, d, best, ts)) {
+    best = ts;
+    found = true;
+  }
+  if (found) t = best;
+  return found;
+}
+
+inline bool discDistance(const RayPrepared& q, const Vec3& d, double t_max, double& t) {
+  const Primitive& p = *q.p;
+  const double denom = p.b.dot(d);
+  if (std::abs(denom) < 1e-12) return false;
+  const double tt = -p.b.dot(q.oa) / denom;
+  if (tt < kEps || tt >= t_max) return false;
+  if ((q.oa + tt * d).squaredNorm() > p.radius_m * p.radius_m) return false;
+  t = tt;
+  return true;
+}
+
+inline bool boxDistance(const RayPrepared& q, const Vec3& d, double t_max, double& t) {
+  int axis = -1;
+  double sign = 1;
+  return boxSlab(q.p->half_m, q.ol, q.p->R.transpose() * d, t_max, t, axis, sign);
+}
+
+inline bool sphereDistance(const RayPrepared& q, const Vec3& d, double t_max, double& t) {
+  return preparedSphereHit(q.oa, q.oa2, d, t_max, t);
+}
+
+template <bool (*Distance)(const RayPrepared&, const Vec3&, double, double&)>
+void nearestHitsOf(const RayPrepared& q, const Vec3* d, int n, double* best_t, int* winner,
+                   int id) {
+  for (int k = 0; k < n; ++k) {
+    double t = 0;
+    if (Distance(q, d[k], best_t[k], t)) {
+      best_t[k] = t;
+      winner[k] = id;
+    }
+  }
+}
+
+}  // namespace
+
+bool hitDistance(const RayPrepared& q, const Vec3& d, double t_max, double& t) {
+  switch (q.p->kind) {
+    case Primitive::Kind::Sphere:
+      return sphereDistance(q, d, t_max, t);
+    case Primitive::Kind::Capsule:
+      return capsuleDistance(q, d, t_max, t);
+    case Primitive::Kind::Disc:
+      return discDistance(q, d, t_max, t);
+    case Primitive::Kind::Box:
+      return boxDistance(q, d, t_max, t);
+  }
   return false;
+}
+
+void nearestHits(const RayPrepared& q, const Vec3* d, int n, double* best_t, int* winner, int id) {
+  switch (q.p->kind) {
+    case Primitive::Kind::Sphere:
+      return nearestHitsOf<sphereDistance>(q, d, n, best_t, winner, id);
+    case Primitive::Kind::Capsule:
+      return nearestHitsOf<capsuleDistance>(q, d, n, best_t, winner, id);
+    case Primitive::Kind::Disc:
+      return nearestHitsOf<discDistance>(q, d, n, best_t, winner, id);
+    case Primitive::Kind::Box:
+      return nearestHitsOf<boxDistance>(q, d, n, best_t, winner, id);
+  }
 }
 
 void hitAt(const RayPrepared& q, const Vec3& d, double t, Hit& hit) {
@@ -315,8 +370,14 @@ void hitAt(const RayPrepared& q, const Vec3& d, double t, Hit& hit) {
       hit.n = p.b.dot(d) < 0 ? p.b : Vec3(-p.b);
       break;
     case Primitive::Kind::Box: {
-      Hit h;
-      if (intersect(p, q.o, d, t * (1 + 1e-12) + 1e-12, h)) hit.n = h.n;
+      int axis = -1;
+      double sign = 1;
+      double te = 0;
+      if (boxSlab(p.half_m, q.ol, p.R.transpose() * d, t * (1 + 1e-12) + 1e-12, te, axis, sign)) {
+        Vec3 nl = Vec3::Zero();
+        nl[axis] = sign;
+        hit.n = p.R * nl;
+      }
       break;
     }
   }

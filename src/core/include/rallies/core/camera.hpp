@@ -37,10 +37,10 @@ struct CameraModel {
   double cx_px = 0.0;
   double cy_px = 0.0;
   RadTan distortion;
-  Pose world_from_camera;     ///< camera frame: x right, y down, z forward
-  double frame_rate_hz = 0.0; ///< frame cameras only
-  double exposure_us = 0.0;   ///< frame cameras only
-  std::string bayer_pattern;  ///< frame cameras only, e.g. "RGGB"
+  Pose world_from_camera;      ///< camera frame: x right, y down, z forward
+  double frame_rate_hz = 0.0;  ///< frame cameras only
+  double exposure_us = 0.0;    ///< frame cameras only
+  std::string bayer_pattern;   ///< frame cameras only, e.g. "RGGB"
 };
 
 /// Applies the distortion to a normalised point.
@@ -49,6 +49,9 @@ Vec2 distort(const RadTan& d, const Vec2& xn);
 Mat2 distortJacobian(const RadTan& d, const Vec2& xn);
 /// Inverts `distort` by Gauss-Newton iterations; exact to about 1e-12 inside the image.
 Vec2 undistort(const RadTan& d, const Vec2& xd);
+/// The same, Newton's method started from `start` (a neighbouring point's answer converges in
+/// fewer steps than the default start, xd itself).
+Vec2 undistort(const RadTan& d, const Vec2& xd, const Vec2& start);
 
 /// Pixel from normalised (undistorted) coordinates, and back.
 Vec2 normalisedToPixel(const CameraModel& cam, const Vec2& xn);

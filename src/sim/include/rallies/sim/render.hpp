@@ -24,6 +24,27 @@ struct PixelRect {
   [[nodiscard]] PixelRect intersect(const PixelRect& o) const;
 };
 
+/// A moving primitive prepared for one camera's rays: its pixel rectangle, the ray-test terms that
+/// depend only on the camera centre and, for capsules, a conservative stadium around the
+/// projected axis (centre a, axis ab, squared radius r2_px) that bounds its image.
+struct PreparedPrimitive {
+  const Primitive* p = nullptr;
+  RayPrepared q;
+  PixelRect rect;        ///< clipped to the image
+  bool segment = false;  ///< the stadium is valid
+  Vec2 a = Vec2::Zero();
+  Vec2 ab = Vec2::Zero();
+  double inv_len2 = 0;
+  double r2_px = 0;
+};
+
+/// The moving primitives of one instant prepared for a camera (CameraRenderer::prepare), so that
+/// several rectangles rendered at that instant share the work. Points into the primitives it was
+/// prepared from: keep them alive and unchanged while it is used.
+struct PreparedScene {
+  std::vector<PreparedPrimitive> prims;  ///< those in view
+};
+
 class CameraRenderer {
  public:
   CameraRenderer(const CameraModel& cam, std::vector<Primitive> static_scene, LabLook look);
@@ -33,8 +54,9 @@ class CameraRenderer {
   [[nodiscard]] const std::vector<Primitive>& staticPrimitives() const { return static_; }
   /// Linear luminance of the static scene, width x height, row-major.
   [[nodiscard]] const std::vector<float>& background() const { return bg_luma_; }
-  /// Linear RGB of the static scene (frame cameras), 3 floats per pixel.
-  [[nodiscard]] const std::vector<float>& backgroundRgb() const { return bg_rgb_; }
+  /// Linear RGB of the static scene, 3 floats per pixel: kept for frame cameras only (renderRgb
+  /// and this throw std::logic_error for an event camera's renderer).
+  [[nodiscard]] const std::vector<float>& backgroundRgb() const;
 
   /// Screen rectangle that covers a primitive, clipped to the image; empty if outside.
   [[nodiscard]] PixelRect rectOf(const Primitive& p) const;
@@ -43,6 +65,11 @@ class CameraRenderer {
   void renderLuma(const PixelRect& rect, const std::vector<Primitive>& dynamic, float* out) const;
   /// The same as linear RGB (3 floats per pixel).
   void renderRgb(const PixelRect& rect, const std::vector<Primitive>& dynamic, float* out) const;
+  /// Prepares `dynamic` for rendering any number of rectangles of the same instant; the overloads
+  /// below give the same pixels as those above.
+  void prepare(const std::vector<Primitive>& dynamic, PreparedScene& out) const;
+  void renderLuma(const PixelRect& rect, const PreparedScene& scene, float* out) const;
+  void renderRgb(const PixelRect& rect, const PreparedScene& scene, float* out) const;
 
   /// Ray of pixel (x, y) (through its centre), world frame.
   [[nodiscard]] Vec3 rayDirection(int x, int y) const;
@@ -51,7 +78,7 @@ class CameraRenderer {
 
  private:
   template <typename Out>
-  void render(const PixelRect& rect, const std::vector<Primitive>& dynamic, Out&& out) const;
+  void render(const PixelRect& rect, const PreparedScene& scene, Out&& out) const;
 
   CameraModel cam_;
   std::vector<Primitive> static_;

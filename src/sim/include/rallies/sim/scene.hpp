@@ -59,10 +59,14 @@ struct RayPrepared {
   double ob2 = 0;          ///< capsule: |o - b|^2 - r^2
   Vec3 ba = Vec3::Zero();  ///< capsule: b - a
   double baba = 0, baoa = 0, c_cyl = 0;
+  Vec3 ol = Vec3::Zero();  ///< box: the origin in the box's frame
 };
 RayPrepared prepareRays(const Primitive& p, const Vec3& origin);
 /// The ray parameter of intersect()'s hit for the ray origin + t d (d unit), t in (1e-6, t_max).
 bool hitDistance(const RayPrepared& q, const Vec3& d, double t_max, double& t);
+/// hitDistance for the rays d[0, n): where `q` is hit nearer than best_t[k], sets best_t[k] to the
+/// hit's distance and winner[k] to `id` (a renderer's inner loop over a row of pixels).
+void nearestHits(const RayPrepared& q, const Vec3* d, int n, double* best_t, int* winner, int id);
 /// The hit intersect() returns for a ray that meets `q` at `t` (from hitDistance).
 void hitAt(const RayPrepared& q, const Vec3& d, double t, Hit& hit);
 
