@@ -1,6 +1,8 @@
 // rallies bench sim: wall seconds per recorded second of the simulator on this machine.
 #include <fmt/format.h>
 
+#include <sys/resource.h>
+
 #include <chrono>
 #include <iostream>
 #include <thread>
@@ -19,7 +21,16 @@ struct BenchArgs {
   std::uint64_t seed = 7;
   TimeUs player_slow_step_us = sim::EventCameraSimOptions{}.player_slow_step_us;
   bool json = false;
+  bool no_frames = false;
 };
+
+/// CPU seconds (user + system) of this process so far, all threads.
+double cpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
 
 double secondsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -56,6 +67,7 @@ void runSim(const BenchArgs& a) {
 
   // (b) all event cameras over `jobs` threads, set-up included.
   s0 = std::chrono::steady_clock::now();
+  const double cpu0 = cpuSeconds();
   std::atomic<std::size_t> next{0};
   std::atomic<std::uint64_t> total_events{0};
   const auto worker = [&] {
@@ -71,6 +83,7 @@ void runSim(const BenchArgs& a) {
   worker();
   for (auto& t : pool) t.join();
   const double all = secondsSince(s0);
+  const double all_cpu = cpuSeconds() - cpu0;
 
   // (c) all frame cameras at their trigger rate over `jobs` threads, set-up included.
   const auto frames = rig.indicesOf(CameraKind::Frame);
@@ -89,27 +102,33 @@ void runSim(const BenchArgs& a) {
     }
   };
   pool.clear();
-  for (int i = 1; i < a.jobs; ++i) pool.emplace_back(frame_worker);
-  frame_worker();
-  for (auto& t : pool) t.join();
+  if (!a.no_frames) {
+    for (int i = 1; i < a.jobs; ++i) pool.emplace_back(frame_worker);
+    frame_worker();
+    for (auto& t : pool) t.join();
+  }
   const double all_frames = secondsSince(s0);
 
-  nlohmann::json j{{"recorded_s", recorded},
-                   {"machine_threads", std::thread::hardware_concurrency()},
-                   {"jobs", a.jobs},
-                   {"one_event_camera_wall_s_per_recorded_s", one / recorded},
-                   {"one_event_camera_setup_s", setup},
-                   {"one_event_camera_events_per_s", double(rec0.events.size()) / recorded},
-                   {"one_event_camera_slow_step_share",
-                    rec0.sim.steps ? double(rec0.sim.slow_steps) / double(rec0.sim.steps) : 0.0},
-                   {"player_slow_step_us", a.player_slow_step_us},
-                   {"all_event_cameras", events.size()},
-                   {"all_event_cameras_wall_s_per_recorded_s", all / recorded},
-                   {"all_event_cameras_events_per_s", double(total_events) / recorded},
-                   {"frame_cameras", frames.size()},
-                   {"frames", n_frames.load()},
-                   {"frame_cameras_wall_s_per_recorded_s", all_frames / recorded},
-                   {"target_all_event_cameras_wall_s_per_recorded_s", 8.0}};
+  nlohmann::json j{
+      {"recorded_s", recorded},
+      {"machine_threads", std::thread::hardware_concurrency()},
+      {"jobs", a.jobs},
+      {"one_event_camera_wall_s_per_recorded_s", one / recorded},
+      {"one_event_camera_setup_s", setup},
+      {"one_event_camera_events_per_s", double(rec0.events.size()) / recorded},
+      {"one_event_camera_slow_step_share",
+       rec0.sim.steps ? double(rec0.sim.slow_steps) / double(rec0.sim.steps) : 0.0},
+      {"one_event_camera_rendered_px_per_s", double(rec0.sim.rendered_pixels) / recorded},
+      {"player_slow_step_us", a.player_slow_step_us},
+      {"all_event_cameras", events.size()},
+      {"all_event_cameras_wall_s_per_recorded_s", all / recorded},
+      {"all_event_cameras_events_per_s", double(total_events) / recorded},
+      {"all_event_cameras_cpu_s_per_recorded_s", all_cpu / recorded},
+      {"frame_cameras", frames.size()},
+      {"frames", n_frames.load()},
+      {"frame_cameras_wall_s_per_recorded_s",
+       a.no_frames ? nlohmann::json() : nlohmann::json(all_frames / recorded)},
+      {"target_all_event_cameras_wall_s_per_recorded_s", 8.0}};
   if (a.json) {
     emitJson(j);
     return;
@@ -119,10 +138,13 @@ void runSim(const BenchArgs& a) {
          fmt::format("+ {:.2f} s set-up (background render), {:.2f} Mev/s", setup,
                      double(rec0.events.size()) / recorded * 1e-6)});
   t.row({fmt::format("(b) {} event cameras, {} threads", events.size(), a.jobs),
-         fmt::format("{:.2f}", all / recorded), "set-up included; target <= 8"});
-  t.row({fmt::format("(c) {} frame cameras, {} threads", frames.size(), a.jobs),
-         fmt::format("{:.2f}", all_frames / recorded),
-         fmt::format("{} frames of 1440x1080, set-up included", n_frames.load())});
+         fmt::format("{:.2f}", all / recorded),
+         fmt::format("set-up included, {:.2f} CPU s; target <= 8", all_cpu / recorded)});
+  if (!a.no_frames) {
+    t.row({fmt::format("(c) {} frame cameras, {} threads", frames.size(), a.jobs),
+           fmt::format("{:.2f}", all_frames / recorded),
+           fmt::format("{} frames of 1440x1080, set-up included", n_frames.load())});
+  }
   std::cout << fmt::format("lab A, elite rally, {:.2f} s recorded\n", recorded) << t.str();
 }
 
@@ -145,6 +167,7 @@ void addBenchCommand(CLI::App& app) {
                 "Render period of players while they barely move (1000: render every 1 ms)")
       ->check(CLI::Range(1000, 10000))
       ->capture_default_str();
+  s->add_flag("--no-frames", a->no_frames, "Skip case (c), the frame cameras");
   s->add_flag("--json", a->json, "Print JSON");
   s->callback([a] { runSim(*a); });
   addBenchDetectCommand(*bench);

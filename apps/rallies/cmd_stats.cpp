@@ -23,11 +23,11 @@ std::string paperRow(const sim::DatasetStats& ds) {
   if (kinds.size() != 1) return "";
   const std::string& k = *kinds.begin();
   if (k == "elite/A")
-    return "| paper, Table I (elite, lab A) | 1167 | 16590 | 0.8 | 1.5 | - | 25.9 | - |\n";
+    return "| paper, Table I (elite, lab A) | 1167 | 16590 | 0.8 | 1.5 | 1.5 | - | 25.9 | - |\n";
   if (k == "robot/A")
-    return "| paper, Table I (robot, lab A) | 35 | 1740 | 0.6 | 0.9 | - | 6.5 | - |\n";
+    return "| paper, Table I (robot, lab A) | 35 | 1740 | 0.6 | 0.9 | 0.9 | - | 6.5 | - |\n";
   if (k == "amateur/B")
-    return "| paper, Table I (amateur, lab B) | 27 | 318 | 1.4 | 2 | - | 6.5 | - |\n";
+    return "| paper, Table I (amateur, lab B) | 27 | 318 | 1.4 | 2 | 2 | - | 6.5 | - |\n";
   return "";
 }
 
@@ -66,15 +66,16 @@ void addStatsCommand(CLI::App& app) {
     if (*md) {
       std::cout
           << "| | recordings | duration (s) | mean rate (Mev/s per camera) | max rate, 100 ms "
-             "(Mev/s): median over cameras / highest | ball events | max ball speed (m/s) | "
-             "max spin (rps) |\n"
-             "|---|---|---|---|---|---|---|---|\n"
+             "(Mev/s): median over cameras / highest | highest recording's mean rate (Mev/s) | "
+             "ball events | max ball speed (m/s) | max spin (rps) |\n"
+             "|---|---|---|---|---|---|---|---|---|\n"
           << fmt::format(
-                 "| simulated | {} | {:.1f} | {:.2f} | {:.2f} / {:.2f} | {:.1f} % | "
+                 "| simulated | {} | {:.1f} | {:.2f} | {:.2f} / {:.2f} | {:.2f} | {:.1f} % | "
                  "{:.1f} | {:.0f} |\n",
                  ds.recordings.size(), ds.duration_s, ds.mean_rate_mevps,
-                 ds.median_max_rate_100ms_mevps, ds.max_rate_100ms_mevps, 100.0 * ds.ball_share,
-                 ds.max_speed_mps, ds.max_spin_rps)
+                 ds.median_max_rate_100ms_mevps, ds.max_rate_100ms_mevps,
+                 ds.max_recording_rate_mevps, 100.0 * ds.ball_share, ds.max_speed_mps,
+                 ds.max_spin_rps)
           << paperRow(ds);
       return;
     }
@@ -85,6 +86,7 @@ void addStatsCommand(CLI::App& app) {
       j["mean_rate_mevps"] = ds.mean_rate_mevps;
       j["max_rate_100ms_mevps"] = ds.max_rate_100ms_mevps;
       j["median_max_rate_100ms_mevps"] = ds.median_max_rate_100ms_mevps;
+      j["max_recording_rate_mevps"] = ds.max_recording_rate_mevps;
       j["ball_event_share"] = ds.ball_share;
       j["max_ball_speed_mps"] = ds.max_speed_mps;
       j["max_spin_rps"] = ds.max_spin_rps;
@@ -118,12 +120,13 @@ void addStatsCommand(CLI::App& app) {
     std::cout << t.str() << "\n"
               << fmt::format(
                      "recordings {}  duration {:.1f} s  mean rate {:.3f} Mev/s per camera  max "
-                     "(100 ms) {:.3f} Mev/s (median over cameras {:.3f})  ball events {:.2f} %  "
-                     "max ball speed {:.1f} m/s  "
+                     "(100 ms) {:.3f} Mev/s (median over cameras {:.3f})  highest recording "
+                     "{:.3f} Mev/s  ball events {:.2f} %  max ball speed {:.1f} m/s  "
                      "max spin {:.0f} rps\n",
                      ds.recordings.size(), ds.duration_s, ds.mean_rate_mevps,
-                     ds.max_rate_100ms_mevps, ds.median_max_rate_100ms_mevps, 100.0 * ds.ball_share,
-                     ds.max_speed_mps, ds.max_spin_rps);
+                     ds.max_rate_100ms_mevps, ds.median_max_rate_100ms_mevps,
+                     ds.max_recording_rate_mevps, 100.0 * ds.ball_share, ds.max_speed_mps,
+                     ds.max_spin_rps);
   });
 }
 

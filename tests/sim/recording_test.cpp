@@ -111,6 +111,9 @@ TEST_F(RecordingTest, WritesAReadableRecordingWithTruth) {
   const auto ds = datasetStats({dir_ / "rally_00000"});
   EXPECT_DOUBLE_EQ(ds.median_max_rate_100ms_mevps, st.cameras[0].max_rate_100ms_mevps);
   EXPECT_DOUBLE_EQ(ds.max_rate_100ms_mevps, st.cameras[0].max_rate_100ms_mevps);
+  // ... and the highest recording's mean rate is its mean rate.
+  EXPECT_DOUBLE_EQ(ds.max_recording_rate_mevps, st.cameras[0].mean_rate_mevps);
+  EXPECT_DOUBLE_EQ(ds.max_recording_rate_mevps, ds.mean_rate_mevps);
   // The truth readers see the same table: states on the 1 kHz rows, contacts in time order.
   const TruthBall truth = TruthBall::read(dir_ / "rally_00000");
   EXPECT_EQ(truth.rows(), ball.rows());
@@ -129,6 +132,38 @@ TEST_F(RecordingTest, WritesAReadableRecordingWithTruth) {
     }
   }
   EXPECT_THROW(TruthBall::read(dir_), Error);  // not a recording
+}
+
+TEST(DatasetStats, CombinesRecordingsOfDifferentRates) {
+  // Two recordings: one camera at 1 Mev/s for 2 s (maximum 1.5 over 100 ms), and two cameras for
+  // 1 s at 0.5 and 2.5 Mev/s (maxima 0.8 and 4.0).
+  const auto camera = [](const char* name, double rate, double duration, double max_rate) {
+    CameraStats c;
+    c.name = name;
+    c.duration_s = duration;
+    c.events = std::uint64_t(rate * 1e6 * duration);
+    c.ball_events = c.events / 10;
+    c.mean_rate_mevps = rate;
+    c.max_rate_100ms_mevps = max_rate;
+    return c;
+  };
+  RecordingStats a, b;
+  a.duration_s = 2;
+  a.max_speed_mps = 12;
+  a.cameras = {camera("ev_a1", 1.0, 2, 1.5)};
+  b.duration_s = 1;
+  b.max_spin_rps = 80;
+  b.cameras = {camera("ev_a1", 0.5, 1, 0.8), camera("ev_b2", 2.5, 1, 4.0)};
+  const DatasetStats ds = datasetStats({a, b});
+  ASSERT_EQ(ds.recordings.size(), 2u);
+  EXPECT_DOUBLE_EQ(ds.duration_s, 3.0);
+  EXPECT_NEAR(ds.mean_rate_mevps, (2.0 + 0.5 + 2.5) / 4.0, 1e-12);  // events over camera-seconds
+  EXPECT_DOUBLE_EQ(ds.max_rate_100ms_mevps, 4.0);
+  EXPECT_DOUBLE_EQ(ds.median_max_rate_100ms_mevps, 1.5);  // of 0.8, 1.5, 4.0
+  EXPECT_NEAR(ds.max_recording_rate_mevps, 1.5, 1e-12);   // b: 3 M events over 2 camera-seconds
+  EXPECT_NEAR(ds.ball_share, 0.1, 1e-6);
+  EXPECT_DOUBLE_EQ(ds.max_speed_mps, 12);
+  EXPECT_DOUBLE_EQ(ds.max_spin_rps, 80);
 }
 
 TEST(TruthBall, InterpolatesLinearlyAndHoldsAtTheEnds) {

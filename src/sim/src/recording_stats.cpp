@@ -76,14 +76,28 @@ RecordingStats recordingStats(const std::filesystem::path& dir, double ball_marg
 }
 
 DatasetStats datasetStats(const std::vector<std::filesystem::path>& dirs, double ball_margin_px) {
+  std::vector<RecordingStats> recordings;
+  for (const auto& d : dirs) recordings.push_back(recordingStats(d, ball_margin_px));
+  return datasetStats(std::move(recordings));
+}
+
+DatasetStats datasetStats(std::vector<RecordingStats> recordings) {
   DatasetStats ds;
   double events = 0, camera_seconds = 0, ball = 0;
   std::vector<double> maxima;
-  for (const auto& d : dirs) {
-    RecordingStats rs = recordingStats(d, ball_margin_px);
+  for (auto& rs : recordings) {
     ds.duration_s += rs.duration_s;
     ds.max_speed_mps = std::max(ds.max_speed_mps, rs.max_speed_mps);
     ds.max_spin_rps = std::max(ds.max_spin_rps, rs.max_spin_rps);
+    double rec_events = 0, rec_camera_seconds = 0;
+    for (const auto& c : rs.cameras) {
+      rec_events += double(c.events);
+      rec_camera_seconds += c.duration_s;
+    }
+    if (rec_camera_seconds > 0) {
+      ds.max_recording_rate_mevps =
+          std::max(ds.max_recording_rate_mevps, rec_events / rec_camera_seconds * 1e-6);
+    }
     for (const auto& c : rs.cameras) {
       events += double(c.events);
       ball += double(c.ball_events);

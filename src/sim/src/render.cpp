@@ -224,8 +224,9 @@ void CameraRenderer::prepare(const std::vector<Primitive>& dynamic, PreparedScen
   }
 }
 
-template <typename Out>
-void CameraRenderer::render(const PixelRect& rect, const PreparedScene& scene, Out&& out) const {
+template <typename Background, typename Shade>
+void CameraRenderer::render(const PixelRect& rect, const PreparedScene& scene,
+                            Background&& background, Shade&& shade_hit) const {
   // Primitives that can touch the rectangle.
   thread_local std::vector<ActivePrimitive> active;
   active.clear();
@@ -243,25 +244,37 @@ void CameraRenderer::render(const PixelRect& rect, const PreparedScene& scene, O
   // runs of tiles), not on the frame cameras' single 16-pixel tiles.
   const bool chords = rect.width() >= 48;
   const int width = rect.width();
-  thread_local std::vector<Vec3> d_row;
-  thread_local std::vector<double> t_row;
-  thread_local std::vector<int> w_row;
-  d_row.resize(std::size_t(width));
-  t_row.resize(std::size_t(width));
-  w_row.resize(std::size_t(width));
+  thread_local std::vector<Vec3> d_store;
+  thread_local std::vector<double> t_store;
+  thread_local std::vector<int> w_store;
+  d_store.resize(std::size_t(width));
+  t_store.resize(std::size_t(width));
+  w_store.resize(std::size_t(width));
+  Vec3* const d_row = d_store.data();
+  double* const t_row = t_store.data();
+  int* const w_row = w_store.data();
   for (int y = rect.y0; y < rect.y1; ++y) {
     row.clear();
+    int lo = rect.x1, hi = rect.x0;  // the columns some primitive may cover
     for (const auto& ap : active) {
       if (y < ap.rect.y0 || y >= ap.rect.y1) continue;
       int x0 = ap.rect.x0, x1 = ap.rect.x1;
       if (chords) rowSpan(ap, y, x0, x1);
-      if (x0 < x1) row.push_back({&ap, x0, x1});
+      if (x0 < x1) {
+        row.push_back({&ap, x0, x1});
+        lo = std::min(lo, x0);
+        hi = std::max(hi, x1);
+      }
     }
-    // The nearest primitive of each pixel by distance alone, primitive by primitive over its
-    // columns (each pixel sees the primitives in the same order as a pixel-by-pixel loop would);
-    // only the winner is shaded.
+    // The background first, then the nearest primitive of each pixel by distance alone,
+    // primitive by primitive over its columns (each pixel sees the primitives in the same order
+    // as a pixel-by-pixel loop would); only the winner is shaded.
     const std::size_t row0 = std::size_t(y) * w_ + rect.x0;
-    for (int k = 0; k < width; ++k) {
+    const std::size_t out0 = std::size_t(y - rect.y0) * width;
+    background(out0, row0, std::size_t(width));
+    if (row.empty()) continue;
+    for (int x = lo; x < hi; ++x) {
+      const int k = x - rect.x0;
       d_row[k] = dirs_[row0 + k].cast<double>();
       t_row[k] = depth_[row0 + k];
       w_row[k] = -1;
@@ -286,15 +299,11 @@ void CameraRenderer::render(const PixelRect& rect, const PreparedScene& scene, O
         }
       }
     }
-    const std::size_t out0 = std::size_t(y - rect.y0) * width;
-    for (int k = 0; k < width; ++k) {
-      if (w_row[k] >= 0) {
-        Hit best;
-        hitAt(row[std::size_t(w_row[k])].ap->pp->q, d_row[k], t_row[k], best);
-        out(out0 + k, row0 + k, &best);
-      } else {
-        out(out0 + k, row0 + k, nullptr);
-      }
+    for (int k = lo - rect.x0; k < hi - rect.x0; ++k) {
+      if (w_row[k] < 0) continue;
+      Hit best;
+      hitAt(row[std::size_t(w_row[k])].ap->pp->q, d_row[k], t_row[k], best);
+      shade_hit(out0 + std::size_t(k), best);
     }
   }
 }
@@ -317,29 +326,30 @@ void CameraRenderer::renderLuma(const PixelRect& rect, const PreparedScene& scen
                                 float* out) const {
   // shade() with the light's direction normalised once, not per pixel (the same arithmetic).
   const Vec3 l = look_.light_dir.normalized();
-  render(rect, scene, [&](std::size_t k, std::size_t i, const Hit* hit) {
-    if (!hit) {
-      out[k] = bg_luma_[i];
-      return;
-    }
-    const double diffuse = std::max(0.0, hit->n.dot(l));
-    const Vec3 rgb =
-        hit->rgb * (look_.light_level * (look_.ambient + (1.0 - look_.ambient) * diffuse));
-    out[k] = float(luminance(rgb));
-  });
+  const float* const bg = bg_luma_.data();
+  render(
+      rect, scene,
+      [out, bg](std::size_t k, std::size_t i, std::size_t n) { std::copy_n(bg + i, n, out + k); },
+      [&](std::size_t k, const Hit& hit) {
+        const double diffuse = std::max(0.0, hit.n.dot(l));
+        const Vec3 rgb =
+            hit.rgb * (look_.light_level * (look_.ambient + (1.0 - look_.ambient) * diffuse));
+        out[k] = float(luminance(rgb));
+      });
 }
 
 void CameraRenderer::renderRgb(const PixelRect& rect, const PreparedScene& scene,
                                float* out) const {
-  (void)backgroundRgb();  // throws for an event camera
-  render(rect, scene, [&](std::size_t k, std::size_t i, const Hit* hit) {
-    if (hit) {
-      const Vec3 rgb = shade(*hit, look_);
-      for (int c = 0; c < 3; ++c) out[3 * k + c] = float(rgb[c]);
-    } else {
-      for (int c = 0; c < 3; ++c) out[3 * k + c] = bg_rgb_[3 * i + c];
-    }
-  });
+  const float* const bg = backgroundRgb().data();  // throws for an event camera
+  render(
+      rect, scene,
+      [out, bg](std::size_t k, std::size_t i, std::size_t n) {
+        std::copy_n(bg + 3 * i, 3 * n, out + 3 * k);
+      },
+      [&](std::size_t k, const Hit& hit) {
+        const Vec3 rgb = shade(hit, look_);
+        for (int c = 0; c < 3; ++c) out[3 * k + c] = float(rgb[c]);
+      });
 }
 
 DynamicScene::DynamicScene(const Rally& rally, std::vector<PlayerAnimator> players, LabLook look,

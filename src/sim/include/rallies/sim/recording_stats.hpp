@@ -40,6 +40,9 @@ struct DatasetStats {
   /// Median over (recording, camera) of each one's max rate over 100 ms windows: unlike the
   /// maximum over everything it does not grow with the size of the data set.
   double median_max_rate_100ms_mevps = 0;
+  /// The highest mean rate of one recording (its events per camera and second): a reading of the
+  /// paper's undefined "max rate" as the maximum over its recordings (docs/simulation.md).
+  double max_recording_rate_mevps = 0;
   double ball_share = 0;  ///< share of events made by the ball
   double max_speed_mps = 0;
   double max_spin_rps = 0;
@@ -49,5 +52,7 @@ struct DatasetStats {
 RecordingStats recordingStats(const std::filesystem::path& dir, double ball_margin_px = 3.0);
 DatasetStats datasetStats(const std::vector<std::filesystem::path>& dirs,
                           double ball_margin_px = 3.0);
+/// The same from recordings' statistics.
+DatasetStats datasetStats(std::vector<RecordingStats> recordings);
 
 }  // namespace rallies::sim

@@ -77,8 +77,11 @@ class CameraRenderer {
   [[nodiscard]] float staticDepth(int x, int y) const { return depth_[std::size_t(y) * w_ + x]; }
 
  private:
-  template <typename Out>
-  void render(const PixelRect& rect, const PreparedScene& scene, Out&& out) const;
+  /// Writes the background of each row (background(out_index, pixel_index, count)), then shades
+  /// the pixels some moving primitive covers (shade_hit(out_index, hit)).
+  template <typename Background, typename Shade>
+  void render(const PixelRect& rect, const PreparedScene& scene, Background&& background,
+              Shade&& shade_hit) const;
 
   CameraModel cam_;
   std::vector<Primitive> static_;
