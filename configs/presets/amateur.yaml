@@ -2,6 +2,9 @@
 name: amateur
 description: amateur players, slow shots with modest spin and short rallies
 players: {a: human, b: human}
+# People walking to and fro along the side walls of the cage (0, 1 or 2); the event rates of
+# docs/results.md were measured without them.
+background_people: 0
 max_shots: 20
 shots:
   speed_mps: [5, 8]

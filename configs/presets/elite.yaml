@@ -3,6 +3,9 @@
 name: elite
 description: elite players, fast topspin rallies with long exchanges
 players: {a: human, b: human}
+# People walking to and fro along the side walls of the cage (0, 1 or 2); the event rates of
+# docs/results.md were measured without them.
+background_people: 0
 max_shots: 30
 shots:
   speed_mps: [7, 26]

@@ -229,8 +229,8 @@ void validate(const RallyPreset& p) {
 
 RallyPreset parsePreset(const std::string& yaml_text, const std::string& source) {
   const Node root = Node::parse(yaml_text, source);
-  root.allowKeys({"name", "description", "players", "show_players", "max_shots", "shots", "serve",
-                  "outcomes", "cannon"});
+  root.allowKeys({"name", "description", "players", "show_players", "background_people",
+                  "max_shots", "shots", "serve", "outcomes", "cannon"});
   RallyPreset p;
   p.name = root.string("name", "");
   p.description = root.string("description", "");
@@ -243,6 +243,10 @@ RallyPreset parsePreset(const std::string& yaml_text, const std::string& source)
     }
   }
   p.show_players = root.boolean("show_players", true);
+  if (const auto b = root.get("background_people")) {
+    p.background_people = b->asInt();
+    inRange(*b, p.background_people, 0, 2);
+  }
   if (const auto m = root.get("max_shots")) {
     p.max_shots = m->asInt();
     inRange(*m, p.max_shots, 1, 500);

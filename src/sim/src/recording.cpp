@@ -126,8 +126,9 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
   const RallyGenerator gen(cfg.preset, cfg.environment, cfg.seed);
   const Rally rally = gen.generate(cfg.rally_index);
   const LabLook look = labLook(cfg.lab);
-  const DynamicScene scene(rally, makePlayers(rally, cfg.seed, cfg.preset), look,
-                           makeRobots(rally, cfg.preset));
+  const DynamicScene scene(
+      rally, makePlayers(rally, cfg.seed, cfg.preset), look, makeRobots(rally, cfg.preset),
+      makeWalkers(cfg.preset.background_people, look, mix(mix(cfg.seed, rally.index), 0x5741)));
   std::vector<Primitive> statics = staticScene(look);
   for (const auto& p : presetStatics(cfg.preset)) statics.push_back(p);
   const double t_start = rally.trajectory.startTime();

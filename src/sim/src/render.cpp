@@ -353,8 +353,12 @@ void CameraRenderer::renderRgb(const PixelRect& rect, const PreparedScene& scene
 }
 
 DynamicScene::DynamicScene(const Rally& rally, std::vector<PlayerAnimator> players, LabLook look,
-                           std::vector<RobotAnimator> robots)
-    : rally_(&rally), players_(std::move(players)), look_(look), robots_(std::move(robots)) {
+                           std::vector<RobotAnimator> robots, std::vector<WalkerAnimator> walkers)
+    : rally_(&rally),
+      players_(std::move(players)),
+      look_(look),
+      robots_(std::move(robots)),
+      walkers_(std::move(walkers)) {
   const auto& samples = rally.trajectory.samples();
   orientation_.resize(samples.size());
   Mat3 R = Mat3::Identity();
@@ -397,6 +401,9 @@ void DynamicScene::playerPrimitives(double t_s, std::vector<Primitive>& out) con
   }
   for (std::size_t i = 0; i < robots_.size(); ++i) {
     robots_[i].primitives(t_s, int(players_.size() + i) + 1, out);
+  }
+  for (std::size_t i = 0; i < walkers_.size(); ++i) {
+    walkers_[i].primitives(t_s, int(players_.size() + robots_.size() + i) + 1, out);
   }
 }
 

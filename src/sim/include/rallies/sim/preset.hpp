@@ -121,6 +121,9 @@ struct RallyPreset {
   /// Whether people and robot arms stand at the table in recordings (false: an empty scene, e.g.
   /// a launcher set; a cannon is drawn either way).
   bool show_players = true;
+  /// People walking to and fro in the background, along the cage's side walls: 0, 1 or 2
+  /// (sim::makeWalkers).
+  int background_people = 0;
   ShotParams shots;
   ServeParams serve;
   OutcomeParams outcomes;
@@ -133,7 +136,8 @@ struct RallyPreset {
   }
 };
 
-/// Reads a preset file. Keys: name, description, players {a, b}, show_players, max_shots, shots,
+/// Reads a preset file. Keys: name, description, players {a, b}, show_players, background_people,
+/// max_shots, shots,
 /// serve, outcomes, cannon (see configs/presets/elite.yaml). Unknown keys and out-of-range values
 /// are errors naming file:line: key.
 RallyPreset loadPreset(const std::filesystem::path& file);

@@ -10,6 +10,7 @@
 #include "rallies/sim/player.hpp"
 #include "rallies/sim/robot.hpp"
 #include "rallies/sim/scene.hpp"
+#include "rallies/sim/walker.hpp"
 
 namespace rallies::sim {
 
@@ -98,11 +99,12 @@ class CameraRenderer {
 class DynamicScene {
  public:
   DynamicScene(const Rally& rally, std::vector<PlayerAnimator> players, LabLook look,
-               std::vector<RobotAnimator> robots = {});
+               std::vector<RobotAnimator> robots = {}, std::vector<WalkerAnimator> walkers = {});
 
   /// The ball alone (object 0) at time t; empty when the rally is not under way.
   void ballPrimitives(double t_s, std::vector<Primitive>& out) const;
-  /// Players and rackets (objects 1, 2, ...), then robots (the next numbers).
+  /// Players and rackets (objects 1, 2, ...), then robots, then people in the background (the
+  /// next numbers).
   void playerPrimitives(double t_s, std::vector<Primitive>& out) const;
   /// Everything.
   void primitives(double t_s, std::vector<Primitive>& out) const;
@@ -112,12 +114,14 @@ class DynamicScene {
   [[nodiscard]] const Rally& rally() const { return *rally_; }
   [[nodiscard]] const std::vector<PlayerAnimator>& players() const { return players_; }
   [[nodiscard]] const std::vector<RobotAnimator>& robots() const { return robots_; }
+  [[nodiscard]] const std::vector<WalkerAnimator>& walkers() const { return walkers_; }
 
  private:
   const Rally* rally_;
   std::vector<PlayerAnimator> players_;
   LabLook look_;
   std::vector<RobotAnimator> robots_;
+  std::vector<WalkerAnimator> walkers_;
   std::vector<Mat3> orientation_;  ///< at each trajectory sample
 };
 
