@@ -251,6 +251,12 @@ TEST(Renderer, OnePreparedSceneRendersManyRectangles) {
     r.renderLuma(rect, prepared, a.data());
     r.renderLuma(rect, prims, b.data());
     EXPECT_EQ(a, b);
+    // Prepared for that rectangle alone: the same pixels.
+    PreparedScene within;
+    r.prepare(prims, within, &rect);
+    EXPECT_LE(within.prims.size(), prepared.prims.size());
+    r.renderLuma(rect, within, b.data());
+    EXPECT_EQ(a, b);
   }
 }
 

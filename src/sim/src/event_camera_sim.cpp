@@ -253,7 +253,7 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
       reg = reg.unite(ballRegion(tj - trailing / 2)).unite(ballRegion(tj - trailing));
       prims.clear();
       scene.primitives(toSeconds(tj), prims);
-      renderer.prepare(prims, prepared);
+      renderer.prepare(prims, prepared, &reg);
       renderAndUpdate(reg, prepared, tj);
       rec.sim.ball_substeps++;
     }

@@ -177,11 +177,12 @@ void rowSpan(const ActivePrimitive& act, int y, int& x0, int& x1) {
 
 }  // namespace
 
-void CameraRenderer::prepare(const std::vector<Primitive>& dynamic, PreparedScene& out) const {
+void CameraRenderer::prepare(const std::vector<Primitive>& dynamic, PreparedScene& out,
+                             const PixelRect* within) const {
   out.prims.clear();
   for (const auto& p : dynamic) {
     const PixelRect r = rectOf(p);
-    if (r.empty()) continue;
+    if (r.empty() || (within && r.intersect(*within).empty())) continue;
     PreparedPrimitive ap;
     ap.p = &p;
     ap.q = prepareRays(p, cam_.world_from_camera.t);
@@ -273,6 +274,14 @@ void CameraRenderer::render(const PixelRect& rect, const PreparedScene& scene,
     const std::size_t out0 = std::size_t(y - rect.y0) * width;
     background(out0, row0, std::size_t(width));
     if (row.empty()) continue;
+    if (y + 1 < rect.y1) {
+      // The next row most likely needs the same columns: start fetching its rays and depths
+      // (tables of the whole sensor, far larger than the caches).
+      const std::size_t next = row0 + w_ + std::size_t(lo - rect.x0);
+      const int n = hi - lo;
+      for (int k = 0; k < n; k += 5) __builtin_prefetch(&dirs_[next + k]);  // 12 B each
+      for (int k = 0; k < n; k += 16) __builtin_prefetch(&depth_[next + k]);
+    }
     for (int x = lo; x < hi; ++x) {
       const int k = x - rect.x0;
       d_row[k] = dirs_[row0 + k].cast<double>();

@@ -68,7 +68,10 @@ class CameraRenderer {
   void renderRgb(const PixelRect& rect, const std::vector<Primitive>& dynamic, float* out) const;
   /// Prepares `dynamic` for rendering any number of rectangles of the same instant; the overloads
   /// below give the same pixels as those above.
-  void prepare(const std::vector<Primitive>& dynamic, PreparedScene& out) const;
+  /// With `within`, only the primitives that can touch that rectangle are kept (enough for
+  /// rendering rectangles inside it).
+  void prepare(const std::vector<Primitive>& dynamic, PreparedScene& out,
+               const PixelRect* within = nullptr) const;
   void renderLuma(const PixelRect& rect, const PreparedScene& scene, float* out) const;
   void renderRgb(const PixelRect& rect, const PreparedScene& scene, float* out) const;
 
