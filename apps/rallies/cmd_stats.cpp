@@ -31,22 +31,6 @@ std::string paperRow(const sim::DatasetStats& ds) {
   return "";
 }
 
-void writeSeries(const sim::DatasetStats& ds, const std::string& path) {
-  std::ofstream out(path);
-  if (!out) throw Error("cannot write '" + path + "'");
-  out << "recording,camera,t_ms,events,ball_events,rate_mevps\n";
-  for (const auto& r : ds.recordings) {
-    for (const auto& cs : r.cameras) {
-      for (std::size_t b = 0; b < cs.events_10ms.size(); ++b) {
-        out << r.dir.filename().string() << ',' << cs.name << ',' << b * 10 << ','
-            << cs.events_10ms[b] << ',' << cs.ball_events_10ms[b] << ','
-            << fmt::format("{:.4f}", cs.events_10ms[b] / 0.01 * 1e-6) << '\n';
-      }
-    }
-  }
-  if (!out) throw Error("cannot write '" + path + "'");
-}
-
 }  // namespace
 
 void addStatsCommand(CLI::App& app) {
@@ -62,7 +46,7 @@ void addStatsCommand(CLI::App& app) {
                 "Also write events per 10 ms bin per recording and camera to this CSV file");
   c->callback([dir, json, md, series] {
     const auto ds = sim::datasetStats(sim::findRecordings(*dir));
-    if (!series->empty()) writeSeries(ds, *series);
+    if (!series->empty()) sim::writeEventSeries(ds, *series);
     if (*md) {
       std::cout
           << "| | recordings | duration (s) | mean rate (Mev/s per camera) | max rate, 100 ms "

@@ -2,6 +2,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include <sstream>
+
 #include <gtest/gtest.h>
 
 #include "rallies/core/error.hpp"
@@ -164,6 +166,33 @@ TEST(DatasetStats, CombinesRecordingsOfDifferentRates) {
   EXPECT_NEAR(ds.ball_share, 0.1, 1e-6);
   EXPECT_DOUBLE_EQ(ds.max_speed_mps, 12);
   EXPECT_DOUBLE_EQ(ds.max_spin_rps, 80);
+}
+
+TEST(DatasetStats, SeriesFileHoldsEveryBinOfEveryCamera) {
+  RecordingStats r;
+  r.dir = "data/rally_00003";
+  CameraStats a, b;
+  a.name = "ev_a1";
+  a.events_10ms = {1200, 0, 35};
+  a.ball_events_10ms = {100, 0, 35};
+  b.name = "ev_b2";
+  b.events_10ms = {7};
+  b.ball_events_10ms = {0};
+  r.cameras = {a, b};
+  const DatasetStats ds = datasetStats({r});
+  const auto path = std::filesystem::temp_directory_path() / "rallies_series_test.csv";
+  writeEventSeries(ds, path);
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  EXPECT_EQ(text.str(),
+            "recording,camera,t_ms,events,ball_events,rate_mevps\n"
+            "rally_00003,ev_a1,0,1200,100,0.1200\n"
+            "rally_00003,ev_a1,10,0,0,0.0000\n"
+            "rally_00003,ev_a1,20,35,35,0.0035\n"
+            "rally_00003,ev_b2,0,7,0,0.0007\n");
+  std::filesystem::remove(path);
+  EXPECT_THROW(writeEventSeries(ds, "/nonexistent-dir/series.csv"), Error);
 }
 
 TEST(TruthBall, InterpolatesLinearlyAndHoldsAtTheEnds) {

@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <fstream>
 
+#include "rallies/core/error.hpp"
 #include "rallies/io/event_file.hpp"
 #include "rallies/io/hdf5_tables.hpp"
 #include "rallies/sim/recording.hpp"
@@ -116,6 +119,23 @@ DatasetStats datasetStats(std::vector<RecordingStats> recordings) {
         n % 2 ? maxima[n / 2] : 0.5 * (maxima[n / 2 - 1] + maxima[n / 2]);
   }
   return ds;
+}
+
+void writeEventSeries(const DatasetStats& ds, const std::filesystem::path& path) {
+  std::ofstream out(path);
+  if (!out) throw Error("cannot write '" + path.string() + "'");
+  out << "recording,camera,t_ms,events,ball_events,rate_mevps\n";
+  char rate[32];
+  for (const auto& r : ds.recordings) {
+    for (const auto& cs : r.cameras) {
+      for (std::size_t b = 0; b < cs.events_10ms.size(); ++b) {
+        std::snprintf(rate, sizeof rate, "%.4f", cs.events_10ms[b] / 0.01 * 1e-6);
+        out << r.dir.filename().string() << ',' << cs.name << ',' << b * 10 << ','
+            << cs.events_10ms[b] << ',' << cs.ball_events_10ms[b] << ',' << rate << '\n';
+      }
+    }
+  }
+  if (!out) throw Error("cannot write '" + path.string() + "'");
 }
 
 }  // namespace rallies::sim

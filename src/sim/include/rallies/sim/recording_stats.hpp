@@ -55,4 +55,9 @@ DatasetStats datasetStats(const std::vector<std::filesystem::path>& dirs,
 /// The same from recordings' statistics.
 DatasetStats datasetStats(std::vector<RecordingStats> recordings);
 
+/// CSV of every camera's 10 ms bins (`rallies stats --series`): recording, camera, t_ms, events,
+/// ball_events, rate_mevps (events of the bin per second, in millions). Throws Error when the file
+/// cannot be written.
+void writeEventSeries(const DatasetStats& ds, const std::filesystem::path& path);
+
 }  // namespace rallies::sim
