@@ -1,7 +1,6 @@
 // rallies stats: event rates of recordings (the paper's Table I), ball vs rest.
 #include <fmt/format.h>
 
-#include <fstream>
 #include <iostream>
 #include <set>
 

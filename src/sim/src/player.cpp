@@ -6,6 +6,11 @@
 
 namespace rallies::sim {
 
+double smoothStep5(double s) {
+  s = std::clamp(s, 0.0, 1.0);
+  return s * s * s * (10.0 + s * (-15.0 + 6.0 * s));
+}
+
 PlayerLook randomPlayerLook(std::mt19937_64& rng) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   // ITTF rules ask for clothing of a colour clearly different from the ball's: colours with an
@@ -38,11 +43,6 @@ namespace {
 constexpr double kSwingHalfS = 0.07;  // backswing / follow-through duration
 constexpr double kSwingMaxM = 0.45;   // longest straight sweep on each side of the hit
 constexpr double kRacketRadiusM = 0.075;
-
-double smooth5(double s) {
-  s = std::clamp(s, 0.0, 1.0);
-  return s * s * s * (10.0 + s * (-15.0 + 6.0 * s));
-}
 
 Vec3 lerp(const Vec3& a, const Vec3& b, double s) {
   return a + (b - a) * s;
@@ -106,7 +106,7 @@ RacketTimeline::Pose RacketTimeline::at(double t) const {
     const double recover = 0.25;
     if (t < t_end + recover) {
       const Pose from = sweep(i, t_end);
-      const double s = smooth5((t - t_end) / recover);
+      const double s = smoothStep5((t - t_end) / recover);
       return Pose{lerp(from.centre, ready.centre, s), nlerp(from.normal, ready.normal, s)};
     }
   }
@@ -115,7 +115,7 @@ RacketTimeline::Pose RacketTimeline::at(double t) const {
     const double prepare = 0.25;
     if (t > t_start - prepare) {
       const Pose to = sweep(next, t_start);
-      const double s = smooth5((t - (t_start - prepare)) / prepare);
+      const double s = smoothStep5((t - (t_start - prepare)) / prepare);
       return Pose{lerp(ready.centre, to.centre, s), nlerp(ready.normal, to.normal, s)};
     }
   }

@@ -62,8 +62,7 @@ CameraRenderer::CameraRenderer(const CameraModel& cam, std::vector<Primitive> st
       if (winner) {
         Hit h;
         hitAt(*winner, d, best_t, h);
-        const double diffuse = std::max(0.0, h.n.dot(l));
-        c = h.rgb * (look_.light_level * (look_.ambient + (1.0 - look_.ambient) * diffuse));
+        c = shade(h, look_, l);
       }
       depth_[i] = winner ? float(best_t) : 1e9f;
       bg_luma_[i] = float(luminance(c));
@@ -333,30 +332,25 @@ void CameraRenderer::renderRgb(const PixelRect& rect, const std::vector<Primitiv
 
 void CameraRenderer::renderLuma(const PixelRect& rect, const PreparedScene& scene,
                                 float* out) const {
-  // shade() with the light's direction normalised once, not per pixel (the same arithmetic).
-  const Vec3 l = look_.light_dir.normalized();
+  const Vec3 l = look_.light_dir.normalized();  // once, not per pixel
   const float* const bg = bg_luma_.data();
   render(
       rect, scene,
       [out, bg](std::size_t k, std::size_t i, std::size_t n) { std::copy_n(bg + i, n, out + k); },
-      [&](std::size_t k, const Hit& hit) {
-        const double diffuse = std::max(0.0, hit.n.dot(l));
-        const Vec3 rgb =
-            hit.rgb * (look_.light_level * (look_.ambient + (1.0 - look_.ambient) * diffuse));
-        out[k] = float(luminance(rgb));
-      });
+      [&](std::size_t k, const Hit& hit) { out[k] = float(luminance(shade(hit, look_, l))); });
 }
 
 void CameraRenderer::renderRgb(const PixelRect& rect, const PreparedScene& scene,
                                float* out) const {
   const float* const bg = backgroundRgb().data();  // throws for an event camera
+  const Vec3 l = look_.light_dir.normalized();
   render(
       rect, scene,
       [out, bg](std::size_t k, std::size_t i, std::size_t n) {
         std::copy_n(bg + 3 * i, 3 * n, out + 3 * k);
       },
       [&](std::size_t k, const Hit& hit) {
-        const Vec3 rgb = shade(hit, look_);
+        const Vec3 rgb = shade(hit, look_, l);
         for (int c = 0; c < 3; ++c) out[3 * k + c] = float(rgb[c]);
       });
 }

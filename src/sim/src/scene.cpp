@@ -453,8 +453,11 @@ std::vector<Primitive> staticScene(const LabLook& look, const TableGeometry& t) 
 }
 
 Vec3 shade(const Hit& hit, const LabLook& look) {
-  const Vec3 l = look.light_dir.normalized();
-  const double diffuse = std::max(0.0, hit.n.dot(l));
+  return shade(hit, look, look.light_dir.normalized());
+}
+
+Vec3 shade(const Hit& hit, const LabLook& look, const Vec3& light_unit) {
+  const double diffuse = std::max(0.0, hit.n.dot(light_unit));
   return hit.rgb * (look.light_level * (look.ambient + (1.0 - look.ambient) * diffuse));
 }
 

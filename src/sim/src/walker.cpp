@@ -10,10 +10,6 @@ namespace rallies::sim {
 
 namespace {
 
-double smoothStep5(double s) {
-  s = std::clamp(s, 0.0, 1.0);
-  return s * s * s * (10.0 + s * (-15.0 + 6.0 * s));
-}
 double smoothStep5Slope(double s) {  // d smoothStep5 / ds
   if (s <= 0.0 || s >= 1.0) return 0.0;
   return 30.0 * s * s * (1.0 - s) * (1.0 - s);
@@ -44,21 +40,22 @@ WalkerAnimator::State WalkerAnimator::stateAt(double t_s) const {
   const double cycles = std::floor(t / period);
   double tau = t - cycles * period;
   State st{};
-  // Each cycle: walk a -> b, pause at b, walk b -> a, pause at a.
+  // Each cycle: walk a -> b, pause at b turning round, walk b -> a, pause at a turning round
+  // (always to its left, smoothly over the pause).
   const double per_cycle = 2.0 * length_m_;
+  const double pause = std::max(path_.pause_s, 1e-9);
   if (tau < leg_s_) {
     const double u = tau / leg_s_;
     st.s_m = length_m_ * smoothStep5(u);
     st.dist_m = cycles * per_cycle + st.s_m;
     st.speed = length_m_ * smoothStep5Slope(u) / leg_s_;
-    st.forward = 1;
     return st;
   }
   tau -= leg_s_;
   if (tau < path_.pause_s) {
     st.s_m = length_m_;
     st.dist_m = cycles * per_cycle + length_m_;
-    st.forward = 1;
+    st.yaw = kPi * smoothStep5(tau / pause);
     return st;
   }
   tau -= path_.pause_s;
@@ -68,19 +65,32 @@ WalkerAnimator::State WalkerAnimator::stateAt(double t_s) const {
     st.s_m = length_m_ - back;
     st.dist_m = cycles * per_cycle + length_m_ + back;
     st.speed = length_m_ * smoothStep5Slope(u) / leg_s_;
-    st.forward = -1;
+    st.yaw = kPi;
     return st;
   }
+  tau -= leg_s_;
   st.s_m = 0;
   st.dist_m = (cycles + 1) * per_cycle;
-  st.forward = -1;
+  st.yaw = kPi + kPi * smoothStep5(tau / pause);
   return st;
 }
 
-Vec3 WalkerAnimator::positionAt(double t_s) const {
+Vec3 WalkerAnimator::positionOf(const State& st) const {
   Vec3 a = path_.a_m, b = path_.b_m;
   a.z() = b.z() = 0;
-  return a + (b - a) * (stateAt(t_s).s_m / length_m_);
+  return a + (b - a) * (st.s_m / length_m_);
+}
+
+Vec3 WalkerAnimator::headingOf(const State& st) const {
+  Vec3 dir = path_.b_m - path_.a_m;
+  dir.z() = 0;
+  dir.normalize();
+  return Vec3(std::cos(st.yaw) * dir.x() - std::sin(st.yaw) * dir.y(),
+              std::sin(st.yaw) * dir.x() + std::cos(st.yaw) * dir.y(), 0.0);
+}
+
+Vec3 WalkerAnimator::positionAt(double t_s) const {
+  return positionOf(stateAt(t_s));
 }
 
 double WalkerAnimator::speedAt(double t_s) const {
@@ -88,33 +98,13 @@ double WalkerAnimator::speedAt(double t_s) const {
 }
 
 Vec3 WalkerAnimator::headingAt(double t_s) const {
-  Vec3 dir = path_.b_m - path_.a_m;
-  dir.z() = 0;
-  dir.normalize();
-  // Walking: facing the way it goes. Pausing: turning round (always to its left), smoothly over
-  // the pause.
-  const double period = 2.0 * (leg_s_ + path_.pause_s);
-  const double t = t_s + path_.phase_s;
-  const double tau = t - std::floor(t / period) * period;
-  double yaw = 0;  // from the a -> b direction
-  if (tau < leg_s_) {
-    yaw = 0;
-  } else if (tau < leg_s_ + path_.pause_s) {
-    yaw = kPi * smoothStep5((tau - leg_s_) / std::max(path_.pause_s, 1e-9));
-  } else if (tau < 2.0 * leg_s_ + path_.pause_s) {
-    yaw = kPi;
-  } else {
-    yaw = kPi +
-          kPi * smoothStep5((tau - 2.0 * leg_s_ - path_.pause_s) / std::max(path_.pause_s, 1e-9));
-  }
-  return Vec3(std::cos(yaw) * dir.x() - std::sin(yaw) * dir.y(),
-              std::sin(yaw) * dir.x() + std::cos(yaw) * dir.y(), 0.0);
+  return headingOf(stateAt(t_s));
 }
 
 void WalkerAnimator::primitives(double t_s, int object, std::vector<Primitive>& out,
                                 double floor_z_m) const {
   const State st = stateAt(t_s);
-  const Vec3 fwd = headingAt(t_s);
+  const Vec3 fwd = headingOf(st);
   const Vec3 right(fwd.y(), -fwd.x(), 0.0);
   const Vec3 up = Vec3::UnitZ();
   const double H = look_.height_m;
@@ -123,7 +113,7 @@ void WalkerAnimator::primitives(double t_s, int object, std::vector<Primitive>& 
   const double amp = std::clamp(st.speed / path_.speed_mps, 0.0, 1.0);
   const double phi = 2.0 * kPi * st.dist_m / kStrideM;
   const double bob = 0.02 * amp * 0.5 * (1.0 - std::cos(2.0 * phi));
-  Vec3 hips = positionAt(t_s);
+  Vec3 hips = positionOf(st);
   hips.z() = floor_z_m + 0.53 * H + bob;
   const Vec3 neck = hips + up * (0.30 * H) + 0.03 * fwd;
   const Vec3 head = neck + up * (0.10 * H) + 0.01 * fwd;

@@ -22,6 +22,10 @@ struct PlayerLook {
   double height_m = 1.75;
   bool right_handed = true;
 };
+/// Quintic smoothstep of s clamped to [0, 1]: from 0 to 1 with zero slope and curvature at both
+/// ends (the animators' blends).
+double smoothStep5(double s);
+
 /// Clothing and build drawn from `rng` (deterministic by seed).
 PlayerLook randomPlayerLook(std::mt19937_64& rng);
 

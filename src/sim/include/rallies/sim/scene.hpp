@@ -95,6 +95,8 @@ std::vector<Primitive> staticScene(const LabLook& look, const TableGeometry& tab
 
 /// Shaded linear RGB of a hit under the lab's light.
 Vec3 shade(const Hit& hit, const LabLook& look);
+/// The same with the light's direction already normalised (`light_unit`), for per-pixel loops.
+Vec3 shade(const Hit& hit, const LabLook& look, const Vec3& light_unit);
 /// Luminance of linear RGB (Rec. 709 weights).
 inline double luminance(const Vec3& rgb) {
   return 0.2126 * rgb.x() + 0.7152 * rgb.y() + 0.0722 * rgb.z();

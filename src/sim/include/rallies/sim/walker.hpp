@@ -41,12 +41,14 @@ class WalkerAnimator {
 
  private:
   struct State {
-    double s_m;      ///< distance from a along the path
-    double dist_m;   ///< distance walked since t = 0 (drives the gait)
-    double speed;    ///< m/s
-    double forward;  ///< +1 walking towards b, -1 towards a (the direction faced)
+    double s_m;     ///< distance from a along the path
+    double dist_m;  ///< distance walked since t = 0 (drives the gait)
+    double speed;   ///< m/s
+    double yaw;     ///< the direction faced, from a -> b about z (turning during the pauses)
   };
   [[nodiscard]] State stateAt(double t_s) const;
+  [[nodiscard]] Vec3 positionOf(const State& st) const;
+  [[nodiscard]] Vec3 headingOf(const State& st) const;
 
   WalkerPath path_;
   PlayerLook look_;
