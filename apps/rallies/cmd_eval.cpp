@@ -25,6 +25,7 @@ constexpr double kTolerance = 0.25;  ///< simulated median active pixels within 
 struct SimVsRealArgs {
   std::string real;
   std::string png;
+  std::string aligned_png;
   std::string write_sim;
   bool json = false;
   bool md = false;
@@ -42,6 +43,7 @@ struct SimVsRealArgs {
   double cutoff_full_intensity = -1;
   double light_level = -1;
   double table_brightness = -1;
+  double ball_radius_px = -1;
   int refractory_us = -1;
   double label_interval_ms = -1;
 };
@@ -51,6 +53,7 @@ struct SimSet {
   eval::SimCropOptions options;
   std::vector<eval::SimCrop> crops;
   eval::SetSummary summary;
+  std::vector<eval::CropStats> stats;
   eval::Quantiles image_speed_px_per_ms, radius_px, speed_mps;
   [[nodiscard]] double ratio(double real_median) const {
     return real_median > 0 ? summary.active_px.median / real_median : 0.0;
@@ -62,15 +65,14 @@ SimSet runSim(const std::string& name, const eval::SimCropOptions& o) {
   s.name = name;
   s.options = o;
   s.crops = eval::simulateCrops(o);
-  std::vector<eval::CropStats> stats;
   std::vector<double> speed_px, radius, speed;
   for (const auto& c : s.crops) {
-    stats.push_back(eval::cropStats(c.crop));
+    s.stats.push_back(eval::cropStats(c.crop));
     speed_px.push_back(c.image_speed_px_per_ms);
     radius.push_back(c.radius_px);
     speed.push_back(c.speed_mps);
   }
-  s.summary = eval::summarise(stats);
+  s.summary = eval::summarise(s.stats);
   s.image_speed_px_per_ms = eval::quantiles(speed_px);
   s.radius_px = eval::quantiles(radius);
   s.speed_mps = eval::quantiles(speed);
@@ -133,6 +135,9 @@ nlohmann::json summaryJson(const eval::SetSummary& s) {
           {"inside_disc_share", quantilesJson(s.inside_share)},
           {"best_disc_share", quantilesJson(s.best_disc_share)},
           {"trail_px", quantilesJson(s.trail_px)},
+          {"lead_px", quantilesJson(s.lead_px)},
+          {"front_share", quantilesJson(s.front_share)},
+          {"best_disc_along_px", quantilesJson(s.best_disc_along_px)},
           {"centre_offset_px", quantilesJson(s.offset_px)}};
 }
 
@@ -155,6 +160,13 @@ std::string settings(const eval::SimCropOptions& o) {
       double(o.label_interval_us) * 1e-3, double(o.window_us) * 1e-3,
       o.randomise_sensor ? "randomised around " : "", c.contrast_on, c.contrast_off,
       c.threshold_mismatch, cutoff, c.refractory_us);
+}
+
+std::string shapeLine(double distance) {
+  return fmt::format(
+      "Shape distance (mean absolute difference of the real and simulated mean crops in the frame "
+      "of the motion, eval::alignedDistance; 0 = the same mean shape): {:.4f}",
+      distance);
 }
 
 void runSimVsReal(const SimVsRealArgs& a) {
@@ -181,6 +193,7 @@ void runSimVsReal(const SimVsRealArgs& a) {
   if (a.cutoff_full_intensity >= 0) o.sensor.cutoff_full_intensity = a.cutoff_full_intensity;
   if (a.refractory_us >= 0) o.sensor.refractory_us = a.refractory_us;
   if (a.light_level > 0) o.look.light_level = a.light_level;
+  if (a.ball_radius_px > 0) o.ball_radius_px = a.ball_radius_px;
   if (a.table_brightness > 0) o.look.table_rgb = sim::labLook('A').table_rgb * a.table_brightness;
   sim::validate(o.sensor);
 
@@ -195,6 +208,13 @@ void runSimVsReal(const SimVsRealArgs& a) {
       sweep.push_back(runSim(name, v));
     }
   }
+  const eval::AlignedMean real_shape = eval::alignedMean(real_crops, real_stats);
+  const auto shapeDistance = [&](const SimSet& set) {
+    std::vector<io::EventCrop> crops;
+    for (const auto& c : set.crops) crops.push_back(c.crop);
+    return eval::alignedDistance(real_shape, eval::alignedMean(crops, set.stats));
+  };
+  const double shape = shapeDistance(main);
   const double ratio = main.ratio(real.active_px.median);
   const bool pass = std::abs(ratio - 1.0) <= kTolerance;
 
@@ -208,6 +228,11 @@ void runSimVsReal(const SimVsRealArgs& a) {
       sim_pick.push_back(main.crops[i].crop);
     }
     eval::writeCropFigure(real_pick, sim_pick, a.png);
+  }
+  if (!a.aligned_png.empty()) {
+    std::vector<io::EventCrop> sim_crops;
+    for (const auto& c : main.crops) sim_crops.push_back(c.crop);
+    eval::writeAlignedFigure(real_shape, eval::alignedMean(sim_crops, main.stats), a.aligned_png);
   }
   if (!a.write_sim.empty()) {
     std::vector<io::EventCrop> crops;
@@ -224,6 +249,7 @@ void runSimVsReal(const SimVsRealArgs& a) {
     j["simulated"]["image_speed_px_per_ms"] = quantilesJson(main.image_speed_px_per_ms);
     j["simulated"]["radius_px"] = quantilesJson(main.radius_px);
     j["simulated"]["speed_mps"] = quantilesJson(main.speed_mps);
+    j["shape_distance"] = shape;
     j["target"] = {{"statistic", "median active pixels per crop"},
                    {"real", real.active_px.median},
                    {"simulated", main.summary.active_px.median},
@@ -234,6 +260,7 @@ void runSimVsReal(const SimVsRealArgs& a) {
       j["sweep"].push_back({{"variant", s.name},
                             {"settings", settings(s.options)},
                             {"ratio", s.ratio(real.active_px.median)},
+                            {"shape_distance", shapeDistance(s)},
                             {"summary", summaryJson(s.summary)}});
     }
     emitJson(j);
@@ -256,6 +283,12 @@ void runSimVsReal(const SimVsRealArgs& a) {
        q3(real.best_disc_share, "{:.2f}"), q3(main.summary.best_disc_share, "{:.2f}")},
       {"trailing length behind the disc (px)", q3(real.trail_px, "{:.1f}"),
        q3(main.summary.trail_px, "{:.1f}")},
+      {"leading reach beyond the disc (px)", q3(real.lead_px, "{:.1f}"),
+       q3(main.summary.lead_px, "{:.1f}")},
+      {"share of the pixels near the centre that lie ahead of it", q3(real.front_share, "{:.2f}"),
+       q3(main.summary.front_share, "{:.2f}")},
+      {"best-placed disc's shift along the motion (px)", q3(real.best_disc_along_px, "{:.1f}"),
+       q3(main.summary.best_disc_along_px, "{:.1f}")},
       {"ball centre offset from the crop centre (px)", q3(real.offset_px, "{:.1f}"),
        q3(main.summary.offset_px, "{:.1f}")},
       {"ball image speed (px/ms)", "-", q3(main.image_speed_px_per_ms, "{:.1f}")},
@@ -269,18 +302,23 @@ void runSimVsReal(const SimVsRealArgs& a) {
     std::ostringstream os;
     os << "| statistic (q25 / median / q75) | real | simulated |\n|---|---|---|\n";
     for (const auto& r : rows) os << "| " << r.name << " | " << r.real << " | " << r.sim << " |\n";
-    os << "\nSimulated: " << settings(o) << ".\n\n**Target**: " << verdict << ".\n";
+    os << "\nSimulated: " << settings(o) << ".\n\n**Target**: " << verdict << ".\n\n"
+       << shapeLine(shape) << ".\n";
     if (!sweep.empty()) {
       os << "\nOne parameter at a time (same samples and seeds):\n\n"
          << "| variant | active px (q25 / median / q75) | ratio to real | inside disc | "
-            "best-placed disc | trail (px) | offset (px) |\n|---|---|---|---|---|---|---|\n";
+            "best-placed disc | trail (px) | lead (px) | front share | offset (px) | shape "
+            "distance |\n|---|---|---|---|---|---|---|---|---|---|\n";
       for (const auto& s : sweep) {
         os << "| " << s.name << " | " << q3(s.summary.active_px, "{:.0f}") << " | "
            << fmt::format("{:.2f}", s.ratio(real.active_px.median)) << " | "
            << fmt::format("{:.2f}", s.summary.inside_share.median) << " | "
            << fmt::format("{:.2f}", s.summary.best_disc_share.median) << " | "
            << fmt::format("{:.1f}", s.summary.trail_px.median) << " | "
-           << fmt::format("{:.1f}", s.summary.offset_px.median) << " |\n";
+           << fmt::format("{:.1f}", s.summary.lead_px.median) << " | "
+           << fmt::format("{:.2f}", s.summary.front_share.median) << " | "
+           << fmt::format("{:.1f}", s.summary.offset_px.median) << " | "
+           << fmt::format("{:.4f}", shapeDistance(s)) << " |\n";
       }
     }
     std::cout << os.str();
@@ -290,17 +328,21 @@ void runSimVsReal(const SimVsRealArgs& a) {
   for (const auto& r : rows) t.row({r.name, r.real, r.sim});
   std::cout << "Simulated event crops against the real set " << a.real << "\n\n"
             << t.str() << "\nsimulated: " << settings(o) << "\n\n"
-            << verdict << "\n";
+            << verdict << "\n"
+            << shapeLine(shape) << "\n";
   if (!sweep.empty()) {
     Table s({"variant", "active px", "ratio", "inside disc", "best-placed disc", "trail (px)",
-             "offset (px)"});
+             "lead (px)", "front share", "offset (px)", "shape distance"});
     for (const auto& v : sweep) {
       s.row({v.name, q3(v.summary.active_px, "{:.0f}"),
              fmt::format("{:.2f}", v.ratio(real.active_px.median)),
              fmt::format("{:.2f}", v.summary.inside_share.median),
              fmt::format("{:.2f}", v.summary.best_disc_share.median),
              fmt::format("{:.1f}", v.summary.trail_px.median),
-             fmt::format("{:.1f}", v.summary.offset_px.median)});
+             fmt::format("{:.1f}", v.summary.lead_px.median),
+             fmt::format("{:.2f}", v.summary.front_share.median),
+             fmt::format("{:.1f}", v.summary.offset_px.median),
+             fmt::format("{:.4f}", shapeDistance(v))});
     }
     std::cout << "\nOne parameter at a time (same samples and seeds):\n\n" << s.str();
   }
@@ -309,7 +351,8 @@ void runSimVsReal(const SimVsRealArgs& a) {
 }  // namespace
 
 void addEvalCommand(CLI::App& app) {
-  auto* eval = app.add_subcommand("eval", "Evaluations: the simulator against real data, tracking, the detector");
+  auto* eval = app.add_subcommand(
+      "eval", "Evaluations: the simulator against real data, tracking, the detector");
   eval->require_subcommand(1);
   auto args = std::make_shared<SimVsRealArgs>();
   auto* svr = eval->add_subcommand(
@@ -323,6 +366,9 @@ void addEvalCommand(CLI::App& app) {
   svr->add_flag("--json", args->json, "Print the report as JSON");
   svr->add_flag("--md", args->md, "Print the report as markdown tables");
   svr->add_option("--png", args->png, "Write a PNG of 8 real crops above 8 simulated ones");
+  svr->add_option("--aligned-png", args->aligned_png,
+                  "Write a PNG of the mean real and simulated crop in the frame of the motion, "
+                  "with their profiles along it");
   svr->add_option("--samples", args->samples, "Simulated crops")->check(CLI::Range(1, 100000));
   svr->add_option("--seed", args->seed, "Seed of the simulated crops");
   svr->add_option("--speed-min", args->speed_min_mps, "Lowest horizontal ball speed (m/s)")
@@ -343,6 +389,9 @@ void addEvalCommand(CLI::App& app) {
       ->check(CLI::Range(0.0, 1e9));
   svr->add_option("--refractory", args->refractory_us, "Sensor refractory period (us)")
       ->check(CLI::Range(0, 1000000));
+  svr->add_option("--ball-radius", args->ball_radius_px,
+                  "Apparent ball radius the camera distance is chosen for (px; default 8)")
+      ->check(CLI::Range(2.0, 20.0));
   svr->add_option("--table-brightness", args->table_brightness,
                   "Factor on lab A's table colour (the ball's background)")
       ->check(CLI::Range(0.01, 20.0));

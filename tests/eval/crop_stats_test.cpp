@@ -1,8 +1,11 @@
 // Statistics of binary event crops on hand-made crops with known answers.
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include <gtest/gtest.h>
 
+#include "rallies/core/error.hpp"
 #include "rallies/eval/crop_stats.hpp"
 
 namespace rallies::eval {
@@ -89,6 +92,81 @@ TEST(CropStats, EmptyCropHasNoShareAndNoTrail) {
   EXPECT_EQ(sum.empty_crops, 1u);
   EXPECT_EQ(sum.without_direction, 1u);
   EXPECT_EQ(sum.inside_share.n, 1u);
+}
+
+/// Pixels whose centre lies between radii r0 and r1 of `c`, ahead of it along d when only_ahead.
+io::EventCrop annulus(const Vec2& c, double r0, double r1, const Vec2& d, bool only_ahead) {
+  io::EventCrop crop;
+  for (int row = 0; row < io::kCropSizePx; ++row) {
+    for (int col = 0; col < io::kCropSizePx; ++col) {
+      const Vec2 q = Vec2(col, row) - c;
+      if (q.norm() < r0 || q.norm() > r1) continue;
+      if (only_ahead && q.dot(d) <= 0) continue;
+      crop.set(col, row);
+    }
+  }
+  crop.centre_px = c;
+  return crop;
+}
+
+TEST(CropStats, RingAndCrescentGiveTheirLeadAndFrontShare) {
+  const Vec2 d(0.8, 0.6);
+  const Vec2 c = Vec2(31, 31) + 5.0 * d;
+  // A ring on the disc's edge: reaches the front, as much ahead as behind.
+  const CropStats ring = cropStats(annulus(c, 7.5, 8.5, d, false));
+  ASSERT_TRUE(ring.lead_px && ring.front_share && ring.best_disc_along_px);
+  EXPECT_NEAR(*ring.lead_px, 0.0, 0.7);
+  EXPECT_NEAR(*ring.front_share, 0.5, 0.05);
+  // A ring two pixels further out, and only its front half: beyond the disc, all ahead, and the
+  // best-placed disc moves forward to hold it.
+  const CropStats crescent = cropStats(annulus(c, 9.5, 10.5, d, true));
+  ASSERT_TRUE(crescent.lead_px && crescent.best_disc_along_px);
+  EXPECT_NEAR(*crescent.lead_px, 2.0, 0.7);
+  EXPECT_FALSE(crescent.front_share);  // nothing within 9 px of the centre
+  EXPECT_GT(*crescent.best_disc_along_px, 1.5);
+  const CropStats inner = cropStats(annulus(c, 2.0, 6.0, d, true));
+  ASSERT_TRUE(inner.lead_px && inner.front_share);
+  EXPECT_NEAR(*inner.lead_px, -2.0, 0.7);  // stops short of the disc's front
+  EXPECT_DOUBLE_EQ(*inner.front_share, 1.0);
+  const SetSummary sum = summarise({ring, crescent, inner});
+  EXPECT_EQ(sum.lead_px.n, 3u);
+  EXPECT_EQ(sum.front_share.n, 2u);
+  EXPECT_NEAR(sum.lead_px.median, *ring.lead_px, 1e-12);
+}
+
+TEST(AlignedMean, PutsEachCropInTheFrameOfItsMotion) {
+  // One active pixel 3 px ahead of and 2 px beside the ball, for two motion directions: both land
+  // in the same cell.
+  std::vector<io::EventCrop> crops;
+  std::vector<CropStats> stats;
+  for (const Vec2& d : {Vec2(1, 0), Vec2(0, -1)}) {
+    io::EventCrop crop;
+    crop.centre_px = Vec2(31, 31) + 6.0 * d;
+    const Vec2 n(-d.y(), d.x());
+    const Vec2 p = crop.centre_px + 3.0 * d + 2.0 * n;
+    crop.set(int(std::lround(p.x())), int(std::lround(p.y())));
+    stats.push_back(cropStats(crop));
+    crops.push_back(crop);
+  }
+  io::EventCrop still;  // on the crop centre, one pixel: no direction, left out
+  still.centre_px = Vec2(31, 31);
+  still.set(31, 31);
+  crops.push_back(still);
+  stats.push_back(cropStats(still));
+  const AlignedMean m = alignedMean(crops, stats, 5);
+  EXPECT_EQ(m.crops, 2u);
+  ASSERT_EQ(m.share.size(), 121u);
+  double total = 0;
+  for (const double v : m.share) total += v;
+  EXPECT_DOUBLE_EQ(m.at(3, 2), 1.0);
+  EXPECT_DOUBLE_EQ(total, 1.0);
+  EXPECT_DOUBLE_EQ(alignedDistance(m, m), 0.0);
+  AlignedMean empty = m;
+  std::fill(empty.share.begin(), empty.share.end(), 0.0);
+  EXPECT_NEAR(alignedDistance(m, empty), 1.0 / 121.0, 1e-15);
+  EXPECT_THROW(alignedMean(crops, {}, 5), Error);
+  EXPECT_THROW(alignedMean(crops, stats, 0), Error);
+  EXPECT_THROW(alignedDistance(m, alignedMean(crops, stats, 4)), Error);
 }
 
 TEST(Quantiles, InterpolateLikeNumpy) {

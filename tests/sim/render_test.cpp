@@ -149,6 +149,93 @@ TEST(Renderer, BallOverTheTableSeenFromAbove) {
   EXPECT_EQ(v.occluded, 0.0);
 }
 
+TEST(Renderer, BallOutlinePixelsBlendByTheShareOfThePixelTheBallCovers) {
+  // Against the pixels' areas integrated with 8 x 8 rays each: with the outline's coverage the
+  // pixels the outline crosses are far nearer to the integral than sampled at their centres, and
+  // the image's centroid follows quarter-pixel moves of the ball.
+  CameraModel cam = downCamera();
+  cam.fx_px = cam.fy_px = 1000;  // a ball of about 7 px radius
+  const LabLook look = labLook('A');
+  CameraRenderer r(cam, staticScene(look), look);
+  EXPECT_TRUE(r.ballEdgeCoverage());  // the default for an event camera
+  const Vec3 l = look.light_dir.normalized();
+  const Vec3 p0(0.03, 0.02, 0.3);
+  const auto uv0 = project(cam, p0);
+  const auto uv1 = project(cam, p0 + Vec3(0.01, 0.0, 0.0));
+  ASSERT_TRUE(uv0 && uv1);
+  const Vec2 px_per_m = (*uv1 - *uv0) / 0.01;  // image motion of a move along world x
+  double err_on = 0, err_off = 0;
+  int outline = 0;
+  std::vector<Vec2> centroid_on, centroid_off;
+  for (const double shift_px : {0.0, 0.25, 0.5}) {
+    Primitive ball =
+        sphere(p0 + Vec3(shift_px / px_per_m.norm(), 0, 0), kBallRadiusM, look.ball_rgb, 0);
+    ball.texture = Texture::BallDots;
+    const PixelRect rect = r.rectOf(ball);
+    std::vector<float> on(std::size_t(rect.area())), off(on.size());
+    r.setBallEdgeCoverage(true);
+    r.renderLuma(rect, {ball}, on.data());
+    r.setBallEdgeCoverage(false);
+    r.renderLuma(rect, {ball}, off.data());
+    Vec2 sum_on = Vec2::Zero(), sum_off = Vec2::Zero();
+    double w_on = 0, w_off = 0;
+    for (int y = rect.y0; y < rect.y1; ++y) {
+      for (int x = rect.x0; x < rect.x1; ++x) {
+        const std::size_t k = std::size_t((y - rect.y0) * rect.width() + (x - rect.x0));
+        const double bg = r.background()[std::size_t(y) * cam.width_px + x];
+        double area = 0;
+        int covered = 0;
+        for (int i = 0; i < 8; ++i) {
+          for (int j = 0; j < 8; ++j) {
+            const Ray ray = unproject(cam, Vec2(x + (i + 0.5) / 8.0, y + (j + 0.5) / 8.0));
+            Hit h;
+            if (intersect(ball, ray.origin_m, ray.direction, r.staticDepth(x, y), h)) {
+              area += luminance(shade(h, look, l));
+              ++covered;
+            } else {
+              area += bg;
+            }
+          }
+        }
+        area /= 64.0;
+        if (covered > 3 && covered < 61) {  // the outline crosses the pixel
+          err_on += std::abs(on[k] - area);
+          err_off += std::abs(off[k] - area);
+          ++outline;
+        }
+        const Vec2 centre(x + 0.5, y + 0.5);
+        sum_on += (on[k] - bg) * centre;
+        w_on += on[k] - bg;
+        sum_off += (off[k] - bg) * centre;
+        w_off += off[k] - bg;
+      }
+    }
+    centroid_on.push_back(sum_on / w_on);
+    centroid_off.push_back(sum_off / w_off);
+  }
+  ASSERT_GT(outline, 100);
+  EXPECT_LT(err_on, 0.5 * err_off);
+  // The centroid moves with the ball (its dots and shading move with it too, so not exactly).
+  const Vec2 dir = px_per_m.normalized();
+  EXPECT_NEAR((centroid_on[1] - centroid_on[0]).dot(dir), 0.25, 0.08);
+  EXPECT_NEAR((centroid_on[2] - centroid_on[0]).dot(dir), 0.5, 0.08);
+}
+
+TEST(Primitives, LimbHitIsOnTheSilhouetteNearestTheRay) {
+  const Vec3 o(0.0, 0.0, 3.0), c(0.1, -0.05, 0.2);
+  Primitive ball = sphere(c, 0.02, Vec3(1, 0.45, 0.05), 7);
+  const RayPrepared q = prepareRays(ball, o);
+  const Vec3 d = (c + Vec3(0.03, 0.01, 0.0) - o).normalized();  // passes beside the ball
+  Hit h;
+  limbHit(q, d, h);
+  EXPECT_NEAR(h.n.norm(), 1.0, 1e-12);
+  EXPECT_NEAR(h.n.dot(d), 0.0, 1e-12);  // perpendicular to the ray
+  const Vec3 closest = o + h.t * d;
+  EXPECT_NEAR((closest - c).dot(d), 0.0, 1e-12);  // t: the centre's closest approach
+  EXPECT_LT(((closest - c).normalized() - h.n).norm(), 1e-12);
+  EXPECT_EQ(h.object, 7);
+}
+
 TEST(Renderer, WideRowsAndSmallTilesRenderTheSameImage) {
   // Wide rectangles narrow capsules to their chord per row; 16-pixel tiles test every pixel
   // against every primitive. Both must give the same image, with and without lens distortion.

@@ -1,8 +1,10 @@
 #include "rallies/eval/crop_figure.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <string>
 
+#include "rallies/core/error.hpp"
 #include "rallies/viz/canvas.hpp"
 
 namespace rallies::eval {
@@ -59,6 +61,72 @@ void writeCropFigure(const std::vector<io::EventCrop>& real, const std::vector<i
   row(real, margin,
       "real (tuebingen-event-crops): events of 1 ms, red: ball disc, blue: crop centre");
   row(sim, margin + row_h, "simulated (same representation)");
+  canvas.savePng(file);
+}
+
+void writeAlignedFigure(const AlignedMean& real, const AlignedMean& sim,
+                        const std::filesystem::path& file, const CropFigureOptions& o) {
+  if (real.half_px != sim.half_px || real.share.size() != sim.share.size() || real.half_px < 1) {
+    throw Error("aligned figure: the two means must have the same size");
+  }
+  const int h = real.half_px, side = 2 * h + 1;
+  const int s = std::max(2, 2 * o.scale);
+  const int size = side * s;
+  const int margin = 20, title = 34, gap = 24, plot_h = 220;
+  viz::Canvas canvas(2 * margin + 2 * size + gap, margin + title + size + gap + plot_h + 40);
+  const auto heat = [&](const AlignedMean& m, int left, const std::string& name) {
+    const int top = margin + title;
+    canvas.text({double(left), double(top - 10)}, name, viz::colors::kBlack, 0.55, 1);
+    for (int i = 0; i < side; ++i) {
+      for (int j = 0; j < side; ++j) {
+        const double v = std::clamp(m.share[std::size_t(i * side + j)], 0.0, 1.0);
+        const auto g = static_cast<unsigned char>(std::lround(30 + 225 * v));
+        const viz::Color c{g, g, g};
+        for (int dy = 0; dy < s; ++dy) {
+          for (int dx = 0; dx < s; ++dx) canvas.setPixel(left + j * s + dx, top + i * s + dy, c);
+        }
+      }
+    }
+    const Vec2 centre(left + (h + 0.5) * s, top + (h + 0.5) * s);
+    canvas.circle(centre, o.disc_radius_px * s, viz::colors::kRed, 1);
+    canvas.line(centre, centre + Vec2(4.0 * s, 0.0), viz::colors::kBlue, 2);
+  };
+  heat(real, margin, "real: mean of " + std::to_string(real.crops) + " crops, motion ->");
+  heat(sim, margin + size + gap, "simulated: mean of " + std::to_string(sim.crops) + " crops");
+
+  // Profiles along the motion line (rows |across| <= 1).
+  const int top = margin + title + size + gap, left = margin, width = 2 * size + gap;
+  canvas.rect({double(left), double(top)}, {double(left + width), double(top + plot_h)},
+              viz::colors::kGrey, 1);
+  double peak = 1e-9;
+  const auto profile = [&](const AlignedMean& m) {
+    std::vector<double> p(std::size_t(side), 0.0);
+    for (int j = -h; j <= h; ++j) {
+      for (int i = -1; i <= 1; ++i) p[std::size_t(j + h)] += m.at(j, i) / 3.0;
+      peak = std::max(peak, p[std::size_t(j + h)]);
+    }
+    return p;
+  };
+  const auto pr = profile(real), ps = profile(sim);
+  const auto toPlot = [&](int j, double v) {
+    return Vec2(left + double(j + h) / double(side - 1) * width, top + plot_h * (1.0 - v / peak));
+  };
+  for (const double edge : {-o.disc_radius_px, 0.0, o.disc_radius_px}) {
+    const double x = left + (edge + h) / double(side - 1) * width;
+    canvas.line({x, double(top)}, {x, double(top + plot_h)}, viz::colors::kLightGrey, 1);
+  }
+  const auto curve = [&](const std::vector<double>& p, viz::Color c) {
+    std::vector<Vec2> pts;
+    for (int j = -h; j <= h; ++j) pts.push_back(toPlot(j, p[std::size_t(j + h)]));
+    canvas.polyline(pts, c, 2);
+  };
+  curve(pr, viz::colors::kBlack);
+  curve(ps, viz::colors::kRed);
+  canvas.text({double(left), double(top + plot_h + 24)},
+              "share active along the motion line (px from the ball centre, -" + std::to_string(h) +
+                  " .. +" + std::to_string(h) +
+                  "); black: real, red: simulated; grey: disc edges and centre",
+              viz::colors::kBlack, 0.45, 1);
   canvas.savePng(file);
 }
 

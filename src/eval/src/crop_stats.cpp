@@ -6,6 +6,8 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "rallies/core/error.hpp"
+
 namespace rallies::eval {
 
 const char* toString(MotionSource source) {
@@ -88,8 +90,9 @@ CropStats statsAlong(const io::EventCrop& crop, const Vec2& d, MotionSource sour
   s.active_px = crop.count();
   const double r2 = opt.disc_radius_px * opt.disc_radius_px;
   const double half_width = opt.disc_radius_px + opt.corridor_margin_px;
-  int inside = 0;
-  std::vector<double> behind;
+  const double near2 = half_width * half_width;
+  int inside = 0, near = 0, ahead = 0;
+  std::vector<double> behind, front;
   for (int r = 0; r < io::kCropSizePx; ++r) {
     for (int col = 0; col < io::kCropSizePx; ++col) {
       if (!crop.at(col, r)) continue;
@@ -98,7 +101,14 @@ CropStats statsAlong(const io::EventCrop& crop, const Vec2& d, MotionSource sour
       if (source == MotionSource::None) continue;
       const double along = q.dot(d);
       const double across = std::abs(q.x() * d.y() - q.y() * d.x());
-      if (across <= half_width) behind.push_back(-along);
+      if (across <= half_width) {
+        behind.push_back(-along);
+        front.push_back(along);
+      }
+      if (q.squaredNorm() <= near2) {
+        ++near;
+        ahead += along > 0;
+      }
     }
   }
   if (s.active_px > 0) {
@@ -112,6 +122,13 @@ CropStats statsAlong(const io::EventCrop& crop, const Vec2& d, MotionSource sour
     std::nth_element(behind.begin(), behind.begin() + std::ptrdiff_t(k - 1), behind.end(),
                      std::greater<>());
     s.trail_px = std::max(0.0, behind[k - 1] - opt.disc_radius_px);
+    std::nth_element(front.begin(), front.begin() + std::ptrdiff_t(k - 1), front.end(),
+                     std::greater<>());
+    s.lead_px = front[k - 1] - opt.disc_radius_px;
+  }
+  if (source != MotionSource::None && near > 0) s.front_share = double(ahead) / double(near);
+  if (source != MotionSource::None && s.best_disc_share) {
+    s.best_disc_along_px = s.best_disc_shift_px.dot(d);
   }
   return s;
 }
@@ -156,7 +173,7 @@ Quantiles quantiles(std::vector<double> v) {
 SetSummary summarise(const std::vector<CropStats>& stats) {
   SetSummary s;
   s.crops = stats.size();
-  std::vector<double> active, inside, best, trail, offset;
+  std::vector<double> active, inside, best, trail, offset, lead, front, along;
   for (const auto& c : stats) {
     active.push_back(c.active_px);
     offset.push_back(c.offset_px);
@@ -164,6 +181,9 @@ SetSummary summarise(const std::vector<CropStats>& stats) {
     if (c.inside_share) inside.push_back(*c.inside_share);
     if (c.best_disc_share) best.push_back(*c.best_disc_share);
     if (c.motion == MotionSource::PrincipalAxis) ++s.principal_axis;
+    if (c.lead_px) lead.push_back(*c.lead_px);
+    if (c.front_share) front.push_back(*c.front_share);
+    if (c.best_disc_along_px) along.push_back(*c.best_disc_along_px);
     if (c.trail_px) {
       trail.push_back(*c.trail_px);
     } else {
@@ -175,7 +195,48 @@ SetSummary summarise(const std::vector<CropStats>& stats) {
   s.best_disc_share = quantiles(std::move(best));
   s.trail_px = quantiles(std::move(trail));
   s.offset_px = quantiles(std::move(offset));
+  s.lead_px = quantiles(std::move(lead));
+  s.front_share = quantiles(std::move(front));
+  s.best_disc_along_px = quantiles(std::move(along));
   return s;
+}
+
+AlignedMean alignedMean(const std::vector<io::EventCrop>& crops,
+                        const std::vector<CropStats>& stats, int half_px) {
+  if (crops.size() != stats.size()) throw Error("alignedMean: one statistics entry per crop");
+  if (half_px < 1) throw Error("alignedMean: half_px must be at least 1");
+  AlignedMean m;
+  m.half_px = half_px;
+  const int side = 2 * half_px + 1;
+  m.share.assign(std::size_t(side * side), 0.0);
+  for (std::size_t k = 0; k < crops.size(); ++k) {
+    const Vec2 d = stats[k].direction;
+    if (stats[k].motion == MotionSource::None || !(d.norm() > 0)) continue;
+    const Vec2 n(-d.y(), d.x());
+    const Vec2 c = crops[k].centre_px;
+    ++m.crops;
+    for (int i = 0; i < side; ++i) {
+      for (int j = 0; j < side; ++j) {
+        const Vec2 p = c + double(j - half_px) * d + double(i - half_px) * n;
+        const int col = int(std::lround(p.x())), row = int(std::lround(p.y()));
+        if (col < 0 || row < 0 || col >= io::kCropSizePx || row >= io::kCropSizePx) continue;
+        if (crops[k].at(col, row)) m.share[std::size_t(i * side + j)] += 1.0;
+      }
+    }
+  }
+  if (m.crops > 0) {
+    for (double& v : m.share) v /= double(m.crops);
+  }
+  return m;
+}
+
+double alignedDistance(const AlignedMean& a, const AlignedMean& b) {
+  if (a.half_px != b.half_px || a.share.size() != b.share.size() || a.share.empty()) {
+    throw Error("alignedDistance: the two means must have the same, non-zero size");
+  }
+  double sum = 0;
+  for (std::size_t i = 0; i < a.share.size(); ++i) sum += std::abs(a.share[i] - b.share[i]);
+  return sum / double(a.share.size());
 }
 
 }  // namespace rallies::eval

@@ -25,7 +25,8 @@ CameraRenderer::CameraRenderer(const CameraModel& cam, std::vector<Primitive> st
       static_(std::move(static_scene)),
       look_(look),
       w_(cam.width_px),
-      h_(cam.height_px) {
+      h_(cam.height_px),
+      ball_edge_coverage_(cam.kind == CameraKind::Event) {
   const std::size_t n = std::size_t(w_) * std::size_t(h_);
   dirs_.resize(n);
   depth_.resize(n);
@@ -224,9 +225,10 @@ void CameraRenderer::prepare(const std::vector<Primitive>& dynamic, PreparedScen
   }
 }
 
-template <typename Background, typename Shade>
+template <typename Background, typename Shade, typename Edge>
 void CameraRenderer::render(const PixelRect& rect, const PreparedScene& scene,
-                            Background&& background, Shade&& shade_hit) const {
+                            Background&& background, Shade&& shade_hit, Edge&& edge,
+                            bool with_edge) const {
   // Primitives that can touch the rectangle.
   thread_local std::vector<ActivePrimitive> active;
   active.clear();
@@ -313,6 +315,44 @@ void CameraRenderer::render(const PixelRect& rect, const PreparedScene& scene,
       hitAt(row[std::size_t(w_row[k])].ap->pp->q, d_row[k], t_row[k], best);
       shade_hit(out0 + std::size_t(k), best);
     }
+    if (!with_edge) continue;
+    for (std::size_t e = 0; e < row.size(); ++e) {
+      const RowEntry& en = row[e];
+      const Primitive& p = *en.ap->pp->p;
+      if (p.kind != Primitive::Kind::Sphere || p.texture != Texture::BallDots) continue;
+      const RayPrepared& q = en.ap->pp->q;
+      const double D2 = q.oa.squaredNorm();
+      const double R = p.radius_m;
+      if (!(D2 > R * R * 1.0001)) continue;              // the camera inside or at the ball
+      const double beta = std::asin(R / std::sqrt(D2));  // the silhouette's angular radius
+      const double tan_beta = std::tan(beta);
+      // A pixel is at most this much of tan(angle) across (the widest pixel of a distorted
+      // image is well under twice the centre's): pixels further from the outline are skipped
+      // before the exact test.
+      const double band = 2.0 * (1.0 + tan_beta * tan_beta) / std::min(cam_.fx_px, cam_.fy_px);
+      for (int x = en.x0; x < en.x1; ++x) {
+        const int k = x - rect.x0;
+        const Vec3& d = d_row[k];
+        const double s = -q.oa.dot(d);
+        if (!(s > 0)) continue;
+        const double rho = std::sqrt(std::max(0.0, D2 - s * s));
+        if (std::abs(rho / s - tan_beta) > band) continue;
+        // The pixel's angular size from its neighbour's ray (both in this row's table).
+        const int kn = x + 1 < hi ? k + 1 : k - 1;
+        const double pixel_rad =
+            (kn >= lo - rect.x0 && kn < hi - rect.x0) ? (d_row[kn] - d).norm() : 1.0 / cam_.fx_px;
+        const double sd_px = (std::atan2(rho, s) - beta) / pixel_rad;
+        const double c = 0.5 - sd_px;
+        if (!(c > 0.0 && c < 1.0)) continue;
+        const bool ball_wins = w_row[k] == int(e);
+        Hit limb;
+        if (!ball_wins) {
+          if (!(s < t_row[k])) continue;  // something nearer hides the ball's outline
+          limbHit(q, d, limb);
+        }
+        edge(out0 + std::size_t(k), row0 + std::size_t(k), c, ball_wins, limb);
+      }
+    }
   }
 }
 
@@ -337,7 +377,13 @@ void CameraRenderer::renderLuma(const PixelRect& rect, const PreparedScene& scen
   render(
       rect, scene,
       [out, bg](std::size_t k, std::size_t i, std::size_t n) { std::copy_n(bg + i, n, out + k); },
-      [&](std::size_t k, const Hit& hit) { out[k] = float(luminance(shade(hit, look_, l))); });
+      [&](std::size_t k, const Hit& hit) { out[k] = float(luminance(shade(hit, look_, l))); },
+      [&](std::size_t k, std::size_t i, double c, bool ball_wins, const Hit& limb) {
+        const double other = ball_wins ? double(bg[i]) : double(out[k]);
+        const double ball = ball_wins ? double(out[k]) : luminance(shade(limb, look_, l));
+        out[k] = float(c * ball + (1.0 - c) * other);
+      },
+      ball_edge_coverage_);
 }
 
 void CameraRenderer::renderRgb(const PixelRect& rect, const PreparedScene& scene,
@@ -352,7 +398,8 @@ void CameraRenderer::renderRgb(const PixelRect& rect, const PreparedScene& scene
       [&](std::size_t k, const Hit& hit) {
         const Vec3 rgb = shade(hit, look_, l);
         for (int c = 0; c < 3; ++c) out[3 * k + c] = float(rgb[c]);
-      });
+      },
+      [](std::size_t, std::size_t, double, bool, const Hit&) {}, false);
 }
 
 DynamicScene::DynamicScene(const Rally& rally, std::vector<PlayerAnimator> players, LabLook look,

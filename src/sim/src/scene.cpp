@@ -354,6 +354,19 @@ void nearestHits(const RayPrepared& q, const Vec3* d, int n, double* best_t, int
   }
 }
 
+void limbHit(const RayPrepared& q, const Vec3& d, Hit& hit) {
+  const Primitive& p = *q.p;
+  const double s = -q.oa.dot(d);  // along the ray to the centre's closest approach
+  Vec3 n = q.o + s * d - p.a;
+  if (n.squaredNorm() < 1e-24) n = d.unitOrthogonal();
+  n.normalize();
+  const Vec3 x = p.a + p.radius_m * n;
+  hit.t = s;
+  hit.n = n;
+  hit.rgb = texturedRgb(p, x);
+  hit.object = p.object;
+}
+
 void hitAt(const RayPrepared& q, const Vec3& d, double t, Hit& hit) {
   const Primitive& p = *q.p;
   const Vec3 x = q.o + t * d;

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <vector>
 
+#include "rallies/eval/crop_stats.hpp"
 #include "rallies/io/event_crops.hpp"
 
 namespace rallies::eval {
@@ -18,5 +19,12 @@ struct CropFigureOptions {
 /// Writes the PNG; throws Error if it cannot. Either row may be empty.
 void writeCropFigure(const std::vector<io::EventCrop>& real, const std::vector<io::EventCrop>& sim,
                      const std::filesystem::path& file, const CropFigureOptions& options = {});
+
+/// The mean shapes of two sets side by side (AlignedMean: motion to the right, the ball's disc
+/// in red), and below them the profile along the motion line through the centre (the mean of
+/// the rows |across| <= 1) of both, real in black and simulated in red. Throws Error if the
+/// means differ in size or the file cannot be written.
+void writeAlignedFigure(const AlignedMean& real, const AlignedMean& sim,
+                        const std::filesystem::path& file, const CropFigureOptions& options = {});
 
 }  // namespace rallies::eval

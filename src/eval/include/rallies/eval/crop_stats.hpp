@@ -13,6 +13,12 @@
 //   motion line through the centre count; their distance behind the centre, s = -(p - c) . d, is
 //   ranked and the `trail_rank`-th largest (a few stray noise pixels do not move it) minus the
 //   disc radius is the trailing length (0 when it does not pass the disc);
+// - leading reach: the same ahead of the centre, s = (p - c) . d, minus the disc radius, and not
+//   clamped: negative when the active pixels stop short of the disc's front, positive when they
+//   reach beyond it (a label lagging behind the ball, or a larger ball);
+// - front share: of the active pixels within disc_radius_px + corridor_margin_px of the centre,
+//   the share ahead of it (s > 0): 0.5 for a symmetric ring, more for a leading crescent;
+// - best-placed disc shift along the motion: (best-placed disc centre - c) . d;
 // - centre offset: distance of the ball centre from the crop centre.
 //
 // The motion direction d: the crops are centred on the ball's previous label, so the ball moved
@@ -49,8 +55,11 @@ struct CropStats {
   int active_px = 0;
   std::optional<double> inside_share;  ///< none without active pixels
   std::optional<double> best_disc_share;
-  Vec2 best_disc_shift_px = Vec2::Zero();  ///< best-placed disc centre minus the ball centre
-  std::optional<double> trail_px;          ///< none without a direction or corridor pixels
+  Vec2 best_disc_shift_px = Vec2::Zero();    ///< best-placed disc centre minus the ball centre
+  std::optional<double> trail_px;            ///< none without a direction or corridor pixels
+  std::optional<double> lead_px;             ///< none without a direction or corridor pixels
+  std::optional<double> front_share;         ///< none without a direction or pixels near the centre
+  std::optional<double> best_disc_along_px;  ///< none without a direction or active pixels
   double offset_px = 0;
   MotionSource motion = MotionSource::None;
   Vec2 direction = Vec2::Zero();  ///< unit motion direction in crop pixels (x column, y row)
@@ -74,8 +83,29 @@ struct SetSummary {
   std::size_t empty_crops = 0;        ///< without any active pixel
   std::size_t principal_axis = 0;     ///< crops whose direction came from the principal axis
   std::size_t without_direction = 0;  ///< crops without a trailing length
-  Quantiles active_px, inside_share, best_disc_share, trail_px, offset_px;
+  Quantiles active_px, inside_share, best_disc_share, trail_px, offset_px, lead_px, front_share,
+      best_disc_along_px;
 };
 SetSummary summarise(const std::vector<CropStats>& stats);
+
+/// The mean shape of a set of crops in the frame of each one's motion: cell (i, j) is the share
+/// of crops whose pixel nearest to c + a d + b n is active, where c is the crop's ball centre,
+/// d its motion direction (CropStats::direction), n = (-d.y, d.x), a = j - half_px (ahead
+/// positive) and b = i - half_px. Points outside a crop count as inactive. Crops without a
+/// direction are left out (`crops` counts the others).
+struct AlignedMean {
+  int half_px = 0;
+  std::size_t crops = 0;
+  std::vector<double> share;  ///< (2 half_px + 1)^2, row-major: row i (across), column j (along)
+  double at(int along, int across) const {
+    return share[std::size_t((across + half_px) * (2 * half_px + 1) + (along + half_px))];
+  }
+};
+/// `stats[k]` must be cropStats of `crops[k]`; throws Error if the sizes differ or half_px < 1.
+AlignedMean alignedMean(const std::vector<io::EventCrop>& crops,
+                        const std::vector<CropStats>& stats, int half_px = 20);
+/// Mean absolute difference of two aligned means over their cells (0: the same mean shape);
+/// throws Error if their sizes differ.
+double alignedDistance(const AlignedMean& a, const AlignedMean& b);
 
 }  // namespace rallies::eval

@@ -75,6 +75,16 @@ class CameraRenderer {
   void renderLuma(const PixelRect& rect, const PreparedScene& scene, float* out) const;
   void renderRgb(const PixelRect& rect, const PreparedScene& scene, float* out) const;
 
+  /// Pixel-area coverage of the ball's silhouette in renderLuma: a pixel the ball's outline
+  /// crosses blends the ball and what lies behind it by the share of the pixel inside the
+  /// outline (a linear ramp over one pixel of signed distance from the silhouette, measured at
+  /// the pixel's centre; behind the ball: the static scene). Other edges, and the inside of the
+  /// ball, are sampled at pixel centres. On by default for event cameras (a pixel integrates
+  /// its whole area: a sub-pixel move of the outline changes its light), off for frame cameras
+  /// and in renderRgb.
+  void setBallEdgeCoverage(bool on) { ball_edge_coverage_ = on; }
+  [[nodiscard]] bool ballEdgeCoverage() const { return ball_edge_coverage_; }
+
   /// Ray of pixel (x, y) (through its centre), world frame.
   [[nodiscard]] Vec3 rayDirection(int x, int y) const;
   /// Depth (ray parameter) of the static scene at a pixel.
@@ -82,10 +92,13 @@ class CameraRenderer {
 
  private:
   /// Writes the background of each row (background(out_index, pixel_index, count)), then shades
-  /// the pixels some moving primitive covers (shade_hit(out_index, hit)).
-  template <typename Background, typename Shade>
+  /// the pixels some moving primitive covers (shade_hit(out_index, hit)). With `edge`, then
+  /// calls edge(out_index, pixel_index, coverage, ball_wins, limb) for each pixel the ball's
+  /// silhouette partly covers (0 < coverage < 1) where the ball is not hidden: ball_wins when
+  /// the pixel's centre sees the ball, otherwise `limb` is the ball's silhouette hit.
+  template <typename Background, typename Shade, typename Edge>
   void render(const PixelRect& rect, const PreparedScene& scene, Background&& background,
-              Shade&& shade_hit) const;
+              Shade&& shade_hit, Edge&& edge, bool with_edge) const;
 
   CameraModel cam_;
   std::vector<Primitive> static_;
@@ -95,6 +108,7 @@ class CameraRenderer {
   std::vector<float> depth_;
   std::vector<float> bg_luma_;
   std::vector<float> bg_rgb_;
+  bool ball_edge_coverage_ = false;
 };
 
 /// Everything that moves in a rally, at any time: the ball (with its orientation, for the dots)

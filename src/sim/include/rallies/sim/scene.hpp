@@ -70,6 +70,12 @@ void nearestHits(const RayPrepared& q, const Vec3* d, int n, double* best_t, int
 /// The hit intersect() returns for a ray that meets `q` at `t` (from hitDistance).
 void hitAt(const RayPrepared& q, const Vec3& d, double t, Hit& hit);
 
+/// For a sphere `q` and a ray d (unit) from q.o: the hit at the point of the sphere's silhouette
+/// nearest to the ray (normal perpendicular to the line from q.o to the centre's closest
+/// approach to the ray, t at that approach), shaded as a hit there would be; for blending the
+/// ball into a pixel its silhouette only partly covers.
+void limbHit(const RayPrepared& q, const Vec3& d, Hit& hit);
+
 /// Bounding sphere of a primitive (centre, radius), for culling.
 void boundingSphere(const Primitive& p, Vec3& centre, double& radius);
 
