@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "rallies/core/camera.hpp"
+#include "rallies/core/error.hpp"
 #include "rallies/core/table.hpp"
 #include "rallies/eval/crop_figure.hpp"
 #include "rallies/eval/crop_stats.hpp"
@@ -60,6 +61,28 @@ TEST(SimCrops, TheBallIsNearTheCentreAndMakesEvents) {
   writeCropFigure({crops[0].crop}, {crops[1].crop, crops[2].crop}, png);
   EXPECT_GT(std::filesystem::file_size(png), 1000u);
   std::filesystem::remove(png);
+
+  // The mean shape of the simulated crops: the ball's disc is where their events are.
+  std::vector<io::EventCrop> plain;
+  std::vector<CropStats> stats;
+  for (const auto& c : crops) {
+    plain.push_back(c.crop);
+    stats.push_back(cropStats(c.crop));
+  }
+  const AlignedMean mean = alignedMean(plain, stats, 16);
+  EXPECT_EQ(mean.crops, crops.size());
+  double inside = 0, total = 0;
+  for (int i = -16; i <= 16; ++i) {
+    for (int j = -16; j <= 16; ++j) {
+      total += mean.at(j, i);
+      if (i * i + j * j <= 81) inside += mean.at(j, i);
+    }
+  }
+  EXPECT_GT(inside, 0.5 * total);
+  writeAlignedFigure(mean, mean, png);
+  EXPECT_GT(std::filesystem::file_size(png), 1000u);
+  std::filesystem::remove(png);
+  EXPECT_THROW(writeAlignedFigure(mean, alignedMean(plain, stats, 8), png), Error);
 }
 
 TEST(SimCrops, TheCalibrationThinsTheCropsAndMovesTheCentre) {

@@ -73,7 +73,7 @@ void writeAlignedFigure(const AlignedMean& real, const AlignedMean& sim,
   const int s = std::max(2, 2 * o.scale);
   const int size = side * s;
   const int margin = 20, title = 34, gap = 24, plot_h = 220;
-  viz::Canvas canvas(2 * margin + 2 * size + gap, margin + title + size + gap + plot_h + 40);
+  viz::Canvas canvas(2 * margin + 2 * size + gap, margin + title + size + gap + plot_h + 56);
   const auto heat = [&](const AlignedMean& m, int left, const std::string& name) {
     const int top = margin + title;
     canvas.text({double(left), double(top - 10)}, name, viz::colors::kBlack, 0.55, 1);
@@ -122,11 +122,13 @@ void writeAlignedFigure(const AlignedMean& real, const AlignedMean& sim,
   };
   curve(pr, viz::colors::kBlack);
   curve(ps, viz::colors::kRed);
-  canvas.text({double(left), double(top + plot_h + 24)},
-              "share active along the motion line (px from the ball centre, -" + std::to_string(h) +
-                  " .. +" + std::to_string(h) +
-                  "); black: real, red: simulated; grey: disc edges and centre",
+  canvas.text({double(left), double(top + plot_h + 22)},
+              "share active along the motion line, px from the ball centre (-" + std::to_string(h) +
+                  " .. +" + std::to_string(h) + ")",
               viz::colors::kBlack, 0.45, 1);
+  canvas.text({double(left), double(top + plot_h + 40)},
+              "black: real, red: simulated; grey: the disc's edges and centre", viz::colors::kBlack,
+              0.45, 1);
   canvas.savePng(file);
 }
 
