@@ -54,6 +54,7 @@ struct SimSet {
   std::vector<eval::SimCrop> crops;
   eval::SetSummary summary;
   std::vector<eval::CropStats> stats;
+  eval::AlignedMean shape;  ///< the mean crop in the frame of the motion
   eval::Quantiles image_speed_px_per_ms, radius_px, speed_mps;
   [[nodiscard]] double ratio(double real_median) const {
     return real_median > 0 ? summary.active_px.median / real_median : 0.0;
@@ -73,6 +74,9 @@ SimSet runSim(const std::string& name, const eval::SimCropOptions& o) {
     speed.push_back(c.speed_mps);
   }
   s.summary = eval::summarise(s.stats);
+  std::vector<io::EventCrop> crops;
+  for (const auto& c : s.crops) crops.push_back(c.crop);
+  s.shape = eval::alignedMean(crops, s.stats);
   s.image_speed_px_per_ms = eval::quantiles(speed_px);
   s.radius_px = eval::quantiles(radius);
   s.speed_mps = eval::quantiles(speed);
@@ -210,9 +214,7 @@ void runSimVsReal(const SimVsRealArgs& a) {
   }
   const eval::AlignedMean real_shape = eval::alignedMean(real_crops, real_stats);
   const auto shapeDistance = [&](const SimSet& set) {
-    std::vector<io::EventCrop> crops;
-    for (const auto& c : set.crops) crops.push_back(c.crop);
-    return eval::alignedDistance(real_shape, eval::alignedMean(crops, set.stats));
+    return eval::alignedDistance(real_shape, set.shape);
   };
   const double shape = shapeDistance(main);
   const double ratio = main.ratio(real.active_px.median);
@@ -229,11 +231,7 @@ void runSimVsReal(const SimVsRealArgs& a) {
     }
     eval::writeCropFigure(real_pick, sim_pick, a.png);
   }
-  if (!a.aligned_png.empty()) {
-    std::vector<io::EventCrop> sim_crops;
-    for (const auto& c : main.crops) sim_crops.push_back(c.crop);
-    eval::writeAlignedFigure(real_shape, eval::alignedMean(sim_crops, main.stats), a.aligned_png);
-  }
+  if (!a.aligned_png.empty()) eval::writeAlignedFigure(real_shape, main.shape, a.aligned_png);
   if (!a.write_sim.empty()) {
     std::vector<io::EventCrop> crops;
     for (const auto& c : main.crops) crops.push_back(c.crop);

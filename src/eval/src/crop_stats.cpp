@@ -92,7 +92,7 @@ CropStats statsAlong(const io::EventCrop& crop, const Vec2& d, MotionSource sour
   const double half_width = opt.disc_radius_px + opt.corridor_margin_px;
   const double near2 = half_width * half_width;
   int inside = 0, near = 0, ahead = 0;
-  std::vector<double> behind, front;
+  std::vector<double> behind;
   for (int r = 0; r < io::kCropSizePx; ++r) {
     for (int col = 0; col < io::kCropSizePx; ++col) {
       if (!crop.at(col, r)) continue;
@@ -101,10 +101,7 @@ CropStats statsAlong(const io::EventCrop& crop, const Vec2& d, MotionSource sour
       if (source == MotionSource::None) continue;
       const double along = q.dot(d);
       const double across = std::abs(q.x() * d.y() - q.y() * d.x());
-      if (across <= half_width) {
-        behind.push_back(-along);
-        front.push_back(along);
-      }
+      if (across <= half_width) behind.push_back(-along);
       if (q.squaredNorm() <= near2) {
         ++near;
         ahead += along > 0;
@@ -122,9 +119,9 @@ CropStats statsAlong(const io::EventCrop& crop, const Vec2& d, MotionSource sour
     std::nth_element(behind.begin(), behind.begin() + std::ptrdiff_t(k - 1), behind.end(),
                      std::greater<>());
     s.trail_px = std::max(0.0, behind[k - 1] - opt.disc_radius_px);
-    std::nth_element(front.begin(), front.begin() + std::ptrdiff_t(k - 1), front.end(),
-                     std::greater<>());
-    s.lead_px = front[k - 1] - opt.disc_radius_px;
+    // The k-th largest distance ahead is minus the k-th smallest distance behind.
+    std::nth_element(behind.begin(), behind.begin() + std::ptrdiff_t(k - 1), behind.end());
+    s.lead_px = -behind[k - 1] - opt.disc_radius_px;
   }
   if (source != MotionSource::None && near > 0) s.front_share = double(ahead) / double(near);
   if (source != MotionSource::None && s.best_disc_share) {
