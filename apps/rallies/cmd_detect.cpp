@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -69,6 +70,7 @@ struct TrainArgs {
   int label_stride = 1;
   double negatives = 0.2;
   bool resume = false;
+  std::string init;
   std::int64_t checkpoint_every = 250;
   int sim_crops = 0;
   bool json = false;
@@ -80,6 +82,14 @@ void runTrain(const TrainArgs& a) {
   if (a.out.empty()) throw Error("--out is required");
   detect::ModelConfig mc;
   mc.width = a.width;
+  if (!a.init.empty()) {
+    if (a.resume)
+      throw Error("--init and --resume exclude each other (a resumed run has its own weights)");
+    // The network is the starting model's.
+    const detect::Detector base{fs::path(a.init)};
+    mc.width = base.config().width;
+    mc.heads = base.config().heads;
+  }
   std::unique_ptr<detect::SampleSource> source;
   nlohmann::json data;
   const auto t_load = std::chrono::steady_clock::now();
@@ -166,6 +176,12 @@ void runTrain(const TrainArgs& a) {
   // tenth and reaches full weight at three quarters.
   tc.w_radius = {0.5, 2.0, 0, a.steps / 2};
   tc.w_velocity = {0.0, 2.0, a.steps / 10, a.steps * 3 / 4};
+  if (!a.init.empty()) {
+    // Fine-tuning a trained model: every term at its full weight from the first step.
+    tc.init = a.init;
+    tc.w_radius = {2.0, 2.0, 0, 0};
+    tc.w_velocity = {2.0, 2.0, 0, 0};
+  }
   detect::Detector model(mc, a.seed);
   // The bar counts this run's steps (a resumed run starts at its checkpoint's step).
   std::unique_ptr<Progress> bar;
@@ -191,6 +207,7 @@ void runTrain(const TrainArgs& a) {
                      {"window_us", mc.input.window_us}}},
                    {"parameters", detect::parameterCount(mc)},
                    {"data", data},
+                   {"init", a.init.empty() ? nlohmann::json(nullptr) : nlohmann::json(a.init)},
                    {"data_load_s", load_s},
                    {"steps", res.steps},
                    {"first_step", res.first_step},
@@ -310,6 +327,7 @@ struct EvalDetArgs {
   bool json = false;
   bool md = false;
   bool quiet = false;
+  std::string windows_csv;
 };
 
 nlohmann::json metricsJson(const eval::DetectorMetrics& m) {
@@ -332,6 +350,16 @@ nlohmann::json metricsJson(const eval::DetectorMetrics& m) {
           {"ball_free_crops", m.ball_free},
           {"ball_free_false_positives", m.ball_free_false_positives},
           {"ball_free_false_positive_rate", m.ballFreeFalsePositiveRate()}};
+}
+
+/// The speed bins of the detector evaluation's breakdown (px/ms): a ball at rest or at the top
+/// of a toss, slow, and the rest.
+const std::vector<double> kSpeedEdges{0.0, 0.25, 1.0, 3.0};
+
+std::string speedBinName(const eval::SpeedBin& b) {
+  return std::isfinite(b.max_px_per_ms)
+             ? fmt::format("{:g} to {:g}", b.min_px_per_ms, b.max_px_per_ms)
+             : fmt::format(">= {:g}", b.min_px_per_ms);
 }
 
 void runEvalDetector(const EvalDetArgs& a) {
@@ -365,6 +393,22 @@ void runEvalDetector(const EvalDetArgs& a) {
                                                                [&](double f) { bar.update(f); }));
     bar.finish();
   }
+  if (!a.windows_csv.empty()) {
+    std::ofstream out(a.windows_csv);
+    if (!out) throw Error(a.windows_csv + ": cannot write");
+    out << "lab,camera,t_us,visible,truth_x,truth_y,truth_r,truth_vx,truth_vy,detected,x,y,r,vx,vy,"
+           "confidence,crop_x0,crop_y0,events\n";
+    for (const auto& [lab, r] : results)
+      for (const auto& w : r.windows)
+        out << fmt::format(
+            "{},{},{},{},{:.3f},{:.3f},{:.3f},{:.4f},{:.4f},{},{:.3f},{:.3f},{:.3f},{:.4f},{:.4f},"
+            "{:.4f},{},{},{}\n",
+            lab, w.camera, w.t_us, int(w.visible), w.truth.x_px, w.truth.y_px, w.truth.r_px,
+            w.truth.vx_px_per_ms, w.truth.vy_px_per_ms, int(w.detected), w.answer.x_px,
+            w.answer.y_px, w.answer.r_px, w.answer.vx_px_per_ms, w.answer.vy_px_per_ms,
+            w.answer.confidence, w.crop_x0_px, w.crop_y0_px, w.events);
+    if (!out) throw Error(a.windows_csv + ": write failed");
+  }
   if (a.json) {
     nlohmann::json j{{"model", a.model},
                      {"backend", a.backend},
@@ -383,6 +427,17 @@ void runEvalDetector(const EvalDetArgs& a) {
         pj["name"] = name;
         l["cameras"].push_back(pj);
       }
+      for (const auto& b : eval::bySpeed(r.windows, kSpeedEdges))
+        l["by_speed"].push_back(
+            {{"min_px_per_ms", b.min_px_per_ms},
+             {"max_px_per_ms", std::isfinite(b.max_px_per_ms) ? nlohmann::json(b.max_px_per_ms)
+                                                              : nlohmann::json(nullptr)},
+             {"visible", b.visible},
+             {"detected", b.detected},
+             {"detection_rate", b.detectionRate()},
+             {"error_px", b.error_px.mean},
+             {"angle_error_deg", b.angle_error_deg.mean},
+             {"angle_n", b.angle_error_deg.n}});
       j["labs"].push_back(l);
     }
     emitJson(j);
@@ -406,7 +461,14 @@ void runEvalDetector(const EvalDetArgs& a) {
           100 * m.ballFreeFalsePositiveRate(), m.ball_free);
     }
     std::cout << "| paper, lab A | | 0.75 | 0.79 | - | 0.93 | 12.37 | | |\n"
-                 "| paper, lab B (unseen) | | 0.76 | 0.81 | - | 0.95 | 12.18 | | |\n";
+                 "| paper, lab B (unseen) | | 0.76 | 0.81 | - | 0.95 | 12.18 | | |\n\n";
+    std::cout << "| lab | true image speed (px/ms) | windows | detection | error (px) | "
+                 "velocity angle error (deg) |\n|---|---|---|---|---|---|\n";
+    for (const auto& [lab, r] : results)
+      for (const auto& b : eval::bySpeed(r.windows, kSpeedEdges))
+        std::cout << fmt::format("| {} | {} | {} | {:.1f} % | {} | {} |\n", lab, speedBinName(b),
+                                 b.visible, 100 * b.detectionRate(), pm(b.error_px, 2),
+                                 pm(b.angle_error_deg, 1));
     return;
   }
   for (const auto& [lab, r] : results) {
@@ -423,6 +485,13 @@ void runEvalDetector(const EvalDetArgs& a) {
              fmt::format("{:.1f} %", 100 * m.falsePositiveRate()),
              fmt::format("{:.1f} % of {}", 100 * m.ballFreeFalsePositiveRate(), m.ball_free)});
     std::cout << t.str() << "\n";
+    Table ts(
+        {"true image speed (px/ms)", "visible", "detection", "error (px)", "angle error (deg)"});
+    for (const auto& b : eval::bySpeed(r.windows, kSpeedEdges))
+      ts.row({speedBinName(b), std::to_string(b.visible),
+              fmt::format("{:.1f} %", 100 * b.detectionRate()), pm(b.error_px, 2),
+              pm(b.angle_error_deg, 1)});
+    std::cout << ts.str() << "\n";
   }
 }
 
@@ -838,6 +907,10 @@ void addDetectorCommands(CLI::App& app, int argc, const char* const* argv) {
       ->check(CLI::Range(0.0, 0.8))
       ->capture_default_str();
   tr->add_flag("--resume", ta->resume, "Continue from the checkpoint at --out");
+  tr->add_option("--init", ta->init,
+                 "Fine-tune: start from this model's weights and network (its width), with a "
+                 "fresh optimiser and every loss term at full weight")
+      ->check(CLI::ExistingFile);
   tr->add_option("--checkpoint-every", ta->checkpoint_every, "Steps between checkpoints")
       ->check(CLI::Range(0, 100000000));
   tr->add_option("--sim-crops", ta->sim_crops,
@@ -913,6 +986,8 @@ void addEvalDetectorCommands(CLI::App& eval) {
   c->add_flag("--json", a->json, "Print JSON");
   c->add_flag("--md", a->md, "Print the markdown table of docs/results.md");
   c->add_flag("--quiet", a->quiet, "No progress bar");
+  c->add_option("--windows", a->windows_csv,
+                "Write every window (truth, answer, detected) to this CSV file");
   c->callback([a] { runEvalDetector(*a); });
 
   auto dt = std::make_shared<DetTrackArgs>();

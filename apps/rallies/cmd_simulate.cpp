@@ -27,6 +27,7 @@ struct SimulateArgs {
   int jobs = 2;
   double max_duration_s = 0;
   bool no_randomise = false;
+  std::vector<double> light_scale;
   bool frames = false;
   bool json = false;
   bool quiet = false;
@@ -45,6 +46,13 @@ void run(const SimulateArgs& a) {
       a.physics.empty() ? physics::Environment{} : physics::loadEnvironment(a.physics);
   cfg.seed = a.seed;
   cfg.randomise_sensor = !a.no_randomise;
+  if (!a.light_scale.empty()) {
+    cfg.light_scale_lo = a.light_scale.front();
+    cfg.light_scale_hi = a.light_scale.back();
+    if (cfg.light_scale_lo > cfg.light_scale_hi)
+      throw Error(fmt::format("--light-scale {} {}: the low end is above the high end",
+                              cfg.light_scale_lo, cfg.light_scale_hi));
+  }
   cfg.event_cameras = a.cameras;
   cfg.max_duration_s = a.max_duration_s;
   cfg.frames = a.frames || !a.frame_cameras.empty();
@@ -132,6 +140,11 @@ void addSimulateCommand(CLI::App& app) {
   c->add_option("--frame-cameras", a->frame_cameras,
                 "Only these frame cameras (names; implies --frames)");
   c->add_flag("--no-randomise", a->no_randomise, "Use the nominal sensor parameters everywhere");
+  c->add_option("--light-scale", a->light_scale,
+                "Scale the lab's light by this factor, or by one drawn per rally in LOW HIGH "
+                "(training data: lighting randomised)")
+      ->expected(1, 2)
+      ->check(CLI::Range(0.05, 4.0));
   c->add_flag("--json", a->json, "Print the summary as JSON");
   c->add_flag("--quiet", a->quiet, "No progress bar");
   c->callback([a] { run(*a); });

@@ -214,6 +214,12 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   fails({"rig", "show", bad_rig.string()}, "bogus_key");
 
   fails({"simulate", "--lab", "C", "--out", (dir_ / "s").string()}, "'C'");
+  fails({"simulate", "--light-scale", "0.9", "0.4", "--out", (dir_ / "s").string()},
+        "--light-scale 0.9 0.4");
+  fails({"simulate", "--light-scale", "0", "--out", (dir_ / "s").string()}, "--light-scale");
+  fails({"train", (dir_ / "s").string(), "--out", (dir_ / "m.pt").string(), "--resume", "--init",
+         (kModels / "ball_w025.pt").string()},
+        "--init and --resume");
   fails({"simulate", "--preset", "no_such_preset", "--out", (dir_ / "s").string()},
         "no_such_preset");
   EXPECT_FALSE(fs::exists(dir_ / "s")) << "a failed simulate left an output folder";
@@ -365,6 +371,33 @@ TEST_F(Cli, EvaluationsRunOnEitherBackendWithTheSameScores) {
   EXPECT_EQ(a["visible"], b["visible"]);
   EXPECT_EQ(a["detected"], b["detected"]);
   EXPECT_NEAR(a["error_px"]["mean"].get<double>(), b["error_px"]["mean"].get<double>(), 0.01);
+  // The speed bins hold every window with a visible ball.
+  int binned = 0, binned_detected = 0;
+  for (const auto& bin : a["by_speed"]) {
+    binned += bin["visible"].get<int>();
+    binned_detected += bin["detected"].get<int>();
+  }
+  EXPECT_EQ(binned, a["visible"].get<int>());
+  EXPECT_EQ(binned_detected, a["detected"].get<int>());
+  // --windows: one CSV row per window, agreeing with the counts.
+  const fs::path csv = dir_ / "windows.csv";
+  ok({"eval", "detector", rec.string(), "--model", (kModels / "ball_w025.pt").string(), "--threads",
+      "1", "--quiet", "--windows", csv.string()});
+  std::ifstream in(csv);
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line.rfind("lab,camera,t_us,visible,", 0), 0U) << line;
+  int rows = 0, detected = 0;
+  while (std::getline(in, line)) {
+    ++rows;
+    std::vector<std::string> f;
+    std::istringstream ls(line);
+    for (std::string x; std::getline(ls, x, ',');) f.push_back(x);
+    ASSERT_EQ(f.size(), 19U) << line;
+    detected += f[9] == "1";
+  }
+  EXPECT_EQ(rows, a["windows"].get<int>());
+  EXPECT_EQ(detected, a["detected"].get<int>());
   fails({"eval", "detector", rec.string(), "--model", (kModels / "ball_w025.pt").string(),
          "--backend", "cuda"},
         "--backend");

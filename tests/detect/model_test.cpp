@@ -113,6 +113,60 @@ TEST(Model, TrainingIsDeterministicAndResumes) {
   fs::remove_all(dir);
 }
 
+// Fine-tuning starts from the given model's weights: the same answers before any step, a lower
+// first loss than from scratch, and a model of another width is refused.
+TEST(Model, FineTuningStartsFromTheGivenWeights) {
+  const fs::path dir = fs::temp_directory_path() / "rallies_detect_finetune_test";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  TrainConfig tc;
+  tc.steps = 60;
+  tc.batch = 8;
+  tc.accumulation = 1;
+  tc.lr = 3e-3;
+  tc.threads = 1;
+  tc.checkpoint_every = 0;
+  tc.checkpoint = dir / "base.pt";
+  tc.w_velocity = {1.0, 1.0, 0, 0};
+  Detector base(tinyConfig(), 5);
+  RingSource src(base.config().input);
+  const TrainResult scratch = train(base, src, tc);
+  // A run of one step at a negligible learning rate keeps the starting weights (the batch-norm
+  // running statistics still take one step of their momentum, so the answers move a little).
+  TrainConfig ft = tc;
+  ft.steps = 1;
+  ft.lr = 1e-7;
+  ft.checkpoint = dir / "ft.pt";
+  ft.init = dir / "base.pt";
+  Detector tuned(tinyConfig(), 99);  // its own initial weights are replaced
+  std::vector<float> x(2 * 32 * 32, 0.0F);
+  x[7 * 32 + 11] = 1.0F;
+  x[1024 + 18 * 32 + 12] = 0.6F;
+  const auto ob = base.forward(x, 1, 32, 32);
+  const auto fresh = tuned.forward(x, 1, 32, 32);
+  RingSource src2(tuned.config().input);
+  const TrainResult rt = train(tuned, src2, ft);
+  EXPECT_EQ(rt.first_step, 0);
+  EXPECT_LT(rt.first_loss.total, 0.5 * scratch.first_loss.total);
+  const auto ot = tuned.forward(x, 1, 32, 32);
+  double before = 0, after = 0;  // largest difference from the base model's answers
+  for (int h = 0; h < kHeads; ++h)
+    for (std::size_t i = 0; i < ob[h].size(); ++i) {
+      before = std::max(before, double(std::abs(ob[h][i] - fresh[h][i])));
+      after = std::max(after, double(std::abs(ob[h][i] - ot[h][i])));
+    }
+  std::cerr << "largest difference from the base model: fresh " << before << ", fine-tuned "
+            << after << "\n";
+  EXPECT_GT(before, 0.1);
+  EXPECT_LT(after, 0.1 * before);
+  ModelConfig wider = tinyConfig();
+  wider.width = 0.25;
+  Detector other(wider, 1);
+  RingSource src3(other.config().input);
+  EXPECT_THROW(train(other, src3, ft), Error);
+  fs::remove_all(dir);
+}
+
 TEST(Model, SaveLoadRoundTripAndShapes) {
   const fs::path file = fs::temp_directory_path() / "rallies_detect_roundtrip.pt";
   ModelConfig cfg = tinyConfig();

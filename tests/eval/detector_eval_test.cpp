@@ -1,6 +1,7 @@
 // The detector's evaluation, and the shipped models on data they were not trained on.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 
 #include "rallies/core/error.hpp"
@@ -45,6 +46,47 @@ TEST(DetectorEvalStats, LabelBiasAlongAndAcrossTheMotion) {
   EXPECT_THROW(labelBias({{0, 0}}, {}), Error);
 }
 
+// Windows grouped by the ball's true image speed: rates, errors and angles per bin.
+TEST(DetectorEvalStats, BySpeedGroupsTheWindowsByTheTrueImageSpeed) {
+  const auto window = [](double vx, bool visible, bool detected, double dx, double avx,
+                         double avy) {
+    DetectorWindow w;
+    w.visible = visible;
+    w.detected = detected;
+    w.truth.x_px = 100;
+    w.truth.y_px = 50;
+    w.truth.vx_px_per_ms = vx;
+    w.answer.x_px = 100 + dx;
+    w.answer.y_px = 50;
+    w.answer.vx_px_per_ms = avx;
+    w.answer.vy_px_per_ms = avy;
+    w.answer.confidence = detected ? 0.9F : 0.0F;
+    return w;
+  };
+  const std::vector<DetectorWindow> windows{
+      window(0.1, true, false, 0, 0, 0),     // slow, missed
+      window(0.2, true, true, 1.0, 0, 0.2),  // slow, found; too slow for an angle
+      window(2.0, true, true, 0.5, 1, 1),    // fast, 45 deg off
+      window(-4.0, true, true, 0.3, -1, 0),  // fastest bin, on the truth's direction
+      window(5.0, false, false, 0, 0, 0)};   // no visible ball: in no bin
+  const auto bins = bySpeed(windows, {0.0, 1.0, 3.0}, 0.5);
+  ASSERT_EQ(bins.size(), 3U);
+  EXPECT_EQ(bins[0].visible, 2U);
+  EXPECT_EQ(bins[0].detected, 1U);
+  EXPECT_DOUBLE_EQ(bins[0].detectionRate(), 0.5);
+  EXPECT_NEAR(bins[0].error_px.mean, 1.0, 1e-12);
+  EXPECT_EQ(bins[0].angle_error_deg.n, 0U);
+  EXPECT_EQ(bins[1].visible, 1U);
+  EXPECT_NEAR(bins[1].angle_error_deg.mean, 45.0, 1e-9);
+  EXPECT_EQ(bins[2].visible, 1U);
+  EXPECT_NEAR(bins[2].angle_error_deg.mean, 0.0, 1e-6);
+  EXPECT_NEAR(bins[2].error_px.mean, 0.3, 1e-12);
+  EXPECT_TRUE(std::isinf(bins[2].max_px_per_ms));
+  EXPECT_DOUBLE_EQ(bins[1].max_px_per_ms, 3.0);
+  EXPECT_THROW(bySpeed(windows, {0.5, 1.0}), Error);
+  EXPECT_THROW(bySpeed(windows, {0.0, 1.0, 1.0}), Error);
+}
+
 TEST(DetectorEval, BadRequestsAreErrors) {
   detect::ModelConfig mc;
   mc.width = 0.125;
@@ -74,6 +116,16 @@ TEST(ShippedModel, FindsTheBallInASimulatedRecording) {
   EXPECT_LT(r.all.error_px.mean, 1.5);
   EXPECT_GT(r.all.iou.mean, 0.6);
   EXPECT_EQ(r.all.visible + r.all.absent, r.all.windows);
+  // One record per window, agreeing with the counts.
+  ASSERT_EQ(r.windows.size(), r.all.windows);
+  std::size_t detected = 0;
+  for (const auto& w : r.windows) {
+    detected += w.detected ? 1 : 0;
+    if (w.detected) {
+      EXPECT_GE(w.answer.confidence, cfg.threshold);
+    }
+  }
+  EXPECT_EQ(detected, r.all.detected);
   // The OpenCV backend runs the same weights: the same windows and the same scores.
   model.setBackend(detect::Backend::OpenCv);
   const DetectorEvalResult cv = evaluateDetector(model, {dir}, cfg);

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "rallies/core/config.hpp"
 #include "rallies/core/error.hpp"
 #include "rallies/io/event_file.hpp"
 #include "rallies/io/hdf5_tables.hpp"
@@ -248,6 +249,45 @@ TEST_F(RecordingTest, DeterministicBySeed) {
   writeRecording(cfg, dir_ / "b");
   EXPECT_EQ(io::readEventFile(dir_ / "a/events/ev_top.raw").events,
             io::readEventFile(dir_ / "b/events/ev_top.raw").events);
+}
+
+// Lighting randomisation: a factor per rally, drawn in the range by (seed, rally), written to the
+// metadata, and changing what the cameras see; a bad range fails before anything is written.
+TEST_F(RecordingTest, LightScaleIsDrawnPerRallyAndRecorded) {
+  auto cfg = smallConfig();
+  cfg.max_duration_s = 0.1;
+  cfg.event_files = EventFileKind::Evt3;
+  const auto lightOf = [](const fs::path& dir) {
+    return config::Node::loadFile(dir / "recording.yaml")["light_scale"].asDouble();
+  };
+  writeRecording(cfg, dir_ / "plain");
+  EXPECT_DOUBLE_EQ(lightOf(dir_ / "plain"), 1.0);
+  cfg.light_scale_lo = cfg.light_scale_hi = 0.5;
+  writeRecording(cfg, dir_ / "half");
+  EXPECT_DOUBLE_EQ(lightOf(dir_ / "half"), 0.5);
+  EXPECT_NE(io::readEventFile(dir_ / "plain/events/ev_top.raw").events,
+            io::readEventFile(dir_ / "half/events/ev_top.raw").events);
+  cfg.light_scale_lo = 0.4;
+  cfg.light_scale_hi = 0.9;
+  std::vector<double> drawn;
+  for (std::size_t rally = 0; rally < 3; ++rally) {
+    cfg.rally_index = rally;
+    const fs::path dir = dir_ / ("r" + std::to_string(rally));
+    writeRecording(cfg, dir);
+    drawn.push_back(lightOf(dir));
+    EXPECT_GE(drawn.back(), 0.4);
+    EXPECT_LE(drawn.back(), 0.9);
+  }
+  EXPECT_NE(drawn[0], drawn[1]);
+  cfg.rally_index = 1;
+  writeRecording(cfg, dir_ / "again");
+  EXPECT_DOUBLE_EQ(lightOf(dir_ / "again"), drawn[1]);
+  cfg.light_scale_lo = 0.9;
+  cfg.light_scale_hi = 0.4;
+  EXPECT_THROW(writeRecording(cfg, dir_ / "bad"), Error);
+  EXPECT_FALSE(fs::exists(dir_ / "bad"));
+  cfg.light_scale_lo = cfg.light_scale_hi = 0.0;
+  EXPECT_THROW(writeRecording(cfg, dir_ / "bad"), Error);
 }
 
 TEST_F(RecordingTest, BadRequestsFailClearly) {

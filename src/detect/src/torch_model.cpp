@@ -547,22 +547,38 @@ TrainResult train(Detector& model, SampleSource& source, const TrainConfig& conf
   std::int64_t step = 0;
   const fs::path state_file = config.checkpoint.string() + ".state";
   const fs::path optim_file = config.checkpoint.string() + ".optim";
+  // Copies the weights of the model in `file` into the network being trained.
+  const auto load_weights = [&](const fs::path& file) {
+    Detector loaded(file);
+    torch::NoGradGuard ng;
+    BallNet& src_net = TrainAccess::net(loaded);
+    const auto src = src_net->named_parameters();
+    const auto srcb = src_net->named_buffers();
+    const auto same = [](const auto& dst, const auto& from) {
+      if (dst.size() != from.size()) return false;
+      for (const auto& p : dst)
+        if (!from.contains(p.key()) || from[p.key()].sizes() != p.value().sizes()) return false;
+      return true;
+    };
+    if (!same(net->named_parameters(), src) || !same(net->named_buffers(), srcb))
+      throw Error(file.string() + ": its network differs from the one being trained (width " +
+                  std::to_string(loaded.config().width) + ", " +
+                  std::to_string(loaded.config().in_channels) + " input channels, against " +
+                  std::to_string(mc.width) + ", " + std::to_string(mc.in_channels) + ")");
+    for (auto& p : net->named_parameters()) p.value().copy_(src[p.key()]);
+    for (auto& b : net->named_buffers()) b.value().copy_(srcb[b.key()]);
+  };
   if (config.resume && !config.checkpoint.empty() && fs::exists(config.checkpoint) &&
       fs::exists(state_file)) {
-    Detector loaded(config.checkpoint);
-    {
-      torch::NoGradGuard ng;
-      const auto src = TrainAccess::net(loaded)->named_parameters();
-      for (auto& p : net->named_parameters()) p.value().copy_(src[p.key()]);
-      const auto srcb = TrainAccess::net(loaded)->named_buffers();
-      for (auto& b : net->named_buffers()) b.value().copy_(srcb[b.key()]);
-    }
+    load_weights(config.checkpoint);
     if (fs::exists(optim_file)) torch::load(opt, optim_file.string());
     std::ifstream in(state_file);
     std::string key;
     in >> key >> step;
     in >> rng;
     if (!in || key != "step") throw Error(state_file.string() + ": malformed training state");
+  } else if (!config.init.empty()) {
+    load_weights(config.init);
   }
   result.first_step = step;
   const InputSpec& spec = mc.input;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 
@@ -29,16 +30,27 @@ double medianOf(std::vector<double> v) {
 
 namespace {
 
+/// Angle between the answer's and the truth's image velocities (deg); 180 for a zero answer.
+double angleErrorDeg(const detect::Detection& a, const detect::BallTarget& t) {
+  const double ts = std::hypot(t.vx_px_per_ms, t.vy_px_per_ms);
+  const double ps = std::hypot(a.vx_px_per_ms, a.vy_px_per_ms);
+  const double dot = a.vx_px_per_ms * t.vx_px_per_ms + a.vy_px_per_ms * t.vy_px_per_ms;
+  const double c = ps > 0 && ts > 0 ? std::clamp(dot / (ps * ts), -1.0, 1.0) : -1.0;
+  return std::acos(c) * 180.0 / std::numbers::pi;
+}
+
 struct Collector {
   DetectorMetrics m;
   std::vector<double> err, iou, speed, angle, radius;
 
+  /// Scores one window; fills `w`'s answer and detected flag.
   void add(const detect::CameraData::Label& truth, const std::vector<detect::Detection>& dets,
-           const DetectorEvalConfig& cfg) {
+           const DetectorEvalConfig& cfg, DetectorWindow& w) {
     ++m.windows;
     const detect::Detection* best = nullptr;
     for (const auto& d : dets)
       if (d.confidence >= cfg.threshold && (!best || d.confidence > best->confidence)) best = &d;
+    if (best) w.answer = *best;
     if (!truth.visible) {
       ++m.absent;
       if (best) ++m.false_positives;
@@ -50,17 +62,14 @@ struct Collector {
     const double e = std::hypot(best->x_px - b.x_px, best->y_px - b.y_px);
     if (e > std::max(cfg.match_min_px, cfg.match_radius_factor * b.r_px)) return;
     ++m.detected;
+    w.detected = true;
     err.push_back(e);
     iou.push_back(detect::circleIoU(best->x_px, best->y_px, best->r_px, b.x_px, b.y_px, b.r_px));
     radius.push_back(std::abs(best->r_px - b.r_px));
     const double ts = std::hypot(b.vx_px_per_ms, b.vy_px_per_ms);
     const double ps = std::hypot(best->vx_px_per_ms, best->vy_px_per_ms);
     speed.push_back(std::abs(ps - ts));
-    if (ts >= cfg.min_speed_for_angle_px_per_ms) {
-      const double dot = best->vx_px_per_ms * b.vx_px_per_ms + best->vy_px_per_ms * b.vy_px_per_ms;
-      const double c = ps > 0 ? std::clamp(dot / (ps * ts), -1.0, 1.0) : -1.0;
-      angle.push_back(std::acos(c) * 180.0 / std::numbers::pi);
-    }
+    if (ts >= cfg.min_speed_for_angle_px_per_ms) angle.push_back(angleErrorDeg(*best, b));
   }
   void merge(const Collector& o) {
     m.windows += o.m.windows;
@@ -167,7 +176,19 @@ DetectorEvalResult evaluateDetector(detect::Detector& model,
         const auto dets = model.detect(inputs, H, W, cfg.threshold, cfg.nms_iou);
         infer_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         infer_windows += n;
-        for (std::size_t k = 0; k < n; ++k) col.add(*labels[i0 + k], dets[k], cfg);
+        for (std::size_t k = 0; k < n; ++k) {
+          const auto& l = *labels[i0 + k];
+          DetectorWindow w;
+          w.camera = recordings[r].filename().string() + "/" + cam.camera;
+          w.t_us = l.t_us;
+          w.visible = l.visible;
+          w.truth = l.ball;
+          w.crop_x0_px = inputs[k].x0_px;
+          w.crop_y0_px = inputs[k].y0_px;
+          w.events = cam.window(l.t_us, spec.window_us).size();
+          col.add(l, dets[k], cfg, w);
+          res.windows.push_back(std::move(w));
+        }
         if (!cfg.full_frame && cfg.ball_free_crops) {
           // One crop per window away from the ball, all of the batch in one call.
           std::vector<detect::Detector::Input> free;
@@ -212,6 +233,38 @@ DetectorEvalResult evaluateDetector(detect::Detector& model,
   res.inference_ms_per_window = infer_windows ? 1e3 * infer_s / double(infer_windows) : 0.0;
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   return res;
+}
+
+std::vector<SpeedBin> bySpeed(const std::vector<DetectorWindow>& windows,
+                              const std::vector<double>& edges,
+                              double min_speed_for_angle_px_per_ms) {
+  if (edges.empty() || edges.front() != 0.0)
+    throw Error("bySpeed: the speed bins' edges must start at 0 px/ms");
+  for (std::size_t i = 1; i < edges.size(); ++i)
+    if (!(edges[i] > edges[i - 1])) throw Error("bySpeed: the speed bins' edges must increase");
+  std::vector<SpeedBin> bins(edges.size());
+  std::vector<std::vector<double>> err(edges.size()), ang(edges.size());
+  for (std::size_t i = 0; i < edges.size(); ++i) {
+    bins[i].min_px_per_ms = edges[i];
+    bins[i].max_px_per_ms =
+        i + 1 < edges.size() ? edges[i + 1] : std::numeric_limits<double>::infinity();
+  }
+  for (const auto& w : windows) {
+    if (!w.visible) continue;
+    const double ts = std::hypot(w.truth.vx_px_per_ms, w.truth.vy_px_per_ms);
+    const auto i =
+        std::size_t(std::upper_bound(edges.begin(), edges.end(), ts) - edges.begin()) - 1;
+    ++bins[i].visible;
+    if (!w.detected) continue;
+    ++bins[i].detected;
+    err[i].push_back(std::hypot(w.answer.x_px - w.truth.x_px, w.answer.y_px - w.truth.y_px));
+    if (ts >= min_speed_for_angle_px_per_ms) ang[i].push_back(angleErrorDeg(w.answer, w.truth));
+  }
+  for (std::size_t i = 0; i < bins.size(); ++i) {
+    bins[i].error_px = meanAndStd(err[i]);
+    bins[i].angle_error_deg = meanAndStd(ang[i]);
+  }
+  return bins;
 }
 
 LabelBias labelBias(const std::vector<Vec2>& estimates, const std::vector<Vec2>& labels) {

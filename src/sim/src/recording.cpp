@@ -7,6 +7,7 @@
 #include <cmath>
 #include <fstream>
 #include <mutex>
+#include <random>
 #include <thread>
 
 #include <yaml-cpp/yaml.h>
@@ -118,6 +119,10 @@ EventSensorRanges labSensorRanges(char lab) {
 RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
                                 const std::function<void(double)>& progress) {
   const auto wall0 = std::chrono::steady_clock::now();
+  if (!(cfg.light_scale_lo > 0.0 && cfg.light_scale_lo <= cfg.light_scale_hi &&
+        cfg.light_scale_hi <= 4.0))
+    throw Error("light scale range [" + std::to_string(cfg.light_scale_lo) + ", " +
+                std::to_string(cfg.light_scale_hi) + "]: need 0 < low <= high <= 4");
   if (fs::exists(dir) && !fs::is_empty(dir)) {
     throw Error("recording folder '" + dir.string() + "' exists and is not empty");
   }
@@ -125,7 +130,14 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
 
   const RallyGenerator gen(cfg.preset, cfg.environment, cfg.seed);
   const Rally rally = gen.generate(cfg.rally_index);
-  const LabLook look = labLook(cfg.lab);
+  LabLook look = labLook(cfg.lab);
+  double light_scale = cfg.light_scale_lo;
+  if (cfg.light_scale_hi > cfg.light_scale_lo) {
+    std::mt19937_64 rng(mix(mix(cfg.seed, cfg.rally_index), 0x4c494748));
+    light_scale += (cfg.light_scale_hi - cfg.light_scale_lo) *
+                   std::uniform_real_distribution<double>(0.0, 1.0)(rng);
+  }
+  look.light_level *= light_scale;
   const DynamicScene scene(
       rally, makePlayers(rally, cfg.seed, cfg.preset), look, makeRobots(rally, cfg.preset),
       makeWalkers(cfg.preset.background_people, look, mix(mix(cfg.seed, rally.index), 0x5741)));
@@ -350,6 +362,7 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
   y << YAML::Key << "shots" << YAML::Value << summary.shots;
   y << YAML::Key << "max_ball_speed_mps" << YAML::Value << summary.max_speed_mps;
   y << YAML::Key << "max_spin_rps" << YAML::Value << summary.max_spin_rps;
+  y << YAML::Key << "light_scale" << YAML::Value << light_scale;
   y << YAML::Key << "truth" << YAML::Value << "truth.h5";
   y << YAML::Key << "rig" << YAML::Value << "rig.yaml";
   y << YAML::Key << "event_cameras" << YAML::Value << YAML::BeginSeq;

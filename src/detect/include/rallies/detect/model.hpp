@@ -117,6 +117,10 @@ struct TrainConfig {
   std::filesystem::path checkpoint;  ///< written every `checkpoint_every` steps and at the end
   std::int64_t checkpoint_every = 250;
   bool resume = false;  ///< continue from `checkpoint` when it exists
+  /// Fine-tuning: start from this model's weights (the same network: width, channels, heads)
+  /// with a fresh optimiser at step 0; ignored when a checkpoint is resumed. Empty: initial
+  /// weights from the seed.
+  std::filesystem::path init;
 };
 
 struct LossTerms {

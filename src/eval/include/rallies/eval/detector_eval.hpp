@@ -67,12 +67,43 @@ struct DetectorMetrics {
   }
 };
 
+/// One evaluated window: the truth and the answer (the most confident detection at or above
+/// the threshold; confidence 0 when there is none).
+struct DetectorWindow {
+  std::string camera;  ///< "rally_x/ev_a1"
+  TimeUs t_us = 0;
+  bool visible = false;
+  detect::BallTarget truth;
+  detect::Detection answer;
+  bool detected = false;               ///< a visible ball and an answer within the match radius
+  int crop_x0_px = 0, crop_y0_px = 0;  ///< the crop's origin (0, 0 in full-frame mode)
+  std::size_t events = 0;              ///< events in the window (the whole camera)
+};
+
 struct DetectorEvalResult {
   DetectorMetrics all;
+  std::vector<DetectorWindow> windows;  ///< every window, in evaluation order
   std::vector<std::pair<std::string, DetectorMetrics>> per_recording;  ///< "rally_x/ev_a1"
   double inference_ms_per_window = 0;
   double wall_s = 0;
 };
+
+/// Windows with a visible ball grouped by the ball's true image speed: bin i holds speeds in
+/// [edges[i], edges[i + 1]) (the last bin is open above). Per bin the detection rate and, over
+/// its detected windows, the mean localisation and velocity angle errors (the angle only where
+/// the speed reaches `min_speed_for_angle_px_per_ms`, as in the metrics).
+struct SpeedBin {
+  double min_px_per_ms = 0, max_px_per_ms = 0;  ///< max: +infinity for the last bin
+  std::size_t visible = 0, detected = 0;
+  MeanStd error_px, angle_error_deg;
+  [[nodiscard]] double detectionRate() const {
+    return visible ? double(detected) / double(visible) : 0.0;
+  }
+};
+/// `edges` must be increasing and start at 0 (an Error otherwise).
+std::vector<SpeedBin> bySpeed(const std::vector<DetectorWindow>& windows,
+                              const std::vector<double>& edges,
+                              double min_speed_for_angle_px_per_ms = 0.5);
 
 /// Evaluates `model` on recordings (folders with truth.h5).
 DetectorEvalResult evaluateDetector(detect::Detector& model,

@@ -48,6 +48,10 @@ struct RecordingConfig {
     return c;
   }();
   bool randomise_sensor = true;  ///< draw each camera's parameters from the ranges (randomise())
+  /// Light randomisation (training data): each rally's light level is the lab's times a factor
+  /// drawn uniformly in [light_scale_lo, light_scale_hi], deterministic by (seed, rally), and
+  /// written to recording.yaml as `light_scale`. 1, 1: the lab's own light.
+  double light_scale_lo = 1.0, light_scale_hi = 1.0;
   /// Ranges of the randomisation; empty: labSensorRanges(lab).
   std::optional<EventSensorRanges> ranges;
   EventCameraSimOptions event_options;
