@@ -454,11 +454,13 @@ void runEvalDetector(const EvalDetArgs& a) {
     for (const auto& [lab, r] : results) {
       const auto& m = r.all;
       std::cout << fmt::format(
-          "| {} | {} / {} | {} | {} | {:.1f} % | {} | {} | {} | {} / {:.1f} % of {} |\n", lab,
-          m.visible, m.absent, pm(m.error_px, 2), pm(m.iou, 2), 100 * m.detectionRate(),
+          "| {} | {} / {} | {} | {} | {:.1f} % | {} | {} | {} | {} / {} |\n", lab, m.visible,
+          m.absent, pm(m.error_px, 2), pm(m.iou, 2), 100 * m.detectionRate(),
           pm(m.speed_error_px_per_ms, 2), pm(m.angle_error_deg, 1), pm(m.radius_error_px, 2),
           m.absent ? fmt::format("{:.1f} %", 100 * m.falsePositiveRate()) : std::string("-"),
-          100 * m.ballFreeFalsePositiveRate(), m.ball_free);
+          m.ball_free
+              ? fmt::format("{:.1f} % of {}", 100 * m.ballFreeFalsePositiveRate(), m.ball_free)
+              : std::string("-"));
     }
     std::cout << "| paper, lab A | | 0.75 | 0.79 | - | 0.93 | 12.37 | | |\n"
                  "| paper, lab B (unseen) | | 0.76 | 0.81 | - | 0.95 | 12.18 | | |\n\n";

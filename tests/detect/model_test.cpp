@@ -49,9 +49,8 @@ class RingSource final : public SampleSource {
   InputSpec spec_;
 };
 
-TEST(Model, ShortTrainingReducesTheLoss) {
-  Detector net(tinyConfig(), 1);
-  RingSource src(net.config().input);
+/// 60 steps of batch 8 at a high learning rate, velocity at full weight, no checkpoints.
+TrainConfig shortRun() {
   TrainConfig tc;
   tc.steps = 60;
   tc.batch = 8;
@@ -60,6 +59,13 @@ TEST(Model, ShortTrainingReducesTheLoss) {
   tc.threads = 1;
   tc.checkpoint_every = 0;
   tc.w_velocity = {1.0, 1.0, 0, 0};
+  return tc;
+}
+
+TEST(Model, ShortTrainingReducesTheLoss) {
+  Detector net(tinyConfig(), 1);
+  RingSource src(net.config().input);
+  const TrainConfig tc = shortRun();
   std::vector<double> losses;
   const TrainResult r =
       train(net, src, tc, [&](const TrainProgress& p) { losses.push_back(p.loss.total); });
@@ -119,15 +125,8 @@ TEST(Model, FineTuningStartsFromTheGivenWeights) {
   const fs::path dir = fs::temp_directory_path() / "rallies_detect_finetune_test";
   fs::remove_all(dir);
   fs::create_directories(dir);
-  TrainConfig tc;
-  tc.steps = 60;
-  tc.batch = 8;
-  tc.accumulation = 1;
-  tc.lr = 3e-3;
-  tc.threads = 1;
-  tc.checkpoint_every = 0;
+  TrainConfig tc = shortRun();
   tc.checkpoint = dir / "base.pt";
-  tc.w_velocity = {1.0, 1.0, 0, 0};
   Detector base(tinyConfig(), 5);
   RingSource src(base.config().input);
   const TrainResult scratch = train(base, src, tc);
