@@ -28,6 +28,7 @@ struct SimulateArgs {
   double max_duration_s = 0;
   bool no_randomise = false;
   std::vector<double> light_scale;
+  bool randomise_look = false;
   bool frames = false;
   bool json = false;
   bool quiet = false;
@@ -46,6 +47,7 @@ void run(const SimulateArgs& a) {
       a.physics.empty() ? physics::Environment{} : physics::loadEnvironment(a.physics);
   cfg.seed = a.seed;
   cfg.randomise_sensor = !a.no_randomise;
+  cfg.randomise_look = a.randomise_look;
   if (!a.light_scale.empty()) {
     cfg.light_scale_lo = a.light_scale.front();
     cfg.light_scale_hi = a.light_scale.back();
@@ -145,6 +147,8 @@ void addSimulateCommand(CLI::App& app) {
                 "(training data: lighting randomised)")
       ->expected(1, 2)
       ->check(CLI::Range(0.05, 4.0));
+  c->add_flag("--randomise-look", a->randomise_look,
+              "Draw the table, floor and wall colours per rally (training data)");
   c->add_flag("--json", a->json, "Print the summary as JSON");
   c->add_flag("--quiet", a->quiet, "No progress bar");
   c->callback([a] { run(*a); });

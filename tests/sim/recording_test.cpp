@@ -1,4 +1,5 @@
 // A short recording written to disk and read back: layout, events, truth, stats.
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 
@@ -12,6 +13,7 @@
 #include "rallies/io/hdf5_tables.hpp"
 #include "rallies/sim/recording.hpp"
 #include "rallies/sim/recording_stats.hpp"
+#include "rallies/sim/scene.hpp"
 #include "rallies/sim/truth.hpp"
 
 namespace rallies::sim {
@@ -288,6 +290,49 @@ TEST_F(RecordingTest, LightScaleIsDrawnPerRallyAndRecorded) {
   EXPECT_FALSE(fs::exists(dir_ / "bad"));
   cfg.light_scale_lo = cfg.light_scale_hi = 0.0;
   EXPECT_THROW(writeRecording(cfg, dir_ / "bad"), Error);
+}
+
+// Colour randomisation: the drawn colours stay in their documented ranges (a blue-to-green table,
+// tinted grey floor and walls), differ between draws, and leave the rest of the look alone.
+TEST(RandomiseLook, DrawsTableFloorAndWallsInTheirRanges) {
+  std::mt19937_64 rng(5);
+  const LabLook base = labLook('A');
+  std::vector<double> tables;
+  for (int i = 0; i < 200; ++i) {
+    const LabLook l = randomiseLook(base, rng);
+    EXPECT_GE(luminance(l.table_rgb), 0.06 - 1e-9);
+    EXPECT_LE(luminance(l.table_rgb), 0.25 + 1e-9);
+    EXPECT_LT(l.table_rgb.x(), std::max(l.table_rgb.y(), l.table_rgb.z()));  // blue or green
+    EXPECT_GE(luminance(l.floor_rgb), 0.08 - 1e-9);
+    EXPECT_LE(luminance(l.floor_rgb), 0.35 + 1e-9);
+    EXPECT_GE(luminance(l.wall_rgb), 0.03 - 1e-9);
+    EXPECT_LE(luminance(l.wall_rgb), 0.2 + 1e-9);
+    for (int c = 0; c < 3; ++c) {  // a tint of at most +-25 % around a grey
+      EXPECT_LE(l.floor_rgb[c], 1.25 / 0.75 * l.floor_rgb.minCoeff() + 1e-9);
+    }
+    EXPECT_EQ(l.ball_rgb, base.ball_rgb);
+    EXPECT_EQ(l.light_level, base.light_level);
+    tables.push_back(luminance(l.table_rgb));
+  }
+  EXPECT_LT(*std::min_element(tables.begin(), tables.end()), 0.08);
+  EXPECT_GT(*std::max_element(tables.begin(), tables.end()), 0.23);
+}
+
+TEST_F(RecordingTest, RandomisedLookIsRecordedAndDeterministic) {
+  auto cfg = smallConfig();
+  cfg.max_duration_s = 0.05;
+  cfg.event_files = EventFileKind::Evt3;
+  cfg.randomise_look = true;
+  writeRecording(cfg, dir_ / "a");
+  writeRecording(cfg, dir_ / "b");
+  const auto look = [](const fs::path& dir) {
+    return config::Node::loadFile(dir / "recording.yaml")["look"]["table_rgb"].asDoubles(3);
+  };
+  EXPECT_EQ(look(dir_ / "a"), look(dir_ / "b"));
+  EXPECT_NE(look(dir_ / "a"), std::vector<double>({0.05, 0.12, 0.30}));  // lab A's own table
+  cfg.rally_index = 1;
+  writeRecording(cfg, dir_ / "c");
+  EXPECT_NE(look(dir_ / "a"), look(dir_ / "c"));
 }
 
 TEST_F(RecordingTest, BadRequestsFailClearly) {

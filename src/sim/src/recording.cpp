@@ -138,6 +138,10 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
                    std::uniform_real_distribution<double>(0.0, 1.0)(rng);
   }
   look.light_level *= light_scale;
+  if (cfg.randomise_look) {
+    std::mt19937_64 rng(mix(mix(cfg.seed, cfg.rally_index), 0x4c4f4f4b));
+    look = randomiseLook(look, rng);
+  }
   const DynamicScene scene(
       rally, makePlayers(rally, cfg.seed, cfg.preset), look, makeRobots(rally, cfg.preset),
       makeWalkers(cfg.preset.background_people, look, mix(mix(cfg.seed, rally.index), 0x5741)));
@@ -363,6 +367,18 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
   y << YAML::Key << "max_ball_speed_mps" << YAML::Value << summary.max_speed_mps;
   y << YAML::Key << "max_spin_rps" << YAML::Value << summary.max_spin_rps;
   y << YAML::Key << "light_scale" << YAML::Value << light_scale;
+  {
+    const auto rgb = [&](const char* key, const Vec3& c) {
+      y << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginSeq << c.x() << c.y()
+        << c.z() << YAML::EndSeq;
+    };
+    y << YAML::Key << "look" << YAML::Value << YAML::BeginMap;
+    rgb("table_rgb", look.table_rgb);
+    rgb("floor_rgb", look.floor_rgb);
+    rgb("wall_rgb", look.wall_rgb);
+    y << YAML::Key << "randomised" << YAML::Value << cfg.randomise_look;
+    y << YAML::EndMap;
+  }
   y << YAML::Key << "truth" << YAML::Value << "truth.h5";
   y << YAML::Key << "rig" << YAML::Value << "rig.yaml";
   y << YAML::Key << "event_cameras" << YAML::Value << YAML::BeginSeq;

@@ -437,6 +437,29 @@ LabLook labLook(char lab) {
   return look;
 }
 
+LabLook randomiseLook(LabLook look, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const auto withLuminance = [](const Vec3& rgb, double lum) -> Vec3 {
+    return rgb * (lum / luminance(rgb));
+  };
+  // Table: between a blue and a green top. The draws are made one by one, in a fixed order.
+  const Vec3 blue(0.15, 0.35, 1.0), green(0.2, 1.0, 0.45);
+  const double t = u(rng);
+  const double table_lum = 0.06 + 0.19 * u(rng);
+  const Vec3 table = (1 - t) * blue + t * green;
+  look.table_rgb = withLuminance(table, table_lum);
+  // Floor and walls: greys with a tint of up to +-25 % per channel.
+  const auto tinted = [&](double lo, double hi) -> Vec3 {
+    Vec3 tint;
+    for (int c = 0; c < 3; ++c) tint[c] = 1 + 0.5 * (u(rng) - 0.5);
+    const double lum = lo + (hi - lo) * u(rng);
+    return withLuminance(tint, lum);
+  };
+  look.floor_rgb = tinted(0.08, 0.35);
+  look.wall_rgb = tinted(0.03, 0.2);
+  return look;
+}
+
 std::vector<Primitive> staticScene(const LabLook& look, const TableGeometry& t) {
   std::vector<Primitive> s;
   const double fz = t.floor_z_m;

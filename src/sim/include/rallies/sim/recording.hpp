@@ -52,6 +52,9 @@ struct RecordingConfig {
   /// drawn uniformly in [light_scale_lo, light_scale_hi], deterministic by (seed, rally), and
   /// written to recording.yaml as `light_scale`. 1, 1: the lab's own light.
   double light_scale_lo = 1.0, light_scale_hi = 1.0;
+  /// Colour randomisation (training data): the table, floor and walls get colours drawn per rally
+  /// (randomiseLook), deterministic by (seed, rally), written to recording.yaml under `look`.
+  bool randomise_look = false;
   /// Ranges of the randomisation; empty: labSensorRanges(lab).
   std::optional<EventSensorRanges> ranges;
   EventCameraSimOptions event_options;

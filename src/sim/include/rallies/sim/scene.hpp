@@ -3,6 +3,7 @@
 // static room (floor, cage walls, table with lines, legs, net) and for moving things (ball,
 // players' limbs, rackets). Ray casting against them gives what a camera pixel sees.
 #include <cstdint>
+#include <random>
 #include <vector>
 
 #include "rallies/core/table.hpp"
@@ -95,6 +96,10 @@ struct LabLook {
   double cage_height_m = 3.0;  ///< above the floor
 };
 LabLook labLook(char lab);  ///< 'A' or 'B'
+/// `look` with its table (blue to green, luminance 0.06 to 0.25), floor (a tinted grey,
+/// luminance 0.08 to 0.35) and walls (a tinted grey, luminance 0.03 to 0.2) drawn from `rng`
+/// (domain randomisation of training data: rallies simulate --randomise-look).
+LabLook randomiseLook(LabLook look, std::mt19937_64& rng);
 
 /// The static room: floor, cage walls, table top with lines, legs, net.
 std::vector<Primitive> staticScene(const LabLook& look, const TableGeometry& table = {});
