@@ -362,6 +362,11 @@ std::string speedBinName(const eval::SpeedBin& b) {
              : fmt::format(">= {:g}", b.min_px_per_ms);
 }
 
+/// A bin's median offset along the motion, or "-" where no window is fast enough for one.
+std::string alongText(const eval::SpeedBin& b) {
+  return b.angle_error_deg.n ? fmt::format("{:+.2f}", b.median_along_px) : std::string("-");
+}
+
 void runEvalDetector(const EvalDetArgs& a) {
   detect::Detector model = loadModel(a.model, a.backend, a.threads);
   if (model.config().in_channels != 2)
@@ -437,7 +442,8 @@ void runEvalDetector(const EvalDetArgs& a) {
              {"detection_rate", b.detectionRate()},
              {"error_px", b.error_px.mean},
              {"angle_error_deg", b.angle_error_deg.mean},
-             {"angle_n", b.angle_error_deg.n}});
+             {"angle_n", b.angle_error_deg.n},
+             {"median_along_px", b.median_along_px}});
       j["labs"].push_back(l);
     }
     emitJson(j);
@@ -465,12 +471,13 @@ void runEvalDetector(const EvalDetArgs& a) {
     std::cout << "| paper, lab A | | 0.75 | 0.79 | - | 0.93 | 12.37 | | |\n"
                  "| paper, lab B (unseen) | | 0.76 | 0.81 | - | 0.95 | 12.18 | | |\n\n";
     std::cout << "| lab | true image speed (px/ms) | windows | detection | error (px) | "
-                 "velocity angle error (deg) |\n|---|---|---|---|---|---|\n";
+                 "velocity angle error (deg) | offset along the motion (px, median) |\n"
+                 "|---|---|---|---|---|---|---|\n";
     for (const auto& [lab, r] : results)
       for (const auto& b : eval::bySpeed(r.windows, kSpeedEdges))
-        std::cout << fmt::format("| {} | {} | {} | {:.1f} % | {} | {} |\n", lab, speedBinName(b),
-                                 b.visible, 100 * b.detectionRate(), pm(b.error_px, 2),
-                                 pm(b.angle_error_deg, 1));
+        std::cout << fmt::format("| {} | {} | {} | {:.1f} % | {} | {} | {} |\n", lab,
+                                 speedBinName(b), b.visible, 100 * b.detectionRate(),
+                                 pm(b.error_px, 2), pm(b.angle_error_deg, 1), alongText(b));
     return;
   }
   for (const auto& [lab, r] : results) {
@@ -487,12 +494,12 @@ void runEvalDetector(const EvalDetArgs& a) {
              fmt::format("{:.1f} %", 100 * m.falsePositiveRate()),
              fmt::format("{:.1f} % of {}", 100 * m.ballFreeFalsePositiveRate(), m.ball_free)});
     std::cout << t.str() << "\n";
-    Table ts(
-        {"true image speed (px/ms)", "visible", "detection", "error (px)", "angle error (deg)"});
+    Table ts({"true image speed (px/ms)", "visible", "detection", "error (px)", "angle error (deg)",
+              "along the motion (px, median)"});
     for (const auto& b : eval::bySpeed(r.windows, kSpeedEdges))
       ts.row({speedBinName(b), std::to_string(b.visible),
               fmt::format("{:.1f} %", 100 * b.detectionRate()), pm(b.error_px, 2),
-              pm(b.angle_error_deg, 1)});
+              pm(b.angle_error_deg, 1), alongText(b)});
     std::cout << ts.str() << "\n";
   }
 }

@@ -78,6 +78,9 @@ TEST(DetectorEvalStats, BySpeedGroupsTheWindowsByTheTrueImageSpeed) {
   EXPECT_EQ(bins[0].angle_error_deg.n, 0U);
   EXPECT_EQ(bins[1].visible, 1U);
   EXPECT_NEAR(bins[1].angle_error_deg.mean, 45.0, 1e-9);
+  EXPECT_NEAR(bins[1].median_along_px, 0.5, 1e-12);   // 0.5 px ahead of a ball moving +x
+  EXPECT_NEAR(bins[2].median_along_px, -0.3, 1e-12);  // 0.3 px behind a ball moving -x
+  EXPECT_EQ(bins[0].median_along_px, 0.0);            // too slow for a direction
   EXPECT_EQ(bins[2].visible, 1U);
   EXPECT_NEAR(bins[2].angle_error_deg.mean, 0.0, 1e-6);
   EXPECT_NEAR(bins[2].error_px.mean, 0.3, 1e-12);

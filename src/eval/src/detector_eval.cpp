@@ -243,7 +243,7 @@ std::vector<SpeedBin> bySpeed(const std::vector<DetectorWindow>& windows,
   for (std::size_t i = 1; i < edges.size(); ++i)
     if (!(edges[i] > edges[i - 1])) throw Error("bySpeed: the speed bins' edges must increase");
   std::vector<SpeedBin> bins(edges.size());
-  std::vector<std::vector<double>> err(edges.size()), ang(edges.size());
+  std::vector<std::vector<double>> err(edges.size()), ang(edges.size()), along(edges.size());
   for (std::size_t i = 0; i < edges.size(); ++i) {
     bins[i].min_px_per_ms = edges[i];
     bins[i].max_px_per_ms =
@@ -258,11 +258,17 @@ std::vector<SpeedBin> bySpeed(const std::vector<DetectorWindow>& windows,
     if (!w.detected) continue;
     ++bins[i].detected;
     err[i].push_back(std::hypot(w.answer.x_px - w.truth.x_px, w.answer.y_px - w.truth.y_px));
-    if (ts >= min_speed_for_angle_px_per_ms) ang[i].push_back(angleErrorDeg(w.answer, w.truth));
+    if (ts >= min_speed_for_angle_px_per_ms) {
+      ang[i].push_back(angleErrorDeg(w.answer, w.truth));
+      along[i].push_back(((w.answer.x_px - w.truth.x_px) * w.truth.vx_px_per_ms +
+                          (w.answer.y_px - w.truth.y_px) * w.truth.vy_px_per_ms) /
+                         ts);
+    }
   }
   for (std::size_t i = 0; i < bins.size(); ++i) {
     bins[i].error_px = meanAndStd(err[i]);
     bins[i].angle_error_deg = meanAndStd(ang[i]);
+    bins[i].median_along_px = medianOf(along[i]);
   }
   return bins;
 }

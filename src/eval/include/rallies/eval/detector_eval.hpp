@@ -90,12 +90,14 @@ struct DetectorEvalResult {
 
 /// Windows with a visible ball grouped by the ball's true image speed: bin i holds speeds in
 /// [edges[i], edges[i + 1]) (the last bin is open above). Per bin the detection rate and, over
-/// its detected windows, the mean localisation and velocity angle errors (the angle only where
-/// the speed reaches `min_speed_for_angle_px_per_ms`, as in the metrics).
+/// its detected windows, the mean localisation and velocity angle errors and the median offset
+/// of the answer along the true motion (positive ahead of the ball; the angle and the offset only
+/// where the speed reaches `min_speed_for_angle_px_per_ms`, as in the metrics).
 struct SpeedBin {
   double min_px_per_ms = 0, max_px_per_ms = 0;  ///< max: +infinity for the last bin
   std::size_t visible = 0, detected = 0;
   MeanStd error_px, angle_error_deg;
+  double median_along_px = 0;  ///< 0 when no window qualifies
   [[nodiscard]] double detectionRate() const {
     return visible ? double(detected) / double(visible) : 0.0;
   }
@@ -111,9 +113,6 @@ DetectorEvalResult evaluateDetector(detect::Detector& model,
                                     const DetectorEvalConfig& config,
                                     const std::function<void(double)>& progress = {});
 
-/// The real crops (binary occupancy, 64 x 64): the model's most confident detection per crop
-/// (a miss below `threshold`), error against the labelled centre; and the naive baseline, the
-/// centroid of the active pixels.
 /// How a set of estimates sits from the labels of real crops: medians of estimate minus label
 /// per image axis, and along and across the motion. The motion is the direction from the crop
 /// centre (31, 31), the previous label, to the label; crops whose label lies within 3 px of the
@@ -142,6 +141,9 @@ struct RealCropsResult {
     return crops ? double(detected) / double(crops) : 0.0;
   }
 };
+/// The real crops (binary occupancy, 64 x 64): the model's most confident detection per crop
+/// (a miss below `threshold`), error against the labelled centre; and the naive baseline, the
+/// centroid of the active pixels.
 RealCropsResult evaluateRealCrops(detect::Detector& model, const std::vector<io::EventCrop>& crops,
                                   double threshold = 0.1);
 
