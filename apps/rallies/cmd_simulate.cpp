@@ -6,6 +6,7 @@
 #include "commands.hpp"
 #include "output.hpp"
 #include "progress.hpp"
+#include "rallies/core/config.hpp"
 #include "rallies/core/error.hpp"
 #include "rallies/sim/recording.hpp"
 
@@ -29,6 +30,7 @@ struct SimulateArgs {
   bool no_randomise = false;
   std::vector<double> light_scale;
   bool randomise_look = false;
+  std::string sensor_ranges;
   bool frames = false;
   bool json = false;
   bool quiet = false;
@@ -54,6 +56,12 @@ void run(const SimulateArgs& a) {
     if (cfg.light_scale_lo > cfg.light_scale_hi)
       throw Error(fmt::format("--light-scale {} {}: the low end is above the high end",
                               cfg.light_scale_lo, cfg.light_scale_hi));
+  }
+  if (!a.sensor_ranges.empty()) {
+    if (a.no_randomise) throw Error("--sensor-ranges and --no-randomise exclude each other");
+    cfg.ranges =
+        sim::parseEventSensorRanges(config::readTextFile(a.sensor_ranges, "sensor ranges file"),
+                                    a.sensor_ranges, sim::labSensorRanges(cfg.lab));
   }
   cfg.event_cameras = a.cameras;
   cfg.max_duration_s = a.max_duration_s;
@@ -149,6 +157,9 @@ void addSimulateCommand(CLI::App& app) {
       ->check(CLI::Range(0.05, 4.0));
   c->add_flag("--randomise-look", a->randomise_look,
               "Draw the table, floor and wall colours per rally (training data)");
+  c->add_option("--sensor-ranges", a->sensor_ranges,
+                "YAML file of [low, high] ranges the event cameras' parameters are drawn from "
+                "(keys of sim::parseEventSensorRanges; keys left out keep the lab's ranges)");
   c->add_flag("--json", a->json, "Print the summary as JSON");
   c->add_flag("--quiet", a->quiet, "No progress bar");
   c->callback([a] { run(*a); });

@@ -217,6 +217,13 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   fails({"simulate", "--light-scale", "0.9", "0.4", "--out", (dir_ / "s").string()},
         "--light-scale 0.9 0.4");
   fails({"simulate", "--light-scale", "0", "--out", (dir_ / "s").string()}, "--light-scale");
+  const fs::path bad_ranges = dir_ / "ranges.yaml";
+  std::ofstream(bad_ranges) << "contrast: [0.5, 0.2]\n";
+  fails({"simulate", "--sensor-ranges", bad_ranges.string(), "--out", (dir_ / "s").string()},
+        "contrast: low end 0.5 is above the high end 0.2");
+  fails({"simulate", "--sensor-ranges", (dir_ / "none.yaml").string(), "--out",
+         (dir_ / "s").string()},
+        "none.yaml");
   fails({"train", (dir_ / "s").string(), "--out", (dir_ / "m.pt").string(), "--resume", "--init",
          (kModels / "ball_w025.pt").string()},
         "--init and --resume");
@@ -268,6 +275,30 @@ TEST_F(Cli, SimulateWritesWhatItReportsAndStatsAgrees) {
     EXPECT_GT(events, 0) << name;
     EXPECT_NEAR((*s)["mean_rate_mevps"].get<double>(), double(events) / duration_s * 1e-6, 1e-9);
     EXPECT_LE((*s)["ball_events"].get<std::int64_t>(), events);
+  }
+}
+
+// --sensor-ranges: each camera's drawn parameters (recording.yaml) lie in the file's ranges.
+TEST_F(Cli, SimulateDrawsTheSensorFromTheGivenRanges) {
+  const fs::path ranges = dir_ / "ranges.yaml";
+  std::ofstream(ranges) << "contrast: [0.21, 0.22]\nshot_noise_hz: [0.7, 0.8]\n";
+  const fs::path rec =
+      simulate("rec", 0.01, {"--cameras", "ev_a1", "ev_b1", "--sensor-ranges", ranges.string()});
+  const std::string yaml = slurp(rec / "recording.yaml");
+  const auto values = [&](const std::string& key) {
+    std::vector<double> v;
+    const std::regex re(key + ": ([0-9.e+-]+)");
+    for (auto it = std::sregex_iterator(yaml.begin(), yaml.end(), re); it != std::sregex_iterator();
+         ++it)
+      v.push_back(std::stod((*it)[1].str()));
+    return v;
+  };
+  const auto contrast = values("contrast_on"), shot = values("shot_noise_rate_hz");
+  ASSERT_EQ(contrast.size(), 2u) << yaml;
+  ASSERT_EQ(shot.size(), 2u) << yaml;
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_TRUE(contrast[i] >= 0.21 && contrast[i] <= 0.22) << contrast[i];
+    EXPECT_TRUE(shot[i] >= 0.7 && shot[i] <= 0.8) << shot[i];
   }
 }
 

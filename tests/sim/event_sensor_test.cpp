@@ -458,5 +458,52 @@ TEST(EventSensorConfig, RandomiseDrawsFromTheRanges) {
   EXPECT_GT(max_c, 0.33);
 }
 
+// Ranges from YAML: given keys replace the base's pairs, the others are kept; bad pairs name the
+// key and line.
+TEST(EventSensorRanges, ParsedPairsReplaceOnlyTheirKeys) {
+  EventSensorRanges base;
+  base.contrast_lo = 0.3;
+  base.contrast_hi = 0.55;
+  const EventSensorRanges r = parseEventSensorRanges(
+      "shot_noise_hz: [0.05, 0.9]\nrefractory_us: [20, 500]\n", "ranges.yaml", base);
+  EXPECT_EQ(r.shot_lo_hz, 0.05);
+  EXPECT_EQ(r.shot_hi_hz, 0.9);
+  EXPECT_EQ(r.refractory_lo_us, 20.0);
+  EXPECT_EQ(r.refractory_hi_us, 500.0);
+  EXPECT_EQ(r.contrast_lo, 0.3);
+  EXPECT_EQ(r.contrast_hi, 0.55);
+  EXPECT_EQ(r.leak_lo_hz, base.leak_lo_hz);
+  EXPECT_EQ(r.hot_rate_hi_hz, base.hot_rate_hi_hz);
+  // Every key, and draws from the result stay inside it.
+  const EventSensorRanges all = parseEventSensorRanges(
+      "contrast: [0.2, 0.25]\ncontrast_ratio: [0.9, 1.1]\nmismatch: [0.01, 0.02]\n"
+      "cutoff_hz: [300, 400]\nshot_noise_hz: [0.1, 0.2]\nleak_hz: [0.02, 0.03]\n"
+      "refractory_us: [50, 60]\nhot_pixel_fraction: [0, 0]\nhot_pixel_rate_hz: [5, 6]\n",
+      "ranges.yaml");
+  std::mt19937_64 rng(5);
+  for (int i = 0; i < 100; ++i) {
+    const EventSensorConfig c = randomise(EventSensorConfig{}, rng, all);
+    EXPECT_TRUE(c.contrast_on >= 0.2 && c.contrast_on <= 0.25);
+    EXPECT_TRUE(c.cutoff_hz >= 300 && c.cutoff_hz <= 400);
+    EXPECT_TRUE(c.shot_noise_rate_hz >= 0.1 && c.shot_noise_rate_hz <= 0.2);
+    EXPECT_TRUE(c.refractory_us >= 50 && c.refractory_us <= 60);
+    EXPECT_EQ(c.hot_pixel_fraction, 0.0);
+  }
+  const auto errorOf = [](const std::string& yaml) {
+    try {
+      (void)parseEventSensorRanges(yaml, "ranges.yaml");
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(errorOf("shot_noise: [0.1, 0.2]\n").find("shot_noise"), std::string::npos);
+  EXPECT_NE(errorOf("contrast: [0.5, 0.2]\n").find("above the high end"), std::string::npos);
+  EXPECT_NE(errorOf("contrast: [0.2]\n").find("expected 2 numbers"), std::string::npos);
+  EXPECT_NE(errorOf("leak_hz: [0, 0.2]\n").find("log-uniformly"), std::string::npos);
+  EXPECT_NE(errorOf("mismatch: [0.1, 2]\n").find("out of range"), std::string::npos);
+  EXPECT_NE(errorOf("\ncutoff_hz: [a, 2]\n").find("ranges.yaml:2"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace rallies::sim

@@ -95,6 +95,50 @@ EventSensorConfig parseEventSensorConfig(const std::string& yaml_text, const std
   return parseEventSensorConfig(config::Node::parse(yaml_text, source));
 }
 
+EventSensorRanges parseEventSensorRanges(const config::Node& node, EventSensorRanges base) {
+  struct RangeField {
+    const char* key;
+    double EventSensorRanges::*lo_member;
+    double EventSensorRanges::*hi_member;
+    double lo, hi;  ///< allowed values
+    bool log;       ///< drawn log-uniformly: both ends must be positive
+  };
+  using R = EventSensorRanges;
+  static constexpr RangeField kRangeFields[] = {
+      {"contrast", &R::contrast_lo, &R::contrast_hi, 1e-3, 5.0, false},
+      {"contrast_ratio", &R::contrast_ratio_lo, &R::contrast_ratio_hi, 1e-3, 1e3, true},
+      {"mismatch", &R::mismatch_lo, &R::mismatch_hi, 0.0, 1.0, false},
+      {"cutoff_hz", &R::cutoff_lo_hz, &R::cutoff_hi_hz, 0.0, 1e6, false},
+      {"shot_noise_hz", &R::shot_lo_hz, &R::shot_hi_hz, 0.0, 1e4, true},
+      {"leak_hz", &R::leak_lo_hz, &R::leak_hi_hz, 0.0, 1e4, true},
+      {"refractory_us", &R::refractory_lo_us, &R::refractory_hi_us, 0.0, kRefractoryMaxUs, true},
+      {"hot_pixel_fraction", &R::hot_fraction_lo, &R::hot_fraction_hi, 0.0, 1.0, false},
+      {"hot_pixel_rate_hz", &R::hot_rate_lo_hz, &R::hot_rate_hi_hz, 0.0, 1e6, true},
+  };
+  node.allowKeys({"contrast", "contrast_ratio", "mismatch", "cutoff_hz", "shot_noise_hz", "leak_hz",
+                  "refractory_us", "hot_pixel_fraction", "hot_pixel_rate_hz"});
+  for (const RangeField& f : kRangeFields) {
+    const auto n = node.get(f.key);
+    if (!n) continue;
+    const std::vector<double> v = n->asDoubles(2);
+    for (const double x : v) config::inRange(*n, x, f.lo, f.hi);
+    if (v[0] > v[1]) {
+      std::ostringstream os;
+      os << "low end " << v[0] << " is above the high end " << v[1];
+      n->fail(os.str());
+    }
+    if (f.log && !(v[0] > 0.0)) n->fail("drawn log-uniformly: both ends must be positive");
+    base.*f.lo_member = v[0];
+    base.*f.hi_member = v[1];
+  }
+  return base;
+}
+
+EventSensorRanges parseEventSensorRanges(const std::string& yaml_text, const std::string& source,
+                                         EventSensorRanges base) {
+  return parseEventSensorRanges(config::Node::parse(yaml_text, source), base);
+}
+
 EventSensorConfig randomise(const EventSensorConfig& base, std::mt19937_64& rng,
                             const EventSensorRanges& r) {
   const auto uni = [&](double lo, double hi, const char* what) {

@@ -67,6 +67,16 @@ struct EventSensorRanges {
   double hot_rate_lo_hz = 10.0, hot_rate_hi_hz = 1000.0;      ///< log
 };
 
+/// Reads ranges from a mapping whose keys each take a [low, high] pair: contrast, contrast_ratio,
+/// mismatch, cutoff_hz, shot_noise_hz, leak_hz, refractory_us, hot_pixel_fraction,
+/// hot_pixel_rate_hz. Keys left out keep `base`'s range. Unknown keys, pairs with low > high,
+/// values outside the pixel model's ranges (parseEventSensorConfig) and non-positive ends of the
+/// log-uniform ranges are errors naming the file, line and key.
+EventSensorRanges parseEventSensorRanges(const config::Node& node, EventSensorRanges base = {});
+/// Same, from YAML text; `source` names it in errors.
+EventSensorRanges parseEventSensorRanges(const std::string& yaml_text, const std::string& source,
+                                         EventSensorRanges base = {});
+
 /// A copy of `base` with thresholds, mismatch, cut-off, noise rates, refractory period and hot
 /// pixels drawn from `ranges` (log_eps, min_contrast and cutoff_full_intensity are kept).
 EventSensorConfig randomise(const EventSensorConfig& base, std::mt19937_64& rng,
