@@ -208,7 +208,9 @@ void addLabelCommand(CLI::App& app) {
                                      {"precision", d.precision()},
                                      {"used", d.used},
                                      {"used_precision", d.usedPrecision()},
-                                     {"centre_error_px", toJson(d.centre_error_px)}});
+                                     {"centre_error_px", toJson(d.centre_error_px)},
+                                     {"mean_offset_px",
+                                      {d.mean_offset_px.x(), d.mean_offset_px.y()}}});
         }
         cj["detection_tolerance_px"] = ck.detection_tolerance_px;
         if (*errors) {
@@ -225,6 +227,9 @@ void addLabelCommand(CLI::App& app) {
                  {"used", e.used}});
         }
         cj["triangulation_error_mm"] = toJson(ck.triangulation_error_mm);
+        cj["triangulation_mean_offset_mm"] = {ck.triangulation_mean_offset_mm.x(),
+                                              ck.triangulation_mean_offset_mm.y(),
+                                              ck.triangulation_mean_offset_mm.z()};
         cj["triangulation_error_near_contact_mm"] = toJson(ck.triangulation_error_near_contact_mm);
         cj["fit_rms_mm"] = toJson(ck.fit_rms_mm);
         cj["fit_rms_pooled_mm"] = ck.fit_rms_pooled_mm;
@@ -244,6 +249,7 @@ void addLabelCommand(CLI::App& app) {
               {{"camera", e.camera},
                {"labels", e.labels},
                {"centre_error_px", toJson(e.centre_error_px)},
+               {"mean_offset_px", {e.mean_offset_px.x(), e.mean_offset_px.y()}},
                {"radius_error_px", toJson(e.radius_error_px)},
                {"velocity_angle_deg", toJson(e.velocity_angle_deg)},
                {"velocity_error_px_per_ms", toJson(e.velocity_error_px_per_ms)},
@@ -291,27 +297,34 @@ void addLabelCommand(CLI::App& app) {
         }
         if (!*json && !*md) {
           Table tab({"camera", "visible", "recall", "candidates", "precision", "used precision",
-                     "centre error mean/median/p95"});
+                     "centre error mean/median/p95", "mean offset x, y"});
           for (const auto& d : ck.detection)
             tab.row({d.camera.empty() ? "all" : d.camera, std::to_string(d.visible),
                      fmt::format("{:.2f} %", 100 * d.recall()), std::to_string(d.candidates),
                      fmt::format("{:.2f} %", 100 * d.precision()),
                      fmt::format("{:.2f} %", 100 * d.usedPrecision()),
-                     fmtStats(d.centre_error_px, "px")});
+                     fmtStats(d.centre_error_px, "px"),
+                     fmt::format("{:+.3f}, {:+.3f} px", d.mean_offset_px.x(),
+                                 d.mean_offset_px.y())});
           std::cout << "\nframe-camera detection (tolerance max(2 px, r))\n" << tab.str();
           std::cout << "\ntriangulation error  " << fmtStats(ck.triangulation_error_mm, "mm")
                     << "   within 5 ms of a contact "
                     << fmtStats(ck.triangulation_error_near_contact_mm, "mm")
+                    << fmt::format("\n  mean offset        {:+.2f}, {:+.2f}, {:+.2f} mm (x, y, z)",
+                                   ck.triangulation_mean_offset_mm.x(),
+                                   ck.triangulation_mean_offset_mm.y(),
+                                   ck.triangulation_mean_offset_mm.z())
                     << "\nfit residual RMS     " << fmtStats(ck.fit_rms_mm, "mm")
                     << "\n1 kHz position error " << fmtStats(ck.position_error_mm, "mm")
                     << "\n1 kHz velocity error " << fmtStats(ck.velocity_error_mps, "m/s", 3)
                     << "   away from contacts " << fmtStats(ck.velocity_error_away_mps, "m/s", 3)
                     << fmt::format("\ncovered              {} of {} truth samples\n",
                                    ck.labelled_samples, ck.truth_samples);
-          Table et({"event camera", "labels", "centre error", "radius error", "velocity angle",
-                    "visibility agreement"});
+          Table et({"event camera", "labels", "centre error", "mean offset x, y",
+                    "radius error", "velocity angle", "visibility agreement"});
           for (const auto& e : ck.event_cameras)
             et.row({e.camera, std::to_string(e.labels), fmtStats(e.centre_error_px, "px", 3),
+                    fmt::format("{:+.3f}, {:+.3f} px", e.mean_offset_px.x(), e.mean_offset_px.y()),
                     fmtStats(e.radius_error_px, "px", 3), fmtStats(e.velocity_angle_deg, "deg"),
                     fmt::format("{:.1f} %", 100 * e.visibility_agreement)});
           std::cout << "\n" << et.str();

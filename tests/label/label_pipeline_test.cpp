@@ -136,6 +136,30 @@ TEST_F(LabelPipeline, LabelsMatchTheTruth) {
   }
   EXPECT_GE(spin_ok, 1);
 
+  // The mean offsets are signed: no larger than the mean errors, and moving every answer by a
+  // known step moves them by that step.
+  EXPECT_LE(all.mean_offset_px.norm(), all.centre_error_px.mean + 1e-12);
+  EXPECT_LE(ck.triangulation_mean_offset_mm.norm(), ck.triangulation_error_mm.mean + 1e-12);
+  EXPECT_LE(ck.event_cameras[0].mean_offset_px.norm(),
+            ck.event_cameras[0].centre_error_px.mean + 1e-12);
+  {
+    LabelResult moved = res;
+    for (auto& d : moved.detections) d.candidate.centre_px += Vec2(0.25, -0.5);
+    for (auto& p : moved.points) p.p_m += Vec3(0, 0, 0.001);
+    for (auto& cl : moved.cameras)
+      for (auto& l : cl.labels) l.centre_px += Vec2(-0.5, 0.25);
+    const auto mk = checkLabels(info, moved);
+    const Vec2 d_frame = mk.detection.back().mean_offset_px - all.mean_offset_px;
+    EXPECT_NEAR(d_frame.x(), 0.25, 1e-9);
+    EXPECT_NEAR(d_frame.y(), -0.5, 1e-9);
+    const Vec3 d_tri = mk.triangulation_mean_offset_mm - ck.triangulation_mean_offset_mm;
+    EXPECT_NEAR(d_tri.z(), 1.0, 1e-6);
+    EXPECT_NEAR(d_tri.x(), 0.0, 1e-6);
+    const Vec2 d_ev = mk.event_cameras[0].mean_offset_px - ck.event_cameras[0].mean_offset_px;
+    EXPECT_NEAR(d_ev.x(), -0.5, 1e-9);
+    EXPECT_NEAR(d_ev.y(), 0.25, 1e-9);
+  }
+
   const fs::path file = writeLabels(dir_, res, info.rig);
   const io::Table t = io::readTable(file, "cameras/ev_1");
   EXPECT_EQ(t.rows(), res.cameras[0].labels.size());

@@ -58,6 +58,7 @@ LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
   // Frame-camera detection.
   DetectionCheck total;
   std::vector<double> all_centre;
+  Vec2 all_offset(0, 0);
   for (const auto& name : res.frame_cameras) {
     const std::string tname = "frame_cameras/" + name;
     if (!hasTable(names, tname))
@@ -73,6 +74,7 @@ LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
     DetectionCheck dc;
     dc.camera = name;
     std::vector<double> centre;
+    Vec2 offset(0, 0);
     for (std::size_t r = 0; r < fv.rows(); ++r) {
       const TimeUs trig = TimeUs(std::llround(fv.at(r, c_trig)));
       const Vec2 uv(fv.at(r, c_u), fv.at(r, c_u + 1));
@@ -95,6 +97,7 @@ LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
           if (ok) {
             ++dc.true_candidates;
             centre.push_back(e);
+            offset += d->candidate.centre_px - uv;
             found = true;
           }
           if (d->used) {
@@ -112,6 +115,8 @@ LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
       }
     }
     dc.centre_error_px = errorStats(centre);
+    if (!centre.empty()) dc.mean_offset_px = offset / double(centre.size());
+    all_offset += offset;
     all_centre.insert(all_centre.end(), centre.begin(), centre.end());
     total.visible += dc.visible;
     total.found += dc.found;
@@ -122,17 +127,22 @@ LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
     out.detection.push_back(dc);
   }
   total.centre_error_px = errorStats(all_centre);
+  if (!all_centre.empty()) total.mean_offset_px = all_offset / double(all_centre.size());
   out.detection.push_back(total);
 
   // Triangulation.
   std::vector<double> tri, tri_near;
+  Vec3 tri_offset(0, 0, 0);
   for (const auto& p : res.points) {
     if (!ball.covers(p.t_us)) continue;
     const Vec3 pt = ball.at(p.t_us).p_m;
     const double e = (p.p_m - pt).norm() * 1e3;
-    (nearContact(p.t_us, 5000) ? tri_near : tri).push_back(e);
+    const bool near = nearContact(p.t_us, 5000);
+    (near ? tri_near : tri).push_back(e);
+    if (!near) tri_offset += (p.p_m - pt) * 1e3;
   }
   out.triangulation_error_mm = errorStats(tri);
+  if (!tri.empty()) out.triangulation_mean_offset_mm = tri_offset / double(tri.size());
   out.triangulation_error_near_contact_mm = errorStats(tri_near);
 
   std::vector<double> fit;
@@ -199,6 +209,7 @@ LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
     ec.camera = cl.camera;
     std::vector<double> ce, re, ae, vel;
     std::size_t agree = 0, compared = 0;
+    Vec2 offset_sum(0, 0);
     for (const auto& l : cl.labels) {
       const auto it = rows.find(l.t_us);
       if (it == rows.end()) continue;
@@ -212,6 +223,7 @@ LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
       const Vec2 uv(tv.at(r, c_u), tv.at(r, c_u + 1));
       const Vec2 v(tv.at(r, c_vu), tv.at(r, c_vu + 1));
       ce.push_back((l.centre_px - uv).norm());
+      offset_sum += l.centre_px - uv;
       re.push_back(std::abs(l.radius_px - tv.at(r, c_r)));
       vel.push_back((l.velocity_px_per_ms - v).norm());
       if (v.norm() > 0.5 && l.velocity_px_per_ms.norm() > 1e-9) {
@@ -220,6 +232,7 @@ LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
         ae.push_back(std::acos(c) * 180.0 / kPi);
       }
     }
+    if (!ce.empty()) ec.mean_offset_px = offset_sum / double(ce.size());
     ec.centre_error_px = errorStats(ce);
     ec.radius_error_px = errorStats(re);
     ec.velocity_angle_deg = errorStats(ae);

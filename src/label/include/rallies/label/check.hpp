@@ -28,6 +28,7 @@ struct DetectionCheck {
   std::size_t used = 0;             ///< candidates the triangulation used
   std::size_t true_used = 0;
   ErrorStats centre_error_px;  ///< of the true candidates
+  Vec2 mean_offset_px{0, 0};   ///< mean of candidate minus truth centre, true candidates
   [[nodiscard]] double recall() const { return visible ? double(found) / double(visible) : 0; }
   [[nodiscard]] double precision() const {
     return candidates ? double(true_candidates) / double(candidates) : 0;
@@ -53,6 +54,9 @@ struct EventCameraCheck {
   std::string camera;
   std::size_t labels = 0;  ///< label samples compared (truth visible, label exists)
   ErrorStats centre_error_px;
+  /// Mean of label minus truth centre (x, y): the labels' systematic part, which a detector
+  /// trained on them learns too.
+  Vec2 mean_offset_px{0, 0};
   ErrorStats radius_error_px;     ///< absolute
   ErrorStats velocity_angle_deg;  ///< where the truth moves faster than 0.5 px/ms
   ErrorStats velocity_error_px_per_ms;
@@ -99,6 +103,7 @@ struct LabelCheck {
   std::vector<DetectionCheck> detection;         ///< per camera, then the total (camera "")
   std::vector<DetectionError> detection_errors;  ///< every miss and false candidate
   ErrorStats triangulation_error_mm;
+  Vec3 triangulation_mean_offset_mm{0, 0, 0};  ///< mean of point minus truth (away from contacts)
   ErrorStats triangulation_error_near_contact_mm;  ///< points within 5 ms of a contact
   ErrorStats fit_rms_mm;         ///< per-axis residual RMS of every segment and axis
   double fit_rms_pooled_mm = 0;  ///< RMS of every residual of every segment and axis
