@@ -200,17 +200,17 @@ void addLabelCommand(CLI::App& app) {
         const auto ck = label::checkLabels(info, res);
         nlohmann::json cj;
         for (const auto& d : ck.detection) {
-          cj["detection"].push_back({{"camera", d.camera.empty() ? "all" : d.camera},
-                                     {"visible", d.visible},
-                                     {"found", d.found},
-                                     {"recall", d.recall()},
-                                     {"candidates", d.candidates},
-                                     {"precision", d.precision()},
-                                     {"used", d.used},
-                                     {"used_precision", d.usedPrecision()},
-                                     {"centre_error_px", toJson(d.centre_error_px)},
-                                     {"mean_offset_px",
-                                      {d.mean_offset_px.x(), d.mean_offset_px.y()}}});
+          cj["detection"].push_back(
+              {{"camera", d.camera.empty() ? "all" : d.camera},
+               {"visible", d.visible},
+               {"found", d.found},
+               {"recall", d.recall()},
+               {"candidates", d.candidates},
+               {"precision", d.precision()},
+               {"used", d.used},
+               {"used_precision", d.usedPrecision()},
+               {"centre_error_px", toJson(d.centre_error_px)},
+               {"mean_offset_px", {d.mean_offset_px.x(), d.mean_offset_px.y()}}});
         }
         cj["detection_tolerance_px"] = ck.detection_tolerance_px;
         if (*errors) {
@@ -299,13 +299,13 @@ void addLabelCommand(CLI::App& app) {
           Table tab({"camera", "visible", "recall", "candidates", "precision", "used precision",
                      "centre error mean/median/p95", "mean offset x, y"});
           for (const auto& d : ck.detection)
-            tab.row({d.camera.empty() ? "all" : d.camera, std::to_string(d.visible),
-                     fmt::format("{:.2f} %", 100 * d.recall()), std::to_string(d.candidates),
-                     fmt::format("{:.2f} %", 100 * d.precision()),
-                     fmt::format("{:.2f} %", 100 * d.usedPrecision()),
-                     fmtStats(d.centre_error_px, "px"),
-                     fmt::format("{:+.3f}, {:+.3f} px", d.mean_offset_px.x(),
-                                 d.mean_offset_px.y())});
+            tab.row(
+                {d.camera.empty() ? "all" : d.camera, std::to_string(d.visible),
+                 fmt::format("{:.2f} %", 100 * d.recall()), std::to_string(d.candidates),
+                 fmt::format("{:.2f} %", 100 * d.precision()),
+                 fmt::format("{:.2f} %", 100 * d.usedPrecision()),
+                 fmtStats(d.centre_error_px, "px"),
+                 fmt::format("{:+.3f}, {:+.3f} px", d.mean_offset_px.x(), d.mean_offset_px.y())});
           std::cout << "\nframe-camera detection (tolerance max(2 px, r))\n" << tab.str();
           std::cout << "\ntriangulation error  " << fmtStats(ck.triangulation_error_mm, "mm")
                     << "   within 5 ms of a contact "
@@ -320,8 +320,8 @@ void addLabelCommand(CLI::App& app) {
                     << "   away from contacts " << fmtStats(ck.velocity_error_away_mps, "m/s", 3)
                     << fmt::format("\ncovered              {} of {} truth samples\n",
                                    ck.labelled_samples, ck.truth_samples);
-          Table et({"event camera", "labels", "centre error", "mean offset x, y",
-                    "radius error", "velocity angle", "visibility agreement"});
+          Table et({"event camera", "labels", "centre error", "mean offset x, y", "radius error",
+                    "velocity angle", "visibility agreement"});
           for (const auto& e : ck.event_cameras)
             et.row({e.camera, std::to_string(e.labels), fmtStats(e.centre_error_px, "px", 3),
                     fmt::format("{:+.3f}, {:+.3f} px", e.mean_offset_px.x(), e.mean_offset_px.y()),

@@ -30,6 +30,7 @@ struct SimulateArgs {
   bool no_randomise = false;
   std::vector<double> light_scale;
   bool randomise_look = false;
+  bool randomise_light = false;
   std::string sensor_ranges;
   bool frames = false;
   bool json = false;
@@ -50,6 +51,7 @@ void run(const SimulateArgs& a) {
   cfg.seed = a.seed;
   cfg.randomise_sensor = !a.no_randomise;
   cfg.randomise_look = a.randomise_look;
+  cfg.randomise_light = a.randomise_light;
   if (!a.light_scale.empty()) {
     cfg.light_scale_lo = a.light_scale.front();
     cfg.light_scale_hi = a.light_scale.back();
@@ -157,6 +159,8 @@ void addSimulateCommand(CLI::App& app) {
       ->check(CLI::Range(0.05, 4.0));
   c->add_flag("--randomise-look", a->randomise_look,
               "Draw the table, floor and wall colours per rally (training data)");
+  c->add_flag("--randomise-light", a->randomise_light,
+              "Draw the main light's direction and the ambient share per rally (training data)");
   c->add_option("--sensor-ranges", a->sensor_ranges,
                 "YAML file of [low, high] ranges the event cameras' parameters are drawn from "
                 "(keys of sim::parseEventSensorRanges; keys left out keep the lab's ranges)");

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 
 #include <sstream>
 
@@ -316,6 +317,66 @@ TEST(RandomiseLook, DrawsTableFloorAndWallsInTheirRanges) {
   }
   EXPECT_LT(*std::min_element(tables.begin(), tables.end()), 0.08);
   EXPECT_GT(*std::max_element(tables.begin(), tables.end()), 0.23);
+}
+
+// Light randomisation: a unit direction 50 to 85 degrees above the horizon from every side, an
+// ambient share in 0.4 to 0.7, and nothing else changed.
+TEST(RandomiseLight, DrawsDirectionAndAmbientInTheirRanges) {
+  std::mt19937_64 rng(9);
+  const LabLook base = labLook('A');
+  double min_el = 90, max_el = 0, min_amb = 1, max_amb = 0;
+  int quadrants[4] = {0, 0, 0, 0};
+  for (int i = 0; i < 400; ++i) {
+    const LabLook l = randomiseLight(base, rng);
+    EXPECT_NEAR(l.light_dir.norm(), 1.0, 1e-12);
+    const double el = std::asin(l.light_dir.z()) * 180.0 / kPi;
+    EXPECT_GE(el, 50.0 - 1e-9);
+    EXPECT_LE(el, 85.0 + 1e-9);
+    ++quadrants[(l.light_dir.x() >= 0 ? 0 : 1) + (l.light_dir.y() >= 0 ? 0 : 2)];
+    EXPECT_GE(l.ambient, 0.4);
+    EXPECT_LE(l.ambient, 0.7);
+    min_el = std::min(min_el, el);
+    max_el = std::max(max_el, el);
+    min_amb = std::min(min_amb, l.ambient);
+    max_amb = std::max(max_amb, l.ambient);
+    EXPECT_EQ(l.table_rgb, base.table_rgb);
+    EXPECT_EQ(l.ball_rgb, base.ball_rgb);
+    EXPECT_EQ(l.light_level, base.light_level);
+  }
+  EXPECT_LT(min_el, 53.0);
+  EXPECT_GT(max_el, 82.0);
+  EXPECT_LT(min_amb, 0.43);
+  EXPECT_GT(max_amb, 0.67);
+  for (const int q : quadrants) EXPECT_GT(q, 60);
+}
+
+TEST_F(RecordingTest, RandomisedLightIsRecordedAndDeterministicAndKeepsTheColours) {
+  auto cfg = smallConfig();
+  cfg.max_duration_s = 0.05;
+  cfg.event_files = EventFileKind::Evt3;
+  cfg.randomise_look = true;
+  writeRecording(cfg, dir_ / "colours");
+  cfg.randomise_light = true;
+  writeRecording(cfg, dir_ / "a");
+  writeRecording(cfg, dir_ / "b");
+  const auto look = [](const fs::path& dir) {
+    return config::Node::loadFile(dir / "recording.yaml")["look"];
+  };
+  EXPECT_EQ(look(dir_ / "a")["light_dir"].asDoubles(3), look(dir_ / "b")["light_dir"].asDoubles(3));
+  EXPECT_EQ(look(dir_ / "a")["ambient"].asDouble(), look(dir_ / "b")["ambient"].asDouble());
+  EXPECT_TRUE(look(dir_ / "a")["light_randomised"].asBool());
+  EXPECT_FALSE(look(dir_ / "colours")["light_randomised"].asBool());
+  EXPECT_EQ(look(dir_ / "colours")["ambient"].asDouble(), labLook('A').ambient);
+  EXPECT_NE(look(dir_ / "a")["ambient"].asDouble(), labLook('A').ambient);
+  // Its own random stream: the colours drawn with --randomise-look stay the same.
+  EXPECT_EQ(look(dir_ / "a")["table_rgb"].asDoubles(3),
+            look(dir_ / "colours")["table_rgb"].asDoubles(3));
+  // Another light, other events.
+  const auto bytes = [](const fs::path& f) {
+    std::ifstream in(f, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  };
+  EXPECT_NE(bytes(dir_ / "a/events/ev_top.raw"), bytes(dir_ / "colours/events/ev_top.raw"));
 }
 
 TEST_F(RecordingTest, RandomisedLookIsRecordedAndDeterministic) {

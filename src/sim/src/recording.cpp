@@ -142,6 +142,10 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
     std::mt19937_64 rng(mix(mix(cfg.seed, cfg.rally_index), 0x4c4f4f4b));
     look = randomiseLook(look, rng);
   }
+  if (cfg.randomise_light) {
+    std::mt19937_64 rng(mix(mix(cfg.seed, cfg.rally_index), 0x53554e));
+    look = randomiseLight(look, rng);
+  }
   const DynamicScene scene(
       rally, makePlayers(rally, cfg.seed, cfg.preset), look, makeRobots(rally, cfg.preset),
       makeWalkers(cfg.preset.background_people, look, mix(mix(cfg.seed, rally.index), 0x5741)));
@@ -377,6 +381,10 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
     rgb("floor_rgb", look.floor_rgb);
     rgb("wall_rgb", look.wall_rgb);
     y << YAML::Key << "randomised" << YAML::Value << cfg.randomise_look;
+    const Vec3 light = look.light_dir.normalized();
+    rgb("light_dir", light);
+    y << YAML::Key << "ambient" << YAML::Value << look.ambient;
+    y << YAML::Key << "light_randomised" << YAML::Value << cfg.randomise_light;
     y << YAML::EndMap;
   }
   y << YAML::Key << "truth" << YAML::Value << "truth.h5";

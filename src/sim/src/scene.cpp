@@ -460,6 +460,16 @@ LabLook randomiseLook(LabLook look, std::mt19937_64& rng) {
   return look;
 }
 
+LabLook randomiseLight(LabLook look, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const double elevation = (50.0 + 35.0 * u(rng)) * kPi / 180.0;
+  const double azimuth = 2.0 * kPi * u(rng);
+  look.light_dir = Vec3(std::cos(elevation) * std::cos(azimuth),
+                        std::cos(elevation) * std::sin(azimuth), std::sin(elevation));
+  look.ambient = 0.4 + 0.3 * u(rng);
+  return look;
+}
+
 std::vector<Primitive> staticScene(const LabLook& look, const TableGeometry& t) {
   std::vector<Primitive> s;
   const double fz = t.floor_z_m;

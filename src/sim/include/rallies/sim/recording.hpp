@@ -55,6 +55,9 @@ struct RecordingConfig {
   /// Colour randomisation (training data): the table, floor and walls get colours drawn per rally
   /// (randomiseLook), deterministic by (seed, rally), written to recording.yaml under `look`.
   bool randomise_look = false;
+  /// Light randomisation (training data): the main light's direction and the ambient share drawn
+  /// per rally (randomiseLight), deterministic by (seed, rally), written under `look`.
+  bool randomise_light = false;
   /// Ranges of the randomisation; empty: labSensorRanges(lab).
   std::optional<EventSensorRanges> ranges;
   EventCameraSimOptions event_options;

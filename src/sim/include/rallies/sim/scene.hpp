@@ -100,6 +100,11 @@ LabLook labLook(char lab);  ///< 'A' or 'B'
 /// luminance 0.08 to 0.35) and walls (a tinted grey, luminance 0.03 to 0.2) drawn from `rng`
 /// (domain randomisation of training data: rallies simulate --randomise-look).
 LabLook randomiseLook(LabLook look, std::mt19937_64& rng);
+/// `look` with its main light's direction (elevation 50 to 85 degrees above the horizon, any
+/// azimuth) and ambient share (0.4 to 0.7) drawn from `rng`: how dark the ball's lower half is
+/// against its lit top (domain randomisation: rallies simulate --randomise-light). Lab A's light
+/// is at 77 degrees with an ambient share of 0.6, lab B's at 63 degrees with 0.5.
+LabLook randomiseLight(LabLook look, std::mt19937_64& rng);
 
 /// The static room: floor, cage walls, table top with lines, legs, net.
 std::vector<Primitive> staticScene(const LabLook& look, const TableGeometry& table = {});
