@@ -326,6 +326,7 @@ struct EvalDetArgs {
   std::uint64_t seed = 1;
   bool json = false;
   bool md = false;
+  bool by_camera = false;
   bool quiet = false;
   std::string windows_csv;
 };
@@ -444,6 +445,17 @@ void runEvalDetector(const EvalDetArgs& a) {
              {"angle_error_deg", b.angle_error_deg.mean},
              {"angle_n", b.angle_error_deg.n},
              {"median_along_px", b.median_along_px}});
+      if (a.by_camera)
+        for (const auto& [cam, bins] : eval::bySpeedPerCamera(r.windows, kSpeedEdges)) {
+          nlohmann::json cj{{"camera", cam}};
+          for (const auto& b : bins)
+            cj["by_speed"].push_back({{"min_px_per_ms", b.min_px_per_ms},
+                                      {"visible", b.visible},
+                                      {"detected", b.detected},
+                                      {"error_px", b.error_px.mean},
+                                      {"median_along_px", b.median_along_px}});
+          l["by_camera"].push_back(cj);
+        }
       j["labs"].push_back(l);
     }
     emitJson(j);
@@ -478,6 +490,18 @@ void runEvalDetector(const EvalDetArgs& a) {
         std::cout << fmt::format("| {} | {} | {} | {:.1f} % | {} | {} | {} |\n", lab,
                                  speedBinName(b), b.visible, 100 * b.detectionRate(),
                                  pm(b.error_px, 2), pm(b.angle_error_deg, 1), alongText(b));
+    if (a.by_camera) {
+      std::cout
+          << "\n| lab | camera | true image speed (px/ms) | windows | detection | error (px) | "
+             "velocity angle error (deg) | offset along the motion (px, median) |\n"
+             "|---|---|---|---|---|---|---|---|\n";
+      for (const auto& [lab, r] : results)
+        for (const auto& [cam, bins] : eval::bySpeedPerCamera(r.windows, kSpeedEdges))
+          for (const auto& b : bins)
+            std::cout << fmt::format("| {} | {} | {} | {} | {:.1f} % | {} | {} | {} |\n", lab, cam,
+                                     speedBinName(b), b.visible, 100 * b.detectionRate(),
+                                     pm(b.error_px, 2), pm(b.angle_error_deg, 1), alongText(b));
+    }
     return;
   }
   for (const auto& [lab, r] : results) {
@@ -501,6 +525,16 @@ void runEvalDetector(const EvalDetArgs& a) {
               fmt::format("{:.1f} %", 100 * b.detectionRate()), pm(b.error_px, 2),
               pm(b.angle_error_deg, 1), alongText(b)});
     std::cout << ts.str() << "\n";
+    if (a.by_camera) {
+      Table tc({"camera", "true image speed (px/ms)", "visible", "detection", "error (px)",
+                "angle error (deg)", "along the motion (px, median)"});
+      for (const auto& [cam, bins] : eval::bySpeedPerCamera(r.windows, kSpeedEdges))
+        for (const auto& b : bins)
+          tc.row({cam, speedBinName(b), std::to_string(b.visible),
+                  fmt::format("{:.1f} %", 100 * b.detectionRate()), pm(b.error_px, 2),
+                  pm(b.angle_error_deg, 1), alongText(b)});
+      std::cout << tc.str() << "\n";
+    }
   }
 }
 
@@ -994,6 +1028,8 @@ void addEvalDetectorCommands(CLI::App& eval) {
   c->add_option("--seed", a->seed, "Seed of the crop placement errors");
   c->add_flag("--json", a->json, "Print JSON");
   c->add_flag("--md", a->md, "Print the markdown table of docs/results.md");
+  c->add_flag("--by-camera", a->by_camera,
+              "Also split the speed bins by camera name (over recordings)");
   c->add_flag("--quiet", a->quiet, "No progress bar");
   c->add_option("--windows", a->windows_csv,
                 "Write every window (truth, answer, detected) to this CSV file");

@@ -410,6 +410,18 @@ TEST_F(Cli, EvaluationsRunOnEitherBackendWithTheSameScores) {
   }
   EXPECT_EQ(binned, a["visible"].get<int>());
   EXPECT_EQ(binned_detected, a["detected"].get<int>());
+  // --by-camera: the same bins per camera name, summing to them.
+  const json per = json::parse(
+      ok({"eval", "detector", rec.string(), "--model", (kModels / "ball_w025.pt").string(),
+          "--threads", "1", "--json", "--quiet", "--by-camera"}));
+  const json& cams = per["labs"][0]["by_camera"];
+  ASSERT_EQ(cams.size(), 1U);
+  EXPECT_EQ(cams[0]["camera"], "ev_a1");
+  ASSERT_EQ(cams[0]["by_speed"].size(), a["by_speed"].size());
+  for (std::size_t i = 0; i < a["by_speed"].size(); ++i) {
+    EXPECT_EQ(cams[0]["by_speed"][i]["visible"], a["by_speed"][i]["visible"]);
+    EXPECT_EQ(cams[0]["by_speed"][i]["median_along_px"], a["by_speed"][i]["median_along_px"]);
+  }
   // --windows: one CSV row per window, agreeing with the counts.
   const fs::path csv = dir_ / "windows.csv";
   ok({"eval", "detector", rec.string(), "--model", (kModels / "ball_w025.pt").string(), "--threads",

@@ -88,6 +88,21 @@ TEST(DetectorEvalStats, BySpeedGroupsTheWindowsByTheTrueImageSpeed) {
   EXPECT_DOUBLE_EQ(bins[1].max_px_per_ms, 3.0);
   EXPECT_THROW(bySpeed(windows, {0.5, 1.0}), Error);
   EXPECT_THROW(bySpeed(windows, {0.0, 1.0, 1.0}), Error);
+
+  // Per camera: the windows of each camera name, over recordings, binned alone.
+  std::vector<DetectorWindow> two = windows;
+  for (std::size_t i = 0; i < two.size(); ++i)
+    two[i].camera = (i % 2 ? "rally_00001/" : "rally_00000/") + std::string(i < 3 ? "a" : "b");
+  const auto per = bySpeedPerCamera(two, {0.0, 1.0, 3.0}, 0.5);
+  ASSERT_EQ(per.size(), 2U);
+  const auto& a = per.at("a");
+  const auto& b = per.at("b");
+  EXPECT_EQ(a[0].visible, 2U);  // windows 0 and 1, from two recordings
+  EXPECT_EQ(a[1].visible, 1U);
+  EXPECT_EQ(a[2].visible, 0U);
+  EXPECT_EQ(b[2].visible, 1U);
+  EXPECT_NEAR(b[2].median_along_px, -0.3, 1e-12);
+  EXPECT_NEAR(a[1].median_along_px, 0.5, 1e-12);
 }
 
 TEST(DetectorEval, BadRequestsAreErrors) {

@@ -273,6 +273,20 @@ std::vector<SpeedBin> bySpeed(const std::vector<DetectorWindow>& windows,
   return bins;
 }
 
+std::map<std::string, std::vector<SpeedBin>> bySpeedPerCamera(
+    const std::vector<DetectorWindow>& windows, const std::vector<double>& edges,
+    double min_speed_for_angle_px_per_ms) {
+  std::map<std::string, std::vector<DetectorWindow>> groups;
+  for (const auto& w : windows) {
+    const auto slash = w.camera.rfind('/');
+    groups[slash == std::string::npos ? w.camera : w.camera.substr(slash + 1)].push_back(w);
+  }
+  std::map<std::string, std::vector<SpeedBin>> out;
+  for (const auto& [name, ws] : groups)
+    out[name] = bySpeed(ws, edges, min_speed_for_angle_px_per_ms);
+  return out;
+}
+
 LabelBias labelBias(const std::vector<Vec2>& estimates, const std::vector<Vec2>& labels) {
   if (estimates.size() != labels.size()) {
     throw Error("labelBias: " + std::to_string(estimates.size()) + " estimates for " +

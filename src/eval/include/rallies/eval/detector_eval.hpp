@@ -20,6 +20,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -106,6 +107,11 @@ struct SpeedBin {
 std::vector<SpeedBin> bySpeed(const std::vector<DetectorWindow>& windows,
                               const std::vector<double>& edges,
                               double min_speed_for_angle_px_per_ms = 0.5);
+/// The same per camera: windows grouped by camera name without the recording part
+/// ("rally_00001/ev_b1" -> "ev_b1"), names in order.
+std::map<std::string, std::vector<SpeedBin>> bySpeedPerCamera(
+    const std::vector<DetectorWindow>& windows, const std::vector<double>& edges,
+    double min_speed_for_angle_px_per_ms = 0.5);
 
 /// Evaluates `model` on recordings (folders with truth.h5).
 DetectorEvalResult evaluateDetector(detect::Detector& model,
