@@ -61,9 +61,8 @@ void run(const SimulateArgs& a) {
   }
   if (!a.sensor_ranges.empty()) {
     if (a.no_randomise) throw Error("--sensor-ranges and --no-randomise exclude each other");
-    cfg.ranges =
-        sim::parseEventSensorRanges(config::readTextFile(a.sensor_ranges, "sensor ranges file"),
-                                    a.sensor_ranges, sim::labSensorRanges(cfg.lab));
+    cfg.ranges = sim::parseEventSensorRanges(config::Node::loadFile(a.sensor_ranges),
+                                             sim::labSensorRanges(cfg.lab));
   }
   cfg.event_cameras = a.cameras;
   cfg.max_duration_s = a.max_duration_s;

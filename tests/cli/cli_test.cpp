@@ -221,6 +221,9 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   std::ofstream(bad_ranges) << "contrast: [0.5, 0.2]\n";
   fails({"simulate", "--sensor-ranges", bad_ranges.string(), "--out", (dir_ / "s").string()},
         "contrast: low end 0.5 is above the high end 0.2");
+  fails({"simulate", "--sensor-ranges", bad_ranges.string(), "--no-randomise", "--out",
+         (dir_ / "s").string()},
+        "exclude each other");
   fails({"simulate", "--sensor-ranges", (dir_ / "none.yaml").string(), "--out",
          (dir_ / "s").string()},
         "none.yaml");
