@@ -2,6 +2,7 @@
 #include <fmt/format.h>
 
 #include <iostream>
+#include <optional>
 
 #include "commands.hpp"
 #include "output.hpp"
@@ -31,6 +32,8 @@ struct SimulateArgs {
   std::vector<double> light_scale;
   bool randomise_look = false;
   bool randomise_light = false;
+  std::vector<double> light_dir;
+  std::optional<double> ambient;
   std::string sensor_ranges;
   bool frames = false;
   bool json = false;
@@ -52,6 +55,15 @@ void run(const SimulateArgs& a) {
   cfg.randomise_sensor = !a.no_randomise;
   cfg.randomise_look = a.randomise_look;
   cfg.randomise_light = a.randomise_light;
+  if (!a.light_dir.empty()) {
+    cfg.light_dir = Vec3(a.light_dir[0], a.light_dir[1], a.light_dir[2]);
+    if (!(cfg.light_dir->allFinite() && cfg.light_dir->z() > 0.0))
+      throw Error(fmt::format("--light-dir {} {} {}: needs Z > 0 (a light above the horizon)",
+                              a.light_dir[0], a.light_dir[1], a.light_dir[2]));
+  }
+  cfg.ambient = a.ambient;
+  if (a.randomise_light && (cfg.light_dir || cfg.ambient))
+    throw Error("--randomise-light draws the light: it excludes --light-dir and --ambient");
   if (!a.light_scale.empty()) {
     cfg.light_scale_lo = a.light_scale.front();
     cfg.light_scale_hi = a.light_scale.back();
@@ -160,6 +172,13 @@ void addSimulateCommand(CLI::App& app) {
               "Draw the table, floor and wall colours per rally (training data)");
   c->add_flag("--randomise-light", a->randomise_light,
               "Draw the main light's direction and the ambient share per rally (training data)");
+  c->add_option("--light-dir", a->light_dir,
+                "The main light's direction instead of the lab's: X Y Z towards the light, world "
+                "frame, Z > 0")
+      ->expected(3);
+  c->add_option("--ambient", a->ambient,
+                "The ambient share of the light instead of the lab's (0 to 1; lab A 0.6, B 0.5)")
+      ->check(CLI::Range(0.0, 1.0));
   c->add_option("--sensor-ranges", a->sensor_ranges,
                 "YAML file of [low, high] ranges the event cameras' parameters are drawn from "
                 "(keys of sim::parseEventSensorRanges; keys left out keep the lab's ranges)");

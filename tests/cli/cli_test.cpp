@@ -227,6 +227,11 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   fails({"simulate", "--sensor-ranges", (dir_ / "none.yaml").string(), "--out",
          (dir_ / "s").string()},
         "none.yaml");
+  fails({"simulate", "--light-dir", "0.2", "0.1", "-1", "--out", (dir_ / "s").string()},
+        "above the horizon");
+  fails({"simulate", "--ambient", "1.2", "--out", (dir_ / "s").string()}, "--ambient");
+  fails({"simulate", "--randomise-light", "--ambient", "0.5", "--out", (dir_ / "s").string()},
+        "excludes --light-dir and --ambient");
   fails({"train", (dir_ / "s").string(), "--out", (dir_ / "m.pt").string(), "--resume", "--init",
          (kModels / "ball_w025.pt").string()},
         "--init and --resume");

@@ -379,6 +379,36 @@ TEST_F(RecordingTest, RandomisedLightIsRecordedAndDeterministicAndKeepsTheColour
   EXPECT_NE(bytes(dir_ / "a/events/ev_top.raw"), bytes(dir_ / "colours/events/ev_top.raw"));
 }
 
+TEST_F(RecordingTest, SetLightIsUsedAndRecorded) {
+  auto cfg = smallConfig();
+  cfg.max_duration_s = 0.05;
+  cfg.event_files = EventFileKind::Evt3;
+  writeRecording(cfg, dir_ / "lab");
+  cfg.light_dir = Vec3(-0.3, 0.4, 1.0);
+  cfg.ambient = 0.45;
+  writeRecording(cfg, dir_ / "set");
+  const auto look = [](const fs::path& dir) {
+    return config::Node::loadFile(dir / "recording.yaml")["look"];
+  };
+  const auto d = look(dir_ / "set")["light_dir"].asDoubles(3);
+  const Vec3 want = cfg.light_dir->normalized();
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(d[k], want[k], 1e-9);
+  EXPECT_EQ(look(dir_ / "set")["ambient"].asDouble(), 0.45);
+  EXPECT_EQ(look(dir_ / "lab")["ambient"].asDouble(), labLook('A').ambient);
+  const auto bytes = [](const fs::path& f) {
+    std::ifstream in(f, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  };
+  EXPECT_NE(bytes(dir_ / "set/events/ev_top.raw"), bytes(dir_ / "lab/events/ev_top.raw"));
+  // A light below the horizon, or an ambient share outside [0, 1]: errors, nothing written.
+  cfg.light_dir = Vec3(0.2, 0.1, -1.0);
+  EXPECT_THROW(writeRecording(cfg, dir_ / "below"), Error);
+  cfg.light_dir = Vec3(0.2, 0.1, 1.0);
+  cfg.ambient = 1.5;
+  EXPECT_THROW(writeRecording(cfg, dir_ / "bright"), Error);
+  EXPECT_FALSE(fs::exists(dir_ / "bright" / "recording.yaml"));
+}
+
 TEST_F(RecordingTest, RandomisedLookIsRecordedAndDeterministic) {
   auto cfg = smallConfig();
   cfg.max_duration_s = 0.05;

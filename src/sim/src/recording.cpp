@@ -123,6 +123,14 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
         cfg.light_scale_hi <= 4.0))
     throw Error("light scale range [" + std::to_string(cfg.light_scale_lo) + ", " +
                 std::to_string(cfg.light_scale_hi) + "]: need 0 < low <= high <= 4");
+  if (cfg.light_dir) {
+    const Vec3& d = *cfg.light_dir;
+    if (!(d.allFinite() && d.z() > 0.0))
+      throw Error("light direction (" + std::to_string(d.x()) + ", " + std::to_string(d.y()) +
+                  ", " + std::to_string(d.z()) + "): needs a positive z (a light above the horizon)");
+  }
+  if (cfg.ambient && !(*cfg.ambient >= 0.0 && *cfg.ambient <= 1.0))
+    throw Error("ambient share " + std::to_string(*cfg.ambient) + ": needs 0 <= ambient <= 1");
   if (fs::exists(dir) && !fs::is_empty(dir)) {
     throw Error("recording folder '" + dir.string() + "' exists and is not empty");
   }
@@ -142,6 +150,8 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
     std::mt19937_64 rng(mix(mix(cfg.seed, cfg.rally_index), 0x4c4f4f4b));
     look = randomiseLook(look, rng);
   }
+  if (cfg.light_dir) look.light_dir = cfg.light_dir->normalized();
+  if (cfg.ambient) look.ambient = *cfg.ambient;
   if (cfg.randomise_light) {
     std::mt19937_64 rng(mix(mix(cfg.seed, cfg.rally_index), 0x53554e));
     look = randomiseLight(look, rng);

@@ -58,6 +58,11 @@ struct RecordingConfig {
   /// Light randomisation (training data): the main light's direction and the ambient share drawn
   /// per rally (randomiseLight), deterministic by (seed, rally), written under `look`.
   bool randomise_light = false;
+  /// The main light set instead of the lab's: its direction (towards the light, any length, above
+  /// the horizon) and the ambient share in [0, 1] (rallies simulate --light-dir, --ambient).
+  /// Applied before randomise_light, which then replaces both.
+  std::optional<Vec3> light_dir;
+  std::optional<double> ambient;
   /// Ranges of the randomisation; empty: labSensorRanges(lab).
   std::optional<EventSensorRanges> ranges;
   EventCameraSimOptions event_options;
