@@ -55,12 +55,8 @@ void run(const SimulateArgs& a) {
   cfg.randomise_sensor = !a.no_randomise;
   cfg.randomise_look = a.randomise_look;
   cfg.randomise_light = a.randomise_light;
-  if (!a.light_dir.empty()) {
-    cfg.light_dir = Vec3(a.light_dir[0], a.light_dir[1], a.light_dir[2]);
-    if (!(cfg.light_dir->allFinite() && cfg.light_dir->z() > 0.0))
-      throw Error(fmt::format("--light-dir {} {} {}: needs Z > 0 (a light above the horizon)",
-                              a.light_dir[0], a.light_dir[1], a.light_dir[2]));
-  }
+  // Checked by writeRecording before it writes anything.
+  if (!a.light_dir.empty()) cfg.light_dir = Vec3(a.light_dir[0], a.light_dir[1], a.light_dir[2]);
   cfg.ambient = a.ambient;
   if (a.randomise_light && (cfg.light_dir || cfg.ambient))
     throw Error("--randomise-light draws the light: it excludes --light-dir and --ambient");

@@ -406,7 +406,8 @@ TEST_F(RecordingTest, SetLightIsUsedAndRecorded) {
   cfg.light_dir = Vec3(0.2, 0.1, 1.0);
   cfg.ambient = 1.5;
   EXPECT_THROW(writeRecording(cfg, dir_ / "bright"), Error);
-  EXPECT_FALSE(fs::exists(dir_ / "bright" / "recording.yaml"));
+  EXPECT_FALSE(fs::exists(dir_ / "below"));
+  EXPECT_FALSE(fs::exists(dir_ / "bright"));
 }
 
 TEST_F(RecordingTest, RandomisedLookIsRecordedAndDeterministic) {
