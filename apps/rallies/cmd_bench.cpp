@@ -3,9 +3,12 @@
 
 #include <sys/resource.h>
 
+#include <atomic>
 #include <chrono>
 #include <iostream>
+#include <optional>
 #include <thread>
+#include <vector>
 
 #include "commands.hpp"
 #include "output.hpp"
@@ -65,30 +68,31 @@ void runSim(const BenchArgs& a) {
   const auto rec0 = sim::simulateEventCamera(r0, scene, sim::EventSensorConfig{}, 1, t0, t1, opt);
   const double one = secondsSince(s0);
 
-  // (b) all event cameras over `jobs` threads, set-up included.
+  // (b) all event cameras over `jobs` threads, interleaved in chunks of simulated time, set-up
+  // included.
   s0 = std::chrono::steady_clock::now();
   const double cpu0 = cpuSeconds();
-  std::atomic<std::size_t> next{0};
+  std::vector<std::optional<sim::CameraRenderer>> renderers(events.size());
   std::atomic<std::uint64_t> total_events{0};
-  const auto worker = [&] {
-    for (std::size_t k = next++; k < events.size(); k = next++) {
-      const sim::CameraRenderer r(rig.cameras[events[k]], sim::staticScene(look), look);
-      total_events +=
-          sim::simulateEventCamera(r, scene, sim::EventSensorConfig{}, 1 + k, t0, t1, opt)
-              .events.size();
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int i = 1; i < a.jobs; ++i) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
+  sim::simulateEventCameras(
+      events.size(),
+      [&](std::size_t k) {
+        renderers[k].emplace(rig.cameras[events[k]], sim::staticScene(look), look);
+        return sim::EventCameraSimulation(*renderers[k], scene, sim::EventSensorConfig{}, 1 + k, t0,
+                                          t1, opt);
+      },
+      [&](std::size_t k, sim::EventCameraRecording&& rec) {
+        total_events += rec.events.size();
+        renderers[k].reset();
+      },
+      a.jobs);
   const double all = secondsSince(s0);
   const double all_cpu = cpuSeconds() - cpu0;
 
   // (c) all frame cameras at their trigger rate over `jobs` threads, set-up included.
   const auto frames = rig.indicesOf(CameraKind::Frame);
   s0 = std::chrono::steady_clock::now();
-  next = 0;
+  std::atomic<std::size_t> next{0};
   std::atomic<std::uint64_t> n_frames{0};
   const auto frame_worker = [&] {
     for (std::size_t k = next++; k < frames.size(); k = next++) {
@@ -101,7 +105,7 @@ void runSim(const BenchArgs& a) {
       }
     }
   };
-  pool.clear();
+  std::vector<std::thread> pool;
   if (!a.no_frames) {
     for (int i = 1; i < a.jobs; ++i) pool.emplace_back(frame_worker);
     frame_worker();

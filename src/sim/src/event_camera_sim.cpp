@@ -2,7 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <condition_variable>
 #include <limits>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "rallies/core/error.hpp"
 
 namespace rallies::sim {
 
@@ -92,51 +99,67 @@ void markPrimitive(const CameraRenderer& r, const Primitive& p, TileMask& mask) 
 
 }  // namespace
 
-EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const DynamicScene& scene,
-                                         const EventSensorConfig& sensor_config, std::uint64_t seed,
-                                         TimeUs t0_us, TimeUs t1_us,
-                                         const EventCameraSimOptions& opt) {
-  const CameraModel& cam = renderer.camera();
-  EventCameraRecording rec;
-  EventSensor sensor(cam.width_px, cam.height_px, sensor_config, seed);
-
-  // Initial image: background with everything at t0.
-  std::vector<float> image = renderer.background();
-  std::vector<Primitive> prims;
-  scene.primitives(toSeconds(t0_us), prims);
-  {
-    const PixelRect all{0, 0, cam.width_px, cam.height_px};
-    const PixelRect reg = regionOf(renderer, prims).intersect(all);
-    if (!reg.empty()) {
-      std::vector<float> buf(std::size_t(reg.area()));
-      renderer.renderLuma(reg, prims, buf.data());
-      for (int y = reg.y0; y < reg.y1; ++y) {
-        std::copy_n(&buf[std::size_t(y - reg.y0) * reg.width()], reg.width(),
-                    &image[std::size_t(y) * cam.width_px + reg.x0]);
+struct EventCameraSimulation::Impl {
+  Impl(const CameraRenderer& r, const DynamicScene& sc, const EventSensorConfig& sensor_config,
+       std::uint64_t seed, TimeUs t0, TimeUs t1, const EventCameraSimOptions& o)
+      : renderer(r),
+        scene(sc),
+        opt(o),
+        cam(r.camera()),
+        sensor(cam.width_px, cam.height_px, sensor_config, seed),
+        t0_us(t0),
+        t1_us(t1),
+        now_us(t0),
+        mask(cam.width_px, cam.height_px) {
+    // Initial image: background with everything at t0.
+    std::vector<float> image = renderer.background();
+    scene.primitives(toSeconds(t0_us), prims);
+    {
+      const PixelRect all{0, 0, cam.width_px, cam.height_px};
+      const PixelRect reg = regionOf(renderer, prims).intersect(all);
+      if (!reg.empty()) {
+        std::vector<float> b(std::size_t(reg.area()));
+        renderer.renderLuma(reg, prims, b.data());
+        for (int y = reg.y0; y < reg.y1; ++y) {
+          std::copy_n(&b[std::size_t(y - reg.y0) * reg.width()], reg.width(),
+                      &image[std::size_t(y) * cam.width_px + reg.x0]);
+        }
       }
     }
+    sensor.reset(image.data(), t0_us);
+    step = std::max<TimeUs>(1, opt.player_step_us);
+    // The slow period is a whole number of steps.
+    slow_step = std::max<TimeUs>(1, opt.player_slow_step_us / step) * step;
+    // Pixels keep being rendered after a moving thing has left them until their photoreceptor
+    // low-pass has settled (8 time constants), so that no late crossing can fall behind the
+    // drain watermark.
+    trailing = opt.trailing_us;
+    if (sensor_config.cutoff_hz > 0) {
+      trailing = std::max<TimeUs>(
+          trailing, TimeUs(std::ceil(8.0 * 1e6 / (2.0 * kPi * sensor_config.cutoff_hz))));
+    }
+    trail_steps = int((trailing + step - 1) / step);
+    trigger_period = opt.trigger_rate_hz > 0 ? TimeUs(std::llround(1e6 / opt.trigger_rate_hz)) : 0;
+    if (trigger_period > 0)
+      next_trigger = ((t0_us + trigger_period - 1) / trigger_period) * trigger_period;
   }
-  sensor.reset(image.data(), t0_us);
 
-  std::vector<float> buf;
-  PreparedScene prepared;  // the moving primitives of the current instant, for this camera
-  const auto renderAndUpdate = [&](const PixelRect& reg, const PreparedScene& at, TimeUs t) {
+  void renderAndUpdate(const PixelRect& reg, TimeUs t) {
     if (reg.empty()) return;
     buf.resize(std::size_t(reg.area()));
-    renderer.renderLuma(reg, at, buf.data());
+    renderer.renderLuma(reg, prepared, buf.data());
     sensor.update(reg.x0, reg.y0, reg.width(), reg.height(), buf.data(), t);
     rec.sim.renders++;
     rec.sim.rendered_pixels += std::uint64_t(reg.area());
-  };
+  }
 
-  // Screen region of the players at a time, and of the ball.
-  std::vector<Primitive> tmp;
-  const auto ballRegion = [&](TimeUs t) {
+  /// Screen region of the ball at a time.
+  PixelRect ballRegion(TimeUs t) {
     tmp.clear();
     scene.ballPrimitives(toSeconds(t), tmp);
     return regionOf(renderer, tmp);
-  };
-  const auto ballPixel = [&](TimeUs t, Vec2& uv) {
+  }
+  bool ballPixel(TimeUs t, Vec2& uv) {
     tmp.clear();
     scene.ballPrimitives(toSeconds(t), tmp);
     if (tmp.empty()) return false;
@@ -144,15 +167,11 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
     if (!p) return false;
     uv = *p;
     return true;
-  };
+  }
 
-  const TimeUs step = std::max<TimeUs>(1, opt.player_step_us);
-  // The slow period is a whole number of steps.
-  const TimeUs slow_step = std::max<TimeUs>(1, opt.player_slow_step_us / step) * step;
-  // Largest image motion of the moving things other than the ball between two times (points of
-  // the primitives: centres and capsule ends); infinite when one leaves the front of the camera.
-  std::vector<Primitive> at_a, at_b;
-  const auto motionPx = [&](TimeUs ta, TimeUs tb) {
+  /// Largest image motion of the moving things other than the ball between two times (points of
+  /// the primitives: centres and capsule ends); infinite when one leaves the front of the camera.
+  double motionPx(TimeUs ta, TimeUs tb) {
     at_a.clear();
     at_b.clear();
     scene.playerPrimitives(toSeconds(ta), at_a);
@@ -172,27 +191,15 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
       }
     }
     return worst;
-  };
-  TileMask mask(cam.width_px, cam.height_px);
-  std::vector<PixelRect> runs;
-  // Pixels keep being rendered after a moving thing has left them until their photoreceptor
-  // low-pass has settled (8 time constants), so that no late crossing can fall behind the drain
-  // watermark.
-  TimeUs trailing = opt.trailing_us;
-  if (sensor_config.cutoff_hz > 0) {
-    trailing = std::max<TimeUs>(
-        trailing, TimeUs(std::ceil(8.0 * 1e6 / (2.0 * kPi * sensor_config.cutoff_hz))));
   }
-  const int trail_steps = int((trailing + step - 1) / step);
-  std::vector<Event> drained;
-  // Events wait in `window` (time-ordered) until they are older than the reorder window; a drained
-  // batch normally starts after the window's end and is appended, a late one is merged in.
-  std::vector<Event> window;
-  std::size_t head = 0;  // window[0, head) has been output; compacted now and then
-  const auto byTime = [](const Event& a, const Event& b) {
-    return a.t_us != b.t_us ? a.t_us < b.t_us : (a.y != b.y ? a.y < b.y : a.x < b.x);
-  };
-  const auto accept = [&](TimeUs emit_before) {
+
+  /// Events wait in `window` (time-ordered) until they are older than the reorder window; a
+  /// drained batch normally starts after the window's end and is appended, a late one is merged
+  /// in.
+  void accept(TimeUs emit_before) {
+    const auto byTime = [](const Event& a, const Event& b) {
+      return a.t_us != b.t_us ? a.t_us < b.t_us : (a.y != b.y ? a.y < b.y : a.x < b.x);
+    };
     if (!drained.empty()) {
       TimeUs floor =
           rec.events.empty() ? std::numeric_limits<TimeUs>::min() : rec.events.back().t_us;
@@ -223,21 +230,18 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
       window.erase(window.begin(), window.begin() + long(head));
       head = 0;
     }
-  };
-  TimeUs next_trigger = 0;
-  const TimeUs trigger_period =
-      opt.trigger_rate_hz > 0 ? TimeUs(std::llround(1e6 / opt.trigger_rate_hz)) : 0;
-  if (trigger_period > 0)
-    next_trigger = ((t0_us + trigger_period - 1) / trigger_period) * trigger_period;
+  }
 
-  for (TimeUs tk_prev = t0_us, tk = t0_us; tk_prev < t1_us; tk_prev = tk) {
+  /// One step from now_us: the ball's sub-steps, then the players' full step.
+  void stepOnce() {
+    const TimeUs tk_prev = now_us;
     TimeUs this_step = step;
     if (slow_step > step && motionPx(tk_prev, tk_prev + slow_step) <= opt.player_slow_px_per_step) {
       this_step = slow_step;
       rec.sim.slow_steps++;
     }
     rec.sim.steps++;
-    tk = std::min(t1_us, tk_prev + this_step);
+    const TimeUs tk = std::min(t1_us, tk_prev + this_step);
     // Ball sub-steps in (tk_prev, tk).
     Vec2 uv0, uv1;
     int m = 1;
@@ -254,7 +258,7 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
       prims.clear();
       scene.primitives(toSeconds(tj), prims);
       renderer.prepare(prims, prepared, &reg);
-      renderAndUpdate(reg, prepared, tj);
+      renderAndUpdate(reg, tj);
       rec.sim.ball_substeps++;
     }
     // Full step: the tiles that moving things touch now, one step ahead (so that a pixel is
@@ -271,7 +275,7 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
     prims.clear();
     scene.primitives(toSeconds(tk), prims);
     renderer.prepare(prims, prepared);
-    for (const auto& reg : runs) renderAndUpdate(reg, prepared, tk);
+    for (const auto& reg : runs) renderAndUpdate(reg, tk);
     sensor.addNoise(tk_prev, tk);
     // Triggers in [tk_prev, tk).
     while (trigger_period > 0 && next_trigger < tk) {
@@ -285,15 +289,166 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
     drained.clear();
     sensor.drain(tk - trailing - slow_step, drained);
     accept(tk - trailing - slow_step - opt.reorder_window_us);
+    now_us = tk;
   }
-  drained.clear();
-  sensor.drain(t1_us + 1, drained);
-  accept(std::numeric_limits<TimeUs>::max());
-  std::sort(rec.triggers.begin(), rec.triggers.end(),
+
+  const CameraRenderer& renderer;
+  const DynamicScene& scene;
+  EventCameraSimOptions opt;
+  const CameraModel& cam;
+  EventCameraRecording rec;
+  EventSensor sensor;
+  TimeUs t0_us, t1_us;
+  TimeUs now_us;  ///< the start of the next step
+  bool finished = false;
+  std::vector<float> buf;
+  PreparedScene prepared;  // the moving primitives of the current instant, for this camera
+  std::vector<Primitive> prims, tmp, at_a, at_b;
+  TimeUs step = 1, slow_step = 1, trailing = 0;
+  int trail_steps = 0;
+  TileMask mask;
+  std::vector<PixelRect> runs;
+  std::vector<Event> drained;
+  std::vector<Event> window;
+  std::size_t head = 0;  // window[0, head) has been output; compacted now and then
+  TimeUs next_trigger = 0, trigger_period = 0;
+};
+
+EventCameraSimulation::EventCameraSimulation(const CameraRenderer& renderer,
+                                             const DynamicScene& scene,
+                                             const EventSensorConfig& sensor_config,
+                                             std::uint64_t seed, TimeUs t0_us, TimeUs t1_us,
+                                             const EventCameraSimOptions& options)
+    : impl_(std::make_unique<Impl>(renderer, scene, sensor_config, seed, t0_us, t1_us, options)) {}
+
+EventCameraSimulation::~EventCameraSimulation() = default;
+EventCameraSimulation::EventCameraSimulation(EventCameraSimulation&&) noexcept = default;
+EventCameraSimulation& EventCameraSimulation::operator=(EventCameraSimulation&&) noexcept = default;
+
+TimeUs EventCameraSimulation::time() const {
+  return std::min(impl_->now_us, impl_->t1_us);
+}
+
+bool EventCameraSimulation::done() const {
+  return impl_->now_us >= impl_->t1_us;
+}
+
+void EventCameraSimulation::advanceTo(TimeUs t_us) {
+  if (impl_->finished) throw Error("EventCameraSimulation::advanceTo after finish");
+  while (impl_->now_us < impl_->t1_us && impl_->now_us < t_us) impl_->stepOnce();
+}
+
+EventCameraRecording EventCameraSimulation::finish() {
+  Impl& s = *impl_;
+  if (s.finished) throw Error("EventCameraSimulation::finish called twice");
+  advanceTo(s.t1_us);
+  s.finished = true;
+  s.drained.clear();
+  s.sensor.drain(s.t1_us + 1, s.drained);
+  s.accept(std::numeric_limits<TimeUs>::max());
+  auto& triggers = s.rec.triggers;
+  std::sort(triggers.begin(), triggers.end(),
             [](const TriggerEvent& a, const TriggerEvent& b) { return a.t_us < b.t_us; });
-  while (!rec.triggers.empty() && rec.triggers.back().t_us >= t1_us) rec.triggers.pop_back();
-  rec.sensor = sensor.eventCount();
-  return rec;
+  while (!triggers.empty() && triggers.back().t_us >= s.t1_us) triggers.pop_back();
+  s.rec.sensor = s.sensor.eventCount();
+  return std::move(s.rec);
+}
+
+EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const DynamicScene& scene,
+                                         const EventSensorConfig& sensor_config, std::uint64_t seed,
+                                         TimeUs t0_us, TimeUs t1_us,
+                                         const EventCameraSimOptions& opt) {
+  EventCameraSimulation sim(renderer, scene, sensor_config, seed, t0_us, t1_us, opt);
+  return sim.finish();
+}
+
+void simulateEventCameras(std::size_t n,
+                          const std::function<EventCameraSimulation(std::size_t)>& make,
+                          const std::function<void(std::size_t, EventCameraRecording&&)>& finished,
+                          int threads, const std::vector<std::function<void()>>& other_jobs,
+                          TimeUs chunk_us) {
+  if (chunk_us <= 0) throw Error("simulateEventCameras: chunk_us must be positive");
+  struct Slot {
+    std::optional<EventCameraSimulation> sim;
+    bool busy = false, finished = false;
+    TimeUs time_us = std::numeric_limits<TimeUs>::min();  // not made yet: first in line
+  };
+  std::vector<Slot> slots(n);
+  std::mutex m;
+  std::condition_variable cv;
+  std::size_t next_other = 0, left = n;
+  std::string first_error;
+  bool failed = false;
+  const auto fail = [&](const std::exception& e) {  // with m held
+    if (!failed) first_error = e.what();
+    failed = true;
+  };
+  const auto worker = [&] {
+    std::unique_lock<std::mutex> lock(m);
+    while (!failed) {
+      if (next_other < other_jobs.size()) {
+        const std::size_t j = next_other++;
+        lock.unlock();
+        try {
+          other_jobs[j]();
+          lock.lock();
+        } catch (const std::exception& e) {
+          lock.lock();
+          fail(e);
+        }
+        continue;
+      }
+      std::size_t k = n;
+      for (std::size_t i = 0; i < n; ++i) {
+        if (!slots[i].busy && !slots[i].finished && (k == n || slots[i].time_us < slots[k].time_us))
+          k = i;
+      }
+      if (k == n) {
+        if (left == 0) break;
+        cv.wait(lock);  // the cameras left are being advanced by other threads
+        continue;
+      }
+      Slot& slot = slots[k];
+      slot.busy = true;
+      lock.unlock();
+      bool complete = false;
+      TimeUs t = 0;
+      try {
+        if (!slot.sim) slot.sim.emplace(make(k));
+        slot.sim->advanceTo(slot.sim->time() + chunk_us);
+        if (slot.sim->done()) {
+          EventCameraRecording rec = slot.sim->finish();
+          slot.sim.reset();
+          finished(k, std::move(rec));
+          complete = true;
+        } else {
+          t = slot.sim->time();
+        }
+        lock.lock();
+      } catch (const std::exception& e) {
+        lock.lock();
+        fail(e);
+        slot.sim.reset();
+        complete = true;
+      }
+      slot.busy = false;
+      slot.time_us = t;
+      if (complete) {
+        slot.finished = true;
+        --left;
+      }
+      cv.notify_all();
+    }
+    cv.notify_all();
+  };
+  const std::size_t work = n + other_jobs.size();
+  const int n_threads =
+      int(std::max<std::size_t>(1, std::min<std::size_t>(std::max(threads, 1), work)));
+  std::vector<std::thread> pool;
+  for (int i = 1; i < n_threads; ++i) pool.emplace_back(worker);
+  worker();
+  for (auto& th : pool) th.join();
+  if (failed) throw Error(first_error);
 }
 
 BallView viewBall(const CameraRenderer& renderer, const DynamicScene& scene, double t_s) {

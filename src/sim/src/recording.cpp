@@ -2,13 +2,11 @@
 
 #include <algorithm>
 #include <array>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <fstream>
-#include <mutex>
+#include <optional>
 #include <random>
-#include <thread>
 
 #include <yaml-cpp/yaml.h>
 
@@ -127,7 +125,8 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
     const Vec3& d = *cfg.light_dir;
     if (!(d.allFinite() && d.z() > 0.0))
       throw Error("light direction (" + std::to_string(d.x()) + ", " + std::to_string(d.y()) +
-                  ", " + std::to_string(d.z()) + "): needs a positive z (a light above the horizon)");
+                  ", " + std::to_string(d.z()) +
+                  "): needs a positive z (a light above the horizon)");
   }
   if (cfg.ambient && !(*cfg.ambient >= 0.0 && *cfg.ambient <= 1.0))
     throw Error("ambient share " + std::to_string(*cfg.ambient) + ": needs 0 <= ambient <= 1");
@@ -247,14 +246,9 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
   }
   summary.frame_cameras.resize(frame_cams.size());
 
-  // Event cameras, in parallel.
+  // Truth of what each camera sees of the ball.
   std::vector<io::Table> views(cams.size());
   std::vector<io::Table> frame_views(frame_cams.size());
-  std::atomic<std::size_t> next{0};
-  std::atomic<std::size_t> done{0};
-  std::mutex err_mutex;
-  std::string first_error;
-  const std::size_t jobs = cams.size() + frame_cams.size();
   const auto frameJob = [&](std::size_t f) {
     const CameraModel& cam = cfg.rig.cameras[frame_cams[f]];
     const CameraRenderer renderer(cam, statics, look);
@@ -291,73 +285,63 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
     cs.events = n;
     cs.file = "frames/" + cam.name + ".h5";
   };
-  const auto worker = [&] {
-    for (std::size_t k = next++; k < jobs; k = next++) {
-      if (k >= cams.size()) {
-        try {
-          frameJob(k - cams.size());
-        } catch (const std::exception& e) {
-          std::lock_guard<std::mutex> lock(err_mutex);
-          if (first_error.empty()) first_error = e.what();
-        }
-        ++done;
-        continue;
-      }
-      try {
-        const CameraModel& cam = cfg.rig.cameras[cams[k]];
-        const CameraRenderer renderer(cam, statics, look);
-        const auto rec = simulateEventCamera(renderer, scene, sensors[k],
-                                             mix(mix(cfg.seed, cfg.rally_index), 101 + k), t0, t1,
-                                             cfg.event_options);
-        io::Metadata meta{{"camera_name", cam.name},
-                          {"integrator_name", "rallies"},
-                          {"plugin_name", "rallies_simulator"},
-                          {"serial_number", "sim-" + cam.name}};
-        const SensorGeometry geom{cam.width_px, cam.height_px};
-        std::string file;
-        const auto write = [&](const std::string& ext, io::EventFormat fmt) {
-          const fs::path path = dir / "events" / (cam.name + ext);
-          auto w = io::createEventWriter(path, fmt, geom, meta);
-          w->write(rec.events, rec.triggers);
-          w->close();
-          if (file.empty()) file = "events/" + cam.name + ext;
-        };
-        if (cfg.event_files != EventFileKind::Hdf5) write(".raw", io::EventFormat::Evt3);
-        if (cfg.event_files != EventFileKind::Evt3) write(".hdf5", io::EventFormat::Hdf5);
-        CameraSummary& cs = summary.cameras[k];
-        cs.name = cam.name;
-        cs.events = rec.events.size();
-        cs.triggers = rec.triggers.size();
-        cs.mean_rate_mevps =
-            summary.duration_s > 0 ? double(rec.events.size()) / summary.duration_s * 1e-6 : 0.0;
-        cs.file = file;
-        cs.late_dropped = rec.sim.late_dropped;
-        io::Table v{{"t_us", "u_px", "v_px", "r_px", "vu_px_per_ms", "vv_px_per_ms", "in_image",
-                     "occluded"},
-                    {}};
-        const double dt = 1.0 / cfg.truth_rate_hz;
-        for (double t = t_start; t <= t_end + 1e-9; t += dt) {
-          const BallView b = viewBall(renderer, scene, std::min(t, t_end));
-          v.addRow({double(toUs(t)), b.centre_px.x(), b.centre_px.y(), b.radius_px,
-                    b.velocity_px_per_ms.x(), b.velocity_px_per_ms.y(), b.in_image ? 1.0 : 0.0,
-                    b.occluded});
-        }
-        views[k] = std::move(v);
-      } catch (const std::exception& e) {
-        std::lock_guard<std::mutex> lock(err_mutex);
-        if (first_error.empty()) first_error = e.what();
-      }
-      ++done;
-    }
+  // Event cameras interleaved in chunks of simulated time (simulateEventCameras), the frame
+  // cameras as whole jobs before them.
+  std::vector<std::optional<CameraRenderer>> renderers(cams.size());
+  const auto makeCamera = [&](std::size_t k) {
+    renderers[k].emplace(cfg.rig.cameras[cams[k]], statics, look);
+    return EventCameraSimulation(*renderers[k], scene, sensors[k],
+                                 mix(mix(cfg.seed, cfg.rally_index), 101 + k), t0, t1,
+                                 cfg.event_options);
   };
-  const int n_threads = std::max(1, std::min<int>(cfg.threads, int(jobs)));
-  std::vector<std::thread> pool;
-  for (int i = 1; i < n_threads; ++i) pool.emplace_back(worker);
+  const auto cameraDone = [&](std::size_t k, EventCameraRecording&& rec) {
+    const CameraModel& cam = cfg.rig.cameras[cams[k]];
+    const CameraRenderer& renderer = *renderers[k];
+    io::Metadata meta{{"camera_name", cam.name},
+                      {"integrator_name", "rallies"},
+                      {"plugin_name", "rallies_simulator"},
+                      {"serial_number", "sim-" + cam.name}};
+    const SensorGeometry geom{cam.width_px, cam.height_px};
+    std::string file;
+    const auto write = [&](const std::string& ext, io::EventFormat fmt) {
+      const fs::path path = dir / "events" / (cam.name + ext);
+      auto w = io::createEventWriter(path, fmt, geom, meta);
+      w->write(rec.events, rec.triggers);
+      w->close();
+      if (file.empty()) file = "events/" + cam.name + ext;
+    };
+    if (cfg.event_files != EventFileKind::Hdf5) write(".raw", io::EventFormat::Evt3);
+    if (cfg.event_files != EventFileKind::Evt3) write(".hdf5", io::EventFormat::Hdf5);
+    CameraSummary& cs = summary.cameras[k];
+    cs.name = cam.name;
+    cs.events = rec.events.size();
+    cs.triggers = rec.triggers.size();
+    cs.mean_rate_mevps =
+        summary.duration_s > 0 ? double(rec.events.size()) / summary.duration_s * 1e-6 : 0.0;
+    cs.file = file;
+    cs.late_dropped = rec.sim.late_dropped;
+    io::Table v{
+        {"t_us", "u_px", "v_px", "r_px", "vu_px_per_ms", "vv_px_per_ms", "in_image", "occluded"},
+        {}};
+    const double dt = 1.0 / cfg.truth_rate_hz;
+    for (double t = t_start; t <= t_end + 1e-9; t += dt) {
+      const BallView b = viewBall(renderer, scene, std::min(t, t_end));
+      v.addRow({double(toUs(t)), b.centre_px.x(), b.centre_px.y(), b.radius_px,
+                b.velocity_px_per_ms.x(), b.velocity_px_per_ms.y(), b.in_image ? 1.0 : 0.0,
+                b.occluded});
+    }
+    views[k] = std::move(v);
+    renderers[k].reset();
+  };
+  std::vector<std::function<void()>> frame_jobs;
+  for (std::size_t f = 0; f < frame_cams.size(); ++f) frame_jobs.push_back([&, f] { frameJob(f); });
   if (progress) progress(0.0);
-  worker();
-  for (auto& t : pool) t.join();
+  try {
+    simulateEventCameras(cams.size(), makeCamera, cameraDone, cfg.threads, frame_jobs);
+  } catch (const std::exception& e) {
+    throw Error(dir.string() + ": " + e.what());
+  }
   if (progress) progress(1.0);
-  if (!first_error.empty()) throw Error(dir.string() + ": " + first_error);
   for (std::size_t k = 0; k < cams.size(); ++k) {
     tables.push_back({"cameras/" + cfg.rig.cameras[cams[k]].name, std::move(views[k])});
   }

@@ -5,6 +5,8 @@
 // ball in sub-steps short enough that its image moves at most `ball_max_px_per_step` between two
 // renders, noise is added per millisecond, and the 200 Hz frame trigger is recorded as trigger
 // events. Rendering is restricted to what moves, so the static background costs nothing per step.
+#include <functional>
+#include <memory>
 #include <vector>
 
 #include "rallies/core/event.hpp"
@@ -55,6 +57,43 @@ EventCameraRecording simulateEventCamera(const CameraRenderer& renderer, const D
                                          const EventSensorConfig& sensor_config, std::uint64_t seed,
                                          TimeUs t0_us, TimeUs t1_us,
                                          const EventCameraSimOptions& options = {});
+
+/// simulateEventCamera in pieces: the same steps, advanced as far as the caller asks, so that
+/// several cameras can share fewer threads (simulateEventCameras). However the span is cut, the
+/// events are the same. The renderer and the scene must outlive it.
+class EventCameraSimulation {
+ public:
+  EventCameraSimulation(const CameraRenderer& renderer, const DynamicScene& scene,
+                        const EventSensorConfig& sensor_config, std::uint64_t seed, TimeUs t0_us,
+                        TimeUs t1_us, const EventCameraSimOptions& options = {});
+  ~EventCameraSimulation();
+  EventCameraSimulation(EventCameraSimulation&&) noexcept;
+  EventCameraSimulation& operator=(EventCameraSimulation&&) noexcept;
+
+  [[nodiscard]] TimeUs time() const;  ///< simulated up to here
+  [[nodiscard]] bool done() const;    ///< time() has reached t1_us
+  /// Whole steps until time() >= t_us or the end (steps are player_step_us or
+  /// player_slow_step_us long, so time() may pass t_us).
+  void advanceTo(TimeUs t_us);
+  /// Simulates what is left, drains the sensor and hands over the recording; call once.
+  EventCameraRecording finish();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Simulates `n` event cameras over the same span on `threads` threads: camera k is made by
+/// make(k) (on a worker thread, when first needed), advanced `chunk_us` of simulated time at a
+/// time, the one furthest behind first, and handed to finished(k, recording) on the thread that
+/// completes it. `other_jobs` (say, frame cameras) run first, the cameras' chunks filling the
+/// threads around them, so that no thread idles while another still has a whole camera left. The
+/// first exception stops the work and is thrown again as an Error with its message.
+void simulateEventCameras(std::size_t n,
+                          const std::function<EventCameraSimulation(std::size_t)>& make,
+                          const std::function<void(std::size_t, EventCameraRecording&&)>& finished,
+                          int threads, const std::vector<std::function<void()>>& other_jobs = {},
+                          TimeUs chunk_us = 20000);
 
 /// What an event camera sees of the ball at one time: exact truth for labels and evaluation.
 struct BallView {
