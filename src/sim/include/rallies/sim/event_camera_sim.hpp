@@ -93,7 +93,7 @@ void simulateEventCameras(std::size_t n,
                           const std::function<EventCameraSimulation(std::size_t)>& make,
                           const std::function<void(std::size_t, EventCameraRecording&&)>& finished,
                           int threads, const std::vector<std::function<void()>>& other_jobs = {},
-                          TimeUs chunk_us = 20000);
+                          TimeUs chunk_us = 100000);
 
 /// What an event camera sees of the ball at one time: exact truth for labels and evaluation.
 struct BallView {
