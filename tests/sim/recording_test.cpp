@@ -459,13 +459,14 @@ TEST_F(RecordingTest, BadRequestsFailClearly) {
 namespace rallies::sim {
 namespace {
 
-TEST(LabSensorRanges, TheDimmerLabHasMoreShotNoise) {
+TEST(LabSensorRanges, TheDimmerLabHasMoreShotNoiseAndLowerThresholds) {
   const EventSensorRanges a = labSensorRanges('A');
   const EventSensorRanges b = labSensorRanges('B');
   EXPECT_GT(b.shot_lo_hz, a.shot_lo_hz);
   EXPECT_GT(b.shot_hi_hz, a.shot_hi_hz);
-  EXPECT_EQ(a.contrast_lo, b.contrast_lo);
-  EXPECT_EQ(a.contrast_hi, b.contrast_hi);
+  // Lab A's cameras are the less sensitive ones (Table I's lower rates there).
+  EXPECT_GT(a.contrast_lo, b.contrast_lo);
+  EXPECT_GT(a.contrast_hi, b.contrast_hi);
   // Every draw from either is a valid sensor (randomise validates).
   std::mt19937_64 rng(3);
   for (int i = 0; i < 200; ++i) {

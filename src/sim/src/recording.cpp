@@ -101,11 +101,16 @@ std::vector<Primitive> presetStatics(const RallyPreset& preset) {
 }
 
 EventSensorRanges labSensorRanges(char lab) {
+  // Chosen with the players' motion and the labs' light so that the event rates come near the
+  // paper's Table I (docs/simulation.md): lab A's cameras less sensitive (contrast 0.4 to 0.7)
+  // than lab B's (0.3 to 0.55), which is dimmer and noisier.
   EventSensorRanges r;
-  r.contrast_lo = 0.3;
-  r.contrast_hi = 0.55;
+  r.contrast_lo = 0.4;
+  r.contrast_hi = 0.7;
   r.shot_hi_hz = 0.3;
   if (lab == 'B') {
+    r.contrast_lo = 0.3;
+    r.contrast_hi = 0.55;
     r.shot_lo_hz = 0.15;
     r.shot_hi_hz = 0.9;
   } else if (lab != 'A') {
