@@ -4,9 +4,9 @@
 name: robot
 description: ball cannon (fixed launch at 6.5 m/s) against a returning robot
 players: {a: cannon, b: robot}
-# People walking to and fro along the side walls of the cage (0, 1 or 2); the event rates of
-# docs/results.md were measured without them.
-background_people: 0
+# People walking to and fro along the side walls of the cage (0, 1 or 2): one here, someone
+# fetching balls while the cannon's operator stands behind it (docs/results.md, Event rates).
+background_people: 1
 max_shots: 2
 cannon:
   position_m: [-1.70, 0.0, 0.30]

@@ -149,6 +149,47 @@ TEST(Renderer, BallOverTheTableSeenFromAbove) {
   EXPECT_EQ(v.occluded, 0.0);
 }
 
+TEST(Renderer, APrimitiveAtTheCameraPlaneIsBoundedByItsCone) {
+  // Spheres reaching the camera's plane (the camera at z = 3 looking down): beside the camera
+  // they cover part of the image or none of it, not all of it, and the rectangle still holds
+  // every pixel they cover.
+  CameraModel cam = downCamera();  // at 640 x 480: the grid's cells small against the image
+  cam.width_px = 640;
+  cam.height_px = 480;
+  cam.fx_px = cam.fy_px = 800;
+  cam.cx_px = 320;
+  cam.cy_px = 240;
+  const LabLook look = labLook('A');
+  const CameraRenderer r(cam, staticScene(look), look);
+  const PixelRect all{0, 0, cam.width_px, cam.height_px};
+  std::vector<float> img(std::size_t(all.area()));
+  int partial = 0;
+  for (const Vec3& c : {Vec3(1.0, 0.0, 3.0), Vec3(0.0, -1.2, 3.1), Vec3(0.4, 0.0, 2.7),
+                        Vec3(0.0, -0.35, 2.72), Vec3(3.0, 0.0, 3.0), Vec3(0.05, 0.0, 3.0)}) {
+    const Primitive ball = sphere(c, 0.3, Vec3(1.0, 1.0, 1.0), 0);
+    const PixelRect rect = r.rectOf(ball);
+    r.renderLuma(all, {ball}, img.data());
+    int covered = 0, outside = 0;
+    for (int y = 0; y < all.y1; ++y) {
+      for (int x = 0; x < all.x1; ++x) {
+        const std::size_t k = std::size_t(y) * cam.width_px + x;
+        if (img[k] == r.background()[k]) continue;
+        ++covered;
+        if (x < rect.x0 || x >= rect.x1 || y < rect.y0 || y >= rect.y1) ++outside;
+      }
+    }
+    EXPECT_EQ(outside, 0) << c.transpose();
+    if (c.x() == 3.0) {
+      EXPECT_TRUE(rect.empty()) << "far beside the camera";
+    }
+    if (c.x() == 0.05) {
+      EXPECT_EQ(rect.area(), all.area()) << "the camera inside the sphere";
+    }
+    if (covered > 0 && rect.area() < all.area()) ++partial;
+  }
+  EXPECT_GE(partial, 2);  // bounded, yet seen
+}
+
 TEST(Renderer, BallOutlinePixelsBlendByTheShareOfThePixelTheBallCovers) {
   // Against the pixels' areas integrated with 8 x 8 rays each: with the outline's coverage the
   // pixels the outline crosses are far nearer to the integral than sampled at their centres, and

@@ -169,5 +169,38 @@ TEST(Walker, AWalkerMakesEventsInAnEventCamera) {
   EXPECT_GT(rec.events.size(), 500u);
 }
 
+TEST(Walker, AWalkerBesideACameraCostsOnlyWhatItCovers) {
+  // A corner camera at head height right beside the walker's beat, looking away from it: the
+  // walker's limbs reach the camera's plane beside the lens, so they cannot be bounded by their
+  // projection; they must not make the camera render its whole image every step.
+  CameraModel cam;
+  cam.name = "corner";
+  cam.kind = CameraKind::Event;
+  cam.width_px = 640;
+  cam.height_px = 360;
+  cam.fx_px = cam.fy_px = 420;
+  cam.cx_px = 320;
+  cam.cy_px = 180;
+  cam.world_from_camera = lookAt(Vec3(0.5, 2.75, 1.5), Vec3(0.5, 0.0, 0.4), Vec3::UnitZ());
+  const LabLook look = labLook('A');
+  const CameraRenderer r(cam, staticScene(look), look);
+  const Rally empty;
+  WalkerPath p = beat();
+  p.phase_s = 1.0;
+  const DynamicScene walking(empty, {}, look, {}, {WalkerAnimator(p, PlayerLook{})});
+  std::vector<Primitive> prims;
+  walking.primitives(0.05, prims);
+  int near_plane = 0;
+  for (const auto& q : prims) {
+    const Vec3 xc = cam.world_from_camera.R.transpose() * (q.a - cam.world_from_camera.t);
+    if (std::abs(xc.z()) < 0.4) ++near_plane;
+  }
+  ASSERT_GT(near_plane, 0);  // the case this test is about
+  const auto rec = simulateEventCamera(r, walking, EventSensorConfig{}, 1, 0, 100000);
+  ASSERT_GT(rec.sim.steps, 0u);
+  const double per_step = double(rec.sim.rendered_pixels) / double(rec.sim.steps);
+  EXPECT_LT(per_step, 0.25 * cam.width_px * cam.height_px);
+}
+
 }  // namespace
 }  // namespace rallies::sim

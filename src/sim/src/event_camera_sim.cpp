@@ -76,6 +76,30 @@ class TileMask {
   std::vector<std::uint8_t> bits_;
 };
 
+/// Clips the segment a + s (b - a), s in [s0, s1] = [0, 1], to the rectangle [x0, x1] x [y0, y1]
+/// (Liang-Barsky); false if no part of it lies inside.
+bool clipSegment(const Vec2& a, const Vec2& b, double x0, double y0, double x1, double y1,
+                 double& s0, double& s1) {
+  const Vec2 d = b - a;
+  const double p[4] = {-d.x(), d.x(), -d.y(), d.y()};
+  const double q[4] = {a.x() - x0, x1 - a.x(), a.y() - y0, y1 - a.y()};
+  s0 = 0.0;
+  s1 = 1.0;
+  for (int k = 0; k < 4; ++k) {
+    if (p[k] == 0.0) {
+      if (q[k] < 0.0) return false;  // parallel to this edge and outside it
+      continue;
+    }
+    const double t = q[k] / p[k];
+    if (p[k] < 0.0) {
+      s0 = std::max(s0, t);
+    } else {
+      s1 = std::min(s1, t);
+    }
+  }
+  return s0 <= s1;
+}
+
 /// Marks the tiles a primitive covers: capsules along their projected axis, others by their
 /// bounding sphere's image.
 void markPrimitive(const CameraRenderer& r, const Primitive& p, TileMask& mask) {
@@ -85,13 +109,21 @@ void markPrimitive(const CameraRenderer& r, const Primitive& p, TileMask& mask) 
     const auto ub = projectWithJacobian(cam, p.b);
     if (ua && ub && ua->depth_m > p.radius_m + 0.05 && ub->depth_m > p.radius_m + 0.05) {
       const double z = std::min(ua->depth_m, ub->depth_m) - p.radius_m;
-      const double rad = 1.15 * std::max(cam.fx_px, cam.fy_px) * p.radius_m / z + 2.0;
-      const double len = (ub->uv_px - ua->uv_px).norm();
-      const int n = std::max(1, int(std::ceil(len / 8.0)));
-      for (int i = 0; i <= n; ++i) {
-        mask.markDisc(ua->uv_px + (ub->uv_px - ua->uv_px) * (double(i) / n), rad + 4.0);
+      const double rad = 1.15 * std::max(cam.fx_px, cam.fy_px) * p.radius_m / z + 2.0 + 4.0;
+      // Discs along the part of the projected axis whose discs can reach the image (an end near
+      // the camera's plane projects far outside it); a disc wider than the image marks the
+      // rectangle of the whole capsule instead.
+      double s0 = 0.0, s1 = 1.0;
+      if (rad < double(std::max(cam.width_px, cam.height_px)) &&
+          clipSegment(ua->uv_px, ub->uv_px, -rad, -rad, cam.width_px + rad, cam.height_px + rad, s0,
+                      s1)) {
+        const Vec2 a = ua->uv_px + (ub->uv_px - ua->uv_px) * s0;
+        const Vec2 b = ua->uv_px + (ub->uv_px - ua->uv_px) * s1;
+        const int n = std::max(1, int(std::ceil((b - a).norm() / 8.0)));
+        for (int i = 0; i <= n; ++i) mask.markDisc(a + (b - a) * (double(i) / n), rad);
+        return;
       }
-      return;
+      if (rad < double(std::max(cam.width_px, cam.height_px))) return;  // no disc reaches it
     }
   }
   mask.markRect(r.rectOf(p));

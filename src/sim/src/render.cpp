@@ -86,13 +86,44 @@ Vec3 CameraRenderer::rayDirection(int x, int y) const {
   return dirs_[std::size_t(y) * w_ + x].cast<double>();
 }
 
+PixelRect CameraRenderer::coneRect(const Vec3& c, double r) const {
+  const PixelRect all{0, 0, w_, h_};
+  const Vec3 to_c = c - cam_.world_from_camera.t;
+  const double dist = to_c.norm();
+  if (dist <= r) return all;  // the camera is inside the sphere
+  // The rays that meet the sphere make a cone around the direction to its centre; pixels on a
+  // grid are tested against the cone widened by more than the angle between any pixel's ray and
+  // the nearest grid point's (half a cell's diagonal, with room for the lens distortion), and
+  // the rectangle of those inside is grown by a cell.
+  constexpr int kCell = 32;
+  const double margin = 1.5 * kCell / std::min(cam_.fx_px, cam_.fy_px);
+  const double half_angle = std::asin(r / dist) + margin;
+  if (half_angle >= kPi) return all;
+  const double cos_limit = std::cos(half_angle);
+  const Eigen::Vector3f axis = (to_c / dist).cast<float>();
+  int x0 = w_, y0 = h_, x1 = -1, y1 = -1;
+  for (int gy = 0; gy < h_ + kCell - 1; gy += kCell) {
+    const int y = std::min(gy, h_ - 1);
+    for (int gx = 0; gx < w_ + kCell - 1; gx += kCell) {
+      const int x = std::min(gx, w_ - 1);
+      if (double(dirs_[std::size_t(y) * w_ + x].dot(axis)) < cos_limit) continue;
+      x0 = std::min(x0, x);
+      y0 = std::min(y0, y);
+      x1 = std::max(x1, x);
+      y1 = std::max(y1, y);
+    }
+  }
+  if (x1 < 0) return PixelRect{};
+  return PixelRect{x0 - kCell, y0 - kCell, x1 + kCell + 1, y1 + kCell + 1}.intersect(all);
+}
+
 PixelRect CameraRenderer::rectOf(const Primitive& p) const {
   Vec3 c;
   double r = 0;
   boundingSphere(p, c, r);
   const Vec3 xc = cam_.world_from_camera.R.transpose() * (c - cam_.world_from_camera.t);
   if (xc.z() < -r) return PixelRect{};
-  if (xc.z() < r + 0.05) return PixelRect{0, 0, w_, h_};  // too close to bound tightly
+  if (xc.z() < r + 0.05) return coneRect(c, r + 0.05);  // too close to the camera plane
   const auto uv = project(cam_, c);
   if (!uv) return PixelRect{};
   // Radius of the bounding sphere's image, with room for the distortion and a pixel of margin.

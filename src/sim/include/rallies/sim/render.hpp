@@ -59,8 +59,13 @@ class CameraRenderer {
   /// and this throw std::logic_error for an event camera's renderer).
   [[nodiscard]] const std::vector<float>& backgroundRgb() const;
 
-  /// Screen rectangle that covers a primitive, clipped to the image; empty if outside.
+  /// Screen rectangle that covers a primitive, clipped to the image; empty if outside. A
+  /// primitive reaching the camera's plane is bounded by the cone of rays through its bounding
+  /// sphere (coneRect): beside or behind the camera it covers little of the image or none.
   [[nodiscard]] PixelRect rectOf(const Primitive& p) const;
+  /// Rectangle holding every pixel whose ray meets the sphere (c, r), clipped to the image; the
+  /// whole image when the camera is inside it.
+  [[nodiscard]] PixelRect coneRect(const Vec3& c, double r) const;
   /// Luminance of the pixels of `rect` with `dynamic` in front of the static scene, row-major
   /// into `out` (rect.area() floats).
   void renderLuma(const PixelRect& rect, const std::vector<Primitive>& dynamic, float* out) const;
