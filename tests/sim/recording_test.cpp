@@ -478,5 +478,30 @@ TEST(LabSensorRanges, TheDimmerLabHasMoreShotNoiseAndLowerThresholds) {
   EXPECT_THROW(labSensorRanges('C'), Error);
 }
 
+TEST(LabSensorRanges, TheDetectorsDataKeepLabAsFormerContrast) {
+  // scripts/detector-data passes these files for lab A so that it makes the data the shipped
+  // model was trained on: lab A's ranges with the contrast it had then (0.3 to 0.55), and for the
+  // wide sets the shot noise of both labs as well.
+  const auto read = [](const std::string& name) {
+    std::ifstream in(std::string(RALLIES_SOURCE_DIR) + "/configs/" + name);
+    EXPECT_TRUE(in.good()) << name;
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  };
+  const EventSensorRanges a = labSensorRanges('A');
+  const EventSensorRanges pinned =
+      parseEventSensorRanges(read("sensor_ranges_detector_a.yaml"), "detector_a", a);
+  EXPECT_EQ(pinned.contrast_lo, 0.3);
+  EXPECT_EQ(pinned.contrast_hi, 0.55);
+  EXPECT_EQ(pinned.shot_lo_hz, a.shot_lo_hz);
+  EXPECT_EQ(pinned.shot_hi_hz, a.shot_hi_hz);
+  EXPECT_EQ(pinned.cutoff_lo_hz, a.cutoff_lo_hz);
+  EXPECT_EQ(pinned.refractory_hi_us, a.refractory_hi_us);
+  const EventSensorRanges wide = parseEventSensorRanges(read("sensor_ranges_wide.yaml"), "wide", a);
+  EXPECT_EQ(wide.contrast_lo, 0.3);
+  EXPECT_EQ(wide.contrast_hi, 0.55);
+  EXPECT_EQ(wide.shot_lo_hz, 0.02);
+  EXPECT_EQ(wide.shot_hi_hz, 0.9);
+}
+
 }  // namespace
 }  // namespace rallies::sim
