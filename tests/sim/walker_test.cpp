@@ -19,6 +19,20 @@ WalkerPath beat() {
   return p;
 }
 
+/// A pinhole event camera of w x h pixels, focal length f, centred principal point.
+CameraModel eventCamera(int w, int h, double f, const Pose& pose) {
+  CameraModel cam;
+  cam.name = "test";
+  cam.kind = CameraKind::Event;
+  cam.width_px = w;
+  cam.height_px = h;
+  cam.fx_px = cam.fy_px = f;
+  cam.cx_px = 0.5 * w;
+  cam.cy_px = 0.5 * h;
+  cam.world_from_camera = pose;
+  return cam;
+}
+
 TEST(Walker, WalksItsBeatToAndFroAtItsPace) {
   const WalkerAnimator w(beat(), PlayerLook{});
   // One leg takes 15/8 L / v = 4.6875 s; then a 1 s pause at b, the way back, a pause at a.
@@ -144,15 +158,8 @@ TEST(Walker, PresetsAskForThemAndScenesShowThem) {
 TEST(Walker, AWalkerMakesEventsInAnEventCamera) {
   // A small camera 3 m from a walker's beat, no noise: events while someone walks by, none in the
   // empty scene.
-  CameraModel cam;
-  cam.name = "side";
-  cam.kind = CameraKind::Event;
-  cam.width_px = 160;
-  cam.height_px = 120;
-  cam.fx_px = cam.fy_px = 150;
-  cam.cx_px = 80;
-  cam.cy_px = 60;
-  cam.world_from_camera = lookAt(Vec3(0.5, 0.0, 0.5), Vec3(0.5, 3.0, 0.0), Vec3::UnitZ());
+  const CameraModel cam =
+      eventCamera(160, 120, 150, lookAt(Vec3(0.5, 0.0, 0.5), Vec3(0.5, 3.0, 0.0), Vec3::UnitZ()));
   const LabLook look = labLook('A');
   const CameraRenderer r(cam, staticScene(look), look);
   const Rally empty;
@@ -173,15 +180,8 @@ TEST(Walker, AWalkerBesideACameraCostsOnlyWhatItCovers) {
   // A corner camera at head height right beside the walker's beat, looking away from it: the
   // walker's limbs reach the camera's plane beside the lens, so they cannot be bounded by their
   // projection; they must not make the camera render its whole image every step.
-  CameraModel cam;
-  cam.name = "corner";
-  cam.kind = CameraKind::Event;
-  cam.width_px = 640;
-  cam.height_px = 360;
-  cam.fx_px = cam.fy_px = 420;
-  cam.cx_px = 320;
-  cam.cy_px = 180;
-  cam.world_from_camera = lookAt(Vec3(0.5, 2.75, 1.5), Vec3(0.5, 0.0, 0.4), Vec3::UnitZ());
+  const CameraModel cam =
+      eventCamera(640, 360, 420, lookAt(Vec3(0.5, 2.75, 1.5), Vec3(0.5, 0.0, 0.4), Vec3::UnitZ()));
   const LabLook look = labLook('A');
   const CameraRenderer r(cam, staticScene(look), look);
   const Rally empty;

@@ -113,17 +113,17 @@ void markPrimitive(const CameraRenderer& r, const Primitive& p, TileMask& mask) 
       // Discs along the part of the projected axis whose discs can reach the image (an end near
       // the camera's plane projects far outside it); a disc wider than the image marks the
       // rectangle of the whole capsule instead.
-      double s0 = 0.0, s1 = 1.0;
-      if (rad < double(std::max(cam.width_px, cam.height_px)) &&
-          clipSegment(ua->uv_px, ub->uv_px, -rad, -rad, cam.width_px + rad, cam.height_px + rad, s0,
-                      s1)) {
+      if (rad < double(std::max(cam.width_px, cam.height_px))) {
+        double s0 = 0.0, s1 = 1.0;
+        if (!clipSegment(ua->uv_px, ub->uv_px, -rad, -rad, cam.width_px + rad, cam.height_px + rad,
+                         s0, s1))
+          return;  // no disc reaches the image
         const Vec2 a = ua->uv_px + (ub->uv_px - ua->uv_px) * s0;
         const Vec2 b = ua->uv_px + (ub->uv_px - ua->uv_px) * s1;
         const int n = std::max(1, int(std::ceil((b - a).norm() / 8.0)));
         for (int i = 0; i <= n; ++i) mask.markDisc(a + (b - a) * (double(i) / n), rad);
         return;
       }
-      if (rad < double(std::max(cam.width_px, cam.height_px))) return;  // no disc reaches it
     }
   }
   mask.markRect(r.rectOf(p));
