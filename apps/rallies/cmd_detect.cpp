@@ -69,6 +69,7 @@ struct TrainArgs {
   std::vector<std::string> cameras;
   int label_stride = 1;
   double negatives = 0.2;
+  double polarity_swap = 0.0;
   bool resume = false;
   std::string init;
   std::int64_t checkpoint_every = 250;
@@ -94,6 +95,8 @@ void runTrain(const TrainArgs& a) {
   nlohmann::json data;
   const auto t_load = std::chrono::steady_clock::now();
   if (a.sim_crops > 0) {
+    if (a.polarity_swap > 0.0)
+      throw Error("--polarity-swap needs the 2-channel surface; --sim-crops has one channel");
     // The real crops' representation: 1 ms binary occupancy, 64 x 64, one channel.
     mc.in_channels = 1;
     mc.input.channels = 1;
@@ -150,9 +153,11 @@ void runTrain(const TrainArgs& a) {
     rc.labels = parseLabels(a.labels);
     rc.label_stride = a.label_stride;
     rc.p_negative = a.negatives;
+    rc.augmentation.p_swap_polarity = a.polarity_swap;
     auto rs = std::make_unique<detect::RecordingSamples>(std::move(cams), rc);
     data["labels"] = a.labels;
     data["negative_share"] = a.negatives;
+    if (a.polarity_swap > 0.0) data["polarity_swap"] = a.polarity_swap;
     data["positive_windows"] = rs->positives();
     data["absent_windows"] = rs->absent();
     if (!a.quiet)
@@ -948,6 +953,10 @@ void addDetectorCommands(CLI::App& app, int argc, const char* const* argv) {
   tr->add_option("--negatives", ta->negatives,
                  "Share of negative crops (centred on events away from the ball)")
       ->check(CLI::Range(0.0, 0.8))
+      ->capture_default_str();
+  tr->add_option("--polarity-swap", ta->polarity_swap,
+                 "Probability of exchanging a crop's OFF and ON channels (augmentation)")
+      ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   tr->add_flag("--resume", ta->resume, "Continue from the checkpoint at --out");
   tr->add_option("--init", ta->init,

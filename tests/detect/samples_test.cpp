@@ -149,6 +149,35 @@ TEST(RecordingSamples, PositivesAreSupportedAndTargetsSitOnTheBall) {
   EXPECT_EQ(samples.draw(r1).input, samples.draw(r2).input);
 }
 
+TEST(RecordingSamples, ThePolaritySwapExchangesTheChannelsAndKeepsTheTarget) {
+  RecordingSampleConfig plain;
+  plain.spec.width_px = plain.spec.height_px = 48;
+  RecordingSampleConfig swapped = plain;
+  swapped.augmentation.p_swap_polarity = 1.0;
+  RecordingSamples a({ringCamera()}, plain);
+  RecordingSamples b({ringCamera()}, swapped);
+  const std::size_t plane = 48 * 48;
+  int compared = 0;
+  for (std::uint64_t seed = 0; seed < 40; ++seed) {
+    // The swap's draw comes after everything that places the crop, so one seed gives the same
+    // crop and target both ways.
+    std::mt19937_64 ra(seed), rb(seed);
+    const TrainingSample sa = a.draw(ra);
+    const TrainingSample sb = b.draw(rb);
+    ASSERT_EQ(sa.balls.size(), sb.balls.size());
+    if (!sa.balls.empty()) {
+      EXPECT_EQ(sa.balls[0].x_px, sb.balls[0].x_px);
+      EXPECT_EQ(sa.balls[0].vx_px_per_ms, sb.balls[0].vx_px_per_ms);
+    }
+    const std::vector<float> off(sa.input.begin(), sa.input.begin() + plane);
+    const std::vector<float> on(sa.input.begin() + plane, sa.input.end());
+    EXPECT_EQ(std::vector<float>(sb.input.begin(), sb.input.begin() + plane), on);
+    EXPECT_EQ(std::vector<float>(sb.input.begin() + plane, sb.input.end()), off);
+    if (off != on) ++compared;
+  }
+  EXPECT_GT(compared, 20);  // crops whose two channels differ, so the swap is visible
+}
+
 TEST(RecordingSamples, NoSupportedLabelIsAnError) {
   CameraData cam = ringCamera();
   for (auto& l : cam.labels) l.ball.x_px += 100;  // labels away from every ring event

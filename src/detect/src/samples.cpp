@@ -250,6 +250,10 @@ TrainingSample RecordingSamples::make(const Ref& ref, bool negative, std::mt1993
   TrainingSample s;
   s.input.resize(spec.size());
   renderCrop(w, l.t_us, spec, x0, y0, tr, s.input);
+  if (spec.channels == 2 && a.p_swap_polarity > 0.0 && u01(rng) < a.p_swap_polarity) {
+    const auto plane = std::ptrdiff_t(spec.width_px) * spec.height_px;
+    std::swap_ranges(s.input.begin(), s.input.begin() + plane, s.input.begin() + plane);
+  }
   if (l.visible) {
     const BallTarget b = transformTarget(l.ball, spec, x0, y0, tr);
     const bool inside = b.x_px >= 0 && b.y_px >= 0 && b.x_px < W && b.y_px < H;

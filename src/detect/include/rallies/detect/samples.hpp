@@ -91,6 +91,10 @@ struct Augmentation {
   double zoom_min = 0.75, zoom_max = 1.33;
   double p_flip_x = 0.1;
   double p_flip_y = 0.1;
+  /// Probability of exchanging the OFF and ON channels of a 2-channel crop (a ball darker than
+  /// its background instead of brighter). 0, the default, draws nothing from the generator, so
+  /// trainings without it are unchanged.
+  double p_swap_polarity = 0.0;
 };
 
 struct RecordingSampleConfig {
