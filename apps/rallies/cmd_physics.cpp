@@ -32,6 +32,7 @@ struct FitArgs {
   bool quiet = false;
   bool diagnose_spin = false;
   bool fit_spin_rotation = false;
+  bool fit_spin_yaw = false;
   bool fit_time_scale = false;
   double spin_prior = 100.0;
   bool no_tilt = false;
@@ -140,6 +141,7 @@ void runFit(const FitArgs& a) {
   opt.verbose = !a.quiet;
   opt.max_iterations = a.max_iterations;
   opt.fit_spin_rotation = a.fit_spin_rotation;
+  opt.fit_spin_yaw = a.fit_spin_yaw;
   opt.fit_time_scale = a.fit_time_scale;
   opt.spin_prior_radps = a.spin_prior;
   opt.fit_tilt = !a.no_tilt;
@@ -224,7 +226,15 @@ void runFit(const FitArgs& a) {
            {"rms_post_xyz_m", f.has_bounce
                                   ? nlohmann::json({f.rms_post_axes_m.x(), f.rms_post_axes_m.y(),
                                                     f.rms_post_axes_m.z()})
-                                  : nlohmann::json(nullptr)}});
+                                  : nlohmann::json(nullptr)},
+           {"mean_post_xyz_m", f.has_bounce
+                                   ? nlohmann::json({f.mean_post_axes_m.x(), f.mean_post_axes_m.y(),
+                                                     f.mean_post_axes_m.z()})
+                                   : nlohmann::json(nullptr)},
+           {"initial_velocity_mps",
+            {f.initial.v_mps.x(), f.initial.v_mps.y(), f.initial.v_mps.z()}},
+           {"initial_spin_radps",
+            {f.initial.w_radps.x(), f.initial.w_radps.y(), f.initial.w_radps.z()}}});
     }
     emitJson(j, a.json_file);
     if (a.json) return;
@@ -295,6 +305,8 @@ void addPhysicsCommand(CLI::App& app) {
   fit->add_flag("--quiet", args->quiet, "No progress output");
   fit->add_flag("--fit-spin-rotation", args->fit_spin_rotation,
                 "Also fit a rotation between the spin's frame and the world (non-convex)");
+  fit->add_flag("--fit-spin-yaw", args->fit_spin_yaw,
+                "Also fit a rotation of the spin's frame about the vertical axis alone");
   fit->add_option("--spin-prior", args->spin_prior,
                   "Refine each flight's spin on its pre-bounce part with the measured spin as a "
                   "prior of this sigma (rad/s); 0 = use the measured spin as it is")

@@ -103,6 +103,31 @@ TEST(Calibration, WrongSpinSignFitsWorse) {
             0.5 * res.candidates[1].evaluation.median_post_m);
 }
 
+TEST(Calibration, RecoversAYawOfTheSpinsFrame) {
+  // The spin measured in a frame turned by 0.15 rad about the vertical: part of the topspin is
+  // about the direction of flight in truth, which only the bounce shows.
+  GlobalConstants truth;
+  truth.spin_rotation = Vec3(0, 0, 0.15);
+  const auto flights = simulate(truth, 12, 0.001, 13);
+  CalibrationOptions opt;
+  opt.conventions = {SpinConvention::AsGiven};
+  opt.fit_time_scale = false;
+  opt.fit_tilt = false;
+  opt.fit_spin_scale = false;
+  const auto without = calibrate(flights, Environment{}, opt);
+  opt.fit_spin_yaw = true;
+  const auto with = calibrate(flights, Environment{}, opt);
+  const GlobalConstants& g = with.bestResult().constants;
+  EXPECT_NEAR(g.spin_rotation.z(), 0.15, 0.02);
+  EXPECT_EQ(g.spin_rotation.x(), 0.0);  // the yaw alone
+  EXPECT_EQ(g.spin_rotation.y(), 0.0);
+  EXPECT_EQ(without.bestResult().constants.spin_rotation.norm(), 0.0);
+  // At these forward speeds the bounce slides: the yaw turns the slip a few degrees and moves
+  // the ball by a few mm, which the fit with the yaw removes.
+  EXPECT_LT(with.bestResult().evaluation.median_post_m,
+            0.85 * without.bestResult().evaluation.median_post_m);
+}
+
 TEST(Calibration, FindsTheBounceAndCutsAtAnImpact) {
   GlobalConstants truth;
   auto flights = simulate(truth, 1, 0.0, 3);

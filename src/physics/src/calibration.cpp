@@ -432,12 +432,14 @@ EvaluationSummary evaluateConstants(const std::vector<io::MeasuredFlight>& fligh
       ev.post_samples = parts.post_end - parts.pre;
       if (ev.post_samples > 0) {
         ev.rms_post_m = rms(pred, f, parts.pre, parts.post_end);
-        Vec3 sq = Vec3::Zero();
+        Vec3 sq = Vec3::Zero(), total = Vec3::Zero();
         for (std::size_t j = parts.pre; j < parts.post_end; ++j) {
           const Vec3 d = g.toWorld(pred[j]) - g.toWorld(f.p_m[j]);
           sq += d.cwiseProduct(d);
+          total += d;
         }
         ev.rms_post_axes_m = (sq / double(ev.post_samples)).cwiseSqrt();
+        ev.mean_post_axes_m = total / double(ev.post_samples);
         post.push_back(ev.rms_post_m);
         for (int a = 0; a < 3; ++a) post_axes[a].push_back(ev.rms_post_axes_m[a]);
         post_without_y.push_back(std::hypot(ev.rms_post_axes_m.x(), ev.rms_post_axes_m.z()));
@@ -489,7 +491,11 @@ CalibrationResult calibrate(const std::vector<io::MeasuredFlight>& flights, cons
     const auto fix = [&fixed](int from, int to) {
       for (int i = from; i <= to; ++i) fixed.push_back(i);
     };
-    if (!opt.fit_spin_rotation || conv == SpinConvention::Ignored) fix(5, 7);
+    if (conv == SpinConvention::Ignored || (!opt.fit_spin_rotation && !opt.fit_spin_yaw)) {
+      fix(5, 7);
+    } else if (!opt.fit_spin_rotation) {
+      fix(5, 6);  // the yaw alone: a rotation about the vertical axis
+    }
     if (!opt.fit_time_scale) fix(8, 8);
     if (!opt.fit_tilt) fix(9, 10);
     if (!opt.fit_spin_scale || conv == SpinConvention::Ignored) fix(11, 11);

@@ -81,6 +81,9 @@ struct CalibrationOptions {
       SpinConvention::AsGiven,          SpinConvention::Negated,       SpinConvention::SwappedXY,
       SpinConvention::SwappedXYNegated, SpinConvention::Perpendicular, SpinConvention::Ignored};
   bool fit_spin_rotation = false;  ///< also fit a rotation of the spin frame (3 parameters)
+  /// Also fit a rotation of the spin frame about the vertical axis alone (1 parameter; implied
+  /// by fit_spin_rotation).
+  bool fit_spin_yaw = false;
   bool fit_time_scale = false;     ///< also fit the data's clock rate
   bool fit_tilt = true;            ///< also fit the tilt of the data's frame against gravity
   bool fit_spin_scale = true;      ///< also fit a factor on the measured spin
@@ -102,6 +105,9 @@ struct FlightEvaluation {
   /// The same error per world axis (x along the table, y across it, z up): the squares add up to
   /// rms_post_m squared.
   Vec3 rms_post_axes_m = Vec3::Zero();
+  /// The mean of the same error (prediction minus measurement) per world axis: a shift common to
+  /// the whole post-bounce part, with its sign.
+  Vec3 mean_post_axes_m = Vec3::Zero();
   BallState initial;      ///< fitted pre-bounce initial state (world frame, at the first sample)
   double t0_s = 0;
 };
