@@ -235,12 +235,11 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   fails({"train", (dir_ / "s").string(), "--out", (dir_ / "m.pt").string(), "--resume", "--init",
          (kModels / "ball_w025.pt").string()},
         "--init and --resume");
-  fails({"train", "--sim-crops", "10", "--polarity-swap", "0.5", "--out",
-         (dir_ / "m.pt").string()},
+  fails({"train", "--sim-crops", "10", "--polarity-swap", "0.5", "--out", (dir_ / "m.pt").string()},
         "--polarity-swap needs the 2-channel surface");
-  fails({"train", (dir_ / "s").string(), "--out", (dir_ / "m.pt").string(), "--polarity-swap",
-         "1.5"},
-        "--polarity-swap");
+  fails(
+      {"train", (dir_ / "s").string(), "--out", (dir_ / "m.pt").string(), "--polarity-swap", "1.5"},
+      "--polarity-swap");
   fails({"simulate", "--preset", "no_such_preset", "--out", (dir_ / "s").string()},
         "no_such_preset");
   EXPECT_FALSE(fs::exists(dir_ / "s")) << "a failed simulate left an output folder";

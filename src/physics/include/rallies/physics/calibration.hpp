@@ -84,9 +84,9 @@ struct CalibrationOptions {
   /// Also fit a rotation of the spin frame about the vertical axis alone (1 parameter; implied
   /// by fit_spin_rotation).
   bool fit_spin_yaw = false;
-  bool fit_time_scale = false;     ///< also fit the data's clock rate
-  bool fit_tilt = true;            ///< also fit the tilt of the data's frame against gravity
-  bool fit_spin_scale = true;      ///< also fit a factor on the measured spin
+  bool fit_time_scale = false;  ///< also fit the data's clock rate
+  bool fit_tilt = true;         ///< also fit the tilt of the data's frame against gravity
+  bool fit_spin_scale = true;   ///< also fit a factor on the measured spin
   /// When > 0, the evaluation refines each flight's spin on its pre-bounce samples with the
   /// measured spin as a Gaussian prior of this standard deviation (rad/s); 0 keeps it fixed.
   double spin_prior_radps = 0.0;
@@ -108,7 +108,7 @@ struct FlightEvaluation {
   /// The mean of the same error (prediction minus measurement) per world axis: a shift common to
   /// the whole post-bounce part, with its sign.
   Vec3 mean_post_axes_m = Vec3::Zero();
-  BallState initial;      ///< fitted pre-bounce initial state (world frame, at the first sample)
+  BallState initial;  ///< fitted pre-bounce initial state (world frame, at the first sample)
   double t0_s = 0;
 };
 
