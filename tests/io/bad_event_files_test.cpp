@@ -183,5 +183,82 @@ TEST_F(BadFiles, ConvertFailsCleanlyOrCountsSkips) {
             std::string::npos);
 }
 
+/// Whether a decoded chunk is sane: every event on the sensor, times never going back.
+void expectSane(const EventChunk& c, SensorGeometry g, const std::string& what) {
+  for (std::size_t i = 0; i < c.events.size(); ++i) {
+    const Event& e = c.events[i];
+    ASSERT_LT(e.x, g.width_px) << what;
+    ASSERT_LT(e.y, g.height_px) << what;
+    if (i > 0) {
+      ASSERT_GE(e.t_us, c.events[i - 1].t_us) << what;
+    }
+  }
+  for (std::size_t i = 1; i < c.triggers.size(); ++i) {
+    ASSERT_GE(c.triggers[i].t_us, c.triggers[i - 1].t_us) << what;
+  }
+}
+
+// Files damaged at random (bytes overwritten, runs zeroed, cut short, the header touched), in
+// both formats written: reading one either throws an Error or gives events on the sensor in
+// time order, strictly and skipping; never a crash or another exception. (A damaged coordinate
+// that stays on the sensor is a valid word: neither format carries a checksum to tell.)
+TEST_F(BadFiles, RandomlyDamagedFilesGiveAnErrorOrSaneEvents) {
+  const auto events = randomEvents(3000, 1'000'000, 40'000, kEvk4, 21);
+  const auto triggers = triggerEdges(1'000'000, 1'040'000, 5000, 0);
+  for (const std::string ext : {".raw", ".hdf5"}) {
+    const fs::path good = path("good" + ext);
+    {
+      auto w = createEventWriter(good, writerFormatFor(good), kEvk4);
+      w->write(events, triggers);
+      w->close();
+    }
+    std::string bytes;
+    {
+      std::ifstream in(good, std::ios::binary);
+      bytes.assign(std::istreambuf_iterator<char>(in), {});
+    }
+    const std::size_t header = ext == ".raw" ? bytes.find("% end\n") + 6 : 0;
+    ASSERT_LT(header, bytes.size());
+    std::mt19937_64 rng(7);
+    const auto below = [&](std::size_t n) {
+      return std::size_t(rng() % std::max<std::size_t>(1, n));
+    };
+    int errors = 0, read = 0;
+    for (int k = 0; k < 60; ++k) {
+      std::string b = bytes;
+      const int kind = k % 4;
+      if (kind == 0) {
+        for (int i = 0, n = 1 + int(below(16)); i < n; ++i)
+          b[header + below(b.size() - header)] = char(rng());
+      } else if (kind == 1) {
+        const std::size_t at = header + below(b.size() - header);
+        b.replace(at, std::min<std::size_t>(1 + below(512), b.size() - at), 1 + below(512), '\0');
+      } else if (kind == 2) {
+        b.resize(below(b.size()));
+      } else {
+        b[below(std::max<std::size_t>(header, 64))] = char(rng());
+      }
+      const fs::path bad = writeFile("bad" + ext, b);
+      const std::string what = ext + " damage " + std::to_string(k);
+      for (const bool skip : {false, true}) {
+        ReadOptions o;
+        o.skip_invalid = skip;
+        try {
+          const EventChunk c = readEventFile(bad, o);
+          expectSane(c, kEvk4, what);
+          ++read;
+        } catch (const Error&) {
+          ++errors;
+        } catch (const std::exception& e) {
+          ADD_FAILURE() << what << ": not an Error: " << e.what();
+        }
+      }
+    }
+    // Both outcomes occur: the damage is found, and skipping reads past some of it.
+    EXPECT_GT(errors, 0) << ext;
+    EXPECT_GT(read, 0) << ext;
+  }
+}
+
 }  // namespace
 }  // namespace rallies::io::test
