@@ -1,5 +1,8 @@
 // The calibration recovers known constants from flights simulated with them.
+#include <cmath>
 #include <random>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -122,6 +125,27 @@ TEST(Calibration, RecoversAYawOfTheSpinsFrame) {
   EXPECT_EQ(g.spin_rotation.x(), 0.0);  // the yaw alone
   EXPECT_EQ(g.spin_rotation.y(), 0.0);
   EXPECT_EQ(without.bestResult().constants.spin_rotation.norm(), 0.0);
+  // Without the yaw the sideways shift after the bounce (the signed mean error) follows the
+  // topspin across the flights; a mean never exceeds its RMS.
+  double swy = 0, sww = 0, syy = 0, mw = 0, my = 0;
+  std::vector<std::pair<double, double>> wy_ey;
+  for (const auto& ev : without.bestResult().evaluation.flights) {
+    if (!ev.has_bounce || ev.post_samples == 0) continue;
+    for (int a = 0; a < 3; ++a)
+      EXPECT_LE(std::abs(ev.mean_post_axes_m[a]), ev.rms_post_axes_m[a] + 1e-12) << ev.id;
+    wy_ey.emplace_back(ev.initial.w_radps.y(), ev.mean_post_axes_m.y());
+  }
+  ASSERT_GE(wy_ey.size(), 6u);
+  for (const auto& [w, e] : wy_ey) {
+    mw += w / double(wy_ey.size());
+    my += e / double(wy_ey.size());
+  }
+  for (const auto& [w, e] : wy_ey) {
+    swy += (w - mw) * (e - my);
+    sww += (w - mw) * (w - mw);
+    syy += (e - my) * (e - my);
+  }
+  EXPECT_GT(std::abs(swy) / std::sqrt(sww * syy), 0.5);
   // At these forward speeds the bounce slides: the yaw turns the slip a few degrees and moves
   // the ball by a few mm, which the fit with the yaw removes.
   EXPECT_LT(with.bestResult().evaluation.median_post_m,
