@@ -25,6 +25,7 @@ struct BenchArgs {
   TimeUs player_slow_step_us = sim::EventCameraSimOptions{}.player_slow_step_us;
   bool json = false;
   bool no_frames = false;
+  bool no_slow_tiles = false;
 };
 
 /// CPU seconds (user + system) of this process so far, all threads.
@@ -59,6 +60,7 @@ void runSim(const BenchArgs& a) {
   const auto events = rig.indicesOf(CameraKind::Event);
   sim::EventCameraSimOptions opt;
   opt.player_slow_step_us = a.player_slow_step_us;
+  opt.slow_tiles = !a.no_slow_tiles;
 
   // (a) one event camera, one thread (renderer set-up excluded and reported apart).
   auto s0 = std::chrono::steady_clock::now();
@@ -124,6 +126,7 @@ void runSim(const BenchArgs& a) {
        rec0.sim.steps ? double(rec0.sim.slow_steps) / double(rec0.sim.steps) : 0.0},
       {"one_event_camera_rendered_px_per_s", double(rec0.sim.rendered_pixels) / recorded},
       {"player_slow_step_us", a.player_slow_step_us},
+      {"slow_tiles", opt.slow_tiles},
       {"all_event_cameras", events.size()},
       {"all_event_cameras_wall_s_per_recorded_s", all / recorded},
       {"all_event_cameras_events_per_s", double(total_events) / recorded},
@@ -171,6 +174,8 @@ void addBenchCommand(CLI::App& app) {
                 "Render period of players while they barely move (1000: render every 1 ms)")
       ->check(CLI::Range(1000, 10000))
       ->capture_default_str();
+  s->add_flag("--no-slow-tiles", a->no_slow_tiles,
+              "Render every marked tile at every step (as rallies simulate --no-slow-tiles)");
   s->add_flag("--no-frames", a->no_frames, "Skip case (c), the frame cameras");
   s->add_flag("--json", a->json, "Print JSON");
   s->callback([a] { runSim(*a); });

@@ -36,6 +36,7 @@ struct SimulateArgs {
   std::optional<double> ambient;
   std::string sensor_ranges;
   bool frames = false;
+  bool no_slow_tiles = false;
   bool json = false;
   bool quiet = false;
 };
@@ -72,6 +73,7 @@ void run(const SimulateArgs& a) {
     cfg.ranges = sim::parseEventSensorRanges(config::Node::loadFile(a.sensor_ranges),
                                              sim::labSensorRanges(cfg.lab));
   }
+  cfg.event_options.slow_tiles = !a.no_slow_tiles;
   cfg.event_cameras = a.cameras;
   cfg.max_duration_s = a.max_duration_s;
   cfg.frames = a.frames || !a.frame_cameras.empty();
@@ -178,6 +180,9 @@ void addSimulateCommand(CLI::App& app) {
   c->add_option("--sensor-ranges", a->sensor_ranges,
                 "YAML file of [low, high] ranges the event cameras' parameters are drawn from "
                 "(keys of sim::parseEventSensorRanges; keys left out keep the lab's ranges)");
+  c->add_flag("--no-slow-tiles", a->no_slow_tiles,
+              "Render every tile that something moving touches at every step, also those that "
+              "only slowly moving things touch (slower; the recordings made before slow tiles)");
   c->add_flag("--json", a->json, "Print the summary as JSON");
   c->add_flag("--quiet", a->quiet, "No progress bar");
   c->callback([a] { run(*a); });

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "rallies/core/camera.hpp"
+#include "rallies/core/config.hpp"
 #include "rallies/core/rig.hpp"
 #include "rallies/sim/truth.hpp"
 
@@ -313,6 +314,15 @@ TEST_F(Cli, SimulateDrawsTheSensorFromTheGivenRanges) {
     EXPECT_TRUE(contrast[i] >= 0.21 && contrast[i] <= 0.22) << contrast[i];
     EXPECT_TRUE(shot[i] >= 0.7 && shot[i] <= 0.8) << shot[i];
   }
+}
+
+// --no-slow-tiles: recording.yaml says how the event cameras were stepped.
+TEST_F(Cli, SimulateRecordsWhetherItUsedSlowTiles) {
+  const auto slowTiles = [&](const fs::path& rec) {
+    return config::Node::loadFile(rec / "recording.yaml")["slow_tiles"].asBool();
+  };
+  EXPECT_TRUE(slowTiles(simulate("on", 0.01, {"--cameras", "ev_a1"})));
+  EXPECT_FALSE(slowTiles(simulate("off", 0.01, {"--cameras", "ev_a1", "--no-slow-tiles"})));
 }
 
 TEST_F(Cli, ConvertRoundTripsASimulatedCameraExactly) {

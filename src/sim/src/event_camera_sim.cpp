@@ -26,44 +26,55 @@ PixelRect regionOf(const CameraRenderer& r, const std::vector<Primitive>& prims)
   return u;
 }
 
-/// Coarse mask of 16 x 16 pixel tiles that moving things touch; turned into row runs to render.
+/// Coarse mask of 16 x 16 pixel tiles that moving things touch, turned into row runs to render.
+/// Each marked tile keeps the shortest render period of the things touching it, so that tiles
+/// that only slow things touch can be rendered less often than every step (runs()).
 class TileMask {
  public:
   static constexpr int kTile = 16;
   TileMask(int w, int h)
       : tw_((w + kTile - 1) / kTile), th_((h + kTile - 1) / kTile), w_(w), h_(h) {
-    bits_.assign(std::size_t(tw_) * th_, 0);
+    period_us_.assign(std::size_t(tw_) * th_, 0);
+    last_us_.assign(period_us_.size(), std::numeric_limits<TimeUs>::min() / 4);
   }
-  void clear() { std::fill(bits_.begin(), bits_.end(), 0); }
-  void markDisc(const Vec2& c, double r) {
+  void clear() { std::fill(period_us_.begin(), period_us_.end(), 0); }
+  void markDisc(const Vec2& c, double r, TimeUs period_us) {
     const int x0 = std::max(0, int(std::floor((c.x() - r) / kTile)));
     const int x1 = std::min(tw_ - 1, int(std::floor((c.x() + r) / kTile)));
     const int y0 = std::max(0, int(std::floor((c.y() - r) / kTile)));
     const int y1 = std::min(th_ - 1, int(std::floor((c.y() + r) / kTile)));
     for (int y = y0; y <= y1; ++y) {
-      for (int x = x0; x <= x1; ++x) bits_[std::size_t(y) * tw_ + x] = 1;
+      for (int x = x0; x <= x1; ++x) mark(std::size_t(y) * tw_ + x, period_us);
     }
   }
-  void markRect(const PixelRect& r) {
+  void markRect(const PixelRect& r, TimeUs period_us) {
     if (r.empty()) return;
     for (int y = r.y0 / kTile; y <= (r.y1 - 1) / kTile && y < th_; ++y) {
       for (int x = r.x0 / kTile; x <= (r.x1 - 1) / kTile && x < tw_; ++x) {
-        bits_[std::size_t(y) * tw_ + x] = 1;
+        mark(std::size_t(y) * tw_ + x, period_us);
       }
     }
   }
-  /// Row runs of marked tiles as pixel rectangles.
-  void runs(std::vector<PixelRect>& out) const {
+  /// Row runs, as pixel rectangles, of the marked tiles to render at t_us when the next render
+  /// can come next_us later: those that would otherwise go unrendered for longer than their
+  /// period (with every period at least the step: every marked tile). Their render time becomes
+  /// t_us.
+  void runs(std::vector<PixelRect>& out, TimeUs t_us, TimeUs next_us) {
     out.clear();
     for (int y = 0; y < th_; ++y) {
+      const std::size_t row = std::size_t(y) * tw_;
+      const auto render = [&](int x) {
+        const TimeUs p = period_us_[row + x];
+        return p > 0 && t_us + next_us - last_us_[row + x] > p;
+      };
       int x = 0;
       while (x < tw_) {
-        if (!bits_[std::size_t(y) * tw_ + x]) {
+        if (!render(x)) {
           ++x;
           continue;
         }
         int x_end = x;
-        while (x_end < tw_ && bits_[std::size_t(y) * tw_ + x_end]) ++x_end;
+        while (x_end < tw_ && render(x_end)) last_us_[row + x_end++] = t_us;
         out.push_back(PixelRect{x * kTile, y * kTile, std::min(w_, x_end * kTile),
                                 std::min(h_, (y + 1) * kTile)});
         x = x_end;
@@ -72,8 +83,13 @@ class TileMask {
   }
 
  private:
+  void mark(std::size_t i, TimeUs period_us) {
+    TimeUs& p = period_us_[i];
+    p = p == 0 ? period_us : std::min(p, period_us);
+  }
   int tw_, th_, w_, h_;
-  std::vector<std::uint8_t> bits_;
+  std::vector<TimeUs> period_us_;  ///< 0: not marked
+  std::vector<TimeUs> last_us_;    ///< when each tile was last rendered
 };
 
 /// Clips the segment a + s (b - a), s in [s0, s1] = [0, 1], to the rectangle [x0, x1] x [y0, y1]
@@ -102,7 +118,7 @@ bool clipSegment(const Vec2& a, const Vec2& b, double x0, double y0, double x1, 
 
 /// Marks the tiles a primitive covers: capsules along their projected axis, others by their
 /// bounding sphere's image.
-void markPrimitive(const CameraRenderer& r, const Primitive& p, TileMask& mask) {
+void markPrimitive(const CameraRenderer& r, const Primitive& p, TileMask& mask, TimeUs period_us) {
   const CameraModel& cam = r.camera();
   if (p.kind == Primitive::Kind::Capsule) {
     const auto ua = projectWithJacobian(cam, p.a);
@@ -121,12 +137,12 @@ void markPrimitive(const CameraRenderer& r, const Primitive& p, TileMask& mask) 
         const Vec2 a = ua->uv_px + (ub->uv_px - ua->uv_px) * s0;
         const Vec2 b = ua->uv_px + (ub->uv_px - ua->uv_px) * s1;
         const int n = std::max(1, int(std::ceil((b - a).norm() / 8.0)));
-        for (int i = 0; i <= n; ++i) mask.markDisc(a + (b - a) * (double(i) / n), rad);
+        for (int i = 0; i <= n; ++i) mask.markDisc(a + (b - a) * (double(i) / n), rad, period_us);
         return;
       }
     }
   }
-  mask.markRect(r.rectOf(p));
+  mask.markRect(r.rectOf(p), period_us);
 }
 
 }  // namespace
@@ -201,8 +217,25 @@ struct EventCameraSimulation::Impl {
     return true;
   }
 
-  /// Largest image motion of the moving things other than the ball between two times (points of
-  /// the primitives: centres and capsule ends); infinite when one leaves the front of the camera.
+  /// Image motion of one primitive between two of its poses (the largest of its points:
+  /// centre, or capsule ends); infinite when it leaves the front of the camera.
+  double primitiveMotionPx(const Primitive& pa, const Primitive& pb) const {
+    double worst = 0;
+    const bool cap = pa.kind == Primitive::Kind::Capsule;
+    for (int e = 0; e < (cap ? 2 : 1); ++e) {
+      const auto ua = project(cam, e ? pa.b : pa.a);
+      const auto ub = project(cam, e ? pb.b : pb.a);
+      if (!ua || !ub) {
+        if (ua.has_value() != ub.has_value()) return std::numeric_limits<double>::infinity();
+        continue;  // behind the camera at both times
+      }
+      worst = std::max(worst, (*ub - *ua).norm());
+    }
+    return worst;
+  }
+
+  /// Largest image motion of the moving things other than the ball between two times;
+  /// infinite when one leaves the front of the camera.
   double motionPx(TimeUs ta, TimeUs tb) {
     at_a.clear();
     at_b.clear();
@@ -211,18 +244,63 @@ struct EventCameraSimulation::Impl {
     if (at_a.size() != at_b.size()) return std::numeric_limits<double>::infinity();
     double worst = 0;
     for (std::size_t i = 0; i < at_a.size(); ++i) {
-      const bool cap = at_a[i].kind == Primitive::Kind::Capsule;
-      for (int e = 0; e < (cap ? 2 : 1); ++e) {
-        const auto ua = project(cam, e ? at_a[i].b : at_a[i].a);
-        const auto ub = project(cam, e ? at_b[i].b : at_b[i].a);
-        if (!ua || !ub) {
-          if (ua.has_value() != ub.has_value()) return std::numeric_limits<double>::infinity();
-          continue;  // behind the camera at both times
-        }
-        worst = std::max(worst, (*ub - *ua).norm());
-      }
+      worst = std::max(worst, primitiveMotionPx(at_a[i], at_b[i]));
     }
     return worst;
+  }
+
+  /// Whether the step from t_us is a slow one.
+  bool slowStepFrom(TimeUs t_us) {
+    return slow_step > step && motionPx(t_us, t_us + slow_step) <= opt.player_slow_px_per_step;
+  }
+
+  /// Marks the tiles of everything that moves over the mask's window around tk: from one slow
+  /// period ahead (so that a pixel is updated just before it changes) back over the trailing
+  /// window (so that it settles), each with its render period. Without slow tiles that is the
+  /// step for everything. With them, a player's primitive that moves at most
+  /// player_slow_px_per_step in the image over the slow period before and after tk gets the slow
+  /// period, and twice it when it moves at most still_px over twice that period (the motion over
+  /// one period doubled); the ball, discs (rackets: their centre does not show them turning) and
+  /// boxes always get the step.
+  void markMovingThings(TimeUs tk) {
+    mask.clear();
+    const int ahead = int(slow_step / step);
+    const std::size_t n_samples = std::size_t(ahead + trail_steps + 1);
+    if (samples.size() < n_samples) samples.resize(n_samples);
+    for (int s = -ahead; s <= trail_steps; ++s) {
+      const TimeUs t = tk - s * step;
+      tmp.clear();
+      scene.ballPrimitives(toSeconds(t), tmp);
+      for (const auto& p : tmp) markPrimitive(renderer, p, mask, step);
+      auto& players = samples[std::size_t(s + ahead)];
+      players.clear();
+      scene.playerPrimitives(toSeconds(t), players);
+    }
+    const auto& now = samples[std::size_t(ahead)];
+    const auto& later = samples[0];
+    const auto& before = samples[std::size_t(std::min(2 * ahead, ahead + trail_steps))];
+    period.assign(now.size(), step);
+    if (opt.slow_tiles && slow_step > step && later.size() == now.size() &&
+        before.size() == now.size()) {
+      // A tile unrendered for a period must not miss events that are due: its events are made
+      // at its next render, which the drain watermark (trailing + slow_step behind) must not
+      // have passed.
+      const TimeUs longest = 2 * slow_step <= trailing + slow_step ? 2 * slow_step : slow_step;
+      const double limit = opt.player_slow_px_per_step;
+      for (std::size_t i = 0; i < now.size(); ++i) {
+        const auto kind = now[i].kind;
+        if (kind != Primitive::Kind::Capsule && kind != Primitive::Kind::Sphere) continue;
+        const double moved =
+            std::max(primitiveMotionPx(now[i], later[i]), primitiveMotionPx(before[i], now[i]));
+        if (moved <= limit) period[i] = 2 * moved <= opt.still_px ? longest : slow_step;
+      }
+    }
+    for (std::size_t k = 0; k < n_samples; ++k) {
+      const auto& players = samples[k];
+      for (std::size_t i = 0; i < players.size(); ++i) {
+        markPrimitive(renderer, players[i], mask, i < period.size() ? period[i] : step);
+      }
+    }
   }
 
   /// Events wait in `window` (time-ordered) until they are older than the reorder window; a
@@ -268,7 +346,8 @@ struct EventCameraSimulation::Impl {
   void stepOnce() {
     const TimeUs tk_prev = now_us;
     TimeUs this_step = step;
-    if (slow_step > step && motionPx(tk_prev, tk_prev + slow_step) <= opt.player_slow_px_per_step) {
+    const bool slow = next_slow_from == tk_prev ? next_slow : slowStepFrom(tk_prev);
+    if (slow) {
       this_step = slow_step;
       rec.sim.slow_steps++;
     }
@@ -293,17 +372,13 @@ struct EventCameraSimulation::Impl {
       renderAndUpdate(reg, tj);
       rec.sim.ball_substeps++;
     }
-    // Full step: the tiles that moving things touch now, one step ahead (so that a pixel is
-    // updated just before it changes) and over the trailing window (so that it settles).
-    // Ahead by the slow period whatever this step's length: the next step may be a slow one, and
-    // a pixel must have been updated just before the step in which it changes.
-    mask.clear();
-    for (int s = -int(slow_step / step); s <= trail_steps; ++s) {
-      tmp.clear();
-      scene.primitives(toSeconds(tk - s * step), tmp);
-      for (const auto& p : tmp) markPrimitive(renderer, p, mask);
-    }
-    mask.runs(runs);
+    // Full step: the tiles that moving things touch (markMovingThings), those of slow things
+    // only when the next step would leave them unrendered for longer than their period; the next
+    // step's length is decided here for that, and used by that step.
+    markMovingThings(tk);
+    next_slow = slowStepFrom(tk);
+    next_slow_from = tk;
+    mask.runs(runs, tk, next_slow ? slow_step : step);
     prims.clear();
     scene.primitives(toSeconds(tk), prims);
     renderer.prepare(prims, prepared);
@@ -336,6 +411,10 @@ struct EventCameraSimulation::Impl {
   std::vector<float> buf;
   PreparedScene prepared;  // the moving primitives of the current instant, for this camera
   std::vector<Primitive> prims, tmp, at_a, at_b;
+  std::vector<std::vector<Primitive>> samples;  ///< player primitives over the mask's window
+  std::vector<TimeUs> period;                   ///< render period per player primitive, this step
+  bool next_slow = false;
+  TimeUs next_slow_from = std::numeric_limits<TimeUs>::min();  ///< next_slow is for this step
   TimeUs step = 1, slow_step = 1, trailing = 0;
   int trail_steps = 0;
   TileMask mask;

@@ -386,6 +386,9 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
     y << YAML::Key << "light_randomised" << YAML::Value << cfg.randomise_light;
     y << YAML::EndMap;
   }
+  // How the event cameras were stepped (EventCameraSimOptions::slow_tiles; rallies simulate
+  // --no-slow-tiles gives the recordings made before it).
+  y << YAML::Key << "slow_tiles" << YAML::Value << cfg.event_options.slow_tiles;
   y << YAML::Key << "truth" << YAML::Value << "truth.h5";
   y << YAML::Key << "rig" << YAML::Value << "rig.yaml";
   y << YAML::Key << "event_cameras" << YAML::Value << YAML::BeginSeq;

@@ -22,6 +22,14 @@ struct EventCameraSimOptions {
   /// player_step_us: always player_step_us.
   TimeUs player_slow_step_us = 2000;
   double player_slow_px_per_step = 2.0;
+  /// Slow tiles: the 16 x 16 pixel tiles that only slowly moving things touch (each moving at
+  /// most `player_slow_px_per_step` in the image over `player_slow_step_us`: a player's legs and
+  /// head while the arm swings) are rendered at the slow period also through the steps at
+  /// player_step_us, and those that only still things touch (at most `still_px` over twice the
+  /// slow period) at twice it. false: every marked tile at every step (the recordings made before
+  /// slow tiles).
+  bool slow_tiles = true;
+  double still_px = 0.5;
   double ball_max_px_per_step = 0.5;  ///< ball image motion per sub-step
   TimeUs ball_min_step_us = 10;
   /// Regions keep being rendered this long after an object left (at least 8 time constants of
