@@ -1,7 +1,8 @@
 #pragma once
 // Drives an EventSensor with the rendered lab over a rally: the players and rackets are rendered
 // every `player_step_us` (every `player_slow_step_us` while they move less than
-// `player_slow_px_per_step` in the image in that time) inside the screen rectangles they cover, the
+// `player_slow_px_per_step` in the image in that time) inside the screen rectangles they cover,
+// where only slowly moving parts are, at the slow period also through the faster steps, the
 // ball in sub-steps short enough that its image moves at most `ball_max_px_per_step` between two
 // renders, noise is added per millisecond, and the 200 Hz frame trigger is recorded as trigger
 // events. Rendering is restricted to what moves, so the static background costs nothing per step.
