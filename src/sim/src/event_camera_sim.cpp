@@ -253,6 +253,15 @@ struct EventCameraSimulation::Impl {
   bool slowStepFrom(TimeUs t_us) {
     return slow_step > step && motionPx(t_us, t_us + slow_step) <= opt.player_slow_px_per_step;
   }
+  /// The same from the player primitives at t_us and one slow period later.
+  bool slowStepFrom(const std::vector<Primitive>& now, const std::vector<Primitive>& later) const {
+    if (slow_step <= step) return false;
+    if (now.size() != later.size()) return false;  // motionPx: infinite
+    for (std::size_t i = 0; i < now.size(); ++i) {
+      if (!(primitiveMotionPx(now[i], later[i]) <= opt.player_slow_px_per_step)) return false;
+    }
+    return true;
+  }
 
   /// Marks the tiles of everything that moves over the mask's window around tk: from one slow
   /// period ahead (so that a pixel is updated just before it changes) back over the trailing
@@ -261,7 +270,8 @@ struct EventCameraSimulation::Impl {
   /// player_slow_px_per_step in the image over the slow period before and after tk gets the slow
   /// period, and twice it when it moves at most still_px over twice that period (the motion over
   /// one period doubled); the ball, discs (rackets: their centre does not show them turning) and
-  /// boxes always get the step.
+  /// boxes always get the step. Leaves the player primitives at tk in samples[ahead] and those
+  /// one slow period later in samples[0].
   void markMovingThings(TimeUs tk) {
     mask.clear();
     const int ahead = int(slow_step / step);
@@ -376,11 +386,13 @@ struct EventCameraSimulation::Impl {
     // only when the next step would leave them unrendered for longer than their period; the next
     // step's length is decided here for that, and used by that step.
     markMovingThings(tk);
-    next_slow = slowStepFrom(tk);
+    const auto& players_now = samples[std::size_t(slow_step / step)];
+    next_slow = slowStepFrom(players_now, samples[0]);
     next_slow_from = tk;
     mask.runs(runs, tk, next_slow ? slow_step : step);
     prims.clear();
-    scene.primitives(toSeconds(tk), prims);
+    scene.ballPrimitives(toSeconds(tk), prims);  // as scene.primitives(): the ball first
+    prims.insert(prims.end(), players_now.begin(), players_now.end());
     renderer.prepare(prims, prepared);
     for (const auto& reg : runs) renderAndUpdate(reg, tk);
     sensor.addNoise(tk_prev, tk);
