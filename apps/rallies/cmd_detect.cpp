@@ -23,6 +23,7 @@
 #include "rallies/eval/detector_tracking.hpp"
 #include "rallies/eval/sim_crops.hpp"
 #include "rallies/io/event_crops.hpp"
+#include "rallies/physics/environment.hpp"
 #include "rallies/repr/event_window.hpp"
 #include "rallies/sim/recording.hpp"
 
@@ -74,6 +75,7 @@ struct TrainArgs {
   std::string init;
   std::int64_t checkpoint_every = 250;
   int sim_crops = 0;
+  std::string physics;  ///< flight model of the simulated crops (default: the calibrated one)
   bool json = false;
   bool quiet = false;
   std::string command;
@@ -103,6 +105,7 @@ void runTrain(const TrainArgs& a) {
     mc.input.width_px = mc.input.height_px = io::kCropSizePx;
     mc.input.window_us = 1000;
     eval::SimCropOptions o = eval::realCropsCalibration();
+    if (!a.physics.empty()) o.flight = physics::loadEnvironment(a.physics).flight;
     o.samples = a.sim_crops;
     o.seed = a.seed;
     o.randomise_sensor = true;
@@ -123,7 +126,8 @@ void runTrain(const TrainArgs& a) {
     data = {{"kind", "simulated real-crop representation"},
             {"crops", o.samples},
             {"seed", o.seed},
-            {"calibration", "eval::realCropsCalibration, sensor randomised per crop"}};
+            {"calibration", "eval::realCropsCalibration, sensor randomised per crop"},
+            {"physics", a.physics.empty() ? std::string("defaults") : a.physics}};
     detect::Augmentation aug;
     aug.p_flip_x = aug.p_flip_y = 0.5;
     source = std::make_unique<detect::ImageSamples>(mc.input, std::move(items), 10, aug);
@@ -548,6 +552,7 @@ struct DetTrackArgs {
   std::vector<std::string> recordings;
   std::string model;
   std::string placement = "truth";
+  std::string physics;
   int threads = 2;
   bool json = false;
 };
@@ -559,6 +564,7 @@ void runDetectorTracking(const DetTrackArgs& a) {
   const auto recs = expandRecordings(a.recordings);
   eval::DetectorTrackingConfig cfg;
   cfg.placement = eval::parseCropPlacement(a.placement);
+  if (!a.physics.empty()) cfg.environment = physics::loadEnvironment(a.physics);
   nlohmann::json j{{"model", a.model},
                    {"backend", a.backend},
                    {"period_us", cfg.period_us},
@@ -969,6 +975,10 @@ void addDetectorCommands(CLI::App& app, int argc, const char* const* argv) {
                  "Train on this many simulated crops of the real crops' representation (1 ms "
                  "binary occupancy, 64 x 64) instead of recordings")
       ->check(CLI::Range(0, 10000000));
+  tr->add_option("--physics", ta->physics,
+                 "Physics YAML of the simulated crops' flights (--sim-crops; default: the "
+                 "calibrated constants)")
+      ->check(CLI::ExistingFile);
   tr->add_flag("--json", ta->json, "Print the training report as JSON");
   tr->add_flag("--quiet", ta->quiet, "No progress output");
   tr->callback([ta] { runTrain(*ta); });
@@ -1056,6 +1066,10 @@ void addEvalDetectorCommands(CLI::App& eval) {
                   "predicts it, with full-frame searches when lost (tracker)")
       ->check(CLI::IsMember({"truth", "tracker"}))
       ->capture_default_str();
+  dtc->add_option(
+         "--physics", dt->physics,
+         "Physics YAML the recordings were simulated with (default: the calibrated constants)")
+      ->check(CLI::ExistingFile);
   dtc->add_option("--threads", dt->threads, "Inference threads")->check(CLI::Range(1, 256));
   addBackendOption(dtc, dt->backend);
   dtc->add_flag("--json", dt->json, "Print JSON");

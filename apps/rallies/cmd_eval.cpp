@@ -16,6 +16,7 @@
 #include "rallies/eval/crop_stats.hpp"
 #include "rallies/eval/sim_crops.hpp"
 #include "rallies/io/event_crops.hpp"
+#include "rallies/physics/environment.hpp"
 
 namespace rallies::cli {
 namespace {
@@ -24,6 +25,7 @@ constexpr double kTolerance = 0.25;  ///< simulated median active pixels within 
 
 struct SimVsRealArgs {
   std::string real;
+  std::string physics;
   std::string png;
   std::string aligned_png;
   std::string write_sim;
@@ -186,6 +188,7 @@ void runSimVsReal(const SimVsRealArgs& a) {
 
   eval::SimCropOptions o;
   if (a.calibrated) o = eval::realCropsCalibration(o);
+  if (!a.physics.empty()) o.flight = physics::loadEnvironment(a.physics).flight;
   o.samples = a.samples;
   o.seed = a.seed;
   o.randomise_sensor = a.randomise;
@@ -377,6 +380,10 @@ void addEvalCommand(CLI::App& app) {
                   "../shared/data/real/tuebingen-event-crops")
       ->required()
       ->check(CLI::ExistingDirectory);
+  svr->add_option(
+         "--physics", args->physics,
+         "Physics YAML of the simulated crops' flights (default: the calibrated constants)")
+      ->check(CLI::ExistingFile);
   svr->add_flag("--json", args->json, "Print the report as JSON");
   svr->add_flag("--md", args->md, "Print the report as markdown tables");
   svr->add_option("--png", args->png, "Write a PNG of 8 real crops above 8 simulated ones");

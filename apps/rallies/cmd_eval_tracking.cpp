@@ -12,6 +12,7 @@
 #include "rallies/detect/model.hpp"
 #include "rallies/eval/detector_bounces.hpp"
 #include "rallies/eval/tracking_eval.hpp"
+#include "rallies/physics/environment.hpp"
 
 namespace rallies::cli {
 
@@ -217,6 +218,7 @@ struct DetectorBouncesArgs {
   std::vector<double> init_ms{10};
   std::vector<double> horizons_ms{50, 100};
   double mismatch = 0.05;
+  std::string physics;
   std::uint64_t seed = 1;
   int threads = 2;
   bool json = false;
@@ -233,6 +235,7 @@ void runDetectorBounces(const DetectorBouncesArgs& a) {
   cfg.init_ms = a.init_ms;
   cfg.horizons_ms = a.horizons_ms;
   cfg.mismatch = a.mismatch;
+  if (!a.physics.empty()) cfg.measure.environment = physics::loadEnvironment(a.physics);
   cfg.seed = a.seed;
   cfg.measure.placement = eval::parseCropPlacement(a.placement);
   Progress bar("eval detector-bounces", 1.0, !a.quiet && !a.json && !a.md);
@@ -419,6 +422,10 @@ void addEvalTrackingCommand(CLI::App& eval) {
                  "it, with full-frame searches when lost (tracker)")
       ->check(CLI::IsMember({"truth", "tracker"}))
       ->capture_default_str();
+  dc->add_option(
+        "--physics", d->physics,
+        "Physics YAML the recordings were simulated with (default: the calibrated constants)")
+      ->check(CLI::ExistingFile);
   dc->add_option("--seed", d->seed, "Seed of the stand-in measurement noise");
   dc->add_option("--threads", d->threads, "Inference threads")->check(CLI::Range(1, 256));
   addBackendOption(dc, d->backend);

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <optional>
 
 #include <fmt/format.h>
 
@@ -34,10 +35,14 @@ struct FitArgs {
   bool fit_spin_rotation = false;
   bool fit_spin_yaw = false;
   bool fit_time_scale = false;
-  double spin_prior = 100.0;
+  double spin_prior = 1000.0;
+  double fit_spin_prior = 100.0;
+  double along_spin_prior = 10.0;
+  bool fixed_spins = false;
+  int cross_validate = 0;
   bool no_tilt = false;
   bool no_spin_scale = false;
-  int threads = 2;
+  int threads = 1;
   int max_flights = 0;
   int max_iterations = 100;
 };
@@ -130,6 +135,12 @@ void writeOverlay(const std::vector<io::MeasuredFlight>& flights, const physics:
 
 void runFit(const FitArgs& a) {
   if (a.trajectories.empty()) throw Error("--trajectories DIR is required");
+  if (!a.fixed_spins && (a.fit_spin_rotation || a.fit_spin_yaw)) {
+    throw Error(
+        "--fit-spin-rotation and --fit-spin-yaw need --fixed-spins (a rotation of the "
+        "measured spins' frame is only defined when the fit holds them fixed)");
+  }
+  if (a.cross_validate == 1) throw Error("--cross-validate needs at least 2 folds (0 = off)");
   auto flights = io::readSpinDoeTrajectories(a.trajectories);
   if (a.max_flights > 0 && std::size_t(a.max_flights) < flights.size()) {
     flights.resize(std::size_t(a.max_flights));
@@ -144,6 +155,9 @@ void runFit(const FitArgs& a) {
   opt.fit_spin_yaw = a.fit_spin_yaw;
   opt.fit_time_scale = a.fit_time_scale;
   opt.spin_prior_radps = a.spin_prior;
+  opt.fit_flight_spins = !a.fixed_spins;
+  opt.fit_spin_prior_radps = a.fit_spin_prior;
+  opt.along_spin_prior_radps = a.along_spin_prior;
   opt.fit_tilt = !a.no_tilt;
   opt.fit_spin_scale = !a.no_spin_scale;
   if (!a.conventions.empty()) {
@@ -184,6 +198,12 @@ void runFit(const FitArgs& a) {
                 << d.fitted_radps[i].transpose() << "\n";
     }
   }
+  std::optional<physics::CrossValidation> cv;
+  if (a.cross_validate > 0) {
+    physics::CalibrationOptions cv_opt = opt;
+    cv_opt.conventions = {best.convention};
+    cv = physics::crossValidate(flights, base, cv_opt, a.cross_validate);
+  }
   if (!a.out_config.empty()) {
     std::ofstream out(a.out_config);
     if (!out) throw Error("cannot write '" + a.out_config + "'");
@@ -207,6 +227,20 @@ void runFit(const FitArgs& a) {
     j["textbook"] = {{"constants", constantsJson(physics::textbookConstants())},
                      {"summary", summaryJson(res.textbook)}};
     j["targets"] = {{"median_pre_bounce_rms_m", 0.005}, {"median_post_bounce_100ms_rms_m", 0.020}};
+    j["flight_spins_fitted"] = opt.fit_flight_spins;
+    j["spin_priors_radps"] = {
+        {"fit",
+         opt.fit_flight_spins ? nlohmann::json(opt.fit_spin_prior_radps) : nlohmann::json(nullptr)},
+        {"evaluation", opt.spin_prior_radps},
+        {"along_flight", opt.along_spin_prior_radps}};
+    if (cv) {
+      nlohmann::json folds = nlohmann::json::array();
+      for (std::size_t k = 0; k < cv->fold_constants.size(); ++k) {
+        folds.push_back({{"convention", physics::toString(cv->fold_conventions[k])},
+                         {"constants", constantsJson(cv->fold_constants[k])}});
+      }
+      j["cross_validation"] = {{"folds", folds}, {"held_out", summaryJson(cv->held_out)}};
+    }
     for (const auto& c : res.candidates) {
       j["conventions"].push_back({{"convention", physics::toString(c.convention)},
                                   {"cost", c.final_cost},
@@ -268,6 +302,16 @@ void runFit(const FitArgs& a) {
                    mm(best.evaluation.median_post_axes_m.y()),
                    mm(best.evaluation.median_post_axes_m.z()),
                    mm(best.evaluation.median_post_without_y_m));
+  if (cv) {
+    std::cout << fmt::format(
+        "Cross-validation ({} folds, flight i held out in fold i mod {}, constants fitted on the "
+        "others): median pre {} mm, median post 100 ms {} mm over the {} held-out flights with a "
+        "bounce (x {} / y {} / z {} mm)\n\n",
+        cv->fold_constants.size(), cv->fold_constants.size(), mm(cv->held_out.median_pre_m),
+        mm(cv->held_out.median_post_m), cv->held_out.flights_with_bounce,
+        mm(cv->held_out.median_post_axes_m.x()), mm(cv->held_out.median_post_axes_m.y()),
+        mm(cv->held_out.median_post_axes_m.z()));
+  }
   Table per({"flight", "samples", "pre", "post", "rms pre (mm)", "rms post 100 ms (mm)"});
   for (const auto& f : best.evaluation.flights) {
     per.row({f.id, std::to_string(f.samples), std::to_string(f.pre_samples),
@@ -297,7 +341,10 @@ void addPhysicsCommand(CLI::App& app) {
   fit->add_option("--conventions", args->conventions,
                   "Spin conventions to try (as-given, negated, swapped-xy, swapped-xy-negated, "
                   "ignored); default all");
-  fit->add_option("--threads", args->threads, "Solver threads")->check(CLI::Range(1, 64));
+  fit->add_option("--threads", args->threads,
+                  "Solver threads (more than 1 is faster but not bit-for-bit repeatable)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 64));
   fit->add_option("--max-flights", args->max_flights, "Use only the first N flights (0 = all)")
       ->check(CLI::NonNegativeNumber);
   fit->add_option("--max-iterations", args->max_iterations, "Solver iterations per fit")
@@ -308,10 +355,25 @@ void addPhysicsCommand(CLI::App& app) {
   fit->add_flag("--fit-spin-yaw", args->fit_spin_yaw,
                 "Also fit a rotation of the spin's frame about the vertical axis alone");
   fit->add_option("--spin-prior", args->spin_prior,
-                  "Refine each flight's spin on its pre-bounce part with the measured spin as a "
-                  "prior of this sigma (rad/s); 0 = use the measured spin as it is")
+                  "Evaluation: refine each flight's spin on its pre-bounce part with the measured "
+                  "spin as a prior of this sigma (rad/s); 0 = use the measured spin as it is")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  fit->add_flag("--fixed-spins", args->fixed_spins,
+                "Fit: hold each flight's measured spin fixed (default: refine it, with the "
+                "measured spin as a prior of --fit-spin-prior)");
+  fit->add_option("--fit-spin-prior", args->fit_spin_prior,
+                  "Fit: sigma (rad/s) of the measured spin as a prior on each flight's spin")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  fit->add_option("--along-spin-prior", args->along_spin_prior,
+                  "Sigma (rad/s) of both priors for the spin component along the flight's "
+                  "horizontal direction, which no pre-bounce flight shows; 0 = as the others")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  fit->add_option("--cross-validate", args->cross_validate,
+                  "Also evaluate each flight with constants fitted without it (K folds; 0 = off)")
+      ->check(CLI::Range(0, 20));
   fit->add_flag("--fit-time-scale", args->fit_time_scale, "Also fit the data's clock rate");
   fit->add_flag("--no-tilt", args->no_tilt, "Do not fit the tilt of the data's frame");
   fit->add_flag("--no-spin-scale", args->no_spin_scale, "Do not fit a factor on the spin");

@@ -37,6 +37,7 @@ struct SimulateArgs {
   std::string sensor_ranges;
   bool frames = false;
   bool no_slow_tiles = false;
+  bool legacy_racket_handover = false;
   bool json = false;
   bool quiet = false;
 };
@@ -74,6 +75,8 @@ void run(const SimulateArgs& a) {
                                              sim::labSensorRanges(cfg.lab));
   }
   cfg.event_options.slow_tiles = !a.no_slow_tiles;
+  cfg.racket_handover = a.legacy_racket_handover ? sim::RacketTimeline::Handover::Legacy
+                                                 : sim::RacketTimeline::Handover::Blended;
   cfg.event_cameras = a.cameras;
   cfg.max_duration_s = a.max_duration_s;
   cfg.frames = a.frames || !a.frame_cameras.empty();
@@ -183,6 +186,9 @@ void addSimulateCommand(CLI::App& app) {
   c->add_flag("--no-slow-tiles", a->no_slow_tiles,
               "Render every tile that something moving touches at every step, also those that "
               "only slowly moving things touch (slower; the recordings made before slow tiles)");
+  c->add_flag("--legacy-racket-handover", a->legacy_racket_handover,
+              "Between two close hits, let a player's racket jump from its recovery to the next "
+              "preparation, as the animation of the recordings made before 2026-12-18 did");
   c->add_flag("--json", a->json, "Print the summary as JSON");
   c->add_flag("--quiet", a->quiet, "No progress bar");
   c->callback([a] { run(*a); });

@@ -254,6 +254,9 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   fails({"convert", text.string(), (dir_ / "o.h5").string()}, "not a known event file");
 
   fails({"physics", "fit", "--trajectories", (dir_ / "no_flights").string()}, "no_flights");
+  fails({"physics", "fit", "--trajectories", dir_.string(), "--fit-spin-yaw"}, "--fixed-spins");
+  fails({"physics", "fit", "--trajectories", dir_.string(), "--cross-validate", "1"},
+        "at least 2 folds");
   fails({"eval", "real-crops", "--crops", (dir_ / "no_crops").string(), "--model",
          (kModels / "real_crops_w025.pt").string()},
         "no_crops");
@@ -317,12 +320,17 @@ TEST_F(Cli, SimulateDrawsTheSensorFromTheGivenRanges) {
 }
 
 // --no-slow-tiles: recording.yaml says how the event cameras were stepped.
-TEST_F(Cli, SimulateRecordsWhetherItUsedSlowTiles) {
-  const auto slowTiles = [&](const fs::path& rec) {
-    return config::Node::loadFile(rec / "recording.yaml")["slow_tiles"].asBool();
+TEST_F(Cli, SimulateRecordsWhetherItUsedSlowTilesAndHowRacketsHandOver) {
+  const auto key = [&](const fs::path& rec, const char* k) {
+    return config::Node::loadFile(rec / "recording.yaml")[k];
   };
-  EXPECT_TRUE(slowTiles(simulate("on", 0.01, {"--cameras", "ev_a1"})));
-  EXPECT_FALSE(slowTiles(simulate("off", 0.01, {"--cameras", "ev_a1", "--no-slow-tiles"})));
+  const fs::path on = simulate("on", 0.01, {"--cameras", "ev_a1"});
+  const fs::path off =
+      simulate("off", 0.01, {"--cameras", "ev_a1", "--no-slow-tiles", "--legacy-racket-handover"});
+  EXPECT_TRUE(key(on, "slow_tiles").asBool());
+  EXPECT_FALSE(key(off, "slow_tiles").asBool());
+  EXPECT_EQ(key(on, "racket_handover").asString(), "blended");
+  EXPECT_EQ(key(off, "racket_handover").asString(), "legacy");
 }
 
 TEST_F(Cli, ConvertRoundTripsASimulatedCameraExactly) {

@@ -295,8 +295,10 @@ TEST(RegressSpin, ResolvesAliasesAboveHalfATurnPerFrameWithTheMagnusForce) {
   const auto blind = regressSpin(o, cfg, flight, nullptr);
   EXPECT_EQ(blind.status, SpinStatus::Ambiguous);
   // A flight whose fitted acceleration fits no candidate (a short flight's noisy cubic): flagged.
+  // The error is along the flight, where no Magnus force (always across the velocity) can reach.
   auto noisy = kin;
-  for (auto& a : noisy.a_mps2) a += Vec3(0, 0, 40);
+  for (std::size_t i = 0; i < noisy.a_mps2.size(); ++i)
+    noisy.a_mps2[i] += 40.0 * noisy.v_mps[i].normalized();
   EXPECT_EQ(regressSpin(o, cfg, flight, &noisy).status, SpinStatus::Ambiguous);
   // A spin along the flight has no Magnus force: flagged too.
   const Vec3 w_along = Vec3(1, 0, 0) * rps(130);

@@ -1,6 +1,9 @@
 // The calibration recovers known constants from flights simulated with them.
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <random>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -150,6 +153,135 @@ TEST(Calibration, RecoversAYawOfTheSpinsFrame) {
   // the ball by a few mm, which the fit with the yaw removes.
   EXPECT_LT(with.bestResult().evaluation.median_post_m,
             0.85 * without.bestResult().evaluation.median_post_m);
+}
+
+/// The flights of simulate() with their stored spins replaced by the truth plus Gaussian noise.
+std::vector<io::MeasuredFlight> withNoisySpins(std::vector<io::MeasuredFlight> flights,
+                                               double sigma_radps, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0.0, sigma_radps);
+  for (auto& f : flights) f.spin_radps += Vec3(noise(rng), noise(rng), noise(rng));
+  return flights;
+}
+
+TEST(Calibration, FittingEachFlightsSpinCopesWithWrongMeasuredSpins) {
+  // Measured spins 1.6 times too large and off by 30 rad/s per axis. Held fixed in the fit they
+  // pull k_m down (the same curves from larger spins) and the contact constants with it; as priors
+  // of fitted spins they leave the constants where the flights and bounces put them. The
+  // evaluation estimates each spin from its flight's curve (a wide prior), so it needs k_m right.
+  GlobalConstants truth;
+  truth.k_magnus = 0.003;
+  truth.restitution = 0.93;
+  truth.friction = 0.21;
+  auto flights = simulate(truth, 16, 0.001, 17);
+  for (auto& f : flights) f.spin_radps *= 1.6;
+  flights = withNoisySpins(std::move(flights), 30.0, 5);
+  CalibrationOptions opt;
+  opt.conventions = {SpinConvention::AsGiven};
+  opt.fit_time_scale = false;
+  opt.fit_tilt = false;
+  opt.fit_spin_scale = false;
+  opt.spin_prior_radps = 1000.0;
+  opt.along_spin_prior_radps = 10.0;
+  const auto fixed = calibrate(flights, Environment{}, opt);
+  opt.fit_flight_spins = true;
+  opt.fit_spin_prior_radps = 100.0;
+  const auto fitted = calibrate(flights, Environment{}, opt);
+  const GlobalConstants& gf = fixed.bestResult().constants;
+  const GlobalConstants& gs = fitted.bestResult().constants;
+
+  EXPECT_NEAR(gs.k_magnus, truth.k_magnus, 0.0006);
+  EXPECT_NEAR(gs.friction, truth.friction, 0.02);
+  EXPECT_NEAR(gs.restitution, truth.restitution, 0.01);
+  EXPECT_LT(gf.k_magnus, 0.8 * truth.k_magnus);
+  EXPECT_LT(fitted.bestResult().evaluation.median_post_m,
+            0.7 * fixed.bestResult().evaluation.median_post_m);
+  EXPECT_LT(fitted.bestResult().evaluation.median_pre_m, 0.0025);
+  EXPECT_EQ(gs.spin_scale, 1.0);  // a factor on the measured spin means nothing here
+  // A rotation of the measured spins' frame is not defined when the spins are fitted.
+  opt.fit_spin_yaw = true;
+  EXPECT_THROW((void)calibrate(flights, Environment{}, opt), Error);
+}
+
+TEST(Calibration, TheAlongFlightPriorHoldsTheSpinNoFlightShows) {
+  // The spin about the direction of flight bends no flight before its bounce (w x v = 0): with a
+  // tight prior on that component alone the evaluation keeps it at the measured value and
+  // estimates the others from the curve.
+  GlobalConstants truth;
+  truth.k_magnus = 0.003;
+  const auto flights = withNoisySpins(simulate(truth, 8, 0.001, 19), 80.0, 9);
+  CalibrationOptions opt;
+  opt.spin_prior_radps = 1000.0;
+  opt.along_spin_prior_radps = 0.01;
+  const auto e = evaluateConstants(flights, Environment{}, truth, SpinConvention::AsGiven, opt);
+  ASSERT_EQ(e.flights.size(), flights.size());
+  double moved = 0;
+  for (std::size_t i = 0; i < flights.size(); ++i) {
+    const Vec3 v = e.flights[i].initial.v_mps;
+    const Vec3 along = Vec3(v.x(), v.y(), 0).normalized();
+    const Vec3 d = e.flights[i].initial.w_radps - flights[i].spin_radps;
+    // The prior's direction is that of the first samples' velocity, a little off the fitted one.
+    const double across = (d - d.dot(along) * along).norm();
+    EXPECT_LT(std::abs(d.dot(along)), 1.0 + 0.05 * across) << flights[i].id;
+    moved += across / double(flights.size());
+  }
+  EXPECT_GT(moved, 20.0);  // the components across the flight moved towards the truth
+  EXPECT_LT(e.median_pre_m, 0.0025);
+}
+
+TEST(Calibration, AFarOffMeasuredSpinDoesNotLeaveTheFitInAFarMinimum) {
+  // Real flight 030 of the SpinDOE set is stored with a spin of about 175 rps that its curve does
+  // not show; started there, the evaluation's fit stopped in a far minimum (an RMS of 0.2 m with
+  // 1000 rad/s of spin). The second start, without spin, fits it to the data's noise.
+  const std::filesystem::path dir =
+      std::filesystem::path(RALLIES_SHARED_DIR) / "data/real/spindoe-trajectories";
+  if (!std::filesystem::exists(dir)) GTEST_SKIP() << "no real flights at " << dir;
+  std::vector<io::MeasuredFlight> one;
+  for (auto& f : io::readSpinDoeTrajectories(dir)) {
+    if (f.id == "030") one.push_back(std::move(f));
+  }
+  ASSERT_EQ(one.size(), 1u);
+  ASSERT_GT(one[0].spin_radps.norm(), 1000.0);
+  const Environment env;
+  GlobalConstants g;
+  g.k_drag_per_m = env.flight.k_drag_per_m;
+  g.k_magnus = env.flight.k_magnus;
+  g.restitution = env.table_contact.restitution;
+  g.friction = env.table_contact.friction;
+  g.z_offset_m = 0.024;
+  CalibrationOptions opt;
+  opt.spin_prior_radps = 1000.0;
+  opt.along_spin_prior_radps = 10.0;
+  const auto e = evaluateConstants(one, env, g, SpinConvention::Perpendicular, opt);
+  ASSERT_EQ(e.flights.size(), 1u);
+  EXPECT_LT(e.flights[0].rms_pre_m, 0.008);
+  EXPECT_LT(e.flights[0].initial.w_radps.norm(), 500.0);
+}
+
+TEST(Calibration, CrossValidationEvaluatesEachFlightOnceWithConstantsThatNeverSawIt) {
+  GlobalConstants truth;
+  truth.k_magnus = 0.003;
+  truth.friction = 0.21;
+  const auto flights = simulate(truth, 10, 0.001, 29);
+  CalibrationOptions opt;
+  opt.conventions = {SpinConvention::AsGiven};
+  opt.fit_time_scale = false;
+  opt.fit_tilt = false;
+  opt.fit_spin_scale = false;
+  const CrossValidation cv = crossValidate(flights, Environment{}, opt, 2);
+  ASSERT_EQ(cv.fold_constants.size(), 2u);
+  ASSERT_EQ(cv.held_out.flights.size(), flights.size());
+  std::vector<std::string> ids;
+  for (const auto& f : cv.held_out.flights) ids.push_back(f.id);
+  std::sort(ids.begin(), ids.end());
+  EXPECT_EQ(std::adjacent_find(ids.begin(), ids.end()), ids.end());  // each flight once
+  // The folds saw different flights: their constants differ, a little.
+  EXPECT_NE(cv.fold_constants[0].k_magnus, cv.fold_constants[1].k_magnus);
+  for (const auto& g : cv.fold_constants) EXPECT_NEAR(g.friction, truth.friction, 0.02);
+  // With the right model the held-out flights are predicted at the noise level too.
+  EXPECT_LT(cv.held_out.median_post_m, 0.004);
+  EXPECT_THROW((void)crossValidate(flights, Environment{}, opt, 1), Error);
+  EXPECT_THROW((void)crossValidate({flights[0]}, Environment{}, opt, 2), Error);
 }
 
 TEST(Calibration, FindsTheBounceAndCutsAtAnImpact) {

@@ -154,6 +154,24 @@ TEST(Propagator, PropagateIsAdditiveInTime) {
   EXPECT_LT((once.state.p_m - twice.state.p_m).norm(), 1e-6);
 }
 
+TEST(Propagator, ABallThatMeetsTheNetSlowlyDropsOffIt) {
+  // Into the net's face at 0.3 m/s: the soft net (e = 0.15) sends it back at 4.5 cm/s, below the
+  // rest speed. The net is upright, so the ball does not rest on it: it falls and bounces on.
+  const Environment env;
+  const Propagator p(env);
+  const double r = env.flight.radius_m;
+  const BallState s{Vec3(-0.03, 0.3, 0.08), Vec3(0.3, 0, 0), Vec3::Zero()};
+  std::vector<ContactEvent> events;
+  const auto res = p.propagate(s, 0.0, 3.0, &events);
+  ASSERT_GE(events.size(), 2u);
+  EXPECT_EQ(events[0].type, ContactType::Net);
+  EXPECT_LT(events[0].after.v_mps.x(), 0.0);  // it leaves the net
+  EXPECT_NEAR(-events[0].after.v_mps.x(), PropagatorOptions{}.rest_speed_mps, 1e-9);
+  EXPECT_EQ(events[1].type, ContactType::Table);
+  EXPECT_NE(res.stop, Stop::Rest) << "stopped at the net";
+  EXPECT_LT(res.state.p_m.x(), -r);  // on the near side of the net, on the table
+}
+
 TEST(Propagator, RepeatedBouncesComeToRest) {
   PropagatorOptions opt;
   opt.contacts = maskOf(ContactType::Table);
@@ -189,6 +207,24 @@ TEST(Environment, YamlOverridesAndValidation) {
     EXPECT_NE(std::string(e.what()).find("unknown key 'k_drag'"), std::string::npos) << e.what();
   }
   EXPECT_THROW((void)loadEnvironment("/nonexistent/physics.yaml"), Error);
+}
+
+TEST(Environment, TheShippedPhysicsFileHoldsTheDefaults) {
+  // configs/physics.yaml is what `rallies physics fit --out-config` wrote; the compiled defaults
+  // must be the same constants, or a run with the file and one without would differ.
+  const Environment file =
+      loadEnvironment(std::string(RALLIES_SOURCE_DIR) + "/configs/physics.yaml");
+  const Environment defaults;
+  EXPECT_EQ(file.flight.k_drag_per_m, defaults.flight.k_drag_per_m);
+  EXPECT_EQ(file.flight.k_magnus, defaults.flight.k_magnus);
+  EXPECT_EQ(file.table_contact.restitution, defaults.table_contact.restitution);
+  EXPECT_EQ(file.table_contact.friction, defaults.table_contact.friction);
+  // The detector data's file pins other constants (the former calibration), the rest as defaults.
+  const Environment pinned =
+      loadEnvironment(std::string(RALLIES_SOURCE_DIR) + "/configs/physics_detector_data.yaml");
+  EXPECT_NE(pinned.flight.k_magnus, defaults.flight.k_magnus);
+  EXPECT_EQ(pinned.flight.gravity_mps2, defaults.flight.gravity_mps2);
+  EXPECT_EQ(pinned.net_face.restitution, defaults.net_face.restitution);
 }
 
 }  // namespace

@@ -68,5 +68,46 @@ TEST(PlayerMotion, RacketMeetsTheBallAndTheBodyMovesSmoothly) {
   EXPECT_GT(rallies_with_hits, 2);
 }
 
+TEST(RacketTimeline, TheNextPreparationTakesOverFromTheRecoveryWithoutAJump) {
+  // Two hits 0.45 s apart: the recovery after the first (70 ms of swing, then 0.25 s) and the
+  // preparation for the second (0.25 s, then 70 ms) overlap by about 0.2 s.
+  const auto hit = [](double t, const Vec3& c, const Vec3& v) {
+    RacketHit h;
+    h.t_s = t;
+    h.racket.centre_m = c;
+    h.racket.velocity_mps = v;
+    h.racket.normal = Vec3(1, 0, 0);
+    return h;
+  };
+  const std::vector<RacketHit> close{hit(1.0, Vec3(-1.5, 0.6, 0.3), Vec3(6, 0, 2)),
+                                     hit(1.45, Vec3(-1.5, -0.6, 0.2), Vec3(6, 0, 2))};
+  const auto ready = [](double) {
+    return RacketTimeline::Pose{Vec3(-1.85, 0.0, 0.25), Vec3(1, 0, 0)};
+  };
+  const RacketTimeline blended(close, ready);
+  const RacketTimeline legacy(close, ready, RacketTimeline::Handover::Legacy);
+  double worst_blended = 0, worst_legacy = 0;
+  for (double t = 0.5; t < 2.0; t += 1e-3) {
+    worst_blended =
+        std::max(worst_blended, (blended.at(t + 1e-3).centre - blended.at(t).centre).norm());
+    worst_legacy =
+        std::max(worst_legacy, (legacy.at(t + 1e-3).centre - legacy.at(t).centre).norm());
+  }
+  // Quintic blends over 0.25 s between poses about 1.3 m apart peak near 10 mm per ms.
+  EXPECT_LT(worst_blended, 0.015);
+  EXPECT_GT(worst_legacy, 0.05);  // the former animation: a jump of several centimetres
+  // Both meet the ball at the hits and agree wherever the two phases do not overlap.
+  for (const auto& h : close) {
+    EXPECT_LT((blended.at(h.t_s).centre - h.racket.centre_m).norm(), 1e-12);
+    EXPECT_LT((legacy.at(h.t_s).centre - h.racket.centre_m).norm(), 1e-12);
+  }
+  const std::vector<RacketHit> apart{close[0], hit(2.5, Vec3(-1.5, -0.6, 0.2), Vec3(6, 0, 2))};
+  const RacketTimeline blended_apart(apart, ready);
+  const RacketTimeline legacy_apart(apart, ready, RacketTimeline::Handover::Legacy);
+  for (double t = 0.5; t < 3.0; t += 1e-3) {
+    EXPECT_EQ(blended_apart.at(t).centre, legacy_apart.at(t).centre) << t;
+  }
+}
+
 }  // namespace
 }  // namespace rallies::sim

@@ -52,10 +52,13 @@ void check(const SimCropOptions& o) {
   sim::validate(o.sensor);
 }
 
-sim::Rally straightFlight(const physics::BallState& s0, double duration_s) {
+sim::Rally straightFlight(const physics::BallState& s0, double duration_s,
+                          const physics::FlightParams& flight) {
   sim::Rally r;
-  r.trajectory = sim::BallTrajectory(physics::FlightParams{});
-  const physics::Propagator prop{physics::Environment{}};
+  r.trajectory = sim::BallTrajectory(flight);
+  physics::Environment env;
+  env.flight = flight;
+  const physics::Propagator prop{env};
   r.trajectory.start(s0, 0.0);
   physics::BallState x = s0;
   const int steps = int(std::ceil(duration_s * 1000.0 - 1e-9));
@@ -115,7 +118,7 @@ SimCrop simulateCrop(const SimCropOptions& o, std::uint64_t index) {
   const double spin_rps = uniform(0.0, o.spin_max_rps);
   const Vec3 w = axis.normalized() * (2.0 * kPi * spin_rps);
   const physics::BallState s0{p_label - v * t_label_s, v, w};
-  const sim::Rally rally = straightFlight(s0, t_end_s + 1e-3);
+  const sim::Rally rally = straightFlight(s0, t_end_s + 1e-3, o.flight);
   const physics::BallState s_label = rally.trajectory.stateAt(t_label_s);
 
   // Camera straight above, beside the ball by up to lateral_max_m, at the chosen distance.

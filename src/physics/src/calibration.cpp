@@ -245,18 +245,56 @@ struct FreeSpinCost {
 };
 
 /// Prior on a flight's spin: (w - w_measured) scaled so that one standard deviation of spin
-/// weighs like one standard deviation of a position residual.
+/// weighs like one standard deviation of a position residual. The component along `along` (a unit
+/// vector, or zero for none) has its own standard deviation `along_sigma_radps` (0: the same).
 struct SpinPrior {
   Vec3 w0;
   double sigma_radps;
   double position_sigma_m;
+  Vec3 along = Vec3::Zero();
+  double along_sigma_radps = 0;
   template <typename T>
   bool operator()(const T* w, T* r) const {
+    T d[3];
+    for (int i = 0; i < 3; ++i) d[i] = w[i] - T(w0[i]);
+    if (along_sigma_radps > 0 && along.squaredNorm() > 0) {
+      // d + (sigma / sigma_along - 1) (d . a) a: the along part weighs as 1 / sigma_along.
+      const T a = d[0] * T(along.x()) + d[1] * T(along.y()) + d[2] * T(along.z());
+      const T extra = a * T(sigma_radps / along_sigma_radps - 1.0);
+      for (int i = 0; i < 3; ++i) d[i] += extra * T(along[i]);
+    }
     const T scale = T(position_sigma_m / sigma_radps);
-    for (int i = 0; i < 3; ++i) r[i] = (w[i] - T(w0[i])) * scale;
+    for (int i = 0; i < 3; ++i) r[i] = d[i] * scale;
     return true;
   }
 };
+
+/// The horizontal direction of a velocity (the direction of flight over the table), or zero.
+Vec3 horizontalDirection(const Vec3& v) {
+  const Vec3 h(v.x(), v.y(), 0.0);
+  const double n = h.norm();
+  return n > 1e-9 ? Vec3(h / n) : Vec3(Vec3::Zero());
+}
+
+/// Adds a flight's residuals with its spin `w` as a parameter block, and the spin's prior.
+void addFreeSpinFlight(ceres::Problem& problem, const io::MeasuredFlight& f,
+                       std::vector<std::size_t> samples, SpinConvention convention,
+                       const Environment& base, ceres::LossFunction* loss, double* x0, double* g,
+                       double* w, const Vec3& w_prior, double sigma_radps, double along_sigma_radps,
+                       double position_sigma_m) {
+  auto* cost = new FreeSpinCost{FlightCost{&f, std::move(samples), convention, &base}};
+  auto* cf = new ceres::DynamicNumericDiffCostFunction<FreeSpinCost, ceres::CENTRAL>(
+      cost, ceres::TAKE_OWNERSHIP);
+  cf->AddParameterBlock(6);
+  cf->AddParameterBlock(kGlobals);
+  cf->AddParameterBlock(3);
+  cf->SetNumResiduals(static_cast<int>(3 * cost->inner.samples.size()));
+  problem.AddResidualBlock(cf, loss, x0, g, w);
+  const Vec3 along = horizontalDirection(Vec3(x0[3], x0[4], x0[5]));
+  problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SpinPrior, 3, 3>(new SpinPrior{
+                               w_prior, sigma_radps, position_sigma_m, along, along_sigma_radps}),
+                           nullptr, w);
+}
 
 ceres::CostFunction* makeCost(FlightCost* cost) {
   auto* cf = new ceres::DynamicNumericDiffCostFunction<FlightCost, ceres::CENTRAL>(
@@ -371,49 +409,62 @@ std::vector<Vec3> predictFlight(const io::MeasuredFlight& f, const Environment& 
 EvaluationSummary evaluateConstants(const std::vector<io::MeasuredFlight>& flights,
                                     const Environment& base, const GlobalConstants& g,
                                     SpinConvention convention, const CalibrationOptions& opt) {
-  EvaluationSummary sum;
-  std::vector<double> pre, post;
-  std::array<std::vector<double>, 3> post_axes;
-  std::vector<double> post_without_y;
+  std::vector<FlightEvaluation> evaluated;
   for (const auto& f : flights) {
     const Parts parts = partsOf(f, opt.post_eval_window_s);
     const std::size_t n_pre = parts.pre;
     if (n_pre < 4) continue;  // too short to fit six unknowns robustly
-    auto x0 = initialGuess(f, n_pre, g);
+    const auto x_start = initialGuess(f, n_pre, g);
     double gv[kGlobals];
     pack(g, gv);
-    const Vec3 v_guess(x0[3], x0[4], x0[5]);
+    const Vec3 v_guess(x_start[3], x_start[4], x_start[5]);
     const Vec3 w_prior = g.spinInWorld(convention, f.spin_radps, v_guess);
-    std::array<double, 3> w{w_prior.x(), w_prior.y(), w_prior.z()};
-    ceres::Problem problem;
     const bool fit_spin = opt.spin_prior_radps > 0 && convention != SpinConvention::Ignored;
-    if (fit_spin) {
-      // The spin is refined on the pre-bounce samples too, with the measured spin as a prior of
-      // standard deviation spin_prior_radps (only pre-bounce data: no look at the bounce).
-      auto* cost = new FreeSpinCost{FlightCost{&f, {}, convention, &base}};
-      for (std::size_t j = 0; j < n_pre; ++j) cost->inner.samples.push_back(j);
-      auto* cf = new ceres::DynamicNumericDiffCostFunction<FreeSpinCost, ceres::CENTRAL>(
-          cost, ceres::TAKE_OWNERSHIP);
-      cf->AddParameterBlock(6);
-      cf->AddParameterBlock(kGlobals);
-      cf->AddParameterBlock(3);
-      cf->SetNumResiduals(static_cast<int>(3 * n_pre));
-      problem.AddResidualBlock(cf, nullptr, x0.data(), gv, w.data());
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SpinPrior, 3, 3>(new SpinPrior{
-                                   w_prior, opt.spin_prior_radps, opt.position_sigma_m}),
-                               nullptr, w.data());
-    } else {
-      auto* cost = new FlightCost{&f, {}, convention, &base};
-      for (std::size_t j = 0; j < n_pre; ++j) cost->samples.push_back(j);
-      problem.AddResidualBlock(makeCost(cost), nullptr, x0.data(), gv);
-    }
-    problem.SetParameterBlockConstant(gv);
     ceres::Solver::Options so;
     so.max_num_iterations = opt.max_iterations;
     so.linear_solver_type = ceres::DENSE_QR;
     so.logging_type = ceres::SILENT;
-    ceres::Solver::Summary summary;
-    ceres::Solve(so, &problem, &summary);
+    // Fits the initial state (and the spin, started at w_start) on the pre-bounce samples;
+    // returns the final cost.
+    const auto fitFrom = [&](std::array<double, 6>& x0, std::array<double, 3>& w) {
+      ceres::Problem problem;
+      if (fit_spin) {
+        // The spin is refined on the pre-bounce samples too, with the measured spin as a prior of
+        // standard deviation spin_prior_radps (only pre-bounce data: no look at the bounce).
+        std::vector<std::size_t> samples(n_pre);
+        std::iota(samples.begin(), samples.end(), std::size_t{0});
+        addFreeSpinFlight(problem, f, std::move(samples), convention, base, nullptr, x0.data(), gv,
+                          w.data(), w_prior, opt.spin_prior_radps, opt.along_spin_prior_radps,
+                          opt.position_sigma_m);
+      } else {
+        auto* cost = new FlightCost{&f, {}, convention, &base};
+        for (std::size_t j = 0; j < n_pre; ++j) cost->samples.push_back(j);
+        problem.AddResidualBlock(makeCost(cost), nullptr, x0.data(), gv);
+      }
+      problem.SetParameterBlockConstant(gv);
+      ceres::Solver::Summary summary;
+      if (fit_spin) {
+        // The initial state first, with the spin held at its start.
+        problem.SetParameterBlockConstant(w.data());
+        ceres::Solve(so, &problem, &summary);
+        problem.SetParameterBlockVariable(w.data());
+      }
+      ceres::Solve(so, &problem, &summary);
+      return summary.final_cost;
+    };
+    auto x0 = x_start;
+    std::array<double, 3> w{w_prior.x(), w_prior.y(), w_prior.z()};
+    const double cost = fitFrom(x0, w);
+    if (fit_spin && w_prior.squaredNorm() > 0) {
+      // A second start without spin: a measured spin far off (some stored spins exceed 150 rps)
+      // can leave the fit in a far minimum; the lower cost wins.
+      auto x1 = x_start;
+      std::array<double, 3> w1{0.0, 0.0, 0.0};
+      if (fitFrom(x1, w1) < cost) {
+        x0 = x1;
+        w = w1;
+      }
+    }
 
     FlightEvaluation ev;
     ev.id = f.id;
@@ -427,7 +478,6 @@ EvaluationSummary evaluateConstants(const std::vector<io::MeasuredFlight>& fligh
                   fit_spin ? Vec3(w[0], w[1], w[2]) : g.spinInWorld(convention, f.spin_radps, v0)};
     const auto pred = predictFlight(f, base, g, ev.initial, ev.t0_s);
     ev.rms_pre_m = rms(pred, f, 0, n_pre);
-    pre.push_back(ev.rms_pre_m);
     if (parts.has_bounce) {
       ev.post_samples = parts.post_end - parts.pre;
       if (ev.post_samples > 0) {
@@ -440,15 +490,28 @@ EvaluationSummary evaluateConstants(const std::vector<io::MeasuredFlight>& fligh
         }
         ev.rms_post_axes_m = (sq / double(ev.post_samples)).cwiseSqrt();
         ev.mean_post_axes_m = total / double(ev.post_samples);
-        post.push_back(ev.rms_post_m);
-        for (int a = 0; a < 3; ++a) post_axes[a].push_back(ev.rms_post_axes_m[a]);
-        post_without_y.push_back(std::hypot(ev.rms_post_axes_m.x(), ev.rms_post_axes_m.z()));
-        ++sum.flights_with_bounce;
       }
     }
-    sum.flights.push_back(ev);
+    evaluated.push_back(std::move(ev));
   }
-  if (sum.flights.empty()) throw Error("no flight long enough to evaluate");
+  if (evaluated.empty()) throw Error("no flight long enough to evaluate");
+  return summarise(std::move(evaluated));
+}
+
+EvaluationSummary summarise(std::vector<FlightEvaluation> flights) {
+  EvaluationSummary sum;
+  std::vector<double> pre, post;
+  std::array<std::vector<double>, 3> post_axes;
+  std::vector<double> post_without_y;
+  for (const auto& ev : flights) {
+    pre.push_back(ev.rms_pre_m);
+    if (!ev.has_bounce || ev.post_samples == 0) continue;
+    post.push_back(ev.rms_post_m);
+    for (int a = 0; a < 3; ++a) post_axes[a].push_back(ev.rms_post_axes_m[a]);
+    post_without_y.push_back(std::hypot(ev.rms_post_axes_m.x(), ev.rms_post_axes_m.z()));
+    ++sum.flights_with_bounce;
+  }
+  sum.flights = std::move(flights);
   sum.median_pre_m = median(pre);
   sum.median_post_m = median(post);
   for (int a = 0; a < 3; ++a) sum.median_post_axes_m[a] = median(post_axes[a]);
@@ -462,6 +525,14 @@ CalibrationResult calibrate(const std::vector<io::MeasuredFlight>& flights, cons
                             const CalibrationOptions& opt) {
   if (flights.empty()) throw Error("calibration needs at least one flight");
   if (opt.conventions.empty()) throw Error("calibration needs at least one spin convention");
+  if (opt.fit_flight_spins && (opt.fit_spin_rotation || opt.fit_spin_yaw)) {
+    throw Error(
+        "a rotation of the spin's frame can only be fitted with the measured spins held fixed in "
+        "the fit (fit_flight_spins off)");
+  }
+  if (opt.fit_flight_spins && !(opt.fit_spin_prior_radps > 0)) {
+    throw Error("fit_flight_spins needs a positive fit_spin_prior_radps");
+  }
   CalibrationResult result;
   const GlobalConstants start = textbookConstants();
   result.textbook = evaluateConstants(flights, base, start, SpinConvention::AsGiven, opt);
@@ -472,17 +543,33 @@ CalibrationResult calibrate(const std::vector<io::MeasuredFlight>& flights, cons
     pack(start, g);
     std::vector<std::array<double, 6>> x0s;
     x0s.reserve(flights.size());
+    std::vector<std::array<double, 3>> spins;  // each flight's spin, when it is fitted
+    spins.reserve(flights.size());
+    const bool flight_spins = opt.fit_flight_spins && conv != SpinConvention::Ignored;
     ceres::Problem problem;
     bool any = false;
     for (const auto& f : flights) {
       const Parts parts = partsOf(f, opt.post_fit_window_s);
       const std::size_t n_pre = parts.pre;
       if (n_pre < 4) continue;
-      auto* cost = new FlightCost{&f, {}, conv, &base};
-      for (std::size_t j = 0; j < parts.post_end; ++j) cost->samples.push_back(j);
       x0s.push_back(initialGuess(f, n_pre, start));
-      problem.AddResidualBlock(makeCost(cost), new ceres::HuberLoss(opt.huber_m), x0s.back().data(),
-                               g);
+      std::vector<std::size_t> samples(parts.post_end);
+      std::iota(samples.begin(), samples.end(), std::size_t{0});
+      if (flight_spins) {
+        // The flight's spin is a parameter, with the measured spin (under the convention) as a
+        // prior: the bounce and the flight's curvature together pin it and k_m.
+        double* x0 = x0s.back().data();
+        const Vec3 w_prior = start.spinInWorld(conv, f.spin_radps, Vec3(x0[3], x0[4], x0[5]));
+        spins.push_back({w_prior.x(), w_prior.y(), w_prior.z()});
+        addFreeSpinFlight(problem, f, std::move(samples), conv, base,
+                          new ceres::HuberLoss(opt.huber_m), x0, g, spins.back().data(), w_prior,
+                          opt.fit_spin_prior_radps, opt.along_spin_prior_radps,
+                          opt.position_sigma_m);
+      } else {
+        auto* cost = new FlightCost{&f, std::move(samples), conv, &base};
+        problem.AddResidualBlock(makeCost(cost), new ceres::HuberLoss(opt.huber_m),
+                                 x0s.back().data(), g);
+      }
       any = true;
     }
     if (!any) throw Error("no flight long enough to calibrate on");
@@ -491,14 +578,15 @@ CalibrationResult calibrate(const std::vector<io::MeasuredFlight>& flights, cons
     const auto fix = [&fixed](int from, int to) {
       for (int i = from; i <= to; ++i) fixed.push_back(i);
     };
-    if (conv == SpinConvention::Ignored || (!opt.fit_spin_rotation && !opt.fit_spin_yaw)) {
+    if (conv == SpinConvention::Ignored || flight_spins ||
+        (!opt.fit_spin_rotation && !opt.fit_spin_yaw)) {
       fix(5, 7);
     } else if (!opt.fit_spin_rotation) {
       fix(5, 6);  // the yaw alone: a rotation about the vertical axis
     }
     if (!opt.fit_time_scale) fix(8, 8);
     if (!opt.fit_tilt) fix(9, 10);
-    if (!opt.fit_spin_scale || conv == SpinConvention::Ignored) fix(11, 11);
+    if (!opt.fit_spin_scale || conv == SpinConvention::Ignored || flight_spins) fix(11, 11);
     if (!fixed.empty()) problem.SetManifold(g, new ceres::SubsetManifold(kGlobals, fixed));
     ceres::Solver::Options so;
     so.max_num_iterations = opt.max_iterations;
@@ -529,6 +617,36 @@ CalibrationResult calibrate(const std::vector<io::MeasuredFlight>& flights, cons
     result.candidates.push_back(std::move(cr));
   }
   return result;
+}
+
+CrossValidation crossValidate(const std::vector<io::MeasuredFlight>& flights,
+                              const Environment& base, const CalibrationOptions& opt, int folds) {
+  if (folds < 2) throw Error("cross-validation needs at least 2 folds");
+  if (flights.size() < std::size_t(folds)) {
+    throw Error("cross-validation needs at least as many flights as folds");
+  }
+  CalibrationOptions fold_opt = opt;
+  fold_opt.verbose = false;
+  CrossValidation cv;
+  std::vector<FlightEvaluation> held_out;
+  for (int k = 0; k < folds; ++k) {
+    std::vector<io::MeasuredFlight> fit, held;
+    for (std::size_t i = 0; i < flights.size(); ++i) {
+      (int(i % std::size_t(folds)) == k ? held : fit).push_back(flights[i]);
+    }
+    if (opt.verbose) {
+      std::fprintf(stderr, "physics fit: cross-validation fold %d of %d (%zu flights held out)\n",
+                   k + 1, folds, held.size());
+    }
+    const CalibrationResult r = calibrate(fit, base, fold_opt);
+    const ConventionResult& best = r.bestResult();
+    cv.fold_constants.push_back(best.constants);
+    cv.fold_conventions.push_back(best.convention);
+    EvaluationSummary e = evaluateConstants(held, base, best.constants, best.convention, opt);
+    for (auto& f : e.flights) held_out.push_back(std::move(f));
+  }
+  cv.held_out = summarise(std::move(held_out));
+  return cv;
 }
 
 SpinDiagnostic diagnoseSpin(const std::vector<io::MeasuredFlight>& flights, const Environment& base,

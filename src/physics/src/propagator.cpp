@@ -188,12 +188,23 @@ PropagationResult Propagator::run(const BallState& s0, double t0_s, double t1_s,
     }
     // Resolve the contact.
     const BallState before = rk4Step(f, s, tau_hit);
-    const ReboundResult rb = applyContact(type_hit, env_, before);
+    ReboundResult rb = applyContact(type_hit, env_, before);
+    if (type_hit == ContactType::Net) {
+      // The net is upright: a ball that leaves it slowly drops off it rather than resting on
+      // it; it leaves at no less than the rest speed, so the next contact is another surface's.
+      const NetPoint q = closestNetPoint(env_.table, rb.after.p_m);
+      const Vec3 d(rb.after.p_m.x() - q.x, 0.0, rb.after.p_m.z() - q.z);
+      const double vn = normalSpeed(type_hit, env_, rb.after);
+      if (d.norm() > 1e-12 && vn < opt_.rest_speed_mps) {
+        rb.after.v_mps += (opt_.rest_speed_mps - vn) * d.normalized();
+      }
+    }
     t += tau_hit;
     ContactEvent ev{type_hit, t, before, rb.after, rb.rolling};
     s = rb.after;
     if (events) events->push_back(ev);
-    if (std::abs(normalSpeed(type_hit, env_, s)) < opt_.rest_speed_mps) {
+    if (type_hit != ContactType::Net &&
+        std::abs(normalSpeed(type_hit, env_, s)) < opt_.rest_speed_mps) {
       res.state = s;
       res.t_s = t;
       res.stop = Stop::Rest;

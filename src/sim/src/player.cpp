@@ -56,8 +56,9 @@ Vec3 nlerp(const Vec3& a, const Vec3& b, double s) {
 
 }  // namespace
 
-RacketTimeline::RacketTimeline(std::vector<RacketHit> hits, std::function<Pose(double)> ready)
-    : hits_(std::move(hits)), ready_(std::move(ready)) {
+RacketTimeline::RacketTimeline(std::vector<RacketHit> hits, std::function<Pose(double)> ready,
+                               Handover handover)
+    : hits_(std::move(hits)), ready_(std::move(ready)), handover_(handover) {
   std::sort(hits_.begin(), hits_.end(),
             [](const RacketHit& a, const RacketHit& b) { return a.t_s < b.t_s; });
 }
@@ -99,7 +100,10 @@ RacketTimeline::Pose RacketTimeline::at(double t) const {
     if (i < hits_.size() && std::abs(t - hits_[i].t_s) <= halfOf(i)) return sweep(i, t);
   }
   const Pose ready = ready_(t);
-  // After the previous swing: recover to ready; before the next swing: prepare from ready.
+  // After the previous swing: recover to ready; before the next swing: prepare from the pose
+  // reached so far (ready, or still recovering when the two overlap).
+  Pose base = ready;
+  bool recovering = false;
   if (next > 0) {
     const std::size_t i = next - 1;
     const double t_end = hits_[i].t_s + halfOf(i);
@@ -107,7 +111,9 @@ RacketTimeline::Pose RacketTimeline::at(double t) const {
     if (t < t_end + recover) {
       const Pose from = sweep(i, t_end);
       const double s = smoothStep5((t - t_end) / recover);
-      return Pose{lerp(from.centre, ready.centre, s), nlerp(from.normal, ready.normal, s)};
+      base = Pose{lerp(from.centre, ready.centre, s), nlerp(from.normal, ready.normal, s)};
+      recovering = true;
+      if (handover_ == Handover::Legacy) return base;
     }
   }
   if (next < hits_.size()) {
@@ -116,10 +122,11 @@ RacketTimeline::Pose RacketTimeline::at(double t) const {
     if (t > t_start - prepare) {
       const Pose to = sweep(next, t_start);
       const double s = smoothStep5((t - (t_start - prepare)) / prepare);
-      return Pose{lerp(ready.centre, to.centre, s), nlerp(ready.normal, to.normal, s)};
+      if (!recovering) base = ready;
+      return Pose{lerp(base.centre, to.centre, s), nlerp(base.normal, to.normal, s)};
     }
   }
-  return ready;
+  return base;
 }
 
 physics::RacketState RacketTimeline::state(double t_s, double radius_m) const {
@@ -133,13 +140,16 @@ physics::RacketState RacketTimeline::state(double t_s, double radius_m) const {
   return r;
 }
 
-PlayerAnimator::PlayerAnimator(Side side, std::vector<RacketHit> hits, PlayerLook look)
+PlayerAnimator::PlayerAnimator(Side side, std::vector<RacketHit> hits, PlayerLook look,
+                               RacketTimeline::Handover handover)
     : side_(side),
       look_(look),
       facing_(side == Side::A ? 1.0 : -1.0),
       // The ready pose captures values, not `this`: animators are copied and moved.
-      racket_(std::move(hits),
-              [side, rh = look.right_handed](double t) { return playerReadyPose(side, rh, t); }) {}
+      racket_(
+          std::move(hits),
+          [side, rh = look.right_handed](double t) { return playerReadyPose(side, rh, t); },
+          handover) {}
 
 physics::RacketState PlayerAnimator::racketAt(double t_s) const {
   return racket_.state(t_s, kRacketRadiusM);

@@ -59,7 +59,8 @@ std::vector<PlayerAnimator> makePlayers(const Rally& rally, std::uint64_t seed) 
 }
 
 std::vector<PlayerAnimator> makePlayers(const Rally& rally, std::uint64_t seed,
-                                        const RallyPreset& preset) {
+                                        const RallyPreset& preset,
+                                        RacketTimeline::Handover handover) {
   if (!preset.show_players) return {};
   // Looks are drawn for both sides in the same order whoever stands there, so that a preset's
   // people do not change with the other side's kind.
@@ -70,7 +71,7 @@ std::vector<PlayerAnimator> makePlayers(const Rally& rally, std::uint64_t seed,
     const std::size_t i = indexOf(side);
     switch (preset.players[i]) {
       case PlayerKind::Human:
-        players.emplace_back(side, rally.rackets[i], looks[i]);
+        players.emplace_back(side, rally.rackets[i], looks[i], handover);
         break;
       case PlayerKind::Cannon:
         players.emplace_back(side, std::vector<RacketHit>{}, looks[i]);
@@ -161,7 +162,8 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
     look = randomiseLight(look, rng);
   }
   const DynamicScene scene(
-      rally, makePlayers(rally, cfg.seed, cfg.preset), look, makeRobots(rally, cfg.preset),
+      rally, makePlayers(rally, cfg.seed, cfg.preset, cfg.racket_handover), look,
+      makeRobots(rally, cfg.preset),
       makeWalkers(cfg.preset.background_people, look, mix(mix(cfg.seed, rally.index), 0x5741)));
   std::vector<Primitive> statics = staticScene(look);
   for (const auto& p : presetStatics(cfg.preset)) statics.push_back(p);
@@ -389,6 +391,9 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
   // How the event cameras were stepped (EventCameraSimOptions::slow_tiles; rallies simulate
   // --no-slow-tiles gives the recordings made before it).
   y << YAML::Key << "slow_tiles" << YAML::Value << cfg.event_options.slow_tiles;
+  // How the players' rackets hand over between close hits (RacketTimeline::Handover).
+  y << YAML::Key << "racket_handover" << YAML::Value
+    << (cfg.racket_handover == RacketTimeline::Handover::Legacy ? "legacy" : "blended");
   y << YAML::Key << "truth" << YAML::Value << "truth.h5";
   y << YAML::Key << "rig" << YAML::Value << "rig.yaml";
   y << YAML::Key << "event_cameras" << YAML::Value << YAML::BeginSeq;

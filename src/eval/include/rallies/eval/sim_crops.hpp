@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "rallies/io/event_crops.hpp"
+#include "rallies/physics/ball.hpp"
 #include "rallies/sim/event_sensor.hpp"
 #include "rallies/sim/scene.hpp"
 
@@ -53,6 +54,7 @@ struct SimCropOptions {
   bool randomise_sensor = false;
   sim::EventSensorRanges ranges;
   sim::LabLook look = sim::labLook('A');
+  physics::FlightParams flight;  ///< the ball's flight model (drag, Magnus, gravity)
 };
 
 /// The table's colour relative to sim::labLook('A') in realCropsCalibration().

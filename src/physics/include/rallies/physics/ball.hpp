@@ -16,8 +16,8 @@ struct BallState {
 /// flights by `rallies physics fit` (provenance in docs/physics.md).
 struct FlightParams {
   double gravity_mps2 = 9.81;
-  double k_drag_per_m = 0.1493;   ///< k_d = rho C_D A / (2 m)
-  double k_magnus = 0.00149;      ///< k_m = rho C_M A r / (2 m), dimensionless
+  double k_drag_per_m = 0.1500;   ///< k_d = rho C_D A / (2 m)
+  double k_magnus = 0.002725;     ///< k_m = rho C_M A r / (2 m), dimensionless
   double spin_decay_per_s = 0.0;  ///< k_w
   double radius_m = kBallRadiusM;
 };

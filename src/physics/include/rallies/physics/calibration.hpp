@@ -2,8 +2,9 @@
 // Calibration of the flight and table-contact constants on measured flights: a joint nonlinear
 // least-squares fit (Ceres, Levenberg-Marquardt, Huber loss) of the global constants (drag,
 // Magnus, table restitution and friction, and the height offset of the data's z axis) and of
-// each flight's initial position and velocity, with the measured spin held fixed. Evaluation
-// refits each flight's initial state on its pre-bounce part only and predicts through the bounce.
+// each flight's initial position and velocity, and optionally its spin with the measured spin as a
+// prior. Evaluation refits each flight's initial state (and spin) on its pre-bounce part only and
+// predicts through the bounce.
 #include <string>
 #include <vector>
 
@@ -90,6 +91,15 @@ struct CalibrationOptions {
   /// When > 0, the evaluation refines each flight's spin on its pre-bounce samples with the
   /// measured spin as a Gaussian prior of this standard deviation (rad/s); 0 keeps it fixed.
   double spin_prior_radps = 0.0;
+  /// The joint fit treats each flight's spin as a parameter too, with the measured spin (under
+  /// the convention) as a Gaussian prior of fit_spin_prior_radps per component; off: the
+  /// measured spin is held fixed (then spin_scale and a spin-frame rotation can be fitted).
+  bool fit_flight_spins = false;
+  double fit_spin_prior_radps = 100.0;
+  /// Standard deviation (rad/s) of the priors above for the spin component along the flight's
+  /// horizontal direction at its start, the one that leaves no trace before a bounce (w x v = 0);
+  /// a small value holds it at the measured one. 0: the same as the other components.
+  double along_spin_prior_radps = 0.0;
   double position_sigma_m = 0.004;  ///< position noise that weighs the spin prior
   bool verbose = false;             ///< progress lines on stderr
 };
@@ -152,6 +162,20 @@ struct CalibrationResult {
 /// Fits the constants for each convention in `opt.conventions` and evaluates them.
 CalibrationResult calibrate(const std::vector<io::MeasuredFlight>& flights, const Environment& base,
                             const CalibrationOptions& opt);
+
+/// Summary statistics (medians, means) of a set of per-flight evaluations.
+EvaluationSummary summarise(std::vector<FlightEvaluation> flights);
+
+/// K-fold cross-validation: flight i is held out in fold i % folds; the constants (and the
+/// convention) are fitted on the other flights and the held-out flights evaluated with them, so
+/// every flight is evaluated once with constants that never saw it.
+struct CrossValidation {
+  EvaluationSummary held_out;
+  std::vector<GlobalConstants> fold_constants;
+  std::vector<SpinConvention> fold_conventions;
+};
+CrossValidation crossValidate(const std::vector<io::MeasuredFlight>& flights,
+                              const Environment& base, const CalibrationOptions& opt, int folds);
 
 /// Diagnostic of the spin convention: with the constants fixed, each flight's spin is fitted
 /// freely (with its initial state) over the pre- and post-bounce samples; the linear map A with

@@ -12,7 +12,7 @@ namespace rallies::physics {
 struct Environment {
   FlightParams flight;
   TableGeometry table;
-  ContactParams table_contact{0.9935, 0.2322};  ///< fitted on real flights (docs/physics.md)
+  ContactParams table_contact{0.9955, 0.2247};  ///< fitted on real flights (docs/physics.md)
   ContactParams net_face{0.15, 0.3};            ///< the net is soft: most energy is absorbed
   ContactParams net_top{0.45, 0.3};             ///< the taut top band
   ContactParams floor_contact{0.80, 0.4};

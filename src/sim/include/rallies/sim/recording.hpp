@@ -66,6 +66,10 @@ struct RecordingConfig {
   /// Ranges of the randomisation; empty: labSensorRanges(lab).
   std::optional<EventSensorRanges> ranges;
   EventCameraSimOptions event_options;
+  /// How the players' rackets hand over from one hit's recovery to the next hit's preparation
+  /// (RacketTimeline::Handover; rallies simulate --legacy-racket-handover), written to
+  /// recording.yaml as `racket_handover`.
+  RacketTimeline::Handover racket_handover = RacketTimeline::Handover::Blended;
   std::vector<std::string> event_cameras;  ///< empty: every event camera of the rig
   EventFileKind event_files = EventFileKind::Evt3;
   bool frames = false;                     ///< also simulate the frame cameras (200 Hz Bayer)
@@ -107,8 +111,9 @@ std::vector<PlayerAnimator> makePlayers(const Rally& rally, std::uint64_t seed);
 /// The people of a preset's scene: none when the preset says the scene holds nobody; else a
 /// player at each human side, and at a cannon's side an operator standing behind it (no hits). A
 /// robot's side has no person (makeRobots).
-std::vector<PlayerAnimator> makePlayers(const Rally& rally, std::uint64_t seed,
-                                        const RallyPreset& preset);
+std::vector<PlayerAnimator> makePlayers(
+    const Rally& rally, std::uint64_t seed, const RallyPreset& preset,
+    RacketTimeline::Handover handover = RacketTimeline::Handover::Blended);
 /// The robot arms of a preset's scene: one at each robot side when the preset shows players.
 std::vector<RobotAnimator> makeRobots(const Rally& rally, const RallyPreset& preset);
 /// What the preset adds to the static room: the ball cannon, if it has one.
