@@ -245,6 +245,7 @@ void runTrain(const TrainArgs& a) {
 // detect
 
 struct DetectArgs {
+  bool flip_average = false;
   std::string recording;
   std::string model;
   std::string camera;
@@ -259,7 +260,7 @@ struct DetectArgs {
 };
 
 void runDetect(const DetectArgs& a) {
-  detect::Detector model = loadModel(a.model, a.backend, a.threads);
+  detect::Detector model = loadModel(a.model, a.backend, a.threads, a.flip_average);
   auto cams = detect::loadRecordingCameras(a.recording, detect::LabelSource::Truth, {a.camera});
   const detect::CameraData& cam = cams.front();
   if (cam.events.empty()) throw Error(a.recording + ": camera " + a.camera + " has no events");
@@ -286,6 +287,7 @@ void runDetect(const DetectArgs& a) {
                    {"camera", a.camera},
                    {"model", a.model},
                    {"backend", a.backend},
+                   {"flip_average", a.flip_average},
                    {"windows", windows},
                    {"full_frame_windows", full},
                    {"period_us", a.period_us},
@@ -322,6 +324,7 @@ void runDetect(const DetectArgs& a) {
 // eval detector / real-crops
 
 struct EvalDetArgs {
+  bool flip_average = false;
   std::string backend = "libtorch";
   std::vector<std::string> recordings;
   std::string model;
@@ -378,7 +381,7 @@ std::string alongText(const eval::SpeedBin& b) {
 }
 
 void runEvalDetector(const EvalDetArgs& a) {
-  detect::Detector model = loadModel(a.model, a.backend, a.threads);
+  detect::Detector model = loadModel(a.model, a.backend, a.threads, a.flip_average);
   if (model.config().in_channels != 2)
     throw Error(a.model + ": recordings need a 2-channel surface model");
   const auto recs = expandRecordings(a.recordings);
@@ -427,6 +430,7 @@ void runEvalDetector(const EvalDetArgs& a) {
   if (a.json) {
     nlohmann::json j{{"model", a.model},
                      {"backend", a.backend},
+                     {"flip_average", a.flip_average},
                      {"mode", a.full_frame ? "full frame" : "crop"},
                      {"crop_px", a.crop},
                      {"jitter_px", a.jitter},
@@ -548,6 +552,7 @@ void runEvalDetector(const EvalDetArgs& a) {
 }
 
 struct DetTrackArgs {
+  bool flip_average = false;
   std::string backend = "libtorch";
   std::vector<std::string> recordings;
   std::string model;
@@ -558,7 +563,7 @@ struct DetTrackArgs {
 };
 
 void runDetectorTracking(const DetTrackArgs& a) {
-  detect::Detector model = loadModel(a.model, a.backend, a.threads);
+  detect::Detector model = loadModel(a.model, a.backend, a.threads, a.flip_average);
   if (model.config().in_channels != 2)
     throw Error(a.model + ": recordings need a 2-channel surface model");
   const auto recs = expandRecordings(a.recordings);
@@ -1003,18 +1008,27 @@ void addDetectorCommands(CLI::App& app, int argc, const char* const* argv) {
       ->capture_default_str();
   dc->add_option("--start", da->start_s, "First window end (s, recording time)");
   dc->add_option("--duration", da->duration_s, "Seconds to process")->check(CLI::Range(0.0, 1e6));
+  addFlipAverageOption(dc, da->flip_average);
   dc->add_flag("--json", da->json, "Print the detections as JSON");
   dc->add_flag("--quiet", da->quiet, "No progress bar");
   dc->callback([da] { runDetect(*da); });
 }
 
-detect::Detector loadModel(const std::string& file, const std::string& backend, int threads) {
+detect::Detector loadModel(const std::string& file, const std::string& backend, int threads,
+                           bool flip_average) {
   const detect::Backend b = detect::parseBackend(backend);
   detect::setTorchThreads(threads);
   detect::setOpenCvThreads(threads);
   detect::Detector model{fs::path(file)};
   model.setBackend(b);
+  model.setFlipAveraging(flip_average);
   return model;
+}
+
+void addFlipAverageOption(CLI::App* command, bool& flip_average) {
+  command->add_flag("--flip-average", flip_average,
+                    "Average each answer with those on the crop mirrored three ways (four times "
+                    "the inference; docs/detector.md)");
 }
 
 void addBackendOption(CLI::App* command, std::string& backend) {
@@ -1044,6 +1058,7 @@ void addEvalDetectorCommands(CLI::App& eval) {
   c->add_option("--threshold", a->threshold, "Confidence threshold")->check(CLI::Range(0.0, 1.0));
   c->add_option("--threads", a->threads, "Inference threads")->check(CLI::Range(1, 256));
   addBackendOption(c, a->backend);
+  addFlipAverageOption(c, a->flip_average);
   c->add_option("--seed", a->seed, "Seed of the crop placement errors");
   c->add_flag("--json", a->json, "Print JSON");
   c->add_flag("--md", a->md, "Print the markdown table of docs/results.md");
@@ -1072,6 +1087,7 @@ void addEvalDetectorCommands(CLI::App& eval) {
       ->check(CLI::ExistingFile);
   dtc->add_option("--threads", dt->threads, "Inference threads")->check(CLI::Range(1, 256));
   addBackendOption(dtc, dt->backend);
+  addFlipAverageOption(dtc, dt->flip_average);
   dtc->add_flag("--json", dt->json, "Print JSON");
   dtc->callback([dt] { runDetectorTracking(*dt); });
 

@@ -8,9 +8,12 @@
 namespace rallies::cli {
 
 /// A command's model: loaded from `file`, run by `backend` ("libtorch" or "opencv"; the same
-/// weights), with both backends' thread counts set to `threads`.
-detect::Detector loadModel(const std::string& file, const std::string& backend, int threads);
+/// weights), with both backends' thread counts set to `threads`, flip averaging if asked.
+detect::Detector loadModel(const std::string& file, const std::string& backend, int threads,
+                           bool flip_average = false);
 /// The evaluations' --backend option (default libtorch, the backend of docs/results.md).
 void addBackendOption(CLI::App* command, std::string& backend);
+/// The --flip-average flag (detect::Detector::setFlipAveraging).
+void addFlipAverageOption(CLI::App* command, bool& flip_average);
 
 }  // namespace rallies::cli

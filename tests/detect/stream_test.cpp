@@ -145,6 +145,45 @@ TEST_F(DetectStream, NoConfidentBallWhereTheBallsEventsAreRemoved) {
   EXPECT_TRUE(model.detect(std::span(&in, 1), 96, 96, 0.5)[0].empty());
 }
 
+TEST_F(DetectStream, FlipAveragingAnswersAMirroredCropWithTheMirroredAnswer) {
+  const auto cams = loadRecordingCameras(dir_, LabelSource::Truth, {"ev_a1"});
+  const CameraData& cam = cams.front();
+  const TimeUs t0 = firstFlight(cam);
+  ASSERT_GT(t0, 0);
+  Detector model(fs::path(RALLIES_SOURCE_DIR) / "models/ball_w025.pt");
+  EXPECT_FALSE(model.flipAveraging());
+  model.setFlipAveraging(true);
+  InputSpec spec = model.config().input;
+  spec.width_px = spec.height_px = 96;
+  int compared = 0;
+  for (TimeUs t = t0 + 10000; t <= t0 + 100000; t += 10000) {
+    const auto l =
+        *std::lower_bound(cam.labels.begin(), cam.labels.end(), t,
+                          [](const CameraData::Label& lb, TimeUs u) { return lb.t_us < u; });
+    if (!l.visible) continue;
+    const int x0 = cropOrigin(l.ball.x_px, 96, cam.width_px);
+    const int y0 = cropOrigin(l.ball.y_px, 96, cam.height_px);
+    std::vector<float> plain(spec.size()), mirrored(spec.size());
+    renderCrop(cam.window(t, spec.window_us), t, spec, x0, y0, {}, plain);
+    renderCrop(cam.window(t, spec.window_us), t, spec, x0, y0, {1.0, true, false}, mirrored);
+    const Detector::Input a{plain, x0, y0, t}, b{mirrored, x0, y0, t};
+    const auto da = model.detect(std::span(&a, 1), 96, 96, 0.5);
+    const auto db = model.detect(std::span(&b, 1), 96, 96, 0.5);
+    if (da[0].size() != 1 || db[0].size() != 1) continue;
+    ++compared;
+    const Detection &p = da[0][0], &m = db[0][0];
+    // Mirrored about the crop's middle in the labels' convention (pixel c spans [c, c + 1)).
+    EXPECT_NEAR(m.x_px, 2.0 * x0 + 96 - p.x_px, 1e-3);
+    EXPECT_NEAR(m.y_px, p.y_px, 1e-3);
+    EXPECT_NEAR(m.r_px, p.r_px, 1e-3);
+    EXPECT_NEAR(m.vx_px_per_ms, -p.vx_px_per_ms, 1e-3);
+    EXPECT_NEAR(m.vy_px_per_ms, p.vy_px_per_ms, 1e-3);
+    EXPECT_NEAR(m.confidence, p.confidence, 1e-4);
+    EXPECT_LT(std::hypot(p.x_px - l.ball.x_px, p.y_px - l.ball.y_px), 3.0);
+  }
+  EXPECT_GE(compared, 5);
+}
+
 TEST_F(DetectStream, BadOptionsAreClearErrors) {
   const auto cams = loadRecordingCameras(dir_, LabelSource::Truth, {"ev_a1"});
   const CameraData& cam = cams.front();

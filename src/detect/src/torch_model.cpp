@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <deque>
 #include <fstream>
 #include <sstream>
@@ -280,6 +281,7 @@ struct Detector::Impl {
   BallNet net{nullptr};
   Backend backend = Backend::LibTorch;
   std::unique_ptr<internal::DarknetNet> darknet;
+  bool flip_average = false;
 };
 
 const char* toString(Backend backend) {
@@ -308,6 +310,14 @@ void Detector::setBackend(Backend backend) {
 
 Backend Detector::backend() const {
   return impl_->backend;
+}
+
+void Detector::setFlipAveraging(bool on) {
+  impl_->flip_average = on;
+}
+
+bool Detector::flipAveraging() const {
+  return impl_->flip_average;
 }
 
 void Detector::exportDarknet(const fs::path& cfg_file, const fs::path& weights_file) const {
@@ -430,17 +440,88 @@ std::vector<std::vector<Detection>> Detector::detect(std::span<const Input> inpu
     std::copy(inputs[i].data.begin(), inputs[i].data.end(),
               batch.begin() + std::ptrdiff_t(i * per));
   }
-  const auto heads = forward(batch, int(inputs.size()), height, width);
+  const bool tta = impl_->flip_average;
+  const std::size_t n = inputs.size();
+  const int variants = tta ? 4 : 1;
+  if (tta) {
+    batch.resize(per * n * 4);
+    const std::size_t plane = std::size_t(height) * width;
+    for (int v = 1; v < 4; ++v) {
+      const bool fx = v & 1, fy = v & 2;
+      for (std::size_t i = 0; i < n; ++i) {
+        const float* src = batch.data() + i * per;
+        float* dst = batch.data() + (std::size_t(v) * n + i) * per;
+        for (std::size_t c = 0; c < std::size_t(impl_->config.in_channels); ++c)
+          for (int y = 0; y < height; ++y)
+            for (int x = 0; x < width; ++x) {
+              const int sx = fx ? width - 1 - x : x, sy = fy ? height - 1 - y : y;
+              dst[c * plane + std::size_t(y) * width + x] =
+                  src[c * plane + std::size_t(sy) * width + sx];
+            }
+      }
+    }
+  }
+  const auto heads = forward(batch, int(n) * variants, height, width);
   const HeadLayout& L = impl_->config.heads;
-  for (std::size_t i = 0; i < inputs.size(); ++i) {
+  const auto decodeOne = [&](std::size_t b, const Input& in) {
     std::array<std::span<const float>, kHeads> mine;
     for (int h = 0; h < kHeads; ++h) {
-      const std::size_t each = heads[std::size_t(h)].size() / inputs.size();
-      mine[std::size_t(h)] = std::span<const float>(heads[std::size_t(h)]).subspan(i * each, each);
+      const std::size_t each = heads[std::size_t(h)].size() / (n * variants);
+      mine[std::size_t(h)] = std::span<const float>(heads[std::size_t(h)]).subspan(b * each, each);
     }
-    out[i] = suppressCircles(decodeHeads(mine, width, height, L, threshold, inputs[i].x0_px,
-                                         inputs[i].y0_px, inputs[i].t_us),
-                             nms_iou);
+    return suppressCircles(
+        decodeHeads(mine, width, height, L, threshold, in.x0_px, in.y0_px, in.t_us), nms_iou);
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    out[i] = decodeOne(i, inputs[i]);
+    if (!tta) continue;
+    // Undo the flips. The surface models learned recording labels, projected centres where pixel
+    // column c spans [c, c + 1) (so a mirrored crop maps x to width - x); the one-channel
+    // real-crop models learned the real set's convention, pixel c at x = c (width - 1 - x).
+    const double span = impl_->config.in_channels == 1 ? -1.0 : 0.0;
+    std::array<std::vector<Detection>, 4> var;
+    for (int v = 1; v < 4; ++v) {
+      var[std::size_t(v)] = decodeOne(std::size_t(v) * n + i, inputs[i]);
+      for (auto& d : var[std::size_t(v)]) {
+        if (v & 1) {
+          d.x_px = 2.0 * inputs[i].x0_px + width + span - d.x_px;
+          d.vx_px_per_ms = -d.vx_px_per_ms;
+        }
+        if (v & 2) {
+          d.y_px = 2.0 * inputs[i].y0_px + height + span - d.y_px;
+          d.vy_px_per_ms = -d.vy_px_per_ms;
+        }
+      }
+    }
+    for (auto& d : out[i]) {
+      Detection sum = d;
+      int k = 1;
+      for (int v = 1; v < 4; ++v) {
+        const Detection* best = nullptr;
+        double bd = std::max(2.0, d.r_px);
+        for (const auto& e : var[std::size_t(v)]) {
+          const double dd = std::hypot(e.x_px - d.x_px, e.y_px - d.y_px);
+          if (dd < bd) {
+            bd = dd;
+            best = &e;
+          }
+        }
+        if (!best) continue;
+        sum.x_px += best->x_px;
+        sum.y_px += best->y_px;
+        sum.r_px += best->r_px;
+        sum.vx_px_per_ms += best->vx_px_per_ms;
+        sum.vy_px_per_ms += best->vy_px_per_ms;
+        sum.confidence += best->confidence;
+        ++k;
+      }
+      d.x_px = sum.x_px / k;
+      d.y_px = sum.y_px / k;
+      d.r_px = sum.r_px / k;
+      d.vx_px_per_ms = sum.vx_px_per_ms / k;
+      d.vy_px_per_ms = sum.vy_px_per_ms / k;
+      d.confidence = sum.confidence / k;
+    }
   }
   return out;
 }

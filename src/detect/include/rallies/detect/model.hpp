@@ -72,6 +72,15 @@ class Detector {
   std::array<std::vector<float>, kHeads> forward(std::span<const float> batch, int batch_size,
                                                  int height, int width);
 
+  /// Flip averaging (off by default): detect() also runs each input mirrored left-right,
+  /// top-bottom and both (one batch four times as large), and averages every answer of the
+  /// plain input with the nearest answer of each mirrored one (within its radius, at least 2 px)
+  /// after undoing the mirror: position, radius, velocity and confidence. A ball that all four
+  /// find then gets, in a mirrored crop, the mirror of its answer, and biases that turn with a
+  /// mirror cancel (docs/detector.md). Four times the inference.
+  void setFlipAveraging(bool on);
+  [[nodiscard]] bool flipAveraging() const;
+
   /// Detections (after suppression) in each input of the batch, at confidence >= threshold,
   /// offset by each input's origin (sensor px) and stamped with its time.
   struct Input {
