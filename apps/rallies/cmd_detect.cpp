@@ -670,6 +670,7 @@ void runTuneBaselines(const TuneBaselinesArgs& a) {
 }
 
 struct RealCropsArgs {
+  bool flip_average = false;
   std::string backend = "libtorch";
   std::string crops;
   std::string per_crop;
@@ -686,7 +687,7 @@ nlohmann::json biasJson(const eval::LabelBias& b) {
 }
 
 void runRealCrops(const RealCropsArgs& a) {
-  detect::Detector model = loadModel(a.model, a.backend, a.threads);
+  detect::Detector model = loadModel(a.model, a.backend, a.threads, a.flip_average);
   const auto& in = model.config().input;
   if (in.channels != 1 || in.window_us != 1000)
     throw Error(a.model +
@@ -1142,6 +1143,7 @@ void addEvalDetectorCommands(CLI::App& eval) {
   rc->add_option("--threshold", r->threshold, "Confidence threshold")->check(CLI::Range(0.0, 1.0));
   rc->add_option("--threads", r->threads, "Inference threads")->check(CLI::Range(1, 256));
   addBackendOption(rc, r->backend);
+  addFlipAverageOption(rc, r->flip_average);
   rc->add_option("--per-crop", r->per_crop, "Write each crop's answer and centroid to this CSV");
   rc->add_flag("--json", r->json, "Print JSON");
   rc->callback([r] { runRealCrops(*r); });
