@@ -572,6 +572,7 @@ void runDetectorTracking(const DetTrackArgs& a) {
   if (!a.physics.empty()) cfg.environment = physics::loadEnvironment(a.physics);
   nlohmann::json j{{"model", a.model},
                    {"backend", a.backend},
+                   {"flip_average", a.flip_average},
                    {"period_us", cfg.period_us},
                    {"placement", toString(cfg.placement)}};
   const auto ms = [](const eval::MeanStd& v) {
@@ -711,6 +712,7 @@ void runRealCrops(const RealCropsArgs& a) {
   if (a.json) {
     emitJson({{"model", a.model},
               {"backend", a.backend},
+              {"flip_average", a.flip_average},
               {"crops", r.crops},
               {"detected", r.detected},
               {"detection_rate", r.detectionRate()},

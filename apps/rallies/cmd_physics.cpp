@@ -340,7 +340,7 @@ void addPhysicsCommand(CLI::App& app) {
   fit->add_option("--out-config", args->out_config, "Write the fitted constants as physics YAML");
   fit->add_option("--conventions", args->conventions,
                   "Spin conventions to try (as-given, negated, swapped-xy, swapped-xy-negated, "
-                  "ignored); default all");
+                  "perpendicular, ignored); default all");
   fit->add_option("--threads", args->threads,
                   "Solver threads (more than 1 is faster but not bit-for-bit repeatable)")
       ->capture_default_str()

@@ -1,4 +1,5 @@
 // Simulated event crops: camera distance, the ball near the crop centre, determinism.
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -83,6 +84,28 @@ TEST(SimCrops, TheBallIsNearTheCentreAndMakesEvents) {
   EXPECT_GT(std::filesystem::file_size(png), 1000u);
   std::filesystem::remove(png);
   EXPECT_THROW(writeAlignedFigure(mean, alignedMean(plain, stats, 8), png), Error);
+}
+
+TEST(SimCrops, TheBallFliesWithTheGivenFlightModel) {
+  // Without Magnus against a strong one: the same draws, another path into the label point (the
+  // camera is placed over the ball at the label, so the path shows in the velocity and events).
+  SimCropOptions plain;
+  plain.samples = 4;
+  plain.seed = 3;
+  plain.spin_max_rps = 100.0;
+  plain.flight.k_magnus = 0.0;
+  SimCropOptions magnus = plain;
+  magnus.flight.k_magnus = 0.01;
+  double moved = 0;
+  for (int i = 0; i < plain.samples; ++i) {
+    const SimCrop a = simulateCrop(plain, std::uint64_t(i));
+    const SimCrop b = simulateCrop(magnus, std::uint64_t(i));
+    EXPECT_EQ(a.spin_rps, b.spin_rps);  // the same draw
+    moved = std::max(moved, (a.image_velocity_px_per_ms - b.image_velocity_px_per_ms).norm());
+    EXPECT_EQ(simulateCrop(magnus, std::uint64_t(i)).image_velocity_px_per_ms,
+              b.image_velocity_px_per_ms);
+  }
+  EXPECT_GT(moved, 0.01);
 }
 
 TEST(SimCrops, TheCalibrationThinsTheCropsAndMovesTheCentre) {

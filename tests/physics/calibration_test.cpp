@@ -51,6 +51,17 @@ std::vector<io::MeasuredFlight> simulate(const GlobalConstants& truth, int n, do
   return out;
 }
 
+/// Options for flights made by simulate() in the world frame itself: the spin as given, no clock
+/// rate, tilt or spin factor to fit.
+CalibrationOptions asGivenOptions() {
+  CalibrationOptions opt;
+  opt.conventions = {SpinConvention::AsGiven};
+  opt.fit_time_scale = false;
+  opt.fit_tilt = false;
+  opt.fit_spin_scale = false;
+  return opt;
+}
+
 TEST(Calibration, RecoversKnownConstantsFromSimulatedFlights) {
   GlobalConstants truth;
   truth.k_drag_per_m = 0.155;
@@ -98,11 +109,8 @@ TEST(Calibration, WrongSpinSignFitsWorse) {
   GlobalConstants truth;
   truth.k_magnus = 0.004;
   const auto flights = simulate(truth, 12, 0.001, 11);
-  CalibrationOptions opt;
+  CalibrationOptions opt = asGivenOptions();
   opt.conventions = {SpinConvention::AsGiven, SpinConvention::Negated};
-  opt.fit_time_scale = false;
-  opt.fit_tilt = false;
-  opt.fit_spin_scale = false;
   const auto res = calibrate(flights, Environment{}, opt);
   EXPECT_EQ(res.bestResult().convention, SpinConvention::AsGiven);
   EXPECT_LT(res.candidates[0].evaluation.median_post_m,
@@ -115,11 +123,7 @@ TEST(Calibration, RecoversAYawOfTheSpinsFrame) {
   GlobalConstants truth;
   truth.spin_rotation = Vec3(0, 0, 0.15);
   const auto flights = simulate(truth, 12, 0.001, 13);
-  CalibrationOptions opt;
-  opt.conventions = {SpinConvention::AsGiven};
-  opt.fit_time_scale = false;
-  opt.fit_tilt = false;
-  opt.fit_spin_scale = false;
+  CalibrationOptions opt = asGivenOptions();
   const auto without = calibrate(flights, Environment{}, opt);
   opt.fit_spin_yaw = true;
   const auto with = calibrate(flights, Environment{}, opt);
@@ -176,11 +180,7 @@ TEST(Calibration, FittingEachFlightsSpinCopesWithWrongMeasuredSpins) {
   auto flights = simulate(truth, 16, 0.001, 17);
   for (auto& f : flights) f.spin_radps *= 1.6;
   flights = withNoisySpins(std::move(flights), 30.0, 5);
-  CalibrationOptions opt;
-  opt.conventions = {SpinConvention::AsGiven};
-  opt.fit_time_scale = false;
-  opt.fit_tilt = false;
-  opt.fit_spin_scale = false;
+  CalibrationOptions opt = asGivenOptions();
   opt.spin_prior_radps = 1000.0;
   opt.along_spin_prior_radps = 10.0;
   const auto fixed = calibrate(flights, Environment{}, opt);
@@ -263,11 +263,7 @@ TEST(Calibration, CrossValidationEvaluatesEachFlightOnceWithConstantsThatNeverSa
   truth.k_magnus = 0.003;
   truth.friction = 0.21;
   const auto flights = simulate(truth, 10, 0.001, 29);
-  CalibrationOptions opt;
-  opt.conventions = {SpinConvention::AsGiven};
-  opt.fit_time_scale = false;
-  opt.fit_tilt = false;
-  opt.fit_spin_scale = false;
+  CalibrationOptions opt = asGivenOptions();
   const CrossValidation cv = crossValidate(flights, Environment{}, opt, 2);
   ASSERT_EQ(cv.fold_constants.size(), 2u);
   ASSERT_EQ(cv.held_out.flights.size(), flights.size());

@@ -276,20 +276,26 @@ Vec3 horizontalDirection(const Vec3& v) {
   return n > 1e-9 ? Vec3(h / n) : Vec3(Vec3::Zero());
 }
 
-/// Adds a flight's residuals with its spin `w` as a parameter block, and the spin's prior.
-void addFreeSpinFlight(ceres::Problem& problem, const io::MeasuredFlight& f,
-                       std::vector<std::size_t> samples, SpinConvention convention,
-                       const Environment& base, ceres::LossFunction* loss, double* x0, double* g,
-                       double* w, const Vec3& w_prior, double sigma_radps, double along_sigma_radps,
-                       double position_sigma_m) {
-  auto* cost = new FreeSpinCost{FlightCost{&f, std::move(samples), convention, &base}};
+/// The cost of a flight with its spin as a third parameter block (state, globals, spin).
+ceres::CostFunction* makeFreeSpinCost(FreeSpinCost* cost) {
   auto* cf = new ceres::DynamicNumericDiffCostFunction<FreeSpinCost, ceres::CENTRAL>(
       cost, ceres::TAKE_OWNERSHIP);
   cf->AddParameterBlock(6);
   cf->AddParameterBlock(kGlobals);
   cf->AddParameterBlock(3);
   cf->SetNumResiduals(static_cast<int>(3 * cost->inner.samples.size()));
-  problem.AddResidualBlock(cf, loss, x0, g, w);
+  return cf;
+}
+
+/// Adds a flight's residuals with its spin `w` as a parameter block, and the spin's prior.
+void addFreeSpinFlight(ceres::Problem& problem, const io::MeasuredFlight& f,
+                       std::vector<std::size_t> samples, SpinConvention convention,
+                       const Environment& base, ceres::LossFunction* loss, double* x0, double* g,
+                       double* w, const Vec3& w_prior, double sigma_radps, double along_sigma_radps,
+                       double position_sigma_m) {
+  problem.AddResidualBlock(
+      makeFreeSpinCost(new FreeSpinCost{FlightCost{&f, std::move(samples), convention, &base}}),
+      loss, x0, g, w);
   const Vec3 along = horizontalDirection(Vec3(x0[3], x0[4], x0[5]));
   problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SpinPrior, 3, 3>(new SpinPrior{
                                w_prior, sigma_radps, position_sigma_m, along, along_sigma_radps}),
@@ -662,14 +668,9 @@ SpinDiagnostic diagnoseSpin(const std::vector<io::MeasuredFlight>& flights, cons
     std::array<double, 3> w{0, 0, 0};
     double gv[kGlobals];
     pack(g, gv);
-    auto* cf = new ceres::DynamicNumericDiffCostFunction<FreeSpinCost, ceres::CENTRAL>(
-        cost, ceres::TAKE_OWNERSHIP);
-    cf->AddParameterBlock(6);
-    cf->AddParameterBlock(kGlobals);
-    cf->AddParameterBlock(3);
-    cf->SetNumResiduals(static_cast<int>(3 * cost->inner.samples.size()));
     ceres::Problem problem;
-    problem.AddResidualBlock(cf, new ceres::HuberLoss(opt.huber_m), x0.data(), gv, w.data());
+    problem.AddResidualBlock(makeFreeSpinCost(cost), new ceres::HuberLoss(opt.huber_m), x0.data(),
+                             gv, w.data());
     problem.SetParameterBlockConstant(gv);
     for (int i = 0; i < 3; ++i) {
       problem.SetParameterLowerBound(w.data(), i, -1500.0);
