@@ -71,6 +71,7 @@ struct TrainArgs {
   int label_stride = 1;
   double negatives = 0.2;
   double polarity_swap = 0.0;
+  bool legacy_flip_labels = false;
   bool resume = false;
   std::string init;
   std::int64_t checkpoint_every = 250;
@@ -99,6 +100,10 @@ void runTrain(const TrainArgs& a) {
   if (a.sim_crops > 0) {
     if (a.polarity_swap > 0.0)
       throw Error("--polarity-swap needs the 2-channel surface; --sim-crops has one channel");
+    if (a.legacy_flip_labels)
+      throw Error(
+          "--legacy-flip-labels is for recording labels; the simulated crops' labels are in the "
+          "index convention already");
     // The real crops' representation: 1 ms binary occupancy, 64 x 64, one channel.
     mc.in_channels = 1;
     mc.input.channels = 1;
@@ -158,10 +163,12 @@ void runTrain(const TrainArgs& a) {
     rc.label_stride = a.label_stride;
     rc.p_negative = a.negatives;
     rc.augmentation.p_swap_polarity = a.polarity_swap;
+    if (a.legacy_flip_labels) rc.label_pixels = detect::PixelConvention::Index;
     auto rs = std::make_unique<detect::RecordingSamples>(std::move(cams), rc);
     data["labels"] = a.labels;
     data["negative_share"] = a.negatives;
     if (a.polarity_swap > 0.0) data["polarity_swap"] = a.polarity_swap;
+    data["augmentation_label_pixels"] = a.legacy_flip_labels ? "index (legacy)" : "projected";
     data["positive_windows"] = rs->positives();
     data["absent_windows"] = rs->absent();
     if (!a.quiet)
@@ -678,6 +685,7 @@ struct RealCropsArgs {
   std::string model;
   double threshold = 0.1;
   int threads = 2;
+  bool by_recording = false;
   bool json = false;
 };
 
@@ -709,10 +717,24 @@ void runRealCrops(const RealCropsArgs& a) {
           p.centroid_x_px, p.centroid_y_px);
     }
   }
+  std::vector<eval::RealCropRecording> recs;
+  if (a.by_recording) recs = eval::realCropsByRecording(crops, r);
   if (a.json) {
+    nlohmann::json rj = nlohmann::json::array();
+    for (const auto& x : recs)
+      rj.push_back({{"first", x.first},
+                    {"crops", x.crops},
+                    {"detected", x.detected},
+                    {"median_step_px", {x.median_step_px.x(), x.median_step_px.y()}},
+                    {"median_error_px", x.median_error_px},
+                    {"centroid_median_error_px", x.centroid_median_error_px},
+                    {"bias", biasJson(x.bias)},
+                    {"centroid_bias", biasJson(x.centroid_bias)},
+                    {"label_track_residual_px", x.label_track_residual_px}});
     emitJson({{"model", a.model},
               {"backend", a.backend},
               {"flip_average", a.flip_average},
+              {"recordings", rj},
               {"crops", r.crops},
               {"detected", r.detected},
               {"detection_rate", r.detectionRate()},
@@ -740,6 +762,24 @@ void runRealCrops(const RealCropsArgs& a) {
   std::cout << fmt::format("{} real crops; target: median <= 1.5 px; offsets: answer minus label\n",
                            r.crops)
             << t.str();
+  if (!a.by_recording) return;
+  Table rt({"first crop", "crops", "step per label (px)", "model error (px)", "model offset x, y",
+            "along, across", "centroid offset x, y", "along, across", "label track (px)"});
+  for (const auto& x : recs)
+    rt.row({std::to_string(x.first), std::to_string(x.crops),
+            pair(x.median_step_px.x(), x.median_step_px.y()),
+            fmt::format("{:.2f}", x.median_error_px),
+            pair(x.bias.median_offset_px.x(), x.bias.median_offset_px.y()),
+            pair(x.bias.median_along_px, x.bias.median_across_px),
+            pair(x.centroid_bias.median_offset_px.x(), x.centroid_bias.median_offset_px.y()),
+            pair(x.centroid_bias.median_along_px, x.centroid_bias.median_across_px),
+            fmt::format("{:.2f}", x.label_track_residual_px)});
+  std::cout << fmt::format(
+                   "\n{} recordings (a recording starts at a label on the crop centre); medians "
+                   "per recording; label track: how far each label lies from a cubic through its "
+                   "8 neighbours\n",
+                   recs.size())
+            << rt.str();
 }
 
 // ------------------------------------------------------------------------------------------
@@ -972,6 +1012,9 @@ void addDetectorCommands(CLI::App& app, int argc, const char* const* argv) {
                  "Probability of exchanging a crop's OFF and ON channels (augmentation)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  tr->add_flag("--legacy-flip-labels", ta->legacy_flip_labels,
+               "Mirror and zoom the labels of flipped and zoomed crops as the shipped surface "
+               "model was trained (about (W - 1) / 2: 1 px off along a mirrored axis)");
   tr->add_flag("--resume", ta->resume, "Continue from the checkpoint at --out");
   tr->add_option("--init", ta->init,
                  "Fine-tune: start from this model's weights and network (its width), with a "
@@ -1147,6 +1190,9 @@ void addEvalDetectorCommands(CLI::App& eval) {
   addBackendOption(rc, r->backend);
   addFlipAverageOption(rc, r->flip_average);
   rc->add_option("--per-crop", r->per_crop, "Write each crop's answer and centroid to this CSV");
+  rc->add_flag("--by-recording", r->by_recording,
+               "Also per recording of the set: motion, offsets of the answers and centroids, and "
+               "how smooth the labels are as a track");
   rc->add_flag("--json", r->json, "Print JSON");
   rc->callback([r] { runRealCrops(*r); });
 }

@@ -21,6 +21,7 @@
 #include "rallies/core/camera.hpp"
 #include "rallies/core/config.hpp"
 #include "rallies/core/rig.hpp"
+#include "rallies/io/event_crops.hpp"
 #include "rallies/sim/truth.hpp"
 
 namespace rallies::cli::test {
@@ -238,6 +239,8 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
         "--init and --resume");
   fails({"train", "--sim-crops", "10", "--polarity-swap", "0.5", "--out", (dir_ / "m.pt").string()},
         "--polarity-swap needs the 2-channel surface");
+  fails({"train", "--sim-crops", "10", "--legacy-flip-labels", "--out", (dir_ / "m.pt").string()},
+        "--legacy-flip-labels is for recording labels");
   fails(
       {"train", (dir_ / "s").string(), "--out", (dir_ / "m.pt").string(), "--polarity-swap", "1.5"},
       "--polarity-swap");
@@ -260,6 +263,36 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   fails({"eval", "real-crops", "--crops", (dir_ / "no_crops").string(), "--model",
          (kModels / "real_crops_w025.pt").string()},
         "no_crops");
+}
+
+// eval real-crops --by-recording splits a crop set at its labels on the crop centre.
+TEST_F(Cli, RealCropsByRecordingSplitsTheSetIntoItsRecordings) {
+  std::vector<io::EventCrop> crops;
+  for (int rec = 0; rec < 2; ++rec)
+    for (int k = 0; k < 12; ++k) {
+      io::EventCrop c;
+      c.centre_px = k == 0 ? Vec2(31, 31) : Vec2(rec == 0 ? 38.0 : 25.0, 31.0);
+      for (int i = 0; i < 32; ++i) {  // a ring of radius 8 about the label
+        const double a = i * 2 * M_PI / 32;
+        c.set(int(std::lround(c.centre_px.x() + 8 * std::cos(a))),
+              int(std::lround(c.centre_px.y() + 8 * std::sin(a))));
+      }
+      crops.push_back(c);
+    }
+  io::writeEventCrops(dir_ / "crops", crops);
+  const json j =
+      json::parse(ok({"eval", "real-crops", "--crops", (dir_ / "crops").string(), "--model",
+                      (kModels / "real_crops_w025.pt").string(), "--by-recording", "--json"}));
+  ASSERT_EQ(j["recordings"].size(), 2u);
+  EXPECT_EQ(j["recordings"][0]["first"], 0);
+  EXPECT_EQ(j["recordings"][1]["first"], 12);
+  EXPECT_EQ(j["recordings"][1]["crops"], 12);
+  EXPECT_NEAR(j["recordings"][0]["median_step_px"][0].get<double>(), 7.0, 1e-9);
+  EXPECT_NEAR(j["recordings"][1]["median_step_px"][0].get<double>(), -6.0, 1e-9);
+  const std::string table =
+      ok({"eval", "real-crops", "--crops", (dir_ / "crops").string(), "--model",
+          (kModels / "real_crops_w025.pt").string(), "--by-recording"});
+  EXPECT_NE(table.find("2 recordings"), std::string::npos) << table;
 }
 
 TEST_F(Cli, SimulateWritesWhatItReportsAndStatsAgrees) {

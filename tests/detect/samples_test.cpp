@@ -58,8 +58,15 @@ TEST(RenderCrop, FlipTwiceIsIdentityAndTargetsFollowEvents) {
   // Flipping the flipped target gives the target back; velocity along x is negated once.
   const BallTarget ball{110.0, 60.0, 5.0, 1.5, -0.5, true};
   const BallTarget f = transformTarget(ball, spec, 100, 50, fx);
-  EXPECT_DOUBLE_EQ(f.x_px, 31.0 - 10.0);
+  // A projected label (pixel c spans [c, c + 1)) mirrors to W - x in the crop, an index-convention
+  // one to W - 1 - x.
+  EXPECT_DOUBLE_EQ(f.x_px, 32.0 - 10.0);
   EXPECT_DOUBLE_EQ(f.y_px, 10.0);
+  EXPECT_DOUBLE_EQ(transformTarget(ball, spec, 100, 50, fx, PixelConvention::Index).x_px,
+                   31.0 - 10.0);
+  const BallTarget ff = transformTarget(f, spec, 0, 0, fx);
+  EXPECT_DOUBLE_EQ(ff.x_px, 10.0);
+  EXPECT_DOUBLE_EQ(ff.vx_px_per_ms, 1.5);
   EXPECT_DOUBLE_EQ(f.vx_px_per_ms, -1.5);
   EXPECT_DOUBLE_EQ(f.vy_px_per_ms, -0.5);
   // A zoom scales radius and velocity, and an event at the ball's centre lands on the target.
@@ -72,8 +79,49 @@ TEST(RenderCrop, FlipTwiceIsIdentityAndTargetsFollowEvents) {
   EXPECT_DOUBLE_EQ(zt.vy_px_per_ms, 0.625);
   const std::vector<Event> centre{{1000, 110, 60, 1}};
   renderCrop(centre, 1000, spec, 100, 50, z, b);
-  const int col = int(std::lround(zt.x_px)), row = int(std::lround(zt.y_px));
+  const BallTarget zi = transformTarget(ball, spec, 100, 50, z, PixelConvention::Index);
+  const int col = int(std::lround(zi.x_px)), row = int(std::lround(zi.y_px));
   EXPECT_EQ(b[(32 + row) * 32 + col], 1.0F);
+}
+
+// The mirrors and zooms of training move a projected label (a ball's centre, pixel c spanning
+// [c, c + 1)) exactly as they move the events around it: the centroid of a symmetric blob of
+// events, half a pixel below its projected centre in index terms, keeps that relation in the
+// transformed crop, under every mirror and at a zoom that maps pixels onto pixels.
+TEST(RenderCrop, MirroredAndZoomedLabelsStayOnTheirEvents) {
+  InputSpec spec;
+  spec.channels = 1;
+  spec.width_px = spec.height_px = 32;
+  // A 4 x 4 block of pixels 111..114, 61..64: its projected centre is (113, 63).
+  std::vector<Event> ev;
+  for (int y = 61; y <= 64; ++y)
+    for (int x = 111; x <= 114; ++x) ev.push_back({1000, std::uint16_t(x), std::uint16_t(y), 1});
+  const BallTarget ball{113.0, 63.0, 2.0, 0.0, 0.0, true};
+  for (int mode = 0; mode < 6; ++mode) {
+    CropTransform tr;
+    tr.flip_x = (mode & 1) != 0;
+    tr.flip_y = (mode & 2) != 0;
+    if (mode >= 4) tr.zoom = 3.0;  // about the crop centre (115.5, 65.5): onto whole pixels
+    std::vector<float> out(spec.size());
+    renderCrop(ev, 1000, spec, 100, 50, tr, out);
+    double sx = 0, sy = 0, n = 0;
+    for (int y = 0; y < 32; ++y)
+      for (int x = 0; x < 32; ++x)
+        if (out[std::size_t(y * 32 + x)] > 0) {
+          sx += x;
+          sy += y;
+          n += 1;
+        }
+    ASSERT_GT(n, 0) << "mode " << mode;
+    const BallTarget b = transformTarget(ball, spec, 100, 50, tr);
+    EXPECT_NEAR(b.x_px, sx / n + 0.5, 1e-9) << "mode " << mode;
+    EXPECT_NEAR(b.y_px, sy / n + 0.5, 1e-9) << "mode " << mode;
+    // The former mapping is off by a pixel along a mirrored axis.
+    const BallTarget legacy = transformTarget(ball, spec, 100, 50, tr, PixelConvention::Index);
+    if (mode < 4) {
+      EXPECT_NEAR(legacy.x_px - b.x_px, tr.flip_x ? -1.0 : 0.0, 1e-9);
+    }
+  }
 }
 
 // A camera whose ball is a ring of events moving right, with one stretch where the label says
@@ -176,6 +224,34 @@ TEST(RecordingSamples, ThePolaritySwapExchangesTheChannelsAndKeepsTheTarget) {
     if (off != on) ++compared;
   }
   EXPECT_GT(compared, 20);  // crops whose two channels differ, so the swap is visible
+}
+
+TEST(RecordingSamples, TheLegacyLabelMirrorIsOnePixelOffOnMirroredCropsOnly) {
+  RecordingSampleConfig fixed;
+  fixed.spec.width_px = fixed.spec.height_px = 48;
+  fixed.augmentation.p_flip_x = 0.5;
+  fixed.augmentation.p_flip_y = 0.5;
+  RecordingSampleConfig legacy = fixed;
+  legacy.label_pixels = PixelConvention::Index;
+  RecordingSamples a({ringCamera()}, fixed);
+  RecordingSamples b({ringCamera()}, legacy);
+  int mirrored = 0, plain = 0;
+  for (std::uint64_t seed = 0; seed < 60; ++seed) {
+    std::mt19937_64 ra(seed), rb(seed);
+    const TrainingSample sa = a.draw(ra);
+    const TrainingSample sb = b.draw(rb);
+    ASSERT_EQ(sa.input, sb.input);  // the convention changes targets, never inputs
+    ASSERT_EQ(sa.balls.size(), sb.balls.size());
+    if (sa.balls.empty()) continue;
+    const double dx = sa.balls[0].x_px - sb.balls[0].x_px;
+    const double dy = sa.balls[0].y_px - sb.balls[0].y_px;
+    // A zoom (p = 0.1) shifts by 0.5 (1 - z) px on top; a mirror by exactly 1 px.
+    EXPECT_TRUE(std::abs(dx) < 0.2 || std::abs(dx - 1.0) < 0.2) << dx;
+    EXPECT_TRUE(std::abs(dy) < 0.2 || std::abs(dy - 1.0) < 0.2) << dy;
+    (std::abs(dx) > 0.5 || std::abs(dy) > 0.5 ? mirrored : plain) += 1;
+  }
+  EXPECT_GT(mirrored, 10);
+  EXPECT_GT(plain, 3);
 }
 
 TEST(RecordingSamples, NoSupportedLabelIsAnError) {

@@ -46,6 +46,67 @@ TEST(DetectorEvalStats, LabelBiasAlongAndAcrossTheMotion) {
   EXPECT_THROW(labelBias({{0, 0}}, {}), Error);
 }
 
+// Real crops' labels chained into recordings: a recording starts at a label on the crop centre
+// (31, 31); each later label is the step from the previous one plus (31, 31).
+std::vector<io::EventCrop> chainedCrops(const std::vector<Vec2>& track) {
+  std::vector<io::EventCrop> crops(track.size());
+  for (std::size_t i = 0; i < track.size(); ++i) {
+    crops[i].centre_px = i == 0 ? Vec2(31, 31) : Vec2(31, 31) + track[i] - track[i - 1];
+    crops[i].set(20, 20);
+  }
+  return crops;
+}
+
+TEST(RealCropRecordings, SplitAtLabelsOnTheCentreAndMeasureTheLabelTrack) {
+  // Two recordings: a parabola (smooth: a cubic through the neighbours is exact) and a straight
+  // line whose labels alternate 0.5 px to either side of it.
+  std::vector<Vec2> parabola, zigzag;
+  for (int k = 0; k < 20; ++k) parabola.emplace_back(9.0 * k, 0.3 * k * k);
+  for (int k = 0; k < 15; ++k) zigzag.emplace_back(-7.0 * k, -5.0 * k + (k % 2 ? 0.5 : -0.5));
+  std::vector<io::EventCrop> crops = chainedCrops(parabola);
+  const std::vector<io::EventCrop> second = chainedCrops(zigzag);
+  crops.insert(crops.end(), second.begin(), second.end());
+  const auto recs = realCropRecordings(crops);
+  ASSERT_EQ(recs.size(), 2U);
+  EXPECT_EQ(recs[0], std::make_pair(std::size_t(0), std::size_t(20)));
+  EXPECT_EQ(recs[1], std::make_pair(std::size_t(20), std::size_t(35)));
+  EXPECT_LT(labelTrackResidual(crops, 0, 20), 1e-9);
+  // A cubic through alternating neighbours lies on the line: each label is 0.5 px off it, and
+  // the fit's own error adds to that.
+  EXPECT_GT(labelTrackResidual(crops, 20, 35), 0.5);
+  EXPECT_EQ(labelTrackResidual(crops, 20, 25), 0.0);  // too short to fit
+  EXPECT_THROW(labelTrackResidual(crops, 30, 40), Error);
+  EXPECT_TRUE(realCropRecordings({}).empty());
+
+  // Answers 1 px ahead of the labels in the first recording, 2 px behind in the second; the
+  // centroids on the labels.
+  RealCropsResult r;
+  r.per_crop.resize(crops.size());
+  for (std::size_t i = 0; i < crops.size(); ++i) {
+    const Vec2 step = crops[i].centre_px - Vec2(31, 31);
+    const Vec2 u = step.norm() > 0 ? Vec2(step.normalized()) : Vec2(1, 0);
+    const Vec2 answer = crops[i].centre_px + (i < 20 ? 1.0 : -2.0) * u;
+    r.per_crop[i].answer.x_px = answer.x();
+    r.per_crop[i].answer.y_px = answer.y();
+    r.per_crop[i].answer.confidence = i == 25 ? 0.0 : 0.9;  // one miss
+    r.per_crop[i].centroid_x_px = crops[i].centre_px.x();
+    r.per_crop[i].centroid_y_px = crops[i].centre_px.y();
+  }
+  const auto by = realCropsByRecording(crops, r);
+  ASSERT_EQ(by.size(), 2U);
+  EXPECT_EQ(by[0].crops, 20U);
+  EXPECT_EQ(by[1].detected, 14U);
+  EXPECT_NEAR(by[0].bias.median_along_px, 1.0, 1e-9);
+  EXPECT_NEAR(by[1].bias.median_along_px, -2.0, 1e-9);
+  EXPECT_NEAR(by[0].median_error_px, 1.0, 1e-9);
+  EXPECT_NEAR(by[1].median_error_px, 2.0, 1e-9);
+  EXPECT_NEAR(by[1].centroid_bias.median_along_px, 0.0, 1e-12);
+  EXPECT_NEAR(by[1].median_step_px.x(), -7.0, 1e-9);
+  EXPECT_NEAR(by[0].label_track_residual_px, 0.0, 1e-9);
+  r.per_crop.pop_back();
+  EXPECT_THROW(realCropsByRecording(crops, r), Error);
+}
+
 // Windows grouped by the ball's true image speed: rates, errors and angles per bin.
 TEST(DetectorEvalStats, BySpeedGroupsTheWindowsByTheTrueImageSpeed) {
   const auto window = [](double vx, bool visible, bool detected, double dx, double avx,

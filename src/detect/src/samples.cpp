@@ -72,11 +72,13 @@ int cropOrigin(double centre_px, int crop_px, int sensor_px) {
 }
 
 BallTarget transformTarget(const BallTarget& ball, const InputSpec& spec, int x0, int y0,
-                           const CropTransform& transform) {
+                           const CropTransform& transform, PixelConvention pixels) {
   const Map m = makeMap(spec, x0, y0, transform);
+  // The map works on pixel indices; a projected coordinate is the index plus half a pixel.
+  const double half = pixels == PixelConvention::Projected ? 0.5 : 0.0;
   BallTarget b = ball;
-  b.x_px = (ball.x_px - m.cx) * m.kx + m.ox;
-  b.y_px = (ball.y_px - m.cy) * m.ky + m.oy;
+  b.x_px = (ball.x_px - half - m.cx) * m.kx + m.ox + half;
+  b.y_px = (ball.y_px - half - m.cy) * m.ky + m.oy + half;
   b.r_px = ball.r_px * transform.zoom;
   b.vx_px_per_ms = ball.vx_px_per_ms * m.kx;
   b.vy_px_per_ms = ball.vy_px_per_ms * m.ky;
@@ -255,7 +257,7 @@ TrainingSample RecordingSamples::make(const Ref& ref, bool negative, std::mt1993
     std::swap_ranges(s.input.begin(), s.input.begin() + plane, s.input.begin() + plane);
   }
   if (l.visible) {
-    const BallTarget b = transformTarget(l.ball, spec, x0, y0, tr);
+    const BallTarget b = transformTarget(l.ball, spec, x0, y0, tr, config_.label_pixels);
     const bool inside = b.x_px >= 0 && b.y_px >= 0 && b.x_px < W && b.y_px < H;
     if (inside && (!negative || eventsNear(w, l.ball.x_px, l.ball.y_px, 1.5 * l.ball.r_px + 1.0) >=
                                     config_.min_support_events))

@@ -7,6 +7,8 @@
 #include <numbers>
 #include <random>
 
+#include <Eigen/QR>
+
 #include "rallies/core/error.hpp"
 #include "rallies/detect/samples.hpp"
 #include "rallies/eval/crop_stats.hpp"
@@ -376,6 +378,91 @@ RealCropsResult evaluateRealCrops(detect::Detector& model, const std::vector<io:
   res.bias = labelBias(answers, answer_labels);
   res.centroid_bias = labelBias(centroids, centroid_labels);
   return res;
+}
+
+std::vector<std::pair<std::size_t, std::size_t>> realCropRecordings(
+    const std::vector<io::EventCrop>& crops) {
+  std::vector<std::pair<std::size_t, std::size_t>> out;
+  std::size_t begin = 0;
+  for (std::size_t i = 1; i <= crops.size(); ++i)
+    if (i == crops.size() || crops[i].centre_px == Vec2(31.0, 31.0)) {
+      out.emplace_back(begin, i);
+      begin = i;
+    }
+  if (crops.empty()) out.clear();
+  return out;
+}
+
+double labelTrackResidual(const std::vector<io::EventCrop>& crops, std::size_t begin,
+                          std::size_t end) {
+  if (begin > end || end > crops.size())
+    throw Error("labelTrackResidual: range [" + std::to_string(begin) + ", " + std::to_string(end) +
+                ") outside " + std::to_string(crops.size()) + " crops");
+  constexpr int H = 4;
+  if (end - begin < 2 * H + 1) return 0.0;
+  std::vector<Vec2> track{Vec2::Zero()};
+  for (std::size_t i = begin + 1; i < end; ++i)
+    track.push_back(track.back() + crops[i].centre_px - Vec2(31.0, 31.0));
+  Eigen::Matrix<double, 2 * H, 4> A;
+  for (int k = -H, row = 0; k <= H; ++k) {
+    if (k == 0) continue;
+    for (int c = 0; c < 4; ++c) A(row, c) = std::pow(double(k), c);
+    ++row;
+  }
+  const auto qr = A.colPivHouseholderQr();
+  std::vector<double> residuals;
+  for (std::size_t j = H; j + H < track.size(); ++j) {
+    Eigen::Matrix<double, 2 * H, 2> b;
+    for (int k = -H, row = 0; k <= H; ++k) {
+      if (k == 0) continue;
+      b.row(row++) = track[std::size_t(std::ptrdiff_t(j) + k)].transpose();
+    }
+    const Eigen::Matrix<double, 4, 2> coef = qr.solve(b);
+    residuals.push_back((track[j] - coef.row(0).transpose()).norm());
+  }
+  return medianOf(residuals);
+}
+
+std::vector<RealCropRecording> realCropsByRecording(const std::vector<io::EventCrop>& crops,
+                                                    const RealCropsResult& result) {
+  if (result.per_crop.size() != crops.size())
+    throw Error("realCropsByRecording: " + std::to_string(result.per_crop.size()) +
+                " answers for " + std::to_string(crops.size()) + " crops");
+  std::vector<RealCropRecording> out;
+  for (const auto& [begin, end] : realCropRecordings(crops)) {
+    RealCropRecording rec;
+    rec.first = begin;
+    rec.crops = end - begin;
+    std::vector<double> sx, sy, err, cerr;
+    std::vector<Vec2> answers, answer_labels, centroids, centroid_labels;
+    for (std::size_t i = begin; i < end; ++i) {
+      const Vec2 label = crops[i].centre_px;
+      if (i > begin) {
+        sx.push_back(label.x() - 31.0);
+        sy.push_back(label.y() - 31.0);
+      }
+      const auto& p = result.per_crop[i];
+      if (p.answer.confidence > 0.0) {
+        ++rec.detected;
+        answers.emplace_back(p.answer.x_px, p.answer.y_px);
+        answer_labels.push_back(label);
+        err.push_back((answers.back() - label).norm());
+      }
+      if (crops[i].count() > 0) {
+        centroids.emplace_back(p.centroid_x_px, p.centroid_y_px);
+        centroid_labels.push_back(label);
+        cerr.push_back((centroids.back() - label).norm());
+      }
+    }
+    rec.median_step_px = Vec2(medianOf(sx), medianOf(sy));
+    rec.median_error_px = medianOf(err);
+    rec.centroid_median_error_px = medianOf(cerr);
+    rec.bias = labelBias(answers, answer_labels);
+    rec.centroid_bias = labelBias(centroids, centroid_labels);
+    rec.label_track_residual_px = labelTrackResidual(crops, begin, end);
+    out.push_back(rec);
+  }
+  return out;
 }
 
 }  // namespace rallies::eval

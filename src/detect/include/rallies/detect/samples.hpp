@@ -44,7 +44,7 @@ struct InputSpec {
 };
 
 /// Zoom and flips about the crop's centre c = (x0 + (width - 1) / 2, y0 + (height - 1) / 2):
-/// a sensor point p maps to crop coordinates ((p - c) * zoom * flip + c - origin). Flips are
+/// a sensor pixel index p maps to crop indices ((p - c) * zoom * flip + c - origin). Flips are
 /// exact on pixels (x' = width - 1 - x); a zoom rounds each event to the nearest crop pixel.
 struct CropTransform {
   double zoom = 1.0;
@@ -61,9 +61,23 @@ void renderCrop(std::span<const Event> events, TimeUs t_ref_us, const InputSpec&
 /// sensor of `sensor_px` (0 when the crop is larger than the sensor).
 int cropOrigin(double centre_px, int crop_px, int sensor_px);
 
-/// A ball in sensor coordinates mapped into the crop (position, radius and velocity).
+/// Where a target's coordinates put a pixel's centre. The events' pixel indices are mapped by
+/// renderCrop in the index convention; a target in the other convention is shifted into it for
+/// the map and back.
+enum class PixelConvention : std::uint8_t {
+  Projected,  ///< pixel column c spans [c, c + 1), its centre at c + 0.5: recording labels
+              ///< (projected ball centres) and the truth
+  Index,      ///< pixel column c at x = c: the real crops' labels and the simulated crops like
+              ///< them; for recording labels, the mapping the shipped surface model was trained
+              ///< with (a mirror puts them 1 px off along the mirrored axis, a zoom by z
+              ///< 0.5 (1 - z) px off)
+};
+
+/// A ball in sensor coordinates mapped into the crop (position, radius and velocity), the
+/// position in the convention `pixels` (the same in and out).
 BallTarget transformTarget(const BallTarget& ball, const InputSpec& spec, int x0, int y0,
-                           const CropTransform& transform);
+                           const CropTransform& transform,
+                           PixelConvention pixels = PixelConvention::Projected);
 
 /// One training sample: an input and the balls in it (crop coordinates).
 struct TrainingSample {
@@ -107,6 +121,10 @@ struct RecordingSampleConfig {
   Augmentation augmentation;
   /// Label times used (every n-th 1 kHz label).
   int label_stride = 1;
+  /// The labels' pixel convention for the augmentations' mirrors and zooms. Recording labels are
+  /// Projected; Index reproduces the training of the shipped surface model (`rallies train
+  /// --legacy-flip-labels`).
+  PixelConvention label_pixels = PixelConvention::Projected;
 };
 
 /// One event camera of a recording, held in memory: events and labels at 1 kHz.

@@ -22,6 +22,7 @@
 #include <functional>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "rallies/detect/model.hpp"
@@ -152,6 +153,31 @@ struct RealCropsResult {
 /// centroid of the active pixels.
 RealCropsResult evaluateRealCrops(detect::Detector& model, const std::vector<io::EventCrop>& crops,
                                   double threshold = 0.1);
+
+/// The recordings of a real crop set, in order, as [begin, end) crop indices: a recording starts
+/// at a crop whose label is the crop centre (31, 31) exactly (the source centres each crop on the
+/// previous label, and the first of a recording on its own). Crops before the first such label
+/// form a recording of their own.
+std::vector<std::pair<std::size_t, std::size_t>> realCropRecordings(
+    const std::vector<io::EventCrop>& crops);
+
+/// How smooth a recording's labels are as a track: each label is the step from the previous
+/// label plus (31, 31), so the steps chain into positions; each position is compared with a
+/// cubic in the label index fitted to the 4 positions on either side (itself left out). The
+/// median distance over the recording (0 when it has fewer than 9 crops).
+double labelTrackResidual(const std::vector<io::EventCrop>& crops, std::size_t begin,
+                          std::size_t end);
+
+/// One recording of the real crops (realCropRecordings), from evaluateRealCrops' answers.
+struct RealCropRecording {
+  std::size_t first = 0, crops = 0, detected = 0;
+  Vec2 median_step_px = Vec2::Zero();  ///< median of label minus (31, 31): the motion per label
+  double median_error_px = 0, centroid_median_error_px = 0;
+  LabelBias bias, centroid_bias;
+  double label_track_residual_px = 0;
+};
+std::vector<RealCropRecording> realCropsByRecording(const std::vector<io::EventCrop>& crops,
+                                                    const RealCropsResult& result);
 
 /// The statistics of values (mean, population std).
 MeanStd meanAndStd(const std::vector<double>& v);
