@@ -731,10 +731,19 @@ void runRealCrops(const RealCropsArgs& a) {
                     {"bias", biasJson(x.bias)},
                     {"centroid_bias", biasJson(x.centroid_bias)},
                     {"label_track_residual_px", x.label_track_residual_px}});
+    nlohmann::json dj = nlohmann::json::array();
+    for (const auto& g : eval::realCropsByDirection(recs))
+      dj.push_back({{"direction", g.direction},
+                    {"recordings", g.recordings},
+                    {"crops", g.crops},
+                    {"median_error_px", g.median_error_px},
+                    {"bias", biasJson(g.bias)},
+                    {"centroid_bias", biasJson(g.centroid_bias)}});
     emitJson({{"model", a.model},
               {"backend", a.backend},
               {"flip_average", a.flip_average},
               {"recordings", rj},
+              {"directions", dj},
               {"crops", r.crops},
               {"detected", r.detected},
               {"detection_rate", r.detectionRate()},
@@ -780,6 +789,16 @@ void runRealCrops(const RealCropsArgs& a) {
                    "8 neighbours\n",
                    recs.size())
             << rt.str();
+  Table dt({"direction of motion", "recordings", "crops", "model error (px)", "model along, across",
+            "centroid along, across"});
+  for (const auto& g : eval::realCropsByDirection(recs))
+    dt.row({g.direction, std::to_string(g.recordings), std::to_string(g.crops),
+            fmt::format("{:.2f}", g.median_error_px),
+            pair(g.bias.median_along_px, g.bias.median_across_px),
+            pair(g.centroid_bias.median_along_px, g.centroid_bias.median_across_px)});
+  std::cout << "\nby the image direction of the recording's motion (x right, y down; medians over "
+               "recordings)\n"
+            << dt.str();
 }
 
 // ------------------------------------------------------------------------------------------

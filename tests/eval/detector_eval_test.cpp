@@ -103,8 +103,25 @@ TEST(RealCropRecordings, SplitAtLabelsOnTheCentreAndMeasureTheLabelTrack) {
   EXPECT_NEAR(by[1].centroid_bias.median_along_px, 0.0, 1e-12);
   EXPECT_NEAR(by[1].median_step_px.x(), -7.0, 1e-9);
   EXPECT_NEAR(by[0].label_track_residual_px, 0.0, 1e-9);
+  // Grouped by direction: the parabola's median step points down-right (9, 5.7), the line's
+  // up-left.
+  const auto dirs = realCropsByDirection(by);
+  ASSERT_EQ(dirs.size(), 2U);
+  EXPECT_EQ(dirs[0].direction, "down-right");
+  EXPECT_EQ(dirs[1].direction, "up-left");
+  EXPECT_EQ(dirs[1].crops, 15U);
+  EXPECT_NEAR(dirs[1].bias.median_along_px, -2.0, 1e-9);
   r.per_crop.pop_back();
   EXPECT_THROW(realCropsByRecording(crops, r), Error);
+}
+
+TEST(RealCropRecordings, ImageDirectionsNameTheEightSectors) {
+  EXPECT_EQ(imageDirection({5, 0.5}), "right");
+  EXPECT_EQ(imageDirection({-7, -5}), "up-left");
+  EXPECT_EQ(imageDirection({0, 3}), "down");  // y points down in the image
+  EXPECT_EQ(imageDirection({-1, 0.1}), "left");
+  EXPECT_EQ(imageDirection({1, -1}), "up-right");
+  EXPECT_EQ(imageDirection({0, 0}), "none");
 }
 
 // Windows grouped by the ball's true image speed: rates, errors and angles per bin.

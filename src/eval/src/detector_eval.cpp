@@ -465,4 +465,43 @@ std::vector<RealCropRecording> realCropsByRecording(const std::vector<io::EventC
   return out;
 }
 
+std::string imageDirection(const Vec2& motion_px) {
+  if (motion_px.norm() == 0.0) return "none";
+  static const char* const kNames[8] = {"right", "down-right", "down", "down-left",
+                                        "left",  "up-left",    "up",   "up-right"};
+  const double a = std::atan2(motion_px.y(), motion_px.x());  // y down: positive is downwards
+  const int k = int(std::lround(a / (std::numbers::pi / 4.0)));
+  return kNames[(k + 8) % 8];
+}
+
+std::vector<RealCropDirection> realCropsByDirection(const std::vector<RealCropRecording>& recs) {
+  std::vector<RealCropDirection> out;
+  for (const char* name :
+       {"right", "down-right", "down", "down-left", "left", "up-left", "up", "up-right", "none"}) {
+    RealCropDirection g;
+    g.direction = name;
+    std::vector<double> err, ox, oy, along, across, cx, cy, calong, cacross;
+    for (const RealCropRecording& r : recs) {
+      if (imageDirection(r.median_step_px) != name) continue;
+      ++g.recordings;
+      g.crops += r.crops;
+      err.push_back(r.median_error_px);
+      ox.push_back(r.bias.median_offset_px.x());
+      oy.push_back(r.bias.median_offset_px.y());
+      along.push_back(r.bias.median_along_px);
+      across.push_back(r.bias.median_across_px);
+      cx.push_back(r.centroid_bias.median_offset_px.x());
+      cy.push_back(r.centroid_bias.median_offset_px.y());
+      calong.push_back(r.centroid_bias.median_along_px);
+      cacross.push_back(r.centroid_bias.median_across_px);
+    }
+    if (g.recordings == 0) continue;
+    g.median_error_px = medianOf(err);
+    g.bias = {Vec2(medianOf(ox), medianOf(oy)), medianOf(along), medianOf(across)};
+    g.centroid_bias = {Vec2(medianOf(cx), medianOf(cy)), medianOf(calong), medianOf(cacross)};
+    out.push_back(g);
+  }
+  return out;
+}
+
 }  // namespace rallies::eval

@@ -179,6 +179,22 @@ struct RealCropRecording {
 std::vector<RealCropRecording> realCropsByRecording(const std::vector<io::EventCrop>& crops,
                                                     const RealCropsResult& result);
 
+/// The image direction of a motion (x right, y down) as one of eight names: "right",
+/// "down-right", "down", "down-left", "left", "up-left", "up", "up-right"; "none" for a zero
+/// motion.
+std::string imageDirection(const Vec2& motion_px);
+
+/// Recordings grouped by the image direction of their median step: per group the medians over
+/// its recordings of each recording's median error and offsets. Groups in the order of the names
+/// above, empty ones left out.
+struct RealCropDirection {
+  std::string direction;
+  std::size_t recordings = 0, crops = 0;
+  double median_error_px = 0;
+  LabelBias bias, centroid_bias;
+};
+std::vector<RealCropDirection> realCropsByDirection(const std::vector<RealCropRecording>& recs);
+
 /// The statistics of values (mean, population std).
 MeanStd meanAndStd(const std::vector<double>& v);
 double medianOf(std::vector<double> v);  ///< eval::quantiles' median
