@@ -144,7 +144,7 @@ void runTrain(const TrainArgs& a) {
     const auto recs = expandRecordings(a.data);
     std::vector<detect::CameraData> cams;
     for (const auto& r : recs) {
-      const sim::RecordingInfo info = sim::readRecordingInfo(r);
+      const sim::RecordingInfo info = sim::readRecordingInfo(r, sim::FrameFiles::Optional);
       auto c = detect::loadRecordingCameras(r, parseLabels(a.labels), a.cameras);
       nlohmann::json cj = nlohmann::json::array();
       for (const auto& cam : c) cj.push_back(cam.camera);
@@ -395,7 +395,7 @@ void runEvalDetector(const EvalDetArgs& a) {
   // One group per lab, in the order met.
   std::vector<std::pair<std::string, std::vector<fs::path>>> labs;
   for (const auto& r : recs) {
-    const std::string lab = sim::readRecordingInfo(r).lab;
+    const std::string lab = sim::readRecordingInfo(r, sim::FrameFiles::Optional).lab;
     auto it = std::find_if(labs.begin(), labs.end(), [&](const auto& g) { return g.first == lab; });
     if (it == labs.end()) {
       labs.push_back({lab, {}});

@@ -100,7 +100,7 @@ void drawTopView(const std::vector<track::TrackPoint>& pts, const std::vector<Bo
 }
 
 void run(const TrackArgs& a) {
-  const sim::RecordingInfo info = sim::readRecordingInfo(a.recording);
+  const sim::RecordingInfo info = sim::readRecordingInfo(a.recording, sim::FrameFiles::Optional);
   if (a.detections.size() < 2) throw Error("--detections needs the files of at least two cameras");
   std::vector<CameraModel> cams;
   std::map<TimeUs, std::vector<track::CameraDetection>> by_time;

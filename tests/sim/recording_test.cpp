@@ -427,6 +427,37 @@ TEST_F(RecordingTest, RandomisedLookIsRecordedAndDeterministic) {
   EXPECT_NE(look(dir_ / "a"), look(dir_ / "c"));
 }
 
+// A recording whose frames were removed after labelling: an error where frames are needed, read
+// without them where only events, labels and truth are.
+TEST_F(RecordingTest, FramesRemovedAfterLabellingAreOptionalWhereOnlyEventsAreRead) {
+  auto cfg = smallConfig();
+  cfg.max_duration_s = 0.1;
+  const fs::path rec = dir_ / "rally_00000";
+  (void)writeRecording(cfg, rec);
+  // The frame camera the recording would have had, its file gone.
+  std::string yaml;
+  {
+    std::ifstream in(rec / "recording.yaml");
+    yaml.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  const std::string empty = "frame_cameras:\n  []";
+  ASSERT_NE(yaml.find(empty), std::string::npos) << yaml;
+  yaml.replace(yaml.find(empty), empty.size(),
+               "frame_cameras:\n  - name: fr_gone\n    file: frames/fr_gone.h5");
+  std::ofstream(rec / "recording.yaml") << yaml;
+  try {
+    (void)readRecordingInfo(rec);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("fr_gone.h5' is missing"), std::string::npos) << e.what();
+  }
+  const RecordingInfo info = readRecordingInfo(rec, FrameFiles::Optional);
+  EXPECT_TRUE(info.frame_files.empty());
+  EXPECT_EQ(info.missing_frame_cameras, std::vector<std::string>{"fr_gone"});
+  ASSERT_EQ(info.event_files.size(), 1u);
+  EXPECT_EQ(recordingStats(rec).cameras.size(), 1u);  // the statistics need events only
+}
+
 TEST_F(RecordingTest, BadRequestsFailClearly) {
   auto cfg = smallConfig();
   cfg.max_duration_s = 0.05;

@@ -105,7 +105,7 @@ int eventsNear(std::span<const Event> events, double x_px, double y_px, double r
 
 std::vector<CameraData> loadRecordingCameras(const fs::path& recording_dir, LabelSource labels,
                                              const std::vector<std::string>& only_cameras) {
-  const sim::RecordingInfo info = sim::readRecordingInfo(recording_dir);
+  const sim::RecordingInfo info = sim::readRecordingInfo(recording_dir, sim::FrameFiles::Optional);
   const fs::path label_file = labels == LabelSource::Pipeline
                                   ? recording_dir / "labels" / "labels.h5"
                                   : recording_dir / "truth.h5";

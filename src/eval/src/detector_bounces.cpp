@@ -62,7 +62,7 @@ DetectorBounceResult evaluateDetectorBounces(detect::Detector& model,
   std::vector<double> pos_err, vel_err;
   for (std::size_t r = 0; r < recordings.size(); ++r) {
     const fs::path& rec = recordings[r];
-    const sim::RecordingInfo info = sim::readRecordingInfo(rec);
+    const sim::RecordingInfo info = sim::readRecordingInfo(rec, sim::FrameFiles::Optional);
     const sim::TruthBall truth = sim::TruthBall::read(rec);
     const auto contacts = sim::readTruthContacts(rec);
     const DetectorMeasurements dm = detectorMeasurements(model, rec, cfg.measure);

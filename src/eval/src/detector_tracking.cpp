@@ -28,7 +28,7 @@ CropPlacement parseCropPlacement(const std::string& s) {
 DetectorMeasurements detectorMeasurements(detect::Detector& model, const fs::path& recording,
                                           const DetectorTrackingConfig& cfg) {
   if (cfg.period_us <= 0) throw Error("detector tracking: the period must be positive");
-  const sim::RecordingInfo info = sim::readRecordingInfo(recording);
+  const sim::RecordingInfo info = sim::readRecordingInfo(recording, sim::FrameFiles::Optional);
   const auto cams = detect::loadRecordingCameras(recording, detect::LabelSource::Truth);
   std::vector<CameraModel> models;
   for (const auto& c : cams) models.push_back(info.rig.camera(c.camera));

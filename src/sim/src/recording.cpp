@@ -422,7 +422,7 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
   return summary;
 }
 
-RecordingInfo readRecordingInfo(const fs::path& dir) {
+RecordingInfo readRecordingInfo(const fs::path& dir, FrameFiles frame_policy) {
   const fs::path meta = dir / "recording.yaml";
   if (!fs::exists(meta))
     throw Error("'" + dir.string() + "' is not a recording (no recording.yaml)");
@@ -447,7 +447,12 @@ RecordingInfo readRecordingInfo(const fs::path& dir) {
     for (std::size_t i = 0; i < frames->size(); ++i) {
       const auto c = frames->at(i);
       const fs::path file = dir / c["file"].asString();
-      if (!fs::exists(file)) c["file"].fail("file '" + file.string() + "' is missing");
+      if (!fs::exists(file)) {
+        if (frame_policy == FrameFiles::Required)
+          c["file"].fail("file '" + file.string() + "' is missing");
+        info.missing_frame_cameras.push_back(c["name"].asString());
+        continue;
+      }
       info.frame_files.emplace_back(c["name"].asString(), file);
     }
   }

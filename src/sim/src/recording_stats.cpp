@@ -13,7 +13,7 @@
 namespace rallies::sim {
 
 RecordingStats recordingStats(const std::filesystem::path& dir, double ball_margin_px) {
-  const RecordingInfo info = readRecordingInfo(dir);
+  const RecordingInfo info = readRecordingInfo(dir, FrameFiles::Optional);
   RecordingStats rs;
   rs.dir = dir;
   rs.lab = info.lab;

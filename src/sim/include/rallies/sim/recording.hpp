@@ -131,9 +131,18 @@ struct RecordingInfo {
   TimeUs end_us = 0;
   std::vector<std::pair<std::string, std::filesystem::path>> event_files;  ///< camera, file
   std::vector<std::pair<std::string, std::filesystem::path>> frame_files;  ///< camera, file
+  /// Frame cameras whose file is gone (FrameFiles::Optional only): a recording whose frames were
+  /// removed after labelling (`scripts/detector-data` with RALLIES_DROP_FRAMES=1).
+  std::vector<std::string> missing_frame_cameras;
 };
-/// Reads DIR/recording.yaml and DIR/rig.yaml; throws Error naming what is missing.
-RecordingInfo readRecordingInfo(const std::filesystem::path& dir);
+/// Whether a recording's frame files must be there: the labelling and the frame renderer need
+/// them; what reads only events, labels and truth does not.
+enum class FrameFiles : std::uint8_t { Required, Optional };
+/// Reads DIR/recording.yaml and DIR/rig.yaml; throws Error naming what is missing (a missing
+/// frame file only with FrameFiles::Required; with Optional it is left out of frame_files and
+/// named in missing_frame_cameras).
+RecordingInfo readRecordingInfo(const std::filesystem::path& dir,
+                                FrameFiles frames = FrameFiles::Required);
 /// The recording folders under `dir` at any depth (dir itself when it is one; a data set of data
 /// sets works), sorted by path. Throws Error when there is none.
 std::vector<std::filesystem::path> findRecordings(const std::filesystem::path& dir);
