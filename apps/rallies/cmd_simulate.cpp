@@ -30,6 +30,7 @@ struct SimulateArgs {
   double max_duration_s = 0;
   bool no_randomise = false;
   std::vector<double> light_scale;
+  std::vector<double> ball_brightness;
   bool randomise_look = false;
   bool randomise_light = false;
   std::vector<double> light_dir;
@@ -68,6 +69,13 @@ void run(const SimulateArgs& a) {
     if (cfg.light_scale_lo > cfg.light_scale_hi)
       throw Error(fmt::format("--light-scale {} {}: the low end is above the high end",
                               cfg.light_scale_lo, cfg.light_scale_hi));
+  }
+  if (!a.ball_brightness.empty()) {
+    cfg.ball_brightness_lo = a.ball_brightness.front();
+    cfg.ball_brightness_hi = a.ball_brightness.back();
+    if (cfg.ball_brightness_lo > cfg.ball_brightness_hi)
+      throw Error(fmt::format("--ball-brightness {} {}: the low end is above the high end",
+                              cfg.ball_brightness_lo, cfg.ball_brightness_hi));
   }
   if (!a.sensor_ranges.empty()) {
     if (a.no_randomise) throw Error("--sensor-ranges and --no-randomise exclude each other");
@@ -169,6 +177,11 @@ void addSimulateCommand(CLI::App& app) {
                 "(training data: lighting randomised)")
       ->expected(1, 2)
       ->check(CLI::Range(0.05, 4.0));
+  c->add_option("--ball-brightness", a->ball_brightness,
+                "Scale the ball's colour by this factor, or by one drawn per rally in LOW HIGH "
+                "(training data: the ball's contrast randomised)")
+      ->expected(1, 2)
+      ->check(CLI::Range(0.05, 1.5));
   c->add_flag("--randomise-look", a->randomise_look,
               "Draw the table, floor and wall colours per rally (training data)");
   c->add_flag("--randomise-light", a->randomise_light,

@@ -219,6 +219,10 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   fails({"simulate", "--light-scale", "0.9", "0.4", "--out", (dir_ / "s").string()},
         "--light-scale 0.9 0.4");
   fails({"simulate", "--light-scale", "0", "--out", (dir_ / "s").string()}, "--light-scale");
+  fails({"simulate", "--ball-brightness", "0.9", "0.3", "--out", (dir_ / "s").string()},
+        "--ball-brightness 0.9 0.3");
+  fails({"simulate", "--ball-brightness", "3", "--out", (dir_ / "s").string()},
+        "--ball-brightness");
   const fs::path bad_ranges = dir_ / "ranges.yaml";
   std::ofstream(bad_ranges) << "contrast: [0.5, 0.2]\n";
   fails({"simulate", "--sensor-ranges", bad_ranges.string(), "--out", (dir_ / "s").string()},

@@ -350,6 +350,51 @@ TEST(RandomiseLight, DrawsDirectionAndAmbientInTheirRanges) {
   for (const int q : quadrants) EXPECT_GT(q, 60);
 }
 
+TEST_F(RecordingTest, BallBrightnessIsDrawnPerRallyAndRecorded) {
+  auto cfg = smallConfig();
+  cfg.max_duration_s = 0.1;
+  cfg.event_files = EventFileKind::Evt3;
+  const auto meta = [](const fs::path& dir) {
+    return config::Node::loadFile(dir / "recording.yaml");
+  };
+  writeRecording(cfg, dir_ / "plain");
+  EXPECT_DOUBLE_EQ(meta(dir_ / "plain")["ball_brightness"].asDouble(), 1.0);
+  const auto orange = meta(dir_ / "plain")["look"]["ball_rgb"].asDoubles(3);
+  EXPECT_DOUBLE_EQ(orange[0], labLook('A').ball_rgb.x());
+  cfg.ball_brightness_lo = 0.3;
+  cfg.ball_brightness_hi = 0.9;
+  std::vector<double> drawn;
+  for (std::size_t rally = 0; rally < 3; ++rally) {
+    cfg.rally_index = rally;
+    const fs::path dir = dir_ / ("r" + std::to_string(rally));
+    writeRecording(cfg, dir);
+    drawn.push_back(meta(dir)["ball_brightness"].asDouble());
+    EXPECT_GE(drawn.back(), 0.3);
+    EXPECT_LE(drawn.back(), 0.9);
+    const auto rgb = meta(dir)["look"]["ball_rgb"].asDoubles(3);
+    for (int c = 0; c < 3; ++c)
+      EXPECT_NEAR(rgb[std::size_t(c)], orange[std::size_t(c)] * drawn.back(), 1e-9);
+  }
+  EXPECT_NE(drawn[0], drawn[1]);
+  // Its own stream: the table and the light are those of the plain rally.
+  EXPECT_EQ(meta(dir_ / "r0")["look"]["table_rgb"].asDoubles(3),
+            meta(dir_ / "plain")["look"]["table_rgb"].asDoubles(3));
+  EXPECT_DOUBLE_EQ(meta(dir_ / "r0")["light_scale"].asDouble(), 1.0);
+  // A darker ball gives other events; the same rally gives the same ones.
+  EXPECT_NE(io::readEventFile(dir_ / "plain/events/ev_top.raw").events,
+            io::readEventFile(dir_ / "r0/events/ev_top.raw").events);
+  cfg.rally_index = 0;
+  writeRecording(cfg, dir_ / "again");
+  EXPECT_EQ(io::readEventFile(dir_ / "again/events/ev_top.raw").events,
+            io::readEventFile(dir_ / "r0/events/ev_top.raw").events);
+  cfg.ball_brightness_lo = 0.9;
+  cfg.ball_brightness_hi = 0.3;
+  EXPECT_THROW(writeRecording(cfg, dir_ / "bad"), Error);
+  cfg.ball_brightness_lo = 0.5;
+  cfg.ball_brightness_hi = 2.0;
+  EXPECT_THROW(writeRecording(cfg, dir_ / "bad2"), Error);
+}
+
 TEST_F(RecordingTest, RandomisedLightIsRecordedAndDeterministicAndKeepsTheColours) {
   auto cfg = smallConfig();
   cfg.max_duration_s = 0.05;

@@ -127,6 +127,10 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
         cfg.light_scale_hi <= 4.0))
     throw Error("light scale range [" + std::to_string(cfg.light_scale_lo) + ", " +
                 std::to_string(cfg.light_scale_hi) + "]: need 0 < low <= high <= 4");
+  if (!(cfg.ball_brightness_lo > 0.0 && cfg.ball_brightness_lo <= cfg.ball_brightness_hi &&
+        cfg.ball_brightness_hi <= 1.5))
+    throw Error("ball brightness range [" + std::to_string(cfg.ball_brightness_lo) + ", " +
+                std::to_string(cfg.ball_brightness_hi) + "]: need 0 < low <= high <= 1.5");
   if (cfg.light_dir) {
     const Vec3& d = *cfg.light_dir;
     if (!(d.allFinite() && d.z() > 0.0))
@@ -161,6 +165,13 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
     std::mt19937_64 rng(mix(mix(cfg.seed, cfg.rally_index), 0x53554e));
     look = randomiseLight(look, rng);
   }
+  double ball_brightness = cfg.ball_brightness_lo;
+  if (cfg.ball_brightness_hi > cfg.ball_brightness_lo) {
+    std::mt19937_64 rng(mix(mix(cfg.seed, cfg.rally_index), 0x42414c4c));
+    ball_brightness += (cfg.ball_brightness_hi - cfg.ball_brightness_lo) *
+                       std::uniform_real_distribution<double>(0.0, 1.0)(rng);
+  }
+  look.ball_rgb *= ball_brightness;
   const DynamicScene scene(
       rally, makePlayers(rally, cfg.seed, cfg.preset, cfg.racket_handover), look,
       makeRobots(rally, cfg.preset),
@@ -372,6 +383,7 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
   y << YAML::Key << "max_ball_speed_mps" << YAML::Value << summary.max_speed_mps;
   y << YAML::Key << "max_spin_rps" << YAML::Value << summary.max_spin_rps;
   y << YAML::Key << "light_scale" << YAML::Value << light_scale;
+  y << YAML::Key << "ball_brightness" << YAML::Value << ball_brightness;
   {
     const auto rgb = [&](const char* key, const Vec3& c) {
       y << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginSeq << c.x() << c.y()
@@ -381,6 +393,7 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
     rgb("table_rgb", look.table_rgb);
     rgb("floor_rgb", look.floor_rgb);
     rgb("wall_rgb", look.wall_rgb);
+    rgb("ball_rgb", look.ball_rgb);
     y << YAML::Key << "randomised" << YAML::Value << cfg.randomise_look;
     const Vec3 light = look.light_dir.normalized();
     rgb("light_dir", light);

@@ -52,6 +52,11 @@ struct RecordingConfig {
   /// drawn uniformly in [light_scale_lo, light_scale_hi], deterministic by (seed, rally), and
   /// written to recording.yaml as `light_scale`. 1, 1: the lab's own light.
   double light_scale_lo = 1.0, light_scale_hi = 1.0;
+  /// The ball's colour times a factor drawn uniformly in [ball_brightness_lo,
+  /// ball_brightness_hi] per rally (its own stream of (seed, rally); written to recording.yaml as
+  /// `ball_brightness` and under `look` as `ball_rgb`): how far the ball stands out from the
+  /// table and the room (domain randomisation of training data). 1, 1: the lab's ball.
+  double ball_brightness_lo = 1.0, ball_brightness_hi = 1.0;
   /// Colour randomisation (training data): the table, floor and walls get colours drawn per rally
   /// (randomiseLook), deterministic by (seed, rally), written to recording.yaml under `look`.
   bool randomise_look = false;
