@@ -63,20 +63,18 @@ void run(const SimulateArgs& a) {
   cfg.ambient = a.ambient;
   if (a.randomise_light && (cfg.light_dir || cfg.ambient))
     throw Error("--randomise-light draws the light: it excludes --light-dir and --ambient");
-  if (!a.light_scale.empty()) {
-    cfg.light_scale_lo = a.light_scale.front();
-    cfg.light_scale_hi = a.light_scale.back();
-    if (cfg.light_scale_lo > cfg.light_scale_hi)
-      throw Error(fmt::format("--light-scale {} {}: the low end is above the high end",
-                              cfg.light_scale_lo, cfg.light_scale_hi));
-  }
-  if (!a.ball_brightness.empty()) {
-    cfg.ball_brightness_lo = a.ball_brightness.front();
-    cfg.ball_brightness_hi = a.ball_brightness.back();
-    if (cfg.ball_brightness_lo > cfg.ball_brightness_hi)
-      throw Error(fmt::format("--ball-brightness {} {}: the low end is above the high end",
-                              cfg.ball_brightness_lo, cfg.ball_brightness_hi));
-  }
+  // VALUE or LOW HIGH: a fixed factor or the range one is drawn from per rally.
+  const auto factorRange = [](const char* option, const std::vector<double>& given, double& lo,
+                              double& hi) {
+    if (given.empty()) return;
+    lo = given.front();
+    hi = given.back();
+    if (lo > hi)
+      throw Error(fmt::format("{} {} {}: the low end is above the high end", option, lo, hi));
+  };
+  factorRange("--light-scale", a.light_scale, cfg.light_scale_lo, cfg.light_scale_hi);
+  factorRange("--ball-brightness", a.ball_brightness, cfg.ball_brightness_lo,
+              cfg.ball_brightness_hi);
   if (!a.sensor_ranges.empty()) {
     if (a.no_randomise) throw Error("--sensor-ranges and --no-randomise exclude each other");
     cfg.ranges = sim::parseEventSensorRanges(config::Node::loadFile(a.sensor_ranges),

@@ -77,6 +77,11 @@ TEST(RealCropRecordings, SplitAtLabelsOnTheCentreAndMeasureTheLabelTrack) {
   EXPECT_EQ(labelTrackResidual(crops, 20, 25), 0.0);  // too short to fit
   EXPECT_THROW(labelTrackResidual(crops, 30, 40), Error);
   EXPECT_TRUE(realCropRecordings({}).empty());
+  // Crops before the first label on the centre form a recording of their own.
+  const std::vector<io::EventCrop> cut(crops.begin() + 3, crops.end());
+  const auto cut_recs = realCropRecordings(cut);
+  ASSERT_EQ(cut_recs.size(), 2U);
+  EXPECT_EQ(cut_recs[0], std::make_pair(std::size_t(0), std::size_t(17)));
 
   // Answers 1 px ahead of the labels in the first recording, 2 px behind in the second; the
   // centroids on the labels.

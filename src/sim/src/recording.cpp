@@ -7,6 +7,7 @@
 #include <fstream>
 #include <optional>
 #include <random>
+#include <sstream>
 
 #include <yaml-cpp/yaml.h>
 
@@ -28,6 +29,24 @@ std::uint64_t mix(std::uint64_t a, std::uint64_t b) {
   z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
   z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
   return z ^ (z >> 31);
+}
+
+/// A per-rally factor of a domain randomisation: lo when the range is a point, else drawn
+/// uniformly in [lo, hi] from its own stream of (seed, rally).
+double drawnFactor(double lo, double hi, std::uint64_t seed, std::size_t rally,
+                   std::uint64_t stream) {
+  if (!(hi > lo)) return lo;
+  std::mt19937_64 rng(mix(mix(seed, rally), stream));
+  return lo + (hi - lo) * std::uniform_real_distribution<double>(0.0, 1.0)(rng);
+}
+
+/// Throws unless 0 < lo <= hi <= max.
+void checkFactorRange(const char* what, double lo, double hi, double max) {
+  if (!(lo > 0.0 && lo <= hi && hi <= max)) {
+    std::ostringstream m;
+    m << what << " range [" << lo << ", " << hi << "]: need 0 < low <= high <= " << max;
+    throw Error(m.str());
+  }
 }
 
 TimeUs toUs(double t_s) {
@@ -123,14 +142,8 @@ EventSensorRanges labSensorRanges(char lab) {
 RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
                                 const std::function<void(double)>& progress) {
   const auto wall0 = std::chrono::steady_clock::now();
-  if (!(cfg.light_scale_lo > 0.0 && cfg.light_scale_lo <= cfg.light_scale_hi &&
-        cfg.light_scale_hi <= 4.0))
-    throw Error("light scale range [" + std::to_string(cfg.light_scale_lo) + ", " +
-                std::to_string(cfg.light_scale_hi) + "]: need 0 < low <= high <= 4");
-  if (!(cfg.ball_brightness_lo > 0.0 && cfg.ball_brightness_lo <= cfg.ball_brightness_hi &&
-        cfg.ball_brightness_hi <= 1.5))
-    throw Error("ball brightness range [" + std::to_string(cfg.ball_brightness_lo) + ", " +
-                std::to_string(cfg.ball_brightness_hi) + "]: need 0 < low <= high <= 1.5");
+  checkFactorRange("light scale", cfg.light_scale_lo, cfg.light_scale_hi, 4.0);
+  checkFactorRange("ball brightness", cfg.ball_brightness_lo, cfg.ball_brightness_hi, 1.5);
   if (cfg.light_dir) {
     const Vec3& d = *cfg.light_dir;
     if (!(d.allFinite() && d.z() > 0.0))
@@ -148,12 +161,8 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
   const RallyGenerator gen(cfg.preset, cfg.environment, cfg.seed);
   const Rally rally = gen.generate(cfg.rally_index);
   LabLook look = labLook(cfg.lab);
-  double light_scale = cfg.light_scale_lo;
-  if (cfg.light_scale_hi > cfg.light_scale_lo) {
-    std::mt19937_64 rng(mix(mix(cfg.seed, cfg.rally_index), 0x4c494748));
-    light_scale += (cfg.light_scale_hi - cfg.light_scale_lo) *
-                   std::uniform_real_distribution<double>(0.0, 1.0)(rng);
-  }
+  const double light_scale =
+      drawnFactor(cfg.light_scale_lo, cfg.light_scale_hi, cfg.seed, cfg.rally_index, 0x4c494748);
   look.light_level *= light_scale;
   if (cfg.randomise_look) {
     std::mt19937_64 rng(mix(mix(cfg.seed, cfg.rally_index), 0x4c4f4f4b));
@@ -165,12 +174,8 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
     std::mt19937_64 rng(mix(mix(cfg.seed, cfg.rally_index), 0x53554e));
     look = randomiseLight(look, rng);
   }
-  double ball_brightness = cfg.ball_brightness_lo;
-  if (cfg.ball_brightness_hi > cfg.ball_brightness_lo) {
-    std::mt19937_64 rng(mix(mix(cfg.seed, cfg.rally_index), 0x42414c4c));
-    ball_brightness += (cfg.ball_brightness_hi - cfg.ball_brightness_lo) *
-                       std::uniform_real_distribution<double>(0.0, 1.0)(rng);
-  }
+  const double ball_brightness = drawnFactor(cfg.ball_brightness_lo, cfg.ball_brightness_hi,
+                                             cfg.seed, cfg.rally_index, 0x42414c4c);
   look.ball_rgb *= ball_brightness;
   const DynamicScene scene(
       rally, makePlayers(rally, cfg.seed, cfg.preset, cfg.racket_handover), look,
