@@ -718,7 +718,11 @@ void runRealCrops(const RealCropsArgs& a) {
     }
   }
   std::vector<eval::RealCropRecording> recs;
-  if (a.by_recording) recs = eval::realCropsByRecording(crops, r);
+  eval::RealCropSpread within;
+  if (a.by_recording) {
+    recs = eval::realCropsByRecording(crops, r);
+    within = eval::realCropsWithinRecordings(crops, r);
+  }
   if (a.json) {
     nlohmann::json rj = nlohmann::json::array();
     for (const auto& x : recs)
@@ -744,6 +748,13 @@ void runRealCrops(const RealCropsArgs& a) {
               {"flip_average", a.flip_average},
               {"recordings", rj},
               {"directions", dj},
+              {"within_recordings",
+               a.by_recording ? nlohmann::json{{"crops", within.crops},
+                                               {"answer_label_px", within.answer_label_px},
+                                               {"centroid_label_px", within.centroid_label_px},
+                                               {"answer_centroid_px", within.answer_centroid_px},
+                                               {"answer_label_lag1", within.answer_label_lag1}}
+                              : nlohmann::json()},
               {"crops", r.crops},
               {"detected", r.detected},
               {"detection_rate", r.detectionRate()},
@@ -799,6 +810,16 @@ void runRealCrops(const RealCropsArgs& a) {
   std::cout << "\nby the image direction of the recording's motion (x right, y down; medians over "
                "recordings)\n"
             << dt.str();
+  Table wt({"inside each recording, its median offset removed", "median distance (px)"});
+  wt.row({"model answer from label", fmt::format("{:.2f}", within.answer_label_px)});
+  wt.row({"event centroid from label", fmt::format("{:.2f}", within.centroid_label_px)});
+  wt.row({"model answer from event centroid", fmt::format("{:.2f}", within.answer_centroid_px)});
+  std::cout << fmt::format(
+                   "\n{} crops with an answer and events; the answer-minus-label offset, its "
+                   "recording's median removed, has a lag-1 autocorrelation of {:.2f} over "
+                   "consecutive crops (1: a smooth drift, 0: independent noise)\n",
+                   within.crops, within.answer_label_lag1)
+            << wt.str();
 }
 
 // ------------------------------------------------------------------------------------------

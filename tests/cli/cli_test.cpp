@@ -293,10 +293,14 @@ TEST_F(Cli, RealCropsByRecordingSplitsTheSetIntoItsRecordings) {
   EXPECT_EQ(j["recordings"][1]["crops"], 12);
   EXPECT_NEAR(j["recordings"][0]["median_step_px"][0].get<double>(), 7.0, 1e-9);
   EXPECT_NEAR(j["recordings"][1]["median_step_px"][0].get<double>(), -6.0, 1e-9);
+  // Rings drawn on their labels: the centroid and the labels agree inside each recording.
+  EXPECT_EQ(j["within_recordings"]["crops"].get<int>(), j["detected"].get<int>());
+  EXPECT_LT(j["within_recordings"]["centroid_label_px"].get<double>(), 0.3);
   const std::string table =
       ok({"eval", "real-crops", "--crops", (dir_ / "crops").string(), "--model",
           (kModels / "real_crops_w025.pt").string(), "--by-recording"});
   EXPECT_NE(table.find("2 recordings"), std::string::npos) << table;
+  EXPECT_NE(table.find("model answer from event centroid"), std::string::npos) << table;
 }
 
 TEST_F(Cli, SimulateWritesWhatItReportsAndStatsAgrees) {

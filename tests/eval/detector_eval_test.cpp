@@ -120,6 +120,56 @@ TEST(RealCropRecordings, SplitAtLabelsOnTheCentreAndMeasureTheLabelTrack) {
   EXPECT_THROW(realCropsByRecording(crops, r), Error);
 }
 
+// Inside each recording, with its own constant offset removed: an answer that alternates 0.5 px
+// either side of a constant offset in one recording and drifts along a ramp in the other, and
+// centroids a fixed 2 px below the answers.
+TEST(RealCropRecordings, WithinRecordingsRemoveEachRecordingsOffset) {
+  std::vector<Vec2> a_track, b_track;
+  for (int k = 0; k < 20; ++k) a_track.emplace_back(9.0 * k, 0.0);
+  for (int k = 0; k < 21; ++k) b_track.emplace_back(-7.0 * k, -5.0 * k);
+  std::vector<io::EventCrop> crops = chainedCrops(a_track);
+  const std::vector<io::EventCrop> second = chainedCrops(b_track);
+  crops.insert(crops.end(), second.begin(), second.end());
+  RealCropsResult r;
+  r.per_crop.resize(crops.size());
+  for (std::size_t i = 0; i < crops.size(); ++i) {
+    const bool first = i < 20;
+    const double k = first ? double(i) : double(i - 20);
+    // First recording: +3 px in x, then +-0.5 alternating; second: -1 px in y plus a ramp of
+    // 0.1 px per crop in x (median offset at the middle crop, k = 10).
+    const Vec2 offset = first ? Vec2(3.0 + (i % 2 ? 0.5 : -0.5), 0.0) : Vec2(0.1 * k, -1.0);
+    const Vec2 answer = crops[i].centre_px + offset;
+    r.per_crop[i].answer.x_px = answer.x();
+    r.per_crop[i].answer.y_px = answer.y();
+    r.per_crop[i].answer.confidence = 0.9;
+    r.per_crop[i].centroid_x_px = answer.x();
+    r.per_crop[i].centroid_y_px = answer.y() + 2.0;
+  }
+  const RealCropSpread s = realCropsWithinRecordings(crops, r);
+  EXPECT_EQ(s.crops, 41U);
+  // Distances from each recording's median: 0.5 for all of the first; |0.1 (k - 10)| for the
+  // second, k = 0 ... 20; pooled: 20 at 0.5, 21 at 0 ... 1 (0.5 among them): the median is 0.5.
+  EXPECT_NEAR(s.answer_label_px, 0.5, 1e-9);
+  EXPECT_NEAR(s.centroid_label_px, 0.5, 1e-9);  // the same offsets, shifted by a constant
+  EXPECT_NEAR(s.answer_centroid_px, 0.0, 1e-9);
+  // Lag-1 products: the alternating part gives -0.25 per pair (19 pairs, 20 squares of 0.25),
+  // the ramp sum_k 0.01 (k - 10) (k - 11) over k = 1..20 against sum_k 0.01 (k - 10)^2.
+  double ramp_num = 0.0, ramp_den = 0.0;
+  for (int k = 0; k <= 20; ++k) {
+    ramp_den += 0.01 * (k - 10) * (k - 10);
+    if (k > 0) ramp_num += 0.01 * (k - 10) * (k - 11);
+  }
+  EXPECT_NEAR(s.answer_label_lag1, (-19 * 0.25 + ramp_num) / (20 * 0.25 + ramp_den), 1e-9);
+  // Alone, an alternating offset is anti-correlated and a ramp nearly fully correlated.
+  const std::vector<io::EventCrop> only_a(crops.begin(), crops.begin() + 20);
+  RealCropsResult ra;
+  ra.per_crop.assign(r.per_crop.begin(), r.per_crop.begin() + 20);
+  EXPECT_NEAR(realCropsWithinRecordings(only_a, ra).answer_label_lag1, -19.0 / 20.0, 1e-9);
+  EXPECT_GT(ramp_num / ramp_den, 0.8);
+  ra.per_crop.pop_back();
+  EXPECT_THROW(realCropsWithinRecordings(only_a, ra), Error);
+}
+
 TEST(RealCropRecordings, ImageDirectionsNameTheEightSectors) {
   EXPECT_EQ(imageDirection({5, 0.5}), "right");
   EXPECT_EQ(imageDirection({-7, -5}), "up-left");

@@ -465,6 +465,54 @@ std::vector<RealCropRecording> realCropsByRecording(const std::vector<io::EventC
   return out;
 }
 
+RealCropSpread realCropsWithinRecordings(const std::vector<io::EventCrop>& crops,
+                                         const RealCropsResult& result) {
+  if (result.per_crop.size() != crops.size())
+    throw Error("realCropsWithinRecordings: " + std::to_string(result.per_crop.size()) +
+                " answers for " + std::to_string(crops.size()) + " crops");
+  RealCropSpread out;
+  std::vector<double> answer_label, centroid_label, answer_centroid;
+  double lag_num = 0.0, lag_den = 0.0;
+  // The distances of `offsets` from their per-axis median, appended to `into`.
+  const auto spread = [](const std::vector<Vec2>& offsets, std::vector<double>& into) {
+    std::vector<double> x, y;
+    for (const Vec2& o : offsets) {
+      x.push_back(o.x());
+      y.push_back(o.y());
+    }
+    const Vec2 m(medianOf(x), medianOf(y));
+    for (const Vec2& o : offsets) into.push_back((o - m).norm());
+  };
+  for (const auto& [begin, end] : realCropRecordings(crops)) {
+    std::vector<Vec2> al, cl, ac;
+    for (std::size_t i = begin; i < end; ++i) {
+      const auto& p = result.per_crop[i];
+      if (p.answer.confidence <= 0.0 || crops[i].count() == 0) continue;
+      const Vec2 answer(p.answer.x_px, p.answer.y_px), centroid(p.centroid_x_px, p.centroid_y_px);
+      al.push_back(answer - crops[i].centre_px);
+      cl.push_back(centroid - crops[i].centre_px);
+      ac.push_back(answer - centroid);
+    }
+    out.crops += al.size();
+    spread(al, answer_label);
+    spread(cl, centroid_label);
+    spread(ac, answer_centroid);
+    if (al.size() < 2) continue;
+    Vec2 mean = Vec2::Zero();
+    for (const Vec2& o : al) mean += o;
+    mean /= double(al.size());
+    for (std::size_t k = 0; k < al.size(); ++k) {
+      lag_den += (al[k] - mean).squaredNorm();
+      if (k > 0) lag_num += (al[k] - mean).dot(al[k - 1] - mean);
+    }
+  }
+  out.answer_label_px = medianOf(answer_label);
+  out.centroid_label_px = medianOf(centroid_label);
+  out.answer_centroid_px = medianOf(answer_centroid);
+  out.answer_label_lag1 = lag_den > 0.0 ? lag_num / lag_den : 0.0;
+  return out;
+}
+
 std::string imageDirection(const Vec2& motion_px) {
   if (motion_px.norm() == 0.0) return "none";
   static const char* const kNames[8] = {"right", "down-right", "down", "down-left",

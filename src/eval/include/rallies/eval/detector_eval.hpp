@@ -179,6 +179,22 @@ struct RealCropRecording {
 std::vector<RealCropRecording> realCropsByRecording(const std::vector<io::EventCrop>& crops,
                                                     const RealCropsResult& result);
 
+/// How the answers, the centroids and the labels of real crops move against each other inside
+/// their recordings (realCropRecordings): each recording's median offset of one from the other
+/// is removed, and what remains is pooled over the set. `*_px`: medians of the remaining
+/// distances; `answer_label_lag1`: the lag-1 autocorrelation of the remaining answer-minus-label
+/// offset over consecutive detected crops of a recording (both axes pooled): near 1 when the
+/// labels drift smoothly away from the events, near 0 for independent per-crop noise, -1 for
+/// an alternating one.
+struct RealCropSpread {
+  std::size_t crops = 0;  ///< detected crops that have events
+  double answer_label_px = 0, centroid_label_px = 0, answer_centroid_px = 0;
+  double answer_label_lag1 = 0;
+};
+/// Throws Error if `result` does not hold one answer per crop.
+RealCropSpread realCropsWithinRecordings(const std::vector<io::EventCrop>& crops,
+                                         const RealCropsResult& result);
+
 /// The image direction of a motion (x right, y down) as one of eight names: "right",
 /// "down-right", "down", "down-left", "left", "up-left", "up", "up-right"; "none" for a zero
 /// motion.
