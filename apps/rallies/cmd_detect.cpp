@@ -816,7 +816,7 @@ void runRealCrops(const RealCropsArgs& a) {
   wt.row({"model answer from event centroid", fmt::format("{:.2f}", within.answer_centroid_px)});
   std::cout << fmt::format(
                    "\n{} crops with an answer and events; the answer-minus-label offset, its "
-                   "recording's median removed, has a lag-1 autocorrelation of {:.2f} over "
+                   "recording's mean removed, has a lag-1 autocorrelation of {:.2f} over "
                    "consecutive crops (1: a smooth drift, 0: independent noise)\n",
                    within.crops, within.answer_label_lag1)
             << wt.str();

@@ -165,7 +165,12 @@ TEST(RealCropRecordings, WithinRecordingsRemoveEachRecordingsOffset) {
   RealCropsResult ra;
   ra.per_crop.assign(r.per_crop.begin(), r.per_crop.begin() + 20);
   EXPECT_NEAR(realCropsWithinRecordings(only_a, ra).answer_label_lag1, -19.0 / 20.0, 1e-9);
-  EXPECT_GT(ramp_num / ramp_den, 0.8);
+  const std::vector<io::EventCrop> only_b(crops.begin() + 20, crops.end());
+  RealCropsResult rb;
+  rb.per_crop.assign(r.per_crop.begin() + 20, r.per_crop.end());
+  const double ramp_lag1 = realCropsWithinRecordings(only_b, rb).answer_label_lag1;
+  EXPECT_NEAR(ramp_lag1, ramp_num / ramp_den, 1e-9);
+  EXPECT_GT(ramp_lag1, 0.8);
   ra.per_crop.pop_back();
   EXPECT_THROW(realCropsWithinRecordings(only_a, ra), Error);
 }

@@ -182,10 +182,10 @@ std::vector<RealCropRecording> realCropsByRecording(const std::vector<io::EventC
 /// How the answers, the centroids and the labels of real crops move against each other inside
 /// their recordings (realCropRecordings): each recording's median offset of one from the other
 /// is removed, and what remains is pooled over the set. `*_px`: medians of the remaining
-/// distances; `answer_label_lag1`: the lag-1 autocorrelation of the remaining answer-minus-label
-/// offset over consecutive detected crops of a recording (both axes pooled): near 1 when the
-/// labels drift smoothly away from the events, near 0 for independent per-crop noise, -1 for
-/// an alternating one.
+/// distances; `answer_label_lag1`: the lag-1 autocorrelation of the answer-minus-label offset
+/// over consecutive detected crops of a recording, each recording's mean removed (both axes
+/// pooled): near 1 when the labels drift smoothly away from the events, near 0 for independent
+/// per-crop noise, -1 for an alternating one.
 struct RealCropSpread {
   std::size_t crops = 0;  ///< detected crops that have events
   double answer_label_px = 0, centroid_label_px = 0, answer_centroid_px = 0;
