@@ -25,6 +25,13 @@ std::string DecoderBase::offSensor(int x, int y) const {
                      geometry_.height_px);
 }
 
+std::string DecoderBase::timeHighBackwards(std::uint64_t raw, std::uint64_t prev) {
+  return fmt::format(
+      "time goes backwards: TIME_HIGH {} after {} (more than half the 34-bit range behind, not a "
+      "wrap)",
+      hex(raw & 0x0FFFFFFFu, 7), hex(prev & 0x0FFFFFFFu, 7));
+}
+
 std::string DecoderBase::backwards(const char* what, TimeUs t, TimeUs last) {
   return fmt::format("time goes backwards: {} at t = {} us after t = {} us", what, t, last);
 }

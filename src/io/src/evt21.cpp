@@ -64,26 +64,9 @@ void Evt21Decoder<Policy>::decode(const std::byte* data, std::size_t n_words, st
         }
         break;
       }
-      case kTimeHigh: {
-        const std::uint64_t raw = (w >> 32) & 0x0FFFFFFFu;
-        if (!th_.step(raw)) {
-          if constexpr (Policy::kValidate) {
-            const std::int64_t prev = th_.value();
-            report(at, stats_.invalid_words, 1, [&] {
-              return fmt::format(
-                  "time goes backwards: TIME_HIGH {} after {} (more than half the 34-bit range "
-                  "behind, not a wrap)",
-                  hex(raw, 7), hex(std::uint64_t(prev) & 0x0FFFFFFFu, 7));
-            });
-            time_valid_ = false;
-            break;
-          } else {
-            th_.force(raw);
-          }
-        }
-        time_valid_ = true;
+      case kTimeHigh:
+        time_valid_ = stepTimeHigh28<Policy>(th_, (w >> 32) & 0x0FFFFFFFu, at);
         break;
-      }
       case kOthers:
       case kContinued:
         ++stats_.ignored_words;

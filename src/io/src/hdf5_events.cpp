@@ -76,42 +76,11 @@ Type fieldType(const char* name) {
   return t;
 }
 
-void writeStringAttr(hid_t obj, const std::string& name, const std::string& value) {
-  Type t(H5Tcopy(H5T_C_S1));
-  H5Tset_size(t.get(), std::max<std::size_t>(1, value.size()));
-  H5Tset_strpad(t.get(), H5T_STR_NULLTERM);
-  Space s(H5Screate(H5S_SCALAR));
-  Attr a(H5Acreate2(obj, name.c_str(), t.get(), s.get(), H5P_DEFAULT, H5P_DEFAULT));
-  std::string buf = value;
-  buf.resize(std::max<std::size_t>(1, value.size()), '\0');
-  if (!a.ok() || H5Awrite(a.get(), t.get(), buf.data()) < 0) {
+/// Writes a string attribute; throws on failure.
+void putStringAttr(hid_t obj, const std::string& name, const std::string& value) {
+  if (!hdf5::writeStringAttr(obj, name.c_str(), value)) {
     throw Error("cannot write HDF5 attribute '" + name + "'");
   }
-}
-
-/// Reads a string attribute (fixed or variable length); false if it is not a scalar string.
-bool readStringAttr(hid_t attr, std::string& out) {
-  Type ft(H5Aget_type(attr));
-  if (H5Tget_class(ft.get()) != H5T_STRING) return false;
-  Space s(H5Aget_space(attr));
-  if (H5Sget_simple_extent_npoints(s.get()) != 1) return false;
-  if (H5Tis_variable_str(ft.get()) > 0) {
-    Type mt(H5Tcopy(H5T_C_S1));
-    H5Tset_size(mt.get(), H5T_VARIABLE);
-    char* p = nullptr;
-    if (H5Aread(attr, mt.get(), &p) < 0) return false;
-    out = p != nullptr ? p : "";
-    H5free_memory(p);
-    return true;
-  }
-  const std::size_t n = H5Tget_size(ft.get());
-  std::string buf(n, '\0');
-  Type mt(H5Tcopy(H5T_C_S1));
-  H5Tset_size(mt.get(), n);
-  if (H5Aread(attr, mt.get(), buf.data()) < 0) return false;
-  buf.resize(std::strlen(buf.c_str()));
-  out = buf;
-  return true;
 }
 
 /// Creates an empty, extendible, chunked 1-D dataset.
@@ -231,13 +200,13 @@ Hdf5EventWriter::Hdf5EventWriter(const std::filesystem::path& file, SensorGeomet
   m.file = File(H5Fcreate(file.string().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT));
   if (!m.file.ok()) throw Error("cannot create HDF5 file '" + file.string() + "'");
   const hid_t root = m.file.get();
-  writeStringAttr(root, "version", kFileVersion);
-  writeStringAttr(root, "geometry", fmt::format("{}x{}", geometry.width_px, geometry.height_px));
-  writeStringAttr(root, "format", kFileFormat);
+  putStringAttr(root, "version", kFileVersion);
+  putStringAttr(root, "geometry", fmt::format("{}x{}", geometry.width_px, geometry.height_px));
+  putStringAttr(root, "format", kFileFormat);
   for (const auto& [k, v] : cameraMetadata(metadata)) {
     if (k.empty() || k == "version" || k == "format") continue;
     if (H5Aexists(root, k.c_str()) > 0) continue;
-    writeStringAttr(root, k, v);
+    putStringAttr(root, k, v);
   }
   Group cd(H5Gcreate2(root, "CD", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
   Group ext(H5Gcreate2(root, "EXT_TRIGGER", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));

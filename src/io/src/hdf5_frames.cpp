@@ -46,17 +46,6 @@ std::string checkInfo(const FrameFileInfo& info) {
   return {};
 }
 
-bool writeStringAttr(hid_t obj, const char* name, const std::string& value) {
-  Type t(H5Tcopy(H5T_C_S1));
-  H5Tset_size(t.get(), std::max<std::size_t>(1, value.size()));
-  H5Tset_strpad(t.get(), H5T_STR_NULLTERM);
-  Space s(H5Screate(H5S_SCALAR));
-  Attr a(H5Acreate2(obj, name, t.get(), s.get(), H5P_DEFAULT, H5P_DEFAULT));
-  std::string buf = value;
-  buf.resize(std::max<std::size_t>(1, value.size()), '\0');
-  return a.ok() && H5Awrite(a.get(), t.get(), buf.data()) >= 0;
-}
-
 bool writeNumberAttr(hid_t obj, const char* name, hid_t file_type, hid_t mem_type,
                      const void* value) {
   Space s(H5Screate(H5S_SCALAR));
@@ -73,29 +62,6 @@ Attr openAttr(hid_t obj, const char* name) {
 bool singleValue(hid_t attr) {
   Space s(H5Aget_space(attr));
   return s.ok() && H5Sget_simple_extent_npoints(s.get()) == 1;
-}
-
-/// Reads a scalar string attribute (fixed or variable length); false if it is not one.
-bool readStringAttr(hid_t attr, std::string& out) {
-  Type ft(H5Aget_type(attr));
-  if (H5Tget_class(ft.get()) != H5T_STRING || !singleValue(attr)) return false;
-  if (H5Tis_variable_str(ft.get()) > 0) {
-    Type mt(H5Tcopy(H5T_C_S1));
-    H5Tset_size(mt.get(), H5T_VARIABLE);
-    char* p = nullptr;
-    if (H5Aread(attr, mt.get(), &p) < 0) return false;
-    out = p != nullptr ? p : "";
-    H5free_memory(p);
-    return true;
-  }
-  const std::size_t n = H5Tget_size(ft.get());
-  std::string buf(n, '\0');
-  Type mt(H5Tcopy(H5T_C_S1));
-  H5Tset_size(mt.get(), n);
-  if (H5Aread(attr, mt.get(), buf.data()) < 0) return false;
-  buf.resize(std::strlen(buf.c_str()));
-  out = buf;
-  return true;
 }
 
 /// Reads a scalar integer attribute; false if it is not one.

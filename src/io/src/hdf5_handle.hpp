@@ -3,6 +3,8 @@
 // printing its error stack (our errors say what went wrong).
 #include <hdf5.h>
 
+#include <string>
+
 namespace rallies::io::hdf5 {
 
 /// Owns an HDF5 identifier.
@@ -62,5 +64,10 @@ class QuietErrors {
   H5E_auto2_t func_ = nullptr;
   void* data_ = nullptr;
 };
+
+/// Writes a scalar fixed-length string attribute `name` on `obj`; false on failure.
+bool writeStringAttr(hid_t obj, const char* name, const std::string& value);
+/// Reads a scalar string attribute (fixed or variable length); false if it is not one.
+bool readStringAttr(hid_t attr, std::string& out);
 
 }  // namespace rallies::io::hdf5

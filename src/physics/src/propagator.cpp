@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include "rallies/physics/root.hpp"
+
 namespace rallies::physics {
 
 const char* toString(ContactType type) {
@@ -155,25 +157,10 @@ PropagationResult Propagator::run(const BallState& s0, double t0_s, double t1_s,
       const double g0 = guard(type, env_, s);
       const double g1 = guard(type, env_, next);
       if (!(g0 > 0.0) || g1 > 0.0 || g1 == kInf) continue;
-      // Illinois regula falsi on g(rk4(s, tau)), exact for the same integrator.
-      double a = 0.0, b = h, ga = g0, gb = g1;
-      int side = 0;
-      for (int it = 0; it < 100 && b - a > opt_.time_tol_s; ++it) {
-        const double c = (a * gb - b * ga) / (gb - ga);
-        const double tc = (c > a && c < b) ? c : 0.5 * (a + b);
-        const double gc = guard(type, env_, rk4Step(f, s, tc));
-        if (gc > 0.0) {
-          a = tc;
-          ga = gc;
-          if (side == -1) gb *= 0.5;
-          side = -1;
-        } else {
-          b = tc;
-          gb = gc;
-          if (side == 1) ga *= 0.5;
-          side = 1;
-        }
-      }
+      // Regula falsi on g(rk4(s, tau)), exact for the same integrator.
+      const double b =
+          illinoisRoot([&](double tau) { return guard(type, env_, rk4Step(f, s, tau)); }, 0.0, h,
+                       g0, g1, opt_.time_tol_s);
       const BallState at = rk4Step(f, s, b);
       if (!isContact(type, env_, at)) continue;
       if (b < tau_hit) {

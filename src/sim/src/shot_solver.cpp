@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include "rallies/physics/root.hpp"
+
 namespace rallies::sim {
 
 namespace {
@@ -75,25 +77,10 @@ std::optional<ShotSolver::Crossing> ShotSolver::crossPlaneX(const physics::BallS
     const physics::BallState next = physics::rk4Step(f, s, step);
     const double g1 = next.p_m.x() - x_m;
     if ((g0 > 0) != (g1 > 0) || g1 == 0) {
-      // Illinois regula falsi on the step length.
-      double a = 0, b = step, ga = g0, gb = g1;
-      int side = 0;
-      for (int it = 0; it < 100 && b - a > 1e-12; ++it) {
-        const double c = (a * gb - b * ga) / (gb - ga);
-        const double tc = (c > a && c < b) ? c : 0.5 * (a + b);
-        const double gc = physics::rk4Step(f, s, tc).p_m.x() - x_m;
-        if ((gc > 0) == (ga > 0)) {
-          a = tc;
-          ga = gc;
-          if (side == -1) gb *= 0.5;
-          side = -1;
-        } else {
-          b = tc;
-          gb = gc;
-          if (side == 1) ga *= 0.5;
-          side = 1;
-        }
-      }
+      // Regula falsi on the step length.
+      const double b = physics::illinoisRoot(
+          [&](double tau) { return physics::rk4Step(f, s, tau).p_m.x() - x_m; }, 0.0, step, g0, g1,
+          1e-12);
       return Crossing{physics::rk4Step(f, s, b), t + b};
     }
     s = next;

@@ -141,6 +141,24 @@ class DecoderBase {
   /// "time goes backwards: ... t = A us after t = B us".
   [[nodiscard]] static std::string backwards(const char* what, TimeUs t, TimeUs last);
 
+  /// Applies the 28-bit value `raw` of an EVT 2.0 / 2.1 TIME_HIGH word at byte `offset` to `th`.
+  /// Returns whether the events that follow have a valid time: false after a step backwards,
+  /// which the validated policy reports (and leaves `th` as it was); the trusted one follows it.
+  template <class Policy>
+  bool stepTimeHigh28(CounterUnwrapper<28>& th, std::uint64_t raw, std::uint64_t offset) {
+    if (th.step(raw)) return true;
+    if constexpr (Policy::kValidate) {
+      const std::uint64_t prev = static_cast<std::uint64_t>(th.value());
+      report(offset, stats_.invalid_words, 1, [&] { return timeHighBackwards(raw, prev); });
+      return false;
+    } else {
+      th.force(raw);
+      return true;
+    }
+  }
+  /// "time goes backwards: TIME_HIGH ... after ..." for a 28-bit TIME_HIGH.
+  [[nodiscard]] static std::string timeHighBackwards(std::uint64_t raw, std::uint64_t prev);
+
   SensorGeometry geometry_;
   DecodeStats stats_;
   std::string source_;
