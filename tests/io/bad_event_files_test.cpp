@@ -130,6 +130,28 @@ TEST_F(BadFiles, TimeGoingBackwards) {
   DecodeStats st2;
   EXPECT_EQ(skipRead(f2, st2).events.size(), 1u);
   EXPECT_EQ(st2.invalid_events, 1u);
+
+  // EVT 2.0: TIME_HIGH back by 2 (not a wrap). Strictly an error at that word; skipping, the
+  // events under it are dropped until a TIME_HIGH moves forward again; unchecked, time follows it.
+  const std::vector<std::uint32_t> w3 = {evt2::timeHighWord(0x10), evt2::cdWord(1, 1, 1, 5),
+                                         evt2::timeHighWord(0x0E), evt2::cdWord(1, 2, 2, 6),
+                                         evt2::timeHighWord(0x11), evt2::cdWord(0, 3, 3, 7)};
+  const auto f3 = writeFile("h2.raw", "% evt 2.0\n% geometry 1280x720\n" + bytesOf(w3));
+  const std::string msg3 = strictError(f3);
+  EXPECT_NE(msg3.find("byte 38: time goes backwards: TIME_HIGH 0x000000e after 0x0000010 (more "
+                      "than half the 34-bit range behind, not a wrap)"),
+            std::string::npos)
+      << msg3;
+  DecodeStats st3;
+  const std::vector<Event> kept = {{(0x10 << 6) | 5, 1, 1, 1}, {(0x11 << 6) | 7, 3, 3, 0}};
+  EXPECT_EQ(skipRead(f3, st3).events, kept);
+  EXPECT_EQ(st3.invalid_words, 1u);
+  EXPECT_EQ(st3.invalid_events, 1u);
+  ReadOptions trusted;
+  trusted.validate = false;
+  const auto all = readEventFile(f3, trusted).events;
+  ASSERT_EQ(all.size(), 3u);
+  EXPECT_EQ(all[1].t_us, (0x0E << 6) | 6);
 }
 
 TEST_F(BadFiles, CoordinatesOutsideTheSensor) {
