@@ -3,6 +3,7 @@
 #include <functional>
 #include <iterator>
 #include <random>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -10,6 +11,7 @@
 #include "rallies/core/error.hpp"
 #include "rallies/io/hdf5_events.hpp"
 #include "rallies/io/hdf5_frames.hpp"
+#include "rallies/io/hdf5_tables.hpp"
 
 namespace rallies::io::test {
 namespace {
@@ -48,6 +50,41 @@ std::string readBytes(const fs::path& p) {
 }
 
 class FrameFiles : public EventFiles {};
+
+// The HDF5 writers store no modification times, so a file's bytes depend on its content only
+// (HDF5 keeps object times to the second by default: the two writes are 1.1 s apart).
+TEST(Hdf5Bytes, TheSameContentGivesTheSameBytes) {
+  const fs::path dir = fs::path(::testing::TempDir()) / "rallies_hdf5_bytes";
+  fs::remove_all(dir);
+  const auto events = randomEvents(5000, 1'000'000, 20'000, kEvk4, 3);
+  const FrameFileInfo info = smallCamera();
+  Table table;
+  table.columns = {"t_us", "x_px"};
+  table.values = {1, 2, 3, 4};
+  const auto writeAll = [&](const fs::path& d) {
+    fs::create_directories(d);
+    {
+      Hdf5EventWriter w(d / "e.hdf5", kEvk4, {{"serial_number", "7"}});
+      w.write(events);
+      w.close();
+    }
+    {
+      Hdf5FrameWriter w(d / "f.h5", info);
+      w.write(1000, randomFrame(info, 1));
+      w.close();
+    }
+    writeTables(d / "labels.h5", {{"cameras/ev_a1", table}});
+  };
+  writeAll(dir / "a");
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));
+  writeAll(dir / "b");
+  for (const char* name : {"e.hdf5", "f.h5", "labels.h5"}) {
+    const std::string a = readBytes(dir / "a" / name), b = readBytes(dir / "b" / name);
+    EXPECT_FALSE(a.empty()) << name;
+    EXPECT_TRUE(a == b) << name << " differs between two writes of the same content";
+  }
+  if (!HasFailure()) fs::remove_all(dir);
+}
 
 TEST_F(FrameFiles, WriteThenReadIsExact) {
   const FrameFileInfo info = smallCamera();

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cstddef>
 #include <cstring>
 #include <limits>
 #include <string>
@@ -26,22 +27,31 @@ constexpr unsigned kEcfFilterId = 0x8ECF;
 constexpr const char* kFileVersion = "1.0";
 constexpr const char* kFileFormat = "DEFLATE";
 
-// Record layouts of Prophesee's files (C layout: t is 8-byte aligned).
+// Record layouts of Prophesee's files (C layout: t is 8-byte aligned). The padding is spelled out
+// and zeroed: HDF5 writes a record's bytes as they are when memory and file layouts agree, so
+// implicit padding would put whatever the heap held into the file.
 struct CdRecord {
   std::uint16_t x;
   std::uint16_t y;
   std::int16_t p;
+  std::uint16_t pad = 0;
   std::int64_t t;
 };
+static_assert(sizeof(CdRecord) == 16 && offsetof(CdRecord, t) == 8);
 struct IndexRecord {
   std::uint64_t id;
   std::int64_t ts;
 };
+static_assert(sizeof(IndexRecord) == 16);
 struct TriggerRecord {
   std::int16_t p;
+  std::array<std::int16_t, 3> pad0{};
   std::int64_t t;
   std::int16_t id;
+  std::array<std::int16_t, 3> pad1{};
 };
+static_assert(sizeof(TriggerRecord) == 24 && offsetof(TriggerRecord, t) == 8 &&
+              offsetof(TriggerRecord, id) == 16);
 
 [[noreturn]] void fail(const std::filesystem::path& file, const std::string& what) {
   throw Error(file.string() + ": " + what);
@@ -89,7 +99,7 @@ Dataset createTable(hid_t loc, const char* name, hid_t type, std::size_t chunk,
   const hsize_t dims[1] = {0};
   const hsize_t maxdims[1] = {H5S_UNLIMITED};
   Space space(H5Screate_simple(1, dims, maxdims));
-  Plist dcpl(H5Pcreate(H5P_DATASET_CREATE));
+  Plist dcpl = creationList(H5P_DATASET_CREATE);
   const hsize_t chunk_dims[1] = {chunk};
   H5Pset_chunk(dcpl.get(), 1, chunk_dims);
   if (opt.shuffle) H5Pset_shuffle(dcpl.get());
@@ -208,8 +218,9 @@ Hdf5EventWriter::Hdf5EventWriter(const std::filesystem::path& file, SensorGeomet
     if (H5Aexists(root, k.c_str()) > 0) continue;
     putStringAttr(root, k, v);
   }
-  Group cd(H5Gcreate2(root, "CD", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
-  Group ext(H5Gcreate2(root, "EXT_TRIGGER", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+  const Plist gcpl = creationList(H5P_GROUP_CREATE);
+  Group cd(H5Gcreate2(root, "CD", H5P_DEFAULT, gcpl.get(), H5P_DEFAULT));
+  Group ext(H5Gcreate2(root, "EXT_TRIGGER", H5P_DEFAULT, gcpl.get(), H5P_DEFAULT));
   if (!cd.ok() || !ext.ok()) fail(file, "cannot create groups");
   m.events = createTable(cd.get(), "events", cdType(true).get(), m.options.chunk_events, m.options);
   m.indexes = createTable(cd.get(), "indexes", indexType(true).get(), 4096, m.options);
@@ -262,7 +273,7 @@ void Hdf5EventWriter::write(std::span<const Event> events) {
       m.index_buf.push_back({m.n_events, m.next_index_ts});
       m.next_index_ts += kHdf5IndexPeriodUs;
     }
-    m.cd_buf.push_back({e.x, e.y, e.p, e.t_us});
+    m.cd_buf.push_back({e.x, e.y, e.p, 0, e.t_us});
     ++m.n_events;
     if (m.cd_buf.size() >= m.options.chunk_events) m.flushEvents();
   }
@@ -278,7 +289,7 @@ void Hdf5EventWriter::writeTriggers(std::span<const TriggerEvent> triggers) {
                                m.n_triggers, tr.t_us, m.last_trigger_t));
     }
     m.last_trigger_t = tr.t_us;
-    m.trigger_buf.push_back({tr.p, tr.t_us, tr.id});
+    m.trigger_buf.push_back({tr.p, {}, tr.t_us, tr.id, {}});
     ++m.n_triggers;
     if (m.trigger_buf.size() >= 4096) m.flushTriggers();
   }
@@ -349,10 +360,7 @@ Hdf5EventReader::Hdf5EventReader(const std::filesystem::path& file)
   QuietErrors quiet;
   Impl& m = *impl_;
   m.path = file;
-  if (!std::filesystem::exists(file)) throw Error("cannot read '" + file.string() + "'");
-  if (H5Fis_hdf5(file.string().c_str()) <= 0) fail(file, "not an HDF5 file");
-  m.file = File(H5Fopen(file.string().c_str(), H5F_ACC_RDONLY, H5P_DEFAULT));
-  if (!m.file.ok()) fail(file, "cannot open the HDF5 file");
+  m.file = openForReading(file, "cannot open the HDF5 file");
   m.events = Dataset(H5Dopen2(m.file.get(), "/CD/events", H5P_DEFAULT));
   if (!m.events.ok()) fail(file, "no /CD/events dataset (not an event file in Prophesee's layout)");
   {

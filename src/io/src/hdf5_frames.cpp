@@ -149,7 +149,7 @@ Hdf5FrameWriter::Hdf5FrameWriter(const std::filesystem::path& file, FrameFileInf
     const hsize_t dims[3] = {0, hsize_t(height), hsize_t(width)};
     const hsize_t maxdims[3] = {H5S_UNLIMITED, hsize_t(height), hsize_t(width)};
     Space space(H5Screate_simple(3, dims, maxdims));
-    Plist dcpl(H5Pcreate(H5P_DATASET_CREATE));
+    Plist dcpl = creationList(H5P_DATASET_CREATE);
     // Tiles: a reader of a region decompresses only the tiles it touches.
     const hsize_t rows = hsize_t(std::min(height, kFrameChunkRows));
     const hsize_t cols = hsize_t(std::min(width, kFrameChunkCols));
@@ -163,7 +163,7 @@ Hdf5FrameWriter::Hdf5FrameWriter(const std::filesystem::path& file, FrameFileInf
     const hsize_t dims[1] = {0};
     const hsize_t maxdims[1] = {H5S_UNLIMITED};
     Space space(H5Screate_simple(1, dims, maxdims));
-    Plist dcpl(H5Pcreate(H5P_DATASET_CREATE));
+    Plist dcpl = creationList(H5P_DATASET_CREATE);
     const hsize_t chunk[1] = {1024};
     H5Pset_chunk(dcpl.get(), 1, chunk);
     if (options.shuffle) H5Pset_shuffle(dcpl.get());
@@ -265,10 +265,7 @@ Hdf5FrameReader::Hdf5FrameReader(const std::filesystem::path& file)
   QuietErrors quiet;
   Impl& m = *impl_;
   m.path = file;
-  if (!std::filesystem::exists(file)) throw Error("cannot read '" + file.string() + "'");
-  if (H5Fis_hdf5(file.string().c_str()) <= 0) fail(file, "not an HDF5 file");
-  m.file = File(H5Fopen(file.string().c_str(), H5F_ACC_RDONLY, H5P_DEFAULT));
-  if (!m.file.ok()) fail(file, "cannot open the HDF5 file (truncated or damaged)");
+  m.file = openForReading(file, "cannot open the HDF5 file (truncated or damaged)");
   const hid_t root = m.file.get();
 
   // /frames: uint16 [N, H, W].

@@ -3,6 +3,7 @@
 // printing its error stack (our errors say what went wrong).
 #include <hdf5.h>
 
+#include <filesystem>
 #include <string>
 
 namespace rallies::io::hdf5 {
@@ -65,6 +66,13 @@ class QuietErrors {
   void* data_ = nullptr;
 };
 
+/// An object creation property list of class `cls` (H5P_DATASET_CREATE, H5P_GROUP_CREATE)
+/// without modification times, so that the same content always gives the same bytes.
+Plist creationList(hid_t cls);
+/// Opens an HDF5 file read-only; throws an Error when it is missing ("cannot read 'FILE'"), not
+/// HDF5 ("FILE: not an HDF5 file") or cannot be opened ("FILE: " + open_failure). Call it under a
+/// QuietErrors.
+File openForReading(const std::filesystem::path& file, const char* open_failure);
 /// Writes a scalar fixed-length string attribute `name` on `obj`; false on failure.
 bool writeStringAttr(hid_t obj, const char* name, const std::string& value);
 /// Reads a scalar string attribute (fixed or variable length); false if it is not one.

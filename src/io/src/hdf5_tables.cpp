@@ -52,7 +52,8 @@ void ensureGroups(hid_t file, const std::string& name) {
   while ((pos = name.find('/', pos + 1)) != std::string::npos) {
     const std::string group = name.substr(0, pos);
     if (H5Lexists(file, group.c_str(), H5P_DEFAULT) <= 0) {
-      Group g(H5Gcreate2(file, group.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+      Group g(H5Gcreate2(file, group.c_str(), H5P_DEFAULT, creationList(H5P_GROUP_CREATE).get(),
+                         H5P_DEFAULT));
       if (!g.ok()) throw Error("cannot create group '" + group + "'");
     }
   }
@@ -86,7 +87,7 @@ void writeTables(const std::filesystem::path& path, const std::vector<NamedTable
     ensureGroups(file.get(), name);
     const hsize_t dims[2] = {hsize_t(table.rows()), hsize_t(table.columns.size())};
     Space space(H5Screate_simple(2, dims, nullptr));
-    Plist dcpl(H5Pcreate(H5P_DATASET_CREATE));
+    Plist dcpl = creationList(H5P_DATASET_CREATE);
     if (dims[0] > 0) {
       const hsize_t chunk[2] = {std::min<hsize_t>(dims[0], 4096), dims[1]};
       H5Pset_chunk(dcpl.get(), 2, chunk);

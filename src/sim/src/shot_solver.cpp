@@ -32,6 +32,19 @@ double ballisticElevation(double d_m, double h_m, double speed_mps, double g) {
   return std::atan((v2 - std::sqrt(disc)) / (g * d_m));
 }
 
+/// First guess of the elevation for a shot over horizontal distance `dist_m` and height change
+/// `rise_m`: the drag-free arc at the mean speed over the path (drag), with gravity shifted by the
+/// topspin's Magnus pull.
+double guessElevation(const physics::FlightParams& f, double dist_m, double rise_m,
+                      double speed_mps, double topspin_radps) {
+  const double kd = f.k_drag_per_m;
+  const double v_eff =
+      kd * dist_m > 1e-9 ? speed_mps * kd * dist_m / std::expm1(kd * dist_m) : speed_mps;
+  const double g_eff =
+      std::clamp(f.gravity_mps2 + 0.8 * f.k_magnus * topspin_radps * v_eff, 2.0, 400.0);
+  return ballisticElevation(dist_m, rise_m, v_eff, g_eff);
+}
+
 }  // namespace
 
 Vec3 ShotSpin::world(double azimuth_rad) const {
@@ -177,13 +190,8 @@ std::optional<ShotSolution> ShotSolver::solveLanding(const Vec3& hit_m, const Ve
   const Vec2 d = target_xy - hit_m.head<2>();
   const double dist = d.norm();
   const double az0 = std::atan2(d.y(), d.x());
-  // Guess: drag-free arc at the mean speed over the path, with the topspin's Magnus pull.
-  const double kd = env_.flight.k_drag_per_m;
-  const double v_eff = kd * dist > 1e-9 ? speed_mps * kd * dist / std::expm1(kd * dist) : speed_mps;
-  const double g_eff =
-      std::clamp(env_.flight.gravity_mps2 + 0.8 * env_.flight.k_magnus * spin.topspin_radps * v_eff,
-                 2.0, 400.0);
-  const double el0 = ballisticElevation(dist, env_.table.surface_z_m + r - hit_m.z(), v_eff, g_eff);
+  const double el0 = guessElevation(env_.flight, dist, env_.table.surface_z_m + r - hit_m.z(),
+                                    speed_mps, spin.topspin_radps);
   for (const double del : {0.0, 0.12, -0.08}) {
     auto sol = newton(hit_m, speed_mps, spin, az0, el0 + del, residual);
     if (!sol) continue;
@@ -268,12 +276,8 @@ std::optional<ShotSolution> ShotSolver::solveNetPoint(const Vec3& hit_m, const V
   const Vec2 d(-hit_m.x(), target_yz.x() - hit_m.y());
   const double dist = d.norm();
   const double az0 = std::atan2(d.y(), d.x());
-  const double kd = env_.flight.k_drag_per_m;
-  const double v_eff = kd * dist > 1e-9 ? speed_mps * kd * dist / std::expm1(kd * dist) : speed_mps;
-  const double g_eff =
-      std::clamp(env_.flight.gravity_mps2 + 0.8 * env_.flight.k_magnus * spin.topspin_radps * v_eff,
-                 2.0, 400.0);
-  const double el0 = ballisticElevation(dist, target_yz.y() - hit_m.z(), v_eff, g_eff);
+  const double el0 =
+      guessElevation(env_.flight, dist, target_yz.y() - hit_m.z(), speed_mps, spin.topspin_radps);
   for (const double del : {0.0, 0.1, -0.1}) {
     auto sol = newton(hit_m, speed_mps, spin, az0, el0 + del, residual);
     if (!sol) continue;

@@ -1,4 +1,4 @@
-// Private to rallies_io: scalar string attributes, shared by the event and frame files.
+// Private to rallies_io: what the event and frame files share (opening, string attributes).
 #include <hdf5.h>
 
 #include <algorithm>
@@ -6,8 +6,23 @@
 #include <string>
 
 #include "hdf5_handle.hpp"
+#include "rallies/core/error.hpp"
 
 namespace rallies::io::hdf5 {
+
+Plist creationList(hid_t cls) {
+  Plist p(H5Pcreate(cls));
+  H5Pset_obj_track_times(p.get(), false);
+  return p;
+}
+
+File openForReading(const std::filesystem::path& file, const char* open_failure) {
+  if (!std::filesystem::exists(file)) throw Error("cannot read '" + file.string() + "'");
+  if (H5Fis_hdf5(file.string().c_str()) <= 0) throw Error(file.string() + ": not an HDF5 file");
+  File f(H5Fopen(file.string().c_str(), H5F_ACC_RDONLY, H5P_DEFAULT));
+  if (!f.ok()) throw Error(file.string() + ": " + open_failure);
+  return f;
+}
 
 bool writeStringAttr(hid_t obj, const char* name, const std::string& value) {
   Type t(H5Tcopy(H5T_C_S1));
