@@ -116,6 +116,20 @@ TEST(Model, TrainingIsDeterministicAndResumes) {
     for (std::size_t i = 0; i < oa[h].size(); ++i) ASSERT_NEAR(oa[h][i], ob[h][i], 1e-5);
   }
   EXPECT_GT(ra.wall_s, 0);
+  // A damaged optimiser state stops the resume with an error that names it and the way out.
+  std::ofstream(dir / "b.pt.optim", std::ios::trunc) << "damaged";
+  Detector b3(tinyConfig(), 99);
+  RingSource sb3(b3.config().input);
+  try {
+    train(b3, sb3, rest);
+    ADD_FAILURE() << "resumed from a damaged optimiser state";
+  } catch (const Error& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find((dir / "b.pt.optim").string() + ": cannot resume"), std::string::npos)
+        << msg;
+    EXPECT_NE(msg.find("delete it"), std::string::npos) << msg;
+    EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+  }
   fs::remove_all(dir);
 }
 
@@ -192,7 +206,16 @@ TEST(Model, BadModelFileIsAnError) {
   EXPECT_THROW(Detector("/nonexistent/model.pt"), Error);
   const fs::path file = fs::temp_directory_path() / "rallies_detect_bad.pt";
   std::ofstream(file) << "not a model";
-  EXPECT_THROW(Detector{file}, Error);
+  try {
+    Detector d{file};
+    ADD_FAILURE() << "a text file loaded as a model";
+  } catch (const Error& e) {
+    // One line naming the file, without LibTorch's C++ backtrace.
+    const std::string msg = e.what();
+    EXPECT_EQ(msg.rfind(file.string() + ": not a readable rallies model (", 0), 0u) << msg;
+    EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+    EXPECT_EQ(msg.find("frame #"), std::string::npos) << msg;
+  }
   fs::remove(file);
   ModelConfig bad = tinyConfig();
   bad.in_channels = 3;

@@ -23,6 +23,13 @@ namespace F = torch::nn::functional;
 
 namespace {
 
+/// LibTorch's message without the C++ backtrace that what() appends: its first line, at most 200
+/// characters.
+std::string torchMessage(const c10::Error& e) {
+  const std::string why = e.what_without_backtrace();
+  return why.substr(0, std::min(why.find('\n'), std::size_t(200)));
+}
+
 std::int64_t channels(double width, int n) {
   const auto c = std::int64_t(std::lround(n * width));
   return std::max<std::int64_t>(4, (c + 1) / 2 * 2);
@@ -359,6 +366,8 @@ Detector::Detector(const fs::path& model_file) : impl_(std::make_unique<Impl>())
     impl_->net->load(archive);
   } catch (const Error& e) {
     throw Error(model_file.string() + ": " + e.what());
+  } catch (const c10::Error& e) {
+    throw Error(model_file.string() + ": not a readable rallies model (" + torchMessage(e) + ")");
   } catch (const std::exception& e) {
     throw Error(model_file.string() + ": cannot read the model (" +
                 std::string(e.what()).substr(0, 200) + ")");
@@ -652,7 +661,14 @@ TrainResult train(Detector& model, SampleSource& source, const TrainConfig& conf
   if (config.resume && !config.checkpoint.empty() && fs::exists(config.checkpoint) &&
       fs::exists(state_file)) {
     load_weights(config.checkpoint);
-    if (fs::exists(optim_file)) torch::load(opt, optim_file.string());
+    if (fs::exists(optim_file)) {
+      try {
+        torch::load(opt, optim_file.string());
+      } catch (const c10::Error& e) {
+        throw Error(optim_file.string() + ": cannot resume from this optimiser state (" +
+                    torchMessage(e) + "); delete it to restart the optimiser");
+      }
+    }
     std::ifstream in(state_file);
     std::string key;
     in >> key >> step;
