@@ -406,8 +406,16 @@ TEST_F(Cli, SimulateIsDeterministicBySeed) {
   const fs::path b = simulate("b", 0.03, {"--cameras", "ev_b1"});
   const std::string ea = slurp(a / "events" / "ev_b1.raw");
   EXPECT_FALSE(ea.empty());
-  EXPECT_EQ(ea, slurp(b / "events" / "ev_b1.raw"));
-  EXPECT_EQ(slurp(a / "truth.h5").size(), slurp(b / "truth.h5").size());
+  // Every file of the two recordings, byte for byte (HDF5 files store no modification times).
+  int files = 0;
+  for (const auto& entry : fs::recursive_directory_iterator(a)) {
+    if (!entry.is_regular_file()) continue;
+    const fs::path rel = fs::relative(entry.path(), a);
+    ASSERT_TRUE(fs::exists(b / rel)) << rel;
+    EXPECT_TRUE(slurp(entry.path()) == slurp(b / rel)) << rel << " differs";
+    ++files;
+  }
+  EXPECT_GE(files, 4);  // events, truth, rig, recording.yaml
 }
 
 TEST_F(Cli, DetectFindsTheSimulatedBallAndTrackTriangulatesIt) {
