@@ -1074,6 +1074,26 @@ void addDetectorCommands(CLI::App& app, int argc, const char* const* argv) {
   tr->add_flag("--quiet", ta->quiet, "No progress output");
   tr->callback([ta] { runTrain(*ta); });
 
+  struct AverageArgs {
+    std::vector<fs::path> models;
+    fs::path out;
+  };
+  auto aa = std::make_shared<AverageArgs>();
+  auto* model_cmd = app.add_subcommand("model", "Detector model files");
+  model_cmd->require_subcommand(1);
+  auto* avg = model_cmd->add_subcommand(
+      "average", "Average the weights of models of one training (e.g. its last stages)");
+  avg->add_option("models", aa->models, "Model files (the same network and input)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  avg->add_option("--out", aa->out, "Model file to write")->required();
+  avg->callback([aa] {
+    const detect::Detector m = detect::Detector::average(aa->models);
+    m.save(aa->out);
+    std::cerr << fmt::format("model average: {} models -> {}\n", aa->models.size(),
+                             aa->out.string());
+  });
+
   auto da = std::make_shared<DetectArgs>();
   auto* dc = app.add_subcommand("detect", "Run the ball detector on a recording's event camera");
   dc->add_option("recording", da->recording, "Recording folder")

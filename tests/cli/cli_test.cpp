@@ -418,6 +418,27 @@ TEST_F(Cli, SimulateIsDeterministicBySeed) {
   EXPECT_GE(files, 4);  // events, truth, rig, recording.yaml
 }
 
+TEST_F(Cli, ModelAverage) {
+  const std::string ball = (kModels / "ball_w025.pt").string();
+  const fs::path out = dir_ / "avg.pt";
+  ok({"model", "average", ball, ball, "--out", out.string()});
+  // The mean of a model with itself is the same network: the same detections.
+  const fs::path rec = simulate("rec", 0.1, {"--cameras", "ev_a1"});
+  const Args detect{"detect",  rec.string(), "--camera", "ev_a1",  "--json",
+                    "--quiet", "--threads",  "1",        "--model"};
+  Args a = detect, b = detect;
+  a.push_back(ball);
+  b.push_back(out.string());
+  const json da = json::parse(ok(a))["detections"];
+  EXPECT_FALSE(da.empty());
+  EXPECT_EQ(da, json::parse(ok(b))["detections"]);
+  const std::string crops = (kModels / "real_crops_w025.pt").string();
+  fails({"model", "average", ball, crops, "--out", (dir_ / "x.pt").string()},
+        "real_crops_w025.pt: another network or input");
+  fails({"model", "average", ball, (dir_ / "none.pt").string(), "--out", out.string()}, "none.pt");
+  EXPECT_FALSE(fs::exists(dir_ / "x.pt"));
+}
+
 TEST_F(Cli, DetectFindsTheSimulatedBallAndTrackTriangulatesIt) {
   const Args cameras{"ev_a1", "ev_b2"};
   Args sim_extra{"--cameras"};

@@ -1,9 +1,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <iterator>
 
 #include "rallies/core/error.hpp"
 #include "rallies/detect/model.hpp"
@@ -220,6 +222,57 @@ TEST(Model, BadModelFileIsAnError) {
   ModelConfig bad = tinyConfig();
   bad.in_channels = 3;
   EXPECT_THROW(Detector(bad, 1), Error);
+}
+
+namespace {
+// The weights of a model as floats, in the Darknet export's order (after its 20-byte header).
+std::vector<float> exportedWeights(const Detector& d, const fs::path& stem) {
+  const fs::path cfg = stem.string() + ".cfg", weights = stem.string() + ".weights";
+  d.exportDarknet(cfg, weights);
+  std::ifstream in(weights, std::ios::binary);
+  std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  fs::remove(cfg);
+  fs::remove(weights);
+  std::vector<float> w((bytes.size() - 20) / sizeof(float));
+  std::memcpy(w.data(), bytes.data() + 20, w.size() * sizeof(float));
+  return w;
+}
+}  // namespace
+
+TEST(Model, AverageIsTheMeanOfTheWeights) {
+  const fs::path dir = fs::temp_directory_path() / "rallies_detect_average";
+  fs::create_directories(dir);
+  const Detector a(tinyConfig(), 1), b(tinyConfig(), 2);
+  a.save(dir / "a.pt");
+  b.save(dir / "b.pt");
+  const std::vector<fs::path> ab{dir / "a.pt", dir / "b.pt"};
+  const Detector m = Detector::average(ab);
+  const auto wa = exportedWeights(a, dir / "wa"), wb = exportedWeights(b, dir / "wb");
+  const auto wm = exportedWeights(m, dir / "wm");
+  ASSERT_EQ(wa.size(), wm.size());
+  ASSERT_GT(wa.size(), 1000u);
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < wa.size(); ++i) {
+    EXPECT_NEAR(wm[i], 0.5F * (wa[i] + wb[i]), 1e-6F) << i;
+    differ += wa[i] != wb[i];
+  }
+  EXPECT_GT(differ, wa.size() / 2);  // two seeds: the mean is neither model
+  // A model averaged with itself is itself.
+  const std::vector<fs::path> aa{dir / "a.pt", dir / "a.pt"};  // (a + a) / 2 = a exactly
+  EXPECT_EQ(exportedWeights(Detector::average(aa), dir / "waa"), wa);
+  // Models of another network are refused, naming the file.
+  ModelConfig wide = tinyConfig();
+  wide.width *= 2;
+  Detector(wide, 1).save(dir / "wide.pt");
+  const std::vector<fs::path> mixed{dir / "a.pt", dir / "wide.pt"};
+  try {
+    (void)Detector::average(mixed);
+    ADD_FAILURE() << "models of two widths averaged";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("wide.pt"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW((void)Detector::average(std::span<const fs::path>{}), Error);
+  fs::remove_all(dir);
 }
 
 TEST(WeightSchedule, InterpolatesLinearly) {

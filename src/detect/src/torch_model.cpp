@@ -383,6 +383,33 @@ const ModelConfig& Detector::config() const {
   return impl_->config;
 }
 
+Detector Detector::average(std::span<const fs::path> model_files) {
+  if (model_files.empty()) throw Error("model averaging needs at least one model");
+  Detector out(model_files.front());
+  const std::string first = configToJson(out.impl_->config).dump();
+  torch::NoGradGuard no_grad;
+  auto sum_params = out.impl_->net->named_parameters();
+  auto sum_buffers = out.impl_->net->named_buffers();
+  for (std::size_t i = 1; i < model_files.size(); ++i) {
+    const Detector other(model_files[i]);
+    if (configToJson(other.impl_->config).dump() != first)
+      throw Error(model_files[i].string() + ": another network or input than " +
+                  model_files.front().string() + " (models to average must share them)");
+    const auto params = other.impl_->net->named_parameters();
+    for (auto& p : sum_params) p.value().add_(params[p.key()]);
+    const auto buffers = other.impl_->net->named_buffers();
+    for (auto& b : sum_buffers) {
+      // Counters (batch norm's num_batches_tracked) keep the first model's value.
+      if (b.value().is_floating_point()) b.value().add_(buffers[b.key()]);
+    }
+  }
+  const double n = double(model_files.size());
+  for (auto& p : sum_params) p.value().div_(n);
+  for (auto& b : sum_buffers)
+    if (b.value().is_floating_point()) b.value().div_(n);
+  return out;
+}
+
 void Detector::save(const fs::path& model_file) const {
   torch::serialize::OutputArchive archive;
   impl_->net->save(archive);

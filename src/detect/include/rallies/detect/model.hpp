@@ -56,6 +56,13 @@ class Detector {
   [[nodiscard]] const ModelConfig& config() const;
   void save(const std::filesystem::path& model_file) const;
 
+  /// The mean of several models' weights and batch-norm statistics (weight averaging, as in
+  /// stochastic weight averaging and "model soups"): meant for models of one training, e.g. the
+  /// last stages of a fine-tuning. The models must share the network and the input (width,
+  /// channels, heads, representation); throws Error naming the file that differs. The result
+  /// takes the first model's description.
+  static Detector average(std::span<const std::filesystem::path> model_files);
+
   /// The backend of forward() and detect() from now on (default LibTorch). Switching to OpenCV
   /// converts the current weights (changed weights need a new switch).
   void setBackend(Backend backend);
