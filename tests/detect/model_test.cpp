@@ -257,6 +257,18 @@ TEST(Model, AverageIsTheMeanOfTheWeights) {
     differ += wa[i] != wb[i];
   }
   EXPECT_GT(differ, wa.size() / 2);  // two seeds: the mean is neither model
+  // Batch-norm statistics are averaged too: fresh models share theirs (mean 0, variance 1), so
+  // take a trained model and a fresh one of its network.
+  const fs::path shipped = fs::path(RALLIES_SOURCE_DIR) / "models/ball_w025.pt";
+  const Detector trained(shipped);
+  Detector(trained.config(), 5).save(dir / "fresh.pt");
+  const std::vector<fs::path> tf{shipped, dir / "fresh.pt"};
+  const auto wt = exportedWeights(trained, dir / "wt");
+  const auto wf = exportedWeights(Detector(dir / "fresh.pt"), dir / "wf");
+  const auto wtf = exportedWeights(Detector::average(tf), dir / "wtf");
+  ASSERT_EQ(wt.size(), wtf.size());
+  for (std::size_t i = 0; i < wt.size(); ++i)
+    ASSERT_NEAR(wtf[i], 0.5F * (wt[i] + wf[i]), 1e-5F * (1.0F + std::abs(wt[i]))) << i;
   // A model averaged with itself is itself.
   const std::vector<fs::path> aa{dir / "a.pt", dir / "a.pt"};  // (a + a) / 2 = a exactly
   EXPECT_EQ(exportedWeights(Detector::average(aa), dir / "waa"), wa);
