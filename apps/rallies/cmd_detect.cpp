@@ -346,6 +346,7 @@ struct EvalDetArgs {
   bool json = false;
   bool md = false;
   bool by_camera = false;
+  bool by_recording = false;
   bool quiet = false;
   std::string windows_csv;
 };
@@ -418,6 +419,20 @@ void runEvalDetector(const EvalDetArgs& a) {
                                                                [&](double f) { bar.update(f); }));
     bar.finish();
   }
+  std::vector<eval::CameraDraw> draws;
+  std::optional<eval::DrawFit> fit;
+  std::string no_fit;  // why there is no fit (too few cameras, draws that do not vary)
+  if (a.by_recording) {
+    for (std::size_t g = 0; g < labs.size(); ++g) {
+      auto d = eval::cameraDraws(labs[g].first, results[g].second, labs[g].second);
+      draws.insert(draws.end(), d.begin(), d.end());
+    }
+    try {
+      fit = eval::fitErrorOnDraws(draws);
+    } catch (const Error& e) {
+      no_fit = e.what();
+    }
+  }
   if (!a.windows_csv.empty()) {
     std::ofstream out(a.windows_csv);
     if (!out) throw Error(a.windows_csv + ": cannot write");
@@ -478,6 +493,32 @@ void runEvalDetector(const EvalDetArgs& a) {
         }
       j["labs"].push_back(l);
     }
+    if (a.by_recording) {
+      j["by_recording"] = nlohmann::json::array();
+      for (const auto& d : draws)
+        j["by_recording"].push_back({{"lab", d.lab},
+                                     {"camera", d.camera},
+                                     {"visible", d.metrics.visible},
+                                     {"detected", d.metrics.detected},
+                                     {"error_px", d.metrics.error_px.mean},
+                                     {"contrast", d.contrast},
+                                     {"cutoff_hz", d.cutoff_hz},
+                                     {"lag_ms", d.lagMs()},
+                                     {"refractory_us", d.refractory_us},
+                                     {"shot_noise_hz", d.shot_noise_hz}});
+      if (fit) {
+        nlohmann::json fj{{"reference_lab", fit->reference_lab},
+                          {"cameras", fit->cameras},
+                          {"r2", fit->r2}};
+        for (const auto& t : fit->terms)
+          fj["terms"].push_back(
+              {{"name", t.name}, {"coefficient", t.coefficient}, {"std_error", t.std_error}});
+        j["draw_fit"] = fj;
+      } else {
+        j["draw_fit"] = nullptr;
+        j["draw_fit_error"] = no_fit;
+      }
+    }
     emitJson(j);
     return;
   }
@@ -522,6 +563,28 @@ void runEvalDetector(const EvalDetArgs& a) {
                                      speedBinName(b), b.visible, 100 * b.detectionRate(),
                                      pm(b.error_px, 2), pm(b.angle_error_deg, 1), alongText(b));
     }
+    if (a.by_recording) {
+      std::cout << "\n| lab | recording / camera | windows (ball visible) | detection | error (px) "
+                   "| contrast | cut-off (Hz) | lag (ms) | refractory (us) | shot noise (Hz) |\n"
+                   "|---|---|---|---|---|---|---|---|---|---|\n";
+      for (const auto& d : draws)
+        std::cout << fmt::format(
+            "| {} | {} | {} | {:.1f} % | {} | {:.2f} | {:.0f} | {:.2f} | {:.0f} | {:.2f} |\n",
+            d.lab, d.camera, d.metrics.visible, 100 * d.metrics.detectionRate(),
+            pm(d.metrics.error_px, 2), d.contrast, d.cutoff_hz, d.lagMs(), d.refractory_us,
+            d.shot_noise_hz);
+      if (!fit) {
+        std::cout << "\nNo fit of the error on the draws: " << no_fit << "\n";
+        return;
+      }
+      std::cout << fmt::format(
+          "\nError fitted on the draws ({} cameras, weighted by detected windows, R^2 = {:.2f}; "
+          "lab terms against lab {}):\n\n| term | coefficient | standard error |\n|---|---|---|\n",
+          fit->cameras, fit->r2, fit->reference_lab);
+      for (const auto& t : fit->terms)
+        std::cout << fmt::format("| {} | {:+.3f} | {:.3f} |\n", t.name, t.coefficient,
+                                 t.std_error);
+    }
     return;
   }
   for (const auto& [lab, r] : results) {
@@ -555,6 +618,30 @@ void runEvalDetector(const EvalDetArgs& a) {
                   pm(b.angle_error_deg, 1), alongText(b)});
       std::cout << tc.str() << "\n";
     }
+  }
+  if (a.by_recording) {
+    Table td({"lab", "recording / camera", "visible", "detection", "error (px)", "contrast",
+              "cut-off (Hz)", "lag (ms)", "refractory (us)", "shot noise (Hz)"});
+    for (const auto& d : draws)
+      td.row({d.lab, d.camera, std::to_string(d.metrics.visible),
+              fmt::format("{:.1f} %", 100 * d.metrics.detectionRate()),
+              pm(d.metrics.error_px, 2), fmt::format("{:.2f}", d.contrast),
+              fmt::format("{:.0f}", d.cutoff_hz), fmt::format("{:.2f}", d.lagMs()),
+              fmt::format("{:.0f}", d.refractory_us), fmt::format("{:.2f}", d.shot_noise_hz)});
+    std::cout << "every recording's cameras and the sensor parameters they were simulated with\n"
+              << td.str() << "\n";
+    if (!fit) {
+      std::cout << "no fit of the error on the draws: " << no_fit << "\n";
+      return;
+    }
+    Table tf({"term", "coefficient", "standard error"});
+    for (const auto& t : fit->terms)
+      tf.row({t.name, fmt::format("{:+.3f}", t.coefficient), fmt::format("{:.3f}", t.std_error)});
+    std::cout << fmt::format(
+                     "mean error per camera fitted on the draws ({} cameras, weighted by detected "
+                     "windows, R^2 = {:.2f}; lab terms against lab {})\n",
+                     fit->cameras, fit->r2, fit->reference_lab)
+              << tf.str() << "\n";
   }
 }
 
@@ -1170,6 +1257,9 @@ void addEvalDetectorCommands(CLI::App& eval) {
   c->add_flag("--md", a->md, "Print the markdown table of docs/results.md");
   c->add_flag("--by-camera", a->by_camera,
               "Also split the speed bins by camera name (over recordings)");
+  c->add_flag("--by-recording", a->by_recording,
+              "Also list every recording's cameras with the sensor parameters they were "
+              "simulated with, and fit the error on the lab, the contrast and the pixel lag");
   c->add_flag("--quiet", a->quiet, "No progress bar");
   c->add_option("--windows", a->windows_csv,
                 "Write every window (truth, answer, detected) to this CSV file");

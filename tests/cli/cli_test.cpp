@@ -22,6 +22,7 @@
 #include "rallies/core/config.hpp"
 #include "rallies/core/rig.hpp"
 #include "rallies/io/event_crops.hpp"
+#include "rallies/sim/recording.hpp"
 #include "rallies/sim/truth.hpp"
 
 namespace rallies::cli::test {
@@ -545,6 +546,46 @@ TEST_F(Cli, EvaluationsRunOnEitherBackendWithTheSameScores) {
   fails({"eval", "detector", rec.string(), "--model", (kModels / "ball_w025.pt").string(),
          "--backend", "cuda"},
         "--backend");
+}
+
+// --by-recording: every camera of every recording with the sensor parameters of its
+// recording.yaml, and the fit of the error on them once there are enough cameras.
+TEST_F(Cli, EvalDetectorByRecordingListsTheSensorDrawsAndFitsTheErrorOnThem) {
+  const fs::path one = simulate("one", 0.1, {"--cameras", "ev_a1", "ev_b1"});
+  const std::string model = (kModels / "ball_w025.pt").string();
+  const json j = json::parse(ok({"eval", "detector", one.string(), "--model", model, "--threads",
+                                 "1", "--json", "--quiet", "--by-recording", "--period-us", "10000"}));
+  ASSERT_EQ(j["by_recording"].size(), 2U);
+  const auto info = sim::readRecordingInfo(one);
+  ASSERT_EQ(info.event_sensors.size(), 2U);
+  for (std::size_t k = 0; k < 2; ++k) {
+    const json& c = j["by_recording"][k];
+    const sim::EventSensorConfig& s = info.event_sensors[k].value();
+    EXPECT_EQ(c["camera"], "rally_00000/" + info.event_files[k].first);
+    EXPECT_NEAR(c["cutoff_hz"].get<double>(), s.cutoff_hz, 1e-9);
+    EXPECT_NEAR(c["contrast"].get<double>(), 0.5 * (s.contrast_on + s.contrast_off), 1e-12);
+    EXPECT_EQ(c["visible"], j["labs"][0]["cameras"][k]["visible"]);
+  }
+  // Two cameras cannot carry a fit of three terms: said, not fatal.
+  EXPECT_TRUE(j["draw_fit"].is_null());
+  EXPECT_NE(j["draw_fit_error"].get<std::string>().find("cameras"), std::string::npos);
+  // Three recordings of two cameras: a fit with its terms and their standard errors.
+  const fs::path three = dir_ / "three";
+  ok({"simulate", "--lab", "A", "--preset", "elite", "--seed", "5", "--rallies", "3",
+      "--max-duration", "0.1", "--cameras", "ev_a1", "ev_b1", "--out", three.string(), "--quiet",
+      "--jobs", "1"});
+  const json f = json::parse(ok({"eval", "detector", three.string(), "--model", model, "--threads",
+                                 "1", "--json", "--quiet", "--by-recording", "--period-us", "10000"}));
+  ASSERT_EQ(f["by_recording"].size(), 6U);
+  ASSERT_TRUE(f["draw_fit"].is_object()) << f.dump();
+  EXPECT_EQ(f["draw_fit"]["reference_lab"], "A");
+  ASSERT_EQ(f["draw_fit"]["terms"].size(), 3U);
+  EXPECT_EQ(f["draw_fit"]["terms"][1]["name"], "contrast");
+  EXPECT_EQ(f["draw_fit"]["terms"][2]["name"], "lag (ms)");
+  const std::string text = ok({"eval", "detector", three.string(), "--model", model, "--threads",
+                               "1", "--quiet", "--by-recording", "--period-us", "10000"});
+  EXPECT_NE(text.find("cut-off (Hz)"), std::string::npos) << text;
+  EXPECT_NE(text.find("fitted on the draws"), std::string::npos) << text;
 }
 
 TEST_F(Cli, SimVsRealReportsTheMeanShapes) {

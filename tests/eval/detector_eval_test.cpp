@@ -3,12 +3,16 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <sstream>
 
 #include "rallies/core/error.hpp"
 #include "rallies/eval/detector_bounces.hpp"
 #include "rallies/eval/detector_eval.hpp"
 #include "rallies/eval/detector_tracking.hpp"
 #include "rallies/eval/sim_crops.hpp"
+#include "rallies/sim/recording.hpp"
 #include "rallies/sim/truth.hpp"
 #include "short_recording.hpp"
 
@@ -253,6 +257,101 @@ TEST(DetectorEval, BadRequestsAreErrors) {
   cfg.crop_px = 96;
   EXPECT_THROW(evaluateDetector(model, {}, cfg), Error);
   EXPECT_THROW(evaluateDetector(model, {"/nonexistent/rally_00000"}, cfg), Error);
+}
+
+CameraDraw drawOf(const std::string& lab, double error_px, std::size_t detected, double contrast,
+                  double cutoff_hz) {
+  CameraDraw c;
+  c.lab = lab;
+  c.camera = "rally/cam";
+  c.metrics.detected = detected;
+  c.metrics.error_px.mean = error_px;
+  c.contrast = contrast;
+  c.cutoff_hz = cutoff_hz;
+  return c;
+}
+
+// Errors made exactly by the fit's model give back its coefficients, whatever the weights.
+TEST(DrawFit, RecoversTheCoefficientsOfAnExactModel) {
+  std::vector<CameraDraw> cams;
+  for (int i = 0; i < 12; ++i) {
+    const std::string lab = i % 2 ? "B" : "A";
+    const double contrast = 0.3 + 0.02 * i;
+    const double cutoff = 150.0 + 60.0 * ((i * 7) % 12);
+    CameraDraw c = drawOf(lab, 0, std::size_t(100 + 37 * i), contrast, cutoff);
+    c.metrics.error_px.mean = 0.2 + (lab == "B" ? 0.15 : 0.0) + 0.8 * contrast + 0.25 * c.lagMs();
+    cams.push_back(c);
+  }
+  const DrawFit fit = fitErrorOnDraws(cams);
+  EXPECT_EQ(fit.reference_lab, "A");
+  EXPECT_EQ(fit.cameras, 12U);
+  ASSERT_EQ(fit.terms.size(), 4U);
+  EXPECT_EQ(fit.terms[1].name, "lab B");
+  EXPECT_NEAR(fit.terms[0].coefficient, 0.2, 1e-9);
+  EXPECT_NEAR(fit.terms[1].coefficient, 0.15, 1e-9);
+  EXPECT_NEAR(fit.terms[2].coefficient, 0.8, 1e-9);
+  EXPECT_NEAR(fit.terms[3].coefficient, 0.25, 1e-9);
+  EXPECT_NEAR(fit.r2, 1.0, 1e-9);
+  for (const auto& t : fit.terms) EXPECT_LT(t.std_error, 1e-6);
+  // The lag of a first-order low-pass: 1 / (2 pi f).
+  EXPECT_NEAR(cams[0].lagMs(), 1e3 / (2 * std::numbers::pi * cams[0].cutoff_hz), 1e-12);
+  // Noise on the errors: the same coefficients within a few standard errors, R^2 below 1.
+  for (std::size_t i = 0; i < cams.size(); ++i)
+    cams[i].metrics.error_px.mean += (i % 3 == 0 ? 0.02 : -0.01);
+  const DrawFit noisy = fitErrorOnDraws(cams);
+  EXPECT_LT(noisy.r2, 1.0);
+  EXPECT_GT(noisy.terms[1].std_error, 0.0);
+  EXPECT_NEAR(noisy.terms[1].coefficient, 0.15, 4 * noisy.terms[1].std_error + 1e-3);
+  // A camera without detections does not count.
+  cams.push_back(drawOf("C", 5.0, 0, 0.4, 300));
+  EXPECT_EQ(fitErrorOnDraws(cams).terms.size(), 4U);
+}
+
+TEST(DrawFit, RefusesTooFewCamerasOrDrawsThatCannotSeparateTheTerms) {
+  std::vector<CameraDraw> cams{drawOf("A", 0.5, 10, 0.3, 200), drawOf("B", 0.6, 10, 0.4, 300),
+                               drawOf("A", 0.55, 10, 0.5, 400), drawOf("B", 0.7, 10, 0.35, 500)};
+  EXPECT_THROW(fitErrorOnDraws(cams), Error);  // 4 cameras for 4 terms
+  EXPECT_THROW(fitErrorOnDraws({}), Error);
+  std::vector<CameraDraw> same;
+  for (int i = 0; i < 8; ++i) same.push_back(drawOf(i % 2 ? "B" : "A", 0.5 + 0.01 * i, 10, 0.4, 100.0 + 50 * i));
+  EXPECT_THROW(fitErrorOnDraws(same), Error);  // one contrast: the intercept and it are one term
+}
+
+// The evaluation's cameras joined with the sensor parameters their recording was made with.
+TEST(DetectorEval, CameraDrawsAreTheRecordingsSensors) {
+  detect::ModelConfig mc;
+  mc.width = 0.125;
+  detect::Detector model(mc, 1);
+  const fs::path dir =
+      testing::writeShortRecording("rallies_camera_draws_test", "elite", 4244, {"ev_a1"}, 0.1);
+  DetectorEvalConfig cfg;
+  cfg.period_us = 20000;
+  const DetectorEvalResult r = evaluateDetector(model, {dir}, cfg);
+  const auto draws = cameraDraws("A", r, {dir});
+  ASSERT_EQ(draws.size(), 1U);
+  const auto info = sim::readRecordingInfo(dir);
+  const sim::EventSensorConfig& s = info.event_sensors.at(0).value();
+  EXPECT_EQ(draws[0].lab, "A");
+  EXPECT_EQ(draws[0].camera, "rally_00000/ev_a1");
+  EXPECT_DOUBLE_EQ(draws[0].contrast, 0.5 * (s.contrast_on + s.contrast_off));
+  EXPECT_DOUBLE_EQ(draws[0].cutoff_hz, s.cutoff_hz);
+  EXPECT_DOUBLE_EQ(draws[0].refractory_us, double(s.refractory_us));
+  EXPECT_EQ(draws[0].metrics.windows, r.per_recording.at(0).second.windows);
+  // Recordings other than those evaluated: an error naming the camera.
+  const fs::path other =
+      testing::writeShortRecording("rallies_camera_draws_other", "elite", 4245, {"ev_b1"}, 0.1);
+  EXPECT_THROW(cameraDraws("A", r, {other}), Error);
+  // A recording whose recording.yaml does not say how its sensor was drawn: an error.
+  std::ifstream in(dir / "recording.yaml");
+  std::ostringstream kept;
+  for (std::string line; std::getline(in, line);)
+    if (line.find("sensor:") == std::string::npos && line.rfind("      ", 0) != 0)
+      kept << line << "\n";
+  in.close();
+  std::ofstream(dir / "recording.yaml") << kept.str();
+  EXPECT_THROW(cameraDraws("A", r, {dir}), Error);
+  fs::remove_all(dir.parent_path());
+  fs::remove_all(other.parent_path());
 }
 
 // The shipped surface model on a short simulated recording (a seed no training set uses),

@@ -244,6 +244,60 @@ TEST(TruthContacts, RejectsAnUnknownContactType) {
   fs::remove_all(dir);
 }
 
+// Each event camera's pixel model is written with the recording and read back as it was drawn.
+TEST_F(RecordingTest, RecordsEachEventCamerasSensorParameters) {
+  auto cfg = smallConfig();
+  cfg.max_duration_s = 0.1;
+  cfg.randomise_sensor = false;
+  cfg.sensor.contrast_on = 0.41;
+  cfg.sensor.contrast_off = 0.37;
+  cfg.sensor.cutoff_hz = 321.5;
+  cfg.sensor.refractory_us = 77;
+  cfg.sensor.shot_noise_rate_hz = 0.123;
+  writeRecording(cfg, dir_ / "fixed");
+  const auto fixed = readRecordingInfo(dir_ / "fixed");
+  ASSERT_EQ(fixed.event_sensors.size(), fixed.event_files.size());
+  ASSERT_TRUE(fixed.event_sensors[0].has_value());
+  const EventSensorConfig& s = *fixed.event_sensors[0];
+  EXPECT_DOUBLE_EQ(s.contrast_on, 0.41);
+  EXPECT_DOUBLE_EQ(s.contrast_off, 0.37);
+  EXPECT_DOUBLE_EQ(s.cutoff_hz, 321.5);
+  EXPECT_EQ(s.refractory_us, 77);
+  EXPECT_DOUBLE_EQ(s.shot_noise_rate_hz, 0.123);
+  // Drawn parameters come back inside the ranges they were drawn from, and differ from the base.
+  cfg.randomise_sensor = true;
+  writeRecording(cfg, dir_ / "drawn");
+  const auto drawn = readRecordingInfo(dir_ / "drawn");
+  ASSERT_TRUE(drawn.event_sensors.at(0).has_value());
+  const EventSensorConfig& d = *drawn.event_sensors[0];
+  const EventSensorRanges r = labSensorRanges('A');
+  EXPECT_GE(d.contrast_on, r.contrast_lo);
+  EXPECT_LE(d.contrast_on, r.contrast_hi);
+  EXPECT_GE(d.cutoff_hz, r.cutoff_lo_hz);
+  EXPECT_LE(d.cutoff_hz, r.cutoff_hi_hz);
+  EXPECT_NE(d.cutoff_hz, 321.5);
+  // A recording.yaml without the sensor entries (not made by the simulator) reads without them.
+  std::ifstream in(dir_ / "fixed/recording.yaml");
+  std::ostringstream kept;
+  std::string line;
+  bool skipping = false;
+  while (std::getline(in, line)) {
+    const auto indent = line.find_first_not_of(' ');
+    if (line.find("sensor:") != std::string::npos) {
+      skipping = true;
+      continue;
+    }
+    if (skipping && indent != std::string::npos && indent > 4) continue;
+    skipping = false;
+    kept << line << "\n";
+  }
+  in.close();
+  std::ofstream(dir_ / "fixed/recording.yaml") << kept.str();
+  const auto bare = readRecordingInfo(dir_ / "fixed");
+  ASSERT_EQ(bare.event_sensors.size(), 1u);
+  EXPECT_FALSE(bare.event_sensors[0].has_value());
+}
+
 TEST_F(RecordingTest, DeterministicBySeed) {
   auto cfg = smallConfig();
   cfg.max_duration_s = 0.2;

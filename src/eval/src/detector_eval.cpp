@@ -12,6 +12,7 @@
 #include "rallies/core/error.hpp"
 #include "rallies/detect/samples.hpp"
 #include "rallies/eval/crop_stats.hpp"
+#include "rallies/sim/recording.hpp"
 
 namespace rallies::eval {
 namespace fs = std::filesystem;
@@ -235,6 +236,90 @@ DetectorEvalResult evaluateDetector(detect::Detector& model,
   res.inference_ms_per_window = infer_windows ? 1e3 * infer_s / double(infer_windows) : 0.0;
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   return res;
+}
+
+double CameraDraw::lagMs() const {
+  return cutoff_hz > 0 ? 1e3 / (2.0 * std::numbers::pi * cutoff_hz) : 0.0;
+}
+
+std::vector<CameraDraw> cameraDraws(const std::string& lab, const DetectorEvalResult& result,
+                                    const std::vector<fs::path>& recordings) {
+  std::map<std::string, sim::EventSensorConfig> sensors;
+  for (const auto& rec : recordings) {
+    const auto info = sim::readRecordingInfo(rec, sim::FrameFiles::Optional);
+    for (std::size_t k = 0; k < info.event_files.size(); ++k) {
+      const auto& name = info.event_files[k].first;
+      if (k >= info.event_sensors.size() || !info.event_sensors[k])
+        throw Error("'" + rec.string() + "': camera " + name +
+                    " has no sensor entry in recording.yaml (not made by rallies simulate), so "
+                    "its draws are unknown");
+      sensors[rec.filename().string() + "/" + name] = *info.event_sensors[k];
+    }
+  }
+  std::vector<CameraDraw> out;
+  for (const auto& [camera, m] : result.per_recording) {
+    const auto it = sensors.find(camera);
+    if (it == sensors.end())
+      throw Error("camera " + camera + " is in the evaluation but not in the recordings given");
+    const auto& s = it->second;
+    out.push_back({lab, camera, m, 0.5 * (s.contrast_on + s.contrast_off), s.cutoff_hz,
+                   double(s.refractory_us), s.shot_noise_rate_hz});
+  }
+  return out;
+}
+
+DrawFit fitErrorOnDraws(const std::vector<CameraDraw>& cameras) {
+  std::vector<const CameraDraw*> used;
+  std::vector<std::string> labs;
+  for (const auto& c : cameras) {
+    if (c.metrics.detected == 0) continue;
+    used.push_back(&c);
+    if (std::find(labs.begin(), labs.end(), c.lab) == labs.end()) labs.push_back(c.lab);
+  }
+  if (labs.empty()) throw Error("fitErrorOnDraws: no camera has a detected window");
+  DrawFit fit;
+  fit.reference_lab = labs.front();
+  fit.terms.push_back({"intercept"});
+  for (std::size_t l = 1; l < labs.size(); ++l) fit.terms.push_back({"lab " + labs[l]});
+  fit.terms.push_back({"contrast"});
+  fit.terms.push_back({"lag (ms)"});
+  const auto p = Eigen::Index(fit.terms.size());
+  const auto n = Eigen::Index(used.size());
+  if (n < p + 2)
+    throw Error("fitErrorOnDraws: " + std::to_string(n) + " cameras with detections for " +
+                std::to_string(p) + " terms (needs at least " + std::to_string(p + 2) + ")");
+  Eigen::MatrixXd X = Eigen::MatrixXd::Zero(n, p);
+  Eigen::VectorXd y(n), w(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const CameraDraw& c = *used[std::size_t(i)];
+    X(i, 0) = 1.0;
+    const auto lab = std::find(labs.begin(), labs.end(), c.lab) - labs.begin();
+    if (lab > 0) X(i, lab) = 1.0;
+    X(i, p - 2) = c.contrast;
+    X(i, p - 1) = c.lagMs();
+    y(i) = c.metrics.error_px.mean;
+    w(i) = double(c.metrics.detected);
+  }
+  const Eigen::VectorXd sw = w.array().sqrt();
+  const Eigen::MatrixXd Xw = sw.asDiagonal() * X;
+  const Eigen::VectorXd yw = sw.asDiagonal() * y;
+  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(Xw);
+  if (qr.rank() < p)
+    throw Error("fitErrorOnDraws: the cameras' labs and draws do not vary enough to separate " +
+                std::to_string(p) + " terms");
+  const Eigen::VectorXd beta = qr.solve(yw);
+  const Eigen::VectorXd resid = yw - Xw * beta;
+  const double sigma2 = resid.squaredNorm() / double(n - p);
+  const Eigen::MatrixXd cov = sigma2 * (Xw.transpose() * Xw).inverse();
+  for (Eigen::Index k = 0; k < p; ++k) {
+    fit.terms[std::size_t(k)].coefficient = beta(k);
+    fit.terms[std::size_t(k)].std_error = std::sqrt(std::max(0.0, cov(k, k)));
+  }
+  const double ybar = (w.array() * y.array()).sum() / w.sum();
+  const double ss_tot = (w.array() * (y.array() - ybar).square()).sum();
+  fit.r2 = ss_tot > 0 ? 1.0 - resid.squaredNorm() / ss_tot : 0.0;
+  fit.cameras = std::size_t(n);
+  return fit;
 }
 
 std::vector<SpeedBin> bySpeed(const std::vector<DetectorWindow>& windows,

@@ -460,6 +460,9 @@ RecordingInfo readRecordingInfo(const fs::path& dir, FrameFiles frame_policy) {
     const fs::path file = dir / c["file"].asString();
     if (!fs::exists(file)) c["file"].fail("file '" + file.string() + "' is missing");
     info.event_files.emplace_back(c["name"].asString(), file);
+    const auto sensor = c.get("sensor");
+    info.event_sensors.push_back(sensor ? std::optional(parseEventSensorConfig(*sensor))
+                                        : std::nullopt);
   }
   if (const auto frames = root.get("frame_cameras")) {
     for (std::size_t i = 0; i < frames->size(); ++i) {

@@ -114,6 +114,43 @@ std::map<std::string, std::vector<SpeedBin>> bySpeedPerCamera(
     const std::vector<DetectorWindow>& windows, const std::vector<double>& edges,
     double min_speed_for_angle_px_per_ms = 0.5);
 
+/// One camera of one recording: its localisation error and the pixel model it was simulated
+/// with (the recording's `sensor` entry), to tell what the sensor's random draws explain from
+/// what the lab does.
+struct CameraDraw {
+  std::string lab;
+  std::string camera;  ///< "rally_x/ev_a1", as in DetectorEvalResult::per_recording
+  DetectorMetrics metrics;
+  double contrast = 0;  ///< mean of the ON and OFF thresholds (log units)
+  double cutoff_hz = 0, refractory_us = 0, shot_noise_hz = 0;
+  /// The time constant of the photoreceptor's low-pass, 1 / (2 pi cutoff): how far its events
+  /// lag a moving edge (ms).
+  [[nodiscard]] double lagMs() const;
+};
+/// The cameras of `result` (evaluateDetector on `recordings`) with their draws. Throws Error
+/// naming the recording when one has no sensor entry for a camera (not made by the simulator).
+std::vector<CameraDraw> cameraDraws(const std::string& lab, const DetectorEvalResult& result,
+                                    const std::vector<std::filesystem::path>& recordings);
+
+/// A weighted least-squares fit over cameras of their mean localisation error:
+///   error = intercept + sum over the other labs of b_lab [camera in lab] + c contrast + d lag_ms
+/// each camera weighted by its detected windows (its mean's variance goes as 1 / n). A lab's
+/// coefficient is its extra error over `reference_lab` (the first lab met) at the same sensor
+/// draws. Standard errors from the weighted residuals, sigma^2 (X' W X)^-1.
+struct DrawFit {
+  struct Term {
+    std::string name;  ///< "intercept", "lab B", "contrast", "lag (ms)"
+    double coefficient = 0, std_error = 0;
+  };
+  std::string reference_lab;
+  std::vector<Term> terms;
+  std::size_t cameras = 0;
+  double r2 = 0;  ///< weighted coefficient of determination
+};
+/// Cameras without a detected window are left out; throws Error when fewer cameras remain than
+/// the fit has terms plus two, or when the draws do not vary enough to separate the terms.
+DrawFit fitErrorOnDraws(const std::vector<CameraDraw>& cameras);
+
 /// Evaluates `model` on recordings (folders with truth.h5).
 DetectorEvalResult evaluateDetector(detect::Detector& model,
                                     const std::vector<std::filesystem::path>& recordings,

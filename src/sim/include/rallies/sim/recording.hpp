@@ -135,6 +135,9 @@ struct RecordingInfo {
   TimeUs start_us = 0;
   TimeUs end_us = 0;
   std::vector<std::pair<std::string, std::filesystem::path>> event_files;  ///< camera, file
+  /// The pixel model each event camera was simulated with (its `sensor` entry), parallel to
+  /// event_files; empty where recording.yaml has none (recordings not made by the simulator).
+  std::vector<std::optional<EventSensorConfig>> event_sensors;
   std::vector<std::pair<std::string, std::filesystem::path>> frame_files;  ///< camera, file
   /// Frame cameras whose file is gone (FrameFiles::Optional only): a recording whose frames were
   /// removed after labelling (`scripts/detector-data` with RALLIES_DROP_FRAMES=1).
