@@ -507,9 +507,8 @@ void runEvalDetector(const EvalDetArgs& a) {
                                      {"refractory_us", d.refractory_us},
                                      {"shot_noise_hz", d.shot_noise_hz}});
       if (fit) {
-        nlohmann::json fj{{"reference_lab", fit->reference_lab},
-                          {"cameras", fit->cameras},
-                          {"r2", fit->r2}};
+        nlohmann::json fj{
+            {"reference_lab", fit->reference_lab}, {"cameras", fit->cameras}, {"r2", fit->r2}};
         for (const auto& t : fit->terms)
           fj["terms"].push_back(
               {{"name", t.name}, {"coefficient", t.coefficient}, {"std_error", t.std_error}});
@@ -582,8 +581,7 @@ void runEvalDetector(const EvalDetArgs& a) {
           "lab terms against lab {}):\n\n| term | coefficient | standard error |\n|---|---|---|\n",
           fit->cameras, fit->r2, fit->reference_lab);
       for (const auto& t : fit->terms)
-        std::cout << fmt::format("| {} | {:+.3f} | {:.3f} |\n", t.name, t.coefficient,
-                                 t.std_error);
+        std::cout << fmt::format("| {} | {:+.3f} | {:.3f} |\n", t.name, t.coefficient, t.std_error);
     }
     return;
   }
@@ -624,10 +622,10 @@ void runEvalDetector(const EvalDetArgs& a) {
               "cut-off (Hz)", "lag (ms)", "refractory (us)", "shot noise (Hz)"});
     for (const auto& d : draws)
       td.row({d.lab, d.camera, std::to_string(d.metrics.visible),
-              fmt::format("{:.1f} %", 100 * d.metrics.detectionRate()),
-              pm(d.metrics.error_px, 2), fmt::format("{:.2f}", d.contrast),
-              fmt::format("{:.0f}", d.cutoff_hz), fmt::format("{:.2f}", d.lagMs()),
-              fmt::format("{:.0f}", d.refractory_us), fmt::format("{:.2f}", d.shot_noise_hz)});
+              fmt::format("{:.1f} %", 100 * d.metrics.detectionRate()), pm(d.metrics.error_px, 2),
+              fmt::format("{:.2f}", d.contrast), fmt::format("{:.0f}", d.cutoff_hz),
+              fmt::format("{:.2f}", d.lagMs()), fmt::format("{:.0f}", d.refractory_us),
+              fmt::format("{:.2f}", d.shot_noise_hz)});
     std::cout << "every recording's cameras and the sensor parameters they were simulated with\n"
               << td.str() << "\n";
     if (!fit) {

@@ -553,8 +553,9 @@ TEST_F(Cli, EvaluationsRunOnEitherBackendWithTheSameScores) {
 TEST_F(Cli, EvalDetectorByRecordingListsTheSensorDrawsAndFitsTheErrorOnThem) {
   const fs::path one = simulate("one", 0.1, {"--cameras", "ev_a1", "ev_b1"});
   const std::string model = (kModels / "ball_w025.pt").string();
-  const json j = json::parse(ok({"eval", "detector", one.string(), "--model", model, "--threads",
-                                 "1", "--json", "--quiet", "--by-recording", "--period-us", "10000"}));
+  const json j =
+      json::parse(ok({"eval", "detector", one.string(), "--model", model, "--threads", "1",
+                      "--json", "--quiet", "--by-recording", "--period-us", "10000"}));
   ASSERT_EQ(j["by_recording"].size(), 2U);
   const auto info = sim::readRecordingInfo(one);
   ASSERT_EQ(info.event_sensors.size(), 2U);
@@ -574,8 +575,9 @@ TEST_F(Cli, EvalDetectorByRecordingListsTheSensorDrawsAndFitsTheErrorOnThem) {
   ok({"simulate", "--lab", "A", "--preset", "elite", "--seed", "5", "--rallies", "3",
       "--max-duration", "0.1", "--cameras", "ev_a1", "ev_b1", "--out", three.string(), "--quiet",
       "--jobs", "1"});
-  const json f = json::parse(ok({"eval", "detector", three.string(), "--model", model, "--threads",
-                                 "1", "--json", "--quiet", "--by-recording", "--period-us", "10000"}));
+  const json f =
+      json::parse(ok({"eval", "detector", three.string(), "--model", model, "--threads", "1",
+                      "--json", "--quiet", "--by-recording", "--period-us", "10000"}));
   ASSERT_EQ(f["by_recording"].size(), 6U);
   ASSERT_TRUE(f["draw_fit"].is_object()) << f.dump();
   EXPECT_EQ(f["draw_fit"]["reference_lab"], "A");

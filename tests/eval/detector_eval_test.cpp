@@ -313,7 +313,8 @@ TEST(DrawFit, RefusesTooFewCamerasOrDrawsThatCannotSeparateTheTerms) {
   EXPECT_THROW(fitErrorOnDraws(cams), Error);  // 4 cameras for 4 terms
   EXPECT_THROW(fitErrorOnDraws({}), Error);
   std::vector<CameraDraw> same;
-  for (int i = 0; i < 8; ++i) same.push_back(drawOf(i % 2 ? "B" : "A", 0.5 + 0.01 * i, 10, 0.4, 100.0 + 50 * i));
+  for (int i = 0; i < 8; ++i)
+    same.push_back(drawOf(i % 2 ? "B" : "A", 0.5 + 0.01 * i, 10, 0.4, 100.0 + 50 * i));
   EXPECT_THROW(fitErrorOnDraws(same), Error);  // one contrast: the intercept and it are one term
 }
 
