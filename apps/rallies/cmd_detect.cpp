@@ -347,6 +347,7 @@ struct EvalDetArgs {
   bool md = false;
   bool by_camera = false;
   bool by_recording = false;
+  bool by_ball_events = false;
   bool quiet = false;
   std::string windows_csv;
 };
@@ -376,11 +377,22 @@ nlohmann::json metricsJson(const eval::DetectorMetrics& m) {
 /// The speed bins of the detector evaluation's breakdown (px/ms): a ball at rest or at the top
 /// of a toss, slow, and the rest.
 const std::vector<double> kSpeedEdges{0.0, 0.25, 1.0, 3.0};
+/// The bins of the events on the ball's path per window (--by-ball-events).
+const std::vector<std::size_t> kBallEventEdges{0, 100, 200, 400, 800};
+
+std::string ballEventsBinName(const eval::BallEventsBin& b) {
+  return b.max_events == std::numeric_limits<std::size_t>::max()
+             ? fmt::format(">= {}", b.min_events)
+             : fmt::format("{} to {}", b.min_events, b.max_events);
+}
+
+std::string speedRangeName(double min_px_per_ms, double max_px_per_ms) {
+  return std::isfinite(max_px_per_ms) ? fmt::format("{:g} to {:g}", min_px_per_ms, max_px_per_ms)
+                                      : fmt::format(">= {:g}", min_px_per_ms);
+}
 
 std::string speedBinName(const eval::SpeedBin& b) {
-  return std::isfinite(b.max_px_per_ms)
-             ? fmt::format("{:g} to {:g}", b.min_px_per_ms, b.max_px_per_ms)
-             : fmt::format(">= {:g}", b.min_px_per_ms);
+  return speedRangeName(b.min_px_per_ms, b.max_px_per_ms);
 }
 
 /// A bin's median offset along the motion, or "-" where no window is fast enough for one.
@@ -437,16 +449,17 @@ void runEvalDetector(const EvalDetArgs& a) {
     std::ofstream out(a.windows_csv);
     if (!out) throw Error(a.windows_csv + ": cannot write");
     out << "lab,camera,t_us,visible,truth_x,truth_y,truth_r,truth_vx,truth_vy,detected,x,y,r,vx,vy,"
-           "confidence,crop_x0,crop_y0,events\n";
+           "confidence,crop_x0,crop_y0,events,ball_events,ball_centroid_along,ball_centroid_across\n";
     for (const auto& [lab, r] : results)
       for (const auto& w : r.windows)
         out << fmt::format(
             "{},{},{},{},{:.3f},{:.3f},{:.3f},{:.4f},{:.4f},{},{:.3f},{:.3f},{:.3f},{:.4f},{:.4f},"
-            "{:.4f},{},{},{}\n",
+            "{:.4f},{},{},{},{},{:.3f},{:.3f}\n",
             lab, w.camera, w.t_us, int(w.visible), w.truth.x_px, w.truth.y_px, w.truth.r_px,
             w.truth.vx_px_per_ms, w.truth.vy_px_per_ms, int(w.detected), w.answer.x_px,
             w.answer.y_px, w.answer.r_px, w.answer.vx_px_per_ms, w.answer.vy_px_per_ms,
-            w.answer.confidence, w.crop_x0_px, w.crop_y0_px, w.events);
+            w.answer.confidence, w.crop_x0_px, w.crop_y0_px, w.events, w.ball.events,
+            w.ball.centroid_along_px, w.ball.centroid_across_px);
     if (!out) throw Error(a.windows_csv + ": write failed");
   }
   if (a.json) {
@@ -491,6 +504,21 @@ void runEvalDetector(const EvalDetArgs& a) {
                                       {"median_along_px", b.median_along_px}});
           l["by_camera"].push_back(cj);
         }
+      if (a.by_ball_events)
+        for (const auto& b : eval::byBallEvents(r.windows, kSpeedEdges, kBallEventEdges))
+          l["by_ball_events"].push_back(
+              {{"min_px_per_ms", b.min_px_per_ms},
+               {"max_px_per_ms", std::isfinite(b.max_px_per_ms) ? nlohmann::json(b.max_px_per_ms)
+                                                                : nlohmann::json(nullptr)},
+               {"min_events", b.min_events},
+               {"max_events", b.max_events == std::numeric_limits<std::size_t>::max()
+                                  ? nlohmann::json(nullptr)
+                                  : nlohmann::json(b.max_events)},
+               {"visible", b.visible},
+               {"detected", b.detected},
+               {"error_px", b.error_px.mean},
+               {"median_along_px", b.median_along_px},
+               {"median_centroid_along_px", b.median_centroid_along_px}});
       j["labs"].push_back(l);
     }
     if (a.by_recording) {
@@ -562,6 +590,19 @@ void runEvalDetector(const EvalDetArgs& a) {
                                      speedBinName(b), b.visible, 100 * b.detectionRate(),
                                      pm(b.error_px, 2), pm(b.angle_error_deg, 1), alongText(b));
     }
+    if (a.by_ball_events) {
+      std::cout << "\n| lab | true image speed (px/ms) | events on the ball's path | windows | "
+                   "detection | error (px) | offset along the motion (px, median) | path events' "
+                   "centroid along the motion (px, median) |\n"
+                   "|---|---|---|---|---|---|---|---|\n";
+      for (const auto& [lab, r] : results)
+        for (const auto& b : eval::byBallEvents(r.windows, kSpeedEdges, kBallEventEdges))
+          std::cout << fmt::format("| {} | {} | {} | {} | {:.1f} % | {} | {:+.2f} | {:+.2f} |\n",
+                                   lab, speedRangeName(b.min_px_per_ms, b.max_px_per_ms),
+                                   ballEventsBinName(b), b.visible, 100 * b.detectionRate(),
+                                   pm(b.error_px, 2), b.median_along_px,
+                                   b.median_centroid_along_px);
+    }
     if (a.by_recording) {
       std::cout << "\n| lab | recording / camera | windows (ball visible) | detection | error (px) "
                    "| contrast | cut-off (Hz) | lag (ms) | refractory (us) | shot noise (Hz) |\n"
@@ -615,6 +656,16 @@ void runEvalDetector(const EvalDetArgs& a) {
                   fmt::format("{:.1f} %", 100 * b.detectionRate()), pm(b.error_px, 2),
                   pm(b.angle_error_deg, 1), alongText(b)});
       std::cout << tc.str() << "\n";
+    }
+    if (a.by_ball_events) {
+      Table tb({"true image speed (px/ms)", "events on the ball's path", "visible", "detection",
+                "error (px)", "along the motion (px, median)", "events' centroid along (px)"});
+      for (const auto& b : eval::byBallEvents(r.windows, kSpeedEdges, kBallEventEdges))
+        tb.row({speedRangeName(b.min_px_per_ms, b.max_px_per_ms), ballEventsBinName(b),
+                std::to_string(b.visible), fmt::format("{:.1f} %", 100 * b.detectionRate()),
+                pm(b.error_px, 2), fmt::format("{:+.2f}", b.median_along_px),
+                fmt::format("{:+.2f}", b.median_centroid_along_px)});
+      std::cout << tb.str() << "\n";
     }
   }
   if (a.by_recording) {
@@ -1258,6 +1309,8 @@ void addEvalDetectorCommands(CLI::App& eval) {
   c->add_flag("--by-recording", a->by_recording,
               "Also list every recording's cameras with the sensor parameters they were "
               "simulated with, and fit the error on the lab, the contrast and the pixel lag");
+  c->add_flag("--by-ball-events", a->by_ball_events,
+              "Also split the speed bins by the events on the ball's path in the window");
   c->add_flag("--quiet", a->quiet, "No progress bar");
   c->add_option("--windows", a->windows_csv,
                 "Write every window (truth, answer, detected) to this CSV file");

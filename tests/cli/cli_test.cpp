@@ -515,7 +515,7 @@ TEST_F(Cli, EvaluationsRunOnEitherBackendWithTheSameScores) {
   // --by-camera: the same bins per camera name, summing to them.
   const json per = json::parse(
       ok({"eval", "detector", rec.string(), "--model", (kModels / "ball_w025.pt").string(),
-          "--threads", "1", "--json", "--quiet", "--by-camera"}));
+          "--threads", "1", "--json", "--quiet", "--by-camera", "--by-ball-events"}));
   const json& cams = per["labs"][0]["by_camera"];
   ASSERT_EQ(cams.size(), 1U);
   EXPECT_EQ(cams[0]["camera"], "ev_a1");
@@ -524,6 +524,10 @@ TEST_F(Cli, EvaluationsRunOnEitherBackendWithTheSameScores) {
     EXPECT_EQ(cams[0]["by_speed"][i]["visible"], a["by_speed"][i]["visible"]);
     EXPECT_EQ(cams[0]["by_speed"][i]["median_along_px"], a["by_speed"][i]["median_along_px"]);
   }
+  // --by-ball-events: the speed bins split by the events on the ball's path, summing to them.
+  int in_cells = 0;
+  for (const auto& cell : per["labs"][0]["by_ball_events"]) in_cells += cell["visible"].get<int>();
+  EXPECT_EQ(in_cells, a["visible"].get<int>());
   // --windows: one CSV row per window, agreeing with the counts.
   const fs::path csv = dir_ / "windows.csv";
   ok({"eval", "detector", rec.string(), "--model", (kModels / "ball_w025.pt").string(), "--threads",
@@ -538,7 +542,7 @@ TEST_F(Cli, EvaluationsRunOnEitherBackendWithTheSameScores) {
     std::vector<std::string> f;
     std::istringstream ls(line);
     for (std::string x; std::getline(ls, x, ',');) f.push_back(x);
-    ASSERT_EQ(f.size(), 19U) << line;
+    ASSERT_EQ(f.size(), 22U) << line;
     detected += f[9] == "1";
   }
   EXPECT_EQ(rows, a["windows"].get<int>());

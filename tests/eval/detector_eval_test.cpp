@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <sstream>
 
@@ -247,6 +248,94 @@ TEST(DetectorEvalStats, BySpeedGroupsTheWindowsByTheTrueImageSpeed) {
   EXPECT_NEAR(a[1].median_along_px, 0.5, 1e-12);
 }
 
+// Events on the ball's path: inside the radius (plus margin) of the swept segment, counted;
+// their centroid from the ball's end position, along and across the motion.
+TEST(DetectorEvalStats, BallPathEventsCountTheSweptDiscAndPlaceTheirCentroid) {
+  detect::BallTarget ball;
+  ball.x_px = 100;
+  ball.y_px = 50;
+  ball.r_px = 4;
+  ball.vx_px_per_ms = 2;  // 10 px to the right over a 5 ms window: the path runs from x = 90
+  std::vector<Event> ev;
+  const auto add = [&](int x, int y) {
+    ev.push_back({TimeUs(ev.size()), std::uint16_t(x), std::uint16_t(y), 1});
+  };
+  add(100, 50);  // at the end position
+  add(90, 50);   // at the start position
+  add(95, 55);   // 5 px off the path's middle: within 4 + 1
+  add(95, 56);   // 6 px off: outside
+  add(106, 50);  // 6 px ahead of the end: outside
+  add(85, 50);   // 5 px behind the start: within 4 + 1
+  add(300, 300);
+  const BallPathEvents p = ballPathEvents(ev, ball, 5.0);
+  EXPECT_EQ(p.events, 4U);
+  // Centroid of (0,0), (-10,0), (-5,5), (-15,0) from the end: (-7.5, 1.25); y down, motion +x,
+  // so +y is to the right of the motion.
+  EXPECT_NEAR(p.centroid_along_px, -7.5, 1e-12);
+  EXPECT_NEAR(p.centroid_across_px, 1.25, 1e-12);
+  EXPECT_EQ(ballPathEvents(ev, ball, 5.0, 0.0).events, 2U);  // (95,55) and (85,50) need the margin
+  // The same geometry moving -y (up in the image): along and across turn with it.
+  detect::BallTarget up = ball;
+  up.vx_px_per_ms = 0;
+  up.vy_px_per_ms = -2;
+  std::vector<Event> ev_up;
+  for (const auto& e : ev)
+    ev_up.push_back({e.t_us, std::uint16_t(100 + (e.y - 50)), std::uint16_t(50 - (e.x - 100)), 1});
+  const BallPathEvents q = ballPathEvents(ev_up, up, 5.0);
+  EXPECT_EQ(q.events, 4U);
+  EXPECT_NEAR(q.centroid_along_px, -7.5, 1e-12);
+  EXPECT_NEAR(q.centroid_across_px, 1.25, 1e-12);
+  // A ball at rest: the disc only, no direction.
+  detect::BallTarget rest = ball;
+  rest.vx_px_per_ms = 0;
+  const BallPathEvents r = ballPathEvents(ev, rest, 5.0);
+  EXPECT_EQ(r.events, 1U);
+  EXPECT_EQ(r.centroid_along_px, 0.0);
+  detect::BallTarget none;
+  EXPECT_EQ(ballPathEvents(ev, none, 5.0).events, 0U);
+}
+
+TEST(DetectorEvalStats, ByBallEventsSplitsEachSpeedBinByThePathEvents) {
+  const auto window = [](double vx, std::size_t events, bool detected, double dx, double cen) {
+    DetectorWindow w;
+    w.visible = true;
+    w.detected = detected;
+    w.truth.x_px = 100;
+    w.truth.y_px = 50;
+    w.truth.vx_px_per_ms = vx;
+    w.answer.x_px = 100 + dx;
+    w.answer.y_px = 50;
+    w.ball.events = events;
+    w.ball.centroid_along_px = cen;
+    return w;
+  };
+  std::vector<DetectorWindow> windows{window(2.0, 50, true, 0.4, -3),
+                                      window(2.0, 60, true, -0.2, -4),
+                                      window(2.0, 60, false, 0, -5),
+                                      window(2.0, 500, true, 0.1, -6),
+                                      window(0.1, 10, true, 1.0, -1)};
+  DetectorWindow hidden = window(2.0, 50, false, 0, 0);
+  hidden.visible = false;
+  windows.push_back(hidden);
+  const auto cells = byBallEvents(windows, {0.0, 1.0}, {0, 100}, 0.5);
+  ASSERT_EQ(cells.size(), 3U);  // (slow, < 100), (fast, < 100), (fast, >= 100)
+  EXPECT_EQ(cells[0].visible, 1U);
+  EXPECT_EQ(cells[0].median_along_px, 0.0);  // too slow for a direction
+  EXPECT_EQ(cells[0].median_centroid_along_px, 0.0);
+  EXPECT_DOUBLE_EQ(cells[1].min_px_per_ms, 1.0);
+  EXPECT_EQ(cells[1].max_events, 100U);
+  EXPECT_EQ(cells[1].visible, 3U);
+  EXPECT_EQ(cells[1].detected, 2U);
+  EXPECT_NEAR(cells[1].error_px.mean, 0.3, 1e-12);
+  EXPECT_NEAR(cells[1].median_centroid_along_px, -4.0, 1e-12);  // over all three windows
+  EXPECT_EQ(cells[2].min_events, 100U);
+  EXPECT_EQ(cells[2].max_events, std::numeric_limits<std::size_t>::max());
+  EXPECT_NEAR(cells[2].median_along_px, 0.1, 1e-12);
+  EXPECT_THROW(byBallEvents(windows, {0.0, 1.0}, {10, 100}), Error);
+  EXPECT_THROW(byBallEvents(windows, {0.0, 1.0}, {0, 100, 100}), Error);
+  EXPECT_THROW(byBallEvents(windows, {0.5, 1.0}, {0, 100}), Error);
+}
+
 TEST(DetectorEval, BadRequestsAreErrors) {
   detect::ModelConfig mc;
   mc.width = 0.125;
@@ -374,14 +463,20 @@ TEST(ShippedModel, FindsTheBallInASimulatedRecording) {
   EXPECT_EQ(r.all.visible + r.all.absent, r.all.windows);
   // One record per window, agreeing with the counts.
   ASSERT_EQ(r.windows.size(), r.all.windows);
-  std::size_t detected = 0;
+  std::size_t detected = 0, ball_events = 0;
   for (const auto& w : r.windows) {
     detected += w.detected ? 1 : 0;
+    EXPECT_LE(w.ball.events, w.events);
+    if (!w.visible) {
+      EXPECT_EQ(w.ball.events, 0U);
+    }
+    ball_events += w.ball.events;
     if (w.detected) {
       EXPECT_GE(w.answer.confidence, cfg.threshold);
     }
   }
   EXPECT_EQ(detected, r.all.detected);
+  EXPECT_GT(ball_events, 20 * r.all.visible);  // a moving ball leaves a trail of events
   // The OpenCV backend runs the same weights: the same windows and the same scores.
   model.setBackend(detect::Backend::OpenCv);
   const DetectorEvalResult cv = evaluateDetector(model, {dir}, cfg);

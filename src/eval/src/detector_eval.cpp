@@ -103,6 +103,34 @@ struct Collector {
 
 }  // namespace
 
+BallPathEvents ballPathEvents(std::span<const Event> window, const detect::BallTarget& ball,
+                              double window_ms, double margin_px) {
+  BallPathEvents out;
+  if (!(ball.r_px > 0) || !std::isfinite(ball.x_px) || !std::isfinite(ball.y_px)) return out;
+  const double reach = ball.r_px + margin_px;
+  // The segment from where the centre was at the window's start to where it is at its end.
+  const double ax = ball.x_px - ball.vx_px_per_ms * window_ms;
+  const double ay = ball.y_px - ball.vy_px_per_ms * window_ms;
+  const double dx = ball.x_px - ax, dy = ball.y_px - ay;
+  const double len2 = dx * dx + dy * dy;
+  double sx = 0, sy = 0;
+  for (const Event& e : window) {
+    const double ex = double(e.x) - ax, ey = double(e.y) - ay;
+    const double s = len2 > 0 ? std::clamp((ex * dx + ey * dy) / len2, 0.0, 1.0) : 0.0;
+    const double qx = ex - s * dx, qy = ey - s * dy;
+    if (qx * qx + qy * qy > reach * reach) continue;
+    ++out.events;
+    sx += double(e.x) - ball.x_px;
+    sy += double(e.y) - ball.y_px;
+  }
+  if (out.events == 0 || len2 <= 0) return out;
+  const double len = std::sqrt(len2), ux = dx / len, uy = dy / len;
+  const double cx = sx / double(out.events), cy = sy / double(out.events);
+  out.centroid_along_px = cx * ux + cy * uy;
+  out.centroid_across_px = -cx * uy + cy * ux;  // right of the motion with y down
+  return out;
+}
+
 DetectorEvalResult evaluateDetector(detect::Detector& model,
                                     const std::vector<fs::path>& recordings,
                                     const DetectorEvalConfig& cfg,
@@ -188,7 +216,9 @@ DetectorEvalResult evaluateDetector(detect::Detector& model,
           w.truth = l.ball;
           w.crop_x0_px = inputs[k].x0_px;
           w.crop_y0_px = inputs[k].y0_px;
-          w.events = cam.window(l.t_us, spec.window_us).size();
+          const auto events = cam.window(l.t_us, spec.window_us);
+          w.events = events.size();
+          if (l.visible) w.ball = ballPathEvents(events, l.ball, 1e-3 * double(spec.window_us));
           col.add(l, dets[k], cfg, w);
           res.windows.push_back(std::move(w));
         }
@@ -358,6 +388,65 @@ std::vector<SpeedBin> bySpeed(const std::vector<DetectorWindow>& windows,
     bins[i].median_along_px = medianOf(along[i]);
   }
   return bins;
+}
+
+std::vector<BallEventsBin> byBallEvents(const std::vector<DetectorWindow>& windows,
+                                        const std::vector<double>& speed_edges,
+                                        const std::vector<std::size_t>& event_edges,
+                                        double min_speed_for_along_px_per_ms) {
+  if (speed_edges.empty() || speed_edges.front() != 0.0)
+    throw Error("byBallEvents: the speed bins' edges must start at 0 px/ms");
+  for (std::size_t i = 1; i < speed_edges.size(); ++i)
+    if (!(speed_edges[i] > speed_edges[i - 1]))
+      throw Error("byBallEvents: the speed bins' edges must increase");
+  if (event_edges.empty() || event_edges.front() != 0)
+    throw Error("byBallEvents: the event bins' edges must start at 0 events");
+  for (std::size_t i = 1; i < event_edges.size(); ++i)
+    if (event_edges[i] <= event_edges[i - 1])
+      throw Error("byBallEvents: the event bins' edges must increase");
+  const std::size_t ns = speed_edges.size(), ne = event_edges.size();
+  std::vector<BallEventsBin> cells(ns * ne);
+  std::vector<std::vector<double>> err(cells.size()), along(cells.size()), cen(cells.size());
+  for (std::size_t i = 0; i < ns; ++i)
+    for (std::size_t k = 0; k < ne; ++k) {
+      BallEventsBin& b = cells[i * ne + k];
+      b.min_px_per_ms = speed_edges[i];
+      b.max_px_per_ms =
+          i + 1 < ns ? speed_edges[i + 1] : std::numeric_limits<double>::infinity();
+      b.min_events = event_edges[k];
+      b.max_events = k + 1 < ne ? event_edges[k + 1] : std::numeric_limits<std::size_t>::max();
+    }
+  for (const auto& w : windows) {
+    if (!w.visible) continue;
+    const double ts = std::hypot(w.truth.vx_px_per_ms, w.truth.vy_px_per_ms);
+    const auto i = std::size_t(std::upper_bound(speed_edges.begin(), speed_edges.end(), ts) -
+                               speed_edges.begin()) -
+                   1;
+    const auto k = std::size_t(std::upper_bound(event_edges.begin(), event_edges.end(),
+                                                w.ball.events) -
+                               event_edges.begin()) -
+                   1;
+    const std::size_t c = i * ne + k;
+    ++cells[c].visible;
+    const bool moving = ts >= min_speed_for_along_px_per_ms;
+    if (moving && w.ball.events > 0) cen[c].push_back(w.ball.centroid_along_px);
+    if (!w.detected) continue;
+    ++cells[c].detected;
+    err[c].push_back(std::hypot(w.answer.x_px - w.truth.x_px, w.answer.y_px - w.truth.y_px));
+    if (moving)
+      along[c].push_back(((w.answer.x_px - w.truth.x_px) * w.truth.vx_px_per_ms +
+                          (w.answer.y_px - w.truth.y_px) * w.truth.vy_px_per_ms) /
+                         ts);
+  }
+  std::vector<BallEventsBin> out;
+  for (std::size_t c = 0; c < cells.size(); ++c) {
+    if (cells[c].visible == 0) continue;
+    cells[c].error_px = meanAndStd(err[c]);
+    cells[c].median_along_px = along[c].empty() ? 0.0 : medianOf(along[c]);
+    cells[c].median_centroid_along_px = cen[c].empty() ? 0.0 : medianOf(cen[c]);
+    out.push_back(cells[c]);
+  }
+  return out;
 }
 
 std::map<std::string, std::vector<SpeedBin>> bySpeedPerCamera(

@@ -21,6 +21,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
@@ -69,6 +70,21 @@ struct DetectorMetrics {
   }
 };
 
+/// The events of a window that lie on the ball's path through it: within the ball's radius plus
+/// `margin_px` of the segment its centre swept over the last `window_ms`, taken as a straight
+/// line along its image velocity at the window's end (the truth's). How much signal the ball
+/// gave the detector, and where it lies: the centroid of those events from the ball's centre at
+/// the window's end, along the motion (negative: behind it; a ball's events trail it, half the
+/// swept length for an even spread) and across it (positive to the right of the motion in the
+/// image, x right, y down); both 0 without events or, along and across, without motion.
+struct BallPathEvents {
+  std::size_t events = 0;
+  double centroid_along_px = 0, centroid_across_px = 0;
+};
+/// An empty result for a ball without radius or position.
+BallPathEvents ballPathEvents(std::span<const Event> window, const detect::BallTarget& ball,
+                              double window_ms, double margin_px = 1.0);
+
 /// One evaluated window: the truth and the answer (the most confident detection at or above
 /// the threshold; confidence 0 when there is none).
 struct DetectorWindow {
@@ -80,7 +96,10 @@ struct DetectorWindow {
   bool detected = false;               ///< a visible ball and an answer within the match radius
   int crop_x0_px = 0, crop_y0_px = 0;  ///< the crop's origin (0, 0 in full-frame mode)
   std::size_t events = 0;              ///< events in the window (the whole camera)
+  BallPathEvents ball;                 ///< the window's events on the ball's path (visible)
 };
+
+
 
 struct DetectorEvalResult {
   DetectorMetrics all;
@@ -150,6 +169,29 @@ struct DrawFit {
 /// Cameras without a detected window are left out; throws Error when fewer cameras remain than
 /// the fit has terms plus two, or when the draws do not vary enough to separate the terms.
 DrawFit fitErrorOnDraws(const std::vector<CameraDraw>& cameras);
+
+/// Windows with a visible ball grouped by the ball's true image speed (`speed_edges`, as
+/// bySpeed) and within that by the events on its path (`event_edges`, increasing from 0;
+/// DetectorWindow::ball): whether a lab's ball gives fewer events, and whether its error follows
+/// from that. Per cell the detection rate and, over its detected windows, the mean error and the
+/// median offset of the answers along the motion (as SpeedBin), and over all its windows the
+/// median centroid of the path events along the motion (BallPathEvents; the along medians only
+/// where the speed reaches `min_speed_for_along_px_per_ms`). Cells without windows are left out.
+struct BallEventsBin {
+  double min_px_per_ms = 0, max_px_per_ms = 0;  ///< max: +infinity for the last speed bin
+  std::size_t min_events = 0, max_events = 0;   ///< max: SIZE_MAX for the last events bin
+  std::size_t visible = 0, detected = 0;
+  MeanStd error_px;
+  double median_along_px = 0, median_centroid_along_px = 0;
+  [[nodiscard]] double detectionRate() const {
+    return visible ? double(detected) / double(visible) : 0.0;
+  }
+};
+/// Both edge lists must increase and start at 0 (an Error otherwise).
+std::vector<BallEventsBin> byBallEvents(const std::vector<DetectorWindow>& windows,
+                                        const std::vector<double>& speed_edges,
+                                        const std::vector<std::size_t>& event_edges,
+                                        double min_speed_for_along_px_per_ms = 0.5);
 
 /// Evaluates `model` on recordings (folders with truth.h5).
 DetectorEvalResult evaluateDetector(detect::Detector& model,
