@@ -449,7 +449,8 @@ void runEvalDetector(const EvalDetArgs& a) {
     std::ofstream out(a.windows_csv);
     if (!out) throw Error(a.windows_csv + ": cannot write");
     out << "lab,camera,t_us,visible,truth_x,truth_y,truth_r,truth_vx,truth_vy,detected,x,y,r,vx,vy,"
-           "confidence,crop_x0,crop_y0,events,ball_events,ball_centroid_along,ball_centroid_across\n";
+           "confidence,crop_x0,crop_y0,events,ball_events,ball_centroid_along,ball_centroid_"
+           "across\n";
     for (const auto& [lab, r] : results)
       for (const auto& w : r.windows)
         out << fmt::format(

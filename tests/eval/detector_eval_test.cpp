@@ -309,11 +309,10 @@ TEST(DetectorEvalStats, ByBallEventsSplitsEachSpeedBinByThePathEvents) {
     w.ball.centroid_along_px = cen;
     return w;
   };
-  std::vector<DetectorWindow> windows{window(2.0, 50, true, 0.4, -3),
-                                      window(2.0, 60, true, -0.2, -4),
-                                      window(2.0, 60, false, 0, -5),
-                                      window(2.0, 500, true, 0.1, -6),
-                                      window(0.1, 10, true, 1.0, -1)};
+  std::vector<DetectorWindow> windows{
+      window(2.0, 50, true, 0.4, -3), window(2.0, 60, true, -0.2, -4),
+      window(2.0, 60, false, 0, -5), window(2.0, 500, true, 0.1, -6),
+      window(0.1, 10, true, 1.0, -1)};
   DetectorWindow hidden = window(2.0, 50, false, 0, 0);
   hidden.visible = false;
   windows.push_back(hidden);

@@ -411,8 +411,7 @@ std::vector<BallEventsBin> byBallEvents(const std::vector<DetectorWindow>& windo
     for (std::size_t k = 0; k < ne; ++k) {
       BallEventsBin& b = cells[i * ne + k];
       b.min_px_per_ms = speed_edges[i];
-      b.max_px_per_ms =
-          i + 1 < ns ? speed_edges[i + 1] : std::numeric_limits<double>::infinity();
+      b.max_px_per_ms = i + 1 < ns ? speed_edges[i + 1] : std::numeric_limits<double>::infinity();
       b.min_events = event_edges[k];
       b.max_events = k + 1 < ne ? event_edges[k + 1] : std::numeric_limits<std::size_t>::max();
     }
@@ -422,10 +421,10 @@ std::vector<BallEventsBin> byBallEvents(const std::vector<DetectorWindow>& windo
     const auto i = std::size_t(std::upper_bound(speed_edges.begin(), speed_edges.end(), ts) -
                                speed_edges.begin()) -
                    1;
-    const auto k = std::size_t(std::upper_bound(event_edges.begin(), event_edges.end(),
-                                                w.ball.events) -
-                               event_edges.begin()) -
-                   1;
+    const auto k =
+        std::size_t(std::upper_bound(event_edges.begin(), event_edges.end(), w.ball.events) -
+                    event_edges.begin()) -
+        1;
     const std::size_t c = i * ne + k;
     ++cells[c].visible;
     const bool moving = ts >= min_speed_for_along_px_per_ms;

@@ -99,8 +99,6 @@ struct DetectorWindow {
   BallPathEvents ball;                 ///< the window's events on the ball's path (visible)
 };
 
-
-
 struct DetectorEvalResult {
   DetectorMetrics all;
   std::vector<DetectorWindow> windows;  ///< every window, in evaluation order
