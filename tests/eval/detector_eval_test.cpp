@@ -189,18 +189,24 @@ TEST(RealCropRecordings, ImageDirectionsNameTheEightSectors) {
   EXPECT_EQ(imageDirection({0, 0}), "none");
 }
 
+/// A window whose true ball sits at (100, 50) moving at vx px/ms, answered dx px off in x.
+DetectorWindow windowAlongX(double vx, bool visible, bool detected, double dx) {
+  DetectorWindow w;
+  w.visible = visible;
+  w.detected = detected;
+  w.truth.x_px = 100;
+  w.truth.y_px = 50;
+  w.truth.vx_px_per_ms = vx;
+  w.answer.x_px = 100 + dx;
+  w.answer.y_px = 50;
+  return w;
+}
+
 // Windows grouped by the ball's true image speed: rates, errors and angles per bin.
 TEST(DetectorEvalStats, BySpeedGroupsTheWindowsByTheTrueImageSpeed) {
   const auto window = [](double vx, bool visible, bool detected, double dx, double avx,
                          double avy) {
-    DetectorWindow w;
-    w.visible = visible;
-    w.detected = detected;
-    w.truth.x_px = 100;
-    w.truth.y_px = 50;
-    w.truth.vx_px_per_ms = vx;
-    w.answer.x_px = 100 + dx;
-    w.answer.y_px = 50;
+    DetectorWindow w = windowAlongX(vx, visible, detected, dx);
     w.answer.vx_px_per_ms = avx;
     w.answer.vy_px_per_ms = avy;
     w.answer.confidence = detected ? 0.9F : 0.0F;
@@ -297,14 +303,7 @@ TEST(DetectorEvalStats, BallPathEventsCountTheSweptDiscAndPlaceTheirCentroid) {
 
 TEST(DetectorEvalStats, ByBallEventsSplitsEachSpeedBinByThePathEvents) {
   const auto window = [](double vx, std::size_t events, bool detected, double dx, double cen) {
-    DetectorWindow w;
-    w.visible = true;
-    w.detected = detected;
-    w.truth.x_px = 100;
-    w.truth.y_px = 50;
-    w.truth.vx_px_per_ms = vx;
-    w.answer.x_px = 100 + dx;
-    w.answer.y_px = 50;
+    DetectorWindow w = windowAlongX(vx, true, detected, dx);
     w.ball.events = events;
     w.ball.centroid_along_px = cen;
     return w;
