@@ -352,13 +352,46 @@ DrawFit fitErrorOnDraws(const std::vector<CameraDraw>& cameras) {
   return fit;
 }
 
+namespace {
+
+/// Throws Error unless `edges` start at 0 and increase (`what`: "speed", "event"; `unit`).
+template <typename T>
+void checkBinEdges(const char* fn, const char* what, const char* unit,
+                   const std::vector<T>& edges) {
+  if (edges.empty() || edges.front() != T(0))
+    throw Error(std::string(fn) + ": the " + what + " bins' edges must start at 0 " + unit);
+  for (std::size_t i = 1; i < edges.size(); ++i)
+    if (!(edges[i] > edges[i - 1]))
+      throw Error(std::string(fn) + ": the " + what + " bins' edges must increase");
+}
+
+/// The bin of `value` among edges that start at 0 (the last bin is open above).
+template <typename T>
+std::size_t binOf(const std::vector<T>& edges, T value) {
+  return std::size_t(std::upper_bound(edges.begin(), edges.end(), value) - edges.begin()) - 1;
+}
+
+double trueImageSpeed(const DetectorWindow& w) {
+  return std::hypot(w.truth.vx_px_per_ms, w.truth.vy_px_per_ms);
+}
+
+double centreErrorPx(const DetectorWindow& w) {
+  return std::hypot(w.answer.x_px - w.truth.x_px, w.answer.y_px - w.truth.y_px);
+}
+
+/// The answer's offset from the truth along the true motion (positive ahead); `speed` > 0.
+double alongMotionPx(const DetectorWindow& w, double speed) {
+  return ((w.answer.x_px - w.truth.x_px) * w.truth.vx_px_per_ms +
+          (w.answer.y_px - w.truth.y_px) * w.truth.vy_px_per_ms) /
+         speed;
+}
+
+}  // namespace
+
 std::vector<SpeedBin> bySpeed(const std::vector<DetectorWindow>& windows,
                               const std::vector<double>& edges,
                               double min_speed_for_angle_px_per_ms) {
-  if (edges.empty() || edges.front() != 0.0)
-    throw Error("bySpeed: the speed bins' edges must start at 0 px/ms");
-  for (std::size_t i = 1; i < edges.size(); ++i)
-    if (!(edges[i] > edges[i - 1])) throw Error("bySpeed: the speed bins' edges must increase");
+  checkBinEdges("bySpeed", "speed", "px/ms", edges);
   std::vector<SpeedBin> bins(edges.size());
   std::vector<std::vector<double>> err(edges.size()), ang(edges.size()), along(edges.size());
   for (std::size_t i = 0; i < edges.size(); ++i) {
@@ -368,18 +401,15 @@ std::vector<SpeedBin> bySpeed(const std::vector<DetectorWindow>& windows,
   }
   for (const auto& w : windows) {
     if (!w.visible) continue;
-    const double ts = std::hypot(w.truth.vx_px_per_ms, w.truth.vy_px_per_ms);
-    const auto i =
-        std::size_t(std::upper_bound(edges.begin(), edges.end(), ts) - edges.begin()) - 1;
+    const double ts = trueImageSpeed(w);
+    const std::size_t i = binOf(edges, ts);
     ++bins[i].visible;
     if (!w.detected) continue;
     ++bins[i].detected;
-    err[i].push_back(std::hypot(w.answer.x_px - w.truth.x_px, w.answer.y_px - w.truth.y_px));
+    err[i].push_back(centreErrorPx(w));
     if (ts >= min_speed_for_angle_px_per_ms) {
       ang[i].push_back(angleErrorDeg(w.answer, w.truth));
-      along[i].push_back(((w.answer.x_px - w.truth.x_px) * w.truth.vx_px_per_ms +
-                          (w.answer.y_px - w.truth.y_px) * w.truth.vy_px_per_ms) /
-                         ts);
+      along[i].push_back(alongMotionPx(w, ts));
     }
   }
   for (std::size_t i = 0; i < bins.size(); ++i) {
@@ -394,16 +424,8 @@ std::vector<BallEventsBin> byBallEvents(const std::vector<DetectorWindow>& windo
                                         const std::vector<double>& speed_edges,
                                         const std::vector<std::size_t>& event_edges,
                                         double min_speed_for_along_px_per_ms) {
-  if (speed_edges.empty() || speed_edges.front() != 0.0)
-    throw Error("byBallEvents: the speed bins' edges must start at 0 px/ms");
-  for (std::size_t i = 1; i < speed_edges.size(); ++i)
-    if (!(speed_edges[i] > speed_edges[i - 1]))
-      throw Error("byBallEvents: the speed bins' edges must increase");
-  if (event_edges.empty() || event_edges.front() != 0)
-    throw Error("byBallEvents: the event bins' edges must start at 0 events");
-  for (std::size_t i = 1; i < event_edges.size(); ++i)
-    if (event_edges[i] <= event_edges[i - 1])
-      throw Error("byBallEvents: the event bins' edges must increase");
+  checkBinEdges("byBallEvents", "speed", "px/ms", speed_edges);
+  checkBinEdges("byBallEvents", "event", "events", event_edges);
   const std::size_t ns = speed_edges.size(), ne = event_edges.size();
   std::vector<BallEventsBin> cells(ns * ne);
   std::vector<std::vector<double>> err(cells.size()), along(cells.size()), cen(cells.size());
@@ -417,25 +439,15 @@ std::vector<BallEventsBin> byBallEvents(const std::vector<DetectorWindow>& windo
     }
   for (const auto& w : windows) {
     if (!w.visible) continue;
-    const double ts = std::hypot(w.truth.vx_px_per_ms, w.truth.vy_px_per_ms);
-    const auto i = std::size_t(std::upper_bound(speed_edges.begin(), speed_edges.end(), ts) -
-                               speed_edges.begin()) -
-                   1;
-    const auto k =
-        std::size_t(std::upper_bound(event_edges.begin(), event_edges.end(), w.ball.events) -
-                    event_edges.begin()) -
-        1;
-    const std::size_t c = i * ne + k;
+    const double ts = trueImageSpeed(w);
+    const std::size_t c = binOf(speed_edges, ts) * ne + binOf(event_edges, w.ball.events);
     ++cells[c].visible;
     const bool moving = ts >= min_speed_for_along_px_per_ms;
     if (moving && w.ball.events > 0) cen[c].push_back(w.ball.centroid_along_px);
     if (!w.detected) continue;
     ++cells[c].detected;
-    err[c].push_back(std::hypot(w.answer.x_px - w.truth.x_px, w.answer.y_px - w.truth.y_px));
-    if (moving)
-      along[c].push_back(((w.answer.x_px - w.truth.x_px) * w.truth.vx_px_per_ms +
-                          (w.answer.y_px - w.truth.y_px) * w.truth.vy_px_per_ms) /
-                         ts);
+    err[c].push_back(centreErrorPx(w));
+    if (moving) along[c].push_back(alongMotionPx(w, ts));
   }
   std::vector<BallEventsBin> out;
   for (std::size_t c = 0; c < cells.size(); ++c) {
