@@ -348,6 +348,7 @@ struct EvalDetArgs {
   bool by_camera = false;
   bool by_recording = false;
   bool by_ball_events = false;
+  bool by_direction = false;
   bool quiet = false;
   std::string windows_csv;
 };
@@ -379,6 +380,22 @@ nlohmann::json metricsJson(const eval::DetectorMetrics& m) {
 const std::vector<double> kSpeedEdges{0.0, 0.25, 1.0, 3.0};
 /// The bins of the events on the ball's path per window (--by-ball-events).
 const std::vector<std::size_t> kBallEventEdges{0, 100, 200, 400, 800};
+/// The direction sectors of --by-direction: right, down-right, ... (image directions, y down).
+constexpr int kDirectionSectors = 8;
+
+nlohmann::json directionJson(const eval::DirectionBin& b) {
+  return {{"min_px_per_ms", b.min_px_per_ms},
+          {"max_px_per_ms", std::isfinite(b.max_px_per_ms) ? nlohmann::json(b.max_px_per_ms)
+                                                           : nlohmann::json(nullptr)},
+          {"direction", eval::directionName(b, kDirectionSectors)},
+          {"direction_deg", b.centre_deg},
+          {"visible", b.visible},
+          {"detected", b.detected},
+          {"error_px", b.error_px.mean},
+          {"along_px", {{"mean", b.along_px.mean}, {"std", b.along_px.std}}},
+          {"across_px", {{"mean", b.across_px.mean}, {"std", b.across_px.std}}},
+          {"median_centroid_along_px", b.median_centroid_along_px}};
+}
 
 std::string ballEventsBinName(const eval::BallEventsBin& b) {
   return b.max_events == std::numeric_limits<std::size_t>::max()
@@ -495,14 +512,17 @@ void runEvalDetector(const EvalDetArgs& a) {
              {"angle_n", b.angle_error_deg.n},
              {"median_along_px", b.median_along_px}});
       if (a.by_camera)
-        for (const auto& [cam, bins] : eval::bySpeedPerCamera(r.windows, kSpeedEdges)) {
+        for (const auto& [cam, ws] : eval::byCameraName(r.windows)) {
           nlohmann::json cj{{"camera", cam}};
-          for (const auto& b : bins)
+          for (const auto& b : eval::bySpeed(ws, kSpeedEdges))
             cj["by_speed"].push_back({{"min_px_per_ms", b.min_px_per_ms},
                                       {"visible", b.visible},
                                       {"detected", b.detected},
                                       {"error_px", b.error_px.mean},
                                       {"median_along_px", b.median_along_px}});
+          if (a.by_direction)
+            for (const auto& b : eval::byDirection(ws, kSpeedEdges, kDirectionSectors))
+              cj["by_direction"].push_back(directionJson(b));
           l["by_camera"].push_back(cj);
         }
       if (a.by_ball_events)
@@ -520,6 +540,9 @@ void runEvalDetector(const EvalDetArgs& a) {
                {"error_px", b.error_px.mean},
                {"median_along_px", b.median_along_px},
                {"median_centroid_along_px", b.median_centroid_along_px}});
+      if (a.by_direction)
+        for (const auto& b : eval::byDirection(r.windows, kSpeedEdges, kDirectionSectors))
+          l["by_direction"].push_back(directionJson(b));
       j["labs"].push_back(l);
     }
     if (a.by_recording) {
@@ -552,6 +575,9 @@ void runEvalDetector(const EvalDetArgs& a) {
   }
   const auto pm = [](const eval::MeanStd& v, int digits) {
     return v.n ? fmt::format("{:.{}f} +- {:.{}f}", v.mean, digits, v.std, digits) : "-";
+  };
+  const auto signedPm = [](const eval::MeanStd& v) {
+    return v.n ? fmt::format("{:+.2f} +- {:.2f}", v.mean, v.std) : std::string("-");
   };
   if (a.md) {
     std::cout << "| lab | windows (ball visible / not) | error (px) | IoU | detection | "
@@ -603,6 +629,34 @@ void runEvalDetector(const EvalDetArgs& a) {
                                    ballEventsBinName(b), b.visible, 100 * b.detectionRate(),
                                    pm(b.error_px, 2), b.median_along_px,
                                    b.median_centroid_along_px);
+    }
+    if (a.by_direction) {
+      std::cout << "\n| lab | true image speed (px/ms) | direction of motion (image) | windows | "
+                   "detection | error (px) | offset along the motion (px, mean +- std) | offset "
+                   "across it, to its right (px) | path events' centroid along the motion (px, "
+                   "median) |\n"
+                   "|---|---|---|---|---|---|---|---|---|\n";
+      for (const auto& [lab, r] : results)
+        for (const auto& b : eval::byDirection(r.windows, kSpeedEdges, kDirectionSectors))
+          std::cout << fmt::format("| {} | {} | {} | {} | {:.1f} % | {} | {} | {} | {:+.2f} |\n",
+                                   lab, speedRangeName(b.min_px_per_ms, b.max_px_per_ms),
+                                   eval::directionName(b, kDirectionSectors), b.visible,
+                                   100 * b.detectionRate(), pm(b.error_px, 2), signedPm(b.along_px),
+                                   signedPm(b.across_px), b.median_centroid_along_px);
+      if (a.by_camera) {
+        std::cout << "\n| lab | camera | true image speed (px/ms) | direction of motion (image) | "
+                     "windows | detection | error (px) | offset along the motion (px, mean +- "
+                     "std) | offset across it, to its right (px) |\n"
+                     "|---|---|---|---|---|---|---|---|---|\n";
+        for (const auto& [lab, r] : results)
+          for (const auto& [cam, ws] : eval::byCameraName(r.windows))
+            for (const auto& b : eval::byDirection(ws, kSpeedEdges, kDirectionSectors))
+              std::cout << fmt::format("| {} | {} | {} | {} | {} | {:.1f} % | {} | {} | {} |\n",
+                                       lab, cam, speedRangeName(b.min_px_per_ms, b.max_px_per_ms),
+                                       eval::directionName(b, kDirectionSectors), b.visible,
+                                       100 * b.detectionRate(), pm(b.error_px, 2),
+                                       signedPm(b.along_px), signedPm(b.across_px));
+      }
     }
     if (a.by_recording) {
       std::cout << "\n| lab | recording / camera | windows (ball visible) | detection | error (px) "
@@ -667,6 +721,30 @@ void runEvalDetector(const EvalDetArgs& a) {
                 pm(b.error_px, 2), fmt::format("{:+.2f}", b.median_along_px),
                 fmt::format("{:+.2f}", b.median_centroid_along_px)});
       std::cout << tb.str() << "\n";
+    }
+    if (a.by_direction) {
+      Table tr({"true image speed (px/ms)", "direction (image)", "visible", "detection",
+                "error (px)", "along the motion (px)", "across, to its right (px)",
+                "events' centroid along (px)"});
+      for (const auto& b : eval::byDirection(r.windows, kSpeedEdges, kDirectionSectors))
+        tr.row({speedRangeName(b.min_px_per_ms, b.max_px_per_ms),
+                eval::directionName(b, kDirectionSectors), std::to_string(b.visible),
+                fmt::format("{:.1f} %", 100 * b.detectionRate()), pm(b.error_px, 2),
+                signedPm(b.along_px), signedPm(b.across_px),
+                fmt::format("{:+.2f}", b.median_centroid_along_px)});
+      std::cout << tr.str() << "\n";
+      if (a.by_camera) {
+        Table tcd({"camera", "true image speed (px/ms)", "direction (image)", "visible",
+                   "detection", "error (px)", "along the motion (px)",
+                   "across, to its right (px)"});
+        for (const auto& [cam, ws] : eval::byCameraName(r.windows))
+          for (const auto& b : eval::byDirection(ws, kSpeedEdges, kDirectionSectors))
+            tcd.row({cam, speedRangeName(b.min_px_per_ms, b.max_px_per_ms),
+                     eval::directionName(b, kDirectionSectors), std::to_string(b.visible),
+                     fmt::format("{:.1f} %", 100 * b.detectionRate()), pm(b.error_px, 2),
+                     signedPm(b.along_px), signedPm(b.across_px)});
+        std::cout << tcd.str() << "\n";
+      }
     }
   }
   if (a.by_recording) {
@@ -1312,6 +1390,10 @@ void addEvalDetectorCommands(CLI::App& eval) {
               "simulated with, and fit the error on the lab, the contrast and the pixel lag");
   c->add_flag("--by-ball-events", a->by_ball_events,
               "Also split the speed bins by the events on the ball's path in the window");
+  c->add_flag("--by-direction", a->by_direction,
+              "Also split the speed bins by the direction of the ball's image motion (8 "
+              "sectors), with the answers' offsets along and across it (per camera too with "
+              "--by-camera)");
   c->add_flag("--quiet", a->quiet, "No progress bar");
   c->add_option("--windows", a->windows_csv,
                 "Write every window (truth, answer, detected) to this CSV file");

@@ -513,9 +513,10 @@ TEST_F(Cli, EvaluationsRunOnEitherBackendWithTheSameScores) {
   EXPECT_EQ(binned, a["visible"].get<int>());
   EXPECT_EQ(binned_detected, a["detected"].get<int>());
   // --by-camera: the same bins per camera name, summing to them.
-  const json per = json::parse(
-      ok({"eval", "detector", rec.string(), "--model", (kModels / "ball_w025.pt").string(),
-          "--threads", "1", "--json", "--quiet", "--by-camera", "--by-ball-events"}));
+  const json per =
+      json::parse(ok({"eval", "detector", rec.string(), "--model",
+                      (kModels / "ball_w025.pt").string(), "--threads", "1", "--json", "--quiet",
+                      "--by-camera", "--by-ball-events", "--by-direction"}));
   const json& cams = per["labs"][0]["by_camera"];
   ASSERT_EQ(cams.size(), 1U);
   EXPECT_EQ(cams[0]["camera"], "ev_a1");
@@ -528,6 +529,22 @@ TEST_F(Cli, EvaluationsRunOnEitherBackendWithTheSameScores) {
   int in_cells = 0;
   for (const auto& cell : per["labs"][0]["by_ball_events"]) in_cells += cell["visible"].get<int>();
   EXPECT_EQ(in_cells, a["visible"].get<int>());
+  // --by-direction: the windows fast enough for a direction (0.5 px/ms), split by it; their
+  // detections are at most the bins' from 0.25 px/ms on, and the directions are the 8 names.
+  int moving = 0, moving_detected = 0, upper_detected = 0;
+  for (const auto& cell : per["labs"][0]["by_direction"]) {
+    moving += cell["visible"].get<int>();
+    moving_detected += cell["detected"].get<int>();
+    EXPECT_NE(std::string("right down-right down down-left left up-left up up-right")
+                  .find(cell["direction"].get<std::string>()),
+              std::string::npos);
+  }
+  for (const auto& bin : a["by_speed"])
+    if (bin["min_px_per_ms"].get<double>() >= 0.25) upper_detected += bin["detected"].get<int>();
+  EXPECT_GT(moving, 0);
+  EXPECT_LE(moving_detected, upper_detected);
+  // With --by-camera also per camera: one camera here, so the same cells.
+  EXPECT_EQ(cams[0]["by_direction"], per["labs"][0]["by_direction"]);
   // --windows: one CSV row per window, agreeing with the counts.
   const fs::path csv = dir_ / "windows.csv";
   ok({"eval", "detector", rec.string(), "--model", (kModels / "ball_w025.pt").string(), "--threads",

@@ -334,6 +334,67 @@ TEST(DetectorEvalStats, ByBallEventsSplitsEachSpeedBinByThePathEvents) {
   EXPECT_THROW(byBallEvents(windows, {0.5, 1.0}, {0, 100}), Error);
 }
 
+// Windows grouped by the direction of the ball's image motion (x right, y down): the answers'
+// offsets along and across each direction, the sector boundaries and the slow windows left out.
+TEST(DetectorEvalStats, ByDirectionSplitsTheMovingWindowsByTheImageDirection) {
+  // A ball at (100, 50) moving at `speed` px/ms towards `deg` (0 right, 90 down); the answer
+  // `along` ahead of it and `across` to the right of its motion.
+  const auto window = [](double deg, double speed, bool detected, double along, double across) {
+    const double a = deg * std::numbers::pi / 180.0, ux = std::cos(a), uy = std::sin(a);
+    DetectorWindow w = windowAlongX(0, true, detected, 0);
+    w.truth.vx_px_per_ms = speed * ux;
+    w.truth.vy_px_per_ms = speed * uy;
+    w.answer.x_px = 100 + along * ux - across * uy;
+    w.answer.y_px = 50 + along * uy + across * ux;
+    w.ball.events = 300;
+    w.ball.centroid_along_px = -2.0 - along;
+    return w;
+  };
+  std::vector<DetectorWindow> windows{
+      window(0, 2.0, true, 0.4, 0.0),      // right
+      window(20, 2.0, true, 0.2, 0.3),     // right (within 22.5 deg)
+      window(-20, 2.0, false, 0, 0),       // right, missed
+      window(90, 2.0, true, -0.6, 0.1),    // down: lagging
+      window(100, 2.0, true, -0.8, -0.1),  // down
+      window(23, 2.0, true, 1.0, 0.0),     // down-right: past the right sector's edge
+      window(180, 0.3, true, 5.0, 5.0),    // too slow for a direction
+      window(270, 4.0, true, 0.5, 0.0)};   // up, the last speed bin
+  DetectorWindow hidden = window(0, 2.0, false, 0, 0);
+  hidden.visible = false;
+  windows.push_back(hidden);
+  const auto cells = byDirection(windows, {0.0, 3.0}, 8, 0.5);
+  ASSERT_EQ(cells.size(), 4U);  // (slow bin: right, down-right, down), (fast bin: up)
+  EXPECT_EQ(cells[0].sector, 0);
+  EXPECT_EQ(directionName(cells[0], 8), "right");
+  EXPECT_EQ(cells[0].visible, 3U);
+  EXPECT_EQ(cells[0].detected, 2U);
+  EXPECT_NEAR(cells[0].along_px.mean, 0.3, 1e-12);
+  EXPECT_NEAR(cells[0].along_px.std, 0.1, 1e-12);
+  EXPECT_NEAR(cells[0].across_px.mean, 0.15, 1e-12);
+  EXPECT_NEAR(cells[0].error_px.mean, 0.5 * (0.4 + std::hypot(0.2, 0.3)), 1e-12);
+  EXPECT_NEAR(cells[0].median_centroid_along_px, -2.2, 1e-12);  // over all three windows
+  EXPECT_EQ(directionName(cells[1], 8), "down-right");
+  EXPECT_NEAR(cells[1].along_px.mean, 1.0, 1e-12);
+  EXPECT_EQ(directionName(cells[2], 8), "down");
+  EXPECT_DOUBLE_EQ(cells[2].centre_deg, 90.0);
+  EXPECT_NEAR(cells[2].along_px.mean, -0.7, 1e-12);
+  EXPECT_NEAR(cells[2].across_px.mean, 0.0, 1e-12);
+  EXPECT_EQ(directionName(cells[3], 8), "up");
+  EXPECT_DOUBLE_EQ(cells[3].min_px_per_ms, 3.0);
+  EXPECT_TRUE(std::isinf(cells[3].max_px_per_ms));
+  EXPECT_NEAR(cells[3].along_px.mean, 0.5, 1e-12);
+  // Four sectors: right covers -45 to 45 deg; other counts are named by their centres.
+  const auto four = byDirection(windows, {0.0}, 4, 0.5);
+  ASSERT_EQ(four.size(), 3U);
+  EXPECT_EQ(four[0].visible, 4U);
+  EXPECT_EQ(directionName(four[1], 4), "90 deg");
+  EXPECT_EQ(four[2].visible, 1U);
+  EXPECT_THROW(byDirection(windows, {0.0, 3.0}, 0), Error);
+  EXPECT_THROW(byDirection(windows, {0.0, 3.0}, 361), Error);
+  EXPECT_THROW(byDirection(windows, {0.5, 3.0}), Error);
+  EXPECT_THROW(byDirection(windows, {0.0, 3.0}, 8, 0.0), Error);
+}
+
 TEST(DetectorEval, BadRequestsAreErrors) {
   detect::ModelConfig mc;
   mc.width = 0.125;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <numbers>
 #include <random>
@@ -386,6 +387,14 @@ double alongMotionPx(const DetectorWindow& w, double speed) {
          speed;
 }
 
+/// The answer's offset from the truth across the true motion (positive to its right in the image,
+/// y down); `speed` > 0.
+double acrossMotionPx(const DetectorWindow& w, double speed) {
+  return (-(w.answer.x_px - w.truth.x_px) * w.truth.vy_px_per_ms +
+          (w.answer.y_px - w.truth.y_px) * w.truth.vx_px_per_ms) /
+         speed;
+}
+
 }  // namespace
 
 std::vector<SpeedBin> bySpeed(const std::vector<DetectorWindow>& windows,
@@ -460,16 +469,81 @@ std::vector<BallEventsBin> byBallEvents(const std::vector<DetectorWindow>& windo
   return out;
 }
 
-std::map<std::string, std::vector<SpeedBin>> bySpeedPerCamera(
-    const std::vector<DetectorWindow>& windows, const std::vector<double>& edges,
-    double min_speed_for_angle_px_per_ms) {
+std::vector<DirectionBin> byDirection(const std::vector<DetectorWindow>& windows,
+                                      const std::vector<double>& speed_edges, int sectors,
+                                      double min_speed_px_per_ms) {
+  checkBinEdges("byDirection", "speed", "px/ms", speed_edges);
+  if (sectors < 1 || sectors > 360)
+    throw Error("byDirection: the number of direction sectors must lie in 1 .. 360, not " +
+                std::to_string(sectors));
+  if (!(min_speed_px_per_ms > 0))
+    throw Error("byDirection: the least speed with a direction must be positive (px/ms)");
+  const std::size_t ns = speed_edges.size(), nd = std::size_t(sectors);
+  const double width_deg = 360.0 / double(sectors);
+  std::vector<DirectionBin> cells(ns * nd);
+  std::vector<std::vector<double>> err(cells.size()), along(cells.size()), across(cells.size()),
+      cen(cells.size());
+  for (std::size_t i = 0; i < ns; ++i)
+    for (std::size_t k = 0; k < nd; ++k) {
+      DirectionBin& b = cells[i * nd + k];
+      b.min_px_per_ms = speed_edges[i];
+      b.max_px_per_ms = i + 1 < ns ? speed_edges[i + 1] : std::numeric_limits<double>::infinity();
+      b.sector = int(k);
+      b.centre_deg = double(k) * width_deg;
+    }
+  for (const auto& w : windows) {
+    if (!w.visible) continue;
+    const double ts = trueImageSpeed(w);
+    if (!(ts >= min_speed_px_per_ms)) continue;
+    double deg = std::atan2(w.truth.vy_px_per_ms, w.truth.vx_px_per_ms) * 180.0 / std::numbers::pi;
+    // Sector k covers [k - 1/2, k + 1/2) widths around its centre.
+    deg = std::fmod(deg + 0.5 * width_deg + 720.0, 360.0);
+    const std::size_t k = std::min(nd - 1, std::size_t(deg / width_deg));
+    const std::size_t c = binOf(speed_edges, ts) * nd + k;
+    ++cells[c].visible;
+    if (w.ball.events > 0) cen[c].push_back(w.ball.centroid_along_px);
+    if (!w.detected) continue;
+    ++cells[c].detected;
+    err[c].push_back(centreErrorPx(w));
+    along[c].push_back(alongMotionPx(w, ts));
+    across[c].push_back(acrossMotionPx(w, ts));
+  }
+  std::vector<DirectionBin> out;
+  for (std::size_t c = 0; c < cells.size(); ++c) {
+    if (cells[c].visible == 0) continue;
+    cells[c].error_px = meanAndStd(err[c]);
+    cells[c].along_px = meanAndStd(along[c]);
+    cells[c].across_px = meanAndStd(across[c]);
+    cells[c].median_centroid_along_px = cen[c].empty() ? 0.0 : medianOf(cen[c]);
+    out.push_back(cells[c]);
+  }
+  return out;
+}
+
+std::string directionName(const DirectionBin& bin, int sectors) {
+  static const char* const kNames[8] = {"right", "down-right", "down", "down-left",
+                                        "left",  "up-left",    "up",   "up-right"};
+  if (sectors == 8 && bin.sector >= 0 && bin.sector < 8) return kNames[bin.sector];
+  char text[32];
+  std::snprintf(text, sizeof text, "%g deg", bin.centre_deg);
+  return text;
+}
+
+std::map<std::string, std::vector<DetectorWindow>> byCameraName(
+    const std::vector<DetectorWindow>& windows) {
   std::map<std::string, std::vector<DetectorWindow>> groups;
   for (const auto& w : windows) {
     const auto slash = w.camera.rfind('/');
     groups[slash == std::string::npos ? w.camera : w.camera.substr(slash + 1)].push_back(w);
   }
+  return groups;
+}
+
+std::map<std::string, std::vector<SpeedBin>> bySpeedPerCamera(
+    const std::vector<DetectorWindow>& windows, const std::vector<double>& edges,
+    double min_speed_for_angle_px_per_ms) {
   std::map<std::string, std::vector<SpeedBin>> out;
-  for (const auto& [name, ws] : groups)
+  for (const auto& [name, ws] : byCameraName(windows))
     out[name] = bySpeed(ws, edges, min_speed_for_angle_px_per_ms);
   return out;
 }

@@ -125,8 +125,11 @@ struct SpeedBin {
 std::vector<SpeedBin> bySpeed(const std::vector<DetectorWindow>& windows,
                               const std::vector<double>& edges,
                               double min_speed_for_angle_px_per_ms = 0.5);
-/// The same per camera: windows grouped by camera name without the recording part
-/// ("rally_00001/ev_b1" -> "ev_b1"), names in order.
+/// Windows grouped by camera name without the recording part ("rally_00001/ev_b1" -> "ev_b1"),
+/// names in order, each group in the order of `windows`.
+std::map<std::string, std::vector<DetectorWindow>> byCameraName(
+    const std::vector<DetectorWindow>& windows);
+/// bySpeed per camera name (byCameraName).
 std::map<std::string, std::vector<SpeedBin>> bySpeedPerCamera(
     const std::vector<DetectorWindow>& windows, const std::vector<double>& edges,
     double min_speed_for_angle_px_per_ms = 0.5);
@@ -190,6 +193,37 @@ std::vector<BallEventsBin> byBallEvents(const std::vector<DetectorWindow>& windo
                                         const std::vector<double>& speed_edges,
                                         const std::vector<std::size_t>& event_edges,
                                         double min_speed_for_along_px_per_ms = 0.5);
+
+/// Windows with a visible ball moving at least `min_speed_px_per_ms` grouped by its true image
+/// speed (`speed_edges`, as bySpeed) and within that by the direction of its true image motion
+/// (x right, y down): `sectors` equal sectors, the first centred on +x (right), the next
+/// clockwise on the screen (down-right for 8). Whether the answers lag or lead the ball, or slip
+/// to one side, in some directions of motion and not in others (a light from one side leaves a
+/// ball's shaded half without events against a bright background, so its events lie off its
+/// centre in the directions that half leads). Per cell the detection rate and, over its detected
+/// windows, the mean error and the mean and spread of the answers' offsets along the motion
+/// (positive ahead of the ball) and across it (positive to the right of the motion, as
+/// BallPathEvents), and over all its windows the median centroid of the path events along the
+/// motion. Cells without windows are left out.
+struct DirectionBin {
+  double min_px_per_ms = 0, max_px_per_ms = 0;  ///< max: +infinity for the last speed bin
+  int sector = 0;                               ///< 0 .. sectors - 1
+  double centre_deg = 0;  ///< the sector's direction, atan2(vy, vx) in [0, 360): 90 = down
+  std::size_t visible = 0, detected = 0;
+  MeanStd error_px, along_px, across_px;
+  double median_centroid_along_px = 0;
+  [[nodiscard]] double detectionRate() const {
+    return visible ? double(detected) / double(visible) : 0.0;
+  }
+};
+/// `speed_edges` must increase and start at 0, `sectors` lie in 1 .. 360 and
+/// `min_speed_px_per_ms` be positive (an Error otherwise).
+std::vector<DirectionBin> byDirection(const std::vector<DetectorWindow>& windows,
+                                      const std::vector<double>& speed_edges, int sectors = 8,
+                                      double min_speed_px_per_ms = 0.5);
+/// "right", "down-right", ... for 8 sectors (image directions, y down); the centre in degrees
+/// ("45 deg") otherwise.
+std::string directionName(const DirectionBin& bin, int sectors);
 
 /// Evaluates `model` on recordings (folders with truth.h5).
 DetectorEvalResult evaluateDetector(detect::Detector& model,
