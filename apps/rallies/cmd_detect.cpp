@@ -71,6 +71,7 @@ struct TrainArgs {
   int label_stride = 1;
   double negatives = 0.2;
   double polarity_swap = 0.0;
+  double half_ball_dropout = 0.0;
   bool legacy_flip_labels = false;
   bool resume = false;
   std::string init;
@@ -100,6 +101,8 @@ void runTrain(const TrainArgs& a) {
   if (a.sim_crops > 0) {
     if (a.polarity_swap > 0.0)
       throw Error("--polarity-swap needs the 2-channel surface; --sim-crops has one channel");
+    if (a.half_ball_dropout > 0.0)
+      throw Error("--half-ball-dropout is for recordings' windows; --sim-crops renders its own");
     if (a.legacy_flip_labels)
       throw Error(
           "--legacy-flip-labels is for recording labels; the simulated crops' labels are in the "
@@ -163,11 +166,13 @@ void runTrain(const TrainArgs& a) {
     rc.label_stride = a.label_stride;
     rc.p_negative = a.negatives;
     rc.augmentation.p_swap_polarity = a.polarity_swap;
+    rc.augmentation.p_drop_half = a.half_ball_dropout;
     if (a.legacy_flip_labels) rc.label_pixels = detect::PixelConvention::Index;
     auto rs = std::make_unique<detect::RecordingSamples>(std::move(cams), rc);
     data["labels"] = a.labels;
     data["negative_share"] = a.negatives;
     if (a.polarity_swap > 0.0) data["polarity_swap"] = a.polarity_swap;
+    if (a.half_ball_dropout > 0.0) data["half_ball_dropout"] = a.half_ball_dropout;
     data["augmentation_label_pixels"] = a.legacy_flip_labels ? "index (legacy)" : "projected";
     data["positive_windows"] = rs->positives();
     data["absent_windows"] = rs->absent();
@@ -1265,6 +1270,11 @@ void addDetectorCommands(CLI::App& app, int argc, const char* const* argv) {
       ->capture_default_str();
   tr->add_option("--polarity-swap", ta->polarity_swap,
                  "Probability of exchanging a crop's OFF and ON channels (augmentation)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  tr->add_option("--half-ball-dropout", ta->half_ball_dropout,
+                 "Probability of removing the ball's events on one side of a line through it "
+                 "from a crop (augmentation: a shaded half that gives no events)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   tr->add_flag("--legacy-flip-labels", ta->legacy_flip_labels,

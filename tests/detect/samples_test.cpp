@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include "rallies/core/error.hpp"
 #include "rallies/detect/heads.hpp"
@@ -224,6 +226,82 @@ TEST(RecordingSamples, ThePolaritySwapExchangesTheChannelsAndKeepsTheTarget) {
     if (off != on) ++compared;
   }
   EXPECT_GT(compared, 20);  // crops whose two channels differ, so the swap is visible
+}
+
+// dropBallHalf removes the ball's events beyond a line through it, each taken at the ball's
+// centre at its own time, and keeps the rest of the window.
+TEST(DropBallHalf, RemovesTheBallsEventsBeyondTheLineAtEachEventsTime) {
+  // A ball of radius 5 px moving right at 2 px/ms, at (50.5, 40.5) at t = 5000 us: pixel (50, 40)
+  // is its centre then (pixel centres at +0.5).
+  const BallTarget ball{50.5, 40.5, 5.0, 2.0, 0.0, true};
+  const std::vector<Event> window{
+      {5000, 53, 40, 1},  // 3 px right of the centre now: beyond a line at 0 rad through it
+      {5000, 47, 40, 0},  // 3 px left: kept
+      {4000, 51, 40, 1},  // 1 ms earlier the centre was 2 px further left: 3 px right of it
+      {4000, 47, 40, 0},  // 1 px left of it then: kept
+      {5000, 58, 40, 1},  // 7.5 px right: beyond the ball's reach (r + 1.5): kept
+      {5000, 50, 44, 1},  // below the centre, on the line's own side for 0 rad: kept
+  };
+  std::mt19937_64 rng(1);
+  auto kept = dropBallHalf(window, 5000, ball, 0.0, 0.0, 0.0, rng);
+  ASSERT_EQ(kept.size(), 4U);
+  EXPECT_EQ(kept[0].x, 47);
+  EXPECT_EQ(kept[1].t_us, 4000);
+  EXPECT_EQ(kept[1].x, 47);
+  EXPECT_EQ(kept[2].x, 58);
+  EXPECT_EQ(kept[3].y, 44);
+  // Downwards (pi / 2, y down), the line 0.5 px below the centre: only the event below goes.
+  kept = dropBallHalf(window, 5000, ball, std::numbers::pi / 2, 0.1, 0.0, rng);
+  ASSERT_EQ(kept.size(), 5U);
+  for (const Event& e : kept) EXPECT_NE(e.y, 44);
+  // The line 0.7 r right of the centre (3.5 px) spares events 3 px right of it.
+  EXPECT_EQ(dropBallHalf(window, 5000, ball, 0.0, 0.7, 0.0, rng).size(), window.size());
+  // Without velocity the centre stays put: the 4000 us event at 51 is then only 1 px right,
+  // inside a line 1.5 px right of the centre, while the one at 53 is beyond it.
+  BallTarget still = ball;
+  still.has_velocity = false;
+  kept = dropBallHalf(window, 5000, still, 0.0, 0.3, 0.0, rng);
+  ASSERT_EQ(kept.size(), 5U);
+  for (const Event& e : kept) EXPECT_NE(e.x, 53);
+  // Keeping every removed event with probability 1 keeps the window.
+  EXPECT_EQ(dropBallHalf(window, 5000, ball, 0.0, 0.0, 1.0, rng).size(), window.size());
+}
+
+// The augmentation removes events from the ball's crops only, keeps their targets, and leaves
+// trainings without it drawing the same samples.
+TEST(RecordingSamples, TheHalfBallDropoutThinsTheBallAndKeepsTheTarget) {
+  RecordingSampleConfig plain;
+  plain.spec.width_px = plain.spec.height_px = 48;
+  plain.augmentation = {};
+  plain.augmentation.p_zoom = 0;  // every ball stays inside its crop
+  RecordingSampleConfig dropped = plain;
+  dropped.augmentation.p_drop_half = 1.0;
+  dropped.augmentation.drop_half_keep_max = 0.0;
+  RecordingSamples a({ringCamera()}, plain), b({ringCamera()}, dropped);
+  RecordingSampleConfig zero = plain;
+  zero.augmentation.p_drop_half = 0.0;
+  RecordingSamples c({ringCamera()}, zero);
+  const auto active = [](const std::vector<float>& v) {
+    return std::count_if(v.begin(), v.end(), [](float x) { return x > 0; });
+  };
+  int thinner = 0, with_ball = 0;
+  for (std::uint64_t seed = 0; seed < 60; ++seed) {
+    std::mt19937_64 ra(seed), rb(seed), rc(seed);
+    const TrainingSample sa = a.draw(ra), sb = b.draw(rb), sc = c.draw(rc);
+    EXPECT_EQ(sa.input, sc.input);  // p = 0 draws nothing
+    ASSERT_EQ(sa.balls.size(), sb.balls.size());
+    EXPECT_LE(active(sb.input), active(sa.input));
+    if (sa.balls.empty()) {
+      EXPECT_EQ(sa.input, sb.input);  // crops without a ball are untouched
+      continue;
+    }
+    ++with_ball;
+    EXPECT_EQ(sa.balls[0].x_px, sb.balls[0].x_px);
+    EXPECT_EQ(sa.balls[0].r_px, sb.balls[0].r_px);
+    thinner += active(sb.input) < active(sa.input);
+  }
+  EXPECT_GT(with_ball, 20);
+  EXPECT_GT(thinner, with_ball / 2);
 }
 
 TEST(RecordingSamples, TheLegacyLabelMirrorIsOnePixelOffOnMirroredCropsOnly) {

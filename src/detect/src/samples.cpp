@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include "rallies/core/error.hpp"
 #include "rallies/io/event_file.hpp"
@@ -212,6 +213,27 @@ TrainingSample RecordingSamples::draw(std::mt19937_64& rng) {
   return make(r, false, rng);
 }
 
+std::vector<Event> dropBallHalf(std::span<const Event> window, TimeUs t_ref_us,
+                                const BallTarget& ball, double angle_rad, double offset_r,
+                                double keep, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  const double ux = std::cos(angle_rad), uy = std::sin(angle_rad);
+  const double vx = ball.has_velocity ? ball.vx_px_per_ms : 0.0;
+  const double vy = ball.has_velocity ? ball.vy_px_per_ms : 0.0;
+  const double reach = ball.r_px + 1.5, cut = offset_r * ball.r_px;
+  std::vector<Event> kept;
+  kept.reserve(window.size());
+  for (const Event& e : window) {
+    const double back_ms = 1e-3 * double(t_ref_us - e.t_us);
+    const double rx = double(e.x) + 0.5 - (ball.x_px - vx * back_ms);
+    const double ry = double(e.y) + 0.5 - (ball.y_px - vy * back_ms);
+    const bool removable = rx * rx + ry * ry <= reach * reach && rx * ux + ry * uy > cut;
+    if (removable && !(keep > 0.0 && u01(rng) < keep)) continue;
+    kept.push_back(e);
+  }
+  return kept;
+}
+
 TrainingSample RecordingSamples::make(const Ref& ref, bool negative, std::mt19937_64& rng) const {
   const CameraData& cam = cameras_[ref.camera];
   const CameraData::Label& l = cam.labels[ref.label];
@@ -251,7 +273,15 @@ TrainingSample RecordingSamples::make(const Ref& ref, bool negative, std::mt1993
   tr.flip_y = u01(rng) < a.p_flip_y;
   TrainingSample s;
   s.input.resize(spec.size());
-  renderCrop(w, l.t_us, spec, x0, y0, tr, s.input);
+  if (!negative && a.p_drop_half > 0.0 && u01(rng) < a.p_drop_half) {
+    const double angle = 2.0 * std::numbers::pi * u01(rng);
+    const double offset = a.drop_half_offset * (2.0 * u01(rng) - 1.0);
+    const double keep = a.drop_half_keep_max * u01(rng);
+    renderCrop(dropBallHalf(w, l.t_us, l.ball, angle, offset, keep, rng), l.t_us, spec, x0, y0, tr,
+               s.input);
+  } else {
+    renderCrop(w, l.t_us, spec, x0, y0, tr, s.input);
+  }
   if (spec.channels == 2 && a.p_swap_polarity > 0.0 && u01(rng) < a.p_swap_polarity) {
     const auto plane = std::ptrdiff_t(spec.width_px) * spec.height_px;
     std::swap_ranges(s.input.begin(), s.input.begin() + plane, s.input.begin() + plane);

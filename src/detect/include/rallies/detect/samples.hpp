@@ -109,7 +109,27 @@ struct Augmentation {
   /// its background instead of brighter). 0, the default, draws nothing from the generator, so
   /// trainings without it are unchanged.
   double p_swap_polarity = 0.0;
+  /// Probability of removing the ball's events on one side of a line through it from a crop
+  /// with a visible ball (the label kept): a half of the ball that gives no events, as a shaded
+  /// half against a background about as bright does. The line's direction is drawn uniformly,
+  /// its offset from the ball's centre uniformly within +-`drop_half_offset` radii, and a share
+  /// of up to `drop_half_keep_max` of the removed side's events survives. Each event is taken
+  /// relative to the ball's centre at its own time, back along the label's velocity, and only
+  /// events within the radius plus 1.5 px of it count as the ball's. 0, the default, draws
+  /// nothing from the generator, so trainings without it are unchanged.
+  double p_drop_half = 0.0;
+  double drop_half_offset = 0.3;
+  double drop_half_keep_max = 0.25;
 };
+
+/// The events of `window` (ending at `t_ref_us`) without those of `ball` on the far side of the
+/// line through c + offset_r * r * (cos a, sin a) perpendicular to that direction, where c is
+/// the ball's centre at each event's time (Augmentation::p_drop_half), each removed event kept
+/// with probability `keep` (drawn from `rng` only when keep > 0). Event positions are pixel
+/// centres (x + 0.5, y + 0.5), the recording labels' convention.
+std::vector<Event> dropBallHalf(std::span<const Event> window, TimeUs t_ref_us,
+                                const BallTarget& ball, double angle_rad, double offset_r,
+                                double keep, std::mt19937_64& rng);
 
 struct RecordingSampleConfig {
   InputSpec spec;
