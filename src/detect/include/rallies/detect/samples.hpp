@@ -111,7 +111,7 @@ struct Augmentation {
   double p_swap_polarity = 0.0;
   /// Probability of removing the ball's events on one side of a line through it from a crop
   /// with a visible ball (the label kept): a half of the ball that gives no events, as a shaded
-  /// half against a background about as bright does. The line's direction is drawn uniformly,
+  /// half against a background about as bright might. The line's direction is drawn uniformly,
   /// its offset from the ball's centre uniformly within +-`drop_half_offset` radii, and a share
   /// of up to `drop_half_keep_max` of the removed side's events survives. Each event is taken
   /// relative to the ball's centre at its own time, back along the label's velocity, and only

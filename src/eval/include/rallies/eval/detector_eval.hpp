@@ -199,10 +199,10 @@ std::vector<BallEventsBin> byBallEvents(const std::vector<DetectorWindow>& windo
 /// (x right, y down): `sectors` equal sectors, the first centred on +x (right), the next
 /// clockwise on the screen (down-right for 8). Whether the answers lag or lead the ball, or slip
 /// to one side, in some directions of motion and not in others (a light from one side leaves a
-/// ball's shaded half without events against a bright background, so its events lie off its
-/// centre in the directions that half leads). Per cell the detection rate and, over its detected
-/// windows, the mean error and the mean and spread of the answers' offsets along the motion
-/// (positive ahead of the ball) and across it (positive to the right of the motion, as
+/// ball's shaded half with fewer, later events against a bright background, so its events lie
+/// off its centre in the directions that half leads). Per cell the detection rate and, over its
+/// detected windows, the mean error and the mean and spread of the answers' offsets along the
+/// motion (positive ahead of the ball) and across it (positive to the right of the motion, as
 /// BallPathEvents), and over all its windows the median centroid of the path events along the
 /// motion. Cells without windows are left out.
 struct DirectionBin {
