@@ -246,6 +246,12 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
         "--polarity-swap needs the 2-channel surface");
   fails({"train", "--sim-crops", "10", "--legacy-flip-labels", "--out", (dir_ / "m.pt").string()},
         "--legacy-flip-labels is for recording labels");
+  fails({"train", "--sim-crops", "10", "--half-ball-dropout", "0.3", "--out",
+         (dir_ / "m.pt").string()},
+        "--half-ball-dropout is for recordings");
+  fails({"train", (dir_ / "s").string(), "--out", (dir_ / "m.pt").string(), "--half-ball-dropout",
+         "-0.1"},
+        "--half-ball-dropout");
   fails(
       {"train", (dir_ / "s").string(), "--out", (dir_ / "m.pt").string(), "--polarity-swap", "1.5"},
       "--polarity-swap");

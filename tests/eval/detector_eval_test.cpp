@@ -258,10 +258,10 @@ TEST(DetectorEvalStats, BySpeedGroupsTheWindowsByTheTrueImageSpeed) {
 // their centroid from the ball's end position, along and across the motion.
 TEST(DetectorEvalStats, BallPathEventsCountTheSweptDiscAndPlaceTheirCentroid) {
   detect::BallTarget ball;
-  ball.x_px = 100;
-  ball.y_px = 50;
+  ball.x_px = 100.5;  // the centre of pixel (100, 50): truth positions put pixel centres at +0.5
+  ball.y_px = 50.5;
   ball.r_px = 4;
-  ball.vx_px_per_ms = 2;  // 10 px to the right over a 5 ms window: the path runs from x = 90
+  ball.vx_px_per_ms = 2;  // 10 px to the right over a 5 ms window: the path runs from pixel 90
   std::vector<Event> ev;
   const auto add = [&](int x, int y) {
     ev.push_back({TimeUs(ev.size()), std::uint16_t(x), std::uint16_t(y), 1});

@@ -116,13 +116,15 @@ BallPathEvents ballPathEvents(std::span<const Event> window, const detect::BallT
   const double len2 = dx * dx + dy * dy;
   double sx = 0, sy = 0;
   for (const Event& e : window) {
-    const double ex = double(e.x) - ax, ey = double(e.y) - ay;
+    // Pixel centres, the truth's convention (detect::PixelConvention::Projected).
+    const double px = double(e.x) + 0.5, py = double(e.y) + 0.5;
+    const double ex = px - ax, ey = py - ay;
     const double s = len2 > 0 ? std::clamp((ex * dx + ey * dy) / len2, 0.0, 1.0) : 0.0;
     const double qx = ex - s * dx, qy = ey - s * dy;
     if (qx * qx + qy * qy > reach * reach) continue;
     ++out.events;
-    sx += double(e.x) - ball.x_px;
-    sy += double(e.y) - ball.y_px;
+    sx += px - ball.x_px;
+    sy += py - ball.y_px;
   }
   if (out.events == 0 || len2 <= 0) return out;
   const double len = std::sqrt(len2), ux = dx / len, uy = dy / len;

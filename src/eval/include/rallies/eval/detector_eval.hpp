@@ -76,7 +76,8 @@ struct DetectorMetrics {
 /// gave the detector, and where it lies: the centroid of those events from the ball's centre at
 /// the window's end, along the motion (negative: behind it; a ball's events trail it, half the
 /// swept length for an even spread) and across it (positive to the right of the motion in the
-/// image, x right, y down); both 0 without events or, along and across, without motion.
+/// image, x right, y down); both 0 without events or, along and across, without motion. An event
+/// of pixel (x, y) stands at its centre (x + 0.5, y + 0.5), as the truth's positions do.
 struct BallPathEvents {
   std::size_t events = 0;
   double centroid_along_px = 0, centroid_across_px = 0;
