@@ -23,6 +23,7 @@
 #include "rallies/eval/detector_tracking.hpp"
 #include "rallies/eval/sim_crops.hpp"
 #include "rallies/io/event_crops.hpp"
+#include "rallies/io/event_file.hpp"
 #include "rallies/physics/environment.hpp"
 #include "rallies/repr/event_window.hpp"
 #include "rallies/sim/recording.hpp"
@@ -258,9 +259,11 @@ void runTrain(const TrainArgs& a) {
 
 struct DetectArgs {
   bool flip_average = false;
-  std::string recording;
+  std::string recording;  // a recording folder or one event file
   std::string model;
   std::string camera;
+  std::string geometry;  // WxH, for event files whose header does not give it
+  bool skip_invalid = false;
   TimeUs period_us = 2500;
   int crop = 0;  // 0: full frame
   double threshold = 0.1;
@@ -271,11 +274,69 @@ struct DetectArgs {
   bool quiet = false;
 };
 
+// The events `rallies detect` runs on: one camera of a recording folder (its rig gives the
+// sensor's size), or a bare event file as a camera records it (RAW EVT 2.0/2.1/3.0, DAT, HDF5;
+// its header gives the size, or --geometry).
+struct DetectInput {
+  std::string camera;
+  int width_px = 0, height_px = 0;
+  std::vector<Event> events;
+  std::string format;         // the event file's format
+  std::uint64_t skipped = 0;  // with --skip-invalid: bad words, events and bytes left out
+};
+
+DetectInput loadDetectInput(const DetectArgs& a) {
+  DetectInput in;
+  fs::path file = a.recording;
+  io::ReadOptions ro;
+  ro.skip_invalid = a.skip_invalid;
+  if (fs::is_directory(a.recording)) {
+    if (a.camera.empty())
+      throw Error(a.recording + ": a recording folder needs --camera (one of its event cameras)");
+    if (!a.geometry.empty())
+      throw Error("--geometry is for a bare event file; a recording's rig gives the sensor's size");
+    const sim::RecordingInfo info = sim::readRecordingInfo(a.recording, sim::FrameFiles::Optional);
+    std::string names;
+    file.clear();
+    for (const auto& [name, f] : info.event_files) {
+      names += (names.empty() ? "" : ", ") + name;
+      if (name == a.camera) file = f;
+    }
+    if (file.empty())
+      throw Error(a.recording + ": no event camera '" + a.camera + "' (it has " + names + ")");
+    const CameraModel& cam = info.rig.camera(a.camera);
+    in.width_px = cam.width_px;
+    in.height_px = cam.height_px;
+    in.camera = a.camera;
+  } else {
+    if (!a.geometry.empty()) {
+      const SensorGeometry g = io::parseGeometry(a.geometry);
+      if (!g.valid())
+        throw Error("--geometry: expected WxH, e.g. 1280x720, got '" + a.geometry + "'");
+      ro.geometry = g;
+    }
+    in.camera = a.camera.empty() ? file.stem().string() : a.camera;
+  }
+  const auto reader = io::openEventFile(file, ro);
+  if (in.width_px == 0) {
+    in.width_px = reader->info().geometry.width_px;
+    in.height_px = reader->info().geometry.height_px;
+  }
+  in.format = io::formatName(reader->info().format);
+  io::EventChunk chunk;
+  while (reader->next(chunk))
+    in.events.insert(in.events.end(), chunk.events.begin(), chunk.events.end());
+  in.skipped = reader->stats().skipped();
+  if (in.skipped > 0)
+    std::cerr << fmt::format("note: {} invalid words, events or bytes skipped; the first: {}\n",
+                             in.skipped, reader->stats().first_issue);
+  if (in.events.empty()) throw Error(file.string() + ": camera " + in.camera + " has no events");
+  return in;
+}
+
 void runDetect(const DetectArgs& a) {
   detect::Detector model = loadModel(a.model, a.backend, a.threads, a.flip_average);
-  auto cams = detect::loadRecordingCameras(a.recording, detect::LabelSource::Truth, {a.camera});
-  const detect::CameraData& cam = cams.front();
-  if (cam.events.empty()) throw Error(a.recording + ": camera " + a.camera + " has no events");
+  const DetectInput cam = loadDetectInput(a);
   detect::StreamOptions so;
   so.period_us = a.period_us;
   so.crop_px = a.crop;
@@ -296,7 +357,11 @@ void runDetect(const DetectArgs& a) {
   const std::size_t windows = r.windows, full = r.full_frame_windows;
   const double infer_s = r.inference_s;
   nlohmann::json j{{"recording", a.recording},
-                   {"camera", a.camera},
+                   {"camera", cam.camera},
+                   {"format", cam.format},
+                   {"sensor", {cam.width_px, cam.height_px}},
+                   {"events", cam.events.size()},
+                   {"skipped_invalid", cam.skipped},
                    {"model", a.model},
                    {"backend", a.backend},
                    {"flip_average", a.flip_average},
@@ -1320,12 +1385,22 @@ void addDetectorCommands(CLI::App& app, int argc, const char* const* argv) {
   });
 
   auto da = std::make_shared<DetectArgs>();
-  auto* dc = app.add_subcommand("detect", "Run the ball detector on a recording's event camera");
-  dc->add_option("recording", da->recording, "Recording folder")
+  auto* dc = app.add_subcommand(
+      "detect",
+      "Run the ball detector on a recording's event camera, or on one event file as a camera "
+      "records it (RAW EVT 2.0/2.1/3.0, DAT, HDF5)");
+  dc->add_option("recording", da->recording,
+                 "Recording folder (with --camera), or an event file (.raw, .dat, .hdf5, .h5)")
       ->required()
-      ->check(CLI::ExistingDirectory);
+      ->check(CLI::ExistingPath);
   dc->add_option("--model", da->model, "Model file")->required();
-  dc->add_option("--camera", da->camera, "Event camera name")->required();
+  dc->add_option("--camera", da->camera,
+                 "Event camera name: required for a recording folder; for an event file, the "
+                 "name written in the output (default: the file's name without extension)");
+  dc->add_option("--geometry", da->geometry,
+                 "Sensor size WxH for an event file whose header does not give it");
+  dc->add_flag("--skip-invalid", da->skip_invalid,
+               "Skip and count invalid words and events of the event file instead of failing");
   dc->add_option("--period-us", da->period_us, "Window end spacing (us; 2500 = 400 Hz)")
       ->check(CLI::Range(100, 1000000));
   dc->add_option("--crop", da->crop,
@@ -1337,7 +1412,7 @@ void addDetectorCommands(CLI::App& app, int argc, const char* const* argv) {
                  "Inference backend: opencv (OpenCV DNN, the faster here: docs/benchmarks.md) or "
                  "libtorch")
       ->capture_default_str();
-  dc->add_option("--start", da->start_s, "First window end (s, recording time)");
+  dc->add_option("--start", da->start_s, "First window end (s, on the events' clock)");
   dc->add_option("--duration", da->duration_s, "Seconds to process")->check(CLI::Range(0.0, 1e6));
   addFlipAverageOption(dc, da->flip_average);
   dc->add_flag("--json", da->json, "Print the detections as JSON");

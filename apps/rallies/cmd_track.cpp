@@ -10,6 +10,7 @@
 #include "commands.hpp"
 #include "output.hpp"
 #include "rallies/core/error.hpp"
+#include "rallies/core/rig.hpp"
 #include "rallies/physics/environment.hpp"
 #include "rallies/sim/recording.hpp"
 #include "rallies/sim/truth.hpp"
@@ -21,7 +22,8 @@ namespace {
 namespace fs = std::filesystem;
 
 struct TrackArgs {
-  std::string recording;
+  std::string recording;  // a recording folder, or empty with `rig`
+  std::string rig;        // a rig file, for detections of cameras recorded outside the simulator
   std::vector<std::string> detections;
   std::string physics;
   std::string png;
@@ -100,7 +102,12 @@ void drawTopView(const std::vector<track::TrackPoint>& pts, const std::vector<Bo
 }
 
 void run(const TrackArgs& a) {
-  const sim::RecordingInfo info = sim::readRecordingInfo(a.recording, sim::FrameFiles::Optional);
+  if (a.recording.empty() == a.rig.empty())
+    throw Error(a.recording.empty()
+                    ? "give a recording folder or --rig RIG.yaml (the cameras' calibration)"
+                    : "give a recording folder or --rig, not both (a recording has its own rig)");
+  const Rig rig = a.rig.empty() ? sim::readRecordingInfo(a.recording, sim::FrameFiles::Optional).rig
+                                : loadRig(a.rig);
   if (a.detections.size() < 2) throw Error("--detections needs the files of at least two cameras");
   std::vector<CameraModel> cams;
   std::map<TimeUs, std::vector<track::CameraDetection>> by_time;
@@ -108,7 +115,11 @@ void run(const TrackArgs& a) {
     CameraDetections cd = readDetections(file);
     for (const auto& c : cams)
       if (c.name == cd.camera) throw Error(file + ": camera " + cd.camera + " given twice");
-    cams.push_back(info.rig.camera(cd.camera));
+    try {
+      cams.push_back(rig.camera(cd.camera));
+    } catch (const Error& e) {
+      throw Error(file + ": " + e.what() + " (`rallies detect --camera` sets the name)");
+    }
     for (auto& [t, d] : cd.detections) {
       d.camera = cams.size() - 1;
       by_time[t].push_back(d);
@@ -123,7 +134,7 @@ void run(const TrackArgs& a) {
   // Against the truth's table bounces, when the recording has one: the prediction of the last
   // step at least `horizon` before each bounce that updated the filter, after the flight's start.
   std::vector<BounceScore> scores;
-  const bool has_truth = fs::exists(fs::path(a.recording) / "truth.h5");
+  const bool has_truth = !a.recording.empty() && fs::exists(fs::path(a.recording) / "truth.h5");
   if (has_truth && !pts.empty()) {
     const auto contacts = sim::readTruthContacts(a.recording);
     for (std::size_t k = 1; k < contacts.size(); ++k) {
@@ -154,10 +165,12 @@ void run(const TrackArgs& a) {
   const int segments = pts.empty() ? 0 : pts.back().segment;
   const auto v3 = [](const Vec3& v) { return nlohmann::json{v.x(), v.y(), v.z()}; };
   if (a.json) {
-    nlohmann::json j{{"recording", a.recording},
-                     {"steps", pts.size()},
-                     {"measured", measured},
-                     {"segments", segments}};
+    nlohmann::json j{
+        {"recording", a.recording.empty() ? nlohmann::json(nullptr) : nlohmann::json(a.recording)},
+        {"rig", a.rig.empty() ? nlohmann::json(nullptr) : nlohmann::json(a.rig)},
+        {"steps", pts.size()},
+        {"measured", measured},
+        {"segments", segments}};
     for (const auto& c : cams) j["cameras"].push_back(c.name);
     j["track"] = nlohmann::json::array();
     for (const auto& p : pts) {
@@ -212,11 +225,15 @@ void run(const TrackArgs& a) {
 void addTrackCommand(CLI::App& app) {
   auto a = std::make_shared<TrackArgs>();
   auto* c = app.add_subcommand("track",
-                               "3D track and bounce predictions of a recording from its cameras' "
-                               "detections (rallies detect --json)");
-  c->add_option("recording", a->recording, "Recording folder")
-      ->required()
+                               "3D track and bounce predictions from two or more cameras' "
+                               "detections (rallies detect --json), with a recording's rig or "
+                               "a rig file");
+  c->add_option("recording", a->recording, "Recording folder (or give --rig)")
       ->check(CLI::ExistingDirectory);
+  c->add_option("--rig", a->rig,
+                "Rig file of the cameras (docs/formats.md), instead of a recording folder: for "
+                "detections of cameras recorded outside the simulator")
+      ->check(CLI::ExistingFile);
   c->add_option("--detections", a->detections,
                 "Detection files of two or more cameras (rallies detect --json)")
       ->required()

@@ -496,6 +496,75 @@ TEST_F(Cli, DetectFindsTheSimulatedBallAndTrackTriangulatesIt) {
   EXPECT_EQ(tr["measured"].get<std::size_t>(), measured);
 }
 
+// A user's own cameras: `rallies detect` on bare event files (RAW, HDF5) as a camera records
+// them, `rallies track` with a rig file; the same answers as on the recording they came from.
+TEST_F(Cli, DetectRunsOnBareEventFilesAndTrackOnARigFile) {
+  const fs::path rec = simulate("rec", 0.1, {"--cameras", "ev_a1", "ev_b2"});
+  const std::string model = (kModels / "ball_w025.pt").string();
+  const fs::path h5 = dir_ / "cam.hdf5", raw = dir_ / "ev_b2.raw", rig = dir_ / "lab.yaml";
+  ok({"convert", (rec / "events" / "ev_a1.raw").string(), h5.string()});
+  fs::copy_file(rec / "events" / "ev_b2.raw", raw);
+  fs::copy_file(rec / "rig.yaml", rig);
+  const Args common{"--model", model, "--json", "--quiet", "--threads", "1"};
+  const auto detect = [&](Args args) {
+    args.insert(args.begin(), "detect");
+    args.insert(args.end(), common.begin(), common.end());
+    return json::parse(ok(args));
+  };
+
+  const json a_rec = detect({rec.string(), "--camera", "ev_a1"});
+  const json a_file = detect({h5.string(), "--camera", "ev_a1"});
+  const json b_rec = detect({rec.string(), "--camera", "ev_b2"});
+  const json b_file = detect({raw.string()});  // named after the file
+  EXPECT_EQ(a_rec["format"], "EVT 3.0");
+  EXPECT_EQ(a_file["format"], "HDF5");
+  EXPECT_EQ(b_file["format"], "EVT 3.0");
+  EXPECT_EQ(a_file["camera"], "ev_a1");
+  EXPECT_EQ(b_file["camera"], "ev_b2");
+  EXPECT_EQ(a_file["sensor"], json::array({1280, 720}));
+  EXPECT_EQ(a_file["events"], a_rec["events"]);
+  EXPECT_GT(a_file["events"].get<std::int64_t>(), 1000);
+  EXPECT_GE(a_rec["detections"].size(), 20u);
+  EXPECT_EQ(a_file["detections"], a_rec["detections"]);
+  EXPECT_EQ(b_file["detections"], b_rec["detections"]);
+
+  const auto save = [&](const json& j, const std::string& name) {
+    const fs::path f = dir_ / name;
+    std::ofstream(f) << j.dump();
+    return f.string();
+  };
+  const std::string da = save(a_file, "a.json"), db = save(b_file, "b.json");
+  const json from_rig =
+      json::parse(ok({"track", "--rig", rig.string(), "--json", "--detections", da, db}));
+  const json from_rec = json::parse(ok({"track", rec.string(), "--json", "--detections",
+                                        save(a_rec, "ar.json"), save(b_rec, "br.json")}));
+  EXPECT_GE(from_rig["measured"].get<int>(), 20);
+  EXPECT_EQ(from_rig["track"], from_rec["track"]);
+  EXPECT_EQ(from_rig["rig"], rig.string());
+  EXPECT_TRUE(from_rig["recording"].is_null());
+  EXPECT_FALSE(from_rig.contains("true_bounces"));  // no truth without a recording
+
+  // Bad input.
+  fails({"detect", rec.string(), "--model", model}, "needs --camera");
+  fails({"detect", rec.string(), "--camera", "ev_a1", "--geometry", "1280x720", "--model", model},
+        "--geometry is for a bare event file");
+  fails({"detect", h5.string(), "--geometry", "12x", "--model", model}, "--geometry");
+  const fs::path notes = dir_ / "notes.txt";
+  std::ofstream(notes) << "not events\n";
+  fails({"detect", notes.string(), "--model", model}, "not a known event file");
+  const std::string bytes = slurp(raw);
+  const fs::path cut = dir_ / "cut.raw";
+  std::ofstream(cut, std::ios::binary).write(bytes.data(), std::streamsize(bytes.size() / 2 | 1));
+  fails({"detect", cut.string(), "--model", model}, "truncated");
+  const json skipped = detect({cut.string(), "--skip-invalid", "--duration", "0.02"});
+  EXPECT_EQ(skipped["skipped_invalid"], 1);
+  fails({"track", "--detections", da, db}, "give a recording folder or --rig");
+  fails({"track", rec.string(), "--rig", rig.string(), "--detections", da, db}, "not both");
+  const json renamed = detect({raw.string(), "--camera", "cam1", "--duration", "0.02"});
+  fails({"track", "--rig", rig.string(), "--detections", da, save(renamed, "c.json")},
+        "no camera named 'cam1'");
+}
+
 TEST_F(Cli, EvaluationsRunOnEitherBackendWithTheSameScores) {
   const fs::path rec = simulate("rec", 0.1, {"--cameras", "ev_a1"});
   std::vector<json> results;
