@@ -527,6 +527,11 @@ TEST_F(Cli, DetectRunsOnBareEventFilesAndTrackOnARigFile) {
   EXPECT_GE(a_rec["detections"].size(), 20u);
   EXPECT_EQ(a_file["detections"], a_rec["detections"]);
   EXPECT_EQ(b_file["detections"], b_rec["detections"]);
+  // A recording folder without a truth (not made by the simulator) is detected as well.
+  const fs::path bare_rec = dir_ / "bare_rec";
+  fs::copy(rec, bare_rec, fs::copy_options::recursive);
+  fs::remove(bare_rec / "truth.h5");
+  EXPECT_EQ(detect({bare_rec.string(), "--camera", "ev_b2"})["detections"], b_rec["detections"]);
 
   const auto save = [&](const json& j, const std::string& name) {
     const fs::path f = dir_ / name;
