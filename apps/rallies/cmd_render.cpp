@@ -1,7 +1,12 @@
-// rallies render: an event frame of a recording's camera at a time, with the true ball drawn.
+// rallies render: an event frame of a recording's camera (or of a bare event file) at a time,
+// with the true ball and, given a `rallies detect --json` file, the detector's answer drawn.
 #include <fmt/format.h>
 
+#include <cmath>
+#include <fstream>
 #include <iostream>
+#include <nlohmann/json.hpp>
+#include <optional>
 
 #include "commands.hpp"
 #include "rallies/core/error.hpp"
@@ -16,9 +21,10 @@ namespace rallies::cli {
 namespace {
 
 struct RenderArgs {
-  std::string dir;
+  std::string dir;  // a recording folder or an event file
   std::string camera;
   std::string png;
+  std::string detections;  // `rallies detect --json` output
   double time_s = -1;
   double window_ms = 5.0;
 };
@@ -53,10 +59,108 @@ void renderFrame(const RenderArgs& a, const sim::RecordingInfo& info,
   std::cout << "wrote " << a.png << " (frame " << k << ")\n";
 }
 
+struct DrawnDetection {
+  TimeUs t_us = 0;
+  Vec2 uv_px, v_px_per_ms;
+  double r_px = 0, confidence = 0;
+};
+
+// The detection of `file` (`rallies detect --json`) nearest to t_us, if one lies within
+// `max_dt_us` of it. Throws Error naming the file when it is not such a file or names another
+// camera.
+std::optional<DrawnDetection> nearestDetection(const std::string& file, const std::string& camera,
+                                               TimeUs t_us, TimeUs max_dt_us) {
+  std::ifstream in(file);
+  if (!in) throw Error(file + ": cannot read");
+  nlohmann::json j;
+  try {
+    in >> j;
+  } catch (const std::exception& e) {
+    throw Error(file + ": not JSON (" + e.what() + ")");
+  }
+  std::optional<DrawnDetection> best;
+  try {
+    const auto named = j.at("camera").get<std::string>();
+    if (!camera.empty() && named != camera)
+      throw Error(file + ": detections of camera " + named + ", not " + camera);
+    for (const auto& d : j.at("detections")) {
+      DrawnDetection x{d.at("t_us").get<TimeUs>(),
+                       Vec2(d.at("x_px").get<double>(), d.at("y_px").get<double>()),
+                       Vec2(d.at("vx_px_per_ms").get<double>(), d.at("vy_px_per_ms").get<double>()),
+                       d.at("r_px").get<double>(), d.at("confidence").get<double>()};
+      if (std::llabs(x.t_us - t_us) > max_dt_us) continue;
+      if (!best || std::llabs(x.t_us - t_us) < std::llabs(best->t_us - t_us)) best = x;
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(file + ": not a `rallies detect --json` file (" + e.what() + ")");
+  }
+  return best;
+}
+
+// The answer as a green circle with its velocity as a line over the next 5 ms.
+std::string drawDetection(viz::Canvas& c, const std::optional<DrawnDetection>& d, TimeUs t_us) {
+  if (!d) return "  no detection within 5 ms";
+  const viz::Color green{90, 230, 90};
+  c.circle(d->uv_px, d->r_px, green, 1);
+  c.line(d->uv_px, d->uv_px + 5.0 * d->v_px_per_ms, green, 1);
+  return fmt::format("  detection {:+.1f} ms: ({:.1f}, {:.1f}) r {:.1f} px, conf {:.2f}",
+                     1e-3 * double(d->t_us - t_us), d->uv_px.x(), d->uv_px.y(), d->r_px,
+                     d->confidence);
+}
+
+constexpr TimeUs kMaxDetectionDtUs = 5000;
+
+// Draws the detection (with --detections) and the caption, writes the PNG and says so.
+void finish(viz::Canvas& c, const std::string& caption, const RenderArgs& a, std::size_t events,
+            TimeUs t1) {
+  const std::string det =
+      a.detections.empty()
+          ? std::string()
+          : drawDetection(c, nearestDetection(a.detections, a.camera, t1, kMaxDetectionDtUs), t1);
+  c.text({10, 22}, caption + det, {220, 220, 220}, 0.55);
+  c.savePng(a.png);
+  std::cout << "wrote " << a.png << " (" << events << " events)" << det << "\n";
+}
+
+// A bare event file: times from its first event, the sensor's size from its header.
+void runFile(const RenderArgs& a) {
+  const auto reader = io::openEventFile(a.dir);
+  const SensorGeometry g = reader->info().geometry;
+  std::optional<TimeUs> first, last;
+  io::forEachEventChunk(a.dir, {}, [&](const io::EventChunk& ch) {
+    if (ch.events.empty()) return;
+    if (!first) first = ch.events.front().t_us;
+    last = ch.events.back().t_us;
+  });
+  if (!first) throw Error(a.dir + ": no events");
+  const double duration = double(*last - *first) * 1e-6;
+  const double t = a.time_s < 0 ? 0.5 * duration : a.time_s;
+  if (t > duration)
+    throw Error(
+        fmt::format("--time {:.3f} s is past the file's last event ({:.3f} s after its "
+                    "first)",
+                    t, duration));
+  const TimeUs t1 = *first + TimeUs(std::llround(t * 1e6));
+  const TimeUs t0 = t1 - TimeUs(std::llround(a.window_ms * 1e3));
+  const auto chunk = io::readEventTimeRange(a.dir, t0, t1 + 1);
+  viz::Canvas c(g.width_px, g.height_px, {30, 37, 52});
+  for (const auto& e : chunk.events)
+    c.setPixel(e.x, e.y, e.p ? viz::Color{255, 255, 255} : viz::Color{64, 126, 200});
+  const std::string caption = fmt::format("{}  t = {} us  window {:.1f} ms  {} events",
+                                          std::filesystem::path(a.dir).filename().string(), t1,
+                                          a.window_ms, chunk.events.size());
+  finish(c, caption, a, chunk.events.size(), t1);
+}
+
 void run(const RenderArgs& a) {
+  if (!std::filesystem::is_directory(a.dir)) return runFile(a);
+  if (a.camera.empty()) throw Error(a.dir + ": a recording folder needs --camera");
   const auto info = sim::readRecordingInfo(a.dir);
   for (const auto& [name, f] : info.frame_files) {
-    if (name == a.camera) return renderFrame(a, info, f);
+    if (name != a.camera) continue;
+    if (!a.detections.empty())
+      throw Error("--detections is for event cameras; " + name + " is a frame camera");
+    return renderFrame(a, info, f);
   }
   std::filesystem::path file;
   for (const auto& [name, f] : info.event_files) {
@@ -83,9 +187,10 @@ void run(const RenderArgs& a) {
   for (const auto& e : chunk.events) {
     c.setPixel(e.x, e.y, e.p ? viz::Color{255, 255, 255} : viz::Color{64, 126, 200});
   }
+  const std::filesystem::path truth = std::filesystem::path(a.dir) / "truth.h5";
   const io::Table view =
-      io::readTable(std::filesystem::path(a.dir) / "truth.h5", "cameras/" + a.camera);
-  if (view.rows() > 0) {
+      std::filesystem::exists(truth) ? io::readTable(truth, "cameras/" + a.camera) : io::Table{};
+  if (view.rows() > 1) {
     const double dt = view.at(1, 0) - view.at(0, 0);
     const auto row = std::size_t(
         std::clamp(std::round((double(t1) - view.at(0, 0)) / dt), 0.0, double(view.rows() - 1)));
@@ -94,27 +199,36 @@ void run(const RenderArgs& a) {
       c.circle(uv, view.at(row, view.column("r_px")) + 2.0, {255, 90, 60}, 1);
     }
   }
-  c.text({10, 22},
-         fmt::format("{}  t = {:.3f} s  window {:.1f} ms  {} events", a.camera, t, a.window_ms,
-                     chunk.events.size()),
-         {220, 220, 220}, 0.55);
-  c.savePng(a.png);
-  std::cout << "wrote " << a.png << " (" << chunk.events.size() << " events)\n";
+  const std::string caption = fmt::format("{}  t = {:.3f} s  window {:.1f} ms  {} events", a.camera,
+                                          t, a.window_ms, chunk.events.size());
+  finish(c, caption, a, chunk.events.size(), t1);
 }
 
 }  // namespace
 
 void addRenderCommand(CLI::App& app) {
   auto a = std::make_shared<RenderArgs>();
-  auto* c =
-      app.add_subcommand("render", "Picture of a recording's camera: events with the true ball");
-  c->add_option("DIR", a->dir, "Recording folder")->required()->check(CLI::ExistingDirectory);
-  c->add_option("--camera", a->camera, "Camera name")->required();
-  c->add_option("--time", a->time_s, "Seconds from the start (default: the middle)");
+  auto* c = app.add_subcommand(
+      "render",
+      "Picture of a recording's camera (or of an event file): events with the true ball, and "
+      "the detector's answer with --detections");
+  c->add_option("DIR", a->dir, "Recording folder, or an event file (.raw, .dat, .hdf5, .h5)")
+      ->required()
+      ->check(CLI::ExistingPath);
+  c->add_option("--camera", a->camera,
+                "Camera name (required for a recording folder; for an event file, checked "
+                "against the detections file's camera when given)");
+  c->add_option("--time", a->time_s,
+                "Seconds from the start (an event file: from its first event; default: the "
+                "middle)");
   c->add_option("--window-ms", a->window_ms, "Event window before --time")
       ->check(CLI::Range(0.01, 1000.0))
       ->capture_default_str();
   c->add_option("--png", a->png, "Output PNG")->required();
+  c->add_option("--detections", a->detections,
+                "A `rallies detect --json` file of the camera: its detection nearest to the "
+                "time (within 5 ms) is drawn in green, with its velocity over the next 5 ms")
+      ->check(CLI::ExistingFile);
   c->callback([a] { run(*a); });
 }
 

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -549,13 +550,35 @@ TEST_F(Cli, DetectRunsOnBareEventFilesAndTrackOnARigFile) {
   EXPECT_TRUE(from_rig["recording"].is_null());
   EXPECT_FALSE(from_rig.contains("true_bounces"));  // no truth without a recording
 
+  // Pictures of the answers: the detection nearest to the time, on the recording or the file.
+  const json& d0 = a_rec["detections"][a_rec["detections"].size() / 2];
+  const auto t_us = d0["t_us"].get<TimeUs>();
+  const fs::path png = dir_ / "view.png";
+  const std::string said =
+      ok({"render", rec.string(), "--camera", "ev_a1", "--time",
+          std::to_string(1e-6 * double(t_us - sim::readRecordingInfo(rec).start_us)),
+          "--detections", da, "--png", png.string()});
+  char expected[96];
+  std::snprintf(expected, sizeof expected, "detection +0.0 ms: (%.1f, %.1f)",
+                d0["x_px"].get<double>(), d0["y_px"].get<double>());
+  EXPECT_NE(said.find(expected), std::string::npos) << said;
+  EXPECT_EQ(slurp(png).substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  EXPECT_NE(
+      ok({"render", h5.string(), "--detections", da, "--png", png.string()}).find("detection"),
+      std::string::npos);
+  fails({"render", h5.string(), "--camera", "ev_b2", "--detections", da, "--png", png.string()},
+        "detections of camera ev_a1, not ev_b2");
+
   // Bad input.
+  const fs::path notes = dir_ / "notes.txt";
+  std::ofstream(notes) << "not events\n";
+  fails({"render", rec.string(), "--camera", "ev_a1", "--detections", notes.string(), "--png",
+         png.string()},
+        "not JSON");
   fails({"detect", rec.string(), "--model", model}, "needs --camera");
   fails({"detect", rec.string(), "--camera", "ev_a1", "--geometry", "1280x720", "--model", model},
         "--geometry is for a bare event file");
   fails({"detect", h5.string(), "--geometry", "12x", "--model", model}, "--geometry");
-  const fs::path notes = dir_ / "notes.txt";
-  std::ofstream(notes) << "not events\n";
   fails({"detect", notes.string(), "--model", model}, "not a known event file");
   const std::string bytes = slurp(raw);
   const fs::path cut = dir_ / "cut.raw";
