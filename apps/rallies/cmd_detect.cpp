@@ -276,16 +276,14 @@ struct DetectArgs {
 
 // The events `rallies detect` runs on: one camera of a recording folder (its rig gives the
 // sensor's size), or a bare event file as a camera records it (RAW EVT 2.0/2.1/3.0, DAT, HDF5;
-// its header gives the size, or --geometry).
+// its header gives the size, or --geometry). The file is read chunk by chunk as the windows run.
 struct DetectInput {
   std::string camera;
   int width_px = 0, height_px = 0;
-  std::vector<Event> events;
-  std::string format;         // the event file's format
-  std::uint64_t skipped = 0;  // with --skip-invalid: bad words, events and bytes left out
+  std::unique_ptr<io::EventReader> reader;
 };
 
-DetectInput loadDetectInput(const DetectArgs& a) {
+DetectInput openDetectInput(const DetectArgs& a) {
   DetectInput in;
   fs::path file = a.recording;
   io::ReadOptions ro;
@@ -317,51 +315,53 @@ DetectInput loadDetectInput(const DetectArgs& a) {
     }
     in.camera = a.camera.empty() ? file.stem().string() : a.camera;
   }
-  const auto reader = io::openEventFile(file, ro);
+  in.reader = io::openEventFile(file, ro);
   if (in.width_px == 0) {
-    in.width_px = reader->info().geometry.width_px;
-    in.height_px = reader->info().geometry.height_px;
+    in.width_px = in.reader->info().geometry.width_px;
+    in.height_px = in.reader->info().geometry.height_px;
   }
-  in.format = io::formatName(reader->info().format);
-  io::EventChunk chunk;
-  while (reader->next(chunk))
-    in.events.insert(in.events.end(), chunk.events.begin(), chunk.events.end());
-  in.skipped = reader->stats().skipped();
-  if (in.skipped > 0)
-    std::cerr << fmt::format("note: {} invalid words, events or bytes skipped; the first: {}\n",
-                             in.skipped, reader->stats().first_issue);
-  if (in.events.empty()) throw Error(file.string() + ": camera " + in.camera + " has no events");
   return in;
 }
 
 void runDetect(const DetectArgs& a) {
   detect::Detector model = loadModel(a.model, a.backend, a.threads, a.flip_average);
-  const DetectInput cam = loadDetectInput(a);
+  const DetectInput cam = openDetectInput(a);
+  io::EventReader& reader = *cam.reader;
   detect::StreamOptions so;
   so.period_us = a.period_us;
   so.crop_px = a.crop;
   so.threshold = a.threshold;
   if (a.start_s >= 0) so.start_us = TimeUs(std::llround(a.start_s * 1e6));
-  if (a.duration_s >= 0) {
-    // The duration counts from the first window.
-    const TimeUs first = std::max(
-        (cam.events.front().t_us / a.period_us + 1) * a.period_us + model.config().input.window_us,
-        so.start_us);
-    so.end_us = first + TimeUs(std::llround(a.duration_s * 1e6));
-  }
+  if (a.duration_s >= 0) so.duration_us = TimeUs(std::llround(a.duration_s * 1e6));
+  detect::StreamDetector sd(model, cam.width_px, cam.height_px, so);
   Progress bar("detect", 1.0, !a.quiet && !a.json);
-  const auto r = detect::detectStream(model, cam.events, cam.width_px, cam.height_px, so,
-                                      [&](double f) { bar.update(f); });
+  io::EventChunk chunk;
+  // Read until the file ends or every window asked for has run.
+  while (!sd.done() && reader.next(chunk)) {
+    sd.accept(chunk.events);
+    const TimeUs t0 = sd.firstWindowEnd(), t1 = sd.lastWindowEnd();
+    bar.update(t1 > t0 && t0 >= 0
+                   ? std::clamp(double(sd.nextWindowEnd() - t0) / double(t1 - t0), 0.0, 1.0)
+                   : reader.fractionRead());
+  }
+  const std::string where = reader.info().path.string();
+  if (sd.firstWindowEnd() < 0) throw Error(where + ": camera " + cam.camera + " has no events");
+  sd.finish();
   bar.finish();
+  const io::DecodeStats& stats = reader.stats();
+  if (stats.skipped() > 0)
+    std::cerr << fmt::format("note: {} invalid words, events or bytes skipped; the first: {}\n",
+                             stats.skipped(), stats.first_issue);
+  const detect::StreamResult& r = sd.result();
   const std::vector<detect::Detection>& found = r.detections;
   const std::size_t windows = r.windows, full = r.full_frame_windows;
   const double infer_s = r.inference_s;
   nlohmann::json j{{"recording", a.recording},
                    {"camera", cam.camera},
-                   {"format", cam.format},
+                   {"format", io::formatName(reader.info().format)},
                    {"sensor", {cam.width_px, cam.height_px}},
-                   {"events", cam.events.size()},
-                   {"skipped_invalid", cam.skipped},
+                   {"events_read", stats.events},
+                   {"skipped_invalid", stats.skipped()},
                    {"model", a.model},
                    {"backend", a.backend},
                    {"flip_average", a.flip_average},

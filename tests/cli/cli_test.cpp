@@ -523,8 +523,8 @@ TEST_F(Cli, DetectRunsOnBareEventFilesAndTrackOnARigFile) {
   EXPECT_EQ(a_file["camera"], "ev_a1");
   EXPECT_EQ(b_file["camera"], "ev_b2");
   EXPECT_EQ(a_file["sensor"], json::array({1280, 720}));
-  EXPECT_EQ(a_file["events"], a_rec["events"]);
-  EXPECT_GT(a_file["events"].get<std::int64_t>(), 1000);
+  EXPECT_EQ(a_file["events_read"], a_rec["events_read"]);
+  EXPECT_GT(a_file["events_read"].get<std::int64_t>(), 1000);
   EXPECT_GE(a_rec["detections"].size(), 20u);
   EXPECT_EQ(a_file["detections"], a_rec["detections"]);
   EXPECT_EQ(b_file["detections"], b_rec["detections"]);
@@ -584,7 +584,7 @@ TEST_F(Cli, DetectRunsOnBareEventFilesAndTrackOnARigFile) {
   const fs::path cut = dir_ / "cut.raw";
   std::ofstream(cut, std::ios::binary).write(bytes.data(), std::streamsize(bytes.size() / 2 | 1));
   fails({"detect", cut.string(), "--model", model}, "truncated");
-  const json skipped = detect({cut.string(), "--skip-invalid", "--duration", "0.02"});
+  const json skipped = detect({cut.string(), "--skip-invalid"});
   EXPECT_EQ(skipped["skipped_invalid"], 1);
   fails({"track", "--detections", da, db}, "give a recording folder or --rig");
   fails({"track", rec.string(), "--rig", rig.string(), "--detections", da, db}, "not both");

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <random>
 #include <string>
 
 #include "rallies/core/error.hpp"
@@ -95,6 +96,96 @@ TEST_F(DetectStream, CropsFollowTheBallAfterAWholeSensorSearch) {
   ASSERT_FALSE(ef.empty());
   std::sort(ef.begin(), ef.end());
   EXPECT_LT(ef[ef.size() / 2], 2.0);
+}
+
+/// Two runs give the same windows and the same answers.
+void expectSameRun(const StreamResult& a, const StreamResult& b) {
+  EXPECT_EQ(a.windows, b.windows);
+  EXPECT_EQ(a.full_frame_windows, b.full_frame_windows);
+  ASSERT_EQ(a.detections.size(), b.detections.size());
+  for (std::size_t i = 0; i < a.detections.size(); ++i) {
+    const Detection &p = a.detections[i], &q = b.detections[i];
+    EXPECT_EQ(p.t_us, q.t_us);
+    EXPECT_EQ(p.x_px, q.x_px);
+    EXPECT_EQ(p.y_px, q.y_px);
+    EXPECT_EQ(p.r_px, q.r_px);
+    EXPECT_EQ(p.vx_px_per_ms, q.vx_px_per_ms);
+    EXPECT_EQ(p.confidence, q.confidence);
+  }
+}
+
+TEST_F(DetectStream, ChunkedEventsGiveTheSameAnswersAsTheWholeStream) {
+  const auto cams = loadRecordingCameras(dir_, LabelSource::Truth, {"ev_a1"});
+  const CameraData& cam = cams.front();
+  const TimeUs t = firstFlight(cam);
+  ASSERT_GT(t, 0);
+  Detector model(fs::path(RALLIES_SOURCE_DIR) / "models/ball_w025.pt");
+  StreamOptions o;
+  o.crop_px = 96;
+  o.start_us = t + 5000;
+  o.duration_us = 100000;
+  // The stream with, at each window's end T, twenty more events stamped T (copies of the twenty
+  // before), and chunks cut after the first of them: a window must not run before every event
+  // of its end's time stamp has come.
+  std::vector<Event> events;
+  std::vector<std::size_t> cuts;  // chunk ends
+  {
+    TimeUs T = o.start_us;
+    for (const Event& e : cam.events) {
+      if (e.t_us > T && events.size() >= 20 && T <= o.start_us + o.duration_us) {
+        for (int k = 0; k < 20; ++k) {
+          Event c = events[events.size() - 20];
+          c.t_us = T;
+          events.push_back(c);
+          if (k == 0) cuts.push_back(events.size());
+        }
+        T += o.period_us;
+      }
+      events.push_back(e);
+    }
+  }
+  ASSERT_EQ(cuts.size(), 41u);
+  const StreamResult whole = detectStream(model, events, cam.width_px, cam.height_px, o);
+  EXPECT_EQ(whole.windows, 41u);  // every 2.5 ms over 100 ms
+  ASSERT_GT(whole.detections.size(), 30u);
+
+  // Chunks of random sizes, from one event to a few thousand, cut there and anywhere else, as a
+  // camera or a file reader delivers them.
+  std::mt19937 rng(7);
+  StreamDetector sd(model, cam.width_px, cam.height_px, o);
+  std::size_t at = 0, chunks = 0, next_cut = 0;
+  while (at < events.size() && !sd.done()) {
+    std::size_t end = std::min(events.size(), at + 1 + rng() % 3000);
+    while (next_cut < cuts.size() && cuts[next_cut] <= at) ++next_cut;
+    if (next_cut < cuts.size() && cuts[next_cut] < end) end = cuts[next_cut];
+    sd.accept(std::span(events).subspan(at, end - at));
+    at = end;
+    ++chunks;
+  }
+  sd.finish();
+  EXPECT_TRUE(sd.done());
+  const std::span<const Event> rest = std::span(events).subspan(at);
+  EXPECT_FALSE(rest.empty()) << "reading stops once the last window asked for has run";
+  EXPECT_GT(chunks, 41u);
+  expectSameRun(whole, sd.result());
+  // More events after the last window change nothing.
+  sd.accept(rest);
+  expectSameRun(whole, sd.result());
+
+  // The progress callback slices the stream by periods: the same run, the fraction rising to 1.
+  std::vector<double> seen;
+  expectSameRun(whole, detectStream(model, events, cam.width_px, cam.height_px, o,
+                                    [&](double f) { seen.push_back(f); }));
+  ASSERT_FALSE(seen.empty());
+  EXPECT_TRUE(std::is_sorted(seen.begin(), seen.end()));
+  EXPECT_EQ(seen.back(), 1.0);
+
+  // Events out of time order, and a stream without events, are clear errors.
+  StreamDetector late(model, cam.width_px, cam.height_px, o);
+  late.accept(std::span(cam.events).subspan(100, 10));
+  EXPECT_THROW(late.accept(std::span(cam.events).first(10)), Error);
+  StreamDetector none(model, cam.width_px, cam.height_px, o);
+  EXPECT_THROW(none.finish(), Error);
 }
 
 TEST_F(DetectStream, NoConfidentBallWhereTheBallsEventsAreRemoved) {

@@ -42,6 +42,40 @@ TEST_F(EventFiles, Evt3ToHdf5ToEvt3IsExact) {
   EXPECT_FALSE(fs::exists(path("c.raw.part")));
 }
 
+TEST_F(EventFiles, TheShareReadGrowsFromZeroToOneChunkByChunk) {
+  const auto events = randomEvents(200000, 0, 2'000'000, kEvk4, 5);
+  const auto raw = path("f.raw");
+  {
+    Evt3Writer w(raw, kEvk4);
+    w.write(events);
+    w.close();
+  }
+  convertEventFile(raw, path("f.hdf5"), EventFormat::Hdf5);
+  for (const auto& file : {raw, path("f.hdf5")}) {
+    SCOPED_TRACE(file.string());
+    ReadOptions o;
+    o.buffer_bytes = 64 * 1024;  // several chunks
+    const auto reader = openEventFile(file, o);
+    EXPECT_EQ(reader->fractionRead(), 0.0);
+    EventChunk chunk;
+    double last = 0.0;
+    std::size_t chunks = 0, n = 0;
+    while (reader->next(chunk)) {
+      ++chunks;
+      n += chunk.events.size();
+      const double f = reader->fractionRead();
+      EXPECT_GE(f, last);
+      EXPECT_LE(f, 1.0);
+      // Events are spread evenly through the file: the share read follows the events read.
+      EXPECT_NEAR(f, double(n) / double(events.size()), 0.02);
+      last = f;
+    }
+    EXPECT_GE(chunks, 3u);
+    EXPECT_EQ(n, events.size());
+    EXPECT_EQ(reader->fractionRead(), 1.0);
+  }
+}
+
 TEST_F(EventFiles, OlderFormatsConvertToTheSameEvents) {
   // EVT 2.0
   const std::vector<std::uint32_t> w2 = {evt2::timeHighWord(1000), evt2::cdWord(1, 5, 6, 1),

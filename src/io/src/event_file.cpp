@@ -108,6 +108,13 @@ class StreamReader final : public EventReader {
   }
 
   [[nodiscard]] const DecodeStats& stats() const override { return decoder_->stats(); }
+  [[nodiscard]] double fractionRead() const override {
+    const std::uint64_t data = info_.file_bytes > info_.data_offset
+                                   ? info_.file_bytes - info_.data_offset
+                                   : std::uint64_t{0};
+    if (done_ || data == 0) return 1.0;
+    return std::min(1.0, double(offset_ - info_.data_offset) / double(data));
+  }
 
  private:
   FileHandle file_;
@@ -146,7 +153,7 @@ class Hdf5StreamReader final : public EventReader {
 
   /// Restricts reading to [t0, t1), located through the index.
   void restrict(TimeUs t0, TimeUs t1) {
-    next_event_ = r_->lowerBoundEvents(t0);
+    next_event_ = begin_event_ = r_->lowerBoundEvents(t0);
     end_event_ = std::max(next_event_, r_->lowerBoundEvents(t1));
     next_trigger_ = r_->lowerBoundTriggers(t0);
     end_trigger_ = std::max(next_trigger_, r_->lowerBoundTriggers(t1));
@@ -179,6 +186,10 @@ class Hdf5StreamReader final : public EventReader {
   }
 
   [[nodiscard]] const DecodeStats& stats() const override { return stats_; }
+  [[nodiscard]] double fractionRead() const override {
+    if (end_event_ <= begin_event_) return next_event_ >= end_event_ ? 1.0 : 0.0;
+    return double(next_event_ - begin_event_) / double(end_event_ - begin_event_);
+  }
 
  private:
   template <class What>
@@ -240,7 +251,7 @@ class Hdf5StreamReader final : public EventReader {
   std::unique_ptr<Hdf5EventReader> r_;
   ReadOptions opt_;
   DecodeStats stats_;
-  std::uint64_t next_event_ = 0, end_event_ = 0;
+  std::uint64_t begin_event_ = 0, next_event_ = 0, end_event_ = 0;
   std::uint64_t next_trigger_ = 0, end_trigger_ = 0;
   std::uint64_t trigger_index_ = 0;
   TimeUs last_t_ = std::numeric_limits<TimeUs>::min();

@@ -53,6 +53,9 @@ class EventReader {
   virtual bool next(EventChunk& chunk) = 0;
   /// Counters of what was read so far.
   [[nodiscard]] virtual const DecodeStats& stats() const = 0;
+  /// How much of the file has been read, from 0 to 1 (RAW, DAT: its bytes; HDF5: its events),
+  /// for progress reports.
+  [[nodiscard]] virtual double fractionRead() const = 0;
 
  protected:
   explicit EventReader(EventFileInfo info) : info_(std::move(info)) {}
