@@ -9,12 +9,14 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <random>
 #include <thread>
 
 #include "commands.hpp"
 #include "model_loading.hpp"
 #include "output.hpp"
 #include "progress.hpp"
+#include "rallies/core/config.hpp"
 #include "rallies/core/error.hpp"
 #include "rallies/detect/model.hpp"
 #include "rallies/detect/stream.hpp"
@@ -26,6 +28,7 @@
 #include "rallies/io/event_file.hpp"
 #include "rallies/physics/environment.hpp"
 #include "rallies/repr/event_window.hpp"
+#include "rallies/sim/event_sensor.hpp"
 #include "rallies/sim/recording.hpp"
 
 namespace rallies::cli {
@@ -56,6 +59,10 @@ nlohmann::json lossJson(const detect::LossTerms& l) {
 // ------------------------------------------------------------------------------------------
 // train
 
+// --interior-thinning: a thinned crop keeps its ball's interior pixels with a probability drawn
+// uniformly from [0, kInteriorKeepMax].
+constexpr double kInteriorKeepMax = 0.5;
+
 struct TrainArgs {
   std::vector<std::string> data;
   std::string out;
@@ -78,7 +85,9 @@ struct TrainArgs {
   std::string init;
   std::int64_t checkpoint_every = 250;
   int sim_crops = 0;
-  std::string physics;  ///< flight model of the simulated crops (default: the calibrated one)
+  std::string physics;        ///< flight model of the simulated crops (default: the calibrated one)
+  std::string sensor_ranges;  ///< ranges of the simulated crops' sensor draws (YAML)
+  double interior_thinning = 0;  ///< share of the simulated crops whose ball interior is thinned
   bool json = false;
   bool quiet = false;
   std::string command;
@@ -118,16 +127,29 @@ void runTrain(const TrainArgs& a) {
     o.samples = a.sim_crops;
     o.seed = a.seed;
     o.randomise_sensor = true;
+    if (!a.sensor_ranges.empty())
+      o.ranges = sim::parseEventSensorRanges(config::Node::loadFile(a.sensor_ranges), o.ranges);
     if (!a.quiet)
       std::cerr << fmt::format("train: simulating {} crops (seed {})\n", o.samples, o.seed);
     std::vector<detect::ImageSamples::Item> items;
+    // Its own generator, drawn from only with --interior-thinning, so that trainings without it
+    // are unchanged.
+    std::mt19937_64 thin_rng(a.seed ^ 0x7468696e6e696e67ULL);
+    std::size_t thinned = 0;
     for (int i = 0; i < o.samples; ++i) {
       const eval::SimCrop c = eval::simulateCrop(o, std::uint64_t(i));
+      io::EventCrop crop = c.crop;
+      if (a.interior_thinning > 0.0 &&
+          std::uniform_real_distribution<double>(0.0, 1.0)(thin_rng) < a.interior_thinning) {
+        const double keep = std::uniform_real_distribution<double>(0.0, kInteriorKeepMax)(thin_rng);
+        crop = eval::thinBallInterior(c, o, keep, thin_rng);
+        ++thinned;
+      }
       detect::ImageSamples::Item it;
       it.input.assign(mc.input.size(), 0.0F);
       for (int y = 0; y < io::kCropSizePx; ++y)
         for (int x = 0; x < io::kCropSizePx; ++x)
-          if (c.crop.at(x, y)) it.input[std::size_t(y * io::kCropSizePx + x)] = 1.0F;
+          if (crop.at(x, y)) it.input[std::size_t(y * io::kCropSizePx + x)] = 1.0F;
       it.ball = {c.crop.centre_px.x(),           c.crop.centre_px.y(),           c.radius_px,
                  c.image_velocity_px_per_ms.x(), c.image_velocity_px_per_ms.y(), true};
       items.push_back(std::move(it));
@@ -136,11 +158,23 @@ void runTrain(const TrainArgs& a) {
             {"crops", o.samples},
             {"seed", o.seed},
             {"calibration", "eval::realCropsCalibration, sensor randomised per crop"},
+            {"sensor_ranges",
+             a.sensor_ranges.empty() ? nlohmann::json(nullptr) : nlohmann::json(a.sensor_ranges)},
+            {"interior_thinning", a.interior_thinning},
+            {"interior_keep_max", kInteriorKeepMax},
+            {"thinned_crops", thinned},
             {"physics", a.physics.empty() ? std::string("defaults") : a.physics}};
     detect::Augmentation aug;
     aug.p_flip_x = aug.p_flip_y = 0.5;
     source = std::make_unique<detect::ImageSamples>(mc.input, std::move(items), 10, aug);
   } else {
+    if (a.interior_thinning > 0.0)
+      throw Error(
+          "--interior-thinning is for --sim-crops (the simulated real-crop representation)");
+    if (!a.sensor_ranges.empty())
+      throw Error(
+          "--sensor-ranges is for --sim-crops; recordings were simulated with their own "
+          "sensor draws");
     if (a.data.empty()) throw Error("train: give recordings or data-set folders (or --sim-crops)");
     if (a.crop <= 0 || a.crop % 16 != 0)
       throw Error("--crop must be a positive multiple of 16, got " + std::to_string(a.crop));
@@ -1126,14 +1160,21 @@ struct BaselinesArgs {
 void runEvalBaselines(const BaselinesArgs& a) {
   std::optional<detect::Detector> cnn;
   if (!a.model.empty()) cnn.emplace(loadModel(a.model, a.backend, a.threads));
-  const auto recs = expandRecordings(a.recordings);
+  if (a.recordings.empty() && a.real_crops.empty())
+    throw Error("eval baselines: give recordings, --real-crops DIR, or both");
+  const bool with_recordings = !a.recordings.empty();
+  const auto recs =
+      with_recordings ? expandRecordings(a.recordings) : std::vector<std::filesystem::path>{};
   eval::BaselineEvalConfig cfg;
   if (!a.methods.empty()) cfg.methods = a.methods;
   if (!a.config.empty()) cfg.configs = detect::loadBaselineConfigs(a.config);
-  Progress bar("eval baselines", 1.0, !a.quiet && !a.json && !a.md);
-  const auto res =
-      eval::evaluateBaselines(recs, cfg, cnn ? &*cnn : nullptr, [&](double f) { bar.update(f); });
-  bar.finish();
+  eval::BaselineEvalResult res;
+  if (with_recordings) {
+    Progress bar("eval baselines", 1.0, !a.quiet && !a.json && !a.md);
+    res =
+        eval::evaluateBaselines(recs, cfg, cnn ? &*cnn : nullptr, [&](double f) { bar.update(f); });
+    bar.finish();
+  }
   std::vector<eval::RealCropsBaseline> real;
   if (!a.real_crops.empty())
     real = eval::baselinesOnRealCrops(io::readEventCrops(a.real_crops), cfg.configs);
@@ -1154,12 +1195,27 @@ void runEvalBaselines(const BaselinesArgs& a) {
                               {"iou", {{"mean", m.iou.mean}, {"std", m.iou.std}}},
                               {"update_rate_hz", m.update_rate_hz},
                               {"capped_error_px", m.capped_error_px}});
-    for (const auto& r : real)
+    const auto bias = [](const eval::LabelBias& x) {
+      return nlohmann::json{{"median_offset_px", {x.median_offset_px.x(), x.median_offset_px.y()}},
+                            {"median_along_px", x.median_along_px},
+                            {"median_across_px", x.median_across_px}};
+    };
+    for (const auto& r : real) {
+      nlohmann::json dirs = nlohmann::json::array();
+      for (const auto& g : r.by_direction)
+        dirs.push_back({{"direction", g.direction},
+                        {"recordings", g.recordings},
+                        {"crops", g.crops},
+                        {"median_error_px", g.median_error_px},
+                        {"bias", bias(g.bias)}});
       j["real_crops"].push_back({{"method", r.method},
                                  {"crops", r.crops},
                                  {"answered", r.answered},
                                  {"median_error_px", r.median_error_px},
-                                 {"mean_error_px", r.mean_error_px}});
+                                 {"mean_error_px", r.mean_error_px},
+                                 {"bias", bias(r.bias)},
+                                 {"by_direction", dirs}});
+    }
     emitJson(j);
     return;
   }
@@ -1170,10 +1226,12 @@ void runEvalBaselines(const BaselinesArgs& a) {
       {"alberico", "4.31 +- 4.22 | 0.75 | 98.2 % | 200"},
       {"cnn", "0.75 +- 2.95 | 0.80 | 96.8 % | 400 (3 cameras, GPU)"}};
   if (a.md) {
-    std::cout << fmt::format("{} trajectories ({} labels) in {} recordings\n\n", res.trajectories,
-                             res.labels, recs.size())
-              << "| method | error (px) | IoU | detection rate | update rate (Hz, one thread) | "
-                 "paper: error | IoU | detection | rate |\n|---|---|---|---|---|---|---|---|---|\n";
+    if (with_recordings)
+      std::cout
+          << fmt::format("{} trajectories ({} labels) in {} recordings\n\n", res.trajectories,
+                         res.labels, recs.size())
+          << "| method | error (px) | IoU | detection rate | update rate (Hz, one thread) | "
+             "paper: error | IoU | detection | rate |\n|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& m : res.methods) {
       const auto it = paper.find(m.method);
       std::cout << fmt::format(
@@ -1185,29 +1243,57 @@ void runEvalBaselines(const BaselinesArgs& a) {
     }
     if (!real.empty()) {
       std::cout
-          << "\n| method on the real crops | median error (px) | mean error (px) | answered |\n"
-             "|---|---|---|---|\n";
+          << "\n| method on the real crops | median error (px) | mean error (px) | answered | "
+             "median offset x, y (px) | along, across the motion (px) |\n"
+             "|---|---|---|---|---|---|\n";
       for (const auto& r : real)
-        std::cout << fmt::format("| {} | {:.2f} | {:.2f} | {:.1f} % |\n", r.method,
-                                 r.median_error_px, r.mean_error_px,
-                                 r.crops ? 100.0 * double(r.answered) / double(r.crops) : 0.0);
+        std::cout << fmt::format(
+            "| {} | {:.2f} | {:.2f} | {:.1f} % | {:+.2f}, {:+.2f} | {:+.2f}, {:+.2f} |\n", r.method,
+            r.median_error_px, r.mean_error_px,
+            r.crops ? 100.0 * double(r.answered) / double(r.crops) : 0.0,
+            r.bias.median_offset_px.x(), r.bias.median_offset_px.y(), r.bias.median_along_px,
+            r.bias.median_across_px);
+      std::cout << "\nBy the image direction of the recording's motion (medians over recordings, "
+                   "as `rallies eval real-crops --by-recording` gives them for a model):\n\n"
+                   "| method | direction of motion | recordings | crops | median error (px) | "
+                   "along, across the motion (px) |\n|---|---|---|---|---|---|\n";
+      for (const auto& r : real)
+        for (const auto& g : r.by_direction)
+          std::cout << fmt::format("| {} | {} | {} | {} | {:.2f} | {:+.2f}, {:+.2f} |\n", r.method,
+                                   g.direction, g.recordings, g.crops, g.median_error_px,
+                                   g.bias.median_along_px, g.bias.median_across_px);
     }
     return;
   }
-  std::cout << fmt::format("{} trajectories, {} labels, {:.0f} s\n", res.trajectories, res.labels,
-                           res.wall_s);
-  Table t({"method", "error (px)", "IoU", "detection rate", "update rate (Hz)"});
-  for (const auto& m : res.methods)
-    t.row({m.method, fmt::format("{:.2f} +- {:.2f}", m.error_px.mean, m.error_px.std),
-           fmt::format("{:.2f}", m.iou.mean), fmt::format("{:.1f} %", 100 * m.detection_rate),
-           fmt::format("{:.0f}", m.update_rate_hz)});
-  std::cout << t.str();
+  if (with_recordings) {
+    std::cout << fmt::format("{} trajectories, {} labels, {:.0f} s\n", res.trajectories, res.labels,
+                             res.wall_s);
+    Table t({"method", "error (px)", "IoU", "detection rate", "update rate (Hz)"});
+    for (const auto& m : res.methods)
+      t.row({m.method, fmt::format("{:.2f} +- {:.2f}", m.error_px.mean, m.error_px.std),
+             fmt::format("{:.2f}", m.iou.mean), fmt::format("{:.1f} %", 100 * m.detection_rate),
+             fmt::format("{:.0f}", m.update_rate_hz)});
+    std::cout << t.str();
+  }
   if (!real.empty()) {
-    Table r({"real crops", "median error (px)", "mean error (px)", "answered"});
+    Table r({"real crops", "median error (px)", "mean error (px)", "answered",
+             "median offset x, y (px)", "along, across (px)"});
     for (const auto& x : real)
       r.row({x.method, fmt::format("{:.2f}", x.median_error_px),
-             fmt::format("{:.2f}", x.mean_error_px), std::to_string(x.answered)});
+             fmt::format("{:.2f}", x.mean_error_px), std::to_string(x.answered),
+             fmt::format("{:+.2f}, {:+.2f}", x.bias.median_offset_px.x(),
+                         x.bias.median_offset_px.y()),
+             fmt::format("{:+.2f}, {:+.2f}", x.bias.median_along_px, x.bias.median_across_px)});
     std::cout << "\n" << r.str();
+    Table d({"real crops", "direction of motion", "recordings", "crops", "median error (px)",
+             "along, across (px)"});
+    for (const auto& x : real)
+      for (const auto& g : x.by_direction)
+        d.row({x.method, g.direction, std::to_string(g.recordings), std::to_string(g.crops),
+               fmt::format("{:.2f}", g.median_error_px),
+               fmt::format("{:+.2f}, {:+.2f}", g.bias.median_along_px, g.bias.median_across_px)});
+    std::cout << "\nby the image direction of the recordings' motion (medians over recordings)\n"
+              << d.str();
   }
 }
 
@@ -1360,6 +1446,16 @@ void addDetectorCommands(CLI::App& app, int argc, const char* const* argv) {
                  "Physics YAML of the simulated crops' flights (--sim-crops; default: the "
                  "calibrated constants)")
       ->check(CLI::ExistingFile);
+  tr->add_option("--interior-thinning", ta->interior_thinning,
+                 "Share of the simulated crops (--sim-crops) whose ball interior is thinned: "
+                 "pixels 2 px inside the outline kept with a probability drawn from [0, 0.5] "
+                 "(augmentation: the real crops' quieter ball interior; docs/detector.md)")
+      ->check(CLI::Range(0.0, 1.0));
+  tr->add_option("--sensor-ranges", ta->sensor_ranges,
+                 "YAML file of [low, high] ranges the simulated crops' sensors are drawn from "
+                 "(--sim-crops; keys of sim::parseEventSensorRanges; keys left out keep "
+                 "eval::realCropsCalibration's ranges)")
+      ->check(CLI::ExistingFile);
   tr->add_flag("--json", ta->json, "Print the training report as JSON");
   tr->add_flag("--quiet", ta->quiet, "No progress output");
   tr->callback([ta] { runTrain(*ta); });
@@ -1509,7 +1605,8 @@ void addEvalDetectorCommands(CLI::App& eval) {
   auto b = std::make_shared<BaselinesArgs>();
   auto* bc = eval.add_subcommand(
       "baselines", "Prior event-based detectors against the CNN, the paper's protocol (Table IV)");
-  bc->add_option("recordings", b->recordings, "Recordings or data-set folders")->required();
+  bc->add_option("recordings", b->recordings,
+                 "Recordings or data-set folders (may be left out with --real-crops)");
   bc->add_option("--model", b->model, "Also the CNN (a 2-channel surface model)");
   bc->add_option("--methods", b->methods,
                  "Only these methods (median, particle, eros-hough, alberico)");

@@ -10,6 +10,7 @@
 
 #include "commands.hpp"
 #include "output.hpp"
+#include "rallies/core/config.hpp"
 #include "rallies/core/error.hpp"
 #include "rallies/core/table.hpp"
 #include "rallies/eval/crop_figure.hpp"
@@ -17,6 +18,7 @@
 #include "rallies/eval/sim_crops.hpp"
 #include "rallies/io/event_crops.hpp"
 #include "rallies/physics/environment.hpp"
+#include "rallies/sim/event_sensor.hpp"
 
 namespace rallies::cli {
 namespace {
@@ -33,6 +35,7 @@ struct SimVsRealArgs {
   bool md = false;
   bool sweep = false;
   bool randomise = false;
+  std::string sensor_ranges;  // YAML ranges of the per-sample sensor draws (implies randomise)
   bool calibrated = false;
   int samples = 300;
   std::uint64_t seed = 1;
@@ -180,18 +183,20 @@ std::string shapeLine(double distance) {
 
 void runSimVsReal(const SimVsRealArgs& a) {
   if (a.samples < 1) throw Error("--samples must be at least 1");
+  eval::SimCropOptions o;
+  if (a.calibrated) o = eval::realCropsCalibration(o);
+  if (!a.sensor_ranges.empty())
+    o.ranges = sim::parseEventSensorRanges(config::Node::loadFile(a.sensor_ranges), o.ranges);
   const auto real_crops = io::readEventCrops(a.real);
   std::vector<eval::CropStats> real_stats;
   real_stats.reserve(real_crops.size());
   for (const auto& c : real_crops) real_stats.push_back(eval::cropStats(c));
   const eval::SetSummary real = eval::summarise(real_stats);
 
-  eval::SimCropOptions o;
-  if (a.calibrated) o = eval::realCropsCalibration(o);
   if (!a.physics.empty()) o.flight = physics::loadEnvironment(a.physics).flight;
   o.samples = a.samples;
   o.seed = a.seed;
-  o.randomise_sensor = a.randomise;
+  o.randomise_sensor = a.randomise || !a.sensor_ranges.empty();
   if (a.speed_min_mps >= 0) o.speed_min_mps = a.speed_min_mps;
   if (a.speed_max_mps >= 0) o.speed_max_mps = a.speed_max_mps;
   if (o.speed_max_mps < o.speed_min_mps) throw Error("--speed-max must not be below --speed-min");
@@ -427,6 +432,11 @@ void addEvalCommand(CLI::App& app) {
                 "Start from the settings calibrated on the real set (eval::realCropsCalibration); "
                 "the options above override them");
   svr->add_flag("--randomise", args->randomise, "Draw the sensor per sample (sim::randomise)");
+  svr->add_option("--sensor-ranges", args->sensor_ranges,
+                  "YAML file of [low, high] ranges of the per-sample sensor draws (keys of "
+                  "sim::parseEventSensorRanges; keys left out keep the calibration's ranges); "
+                  "implies --randomise")
+      ->check(CLI::ExistingFile);
   svr->add_flag("--sweep", args->sweep,
                 "Also vary one parameter at a time (speed, threshold, cut-off, light, contrast)");
   svr->add_option("--write-sim", args->write_sim,

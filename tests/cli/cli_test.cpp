@@ -250,6 +250,23 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   fails({"train", "--sim-crops", "10", "--half-ball-dropout", "0.3", "--out",
          (dir_ / "m.pt").string()},
         "--half-ball-dropout is for recordings");
+  fails({"train", "--sim-crops", "10", "--sensor-ranges", bad_ranges.string(), "--out",
+         (dir_ / "m.pt").string()},
+        "contrast: low end 0.5 is above the high end 0.2");
+  fails({"train", (dir_ / "s").string(), "--sensor-ranges", bad_ranges.string(), "--out",
+         (dir_ / "m.pt").string()},
+        "--sensor-ranges is for --sim-crops");
+  fails({"train", (dir_ / "s").string(), "--interior-thinning", "0.5", "--out",
+         (dir_ / "m.pt").string()},
+        "--interior-thinning is for --sim-crops");
+  fails({"train", "--sim-crops", "10", "--interior-thinning", "1.5", "--out",
+         (dir_ / "m.pt").string()},
+        "--interior-thinning");
+  fails({"eval", "baselines"}, "give recordings, --real-crops DIR, or both");
+  fs::create_directories(dir_ / "crops");
+  fails({"eval", "sim-vs-real", "--real", (dir_ / "crops").string(), "--sensor-ranges",
+         bad_ranges.string()},
+        "contrast: low end 0.5 is above the high end 0.2");
   fails({"train", (dir_ / "s").string(), "--out", (dir_ / "m.pt").string(), "--half-ball-dropout",
          "-0.1"},
         "--half-ball-dropout");

@@ -85,5 +85,35 @@ TEST(BaselinesEval, CropMethodsFindAHandMadeRing) {
   }
 }
 
+// The offsets of the answers from the labels, and their split by the recording's direction: a
+// recording of rings moving right, each drawn 2 px below (y + 2) its label.
+TEST(BaselinesEval, CropMethodsReportTheirOffsetsFromTheLabelsByDirection) {
+  const auto ring = [](Vec2 label, Vec2 drawn_at) {
+    io::EventCrop crop;
+    for (int k = 0; k < 120; ++k) {
+      const double a = k * 2 * 3.14159265358979 / 120;
+      crop.set(int(std::lround(drawn_at.x() + 8.0 * std::cos(a))),
+               int(std::lround(drawn_at.y() + 8.0 * std::sin(a))));
+    }
+    crop.centre_px = label;
+    return crop;
+  };
+  std::vector<io::EventCrop> crops{ring(Vec2(31, 31), Vec2(31, 33))};  // a recording's start
+  for (int i = 0; i < 7; ++i) crops.push_back(ring(Vec2(35.0, 31.0), Vec2(35.0, 33.0)));
+  for (const auto& m : baselinesOnRealCrops(crops)) {
+    SCOPED_TRACE(m.method);
+    ASSERT_EQ(m.answered, crops.size());
+    EXPECT_NEAR(m.bias.median_offset_px.x(), 0.0, 0.8);
+    EXPECT_NEAR(m.bias.median_offset_px.y(), 2.0, 0.8);
+    EXPECT_NEAR(m.bias.median_along_px, 0.0, 0.8);   // the motion: right (+4 px per label)
+    EXPECT_NEAR(m.bias.median_across_px, 2.0, 0.8);  // to its right side (y down)
+    ASSERT_EQ(m.by_direction.size(), 1U);
+    EXPECT_EQ(m.by_direction[0].direction, "right");
+    EXPECT_EQ(m.by_direction[0].recordings, 1U);
+    EXPECT_EQ(m.by_direction[0].crops, crops.size());
+    EXPECT_NEAR(m.by_direction[0].bias.median_across_px, 2.0, 0.8);
+  }
+}
+
 }  // namespace
 }  // namespace rallies::eval

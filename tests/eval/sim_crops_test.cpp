@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -106,6 +107,52 @@ TEST(SimCrops, TheBallFliesWithTheGivenFlightModel) {
               b.image_velocity_px_per_ms);
   }
   EXPECT_GT(moved, 0.01);
+}
+
+// The interior thinning (rallies train --interior-thinning) removes only pixels well inside the
+// ball's outline over the whole window, each kept with the given probability.
+TEST(SimCrops, InteriorThinningKeepsTheOutlineAndThinsTheInside) {
+  SimCropOptions o = realCropsCalibration();
+  o.samples = 6;
+  o.seed = 5;
+  std::mt19937_64 rng(3);
+  int inside_total = 0, inside_kept = 0;
+  for (const SimCrop& c : simulateCrops(o)) {
+    const Vec2 v = c.image_velocity_px_per_ms;
+    const Vec2 end = c.crop.centre_px + v * (double(o.label_lag_us) * 1e-3);
+    const Vec2 start = end - v * (double(o.window_us) * 1e-3);
+    const auto inside = [&](int x, int y) {
+      const Vec2 p(x, y);
+      return (p - start).norm() < c.radius_px - 2.0 && (p - end).norm() < c.radius_px - 2.0;
+    };
+    const io::EventCrop none = thinBallInterior(c, o, 0.0, rng);
+    const io::EventCrop all = thinBallInterior(c, o, 1.0, rng);
+    const io::EventCrop half = thinBallInterior(c, o, 0.5, rng);
+    EXPECT_EQ(all.active, c.crop.active);
+    EXPECT_EQ(none.centre_px, c.crop.centre_px);
+    int in_here = 0;
+    for (int y = 0; y < io::kCropSizePx; ++y)
+      for (int x = 0; x < io::kCropSizePx; ++x) {
+        if (!inside(x, y)) {
+          // Outside the interior nothing changes.
+          EXPECT_EQ(none.at(x, y), c.crop.at(x, y)) << x << ", " << y;
+          EXPECT_EQ(half.at(x, y), c.crop.at(x, y)) << x << ", " << y;
+          continue;
+        }
+        EXPECT_FALSE(none.at(x, y));
+        EXPECT_TRUE(!half.at(x, y) || c.crop.at(x, y));  // nothing added
+        in_here += c.crop.at(x, y);
+        inside_kept += half.at(x, y);
+      }
+    inside_total += in_here;
+  }
+  ASSERT_GT(inside_total, 100) << "the simulated balls have interior events to thin";
+  // Half kept, within five binomial standard deviations.
+  const double sd = std::sqrt(0.25 * inside_total);
+  EXPECT_NEAR(inside_kept, 0.5 * inside_total, 5 * sd);
+  SimCrop c = simulateCrop(o, 0);
+  EXPECT_THROW(thinBallInterior(c, o, 1.5, rng), Error);
+  EXPECT_THROW(thinBallInterior(c, o, 0.5, rng, -1.0), Error);
 }
 
 TEST(SimCrops, TheCalibrationThinsTheCropsAndMovesTheCentre) {

@@ -205,8 +205,28 @@ std::vector<RealCropsBaseline> baselinesOnRealCrops(const std::vector<io::EventC
     r.method = name;
     r.crops = crops.size();
     std::vector<double> err;
+    std::vector<Vec2> answers, labels;
+    // The answers in the form of a model's (confidence 1 where answered), for the per-recording
+    // split.
+    RealCropsResult as_model;
+    as_model.crops = crops.size();
+    as_model.per_crop.resize(crops.size());
     std::mt19937_64 rng(seed);
     for (const io::EventCrop& c : crops) {
+      auto& pc = as_model.per_crop[std::size_t(&c - crops.data())];
+      double sx = 0, sy = 0;
+      int n = 0;
+      for (int y = 0; y < S; ++y)
+        for (int x = 0; x < S; ++x)
+          if (c.at(x, y)) {
+            sx += x;
+            sy += y;
+            ++n;
+          }
+      if (n > 0) {
+        pc.centroid_x_px = sx / n;
+        pc.centroid_y_px = sy / n;
+      }
       std::vector<Event> ev;
       for (int y = 0; y < S; ++y)
         for (int x = 0; x < S; ++x)
@@ -220,9 +240,15 @@ std::vector<RealCropsBaseline> baselinesOnRealCrops(const std::vector<io::EventC
       if (!d) continue;
       ++r.answered;
       err.push_back(std::hypot(d->x_px - c.centre_px.x(), d->y_px - c.centre_px.y()));
+      answers.emplace_back(d->x_px, d->y_px);
+      labels.push_back(c.centre_px);
+      pc.answer = *d;
+      pc.answer.confidence = 1.0;
     }
     r.median_error_px = medianOf(err);
     r.mean_error_px = meanAndStd(err).mean;
+    r.bias = labelBias(answers, labels);
+    r.by_direction = realCropsByDirection(realCropsByRecording(crops, as_model));
     out.push_back(r);
   }
   return out;

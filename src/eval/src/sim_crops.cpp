@@ -170,6 +170,29 @@ SimCrop simulateCrop(const SimCropOptions& o, std::uint64_t index) {
   return out;
 }
 
+io::EventCrop thinBallInterior(const SimCrop& c, const SimCropOptions& o, double keep,
+                               std::mt19937_64& rng, double inset_px) {
+  if (!(keep >= 0.0 && keep <= 1.0))
+    throw Error("interior thinning: the kept share must lie in [0, 1]");
+  if (!(inset_px >= 0.0)) throw Error("interior thinning: the inset must not be negative");
+  io::EventCrop out = c.crop;
+  const double r = c.radius_px - inset_px;
+  if (r <= 0) return out;
+  // Where the ball is at the window's start and end; the label is label_lag_us before the end.
+  const Vec2 v = c.image_velocity_px_per_ms;
+  const Vec2 end = c.crop.centre_px + v * (double(o.label_lag_us) * 1e-3);
+  const Vec2 start = end - v * (double(o.window_us) * 1e-3);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int y = 0; y < io::kCropSizePx; ++y)
+    for (int x = 0; x < io::kCropSizePx; ++x) {
+      if (!c.crop.at(x, y)) continue;
+      const Vec2 p(x, y);
+      if ((p - start).norm() >= r || (p - end).norm() >= r) continue;
+      if (u(rng) >= keep) out.set(x, y, false);
+    }
+  return out;
+}
+
 std::vector<SimCrop> simulateCrops(const SimCropOptions& o) {
   check(o);
   std::vector<SimCrop> out;

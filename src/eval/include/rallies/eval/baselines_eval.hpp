@@ -111,6 +111,11 @@ struct RealCropsBaseline {
   std::string method;
   std::size_t crops = 0, answered = 0;
   double median_error_px = 0, mean_error_px = 0;
+  LabelBias bias;  ///< answer minus label, over the answered crops (labelBias)
+  /// By the image direction of the recordings' motion (realCropsByRecording, then
+  /// realCropsByDirection: medians over recordings), as `rallies eval real-crops --by-recording`
+  /// gives them for a model.
+  std::vector<RealCropDirection> by_direction;
 };
 std::vector<RealCropsBaseline> baselinesOnRealCrops(const std::vector<io::EventCrop>& crops,
                                                     const detect::BaselineConfigs& configs = {},

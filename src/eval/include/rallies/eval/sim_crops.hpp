@@ -19,6 +19,7 @@
 //   principal point is shifted by a whole number of pixels so that the ball lies near its middle);
 // - sensor: `sensor`, or a draw of sim::randomise(sensor) per sample when `randomise_sensor`.
 #include <cstdint>
+#include <random>
 #include <vector>
 
 #include "rallies/io/event_crops.hpp"
@@ -98,5 +99,15 @@ double cameraDistance(double focal_px, double radius_px, double ball_radius_m);
 SimCrop simulateCrop(const SimCropOptions& options, std::uint64_t index);
 /// Samples 0 .. options.samples - 1.
 std::vector<SimCrop> simulateCrops(const SimCropOptions& options);
+
+/// `crop` with the ball's interior thinned (a training augmentation, `rallies train --sim-crops
+/// --interior-thinning`): each active pixel that lies more than `inset_px` inside the ball's
+/// outline both at the window's start and at its end (`options.window_us`, `label_lag_us`; the
+/// ball moving at its image velocity, index convention) is kept with probability `keep`, drawn
+/// from `rng` per such pixel. The real crops hold fewer events inside the ball's disc than the
+/// simulated ones (results.md: a share of 0.49 against 0.73), their ball's interior being
+/// quieter; the outline and whatever lies outside it are left as they are.
+io::EventCrop thinBallInterior(const SimCrop& crop, const SimCropOptions& options, double keep,
+                               std::mt19937_64& rng, double inset_px = 2.0);
 
 }  // namespace rallies::eval
