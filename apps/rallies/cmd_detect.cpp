@@ -88,6 +88,7 @@ struct TrainArgs {
   std::string physics;        ///< flight model of the simulated crops (default: the calibrated one)
   std::string sensor_ranges;  ///< ranges of the simulated crops' sensor draws (YAML)
   double interior_thinning = 0;  ///< share of the simulated crops whose ball interior is thinned
+  bool plain_ball = false;       ///< simulated crops of a ball without the dotted stencil
   bool json = false;
   bool quiet = false;
   std::string command;
@@ -127,6 +128,7 @@ void runTrain(const TrainArgs& a) {
     o.samples = a.sim_crops;
     o.seed = a.seed;
     o.randomise_sensor = true;
+    if (a.plain_ball) o.look.ball_dots = false;
     if (!a.sensor_ranges.empty())
       o.ranges = sim::parseEventSensorRanges(config::Node::loadFile(a.sensor_ranges), o.ranges);
     if (!a.quiet)
@@ -160,6 +162,7 @@ void runTrain(const TrainArgs& a) {
             {"calibration", "eval::realCropsCalibration, sensor randomised per crop"},
             {"sensor_ranges",
              a.sensor_ranges.empty() ? nlohmann::json(nullptr) : nlohmann::json(a.sensor_ranges)},
+            {"plain_ball", a.plain_ball},
             {"interior_thinning", a.interior_thinning},
             {"interior_keep_max", kInteriorKeepMax},
             {"thinned_crops", thinned},
@@ -168,6 +171,7 @@ void runTrain(const TrainArgs& a) {
     aug.p_flip_x = aug.p_flip_y = 0.5;
     source = std::make_unique<detect::ImageSamples>(mc.input, std::move(items), 10, aug);
   } else {
+    if (a.plain_ball) throw Error("--plain-ball is for --sim-crops");
     if (a.interior_thinning > 0.0)
       throw Error(
           "--interior-thinning is for --sim-crops (the simulated real-crop representation)");
@@ -1446,6 +1450,9 @@ void addDetectorCommands(CLI::App& app, int argc, const char* const* argv) {
                  "Physics YAML of the simulated crops' flights (--sim-crops; default: the "
                  "calibrated constants)")
       ->check(CLI::ExistingFile);
+  tr->add_flag("--plain-ball", ta->plain_ball,
+               "Simulated crops (--sim-crops) of a plain ball, without the dotted ball's stencil "
+               "(the real set's ball carries none)");
   tr->add_option("--interior-thinning", ta->interior_thinning,
                  "Share of the simulated crops (--sim-crops) whose ball interior is thinned: "
                  "pixels 2 px inside the outline kept with a probability drawn from [0, 0.5] "

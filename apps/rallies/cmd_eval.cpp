@@ -36,6 +36,7 @@ struct SimVsRealArgs {
   bool sweep = false;
   bool randomise = false;
   std::string sensor_ranges;  // YAML ranges of the per-sample sensor draws (implies randomise)
+  bool plain_ball = false;    // the ball without the dotted stencil
   bool calibrated = false;
   int samples = 300;
   std::uint64_t seed = 1;
@@ -162,14 +163,15 @@ std::string settings(const eval::SimCropOptions& o) {
   return fmt::format(
       "{} samples (seed {}): horizontal speed uniform {:g}-{:g} m/s, vertical +-{:g} m/s, spin "
       "0-{:g} rps about a random axis; camera straight down at {:.3f} m (f = {:g} px, ball radius "
-      "{:g} px); lab A look, table colour x{:g}, light level {:g}; crop centred on the ball {:g} "
+      "{:g} px); lab A look, table colour x{:g}, light level {:g}{}; crop centred on the ball {:g} "
       "ms before the label, events of the last {:g} ms, the label {:g} ms before their end; "
       "sensor {}C = {:g}/{:g}, mismatch {:g}, "
       "cut-off {}, refractory {} us",
       o.samples, o.seed, o.speed_min_mps, o.speed_max_mps, o.vertical_speed_max_mps, o.spin_max_rps,
       eval::cameraDistance(o.focal_px, o.ball_radius_px, kBallRadiusM), o.focal_px,
       o.ball_radius_px, o.look.table_rgb.z() / sim::labLook('A').table_rgb.z(), o.look.light_level,
-      double(o.label_interval_us) * 1e-3, double(o.window_us) * 1e-3, double(o.label_lag_us) * 1e-3,
+      o.look.ball_dots ? "" : ", plain ball (no dots)", double(o.label_interval_us) * 1e-3,
+      double(o.window_us) * 1e-3, double(o.label_lag_us) * 1e-3,
       o.randomise_sensor ? "randomised around " : "", c.contrast_on, c.contrast_off,
       c.threshold_mismatch, cutoff, c.refractory_us);
 }
@@ -197,6 +199,7 @@ void runSimVsReal(const SimVsRealArgs& a) {
   o.samples = a.samples;
   o.seed = a.seed;
   o.randomise_sensor = a.randomise || !a.sensor_ranges.empty();
+  if (a.plain_ball) o.look.ball_dots = false;
   if (a.speed_min_mps >= 0) o.speed_min_mps = a.speed_min_mps;
   if (a.speed_max_mps >= 0) o.speed_max_mps = a.speed_max_mps;
   if (o.speed_max_mps < o.speed_min_mps) throw Error("--speed-max must not be below --speed-min");
@@ -432,6 +435,9 @@ void addEvalCommand(CLI::App& app) {
                 "Start from the settings calibrated on the real set (eval::realCropsCalibration); "
                 "the options above override them");
   svr->add_flag("--randomise", args->randomise, "Draw the sensor per sample (sim::randomise)");
+  svr->add_flag("--plain-ball", args->plain_ball,
+                "A plain ball, without the dotted ball's stencil (the real set's ball carries "
+                "none)");
   svr->add_option("--sensor-ranges", args->sensor_ranges,
                   "YAML file of [low, high] ranges of the per-sample sensor draws (keys of "
                   "sim::parseEventSensorRanges; keys left out keep the calibration's ranges); "

@@ -109,6 +109,26 @@ TEST(SimCrops, TheBallFliesWithTheGivenFlightModel) {
   EXPECT_GT(moved, 0.01);
 }
 
+// A plain ball (LabLook::ball_dots false): no dots turning inside its outline, so fewer of the
+// crop's events lie inside the ball's disc and fewer pixels fire, the draws being the same.
+TEST(SimCrops, APlainBallIsQuieterInsideThanTheDottedOne) {
+  SimCropOptions dotted = realCropsCalibration();
+  dotted.samples = 12;
+  dotted.seed = 9;
+  SimCropOptions plain = dotted;
+  plain.look.ball_dots = false;
+  const auto summary = [](const SimCropOptions& o) {
+    std::vector<CropStats> stats;
+    for (const auto& c : simulateCrops(o)) stats.push_back(cropStats(c.crop));
+    return summarise(stats);
+  };
+  const SetSummary d = summary(dotted), p = summary(plain);
+  EXPECT_LT(p.inside_share.median, d.inside_share.median - 0.05);
+  EXPECT_LT(p.active_px.median, d.active_px.median);
+  // The same flights: the ball's centre offsets from the crop centre do not change.
+  EXPECT_NEAR(p.offset_px.median, d.offset_px.median, 1e-9);
+}
+
 // The interior thinning (rallies train --interior-thinning) removes only pixels well inside the
 // ball's outline over the whole window, each kept with the given probability.
 TEST(SimCrops, InteriorThinningKeepsTheOutlineAndThinsTheInside) {

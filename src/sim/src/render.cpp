@@ -471,7 +471,7 @@ void DynamicScene::ballPrimitives(double t_s, std::vector<Primitive>& out) const
   if (traj.empty() || t_s < traj.startTime() || t_s > traj.endTime()) return;
   const auto s = traj.stateAt(t_s);
   Primitive ball = sphere(s.p_m, traj.flight().radius_m, look_.ball_rgb, 0);
-  ball.texture = Texture::BallDots;
+  if (look_.ball_dots) ball.texture = Texture::BallDots;
   ball.orientation = ballOrientation(t_s);
   out.push_back(ball);
 }

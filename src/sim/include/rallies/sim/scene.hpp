@@ -88,7 +88,10 @@ struct LabLook {
   Vec3 net_rgb{0.15, 0.15, 0.15};
   Vec3 leg_rgb{0.10, 0.10, 0.10};
   Vec3 ball_rgb{1.0, 0.45, 0.05};  ///< orange
-  Vec3 light_dir{0.2, 0.1, 1.0};   ///< towards the main light (normalised on use)
+  /// The ball carries the dotted ball's stencil (the labelling's spin cameras read it); false:
+  /// a plain ball, as in recordings made without it (e.g. the real event crops' set).
+  bool ball_dots = true;
+  Vec3 light_dir{0.2, 0.1, 1.0};  ///< towards the main light (normalised on use)
   double ambient = 0.35;
   double light_level = 1.0;    ///< overall brightness scale (lab B is dimmer)
   double cage_half_x_m = 5.0;  ///< cage walls at +-x, +-y
