@@ -9,6 +9,7 @@
 #include <optional>
 
 #include "commands.hpp"
+#include "output.hpp"
 #include "rallies/core/error.hpp"
 #include "rallies/io/event_file.hpp"
 #include "rallies/io/hdf5_frames.hpp"
@@ -70,14 +71,7 @@ struct DrawnDetection {
 // camera.
 std::optional<DrawnDetection> nearestDetection(const std::string& file, const std::string& camera,
                                                TimeUs t_us, TimeUs max_dt_us) {
-  std::ifstream in(file);
-  if (!in) throw Error(file + ": cannot read");
-  nlohmann::json j;
-  try {
-    in >> j;
-  } catch (const std::exception& e) {
-    throw Error(file + ": not JSON (" + e.what() + ")");
-  }
+  const nlohmann::json j = readJsonFile(file);
   std::optional<DrawnDetection> best;
   try {
     const auto named = j.at("camera").get<std::string>();

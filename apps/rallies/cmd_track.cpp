@@ -38,14 +38,7 @@ struct CameraDetections {
 };
 
 CameraDetections readDetections(const std::string& file) {
-  std::ifstream in(file);
-  if (!in) throw Error(file + ": cannot read");
-  nlohmann::json j;
-  try {
-    in >> j;
-  } catch (const std::exception& e) {
-    throw Error(file + ": not JSON (" + e.what() + ")");
-  }
+  const nlohmann::json j = readJsonFile(file);
   CameraDetections out;
   try {
     out.camera = j.at("camera").get<std::string>();

@@ -21,6 +21,18 @@ void emitJson(const nlohmann::json& j, const std::string& file) {
   out << text;
 }
 
+nlohmann::json readJsonFile(const std::string& file) {
+  std::ifstream in(file);
+  if (!in) throw Error(file + ": cannot read");
+  nlohmann::json j;
+  try {
+    in >> j;
+  } catch (const std::exception& e) {
+    throw Error(file + ": not JSON (" + e.what() + ")");
+  }
+  return j;
+}
+
 std::string Table::str() const {
   std::vector<std::size_t> w(header_.size(), 0);
   for (std::size_t i = 0; i < header_.size(); ++i) w[i] = header_[i].size();

@@ -11,6 +11,9 @@ namespace rallies::cli {
 /// Prints JSON (indented) to stdout, or writes it to `file` when not empty.
 void emitJson(const nlohmann::json& j, const std::string& file = "");
 
+/// Reads a JSON file; throws Error naming it when it cannot be read or is not JSON.
+nlohmann::json readJsonFile(const std::string& file);
+
 /// The recordings named on the command line: each argument is a recording or a folder of them
 /// (any depth). Throws Error naming an argument that is not a folder or holds no recording.
 std::vector<std::filesystem::path> expandRecordings(const std::vector<std::string>& args);
