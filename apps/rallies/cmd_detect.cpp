@@ -332,14 +332,7 @@ DetectInput openDetectInput(const DetectArgs& a) {
     if (!a.geometry.empty())
       throw Error("--geometry is for a bare event file; a recording's rig gives the sensor's size");
     const sim::RecordingInfo info = sim::readRecordingInfo(a.recording, sim::FrameFiles::Optional);
-    std::string names;
-    file.clear();
-    for (const auto& [name, f] : info.event_files) {
-      names += (names.empty() ? "" : ", ") + name;
-      if (name == a.camera) file = f;
-    }
-    if (file.empty())
-      throw Error(a.recording + ": no event camera '" + a.camera + "' (it has " + names + ")");
+    file = sim::eventFile(info, a.camera);
     const CameraModel& cam = info.rig.camera(a.camera);
     in.width_px = cam.width_px;
     in.height_px = cam.height_px;
@@ -409,14 +402,7 @@ void runDetect(const DetectArgs& a) {
                    {"threshold", a.threshold},
                    {"inference_ms_per_window", windows ? 1e3 * infer_s / double(windows) : 0.0}};
   j["detections"] = nlohmann::json::array();
-  for (const auto& d : found)
-    j["detections"].push_back({{"t_us", d.t_us},
-                               {"x_px", d.x_px},
-                               {"y_px", d.y_px},
-                               {"r_px", d.r_px},
-                               {"vx_px_per_ms", d.vx_px_per_ms},
-                               {"vy_px_per_ms", d.vy_px_per_ms},
-                               {"confidence", d.confidence}});
+  for (const auto& d : found) j["detections"].push_back(detectionJson(d));
   if (a.json) {
     emitJson(j);
     return;

@@ -3,9 +3,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
-#include <fstream>
 #include <iostream>
-#include <nlohmann/json.hpp>
 #include <optional>
 
 #include "commands.hpp"
@@ -60,46 +58,32 @@ void renderFrame(const RenderArgs& a, const sim::RecordingInfo& info,
   std::cout << "wrote " << a.png << " (frame " << k << ")\n";
 }
 
-struct DrawnDetection {
-  TimeUs t_us = 0;
-  Vec2 uv_px, v_px_per_ms;
-  double r_px = 0, confidence = 0;
-};
-
 // The detection of `file` (`rallies detect --json`) nearest to t_us, if one lies within
 // `max_dt_us` of it. Throws Error naming the file when it is not such a file or names another
 // camera.
-std::optional<DrawnDetection> nearestDetection(const std::string& file, const std::string& camera,
-                                               TimeUs t_us, TimeUs max_dt_us) {
-  const nlohmann::json j = readJsonFile(file);
-  std::optional<DrawnDetection> best;
-  try {
-    const auto named = j.at("camera").get<std::string>();
-    if (!camera.empty() && named != camera)
-      throw Error(file + ": detections of camera " + named + ", not " + camera);
-    for (const auto& d : j.at("detections")) {
-      DrawnDetection x{d.at("t_us").get<TimeUs>(),
-                       Vec2(d.at("x_px").get<double>(), d.at("y_px").get<double>()),
-                       Vec2(d.at("vx_px_per_ms").get<double>(), d.at("vy_px_per_ms").get<double>()),
-                       d.at("r_px").get<double>(), d.at("confidence").get<double>()};
-      if (std::llabs(x.t_us - t_us) > max_dt_us) continue;
-      if (!best || std::llabs(x.t_us - t_us) < std::llabs(best->t_us - t_us)) best = x;
-    }
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(file + ": not a `rallies detect --json` file (" + e.what() + ")");
+std::optional<detect::Detection> nearestDetection(const std::string& file,
+                                                  const std::string& camera, TimeUs t_us,
+                                                  TimeUs max_dt_us) {
+  const DetectionsFile f = readDetectionsFile(file);
+  if (!camera.empty() && f.camera != camera)
+    throw Error(file + ": detections of camera " + f.camera + ", not " + camera);
+  std::optional<detect::Detection> best;
+  for (const detect::Detection& d : f.detections) {
+    if (std::llabs(d.t_us - t_us) > max_dt_us) continue;
+    if (!best || std::llabs(d.t_us - t_us) < std::llabs(best->t_us - t_us)) best = d;
   }
   return best;
 }
 
 // The answer as a green circle with its velocity as a line over the next 5 ms.
-std::string drawDetection(viz::Canvas& c, const std::optional<DrawnDetection>& d, TimeUs t_us) {
+std::string drawDetection(viz::Canvas& c, const std::optional<detect::Detection>& d, TimeUs t_us) {
   if (!d) return "  no detection within 5 ms";
   const viz::Color green{90, 230, 90};
-  c.circle(d->uv_px, d->r_px, green, 1);
-  c.line(d->uv_px, d->uv_px + 5.0 * d->v_px_per_ms, green, 1);
+  const Vec2 uv(d->x_px, d->y_px), v(d->vx_px_per_ms, d->vy_px_per_ms);
+  c.circle(uv, d->r_px, green, 1);
+  c.line(uv, uv + 5.0 * v, green, 1);
   return fmt::format("  detection {:+.1f} ms: ({:.1f}, {:.1f}) r {:.1f} px, conf {:.2f}",
-                     1e-3 * double(d->t_us - t_us), d->uv_px.x(), d->uv_px.y(), d->r_px,
-                     d->confidence);
+                     1e-3 * double(d->t_us - t_us), d->x_px, d->y_px, d->r_px, d->confidence);
 }
 
 constexpr TimeUs kMaxDetectionDtUs = 5000;
@@ -121,11 +105,12 @@ void runFile(const RenderArgs& a) {
   const auto reader = io::openEventFile(a.dir);
   const SensorGeometry g = reader->info().geometry;
   std::optional<TimeUs> first, last;
-  io::forEachEventChunk(a.dir, {}, [&](const io::EventChunk& ch) {
-    if (ch.events.empty()) return;
+  io::EventChunk ch;
+  while (reader->next(ch)) {
+    if (ch.events.empty()) continue;
     if (!first) first = ch.events.front().t_us;
     last = ch.events.back().t_us;
-  });
+  }
   if (!first) throw Error(a.dir + ": no events");
   const double duration = double(*last - *first) * 1e-6;
   const double t = a.time_s < 0 ? 0.5 * duration : a.time_s;

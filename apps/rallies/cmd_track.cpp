@@ -31,31 +31,6 @@ struct TrackArgs {
   bool json = false;
 };
 
-// One camera's detections file, as `rallies detect --json` writes it.
-struct CameraDetections {
-  std::string camera;
-  std::vector<std::pair<TimeUs, track::CameraDetection>> detections;
-};
-
-CameraDetections readDetections(const std::string& file) {
-  const nlohmann::json j = readJsonFile(file);
-  CameraDetections out;
-  try {
-    out.camera = j.at("camera").get<std::string>();
-    for (const auto& d : j.at("detections")) {
-      track::CameraDetection cd;
-      cd.uv_px = Vec2(d.at("x_px").get<double>(), d.at("y_px").get<double>());
-      cd.velocity_px_per_ms =
-          Vec2(d.at("vx_px_per_ms").get<double>(), d.at("vy_px_per_ms").get<double>());
-      cd.confidence = d.at("confidence").get<double>();
-      out.detections.emplace_back(d.at("t_us").get<TimeUs>(), cd);
-    }
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(file + ": not a `rallies detect --json` file (" + e.what() + ")");
-  }
-  return out;
-}
-
 // A prediction of one true bounce made `horizon` before it.
 struct BounceScore {
   TimeUs t_us = 0;
@@ -105,7 +80,7 @@ void run(const TrackArgs& a) {
   std::vector<CameraModel> cams;
   std::map<TimeUs, std::vector<track::CameraDetection>> by_time;
   for (const auto& file : a.detections) {
-    CameraDetections cd = readDetections(file);
+    const DetectionsFile cd = readDetectionsFile(file);
     for (const auto& c : cams)
       if (c.name == cd.camera) throw Error(file + ": camera " + cd.camera + " given twice");
     try {
@@ -113,9 +88,13 @@ void run(const TrackArgs& a) {
     } catch (const Error& e) {
       throw Error(file + ": " + e.what() + " (`rallies detect --camera` sets the name)");
     }
-    for (auto& [t, d] : cd.detections) {
-      d.camera = cams.size() - 1;
-      by_time[t].push_back(d);
+    for (const detect::Detection& d : cd.detections) {
+      track::CameraDetection m;
+      m.camera = cams.size() - 1;
+      m.uv_px = Vec2(d.x_px, d.y_px);
+      m.velocity_px_per_ms = Vec2(d.vx_px_per_ms, d.vy_px_per_ms);
+      m.confidence = d.confidence;
+      by_time[d.t_us].push_back(m);
     }
   }
   std::vector<track::TimedDetections> steps;

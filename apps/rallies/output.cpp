@@ -33,6 +33,32 @@ nlohmann::json readJsonFile(const std::string& file) {
   return j;
 }
 
+nlohmann::json detectionJson(const detect::Detection& d) {
+  return {{"t_us", d.t_us},
+          {"x_px", d.x_px},
+          {"y_px", d.y_px},
+          {"r_px", d.r_px},
+          {"vx_px_per_ms", d.vx_px_per_ms},
+          {"vy_px_per_ms", d.vy_px_per_ms},
+          {"confidence", d.confidence}};
+}
+
+DetectionsFile readDetectionsFile(const std::string& file) {
+  const nlohmann::json j = readJsonFile(file);
+  DetectionsFile out;
+  try {
+    out.camera = j.at("camera").get<std::string>();
+    for (const auto& d : j.at("detections"))
+      out.detections.push_back(
+          {d.at("t_us").get<TimeUs>(), d.at("x_px").get<double>(), d.at("y_px").get<double>(),
+           d.at("r_px").get<double>(), d.at("vx_px_per_ms").get<double>(),
+           d.at("vy_px_per_ms").get<double>(), d.at("confidence").get<double>()});
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(file + ": not a `rallies detect --json` file (" + e.what() + ")");
+  }
+  return out;
+}
+
 std::string Table::str() const {
   std::vector<std::size_t> w(header_.size(), 0);
   for (std::size_t i = 0; i < header_.size(); ++i) w[i] = header_[i].size();

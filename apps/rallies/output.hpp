@@ -6,6 +6,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "rallies/detect/detection.hpp"
+
 namespace rallies::cli {
 
 /// Prints JSON (indented) to stdout, or writes it to `file` when not empty.
@@ -13,6 +15,17 @@ void emitJson(const nlohmann::json& j, const std::string& file = "");
 
 /// Reads a JSON file; throws Error naming it when it cannot be read or is not JSON.
 nlohmann::json readJsonFile(const std::string& file);
+
+/// One detection as `rallies detect --json` writes it (t_us, x_px, y_px, r_px, vx_px_per_ms,
+/// vy_px_per_ms, confidence).
+nlohmann::json detectionJson(const detect::Detection& d);
+/// One camera's `rallies detect --json` file: its camera and detections. Throws Error naming the
+/// file when it is not such a file.
+struct DetectionsFile {
+  std::string camera;
+  std::vector<detect::Detection> detections;
+};
+DetectionsFile readDetectionsFile(const std::string& file);
 
 /// The recordings named on the command line: each argument is a recording or a folder of them
 /// (any depth). Throws Error naming an argument that is not a folder or holds no recording.

@@ -22,6 +22,7 @@
 #include "rallies/core/camera.hpp"
 #include "rallies/core/config.hpp"
 #include "rallies/core/rig.hpp"
+#include "rallies/io/dat.hpp"
 #include "rallies/io/event_crops.hpp"
 #include "rallies/sim/recording.hpp"
 #include "rallies/sim/truth.hpp"
@@ -586,7 +587,30 @@ TEST_F(Cli, DetectRunsOnBareEventFilesAndTrackOnARigFile) {
   fails({"render", h5.string(), "--camera", "ev_b2", "--detections", da, "--png", png.string()},
         "detections of camera ev_a1, not ev_b2");
 
+  // A DAT file whose header gives no sensor size: an error that says so, then --geometry.
+  {
+    std::string dat = "% Version 2\n";
+    dat += char(io::dat::kTypeCd);
+    dat += char(io::dat::kCdRecordBytes);
+    for (std::uint32_t i = 0; i < 3000; ++i) {
+      const std::uint32_t record[2] = {i * 10,
+                                       io::dat::cdData(600 + i % 20, 300 + (i / 20) % 20, i % 2)};
+      dat.append(reinterpret_cast<const char*>(record), sizeof record);
+    }
+    const fs::path f = dir_ / "old.dat";
+    std::ofstream(f, std::ios::binary) << dat;
+    fails({"detect", f.string(), "--model", model}, "gives no sensor geometry");
+    const json j = detect({f.string(), "--geometry", "1280x720"});
+    EXPECT_EQ(j["format"], "DAT");
+    EXPECT_EQ(j["sensor"], json::array({1280, 720}));
+    EXPECT_EQ(j["events_read"], 3000);
+    EXPECT_GT(j["windows"].get<int>(), 0);
+  }
+
   // Bad input.
+  fails({"detect", rec.string(), "--camera", "ev_zz", "--model", model},
+        "no event camera 'ev_zz' (it has ev_a1, ev_b2)");
+  fails({"render", rec.string(), "--png", png.string()}, "a recording folder needs --camera");
   const fs::path notes = dir_ / "notes.txt";
   std::ofstream(notes) << "not events\n";
   fails({"render", rec.string(), "--camera", "ev_a1", "--detections", notes.string(), "--png",

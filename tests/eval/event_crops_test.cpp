@@ -58,6 +58,18 @@ TEST_F(CropFiles, BitsArePackedMostSignificantFirst) {
   EXPECT_EQ(crops[1].centre_px, Vec2(35.5, 28.25));
 }
 
+TEST(EventCrop, TheCentroidIsTheMeanActivePixel) {
+  EventCrop c;
+  EXPECT_FALSE(c.centroid().has_value());
+  c.set(1, 2);
+  c.set(3, 4);
+  c.set(5, 9);
+  const auto m = c.centroid();
+  ASSERT_TRUE(m.has_value());
+  EXPECT_DOUBLE_EQ(m->x(), 3.0);  // columns
+  EXPECT_DOUBLE_EQ(m->y(), 5.0);  // rows
+}
+
 TEST_F(CropFiles, WriteThenReadIsExact) {
   std::vector<EventCrop> crops(3);
   for (int i = 0; i < 3; ++i) {

@@ -115,17 +115,7 @@ std::vector<CameraData> loadRecordingCameras(const fs::path& recording_dir, Labe
                 (labels == LabelSource::Pipeline
                      ? " (run `rallies label " + recording_dir.string() + "` first)"
                      : std::string()));
-  for (const std::string& want : only_cameras) {
-    bool known = false;
-    std::string names;
-    for (const auto& ef : info.event_files) {
-      known = known || ef.first == want;
-      names += (names.empty() ? "" : ", ") + ef.first;
-    }
-    if (!known)
-      throw Error(recording_dir.string() + ": no event camera '" + want + "' (it has " + names +
-                  ")");
-  }
+  for (const std::string& want : only_cameras) (void)sim::eventFile(info, want);
   std::vector<CameraData> out;
   for (const auto& [name, file] : info.event_files) {
     if (!only_cameras.empty() &&

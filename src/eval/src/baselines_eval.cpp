@@ -214,18 +214,9 @@ std::vector<RealCropsBaseline> baselinesOnRealCrops(const std::vector<io::EventC
     std::mt19937_64 rng(seed);
     for (const io::EventCrop& c : crops) {
       auto& pc = as_model.per_crop[std::size_t(&c - crops.data())];
-      double sx = 0, sy = 0;
-      int n = 0;
-      for (int y = 0; y < S; ++y)
-        for (int x = 0; x < S; ++x)
-          if (c.at(x, y)) {
-            sx += x;
-            sy += y;
-            ++n;
-          }
-      if (n > 0) {
-        pc.centroid_x_px = sx / n;
-        pc.centroid_y_px = sy / n;
+      if (const auto m = c.centroid()) {
+        pc.centroid_x_px = m->x();
+        pc.centroid_y_px = m->y();
       }
       std::vector<Event> ev;
       for (int y = 0; y < S; ++y)

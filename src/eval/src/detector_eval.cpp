@@ -589,23 +589,16 @@ RealCropsResult evaluateRealCrops(detect::Detector& model, const std::vector<io:
     std::vector<detect::Detector::Input> inputs(n);
     for (std::size_t k = 0; k < n; ++k) {
       const io::EventCrop& c = crops[i0 + k];
-      double sx = 0, sy = 0;
-      int count = 0;
       for (int y = 0; y < S; ++y)
         for (int x = 0; x < S; ++x)
-          if (c.at(x, y)) {
+          if (c.at(x, y))
             for (int ch = 0; ch < mc.in_channels; ++ch)
               data[k][std::size_t((ch * S + y) * S + x)] = 1.0F;
-            sx += x;
-            sy += y;
-            ++count;
-          }
-      if (count > 0) {
-        res.per_crop[i0 + k].centroid_x_px = sx / count;
-        res.per_crop[i0 + k].centroid_y_px = sy / count;
+      if (const auto m = c.centroid()) {
+        res.per_crop[i0 + k].centroid_x_px = m->x();
+        res.per_crop[i0 + k].centroid_y_px = m->y();
+        cerr.push_back((*m - c.centre_px).norm());
       }
-      if (count > 0)
-        cerr.push_back(std::hypot(sx / count - c.centre_px.x(), sy / count - c.centre_px.y()));
       inputs[k] = {data[k], 0, 0, 0};
     }
     const auto dets = model.detect(inputs, S, S, threshold);

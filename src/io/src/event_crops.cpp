@@ -18,6 +18,20 @@ int EventCrop::count() const {
   return n;
 }
 
+std::optional<Vec2> EventCrop::centroid() const {
+  double sx = 0, sy = 0;
+  int n = 0;
+  for (int r = 0; r < kCropSizePx; ++r)
+    for (int c = 0; c < kCropSizePx; ++c)
+      if (at(c, r)) {
+        sx += c;
+        sy += r;
+        ++n;
+      }
+  if (n == 0) return std::nullopt;
+  return Vec2(sx / n, sy / n);
+}
+
 void unpackCrop(const std::uint8_t* bytes, EventCrop& crop) {
   for (std::size_t i = 0; i < kCropPixels; ++i) {
     crop.active[i] = std::uint8_t((bytes[i / 8] >> (7 - i % 8)) & 1u);

@@ -480,6 +480,15 @@ RecordingInfo readRecordingInfo(const fs::path& dir, FrameFiles frame_policy) {
   return info;
 }
 
+fs::path eventFile(const RecordingInfo& info, const std::string& camera) {
+  std::string names;
+  for (const auto& [name, file] : info.event_files) {
+    if (name == camera) return file;
+    names += (names.empty() ? "" : ", ") + name;
+  }
+  throw Error(info.dir.string() + ": no event camera '" + camera + "' (it has " + names + ")");
+}
+
 std::vector<fs::path> findRecordings(const fs::path& dir) {
   if (!fs::is_directory(dir)) throw Error("'" + dir.string() + "' is not a folder");
   if (fs::exists(dir / "recording.yaml")) return {dir};

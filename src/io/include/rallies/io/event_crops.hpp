@@ -12,6 +12,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <vector>
 
 #include "rallies/core/types.hpp"
@@ -33,6 +34,8 @@ struct EventCrop {
     active[std::size_t(row) * kCropSizePx + std::size_t(column)] = on ? 1 : 0;
   }
   [[nodiscard]] int count() const;
+  /// The mean (column, row) of the active pixels, in the labels' convention; none when empty.
+  [[nodiscard]] std::optional<Vec2> centroid() const;
 };
 
 /// One frame from its 512 packed bytes, and back (any non-zero pixel packs as 1).

@@ -151,6 +151,9 @@ enum class FrameFiles : std::uint8_t { Required, Optional };
 /// named in missing_frame_cameras).
 RecordingInfo readRecordingInfo(const std::filesystem::path& dir,
                                 FrameFiles frames = FrameFiles::Required);
+/// The event file of `camera` in `info`; throws Error naming the recording and its event cameras
+/// when it has no such camera.
+std::filesystem::path eventFile(const RecordingInfo& info, const std::string& camera);
 /// The recording folders under `dir` at any depth (dir itself when it is one; a data set of data
 /// sets works), sorted by path. Throws Error when there is none.
 std::vector<std::filesystem::path> findRecordings(const std::filesystem::path& dir);
