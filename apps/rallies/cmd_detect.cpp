@@ -21,6 +21,7 @@
 #include "rallies/detect/model.hpp"
 #include "rallies/detect/stream.hpp"
 #include "rallies/eval/baselines_eval.hpp"
+#include "rallies/eval/crop_figure.hpp"
 #include "rallies/eval/detector_eval.hpp"
 #include "rallies/eval/detector_tracking.hpp"
 #include "rallies/eval/sim_crops.hpp"
@@ -991,6 +992,8 @@ struct RealCropsArgs {
   std::string backend = "libtorch";
   std::string crops;
   std::string per_crop;
+  std::string png;
+  int png_crops = 12;
   std::string model;
   double threshold = 0.1;
   int threads = 2;
@@ -1002,6 +1005,32 @@ nlohmann::json biasJson(const eval::LabelBias& b) {
   return {{"median_offset_px", {b.median_offset_px.x(), b.median_offset_px.y()}},
           {"median_along_px", b.median_along_px},
           {"median_across_px", b.median_across_px}};
+}
+
+// `a.png_crops` crops spread evenly over the set, each with its label and the model's answer.
+void writeRealCropsFigure(const RealCropsArgs& a, const std::vector<io::EventCrop>& crops,
+                          const eval::RealCropsResult& r) {
+  const std::size_t n = std::min(crops.size(), std::size_t(a.png_crops));
+  std::vector<io::EventCrop> picked;
+  std::vector<eval::CropMark> marks;
+  std::vector<std::string> captions;
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t i = std::size_t((double(k) + 0.5) * double(crops.size()) / double(n));
+    const auto& d = r.per_crop[i].answer;
+    picked.push_back(crops[i]);
+    const bool found = d.confidence > 0.0;  // a miss keeps confidence 0
+    marks.push_back({found, Vec2(d.x_px, d.y_px), d.r_px});
+    const double err = (Vec2(d.x_px, d.y_px) - crops[i].centre_px).norm();
+    captions.push_back(found ? fmt::format("#{}: {:.1f} px", i, err)
+                             : fmt::format("#{}: missed", i));
+  }
+  eval::CropFigureOptions o;
+  o.scale = 4;
+  eval::answerFigure(picked, marks, captions,
+                     fmt::format("{} of {} real crops; red: label (8 px disc), green: model", n,
+                                 crops.size()),
+                     6, o)
+      .savePng(a.png);
 }
 
 void runRealCrops(const RealCropsArgs& a) {
@@ -1026,6 +1055,7 @@ void runRealCrops(const RealCropsArgs& a) {
           p.centroid_x_px, p.centroid_y_px);
     }
   }
+  if (!a.png.empty()) writeRealCropsFigure(a, crops, r);
   std::vector<eval::RealCropRecording> recs;
   eval::RealCropSpread within;
   if (a.by_recording) {
@@ -1649,6 +1679,11 @@ void addEvalDetectorCommands(CLI::App& eval) {
   addBackendOption(rc, r->backend);
   addFlipAverageOption(rc, r->flip_average);
   rc->add_option("--per-crop", r->per_crop, "Write each crop's answer and centroid to this CSV");
+  rc->add_option("--png", r->png,
+                 "Picture of crops spread evenly over the set with their labels and the model's "
+                 "answers");
+  rc->add_option("--png-crops", r->png_crops, "Crops in the --png picture")
+      ->check(CLI::Range(1, 60));
   rc->add_flag("--by-recording", r->by_recording,
                "Also per recording of the set: motion, offsets of the answers and centroids, and "
                "how smooth the labels are as a track");

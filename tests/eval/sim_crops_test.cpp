@@ -233,5 +233,42 @@ TEST(SimCrops, TheLabelLagPutsTheEventsAheadOfTheLabel) {
   EXPECT_THROW(simulateCrop(bad, 0), Error);
 }
 
+
+TEST(CropFigure, TheAnswerFigureDrawsTheLabelAndTheAnswerWhereTheyAre) {
+  io::EventCrop a, b;
+  a.centre_px = Vec2(20.0, 30.0);
+  b.centre_px = Vec2(40.0, 25.0);
+  a.set(5, 5);
+  CropFigureOptions o;
+  o.scale = 4;
+  const std::vector<CropMark> marks{{true, Vec2(30.0, 36.0), 7.0}, {false, Vec2(40.0, 25.0), 8.0}};
+  const viz::Canvas c = answerFigure({a, b}, marks, {"one", "two"}, "title", 1, o);
+  // One tile per row: two rows.
+  EXPECT_EQ(c.width(), 2 * 20 + 64 * 4);
+  const auto isRed = [](viz::Color p) { return p.r > 180 && p.g < 90 && p.b < 90; };
+  const auto isGreen = [](viz::Color p) { return p.g > 130 && p.r < 90 && p.b < 110; };
+  const auto at = [&](std::size_t tile, const Vec2& px) {
+    const Vec2 q = answerFigurePoint(tile, px, 1, o);
+    return c.pixel(int(std::lround(q.x())), int(std::lround(q.y())));
+  };
+  // Centre dots: the label's in red, the answer's in green, each at its own place.
+  EXPECT_TRUE(isRed(at(0, a.centre_px)));
+  EXPECT_TRUE(isGreen(at(0, Vec2(30.0, 36.0))));
+  // The answer's circle of its own radius (7 px) passes left of its centre, the label's disc
+  // (8 px) above the label.
+  EXPECT_TRUE(isGreen(at(0, Vec2(23.0, 36.0))));
+  EXPECT_TRUE(isRed(at(0, Vec2(20.0, 22.0))));
+  // An active pixel is light.
+  EXPECT_GT(int(at(0, Vec2(5.0, 5.0)).r), 200);
+  // No answer on the second tile: its label is drawn, nothing green anywhere on it.
+  EXPECT_TRUE(isRed(at(1, b.centre_px)));
+  for (int r = 0; r < io::kCropSizePx; ++r) {
+    for (int col = 0; col < io::kCropSizePx; ++col)
+      EXPECT_FALSE(isGreen(at(1, Vec2(col, r)))) << col << ", " << r;
+  }
+  EXPECT_THROW(answerFigure({a}, marks, {"one"}, "t", 6, o), Error);
+  EXPECT_THROW(answerFigure({a}, {marks[0]}, {"one"}, "t", 0, o), Error);
+}
+
 }  // namespace
 }  // namespace rallies::eval

@@ -14,9 +14,8 @@ namespace {
 constexpr viz::Color kTileBackground{30, 30, 36};
 constexpr viz::Color kActive{235, 235, 235};
 
-void drawTile(viz::Canvas& canvas, const io::EventCrop& crop, int left, int top,
-              const CropFigureOptions& o) {
-  const int s = o.scale;
+// The crop's active pixels, light on dark, on a tile whose top-left corner is (left, top).
+void drawPixels(viz::Canvas& canvas, const io::EventCrop& crop, int left, int top, int s) {
   const int size = io::kCropSizePx * s;
   canvas.rect({double(left), double(top)}, {double(left + size - 1), double(top + size - 1)},
               kTileBackground, -1);
@@ -29,17 +28,35 @@ void drawTile(viz::Canvas& canvas, const io::EventCrop& crop, int left, int top,
       }
     }
   }
-  // Crop pixel (c, r) covers [c, c + 1) x [r, r + 1) on the tile; its centre is the label's (c, r).
-  const auto toTile = [&](const Vec2& p) {
-    return Vec2(left + (p.x() + 0.5) * s, top + (p.y() + 0.5) * s);
-  };
-  canvas.circle(toTile(crop.centre_px), o.disc_radius_px * s, viz::colors::kRed, 2);
-  canvas.circle(toTile(crop.centre_px), 2.0, viz::colors::kRed, -1);
-  const Vec2 cc = toTile(o.crop_centre_px);
+}
+
+// Crop pixel (c, r) covers [c, c + 1) x [r, r + 1) on the tile; its centre is the label's (c, r).
+Vec2 toTile(int left, int top, int s, const Vec2& p) {
+  return Vec2(left + (p.x() + 0.5) * s, top + (p.y() + 0.5) * s);
+}
+
+void drawTile(viz::Canvas& canvas, const io::EventCrop& crop, int left, int top,
+              const CropFigureOptions& o) {
+  const int s = o.scale;
+  const int size = io::kCropSizePx * s;
+  drawPixels(canvas, crop, left, top, s);
+  const Vec2 centre = toTile(left, top, s, crop.centre_px);
+  canvas.circle(centre, o.disc_radius_px * s, viz::colors::kRed, 2);
+  canvas.circle(centre, 2.0, viz::colors::kRed, -1);
+  const Vec2 cc = toTile(left, top, s, o.crop_centre_px);
   canvas.line(cc - Vec2(6, 0), cc + Vec2(6, 0), viz::colors::kBlue, 2);
   canvas.line(cc - Vec2(0, 6), cc + Vec2(0, 6), viz::colors::kBlue, 2);
   canvas.text({double(left), double(top + size + 18)}, std::to_string(crop.count()) + " active px",
               viz::colors::kBlack, 0.5);
+}
+
+// The answer figure's layout.
+constexpr int kMargin = 20, kTitle = 34, kGap = 12, kCaption = 28;
+
+Vec2 tileCorner(std::size_t index, int per_row, int scale) {
+  const int size = io::kCropSizePx * scale;
+  const int col = int(index % std::size_t(per_row)), row = int(index / std::size_t(per_row));
+  return Vec2(kMargin + col * (size + kGap), kMargin + kTitle + row * (size + kCaption));
 }
 
 }  // namespace
@@ -62,6 +79,44 @@ void writeCropFigure(const std::vector<io::EventCrop>& real, const std::vector<i
       "real (tuebingen-event-crops): events of 1 ms, red: ball disc, blue: crop centre");
   row(sim, margin + row_h, "simulated (same representation)");
   canvas.savePng(file);
+}
+
+Vec2 answerFigurePoint(std::size_t index, const Vec2& at_px, int per_row,
+                       const CropFigureOptions& o) {
+  if (per_row < 1) throw Error("answer figure: per_row must be at least 1");
+  const Vec2 corner = tileCorner(index, per_row, o.scale);
+  return toTile(int(corner.x()), int(corner.y()), o.scale, at_px);
+}
+
+viz::Canvas answerFigure(const std::vector<io::EventCrop>& crops,
+                         const std::vector<CropMark>& answers,
+                         const std::vector<std::string>& captions, const std::string& title,
+                         int per_row, const CropFigureOptions& o) {
+  if (per_row < 1) throw Error("answer figure: per_row must be at least 1");
+  if (answers.size() != crops.size() || captions.size() != crops.size())
+    throw Error("answer figure: need one answer and one caption per crop");
+  const int size = io::kCropSizePx * o.scale;
+  const int cols = std::max(1, std::min(per_row, int(crops.size())));
+  const int rows = std::max(1, int((crops.size() + std::size_t(per_row) - 1) / std::size_t(per_row)));
+  viz::Canvas canvas(2 * kMargin + cols * size + (cols - 1) * kGap,
+                     kMargin + kTitle + rows * (size + kCaption) + kMargin);
+  canvas.text({double(kMargin), double(kMargin + kTitle - 10)}, title, viz::colors::kBlack, 0.6,
+              1);
+  for (std::size_t i = 0; i < crops.size(); ++i) {
+    const Vec2 corner = tileCorner(i, per_row, o.scale);
+    const int left = int(corner.x()), top = int(corner.y());
+    drawPixels(canvas, crops[i], left, top, o.scale);
+    const Vec2 label = toTile(left, top, o.scale, crops[i].centre_px);
+    canvas.circle(label, o.disc_radius_px * o.scale, viz::colors::kRed, 2);
+    canvas.circle(label, 2.5, viz::colors::kRed, -1);
+    if (answers[i].present) {
+      const Vec2 at = toTile(left, top, o.scale, answers[i].centre_px);
+      canvas.circle(at, answers[i].radius_px * o.scale, viz::colors::kGreen, 2);
+      canvas.circle(at, 2.5, viz::colors::kGreen, -1);
+    }
+    canvas.text({double(left), double(top + size + 18)}, captions[i], viz::colors::kBlack, 0.45);
+  }
+  return canvas;
 }
 
 void writeAlignedFigure(const AlignedMean& real, const AlignedMean& sim,
