@@ -1026,10 +1026,10 @@ void writeRealCropsFigure(const RealCropsArgs& a, const std::vector<io::EventCro
   }
   eval::CropFigureOptions o;
   o.scale = 4;
-  eval::answerFigure(picked, marks, captions,
-                     fmt::format("{} of {} real crops; red: label (8 px disc), green: model", n,
-                                 crops.size()),
-                     6, o)
+  eval::answerFigure(
+      picked, marks, captions,
+      fmt::format("{} of {} real crops; red: label (8 px disc), green: model", n, crops.size()), 6,
+      o)
       .savePng(a.png);
 }
 
@@ -1170,6 +1170,7 @@ struct BaselinesArgs {
   std::string model;
   std::vector<std::string> methods;
   std::string real_crops;
+  std::string real_crops_model;
   std::string config;
   int threads = 1;
   bool json = false;
@@ -1177,7 +1178,69 @@ struct BaselinesArgs {
   bool quiet = false;
 };
 
+// The estimators of an agreement table, in their order.
+std::vector<std::string> agreementNames(const std::vector<eval::AnswerAgreement>& g) {
+  std::vector<std::string> names;
+  for (const auto& x : g) {
+    for (const auto* n : {&x.a, &x.b})
+      if (std::find(names.begin(), names.end(), *n) == names.end()) names.push_back(*n);
+  }
+  return names;
+}
+
+// The agreement as a symmetric matrix: one row per estimator, its name first.
+std::vector<std::vector<std::string>> agreementRows(const std::vector<eval::AnswerAgreement>& g) {
+  const auto names = agreementNames(g);
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& r : names) {
+    std::vector<std::string> line{r};
+    for (const auto& c : names) {
+      std::string cell = "-";
+      for (const auto& x : g)
+        if ((x.a == r && x.b == c) || (x.a == c && x.b == r))
+          cell = fmt::format("{:.2f}", x.median_distance_px);
+      line.push_back(cell);
+    }
+    rows.push_back(line);
+  }
+  return rows;
+}
+
+// How far the labels, the real-crop model (with --real-crops-model), the methods and the
+// crops' centroids lie from each other on the real crops.
+std::vector<eval::AnswerAgreement> realCropsAgreement(
+    const BaselinesArgs& a, const std::vector<io::EventCrop>& crops,
+    const std::vector<eval::RealCropsBaseline>& real, std::size_t* common) {
+  std::vector<eval::CropAnswers> sets;
+  eval::CropAnswers labels{"label", {}}, centroid{"centroid", {}};
+  for (const auto& c : crops) {
+    labels.centre_px.emplace_back(c.centre_px);
+    centroid.centre_px.push_back(c.centroid());
+  }
+  sets.push_back(labels);
+  if (!a.real_crops_model.empty()) {
+    detect::Detector model = loadModel(a.real_crops_model, a.backend, a.threads);
+    const auto& in = model.config().input;
+    if (in.channels != 1 || in.window_us != 1000)
+      throw Error(a.real_crops_model +
+                  ": --real-crops-model needs a model of the real crops' representation "
+                  "(`rallies train --sim-crops N`)");
+    const auto r = eval::evaluateRealCrops(model, crops);
+    eval::CropAnswers m{"model", {}};
+    for (const auto& p : r.per_crop)
+      m.centre_px.push_back(p.answer.confidence > 0.0
+                                ? std::optional<Vec2>(Vec2(p.answer.x_px, p.answer.y_px))
+                                : std::nullopt);
+    sets.push_back(m);
+  }
+  for (const auto& x : real) sets.push_back({x.method, x.answers_px});
+  sets.push_back(centroid);
+  return eval::answerAgreement(sets, common);
+}
+
 void runEvalBaselines(const BaselinesArgs& a) {
+  if (!a.real_crops_model.empty() && a.real_crops.empty())
+    throw Error("eval baselines: --real-crops-model needs --real-crops DIR");
   std::optional<detect::Detector> cnn;
   if (!a.model.empty()) cnn.emplace(loadModel(a.model, a.backend, a.threads));
   if (a.recordings.empty() && a.real_crops.empty())
@@ -1196,8 +1259,13 @@ void runEvalBaselines(const BaselinesArgs& a) {
     bar.finish();
   }
   std::vector<eval::RealCropsBaseline> real;
-  if (!a.real_crops.empty())
-    real = eval::baselinesOnRealCrops(io::readEventCrops(a.real_crops), cfg.configs);
+  std::vector<eval::AnswerAgreement> agreement;
+  std::size_t agreement_crops = 0;
+  if (!a.real_crops.empty()) {
+    const auto crops = io::readEventCrops(a.real_crops);
+    real = eval::baselinesOnRealCrops(crops, cfg.configs);
+    agreement = realCropsAgreement(a, crops, real, &agreement_crops);
+  }
   if (a.json) {
     nlohmann::json j{{"recordings", recs.size()},
                      {"config", a.config.empty() ? "defaults" : a.config},
@@ -1236,6 +1304,10 @@ void runEvalBaselines(const BaselinesArgs& a) {
                                  {"bias", bias(r.bias)},
                                  {"by_direction", dirs}});
     }
+    for (const auto& g : agreement)
+      j["real_crops_agreement"].push_back(
+          {{"a", g.a}, {"b", g.b}, {"median_distance_px", g.median_distance_px}});
+    if (!agreement.empty()) j["real_crops_agreement_crops"] = agreement_crops;
     emitJson(j);
     return;
   }
@@ -1282,6 +1354,16 @@ void runEvalBaselines(const BaselinesArgs& a) {
           std::cout << fmt::format("| {} | {} | {} | {} | {:.2f} | {:+.2f}, {:+.2f} |\n", r.method,
                                    g.direction, g.recordings, g.crops, g.median_error_px,
                                    g.bias.median_along_px, g.bias.median_across_px);
+      std::cout << fmt::format(
+          "\nMedian distance between the answers (px), over the {} crops that every one "
+          "answered:\n\n| | {} |\n|---|{}\n",
+          agreement_crops, fmt::join(agreementNames(agreement), " | "), [&] {
+            std::string sep;
+            for (std::size_t k = 0; k < agreementNames(agreement).size(); ++k) sep += "---|";
+            return sep;
+          }());
+      for (const auto& line : agreementRows(agreement))
+        std::cout << "| " << fmt::format("{}", fmt::join(line, " | ")) << " |\n";
     }
     return;
   }
@@ -1314,6 +1396,15 @@ void runEvalBaselines(const BaselinesArgs& a) {
                fmt::format("{:+.2f}, {:+.2f}", g.bias.median_along_px, g.bias.median_across_px)});
     std::cout << "\nby the image direction of the recordings' motion (medians over recordings)\n"
               << d.str();
+    std::vector<std::string> head{""};
+    for (const auto& n : agreementNames(agreement)) head.push_back(n);
+    Table g(head);
+    for (const auto& line : agreementRows(agreement)) g.row(line);
+    std::cout << fmt::format(
+                     "\nmedian distance between the answers (px), over the {} crops that every "
+                     "one answered\n",
+                     agreement_crops)
+              << g.str();
   }
 }
 
@@ -1635,6 +1726,9 @@ void addEvalDetectorCommands(CLI::App& eval) {
                  "Only these methods (median, particle, eros-hough, alberico)");
   bc->add_option("--real-crops", b->real_crops, "Also the crop-capable methods on the real crops")
       ->check(CLI::ExistingDirectory);
+  bc->add_option("--real-crops-model", b->real_crops_model,
+                 "With --real-crops: also this real-crop model (rallies train --sim-crops) in the "
+                 "table of how far the answers lie from each other");
   bc->add_option("--config", b->config,
                  "The methods' parameters (YAML, e.g. configs/baselines.yaml; default: the "
                  "documented defaults)")

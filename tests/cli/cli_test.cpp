@@ -327,6 +327,31 @@ TEST_F(Cli, RealCropsByRecordingSplitsTheSetIntoItsRecordings) {
           (kModels / "real_crops_w025.pt").string(), "--by-recording"});
   EXPECT_NE(table.find("2 recordings"), std::string::npos) << table;
   EXPECT_NE(table.find("model answer from event centroid"), std::string::npos) << table;
+
+  // How far the labels, the model, the crop methods and the centroids lie from each other.
+  const json b =
+      json::parse(ok({"eval", "baselines", "--real-crops", (dir_ / "crops").string(),
+                      "--real-crops-model", (kModels / "real_crops_w025.pt").string(), "--json"}));
+  const auto& g = b["real_crops_agreement"];
+  ASSERT_EQ(g.size(), 15u);  // label, model, median, particle, eros-hough, centroid: 6 x 5 / 2
+  EXPECT_EQ(b["real_crops_agreement_crops"].get<int>(), 24);
+  for (const auto& x : g) {
+    SCOPED_TRACE(x.dump());
+    EXPECT_NE(x["a"], x["b"]);
+    EXPECT_LT(x["median_distance_px"].get<double>(), 1.5);  // every one finds the rings
+    if (x["a"] == "label" && x["b"] == "centroid") {
+      EXPECT_LT(x["median_distance_px"].get<double>(), 0.3);
+    }
+  }
+  const std::string md =
+      ok({"eval", "baselines", "--real-crops", (dir_ / "crops").string(), "--real-crops-model",
+          (kModels / "real_crops_w025.pt").string(), "--md"});
+  EXPECT_NE(md.find("| | label | model | median | particle | eros-hough | centroid |"),
+            std::string::npos)
+      << md;
+  fails({"eval", "baselines", "dummy_recording", "--real-crops-model",
+         (kModels / "real_crops_w025.pt").string()},
+        "--real-crops-model needs --real-crops");
 }
 
 TEST_F(Cli, SimulateWritesWhatItReportsAndStatsAgrees) {

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <optional>
 
 #include "rallies/core/error.hpp"
 #include "rallies/eval/baselines_eval.hpp"
@@ -112,7 +113,34 @@ TEST(BaselinesEval, CropMethodsReportTheirOffsetsFromTheLabelsByDirection) {
     EXPECT_EQ(m.by_direction[0].recordings, 1U);
     EXPECT_EQ(m.by_direction[0].crops, crops.size());
     EXPECT_NEAR(m.by_direction[0].bias.median_across_px, 2.0, 0.8);
+    // Each crop's own answer, on the drawn ring.
+    ASSERT_EQ(m.answers_px.size(), crops.size());
+    for (std::size_t i = 0; i < crops.size(); ++i) {
+      ASSERT_TRUE(m.answers_px[i].has_value());
+      EXPECT_NEAR((*m.answers_px[i] - crops[i].centre_px - Vec2(0.0, 2.0)).norm(), 0.0, 0.8);
+    }
   }
+}
+
+// Median distances between estimators, over the crops every one answered.
+TEST(BaselinesEval, AnswerAgreementIsTheMedianDistanceOverTheCropsAllAnswered) {
+  const std::optional<Vec2> none;
+  CropAnswers a{"a", {Vec2(0, 0), Vec2(0, 0), Vec2(0, 0), Vec2(0, 0)}};
+  CropAnswers b{"b", {Vec2(1, 0), Vec2(0, 2), Vec2(3, 0), none}};
+  CropAnswers c{"c", {Vec2(1, 0), Vec2(0, 0), Vec2(0, 4), Vec2(9, 9)}};
+  std::size_t common = 0;
+  const auto g = answerAgreement({a, b, c}, &common);
+  EXPECT_EQ(common, 3U);  // b gave no answer for the last crop
+  ASSERT_EQ(g.size(), 3U);
+  EXPECT_EQ(g[0].a, "a");
+  EXPECT_EQ(g[0].b, "b");
+  EXPECT_DOUBLE_EQ(g[0].median_distance_px, 2.0);  // 1, 2, 3
+  EXPECT_EQ(g[1].b, "c");
+  EXPECT_DOUBLE_EQ(g[1].median_distance_px, 1.0);  // 1, 0, 4
+  EXPECT_EQ(g[2].a, "b");
+  EXPECT_DOUBLE_EQ(g[2].median_distance_px, 2.0);  // 0, 2, 5
+  c.centre_px.pop_back();
+  EXPECT_THROW(answerAgreement({a, c}), Error);
 }
 
 }  // namespace

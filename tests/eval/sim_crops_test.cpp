@@ -233,7 +233,6 @@ TEST(SimCrops, TheLabelLagPutsTheEventsAheadOfTheLabel) {
   EXPECT_THROW(simulateCrop(bad, 0), Error);
 }
 
-
 TEST(CropFigure, TheAnswerFigureDrawsTheLabelAndTheAnswerWhereTheyAre) {
   io::EventCrop a, b;
   a.centre_px = Vec2(20.0, 30.0);

@@ -204,6 +204,7 @@ std::vector<RealCropsBaseline> baselinesOnRealCrops(const std::vector<io::EventC
     RealCropsBaseline r;
     r.method = name;
     r.crops = crops.size();
+    r.answers_px.resize(crops.size());
     std::vector<double> err;
     std::vector<Vec2> answers, labels;
     // The answers in the form of a model's (confidence 1 where answered), for the per-recording
@@ -235,12 +236,40 @@ std::vector<RealCropsBaseline> baselinesOnRealCrops(const std::vector<io::EventC
       labels.push_back(c.centre_px);
       pc.answer = *d;
       pc.answer.confidence = 1.0;
+      r.answers_px[std::size_t(&c - crops.data())] = Vec2(d->x_px, d->y_px);
     }
     r.median_error_px = medianOf(err);
     r.mean_error_px = meanAndStd(err).mean;
     r.bias = labelBias(answers, labels);
     r.by_direction = realCropsByDirection(realCropsByRecording(crops, as_model));
     out.push_back(r);
+  }
+  return out;
+}
+
+std::vector<AnswerAgreement> answerAgreement(const std::vector<CropAnswers>& sets,
+                                             std::size_t* common) {
+  const std::size_t n = sets.empty() ? 0 : sets.front().centre_px.size();
+  for (const auto& s : sets)
+    if (s.centre_px.size() != n)
+      throw Error("answer agreement: " + s.name + " has " + std::to_string(s.centre_px.size()) +
+                  " crops, " + sets.front().name + " " + std::to_string(n));
+  std::vector<std::size_t> all;
+  for (std::size_t i = 0; i < n; ++i) {
+    bool every = true;
+    for (const auto& s : sets) every = every && s.centre_px[i].has_value();
+    if (every) all.push_back(i);
+  }
+  if (common) *common = all.size();
+  std::vector<AnswerAgreement> out;
+  for (std::size_t a = 0; a < sets.size(); ++a) {
+    for (std::size_t b = a + 1; b < sets.size(); ++b) {
+      std::vector<double> d;
+      d.reserve(all.size());
+      for (const std::size_t i : all)
+        d.push_back((*sets[a].centre_px[i] - *sets[b].centre_px[i]).norm());
+      out.push_back({sets[a].name, sets[b].name, medianOf(d)});
+    }
   }
   return out;
 }

@@ -97,11 +97,11 @@ viz::Canvas answerFigure(const std::vector<io::EventCrop>& crops,
     throw Error("answer figure: need one answer and one caption per crop");
   const int size = io::kCropSizePx * o.scale;
   const int cols = std::max(1, std::min(per_row, int(crops.size())));
-  const int rows = std::max(1, int((crops.size() + std::size_t(per_row) - 1) / std::size_t(per_row)));
+  const int rows =
+      std::max(1, int((crops.size() + std::size_t(per_row) - 1) / std::size_t(per_row)));
   viz::Canvas canvas(2 * kMargin + cols * size + (cols - 1) * kGap,
                      kMargin + kTitle + rows * (size + kCaption) + kMargin);
-  canvas.text({double(kMargin), double(kMargin + kTitle - 10)}, title, viz::colors::kBlack, 0.6,
-              1);
+  canvas.text({double(kMargin), double(kMargin + kTitle - 10)}, title, viz::colors::kBlack, 0.6, 1);
   for (std::size_t i = 0; i < crops.size(); ++i) {
     const Vec2 corner = tileCorner(i, per_row, o.scale);
     const int left = int(corner.x()), top = int(corner.y());

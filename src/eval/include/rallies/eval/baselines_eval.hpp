@@ -15,6 +15,7 @@
 // crop and forward pass).
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -116,9 +117,28 @@ struct RealCropsBaseline {
   /// realCropsByDirection: medians over recordings), as `rallies eval real-crops --by-recording`
   /// gives them for a model.
   std::vector<RealCropDirection> by_direction;
+  /// Per crop, the answer's centre (none where the method gave no answer).
+  std::vector<std::optional<Vec2>> answers_px;
 };
 std::vector<RealCropsBaseline> baselinesOnRealCrops(const std::vector<io::EventCrop>& crops,
                                                     const detect::BaselineConfigs& configs = {},
                                                     std::uint64_t seed = 1);
+
+/// One estimator's centres for a set of crops (the labels may be one of them): none where it
+/// gave no answer.
+struct CropAnswers {
+  std::string name;
+  std::vector<std::optional<Vec2>> centre_px;
+};
+/// The median distance between two estimators' centres.
+struct AnswerAgreement {
+  std::string a, b;
+  double median_distance_px = 0;
+};
+/// For every pair of `sets` (in order: (0, 1), (0, 2), ..., (1, 2), ...), the median distance
+/// between their centres over the crops that every set answered, whose number is returned in
+/// `common`. Throws Error if the sets differ in length.
+std::vector<AnswerAgreement> answerAgreement(const std::vector<CropAnswers>& sets,
+                                             std::size_t* common = nullptr);
 
 }  // namespace rallies::eval
