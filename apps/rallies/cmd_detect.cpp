@@ -1188,19 +1188,26 @@ std::vector<std::string> agreementNames(const std::vector<eval::AnswerAgreement>
   return names;
 }
 
-// The agreement as a symmetric matrix: one row per estimator, its name first.
+// The agreement as a symmetric matrix: one row per estimator, its name first, and last the
+// mean of its distances to the others.
 std::vector<std::vector<std::string>> agreementRows(const std::vector<eval::AnswerAgreement>& g) {
   const auto names = agreementNames(g);
   std::vector<std::vector<std::string>> rows;
   for (const auto& r : names) {
     std::vector<std::string> line{r};
+    double sum = 0;
+    int n = 0;
     for (const auto& c : names) {
       std::string cell = "-";
       for (const auto& x : g)
-        if ((x.a == r && x.b == c) || (x.a == c && x.b == r))
+        if ((x.a == r && x.b == c) || (x.a == c && x.b == r)) {
           cell = fmt::format("{:.2f}", x.median_distance_px);
+          sum += x.median_distance_px;
+          ++n;
+        }
       line.push_back(cell);
     }
+    line.push_back(n ? fmt::format("{:.2f}", sum / n) : "-");
     rows.push_back(line);
   }
   return rows;
@@ -1356,7 +1363,7 @@ void runEvalBaselines(const BaselinesArgs& a) {
                                    g.bias.median_along_px, g.bias.median_across_px);
       std::cout << fmt::format(
           "\nMedian distance between the answers (px), over the {} crops that every one "
-          "answered:\n\n| | {} |\n|---|{}\n",
+          "answered:\n\n| | {} | mean to the others |\n|---|{}---|\n",
           agreement_crops, fmt::join(agreementNames(agreement), " | "), [&] {
             std::string sep;
             for (std::size_t k = 0; k < agreementNames(agreement).size(); ++k) sep += "---|";
@@ -1398,6 +1405,7 @@ void runEvalBaselines(const BaselinesArgs& a) {
               << d.str();
     std::vector<std::string> head{""};
     for (const auto& n : agreementNames(agreement)) head.push_back(n);
+    head.push_back("mean to the others");
     Table g(head);
     for (const auto& line : agreementRows(agreement)) g.row(line);
     std::cout << fmt::format(

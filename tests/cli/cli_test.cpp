@@ -346,8 +346,10 @@ TEST_F(Cli, RealCropsByRecordingSplitsTheSetIntoItsRecordings) {
   const std::string md =
       ok({"eval", "baselines", "--real-crops", (dir_ / "crops").string(), "--real-crops-model",
           (kModels / "real_crops_w025.pt").string(), "--md"});
-  EXPECT_NE(md.find("| | label | model | median | particle | eros-hough | centroid |"),
-            std::string::npos)
+  EXPECT_NE(
+      md.find(
+          "| | label | model | median | particle | eros-hough | centroid | mean to the others |"),
+      std::string::npos)
       << md;
   fails({"eval", "baselines", "dummy_recording", "--real-crops-model",
          (kModels / "real_crops_w025.pt").string()},
