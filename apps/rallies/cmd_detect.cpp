@@ -1007,6 +1007,19 @@ nlohmann::json biasJson(const eval::LabelBias& b) {
           {"median_across_px", b.median_across_px}};
 }
 
+// A model of the real crops' representation (1 ms binary occupancy, one channel); Error for any
+// other.
+detect::Detector loadRealCropsModel(const std::string& file, const std::string& backend,
+                                    int threads, bool flip_average = false) {
+  detect::Detector model = loadModel(file, backend, threads, flip_average);
+  const auto& in = model.config().input;
+  if (in.channels != 1 || in.window_us != 1000)
+    throw Error(file +
+                ": the real crops need a model of their representation (1 ms binary "
+                "occupancy, one channel; `rallies train --sim-crops N`)");
+  return model;
+}
+
 // `a.png_crops` crops spread evenly over the set, each with its label and the model's answer.
 void writeRealCropsFigure(const RealCropsArgs& a, const std::vector<io::EventCrop>& crops,
                           const eval::RealCropsResult& r) {
@@ -1015,7 +1028,7 @@ void writeRealCropsFigure(const RealCropsArgs& a, const std::vector<io::EventCro
   std::vector<eval::CropMark> marks;
   std::vector<std::string> captions;
   for (std::size_t k = 0; k < n; ++k) {
-    const std::size_t i = std::size_t((double(k) + 0.5) * double(crops.size()) / double(n));
+    const std::size_t i = (2 * k + 1) * crops.size() / (2 * n);  // as eval sim-vs-real --png
     const auto& d = r.per_crop[i].answer;
     picked.push_back(crops[i]);
     const bool found = d.confidence > 0.0;  // a miss keeps confidence 0
@@ -1034,12 +1047,7 @@ void writeRealCropsFigure(const RealCropsArgs& a, const std::vector<io::EventCro
 }
 
 void runRealCrops(const RealCropsArgs& a) {
-  detect::Detector model = loadModel(a.model, a.backend, a.threads, a.flip_average);
-  const auto& in = model.config().input;
-  if (in.channels != 1 || in.window_us != 1000)
-    throw Error(a.model +
-                ": the real crops need a model of their representation (1 ms binary "
-                "occupancy, one channel; `rallies train --sim-crops N`)");
+  detect::Detector model = loadRealCropsModel(a.model, a.backend, a.threads, a.flip_average);
   const auto crops = io::readEventCrops(a.crops);
   const auto r = eval::evaluateRealCrops(model, crops, a.threshold);
   if (!a.per_crop.empty()) {
@@ -1226,12 +1234,7 @@ std::vector<eval::AnswerAgreement> realCropsAgreement(
   }
   sets.push_back(labels);
   if (!a.real_crops_model.empty()) {
-    detect::Detector model = loadModel(a.real_crops_model, a.backend, a.threads);
-    const auto& in = model.config().input;
-    if (in.channels != 1 || in.window_us != 1000)
-      throw Error(a.real_crops_model +
-                  ": --real-crops-model needs a model of the real crops' representation "
-                  "(`rallies train --sim-crops N`)");
+    detect::Detector model = loadRealCropsModel(a.real_crops_model, a.backend, a.threads);
     const auto r = eval::evaluateRealCrops(model, crops);
     eval::CropAnswers m{"model", {}};
     for (const auto& p : r.per_crop)
@@ -1361,14 +1364,13 @@ void runEvalBaselines(const BaselinesArgs& a) {
           std::cout << fmt::format("| {} | {} | {} | {} | {:.2f} | {:+.2f}, {:+.2f} |\n", r.method,
                                    g.direction, g.recordings, g.crops, g.median_error_px,
                                    g.bias.median_along_px, g.bias.median_across_px);
+      const auto names = agreementNames(agreement);
+      std::string sep;
+      for (std::size_t k = 0; k < names.size(); ++k) sep += "---|";
       std::cout << fmt::format(
           "\nMedian distance between the answers (px), over the {} crops that every one "
           "answered:\n\n| | {} | mean to the others |\n|---|{}---|\n",
-          agreement_crops, fmt::join(agreementNames(agreement), " | "), [&] {
-            std::string sep;
-            for (std::size_t k = 0; k < agreementNames(agreement).size(); ++k) sep += "---|";
-            return sep;
-          }());
+          agreement_crops, fmt::join(names, " | "), sep);
       for (const auto& line : agreementRows(agreement))
         std::cout << "| " << fmt::format("{}", fmt::join(line, " | ")) << " |\n";
     }

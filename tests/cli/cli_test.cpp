@@ -351,6 +351,17 @@ TEST_F(Cli, RealCropsByRecordingSplitsTheSetIntoItsRecordings) {
           "| | label | model | median | particle | eros-hough | centroid | mean to the others |"),
       std::string::npos)
       << md;
+  fails({"eval", "baselines", "--real-crops", (dir_ / "crops").string(), "--real-crops-model",
+         (kModels / "ball_w025.pt").string()},
+        "the real crops need a model of their representation");
+  // The picture of crops with their labels and answers.
+  const fs::path png = dir_ / "crops.png";
+  ok({"eval", "real-crops", "--crops", (dir_ / "crops").string(), "--model",
+      (kModels / "real_crops_w025.pt").string(), "--png", png.string(), "--png-crops", "4"});
+  EXPECT_EQ(slurp(png).substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  fails({"eval", "real-crops", "--crops", (dir_ / "crops").string(), "--model",
+         (kModels / "real_crops_w025.pt").string(), "--png", png.string(), "--png-crops", "0"},
+        "--png-crops");
   fails({"eval", "baselines", "dummy_recording", "--real-crops-model",
          (kModels / "real_crops_w025.pt").string()},
         "--real-crops-model needs --real-crops");
