@@ -26,6 +26,8 @@ function(rallies_test module)
     target_link_libraries(test_${module} PRIVATE rallies::${module})
   endif()
   target_link_libraries(test_${module} PRIVATE ${ARG_DEPS} GTest::gtest_main)
+  # Helpers shared by the tests (rallies/test_support/...).
+  target_include_directories(test_${module} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
   target_compile_definitions(test_${module} PRIVATE
     RALLIES_SOURCE_DIR="${RALLIES_SOURCE_DIR}" RALLIES_SHARED_DIR="${RALLIES_SHARED_DIR}")
   rallies_warnings(test_${module})

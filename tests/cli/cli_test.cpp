@@ -26,6 +26,7 @@
 #include "rallies/io/event_crops.hpp"
 #include "rallies/sim/recording.hpp"
 #include "rallies/sim/truth.hpp"
+#include "rallies/test_support/temp_dir.hpp"
 
 namespace rallies::cli::test {
 namespace {
@@ -63,18 +64,6 @@ std::string slurp(const fs::path& file) {
 /// A scratch folder per test, removed afterwards.
 class Cli : public ::testing::Test {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           (std::string("rallies_cli_") + info->name() + "_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-
   /// Runs the built binary with `args`, capturing stdout and stderr.
   Result run(const Args& args) const {
     std::string cmd = quoted(RALLIES_BIN);
@@ -143,7 +132,8 @@ class Cli : public ::testing::Test {
     return dir_ / name / "rally_00000";
   }
 
-  fs::path dir_;
+  test_support::TempDir tmp_{"cli"};
+  fs::path dir_ = tmp_.path();
 };
 
 /// The subcommands listed in a --help text's "Subcommands:" section.

@@ -7,6 +7,7 @@
 
 #include "rallies/core/config.hpp"
 #include "rallies/core/error.hpp"
+#include "rallies/test_support/temp_dir.hpp"
 
 namespace rallies::config {
 namespace {
@@ -127,7 +128,8 @@ TEST(ConfigNode, ParseAndLoadErrors) {
   expectError([] { Node::loadFile("/nonexistent/dir/none.yaml"); },
               {"cannot read config file '/nonexistent/dir/none.yaml'"});
 
-  const auto file = std::filesystem::temp_directory_path() / "rallies_config_test.yaml";
+  const test_support::TempDir tmp("config");
+  const auto file = tmp / "config.yaml";
   {
     std::ofstream out(file);
     out << "x: 1\ny: oops\n";
@@ -135,7 +137,6 @@ TEST(ConfigNode, ParseAndLoadErrors) {
   const Node n = Node::loadFile(file);
   EXPECT_EQ(n["x"].asInt(), 1);
   expectError([&] { (void)n["y"].asDouble(); }, {file.string() + ":2:", "y:"});
-  std::filesystem::remove(file);
 }
 
 }  // namespace

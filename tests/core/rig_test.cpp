@@ -12,6 +12,7 @@
 #include "rallies/core/error.hpp"
 #include "rallies/core/rig.hpp"
 #include "rallies/core/table.hpp"
+#include "rallies/test_support/temp_dir.hpp"
 
 namespace rallies {
 namespace {
@@ -154,7 +155,8 @@ TEST(RigParse, OtherBadValues) {
 }
 
 TEST(RigLoad, ErrorsNameTheFile) {
-  const auto file = std::filesystem::temp_directory_path() / "rallies_rig_test_bad.yaml";
+  const test_support::TempDir tmp("rig_bad");
+  const auto file = tmp / "bad.yaml";
   {
     std::ofstream out(file);
     out << withLine(13, "    intrinsics: [1000, 1000, 720]");
@@ -165,7 +167,6 @@ TEST(RigLoad, ErrorsNameTheFile) {
   } catch (const Error& e) {
     EXPECT_EQ(std::string(e.what()).rfind(file.string() + ":13: ", 0), 0u) << e.what();
   }
-  std::filesystem::remove(file);
   try {
     (void)loadRig("/nonexistent/rig.yaml");
     ADD_FAILURE() << "no error";
@@ -232,10 +233,10 @@ TEST(RigYaml, RoundTripIsExact) {
 TEST(RigYaml, RoundTripOfShippedRigsThroughAFile) {
   for (const char* name : {"lab_a", "lab_b"}) {
     const Rig rig = loadRig(std::string(RALLIES_SOURCE_DIR) + "/configs/" + name + ".yaml");
-    const auto file = std::filesystem::temp_directory_path() / (std::string(name) + "_rt.yaml");
+    const test_support::TempDir tmp("rig_round_trip");
+    const auto file = tmp / (std::string(name) + ".yaml");
     saveRig(rig, file);
     expectSameRig(rig, loadRig(file));
-    std::filesystem::remove(file);
   }
 }
 

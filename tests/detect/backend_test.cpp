@@ -3,7 +3,6 @@
 // shipped one (whose batch-norm statistics are not the identity).
 #include <gtest/gtest.h>
 
-#include <unistd.h>
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -14,6 +13,7 @@
 
 #include "rallies/core/error.hpp"
 #include "rallies/detect/model.hpp"
+#include "rallies/test_support/temp_dir.hpp"
 
 namespace rallies::detect {
 namespace {
@@ -91,7 +91,8 @@ TEST(DetectorBackends, OpenCvMatchesLibTorchOnTheShippedModel) {
 TEST(DetectorBackends, ExportWritesADarknetPair) {
   ModelConfig cfg;
   Detector d(cfg, 5);
-  const fs::path dir = fs::temp_directory_path() / ("rallies_darknet_" + std::to_string(getpid()));
+  const test_support::TempDir tmp("darknet");
+  const fs::path dir = tmp / "export";  // a folder that does not exist yet
   d.exportDarknet(dir / "ball.cfg", dir / "ball.weights");
   std::ifstream c(dir / "ball.cfg");
   const std::string text((std::istreambuf_iterator<char>(c)), std::istreambuf_iterator<char>());
@@ -110,7 +111,6 @@ TEST(DetectorBackends, ExportWritesADarknetPair) {
   }
   EXPECT_EQ(std::int64_t(fs::file_size(dir / "ball.weights")),
             20 + 4 * (parameterCount(cfg) + bn_extra));
-  fs::remove_all(dir);
   EXPECT_THROW(parseBackend("tensorrt"), Error);
   EXPECT_EQ(parseBackend("opencv"), Backend::OpenCv);
   EXPECT_STREQ(toString(Backend::LibTorch), "libtorch");

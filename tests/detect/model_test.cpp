@@ -9,6 +9,7 @@
 
 #include "rallies/core/error.hpp"
 #include "rallies/detect/model.hpp"
+#include "rallies/test_support/temp_dir.hpp"
 
 namespace rallies::detect {
 namespace {
@@ -81,8 +82,8 @@ TEST(Model, ShortTrainingReducesTheLoss) {
 }
 
 TEST(Model, TrainingIsDeterministicAndResumes) {
-  const fs::path dir = fs::temp_directory_path() / "rallies_detect_model_test";
-  fs::remove_all(dir);
+  const test_support::TempDir tmp("detect_model");
+  const fs::path& dir = tmp.path();
   TrainConfig tc;
   tc.steps = 6;
   tc.batch = 4;
@@ -132,15 +133,13 @@ TEST(Model, TrainingIsDeterministicAndResumes) {
     EXPECT_NE(msg.find("delete it"), std::string::npos) << msg;
     EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
   }
-  fs::remove_all(dir);
 }
 
 // Fine-tuning starts from the given model's weights: the same answers before any step, a lower
 // first loss than from scratch, and a model of another width is refused.
 TEST(Model, FineTuningStartsFromTheGivenWeights) {
-  const fs::path dir = fs::temp_directory_path() / "rallies_detect_finetune_test";
-  fs::remove_all(dir);
-  fs::create_directories(dir);
+  const test_support::TempDir tmp("detect_finetune");
+  const fs::path& dir = tmp.path();
   TrainConfig tc = shortRun();
   tc.checkpoint = dir / "base.pt";
   Detector base(tinyConfig(), 5);
@@ -179,11 +178,11 @@ TEST(Model, FineTuningStartsFromTheGivenWeights) {
   Detector other(wider, 1);
   RingSource src3(other.config().input);
   EXPECT_THROW(train(other, src3, ft), Error);
-  fs::remove_all(dir);
 }
 
 TEST(Model, SaveLoadRoundTripAndShapes) {
-  const fs::path file = fs::temp_directory_path() / "rallies_detect_roundtrip.pt";
+  const test_support::TempDir tmp("detect_roundtrip");
+  const fs::path file = tmp / "model.pt";
   ModelConfig cfg = tinyConfig();
   cfg.heads.radii_px = {{{3.0, 6.0}, {11.0, 19.0}}};
   Detector a(cfg, 3);
@@ -201,12 +200,12 @@ TEST(Model, SaveLoadRoundTripAndShapes) {
   EXPECT_THROW(a.forward(x, 2, 40, 64), Error);
   EXPECT_GT(parameterCount(cfg), 1000);
   EXPECT_GT(parameterCount(ModelConfig{}), 3 * parameterCount(cfg));  // about quadratic in width
-  fs::remove(file);
 }
 
 TEST(Model, BadModelFileIsAnError) {
   EXPECT_THROW(Detector("/nonexistent/model.pt"), Error);
-  const fs::path file = fs::temp_directory_path() / "rallies_detect_bad.pt";
+  const test_support::TempDir tmp("detect_bad");
+  const fs::path file = tmp / "bad.pt";
   std::ofstream(file) << "not a model";
   try {
     Detector d{file};
@@ -218,7 +217,6 @@ TEST(Model, BadModelFileIsAnError) {
     EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
     EXPECT_EQ(msg.find("frame #"), std::string::npos) << msg;
   }
-  fs::remove(file);
   ModelConfig bad = tinyConfig();
   bad.in_channels = 3;
   EXPECT_THROW(Detector(bad, 1), Error);
@@ -240,8 +238,8 @@ std::vector<float> exportedWeights(const Detector& d, const fs::path& stem) {
 }  // namespace
 
 TEST(Model, AverageIsTheMeanOfTheWeights) {
-  const fs::path dir = fs::temp_directory_path() / "rallies_detect_average";
-  fs::create_directories(dir);
+  const test_support::TempDir tmp("detect_average");
+  const fs::path& dir = tmp.path();
   const Detector a(tinyConfig(), 1), b(tinyConfig(), 2);
   a.save(dir / "a.pt");
   b.save(dir / "b.pt");
@@ -284,7 +282,6 @@ TEST(Model, AverageIsTheMeanOfTheWeights) {
     EXPECT_NE(std::string(e.what()).find("wide.pt"), std::string::npos) << e.what();
   }
   EXPECT_THROW((void)Detector::average(std::span<const fs::path>{}), Error);
-  fs::remove_all(dir);
 }
 
 TEST(WeightSchedule, InterpolatesLinearly) {

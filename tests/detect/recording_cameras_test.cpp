@@ -10,14 +10,15 @@
 #include "rallies/io/hdf5_tables.hpp"
 #include "rallies/sim/preset.hpp"
 #include "rallies/sim/recording.hpp"
+#include "rallies/test_support/temp_dir.hpp"
 
 namespace rallies::detect {
 namespace {
 namespace fs = std::filesystem;
 
 TEST(LoadRecordingCameras, ReadsPipelineLabelsAndTruthColumns) {
-  const fs::path dir = fs::temp_directory_path() / "rallies_detect_load_test" / "rally_00000";
-  fs::remove_all(dir.parent_path());
+  const test_support::TempDir tmp("detect_load");
+  const fs::path dir = tmp / "rally_00000";
   sim::RecordingConfig rc;
   rc.rig = loadRig(fs::path(RALLIES_SOURCE_DIR) / "configs/lab_a.yaml");
   rc.preset_name = "elite";
@@ -64,7 +65,6 @@ TEST(LoadRecordingCameras, ReadsPipelineLabelsAndTruthColumns) {
   EXPECT_DOUBLE_EQ(truth[0].labels[3].ball.x_px, view.at(3, view.column("u_px")));
   EXPECT_DOUBLE_EQ(truth[0].labels[3].ball.vy_px_per_ms, view.at(3, view.column("vv_px_per_ms")));
   EXPECT_THROW(loadRecordingCameras(dir, LabelSource::Truth, {"ev_zz"}), Error);
-  fs::remove_all(dir.parent_path());
 }
 
 }  // namespace

@@ -3,8 +3,6 @@
 // and on the whole sensor, against the simulator's truth; and the errors for bad options.
 #include <gtest/gtest.h>
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -16,6 +14,7 @@
 #include "rallies/detect/stream.hpp"
 #include "rallies/sim/preset.hpp"
 #include "rallies/sim/recording.hpp"
+#include "rallies/test_support/temp_dir.hpp"
 
 namespace rallies::detect {
 namespace {
@@ -24,8 +23,7 @@ namespace fs = std::filesystem;
 class DetectStream : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = fs::temp_directory_path() / ("rallies_detect_stream_" + std::to_string(::getpid())) /
-           "rally_00000";
+    dir_ = test_support::tempPath("detect_stream") / "rally_00000";
     fs::remove_all(dir_.parent_path());
     sim::RecordingConfig rc;
     rc.rig = loadRig(fs::path(RALLIES_SOURCE_DIR) / "configs/lab_a.yaml");

@@ -7,6 +7,7 @@
 
 #include "rallies/core/error.hpp"
 #include "rallies/eval/baselines_eval.hpp"
+#include "rallies/test_support/temp_dir.hpp"
 #include "short_recording.hpp"
 
 namespace rallies::eval {
@@ -14,8 +15,9 @@ namespace {
 namespace fs = std::filesystem;
 
 TEST(BaselinesEval, LauncherRecordingGivesScoredTrajectories) {
+  const test_support::TempDir tmp_dir("baselines_eval");
   const fs::path dir =
-      testing::writeShortRecording("rallies_baselines_eval_test", "launcher", 301, {"ev_b1"}, 0.5);
+      testing::writeShortRecording(tmp_dir.path(), "launcher", 301, {"ev_b1"}, 0.5);
   BaselineEvalConfig cfg;
   cfg.methods = {"median", "alberico"};
   const BaselineEvalResult r = evaluateBaselines({dir}, cfg, nullptr);
@@ -45,12 +47,12 @@ TEST(BaselinesEval, LauncherRecordingGivesScoredTrajectories) {
   EXPECT_THROW(evaluateBaselines({}, cfg, nullptr), Error);
   cfg.methods = {"no-such-method"};
   EXPECT_THROW(evaluateBaselines({dir}, cfg, nullptr), Error);
-  fs::remove_all(dir.parent_path());
 }
 
 TEST(BaselinesTuning, CoordinateDescentNeverEndsWorseThanItStarts) {
-  const fs::path dir = testing::writeShortRecording("rallies_baselines_tuning_test", "launcher",
-                                                    301, {"ev_b1"}, 0.5);
+  const test_support::TempDir tmp_dir("baselines_tuning");
+  const fs::path dir =
+      testing::writeShortRecording(tmp_dir.path(), "launcher", 301, {"ev_b1"}, 0.5);
   TuningConfig tc;
   // A threshold of 0.95 on the smoothed mean-timestamp image leaves almost nothing to cluster.
   tc.grid = {{"alberico", "threshold", {0.95, 0.1}}, {"alberico", "min_circularity", {0.6}}};
@@ -66,7 +68,6 @@ TEST(BaselinesTuning, CoordinateDescentNeverEndsWorseThanItStarts) {
   EXPECT_THROW(tuneBaselines({dir}, BaselineEvalConfig{}, tc), Error);
   tc.grid = {{"alberico", "no_such_parameter", {1}}};
   EXPECT_THROW(tuneBaselines({dir}, BaselineEvalConfig{}, tc), Error);
-  fs::remove_all(dir.parent_path());
 }
 
 TEST(BaselinesEval, CropMethodsFindAHandMadeRing) {

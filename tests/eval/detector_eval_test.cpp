@@ -15,6 +15,7 @@
 #include "rallies/eval/sim_crops.hpp"
 #include "rallies/sim/recording.hpp"
 #include "rallies/sim/truth.hpp"
+#include "rallies/test_support/temp_dir.hpp"
 #include "short_recording.hpp"
 
 namespace rallies::eval {
@@ -471,8 +472,8 @@ TEST(DetectorEval, CameraDrawsAreTheRecordingsSensors) {
   detect::ModelConfig mc;
   mc.width = 0.125;
   detect::Detector model(mc, 1);
-  const fs::path dir =
-      testing::writeShortRecording("rallies_camera_draws_test", "elite", 4244, {"ev_a1"}, 0.1);
+  const test_support::TempDir tmp_dir("camera_draws");
+  const fs::path dir = testing::writeShortRecording(tmp_dir.path(), "elite", 4244, {"ev_a1"}, 0.1);
   DetectorEvalConfig cfg;
   cfg.period_us = 20000;
   const DetectorEvalResult r = evaluateDetector(model, {dir}, cfg);
@@ -487,8 +488,9 @@ TEST(DetectorEval, CameraDrawsAreTheRecordingsSensors) {
   EXPECT_DOUBLE_EQ(draws[0].refractory_us, double(s.refractory_us));
   EXPECT_EQ(draws[0].metrics.windows, r.per_recording.at(0).second.windows);
   // Recordings other than those evaluated: an error naming the camera.
+  const test_support::TempDir tmp_other("camera_draws_other");
   const fs::path other =
-      testing::writeShortRecording("rallies_camera_draws_other", "elite", 4245, {"ev_b1"}, 0.1);
+      testing::writeShortRecording(tmp_other.path(), "elite", 4245, {"ev_b1"}, 0.1);
   EXPECT_THROW(cameraDraws("A", r, {other}), Error);
   // A recording whose recording.yaml does not say how its sensor was drawn: an error.
   std::ifstream in(dir / "recording.yaml");
@@ -499,8 +501,6 @@ TEST(DetectorEval, CameraDrawsAreTheRecordingsSensors) {
   in.close();
   std::ofstream(dir / "recording.yaml") << kept.str();
   EXPECT_THROW(cameraDraws("A", r, {dir}), Error);
-  fs::remove_all(dir.parent_path());
-  fs::remove_all(other.parent_path());
 }
 
 // The shipped surface model on a short simulated recording (a seed no training set uses),
@@ -510,8 +510,8 @@ TEST(ShippedModel, FindsTheBallInASimulatedRecording) {
   ASSERT_TRUE(fs::exists(model_file)) << model_file;
   detect::Detector model(model_file);
   detect::setTorchThreads(2);
-  const fs::path dir =
-      testing::writeShortRecording("rallies_shipped_model_test", "elite", 4242, {"ev_a1"}, 0.4);
+  const test_support::TempDir tmp_dir("shipped_model");
+  const fs::path dir = testing::writeShortRecording(tmp_dir.path(), "elite", 4242, {"ev_a1"}, 0.4);
   DetectorEvalConfig cfg;
   cfg.period_us = 5000;
   const DetectorEvalResult r = evaluateDetector(model, {dir}, cfg);
@@ -544,14 +544,14 @@ TEST(ShippedModel, FindsTheBallInASimulatedRecording) {
   EXPECT_NEAR(double(cv.all.detected), double(r.all.detected), 1.0);
   EXPECT_NEAR(cv.all.error_px.mean, r.all.error_px.mean, 0.01);
   EXPECT_NEAR(cv.all.iou.mean, r.all.iou.mean, 0.001);
-  fs::remove_all(dir.parent_path());
 }
 
 // The shipped model's detections in two cameras, triangulated and tracked, against the 3D truth.
 TEST(ShippedModel, GivesTheTrackerMillimetreMeasurements) {
   detect::Detector model(kModels / "ball_w025.pt");
-  const fs::path dir = testing::writeShortRecording("rallies_detector_tracking_test", "elite", 4243,
-                                                    {"ev_a1", "ev_b1"}, 0.3);
+  const test_support::TempDir tmp_dir("detector_tracking");
+  const fs::path dir =
+      testing::writeShortRecording(tmp_dir.path(), "elite", 4243, {"ev_a1", "ev_b1"}, 0.3);
   const DetectorTrackingResult r = evaluateDetectorTracking(model, dir, DetectorTrackingConfig{});
   ASSERT_GT(r.ticks, 50U);
   EXPECT_GT(r.measured, r.ticks / 2);
@@ -570,14 +570,14 @@ TEST(ShippedModel, GivesTheTrackerMillimetreMeasurements) {
   EXPECT_LT(c.tracked_velocity_error_mps.mean, 1.0);
   EXPECT_EQ(parseCropPlacement("tracker"), CropPlacement::Tracker);
   EXPECT_THROW(parseCropPlacement("oracle"), Error);
-  fs::remove_all(dir.parent_path());
 }
 
 // Bounces predicted from the detector's own measurements, beside the stand-in on the same bounces.
 TEST(DetectorBounces, PredictsTheBouncesOfARecordingFromTheDetectorsMeasurements) {
   detect::Detector model(kModels / "ball_w025.pt");
-  const fs::path dir = testing::writeShortRecording("rallies_detector_bounces_test", "elite", 4243,
-                                                    {"ev_a1", "ev_b1"}, 0.85);
+  const test_support::TempDir tmp_dir("detector_bounces");
+  const fs::path dir =
+      testing::writeShortRecording(tmp_dir.path(), "elite", 4243, {"ev_a1", "ev_b1"}, 0.85);
   DetectorBounceConfig cfg;
   cfg.init_ms = {10};
   cfg.horizons_ms = {20};
@@ -614,7 +614,6 @@ TEST(DetectorBounces, PredictsTheBouncesOfARecordingFromTheDetectorsMeasurements
   // A horizon no flight in the recording is long enough for.
   cfg.horizons_ms = {900};
   EXPECT_THROW(evaluateDetectorBounces(model, {dir}, cfg), Error);
-  fs::remove_all(dir.parent_path());
 }
 
 // The shipped real-crop model on simulated crops of a seed it was not trained on, and on the

@@ -1,44 +1,30 @@
 // The reader of binary event crops (io): bit order, round trip, malformed files, the real set.
 #include <filesystem>
 #include <fstream>
-#include <functional>
 #include <string>
 
 #include <gtest/gtest.h>
 
-#include "rallies/core/error.hpp"
 #include "rallies/eval/crop_stats.hpp"
 #include "rallies/io/event_crops.hpp"
+#include "rallies/test_support/error_of.hpp"
+#include "rallies/test_support/temp_dir.hpp"
 
 namespace rallies::io {
 namespace {
 
 namespace fs = std::filesystem;
+using test_support::errorOf;
 
 class CropFiles : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("rallies_crops_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
-            "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
   void writeBin(const std::vector<std::uint8_t>& bytes) {
     std::ofstream(dir_ / "crops.bin", std::ios::binary)
         .write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
   }
   void writeGt(const std::string& text) { std::ofstream(dir_ / "gt.csv") << text; }
-  std::string errorOf(const std::function<void()>& f) {
-    try {
-      f();
-    } catch (const Error& e) {
-      return e.what();
-    }
-    return "";
-  }
-  fs::path dir_;
+  test_support::TempDir tmp_{"crops"};
+  fs::path dir_ = tmp_.path();
 };
 
 TEST_F(CropFiles, BitsArePackedMostSignificantFirst) {

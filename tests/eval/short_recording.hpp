@@ -1,6 +1,6 @@
 #pragma once
-// A short lab A recording of one event camera written into a fresh temporary folder, for the
-// evaluations' tests.
+// A short lab A recording of one event camera written into a given folder (a
+// test_support::TempDir), for the evaluations' tests.
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -10,14 +10,13 @@
 
 namespace rallies::eval::testing {
 
-/// Writes `<tmp>/<name>/rally_00000` (removing what was there) and returns its path.
-inline std::filesystem::path writeShortRecording(const std::string& name, const std::string& preset,
-                                                 std::uint64_t seed,
+/// Writes `<parent>/rally_00000` and returns its path.
+inline std::filesystem::path writeShortRecording(const std::filesystem::path& parent,
+                                                 const std::string& preset, std::uint64_t seed,
                                                  const std::vector<std::string>& cameras,
                                                  double seconds) {
   namespace fs = std::filesystem;
-  const fs::path dir = fs::temp_directory_path() / name / "rally_00000";
-  fs::remove_all(dir.parent_path());
+  const fs::path dir = parent / "rally_00000";
   sim::RecordingConfig rc;
   rc.rig = loadRig(fs::path(RALLIES_SOURCE_DIR) / "configs/lab_a.yaml");
   rc.preset_name = preset;

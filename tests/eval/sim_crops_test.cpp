@@ -12,6 +12,7 @@
 #include "rallies/eval/crop_figure.hpp"
 #include "rallies/eval/crop_stats.hpp"
 #include "rallies/eval/sim_crops.hpp"
+#include "rallies/test_support/temp_dir.hpp"
 
 namespace rallies::eval {
 namespace {
@@ -59,10 +60,10 @@ TEST(SimCrops, TheBallIsNearTheCentreAndMakesEvents) {
   EXPECT_EQ(again.crop.active, crops[2].crop.active);
   EXPECT_EQ(again.crop.centre_px, crops[2].crop.centre_px);
 
-  const auto png = std::filesystem::temp_directory_path() / "rallies_eval_crops_test.png";
+  const test_support::TempDir tmp("eval_crops");
+  const auto png = tmp / "crops.png";
   writeCropFigure({crops[0].crop}, {crops[1].crop, crops[2].crop}, png);
   EXPECT_GT(std::filesystem::file_size(png), 1000u);
-  std::filesystem::remove(png);
 
   // The mean shape of the simulated crops: the ball's disc is where their events are.
   std::vector<io::EventCrop> plain;
@@ -83,7 +84,6 @@ TEST(SimCrops, TheBallIsNearTheCentreAndMakesEvents) {
   EXPECT_GT(inside, 0.5 * total);
   writeAlignedFigure(mean, mean, png);
   EXPECT_GT(std::filesystem::file_size(png), 1000u);
-  std::filesystem::remove(png);
   EXPECT_THROW(writeAlignedFigure(mean, alignedMean(plain, stats, 8), png), Error);
 }
 

@@ -16,6 +16,8 @@
 #include "rallies/core/error.hpp"
 #include "rallies/core/event.hpp"
 #include "rallies/io/event_decoding.hpp"
+#include "rallies/test_support/error_of.hpp"
+#include "rallies/test_support/temp_dir.hpp"
 
 namespace rallies::io::test {
 
@@ -27,15 +29,6 @@ inline const std::string kEvt3Header = "% evt 3.0\n% format EVT3;height=720;widt
 /// A fresh folder per test, removed afterwards.
 class EventFiles : public ::testing::Test {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           (std::string("rallies_io_") + info->test_suite_name() + "_" + info->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
   fs::path path(const std::string& name) const { return dir_ / name; }
 
   fs::path writeFile(const std::string& name, const std::string& bytes) const {
@@ -44,7 +37,8 @@ class EventFiles : public ::testing::Test {
     return p;
   }
 
-  fs::path dir_;
+  test_support::TempDir tmp_{"io"};
+  fs::path dir_ = tmp_.path();
 };
 
 /// Little-endian bytes of words.
@@ -70,15 +64,7 @@ EventChunk decodeAll(Decoder& d, const std::string& bytes, std::size_t step = 0)
   return out;
 }
 
-/// The message of the Error thrown by `f`, or "" if none.
-inline std::string errorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using test_support::errorOf;
 
 /// A time-sorted random stream on `g`: isolated events, and dense runs (one row, one time, one
 /// polarity, increasing x) that an EVT 3.0 writer turns into vectors. Starts at `t0`, spans

@@ -4,36 +4,23 @@
 
 #include <gtest/gtest.h>
 
-#include "rallies/core/error.hpp"
 #include "rallies/io/flights.hpp"
+#include "rallies/test_support/error_of.hpp"
+#include "rallies/test_support/temp_dir.hpp"
 
 namespace rallies::io {
 namespace {
 
 namespace fs = std::filesystem;
+using test_support::errorOf;
 
 class FlightFiles : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("rallies_flights_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
-            "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
   void write(const std::string& name, const std::string& text) {
     std::ofstream(dir_ / name) << text;
   }
-  std::string errorOf(const std::function<void()>& f) {
-    try {
-      f();
-    } catch (const Error& e) {
-      return e.what();
-    }
-    return "";
-  }
-  fs::path dir_;
+  test_support::TempDir tmp_{"flights"};
+  fs::path dir_ = tmp_.path();
 };
 
 TEST_F(FlightFiles, ReadsAndConvertsToTheWorldFrame) {

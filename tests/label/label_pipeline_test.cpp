@@ -2,7 +2,6 @@
 // check against the exact truth, the label file, and robustness to a missing camera.
 #include <gtest/gtest.h>
 
-#include <unistd.h>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -14,6 +13,7 @@
 #include "rallies/label/labeller.hpp"
 #include "rallies/sim/preset.hpp"
 #include "rallies/sim/recording.hpp"
+#include "rallies/test_support/temp_dir.hpp"
 
 namespace rallies::label {
 namespace {
@@ -67,9 +67,7 @@ Rig testRig() {
 class LabelPipeline : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    // One folder per process: ctest runs each test in its own process, in parallel.
-    dir_ = fs::temp_directory_path() / ("rallies_label_pipeline_" + std::to_string(::getpid())) /
-           "rally_00000";
+    dir_ = test_support::tempPath("label_pipeline") / "rally_00000";
     fs::remove_all(dir_.parent_path());
     sim::RecordingConfig cfg;
     cfg.rig = testRig();

@@ -16,6 +16,7 @@
 #include "rallies/sim/recording_stats.hpp"
 #include "rallies/sim/scene.hpp"
 #include "rallies/sim/truth.hpp"
+#include "rallies/test_support/temp_dir.hpp"
 
 namespace rallies::sim {
 namespace {
@@ -53,14 +54,8 @@ RecordingConfig smallConfig() {
 
 class RecordingTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("rallies_rec_" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  fs::path dir_;
+  test_support::TempDir tmp_{"rec"};
+  fs::path dir_ = tmp_.path();
 };
 
 TEST_F(RecordingTest, WritesAReadableRecordingWithTruth) {
@@ -184,7 +179,8 @@ TEST(DatasetStats, SeriesFileHoldsEveryBinOfEveryCamera) {
   b.ball_events_10ms = {0};
   r.cameras = {a, b};
   const DatasetStats ds = datasetStats({r});
-  const auto path = std::filesystem::temp_directory_path() / "rallies_series_test.csv";
+  const test_support::TempDir tmp("series");
+  const auto path = tmp / "series.csv";
   writeEventSeries(ds, path);
   std::ifstream in(path);
   std::stringstream text;
@@ -195,7 +191,6 @@ TEST(DatasetStats, SeriesFileHoldsEveryBinOfEveryCamera) {
             "rally_00003,ev_a1,10,0,0,0.0000\n"
             "rally_00003,ev_a1,20,35,35,0.0035\n"
             "rally_00003,ev_b2,0,7,0,0.0007\n");
-  std::filesystem::remove(path);
   EXPECT_THROW(writeEventSeries(ds, "/nonexistent-dir/series.csv"), Error);
 }
 
@@ -224,9 +219,8 @@ TEST(TruthBall, InterpolatesLinearlyAndHoldsAtTheEnds) {
 }
 
 TEST(TruthContacts, RejectsAnUnknownContactType) {
-  const fs::path dir = fs::temp_directory_path() / "rallies_truth_contacts_test";
-  fs::remove_all(dir);
-  fs::create_directories(dir);
+  const test_support::TempDir tmp("truth_contacts");
+  const fs::path& dir = tmp.path();
   io::Table c{{"t_us", "type", "x_m", "y_m", "z_m", "vx_in_mps", "vy_in_mps", "vz_in_mps",
                "vx_out_mps", "vy_out_mps", "vz_out_mps"},
               {}};
@@ -241,7 +235,6 @@ TEST(TruthContacts, RejectsAnUnknownContactType) {
   c.addRow({3000, 7, 0, 0, 0, 0, 0, 0, 0, 0, 0});
   io::writeTables(dir / "truth.h5", {{"contacts", c}});
   EXPECT_THROW(readTruthContacts(dir), Error);
-  fs::remove_all(dir);
 }
 
 // Each event camera's pixel model is written with the recording and read back as it was drawn.

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "rallies/core/error.hpp"
+#include "rallies/test_support/temp_dir.hpp"
 #include "rallies/viz/canvas.hpp"
 
 namespace rallies::viz {
@@ -76,9 +77,8 @@ TEST(Canvas, PasteCopiesAndClips) {
 TEST(Canvas, SavePngWritesAPng) {
   Canvas c(32, 16);
   c.circle(Vec2(16, 8), 5, colors::kGreen, -1);
-  const auto dir = std::filesystem::temp_directory_path() / "rallies_viz_test";
-  const auto file = dir / "sub" / "canvas.png";
-  std::filesystem::remove_all(dir);
+  const test_support::TempDir tmp("viz");
+  const auto file = tmp / "sub" / "canvas.png";  // savePng makes the folder
   c.savePng(file);
   std::ifstream in(file, std::ios::binary);
   ASSERT_TRUE(in.good());
@@ -87,7 +87,6 @@ TEST(Canvas, SavePngWritesAPng) {
   const std::vector<unsigned char> png = {0x89, 'P', 'N', 'G', 0x0D, 0x0A, 0x1A, 0x0A};
   EXPECT_EQ(head, png);
   EXPECT_GT(std::filesystem::file_size(file), 60u);
-  std::filesystem::remove_all(dir);
   EXPECT_THROW(c.savePng("/proc/rallies_cannot_write_here.png"), Error);
 }
 
