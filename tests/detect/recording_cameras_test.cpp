@@ -8,8 +8,7 @@
 #include "rallies/core/error.hpp"
 #include "rallies/detect/samples.hpp"
 #include "rallies/io/hdf5_tables.hpp"
-#include "rallies/sim/preset.hpp"
-#include "rallies/sim/recording.hpp"
+#include "rallies/test_support/short_recording.hpp"
 #include "rallies/test_support/temp_dir.hpp"
 
 namespace rallies::detect {
@@ -18,16 +17,7 @@ namespace fs = std::filesystem;
 
 TEST(LoadRecordingCameras, ReadsPipelineLabelsAndTruthColumns) {
   const test_support::TempDir tmp("detect_load");
-  const fs::path dir = tmp / "rally_00000";
-  sim::RecordingConfig rc;
-  rc.rig = loadRig(fs::path(RALLIES_SOURCE_DIR) / "configs/lab_a.yaml");
-  rc.preset_name = "elite";
-  rc.preset = sim::loadPreset(fs::path(RALLIES_SOURCE_DIR) / "configs/presets/elite.yaml");
-  rc.seed = 5;
-  rc.event_cameras = {"ev_a1"};
-  rc.max_duration_s = 0.05;
-  rc.version = "test";
-  sim::writeRecording(rc, dir);
+  const fs::path dir = test_support::writeShortRecording(tmp.path(), "elite", 5, {"ev_a1"}, 0.05);
   // Without labels.h5 the error says what to run.
   try {
     (void)loadRecordingCameras(dir, LabelSource::Pipeline);

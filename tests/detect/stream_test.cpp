@@ -12,8 +12,7 @@
 #include "rallies/core/error.hpp"
 #include "rallies/detect/samples.hpp"
 #include "rallies/detect/stream.hpp"
-#include "rallies/sim/preset.hpp"
-#include "rallies/sim/recording.hpp"
+#include "rallies/test_support/short_recording.hpp"
 #include "rallies/test_support/temp_dir.hpp"
 
 namespace rallies::detect {
@@ -23,18 +22,9 @@ namespace fs = std::filesystem;
 class DetectStream : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = test_support::tempPath("detect_stream") / "rally_00000";
-    fs::remove_all(dir_.parent_path());
-    sim::RecordingConfig rc;
-    rc.rig = loadRig(fs::path(RALLIES_SOURCE_DIR) / "configs/lab_a.yaml");
-    rc.preset_name = "elite";
-    rc.preset = sim::loadPreset(fs::path(RALLIES_SOURCE_DIR) / "configs/presets/elite.yaml");
-    rc.seed = 5;
-    rc.event_cameras = {"ev_a1"};
-    rc.max_duration_s = 1.0;
-    rc.threads = 2;
-    rc.version = "test";
-    sim::writeRecording(rc, dir_);
+    const fs::path parent = test_support::tempPath("detect_stream");
+    fs::remove_all(parent);
+    dir_ = test_support::writeShortRecording(parent, "elite", 5, {"ev_a1"}, 1.0);
   }
   static void TearDownTestSuite() { fs::remove_all(dir_.parent_path()); }
   static fs::path dir_;

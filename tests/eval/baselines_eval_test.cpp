@@ -7,8 +7,8 @@
 
 #include "rallies/core/error.hpp"
 #include "rallies/eval/baselines_eval.hpp"
+#include "rallies/test_support/short_recording.hpp"
 #include "rallies/test_support/temp_dir.hpp"
-#include "short_recording.hpp"
 
 namespace rallies::eval {
 namespace {
@@ -17,7 +17,7 @@ namespace fs = std::filesystem;
 TEST(BaselinesEval, LauncherRecordingGivesScoredTrajectories) {
   const test_support::TempDir tmp_dir("baselines_eval");
   const fs::path dir =
-      testing::writeShortRecording(tmp_dir.path(), "launcher", 301, {"ev_b1"}, 0.5);
+      test_support::writeShortRecording(tmp_dir.path(), "launcher", 301, {"ev_b1"}, 0.5);
   BaselineEvalConfig cfg;
   cfg.methods = {"median", "alberico"};
   const BaselineEvalResult r = evaluateBaselines({dir}, cfg, nullptr);
@@ -52,7 +52,7 @@ TEST(BaselinesEval, LauncherRecordingGivesScoredTrajectories) {
 TEST(BaselinesTuning, CoordinateDescentNeverEndsWorseThanItStarts) {
   const test_support::TempDir tmp_dir("baselines_tuning");
   const fs::path dir =
-      testing::writeShortRecording(tmp_dir.path(), "launcher", 301, {"ev_b1"}, 0.5);
+      test_support::writeShortRecording(tmp_dir.path(), "launcher", 301, {"ev_b1"}, 0.5);
   TuningConfig tc;
   // A threshold of 0.95 on the smoothed mean-timestamp image leaves almost nothing to cluster.
   tc.grid = {{"alberico", "threshold", {0.95, 0.1}}, {"alberico", "min_circularity", {0.6}}};

@@ -15,8 +15,8 @@
 #include "rallies/eval/sim_crops.hpp"
 #include "rallies/sim/recording.hpp"
 #include "rallies/sim/truth.hpp"
+#include "rallies/test_support/short_recording.hpp"
 #include "rallies/test_support/temp_dir.hpp"
-#include "short_recording.hpp"
 
 namespace rallies::eval {
 namespace {
@@ -473,7 +473,8 @@ TEST(DetectorEval, CameraDrawsAreTheRecordingsSensors) {
   mc.width = 0.125;
   detect::Detector model(mc, 1);
   const test_support::TempDir tmp_dir("camera_draws");
-  const fs::path dir = testing::writeShortRecording(tmp_dir.path(), "elite", 4244, {"ev_a1"}, 0.1);
+  const fs::path dir =
+      test_support::writeShortRecording(tmp_dir.path(), "elite", 4244, {"ev_a1"}, 0.1);
   DetectorEvalConfig cfg;
   cfg.period_us = 20000;
   const DetectorEvalResult r = evaluateDetector(model, {dir}, cfg);
@@ -490,7 +491,7 @@ TEST(DetectorEval, CameraDrawsAreTheRecordingsSensors) {
   // Recordings other than those evaluated: an error naming the camera.
   const test_support::TempDir tmp_other("camera_draws_other");
   const fs::path other =
-      testing::writeShortRecording(tmp_other.path(), "elite", 4245, {"ev_b1"}, 0.1);
+      test_support::writeShortRecording(tmp_other.path(), "elite", 4245, {"ev_b1"}, 0.1);
   EXPECT_THROW(cameraDraws("A", r, {other}), Error);
   // A recording whose recording.yaml does not say how its sensor was drawn: an error.
   std::ifstream in(dir / "recording.yaml");
@@ -511,7 +512,8 @@ TEST(ShippedModel, FindsTheBallInASimulatedRecording) {
   detect::Detector model(model_file);
   detect::setTorchThreads(2);
   const test_support::TempDir tmp_dir("shipped_model");
-  const fs::path dir = testing::writeShortRecording(tmp_dir.path(), "elite", 4242, {"ev_a1"}, 0.4);
+  const fs::path dir =
+      test_support::writeShortRecording(tmp_dir.path(), "elite", 4242, {"ev_a1"}, 0.4);
   DetectorEvalConfig cfg;
   cfg.period_us = 5000;
   const DetectorEvalResult r = evaluateDetector(model, {dir}, cfg);
@@ -551,7 +553,7 @@ TEST(ShippedModel, GivesTheTrackerMillimetreMeasurements) {
   detect::Detector model(kModels / "ball_w025.pt");
   const test_support::TempDir tmp_dir("detector_tracking");
   const fs::path dir =
-      testing::writeShortRecording(tmp_dir.path(), "elite", 4243, {"ev_a1", "ev_b1"}, 0.3);
+      test_support::writeShortRecording(tmp_dir.path(), "elite", 4243, {"ev_a1", "ev_b1"}, 0.3);
   const DetectorTrackingResult r = evaluateDetectorTracking(model, dir, DetectorTrackingConfig{});
   ASSERT_GT(r.ticks, 50U);
   EXPECT_GT(r.measured, r.ticks / 2);
@@ -577,7 +579,7 @@ TEST(DetectorBounces, PredictsTheBouncesOfARecordingFromTheDetectorsMeasurements
   detect::Detector model(kModels / "ball_w025.pt");
   const test_support::TempDir tmp_dir("detector_bounces");
   const fs::path dir =
-      testing::writeShortRecording(tmp_dir.path(), "elite", 4243, {"ev_a1", "ev_b1"}, 0.85);
+      test_support::writeShortRecording(tmp_dir.path(), "elite", 4243, {"ev_a1", "ev_b1"}, 0.85);
   DetectorBounceConfig cfg;
   cfg.init_ms = {10};
   cfg.horizons_ms = {20};

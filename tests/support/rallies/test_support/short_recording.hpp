@@ -1,6 +1,7 @@
 #pragma once
-// A short lab A recording of one event camera written into a given folder (a
-// test_support::TempDir), for the evaluations' tests.
+// A short lab A recording of a few event cameras, written into a given folder (a TempDir), for the
+// tests of the modules that read recordings.
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -8,7 +9,7 @@
 #include "rallies/sim/preset.hpp"
 #include "rallies/sim/recording.hpp"
 
-namespace rallies::eval::testing {
+namespace rallies::test_support {
 
 /// Writes `<parent>/rally_00000` and returns its path.
 inline std::filesystem::path writeShortRecording(const std::filesystem::path& parent,
@@ -30,4 +31,4 @@ inline std::filesystem::path writeShortRecording(const std::filesystem::path& pa
   return dir;
 }
 
-}  // namespace rallies::eval::testing
+}  // namespace rallies::test_support
