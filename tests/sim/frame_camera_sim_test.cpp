@@ -33,20 +33,6 @@ std::vector<Primitive> uniformFloor(const Vec3& rgb) {
   return {disc(Vec3::Zero(), Vec3::UnitZ(), 20.0, rgb)};
 }
 
-Rally flyingBall(const physics::BallState& s, double duration_s) {
-  Rally r;
-  r.trajectory = BallTrajectory(physics::FlightParams{});
-  const physics::Propagator prop{physics::Environment{}};
-  r.trajectory.start(s, 0.0);
-  physics::BallState x = s;
-  for (int k = 1; k <= int(duration_s * 1000); ++k) {
-    x = prop.propagate(x, (k - 1) * 1e-3, k * 1e-3).state;
-    r.trajectory.addSample(x, k * 1e-3);
-  }
-  r.trajectory.finish(duration_s);
-  return r;
-}
-
 FrameCameraSimOptions noiseless() {
   FrameCameraSimOptions o;
   o.shot_noise = false;
@@ -161,7 +147,7 @@ TEST(FrameCamera, StaticSceneIsTheMosaickedBackgroundPlusNoise) {
 TEST(FrameCamera, DeterministicBySeed) {
   const LabLook look = labLook('A');
   const CameraRenderer r(frameCamera(), staticScene(look), look);
-  const Rally rally = flyingBall({Vec3(-0.1, 0.0, 0.4), Vec3(6, 1, 0), Vec3(0, 150, 0)}, 0.05);
+  const Rally rally = ballFlight({Vec3(-0.1, 0.0, 0.4), Vec3(6, 1, 0), Vec3(0, 150, 0)}, 0.05);
   const DynamicScene scene(rally, {}, look);
   const FrameCameraSimOptions o;
   const auto a = renderBayerFrame(r, scene, 0.01, o, 7);
@@ -212,7 +198,7 @@ BlurResult blurOf(const Vec3& velocity_mps) {
   cam.exposure_us = 10000;
   const CameraRenderer r(cam, uniformFloor(Vec3(0.1, 0.1, 0.1)), look);
   const Vec3 start = Vec3(0, 0, 0.5) - 0.005 * velocity_mps;
-  const Rally rally = flyingBall({start, velocity_mps, Vec3::Zero()}, 0.05);
+  const Rally rally = ballFlight({start, velocity_mps, Vec3::Zero()}, 0.05);
   const DynamicScene scene(rally, {}, look);
   const FrameCameraSimOptions o = noiseless();
   BlurResult res;
@@ -257,7 +243,7 @@ TEST(FrameCamera, AStationaryBallIsADisc) {
 TEST(FrameCamera, SamplesAreCappedAndOptionsChecked) {
   const LabLook look = labLook('A');
   const CameraRenderer r(frameCamera(), staticScene(look), look);
-  const Rally rally = flyingBall({Vec3(-0.1, 0.0, 0.4), Vec3(20, 0, 0), Vec3::Zero()}, 0.02);
+  const Rally rally = ballFlight({Vec3(-0.1, 0.0, 0.4), Vec3(20, 0, 0), Vec3::Zero()}, 0.02);
   const DynamicScene scene(rally, {}, look);
   FrameCameraSimOptions o;
   o.max_samples = 4;

@@ -105,25 +105,11 @@ CameraModel downCamera() {
   return c;
 }
 
-Rally flyingBall(const physics::BallState& s, double duration_s) {
-  Rally r;
-  r.trajectory = BallTrajectory(physics::FlightParams{});
-  const physics::Propagator prop{physics::Environment{}};
-  r.trajectory.start(s, 0.0);
-  physics::BallState x = s;
-  for (int k = 1; k <= int(duration_s * 1000); ++k) {
-    x = prop.propagate(x, (k - 1) * 1e-3, k * 1e-3).state;
-    r.trajectory.addSample(x, k * 1e-3);
-  }
-  r.trajectory.finish(duration_s);
-  return r;
-}
-
 TEST(Renderer, BallOverTheTableSeenFromAbove) {
   const CameraModel cam = downCamera();
   const LabLook look = labLook('A');
   const CameraRenderer r(cam, staticScene(look), look);
-  const Rally rally = flyingBall({Vec3(0.3, 0.2, 0.3), Vec3::Zero(), Vec3::Zero()}, 0.01);
+  const Rally rally = ballFlight({Vec3(0.3, 0.2, 0.3), Vec3::Zero(), Vec3::Zero()}, 0.01);
   const DynamicScene scene(rally, {}, look);
   std::vector<Primitive> prims;
   scene.primitives(0.0, prims);
@@ -392,7 +378,7 @@ TEST(Renderer, BallUnderTheTableIsOccluded) {
   const CameraModel cam = downCamera();
   const LabLook look = labLook('A');
   const CameraRenderer r(cam, staticScene(look), look);
-  const Rally rally = flyingBall({Vec3(0.3, 0.2, -0.3), Vec3::Zero(), Vec3::Zero()}, 0.01);
+  const Rally rally = ballFlight({Vec3(0.3, 0.2, -0.3), Vec3::Zero(), Vec3::Zero()}, 0.01);
   const DynamicScene scene(rally, {}, look);
   EXPECT_EQ(viewBall(r, scene, 0.0).occluded, 1.0);
 }
@@ -401,7 +387,7 @@ TEST(Truth, ImageVelocityMatchesFiniteDifferences) {
   const CameraModel cam = downCamera();
   const LabLook look = labLook('A');
   const CameraRenderer r(cam, staticScene(look), look);
-  const Rally rally = flyingBall({Vec3(-0.3, 0.0, 0.4), Vec3(6, 1, 1), Vec3(0, 100, 0)}, 0.1);
+  const Rally rally = ballFlight({Vec3(-0.3, 0.0, 0.4), Vec3(6, 1, 1), Vec3(0, 100, 0)}, 0.1);
   const DynamicScene scene(rally, {}, look);
   const double t = 0.05, h = 1e-4;
   const Vec2 fd =
@@ -410,7 +396,7 @@ TEST(Truth, ImageVelocityMatchesFiniteDifferences) {
 }
 
 TEST(DynamicScene, BallOrientationFollowsTheSpin) {
-  const Rally rally = flyingBall({Vec3(0, 0, 0.3), Vec3(1, 0, 3), Vec3(0, 0, 50)}, 0.2);
+  const Rally rally = ballFlight({Vec3(0, 0, 0.3), Vec3(1, 0, 3), Vec3(0, 0, 50)}, 0.2);
   const DynamicScene scene(rally, {}, labLook('A'));
   const Mat3 R = scene.ballOrientation(0.0534);
   const double angle = Eigen::AngleAxisd(R).angle();
@@ -421,7 +407,7 @@ TEST(EventCameraSim, AFlyingBallMakesEventsAlongItsPathAndNothingElse) {
   const CameraModel cam = downCamera();
   const LabLook look = labLook('A');
   const CameraRenderer r(cam, staticScene(look), look);
-  const Rally rally = flyingBall({Vec3(-0.4, 0.0, 0.4), Vec3(8, 0.5, 0), Vec3::Zero()}, 0.1);
+  const Rally rally = ballFlight({Vec3(-0.4, 0.0, 0.4), Vec3(8, 0.5, 0), Vec3::Zero()}, 0.1);
   const DynamicScene scene(rally, {}, look);
   EventSensorConfig cfg;
   cfg.shot_noise_rate_hz = 0;

@@ -4,6 +4,7 @@
 
 #include "rallies/core/error.hpp"
 #include "rallies/sim/generator.hpp"
+#include "rallies/sim/rally.hpp"
 
 namespace rallies::sim {
 namespace {
@@ -79,6 +80,52 @@ TEST(BallTrajectory, ContinuousBetweenSamples) {
   if (tr.segmentAt(s.t_s - 1e-7) == tr.segmentAt(s.t_s)) {
     EXPECT_LT((a.p_m - b.p_m).norm(), 1e-5);
   }
+}
+
+// A ball dropped onto the table and one flying into the net: every contact is kept and starts a
+// segment, so that the trajectory's state is the propagator's at any time, also between a contact
+// and the next grid sample (a trajectory of grid samples alone would fly through the contact
+// there).
+TEST(BallFlight, KeepsEveryContactAndFollowsThePropagator) {
+  const physics::Environment env;
+  const physics::Propagator prop(env);
+  struct Case {
+    physics::BallState s0;
+    double duration_s;
+    physics::ContactType first;
+  };
+  const Case cases[] = {
+      {{Vec3(0.5, 0.3, 0.2), Vec3(1.0, 0.0, 0.0), Vec3::Zero()}, 0.3, physics::ContactType::Table},
+      {{Vec3(-0.05, 0.1, 0.12), Vec3(8.0, 0.0, 0.0), Vec3(0.0, 50.0, 0.0)},
+       0.0105,
+       physics::ContactType::Net},
+  };
+  for (const auto& c : cases) {
+    const Rally r = ballFlight(c.s0, c.duration_s, env);
+    std::vector<physics::ContactEvent> truth;
+    (void)prop.propagate(c.s0, 0.0, c.duration_s, &truth);
+    ASSERT_FALSE(truth.empty());
+    ASSERT_EQ(r.contacts.size(), truth.size());
+    EXPECT_EQ(r.contacts.front().type, c.first);
+    ASSERT_EQ(r.trajectory.segments().size(), truth.size() + 1);
+    for (std::size_t i = 0; i < truth.size(); ++i) {
+      EXPECT_NEAR(r.trajectory.segments()[i + 1].t0_s, truth[i].t_s, 1e-9);
+      EXPECT_EQ(r.contacts[i].type, truth[i].type);
+    }
+    EXPECT_DOUBLE_EQ(r.trajectory.endTime(), c.duration_s);
+    EXPECT_DOUBLE_EQ(r.trajectory.samples().back().t_s, c.duration_s);  // the end is sampled
+    EXPECT_TRUE(r.shots.empty());
+    // Just after the first contact, before the next grid sample, and at times all along.
+    std::vector<double> times{truth.front().t_s + 1e-5};
+    for (double t = 0.0; t <= c.duration_s; t += c.duration_s / 37.0) times.push_back(t);
+    for (const double t : times) {
+      const auto direct = prop.propagate(c.s0, 0.0, t).state;
+      const auto x = r.trajectory.stateAt(t);
+      EXPECT_LT((x.p_m - direct.p_m).norm(), 1e-6) << t;
+      EXPECT_LT((x.v_mps - direct.v_mps).norm(), 1e-4) << t;
+    }
+  }
+  EXPECT_THROW((void)ballFlight(cases[0].s0, 0.0, env), Error);
 }
 
 }  // namespace

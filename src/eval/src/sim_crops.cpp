@@ -52,25 +52,6 @@ void check(const SimCropOptions& o) {
   sim::validate(o.sensor);
 }
 
-sim::Rally straightFlight(const physics::BallState& s0, double duration_s,
-                          const physics::FlightParams& flight) {
-  sim::Rally r;
-  r.trajectory = sim::BallTrajectory(flight);
-  physics::Environment env;
-  env.flight = flight;
-  const physics::Propagator prop{env};
-  r.trajectory.start(s0, 0.0);
-  physics::BallState x = s0;
-  const int steps = int(std::ceil(duration_s * 1000.0 - 1e-9));
-  for (int k = 1; k <= steps; ++k) {
-    const double t = std::min(duration_s, k * 1e-3);
-    x = prop.propagate(x, (k - 1) * 1e-3, t).state;
-    r.trajectory.addSample(x, t);
-  }
-  r.trajectory.finish(duration_s);
-  return r;
-}
-
 }  // namespace
 
 double cameraDistance(double focal_px, double radius_px, double ball_radius_m) {
@@ -118,7 +99,9 @@ SimCrop simulateCrop(const SimCropOptions& o, std::uint64_t index) {
   const double spin_rps = uniform(0.0, o.spin_max_rps);
   const Vec3 w = axis.normalized() * (2.0 * kPi * spin_rps);
   const physics::BallState s0{p_label - v * t_label_s, v, w};
-  const sim::Rally rally = straightFlight(s0, t_end_s + 1e-3, o.flight);
+  physics::Environment env;
+  env.flight = o.flight;
+  const sim::Rally rally = sim::ballFlight(s0, t_end_s + 1e-3, env);
   const physics::BallState s_label = rally.trajectory.stateAt(t_label_s);
 
   // Camera straight above, beside the ball by up to lateral_max_m, at the chosen distance.

@@ -1,8 +1,42 @@
 #include "rallies/sim/rally.hpp"
 
 #include <algorithm>
+#include <cmath>
+
+#include "rallies/core/error.hpp"
 
 namespace rallies::sim {
+
+Rally ballFlight(const physics::BallState& s0, double duration_s, const physics::Environment& env,
+                 const physics::PropagatorOptions& options) {
+  if (!(duration_s > 0.0)) throw Error("ball flight: the duration must be positive");
+  Rally r;
+  r.trajectory = BallTrajectory(env.flight);
+  const physics::Propagator prop(env, options);
+  r.trajectory.start(s0, 0.0);
+  physics::BallState x = s0;
+  double t = 0.0;
+  std::vector<physics::ContactEvent> events;
+  const int steps = int(std::ceil(duration_s * 1000.0 - 1e-9));
+  for (int k = 1; k <= steps; ++k) {
+    const double t_next = std::min(duration_s, k * 1e-3);
+    events.clear();
+    const physics::PropagationResult res = prop.propagate(x, t, t_next, &events);
+    for (const auto& ev : events) {
+      r.trajectory.contact(ev.after, ev.t_s, ev.type);
+      r.contacts.push_back(ev);
+    }
+    if (res.stop == physics::Stop::Rest) {
+      r.trajectory.finish(res.t_s);
+      return r;
+    }
+    r.trajectory.addSample(res.state, t_next);
+    x = res.state;
+    t = t_next;
+  }
+  r.trajectory.finish(duration_s);
+  return r;
+}
 
 const char* toString(ShotKind kind) {
   switch (kind) {

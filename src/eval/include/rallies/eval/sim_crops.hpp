@@ -11,7 +11,8 @@
 // - ball centre at the label time: x uniform in +-ball_x_max_m, y in +-ball_y_max_m, height
 //   above the table uniform in [height_min_m, height_max_m];
 // - velocity: horizontal speed uniform in [speed_min_mps, speed_max_mps] with a uniform heading,
-//   vertical speed uniform in +-vertical_speed_max_mps;
+//   vertical speed uniform in +-vertical_speed_max_mps; the flight is sim::ballFlight's, through
+//   the table's, the net's and the floor's contacts (a ball low over the net may meet it);
 // - spin: magnitude uniform in [0, spin_max_rps] rev/s about a uniformly random axis;
 // - camera: optical axis straight down, optical centre `lateral_max_m` at most beside the ball
 //   (uniform over a disc) and as high above it as makes the distance `cameraDistance()`; only a

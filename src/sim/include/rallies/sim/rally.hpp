@@ -101,6 +101,15 @@ struct RallySummary {
 };
 RallySummary summarize(const std::vector<Rally>& rallies);
 
+/// A rally without players or shots: the ball, in state `s0` at t = 0, flies for `duration_s`
+/// through the contacts that `options` enables (table, net and floor by default), each one kept
+/// in `contacts` and starting a segment of the trajectory, so that the trajectory's state at any
+/// time is the propagator's. Grid samples every 1 ms and at the end; a ball that comes to rest
+/// ends the trajectory there. Throws Error unless duration_s > 0.
+Rally ballFlight(const physics::BallState& s0, double duration_s,
+                 const physics::Environment& env = {},
+                 const physics::PropagatorOptions& options = {});
+
 /// The racket that would produce the hit from `in` to `out` (see the file comment).
 physics::RacketState racketForHit(const physics::BallState& in, const physics::BallState& out,
                                   double racket_restitution, double ball_radius_m);
