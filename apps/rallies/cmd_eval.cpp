@@ -450,6 +450,8 @@ void addEvalCommand(CLI::App& app) {
   svr->callback([args] { runSimVsReal(*args); });
   addEvalTrackingCommand(*eval);
   addEvalDetectorCommands(*eval);
+  addEvalBaselinesCommands(*eval);
+  addEvalRealCropsCommand(*eval);
 }
 
 }  // namespace rallies::cli

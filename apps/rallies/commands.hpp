@@ -17,9 +17,12 @@ void addEvalCommand(CLI::App& app);
 void addLabelCommand(CLI::App& app);
 void addTrackCommand(CLI::App& app);          ///< rallies track
 void addEvalTrackingCommand(CLI::App& eval);  ///< under `rallies eval`
-/// train, detect; the training report records the command line.
-void addDetectorCommands(CLI::App& app, int argc, const char* const* argv);
-void addEvalDetectorCommands(CLI::App& eval);  ///< eval detector, eval real-crops
-void addBenchDetectCommand(CLI::App& bench);   ///< bench detect
+/// train, model average; the training report records the command line.
+void addTrainCommands(CLI::App& app, int argc, const char* const* argv);
+void addDetectCommand(CLI::App& app);           ///< rallies detect
+void addEvalDetectorCommands(CLI::App& eval);   ///< eval detector, eval detector-tracking
+void addEvalBaselinesCommands(CLI::App& eval);  ///< eval baselines, eval tune-baselines
+void addEvalRealCropsCommand(CLI::App& eval);   ///< eval real-crops
+void addBenchDetectCommand(CLI::App& bench);    ///< bench detect
 
 }  // namespace rallies::cli

@@ -52,7 +52,8 @@ int main(int argc, char** argv) {
   rallies::cli::addEvalCommand(app);
   rallies::cli::addLabelCommand(app);
   rallies::cli::addTrackCommand(app);
-  rallies::cli::addDetectorCommands(app, argc, argv);
+  rallies::cli::addTrainCommands(app, argc, argv);
+  rallies::cli::addDetectCommand(app);
   if (const std::string bad = unknownCommand(app, argc, argv); !bad.empty()) {
     std::fprintf(stderr, "error: %s\n", bad.c_str());
     return 1;

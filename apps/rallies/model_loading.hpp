@@ -11,6 +11,10 @@ namespace rallies::cli {
 /// weights), with both backends' thread counts set to `threads`, flip averaging if asked.
 detect::Detector loadModel(const std::string& file, const std::string& backend, int threads,
                            bool flip_average = false);
+/// loadModel for a model of the real crops' representation (1 ms binary occupancy, one channel);
+/// Error for any other.
+detect::Detector loadRealCropsModel(const std::string& file, const std::string& backend,
+                                    int threads, bool flip_average = false);
 /// The evaluations' --backend option (default libtorch, the backend of docs/results.md).
 void addBackendOption(CLI::App* command, std::string& backend);
 /// The --flip-average flag (detect::Detector::setFlipAveraging).

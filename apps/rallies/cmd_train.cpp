@@ -1,0 +1,386 @@
+// rallies train, rallies model average: training the learned detector.
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <thread>
+
+#include "commands.hpp"
+#include "output.hpp"
+#include "progress.hpp"
+#include "rallies/core/config.hpp"
+#include "rallies/core/error.hpp"
+#include "rallies/detect/model.hpp"
+#include "rallies/detect/samples.hpp"
+#include "rallies/eval/sim_crops.hpp"
+#include "rallies/io/event_crops.hpp"
+#include "rallies/physics/environment.hpp"
+#include "rallies/sim/event_sensor.hpp"
+#include "rallies/sim/recording.hpp"
+
+namespace rallies::cli {
+namespace fs = std::filesystem;
+
+namespace {
+
+detect::LabelSource parseLabels(const std::string& s) {
+  if (s == "pipeline") return detect::LabelSource::Pipeline;
+  if (s == "truth") return detect::LabelSource::Truth;
+  throw Error("--labels must be pipeline or truth, got '" + s + "'");
+}
+
+std::string commandLine(int argc, const char* const* argv) {
+  std::string s = "rallies";
+  for (int i = 1; i < argc; ++i) s += std::string(" ") + argv[i];
+  return s;
+}
+
+nlohmann::json lossJson(const detect::LossTerms& l) {
+  return {{"total", l.total},
+          {"objectness", l.objectness},
+          {"position", l.position},
+          {"radius", l.radius},
+          {"velocity", l.velocity}};
+}
+
+// --interior-thinning: a thinned crop keeps its ball's interior pixels with a probability drawn
+// uniformly from [0, kInteriorKeepMax].
+constexpr double kInteriorKeepMax = 0.5;
+
+struct TrainArgs {
+  std::vector<std::string> data;
+  std::string out;
+  double width = 0.25;
+  int crop = 64;
+  std::int64_t steps = 4000;
+  int batch = 12;
+  int accumulation = 2;
+  double lr = 1e-4;
+  std::uint64_t seed = 1;
+  int threads = 2;
+  std::string labels = "pipeline";
+  std::vector<std::string> cameras;
+  int label_stride = 1;
+  double negatives = 0.2;
+  double polarity_swap = 0.0;
+  double half_ball_dropout = 0.0;
+  bool legacy_flip_labels = false;
+  bool resume = false;
+  std::string init;
+  std::int64_t checkpoint_every = 250;
+  int sim_crops = 0;
+  std::string physics;        ///< flight model of the simulated crops (default: the calibrated one)
+  std::string sensor_ranges;  ///< ranges of the simulated crops' sensor draws (YAML)
+  double interior_thinning = 0;  ///< share of the simulated crops whose ball interior is thinned
+  bool plain_ball = false;       ///< simulated crops of a ball without the dotted stencil
+  bool json = false;
+  bool quiet = false;
+  std::string command;
+};
+
+void runTrain(const TrainArgs& a) {
+  if (a.out.empty()) throw Error("--out is required");
+  detect::ModelConfig mc;
+  mc.width = a.width;
+  if (!a.init.empty()) {
+    if (a.resume)
+      throw Error("--init and --resume exclude each other (a resumed run has its own weights)");
+    // The network is the starting model's.
+    const detect::Detector base{fs::path(a.init)};
+    mc.width = base.config().width;
+    mc.heads = base.config().heads;
+  }
+  std::unique_ptr<detect::SampleSource> source;
+  nlohmann::json data;
+  const auto t_load = std::chrono::steady_clock::now();
+  if (a.sim_crops > 0) {
+    if (a.polarity_swap > 0.0)
+      throw Error("--polarity-swap needs the 2-channel surface; --sim-crops has one channel");
+    if (a.half_ball_dropout > 0.0)
+      throw Error("--half-ball-dropout is for recordings' windows; --sim-crops renders its own");
+    if (a.legacy_flip_labels)
+      throw Error(
+          "--legacy-flip-labels is for recording labels; the simulated crops' labels are in the "
+          "index convention already");
+    // The real crops' representation: 1 ms binary occupancy, 64 x 64, one channel.
+    mc.in_channels = 1;
+    mc.input.channels = 1;
+    mc.input.width_px = mc.input.height_px = io::kCropSizePx;
+    mc.input.window_us = 1000;
+    eval::SimCropOptions o = eval::realCropsCalibration();
+    if (!a.physics.empty()) o.flight = physics::loadEnvironment(a.physics).flight;
+    o.samples = a.sim_crops;
+    o.seed = a.seed;
+    o.randomise_sensor = true;
+    if (a.plain_ball) o.look.ball_dots = false;
+    if (!a.sensor_ranges.empty())
+      o.ranges = sim::parseEventSensorRanges(config::Node::loadFile(a.sensor_ranges), o.ranges);
+    if (!a.quiet)
+      std::cerr << fmt::format("train: simulating {} crops (seed {})\n", o.samples, o.seed);
+    std::vector<detect::ImageSamples::Item> items;
+    // Its own generator, drawn from only with --interior-thinning, so that trainings without it
+    // are unchanged.
+    std::mt19937_64 thin_rng(a.seed ^ 0x7468696e6e696e67ULL);
+    std::size_t thinned = 0;
+    for (int i = 0; i < o.samples; ++i) {
+      const eval::SimCrop c = eval::simulateCrop(o, std::uint64_t(i));
+      io::EventCrop crop = c.crop;
+      if (a.interior_thinning > 0.0 &&
+          std::uniform_real_distribution<double>(0.0, 1.0)(thin_rng) < a.interior_thinning) {
+        const double keep = std::uniform_real_distribution<double>(0.0, kInteriorKeepMax)(thin_rng);
+        crop = eval::thinBallInterior(c, o, keep, thin_rng);
+        ++thinned;
+      }
+      detect::ImageSamples::Item it;
+      it.input.assign(mc.input.size(), 0.0F);
+      for (int y = 0; y < io::kCropSizePx; ++y)
+        for (int x = 0; x < io::kCropSizePx; ++x)
+          if (crop.at(x, y)) it.input[std::size_t(y * io::kCropSizePx + x)] = 1.0F;
+      it.ball = {c.crop.centre_px.x(),           c.crop.centre_px.y(),           c.radius_px,
+                 c.image_velocity_px_per_ms.x(), c.image_velocity_px_per_ms.y(), true};
+      items.push_back(std::move(it));
+    }
+    data = {{"kind", "simulated real-crop representation"},
+            {"crops", o.samples},
+            {"seed", o.seed},
+            {"calibration", "eval::realCropsCalibration, sensor randomised per crop"},
+            {"sensor_ranges",
+             a.sensor_ranges.empty() ? nlohmann::json(nullptr) : nlohmann::json(a.sensor_ranges)},
+            {"plain_ball", a.plain_ball},
+            {"interior_thinning", a.interior_thinning},
+            {"interior_keep_max", kInteriorKeepMax},
+            {"thinned_crops", thinned},
+            {"physics", a.physics.empty() ? std::string("defaults") : a.physics}};
+    detect::Augmentation aug;
+    aug.p_flip_x = aug.p_flip_y = 0.5;
+    source = std::make_unique<detect::ImageSamples>(mc.input, std::move(items), 10, aug);
+  } else {
+    if (a.plain_ball) throw Error("--plain-ball is for --sim-crops");
+    if (a.interior_thinning > 0.0)
+      throw Error(
+          "--interior-thinning is for --sim-crops (the simulated real-crop representation)");
+    if (!a.sensor_ranges.empty())
+      throw Error(
+          "--sensor-ranges is for --sim-crops; recordings were simulated with their own "
+          "sensor draws");
+    if (a.data.empty()) throw Error("train: give recordings or data-set folders (or --sim-crops)");
+    if (a.crop <= 0 || a.crop % 16 != 0)
+      throw Error("--crop must be a positive multiple of 16, got " + std::to_string(a.crop));
+    mc.input.width_px = mc.input.height_px = a.crop;
+    const auto recs = expandRecordings(a.data);
+    std::vector<detect::CameraData> cams;
+    for (const auto& r : recs) {
+      const sim::RecordingInfo info = sim::readRecordingInfo(r, sim::FrameFiles::Optional);
+      auto c = detect::loadRecordingCameras(r, parseLabels(a.labels), a.cameras);
+      nlohmann::json cj = nlohmann::json::array();
+      for (const auto& cam : c) cj.push_back(cam.camera);
+      data["recordings"].push_back({{"path", r.string()},
+                                    {"lab", info.lab},
+                                    {"preset", info.preset},
+                                    {"seed", info.seed},
+                                    {"rally", info.rally_index},
+                                    {"cameras", cj}});
+      for (auto& cam : c) cams.push_back(std::move(cam));
+      if (!a.quiet) std::cerr << "train: loaded " << r.string() << "\n";
+    }
+    detect::RecordingSampleConfig rc;
+    rc.spec = mc.input;
+    rc.labels = parseLabels(a.labels);
+    rc.label_stride = a.label_stride;
+    rc.p_negative = a.negatives;
+    rc.augmentation.p_swap_polarity = a.polarity_swap;
+    rc.augmentation.p_drop_half = a.half_ball_dropout;
+    if (a.legacy_flip_labels) rc.label_pixels = detect::PixelConvention::Index;
+    auto rs = std::make_unique<detect::RecordingSamples>(std::move(cams), rc);
+    data["labels"] = a.labels;
+    data["negative_share"] = a.negatives;
+    if (a.polarity_swap > 0.0) data["polarity_swap"] = a.polarity_swap;
+    if (a.half_ball_dropout > 0.0) data["half_ball_dropout"] = a.half_ball_dropout;
+    data["augmentation_label_pixels"] = a.legacy_flip_labels ? "index (legacy)" : "projected";
+    data["positive_windows"] = rs->positives();
+    data["absent_windows"] = rs->absent();
+    if (!a.quiet)
+      std::cerr << fmt::format("train: {} windows with a visible ball, {} without\n",
+                               rs->positives(), rs->absent());
+    source = std::move(rs);
+  }
+  const double load_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_load).count();
+  detect::TrainConfig tc;
+  tc.steps = a.steps;
+  tc.batch = a.batch;
+  tc.accumulation = a.accumulation;
+  tc.lr = a.lr;
+  tc.seed = a.seed;
+  tc.threads = a.threads;
+  tc.checkpoint = a.out;
+  tc.checkpoint_every = a.checkpoint_every;
+  tc.resume = a.resume;
+  // Curriculum over the run: radius weight rises over the first half, velocity enters after a
+  // tenth and reaches full weight at three quarters.
+  tc.w_radius = {0.5, 2.0, 0, a.steps / 2};
+  tc.w_velocity = {0.0, 2.0, a.steps / 10, a.steps * 3 / 4};
+  if (!a.init.empty()) {
+    // Fine-tuning a trained model: every term at its full weight from the first step.
+    tc.init = a.init;
+    tc.w_radius = {2.0, 2.0, 0, 0};
+    tc.w_velocity = {2.0, 2.0, 0, 0};
+  }
+  detect::Detector model(mc, a.seed);
+  // The bar counts this run's steps (a resumed run starts at its checkpoint's step).
+  std::unique_ptr<Progress> bar;
+  std::int64_t first = 0;
+  const auto res = detect::train(model, *source, tc, [&](const detect::TrainProgress& p) {
+    if (!bar) {
+      first = p.step - 1;
+      bar = std::make_unique<Progress>("train", double(p.steps - first), !a.quiet && !a.json);
+    }
+    bar->update(double(p.step - first),
+                fmt::format("step {} of {}, loss {:.3f} (obj {:.3f} pos {:.3f} r {:.3f} v {:.3f})",
+                            p.step, p.steps, p.loss.total, p.loss.objectness, p.loss.position,
+                            p.loss.radius, p.loss.velocity));
+  });
+  if (bar) bar->finish();
+  nlohmann::json j{{"command", a.command},
+                   {"model", a.out},
+                   {"width", mc.width},
+                   {"input",
+                    {{"channels", mc.input.channels},
+                     {"width_px", mc.input.width_px},
+                     {"height_px", mc.input.height_px},
+                     {"window_us", mc.input.window_us}}},
+                   {"parameters", detect::parameterCount(mc)},
+                   {"data", data},
+                   {"init", a.init.empty() ? nlohmann::json(nullptr) : nlohmann::json(a.init)},
+                   {"data_load_s", load_s},
+                   {"steps", res.steps},
+                   {"first_step", res.first_step},
+                   {"batch", tc.batch},
+                   {"accumulation", tc.accumulation},
+                   {"lr", tc.lr},
+                   {"seed", tc.seed},
+                   {"threads", tc.threads},
+                   {"hardware_threads", std::thread::hardware_concurrency()},
+                   {"wall_s", res.wall_s},
+                   {"first_loss", lossJson(res.first_loss)},
+                   {"last_loss", lossJson(res.last_loss)}};
+  std::ofstream(a.out + ".json") << j.dump(2) << "\n";
+  if (a.json) {
+    emitJson(j);
+    return;
+  }
+  std::cout << fmt::format(
+      "trained {} steps ({} to {}) in {:.0f} s: loss {:.3f} -> {:.3f}\nmodel: {} ({} "
+      "parameters), report: {}.json\n",
+      res.steps - res.first_step, res.first_step, res.steps, res.wall_s, res.first_loss.total,
+      res.last_loss.total, a.out, detect::parameterCount(mc), a.out);
+}
+
+}  // namespace
+
+void addTrainCommands(CLI::App& app, int argc, const char* const* argv) {
+  auto ta = std::make_shared<TrainArgs>();
+  ta->command = commandLine(argc, argv);
+  auto* tr = app.add_subcommand("train", "Train the ball detector (LibTorch, CPU)");
+  tr->add_option("data", ta->data, "Recordings or data-set folders (labelled: rallies label)");
+  tr->add_option("--out", ta->out, "Model file to write (checkpoints go there too)")->required();
+  tr->add_option("--width", ta->width, "Width multiplier (1: the paper's network)")
+      ->check(CLI::Range(0.05, 2.0))
+      ->capture_default_str();
+  tr->add_option("--crop", ta->crop, "Training crop size (px, multiple of 16)")
+      ->capture_default_str();
+  tr->add_option("--steps", ta->steps, "Optimiser steps")
+      ->check(CLI::Range(1, 100000000))
+      ->capture_default_str();
+  tr->add_option("--batch", ta->batch, "Batch size")
+      ->check(CLI::Range(1, 1024))
+      ->capture_default_str();
+  tr->add_option("--accumulation", ta->accumulation, "Batches per optimiser step")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  tr->add_option("--lr", ta->lr, "AdamW learning rate")
+      ->check(CLI::Range(1e-7, 1.0))
+      ->capture_default_str();
+  tr->add_option("--seed", ta->seed, "Seed (weights, samples)")->capture_default_str();
+  tr->add_option("--threads", ta->threads, "LibTorch threads")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  tr->add_option("--labels", ta->labels,
+                 "Labels to learn: pipeline (labels.h5, the default) or truth (truth.h5)")
+      ->capture_default_str();
+  tr->add_option("--cameras", ta->cameras, "Only these event cameras");
+  tr->add_option("--label-stride", ta->label_stride, "Use every n-th 1 kHz label")
+      ->check(CLI::Range(1, 1000));
+  tr->add_option("--negatives", ta->negatives,
+                 "Share of negative crops (centred on events away from the ball)")
+      ->check(CLI::Range(0.0, 0.8))
+      ->capture_default_str();
+  tr->add_option("--polarity-swap", ta->polarity_swap,
+                 "Probability of exchanging a crop's OFF and ON channels (augmentation)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  tr->add_option("--half-ball-dropout", ta->half_ball_dropout,
+                 "Probability of removing the ball's events on one side of a line through it "
+                 "from a crop (augmentation: a shaded half that gives no events)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  tr->add_flag("--legacy-flip-labels", ta->legacy_flip_labels,
+               "Mirror and zoom the labels of flipped and zoomed crops as the shipped surface "
+               "model was trained (about (W - 1) / 2: 1 px off along a mirrored axis)");
+  tr->add_flag("--resume", ta->resume, "Continue from the checkpoint at --out");
+  tr->add_option("--init", ta->init,
+                 "Fine-tune: start from this model's weights and network (its width), with a "
+                 "fresh optimiser and every loss term at full weight")
+      ->check(CLI::ExistingFile);
+  tr->add_option("--checkpoint-every", ta->checkpoint_every, "Steps between checkpoints")
+      ->check(CLI::Range(0, 100000000));
+  tr->add_option("--sim-crops", ta->sim_crops,
+                 "Train on this many simulated crops of the real crops' representation (1 ms "
+                 "binary occupancy, 64 x 64) instead of recordings")
+      ->check(CLI::Range(0, 10000000));
+  tr->add_option("--physics", ta->physics,
+                 "Physics YAML of the simulated crops' flights (--sim-crops; default: the "
+                 "calibrated constants)")
+      ->check(CLI::ExistingFile);
+  tr->add_flag("--plain-ball", ta->plain_ball,
+               "Simulated crops (--sim-crops) of a plain ball, without the dotted ball's stencil "
+               "(the real set's ball carries none)");
+  tr->add_option("--interior-thinning", ta->interior_thinning,
+                 "Share of the simulated crops (--sim-crops) whose ball interior is thinned: "
+                 "pixels 2 px inside the outline kept with a probability drawn from [0, 0.5] "
+                 "(augmentation: the real crops' quieter ball interior; docs/detector.md)")
+      ->check(CLI::Range(0.0, 1.0));
+  tr->add_option("--sensor-ranges", ta->sensor_ranges,
+                 "YAML file of [low, high] ranges the simulated crops' sensors are drawn from "
+                 "(--sim-crops; keys of sim::parseEventSensorRanges; keys left out keep "
+                 "eval::realCropsCalibration's ranges)")
+      ->check(CLI::ExistingFile);
+  tr->add_flag("--json", ta->json, "Print the training report as JSON");
+  tr->add_flag("--quiet", ta->quiet, "No progress output");
+  tr->callback([ta] { runTrain(*ta); });
+
+  struct AverageArgs {
+    std::vector<fs::path> models;
+    fs::path out;
+  };
+  auto aa = std::make_shared<AverageArgs>();
+  auto* model_cmd = app.add_subcommand("model", "Detector model files");
+  model_cmd->require_subcommand(1);
+  auto* avg = model_cmd->add_subcommand(
+      "average", "Average the weights of models of one training (e.g. its last stages)");
+  avg->add_option("models", aa->models, "Model files (the same network and input)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  avg->add_option("--out", aa->out, "Model file to write")->required();
+  avg->callback([aa] {
+    const detect::Detector m = detect::Detector::average(aa->models);
+    m.save(aa->out);
+    std::cerr << fmt::format("model average: {} models -> {}\n", aa->models.size(),
+                             aa->out.string());
+  });
+}
+
+}  // namespace rallies::cli
