@@ -128,5 +128,19 @@ TEST(BallFlight, KeepsEveryContactAndFollowsThePropagator) {
   EXPECT_THROW((void)ballFlight(cases[0].s0, 0.0, env), Error);
 }
 
+// A ball let go 0.1 mm above the table meets it slower than the propagator's rest speed and comes
+// to rest: the flight ends there, before the time asked for.
+TEST(BallFlight, EndsWhereTheBallComesToRest) {
+  const physics::Environment env;
+  const physics::BallState s0{Vec3(0.5, 0.3, kBallRadiusM + 1e-4), Vec3::Zero(), Vec3::Zero()};
+  const Rally r = ballFlight(s0, 0.5, env);
+  ASSERT_FALSE(r.contacts.empty());
+  EXPECT_EQ(r.contacts.front().type, physics::ContactType::Table);
+  EXPECT_LT(r.trajectory.endTime(), 0.01);
+  EXPECT_DOUBLE_EQ(r.trajectory.endTime(), r.contacts.back().t_s);
+  const auto last = r.trajectory.stateAt(r.trajectory.endTime());
+  EXPECT_NEAR(last.p_m.z(), kBallRadiusM, 1e-3);
+}
+
 }  // namespace
 }  // namespace rallies::sim
