@@ -124,10 +124,11 @@ void runTrain(const TrainArgs& a) {
     // Its own generator, drawn from only with --interior-thinning, so that trainings without it
     // are unchanged.
     std::mt19937_64 thin_rng(a.seed ^ 0x7468696e6e696e67ULL);
-    std::size_t thinned = 0;
+    std::size_t thinned = 0, with_contacts = 0;
     for (int i = 0; i < o.samples; ++i) {
       const eval::SimCrop c = eval::simulateCrop(o, std::uint64_t(i));
       io::EventCrop crop = c.crop;
+      if (c.contacts > 0) ++with_contacts;
       if (a.interior_thinning > 0.0 &&
           std::uniform_real_distribution<double>(0.0, 1.0)(thin_rng) < a.interior_thinning) {
         const double keep = std::uniform_real_distribution<double>(0.0, kInteriorKeepMax)(thin_rng);
@@ -153,6 +154,7 @@ void runTrain(const TrainArgs& a) {
             {"interior_thinning", a.interior_thinning},
             {"interior_keep_max", kInteriorKeepMax},
             {"thinned_crops", thinned},
+            {"crops_with_contacts", with_contacts},
             {"physics", a.physics.empty() ? std::string("defaults") : a.physics}};
     detect::Augmentation aug;
     aug.p_flip_x = aug.p_flip_y = 0.5;

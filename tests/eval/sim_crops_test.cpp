@@ -28,6 +28,24 @@ TEST(SimCrops, CameraDistanceGivesTheRadius) {
   EXPECT_NEAR(apparentRadius(cam, Vec3::Zero(), kBallRadiusM), 8.0, 1e-9);
 }
 
+// Balls at the net's top at the label time mostly meet it on their way there (not those that
+// fly along it, already touching it where they start), and the crops count the contacts; balls
+// high over the table meet nothing.
+TEST(SimCrops, CountTheContactsOfTheirFlights) {
+  SimCropOptions o;
+  o.samples = 8;
+  o.seed = 3;
+  o.ball_x_max_m = 0.005;
+  o.height_min_m = 0.16;
+  o.height_max_m = 0.165;
+  int met = 0;
+  for (const auto& s : simulateCrops(o)) met += s.contacts > 0;
+  EXPECT_GE(met, 3);
+  o.ball_x_max_m = 1.0;
+  o.height_min_m = o.height_max_m = 0.4;
+  for (const auto& s : simulateCrops(o)) EXPECT_EQ(s.contacts, 0u);
+}
+
 TEST(SimCrops, TheBallIsNearTheCentreAndMakesEvents) {
   SimCropOptions o;
   o.samples = 3;

@@ -145,6 +145,9 @@ SimCrop simulateCrop(const SimCropOptions& o, std::uint64_t index) {
     out.crop.set(c, r);
     ++out.events;
   }
+  out.contacts =
+      std::size_t(std::count_if(rally.contacts.begin(), rally.contacts.end(),
+                                [&](const physics::ContactEvent& c) { return c.t_s <= t_end_s; }));
   out.speed_mps = s_label.v_mps.norm();
   out.spin_rps = spin_rps;
   out.radius_px = now.radius_px;

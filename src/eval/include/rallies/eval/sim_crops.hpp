@@ -88,6 +88,8 @@ struct SimCrop {
   double image_speed_px_per_ms = 0;
   Vec2 image_velocity_px_per_ms = Vec2::Zero();
   std::uint64_t events = 0;  ///< events in the crop during the window (before binarising)
+  /// Contacts (net, table) of the ball's flight up to the window's end (sim::ballFlight).
+  std::size_t contacts = 0;
   sim::EventSensorConfig sensor;
 };
 
