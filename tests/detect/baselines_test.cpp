@@ -29,7 +29,9 @@ struct SynthBall {
 // angle of the circle at its time (kept with probability 0.3 + 0.7 |cos| of the angle to the
 // motion, as an edge along the motion changes little), 0.5 px Gaussian jitter; plus uniform
 // noise over the sensor at `noise_rate_per_ms`. Time order. The tests use 250 events/ms for the
-// ball (about one event per pixel crossed by the edge of an 8 px ball at 3 px/ms).
+// ball (about one event per pixel crossed by the edge of an 8 px ball at 3 px/ms). The ball's
+// coordinates are in a recording's convention (PixelConvention::Projected: pixel column c spans
+// [c, c + 1)), the one runTrajectory's truth is in by default.
 std::vector<Event> synthesise(const SynthBall& ball, TimeUs t_end_us, double ball_rate_per_ms,
                               double noise_rate_per_ms, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
@@ -43,8 +45,8 @@ std::vector<Event> synthesise(const SynthBall& ball, TimeUs t_end_us, double bal
     const double c = std::cos(a - heading);
     if (u(rng) > 0.3 + 0.7 * std::abs(c)) continue;
     const auto ti = TimeUs(t);
-    const long x = std::lround(ball.x(ti) + ball.r_px * std::cos(a) + jitter(rng));
-    const long y = std::lround(ball.y(ti) + ball.r_px * std::sin(a) + jitter(rng));
+    const auto x = long(std::floor(ball.x(ti) + ball.r_px * std::cos(a) + jitter(rng)));
+    const auto y = long(std::floor(ball.y(ti) + ball.r_px * std::sin(a) + jitter(rng)));
     if (!kSensor.contains(int(x), int(y))) continue;
     out.push_back({ti, std::uint16_t(x), std::uint16_t(y), std::int16_t(c > 0 ? 1 : 0)});
   }
@@ -145,6 +147,38 @@ TEST_P(BaselineMethod, TracksOtherBallFromHint) {
 TEST_P(BaselineMethod, TracksLargerFasterBall) {
   auto tracker = make();
   expectTracks(*tracker, {200, 300, 4.0, 2.0, 10.0}, protocol(), 3);
+}
+
+// Still balls at five sub-pixel places (x and y = c + 0.1 ... c + 0.9 in the truth's
+// convention, so that the methods' quantisation to whole or half pixels averages out): every
+// method's answers, once converted by runTrajectory, centre on the truth on average. Without the
+// conversion (the truth taken as pixel indices) they lie half a pixel below it.
+TEST_P(BaselineMethod, AnswersAreInTheTruthsPixelConvention) {
+  for (const PixelConvention pixels : {PixelConvention::Projected, PixelConvention::Index}) {
+    int n = 0;
+    double dx = 0, dy = 0;
+    for (int k = 0; k < 5; ++k) {
+      const double f = 0.1 + 0.2 * k;
+      const SynthBall ball{400 + f, 250 + f, 0.0, 0.0, 8.0};
+      const auto events = synthesise(ball, 30000, 250.0, 0.0, 6 + std::uint64_t(k));
+      const auto truth = labels(ball, 10000, 30000);
+      auto tracker = make();
+      ProtocolConfig c = protocol();
+      c.truth_pixels = pixels;
+      const TrajectoryResult res = runTrajectory(*tracker, events, truth, c);
+      ASSERT_TRUE(res.initialised) << tracker->name() << " " << f;
+      for (std::size_t i = 0; i < truth.size(); ++i) {
+        if (!res.outputs[i]) continue;
+        ++n;
+        dx += res.outputs[i]->x_px - truth[i].x_px;
+        dy += res.outputs[i]->y_px - truth[i].y_px;
+      }
+    }
+    ASSERT_GT(n, 50) << GetParam();
+    const double shift = pixels == PixelConvention::Projected ? 0.0 : -0.5;
+    EXPECT_NEAR(dx / n, shift, 0.15) << GetParam() << " " << int(pixels);
+    EXPECT_NEAR(dy / n, shift, 0.15) << GetParam() << " " << int(pixels);
+  }
 }
 
 TEST_P(BaselineMethod, EmptyWindow) {
@@ -409,6 +443,8 @@ TEST(BaselineConfigFile, MissingKeysKeepDefaultsAndBadOnesAreErrors) {
   fails("median:\n  min_events: 2.5\n", "integer");               // not an integer
   fails("alberico:\n  r_min_px: 30\n  r_max_px: 10\n", "r_min");  // inconsistent
   fails("eros_hough:\n  eros_k: 6\n", "odd");
+  fails("eros_hough:\n  eros_alpha: 1\n", "bad.yaml: eros_hough.eros_alpha");  // no decay
+  fails("eros_hough:\n  eros_alpha: 0\n", "bad.yaml: eros_hough.eros_alpha");
   fails("eros_hough:\n  hough:\n    min_zz: 3\n", "min_zz");
   EXPECT_THROW(loadBaselineConfigs("/nonexistent/baselines.yaml"), Error);
 }

@@ -53,6 +53,31 @@ TEST(SuppressCircles, KeepsTheMostConfidentOfOverlappingCircles) {
   EXPECT_EQ(suppressCircles(d, 0.3, false).size(), 3U);
 }
 
+// Flip averaging: an answer the mirrors confirm overtakes a more confident one they do not find,
+// and the list comes back most confident first (callers take the first as the ball).
+TEST(FlipAveraging, AveragesWithTheNearestVariantAnswerAndSortsAgain) {
+  const Detection clutter{0, 10, 10, 8, 0, 0, 0.6};  // found in the plain crop only
+  const Detection ball{0, 50, 40, 8, 2.0, -1.0, 0.5};
+  std::vector<std::vector<Detection>> variants(3);
+  for (int v = 0; v < 3; ++v) {
+    Detection b = ball;
+    b.x_px += v == 0 ? 0.4 : -0.2;  // mean x of the four: 50 + (0.4 - 0.2 - 0.2) / 4 = 50
+    b.confidence = 0.9;
+    variants[std::size_t(v)] = {b, Detection{0, 80, 80, 8, 0, 0, 0.95}};  // far from both
+  }
+  const auto out = averageFlipVariants({clutter, ball}, variants, 0.3);
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_DOUBLE_EQ(out[0].x_px, 50.0);
+  EXPECT_DOUBLE_EQ(out[0].y_px, 40.0);
+  EXPECT_DOUBLE_EQ(out[0].vx_px_per_ms, 2.0);
+  EXPECT_DOUBLE_EQ(out[0].confidence, (0.5 + 3 * 0.9) / 4);
+  EXPECT_DOUBLE_EQ(out[1].confidence, 0.6);  // no variant answer within 8 px: its own
+  // Two answers the averaging brings onto each other: one is kept.
+  const Detection a{0, 30, 30, 8, 0, 0, 0.7}, b{0, 39, 30, 8, 0, 0, 0.4};
+  const std::vector<std::vector<Detection>> onto(3, {Detection{0, 34, 30, 8, 0, 0, 0.7}});
+  EXPECT_EQ(averageFlipVariants({a, b}, onto, 0.3).size(), 1u);
+}
+
 TEST(Heads, EncodeDecodeAreInverse) {
   const HeadLayout layout;
   std::mt19937_64 rng(3);

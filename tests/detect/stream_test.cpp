@@ -141,15 +141,29 @@ TEST_F(DetectStream, ChunkedEventsGiveTheSameAnswersAsTheWholeStream) {
   // camera or a file reader delivers them.
   std::mt19937 rng(7);
   StreamDetector sd(model, cam.width_px, cam.height_px, o);
-  std::size_t at = 0, chunks = 0, next_cut = 0;
+  std::size_t at = 0, chunks = 0, next_cut = 0, held = 0;
   while (at < events.size() && !sd.done()) {
     std::size_t end = std::min(events.size(), at + 1 + rng() % 3000);
     while (next_cut < cuts.size() && cuts[next_cut] <= at) ++next_cut;
     if (next_cut < cuts.size() && cuts[next_cut] < end) end = cuts[next_cut];
     sd.accept(std::span(events).subspan(at, end - at));
+    held = std::max(held, sd.heldEvents());
     at = end;
     ++chunks;
   }
+  // Memory: the events of a window and a period, a chunk, and passed ones until compaction, not
+  // the stream up to the start (before, every event up to the first window was held).
+  std::size_t most_in_window = 0;
+  for (std::size_t i = 0, j = 0; j < events.size(); ++j) {
+    while (events[j].t_us - events[i].t_us > 7500) ++i;
+    most_in_window = std::max(most_in_window, j - i + 1);
+  }
+  const auto before_start = std::size_t(
+      std::partition_point(events.begin(), events.end(),
+                           [&](const Event& e) { return e.t_us <= o.start_us - 5000; }) -
+      events.begin());
+  EXPECT_LE(held, 2 * (most_in_window + 3000) + 4097);
+  EXPECT_LT(held, before_start) << "the events before the start are let go";
   sd.finish();
   EXPECT_TRUE(sd.done());
   const std::span<const Event> rest = std::span(events).subspan(at);

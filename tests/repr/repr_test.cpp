@@ -52,6 +52,22 @@ TEST(EventWindow, SlidesOverChunksLikeABruteForceFilter) {
   EXPECT_THROW(EventWindow(0), Error);
 }
 
+// Compaction may empty the buffer (every event passed, then an empty chunk): the time order is
+// still checked against the newest event accepted.
+TEST(EventWindow, KeepsTheTimeOrderAcrossACompaction) {
+  std::vector<Event> ev;
+  for (int i = 0; i < 5000; ++i) ev.push_back({TimeUs(i), 1, 1, 1});
+  EventWindow win(1000);
+  win.accept(ev);
+  EXPECT_TRUE(win.advanceTo(100000).empty());  // every event passed
+  win.accept({});                              // compacts the passed events away
+  const Event older{4000, 2, 2, 0};
+  EXPECT_THROW(win.accept(std::span(&older, 1)), Error);
+  const Event newer{100500, 2, 2, 0};
+  win.accept(std::span(&newer, 1));
+  EXPECT_EQ(win.advanceTo(101000).size(), 1u);
+}
+
 TEST(Surface, HoldsTheDecayedLatestTimestampPerPolarity) {
   SurfaceConfig c;
   c.width_px = 8;

@@ -159,6 +159,10 @@ BaselineConfigs parseBaselineConfigs(const std::string& yaml, const std::string&
   checkRadii(c.eros_hough.hough.r_min_px, c.eros_hough.hough.r_max_px, source + ": eros_hough");
   checkRadii(c.alberico.r_min_px, c.alberico.r_max_px, source + ": alberico");
   if (c.eros_hough.eros_k % 2 == 0) throw Error(source + ": eros_hough.eros_k must be odd");
+  // The decay per event, alpha^(1/k), must leave a pixel between 0 and full.
+  if (!(c.eros_hough.eros_alpha > 0 && c.eros_hough.eros_alpha < 1))
+    throw Error(source + ": eros_hough.eros_alpha must lie strictly between 0 and 1 (got " +
+                std::to_string(c.eros_hough.eros_alpha) + ")");
   // The median and particle filters start from the shared Hough bootstrap.
   c.median.bootstrap = c.eros_hough;
   c.particle.bootstrap = c.eros_hough;

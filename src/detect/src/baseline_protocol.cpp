@@ -77,21 +77,31 @@ TrajectoryResult runTrajectory(BaselineTracker& tracker, std::span<const Event> 
   });
   auto end = std::partition_point(events.begin(), events.end(),
                                   [&](const Event& e) { return byTime(e, t0.t_us); });
-  const Detection hint{t0.t_us, t0.x_px, t0.y_px, t0.r_px, 0, 0, 1};
+  // The methods' positions are pixel indices; the truth's may be pixel centres.
+  const double half = pixelOffsetPx(config.truth_pixels);
+  const auto toTruth = [&](std::optional<Detection> d) {
+    if (d) {
+      d->x_px += half;
+      d->y_px += half;
+    }
+    return d;
+  };
+  const Detection hint{t0.t_us, t0.x_px - half, t0.y_px - half, t0.r_px, 0, 0, 1};
   res.initialised = tracker.initialise(
       events.subspan(std::size_t(begin - events.begin()), std::size_t(end - begin)), t0.t_us,
       config.hint_from_truth ? &hint : nullptr);
   if (!res.initialised) return res;
-  if (config.roi_from_truth && tracker.roiFromOutside()) tracker.placeRoi(t0.x_px, t0.y_px);
-  res.outputs[*first] = tracker.generate(t0.t_us);
+  if (config.roi_from_truth && tracker.roiFromOutside())
+    tracker.placeRoi(t0.x_px - half, t0.y_px - half);
+  res.outputs[*first] = toTruth(tracker.generate(t0.t_us));
   for (std::size_t i = *first + 1; i < truth.size(); ++i) {
     const auto next = std::partition_point(
         end, events.end(), [&](const Event& e) { return byTime(e, truth[i].t_us); });
     tracker.accept(events.subspan(std::size_t(end - events.begin()), std::size_t(next - end)));
     end = next;
     if (config.roi_from_truth && tracker.roiFromOutside() && truth[i].visible)
-      tracker.placeRoi(truth[i].x_px, truth[i].y_px);
-    res.outputs[i] = tracker.generate(truth[i].t_us);
+      tracker.placeRoi(truth[i].x_px - half, truth[i].y_px - half);
+    res.outputs[i] = toTruth(tracker.generate(truth[i].t_us));
   }
   return res;
 }

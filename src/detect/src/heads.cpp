@@ -148,4 +148,40 @@ std::array<std::vector<float>, kHeads> rawFromTargets(const std::array<HeadTarge
   return out;
 }
 
+std::vector<Detection> averageFlipVariants(std::vector<Detection> plain,
+                                           std::span<const std::vector<Detection>> variants,
+                                           double nms_iou) {
+  for (auto& d : plain) {
+    Detection sum = d;
+    int k = 1;
+    for (const auto& variant : variants) {
+      const Detection* best = nullptr;
+      double bd = std::max(2.0, d.r_px);
+      for (const auto& e : variant) {
+        const double dd = std::hypot(e.x_px - d.x_px, e.y_px - d.y_px);
+        if (dd < bd) {
+          bd = dd;
+          best = &e;
+        }
+      }
+      if (!best) continue;
+      sum.x_px += best->x_px;
+      sum.y_px += best->y_px;
+      sum.r_px += best->r_px;
+      sum.vx_px_per_ms += best->vx_px_per_ms;
+      sum.vy_px_per_ms += best->vy_px_per_ms;
+      sum.confidence += best->confidence;
+      ++k;
+    }
+    d.x_px = sum.x_px / k;
+    d.y_px = sum.y_px / k;
+    d.r_px = sum.r_px / k;
+    d.vx_px_per_ms = sum.vx_px_per_ms / k;
+    d.vy_px_per_ms = sum.vy_px_per_ms / k;
+    d.confidence = sum.confidence / k;
+  }
+  // The averages change the confidences' order and may bring two answers together.
+  return suppressCircles(std::move(plain), nms_iou);
+}
+
 }  // namespace rallies::detect

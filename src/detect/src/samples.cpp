@@ -76,7 +76,7 @@ BallTarget transformTarget(const BallTarget& ball, const InputSpec& spec, int x0
                            const CropTransform& transform, PixelConvention pixels) {
   const Map m = makeMap(spec, x0, y0, transform);
   // The map works on pixel indices; a projected coordinate is the index plus half a pixel.
-  const double half = pixels == PixelConvention::Projected ? 0.5 : 0.0;
+  const double half = pixelOffsetPx(pixels);
   BallTarget b = ball;
   b.x_px = (ball.x_px - half - m.cx) * m.kx + m.ox + half;
   b.y_px = (ball.y_px - half - m.cy) * m.ky + m.oy + half;

@@ -45,6 +45,9 @@ void StreamDetector::accept(std::span<const Event> events) {
   last_event_us_ = events.back().t_us;
   // Every event up to t has come once a later one has.
   runUpTo(last_event_us_ - 1);
+  // Before the next window's end, the window follows the newest event, so that the events no
+  // window will use (before a start asked for far into the stream) are let go.
+  if (next_ > last_event_us_) window_.advanceTo(last_event_us_);
 }
 
 void StreamDetector::finish() {

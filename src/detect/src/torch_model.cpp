@@ -529,35 +529,7 @@ std::vector<std::vector<Detection>> Detector::detect(std::span<const Input> inpu
         }
       }
     }
-    for (auto& d : out[i]) {
-      Detection sum = d;
-      int k = 1;
-      for (int v = 1; v < 4; ++v) {
-        const Detection* best = nullptr;
-        double bd = std::max(2.0, d.r_px);
-        for (const auto& e : var[std::size_t(v)]) {
-          const double dd = std::hypot(e.x_px - d.x_px, e.y_px - d.y_px);
-          if (dd < bd) {
-            bd = dd;
-            best = &e;
-          }
-        }
-        if (!best) continue;
-        sum.x_px += best->x_px;
-        sum.y_px += best->y_px;
-        sum.r_px += best->r_px;
-        sum.vx_px_per_ms += best->vx_px_per_ms;
-        sum.vy_px_per_ms += best->vy_px_per_ms;
-        sum.confidence += best->confidence;
-        ++k;
-      }
-      d.x_px = sum.x_px / k;
-      d.y_px = sum.y_px / k;
-      d.r_px = sum.r_px / k;
-      d.vx_px_per_ms = sum.vx_px_per_ms / k;
-      d.vy_px_per_ms = sum.vy_px_per_ms / k;
-      d.confidence = sum.confidence / k;
-    }
+    out[i] = averageFlipVariants(std::move(out[i]), std::span(var).subspan(1), nms_iou);
   }
   return out;
 }

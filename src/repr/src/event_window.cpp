@@ -13,13 +13,14 @@ EventWindow::EventWindow(TimeUs length_us)
 }
 
 void EventWindow::accept(std::span<const Event> events) {
-  TimeUs last = buf_.empty() ? std::numeric_limits<TimeUs>::min() : buf_.back().t_us;
+  TimeUs last = last_us_;
   for (const Event& e : events) {
     if (e.t_us < last)
       throw Error("event window: events must come in time order (" + std::to_string(e.t_us) +
                   " us after " + std::to_string(last) + " us)");
     last = e.t_us;
   }
+  last_us_ = last;
   // Compact when the passed events dominate the buffer.
   if (lo_ > 4096 && lo_ > buf_.size() / 2) {
     buf_.erase(buf_.begin(), buf_.begin() + std::ptrdiff_t(lo_));

@@ -15,6 +15,8 @@
 
 namespace rallies::detect {
 
+/// Positions in and out (hints, the RoI, the answers) are in the events' convention, pixel column
+/// c at x = c (PixelConvention::Index); runTrajectory converts from and to a recording's truth.
 class BaselineTracker {
  public:
   virtual ~BaselineTracker() = default;

@@ -53,11 +53,17 @@ struct ProtocolConfig {
   /// Place the RoI at the true position before each generate where the label is visible, for
   /// methods whose RoI is placed from outside (Alberico et al.).
   bool roi_from_truth = true;
+  /// The convention of the truth's coordinates. The methods work on the events' pixel indices
+  /// (PixelConvention::Index); with projected truth (a recording's, pixel centres at c + 0.5)
+  /// the hint and the RoI are moved by -0.5 px into the methods' convention and the outputs by
+  /// +0.5 px into the truth's, so that a method that finds the ball's events' centre exactly
+  /// scores 0.
+  PixelConvention truth_pixels = PixelConvention::Projected;
 };
 
 /// Runs `tracker` over one trajectory: initialise at the first visible label t0 and generate
 /// there, then accept the events up to each later label time and generate there. `events` in
-/// time order.
+/// time order. The outputs are in the truth's convention (config.truth_pixels).
 TrajectoryResult runTrajectory(BaselineTracker& tracker, std::span<const Event> events,
                                std::span<const TruthSample> truth, const ProtocolConfig& config);
 

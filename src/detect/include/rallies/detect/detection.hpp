@@ -1,10 +1,28 @@
 #pragma once
 // What the detector outputs for one window, and circle geometry on it.
+#include <cstdint>
 #include <vector>
 
 #include "rallies/core/types.hpp"
 
 namespace rallies::detect {
+
+/// Where coordinates put a pixel's centre. The events' pixel indices are in the index
+/// convention; the truth and the recordings' labels are in the projected one.
+enum class PixelConvention : std::uint8_t {
+  Projected,  ///< pixel column c spans [c, c + 1), its centre at c + 0.5: recording labels
+              ///< (projected ball centres), the truth, and the surface model's detections
+  Index,      ///< pixel column c at x = c: the events' pixel indices, the real crops' labels and
+              ///< the simulated crops like them, and the baselines' own positions
+              ///< (BaselineTracker); for recording labels, the mapping the shipped surface model
+              ///< was trained with (a mirror puts them 1 px off along the mirrored axis, a zoom
+              ///< by z 0.5 (1 - z) px off)
+};
+
+/// The offset (px) to add to a coordinate in the index convention to put it in `pixels`.
+constexpr double pixelOffsetPx(PixelConvention pixels) {
+  return pixels == PixelConvention::Projected ? 0.5 : 0.0;
+}
 
 /// A ball found in one event window: centre and radius in sensor pixels, image-plane velocity
 /// in pixels per millisecond, and the network's objectness (0..1).

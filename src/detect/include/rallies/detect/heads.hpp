@@ -58,6 +58,14 @@ std::vector<Detection> decodeHeads(const std::array<std::span<const float>, kHea
                                    double threshold, double x0_px = 0, double y0_px = 0,
                                    TimeUs t_us = 0);
 
+/// Flip averaging: each of `plain`'s answers averaged (position, radius, velocity, confidence)
+/// with the nearest answer of each variant within max(2, r) px, the variants' answers already
+/// mapped back to the plain crop; variants without one nearby are left out of its mean. Returns
+/// the averages in decreasing confidence after circle suppression at `nms_iou`.
+std::vector<Detection> averageFlipVariants(std::vector<Detection> plain,
+                                           std::span<const std::vector<Detection>> variants,
+                                           double nms_iou);
+
 /// Raw outputs that decode exactly to the given targets (the inverse of decodeHeads on
 /// assigned cells; objectness logit +-`logit` elsewhere). For tests and for checking a layout.
 std::array<std::vector<float>, kHeads> rawFromTargets(const std::array<HeadTargets, kHeads>& t,

@@ -61,20 +61,10 @@ void renderCrop(std::span<const Event> events, TimeUs t_ref_us, const InputSpec&
 /// sensor of `sensor_px` (0 when the crop is larger than the sensor).
 int cropOrigin(double centre_px, int crop_px, int sensor_px);
 
-/// Where a target's coordinates put a pixel's centre. The events' pixel indices are mapped by
-/// renderCrop in the index convention; a target in the other convention is shifted into it for
-/// the map and back.
-enum class PixelConvention : std::uint8_t {
-  Projected,  ///< pixel column c spans [c, c + 1), its centre at c + 0.5: recording labels
-              ///< (projected ball centres) and the truth
-  Index,      ///< pixel column c at x = c: the real crops' labels and the simulated crops like
-              ///< them; for recording labels, the mapping the shipped surface model was trained
-              ///< with (a mirror puts them 1 px off along the mirrored axis, a zoom by z
-              ///< 0.5 (1 - z) px off)
-};
-
 /// A ball in sensor coordinates mapped into the crop (position, radius and velocity), the
-/// position in the convention `pixels` (the same in and out).
+/// position in the convention `pixels` (the same in and out: renderCrop maps the events' pixel
+/// indices, so a target in the projected convention is shifted into the index one for the map
+/// and back).
 BallTarget transformTarget(const BallTarget& ball, const InputSpec& spec, int x0, int y0,
                            const CropTransform& transform,
                            PixelConvention pixels = PixelConvention::Projected);

@@ -61,6 +61,9 @@ class StreamDetector {
   [[nodiscard]] TimeUs lastWindowEnd() const { return limit_; }
   /// The detections and counters so far.
   [[nodiscard]] const StreamResult& result() const { return res_; }
+  /// How many events are held (those of the current window, and passed ones not yet compacted
+  /// away): bounded by the window's content, whatever the stream's length or the start asked for.
+  [[nodiscard]] std::size_t heldEvents() const { return window_.held(); }
 
  private:
   void runUpTo(TimeUs t_last);  // every window with end <= t_last (and <= limit_)

@@ -1,9 +1,10 @@
 #pragma once
-// The events of one camera in a sliding time window [t - length, t] (the detector's input: 5 ms,
+// The events of one camera in a sliding time window (t - length, t] (the detector's input: 5 ms,
 // advanced at 400 Hz). Events are accepted in time order, in chunks of any size; advancing the
 // window moves two indices and never rescans events it has already passed. Old events are
 // compacted away from time to time, so memory stays bounded by what the window holds.
 #include <cstddef>
+#include <limits>
 #include <span>
 #include <vector>
 
@@ -26,11 +27,16 @@ class EventWindow {
   [[nodiscard]] TimeUs length_us() const { return length_us_; }
   /// Events accepted and not yet passed by the window's end.
   [[nodiscard]] std::size_t pending() const { return buf_.size() - hi_; }
+  /// Events held in memory: the window's, the pending ones, and passed ones not yet compacted
+  /// away (compaction keeps these below the others' number plus 4097).
+  [[nodiscard]] std::size_t held() const { return buf_.size(); }
 
  private:
   TimeUs length_us_;
   TimeUs end_us_;
   bool started_ = false;
+  /// The newest event accepted (kept apart from the buffer, which compaction may empty).
+  TimeUs last_us_ = std::numeric_limits<TimeUs>::min();
   std::vector<Event> buf_;
   std::size_t lo_ = 0;  ///< first event inside the window
   std::size_t hi_ = 0;  ///< one past the last event inside the window
