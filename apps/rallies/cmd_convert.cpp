@@ -19,6 +19,7 @@ struct ConvertOptions {
   std::string output;
   std::string format;
   std::string geometry;
+  std::string evt21_byte_order;  // "", normal or legacy
   bool skip_invalid = false;
   bool json = false;
 };
@@ -54,6 +55,9 @@ void printText(const ConvertOptions& o, const io::ConvertSummary& s) {
   line("skipped", fmt::format("{} invalid words, {} invalid events, {} truncated bytes",
                               st.invalid_words, st.invalid_events, st.truncated_bytes));
   if (!st.first_issue.empty()) line("first problem", st.first_issue);
+  if (s.input.format == io::EventFormat::Evt21)
+    line("byte order", fmt::format("{}{}", s.input.legacy_byte_order ? "legacy" : "normal",
+                                   s.input.byte_order_from_data ? " (read from the data)" : ""));
   std::fwrite(text.data(), 1, text.size(), stdout);
 }
 
@@ -79,6 +83,10 @@ nlohmann::json toJson(const ConvertOptions& o, const io::ConvertSummary& s) {
         {"total", st.skipped()}}},
       {"first_problem", st.first_issue},
   };
+  if (s.input.format == io::EventFormat::Evt21) {
+    j["input"]["byte_order"] = s.input.legacy_byte_order ? "legacy" : "normal";
+    j["input"]["byte_order_from_data"] = s.input.byte_order_from_data;
+  }
   if (s.t_first_us) {
     j["t_first_us"] = *s.t_first_us;
     j["t_last_us"] = *s.t_last_us;
@@ -89,6 +97,7 @@ nlohmann::json toJson(const ConvertOptions& o, const io::ConvertSummary& s) {
 void runConvert(const ConvertOptions& o) {
   io::ReadOptions ro;
   ro.skip_invalid = o.skip_invalid;
+  ro.evt21_legacy = evt21ByteOrder(o.evt21_byte_order);
   if (!o.geometry.empty()) {
     const SensorGeometry g = io::parseGeometry(o.geometry);
     if (!g.valid())
@@ -104,6 +113,19 @@ void runConvert(const ConvertOptions& o) {
 }
 
 }  // namespace
+
+void addEvt21ByteOrderOption(CLI::App* cmd, std::string& value) {
+  cmd->add_option("--evt21-byte-order", value,
+                  "EVT 2.1 input: normal, or legacy (the two 32-bit halves of each word swapped, "
+                  "as IMX636 cameras write them); default: the header's 'endianness', else the "
+                  "order the data show")
+      ->check(CLI::IsMember({"normal", "legacy"}));
+}
+
+std::optional<bool> evt21ByteOrder(const std::string& value) {
+  if (value.empty()) return std::nullopt;
+  return value == "legacy";
+}
 
 void addConvertCommand(CLI::App& app) {
   auto opt = std::make_shared<ConvertOptions>();
@@ -122,6 +144,7 @@ void addConvertCommand(CLI::App& app) {
                 "skip and count invalid words and events instead of failing");
   cmd->add_option("--geometry", opt->geometry,
                   "sensor size WxH for input files whose header does not give it");
+  addEvt21ByteOrderOption(cmd, opt->evt21_byte_order);
   cmd->add_flag("--json", opt->json, "print the summary as JSON");
   cmd->callback([opt] { runConvert(*opt); });
 }

@@ -33,7 +33,8 @@ struct DetectArgs {
   std::string recording;  // a recording folder or one event file
   std::string model;
   std::string camera;
-  std::string geometry;  // WxH, for event files whose header does not give it
+  std::string geometry;          // WxH, for event files whose header does not give it
+  std::string evt21_byte_order;  // "", normal or legacy
   bool skip_invalid = false;
   TimeUs period_us = 2500;
   int crop = 0;  // 0: full frame
@@ -59,6 +60,7 @@ DetectInput openDetectInput(const DetectArgs& a) {
   fs::path file = a.recording;
   io::ReadOptions ro;
   ro.skip_invalid = a.skip_invalid;
+  ro.evt21_legacy = evt21ByteOrder(a.evt21_byte_order);
   if (fs::is_directory(a.recording)) {
     if (a.camera.empty())
       throw Error(a.recording + ": a recording folder needs --camera (one of its event cameras)");
@@ -255,6 +257,7 @@ void addDetectCommand(CLI::App& app) {
                  "name written in the output (default: the file's name without extension)");
   dc->add_option("--geometry", da->geometry,
                  "Sensor size WxH for an event file whose header does not give it");
+  addEvt21ByteOrderOption(dc, da->evt21_byte_order);
   dc->add_flag("--skip-invalid", da->skip_invalid,
                "Skip and count invalid words and events of the event file instead of failing");
   dc->add_option("--period-us", da->period_us, "Window end spacing (us; 2500 = 400 Hz)")

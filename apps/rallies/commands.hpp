@@ -1,6 +1,9 @@
 #pragma once
 // Subcommands of the `rallies` CLI. Each add*Command registers its subcommand and options on the
 // app and sets its callback; errors are thrown as rallies::Error and reported by main.
+#include <optional>
+#include <string>
+
 #include <CLI/CLI.hpp>
 
 namespace rallies::cli {
@@ -24,5 +27,10 @@ void addEvalDetectorCommands(CLI::App& eval);   ///< eval detector, eval detecto
 void addEvalBaselinesCommands(CLI::App& eval);  ///< eval baselines, eval tune-baselines
 void addEvalRealCropsCommand(CLI::App& eval);   ///< eval real-crops
 void addBenchDetectCommand(CLI::App& bench);    ///< bench detect
+
+/// `--evt21-byte-order normal|legacy` for commands that read event files (cmd_convert.cpp), and
+/// its value as io::ReadOptions::evt21_legacy (none when not given: the header's, or the data's).
+void addEvt21ByteOrderOption(CLI::App* cmd, std::string& value);
+std::optional<bool> evt21ByteOrder(const std::string& value);
 
 }  // namespace rallies::cli

@@ -138,8 +138,8 @@ TEST_F(BadFiles, TimeGoingBackwards) {
                                          evt2::timeHighWord(0x11), evt2::cdWord(0, 3, 3, 7)};
   const auto f3 = writeFile("h2.raw", "% evt 2.0\n% geometry 1280x720\n" + bytesOf(w3));
   const std::string msg3 = strictError(f3);
-  EXPECT_NE(msg3.find("byte 38: time goes backwards: TIME_HIGH 0x000000e after 0x0000010 (more "
-                      "than half the 34-bit range behind, not a wrap)"),
+  EXPECT_NE(msg3.find("byte 38: time goes backwards: TIME_HIGH 0x000000e after 0x0000010 (behind "
+                      "it by less than half the 34-bit range: a step back, not a wrap)"),
             std::string::npos)
       << msg3;
   DecodeStats st3;

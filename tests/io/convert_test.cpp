@@ -117,6 +117,19 @@ TEST_F(EventFiles, OlderFormatsConvertToTheSameEvents) {
   EXPECT_EQ(openEventFile(path("d.raw"))->info().geometry, (SensorGeometry{304, 240}));
 }
 
+// What the output format cannot hold (an EVT 2.0 trigger id above EVT 3.0's 4 bits) is an error
+// naming the output asked for, not the temporary file it was written to, which is removed.
+TEST_F(EventFiles, WriterErrorsNameTheOutputFile) {
+  const std::vector<std::uint32_t> w = {evt2::timeHighWord(10), evt2::triggerWord(1, 20, 3)};
+  const auto in = writeFile("t20.raw", "% evt 2.0\n% geometry 1280x720\n" + bytesOf(w));
+  const auto out = path("t20_out.raw");
+  const std::string msg = errorOf([&] { convertEventFile(in, out, EventFormat::Evt3); });
+  EXPECT_EQ(msg.rfind(out.string() + ": ", 0), 0u) << msg;
+  EXPECT_EQ(msg.find(".part"), std::string::npos) << msg;
+  EXPECT_FALSE(fs::exists(out.string() + ".part"));
+  EXPECT_FALSE(fs::exists(out));
+}
+
 TEST(WriterFormat, FromTheExtension) {
   EXPECT_EQ(writerFormatFor("x.raw"), EventFormat::Evt3);
   EXPECT_EQ(writerFormatFor("x.HDF5"), EventFormat::Hdf5);

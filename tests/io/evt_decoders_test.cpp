@@ -187,6 +187,36 @@ TEST_F(EventFiles, Evt21HeaderSelectsTheByteOrder) {
   EXPECT_FALSE(openEventFile(path("n.raw"))->info().legacy_byte_order);
 }
 
+// A header without the byte order: the data tell it. Sparse masks (no bit above 27) are the hard
+// case: in the wrong order every word reads as a CD word whose "mask" is the other half.
+TEST_F(EventFiles, Evt21ByteOrderFromTheDataWhenTheHeaderDoesNotSay) {
+  using namespace evt21;
+  std::vector<std::uint64_t> words;
+  std::vector<Event> expected;
+  for (TimeUs t = 0; t < 3000; t += 16) {
+    if (t % 64 == 0) words.push_back(timeHighWord(std::uint64_t(t) >> 6));
+    const auto bit = unsigned(t / 16 % 28);
+    const unsigned x = 200 + unsigned(t % 300), y = 100 + unsigned(t % 50);
+    words.push_back(cdWord(1, x, y, unsigned(t % 64), std::uint32_t{1} << bit));
+    expected.push_back({t, std::uint16_t(x + bit), std::uint16_t(y), 1});
+  }
+  const std::string header = "% evt 2.1\n% format EVT21;height=720;width=1280\n% end\n";
+  for (const bool legacy : {false, true}) {
+    const auto file = writeFile(legacy ? "l.raw" : "n.raw", header + evt21Bytes(words, legacy));
+    const auto info = openEventFile(file)->info();
+    EXPECT_EQ(info.legacy_byte_order, legacy);
+    EXPECT_TRUE(info.byte_order_from_data);
+    EXPECT_EQ(readEventFile(file).events, expected) << legacy;
+    // Asked for, the order is taken as given.
+    ReadOptions forced;
+    forced.evt21_legacy = legacy;
+    EXPECT_FALSE(openEventFile(file, forced)->info().byte_order_from_data);
+  }
+  // Two words do not tell: the normal order.
+  const auto few = writeFile("few.raw", header + evt21Bytes({timeHighWord(1), words[1]}, true));
+  EXPECT_FALSE(openEventFile(few)->info().legacy_byte_order);
+}
+
 std::string datFile(const std::vector<std::pair<std::uint32_t, std::uint32_t>>& records) {
   std::string s = "% Date 2020-01-01 00:00:00\n% Version 2\n% Width 640\n% Height 480\n";
   s += char(dat::kTypeCd);
@@ -214,6 +244,14 @@ TEST_F(EventFiles, DatCdRecordsAndThe32BitWrap) {
                                        {0xE0000000, 0, 0, 0},
                                        {(TimeUs{1} << 32) + 3, 10, 20, 1}};
   EXPECT_EQ(out.events, expected);
+  // A step back after the wrap names the time it would have had, not its raw 32-bit value.
+  const auto back = writeFile("b.dat", datFile({{0xFFFFFF00u, dat::cdData(1, 2, 1)},
+                                                {100, dat::cdData(1, 2, 1)},
+                                                {50, dat::cdData(1, 2, 1)}}));
+  const std::string msg = errorOf([&] { (void)readEventFile(back); });
+  EXPECT_NE(msg.find("time goes backwards: event at t = 4294967346 us after t = 4294967396 us"),
+            std::string::npos)
+      << msg;
 }
 
 TEST_F(EventFiles, SmallBuffersGiveTheSameEvents) {

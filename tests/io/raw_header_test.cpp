@@ -52,8 +52,23 @@ TEST(RawHeader, FormatKeyWinsOverTheOldEvtKey) {
   const RawFormat f = rawFormat(h, "b.raw");
   EXPECT_EQ(f.format, EventFormat::Evt21);
   EXPECT_TRUE(f.legacy_byte_order);
+  EXPECT_TRUE(f.byte_order_given);
   EXPECT_EQ(f.geometry, kEvk4);
   EXPECT_EQ(rawFormat(parseRawHeader("% evt 2.1\n", true, "c"), "c").format, EventFormat::Evt21);
+}
+
+TEST(RawHeader, ATimeBaseThatWouldOverflowTheTimesIsAnError) {
+  const auto base = [](const std::string& v) {
+    return rawFormat(parseRawHeader("% evt 3.0\n% geometry 1280x720\n% time_base_us " + v + "\n",
+                                    true, "t.raw"),
+                     "t.raw")
+        .time_base_us;
+  };
+  EXPECT_EQ(base("4611686018427387904"), TimeUs{1} << 62);
+  for (const char* bad : {"4611686018427387905", "9223372036854775000", "-1", "12abc"}) {
+    const std::string msg = errorOf([&] { (void)base(bad); });
+    EXPECT_NE(msg.find("t.raw: header: bad time_base_us"), std::string::npos) << bad << ": " << msg;
+  }
 }
 
 TEST(RawHeader, UnterminatedLineInALongHeaderIsAnError) {

@@ -62,7 +62,11 @@ void DatDecoder<Policy>::decode(const std::byte* data, std::size_t n_records, st
     const std::int64_t last = t_.value();
     if (!t_.step(ts)) {
       if constexpr (Policy::kValidate) {
-        report(at, stats_.invalid_events, 1, [&] { return backwards("event", ts, last); });
+        report(at, stats_.invalid_events, 1, [&] {
+          // The time it would have, unwrapped: behind the last one (raw times are 32-bit).
+          const auto behind = TimeUs((std::uint64_t(last) - ts) & decltype(t_)::kMask);
+          return backwards("event", last - behind, last);
+        });
         continue;
       } else {
         t_.force(ts);

@@ -27,8 +27,8 @@ std::string DecoderBase::offSensor(int x, int y) const {
 
 std::string DecoderBase::timeHighBackwards(std::uint64_t raw, std::uint64_t prev) {
   return fmt::format(
-      "time goes backwards: TIME_HIGH {} after {} (more than half the 34-bit range behind, not a "
-      "wrap)",
+      "time goes backwards: TIME_HIGH {} after {} (behind it by less than half the 34-bit range: "
+      "a step back, not a wrap)",
       hex(raw & 0x0FFFFFFFu, 7), hex(prev & 0x0FFFFFFFu, 7));
 }
 

@@ -5,6 +5,7 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -339,6 +340,16 @@ std::unique_ptr<EventReader> openEventFile(const fs::path& file, const ReadOptio
   const RawFormat rf = rawFormat(h, file.string());
   info.geometry = chooseGeometry(rf.geometry, opt, file, "the RAW header");
   info.legacy_byte_order = opt.evt21_legacy.value_or(rf.legacy_byte_order);
+  if (rf.format == EventFormat::Evt21 && !opt.evt21_legacy && !rf.byte_order_given) {
+    // The first MiB of data tells the order.
+    std::ifstream in(file, std::ios::binary);
+    in.seekg(std::streamoff(h.size_bytes));
+    std::vector<std::byte> data(kHeaderProbeBytes);
+    in.read(reinterpret_cast<char*>(data.data()), std::streamsize(data.size()));
+    data.resize(std::size_t(std::max<std::streamsize>(0, in.gcount())));
+    if (const auto legacy = evt21::guessLegacyByteOrder(data)) info.legacy_byte_order = *legacy;
+    info.byte_order_from_data = true;
+  }
   info.time_base_us = rf.time_base_us;
   info.data_offset = h.size_bytes;
   const TimeUs base = rf.time_base_us;
@@ -461,6 +472,12 @@ ConvertSummary convertEventFile(const fs::path& in, const fs::path& out, EventFo
       s.t_first_us = t_first;
       s.t_last_us = t_last;
     }
+  } catch (const Error& e) {
+    fs::remove(part, ec);
+    // The writer's messages name the temporary file, now gone: name the output asked for.
+    std::string msg = e.what();
+    if (msg.starts_with(part.string())) msg = out.string() + msg.substr(part.string().size());
+    throw Error(msg);
   } catch (...) {
     fs::remove(part, ec);
     throw;

@@ -1,5 +1,6 @@
 #include "rallies/io/evt21.hpp"
 
+#include <array>
 #include <bit>
 #include <cstring>
 
@@ -85,6 +86,35 @@ void Evt21Decoder<Policy>::decode(const std::byte* data, std::size_t n_words, st
   stats_.events += out.events.size() - events_before;
   stats_.triggers += out.triggers.size() - triggers_before;
 }
+
+namespace evt21 {
+
+std::optional<bool> guessLegacyByteOrder(std::span<const std::byte> data) {
+  const std::size_t n = data.size() / 8;
+  std::array<std::size_t, 2> chained{0, 0};  // [normal, legacy]
+  for (int legacy = 0; legacy < 2; ++legacy) {
+    bool have = false;
+    std::uint64_t prev = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      std::uint32_t first, second;
+      std::memcpy(&first, data.data() + i * 8, 4);
+      std::memcpy(&second, data.data() + i * 8 + 4, 4);
+      const std::uint64_t w =
+          legacy ? (std::uint64_t{first} << 32) | second : (std::uint64_t{second} << 32) | first;
+      if ((w >> 60) != kTimeHigh) continue;
+      const std::uint64_t th = (w >> 32) & 0x0FFFFFFFu;
+      if (have && th >= prev && th - prev <= 64) ++chained[std::size_t(legacy)];
+      prev = th;
+      have = true;
+    }
+  }
+  // A clear majority of at least 8 links (half a millisecond of recording).
+  if (chained[1] >= 2 * chained[0] + 8) return true;
+  if (chained[0] >= 2 * chained[1] + 8) return false;
+  return std::nullopt;
+}
+
+}  // namespace evt21
 
 template class Evt21Decoder<Validated>;
 template class Evt21Decoder<Trusted>;

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <bit>
 #include <cstring>
 
@@ -55,7 +56,9 @@ void Evt3Decoder<Policy>::vector(std::uint32_t mask, int width, std::uint64_t of
       mask &= mask - 1;
     }
   }
-  base_x_ += width;
+  // Held below 2^16 (beyond any sensor: later vectors are off it) so that a long run of vectors
+  // without a VECT_BASE_X cannot overflow it.
+  base_x_ = std::min(base_x_ + width, 1 << 16);
 }
 
 template <class Policy>
@@ -126,8 +129,8 @@ void Evt3Decoder<Policy>::decode(const std::byte* data, std::size_t n_words, std
           if constexpr (Policy::kValidate) {
             report(at, stats_.invalid_words, 1, [&] {
               return fmt::format(
-                  "time goes backwards: TIME_HIGH {} after {} (more than half the 24-bit range "
-                  "behind, not a wrap)",
+                  "time goes backwards: TIME_HIGH {} after {} (behind it by less than half the "
+                  "24-bit range: a step back, not a wrap)",
                   hex(raw, 3), hex(std::uint64_t(prev) & 0xFFFu, 3));
             });
             th_valid_ = false;

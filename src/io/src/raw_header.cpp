@@ -145,7 +145,10 @@ RawFormat rawFormat(const RawHeader& header, const std::string& source) {
         const std::string_view v = eq == std::string_view::npos ? "" : trim(item.substr(eq + 1));
         if (k == "width") width = dimension(v, "width", source);
         if (k == "height") height = dimension(v, "height", source);
-        if (k == "endianness") f.legacy_byte_order = upper(v) == "LEGACY";
+        if (k == "endianness") {
+          f.legacy_byte_order = upper(v) == "LEGACY";
+          f.byte_order_given = true;
+        }
       }
       if (semi == std::string_view::npos) break;
       rest.remove_prefix(semi + 1);
@@ -167,8 +170,12 @@ RawFormat rawFormat(const RawHeader& header, const std::string& source) {
   }
   if (const std::string* tb = header.find("time_base_us")) {
     long long v = 0;
-    if (!parseInt(*tb, v) || v < 0) {
-      throw Error(fmt::format("{}: header: bad time_base_us '{}'", source, *tb));
+    // Bounded so that base + decoded time cannot overflow (2^62 us: about 146,000 years).
+    constexpr long long kMaxBase = 1LL << 62;
+    if (!parseInt(*tb, v) || v < 0 || v > kMaxBase) {
+      throw Error(fmt::format("{}: header: bad time_base_us '{}' (a whole number of us from 0 to "
+                              "2^62)",
+                              source, *tb));
     }
     f.time_base_us = v;
   }

@@ -26,7 +26,8 @@ struct ReadOptions {
   bool validate = true;
   /// Sensor size for files that do not give one (old RAW and DAT headers).
   std::optional<SensorGeometry> geometry;
-  /// Forces the EVT 2.1 byte order (legacy = halves swapped) when the header does not say it.
+  /// Forces the EVT 2.1 byte order (legacy = halves swapped). Without it, the header's
+  /// `endianness` option, else the order the data show (EventFileInfo::byte_order_from_data).
   std::optional<bool> evt21_legacy;
   /// Bytes read from the file at a time.
   std::size_t buffer_bytes = std::size_t{1} << 20;
@@ -38,6 +39,9 @@ struct EventFileInfo {
   SensorGeometry geometry;
   Metadata metadata;               ///< camera metadata: header keys or HDF5 string attributes
   bool legacy_byte_order = false;  ///< EVT 2.1 only
+  /// EVT 2.1: the header gives no byte order and none was asked for, so it was read from the
+  /// data (evt21::guessLegacyByteOrder; normal when the data do not tell).
+  bool byte_order_from_data = false;
   TimeUs time_base_us = 0;         ///< RAW `time_base_us` key, added to every time
   std::uint64_t data_offset = 0;   ///< RAW, DAT: first byte after the header
   std::uint64_t file_bytes = 0;

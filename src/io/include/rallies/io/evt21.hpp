@@ -9,6 +9,8 @@
 // y, x, ts and type, the second the mask.
 #include <cstddef>
 #include <cstdint>
+#include <optional>
+#include <span>
 #include <string>
 
 #include "rallies/io/event_decoding.hpp"
@@ -46,6 +48,12 @@ constexpr FileWords toFile(std::uint64_t word, bool legacy) {
   const auto hi = static_cast<std::uint32_t>(word >> 32);
   return legacy ? FileWords{hi, lo} : FileWords{lo, hi};
 }
+
+/// The byte order of EVT 2.1 data whose header does not give it, from its TIME_HIGH words: in
+/// the right order they form a chain of small steps forward (one at least every 64 us of
+/// recording); in the wrong one the type is read from a mask's top bits and hardly any do.
+/// true: legacy, false: normal; none when neither order has clearly more (too little data).
+std::optional<bool> guessLegacyByteOrder(std::span<const std::byte> data);
 }  // namespace evt21
 
 /// Streaming EVT 2.1 decoder (normal or legacy byte order).

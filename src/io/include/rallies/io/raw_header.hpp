@@ -51,7 +51,8 @@ struct RawFormat {
   EventFormat format = EventFormat::Evt3;
   SensorGeometry geometry;         ///< {0, 0} when the header does not give it
   bool legacy_byte_order = false;  ///< EVT 2.1 with the two 32-bit halves swapped (IMX636)
-  TimeUs time_base_us = 0;         ///< `time_base_us` key: added to every decoded time
+  bool byte_order_given = false;   ///< whether the `format` value has an `endianness` option
+  TimeUs time_base_us = 0;         ///< `time_base_us` key (0 to 2^62): added to every time
 };
 
 /// Interprets a RAW header. Throws Error naming `source` when no event format is given, when it
