@@ -1,9 +1,9 @@
 # Parameters of the classical baselines (docs/baselines.md), tuned by
 #   rallies eval tune-baselines out/detector-data/baselines-train --out configs/baselines.yaml
-# (7 recordings, miss penalty 20 px, 1 pass(es), 1027 s). Objective (px) per method, start -> tuned: eros-hough 15.90 -> 12.19; median 8.69 -> 8.49; particle 18.38 -> 12.88; alberico 6.16 -> 5.24;
+# (7 recordings, miss penalty 20 px, 1 pass(es), 715 s). Objective (px) per method, start -> tuned: eros-hough 14.59 -> 11.96; median 7.66 -> 7.27; particle 17.80 -> 12.78; alberico 4.06 -> 3.09;
 median:
-  roi_half_size_px: 30
-  window_us: 2000
+  roi_half_size_px: 45
+  window_us: 1000
   max_events: 256
   min_events: 6
   update_every_events: 16

@@ -111,6 +111,35 @@ TEST(Propagator, BallBesideTheTableFallsToTheFloor) {
   EXPECT_NEAR(r.contact.before.p_m.z(), -0.76 + kBallRadiusM, 1e-9);
 }
 
+// A start slightly inside the table (an estimate that a measurement pulled past the contact
+// height), moving down, bounces at once instead of passing through the table; moving up, or
+// beside the table, it flies on.
+TEST(Propagator, AStartJustInsideTheTableMovingDownBouncesAtOnce) {
+  const Propagator p{Environment{}};
+  const double z_in = kBallRadiusM - 0.004;  // 4 mm below the contact height (surface at 0)
+  std::vector<ContactEvent> events;
+  const BallState down{Vec3(0.8, 0.2, z_in), Vec3(-4, 0, -2), Vec3::Zero()};
+  const auto r = p.propagate(down, 1.0, 1.01, &events);
+  ASSERT_EQ(events.size(), 1u);
+  EXPECT_EQ(events[0].type, ContactType::Table);
+  EXPECT_DOUBLE_EQ(events[0].t_s, 1.0);
+  EXPECT_GT(events[0].after.v_mps.z(), 0.0);
+  EXPECT_GT(r.state.p_m.z(), z_in);  // it rose
+  // The same contact as a start just above it one microstep earlier would have had.
+  const BallState above{Vec3(0.8, 0.2, kBallRadiusM + 1e-9), Vec3(-4, 0, -2), Vec3::Zero()};
+  std::vector<ContactEvent> ref;
+  (void)p.propagate(above, 1.0, 1.01, &ref);
+  ASSERT_EQ(ref.size(), 1u);
+  EXPECT_NEAR(events[0].after.v_mps.z(), ref[0].after.v_mps.z(), 1e-6);
+  events.clear();
+  const BallState up{Vec3(0.8, 0.2, z_in), Vec3(-4, 0, 2), Vec3::Zero()};
+  EXPECT_LT(p.propagate(up, 1.0, 1.005, &events).state.v_mps.z(), 2.0);
+  EXPECT_TRUE(events.empty());
+  const BallState beside{Vec3(0.8, 0.9, z_in), Vec3(0, 0, -2), Vec3::Zero()};  // off the side
+  (void)p.propagate(beside, 1.0, 1.005, &events);
+  EXPECT_TRUE(events.empty());
+}
+
 TEST(Propagator, LowBallHitsTheNetFaceAndComesBack) {
   const Propagator p{Environment{}};
   const BallState s{Vec3(-1.0, 0.0, 0.08), Vec3(8, 0, 0.5), Vec3::Zero()};

@@ -124,6 +124,16 @@ TEST(OfflineTracking, FollowsAFlightAndPredictsItsBounce) {
   }
   const auto after = trackDetections(cams, hit, env);
   EXPECT_EQ(after.back().segment, 2);
+  // How soon: 10 ms without a kept measurement, then every step's detections ungated until the
+  // tracker's run of three rejections starts the segment (15 ms after the hit), and its 10 ms
+  // of initialisation from the first of them (20 ms).
+  double t_segment = 1e9, t_estimate = 1e9;
+  for (const auto& p : after) {
+    if (p.segment == 2) t_segment = std::min(t_segment, p.t_s);
+    if (p.segment == 2 && p.estimate) t_estimate = std::min(t_estimate, p.t_s);
+  }
+  EXPECT_LE(t_segment - t_hit, 0.0151);
+  EXPECT_LE(t_estimate - t_hit, 0.0201);
   ASSERT_TRUE(after.back().estimate.has_value());
   const auto truth_back = prop.propagate(back, t_hit, after.back().t_s).state;
   EXPECT_LT((after.back().estimate->state.p_m - truth_back.p_m).norm(), 0.01);

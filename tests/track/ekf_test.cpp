@@ -180,6 +180,23 @@ TEST(Prediction, BounceMatchesThePropagatorAndItsSpread) {
   }
   EXPECT_NEAR(std::sqrt(sx / n), std::sqrt(b.cov_p_m2(0, 0)), 0.15 * std::sqrt(b.cov_p_m2(0, 0)));
   EXPECT_NEAR(std::sqrt(st / n), std::sqrt(b.var_t_s2), 0.15 * std::sqrt(b.var_t_s2));
+  EXPECT_TRUE(b.has_covariance);
+}
+
+// A drop onto the table's very edge: the flight moved by the differences' step misses the table,
+// so the bounce is found but its uncertainty is marked unknown, not reported as zero.
+TEST(Prediction, ABounceOnTheTablesEdgeHasNoCovariance) {
+  const physics::Propagator prop{physics::Environment{}};
+  BallEstimate e;
+  const double edge_x = physics::Environment{}.table.halfLength();
+  e.state = physics::BallState{Vec3(edge_x - 2e-7, 0.1, 0.3), Vec3::Zero(), Vec3::Zero()};
+  e.cov = Mat9::Identity() * 1e-6;
+  const auto b = predictBounce(prop, e, 1.0);
+  ASSERT_TRUE(b.found);
+  EXPECT_FALSE(b.has_covariance);
+  EXPECT_EQ(b.var_t_s2, 0.0);
+  e.state.p_m.x() = edge_x - 0.1;  // well inside
+  EXPECT_TRUE(predictBounce(prop, e, 1.0).has_covariance);
 }
 
 TEST(Prediction, CrossesAHittingPlaneBehindTheTable) {
@@ -200,6 +217,26 @@ TEST(Prediction, CrossesAHittingPlaneBehindTheTable) {
 
 namespace rallies::track {
 namespace {
+
+// Times from whole microseconds: 17500e-6 - 7500e-6 is a hair below 0.01 in doubles, and the
+// initialisation still comes with the measurement 10 ms after the first, wherever the clock is.
+TEST(Tracker, InitialisesAfterItsIntervalWhateverTheClocksOffset) {
+  const physics::Propagator prop{physics::Environment{}};
+  const physics::BallState s{Vec3(-1.2, 0.0, 0.3), Vec3(6.0, 0.0, 1.0), Vec3::Zero()};
+  for (const std::int64_t t0_us : {0, 7500, 12345000}) {
+    BallTracker tracker;
+    int initialised_at = -1;
+    for (int i = 0; i < 8 && initialised_at < 0; ++i) {
+      const std::int64_t t_us = t0_us + 2500 * i;
+      Measurement m;
+      m.t_s = double(t_us) * 1e-6;
+      m.p_m = prop.propagate(s, 0.0, double(t_us - t0_us) * 1e-6).state.p_m;
+      m.cov_p_m2 = Mat3::Identity() * 1e-6;
+      if (tracker.accept(m) == Accepted::Initialised) initialised_at = i;
+    }
+    EXPECT_EQ(initialised_at, 4) << t0_us;
+  }
+}
 
 TEST(Tracker, InitialisesTracksAndStartsANewSegmentAfterAHit) {
   const physics::Propagator prop{physics::Environment{}};

@@ -152,9 +152,18 @@ PropagationResult Propagator::run(const BallState& s0, double t0_s, double t1_s,
     // Earliest guard crossing within the step.
     double tau_hit = kInf;
     ContactType type_hit = ContactType::Table;
+    const bool first_step = t == t0_s;
     for (const ContactType type : kStaticTypes) {
       if (!(opt_.contacts & maskOf(type))) continue;
       const double g0 = guard(type, env_, s);
+      // A start up to a radius inside an obstacle and moving into it (an estimate that a
+      // measurement placed just past the contact) meets it at once, rather than passing
+      // through. Only the given start can be so: during the run every crossing is resolved.
+      if (first_step && g0 <= 0.0 && g0 > -r && isContact(type, env_, s)) {
+        tau_hit = 0.0;
+        type_hit = type;
+        break;
+      }
       const double g1 = guard(type, env_, next);
       if (!(g0 > 0.0) || g1 > 0.0 || g1 == kInf) continue;
       // Regula falsi on g(rk4(s, tau)), exact for the same integrator.

@@ -21,11 +21,15 @@ std::vector<TrackPoint> trackDetections(std::span<const CameraModel> cameras,
       if (d.camera >= cameras.size()) throw Error("tracking: detection of an unknown camera");
     // Gate against the current estimate moved on to this step's time.
     std::optional<GatePrediction> gate;
-    if (const auto e = tracker.estimate()) {
+    if (tracker.estimate()) {
+      // The filter's prediction (state and covariance, with the process noise of the interval),
+      // on a copy so that the tracker's own update predicts from where it is.
+      BallEkf ahead = tracker.filter();
+      ahead.predict(step.t_s);
       GatePrediction g;
-      g.p_m = tracker.filter().propagator().propagate(e->state, e->t_s, step.t_s).state.p_m;
-      g.cov_m2 =
-          e->cov.topLeftCorner<3, 3>() + Mat3::Identity() * cfg.gate_floor_m * cfg.gate_floor_m;
+      g.p_m = ahead.estimate().state.p_m;
+      g.cov_m2 = ahead.estimate().cov.topLeftCorner<3, 3>() +
+                 Mat3::Identity() * cfg.gate_floor_m * cfg.gate_floor_m;
       gate = g;
     }
     TrackPoint tp;
@@ -37,7 +41,10 @@ std::vector<TrackPoint> trackDetections(std::span<const CameraModel> cameras,
     if (a.measurement) {
       tp.measurement = a.measurement;
       tp.accepted = tracker.accept(*a.measurement);
-      last_measured_t = step.t_s;
+      // Only a measurement the tracker kept restarts the wait for the ungated association: while
+      // it rejects them (after a hit, a new flight), each step associates without the gate, so
+      // that its run of rejections reaches a new segment in a few steps.
+      if (tp.accepted != Accepted::Gated) last_measured_t = step.t_s;
     }
     tp.estimate = tracker.estimate();
     tp.segment = tracker.segments();

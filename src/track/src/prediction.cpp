@@ -69,6 +69,7 @@ BouncePrediction predictBounce(const physics::Propagator& prop, const BallEstima
   if (ok) {
     out.var_t_s2 = C(0, 0);
     out.cov_p_m2 = C.block<3, 3>(1, 1);
+    out.has_covariance = true;
   }
   return out;
 }
@@ -124,6 +125,7 @@ PlanePrediction predictAtPlane(const physics::Propagator& prop, const BallEstima
   if (ok) {
     out.var_t_s2 = C(0, 0);
     out.cov_p_m2 = C.block<3, 3>(1, 1);
+    out.has_covariance = true;
   }
   return out;
 }

@@ -42,7 +42,8 @@ Accepted BallTracker::accept(const Measurement& m) {
   }
   if (state_ == TrackerState::Collecting) {
     pending_.push_back(m);
-    if (pending_.size() < 2 || m.t_s - pending_.front().t_s < config_.init_interval_s)
+    // (1 ns of slack: times converted from whole microseconds, 17500e-6 - 7500e-6 < 0.01.)
+    if (pending_.size() < 2 || m.t_s - pending_.front().t_s < config_.init_interval_s - 1e-9)
       return Accepted::Collected;
     const InitResult r = initialiseFilter(ekf_, pending_, config_.init);
     if (!r.ok) {

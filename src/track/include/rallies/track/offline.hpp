@@ -27,9 +27,10 @@ struct OfflineTrackConfig {
   /// Floor of the gate's position covariance (per axis, m): the prediction's own covariance can
   /// be tighter than the detector's errors justify.
   double gate_floor_m = 0.01;
-  /// When the gate has let nothing through for this long (a racket hit: the ball left the
-  /// predicted flight), the step's detections are associated without the gate, so that the
-  /// tracker sees the new flight and starts a segment on it.
+  /// When the gate has let nothing through, and the tracker has kept no measurement, for this
+  /// long (a racket hit: the ball left the predicted flight), the step's detections are
+  /// associated without the gate, so that the tracker sees the new flight and starts a segment
+  /// on it.
   double ungated_after_s = 0.01;
 };
 

@@ -14,6 +14,10 @@ struct BouncePrediction {
   physics::BallState after;  ///< just after the bounce
   double var_t_s2 = 0;
   Mat3 cov_p_m2 = Mat3::Zero();  ///< of the bounce point
+  /// Whether var_t_s2 and cov_p_m2 hold the uncertainty: false (both zero) when a slightly
+  /// perturbed flight does not meet the table within the horizon (a bounce at the table's edge,
+  /// or one the net may stop), where the first-order uncertainty is not defined.
+  bool has_covariance = false;
 };
 
 /// The next table bounce within `horizon_s` of the estimate's time (net and floor contacts on
@@ -27,6 +31,8 @@ struct PlanePrediction {
   physics::BallState state;      ///< when the centre crosses x = plane_x_m
   Mat3 cov_p_m2 = Mat3::Zero();  ///< of the crossing point
   double var_t_s2 = 0;
+  /// As BouncePrediction::has_covariance: false when a perturbed flight misses the plane.
+  bool has_covariance = false;
 };
 
 /// The first crossing of the plane x = `plane_x_m` within `horizon_s`, bouncing on the way.
