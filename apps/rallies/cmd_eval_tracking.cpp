@@ -13,6 +13,7 @@
 #include "rallies/eval/detector_bounces.hpp"
 #include "rallies/eval/tracking_eval.hpp"
 #include "rallies/physics/environment.hpp"
+#include "rallies/track/init.hpp"
 
 namespace rallies::cli {
 
@@ -27,6 +28,7 @@ struct TrackingArgs {
   double mismatch = 0.05;
   double pixel_noise_px = 0.6;
   double velocity_noise_px_per_ms = 0.74;
+  double spin_prior_radps = track::InitConfig{}.spin_prior_radps;
   std::string real;
   std::string png;
   bool json = false;
@@ -62,6 +64,7 @@ void run(const TrackingArgs& a) {
   cfg.mismatch = a.mismatch;
   cfg.pixel_sigma_px = a.pixel_noise_px;
   cfg.velocity_sigma_px_per_ms = a.velocity_noise_px_per_ms;
+  cfg.init.spin_prior_radps = a.spin_prior_radps;
   Progress bar("eval tracking", 1.0, !a.quiet && !a.json && !a.md);
   const auto res = eval::evaluateTracking(cfg, [&](double f) { bar.update(f); });
   bar.finish();
@@ -69,10 +72,10 @@ void run(const TrackingArgs& a) {
   std::optional<eval::RealFlightEval> real_spin;
   if (!a.real.empty()) {
     const auto flights = io::readSpinDoeTrajectories(a.real);
-    real =
-        eval::evaluateRealFlights(flights, cfg.environment, {50, 100, 150}, 20.0, 0.003, cfg.ekf);
+    real = eval::evaluateRealFlights(flights, cfg.environment, {50, 100, 150}, 20.0, 0.003,
+                                     cfg.ekf, 0.02, 0.0, cfg.init);
     real_spin = eval::evaluateRealFlights(flights, cfg.environment, {50, 100, 150}, 20.0, 0.003,
-                                          cfg.ekf, 0.02, 10.0);
+                                          cfg.ekf, 0.02, 10.0, cfg.init);
   }
   if (!a.png.empty()) eval::drawRateStudy(res, a.png);
   const eval::MeasurementSource sources[eval::kMeasurementSources] = {
@@ -81,7 +84,7 @@ void run(const TrackingArgs& a) {
   if (a.json) {
     nlohmann::json j{{"segments", res.segments}, {"lab", a.lab},         {"preset", a.preset},
                      {"seed", a.seed},           {"rate_hz", a.rate_hz}, {"mismatch", a.mismatch},
-                     {"wall_s", res.wall_s}};
+                     {"spin_prior_radps", a.spin_prior_radps}, {"wall_s", res.wall_s}};
     for (int s = 0; s < eval::kMeasurementSources; ++s) {
       for (std::size_t i = 0; i < res.init_ms.size(); ++i)
         for (std::size_t h = 0; h < res.horizons_ms.size(); ++h) {
@@ -121,10 +124,13 @@ void run(const TrackingArgs& a) {
   if (a.md) {
     std::cout << fmt::format(
         "Command: `rallies eval tracking --lab {} --preset {} --segments {} --seed {} "
-        "--pixel-noise {} --velocity-noise {} --md{}` ({} segments with a table bounce; "
+        "--pixel-noise {} --velocity-noise {}{} --md{}` ({} segments with a table bounce; "
         "event-camera measurements at {:.0f} Hz; truth drag and Magnus off by {:.0f} %; spin "
         "measurements with {:.0f} rad/s noise per axis; {:.0f} s)\n\n",
         a.lab, a.preset, a.segments, a.seed, a.pixel_noise_px, a.velocity_noise_px_per_ms,
+        a.spin_prior_radps == track::InitConfig{}.spin_prior_radps
+            ? std::string()
+            : fmt::format(" --spin-prior {}", a.spin_prior_radps),
         a.real.empty() ? "" : " --real " + a.real, res.segments, a.rate_hz, 100 * a.mismatch,
         cfg.spin_sigma_radps, res.wall_s);
     std::cout
@@ -390,6 +396,10 @@ void addEvalTrackingCommand(CLI::App& eval) {
   c->add_option("--velocity-noise", a->velocity_noise_px_per_ms,
                 "Image-velocity noise per axis (px/ms; default: the paper's 0.93 px/ms MAE)")
       ->check(CLI::Range(0.0, 100.0));
+  c->add_option("--spin-prior", a->spin_prior_radps,
+                "The filter's initial spin prior, standard deviation per axis (rad/s)")
+      ->check(CLI::Range(1.0, 10000.0))
+      ->capture_default_str();
   c->add_option(
        "--real", a->real,
        "Also predict the bounces of real flights (../shared/data/real/spindoe-trajectories)")

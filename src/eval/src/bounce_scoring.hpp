@@ -56,7 +56,7 @@ struct BounceAcc {
 inline void predictAndScore(const track::EkfConfig& ekf_cfg, const physics::Environment& env,
                             const std::vector<track::Measurement>& m, double horizon_s,
                             double bounce_s, const Vec3& bounce_p, std::size_t n_init,
-                            BounceAcc& acc) {
+                            BounceAcc& acc, const track::InitConfig& init_cfg = {}) {
   if (m.size() < 2) {
     ++acc.failed;
     return;
@@ -66,7 +66,7 @@ inline void predictAndScore(const track::EkfConfig& ekf_cfg, const physics::Envi
   const std::vector<track::Measurement> first(m.begin(), m.begin() + std::ptrdiff_t(k));
   track::InitResult init;
   try {
-    init = track::initialiseFilter(ekf, first);
+    init = track::initialiseFilter(ekf, first, init_cfg);
   } catch (const Error&) {
     ++acc.failed;
     return;

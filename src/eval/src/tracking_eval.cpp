@@ -142,14 +142,14 @@ TrackingEvalResult evaluateTracking(const TrackingEvalConfig& cfg,
         for (auto& m : ev_pos) m.v_mps.reset();
         const auto fr = meas.frames(*g.rally, t0, t_pred, rng);
         predictAndScore(cfg.ekf, cfg.environment, ev_spin, h, g.bounce_s, g.bounce_p,
-                        ev_spin.size(), acc[3][a][b]);
+                        ev_spin.size(), acc[3][a][b], cfg.init);
         // Everything in the initialisation interval initialises (as in the paper).
         predictAndScore(cfg.ekf, cfg.environment, ev, h, g.bounce_s, g.bounce_p, ev.size(),
-                        acc[0][a][b]);
+                        acc[0][a][b], cfg.init);
         predictAndScore(cfg.ekf, cfg.environment, ev_pos, h, g.bounce_s, g.bounce_p, ev_pos.size(),
-                        acc[1][a][b]);
+                        acc[1][a][b], cfg.init);
         predictAndScore(cfg.ekf, cfg.environment, fr, h, g.bounce_s, g.bounce_p, fr.size(),
-                        acc[2][a][b]);
+                        acc[2][a][b], cfg.init);
       }
     }
     for (std::size_t q = 0; q < cfg.rates_hz.size(); ++q) {
@@ -162,9 +162,9 @@ TrackingEvalResult evaluateTracking(const TrackingEvalConfig& cfg,
       auto ev_pos = ev;
       for (auto& m : ev_pos) m.v_mps.reset();
       predictAndScore(cfg.ekf, cfg.environment, ev, h, g.bounce_s, g.bounce_p, ev.size(),
-                      rate_pv[q]);
+                      rate_pv[q], cfg.init);
       predictAndScore(cfg.ekf, cfg.environment, ev_pos, h, g.bounce_s, g.bounce_p, ev_pos.size(),
-                      rate_p[q]);
+                      rate_p[q], cfg.init);
     }
     if (progress) progress(double(s + 1) / double(segs.size()));
   }
@@ -184,7 +184,8 @@ RealFlightEval evaluateRealFlights(const std::vector<io::MeasuredFlight>& flight
                                    const physics::Environment& env_in,
                                    const std::vector<double>& horizons_ms, double init_ms,
                                    double sigma_m, const track::EkfConfig& ekf_in,
-                                   double z_offset_m, double spin_sigma_radps) {
+                                   double z_offset_m, double spin_sigma_radps,
+                                   const track::InitConfig& init) {
   // The data's table is not where ours is (its origin is not the table centre): the bounce
   // plane z = 0 is all the prediction needs, so the table is made large and the only obstacle.
   physics::Environment env = env_in;
@@ -258,7 +259,7 @@ RealFlightEval evaluateRealFlights(const std::vector<io::MeasuredFlight>& flight
       std::size_t n_init = 0;
       while (n_init < m.size() && m[n_init].t_s - m.front().t_s <= init_ms * 1e-3 + 1e-9) ++n_init;
       predictAndScore(ekf, env, m, horizons_ms[h] * 1e-3, t_b, p_b,
-                      std::max<std::size_t>(n_init, 3), acc[h]);
+                      std::max<std::size_t>(n_init, 3), acc[h], init);
       used = true;
     }
     out.usable += used;

@@ -17,6 +17,7 @@
 #include "rallies/physics/environment.hpp"
 #include "rallies/sim/preset.hpp"
 #include "rallies/track/ekf.hpp"
+#include "rallies/track/init.hpp"
 
 namespace rallies::eval {
 
@@ -39,6 +40,7 @@ struct TrackingEvalConfig {
   double mismatch = 0.05;          ///< the truth's drag is this share higher, its Magnus lower
   double spin_sigma_radps = 30.0;  ///< per axis, for the source with spin measurements
   track::EkfConfig ekf;
+  track::InitConfig init;  ///< the filter's initialisation (its spin prior)
 };
 
 /// Error statistics of bounce predictions.
@@ -95,7 +97,8 @@ RealFlightEval evaluateRealFlights(const std::vector<io::MeasuredFlight>& flight
                                    const physics::Environment& environment,
                                    const std::vector<double>& horizons_ms, double init_ms,
                                    double position_sigma_m, const track::EkfConfig& ekf = {},
-                                   double z_offset_m = 0.02, double spin_sigma_radps = 0.0);
+                                   double z_offset_m = 0.02, double spin_sigma_radps = 0.0,
+                                   const track::InitConfig& init = {});
 
 /// The update-rate figure (the paper's Fig. 4): bounce error and timing spread against rate.
 void drawRateStudy(const TrackingEvalResult& result, const std::filesystem::path& png);
