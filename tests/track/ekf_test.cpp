@@ -144,9 +144,27 @@ TEST(Ekf, GatesOutliersAndRejectsBadInput) {
   EXPECT_EQ(ekf.updatePosition(t, Vec3(std::nan(""), 0, 0), Mat3::Identity() * 1e-6),
             UpdateResult::BadInput);
   EXPECT_EQ(ekf.updatePosition(t, truth.p_m, -Mat3::Identity()), UpdateResult::BadInput);
+  Mat3 lopsided = Mat3::Identity() * 1e-6;  // positive definite in its lower triangle only
+  lopsided(0, 1) = 5e-6;
+  EXPECT_EQ(ekf.updatePosition(t, truth.p_m, lopsided), UpdateResult::BadInput);
   EXPECT_EQ(ekf.updatePosition(t, truth.p_m, Mat3::Identity() * 1e-6), UpdateResult::Accepted);
   EXPECT_EQ(ekf.updatePosition(t - 0.001, truth.p_m, Mat3::Identity() * 1e-6),
             UpdateResult::BadInput);  // older than the estimate
+}
+
+// A window no single flight explains (the second half of it from another flight, as across a
+// racket hit) fails the fit, and a measurement that is not finite is an error.
+TEST(Initialisation, FailsOnAWindowNoFlightExplains) {
+  const physics::Propagator prop{physics::Environment{}};
+  std::mt19937_64 rng(4);
+  auto m = measure(prop, serve(), 0.0025, 8, 0.001, rng);
+  EXPECT_TRUE(fitInitialState(prop, m).ok);
+  for (std::size_t i = 4; i < m.size(); ++i) m[i].p_m.x() -= 0.05 * double(i - 3);  // a return
+  EXPECT_FALSE(fitInitialState(prop, m).ok);
+  m[2].p_m.y() = std::nan("");
+  EXPECT_THROW((void)fitInitialState(prop, m), Error);
+  BallTracker tracker;
+  EXPECT_THROW((void)tracker.accept(m[2]), Error);
 }
 
 TEST(Prediction, BounceMatchesThePropagatorAndItsSpread) {

@@ -79,6 +79,10 @@ UpdateResult BallEkf::update(double t_s, int block, const Vec3& z, const Mat3& R
   if (!initialised_) return UpdateResult::NotInitialised;
   if (!z.allFinite() || !R.allFinite() || !std::isfinite(t_s)) return UpdateResult::BadInput;
   if (t_s < est_.t_s - 1e-9) return UpdateResult::BadInput;  // the filter cannot go back
+  // A covariance must be symmetric (the Cholesky test reads one triangle only) and positive
+  // definite.
+  if ((R - R.transpose()).cwiseAbs().maxCoeff() > 1e-9 * R.cwiseAbs().maxCoeff())
+    return UpdateResult::BadInput;
   const Eigen::LLT<Mat3> llt_r(R);
   if (llt_r.info() != Eigen::Success) return UpdateResult::BadInput;
   predict(t_s);

@@ -61,6 +61,10 @@ InitResult fitInitialState(const physics::Propagator& prop, const std::vector<Me
   if (m.size() < 2) throw Error("initialisation needs at least 2 measurements");
   for (std::size_t i = 1; i < m.size(); ++i)
     if (m[i].t_s <= m[i - 1].t_s) throw Error("initialisation: measurement times must increase");
+  for (const auto& mi : m)
+    if (!std::isfinite(mi.t_s) || !mi.p_m.allFinite() || !mi.cov_p_m2.allFinite() ||
+        (mi.v_mps && !mi.v_mps->allFinite()) || (mi.w_radps && !mi.w_radps->allFinite()))
+      throw Error("initialisation: a measurement that is not finite");
   auto* cost = new FitCost{&prop, &m, {}, {}, {}, cfg.spin_prior_radps};
   int n_res = 3;
   for (const auto& mi : m) {
@@ -118,6 +122,10 @@ InitResult fitInitialState(const physics::Propagator& prop, const std::vector<Me
     sum2 += (s.p_m - mi.p_m).squaredNorm();
   }
   out.rms_m = std::sqrt(sum2 / double(m.size()));
+  double var = 0;
+  for (const auto& mi : m) var += mi.cov_p_m2.trace() / 3.0;
+  const double sigma_m = std::sqrt(var / double(m.size()));
+  if (!(out.rms_m <= cfg.max_rms_sigmas * sigma_m)) out.ok = false;
   return out;
 }
 

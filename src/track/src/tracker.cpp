@@ -1,5 +1,7 @@
 #include "rallies/track/tracker.hpp"
 
+#include <cmath>
+
 #include "rallies/core/error.hpp"
 
 namespace rallies::track {
@@ -31,6 +33,8 @@ void BallTracker::startSegment(const Measurement& m) {
 }
 
 Accepted BallTracker::accept(const Measurement& m) {
+  if (!std::isfinite(m.t_s) || !m.p_m.allFinite() || !m.cov_p_m2.allFinite())
+    throw Error("tracker: a measurement that is not finite");
   if (any_ && m.t_s <= last_t_s_) throw Error("tracker: measurement times must increase");
   const bool gap = any_ && m.t_s - last_t_s_ > config_.max_gap_s;
   const bool first = !any_;

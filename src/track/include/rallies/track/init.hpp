@@ -26,6 +26,10 @@ struct InitConfig {
   /// hardly show the spin.
   double spin_prior_radps = 150.0;
   int max_iterations = 50;
+  /// The fit fails (InitResult::ok false) when its position residual RMS exceeds this many of
+  /// the measurements' own position sigmas (RMS over them): a window that spans a racket hit,
+  /// or holds a false measurement, that no single flight explains.
+  double max_rms_sigmas = 5.0;
 };
 
 struct InitResult {
@@ -36,7 +40,8 @@ struct InitResult {
 };
 
 /// Fits the state at `measurements.front().t_s`. Needs at least 2 measurements in time order
-/// (with two, the spin prior makes the problem determined).
+/// (with two, the spin prior makes the problem determined); a measurement that is not finite is
+/// an Error.
 InitResult fitInitialState(const physics::Propagator& prop,
                            const std::vector<Measurement>& measurements,
                            const InitConfig& config = {});

@@ -38,6 +38,7 @@ class BallTracker {
  public:
   explicit BallTracker(physics::Environment env = {}, TrackerConfig config = {});
 
+  /// The next measurement (times increasing, position finite: Error otherwise).
   Accepted accept(const Measurement& m);
   void reset();
 
