@@ -72,8 +72,8 @@ void run(const TrackingArgs& a) {
   std::optional<eval::RealFlightEval> real_spin;
   if (!a.real.empty()) {
     const auto flights = io::readSpinDoeTrajectories(a.real);
-    real = eval::evaluateRealFlights(flights, cfg.environment, {50, 100, 150}, 20.0, 0.003,
-                                     cfg.ekf, 0.02, 0.0, cfg.init);
+    real = eval::evaluateRealFlights(flights, cfg.environment, {50, 100, 150}, 20.0, 0.003, cfg.ekf,
+                                     0.02, 0.0, cfg.init);
     real_spin = eval::evaluateRealFlights(flights, cfg.environment, {50, 100, 150}, 20.0, 0.003,
                                           cfg.ekf, 0.02, 10.0, cfg.init);
   }
@@ -82,9 +82,14 @@ void run(const TrackingArgs& a) {
       eval::MeasurementSource::EventPositionVelocity, eval::MeasurementSource::EventPosition,
       eval::MeasurementSource::FramePosition, eval::MeasurementSource::EventPositionVelocitySpin};
   if (a.json) {
-    nlohmann::json j{{"segments", res.segments}, {"lab", a.lab},         {"preset", a.preset},
-                     {"seed", a.seed},           {"rate_hz", a.rate_hz}, {"mismatch", a.mismatch},
-                     {"spin_prior_radps", a.spin_prior_radps}, {"wall_s", res.wall_s}};
+    nlohmann::json j{{"segments", res.segments},
+                     {"lab", a.lab},
+                     {"preset", a.preset},
+                     {"seed", a.seed},
+                     {"rate_hz", a.rate_hz},
+                     {"mismatch", a.mismatch},
+                     {"spin_prior_radps", a.spin_prior_radps},
+                     {"wall_s", res.wall_s}};
     for (int s = 0; s < eval::kMeasurementSources; ++s) {
       for (std::size_t i = 0; i < res.init_ms.size(); ++i)
         for (std::size_t h = 0; h < res.horizons_ms.size(); ++h) {

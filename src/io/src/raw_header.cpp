@@ -173,9 +173,10 @@ RawFormat rawFormat(const RawHeader& header, const std::string& source) {
     // Bounded so that base + decoded time cannot overflow (2^62 us: about 146,000 years).
     constexpr long long kMaxBase = 1LL << 62;
     if (!parseInt(*tb, v) || v < 0 || v > kMaxBase) {
-      throw Error(fmt::format("{}: header: bad time_base_us '{}' (a whole number of us from 0 to "
-                              "2^62)",
-                              source, *tb));
+      throw Error(
+          fmt::format("{}: header: bad time_base_us '{}' (a whole number of us from 0 to "
+                      "2^62)",
+                      source, *tb));
     }
     f.time_base_us = v;
   }

@@ -42,8 +42,8 @@ struct EventFileInfo {
   /// EVT 2.1: the header gives no byte order and none was asked for, so it was read from the
   /// data (evt21::guessLegacyByteOrder; normal when the data do not tell).
   bool byte_order_from_data = false;
-  TimeUs time_base_us = 0;         ///< RAW `time_base_us` key, added to every time
-  std::uint64_t data_offset = 0;   ///< RAW, DAT: first byte after the header
+  TimeUs time_base_us = 0;        ///< RAW `time_base_us` key, added to every time
+  std::uint64_t data_offset = 0;  ///< RAW, DAT: first byte after the header
   std::uint64_t file_bytes = 0;
 };
 
