@@ -302,12 +302,13 @@ void runDetectorBounces(const DetectorBouncesArgs& a) {
     for (const auto& r : a.recordings) args += " " + r;
     std::cout << fmt::format(
         "Command: `rallies eval detector-bounces{} --model {} --placement {} --init-ms {} "
-        "--horizons-ms {} --md` ({} recordings, {} table bounces with at least {:g} ms of flight "
+        "--horizons-ms {}{} --md` ({} recordings, {} table bounces with at least {:g} ms of flight "
         "before them; crops placed {}; {} detector measurements in {} ticks at 400 Hz, 3D "
         "position error {:.1f} +- {:.1f} mm (median {:.1f}), velocity error {:.2f} +- {:.2f} "
         "m/s; the filter's drag and Magnus off by {:.0f} %; {:.0f} s)\n\n",
-        args, a.model, a.placement, join(a.init_ms), join(a.horizons_ms), res.recordings,
-        res.segments, res.min_flight_ms,
+        args, a.model, a.placement, join(a.init_ms), join(a.horizons_ms),
+        a.physics.empty() ? std::string() : " --physics " + a.physics, res.recordings, res.segments,
+        res.min_flight_ms,
         a.placement == "truth"
             ? std::string("around the true ball plus up to 12 px of error")
             : fmt::format("where the tracker predicts the ball ({} full-frame searches)",
