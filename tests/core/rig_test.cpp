@@ -120,6 +120,7 @@ TEST(RigParse, WrongLengthIntrinsics) {
                  "cameras[1].intrinsics: expected 4 numbers, got 3");
   expectRigError(withLine(7, "    distortion: [-0.08, 0.05]"), 7, "expected 4 numbers, got 2");
   expectRigError(withLine(5, "    resolution: [1280.5, 720]"), 5, "two positive integers");
+  expectRigError(withLine(5, "    resolution: [3000000000, 720]"), 5, "at most 65535");
 }
 
 TEST(RigParse, RotationNotOrthonormal) {

@@ -13,6 +13,7 @@
 #include "rallies/label/labeller.hpp"
 #include "rallies/sim/preset.hpp"
 #include "rallies/sim/recording.hpp"
+#include "rallies/sim/truth.hpp"
 #include "rallies/test_support/temp_dir.hpp"
 
 namespace rallies::label {
@@ -103,6 +104,24 @@ TEST_F(LabelPipeline, LabelsMatchTheTruth) {
   EXPECT_GT(all.recall(), 0.9);
   EXPECT_GT(all.precision(), 0.99);
   EXPECT_LT(ck.triangulation_error_mm.mean, 3.0);
+  // The points' covariances against their errors: about 3 on average (3 dof) for a consistent
+  // covariance, 4 times that with the detection sigma applied twice.
+  {
+    const sim::TruthBall ball(io::readTable(dir_ / "truth.h5", "ball"));
+    double nees = 0;
+    int n = 0;
+    for (const auto& p : res.points) {
+      if (!ball.covers(p.t_us)) continue;
+      const Vec3 e = p.p_m - ball.at(p.t_us).p_m;
+      nees += e.dot(p.cov_m2.ldlt().solve(e));
+      ++n;
+    }
+    ASSERT_GT(n, 50);
+    // (Measured: 1.4 here, the detections' errors somewhat below the assumed 0.5 px; 5.5 with
+    // the sigma applied twice.)
+    EXPECT_LT(nees / n, 4.0);
+    EXPECT_GT(nees / n, 0.3);
+  }
   // Every miss and false candidate is listed.
   std::size_t misses = 0, falses = 0;
   for (const auto& e : ck.detection_errors)
@@ -222,7 +241,30 @@ TEST(LabelConfigFile, ReadsValuesAndRejectsMistakes) {
   EXPECT_NE(error("fit: {degree: 5}\n").find("degree"), std::string::npos);
   EXPECT_NE(error("detector: {hue_min: 40, hue_max: 10}\n").find("hue"), std::string::npos);
   EXPECT_NE(error("label_rate_hz: 0\n").find("label_rate_hz"), std::string::npos);
+  // A value out of range names its line and key.
+  EXPECT_NE(error("contacts: auto\ntriangulation:\n  robust: true\n  inlier_px: 500\n")
+                .find("bad.yaml:4: triangulation.inlier_px: value 500 out of range"),
+            std::string::npos);
+  EXPECT_NE(error("roi_margin_px: 6000\n").find("bad.yaml:1: roi_margin_px: value 6000"),
+            std::string::npos);
+  EXPECT_NE(error("visibility_margin_px: -100000\n").find("visibility_margin_px"),
+            std::string::npos);
+  EXPECT_NE(error("fit: {degree: 2}\nfit: {degree: 3}\n").find("bad.yaml:2: key 'fit' given twice"),
+            std::string::npos);
+  // Empty, or comments only: the defaults.
+  EXPECT_EQ(parseLabelConfig("# nothing set\n", "empty.yaml").fit.degree, LabelConfig{}.fit.degree);
   EXPECT_THROW((void)loadLabelConfig("/nonexistent/label.yaml"), Error);
+  // From a file, the lines are the file's own (comments included).
+  const test_support::TempDir tmp("label_config");
+  const auto file = tmp.path() / "c.yaml";
+  std::ofstream(file) << "# one\n# two\n\n# four\ntriangulation:\n  # six\n  inlier_px: 500\n";
+  try {
+    (void)loadLabelConfig(file);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("c.yaml:7: triangulation.inlier_px"), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(Visibility, TheTableHidesABallBelowItFromACameraAbove) {

@@ -1,5 +1,6 @@
 #include "rallies/core/config.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -23,12 +24,39 @@ Node Node::loadFile(const std::filesystem::path& file) {
   return parse(readTextFile(file, "config file"), file.string());
 }
 
+namespace {
+
+// A key given twice in one mapping: YAML forbids it, yaml-cpp keeps both and reads the first.
+void rejectDuplicateKeys(const YAML::Node& node, const std::string& source) {
+  if (node.IsSequence()) {
+    for (const auto& child : node) rejectDuplicateKeys(child, source);
+    return;
+  }
+  if (!node.IsMap()) return;
+  std::vector<std::string> seen;
+  for (auto it = node.begin(); it != node.end(); ++it) {
+    if (it->first.IsScalar()) {
+      const std::string key = it->first.Scalar();
+      if (std::find(seen.begin(), seen.end(), key) != seen.end())
+        throw Error(source + ":" + std::to_string(it->first.Mark().line + 1) + ": key '" + key +
+                    "' given twice");
+      seen.push_back(key);
+    }
+    rejectDuplicateKeys(it->second, source);
+  }
+}
+
+}  // namespace
+
 Node Node::parse(const std::string& text, const std::string& source) {
   try {
     YAML::Node root = YAML::Load(text);
+    // An empty file (or one of comments only) is an empty mapping: every value its default.
+    if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
     if (!root.IsMap()) {
       throw Error(source + ": expected a YAML mapping at the top level");
     }
+    rejectDuplicateKeys(root, source);
     return Node(root, "", source);
   } catch (const YAML::Exception& e) {
     throw Error(source + ":" + std::to_string(e.mark.line + 1) + ": invalid YAML: " + e.msg);
@@ -133,6 +161,11 @@ std::vector<double> Node::asDoubles(std::size_t expected) const {
 Vec3 Node::asVec3() const {
   const auto v = asDoubles(3);
   return {v[0], v[1], v[2]};
+}
+
+double Node::numberInRange(const std::string& key, double fallback, double lo, double hi) const {
+  const auto n = get(key);
+  return n ? inRange(*n, n->asDouble(), lo, hi) : fallback;
 }
 
 double Node::number(const std::string& key, double fallback) const {

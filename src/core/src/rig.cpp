@@ -44,8 +44,9 @@ CameraModel parseCamera(const config::Node& n) {
     n["kind"].fail("expected 'event' or 'frame', got '" + kind + "'");
   }
   const auto res = n["resolution"].asDoubles(2);
-  if (res[0] != std::floor(res[0]) || res[1] != std::floor(res[1]) || res[0] <= 0 || res[1] <= 0) {
-    n["resolution"].fail("expected two positive integers [width, height]");
+  if (res[0] != std::floor(res[0]) || res[1] != std::floor(res[1]) || res[0] <= 0 || res[1] <= 0 ||
+      res[0] > 65535 || res[1] > 65535) {
+    n["resolution"].fail("expected two positive integers [width, height], at most 65535");
   }
   c.width_px = static_cast<int>(res[0]);
   c.height_px = static_cast<int>(res[1]);

@@ -97,12 +97,10 @@ LabelConfig parseLabelConfig(const std::string& text, const std::string& source)
   c.black_level_dn = root.number("black_level_dn", c.black_level_dn);
   if (const auto t = root.get("triangulation")) {
     t->allowKeys({"inlier_px", "min_views", "sigma_px", "robust"});
-    c.triangulation.inlier_px =
-        config::inRange(*t, t->number("inlier_px", c.triangulation.inlier_px), 0.1, 100);
+    c.triangulation.inlier_px = t->numberInRange("inlier_px", c.triangulation.inlier_px, 0.1, 100);
     c.triangulation.min_views = t->integer("min_views", c.triangulation.min_views);
     if (c.triangulation.min_views < 2) t->fail("min_views must be at least 2");
-    c.detection_sigma_px =
-        config::inRange(*t, t->number("sigma_px", c.detection_sigma_px), 0.01, 10);
+    c.detection_sigma_px = t->numberInRange("sigma_px", c.detection_sigma_px, 0.01, 10);
     c.triangulation.robust = t->boolean("robust", c.triangulation.robust);
   }
   if (root.has("contacts")) {
@@ -118,18 +116,17 @@ LabelConfig parseLabelConfig(const std::string& text, const std::string& source)
     cd->allowKeys({"break_m", "window", "confirm", "max_gap_ms", "table_band_m", "net_band_m",
                    "min_repeat_ms"});
     auto& d = c.contact_detection;
-    d.break_m = config::inRange(*cd, cd->number("break_m", d.break_m), 1e-4, 1.0);
+    d.break_m = cd->numberInRange("break_m", d.break_m, 1e-4, 1.0);
     d.window = cd->integer("window", d.window);
     if (d.window < 4) cd->fail("window must be at least 4");
     d.confirm = cd->integer("confirm", d.confirm);
     if (d.confirm < 1) cd->fail("confirm must be at least 1");
-    d.max_gap_us = TimeUs(
-        1000 * config::inRange(*cd, cd->number("max_gap_ms", double(d.max_gap_us) / 1000), 1, 1e4));
-    d.table_band_m = config::inRange(*cd, cd->number("table_band_m", d.table_band_m), 0, 1);
-    d.net_band_m = config::inRange(*cd, cd->number("net_band_m", d.net_band_m), 0, 1);
-    d.min_repeat_us = TimeUs(
-        1000 *
-        config::inRange(*cd, cd->number("min_repeat_ms", double(d.min_repeat_us) / 1000), 0, 1000));
+    d.max_gap_us =
+        TimeUs(1000 * cd->numberInRange("max_gap_ms", double(d.max_gap_us) / 1000, 1, 1e4));
+    d.table_band_m = cd->numberInRange("table_band_m", d.table_band_m, 0, 1);
+    d.net_band_m = cd->numberInRange("net_band_m", d.net_band_m, 0, 1);
+    d.min_repeat_us =
+        TimeUs(1000 * cd->numberInRange("min_repeat_ms", double(d.min_repeat_us) / 1000, 0, 1000));
   }
   if (const auto f = root.get("fit")) {
     f->allowKeys({"degree", "min_points", "contact_guard_ms", "outlier_m", "extrapolate_ms"});
@@ -138,13 +135,11 @@ LabelConfig parseLabelConfig(const std::string& text, const std::string& source)
     if (d.degree < 1 || d.degree > 3) f->fail("degree must be 1, 2 or 3");
     d.min_points = f->integer("min_points", d.min_points);
     if (d.min_points < 3) f->fail("min_points must be at least 3");
-    d.contact_guard_us = TimeUs(
-        1000 * config::inRange(*f, f->number("contact_guard_ms", double(d.contact_guard_us) / 1000),
-                               0, 100));
-    d.outlier_m = config::inRange(*f, f->number("outlier_m", d.outlier_m), 1e-4, 10);
-    d.extrapolate_us = TimeUs(
-        1000 *
-        config::inRange(*f, f->number("extrapolate_ms", double(d.extrapolate_us) / 1000), 0, 1000));
+    d.contact_guard_us =
+        TimeUs(1000 * f->numberInRange("contact_guard_ms", double(d.contact_guard_us) / 1000, 0, 100));
+    d.outlier_m = f->numberInRange("outlier_m", d.outlier_m, 1e-4, 10);
+    d.extrapolate_us =
+        TimeUs(1000 * f->numberInRange("extrapolate_ms", double(d.extrapolate_us) / 1000, 0, 1000));
   }
   if (root.has("velocity")) {
     const auto s = root["velocity"].asString();
@@ -161,16 +156,17 @@ LabelConfig parseLabelConfig(const std::string& text, const std::string& source)
     c.label_period_us = TimeUs(std::llround(1e6 / hz));
   }
   c.roi_tracking = root.boolean("roi_tracking", c.roi_tracking);
-  c.roi_margin_px = config::inRange(root, root.number("roi_margin_px", c.roi_margin_px), 0, 5000);
-  c.visibility_margin_px = root.number("visibility_margin_px", c.visibility_margin_px);
+  c.roi_margin_px = root.numberInRange("roi_margin_px", c.roi_margin_px, 0, 5000);
+  // Negative: a ball this far outside the image still counts as visible (its disc reaches in).
+  c.visibility_margin_px =
+      root.numberInRange("visibility_margin_px", c.visibility_margin_px, -100, 1000);
   if (const auto sp = root.get("spin")) readSpin(*sp, c.spin);
   return c;
 }
 
 LabelConfig loadLabelConfig(const fs::path& file) {
   if (!fs::exists(file)) throw Error("label config '" + file.string() + "' does not exist");
-  const auto n = config::Node::loadFile(file);
-  return parseLabelConfig(YAML::Dump(n.raw()), file.string());
+  return parseLabelConfig(config::readTextFile(file, "label config"), file.string());
 }
 
 std::vector<ContactEstimate> readRecordingContacts(const fs::path& dir) {
@@ -487,7 +483,7 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
         TrackPoint p;
         p.t_us = T + res.exposure_us / 2;
         p.p_m = tr.p_m;
-        p.cov_m2 = tr.cov_m2 * cfg.detection_sigma_px * cfg.detection_sigma_px;
+        p.cov_m2 = tr.cov_m2;  // already in m^2: the observations carry their sigma
         p.views = tr.views;
         p.rms_px = tr.rms_px;
         res.points.push_back(p);

@@ -20,7 +20,8 @@ class Node {
 
   /// Parses a file; throws Error if it cannot be read or is not valid YAML.
   static Node loadFile(const std::filesystem::path& file);
-  /// Parses text; `source` names it in errors.
+  /// Parses text; `source` names it in errors. The top level must be a mapping (an empty text
+  /// is an empty one); a key given twice in a mapping is an error.
   static Node parse(const std::string& text, const std::string& source);
 
   [[nodiscard]] bool has(const std::string& key) const;
@@ -43,6 +44,10 @@ class Node {
 
   /// Shorthands for an optional child with a default.
   [[nodiscard]] double number(const std::string& key, double fallback) const;
+  /// An optional number that must lie in [lo, hi]; out of range fails naming the key's line
+  /// and path.
+  [[nodiscard]] double numberInRange(const std::string& key, double fallback, double lo,
+                                     double hi) const;
   [[nodiscard]] int integer(const std::string& key, int fallback) const;
   [[nodiscard]] std::string string(const std::string& key, const std::string& fallback) const;
   [[nodiscard]] bool boolean(const std::string& key, bool fallback) const;
