@@ -100,10 +100,17 @@ std::vector<eval::AnswerAgreement> realCropsAgreement(
 void runEvalBaselines(const BaselinesArgs& a) {
   if (!a.real_crops_model.empty() && a.real_crops.empty())
     throw Error("eval baselines: --real-crops-model needs --real-crops DIR");
-  std::optional<detect::Detector> cnn;
-  if (!a.model.empty()) cnn.emplace(loadModel(a.model, a.backend, a.threads));
   if (a.recordings.empty() && a.real_crops.empty())
     throw Error("eval baselines: give recordings, --real-crops DIR, or both");
+  for (const auto& m : a.methods) (void)detect::makeBaseline(m, {64, 64});  // unknown: Error
+  std::optional<detect::Detector> cnn;
+  if (!a.model.empty()) {
+    cnn.emplace(loadModel(a.model, a.backend, a.threads));
+    if (cnn->config().in_channels != 2)
+      throw Error(a.model +
+                  ": recordings need a 2-channel surface model (a real-crop model goes "
+                  "with --real-crops-model)");
+  }
   const bool with_recordings = !a.recordings.empty();
   const auto recs =
       with_recordings ? expandRecordings(a.recordings) : std::vector<std::filesystem::path>{};

@@ -80,6 +80,8 @@ void runRealCrops(const RealCropsArgs& a) {
           p.answer.r_px, p.answer.vx_px_per_ms, p.answer.vy_px_per_ms, p.answer.confidence,
           p.centroid_x_px, p.centroid_y_px);
     }
+    out.close();
+    if (!out) throw Error(a.per_crop + ": write failed");
   }
   if (!a.png.empty()) writeRealCropsFigure(a, crops, r);
   std::vector<eval::RealCropRecording> recs;

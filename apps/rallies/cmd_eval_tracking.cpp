@@ -52,6 +52,18 @@ std::string cell(const eval::BounceErrors& b) {
                      b.dt_ms_mean, b.dt_ms_std);
 }
 
+// The options of `a` that differ from their defaults (beyond those always printed), for the
+// markdown's command line, so that it reproduces the run.
+std::string nonDefaultOptions(const TrackingArgs& a) {
+  const TrackingArgs d;
+  std::string out;
+  if (a.rate_hz != d.rate_hz) out += fmt::format(" --rate {}", a.rate_hz);
+  if (a.mismatch != d.mismatch) out += fmt::format(" --mismatch {}", a.mismatch);
+  if (a.spin_prior_radps != d.spin_prior_radps)
+    out += fmt::format(" --spin-prior {}", a.spin_prior_radps);
+  return out;
+}
+
 void run(const TrackingArgs& a) {
   if (a.lab != "A" && a.lab != "B") throw Error("--lab must be A or B, got '" + a.lab + "'");
   const std::filesystem::path config_dir = RALLIES_CONFIG_DIR;
@@ -133,11 +145,8 @@ void run(const TrackingArgs& a) {
         "event-camera measurements at {:.0f} Hz; truth drag and Magnus off by {:.0f} %; spin "
         "measurements with {:.0f} rad/s noise per axis; {:.0f} s)\n\n",
         a.lab, a.preset, a.segments, a.seed, a.pixel_noise_px, a.velocity_noise_px_per_ms,
-        a.spin_prior_radps == track::InitConfig{}.spin_prior_radps
-            ? std::string()
-            : fmt::format(" --spin-prior {}", a.spin_prior_radps),
-        a.real.empty() ? "" : " --real " + a.real, res.segments, a.rate_hz, 100 * a.mismatch,
-        cfg.spin_sigma_radps, res.wall_s);
+        nonDefaultOptions(a), a.real.empty() ? "" : " --real " + a.real, res.segments, a.rate_hz,
+        100 * a.mismatch, cfg.spin_sigma_radps, res.wall_s);
     std::cout
         << "| measurements | bounce error, 100 ms ahead (cm) | Delta T (ms) | paper: RMSE (cm) | "
            "paper: Delta T (ms) |\n|---|---|---|---|---|\n";
@@ -147,9 +156,12 @@ void run(const TrackingArgs& a) {
       if (i10 >= res.init_ms.size() || h100 >= res.horizons_ms.size()) break;
       const auto& b = res.table[std::size_t(s)][i10][h100];
       std::cout << fmt::format(
-          "| {} | {:.1f} +- {:.1f} (RMSE {:.1f}) | {:+.1f} +- {:.1f} | {} | {} |\n",
-          eval::toString(sources[s]), b.error_cm_mean, b.error_cm_std, b.rmse_cm, b.dt_ms_mean,
-          b.dt_ms_std, paper[s][0], paper[s][1]);
+          "| {} | {} | {} | {} | {} |\n", eval::toString(sources[s]),
+          b.n ? fmt::format("{:.1f} +- {:.1f} (RMSE {:.1f})", b.error_cm_mean, b.error_cm_std,
+                            b.rmse_cm)
+              : "- (no prediction)",
+          b.n ? fmt::format("{:+.1f} +- {:.1f}", b.dt_ms_mean, b.dt_ms_std) : "-", paper[s][0],
+          paper[s][1]);
     }
     std::cout << "\nBounce error (cm, mean +- std) by initialisation interval and horizon:\n\n| "
                  "measurements | init (ms) |";
@@ -162,7 +174,8 @@ void run(const TrackingArgs& a) {
         std::cout << fmt::format("| {} | {:.0f} |", eval::toString(sources[s]), res.init_ms[i]);
         for (std::size_t h = 0; h < res.horizons_ms.size(); ++h) {
           const auto& b = res.table[std::size_t(s)][i][h];
-          std::cout << fmt::format(" {:.1f} +- {:.1f} |", b.error_cm_mean, b.error_cm_std);
+          std::cout << (b.n ? fmt::format(" {:.1f} +- {:.1f} |", b.error_cm_mean, b.error_cm_std)
+                            : std::string(" - |"));
         }
         std::cout << "\n";
       }
@@ -170,13 +183,14 @@ void run(const TrackingArgs& a) {
         << "\nUpdate rate (10 ms initialisation, 100 ms ahead):\n\n| rate (Hz) | pos + vel (cm) "
            "| pos + vel Delta T (ms) | pos only (cm) | pos only Delta T (ms) |\n"
            "|---|---|---|---|---|\n";
+    const auto mdCells = [](const eval::BounceErrors& b) {
+      if (b.n == 0) return std::string(" - | - |");
+      return fmt::format(" {:.1f} +- {:.1f} | {:+.1f} +- {:.1f} |", b.error_cm_mean, b.error_cm_std,
+                         b.dt_ms_mean, b.dt_ms_std);
+    };
     for (const auto& r : res.rates)
-      std::cout << fmt::format(
-          "| {:.0f} | {:.1f} +- {:.1f} | {:+.1f} +- {:.1f} | {:.1f} +- {:.1f} | "
-          "{:+.1f} +- {:.1f} |\n",
-          r.rate_hz, r.position_velocity.error_cm_mean, r.position_velocity.error_cm_std,
-          r.position_velocity.dt_ms_mean, r.position_velocity.dt_ms_std, r.position.error_cm_mean,
-          r.position.error_cm_std, r.position.dt_ms_mean, r.position.dt_ms_std);
+      std::cout << fmt::format("| {:.0f} |{}{}\n", r.rate_hz, mdCells(r.position_velocity),
+                               mdCells(r.position));
     if (real) {
       std::cout << fmt::format(
           "\nReal SpinDOE flights ({} of {} usable; measured positions with sigma {:.1f} mm "
@@ -307,8 +321,13 @@ void runDetectorBounces(const DetectorBouncesArgs& a) {
         "position error {:.1f} +- {:.1f} mm (median {:.1f}), velocity error {:.2f} +- {:.2f} "
         "m/s; the filter's drag and Magnus off by {:.0f} %; {:.0f} s)\n\n",
         args, a.model, a.placement, join(a.init_ms), join(a.horizons_ms),
-        a.physics.empty() ? std::string() : " --physics " + a.physics, res.recordings, res.segments,
-        res.min_flight_ms,
+        (a.physics.empty() ? std::string() : " --physics " + a.physics) +
+            (a.mismatch != DetectorBouncesArgs{}.mismatch
+                 ? fmt::format(" --mismatch {}", a.mismatch)
+                 : std::string()) +
+            (a.seed != DetectorBouncesArgs{}.seed ? fmt::format(" --seed {}", a.seed)
+                                                  : std::string()),
+        res.recordings, res.segments, res.min_flight_ms,
         a.placement == "truth"
             ? std::string("around the true ball plus up to 12 px of error")
             : fmt::format("where the tracker predicts the ball ({} full-frame searches)",
@@ -397,8 +416,9 @@ void addEvalTrackingCommand(CLI::App& eval) {
                 "Share by which the truth's drag (up) and Magnus (down) constants differ")
       ->check(CLI::Range(0.0, 0.5));
   c->add_option("--pixel-noise", a->pixel_noise_px,
-                "Detection noise per axis (px; default: the paper's 0.75 px MAE)")
-      ->check(CLI::Range(0.0, 100.0));
+                "Detection noise per axis (px; default: the paper's 0.75 px MAE; above 0: the "
+                "triangulation weighs the cameras by it)")
+      ->check(CLI::Range(1e-3, 100.0));
   c->add_option("--velocity-noise", a->velocity_noise_px_per_ms,
                 "Image-velocity noise per axis (px/ms; default: the paper's 0.93 px/ms MAE)")
       ->check(CLI::Range(0.0, 100.0));

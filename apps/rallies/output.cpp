@@ -13,12 +13,15 @@ namespace rallies::cli {
 void emitJson(const nlohmann::json& j, const std::string& file) {
   const std::string text = j.dump(2) + "\n";
   if (file.empty()) {
-    std::fwrite(text.data(), 1, text.size(), stdout);
+    if (std::fwrite(text.data(), 1, text.size(), stdout) != text.size() || std::fflush(stdout) != 0)
+      throw Error("cannot write the JSON report to the standard output");
     return;
   }
   std::ofstream out(file);
   if (!out) throw Error("cannot write '" + file + "'");
   out << text;
+  out.close();
+  if (!out) throw Error("cannot write '" + file + "'");
 }
 
 nlohmann::json readJsonFile(const std::string& file) {

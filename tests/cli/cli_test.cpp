@@ -255,6 +255,20 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
         "--interior-thinning");
   fails({"eval", "baselines"}, "give recordings, --real-crops DIR, or both");
   fs::create_directories(dir_ / "crops");
+  fails({"eval", "baselines", "--methods", "kalman", "--real-crops", (dir_ / "crops").string()},
+        "kalman");
+  fails({"eval", "tracking", "--pixel-noise", "0"}, "--pixel-noise");
+  fails({"convert", bad_rig.string(), (dir_ / "o.h5").string(), "--evt21-byte-order", "big"},
+        "--evt21-byte-order");
+  if (fs::exists("/dev/full")) {
+    // A report that cannot be written is an error, not a silent success.
+    const std::string cmd = quoted(RALLIES_BIN) + " rig show " +
+                            quoted((fs::path(RALLIES_SOURCE_DIR) / "configs/lab_a.yaml").string()) +
+                            " --json > /dev/full 2> /dev/null";
+    const int status = std::system(cmd.c_str());
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1) << status;
+  }
+  fs::create_directories(dir_ / "crops");
   fails({"eval", "sim-vs-real", "--real", (dir_ / "crops").string(), "--sensor-ranges",
          bad_ranges.string()},
         "contrast: low end 0.5 is above the high end 0.2");

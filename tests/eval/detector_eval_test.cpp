@@ -488,6 +488,26 @@ TEST(DetectorEval, CameraDrawsAreTheRecordingsSensors) {
   EXPECT_DOUBLE_EQ(draws[0].cutoff_hz, s.cutoff_hz);
   EXPECT_DOUBLE_EQ(draws[0].refractory_us, double(s.refractory_us));
   EXPECT_EQ(draws[0].metrics.windows, r.per_recording.at(0).second.windows);
+  // Two recordings of one name (rally_00000 of two data sets): each camera named by its parent
+  // folder too, and joined with its own recording's sensor; a trailing separator changes nothing.
+  {
+    const test_support::TempDir tmp_twin("camera_draws_twin");
+    const fs::path twin =
+        test_support::writeShortRecording(tmp_twin.path(), "elite", 4246, {"ev_a1"}, 0.1);
+    ASSERT_EQ(twin.filename(), dir.filename());
+    const DetectorEvalResult both = evaluateDetector(model, {dir, twin}, cfg);
+    const auto d2 = cameraDraws("A", both, {dir, twin});
+    ASSERT_EQ(d2.size(), 2U);
+    EXPECT_NE(d2[0].camera, d2[1].camera);
+    EXPECT_EQ(d2[0].camera,
+              (dir.parent_path().filename() / dir.filename()).generic_string() + "/ev_a1");
+    const auto twin_sensor = sim::readRecordingInfo(twin).event_sensors.at(0).value();
+    EXPECT_DOUBLE_EQ(d2[0].cutoff_hz, s.cutoff_hz);
+    EXPECT_DOUBLE_EQ(d2[1].cutoff_hz, twin_sensor.cutoff_hz);
+    EXPECT_NE(s.cutoff_hz, twin_sensor.cutoff_hz);
+    const fs::path slash = dir.string() + "/";
+    EXPECT_EQ(evaluateDetector(model, {slash}, cfg).per_recording.at(0).first, "rally_00000/ev_a1");
+  }
   // Recordings other than those evaluated: an error naming the camera.
   const test_support::TempDir tmp_other("camera_draws_other");
   const fs::path other =

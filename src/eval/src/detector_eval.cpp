@@ -34,6 +34,28 @@ double medianOf(std::vector<double> v) {
 
 namespace {
 
+// The recordings' names in the per-camera results: each folder's own name, or, where two of them
+// share it (rally_00000 of two data sets), its parent's and its own. A trailing separator is
+// ignored. Names that still clash are an Error, so that no camera takes another's entry.
+std::vector<std::string> recordingNames(const std::vector<fs::path>& recordings) {
+  const auto base = [](const fs::path& p, int levels) {
+    fs::path q = p.lexically_normal();
+    if (q.filename().empty()) q = q.parent_path();
+    return levels == 1 ? q.filename().string()
+                       : (q.parent_path().filename() / q.filename()).generic_string();
+  };
+  for (int levels = 1; levels <= 2; ++levels) {
+    std::vector<std::string> names;
+    for (const auto& r : recordings) names.push_back(base(r, levels));
+    std::vector<std::string> sorted = names;
+    std::sort(sorted.begin(), sorted.end());
+    if (std::adjacent_find(sorted.begin(), sorted.end()) == sorted.end()) return names;
+  }
+  throw Error(
+      "detector evaluation: two recordings of the same name in folders of the same name; "
+      "give each recording once");
+}
+
 /// Angle between the answer's and the truth's image velocities (deg); 180 for a zero answer.
 double angleErrorDeg(const detect::Detection& a, const detect::BallTarget& t) {
   const double ts = std::hypot(t.vx_px_per_ms, t.vy_px_per_ms);
@@ -150,6 +172,7 @@ DetectorEvalResult evaluateDetector(detect::Detector& model,
         "(the truth's 1 kHz grid), got " +
         std::to_string(cfg.period_us));
   if (recordings.empty()) throw Error("detector evaluation: no recording");
+  const auto names = recordingNames(recordings);
   DetectorEvalResult res;
   Collector total;
   double infer_s = 0;
@@ -213,7 +236,7 @@ DetectorEvalResult evaluateDetector(detect::Detector& model,
         for (std::size_t k = 0; k < n; ++k) {
           const auto& l = *labels[i0 + k];
           DetectorWindow w;
-          w.camera = recordings[r].filename().string() + "/" + cam.camera;
+          w.camera = names[r] + "/" + cam.camera;
           w.t_us = l.t_us;
           w.visible = l.visible;
           w.truth = l.ball;
@@ -260,8 +283,7 @@ DetectorEvalResult evaluateDetector(detect::Detector& model,
                     (double(c) + double(i0 + n) / double(labels.size())) / double(cams.size())) /
                    double(recordings.size()));
       }
-      res.per_recording.emplace_back(recordings[r].filename().string() + "/" + cam.camera,
-                                     col.finish());
+      res.per_recording.emplace_back(names[r] + "/" + cam.camera, col.finish());
       total.merge(col);
     }
   }
@@ -278,7 +300,9 @@ double CameraDraw::lagMs() const {
 std::vector<CameraDraw> cameraDraws(const std::string& lab, const DetectorEvalResult& result,
                                     const std::vector<fs::path>& recordings) {
   std::map<std::string, sim::EventSensorConfig> sensors;
-  for (const auto& rec : recordings) {
+  const auto names = recordingNames(recordings);
+  for (std::size_t ri = 0; ri < recordings.size(); ++ri) {
+    const auto& rec = recordings[ri];
     const auto info = sim::readRecordingInfo(rec, sim::FrameFiles::Optional);
     for (std::size_t k = 0; k < info.event_files.size(); ++k) {
       const auto& name = info.event_files[k].first;
@@ -286,7 +310,7 @@ std::vector<CameraDraw> cameraDraws(const std::string& lab, const DetectorEvalRe
         throw Error("'" + rec.string() + "': camera " + name +
                     " has no sensor entry in recording.yaml (not made by rallies simulate), so "
                     "its draws are unknown");
-      sensors[rec.filename().string() + "/" + name] = *info.event_sensors[k];
+      sensors[names[ri] + "/" + name] = *info.event_sensors[k];
     }
   }
   std::vector<CameraDraw> out;
