@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "rallies/core/error.hpp"
 #include "rallies/physics/contact.hpp"
 #include "rallies/sim/generator.hpp"
 
@@ -81,6 +82,19 @@ TEST(RallyGenerator, ServesFollowTheRules) {
     }
   }
   EXPECT_EQ(serves, 40);
+}
+
+// The lab is built around the ITTF table: physics with another table size is refused.
+TEST(RallyGenerator, RefusesATableOtherThanTheLabs) {
+  physics::Environment env;
+  env.table.length_m = 3.5;
+  EXPECT_THROW(RallyGenerator(preset("elite"), env, 1), Error);
+  env = physics::Environment{};
+  env.table.net_height_m = 0.3;
+  EXPECT_THROW(RallyGenerator(preset("elite"), env, 1), Error);
+  env = physics::Environment{};
+  env.table.net_overhang_m = -0.5;
+  EXPECT_THROW(physics::validate(env), Error);
 }
 
 TEST(RallyGenerator, ServerChangesEveryTwoRallies) {

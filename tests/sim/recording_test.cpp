@@ -301,6 +301,46 @@ TEST_F(RecordingTest, DeterministicBySeed) {
             io::readEventFile(dir_ / "b/events/ev_top.raw").events);
 }
 
+// A camera records the same whichever other cameras are simulated with it: its sensor draw and
+// noise are keyed on its place among the rig's event cameras, not among those chosen.
+TEST_F(RecordingTest, ACameraRecordsTheSameWhateverOthersAreChosen) {
+  auto cfg = smallConfig();
+  CameraModel second = cfg.rig.cameras[0];
+  second.name = "ev_side";
+  second.world_from_camera = lookAt(Vec3(0, -3.0, 1.5), Vec3(0, 0, 0.2));
+  cfg.rig.cameras.push_back(second);
+  cfg.max_duration_s = 0.1;
+  cfg.event_files = EventFileKind::Evt3;
+  cfg.event_cameras = {"ev_top", "ev_side"};
+  writeRecording(cfg, dir_ / "both");
+  cfg.event_cameras = {"ev_side"};
+  writeRecording(cfg, dir_ / "one");
+  const auto both = readRecordingInfo(dir_ / "both"), one = readRecordingInfo(dir_ / "one");
+  ASSERT_EQ(both.event_sensors.size(), 2u);
+  ASSERT_EQ(one.event_sensors.size(), 1u);
+  EXPECT_EQ(both.event_sensors[1]->contrast_on, one.event_sensors[0]->contrast_on);
+  EXPECT_EQ(both.event_sensors[1]->refractory_us, one.event_sensors[0]->refractory_us);
+  EXPECT_EQ(io::readEventFile(dir_ / "both/events/ev_side.raw").events,
+            io::readEventFile(dir_ / "one/events/ev_side.raw").events);
+}
+
+// With a maximum duration, the shots listed are those the recording holds.
+TEST_F(RecordingTest, AShortenedRecordingListsOnlyItsOwnShots) {
+  auto cfg = smallConfig();
+  cfg.max_duration_s = 0.05;  // before the serve's hit: the toss only
+  cfg.event_files = EventFileKind::Evt3;
+  const auto summary = writeRecording(cfg, dir_ / "short");
+  const auto shots = io::readTable(dir_ / "short/truth.h5", "shots");
+  EXPECT_EQ(shots.rows(), summary.shots);
+  const auto ball = io::readTable(dir_ / "short/truth.h5", "ball");
+  const double t_last = ball.at(ball.rows() - 1, ball.column("t_us"));
+  const auto t = shots.column("t_us");
+  for (std::size_t r = 0; r < shots.rows(); ++r) EXPECT_LE(shots.at(r, t), t_last);
+  cfg.max_duration_s = 1.5;
+  const auto longer = writeRecording(cfg, dir_ / "longer");
+  EXPECT_LT(summary.shots, longer.shots);
+}
+
 // Lighting randomisation: a factor per rally, drawn in the range by (seed, rally), written to the
 // metadata, and changing what the cameras see; a bad range fails before anything is written.
 TEST_F(RecordingTest, LightScaleIsDrawnPerRallyAndRecorded) {
@@ -555,6 +595,22 @@ TEST_F(RecordingTest, BadRequestsFailClearly) {
   cfg.max_duration_s = 0.05;
   cfg.event_cameras = {"nope"};
   EXPECT_THROW(writeRecording(cfg, dir_ / "x"), Error);
+  // A frame camera off the shared 200 Hz trigger the event cameras record.
+  cfg = smallConfig();
+  cfg.max_duration_s = 0.05;
+  CameraModel fc = cfg.rig.cameras[0];
+  fc.name = "fr_slow";
+  fc.kind = CameraKind::Frame;
+  fc.frame_rate_hz = 150;
+  fc.exposure_us = 500;
+  cfg.rig.cameras.push_back(fc);
+  cfg.frames = true;
+  try {
+    writeRecording(cfg, dir_ / "y");
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("fr_slow runs at 150"), std::string::npos) << e.what();
+  }
   fs::create_directories(dir_ / "full");
   std::ofstream(dir_ / "full/file") << "x";
   try {

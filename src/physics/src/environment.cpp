@@ -84,6 +84,7 @@ void validate(const Environment& env) {
   if (!(env.table.length_m > 0 && env.table.width_m > 0 && env.table.net_height_m > 0)) {
     throw Error("table dimensions must be positive");
   }
+  if (!(env.table.net_overhang_m >= 0)) throw Error("net.overhang_m must be >= 0");
 }
 
 }  // namespace rallies::physics

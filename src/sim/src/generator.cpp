@@ -251,6 +251,15 @@ RallyGenerator::RallyGenerator(RallyPreset preset, physics::Environment env, std
       propagator_(env_),
       solver_(env_) {
   validate(preset_);
+  // The lab (its rendered table, the players' places, the presets' targets) is built around the
+  // ITTF table: a physics file may change the ball's constants, not the table's size.
+  const TableGeometry ittf;
+  const auto& t = env_.table;
+  if (t.length_m != ittf.length_m || t.width_m != ittf.width_m ||
+      t.net_height_m != ittf.net_height_m || t.net_overhang_m != ittf.net_overhang_m)
+    throw Error(
+        "generator: the simulated lab has the ITTF table (2.74 x 1.525 m, net 0.1525 m); the "
+        "physics' table and net sizes may not differ from it");
   if (!(opt_.sample_dt_s > 0 && opt_.sample_dt_s <= 1e-3 + 1e-15)) {
     throw Error("generator: sample_dt_s must lie in (0, 1 ms]");
   }

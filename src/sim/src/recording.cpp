@@ -189,13 +189,19 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
   const TimeUs t0 = toUs(t_start), t1 = toUs(t_end);
   if (t0 < 0) throw Error("rally starts before time zero");
 
-  // Which event cameras.
-  std::vector<std::size_t> cams;
-  for (std::size_t i : cfg.rig.indicesOf(CameraKind::Event)) {
-    const auto& name = cfg.rig.cameras[i].name;
-    if (cfg.event_cameras.empty() || std::find(cfg.event_cameras.begin(), cfg.event_cameras.end(),
-                                               name) != cfg.event_cameras.end()) {
-      cams.push_back(i);
+  // Which event cameras, and each one's place among the rig's event cameras: its streams (sensor
+  // draw, noise) are keyed on that, so a camera records the same whichever others are chosen.
+  std::vector<std::size_t> cams, cam_keys;
+  {
+    const auto all = cfg.rig.indicesOf(CameraKind::Event);
+    for (std::size_t j = 0; j < all.size(); ++j) {
+      const auto& name = cfg.rig.cameras[all[j]].name;
+      if (cfg.event_cameras.empty() ||
+          std::find(cfg.event_cameras.begin(), cfg.event_cameras.end(), name) !=
+              cfg.event_cameras.end()) {
+        cams.push_back(all[j]);
+        cam_keys.push_back(j);
+      }
     }
   }
   for (const auto& want : cfg.event_cameras) (void)cfg.rig.camera(want);  // unknown name: Error
@@ -205,15 +211,17 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
   std::vector<EventSensorConfig> sensors;
   const EventSensorRanges ranges = cfg.ranges ? *cfg.ranges : labSensorRanges(cfg.lab);
   for (std::size_t k = 0; k < cams.size(); ++k) {
-    std::mt19937_64 rng(mix(mix(cfg.seed, cfg.rally_index), 17 + k));
+    std::mt19937_64 rng(mix(mix(cfg.seed, cfg.rally_index), 17 + cam_keys[k]));
     sensors.push_back(cfg.randomise_sensor ? randomise(cfg.sensor, rng, ranges) : cfg.sensor);
   }
 
   RecordingSummary summary;
   summary.dir = dir;
   summary.duration_s = t_end - t_start;
-  summary.shots = rally.shots.size();
+  // The shots the recording holds (with --max-duration, those before its end).
   for (const auto& s : rally.shots) {
+    if (s.t_s > t_end) continue;
+    ++summary.shots;
     summary.max_speed_mps = std::max(summary.max_speed_mps, s.speed_mps);
     summary.max_spin_rps = std::max(summary.max_spin_rps, s.spin_rps);
   }
@@ -246,6 +254,7 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
                      "wy_radps", "wz_radps", "target_x_m", "target_y_m", "target_z_m"},
                     {}};
     for (const auto& s : rally.shots) {
+      if (s.t_s > t_end) continue;
       shots.addRow({double(toUs(s.t_s)), double(int(s.hitter)), double(int(s.kind)),
                     double(int(s.outcome)), s.speed_mps, s.spin_rps, s.spin_radps.x(),
                     s.spin_radps.y(), s.spin_radps.z(), s.target_m.x(), s.target_m.y(),
@@ -265,6 +274,15 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
       }
     }
     for (const auto& want : cfg.frame_cameras) (void)cfg.rig.camera(want);
+    // The event cameras record the frame trigger: every frame camera must run on it.
+    for (std::size_t i : frame_cams) {
+      const CameraModel& fc = cfg.rig.cameras[i];
+      if (cfg.event_options.trigger_rate_hz > 0 &&
+          std::abs(fc.frame_rate_hz - cfg.event_options.trigger_rate_hz) > 1e-9)
+        throw Error("frame camera " + fc.name + " runs at " + std::to_string(fc.frame_rate_hz) +
+                    " Hz but the shared frame trigger the event cameras record is at " +
+                    std::to_string(cfg.event_options.trigger_rate_hz) + " Hz");
+    }
     fs::create_directories(dir / "frames");
   }
   summary.frame_cameras.resize(frame_cams.size());
@@ -314,7 +332,7 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
   const auto makeCamera = [&](std::size_t k) {
     renderers[k].emplace(cfg.rig.cameras[cams[k]], statics, look);
     return EventCameraSimulation(*renderers[k], scene, sensors[k],
-                                 mix(mix(cfg.seed, cfg.rally_index), 101 + k), t0, t1,
+                                 mix(mix(cfg.seed, cfg.rally_index), 101 + cam_keys[k]), t0, t1,
                                  cfg.event_options);
   };
   const auto cameraDone = [&](std::size_t k, EventCameraRecording&& rec) {
