@@ -107,6 +107,42 @@ TEST(Triangulation, PicksTheConsistentCandidateAmongSeveralPerCamera) {
   EXPECT_FALSE(t.inlier[1]);
 }
 
+// Whatever the robust selection went through, the observations marked inliers are those the
+// returned point was refined from: refining from them alone gives the same point.
+TEST(Triangulation, TheInliersAreWhatThePointWasRefinedFrom) {
+  const auto cams = ring(5);
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::normal_distribution<double> n(0.0, 1.0);
+  int checked = 0;
+  for (int k = 0; k < 3000; ++k) {
+    const Vec3 p(u(rng), 0.6 * u(rng), 0.3 + 0.3 * u(rng));
+    std::vector<Observation> obs;
+    for (std::size_t c = 0; c < cams.size(); ++c) {
+      Observation o{c, *project(cams[c], p) + Vec2(n(rng), n(rng)), 1.0};
+      obs.push_back(o);
+      // Near misses: a second candidate a few pixels off, in some cameras, around the gate.
+      if (u(rng) > 0.0) {
+        const double a = kPi * u(rng), d = 2.5 + 1.5 * u(rng);
+        obs.push_back({c, o.uv_px + d * Vec2(std::cos(a), std::sin(a)), 1.0});
+      }
+    }
+    TriangulationOptions opt;
+    opt.inlier_px = 3.0;
+    const auto t = triangulate(cams, obs, opt);
+    if (!t.ok()) continue;
+    std::vector<Observation> sel;
+    for (std::size_t i = 0; i < obs.size(); ++i)
+      if (t.inlier[i]) sel.push_back(obs[i]);
+    ASSERT_EQ(int(sel.size()), t.views);
+    const auto r = refineTriangulation(cams, sel, triangulateDlt(cams, sel), opt.max_iterations);
+    ASSERT_TRUE(r.ok());
+    EXPECT_LT((r.p_m - t.p_m).norm(), 1e-9) << k;
+    ++checked;
+  }
+  EXPECT_GT(checked, 2500);
+}
+
 TEST(Triangulation, VelocityFromImageVelocities) {
   const auto cams = ring(3);
   const Vec3 p(0.2, -0.1, 0.4);

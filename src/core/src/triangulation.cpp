@@ -182,6 +182,7 @@ Triangulation triangulate(std::span<const CameraModel> cameras, std::span<const 
   }
   if (int(use.size()) < std::max(2, options.min_views)) return out;
 
+  std::vector<std::size_t> refined;  // the observations the returned point is refined from
   for (int round = 0; round < 2; ++round) {
     std::vector<Observation> sel;
     for (std::size_t i : use) sel.push_back(obs[i]);
@@ -195,6 +196,7 @@ Triangulation triangulate(std::span<const CameraModel> cameras, std::span<const 
     out.cov_m2 = r.cov_m2;
     out.rms_px = r.rms_px;
     out.views = r.views;
+    refined = use;
     if (!options.robust) break;
     // Re-select with the refined point (a camera may switch to a better candidate).
     const Consensus c = consensusAt(cameras, obs, out.p_m, options.inlier_px);
@@ -208,7 +210,7 @@ Triangulation triangulate(std::span<const CameraModel> cameras, std::span<const 
     const auto pr = project(cameras[obs[i].camera], out.p_m);
     if (pr) out.residual_px[i] = (*pr - obs[i].uv_px).norm();
   }
-  for (std::size_t i : use) out.inlier[i] = true;
+  for (std::size_t i : refined) out.inlier[i] = true;
   out.status = out.views >= std::max(2, options.min_views) ? TriangulationStatus::Ok
                                                            : TriangulationStatus::TooFewViews;
   return out;
