@@ -135,8 +135,8 @@ LabelConfig parseLabelConfig(const std::string& text, const std::string& source)
     if (d.degree < 1 || d.degree > 3) f->fail("degree must be 1, 2 or 3");
     d.min_points = f->integer("min_points", d.min_points);
     if (d.min_points < 3) f->fail("min_points must be at least 3");
-    d.contact_guard_us =
-        TimeUs(1000 * f->numberInRange("contact_guard_ms", double(d.contact_guard_us) / 1000, 0, 100));
+    d.contact_guard_us = TimeUs(
+        1000 * f->numberInRange("contact_guard_ms", double(d.contact_guard_us) / 1000, 0, 100));
     d.outlier_m = f->numberInRange("outlier_m", d.outlier_m, 1e-4, 10);
     d.extrapolate_us =
         TimeUs(1000 * f->numberInRange("extrapolate_ms", double(d.extrapolate_us) / 1000, 0, 1000));

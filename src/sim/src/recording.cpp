@@ -196,9 +196,8 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
     const auto all = cfg.rig.indicesOf(CameraKind::Event);
     for (std::size_t j = 0; j < all.size(); ++j) {
       const auto& name = cfg.rig.cameras[all[j]].name;
-      if (cfg.event_cameras.empty() ||
-          std::find(cfg.event_cameras.begin(), cfg.event_cameras.end(), name) !=
-              cfg.event_cameras.end()) {
+      if (cfg.event_cameras.empty() || std::find(cfg.event_cameras.begin(), cfg.event_cameras.end(),
+                                                 name) != cfg.event_cameras.end()) {
         cams.push_back(all[j]);
         cam_keys.push_back(j);
       }

@@ -350,8 +350,7 @@ void CameraRenderer::render(const PixelRect& rect, const PreparedScene& scene,
     for (std::size_t e = 0; e < row.size(); ++e) {
       const RowEntry& en = row[e];
       const Primitive& p = *en.ap->pp->p;
-      // The ball (object 0), dotted or plain.
-      if (p.kind != Primitive::Kind::Sphere || p.object != 0) continue;
+      if (p.kind != Primitive::Kind::Sphere || p.texture != Texture::BallDots) continue;
       const RayPrepared& q = en.ap->pp->q;
       const double D2 = q.oa.squaredNorm();
       const double R = p.radius_m;
