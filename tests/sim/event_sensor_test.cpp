@@ -503,6 +503,11 @@ TEST(EventSensorRanges, ParsedPairsReplaceOnlyTheirKeys) {
   EXPECT_NE(errorOf("leak_hz: [0, 0.2]\n").find("log-uniformly"), std::string::npos);
   EXPECT_NE(errorOf("mismatch: [0.1, 2]\n").find("out of range"), std::string::npos);
   EXPECT_NE(errorOf("\ncutoff_hz: [a, 2]\n").find("ranges.yaml:2"), std::string::npos);
+  // Each end valid, but the OFF thresholds they draw are not: named with the file and line.
+  EXPECT_NE(errorOf("contrast: [4.5, 5]\ncontrast_ratio: [1.2, 1.3]\n")
+                .find("ranges.yaml:2: contrast_ratio: contrast [4.5, 5] times contrast_ratio"),
+            std::string::npos)
+      << errorOf("contrast: [4.5, 5]\ncontrast_ratio: [1.2, 1.3]\n");
 }
 
 }  // namespace

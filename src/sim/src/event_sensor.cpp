@@ -131,6 +131,19 @@ EventSensorRanges parseEventSensorRanges(const config::Node& node, EventSensorRa
     base.*f.lo_member = v[0];
     base.*f.hi_member = v[1];
   }
+  // The OFF threshold is drawn as the ON one times the ratio: every pair must be a valid sensor.
+  const double off_lo = base.contrast_lo * base.contrast_ratio_lo;
+  const double off_hi = base.contrast_hi * base.contrast_ratio_hi;
+  if (off_lo < 1e-3 || off_hi > 5.0) {
+    std::ostringstream os;
+    os << "contrast [" << base.contrast_lo << ", " << base.contrast_hi << "] times contrast_ratio ["
+       << base.contrast_ratio_lo << ", " << base.contrast_ratio_hi << "] draws OFF thresholds from "
+       << off_lo << " to " << off_hi << ", outside the pixel model's [0.001, 5]";
+    (node.get("contrast_ratio") ? node["contrast_ratio"]
+     : node.get("contrast")     ? node["contrast"]
+                                : node)
+        .fail(os.str());
+  }
   return base;
 }
 
