@@ -258,6 +258,14 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   fails({"eval", "baselines", "--methods", "kalman", "--real-crops", (dir_ / "crops").string()},
         "kalman");
   fails({"eval", "tracking", "--pixel-noise", "0"}, "--pixel-noise");
+  {
+    // The markdown's command line names the options that differ from their defaults.
+    const std::string md = ok({"eval", "tracking", "--segments", "2", "--rate", "200", "--mismatch",
+                               "0.1", "--spin-prior", "300", "--md"});
+    EXPECT_NE(md.find("--velocity-noise 0.74 --rate 200 --mismatch 0.1 --spin-prior 300 --md`"),
+              std::string::npos)
+        << md.substr(0, 400);
+  }
   fails({"convert", bad_rig.string(), (dir_ / "o.h5").string(), "--evt21-byte-order", "big"},
         "--evt21-byte-order");
   if (fs::exists("/dev/full")) {
@@ -369,6 +377,15 @@ TEST_F(Cli, RealCropsByRecordingSplitsTheSetIntoItsRecordings) {
   fails({"eval", "baselines", "dummy_recording", "--real-crops-model",
          (kModels / "real_crops_w025.pt").string()},
         "--real-crops-model needs --real-crops");
+  // The per-crop table to a file that cannot take it, and a real-crop model as the recordings'
+  // CNN: clear errors.
+  if (fs::exists("/dev/full"))
+    fails({"eval", "real-crops", "--crops", (dir_ / "crops").string(), "--model",
+           (kModels / "real_crops_w025.pt").string(), "--per-crop", "/dev/full"},
+          "/dev/full: write failed");
+  fails({"eval", "baselines", "--real-crops", (dir_ / "crops").string(), "--model",
+         (kModels / "real_crops_w025.pt").string()},
+        "recordings need a 2-channel surface model");
 }
 
 TEST_F(Cli, SimulateWritesWhatItReportsAndStatsAgrees) {
