@@ -74,6 +74,16 @@ const std::vector<std::size_t> kBallEventEdges{0, 100, 200, 400, 800};
 /// The direction sectors of --by-direction: right, down-right, ... (image directions, y down).
 constexpr int kDirectionSectors = 8;
 
+/// A median over `n` windows, or "-" where there are none.
+std::string medianText(double median, std::size_t n) {
+  return n ? fmt::format("{:+.2f}", median) : std::string("-");
+}
+
+/// The same for JSON: null where there are none.
+nlohmann::json medianJson(double median, std::size_t n) {
+  return n ? nlohmann::json(median) : nlohmann::json(nullptr);
+}
+
 nlohmann::json directionJson(const eval::DirectionBin& b) {
   return {{"min_px_per_ms", b.min_px_per_ms},
           {"max_px_per_ms", std::isfinite(b.max_px_per_ms) ? nlohmann::json(b.max_px_per_ms)
@@ -85,7 +95,7 @@ nlohmann::json directionJson(const eval::DirectionBin& b) {
           {"error_px", b.error_px.mean},
           {"along_px", {{"mean", b.along_px.mean}, {"std", b.along_px.std}}},
           {"across_px", {{"mean", b.across_px.mean}, {"std", b.across_px.std}}},
-          {"median_centroid_along_px", b.median_centroid_along_px}};
+          {"median_centroid_along_px", medianJson(b.median_centroid_along_px, b.centroid_n)}};
 }
 
 std::string ballEventsBinName(const eval::BallEventsBin& b) {
@@ -105,7 +115,7 @@ std::string speedBinName(const eval::SpeedBin& b) {
 
 /// A bin's median offset along the motion, or "-" where no window is fast enough for one.
 std::string alongText(const eval::SpeedBin& b) {
-  return b.angle_error_deg.n ? fmt::format("{:+.2f}", b.median_along_px) : std::string("-");
+  return medianText(b.median_along_px, b.angle_error_deg.n);
 }
 
 void runEvalDetector(const EvalDetArgs& a) {
@@ -201,16 +211,17 @@ void runEvalDetector(const EvalDetArgs& a) {
              {"error_px", b.error_px.mean},
              {"angle_error_deg", b.angle_error_deg.mean},
              {"angle_n", b.angle_error_deg.n},
-             {"median_along_px", b.median_along_px}});
+             {"median_along_px", medianJson(b.median_along_px, b.angle_error_deg.n)}});
       if (a.by_camera)
         for (const auto& [cam, ws] : eval::byCameraName(r.windows)) {
           nlohmann::json cj{{"camera", cam}};
           for (const auto& b : eval::bySpeed(ws, kSpeedEdges))
-            cj["by_speed"].push_back({{"min_px_per_ms", b.min_px_per_ms},
-                                      {"visible", b.visible},
-                                      {"detected", b.detected},
-                                      {"error_px", b.error_px.mean},
-                                      {"median_along_px", b.median_along_px}});
+            cj["by_speed"].push_back(
+                {{"min_px_per_ms", b.min_px_per_ms},
+                 {"visible", b.visible},
+                 {"detected", b.detected},
+                 {"error_px", b.error_px.mean},
+                 {"median_along_px", medianJson(b.median_along_px, b.angle_error_deg.n)}});
           if (a.by_direction)
             for (const auto& b : eval::byDirection(ws, kSpeedEdges, kDirectionSectors))
               cj["by_direction"].push_back(directionJson(b));
@@ -229,8 +240,8 @@ void runEvalDetector(const EvalDetArgs& a) {
                {"visible", b.visible},
                {"detected", b.detected},
                {"error_px", b.error_px.mean},
-               {"median_along_px", b.median_along_px},
-               {"median_centroid_along_px", b.median_centroid_along_px}});
+               {"median_along_px", medianJson(b.median_along_px, b.along_n)},
+               {"median_centroid_along_px", medianJson(b.median_centroid_along_px, b.centroid_n)}});
       if (a.by_direction)
         for (const auto& b : eval::byDirection(r.windows, kSpeedEdges, kDirectionSectors))
           l["by_direction"].push_back(directionJson(b));
@@ -315,11 +326,11 @@ void runEvalDetector(const EvalDetArgs& a) {
                    "|---|---|---|---|---|---|---|---|\n";
       for (const auto& [lab, r] : results)
         for (const auto& b : eval::byBallEvents(r.windows, kSpeedEdges, kBallEventEdges))
-          std::cout << fmt::format("| {} | {} | {} | {} | {:.1f} % | {} | {:+.2f} | {:+.2f} |\n",
-                                   lab, speedRangeName(b.min_px_per_ms, b.max_px_per_ms),
+          std::cout << fmt::format("| {} | {} | {} | {} | {:.1f} % | {} | {} | {} |\n", lab,
+                                   speedRangeName(b.min_px_per_ms, b.max_px_per_ms),
                                    ballEventsBinName(b), b.visible, 100 * b.detectionRate(),
-                                   pm(b.error_px, 2), b.median_along_px,
-                                   b.median_centroid_along_px);
+                                   pm(b.error_px, 2), medianText(b.median_along_px, b.along_n),
+                                   medianText(b.median_centroid_along_px, b.centroid_n));
     }
     if (a.by_direction) {
       std::cout << "\n| lab | true image speed (px/ms) | direction of motion (image) | windows | "
@@ -329,11 +340,12 @@ void runEvalDetector(const EvalDetArgs& a) {
                    "|---|---|---|---|---|---|---|---|---|\n";
       for (const auto& [lab, r] : results)
         for (const auto& b : eval::byDirection(r.windows, kSpeedEdges, kDirectionSectors))
-          std::cout << fmt::format("| {} | {} | {} | {} | {:.1f} % | {} | {} | {} | {:+.2f} |\n",
-                                   lab, speedRangeName(b.min_px_per_ms, b.max_px_per_ms),
+          std::cout << fmt::format("| {} | {} | {} | {} | {:.1f} % | {} | {} | {} | {} |\n", lab,
+                                   speedRangeName(b.min_px_per_ms, b.max_px_per_ms),
                                    eval::directionName(b, kDirectionSectors), b.visible,
                                    100 * b.detectionRate(), pm(b.error_px, 2), signedPm(b.along_px),
-                                   signedPm(b.across_px), b.median_centroid_along_px);
+                                   signedPm(b.across_px),
+                                   medianText(b.median_centroid_along_px, b.centroid_n));
       if (a.by_camera) {
         std::cout << "\n| lab | camera | true image speed (px/ms) | direction of motion (image) | "
                      "windows | detection | error (px) | offset along the motion (px, mean +- "
@@ -409,8 +421,8 @@ void runEvalDetector(const EvalDetArgs& a) {
       for (const auto& b : eval::byBallEvents(r.windows, kSpeedEdges, kBallEventEdges))
         tb.row({speedRangeName(b.min_px_per_ms, b.max_px_per_ms), ballEventsBinName(b),
                 std::to_string(b.visible), fmt::format("{:.1f} %", 100 * b.detectionRate()),
-                pm(b.error_px, 2), fmt::format("{:+.2f}", b.median_along_px),
-                fmt::format("{:+.2f}", b.median_centroid_along_px)});
+                pm(b.error_px, 2), medianText(b.median_along_px, b.along_n),
+                medianText(b.median_centroid_along_px, b.centroid_n)});
       std::cout << tb.str() << "\n";
     }
     if (a.by_direction) {
@@ -422,7 +434,7 @@ void runEvalDetector(const EvalDetArgs& a) {
                 eval::directionName(b, kDirectionSectors), std::to_string(b.visible),
                 fmt::format("{:.1f} %", 100 * b.detectionRate()), pm(b.error_px, 2),
                 signedPm(b.along_px), signedPm(b.across_px),
-                fmt::format("{:+.2f}", b.median_centroid_along_px)});
+                medianText(b.median_centroid_along_px, b.centroid_n)});
       std::cout << tr.str() << "\n";
       if (a.by_camera) {
         Table tcd({"camera", "true image speed (px/ms)", "direction (image)", "visible",

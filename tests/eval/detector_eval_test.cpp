@@ -321,6 +321,10 @@ TEST(DetectorEvalStats, ByBallEventsSplitsEachSpeedBinByThePathEvents) {
   EXPECT_EQ(cells[0].visible, 1U);
   EXPECT_EQ(cells[0].median_along_px, 0.0);  // too slow for a direction
   EXPECT_EQ(cells[0].median_centroid_along_px, 0.0);
+  EXPECT_EQ(cells[0].along_n, 0U);  // so the tables print "-", not +0.00
+  EXPECT_EQ(cells[0].centroid_n, 0U);
+  EXPECT_EQ(cells[1].along_n, 2U);     // the two detected windows
+  EXPECT_EQ(cells[1].centroid_n, 3U);  // every window with path events
   EXPECT_DOUBLE_EQ(cells[1].min_px_per_ms, 1.0);
   EXPECT_EQ(cells[1].max_events, 100U);
   EXPECT_EQ(cells[1].visible, 3U);
@@ -374,6 +378,7 @@ TEST(DetectorEvalStats, ByDirectionSplitsTheMovingWindowsByTheImageDirection) {
   EXPECT_NEAR(cells[0].across_px.mean, 0.15, 1e-12);
   EXPECT_NEAR(cells[0].error_px.mean, 0.5 * (0.4 + std::hypot(0.2, 0.3)), 1e-12);
   EXPECT_NEAR(cells[0].median_centroid_along_px, -2.2, 1e-12);  // over all three windows
+  EXPECT_EQ(cells[0].centroid_n, 3U);
   EXPECT_EQ(directionName(cells[1], 8), "down-right");
   EXPECT_NEAR(cells[1].along_px.mean, 1.0, 1e-12);
   EXPECT_EQ(directionName(cells[2], 8), "down");

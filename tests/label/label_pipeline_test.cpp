@@ -2,12 +2,14 @@
 // check against the exact truth, the label file, and robustness to a missing camera.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 
 #include "rallies/core/error.hpp"
+#include "rallies/io/hdf5_frames.hpp"
 #include "rallies/io/hdf5_tables.hpp"
 #include "rallies/label/check.hpp"
 #include "rallies/label/labeller.hpp"
@@ -215,6 +217,50 @@ TEST_F(LabelPipeline, SurvivesAMissingCamera) {
   EXPECT_LT(ck.triangulation_error_mm.mean, 4.0);
   EXPECT_LT(ck.position_error_mm.mean, 3.0);
   EXPECT_EQ(res.contacts_used, ContactSource::Recording);
+}
+
+TEST_F(LabelPipeline, ADroppedFrameDoesNotCostTheNextOne) {
+  // Every frame searched whole, so each needs the motion filter: the frame after one that a
+  // camera dropped compares with the frame before the drop instead of only priming the filter.
+  auto info = sim::readRecordingInfo(dir_);
+  info.frame_files.resize(2);  // enough to triangulate; the test looks at the first camera
+  LabelConfig cfg;
+  cfg.roi_tracking = false;
+  const auto all = labelRecording(info, cfg);
+  const auto& [name, file] = info.frame_files.front();
+  const std::size_t cam = std::size_t(&info.rig.camera(name) - info.rig.cameras.data());
+  const io::Hdf5FrameReader in(file);
+  const fs::path gappy = test_support::tempPath("label_dropped_frames") / (name + ".h5");
+  fs::create_directories(gappy.parent_path());
+  std::vector<TimeUs> after;  // the trigger after each dropped frame
+  {
+    io::Hdf5FrameWriter out(gappy, in.info());
+    for (std::uint64_t i = 0; i < in.frameCount(); ++i) {
+      if (i % 10 == 5 && i + 1 < in.frameCount()) {
+        after.push_back(in.triggerTimes()[i + 1]);
+        continue;
+      }
+      out.write(in.triggerTimes()[i], in.readFrame(i));
+    }
+    out.close();
+  }
+  auto dropped = info;
+  dropped.frame_files.front().second = gappy;
+  const auto res = labelRecording(dropped, cfg);
+  const auto found = [&](const LabelResult& r, TimeUs t) {
+    return std::any_of(r.detections.begin(), r.detections.end(), [&](const FrameDetection& d) {
+      return d.camera == cam && d.trigger_us == t;
+    });
+  };
+  int before = 0, kept = 0;
+  for (const TimeUs t : after) {
+    if (!found(all, t)) continue;  // no ball found there with every frame present
+    ++before;
+    kept += found(res, t);
+  }
+  ASSERT_GE(before, 3) << "too few dropped frames next to a detected ball to tell";
+  EXPECT_EQ(kept, before);
+  fs::remove_all(gappy.parent_path());
 }
 
 TEST(LabelConfigFile, ReadsValuesAndRejectsMistakes) {

@@ -490,6 +490,8 @@ std::vector<BallEventsBin> byBallEvents(const std::vector<DetectorWindow>& windo
     cells[c].error_px = meanAndStd(err[c]);
     cells[c].median_along_px = along[c].empty() ? 0.0 : medianOf(along[c]);
     cells[c].median_centroid_along_px = cen[c].empty() ? 0.0 : medianOf(cen[c]);
+    cells[c].along_n = along[c].size();
+    cells[c].centroid_n = cen[c].size();
     out.push_back(cells[c]);
   }
   return out;
@@ -541,6 +543,7 @@ std::vector<DirectionBin> byDirection(const std::vector<DetectorWindow>& windows
     cells[c].along_px = meanAndStd(along[c]);
     cells[c].across_px = meanAndStd(across[c]);
     cells[c].median_centroid_along_px = cen[c].empty() ? 0.0 : medianOf(cen[c]);
+    cells[c].centroid_n = cen[c].size();
     out.push_back(cells[c]);
   }
   return out;

@@ -21,6 +21,11 @@ namespace rallies::label {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+/// The oldest frame the motion filter compares with, in trigger periods: across up to two
+/// dropped frames. An older one (or none) and the next frame only primes the filter.
+constexpr double kMaxMotionReferencePeriods = 3.5;
+
 double since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
@@ -335,7 +340,8 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
     std::vector<std::uint16_t> frame;  ///< the latest frame (only the rows read are current)
     bool partial = false;              ///< the latest read was a region
     std::uint64_t last_index = 0;
-    bool triangulate = true;  ///< its mid-exposure time is the common one
+    std::optional<TimeUs> last_trigger_us;  ///< of the latest frame read
+    bool triangulate = true;                ///< its mid-exposure time is the common one
   };
   std::vector<Cam> cams;
   for (const auto& [name, file] : rec.frame_files) {
@@ -413,10 +419,14 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
     obs_detection.clear();
     for (auto& c : cams) {
       const auto idx = c.reader->findFrame(T);
-      if (!idx) {
-        c.detector->reset();  // dropped frame: the next one has no valid predecessor
-        continue;
-      }
+      // A dropped frame: the next one compares with the frame before it (the ball moved
+      // further, a still orange object still did not), unless that one is too old to tell
+      // the scene's motion from the ball's.
+      if (!idx) continue;
+      if (c.last_trigger_us &&
+          double(T - *c.last_trigger_us) > kMaxMotionReferencePeriods * period_us)
+        c.detector->reset();
+      c.last_trigger_us = T;
       const auto t_det0 = Clock::now();
       std::optional<PixelBox> roi;
       std::optional<double> expected_r;

@@ -184,7 +184,9 @@ struct BallEventsBin {
   std::size_t min_events = 0, max_events = 0;   ///< max: SIZE_MAX for the last events bin
   std::size_t visible = 0, detected = 0;
   MeanStd error_px;
+  /// Medians over the windows that have one (0 where `along_n` or `centroid_n` is 0).
   double median_along_px = 0, median_centroid_along_px = 0;
+  std::size_t along_n = 0, centroid_n = 0;
   [[nodiscard]] double detectionRate() const {
     return visible ? double(detected) / double(visible) : 0.0;
   }
@@ -212,7 +214,8 @@ struct DirectionBin {
   double centre_deg = 0;  ///< the sector's direction, atan2(vy, vx) in [0, 360): 90 = down
   std::size_t visible = 0, detected = 0;
   MeanStd error_px, along_px, across_px;
-  double median_centroid_along_px = 0;
+  double median_centroid_along_px = 0;  ///< 0 where `centroid_n` is 0
+  std::size_t centroid_n = 0;           ///< windows with path events
   [[nodiscard]] double detectionRate() const {
     return visible ? double(detected) / double(visible) : 0.0;
   }
