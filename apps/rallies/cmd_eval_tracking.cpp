@@ -406,7 +406,8 @@ void addEvalTrackingCommand(CLI::App& eval) {
                                 "Bounce prediction with the EKF: position + velocity against "
                                 "position only, update-rate study, real flights");
   c->add_option("--lab", a->lab, "Lab: A or B");
-  c->add_option("--preset", a->preset, "Rally preset: elite, amateur, robot or a YAML file");
+  c->add_option("--preset", a->preset,
+                "Rally preset: elite, amateur, robot, launcher (a ball launcher) or a YAML file");
   c->add_option("--seed", a->seed, "Seed of the rallies and the measurement noise");
   c->add_option("--segments", a->segments, "Segments with a table bounce")
       ->check(CLI::Range(1, 100000));

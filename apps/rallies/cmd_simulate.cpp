@@ -147,7 +147,8 @@ void addSimulateCommand(CLI::App& app) {
       "simulate", "Simulate recordings of the lab: event cameras (EVT 3.0 / HDF5) and exact truth");
   c->add_option("--lab", a->lab, "Lab: A (4 event cameras) or B (3)")->capture_default_str();
   c->add_option("--rig", a->rig, "Rig file instead of the lab's configs/lab_*.yaml");
-  c->add_option("--preset", a->preset, "Rally preset: elite, amateur, robot or a YAML file")
+  c->add_option("--preset", a->preset,
+                "Rally preset: elite, amateur, robot, launcher (a ball launcher) or a YAML file")
       ->capture_default_str();
   c->add_option("--physics", a->physics, "Physics YAML (default: calibrated constants)");
   c->add_option("--out", a->out, "Output folder (one sub-folder per rally)")->required();

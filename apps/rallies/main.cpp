@@ -61,7 +61,10 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    // A mistake on the command line: one line like every other error, and exit status 2.
+    std::fprintf(stderr, "error: %s (--help lists the options)\n", e.what());
+    return 2;
   } catch (const rallies::Error& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 1;

@@ -193,6 +193,13 @@ TEST_F(Cli, EveryCommandAndSubcommandHasHelp) {
 
 TEST_F(Cli, UnknownCommandsAndOptionsFailWithAMessage) {
   fails({}, "subcommand is required");
+  {
+    // A command-line mistake: one line starting with "error:", exit status 2.
+    const Result r = run({"stats", "--nosuch", dir_.string()});
+    EXPECT_EQ(r.rc, 2);
+    EXPECT_EQ(r.err.rfind("error: ", 0), 0U) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  }
   fails({"nosuch"}, "'rallies nosuch': no such command");
   fails({"eval", "nosuch"}, "'rallies eval nosuch': no such command");
   fails({"stats", "--nosuch", dir_.string()}, "--nosuch");
