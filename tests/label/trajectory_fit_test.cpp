@@ -140,6 +140,43 @@ TEST(SegmentFit, FitsEachFlightWithSubmillimetreResiduals) {
   EXPECT_NEAR(fits[1].velocity(0.3012).z(), 1.44, 0.05);
 }
 
+TEST(SegmentFit, AGapHidingABounceSplitsTheFlightAndAnUnseenStretchDoesNot) {
+  // The points from 250 to 350 ms are missing: the bounce at 301 ms falls into the gap, so
+  // there is no contact to split at.
+  std::vector<TrackPoint> gappy;
+  for (const auto& p : bouncingTrack(0.0003, 5))
+    if (p.t_us < 250000 || p.t_us > 350000) gappy.push_back(p);
+  FitConfig split;
+  split.split_gaps_over_us = 40000;
+  const auto whole = fitSegments(gappy, {});  // no splitting: one fit over both flights
+  ASSERT_EQ(whole.size(), 1u);
+  EXPECT_GT(whole[0].dropped, 5);
+  const auto fits = fitSegments(gappy, {}, split);
+  ASSERT_EQ(fits.size(), 2u);
+  for (const auto& f : fits) {
+    EXPECT_EQ(f.dropped, 0);
+    EXPECT_LT(f.rms_m.maxCoeff(), 0.0005);
+  }
+  // Each part's labels reach 10 ms beyond its points, not into the gap's middle.
+  EXPECT_LT(fits[0].last_point_us, 250000);
+  EXPECT_EQ(fits[0].end_us, fits[0].last_point_us + 10000);
+  EXPECT_GT(fits[1].first_point_us, 350000);
+  EXPECT_EQ(fits[1].start_us, fits[1].first_point_us - 10000);
+  // The same gap inside one flight (before the bounce, which is a given contact here): one
+  // fit explains both sides, so the flight stays whole and its labels fill the gap.
+  std::vector<TrackPoint> unseen;
+  for (const auto& p : bouncingTrack(0.0003, 5))
+    if (p.t_us < 100000 || p.t_us > 200000) unseen.push_back(p);
+  const std::vector<ContactEstimate> bounce{{301200, ContactKind::Table, Vec3::Zero()}};
+  const auto kept = fitSegments(unseen, bounce, split);
+  ASSERT_EQ(kept.size(), 2u);
+  EXPECT_LT(kept[0].first_point_us, 100000);
+  EXPECT_EQ(kept[0].end_us, 301200);
+  FitConfig bad;
+  bad.split_gaps_over_us = -1;
+  EXPECT_THROW((void)fitSegments(gappy, {}, bad), Error);
+}
+
 TEST(Upsample, BackwardDifferenceLagsByHalfASample) {
   SegmentFit f;
   f.start_us = 0;

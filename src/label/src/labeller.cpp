@@ -525,8 +525,12 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
   const bool use_recording =
       cfg.contacts == ContactSource::Recording && !res.recording_contacts.empty();
   res.contacts_used = use_recording ? ContactSource::Recording : ContactSource::Auto;
+  FitConfig fit = cfg.fit;
+  // Found contacts miss those inside a gap of the track (the search restarts after it): split
+  // there too where the two sides are not one flight. Recorded contacts leave nothing out.
+  if (!use_recording) fit.split_gaps_over_us = cfg.contact_detection.max_gap_us;
   res.segments =
-      fitSegments(clean, use_recording ? res.recording_contacts : res.auto_contacts, cfg.fit);
+      fitSegments(clean, use_recording ? res.recording_contacts : res.auto_contacts, fit);
   if (!res.segments.empty()) {
     res.trajectory = upsample(res.segments, res.segments.front().start_us,
                               res.segments.back().end_us, cfg.label_period_us, cfg.velocity);

@@ -272,11 +272,90 @@ Vec3 SegmentFit::acceleration(double t_s) const {
   return {evalPolyDD(coeffs[0], u), evalPolyDD(coeffs[1], u), evalPolyDD(coeffs[2], u)};
 }
 
+namespace {
+
+/// The fit of the points `idx` of `track` (at least min_points of them): a first fit, the
+/// points further than outlier_m from it dropped, and a second fit. Leaves the label range to
+/// the caller.
+SegmentFit fitPoints(const std::vector<TrackPoint>& track, const std::vector<std::size_t>& idx,
+                     const FitConfig& cfg) {
+  SegmentFit f;
+  std::vector<std::size_t> use = idx;
+  for (int round = 0; round < 2; ++round) {
+    std::vector<double> t;
+    std::array<std::vector<double>, 3> y;
+    for (std::size_t k : use) {
+      t.push_back(double(track[k].t_us) * 1e-6);
+      for (int a = 0; a < 3; ++a) y[std::size_t(a)].push_back(track[k].p_m(a));
+    }
+    f.t_ref_s = 0.5 * (t.front() + t.back());
+    f.degree = std::min<int>(cfg.degree, int(use.size()) - 2);
+    for (int a = 0; a < 3; ++a)
+      f.coeffs[std::size_t(a)] = fitPolynomial(t, y[std::size_t(a)], f.degree, f.t_ref_s);
+    if (round == 1) break;
+    std::vector<std::size_t> keep;
+    for (std::size_t k : use)
+      if ((f.position(double(track[k].t_us) * 1e-6) - track[k].p_m).norm() <= cfg.outlier_m)
+        keep.push_back(k);
+    if (keep.size() == use.size() || int(keep.size()) < cfg.min_points) break;
+    use = keep;
+  }
+  f.points = int(use.size());
+  f.dropped = int(idx.size() - use.size());
+  Vec3 sum2 = Vec3::Zero();
+  for (std::size_t k : use) {
+    const Vec3 r = f.position(double(track[k].t_us) * 1e-6) - track[k].p_m;
+    sum2 += r.cwiseProduct(r);
+  }
+  f.rms_m = (sum2 / double(use.size())).cwiseSqrt();
+  f.first_point_us = track[use.front()].t_us;
+  f.last_point_us = track[use.back()].t_us;
+  return f;
+}
+
+/// Points the fit of `idx` drops (0 for fewer than min_points: nothing to judge by).
+int droppedBy(const std::vector<TrackPoint>& track, const std::vector<std::size_t>& idx,
+              const FitConfig& cfg) {
+  return int(idx.size()) < cfg.min_points ? 0 : fitPoints(track, idx, cfg).dropped;
+}
+
+/// Splits `idx` at the gaps longer than split_gaps_over_us, then joins neighbouring parts again
+/// where one fit explains both (it drops no more points than their own fits): a contact hidden
+/// in a gap splits the flight, a flight merely unseen for a while stays whole.
+std::vector<std::vector<std::size_t>> splitAtGaps(const std::vector<TrackPoint>& track,
+                                                  const std::vector<std::size_t>& idx,
+                                                  const FitConfig& cfg) {
+  std::vector<std::vector<std::size_t>> parts;
+  for (std::size_t n = 0; n < idx.size(); ++n) {
+    if (parts.empty() || (cfg.split_gaps_over_us > 0 &&
+                          track[idx[n]].t_us - track[idx[n - 1]].t_us > cfg.split_gaps_over_us))
+      parts.emplace_back();
+    parts.back().push_back(idx[n]);
+  }
+  std::vector<std::vector<std::size_t>> out;
+  for (auto& part : parts) {
+    if (!out.empty()) {
+      std::vector<std::size_t> both = out.back();
+      both.insert(both.end(), part.begin(), part.end());
+      if (droppedBy(track, both, cfg) <=
+          droppedBy(track, out.back(), cfg) + droppedBy(track, part, cfg)) {
+        out.back() = std::move(both);
+        continue;
+      }
+    }
+    out.push_back(std::move(part));
+  }
+  return out;
+}
+
+}  // namespace
+
 std::vector<SegmentFit> fitSegments(const std::vector<TrackPoint>& track,
                                     const std::vector<ContactEstimate>& contacts,
                                     const FitConfig& cfg) {
   if (cfg.degree < 1 || cfg.degree > 3) throw Error("fit: degree must lie in [1, 3]");
   if (cfg.min_points < 3) throw Error("fit: min_points must be at least 3");
+  if (cfg.split_gaps_over_us < 0) throw Error("fit: split_gaps_over_us must not be negative");
   std::vector<TimeUs> bounds;
   for (const auto& c : contacts) bounds.push_back(c.t_us);
   std::sort(bounds.begin(), bounds.end());
@@ -294,43 +373,17 @@ std::vector<SegmentFit> fitSegments(const std::vector<TrackPoint>& track,
         continue;
       idx.push_back(i);
     }
-    if (int(idx.size()) < cfg.min_points) continue;
-    SegmentFit f;
-    std::vector<std::size_t> use = idx;
-    for (int round = 0; round < 2; ++round) {
-      std::vector<double> t;
-      std::array<std::vector<double>, 3> y;
-      for (std::size_t k : use) {
-        t.push_back(double(track[k].t_us) * 1e-6);
-        for (int a = 0; a < 3; ++a) y[std::size_t(a)].push_back(track[k].p_m(a));
-      }
-      f.t_ref_s = 0.5 * (t.front() + t.back());
-      f.degree = std::min<int>(cfg.degree, int(use.size()) - 2);
-      for (int a = 0; a < 3; ++a)
-        f.coeffs[std::size_t(a)] = fitPolynomial(t, y[std::size_t(a)], f.degree, f.t_ref_s);
-      if (round == 1) break;
-      std::vector<std::size_t> keep;
-      for (std::size_t k : use)
-        if ((f.position(double(track[k].t_us) * 1e-6) - track[k].p_m).norm() <= cfg.outlier_m)
-          keep.push_back(k);
-      if (keep.size() == use.size() || int(keep.size()) < cfg.min_points) break;
-      use = keep;
+    // A part's label range ends at its contacts, or extrapolate_us beyond its points; parts
+    // split at a gap do not overlap.
+    TimeUs part_lo = lo;
+    for (const auto& part : splitAtGaps(track, idx, cfg)) {
+      if (int(part.size()) < cfg.min_points) continue;
+      SegmentFit f = fitPoints(track, part, cfg);
+      f.start_us = std::max(part_lo, f.first_point_us - cfg.extrapolate_us);
+      f.end_us = std::min(hi, f.last_point_us + cfg.extrapolate_us);
+      part_lo = f.end_us;
+      out.push_back(f);
     }
-    f.points = int(use.size());
-    f.dropped = int(idx.size() - use.size());
-    Vec3 sum2 = Vec3::Zero();
-    for (std::size_t k : use) {
-      const Vec3 r = f.position(double(track[k].t_us) * 1e-6) - track[k].p_m;
-      sum2 += r.cwiseProduct(r);
-    }
-    f.rms_m = (sum2 / double(use.size())).cwiseSqrt();
-    f.first_point_us = track[use.front()].t_us;
-    f.last_point_us = track[use.back()].t_us;
-    f.start_us = std::max(s == 0 ? f.first_point_us - cfg.extrapolate_us : lo,
-                          f.first_point_us - cfg.extrapolate_us);
-    f.end_us = std::min(s == bounds.size() ? f.last_point_us + cfg.extrapolate_us : hi,
-                        f.last_point_us + cfg.extrapolate_us);
-    out.push_back(f);
   }
   return out;
 }

@@ -72,6 +72,10 @@ struct FitConfig {
   TimeUs contact_guard_us = 1000;  ///< points closer than this to a contact are left out
   double outlier_m = 0.02;         ///< points further from the first fit are dropped, then refit
   TimeUs extrapolate_us = 10000;   ///< labels reach this far beyond the first and last point
+  /// A gap between points longer than this splits a segment where the parts' own fits drop
+  /// fewer points than one fit of both (a contact no camera saw); 0: never. The labeller sets
+  /// it to the contact detection's max_gap_us when it finds the contacts itself.
+  TimeUs split_gaps_over_us = 0;
 };
 
 /// A fitted free flight: position = sum_k c_k (t - t_ref)^k per axis.
@@ -95,7 +99,8 @@ struct SegmentFit {
 std::array<double, 4> fitPolynomial(const std::vector<double>& t_s, const std::vector<double>& y,
                                     int degree, double t_ref_s);
 
-/// Splits the track at the contacts and fits every segment.
+/// Splits the track at the contacts (and at gaps, see FitConfig::split_gaps_over_us) and fits
+/// every segment.
 std::vector<SegmentFit> fitSegments(const std::vector<TrackPoint>& track,
                                     const std::vector<ContactEstimate>& contacts,
                                     const FitConfig& config = {});
