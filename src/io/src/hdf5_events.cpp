@@ -418,28 +418,31 @@ Hdf5EventReader::Hdf5EventReader(const std::filesystem::path& file)
   m.trigger_mem = triggerType(false);
   m.t_only = fieldType("t");
 
-  // Root attributes: geometry, and the string metadata.
-  struct Attrs {
-    SensorGeometry geometry;
-    Metadata metadata;
-  } attrs;
+  // Root attributes: geometry, and the string metadata. The visitor only collects them: an
+  // exception must not unwind through the HDF5 library's iteration.
   const auto visit = [](hid_t loc, const char* name, const H5A_info_t*, void* data) -> herr_t {
-    auto& out = *static_cast<Attrs*>(data);
+    auto& out = *static_cast<Metadata*>(data);
     Attr a(H5Aopen(loc, name, H5P_DEFAULT));
     std::string value;
     if (!a.ok() || !readStringAttr(a.get(), value)) return 0;
-    const std::string key = name;
-    if (key == "geometry") {
-      out.geometry = parseGeometry(value);
-    } else if (key != "version" && key != "format") {
-      out.metadata.emplace_back(key, value);
+    try {
+      out.emplace_back(name, std::move(value));
+    } catch (...) {
+      return -1;  // out of memory: stop iterating
     }
     return 0;
   };
+  Metadata attrs;
   hsize_t idx = 0;
-  H5Aiterate2(m.file.get(), H5_INDEX_NAME, H5_ITER_INC, &idx, visit, &attrs);
-  m.geometry = attrs.geometry;
-  m.metadata = std::move(attrs.metadata);
+  if (H5Aiterate2(m.file.get(), H5_INDEX_NAME, H5_ITER_INC, &idx, visit, &attrs) < 0)
+    fail(file, "cannot read the file's root attributes");
+  for (auto& [key, value] : attrs) {
+    if (key == "geometry") {
+      m.geometry = parseGeometry(value);
+    } else if (key != "version" && key != "format") {
+      m.metadata.emplace_back(key, std::move(value));
+    }
+  }
 }
 
 Hdf5EventReader::~Hdf5EventReader() = default;
