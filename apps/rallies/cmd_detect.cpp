@@ -271,7 +271,8 @@ void addDetectCommand(CLI::App& app) {
                  "Inference backend: opencv (OpenCV DNN, the faster here: docs/benchmarks.md) or "
                  "libtorch")
       ->capture_default_str();
-  dc->add_option("--start", da->start_s, "First window end (s, on the events' clock)");
+  dc->add_option("--start", da->start_s, "First window end (s, on the events' clock)")
+      ->check(CLI::Range(0.0, 1e9));
   dc->add_option("--duration", da->duration_s, "Seconds to process")->check(CLI::Range(0.0, 1e6));
   addFlipAverageOption(dc, da->flip_average);
   dc->add_flag("--json", da->json, "Print the detections as JSON");

@@ -199,7 +199,8 @@ void addRenderCommand(CLI::App& app) {
                 "against the detections file's camera when given)");
   c->add_option("--time", a->time_s,
                 "Seconds from the start (an event file: from its first event; default: the "
-                "middle)");
+                "middle)")
+      ->check(CLI::Range(0.0, 1e9));
   c->add_option("--window-ms", a->window_ms, "Event window before --time")
       ->check(CLI::Range(0.01, 1000.0))
       ->capture_default_str();

@@ -164,7 +164,8 @@ void addSimulateCommand(CLI::App& app) {
   c->add_option("--cameras", a->cameras, "Only these event cameras (names)");
   c->add_option("--events", a->events, "Event file format: evt3, hdf5 or both")
       ->capture_default_str();
-  c->add_option("--max-duration", a->max_duration_s, "Cut each rally after this many seconds")
+  c->add_option("--max-duration", a->max_duration_s,
+                "Cut each rally after this many seconds (0: the whole rally)")
       ->check(CLI::NonNegativeNumber);
   c->add_flag("--frames", a->frames,
               "Also simulate the frame cameras (Bayer frames at the 200 Hz trigger; slow)");

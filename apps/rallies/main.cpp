@@ -1,5 +1,8 @@
 // rallies: event-camera ball-state estimation for robotic table tennis.
+#include <cerrno>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <string>
 
@@ -34,6 +37,26 @@ std::string unknownCommand(CLI::App& app, int argc, char** argv) {
   return "";
 }
 
+/// An argument that reads as a number but not a finite one ("nan", "inf", "1e999"): no option
+/// takes such a value, and range checks let NaN through. Returns an error message ("" if none).
+std::string nonFiniteArgument(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    const char* text = argv[i];
+    char* end = nullptr;
+    errno = 0;
+    const double v = std::strtod(text, &end);
+    if (end == text || *end != '\0') continue;  // not a number
+    if (!std::isfinite(v) || errno == ERANGE) {
+      if (errno == ERANGE && std::isfinite(v)) continue;  // a tiny number rounded to 0
+      return std::string("'") + text + "' (argument " + std::to_string(i) +
+             ") is not a finite number; options take finite values (a file of that name: write "
+             "./" +
+             text + ")";
+    }
+  }
+  return "";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -57,6 +80,10 @@ int main(int argc, char** argv) {
   if (const std::string bad = unknownCommand(app, argc, argv); !bad.empty()) {
     std::fprintf(stderr, "error: %s\n", bad.c_str());
     return 1;
+  }
+  if (const std::string bad = nonFiniteArgument(argc, argv); !bad.empty()) {
+    std::fprintf(stderr, "error: %s\n", bad.c_str());
+    return 2;
   }
   try {
     app.parse(argc, argv);

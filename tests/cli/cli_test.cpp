@@ -204,6 +204,15 @@ TEST_F(Cli, UnknownCommandsAndOptionsFailWithAMessage) {
   fails({"eval", "nosuch"}, "'rallies eval nosuch': no such command");
   fails({"stats", "--nosuch", dir_.string()}, "--nosuch");
   fails({"simulate"}, "--out");  // a required option
+  // NaN and infinities pass range checks: refused for every option.
+  for (const char* v : {"nan", "-inf", "1e999", "Infinity"}) {
+    fails({"render", dir_.string(), "--camera", "ev_a1", "--png", (dir_ / "x.png").string(),
+           "--time", v},
+          "is not a finite number");
+  }
+  fails({"render", dir_.string(), "--camera", "ev_a1", "--png", (dir_ / "x.png").string(), "--time",
+         "-1"},
+        "--time");
   fails({"simulate", "--out", (dir_ / "x").string(), "--rallies", "0"}, "--rallies");
 }
 
