@@ -104,6 +104,14 @@ TEST_F(CropFiles, ErrorsNameTheProblem) {
   e = errorOf([&] { (void)readEventCrops(dir_); });
   EXPECT_NE(e.find("more labels than"), std::string::npos) << e;
 
+  for (const char* bad : {"1e300", "-500", "80"}) {
+    writeGt(std::string("index,x,y\n0,1,2\n1,") + bad + ",4\n");
+    e = errorOf([&] { (void)readEventCrops(dir_); });
+    EXPECT_NE(e.find("gt.csv:3: label (" + std::string(bad) + ", 4) lies outside the 64 x 64 crop"),
+              std::string::npos)
+        << e;
+  }
+
   writeGt("i,x,y\n0,1,2\n1,3,4\n");
   e = errorOf([&] { (void)readEventCrops(dir_); });
   EXPECT_NE(e.find("gt.csv:1: expected the header"), std::string::npos) << e;
@@ -111,6 +119,10 @@ TEST_F(CropFiles, ErrorsNameTheProblem) {
   fs::remove(dir_ / "crops.bin");
   e = errorOf([&] { (void)readEventCrops(dir_); });
   EXPECT_NE(e.find("cannot read"), std::string::npos) << e;
+  fs::create_directory(dir_ / "crops.bin");  // a folder in its place
+  e = errorOf([&] { (void)readEventCrops(dir_); });
+  EXPECT_NE(e.find("cannot read '" + (dir_ / "crops.bin").string()), std::string::npos) << e;
+  fs::remove(dir_ / "crops.bin");
 }
 
 TEST(RealCrops, TheSharedSetReads) {

@@ -81,7 +81,8 @@ std::vector<EventCrop> readEventCrops(const std::filesystem::path& dir) {
   const auto bin = dir / "crops.bin";
   const auto csv = dir / "gt.csv";
   std::ifstream in(bin, std::ios::binary);
-  if (!in) throw Error("cannot read '" + bin.string() + "' (is this an event-crop folder?)");
+  if (!in || std::filesystem::is_directory(bin))
+    throw Error("cannot read '" + bin.string() + "' (is this an event-crop folder?)");
   std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)),
                                   std::istreambuf_iterator<char>());
   if (bytes.empty()) throw Error(bin.string() + ": empty, expected 512-byte frames");
@@ -96,7 +97,7 @@ std::vector<EventCrop> readEventCrops(const std::filesystem::path& dir) {
   for (std::size_t i = 0; i < frames; ++i) unpackCrop(&bytes[i * kCropBytes], crops[i]);
 
   std::ifstream gt(csv);
-  if (!gt) throw Error("cannot read '" + csv.string() + "'");
+  if (!gt || std::filesystem::is_directory(csv)) throw Error("cannot read '" + csv.string() + "'");
   std::string line;
   int line_no = 0;
   std::size_t labels = 0;
@@ -123,8 +124,12 @@ std::vector<EventCrop> readEventCrops(const std::filesystem::path& dir) {
       throw Error(where + ": more labels than the " + std::to_string(frames) + " frames of " +
                   bin.string());
     }
-    crops[labels].centre_px =
-        Vec2(parseNumber(cols[1], where, "x"), parseNumber(cols[2], where, "y"));
+    const Vec2 c(parseNumber(cols[1], where, "x"), parseNumber(cols[2], where, "y"));
+    // The ball's centre lies in its crop (pixel indices 0 to 63; a margin of one radius).
+    if (c.x() < -8 || c.y() < -8 || c.x() > kCropSizePx + 8 || c.y() > kCropSizePx + 8)
+      throw Error(where + ": label (" + trimmed(cols[1]) + ", " + trimmed(cols[2]) +
+                  ") lies outside the 64 x 64 crop");
+    crops[labels].centre_px = c;
     ++labels;
   }
   if (line_no == 0) throw Error(csv.string() + ": empty, expected the header 'index,x,y'");
