@@ -291,6 +291,41 @@ TEST_F(RecordingTest, RecordsEachEventCamerasSensorParameters) {
   EXPECT_FALSE(bare.event_sensors[0].has_value());
 }
 
+TEST_F(RecordingTest, AMalformedRecordingYamlIsAnErrorNamingTheLine) {
+  auto cfg = smallConfig();
+  cfg.max_duration_s = 0.05;
+  writeRecording(cfg, dir_ / "good");
+  std::stringstream text;
+  text << std::ifstream(dir_ / "good/recording.yaml").rdbuf();
+  const std::string good = text.str();
+  const auto withYaml = [&](const std::string& from, const std::string& to) {
+    const auto at = good.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    std::string bad = good;
+    bad.replace(at, from.size(), to);
+    std::ofstream(dir_ / "good/recording.yaml") << bad;
+    try {
+      (void)readRecordingInfo(dir_ / "good");
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(withYaml("end_us: 50000", "end_us: 1e23").find("end_us must lie in [0, 1e15] us"),
+            std::string::npos);
+  EXPECT_NE(withYaml("start_us: 0", "start_us: 90000").find("end_us (50000) is before start_us"),
+            std::string::npos);
+  // The event camera's name: twice, or not in the rig.
+  const std::string entry = good.substr(good.find("  - name: ev_top"));
+  const std::string cam = entry.substr(0, entry.find("\n    sensor:"));
+  EXPECT_NE(withYaml(cam, cam + "\n" + cam).find("camera 'ev_top' is listed twice"),
+            std::string::npos);
+  EXPECT_NE(withYaml("  - name: ev_top", "  - name: ev_gone").find("not in the recording's rig"),
+            std::string::npos);
+  std::ofstream(dir_ / "good/recording.yaml") << good;
+  EXPECT_NO_THROW((void)readRecordingInfo(dir_ / "good"));
+}
+
 TEST_F(RecordingTest, DeterministicBySeed) {
   auto cfg = smallConfig();
   cfg.max_duration_s = 0.2;

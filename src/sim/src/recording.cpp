@@ -9,6 +9,7 @@
 #include <random>
 #include <sstream>
 
+#include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
 #include "rallies/core/config.hpp"
@@ -468,12 +469,38 @@ RecordingInfo readRecordingInfo(const fs::path& dir, FrameFiles frame_policy) {
   info.preset = root.string("preset", "");
   info.seed = root["seed"].asUInt64();
   info.rally_index = std::size_t(root["rally"].asUInt64());
-  info.start_us = TimeUs(root["start_us"].asDouble());
-  info.end_us = TimeUs(root["end_us"].asDouble());
+  // Times in microseconds, up to about 30 years: beyond that they would not fit the events'.
+  constexpr double kMaxTimeUs = 1e15;
+  const auto time = [&](const char* key) {
+    const double v = root[key].asDouble();
+    if (!(v >= 0 && v <= kMaxTimeUs))
+      root[key].fail(fmt::format("{} must lie in [0, 1e15] us, got {}", key, v));
+    return TimeUs(v);
+  };
+  info.start_us = time("start_us");
+  info.end_us = time("end_us");
+  if (info.end_us < info.start_us)
+    root["end_us"].fail(
+        fmt::format("end_us ({}) is before start_us ({})", info.end_us, info.start_us));
   info.rig = loadRig(dir / root.string("rig", "rig.yaml"));
+  // Every camera listed once, and one of the rig's, of its kind.
+  const auto checkCamera = [&](const config::Node& c, CameraKind kind,
+                               const std::vector<std::pair<std::string, fs::path>>& seen) {
+    const std::string name = c["name"].asString();
+    for (const auto& [other, file] : seen)
+      if (other == name) c["name"].fail("camera '" + name + "' is listed twice");
+    const auto it = std::find_if(info.rig.cameras.begin(), info.rig.cameras.end(),
+                                 [&](const CameraModel& m) { return m.name == name; });
+    if (it == info.rig.cameras.end())
+      c["name"].fail("camera '" + name + "' is not in the recording's rig");
+    if (it->kind != kind)
+      c["name"].fail("camera '" + name + "' is not " +
+                     (kind == CameraKind::Event ? "an event" : "a frame") + " camera in the rig");
+  };
   const auto cams = root["event_cameras"];
   for (std::size_t i = 0; i < cams.size(); ++i) {
     const auto c = cams.at(i);
+    checkCamera(c, CameraKind::Event, info.event_files);
     const fs::path file = dir / c["file"].asString();
     if (!fs::exists(file)) c["file"].fail("file '" + file.string() + "' is missing");
     info.event_files.emplace_back(c["name"].asString(), file);
@@ -484,6 +511,7 @@ RecordingInfo readRecordingInfo(const fs::path& dir, FrameFiles frame_policy) {
   if (const auto frames = root.get("frame_cameras")) {
     for (std::size_t i = 0; i < frames->size(); ++i) {
       const auto c = frames->at(i);
+      checkCamera(c, CameraKind::Frame, info.frame_files);
       const fs::path file = dir / c["file"].asString();
       if (!fs::exists(file)) {
         if (frame_policy == FrameFiles::Required)
@@ -503,7 +531,8 @@ fs::path eventFile(const RecordingInfo& info, const std::string& camera) {
     if (name == camera) return file;
     names += (names.empty() ? "" : ", ") + name;
   }
-  throw Error(info.dir.string() + ": no event camera '" + camera + "' (it has " + names + ")");
+  throw Error(info.dir.string() + ": no event camera '" + camera + "' (it has " +
+              (names.empty() ? std::string("none") : names) + ")");
 }
 
 std::vector<fs::path> findRecordings(const fs::path& dir) {
