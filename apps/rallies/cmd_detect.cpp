@@ -264,7 +264,8 @@ void addDetectCommand(CLI::App& app) {
       ->check(CLI::Range(100, 1000000));
   dc->add_option("--crop", da->crop,
                  "Crop size (px) around the last detection moved by its velocity; 0: full frames "
-                 "only (a lost ball is searched in the full frame)");
+                 "only (a lost ball is searched in the full frame)")
+      ->check(CLI::Range(0, 2048));
   dc->add_option("--threshold", da->threshold, "Confidence threshold")->check(CLI::Range(0.0, 1.0));
   dc->add_option("--threads", da->threads, "Inference threads")->check(CLI::Range(1, 256));
   dc->add_option("--backend", da->backend,

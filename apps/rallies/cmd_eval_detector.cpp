@@ -543,7 +543,9 @@ void addEvalDetectorCommands(CLI::App& eval) {
   c->add_option("recordings", a->recordings, "Recordings or data-set folders")->required();
   c->add_option("--model", a->model, "Model file")->required();
   c->add_flag("--full-frame", a->full_frame, "Full-frame inference (default: crops)");
-  c->add_option("--crop", a->crop, "Crop size (px, multiple of 16)")->capture_default_str();
+  c->add_option("--crop", a->crop, "Crop size (px, multiple of 16)")
+      ->check(CLI::Range(16, 2048))
+      ->capture_default_str();
   c->add_option("--jitter", a->jitter, "Crop placement error per axis (px)")
       ->check(CLI::Range(0.0, 1000.0))
       ->capture_default_str();

@@ -293,6 +293,7 @@ void addTrainCommands(CLI::App& app, int argc, const char* const* argv) {
       ->check(CLI::Range(0.05, 2.0))
       ->capture_default_str();
   tr->add_option("--crop", ta->crop, "Training crop size (px, multiple of 16)")
+      ->check(CLI::Range(16, 1024))
       ->capture_default_str();
   tr->add_option("--steps", ta->steps, "Optimiser steps")
       ->check(CLI::Range(1, 100000000))

@@ -209,6 +209,20 @@ TEST_F(LabelPipeline, ARecordingWithoutFramesIsAClearError) {
   }
 }
 
+TEST_F(LabelPipeline, MoreViewsThanCamerasIsAClearError) {
+  const auto info = sim::readRecordingInfo(dir_);
+  LabelConfig cfg;
+  cfg.triangulation.min_views = 5;  // four cameras triangulate (the spin camera does not)
+  try {
+    (void)labelRecording(info, cfg);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("min_views is 5, but only 4 frame cameras"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 TEST_F(LabelPipeline, SurvivesAMissingCamera) {
   auto info = sim::readRecordingInfo(dir_);
   info.frame_files.erase(info.frame_files.begin() + 1);

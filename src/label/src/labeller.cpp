@@ -384,6 +384,14 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
                       cfg.triangulation_exposure_tolerance_us;
       if (c.triangulate) res.triangulation_cameras.push_back(rig.cameras[c.rig_index].name);
     }
+    if (std::size_t(cfg.triangulation.min_views) > res.triangulation_cameras.size()) {
+      std::string names;
+      for (const auto& n : res.triangulation_cameras) names += (names.empty() ? "" : ", ") + n;
+      throw Error("recording '" + rec.dir.string() + "': triangulation.min_views is " +
+                  std::to_string(cfg.triangulation.min_views) + ", but only " +
+                  std::to_string(res.triangulation_cameras.size()) +
+                  " frame cameras can triangulate (" + names + "): no point could be made");
+    }
   }
 
   // Every trigger time of any camera, in order.
