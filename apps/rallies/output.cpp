@@ -5,6 +5,8 @@
 #include <fstream>
 #include <sstream>
 
+#include <fmt/format.h>
+
 #include "rallies/core/error.hpp"
 #include "rallies/sim/recording.hpp"
 
@@ -51,11 +53,31 @@ DetectionsFile readDetectionsFile(const std::string& file) {
   DetectionsFile out;
   try {
     out.camera = j.at("camera").get<std::string>();
-    for (const auto& d : j.at("detections"))
-      out.detections.push_back(
-          {d.at("t_us").get<TimeUs>(), d.at("x_px").get<double>(), d.at("y_px").get<double>(),
-           d.at("r_px").get<double>(), d.at("vx_px_per_ms").get<double>(),
-           d.at("vy_px_per_ms").get<double>(), d.at("confidence").get<double>()});
+    const nlohmann::json& list = j.at("detections");
+    if (!list.is_array()) throw Error(file + ": 'detections' must be a list");
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const nlohmann::json& d = list[i];
+      const auto bad = [&](const std::string& what) {
+        return Error(fmt::format("{}: detections[{}]: {}", file, i, what));
+      };
+      const nlohmann::json& t = d.at("t_us");
+      if (!t.is_number_integer() || t.get<double>() < 0 || t.get<double>() > 1e15)
+        throw bad("t_us must be a whole number of microseconds in [0, 1e15], got " + t.dump());
+      const auto number = [&](const char* key, double lo, double hi) {
+        const double v = d.at(key).get<double>();
+        if (!(v >= lo && v <= hi))
+          throw bad(
+              fmt::format("{} must lie in [{:g}, {:g}], got {}", key, lo, hi, d.at(key).dump()));
+        return v;
+      };
+      out.detections.push_back({t.get<TimeUs>(), number("x_px", -1e5, 1e5),
+                                number("y_px", -1e5, 1e5), number("r_px", 0, 1e5),
+                                number("vx_px_per_ms", -1e5, 1e5),
+                                number("vy_px_per_ms", -1e5, 1e5), number("confidence", 0, 1)});
+      if (out.detections.size() > 1 &&
+          out.detections.back().t_us < out.detections[out.detections.size() - 2].t_us)
+        throw bad("times go backwards (the detections must be in time order)");
+    }
   } catch (const nlohmann::json::exception& e) {
     throw Error(file + ": not a `rallies detect --json` file (" + e.what() + ")");
   }

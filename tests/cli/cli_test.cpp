@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iterator>
 #include <nlohmann/json.hpp>
 #include <regex>
@@ -588,6 +589,23 @@ TEST_F(Cli, DetectFindsTheSimulatedBallAndTrackTriangulatesIt) {
   }
   EXPECT_GE(measured, 20u);
   EXPECT_EQ(tr["measured"].get<std::size_t>(), measured);
+
+  // Malformed detections files: an error naming the file and the entry.
+  const json good = json::parse(std::ifstream(track[4]));
+  const auto withEdit = [&](const std::function<void(json&)>& edit) {
+    json bad = good;
+    edit(bad);
+    const fs::path file = dir_ / "bad.json";
+    std::ofstream(file) << bad.dump();
+    return Args{"track", rec.string(), "--json", "--detections", file.string(), track[5]};
+  };
+  fails(withEdit([](json& j) { j["detections"][0]["t_us"] = 1e30; }), "detections[0]: t_us");
+  fails(withEdit([](json& j) { j["detections"][1]["x_px"] = 1e308; }), "detections[1]: x_px");
+  fails(withEdit([](json& j) { j["detections"][0]["confidence"] = -1; }),
+        "detections[0]: confidence");
+  fails(withEdit([](json& j) { j["detections"] = json::object(); }), "must be a list");
+  fails(withEdit([](json& j) { std::swap(j["detections"][0], j["detections"][5]); }),
+        "times go backwards");
 }
 
 // A user's own cameras: `rallies detect` on bare event files (RAW, HDF5) as a camera records
