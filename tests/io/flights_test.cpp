@@ -60,6 +60,24 @@ TEST_F(FlightFiles, ErrorsNameTheFileAndLine) {
   e = errorOf([&] { (void)readSpinDoeTrajectories(dir_); });
   EXPECT_NE(e.find("002.csv"), std::string::npos) << e;
 
+  // Values no lab records, a trajectory listed twice, a folder for a flight file.
+  write("001.csv", "0.010;0.1;1e300;0.3\n0.017;0.11;0.8;0.31\n");
+  write("index.csv", "traj_file,x_spin,y_spin,z_spin\n1,1,2,3\n");
+  e = errorOf([&] { (void)readSpinDoeTrajectories(dir_); });
+  EXPECT_NE(e.find("001.csv:1: position"), std::string::npos) << e;
+  write("001.csv", "0.010;0.1;0.9;0.3\n0.017;0.11;0.8;0.31\n");
+  write("index.csv", "traj_file,x_spin,y_spin,z_spin\n1,1e300,2,3\n");
+  e = errorOf([&] { (void)readSpinDoeTrajectories(dir_); });
+  EXPECT_NE(e.find("index.csv:2: spin"), std::string::npos) << e;
+  write("index.csv", "traj_file,x_spin,y_spin,z_spin\n1,1,2,3\n1,1,2,3\n");
+  e = errorOf([&] { (void)readSpinDoeTrajectories(dir_); });
+  EXPECT_NE(e.find("index.csv:3: trajectory 1 is listed twice (also on line 2)"), std::string::npos)
+      << e;
+  fs::create_directory(dir_ / "004.csv");
+  write("index.csv", "traj_file,x_spin,y_spin,z_spin\n4,1,2,3\n");
+  e = errorOf([&] { (void)readSpinDoeTrajectories(dir_); });
+  EXPECT_NE(e.find("cannot read flight file"), std::string::npos) << e;
+
   write("index.csv", "file,a,b,c\n");
   e = errorOf([&] { (void)readSpinDoeTrajectories(dir_); });
   EXPECT_NE(e.find("expected header"), std::string::npos) << e;

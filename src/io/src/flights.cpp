@@ -44,7 +44,8 @@ double parseNumber(const std::string& text, const std::string& where) {
 
 MeasuredFlight readSpinDoeFlight(const std::filesystem::path& file) {
   std::ifstream in(file);
-  if (!in) throw Error("cannot read flight file '" + file.string() + "'");
+  if (!in || std::filesystem::is_directory(file))
+    throw Error("cannot read flight file '" + file.string() + "'");
   MeasuredFlight f;
   f.id = file.stem().string();
   std::string line;
@@ -60,6 +61,11 @@ MeasuredFlight readSpinDoeFlight(const std::filesystem::path& file) {
     const double t = parseNumber(cols[0], where);
     const Vec3 p{parseNumber(cols[1], where), parseNumber(cols[2], where),
                  parseNumber(cols[3], where)};
+    // A table-tennis lab: positions within 100 m of the table, times within a day.
+    if (p.cwiseAbs().maxCoeff() > 100)
+      throw Error(where + ": position (" + cols[1] + ", " + cols[2] + ", " + cols[3] +
+                  ") is more than 100 m from the table");
+    if (std::abs(t) > 86400) throw Error(where + ": time " + cols[0] + " s is out of range");
     // Times are stored rounded to 1 ms, so two samples may share one; going back is an error.
     if (!f.t_s.empty() && t < f.t_s.back()) {
       throw Error(where + ": time goes backwards (" + cols[0] + ")");
@@ -79,6 +85,7 @@ std::vector<MeasuredFlight> readSpinDoeTrajectories(const std::filesystem::path&
   std::string line;
   int line_no = 0;
   std::vector<MeasuredFlight> out;
+  std::map<int, int> listed;  // trajectory number -> its line
   while (std::getline(in, line)) {
     ++line_no;
     if (line.empty() || line == "\r") continue;
@@ -92,12 +99,20 @@ std::vector<MeasuredFlight> readSpinDoeTrajectories(const std::filesystem::path&
     }
     if (cols.size() != 4) throw Error(where + ": expected 4 comma-separated fields");
     const double id = parseNumber(cols[0], where);
-    if (id < 0 || id != std::floor(id)) throw Error(where + ": bad trajectory number");
+    if (id < 0 || id > 99999 || id != std::floor(id))
+      throw Error(where + ": bad trajectory number '" + cols[0] + "'");
+    if (const auto [it, fresh] = listed.emplace(int(id), line_no); !fresh)
+      throw Error(where + ": trajectory " + cols[0] + " is listed twice (also on line " +
+                  std::to_string(it->second) + ")");
     char name[32];
     std::snprintf(name, sizeof(name), "%03d.csv", static_cast<int>(id));
     MeasuredFlight f = readSpinDoeFlight(dir / name);
     f.spin_radps = spinDoeToWorld(
         {parseNumber(cols[1], where), parseNumber(cols[2], where), parseNumber(cols[3], where)});
+    // The fastest spins of play are about 1000 rad/s (150 rev/s).
+    if (f.spin_radps.norm() > 3000)
+      throw Error(where + ": spin of " + std::to_string(f.spin_radps.norm()) +
+                  " rad/s is out of range (at most 3000)");
     f.has_spin = true;
     out.push_back(std::move(f));
   }
