@@ -1,5 +1,6 @@
 // rallies physics fit: calibrates the flight and table constants on measured flights.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -184,6 +185,10 @@ void runFit(const FitArgs& a) {
                  a.trajectories.c_str());
   const CalibrationResult res = physics::calibrate(flights, base, opt);
   const ConventionResult& best = res.bestResult();
+  if (!std::isfinite(best.evaluation.median_pre_m) || !std::isfinite(best.constants.k_drag_per_m) ||
+      !std::isfinite(best.constants.k_magnus))
+    throw Error("physics fit: the fit on " + a.trajectories +
+                " did not converge to finite constants (no config or report written)");
 
   if (a.diagnose_spin) {
     const auto d = physics::diagnoseSpin(flights, base, best.constants, opt);
