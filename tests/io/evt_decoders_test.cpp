@@ -217,6 +217,23 @@ TEST_F(EventFiles, Evt21ByteOrderFromTheDataWhenTheHeaderDoesNotSay) {
   EXPECT_FALSE(openEventFile(few)->info().legacy_byte_order);
 }
 
+// Events of the last pixel of a 32-pixel group (mask bit 31): in the wrong order each reads as
+// a TIME_HIGH word of value 0, a chain that does not move; the real chain does.
+TEST(Evt21ByteOrder, ConstantTimeHighLookalikesDoNotOutvoteTheRealChain) {
+  using namespace evt21;
+  std::vector<std::uint64_t> words;
+  for (std::uint64_t th = 1; th <= 40; ++th) {
+    words.push_back(timeHighWord(th));
+    for (unsigned k = 0; k < 6; ++k) words.push_back(cdWord(1, 32 * k, 7, k, 0x80000000u));
+  }
+  for (const bool legacy : {false, true}) {
+    const std::string bytes = evt21Bytes(words, legacy);
+    const auto guess = guessLegacyByteOrder(std::as_bytes(std::span(bytes.data(), bytes.size())));
+    ASSERT_TRUE(guess.has_value()) << legacy;
+    EXPECT_EQ(*guess, legacy);
+  }
+}
+
 std::string datFile(const std::vector<std::pair<std::uint32_t, std::uint32_t>>& records) {
   std::string s = "% Date 2020-01-01 00:00:00\n% Version 2\n% Width 640\n% Height 480\n";
   s += char(dat::kTypeCd);

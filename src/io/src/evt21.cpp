@@ -75,8 +75,10 @@ void Evt21Decoder<Policy>::decode(const std::byte* data, std::size_t n_words, st
       default:
         if constexpr (Policy::kValidate) {
           report(at, stats_.invalid_words, 1, [&] {
-            return fmt::format("EVT 2.1: unknown word type 0x{:x} (word {}{})", type, hex(w, 16),
-                               legacy_ ? ", legacy byte order" : "");
+            return fmt::format(
+                "EVT 2.1: unknown word type 0x{:x} (word {}, read in the {} byte order; "
+                "--evt21-byte-order {} reads the file in the other)",
+                type, hex(w, 16), legacy_ ? "legacy" : "normal", legacy_ ? "normal" : "legacy");
           });
         } else {
           ++stats_.ignored_words;
@@ -103,7 +105,9 @@ std::optional<bool> guessLegacyByteOrder(std::span<const std::byte> data) {
           legacy ? (std::uint64_t{first} << 32) | second : (std::uint64_t{second} << 32) | first;
       if ((w >> 60) != kTimeHigh) continue;
       const std::uint64_t th = (w >> 32) & 0x0FFFFFFFu;
-      if (have && th >= prev && th - prev <= 64) ++chained[std::size_t(legacy)];
+      // Only steps forward count: a word misread from the other order may look like a
+      // TIME_HIGH of a constant value (a pixel address), a real chain moves on.
+      if (have && th > prev && th - prev <= 64) ++chained[std::size_t(legacy)];
       prev = th;
       have = true;
     }
