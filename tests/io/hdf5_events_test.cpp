@@ -113,6 +113,19 @@ TEST_F(EventFiles, Hdf5RefusesUnsortedEventsAndNonHdf5Files) {
     EXPECT_NE(msg.find("u.hdf5: event 1 at t = 9 us is out of time order"), std::string::npos)
         << msg;
   }
+  {
+    // Two hours without an event: a damaged time, refused (its 1 ms index would need 7.2
+    // million rows); memory stays bounded either way.
+    Hdf5EventWriter w(path("gap.hdf5"), kEvk4);
+    w.write(std::vector<Event>{{10, 1, 1, 1}});
+    const std::string msg = errorOf([&] {
+      w.write(std::vector<Event>{{TimeUs(7'200'000'000), 1, 1, 1}});
+    });
+    EXPECT_NE(msg.find("gap.hdf5: event 1 at t = 7200000000 us comes 2.0 h after the previous "
+                       "one (t = 10 us): a damaged time?"),
+              std::string::npos)
+        << msg;
+  }
   const auto fake = writeFile("fake.hdf5", "% evt 3.0\nnot hdf5 at all");
   const std::string msg = errorOf([&] { openEventFile(fake); });
   EXPECT_NE(msg.find("fake.hdf5: not an HDF5 file"), std::string::npos) << msg;

@@ -177,6 +177,9 @@ struct Hdf5EventWriter::Impl {
     }
     n_events_stored += cd_buf.size();
     cd_buf.clear();
+    flushIndex();
+  }
+  void flushIndex() {
     if (!appendRows(indexes.get(), index_mem.get(), n_index_stored, index_buf.data(),
                     index_buf.size())) {
       fail(path, "cannot append to /CD/indexes");
@@ -263,6 +266,17 @@ void Hdf5EventWriter::write(std::span<const Event> events) {
                                m.n_events, e.t_us, e.x, e.y, e.p, m.geometry.width_px,
                                m.geometry.height_px));
     }
+    // The index has a row per 2 ms, events or not: an hour without any event (a
+    // sensor emits noise events every few microseconds) is a damaged time, refused before it
+    // writes millions of rows.
+    constexpr TimeUs kMaxGapUs = 3'600'000'000;
+    if (m.have_index && e.t_us - m.next_index_ts > kMaxGapUs) {
+      fail(m.path, fmt::format("event {} at t = {} us comes {:.1f} h after the previous one (t = "
+                               "{} us): a damaged time? (the file's 2 ms index would need {} "
+                               "rows for the gap; at most 1 h without events is written)",
+                               m.n_events, e.t_us, double(e.t_us - m.last_t) / 3.6e9, m.last_t,
+                               (e.t_us - m.next_index_ts) / kHdf5IndexPeriodUs));
+    }
     m.last_t = e.t_us;
     if (!m.have_index) {
       m.have_index = true;
@@ -271,6 +285,7 @@ void Hdf5EventWriter::write(std::span<const Event> events) {
     while (m.next_index_ts <= e.t_us) {
       m.index_buf.push_back({m.n_events, m.next_index_ts});
       m.next_index_ts += kHdf5IndexPeriodUs;
+      if (m.index_buf.size() >= (std::size_t{1} << 16)) m.flushIndex();
     }
     m.cd_buf.push_back({e.x, e.y, e.p, 0, e.t_us});
     ++m.n_events;
