@@ -3,6 +3,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -83,6 +84,9 @@ struct TrainArgs {
 
 void runTrain(const TrainArgs& a) {
   if (a.out.empty()) throw Error("--out is required");
+  if (std::filesystem::is_directory(a.out))
+    throw Error("--out " + a.out + " is a folder: give the model file's name (e.g. " +
+                (std::filesystem::path(a.out) / "model.pt").string() + ")");
   detect::ModelConfig mc;
   mc.width = a.width;
   if (!a.init.empty()) {

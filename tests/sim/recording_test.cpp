@@ -599,6 +599,13 @@ TEST_F(RecordingTest, RandomisedLookIsRecordedAndDeterministic) {
 TEST_F(RecordingTest, FramesRemovedAfterLabellingAreOptionalWhereOnlyEventsAreRead) {
   auto cfg = smallConfig();
   cfg.max_duration_s = 0.1;
+  CameraModel fr = cfg.rig.cameras.front();  // a frame camera in the rig, not simulated
+  fr.name = "fr_gone";
+  fr.kind = CameraKind::Frame;
+  fr.frame_rate_hz = 200;
+  fr.exposure_us = 1000;
+  fr.bayer_pattern = "RGGB";
+  cfg.rig.cameras.push_back(fr);
   const fs::path rec = dir_ / "rally_00000";
   (void)writeRecording(cfg, rec);
   // The frame camera the recording would have had, its file gone.

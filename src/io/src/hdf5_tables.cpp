@@ -2,6 +2,7 @@
 
 #include <hdf5.h>
 
+#include <filesystem>
 #include <sstream>
 
 #include "hdf5_handle.hpp"
@@ -116,6 +117,8 @@ void writeTables(const std::filesystem::path& path, const std::vector<NamedTable
 Table readTable(const std::filesystem::path& path, const std::string& name) {
   QuietErrors quiet;
   const std::string where = path.string() + ": table '" + name + "'";
+  if (!std::filesystem::is_regular_file(path))
+    throw Error("cannot read '" + path.string() + "' (missing, or not a file)");
   if (H5Fis_hdf5(path.string().c_str()) <= 0) throw Error(path.string() + ": not an HDF5 file");
   File file(H5Fopen(path.string().c_str(), H5F_ACC_RDONLY, H5P_DEFAULT));
   if (!file.ok()) throw Error(path.string() + ": cannot open");
@@ -149,6 +152,8 @@ Table readTable(const std::filesystem::path& path, const std::string& name) {
 
 std::vector<std::string> listTables(const std::filesystem::path& path) {
   QuietErrors quiet;
+  if (!std::filesystem::is_regular_file(path))
+    throw Error("cannot read '" + path.string() + "' (missing, or not a file)");
   if (H5Fis_hdf5(path.string().c_str()) <= 0) throw Error(path.string() + ": not an HDF5 file");
   File file(H5Fopen(path.string().c_str(), H5F_ACC_RDONLY, H5P_DEFAULT));
   if (!file.ok()) throw Error(path.string() + ": cannot open");

@@ -1,5 +1,6 @@
 #include "rallies/viz/canvas.hpp"
 
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 
@@ -116,6 +117,10 @@ void Canvas::paste(const Canvas& other, int x, int y) {
 }
 
 void Canvas::savePng(const std::filesystem::path& file) const {
+  std::string ext = file.extension().string();
+  for (char& ch : ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));
+  if (ext != ".png")
+    throw Error("cannot write PNG '" + file.string() + "': the name must end in .png");
   if (file.has_parent_path()) {
     std::error_code ec;
     std::filesystem::create_directories(file.parent_path(), ec);
