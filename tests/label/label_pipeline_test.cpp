@@ -223,6 +223,20 @@ TEST_F(LabelPipeline, MoreViewsThanCamerasIsAClearError) {
   }
 }
 
+TEST_F(LabelPipeline, AnotherCamerasFrameFileIsAnError) {
+  auto info = sim::readRecordingInfo(dir_);
+  std::swap(info.frame_files[0].second, info.frame_files[1].second);
+  try {
+    (void)labelRecording(info, LabelConfig{});
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("holds the frames of camera '" +
+                                         info.frame_files[1].first + "'"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 TEST_F(LabelPipeline, SurvivesAMissingCamera) {
   auto info = sim::readRecordingInfo(dir_);
   info.frame_files.erase(info.frame_files.begin() + 1);

@@ -322,6 +322,19 @@ TEST_F(RecordingTest, AMalformedRecordingYamlIsAnErrorNamingTheLine) {
             std::string::npos);
   EXPECT_NE(withYaml("  - name: ev_top", "  - name: ev_gone").find("not in the recording's rig"),
             std::string::npos);
+  // A file of another camera (the simulator writes the camera's name into it).
+  {
+    std::stringstream raw;
+    raw << std::ifstream(dir_ / "good/events/ev_top.raw", std::ios::binary).rdbuf();
+    std::string bytes = raw.str();
+    const std::string from = "% camera_name ev_top", to = "% camera_name ev_two";
+    ASSERT_NE(bytes.find(from), std::string::npos);
+    bytes.replace(bytes.find(from), from.size(), to);
+    std::ofstream(dir_ / "good/events/other.raw", std::ios::binary) << bytes;
+  }
+  EXPECT_NE(withYaml("file: events/ev_top.raw", "file: events/other.raw")
+                .find("holds the events of camera 'ev_two', not of 'ev_top'"),
+            std::string::npos);
   std::ofstream(dir_ / "good/recording.yaml") << good;
   EXPECT_NO_THROW((void)readRecordingInfo(dir_ / "good"));
 }

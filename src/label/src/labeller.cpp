@@ -350,6 +350,9 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
     c.rig_index = std::size_t(&model - rig.cameras.data());
     c.reader = std::make_unique<io::Hdf5FrameReader>(file);
     const auto& fi = c.reader->info();
+    if (!fi.camera_name.empty() && fi.camera_name != name)
+      throw Error(file.string() + ": holds the frames of camera '" + fi.camera_name +
+                  "', but the recording lists it for '" + name + "'");
     if (fi.width_px != model.width_px || fi.height_px != model.height_px)
       throw Error(file.string() + ": frames are " + std::to_string(fi.width_px) + "x" +
                   std::to_string(fi.height_px) + " but the rig's camera '" + name + "' is " +
