@@ -220,6 +220,13 @@ TEST(Model, BadModelFileIsAnError) {
   ModelConfig bad = tinyConfig();
   bad.in_channels = 3;
   EXPECT_THROW(Detector(bad, 1), Error);
+  // A description no trained model has: radii out of order, a zero velocity scale.
+  bad = tinyConfig();
+  bad.heads.radii_px[0] = {9.0, 7.5};
+  EXPECT_THROW(Detector(bad, 1), Error);
+  bad = tinyConfig();
+  bad.heads.velocity_scale_px_per_ms = 0;
+  EXPECT_THROW(Detector(bad, 1), Error);
 }
 
 namespace {

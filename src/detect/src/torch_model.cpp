@@ -143,6 +143,9 @@ nlohmann::json configToJson(const ModelConfig& c) {
 ModelConfig configFromJson(const nlohmann::json& j) {
   if (j.value("format", "") != "rallies-ball-detector")
     throw Error("not a rallies ball-detector model");
+  if (j.value("version", 0) != 1)
+    throw Error("model description version " + j.value("version", nlohmann::json()).dump() +
+                ", this build reads version 1");
   ModelConfig c;
   c.width = j.at("width").get<double>();
   c.in_channels = j.at("in_channels").get<int>();
@@ -156,8 +159,10 @@ ModelConfig configFromJson(const nlohmann::json& j) {
   c.input.width_px = in.at("width_px").get<int>();
   c.input.height_px = in.at("height_px").get<int>();
   c.input.window_us = in.at("window_us").get<TimeUs>();
-  c.input.decay = in.at("decay").get<std::string>() == "linear" ? repr::Decay::Linear
-                                                                : repr::Decay::Exponential;
+  const std::string decay = in.at("decay").get<std::string>();
+  if (decay != "linear" && decay != "exponential")
+    throw Error("input decay '" + decay + "' is neither 'linear' nor 'exponential'");
+  c.input.decay = decay == "linear" ? repr::Decay::Linear : repr::Decay::Exponential;
   return c;
 }
 
@@ -169,6 +174,18 @@ void checkConfig(const ModelConfig& c) {
                 " channels, the network " + std::to_string(c.in_channels));
   if (c.heads.strides[0] != 8 || c.heads.strides[1] != 16)
     throw Error("the network's heads are at strides 8 and 16");
+  for (const auto& head : c.heads.radii_px)
+    if (!(head[0] > 0 && head[1] >= head[0] && head[1] < 1000))
+      throw Error("anchor radii must be positive and increasing within a head");
+  if (!(c.heads.velocity_scale_px_per_ms > 0 && c.heads.velocity_scale_px_per_ms < 1e4))
+    throw Error("velocity_scale_px_per_ms must be positive");
+  if (!(c.heads.anchor_ratio_max > 1 && c.heads.anchor_ratio_max < 1e3))
+    throw Error("anchor_ratio_max must exceed 1");
+  if (c.input.window_us <= 0 || c.input.window_us > 1'000'000)
+    throw Error("input window_us must lie in (0, 1 s]");
+  if (c.input.width_px <= 0 || c.input.height_px <= 0 || c.input.width_px > 8192 ||
+      c.input.height_px > 8192)
+    throw Error("input size must be positive");
 }
 
 }  // namespace
