@@ -399,7 +399,8 @@ void addEvalCommand(CLI::App& app) {
                   "Write a PNG of the mean real and simulated crop in the frame of the motion, "
                   "with their profiles along it");
   svr->add_option("--samples", args->samples, "Simulated crops")->check(CLI::Range(1, 100000));
-  svr->add_option("--seed", args->seed, "Seed of the simulated crops");
+  svr->add_option("--seed", args->seed, "Seed of the simulated crops")
+      ->check(wholeNumber());
   svr->add_option("--speed-min", args->speed_min_mps, "Lowest horizontal ball speed (m/s)")
       ->check(CLI::Range(0.0, 60.0));
   svr->add_option("--speed-max", args->speed_max_mps, "Highest horizontal ball speed (m/s)")

@@ -408,7 +408,8 @@ void addEvalTrackingCommand(CLI::App& eval) {
   c->add_option("--lab", a->lab, "Lab: A or B");
   c->add_option("--preset", a->preset,
                 "Rally preset: elite, amateur, robot, launcher (a ball launcher) or a YAML file");
-  c->add_option("--seed", a->seed, "Seed of the rallies and the measurement noise");
+  c->add_option("--seed", a->seed, "Seed of the rallies and the measurement noise")
+      ->check(wholeNumber());
   c->add_option("--segments", a->segments, "Segments with a table bounce")
       ->check(CLI::Range(1, 100000));
   c->add_option("--rate", a->rate_hz, "Event-camera measurement rate (Hz)")
@@ -463,7 +464,8 @@ void addEvalTrackingCommand(CLI::App& eval) {
         "--physics", d->physics,
         "Physics YAML the recordings were simulated with (default: the calibrated constants)")
       ->check(CLI::ExistingFile);
-  dc->add_option("--seed", d->seed, "Seed of the stand-in measurement noise");
+  dc->add_option("--seed", d->seed, "Seed of the stand-in measurement noise")
+      ->check(wholeNumber());
   dc->add_option("--threads", d->threads, "Inference threads")->check(CLI::Range(1, 256));
   addBackendOption(dc, d->backend);
   dc->add_flag("--json", d->json, "Print JSON");

@@ -139,8 +139,11 @@ void addRallyCommand(CLI::App& app) {
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
   cmd->add_option("--seed", args->seed, "Random seed (rally k depends only on seed and k)")
+      ->check(wholeNumber())
       ->capture_default_str();
-  cmd->add_option("--first", args->first, "Index of the first rally")->capture_default_str();
+  cmd->add_option("--first", args->first, "Index of the first rally")
+      ->check(wholeNumber())
+      ->capture_default_str();
   cmd->add_flag("--json", args->json, "Print the rallies and the summary as JSON");
   cmd->add_option("--png", args->png, "Write a picture of the first rally's trajectory");
   cmd->add_option("--physics", args->physics_file, "Physics YAML (flight and contact constants)");

@@ -311,7 +311,9 @@ void addTrainCommands(CLI::App& app, int argc, const char* const* argv) {
   tr->add_option("--lr", ta->lr, "AdamW learning rate")
       ->check(CLI::Range(1e-7, 1.0))
       ->capture_default_str();
-  tr->add_option("--seed", ta->seed, "Seed (weights, samples)")->capture_default_str();
+  tr->add_option("--seed", ta->seed, "Seed (weights, samples)")
+      ->check(wholeNumber())
+      ->capture_default_str();
   tr->add_option("--threads", ta->threads, "LibTorch threads")
       ->check(CLI::Range(1, 256))
       ->capture_default_str();

@@ -8,6 +8,19 @@
 
 namespace rallies::cli {
 
+/// A whole number >= 0 written in digits (seeds, indices): CLI11 would read "-1" into an
+/// unsigned option as its largest value.
+inline const CLI::Validator& wholeNumber() {
+  static const CLI::Validator v(
+      [](std::string& text) -> std::string {
+        if (text.empty() || text.find_first_not_of("0123456789") != std::string::npos)
+          return "expected a whole number >= 0, got '" + text + "'";
+        return "";
+      },
+      "UINT");
+  return v;
+}
+
 void addRigCommand(CLI::App& app);
 void addPhysicsCommand(CLI::App& app);
 void addRallyCommand(CLI::App& app);
