@@ -226,8 +226,17 @@ TEST(Environment, YamlOverridesAndValidation) {
     (void)parseEnvironment("table:\n  restitution: 1.4\n", "bad.yaml");
     FAIL() << "expected an error";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("bad.yaml:2"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("out of range"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("bad.yaml:2: table.restitution: value 1.4 out of range"),
+              std::string::npos)
+        << e.what();
+  }
+  try {
+    (void)parseEnvironment("flight:\n  k_drag_per_m: 3\n", "drag.yaml");
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("drag.yaml:2: flight.k_drag_per_m: value 3 out of range"),
+              std::string::npos)
+        << e.what();
   }
   try {
     (void)parseEnvironment("flight:\n  k_drag: 0.12\n", "typo.yaml");

@@ -13,8 +13,8 @@ namespace {
 
 void readContact(const config::Node& n, ContactParams& c) {
   n.allowKeys({"restitution", "friction"});
-  c.restitution = config::inRange(n, n.number("restitution", c.restitution), 0.0, 1.0);
-  c.friction = config::inRange(n, n.number("friction", c.friction), 0.0, 5.0);
+  c.restitution = n.numberInRange("restitution", c.restitution, 0.0, 1.0);
+  c.friction = n.numberInRange("friction", c.friction, 0.0, 5.0);
 }
 
 }  // namespace
@@ -25,18 +25,19 @@ Environment parseEnvironment(const std::string& yaml_text, const std::string& so
   Environment env;
   if (const auto f = root.get("flight")) {
     f->allowKeys({"gravity_mps2", "k_drag_per_m", "k_magnus", "spin_decay_per_s", "radius_m"});
-    env.flight.gravity_mps2 = f->number("gravity_mps2", env.flight.gravity_mps2);
-    env.flight.k_drag_per_m = f->number("k_drag_per_m", env.flight.k_drag_per_m);
-    env.flight.k_magnus = f->number("k_magnus", env.flight.k_magnus);
-    env.flight.spin_decay_per_s = f->number("spin_decay_per_s", env.flight.spin_decay_per_s);
-    env.flight.radius_m = f->number("radius_m", env.flight.radius_m);
+    // The ranges validate() checks, here with the key's line.
+    env.flight.gravity_mps2 = f->numberInRange("gravity_mps2", env.flight.gravity_mps2, 1e-3, 100);
+    env.flight.k_drag_per_m = f->numberInRange("k_drag_per_m", env.flight.k_drag_per_m, 0, 0.999);
+    env.flight.k_magnus = f->numberInRange("k_magnus", env.flight.k_magnus, -0.099, 0.099);
+    env.flight.spin_decay_per_s =
+        f->numberInRange("spin_decay_per_s", env.flight.spin_decay_per_s, 0, 1e3);
+    env.flight.radius_m = f->numberInRange("radius_m", env.flight.radius_m, 1e-3, 0.099);
   }
   if (const auto t = root.get("table")) {
     t->allowKeys({"restitution", "friction", "length_m", "width_m"});
     env.table_contact.restitution =
-        config::inRange(*t, t->number("restitution", env.table_contact.restitution), 0.0, 1.0);
-    env.table_contact.friction =
-        config::inRange(*t, t->number("friction", env.table_contact.friction), 0.0, 5.0);
+        t->numberInRange("restitution", env.table_contact.restitution, 0.0, 1.0);
+    env.table_contact.friction = t->numberInRange("friction", env.table_contact.friction, 0.0, 5.0);
     env.table.length_m = t->number("length_m", env.table.length_m);
     env.table.width_m = t->number("width_m", env.table.width_m);
   }
