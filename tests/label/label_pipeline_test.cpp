@@ -323,6 +323,8 @@ TEST(LabelConfigFile, ReadsValuesAndRejectsMistakes) {
             std::string::npos);
   EXPECT_NE(error("visibility_margin_px: -100000\n").find("visibility_margin_px"),
             std::string::npos);
+  EXPECT_NE(error("black_level_dn: 1e12\n").find("bad.yaml:1: black_level_dn: value 1e+12"),
+            std::string::npos);
   EXPECT_NE(error("fit: {degree: 2}\nfit: {degree: 3}\n").find("bad.yaml:2: key 'fit' given twice"),
             std::string::npos);
   // Empty, or comments only: the defaults.

@@ -99,7 +99,8 @@ LabelConfig parseLabelConfig(const std::string& text, const std::string& source)
                   "fit", "velocity", "label_rate_hz", "roi_tracking", "roi_margin_px",
                   "visibility_margin_px", "spin"});
   if (const auto d = root.get("detector")) readDetector(*d, c.detector);
-  c.black_level_dn = root.number("black_level_dn", c.black_level_dn);
+  // Negative: 1/64 of full scale; else a level a 16-bit frame can hold.
+  c.black_level_dn = root.numberInRange("black_level_dn", c.black_level_dn, -1e9, 65535);
   if (const auto t = root.get("triangulation")) {
     t->allowKeys({"inlier_px", "min_views", "sigma_px", "robust"});
     c.triangulation.inlier_px = t->numberInRange("inlier_px", c.triangulation.inlier_px, 0.1, 100);
