@@ -650,6 +650,7 @@ TEST_F(RecordingTest, BadRequestsFailClearly) {
   cfg.max_duration_s = 0.05;
   cfg.event_cameras = {"nope"};
   EXPECT_THROW(writeRecording(cfg, dir_ / "x"), Error);
+  EXPECT_FALSE(fs::exists(dir_ / "x"));  // nothing half-written left behind
   // A frame camera off the shared 200 Hz trigger the event cameras record.
   cfg = smallConfig();
   cfg.max_duration_s = 0.05;

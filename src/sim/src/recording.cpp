@@ -140,8 +140,34 @@ EventSensorRanges labSensorRanges(char lab) {
   return r;
 }
 
+namespace {
+RecordingSummary writeRecordingInto(const RecordingConfig& cfg, const fs::path& dir,
+                                    const std::function<void(double)>& progress);
+}  // namespace
+
 RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
                                 const std::function<void(double)>& progress) {
+  if (fs::exists(dir) && !fs::is_empty(dir)) {
+    throw Error("recording folder '" + dir.string() + "' exists and is not empty");
+  }
+  const bool existed = fs::exists(dir);
+  try {
+    return writeRecordingInto(cfg, dir, progress);
+  } catch (...) {
+    // No half-written recording is left behind (a rerun would find the folder not empty).
+    std::error_code ec;
+    if (existed) {
+      for (const auto& entry : fs::directory_iterator(dir, ec)) fs::remove_all(entry.path(), ec);
+    } else {
+      fs::remove_all(dir, ec);
+    }
+    throw;
+  }
+}
+
+namespace {
+RecordingSummary writeRecordingInto(const RecordingConfig& cfg, const fs::path& dir,
+                                    const std::function<void(double)>& progress) {
   const auto wall0 = std::chrono::steady_clock::now();
   checkFactorRange("light scale", cfg.light_scale_lo, cfg.light_scale_hi, 4.0);
   checkFactorRange("ball brightness", cfg.ball_brightness_lo, cfg.ball_brightness_hi, 1.5);
@@ -457,6 +483,7 @@ RecordingSummary writeRecording(const RecordingConfig& cfg, const fs::path& dir,
   summary.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return summary;
 }
+}  // namespace
 
 RecordingInfo readRecordingInfo(const fs::path& dir, FrameFiles frame_policy) {
   const fs::path meta = dir / "recording.yaml";
