@@ -442,6 +442,7 @@ TEST(BaselineConfigFile, MissingKeysKeepDefaultsAndBadOnesAreErrors) {
   fails("particle:\n  truethresh: 1.5\n", "truethresh");          // out of range
   fails("median:\n  min_events: 2.5\n", "integer");               // not an integer
   fails("alberico:\n  r_min_px: 30\n  r_max_px: 10\n", "r_min");  // inconsistent
+  fails("median:\n  min_events: 1000\n  max_events: 256\n", "min_events (1000) must not exceed");
   fails("eros_hough:\n  eros_k: 6\n", "odd");
   fails("eros_hough:\n  eros_alpha: 1\n", "bad.yaml: eros_hough.eros_alpha");  // no decay
   fails("eros_hough:\n  eros_alpha: 0\n", "bad.yaml: eros_hough.eros_alpha");

@@ -158,6 +158,10 @@ BaselineConfigs parseBaselineConfigs(const std::string& yaml, const std::string&
   checkRadii(c.particle.r_min_px, c.particle.r_max_px, source + ": particle");
   checkRadii(c.eros_hough.hough.r_min_px, c.eros_hough.hough.r_max_px, source + ": eros_hough");
   checkRadii(c.alberico.r_min_px, c.alberico.r_max_px, source + ": alberico");
+  if (c.median.min_events > c.median.max_events)
+    throw Error(source + ": median: min_events (" + std::to_string(c.median.min_events) +
+                ") must not exceed max_events (" + std::to_string(c.median.max_events) +
+                "): the window could never hold enough events");
   if (c.eros_hough.eros_k % 2 == 0) throw Error(source + ": eros_hough.eros_k must be odd");
   // The decay per event, alpha^(1/k), must leave a pixel between 0 and full.
   if (!(c.eros_hough.eros_alpha > 0 && c.eros_hough.eros_alpha < 1))
