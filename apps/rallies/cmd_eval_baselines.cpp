@@ -21,6 +21,14 @@ namespace rallies::cli {
 
 namespace {
 
+/// A method's mean error and IoU, or "-" where it answered no label.
+std::string errorText(const eval::MethodResult& m) {
+  return m.error_px.n ? fmt::format("{:.2f} +- {:.2f}", m.error_px.mean, m.error_px.std) : "-";
+}
+std::string iouText(const eval::MethodResult& m) {
+  return m.iou.n ? fmt::format("{:.2f}", m.iou.mean) : "-";
+}
+
 struct BaselinesArgs {
   std::string backend = "libtorch";
   std::vector<std::string> recordings;
@@ -192,12 +200,11 @@ void runEvalBaselines(const BaselinesArgs& a) {
              "paper: error | IoU | detection | rate |\n|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& m : res.methods) {
       const auto it = paper.find(m.method);
-      std::cout << fmt::format(
-          "| {} | {:.2f} +- {:.2f} | {:.2f} | {:.1f} % ({}/{}) | {:.0f} | {} |\n", m.method,
-          m.error_px.mean, m.error_px.std, m.iou.mean, 100 * m.detection_rate,
-          m.method == "cnn" ? m.answered : m.initialised,
-          m.method == "cnn" ? m.labels : m.trajectories, m.update_rate_hz,
-          it == paper.end() ? "- | - | - | -" : it->second);
+      std::cout << fmt::format("| {} | {} | {} | {:.1f} % ({}/{}) | {:.0f} | {} |\n", m.method,
+                               errorText(m), iouText(m), 100 * m.detection_rate,
+                               m.method == "cnn" ? m.answered : m.initialised,
+                               m.method == "cnn" ? m.labels : m.trajectories, m.update_rate_hz,
+                               it == paper.end() ? "- | - | - | -" : it->second);
     }
     if (!real.empty()) {
       std::cout
@@ -237,8 +244,7 @@ void runEvalBaselines(const BaselinesArgs& a) {
                              res.wall_s);
     Table t({"method", "error (px)", "IoU", "detection rate", "update rate (Hz)"});
     for (const auto& m : res.methods)
-      t.row({m.method, fmt::format("{:.2f} +- {:.2f}", m.error_px.mean, m.error_px.std),
-             fmt::format("{:.2f}", m.iou.mean), fmt::format("{:.1f} %", 100 * m.detection_rate),
+      t.row({m.method, errorText(m), iouText(m), fmt::format("{:.1f} %", 100 * m.detection_rate),
              fmt::format("{:.0f}", m.update_rate_hz)});
     std::cout << t.str();
   }
