@@ -57,6 +57,23 @@ TEST(RawHeader, FormatKeyWinsOverTheOldEvtKey) {
   EXPECT_EQ(rawFormat(parseRawHeader("% evt 2.1\n", true, "c"), "c").format, EventFormat::Evt21);
 }
 
+TEST(RawHeader, TwoDifferentSensorSizesAreAnError) {
+  const RawHeader h = parseRawHeader(
+      "% format EVT3;height=720;width=1280\n% geometry 640x480\n% end\n", true, "g.raw");
+  try {
+    (void)rawFormat(h, "g.raw");
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(
+                  "g.raw: header: the geometry line says 640x480, the format line 1280x720"),
+              std::string::npos)
+        << e.what();
+  }
+  const RawHeader same = parseRawHeader(
+      "% format EVT3;height=720;width=1280\n% geometry 1280x720\n% end\n", true, "s.raw");
+  EXPECT_EQ(rawFormat(same, "s.raw").geometry, kEvk4);
+}
+
 TEST(RawHeader, ATimeBaseThatWouldOverflowTheTimesIsAnError) {
   const auto base = [](const std::string& v) {
     return rawFormat(parseRawHeader("% evt 3.0\n% geometry 1280x720\n% time_base_us " + v + "\n",

@@ -160,13 +160,17 @@ RawFormat rawFormat(const RawHeader& header, const std::string& source) {
     throw Error(fmt::format("{}: header names no event format (no 'format' or 'evt' key){}", source,
                             header.entries.empty() ? "; is this a RAW file?" : ""));
   }
-  if (!f.geometry.valid()) {
-    if (const std::string* g = header.find("geometry")) {
-      f.geometry = parseGeometry(*g);
-      if (!f.geometry.valid()) {
-        throw Error(fmt::format("{}: header: bad geometry '{}' (expected WxH)", source, *g));
-      }
+  if (const std::string* g = header.find("geometry")) {
+    const SensorGeometry line = parseGeometry(*g);
+    if (!line.valid()) {
+      throw Error(fmt::format("{}: header: bad geometry '{}' (expected WxH)", source, *g));
     }
+    if (f.geometry.valid() && !(line == f.geometry)) {
+      throw Error(fmt::format("{}: header: the geometry line says {}x{}, the format line {}x{}",
+                              source, line.width_px, line.height_px, f.geometry.width_px,
+                              f.geometry.height_px));
+    }
+    f.geometry = line;
   }
   if (const std::string* tb = header.find("time_base_us")) {
     long long v = 0;
