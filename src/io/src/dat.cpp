@@ -63,9 +63,13 @@ void DatDecoder<Policy>::decode(const std::byte* data, std::size_t n_records, st
     if (!t_.step(ts)) {
       if constexpr (Policy::kValidate) {
         report(at, stats_.invalid_events, 1, [&] {
-          // The time it would have, unwrapped: behind the last one (raw times are 32-bit).
+          // The time it would have, unwrapped: behind the last one (raw times are 32-bit), or
+          // more than half the 32-bit range ahead, which the format cannot tell apart.
           const auto behind = TimeUs((std::uint64_t(last) - ts) & decltype(t_)::kMask);
-          return backwards("event", last - behind, last);
+          return backwards("event", last - behind, last) +
+                 fmt::format(" (its 32-bit time {} us could also be {:.1f} min ahead, more than "
+                             "the 35.8 min a DAT file can step at once)",
+                             ts, double(decltype(t_)::kMask + 1 - std::uint64_t(behind)) / 6e7);
         });
         continue;
       } else {
