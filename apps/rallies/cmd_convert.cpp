@@ -1,6 +1,8 @@
 // `rallies convert`: event files from one format to another (RAW EVT 2.0/2.1/3.0, DAT, HDF5 in;
 // EVT 3.0 RAW, HDF5 out), streamed chunk by chunk, with a summary of what was read.
+#include <cctype>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -26,9 +28,22 @@ struct ConvertOptions {
 
 io::EventFormat outputFormat(const ConvertOptions& o) {
   if (o.format.empty()) return io::writerFormatFor(o.output);
-  if (o.format == "evt3") return io::EventFormat::Evt3;
-  if (o.format == "hdf5") return io::EventFormat::Hdf5;
-  throw Error("--format: expected evt3 or hdf5, got '" + o.format + "'");
+  io::EventFormat f{};
+  if (o.format == "evt3") {
+    f = io::EventFormat::Evt3;
+  } else if (o.format == "hdf5") {
+    f = io::EventFormat::Hdf5;
+  } else {
+    throw Error("--format: expected evt3 or hdf5, got '" + o.format + "'");
+  }
+  // A name whose extension says the other format would mislead every later reader.
+  std::string ext = std::filesystem::path(o.output).extension().string();
+  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  const bool hdf5_name = ext == ".hdf5" || ext == ".h5";
+  if ((f == io::EventFormat::Evt3 && hdf5_name) || (f == io::EventFormat::Hdf5 && ext == ".raw"))
+    throw Error("--format " + o.format + " but the output is named '" + o.output +
+                "', the other format's extension");
+  return f;
 }
 
 std::string timeRange(const io::ConvertSummary& s) {

@@ -314,6 +314,8 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   const fs::path text = dir_ / "notes.txt";
   std::ofstream(text) << "not events\n";
   fails({"convert", text.string(), (dir_ / "o.h5").string()}, "not a known event file");
+  fails({"convert", text.string(), (dir_ / "o.h5").string(), "--format", "evt3"},
+        "the other format's extension");
 
   fails({"physics", "fit", "--trajectories", (dir_ / "no_flights").string()}, "no_flights");
   fails({"physics", "fit", "--trajectories", dir_.string(), "--fit-spin-yaw"}, "--fixed-spins");
