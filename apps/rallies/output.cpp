@@ -114,6 +114,16 @@ std::vector<std::filesystem::path> expandRecordings(const std::vector<std::strin
     if (found.empty()) throw Error(a + ": no recording (recording.yaml) in this folder");
     out.insert(out.end(), found.begin(), found.end());
   }
+  // A recording given twice (directly and in its data set) would count twice.
+  std::vector<std::filesystem::path> seen;
+  for (const auto& r : out) {
+    std::error_code ec;
+    const auto canonical = std::filesystem::weakly_canonical(r, ec);
+    const auto& key = ec ? r : canonical;
+    if (std::find(seen.begin(), seen.end(), key) != seen.end())
+      throw Error(r.string() + ": recording given twice");
+    seen.push_back(key);
+  }
   return out;
 }
 

@@ -712,6 +712,9 @@ TEST_F(Cli, DetectRunsOnBareEventFilesAndTrackOnARigFile) {
          png.string()},
         "not JSON");
   fails({"detect", rec.string(), "--model", model}, "needs --camera");
+  fails(
+      {"eval", "detector", rec.string(), (rec / ".." / rec.filename()).string(), "--model", model},
+      "recording given twice");
   fails({"detect", rec.string(), "--camera", "ev_a1", "--geometry", "1280x720", "--model", model},
         "--geometry is for a bare event file");
   fails({"detect", h5.string(), "--geometry", "12x", "--model", model}, "--geometry");

@@ -493,6 +493,8 @@ RecordingInfo readRecordingInfo(const fs::path& dir, FrameFiles frame_policy) {
   RecordingInfo info;
   info.dir = dir;
   info.lab = root["lab"].asString();
+  if (info.lab != "A" && info.lab != "B")
+    root["lab"].fail("lab '" + info.lab + "': expected A or B");
   info.preset = root.string("preset", "");
   info.seed = root["seed"].asUInt64();
   info.rally_index = std::size_t(root["rally"].asUInt64());
