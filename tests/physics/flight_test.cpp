@@ -222,28 +222,22 @@ TEST(Environment, YamlOverridesAndValidation) {
       parseEnvironment("flight:\n  k_drag_per_m: 0.12\ntable:\n  restitution: 0.9\n", "test.yaml");
   EXPECT_DOUBLE_EQ(env.flight.k_drag_per_m, 0.12);
   EXPECT_DOUBLE_EQ(env.table_contact.restitution, 0.9);
-  try {
-    (void)parseEnvironment("table:\n  restitution: 1.4\n", "bad.yaml");
-    FAIL() << "expected an error";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("bad.yaml:2: table.restitution: value 1.4 out of range"),
-              std::string::npos)
-        << e.what();
-  }
-  try {
-    (void)parseEnvironment("flight:\n  k_drag_per_m: 3\n", "drag.yaml");
-    FAIL() << "expected an error";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("drag.yaml:2: flight.k_drag_per_m: value 3 out of range"),
-              std::string::npos)
-        << e.what();
-  }
-  try {
-    (void)parseEnvironment("flight:\n  k_drag: 0.12\n", "typo.yaml");
-    FAIL() << "expected an error";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("unknown key 'k_drag'"), std::string::npos) << e.what();
-  }
+  const auto errorOf = [](const std::string& yaml, const std::string& source) {
+    try {
+      (void)parseEnvironment(yaml, source);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(errorOf("table:\n  restitution: 1.4\n", "bad.yaml")
+                .find("bad.yaml:2: table.restitution: value 1.4 out of range"),
+            std::string::npos);
+  EXPECT_NE(errorOf("flight:\n  k_drag_per_m: 3\n", "drag.yaml")
+                .find("drag.yaml:2: flight.k_drag_per_m: value 3 out of range"),
+            std::string::npos);
+  EXPECT_NE(errorOf("flight:\n  k_drag: 0.12\n", "typo.yaml").find("unknown key 'k_drag'"),
+            std::string::npos);
   EXPECT_THROW((void)loadEnvironment("/nonexistent/physics.yaml"), Error);
 }
 
