@@ -337,6 +337,10 @@ TEST_F(RecordingTest, AMalformedRecordingYamlIsAnErrorNamingTheLine) {
             std::string::npos);
   std::ofstream(dir_ / "good/recording.yaml") << good;
   EXPECT_NO_THROW((void)readRecordingInfo(dir_ / "good"));
+  // 50 ms, shorter than one 100 ms window: the recording's mean is its only window's rate.
+  const auto st = recordingStats(dir_ / "good");
+  ASSERT_EQ(st.cameras.size(), 1u);
+  EXPECT_DOUBLE_EQ(st.cameras[0].max_rate_100ms_mevps, st.cameras[0].mean_rate_mevps);
 }
 
 TEST_F(RecordingTest, DeterministicBySeed) {

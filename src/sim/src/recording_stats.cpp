@@ -69,8 +69,10 @@ RecordingStats recordingStats(const std::filesystem::path& dir, double ball_marg
     });
     cs.mean_rate_mevps = rs.duration_s > 0 ? double(cs.events) / rs.duration_s * 1e-6 : 0.0;
     // Full windows only (the last, partial one would understate or overstate the rate).
+    // A recording shorter than one window: its whole length is the only window there is.
     const std::size_t full = std::size_t((info.end_us - info.start_us) / window);
-    for (std::size_t b = 0; b < std::max<std::size_t>(1, full) && b < bins.size(); ++b) {
+    if (full == 0) cs.max_rate_100ms_mevps = cs.mean_rate_mevps;
+    for (std::size_t b = 0; b < full && b < bins.size(); ++b) {
       cs.max_rate_100ms_mevps = std::max(cs.max_rate_100ms_mevps, double(bins[b]) / 0.1 * 1e-6);
     }
     rs.cameras.push_back(cs);
