@@ -718,6 +718,8 @@ TEST_F(Cli, DetectRunsOnBareEventFilesAndTrackOnARigFile) {
   fails({"detect", rec.string(), "--camera", "ev_a1", "--geometry", "1280x720", "--model", model},
         "--geometry is for a bare event file");
   fails({"detect", h5.string(), "--geometry", "12x", "--model", model}, "--geometry");
+  fails({"detect", h5.string(), "--geometry", "640x480", "--model", model},
+        "gives the sensor as 1280x720, not the 640x480 asked for");
   fails({"detect", notes.string(), "--model", model}, "not a known event file");
   const std::string bytes = slurp(raw);
   const fs::path cut = dir_ / "cut.raw";

@@ -49,7 +49,16 @@ bool hasHdf5Signature(std::string_view prefix) {
 
 SensorGeometry chooseGeometry(SensorGeometry from_file, const ReadOptions& opt,
                               const fs::path& file, const char* where) {
-  if (from_file.valid()) return from_file;
+  if (from_file.valid()) {
+    // A file that gives its size: a different one asked for is a mistake, not an override.
+    if (opt.geometry && opt.geometry->valid() && !(*opt.geometry == from_file))
+      throw Error(
+          fmt::format("{}: {} gives the sensor as {}x{}, not the {}x{} asked for "
+                      "(--geometry is for files without one)",
+                      file.string(), where, from_file.width_px, from_file.height_px,
+                      opt.geometry->width_px, opt.geometry->height_px));
+    return from_file;
+  }
   if (opt.geometry && opt.geometry->valid()) return *opt.geometry;
   throw Error(fmt::format("{}: {} gives no sensor geometry; give one (e.g. --geometry 1280x720)",
                           file.string(), where));
