@@ -189,7 +189,12 @@ void runTrain(const TrainArgs& a) {
                                     {"seed", info.seed},
                                     {"rally", info.rally_index},
                                     {"cameras", cj}});
-      for (auto& cam : c) cams.push_back(std::move(cam));
+      for (auto& cam : c) {
+        if (a.crop > cam.width_px || a.crop > cam.height_px)
+          throw Error(fmt::format("--crop {} is larger than camera {}'s {}x{} sensor in {}", a.crop,
+                                  cam.camera, cam.width_px, cam.height_px, r.string()));
+        cams.push_back(std::move(cam));
+      }
       if (!a.quiet) std::cerr << "train: loaded " << r.string() << "\n";
     }
     detect::RecordingSampleConfig rc;
