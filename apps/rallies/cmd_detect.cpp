@@ -273,7 +273,7 @@ void addDetectCommand(CLI::App& app) {
                  "libtorch")
       ->capture_default_str();
   dc->add_option("--start", da->start_s, "First window end (s, on the events' clock)")
-      ->check(CLI::Range(0.0, 1e9));
+      ->check(CLI::Range(0.0, 4e12));  // absolute (Unix-epoch) times of a camera's file fit
   dc->add_option("--duration", da->duration_s, "Seconds to process")->check(CLI::Range(0.0, 1e6));
   addFlipAverageOption(dc, da->flip_average);
   dc->add_flag("--json", da->json, "Print the detections as JSON");

@@ -394,13 +394,13 @@ void addEvalCommand(CLI::App& app) {
       ->check(CLI::ExistingFile);
   svr->add_flag("--json", args->json, "Print the report as JSON");
   svr->add_flag("--md", args->md, "Print the report as markdown tables");
-  svr->add_option("--png", args->png, "Write a PNG of 8 real crops above 8 simulated ones");
+  svr->add_option("--png", args->png, "Write a PNG of 8 real crops above 8 simulated ones")
+      ->check(pngName());
   svr->add_option("--aligned-png", args->aligned_png,
                   "Write a PNG of the mean real and simulated crop in the frame of the motion, "
                   "with their profiles along it");
   svr->add_option("--samples", args->samples, "Simulated crops")->check(CLI::Range(1, 100000));
-  svr->add_option("--seed", args->seed, "Seed of the simulated crops")
-      ->check(wholeNumber());
+  svr->add_option("--seed", args->seed, "Seed of the simulated crops")->check(wholeNumber());
   svr->add_option("--speed-min", args->speed_min_mps, "Lowest horizontal ball speed (m/s)")
       ->check(CLI::Range(0.0, 60.0));
   svr->add_option("--speed-max", args->speed_max_mps, "Highest horizontal ball speed (m/s)")

@@ -21,6 +21,11 @@ namespace rallies::cli {
 
 namespace {
 
+/// {mean, std}, or null where there is nothing to average.
+nlohmann::json meanStdJson(const eval::MeanStd& v) {
+  return v.n ? nlohmann::json{{"mean", v.mean}, {"std", v.std}} : nlohmann::json(nullptr);
+}
+
 /// A method's mean error and IoU, or "-" where it answered no label.
 std::string errorText(const eval::MethodResult& m) {
   return m.error_px.n ? fmt::format("{:.2f} +- {:.2f}", m.error_px.mean, m.error_px.std) : "-";
@@ -153,8 +158,8 @@ void runEvalBaselines(const BaselinesArgs& a) {
                               {"detection_rate", m.detection_rate},
                               {"labels", m.labels},
                               {"answered", m.answered},
-                              {"error_px", {{"mean", m.error_px.mean}, {"std", m.error_px.std}}},
-                              {"iou", {{"mean", m.iou.mean}, {"std", m.iou.std}}},
+                              {"error_px", meanStdJson(m.error_px)},
+                              {"iou", meanStdJson(m.iou)},
                               {"update_rate_hz", m.update_rate_hz},
                               {"capped_error_px", m.capped_error_px}});
     const auto bias = [](const eval::LabelBias& x) {

@@ -557,8 +557,7 @@ void addEvalDetectorCommands(CLI::App& eval) {
   c->add_option("--threads", a->threads, "Inference threads")->check(CLI::Range(1, 256));
   addBackendOption(c, a->backend);
   addFlipAverageOption(c, a->flip_average);
-  c->add_option("--seed", a->seed, "Seed of the crop placement errors")
-      ->check(wholeNumber());
+  c->add_option("--seed", a->seed, "Seed of the crop placement errors")->check(wholeNumber());
   c->add_flag("--json", a->json, "Print JSON");
   c->add_flag("--md", a->md, "Print the markdown table of docs/results.md");
   c->add_flag("--by-camera", a->by_camera,

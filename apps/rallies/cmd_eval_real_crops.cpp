@@ -205,7 +205,8 @@ void addEvalRealCropsCommand(CLI::App& eval) {
   rc->add_option("--per-crop", r->per_crop, "Write each crop's answer and centroid to this CSV");
   rc->add_option("--png", r->png,
                  "Picture of crops spread evenly over the set with their labels and the model's "
-                 "answers");
+                 "answers")
+      ->check(pngName());
   rc->add_option("--png-crops", r->png_crops, "Crops in the --png picture")
       ->check(CLI::Range(1, 60));
   rc->add_flag("--by-recording", r->by_recording,

@@ -432,7 +432,7 @@ void addEvalTrackingCommand(CLI::App& eval) {
        "--real", a->real,
        "Also predict the bounces of real flights (../shared/data/real/spindoe-trajectories)")
       ->check(CLI::ExistingDirectory);
-  c->add_option("--png", a->png, "Write the update-rate figure");
+  c->add_option("--png", a->png, "Write the update-rate figure")->check(pngName());
   c->add_flag("--json", a->json, "Print JSON");
   c->add_flag("--md", a->md, "Print markdown tables (docs/results.md)");
   c->add_flag("--quiet", a->quiet, "No progress bar");
@@ -464,8 +464,7 @@ void addEvalTrackingCommand(CLI::App& eval) {
         "--physics", d->physics,
         "Physics YAML the recordings were simulated with (default: the calibrated constants)")
       ->check(CLI::ExistingFile);
-  dc->add_option("--seed", d->seed, "Seed of the stand-in measurement noise")
-      ->check(wholeNumber());
+  dc->add_option("--seed", d->seed, "Seed of the stand-in measurement noise")->check(wholeNumber());
   dc->add_option("--threads", d->threads, "Inference threads")->check(CLI::Range(1, 256));
   addBackendOption(dc, d->backend);
   dc->add_flag("--json", d->json, "Print JSON");

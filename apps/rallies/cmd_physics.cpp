@@ -186,7 +186,8 @@ void runFit(const FitArgs& a) {
   const CalibrationResult res = physics::calibrate(flights, base, opt);
   const ConventionResult& best = res.bestResult();
   if (!std::isfinite(best.evaluation.median_pre_m) || !std::isfinite(best.constants.k_drag_per_m) ||
-      !std::isfinite(best.constants.k_magnus))
+      !std::isfinite(best.constants.k_magnus) || !std::isfinite(best.constants.restitution) ||
+      !std::isfinite(best.constants.friction))
     throw Error("physics fit: the fit on " + a.trajectories +
                 " did not converge to finite constants (no config or report written)");
 
@@ -341,7 +342,8 @@ void addPhysicsCommand(CLI::App& app) {
   fit->add_option("--physics", args->physics_file, "Physics YAML with the other constants");
   fit->add_flag("--json", args->json, "Print the report as JSON");
   fit->add_option("--json-file", args->json_file, "Also write the JSON report to this file");
-  fit->add_option("--png", args->png, "Write a PNG overlaying measured and simulated flights");
+  fit->add_option("--png", args->png, "Write a PNG overlaying measured and simulated flights")
+      ->check(pngName());
   fit->add_option("--out-config", args->out_config, "Write the fitted constants as physics YAML");
   fit->add_option("--conventions", args->conventions,
                   "Spin conventions to try (as-given, negated, swapped-xy, swapped-xy-negated, "

@@ -145,7 +145,8 @@ void addRallyCommand(CLI::App& app) {
       ->check(wholeNumber())
       ->capture_default_str();
   cmd->add_flag("--json", args->json, "Print the rallies and the summary as JSON");
-  cmd->add_option("--png", args->png, "Write a picture of the first rally's trajectory");
+  cmd->add_option("--png", args->png, "Write a picture of the first rally's trajectory")
+      ->check(pngName());
   cmd->add_option("--physics", args->physics_file, "Physics YAML (flight and contact constants)");
   cmd->callback([args] { runRally(*args); });
 }

@@ -204,7 +204,7 @@ void addRenderCommand(CLI::App& app) {
   c->add_option("--window-ms", a->window_ms, "Event window before --time")
       ->check(CLI::Range(0.01, 1000.0))
       ->capture_default_str();
-  c->add_option("--png", a->png, "Output PNG")->required();
+  c->add_option("--png", a->png, "Output PNG")->check(pngName())->required();
   c->add_option("--detections", a->detections,
                 "A `rallies detect --json` file of the camera: its detection nearest to the "
                 "time (within 5 ms) is drawn in green, with its velocity over the next 5 ms")

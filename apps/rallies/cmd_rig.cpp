@@ -248,7 +248,8 @@ void addRigCommand(CLI::App& app) {
   auto opt = std::make_shared<ShowOptions>();
   show->add_option("RIG", opt->file, "rig file (YAML, e.g. configs/lab_a.yaml)")->required();
   show->add_flag("--json", opt->json, "print the report, with every grid point, as JSON");
-  show->add_option("--png", opt->png, "also draw the rig seen from above into this PNG file");
+  show->add_option("--png", opt->png, "also draw the rig seen from above into this PNG file")
+      ->check(pngName());
   show->add_option("--step", opt->step_m, "coverage grid step in metres")->capture_default_str();
   show->add_option("--margin", opt->margin_px,
                    "a point counts as seen when it projects this many pixels inside the image")

@@ -158,9 +158,7 @@ void addSimulateCommand(CLI::App& app) {
   c->add_option("--first", a->first, "Index of the first rally (shards: disjoint ranges)")
       ->check(wholeNumber())
       ->capture_default_str();
-  c->add_option("--seed", a->seed, "Data set seed")
-      ->check(wholeNumber())
-      ->capture_default_str();
+  c->add_option("--seed", a->seed, "Data set seed")->check(wholeNumber())->capture_default_str();
   c->add_option("--jobs", a->jobs, "Threads (the cameras of a recording share them)")
       ->check(CLI::Range(1, 64))
       ->capture_default_str();

@@ -216,7 +216,8 @@ void addTrackCommand(CLI::App& app) {
                 "With truth: score the predictions made this long before each bounce")
       ->check(CLI::Range(0.0, 2000.0))
       ->capture_default_str();
-  c->add_option("--png", a->png, "Write a top view of the predicted and true bounce points");
+  c->add_option("--png", a->png, "Write a top view of the predicted and true bounce points")
+      ->check(pngName());
   c->add_flag("--json", a->json, "Print the track and predictions as JSON");
   c->callback([a] { run(*a); });
 }

@@ -1,12 +1,25 @@
 #pragma once
 // Subcommands of the `rallies` CLI. Each add*Command registers its subcommand and options on the
 // app and sets its callback; errors are thrown as rallies::Error and reported by main.
+#include <cctype>
 #include <optional>
 #include <string>
 
 #include <CLI/CLI.hpp>
 
 namespace rallies::cli {
+
+/// A file name ending in .png (checked when the command line is read, before any work).
+inline const CLI::Validator& pngName() {
+  static const CLI::Validator v(
+      [](std::string& text) -> std::string {
+        std::string ext = text.size() >= 4 ? text.substr(text.size() - 4) : "";
+        for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+        return ext == ".png" ? "" : "the name must end in .png, got '" + text + "'";
+      },
+      "PNG");
+  return v;
+}
 
 /// A whole number >= 0 written in digits (seeds, indices): CLI11 would read "-1" into an
 /// unsigned option as its largest value.

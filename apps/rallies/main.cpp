@@ -41,18 +41,19 @@ std::string unknownCommand(CLI::App& app, int argc, char** argv) {
 /// takes such a value, and range checks let NaN through. Returns an error message ("" if none).
 std::string nonFiniteArgument(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
-    const char* text = argv[i];
+    const std::string arg = argv[i];
+    // "--opt=value" carries its value after the '='.
+    const std::size_t eq = arg[0] == '-' ? arg.find('=') : std::string::npos;
+    const std::string value = eq == std::string::npos ? arg : arg.substr(eq + 1);
+    if (value.empty()) continue;
     char* end = nullptr;
     errno = 0;
-    const double v = std::strtod(text, &end);
-    if (end == text || *end != '\0') continue;  // not a number
-    if (!std::isfinite(v) || errno == ERANGE) {
-      if (errno == ERANGE && std::isfinite(v)) continue;  // a tiny number rounded to 0
-      return std::string("'") + text + "' (argument " + std::to_string(i) +
-             ") is not a finite number; options take finite values (a file of that name: write "
-             "./" +
-             text + ")";
-    }
+    const double v = std::strtod(value.c_str(), &end);
+    if (end == value.c_str() || *end != '\0') continue;  // not a number
+    if (std::isfinite(v)) continue;                      // (a tiny number rounds to 0: fine)
+    return "'" + arg + "' (argument " + std::to_string(i) +
+           "): not a finite number; options take finite values (a file of that name: write ./" +
+           value + ") (--help lists the options)";
   }
   return "";
 }
@@ -79,7 +80,7 @@ int main(int argc, char** argv) {
   rallies::cli::addDetectCommand(app);
   if (const std::string bad = unknownCommand(app, argc, argv); !bad.empty()) {
     std::fprintf(stderr, "error: %s\n", bad.c_str());
-    return 1;
+    return 2;  // a command-line mistake, as the parser's
   }
   if (const std::string bad = nonFiniteArgument(argc, argv); !bad.empty()) {
     std::fprintf(stderr, "error: %s\n", bad.c_str());

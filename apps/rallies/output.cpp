@@ -61,8 +61,9 @@ DetectionsFile readDetectionsFile(const std::string& file) {
         return Error(fmt::format("{}: detections[{}]: {}", file, i, what));
       };
       const nlohmann::json& t = d.at("t_us");
-      if (!t.is_number_integer() || t.get<double>() < 0 || t.get<double>() > 1e15)
-        throw bad("t_us must be a whole number of microseconds in [0, 1e15], got " + t.dump());
+      // Up to 4e18 us: absolute (Unix-epoch) times of a camera's own file fit, overflow does not.
+      if (!t.is_number_integer() || t.get<double>() < 0 || t.get<double>() > 4e18)
+        throw bad("t_us must be a whole number of microseconds in [0, 4e18], got " + t.dump());
       const auto number = [&](const char* key, double lo, double hi) {
         const double v = d.at(key).get<double>();
         if (!(v >= lo && v <= hi))

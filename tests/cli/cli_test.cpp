@@ -209,8 +209,11 @@ TEST_F(Cli, UnknownCommandsAndOptionsFailWithAMessage) {
   for (const char* v : {"nan", "-inf", "1e999", "Infinity"}) {
     fails({"render", dir_.string(), "--camera", "ev_a1", "--png", (dir_ / "x.png").string(),
            "--time", v},
-          "is not a finite number");
+          "not a finite number");
   }
+  fails({"render", dir_.string(), "--camera", "ev_a1", "--png", (dir_ / "x.png").string(),
+         "--time=nan"},
+        "'--time=nan' (argument 7): not a finite number");
   fails({"render", dir_.string(), "--camera", "ev_a1", "--png", (dir_ / "x.png").string(), "--time",
          "-1"},
         "--time");

@@ -172,6 +172,26 @@ TEST(SegmentFit, AGapHidingABounceSplitsTheFlightAndAnUnseenStretchDoesNot) {
   ASSERT_EQ(kept.size(), 2u);
   EXPECT_LT(kept[0].first_point_us, 100000);
   EXPECT_EQ(kept[0].end_us, 301200);
+  // A hit hidden in a 100 ms gap between two short stretches (8 points each): a cubic passes
+  // through both, dropping none, but their velocities do not meet (+7 then -9 m/s).
+  std::vector<TrackPoint> hit;
+  const auto at = [](double t, double y, double z) {
+    TrackPoint p;
+    p.t_us = TimeUs(std::llround(t * 1e6));
+    p.p_m = Vec3(0.1, y, z);
+    p.views = 4;
+    return p;
+  };
+  for (int k = 0; k < 8; ++k) {
+    const double t = 0.005 * k;
+    hit.push_back(at(t, 7.0 * t, 1.0 - 4.905 * t * t));
+  }
+  const double t_hit = 0.085, y_hit = 7.0 * t_hit, z_hit = 1.0 - 4.905 * t_hit * t_hit;
+  for (int k = 0; k < 8; ++k) {
+    const double t = 0.135 + 0.005 * k, s = t - t_hit;
+    hit.push_back(at(t, y_hit - 9.0 * s, z_hit + 1.0 * s - 4.905 * s * s));
+  }
+  EXPECT_EQ(fitSegments(hit, {}, split).size(), 2u);
   FitConfig bad;
   bad.split_gaps_over_us = -1;
   EXPECT_THROW((void)fitSegments(gappy, {}, bad), Error);

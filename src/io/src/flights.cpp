@@ -109,10 +109,11 @@ std::vector<MeasuredFlight> readSpinDoeTrajectories(const std::filesystem::path&
     MeasuredFlight f = readSpinDoeFlight(dir / name);
     f.spin_radps = spinDoeToWorld(
         {parseNumber(cols[1], where), parseNumber(cols[2], where), parseNumber(cols[3], where)});
-    // The fastest spins of play are about 1000 rad/s (150 rev/s).
-    if (f.spin_radps.norm() > 3000)
+    // Measured spins reach a few thousand rad/s (the set holds up to about 2400); the bound
+    // only keeps damaged values out.
+    if (f.spin_radps.norm() > 1e4)
       throw Error(where + ": spin of " + std::to_string(f.spin_radps.norm()) +
-                  " rad/s is out of range (at most 3000)");
+                  " rad/s is out of range (at most 1e4)");
     f.has_spin = true;
     out.push_back(std::move(f));
   }

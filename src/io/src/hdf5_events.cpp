@@ -437,13 +437,13 @@ Hdf5EventReader::Hdf5EventReader(const std::filesystem::path& file)
   // exception must not unwind through the HDF5 library's iteration.
   const auto visit = [](hid_t loc, const char* name, const H5A_info_t*, void* data) -> herr_t {
     auto& out = *static_cast<Metadata*>(data);
-    Attr a(H5Aopen(loc, name, H5P_DEFAULT));
-    std::string value;
-    if (!a.ok() || !readStringAttr(a.get(), value)) return 0;
     try {
+      Attr a(H5Aopen(loc, name, H5P_DEFAULT));
+      std::string value;
+      if (!a.ok() || !readStringAttr(a.get(), value)) return 0;
       out.emplace_back(name, std::move(value));
     } catch (...) {
-      return -1;  // out of memory: stop iterating
+      return -1;  // a damaged size (bad_alloc, length_error): stop iterating, an error after
     }
     return 0;
   };

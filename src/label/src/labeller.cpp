@@ -471,8 +471,10 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
                              std::max(roi->y1, roi->y0 + 2), frame);
         c.partial = true;
       } else {
-        if (c.partial && *idx > 0 && c.last_index + 1 == *idx) {
-          // The motion filter needs the whole previous frame.
+        if (c.partial && *idx > 0 && c.last_index + 1 == *idx &&
+            double(T - c.reader->triggerTimes()[std::size_t(*idx - 1)]) <=
+                kMaxMotionReferencePeriods * period_us) {
+          // The motion filter needs the whole previous frame (unless it is too old to use).
           c.reader->readFrame(*idx - 1, frame);
           c.detector->remember(frame);
         }

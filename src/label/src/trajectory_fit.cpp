@@ -319,9 +319,32 @@ int droppedBy(const std::vector<TrackPoint>& track, const std::vector<std::size_
   return int(idx.size()) < cfg.min_points ? 0 : fitPoints(track, idx, cfg).dropped;
 }
 
+/// The velocity at `t_s` of a quadratic (fewer points: lower) through the points `idx`.
+Vec3 velocityAt(const std::vector<TrackPoint>& track, const std::vector<std::size_t>& idx,
+                double t_s) {
+  std::vector<double> t;
+  std::array<std::vector<double>, 3> y;
+  for (std::size_t k : idx) {
+    t.push_back(double(track[k].t_us) * 1e-6);
+    for (int a = 0; a < 3; ++a) y[std::size_t(a)].push_back(track[k].p_m(a));
+  }
+  const double t_ref = 0.5 * (t.front() + t.back());
+  const int degree = std::clamp(int(idx.size()) - 2, 1, 2);
+  Vec3 v;
+  for (int a = 0; a < 3; ++a)
+    v(a) = evalPolyD(fitPolynomial(t, y[std::size_t(a)], degree, t_ref), t_s - t_ref);
+  return v;
+}
+
+/// Two sides of a gap that are one free flight meet in the gap's middle at about the same
+/// velocity: a contact changes it by metres per second (a bounce, a hit), gravity and drag over
+/// a gap of 0.1 s by about one.
+constexpr double kMaxGapVelocityJumpMps = 3.0;
+
 /// Splits `idx` at the gaps longer than split_gaps_over_us, then joins neighbouring parts again
-/// where one fit explains both (it drops no more points than their own fits): a contact hidden
-/// in a gap splits the flight, a flight merely unseen for a while stays whole.
+/// where one fit explains both (it drops no more points than their own fits) and, where both
+/// have enough points for a fit, their velocities meet in the gap: a contact hidden in a gap
+/// splits the flight, a flight merely unseen for a while stays whole.
 std::vector<std::vector<std::size_t>> splitAtGaps(const std::vector<TrackPoint>& track,
                                                   const std::vector<std::size_t>& idx,
                                                   const FitConfig& cfg) {
@@ -337,8 +360,17 @@ std::vector<std::vector<std::size_t>> splitAtGaps(const std::vector<TrackPoint>&
     if (!out.empty()) {
       std::vector<std::size_t> both = out.back();
       both.insert(both.end(), part.begin(), part.end());
-      if (droppedBy(track, both, cfg) <=
-          droppedBy(track, out.back(), cfg) + droppedBy(track, part, cfg)) {
+      const bool fits_both = droppedBy(track, both, cfg) <=
+                             droppedBy(track, out.back(), cfg) + droppedBy(track, part, cfg);
+      bool velocities_meet = true;
+      if (int(out.back().size()) >= cfg.min_points && int(part.size()) >= cfg.min_points) {
+        const double mid_s =
+            0.5e-6 * double(track[out.back().back()].t_us + track[part.front()].t_us);
+        velocities_meet =
+            (velocityAt(track, out.back(), mid_s) - velocityAt(track, part, mid_s)).norm() <=
+            kMaxGapVelocityJumpMps;
+      }
+      if (fits_both && velocities_meet) {
         out.back() = std::move(both);
         continue;
       }

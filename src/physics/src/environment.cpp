@@ -25,7 +25,8 @@ Environment parseEnvironment(const std::string& yaml_text, const std::string& so
   Environment env;
   if (const auto f = root.get("flight")) {
     f->allowKeys({"gravity_mps2", "k_drag_per_m", "k_magnus", "spin_decay_per_s", "radius_m"});
-    // The ranges validate() checks, here with the key's line.
+    // Within the ranges validate() checks (closed bounds just inside its open ones), here with
+    // the key's line.
     env.flight.gravity_mps2 = f->numberInRange("gravity_mps2", env.flight.gravity_mps2, 1e-3, 100);
     env.flight.k_drag_per_m = f->numberInRange("k_drag_per_m", env.flight.k_drag_per_m, 0, 0.999);
     env.flight.k_magnus = f->numberInRange("k_magnus", env.flight.k_magnus, -0.099, 0.099);
