@@ -200,7 +200,11 @@ TEST_F(Cli, UnknownCommandsAndOptionsFailWithAMessage) {
     EXPECT_EQ(r.rc, 2);
     EXPECT_EQ(r.err.rfind("error: ", 0), 0U) << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_EQ(run({"nosuch"}).rc, 2);  // an unknown command too
   }
+  // A picture's name is checked before any work is done.
+  fails({"physics", "fit", "--trajectories", dir_.string(), "--png", "fit"},
+        "--png: the name must end in .png, got 'fit'");
   fails({"nosuch"}, "'rallies nosuch': no such command");
   fails({"eval", "nosuch"}, "'rallies eval nosuch': no such command");
   fails({"stats", "--nosuch", dir_.string()}, "--nosuch");
