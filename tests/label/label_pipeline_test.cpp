@@ -237,6 +237,19 @@ TEST_F(LabelPipeline, AnotherCamerasFrameFileIsAnError) {
   }
 }
 
+TEST_F(LabelPipeline, ABlackLevelAboveTheFramesFullScaleIsAnError) {
+  const auto info = sim::readRecordingInfo(dir_);
+  LabelConfig cfg;
+  cfg.black_level_dn = 5000;  // within the config's range, above 12-bit frames' full scale
+  try {
+    (void)labelRecording(info, cfg);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("label config: black_level_dn 5000"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST_F(LabelPipeline, SurvivesAMissingCamera) {
   auto info = sim::readRecordingInfo(dir_);
   info.frame_files.erase(info.frame_files.begin() + 1);

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <map>
 #include <memory>
+#include <sstream>
 
 #include "rallies/core/config.hpp"
 #include "rallies/core/error.hpp"
@@ -368,6 +369,11 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
     sim_frames.bit_depth = fi.bit_depth;
     sim_frames.black_level_dn = cfg.black_level_dn;
     bf.black_level_dn = sim::blackLevelDn(sim_frames);
+    if (bf.black_level_dn >= std::ldexp(1.0, fi.bit_depth) - 1)
+      throw Error("label config: black_level_dn " +
+                  (std::ostringstream() << cfg.black_level_dn).str() +
+                  " is not below the full scale of " + file.string() + "'s " +
+                  std::to_string(fi.bit_depth) + "-bit frames");
     c.detector = std::make_unique<FrameBallDetector>(model, bf, cfg.detector);
     c.exposure_us = TimeUs(std::llround(fi.exposure_us > 0 ? fi.exposure_us : model.exposure_us));
     res.frame_cameras.push_back(name);
