@@ -1,8 +1,6 @@
 // `rallies convert`: event files from one format to another (RAW EVT 2.0/2.1/3.0, DAT, HDF5 in;
 // EVT 3.0 RAW, HDF5 out), streamed chunk by chunk, with a summary of what was read.
-#include <cctype>
 #include <cstdio>
-#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -37,10 +35,7 @@ io::EventFormat outputFormat(const ConvertOptions& o) {
     throw Error("--format: expected evt3 or hdf5, got '" + o.format + "'");
   }
   // A name whose extension says the other format would mislead every later reader.
-  std::string ext = std::filesystem::path(o.output).extension().string();
-  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
-  const bool hdf5_name = ext == ".hdf5" || ext == ".h5";
-  if ((f == io::EventFormat::Evt3 && hdf5_name) || (f == io::EventFormat::Hdf5 && ext == ".raw"))
+  if (const auto by_name = io::writerFormatByName(o.output); by_name && *by_name != f)
     throw Error("--format " + o.format + " but the output is named '" + o.output +
                 "', the other format's extension");
   return f;

@@ -424,10 +424,15 @@ EventChunk readEventTimeRange(const fs::path& file, TimeUs t0, TimeUs t1,
   return out;
 }
 
-EventFormat writerFormatFor(const fs::path& file) {
+std::optional<EventFormat> writerFormatByName(const fs::path& file) {
   const std::string ext = lowerExtension(file);
   if (ext == ".raw") return EventFormat::Evt3;
   if (ext == ".hdf5" || ext == ".h5") return EventFormat::Hdf5;
+  return std::nullopt;
+}
+
+EventFormat writerFormatFor(const fs::path& file) {
+  if (const auto f = writerFormatByName(file)) return *f;
   throw Error(file.string() +
               ": cannot tell the output format from the extension (use .raw for EVT 3.0 or "
               ".hdf5/.h5 for HDF5)");

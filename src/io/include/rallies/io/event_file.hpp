@@ -101,6 +101,8 @@ class EventWriter {
 
 /// The format written for `file`'s extension: .raw -> EVT 3.0, .hdf5/.h5 -> HDF5.
 EventFormat writerFormatFor(const std::filesystem::path& file);
+/// The same without the error: none for an extension that names no output format.
+std::optional<EventFormat> writerFormatByName(const std::filesystem::path& file);
 
 /// Creates `file` in `format` (Evt3 or Hdf5), carrying `metadata` (camera keys) over.
 std::unique_ptr<EventWriter> createEventWriter(const std::filesystem::path& file,
