@@ -25,6 +25,7 @@ find_package(Threads REQUIRED)
 # Event files in HDF5 (C API, used inside rallies_io only). FindHDF5 probes with a C compiler.
 enable_language(C)
 find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(ZLIB REQUIRED)
 
 # Source-relative paths used by tests and benchmarks (configs, shared real data).
 set(RALLIES_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})

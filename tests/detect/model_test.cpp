@@ -217,6 +217,33 @@ TEST(Model, BadModelFileIsAnError) {
     EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
     EXPECT_EQ(msg.find("frame #"), std::string::npos) << msg;
   }
+  // A flipped byte in a weight: LibTorch would load it; the archive's CRC-32 catches it.
+  const fs::path good = tmp / "good.pt";
+  Detector(tinyConfig(), 1).save(good);
+  std::ifstream in(good, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::size_t name = bytes.find("/data/0");
+  const std::size_t header = bytes.rfind(std::string("PK\x03\x04"), name);
+  ASSERT_NE(name, std::string::npos);
+  ASSERT_NE(header, std::string::npos);
+  const auto u16 = [&](std::size_t at) {
+    return std::size_t(std::uint8_t(bytes[at])) | (std::size_t(std::uint8_t(bytes[at + 1])) << 8);
+  };
+  bytes[header + 30 + u16(header + 26) + u16(header + 28) + 2] ^= 0x40;
+  const fs::path flipped = tmp / "flipped.pt";
+  std::ofstream(flipped, std::ios::binary).write(bytes.data(), std::streamsize(bytes.size()));
+  EXPECT_NO_THROW(Detector{good});
+  try {
+    Detector d{flipped};
+    ADD_FAILURE() << "a model with a damaged weight loaded";
+  } catch (const Error& e) {
+    const std::string msg = e.what();
+    EXPECT_EQ(
+        msg.rfind(flipped.string() + ": not a readable rallies model (damaged archive: entry '", 0),
+        0u)
+        << msg;
+    EXPECT_NE(msg.find("fails its CRC-32 check"), std::string::npos) << msg;
+  }
   ModelConfig bad = tinyConfig();
   bad.in_channels = 3;
   EXPECT_THROW(Detector(bad, 1), Error);

@@ -269,6 +269,11 @@ TEST_F(EventFiles, DatCdRecordsAndThe32BitWrap) {
   EXPECT_NE(msg.find("time goes backwards: event at t = 4294967346 us after t = 4294967396 us"),
             std::string::npos)
       << msg;
+  // The same 32-bit time could be a forward jump of 2^32 - 50 us: the message says so.
+  EXPECT_NE(msg.find("its 32-bit time 50 us could also be 71.6 min ahead, more than the 35.8 min "
+                     "a DAT file can step at once"),
+            std::string::npos)
+      << msg;
 }
 
 TEST_F(EventFiles, SmallBuffersGiveTheSameEvents) {

@@ -16,6 +16,7 @@
 #include "darknet_net.hpp"
 #include "rallies/core/error.hpp"
 #include "rallies/detect/model.hpp"
+#include "rallies/io/zip_check.hpp"
 
 namespace rallies::detect {
 namespace fs = std::filesystem;
@@ -28,6 +29,13 @@ namespace {
 std::string torchMessage(const c10::Error& e) {
   const std::string why = e.what_without_backtrace();
   return why.substr(0, std::min(why.find('\n'), std::size_t(200)));
+}
+
+/// An error message without the "FILE: " it starts with, to be wrapped in another.
+std::string withoutFilePrefix(std::string msg, const fs::path& file) {
+  const std::string prefix = file.string() + ": ";
+  if (msg.rfind(prefix, 0) == 0) msg.erase(0, prefix.size());
+  return msg;
 }
 
 std::int64_t channels(double width, int n) {
@@ -371,6 +379,13 @@ Detector::Detector(const ModelConfig& config, std::uint64_t seed)
 
 Detector::Detector(const fs::path& model_file) : impl_(std::make_unique<Impl>()) {
   if (!fs::exists(model_file)) throw Error(model_file.string() + ": model file not found");
+  // LibTorch does not check the archive's CRC-32s: a damaged weight would load silently.
+  try {
+    io::checkZipArchive(model_file);
+  } catch (const Error& e) {
+    throw Error(model_file.string() + ": not a readable rallies model (" +
+                withoutFilePrefix(e.what(), model_file) + ")");
+  }
   try {
     torch::serialize::InputArchive archive;
     archive.load_from(model_file.string());
@@ -679,7 +694,12 @@ TrainResult train(Detector& model, SampleSource& source, const TrainConfig& conf
     load_weights(config.checkpoint);
     if (fs::exists(optim_file)) {
       try {
+        io::checkZipArchive(optim_file);
         torch::load(opt, optim_file.string());
+      } catch (const Error& e) {
+        throw Error(optim_file.string() + ": cannot resume from this optimiser state (" +
+                    withoutFilePrefix(e.what(), optim_file) +
+                    "); delete it to restart the optimiser");
       } catch (const c10::Error& e) {
         throw Error(optim_file.string() + ": cannot resume from this optimiser state (" +
                     torchMessage(e) + "); delete it to restart the optimiser");

@@ -1,0 +1,19 @@
+#pragma once
+// Integrity check of ZIP archives (the container of LibTorch model and optimiser files): every
+// entry's data against the CRC-32 its central directory stores. LibTorch's reader does not check
+// them, so a flipped byte in a weight would load silently.
+#include <cstdint>
+#include <filesystem>
+
+namespace rallies::io {
+
+struct ZipCheck {
+  std::uint64_t entries = 0;  ///< entries checked
+  std::uint64_t bytes = 0;    ///< uncompressed bytes checked
+};
+
+/// Checks every entry of the archive `file` (stored or deflated; ZIP64 records understood).
+/// Throws Error naming the file and the entry on a damaged, truncated or unreadable archive.
+ZipCheck checkZipArchive(const std::filesystem::path& file);
+
+}  // namespace rallies::io
