@@ -6,6 +6,7 @@
 #include "rallies/io/event_file.hpp"
 #include "rallies/io/evt2.hpp"
 #include "rallies/io/evt3.hpp"
+#include "rallies/io/hdf5_events.hpp"
 
 namespace rallies::io::test {
 namespace {
@@ -274,6 +275,7 @@ TEST_F(BadFiles, RandomlyDamagedFilesGiveAnErrorOrSaneEvents) {
         } catch (const std::exception& e) {
           ADD_FAILURE() << what << ": not an Error: " << e.what();
         }
+        EXPECT_EQ(openHdf5Objects(), 0) << what << ": an HDF5 handle stayed open";
       }
     }
     // Both outcomes occur: the damage is found, and skipping reads past some of it.

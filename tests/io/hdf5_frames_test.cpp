@@ -241,6 +241,8 @@ TEST_F(FrameFiles, BadFilesGiveClearErrors) {
   const fs::path renamed = writeFile("renamed.h5", patched);
   EXPECT_NE(errorOf([&] { Hdf5FrameReader r(renamed); }).find("no /frames dataset"),
             std::string::npos);
+  // Every error above closed what it had opened.
+  EXPECT_EQ(openHdf5Objects(), 0);
 }
 
 }  // namespace

@@ -7,8 +7,19 @@
 
 #include "hdf5_handle.hpp"
 #include "rallies/core/error.hpp"
+#include "rallies/io/hdf5_events.hpp"
 
 namespace rallies::io::hdf5 {
+
+namespace {
+// libhdf5 1.10, after a read fails inside a damaged compressed chunk, keeps memory in its free
+// lists that its exit-time shutdown cannot release, and prints "HDF5: infinite loop closing
+// library" at exit. Every handle rallies opens is closed by its owner (tests check
+// openHdf5Objects() after errors), so the shutdown has nothing to flush: skip it. This must run
+// before the first HDF5 call, hence a static initialiser of this file, which every reader and
+// writer links.
+[[maybe_unused]] const bool kNoExitShutdown = (H5dont_atexit(), true);
+}  // namespace
 
 Plist creationList(hid_t cls) {
   Plist p(H5Pcreate(cls));
@@ -60,3 +71,11 @@ bool readStringAttr(hid_t attr, std::string& out) {
 }
 
 }  // namespace rallies::io::hdf5
+
+namespace rallies::io {
+
+std::int64_t openHdf5Objects() {
+  return std::int64_t(H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL));
+}
+
+}  // namespace rallies::io

@@ -97,4 +97,8 @@ class Hdf5EventReader {
   std::unique_ptr<Impl> impl_;
 };
 
+/// HDF5 objects (files, datasets, groups, types, attributes) open in this process: 0 once every
+/// reader and writer is gone, also after errors (tests check that no handle leaks).
+[[nodiscard]] std::int64_t openHdf5Objects();
+
 }  // namespace rallies::io
