@@ -1,4 +1,5 @@
-// rallies train, rallies model average: training the learned detector.
+// rallies train, rallies model average, rallies model info: training the learned detector, and
+// its model files.
 #include <fmt/format.h>
 
 #include <chrono>
@@ -18,6 +19,7 @@
 #include "rallies/detect/samples.hpp"
 #include "rallies/eval/sim_crops.hpp"
 #include "rallies/io/event_crops.hpp"
+#include "rallies/io/zip_check.hpp"
 #include "rallies/physics/environment.hpp"
 #include "rallies/sim/event_sensor.hpp"
 #include "rallies/sim/recording.hpp"
@@ -31,6 +33,62 @@ detect::LabelSource parseLabels(const std::string& s) {
   if (s == "pipeline") return detect::LabelSource::Pipeline;
   if (s == "truth") return detect::LabelSource::Truth;
   throw Error("--labels must be pipeline or truth, got '" + s + "'");
+}
+
+// rallies model info: the archive check, the description each model carries, and the training
+// report (M.pt.json) where one lies beside it.
+void runModelInfo(const std::vector<fs::path>& models, bool as_json) {
+  nlohmann::json out = nlohmann::json::array();
+  Table t({"model", "size (kB)", "entries", "width", "parameters", "input", "anchor radii (px)",
+           "steps (report)", "wall (s, report)"});
+  for (const fs::path& file : models) {
+    const io::ZipCheck check = io::checkZipArchive(file);
+    const detect::Detector d(file);
+    const detect::ModelConfig& c = d.config();
+    const char* decay = c.input.decay == repr::Decay::Linear ? "linear" : "exponential";
+    nlohmann::json j = {{"model", file.string()},
+                        {"bytes", fs::file_size(file)},
+                        {"archive_entries", check.entries},
+                        {"width", c.width},
+                        {"in_channels", c.in_channels},
+                        {"parameters", detect::parameterCount(c)},
+                        {"strides", c.heads.strides},
+                        {"radii_px", c.heads.radii_px},
+                        {"velocity_scale_px_per_ms", c.heads.velocity_scale_px_per_ms},
+                        {"input",
+                         {{"channels", c.input.channels},
+                          {"width_px", c.input.width_px},
+                          {"height_px", c.input.height_px},
+                          {"window_us", c.input.window_us},
+                          {"decay", decay}}},
+                        {"report", nullptr}};
+    const fs::path report_file = file.string() + ".json";
+    std::string steps = "-", wall = "-";
+    if (fs::is_regular_file(report_file)) {
+      const nlohmann::json r = readJsonFile(report_file.string());
+      nlohmann::json brief = {{"file", report_file.string()}};
+      for (const char* key : {"command", "steps", "seed", "wall_s", "threads"})
+        brief[key] = r.contains(key) ? r[key] : nlohmann::json(nullptr);
+      if (r.contains("steps") && r["steps"].is_number()) steps = r["steps"].dump();
+      if (r.contains("wall_s") && r["wall_s"].is_number())
+        wall = fmt::format("{:.0f}", r["wall_s"].get<double>());
+      j["report"] = brief;
+    }
+    t.row({file.filename().string(), fmt::format("{:.0f}", double(fs::file_size(file)) / 1e3),
+           fmt::format("{} (CRC-32 ok)", check.entries), fmt::format("{:g}", c.width),
+           fmt::format("{}", detect::parameterCount(c)),
+           fmt::format("{} ch {}x{}, {} us, {}", c.input.channels, c.input.width_px,
+                       c.input.height_px, c.input.window_us, decay),
+           fmt::format("s8 {:g}/{:g}, s16 {:g}/{:g}", c.heads.radii_px[0][0],
+                       c.heads.radii_px[0][1], c.heads.radii_px[1][0], c.heads.radii_px[1][1]),
+           steps, wall});
+    out.push_back(std::move(j));
+  }
+  if (as_json) {
+    emitJson(out);
+  } else {
+    std::cout << t.str();
+  }
 }
 
 std::string commandLine(int argc, const char* const* argv) {
@@ -395,6 +453,19 @@ void addTrainCommands(CLI::App& app, int argc, const char* const* argv) {
     std::cerr << fmt::format("model average: {} models -> {}\n", aa->models.size(),
                              aa->out.string());
   });
+
+  struct InfoArgs {
+    std::vector<fs::path> models;
+    bool json = false;
+  };
+  auto ia = std::make_shared<InfoArgs>();
+  auto* info = model_cmd->add_subcommand(
+      "info",
+      "Check model files (every archive entry against its CRC-32) and describe them: "
+      "network, input representation, anchors, and the training report beside them");
+  info->add_option("models", ia->models, "Model files")->required()->check(CLI::ExistingFile);
+  info->add_flag("--json", ia->json, "Print the descriptions as JSON");
+  info->callback([ia] { runModelInfo(ia->models, ia->json); });
 }
 
 }  // namespace rallies::cli

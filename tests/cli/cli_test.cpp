@@ -550,6 +550,31 @@ TEST_F(Cli, ModelAverage) {
   EXPECT_FALSE(fs::exists(dir_ / "x.pt"));
 }
 
+TEST_F(Cli, ModelInfoDescribesAndChecksModels) {
+  const fs::path ball = kModels / "ball_w025.pt", crops = kModels / "real_crops_w025.pt";
+  const json j = json::parse(ok({"model", "info", ball.string(), crops.string(), "--json"}));
+  ASSERT_EQ(j.size(), 2u);
+  EXPECT_EQ(j[0]["in_channels"], 2);
+  EXPECT_EQ(j[1]["in_channels"], 1);
+  EXPECT_EQ(j[0]["input"]["window_us"], 5000);
+  EXPECT_EQ(j[1]["input"]["window_us"], 1000);
+  EXPECT_EQ(j[0]["bytes"], fs::file_size(ball));
+  EXPECT_GT(j[0]["archive_entries"].get<int>(), 100);
+  // The training report beside each model: its command trains that file.
+  const std::string command = j[1]["report"]["command"];
+  EXPECT_NE(command.find("--out models/real_crops_w025.pt"), std::string::npos) << command;
+  EXPECT_NE(ok({"model", "info", ball.string()}).find("CRC-32 ok"), std::string::npos);
+  // One flipped byte in the middle of the weights is named, with the entry it is in.
+  std::string bytes = slurp(ball);
+  bytes[bytes.size() / 2] = char(bytes[bytes.size() / 2] ^ 0x20);
+  const fs::path bad = dir_ / "flipped.pt";
+  std::ofstream(bad, std::ios::binary).write(bytes.data(), std::streamsize(bytes.size()));
+  fails({"model", "info", bad.string()}, "flipped.pt: damaged archive: entry 'ball_w025.pt/data/");
+  fs::create_directories(dir_ / "rec");
+  fails({"detect", "--model", bad.string(), "--camera", "ev_a1", (dir_ / "rec").string()},
+        "flipped.pt: not a readable rallies model (damaged archive");
+}
+
 TEST_F(Cli, DetectFindsTheSimulatedBallAndTrackTriangulatesIt) {
   const Args cameras{"ev_a1", "ev_b2"};
   Args sim_extra{"--cameras"};
