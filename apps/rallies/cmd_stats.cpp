@@ -70,20 +70,23 @@ void addStatsCommand(CLI::App& app) {
       j["max_rate_100ms_mevps"] = ds.max_rate_100ms_mevps;
       j["median_max_rate_100ms_mevps"] = ds.median_max_rate_100ms_mevps;
       j["max_recording_rate_mevps"] = ds.max_recording_rate_mevps;
-      j["ball_event_share"] = ds.ball_share;
-      j["max_ball_speed_mps"] = ds.max_speed_mps;
-      j["max_spin_rps"] = ds.max_spin_rps;
+      // What needs the truth is null where no recording has it (imported recordings).
+      const auto known = [](bool has, double v) { return has ? nlohmann::json(v) : nullptr; };
+      j["ball_event_share"] = known(ds.has_truth, ds.ball_share);
+      j["max_ball_speed_mps"] = known(ds.has_truth, ds.max_speed_mps);
+      j["max_spin_rps"] = known(ds.has_truth, ds.max_spin_rps);
       for (const auto& r : ds.recordings) {
         nlohmann::json rj{{"dir", r.dir.string()},
                           {"lab", r.lab},
                           {"preset", r.preset},
                           {"duration_s", r.duration_s},
-                          {"max_ball_speed_mps", r.max_speed_mps},
-                          {"max_spin_rps", r.max_spin_rps}};
+                          {"has_truth", r.has_truth},
+                          {"max_ball_speed_mps", known(r.has_truth, r.max_speed_mps)},
+                          {"max_spin_rps", known(r.has_truth, r.max_spin_rps)}};
         for (const auto& cs : r.cameras) {
           rj["cameras"].push_back({{"name", cs.name},
                                    {"events", cs.events},
-                                   {"ball_events", cs.ball_events},
+                                   {"ball_events", known(r.has_truth, double(cs.ball_events))},
                                    {"mean_rate_mevps", cs.mean_rate_mevps},
                                    {"max_rate_100ms_mevps", cs.max_rate_100ms_mevps}});
         }
@@ -96,7 +99,8 @@ void addStatsCommand(CLI::App& app) {
     for (const auto& r : ds.recordings) {
       for (const auto& cs : r.cameras) {
         t.row({r.dir.filename().string(), cs.name, std::to_string(cs.events),
-               std::to_string(cs.ball_events), fmt::format("{:.3f}", cs.mean_rate_mevps),
+               r.has_truth ? std::to_string(cs.ball_events) : "-",
+               fmt::format("{:.3f}", cs.mean_rate_mevps),
                fmt::format("{:.3f}", cs.max_rate_100ms_mevps)});
       }
     }
@@ -104,12 +108,15 @@ void addStatsCommand(CLI::App& app) {
               << fmt::format(
                      "recordings {}  duration {:.1f} s  mean rate {:.3f} Mev/s per camera  max "
                      "(100 ms) {:.3f} Mev/s (median over cameras {:.3f})  highest recording "
-                     "{:.3f} Mev/s  ball events {:.2f} %  max ball speed {:.1f} m/s  "
-                     "max spin {:.0f} rps\n",
+                     "{:.3f} Mev/s  {}\n",
                      ds.recordings.size(), ds.duration_s, ds.mean_rate_mevps,
                      ds.max_rate_100ms_mevps, ds.median_max_rate_100ms_mevps,
-                     ds.max_recording_rate_mevps, 100.0 * ds.ball_share, ds.max_speed_mps,
-                     ds.max_spin_rps);
+                     ds.max_recording_rate_mevps,
+                     ds.has_truth
+                         ? fmt::format("ball events {:.2f} %  max ball speed {:.1f} m/s  "
+                                       "max spin {:.0f} rps",
+                                       100.0 * ds.ball_share, ds.max_speed_mps, ds.max_spin_rps)
+                         : std::string("ball events - (no truth)"));
   });
 }
 

@@ -38,6 +38,7 @@ void addRigCommand(CLI::App& app);
 void addPhysicsCommand(CLI::App& app);
 void addRallyCommand(CLI::App& app);
 void addConvertCommand(CLI::App& app);
+void addImportCommand(CLI::App& app);  ///< rallies import: a recording from real cameras' files
 void addSimulateCommand(CLI::App& app);
 void addStatsCommand(CLI::App& app);
 void addRenderCommand(CLI::App& app);

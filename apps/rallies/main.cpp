@@ -69,6 +69,7 @@ int main(int argc, char** argv) {
   rallies::cli::addPhysicsCommand(app);
   rallies::cli::addRallyCommand(app);
   rallies::cli::addConvertCommand(app);
+  rallies::cli::addImportCommand(app);
   rallies::cli::addSimulateCommand(app);
   rallies::cli::addStatsCommand(app);
   rallies::cli::addRenderCommand(app);

@@ -550,6 +550,39 @@ TEST_F(Cli, ModelAverage) {
   EXPECT_FALSE(fs::exists(dir_ / "x.pt"));
 }
 
+TEST_F(Cli, ImportMakesARecordingThatDetectReadsAsTheOriginal) {
+  const fs::path rec = simulate("rec", 0.1, {"--cameras", "ev_a1"});
+  const fs::path own = dir_ / "own";
+  const std::string events = "ev_a1=" + (rec / "events/ev_a1.raw").string();
+  const json j = json::parse(ok({"import", "--rig", (rec / "rig.yaml").string(), "--events", events,
+                                 "--out", own.string(), "--lab", "tue", "--json", "--quiet"}));
+  EXPECT_EQ(j["lab"], "tue");
+  ASSERT_EQ(j["event_cameras"].size(), 1u);
+  EXPECT_EQ(j["event_cameras"][0]["file"], "events/ev_a1.raw");
+  EXPECT_GT(j["event_cameras"][0]["events"].get<int>(), 1000);
+  const json st = json::parse(ok({"stats", own.string(), "--json"}));
+  EXPECT_EQ(st["per_recording"][0]["lab"], "tue");
+  EXPECT_TRUE(st["ball_event_share"].is_null());  // no truth: not known
+  EXPECT_GT(st["per_recording"][0]["cameras"][0]["events"].get<int>(), 1000);
+  const Args detect{"detect", "--camera", "ev_a1",
+                    "--json", "--quiet",  "--threads",
+                    "1",      "--model",  (kModels / "ball_w025.pt").string()};
+  Args a = detect, b = detect;
+  a.push_back(rec.string());
+  b.push_back(own.string());
+  const json da = json::parse(ok(a))["detections"];
+  EXPECT_FALSE(da.empty());
+  EXPECT_EQ(json::parse(ok(b))["detections"], da);
+  // Mistakes: a camera without its file, an existing recording, a missing rig.
+  fails({"import", "--rig", (rec / "rig.yaml").string(), "--events", "ev_a1", "--out",
+         (dir_ / "x").string()},
+        "--events ev_a1: expected CAMERA=FILE");
+  fails({"import", "--rig", (rec / "rig.yaml").string(), "--events", events, "--out", own.string()},
+        "exists and is not an empty folder");
+  fails({"import", "--events", events, "--out", (dir_ / "x").string()}, "--rig");
+  EXPECT_FALSE(fs::exists(dir_ / "x"));
+}
+
 TEST_F(Cli, ModelInfoDescribesAndChecksModels) {
   const fs::path ball = kModels / "ball_w025.pt", crops = kModels / "real_crops_w025.pt";
   const json j = json::parse(ok({"model", "info", ball.string(), crops.string(), "--json"}));

@@ -13,6 +13,7 @@
 #include "rallies/io/hdf5_tables.hpp"
 #include "rallies/label/check.hpp"
 #include "rallies/label/labeller.hpp"
+#include "rallies/sim/import.hpp"
 #include "rallies/sim/preset.hpp"
 #include "rallies/sim/recording.hpp"
 #include "rallies/sim/truth.hpp"
@@ -302,6 +303,42 @@ TEST_F(LabelPipeline, ADroppedFrameDoesNotCostTheNextOne) {
   ASSERT_GE(before, 3) << "too few dropped frames next to a detected ball to tell";
   EXPECT_EQ(kept, before);
   fs::remove_all(gappy.parent_path());
+}
+
+TEST_F(LabelPipeline, ARecordingAssembledFromItsFilesLabelsTheSame) {
+  // What a lab of one's own does: its cameras' files and rig through `rallies import`, no truth.
+  const auto info = sim::readRecordingInfo(dir_);
+  sim::ImportConfig ic;
+  ic.rig_file = dir_ / "rig.yaml";
+  ic.lab = "own";
+  ic.event_files = info.event_files;
+  ic.frame_files = info.frame_files;
+  ic.symlink = true;
+  ic.version = "test";
+  const fs::path own = test_support::tempPath("label_imported");
+  fs::remove_all(own);
+  (void)sim::importRecording(ic, own);
+  const auto imported = sim::readRecordingInfo(own);
+  LabelConfig cfg;
+  cfg.contacts = ContactSource::Auto;  // the import has no truth to take contacts from
+  const auto a = labelRecording(info, cfg);
+  const auto b = labelRecording(imported, cfg);
+  EXPECT_EQ(b.detections.size(), a.detections.size());
+  EXPECT_EQ(b.points.size(), a.points.size());
+  ASSERT_FALSE(b.trajectory.empty());
+  // The import's span runs from its first event or frame to its last, so it may lack a sample
+  // at either end of the simulated span; every sample it has is the original's.
+  EXPECT_LE(a.trajectory.size() - b.trajectory.size(), 2u);
+  std::size_t same = 0;
+  for (const auto& s : b.trajectory) {
+    const auto it = std::find_if(a.trajectory.begin(), a.trajectory.end(),
+                                 [&](const TrajectorySample& x) { return x.t_us == s.t_us; });
+    ASSERT_NE(it, a.trajectory.end()) << s.t_us;
+    same += it->p_m == s.p_m && it->v_mps == s.v_mps && it->segment == s.segment;
+  }
+  EXPECT_EQ(same, b.trajectory.size());
+  ASSERT_EQ(b.cameras.size(), a.cameras.size());
+  fs::remove_all(own);
 }
 
 TEST(LabelConfigFile, ReadsValuesAndRejectsMistakes) {

@@ -114,7 +114,8 @@ std::vector<CameraData> loadRecordingCameras(const fs::path& recording_dir, Labe
     throw Error(label_file.string() + ": missing" +
                 (labels == LabelSource::Pipeline
                      ? " (run `rallies label " + recording_dir.string() + "` first)"
-                     : std::string()));
+                     : std::string(" (the truth of a simulated recording; an imported one "
+                                   "has none)")));
   for (const std::string& want : only_cameras) (void)sim::eventFile(info, want);
   std::vector<CameraData> out;
   for (const auto& [name, file] : info.event_files) {

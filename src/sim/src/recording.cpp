@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -485,6 +486,12 @@ RecordingSummary writeRecordingInto(const RecordingConfig& cfg, const fs::path& 
 }
 }  // namespace
 
+bool validLabName(const std::string& name) {
+  return !name.empty() && name.size() <= 32 && std::all_of(name.begin(), name.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-';
+  });
+}
+
 RecordingInfo readRecordingInfo(const fs::path& dir, FrameFiles frame_policy) {
   const fs::path meta = dir / "recording.yaml";
   if (!fs::exists(meta))
@@ -492,12 +499,14 @@ RecordingInfo readRecordingInfo(const fs::path& dir, FrameFiles frame_policy) {
   const auto root = config::Node::loadFile(meta);
   RecordingInfo info;
   info.dir = dir;
+  // A and B are the simulated labs; an imported recording names its own (rallies import).
   info.lab = root["lab"].asString();
-  if (info.lab != "A" && info.lab != "B")
-    root["lab"].fail("lab '" + info.lab + "': expected A or B");
+  if (!validLabName(info.lab))
+    root["lab"].fail("lab '" + info.lab + "': expected 1 to 32 letters, digits, '_' or '-'");
+  // What only the simulator knows (an imported recording has none of it).
   info.preset = root.string("preset", "");
-  info.seed = root["seed"].asUInt64();
-  info.rally_index = std::size_t(root["rally"].asUInt64());
+  info.seed = root.get("seed") ? root["seed"].asUInt64() : 0;
+  info.rally_index = root.get("rally") ? std::size_t(root["rally"].asUInt64()) : 0;
   // Times in microseconds, up to about 30 years: beyond that they would not fit the events'.
   constexpr double kMaxTimeUs = 1e15;
   const auto time = [&](const char* key) {

@@ -20,8 +20,10 @@ RecordingStats recordingStats(const std::filesystem::path& dir, double ball_marg
   rs.preset = info.preset;
   rs.duration_s = double(info.end_us - info.start_us) * 1e-6;
   const auto truth = dir / "truth.h5";
-  const io::Table ball = io::readTable(truth, "ball");
-  const std::size_t cvx = ball.column("vx_mps"), cwx = ball.column("wx_radps");
+  rs.has_truth = std::filesystem::exists(truth);
+  const io::Table ball = rs.has_truth ? io::readTable(truth, "ball") : io::Table{};
+  const std::size_t cvx = rs.has_truth ? ball.column("vx_mps") : 0,
+                    cwx = rs.has_truth ? ball.column("wx_radps") : 0;
   for (std::size_t r = 0; r < ball.rows(); ++r) {
     rs.max_speed_mps = std::max(
         rs.max_speed_mps, Vec3(ball.at(r, cvx), ball.at(r, cvx + 1), ball.at(r, cvx + 2)).norm());
@@ -30,9 +32,11 @@ RecordingStats recordingStats(const std::filesystem::path& dir, double ball_marg
         Vec3(ball.at(r, cwx), ball.at(r, cwx + 1), ball.at(r, cwx + 2)).norm() / (2 * kPi));
   }
   for (const auto& [name, file] : info.event_files) {
-    const io::Table view = io::readTable(truth, "cameras/" + name);
-    const std::size_t ct = view.column("t_us"), cu = view.column("u_px"), cr = view.column("r_px"),
-                      ci = view.column("in_image");
+    const io::Table view = rs.has_truth ? io::readTable(truth, "cameras/" + name) : io::Table{};
+    const std::size_t ct = rs.has_truth ? view.column("t_us") : 0,
+                      cu = rs.has_truth ? view.column("u_px") : 0,
+                      cr = rs.has_truth ? view.column("r_px") : 0,
+                      ci = rs.has_truth ? view.column("in_image") : 0;
     const double t_first = view.rows() ? view.at(0, ct) : 0.0;
     const double dt = view.rows() > 1 ? view.at(1, ct) - view.at(0, ct) : 1000.0;
     CameraStats cs;
@@ -88,7 +92,7 @@ DatasetStats datasetStats(const std::vector<std::filesystem::path>& dirs, double
 
 DatasetStats datasetStats(std::vector<RecordingStats> recordings) {
   DatasetStats ds;
-  double events = 0, camera_seconds = 0, ball = 0;
+  double events = 0, camera_seconds = 0, ball = 0, events_with_truth = 0;
   std::vector<double> maxima;
   for (auto& rs : recordings) {
     ds.duration_s += rs.duration_s;
@@ -103,8 +107,10 @@ DatasetStats datasetStats(std::vector<RecordingStats> recordings) {
       ds.max_recording_rate_mevps =
           std::max(ds.max_recording_rate_mevps, rec_events / rec_camera_seconds * 1e-6);
     }
+    ds.has_truth = ds.has_truth || rs.has_truth;
     for (const auto& c : rs.cameras) {
       events += double(c.events);
+      if (rs.has_truth) events_with_truth += double(c.events);
       ball += double(c.ball_events);
       camera_seconds += c.duration_s;
       ds.max_rate_100ms_mevps = std::max(ds.max_rate_100ms_mevps, c.max_rate_100ms_mevps);
@@ -113,7 +119,7 @@ DatasetStats datasetStats(std::vector<RecordingStats> recordings) {
     ds.recordings.push_back(std::move(rs));
   }
   ds.mean_rate_mevps = camera_seconds > 0 ? events / camera_seconds * 1e-6 : 0.0;
-  ds.ball_share = events > 0 ? ball / events : 0.0;
+  ds.ball_share = events_with_truth > 0 ? ball / events_with_truth : 0.0;
   if (!maxima.empty()) {
     std::sort(maxima.begin(), maxima.end());
     const std::size_t n = maxima.size();

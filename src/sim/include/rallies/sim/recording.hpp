@@ -143,6 +143,9 @@ struct RecordingInfo {
   /// removed after labelling (`scripts/detector-data` with RALLIES_DROP_FRAMES=1).
   std::vector<std::string> missing_frame_cameras;
 };
+/// A recording's lab name: 1 to 32 letters, digits, '_' or '-' (A and B are the simulated labs;
+/// an imported recording names its own).
+bool validLabName(const std::string& name);
 /// Whether a recording's frame files must be there: the labelling and the frame renderer need
 /// them; what reads only events, labels and truth does not.
 enum class FrameFiles : std::uint8_t { Required, Optional };

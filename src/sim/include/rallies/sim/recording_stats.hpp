@@ -29,6 +29,9 @@ struct RecordingStats {
   double duration_s = 0;
   double max_speed_mps = 0;
   double max_spin_rps = 0;
+  /// False for a recording without truth.h5 (an imported one): its ball events, ball speed and
+  /// spin are unknown (left 0) and stay out of the data set's ball share.
+  bool has_truth = true;
   std::vector<CameraStats> cameras;
 };
 
@@ -43,7 +46,8 @@ struct DatasetStats {
   /// The highest mean rate of one recording (its events per camera and second): a reading of the
   /// paper's undefined "max rate" as the maximum over its recordings (docs/simulation.md).
   double max_recording_rate_mevps = 0;
-  double ball_share = 0;  ///< share of events made by the ball
+  double ball_share = 0;   ///< share of events made by the ball (recordings with truth)
+  bool has_truth = false;  ///< whether any recording has truth (ball_share means something)
   double max_speed_mps = 0;
   double max_spin_rps = 0;
 };

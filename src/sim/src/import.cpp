@@ -1,0 +1,234 @@
+// Assembling a recording folder from real cameras' files: every file checked against the rig and
+// read through once (counts and time span), then copied or linked, and recording.yaml written.
+#include "rallies/sim/import.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <fstream>
+#include <limits>
+#include <memory>
+#include <system_error>
+
+#include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
+
+#include "rallies/core/error.hpp"
+#include "rallies/core/rig.hpp"
+#include "rallies/io/event_file.hpp"
+#include "rallies/io/hdf5_frames.hpp"
+#include "rallies/sim/recording.hpp"
+
+namespace rallies::sim {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kMaxTimeUs = 1e15;  // as readRecordingInfo
+
+const CameraModel& rigCamera(const Rig& rig, const std::string& name, CameraKind kind,
+                             const fs::path& rig_file) {
+  const auto it = std::find_if(rig.cameras.begin(), rig.cameras.end(),
+                               [&](const CameraModel& m) { return m.name == name; });
+  if (it == rig.cameras.end())
+    throw Error(fmt::format("camera '{}' is not in the rig {}", name, rig_file.string()));
+  if (it->kind != kind)
+    throw Error(fmt::format("camera '{}' is not {} camera in the rig {}", name,
+                            kind == CameraKind::Event ? "an event" : "a frame", rig_file.string()));
+  return *it;
+}
+
+void checkTime(TimeUs t, const fs::path& file) {
+  if (!(double(t) >= 0 && double(t) <= kMaxTimeUs))
+    throw Error(fmt::format("{}: time {} us lies outside [0, 1e15] us", file.string(), t));
+}
+
+ImportedFile scanEvents(const std::string& camera, const fs::path& file, const CameraModel& cam,
+                        const ImportConfig& cfg) {
+  io::ReadOptions o;
+  o.evt21_legacy = cfg.evt21_legacy;
+  std::unique_ptr<io::EventReader> reader;
+  try {
+    reader = io::openEventFile(file, o);
+  } catch (const Error& first) {
+    // Old RAW and DAT headers give no sensor size: the rig's camera gives it.
+    o.geometry = SensorGeometry{cam.width_px, cam.height_px};
+    try {
+      reader = io::openEventFile(file, o);
+    } catch (const Error&) {
+      throw first;
+    }
+  }
+  const bool sizeless = o.geometry.has_value();
+  const auto& info = reader->info();
+  if (info.geometry.width_px != cam.width_px || info.geometry.height_px != cam.height_px)
+    throw Error(fmt::format("{}: a {}x{} sensor, but camera '{}' is {}x{} in the rig",
+                            file.string(), info.geometry.width_px, info.geometry.height_px, camera,
+                            cam.width_px, cam.height_px));
+  for (const auto& [key, value] : info.metadata)
+    if (key == "camera_name" && value != camera)
+      throw Error(fmt::format("{}: holds the events of camera '{}', not of '{}'", file.string(),
+                              value, camera));
+  ImportedFile out;
+  out.camera = camera;
+  out.source = file;
+  out.converted = sizeless;
+  out.first_us = std::numeric_limits<TimeUs>::max();
+  out.last_us = std::numeric_limits<TimeUs>::min();
+  io::EventChunk chunk;
+  while (reader->next(chunk)) {
+    for (const auto& e : chunk.events) {
+      out.first_us = std::min(out.first_us, e.t_us);
+      out.last_us = std::max(out.last_us, e.t_us);
+    }
+    out.count += chunk.events.size();
+  }
+  if (out.count == 0) throw Error(file.string() + ": holds no events");
+  checkTime(out.first_us, file);
+  checkTime(out.last_us, file);
+  return out;
+}
+
+ImportedFile scanFrames(const std::string& camera, const fs::path& file, const CameraModel& cam) {
+  const io::Hdf5FrameReader reader(file);
+  const auto& info = reader.info();
+  if (info.width_px != cam.width_px || info.height_px != cam.height_px)
+    throw Error(fmt::format("{}: {}x{} frames, but camera '{}' is {}x{} in the rig", file.string(),
+                            info.width_px, info.height_px, camera, cam.width_px, cam.height_px));
+  if (!info.camera_name.empty() && info.camera_name != camera)
+    throw Error(fmt::format("{}: holds the frames of camera '{}', not of '{}'", file.string(),
+                            info.camera_name, camera));
+  if (reader.frameCount() == 0) throw Error(file.string() + ": holds no frames");
+  ImportedFile out;
+  out.camera = camera;
+  out.source = file;
+  out.count = reader.frameCount();
+  out.first_us = reader.triggerTimes().front();
+  out.last_us = reader.triggerTimes().back();
+  checkTime(out.first_us, file);
+  checkTime(out.last_us, file);
+  return out;
+}
+
+void place(const fs::path& source, const fs::path& target, bool symlink) {
+  std::error_code ec;
+  if (symlink) {
+    fs::create_symlink(fs::absolute(source), target, ec);
+  } else {
+    fs::copy_file(source, target, ec);
+  }
+  if (ec)
+    throw Error(fmt::format("cannot {} {} to {}: {}", symlink ? "link" : "copy", source.string(),
+                            target.string(), ec.message()));
+}
+
+void writeMeta(const fs::path& dir, const ImportConfig& cfg, const ImportSummary& s) {
+  YAML::Emitter y;
+  y << YAML::BeginMap;
+  y << YAML::Key << "rallies_version" << YAML::Value << cfg.version;
+  y << YAML::Key << "lab" << YAML::Value << cfg.lab;
+  y << YAML::Key << "source" << YAML::Value << "import";
+  y << YAML::Key << "start_us" << YAML::Value << s.start_us;
+  y << YAML::Key << "end_us" << YAML::Value << s.end_us;
+  y << YAML::Key << "duration_s" << YAML::Value << double(s.end_us - s.start_us) * 1e-6;
+  y << YAML::Key << "rig" << YAML::Value << "rig.yaml";
+  const auto list = [&](const char* key, const char* count_key,
+                        const std::vector<ImportedFile>& files) {
+    y << YAML::Key << key << YAML::Value << YAML::BeginSeq;
+    for (const auto& f : files) {
+      y << YAML::BeginMap << YAML::Key << "name" << YAML::Value << f.camera << YAML::Key << "file"
+        << YAML::Value << f.file << YAML::Key << count_key << YAML::Value << f.count << YAML::Key
+        << "first_us" << YAML::Value << f.first_us << YAML::Key << "last_us" << YAML::Value
+        << f.last_us << YAML::Key << "source" << YAML::Value << fs::absolute(f.source).string();
+      if (f.converted)
+        y << YAML::Key << "converted" << YAML::Value << "EVT 3.0, sensor size from the rig";
+      y << YAML::EndMap;
+    }
+    y << YAML::EndSeq;
+  };
+  list("event_cameras", "events", s.event_files);
+  list("frame_cameras", "frames", s.frame_files);
+  y << YAML::EndMap;
+  std::ofstream meta(dir / "recording.yaml");
+  meta << "# Recording assembled by rallies import\n" << y.c_str() << "\n";
+  if (!meta) throw Error("cannot write '" + (dir / "recording.yaml").string() + "'");
+}
+
+}  // namespace
+
+ImportSummary importRecording(const ImportConfig& cfg, const fs::path& dir,
+                              const std::function<void(const ImportedFile&)>& progress) {
+  if (!validLabName(cfg.lab))
+    throw Error("lab name '" + cfg.lab + "': use 1 to 32 letters, digits, '_' or '-'");
+  if (cfg.event_files.empty()) throw Error("import: give at least one event camera's file");
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !(fs::is_directory(dir, ec) && fs::is_empty(dir, ec)))
+    throw Error("'" + dir.string() + "' exists and is not an empty folder");
+  const Rig rig = loadRig(cfg.rig_file);
+  std::vector<std::string> seen;
+  const auto once = [&](const std::string& camera) {
+    if (std::find(seen.begin(), seen.end(), camera) != seen.end())
+      throw Error("camera '" + camera + "' is given twice");
+    seen.push_back(camera);
+  };
+
+  ImportSummary s;
+  for (const auto& [camera, file] : cfg.event_files) {
+    once(camera);
+    if (!fs::is_regular_file(file)) throw Error("'" + file.string() + "' is not a file");
+    ImportedFile f =
+        scanEvents(camera, file, rigCamera(rig, camera, CameraKind::Event, cfg.rig_file), cfg);
+    std::string ext = file.extension().string();
+    for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+    f.file = "events/" + camera + (ext.empty() || f.converted ? ".raw" : ext);
+    s.event_files.push_back(std::move(f));
+    if (progress) progress(s.event_files.back());
+  }
+  for (const auto& [camera, file] : cfg.frame_files) {
+    once(camera);
+    if (!fs::is_regular_file(file)) throw Error("'" + file.string() + "' is not a file");
+    ImportedFile f =
+        scanFrames(camera, file, rigCamera(rig, camera, CameraKind::Frame, cfg.rig_file));
+    f.file = "frames/" + camera + ".h5";
+    s.frame_files.push_back(std::move(f));
+    if (progress) progress(s.frame_files.back());
+  }
+  s.start_us = std::numeric_limits<TimeUs>::max();
+  s.end_us = std::numeric_limits<TimeUs>::min();
+  for (const auto* files : {&s.event_files, &s.frame_files})
+    for (const auto& f : *files) {
+      s.start_us = std::min(s.start_us, f.first_us);
+      s.end_us = std::max(s.end_us, f.last_us + 1);
+    }
+
+  const bool made = !fs::exists(dir);
+  try {
+    fs::create_directories(dir / "events");
+    if (!s.frame_files.empty()) fs::create_directories(dir / "frames");
+    saveRig(rig, dir / "rig.yaml");
+    for (const auto* files : {&s.event_files, &s.frame_files})
+      for (const auto& f : *files) {
+        if (f.converted) {
+          const CameraModel& cam = rig.camera(f.camera);
+          io::ReadOptions o;
+          o.evt21_legacy = cfg.evt21_legacy;
+          o.geometry = SensorGeometry{cam.width_px, cam.height_px};
+          (void)io::convertEventFile(f.source, dir / f.file, io::EventFormat::Evt3, o);
+        } else {
+          place(f.source, dir / f.file, cfg.symlink);
+        }
+      }
+    writeMeta(dir, cfg, s);
+    (void)readRecordingInfo(dir);
+  } catch (...) {
+    if (made) {
+      fs::remove_all(dir, ec);
+    } else {
+      for (const auto& entry : fs::directory_iterator(dir, ec)) fs::remove_all(entry.path(), ec);
+    }
+    throw;
+  }
+  return s;
+}
+
+}  // namespace rallies::sim

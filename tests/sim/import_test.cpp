@@ -1,0 +1,216 @@
+// rallies import (sim::importRecording): a simulated recording's own files, assembled again
+// from outside, read back as the same recording without its truth; every mismatch with the rig
+// is an error naming the file or camera, and a failed import leaves nothing behind.
+#include "rallies/sim/import.hpp"
+
+#include <fstream>
+#include <iterator>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "rallies/core/error.hpp"
+#include "rallies/core/rig.hpp"
+#include "rallies/io/event_file.hpp"
+#include "rallies/io/hdf5_frames.hpp"
+#include "rallies/sim/recording.hpp"
+#include "rallies/test_support/temp_dir.hpp"
+
+namespace rallies::sim {
+namespace {
+
+namespace fs = std::filesystem;
+
+class Import : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new test_support::TempDir("import");
+    Rig rig;
+    rig.name = "small";
+    CameraModel ev;
+    ev.name = "ev_top";
+    ev.kind = CameraKind::Event;
+    ev.width_px = 200;
+    ev.height_px = 120;
+    ev.fx_px = ev.fy_px = 110;
+    ev.cx_px = 100;
+    ev.cy_px = 60;
+    ev.world_from_camera = lookAt(Vec3(0, 0, 3.2), Vec3(0, 0, 0), Vec3::UnitX());
+    rig.cameras.push_back(ev);
+    CameraModel fr = ev;
+    fr.name = "fr_top";
+    fr.kind = CameraKind::Frame;
+    fr.frame_rate_hz = 200;
+    fr.exposure_us = 1000;
+    fr.bayer_pattern = "RGGB";
+    rig.cameras.push_back(fr);
+    RecordingConfig cfg;
+    cfg.rig = rig;
+    cfg.preset_name = "elite";
+    cfg.preset = loadPreset(fs::path(RALLIES_SOURCE_DIR) / "configs/presets/elite.yaml");
+    cfg.seed = 11;
+    cfg.max_duration_s = 0.1;
+    cfg.version = "test";
+    cfg.frames = true;
+    cfg.event_files = EventFileKind::Both;
+    (void)writeRecording(cfg, sim());
+  }
+  static void TearDownTestSuite() { delete dir_; }
+  static fs::path sim() { return dir_->path() / "sim"; }
+  static fs::path path(const std::string& name) { return dir_->path() / name; }
+
+  static ImportConfig config() {
+    ImportConfig c;
+    c.rig_file = sim() / "rig.yaml";
+    c.lab = "tuebingen";
+    c.event_files = {{"ev_top", sim() / "events/ev_top.raw"}};
+    c.frame_files = {{"fr_top", sim() / "frames/fr_top.h5"}};
+    c.version = "test";
+    return c;
+  }
+  static std::string errorOf(const ImportConfig& c, const fs::path& out) {
+    try {
+      (void)importRecording(c, out);
+    } catch (const Error& e) {
+      return e.what();
+    }
+    return "no error";
+  }
+  static test_support::TempDir* dir_;
+};
+test_support::TempDir* Import::dir_ = nullptr;
+
+TEST_F(Import, TheRecordingReadsBackWithTheSameFilesAndTimes) {
+  const fs::path out = path("own");
+  std::vector<std::string> heard;
+  const ImportSummary s =
+      importRecording(config(), out, [&](const ImportedFile& f) { heard.push_back(f.camera); });
+  EXPECT_EQ(heard, (std::vector<std::string>{"ev_top", "fr_top"}));
+  const RecordingInfo original = readRecordingInfo(sim());
+  const RecordingInfo info = readRecordingInfo(out);
+  EXPECT_EQ(info.lab, "tuebingen");
+  EXPECT_TRUE(info.preset.empty());
+  EXPECT_EQ(info.rig.cameras.size(), original.rig.cameras.size());
+  EXPECT_FALSE(fs::exists(out / "truth.h5"));
+  ASSERT_EQ(info.event_files.size(), 1u);
+  ASSERT_EQ(info.frame_files.size(), 1u);
+  EXPECT_EQ(info.event_files[0].first, "ev_top");
+  EXPECT_EQ(info.frame_files[0].first, "fr_top");
+
+  // The events and frames are the original's, and the span covers them all.
+  const auto events = io::readEventFile(info.event_files[0].second).events;
+  EXPECT_EQ(events, io::readEventFile(original.event_files[0].second).events);
+  ASSERT_FALSE(events.empty());
+  ASSERT_EQ(s.event_files.size(), 1u);
+  EXPECT_EQ(s.event_files[0].count, events.size());
+  EXPECT_EQ(s.event_files[0].first_us, events.front().t_us);
+  EXPECT_EQ(s.event_files[0].last_us, events.back().t_us);
+  const io::Hdf5FrameReader frames(info.frame_files[0].second);
+  const io::Hdf5FrameReader frames0(original.frame_files[0].second);
+  ASSERT_EQ(frames.frameCount(), frames0.frameCount());
+  EXPECT_EQ(frames.readFrame(3), frames0.readFrame(3));
+  EXPECT_EQ(info.start_us, std::min(events.front().t_us, frames.triggerTimes().front()));
+  EXPECT_EQ(info.end_us, std::max(events.back().t_us, frames.triggerTimes().back()) + 1);
+  EXPECT_GE(info.start_us, original.start_us);
+  EXPECT_LE(info.end_us, original.end_us + 1);
+
+  // A RAW header without the sensor's size (older firmware): the rig's camera gives it.
+  {
+    std::ifstream in(sim() / "events/ev_top.raw", std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    for (const std::string line :
+         {"% format EVT3;height=120;width=200\n", "% geometry 200x120\n"}) {
+      ASSERT_NE(bytes.find(line), std::string::npos) << line;
+      bytes.erase(bytes.find(line), line.size());
+    }
+    std::ofstream(path("sizeless.raw"), std::ios::binary) << bytes;
+    ImportConfig sizeless = config();
+    sizeless.event_files = {{"ev_top", path("sizeless.raw")}};
+    const ImportSummary si = importRecording(sizeless, path("sizeless"));
+    ASSERT_EQ(si.event_files.size(), 1u);
+    EXPECT_TRUE(si.event_files[0].converted);
+    const RecordingInfo sized = readRecordingInfo(path("sizeless"));
+    ASSERT_EQ(sized.event_files.size(), 1u);
+    EXPECT_EQ(sized.event_files[0].second, path("sizeless/events/ev_top.raw"));
+    EXPECT_EQ(io::readEventFile(sized.event_files[0].second).events, events);
+    EXPECT_EQ(io::openEventFile(sized.event_files[0].second)->info().geometry,
+              (SensorGeometry{200, 120}));
+  }
+
+  // Linked instead of copied; other formats by their extension.
+  ImportConfig c = config();
+  c.symlink = true;
+  c.event_files = {{"ev_top", sim() / "events/ev_top.hdf5"}};
+  (void)importRecording(c, path("linked"));
+  EXPECT_TRUE(fs::is_symlink(path("linked/events/ev_top.hdf5")));
+  EXPECT_EQ(io::readEventFile(path("linked/events/ev_top.hdf5")).events, events);
+}
+
+TEST_F(Import, MismatchesWithTheRigAreErrorsAndLeaveNothing) {
+  ImportConfig c = config();
+  c.event_files = {{"ev_gone", sim() / "events/ev_top.raw"}};
+  EXPECT_NE(errorOf(c, path("x")).find("camera 'ev_gone' is not in the rig"), std::string::npos);
+  c = config();
+  c.event_files = {{"fr_top", sim() / "events/ev_top.raw"}};
+  c.frame_files.clear();
+  EXPECT_NE(errorOf(c, path("x")).find("camera 'fr_top' is not an event camera"),
+            std::string::npos);
+  c = config();
+  c.frame_files = {{"ev_top", sim() / "frames/fr_top.h5"}};
+  EXPECT_NE(errorOf(c, path("x")).find("camera 'ev_top' is given twice"), std::string::npos);
+  c = config();
+  c.frame_files = {{"fr_top", sim() / "events/ev_top.raw"}};
+  EXPECT_NE(errorOf(c, path("x")).find("ev_top.raw"), std::string::npos);
+  c = config();
+  c.lab = "my lab";
+  EXPECT_NE(errorOf(c, path("x")).find("lab name 'my lab'"), std::string::npos);
+  c = config();
+  c.event_files.clear();
+  EXPECT_NE(errorOf(c, path("x")).find("at least one event camera"), std::string::npos);
+  c = config();
+  c.event_files = {{"ev_top", sim() / "events"}};
+  EXPECT_NE(errorOf(c, path("x")).find("is not a file"), std::string::npos);
+
+  // A rig whose camera has another sensor size than the file.
+  Rig rig = loadRig(sim() / "rig.yaml");
+  rig.cameras[0].width_px = 320;
+  rig.cameras[0].cx_px = 160;
+  saveRig(rig, path("wide_rig.yaml"));
+  c = config();
+  c.rig_file = path("wide_rig.yaml");
+  const std::string wide = errorOf(c, path("x"));
+  EXPECT_NE(wide.find("camera 'ev_top' is 320x120 in the rig"), std::string::npos) << wide;
+  // A file whose header names another camera.
+  {
+    std::ifstream in(sim() / "events/ev_top.raw", std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string from = "% camera_name ev_top", to = "% camera_name ev_two";
+    ASSERT_NE(bytes.find(from), std::string::npos);
+    bytes.replace(bytes.find(from), from.size(), to);
+    std::ofstream(path("other.raw"), std::ios::binary) << bytes;
+  }
+  c = config();
+  c.event_files = {{"ev_top", path("other.raw")}};
+  EXPECT_NE(errorOf(c, path("x")).find("holds the events of camera 'ev_two', not of 'ev_top'"),
+            std::string::npos);
+  EXPECT_FALSE(fs::exists(path("x")));
+
+  // An existing recording is not overwritten.
+  fs::create_directories(path("full"));
+  std::ofstream(path("full/recording.yaml")) << "lab: A\n";
+  EXPECT_NE(errorOf(config(), path("full")).find("exists and is not an empty folder"),
+            std::string::npos);
+  std::ifstream in(path("full/recording.yaml"));
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(in), {}), "lab: A\n");
+}
+
+TEST_F(Import, LabNamesBeyondTheSimulatedOnesReadBack) {
+  EXPECT_TRUE(validLabName("A"));
+  EXPECT_TRUE(validLabName("lab-3_tue"));
+  EXPECT_FALSE(validLabName(""));
+  EXPECT_FALSE(validLabName("a/b"));
+  EXPECT_FALSE(validLabName(std::string(33, 'x')));
+}
+
+}  // namespace
+}  // namespace rallies::sim
