@@ -1,16 +1,26 @@
 // rallies import: a recording folder from real cameras' files and their rig (sim::importRecording),
 // so that label, detect, train, track, stats and render read it as they read a simulated one.
+// rallies import-frames: a frame file (formats.md, "Frame files") from a frame camera's raw
+// Bayer images (PNG, PGM, TIFF) and their trigger times.
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "commands.hpp"
 #include "output.hpp"
 #include "rallies/core/error.hpp"
+#include "rallies/io/hdf5_frames.hpp"
 #include "rallies/sim/import.hpp"
+
+#include <opencv2/imgcodecs.hpp>
 
 namespace rallies::cli {
 namespace {
@@ -84,9 +94,179 @@ void runImport(const ImportArgs& a) {
             << t.str();
 }
 
+struct FramesArgs {
+  std::vector<std::string> images;
+  std::string times, camera, bayer = "RGGB", out;
+  int bit_depth = 12;
+  double exposure_us = 0;
+  bool msb_aligned = false, quiet = false;
+};
+
+// The images named, or those of a folder (.png, .pgm, .tif, .tiff), sorted by name.
+std::vector<std::filesystem::path> imageFiles(const std::vector<std::string>& args) {
+  namespace fs = std::filesystem;
+  if (args.size() == 1 && fs::is_directory(args[0])) {
+    std::vector<fs::path> out;
+    for (const auto& e : fs::directory_iterator(args[0])) {
+      std::string ext = e.path().extension().string();
+      for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+      if (e.is_regular_file() &&
+          (ext == ".png" || ext == ".pgm" || ext == ".tif" || ext == ".tiff"))
+        out.push_back(e.path());
+    }
+    std::sort(out.begin(), out.end());
+    if (out.empty()) throw Error("'" + args[0] + "' holds no .png, .pgm or .tif images");
+    return out;
+  }
+  std::vector<fs::path> out;
+  for (const auto& a : args) {
+    if (!fs::is_regular_file(a)) throw Error("'" + a + "' is not a file");
+    out.emplace_back(a);
+  }
+  return out;
+}
+
+// One trigger time (us, integer) per line; a first line that is not a number is a header; blank
+// lines and lines starting with '#' are skipped.
+std::vector<TimeUs> readTriggerTimes(const std::string& file) {
+  std::ifstream in(file);
+  if (!in) throw Error("cannot read '" + file + "'");
+  std::vector<TimeUs> out;
+  std::string line;
+  bool first_content = true;
+  for (int n = 1; std::getline(in, line); ++n) {
+    const auto first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos || line[first] == '#') continue;
+    const auto last = line.find_last_not_of(" \t\r");
+    const std::string text = line.substr(first, last - first + 1);
+    std::size_t used = 0;
+    long long v = 0;
+    bool number = !text.empty() && (std::isdigit(static_cast<unsigned char>(text[0])) != 0);
+    if (number) {
+      try {
+        v = std::stoll(text, &used);
+      } catch (const std::exception&) {
+        number = false;
+      }
+    }
+    const bool header_line = first_content;
+    first_content = false;
+    if (!number || used != text.size()) {
+      if (header_line) continue;  // a header
+      throw Error(
+          fmt::format("{}:{}: '{}' is not a trigger time in whole microseconds", file, n, text));
+    }
+    if (v > 1'000'000'000'000'000LL)
+      throw Error(fmt::format("{}:{}: {} us is beyond 1e15 us", file, n, v));
+    if (!out.empty() && TimeUs(v) <= out.back())
+      throw Error(fmt::format("{}:{}: {} us is not after the previous trigger ({} us)", file, n, v,
+                              out.back()));
+    out.push_back(TimeUs(v));
+  }
+  return out;
+}
+
+void runImportFrames(const FramesArgs& a) {
+  const auto images = imageFiles(a.images);
+  const auto times = readTriggerTimes(a.times);
+  if (times.size() != images.size())
+    throw Error(
+        fmt::format("{} images but {} trigger times in {}", images.size(), times.size(), a.times));
+  io::FrameFileInfo info;
+  info.bit_depth = a.bit_depth;
+  info.bayer_pattern = a.bayer;
+  info.camera_name = a.camera;
+  info.exposure_us = a.exposure_us;
+  const std::filesystem::path out = a.out, part = a.out + ".part";
+  std::optional<io::Hdf5FrameWriter> w;
+  std::vector<std::uint16_t> frame;
+  try {
+    for (std::size_t k = 0; k < images.size(); ++k) {
+      const std::string name = images[k].string();
+      const cv::Mat m = cv::imread(name, cv::IMREAD_UNCHANGED);
+      if (m.empty()) throw Error(name + ": not an image this build reads (PNG, PGM, TIFF)");
+      if (m.channels() != 1)
+        throw Error(fmt::format("{}: {} channels; a raw Bayer image has one", name, m.channels()));
+      if (m.depth() != CV_8U && m.depth() != CV_16U)
+        throw Error(name + ": not 8- or 16-bit unsigned");
+      if (m.depth() == CV_8U && (a.bit_depth > 8 || a.msb_aligned))
+        throw Error(fmt::format("{}: an 8-bit image for --bit-depth {}{}", name, a.bit_depth,
+                                a.msb_aligned ? " --msb-aligned" : ""));
+      if (!w) {
+        info.width_px = m.cols;
+        info.height_px = m.rows;
+        w.emplace(part, info);
+      } else if (m.cols != info.width_px || m.rows != info.height_px) {
+        throw Error(fmt::format("{}: {}x{}, but the first image is {}x{}", name, m.cols, m.rows,
+                                info.width_px, info.height_px));
+      }
+      frame.resize(std::size_t(m.cols) * std::size_t(m.rows));
+      const int shift = a.msb_aligned ? 16 - a.bit_depth : 0;
+      for (int y = 0; y < m.rows; ++y)
+        for (int x = 0; x < m.cols; ++x) {
+          const unsigned v =
+              m.depth() == CV_8U ? m.at<std::uint8_t>(y, x) : m.at<std::uint16_t>(y, x);
+          if ((v & ((1u << shift) - 1u)) != 0)
+            throw Error(
+                fmt::format("{}: pixel ({}, {}) = {} has bits below the top {} "
+                            "(--msb-aligned would lose them)",
+                            name, x, y, v, a.bit_depth));
+          if ((v >> shift) >= (1u << a.bit_depth))
+            throw Error(fmt::format("{}: pixel ({}, {}) = {} does not fit {} bits{}", name, x, y, v,
+                                    a.bit_depth,
+                                    shift == 0 && m.depth() == CV_16U
+                                        ? " (for values in the top bits give --msb-aligned)"
+                                        : ""));
+          frame[std::size_t(y) * std::size_t(m.cols) + std::size_t(x)] = std::uint16_t(v >> shift);
+        }
+      w->write(times[k], frame);
+      if (!a.quiet && ((k + 1) % 200 == 0 || k + 1 == images.size()))
+        std::cerr << fmt::format("import-frames: {} / {} frames\n", k + 1, images.size());
+    }
+    w->close();
+    std::filesystem::rename(part, out);
+  } catch (...) {
+    w.reset();
+    std::error_code ec;
+    std::filesystem::remove(part, ec);
+    throw;
+  }
+  std::cout << fmt::format("wrote {}: {} frames of {}x{} ({} bits, {}), camera {}, {} .. {} us\n",
+                           a.out, images.size(), info.width_px, info.height_px, a.bit_depth,
+                           a.bayer, a.camera, times.front(), times.back());
+}
+
 }  // namespace
 
 void addImportCommand(CLI::App& app) {
+  auto f = std::make_shared<FramesArgs>();
+  auto* frames = app.add_subcommand(
+      "import-frames",
+      "Make a frame file (HDF5, formats.md) from a frame camera's raw Bayer images (PNG, PGM or "
+      "TIFF, one channel, 8 or 16 bit) and their trigger times, for rallies import");
+  frames->add_option("images", f->images, "Image files in trigger order, or one folder of them")
+      ->required();
+  frames
+      ->add_option("--times", f->times,
+                   "Trigger times (us, the event cameras' clock), one per line and image")
+      ->required()
+      ->check(CLI::ExistingFile);
+  frames->add_option("--camera", f->camera, "The camera's name in the rig")->required();
+  frames->add_option("--bit-depth", f->bit_depth, "Bits per raw value")
+      ->check(CLI::Range(1, 16))
+      ->capture_default_str();
+  frames->add_option("--bayer", f->bayer, "Bayer pattern of the mosaic")
+      ->check(CLI::IsMember({"RGGB", "BGGR", "GRBG", "GBRG"}))
+      ->capture_default_str();
+  frames->add_option("--exposure-us", f->exposure_us, "Exposure time (us)")
+      ->check(CLI::Range(0.0, 1e6))
+      ->capture_default_str();
+  frames->add_flag("--msb-aligned", f->msb_aligned,
+                   "16-bit images hold the values in their top bits (shifted down by 16 - bits)");
+  frames->add_option("--out", f->out, "Frame file to write (.h5)")->required();
+  frames->add_flag("--quiet", f->quiet, "No progress output");
+  frames->callback([f] { runImportFrames(*f); });
+
   auto a = std::make_shared<ImportArgs>();
   auto* cmd = app.add_subcommand(
       "import",

@@ -25,6 +25,7 @@
 #include "rallies/core/rig.hpp"
 #include "rallies/io/dat.hpp"
 #include "rallies/io/event_crops.hpp"
+#include "rallies/io/hdf5_frames.hpp"
 #include "rallies/sim/recording.hpp"
 #include "rallies/sim/truth.hpp"
 #include "rallies/test_support/temp_dir.hpp"
@@ -581,6 +582,83 @@ TEST_F(Cli, ImportMakesARecordingThatDetectReadsAsTheOriginal) {
         "exists and is not an empty folder");
   fails({"import", "--events", events, "--out", (dir_ / "x").string()}, "--rig");
   EXPECT_FALSE(fs::exists(dir_ / "x"));
+}
+
+namespace {
+// A 16-bit binary PGM (P5, big-endian values), as raw-image tools write a Bayer mosaic.
+void writePgm(const fs::path& file, int w, int h, const std::vector<std::uint16_t>& v) {
+  std::ofstream out(file, std::ios::binary);
+  out << "P5\n" << w << " " << h << "\n65535\n";
+  for (const std::uint16_t x : v) out << char(x >> 8) << char(x & 0xFF);
+}
+}  // namespace
+
+TEST_F(Cli, ImportFramesWritesTheImagesAsAFrameFile) {
+  const int w = 40, h = 24, n = 5;
+  std::vector<std::vector<std::uint16_t>> frames(n, std::vector<std::uint16_t>(w * h));
+  std::uint32_t seed = 7;
+  for (auto& f : frames)
+    for (auto& v : f) v = std::uint16_t((seed = seed * 1664525u + 1013904223u) >> 20);  // 12 bit
+  const fs::path plain = dir_ / "plain", msb = dir_ / "msb";
+  fs::create_directories(plain);
+  fs::create_directories(msb);
+  std::ofstream times(dir_ / "times.csv");
+  times << "trigger_us\n";
+  for (int k = 0; k < n; ++k) {
+    const std::string name = "f00" + std::to_string(k) + ".pgm";
+    writePgm(plain / name, w, h, frames[std::size_t(k)]);
+    std::vector<std::uint16_t> shifted = frames[std::size_t(k)];
+    for (auto& v : shifted) v = std::uint16_t(v << 4);
+    writePgm(msb / name, w, h, shifted);
+    times << 1000 + 5000 * k << "\n";
+  }
+  times.close();
+  const std::string csv = (dir_ / "times.csv").string();
+  for (const bool top_bits : {false, true}) {
+    const fs::path out = dir_ / (top_bits ? "msb.h5" : "plain.h5");
+    Args args{"import-frames", (top_bits ? msb : plain).string(),
+              "--times",       csv,
+              "--camera",      "fr_x",
+              "--bit-depth",   "12",
+              "--bayer",       "GRBG",
+              "--exposure-us", "800",
+              "--out",         out.string(),
+              "--quiet"};
+    if (top_bits) args.push_back("--msb-aligned");
+    ok(args);
+    const io::Hdf5FrameReader r(out);
+    ASSERT_EQ(r.frameCount(), std::uint64_t(n));
+    EXPECT_EQ(r.info().width_px, w);
+    EXPECT_EQ(r.info().height_px, h);
+    EXPECT_EQ(r.info().bayer_pattern, "GRBG");
+    EXPECT_EQ(r.info().camera_name, "fr_x");
+    EXPECT_EQ(r.info().exposure_us, 800);
+    for (int k = 0; k < n; ++k) {
+      EXPECT_EQ(r.triggerTimes()[std::size_t(k)], 1000 + 5000 * k);
+      EXPECT_EQ(r.readFrame(std::uint64_t(k)), frames[std::size_t(k)]) << k;
+    }
+  }
+  // Mistakes, each named, and no file left behind.
+  const fs::path bad = dir_ / "bad.h5";
+  fails({"import-frames", msb.string(), "--times", csv, "--camera", "fr_x", "--out", bad.string()},
+        "does not fit 12 bits (for values in the top bits give --msb-aligned)");
+  fails({"import-frames", (plain / "f000.pgm").string(), "--times", csv, "--camera", "fr_x",
+         "--out", bad.string()},
+        "1 images but 5 trigger times");
+  std::ofstream(dir_ / "back.csv") << "1000\n6000\n6000\n";
+  fails({"import-frames", (plain / "f000.pgm").string(), "--times", (dir_ / "back.csv").string(),
+         "--camera", "fr_x", "--out", bad.string()},
+        "back.csv:3: 6000 us is not after the previous trigger");
+  {
+    std::ofstream rgb(dir_ / "rgb.ppm", std::ios::binary);
+    rgb << "P6\n2 2\n255\n" << std::string(12, '\x40');
+  }
+  std::ofstream(dir_ / "one.csv") << "5\n";
+  fails({"import-frames", (dir_ / "rgb.ppm").string(), "--times", (dir_ / "one.csv").string(),
+         "--camera", "fr_x", "--out", bad.string()},
+        "3 channels; a raw Bayer image has one");
+  EXPECT_FALSE(fs::exists(bad));
+  EXPECT_FALSE(fs::exists(bad.string() + ".part"));
 }
 
 TEST_F(Cli, ModelInfoDescribesAndChecksModels) {
