@@ -141,6 +141,13 @@ TEST(RigParse, DuplicateName) {
   expectRigError(withLine(10, "  - name: ev"), 10, "duplicate camera name 'ev'");
 }
 
+TEST(RigParse, ACameraNameMustNameFiles) {
+  // It names the camera's files in a recording: no folders, no hidden names.
+  expectRigError(withLine(10, "  - name: ../ev"), 10, "camera name '../ev': use 1 to 64 letters");
+  expectRigError(withLine(10, "  - name: .hidden"), 10, "camera name '.hidden'");
+  expectRigError(withLine(10, "  - name: a b"), 10, "camera name 'a b'");
+}
+
 TEST(RigParse, OtherBadValues) {
   expectRigError(withLine(4, "    kind: video"), 4, "expected 'event' or 'frame'");
   expectRigError(withLine(6, "    intrinsics: [850, 850, 1640, 360]"), 3, "principal point");

@@ -1,6 +1,7 @@
 #include "rallies/core/rig.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <iomanip>
@@ -35,6 +36,16 @@ CameraModel parseCamera(const config::Node& n) {
                "position", "look_at", "up", "rotation", "frame_rate_hz", "exposure_us", "bayer"});
   CameraModel c;
   c.name = n["name"].asString();
+  // A camera's name names its files in a recording (events/NAME.raw, frames/NAME.h5).
+  const bool name_ok =
+      !c.name.empty() && c.name.size() <= 64 && c.name.front() != '.' &&
+      std::all_of(c.name.begin(), c.name.end(), [](char ch) {
+        return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-' || ch == '.';
+      });
+  if (!name_ok)
+    n["name"].fail("camera name '" + c.name +
+                   "': use 1 to 64 letters, digits, '_', '-' or '.' (not first); it names the "
+                   "camera's files");
   const std::string kind = n["kind"].asString();
   if (kind == "event") {
     c.kind = CameraKind::Event;
