@@ -1,5 +1,5 @@
 // `rallies convert`: event files from one format to another (RAW EVT 2.0/2.1/3.0, DAT, HDF5 in;
-// EVT 3.0 RAW, HDF5 out), streamed chunk by chunk, with a summary of what was read.
+// EVT 3.0, 2.0 or 2.1 RAW, HDF5 out), streamed chunk by chunk, with a summary of what was read.
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -29,13 +29,21 @@ io::EventFormat outputFormat(const ConvertOptions& o) {
   io::EventFormat f{};
   if (o.format == "evt3") {
     f = io::EventFormat::Evt3;
+  } else if (o.format == "evt2") {
+    f = io::EventFormat::Evt2;
+  } else if (o.format == "evt21" || o.format == "evt21-legacy") {
+    f = io::EventFormat::Evt21;
   } else if (o.format == "hdf5") {
     f = io::EventFormat::Hdf5;
   } else {
-    throw Error("--format: expected evt3 or hdf5, got '" + o.format + "'");
+    throw Error("--format: expected evt3, evt2, evt21, evt21-legacy or hdf5, got '" + o.format +
+                "'");
   }
-  // A name whose extension says the other format would mislead every later reader.
-  if (const auto by_name = io::writerFormatByName(o.output); by_name && *by_name != f)
+  // A name whose extension says the other kind of file (RAW or HDF5) would mislead every later
+  // reader. Every EVT version is a .raw file.
+  const bool raw = f != io::EventFormat::Hdf5;
+  if (const auto by_name = io::writerFormatByName(o.output);
+      by_name && (*by_name == io::EventFormat::Hdf5) == raw)
     throw Error("--format " + o.format + " but the output is named '" + o.output +
                 "', the other format's extension");
   return f;
@@ -114,7 +122,8 @@ void runConvert(const ConvertOptions& o) {
       throw Error("--geometry: expected WxH, e.g. 1280x720, got '" + o.geometry + "'");
     ro.geometry = g;
   }
-  const io::ConvertSummary s = io::convertEventFile(o.input, o.output, outputFormat(o), ro);
+  const io::ConvertSummary s =
+      io::convertEventFile(o.input, o.output, outputFormat(o), ro, o.format == "evt21-legacy");
   if (o.json) {
     emitJson(toJson(o, s));
   } else {
@@ -141,15 +150,16 @@ void addConvertCommand(CLI::App& app) {
   auto opt = std::make_shared<ConvertOptions>();
   CLI::App* cmd = app.add_subcommand(
       "convert",
-      "Convert an event file: reads RAW (EVT 2.0, 2.1, 3.0), DAT and HDF5; writes EVT 3.0 RAW "
-      "or HDF5 (Prophesee's layout, deflate). Times are kept absolute.");
+      "Convert an event file: reads RAW (EVT 2.0, 2.1, 3.0), DAT and HDF5; writes RAW (EVT 3.0, "
+      "2.0, 2.1) or HDF5 (Prophesee's layout, deflate). Times are kept absolute.");
   cmd->add_option("IN", opt->input, "input event file (.raw, .dat, .hdf5, .h5)")
       ->required()
       ->check(CLI::ExistingFile);
   cmd->add_option("OUT", opt->output, "output file (.raw for EVT 3.0, .hdf5/.h5 for HDF5)")
       ->required();
   cmd->add_option("--format", opt->format,
-                  "output format: evt3 or hdf5 (default: from the output extension)");
+                  "output format: evt3, evt2, evt21, evt21-legacy (EVT 2.1 with the IMX636's "
+                  "swapped halves) or hdf5 (default: from the output extension, .raw EVT 3.0)");
   cmd->add_flag("--skip-invalid", opt->skip_invalid,
                 "skip and count invalid words and events instead of failing");
   cmd->add_option("--geometry", opt->geometry,

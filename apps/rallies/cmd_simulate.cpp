@@ -21,6 +21,7 @@ struct SimulateArgs {
   std::string physics;
   std::string out;
   std::string events = "evt3";
+  std::string raw_version = "evt3";
   std::vector<std::string> cameras;
   std::vector<std::string> frame_cameras;
   std::size_t rallies = 1;
@@ -89,15 +90,26 @@ void run(const SimulateArgs& a) {
   cfg.frame_cameras = a.frame_cameras;
   cfg.threads = a.jobs;
   cfg.version = RALLIES_VERSION;
-  if (a.events == "evt3") {
+  if (a.events == "evt3" || a.events == "raw") {
     cfg.event_files = sim::EventFileKind::Evt3;
   } else if (a.events == "hdf5") {
     cfg.event_files = sim::EventFileKind::Hdf5;
   } else if (a.events == "both") {
     cfg.event_files = sim::EventFileKind::Both;
   } else {
-    throw Error("--events must be evt3, hdf5 or both, got '" + a.events + "'");
+    throw Error("--events must be evt3 (or raw), hdf5 or both, got '" + a.events + "'");
   }
+  if (a.raw_version == "evt3") {
+    cfg.raw_version = sim::RawVersion::Evt3;
+  } else if (a.raw_version == "evt2") {
+    cfg.raw_version = sim::RawVersion::Evt2;
+  } else if (a.raw_version == "evt21") {
+    cfg.raw_version = sim::RawVersion::Evt21;
+  } else {
+    cfg.raw_version = sim::RawVersion::Evt21Legacy;
+  }
+  if (cfg.raw_version != sim::RawVersion::Evt3 && cfg.event_files == sim::EventFileKind::Hdf5)
+    throw Error("--raw-version is for RAW files; --events hdf5 writes none");
   Progress bar("simulate", double(a.rallies), !a.quiet);
   nlohmann::json j;
   j["out"] = a.out;
@@ -163,7 +175,13 @@ void addSimulateCommand(CLI::App& app) {
       ->check(CLI::Range(1, 64))
       ->capture_default_str();
   c->add_option("--cameras", a->cameras, "Only these event cameras (names)");
-  c->add_option("--events", a->events, "Event file format: evt3, hdf5 or both")
+  c->add_option("--events", a->events,
+                "Event files: evt3 (RAW; also 'raw', encoded as --raw-version says), hdf5 or both")
+      ->capture_default_str();
+  c->add_option("--raw-version", a->raw_version,
+                "Encoding of the RAW files: evt3 (an EVK4's default), evt2, evt21 or "
+                "evt21-legacy (EVT 2.1 with the IMX636's swapped halves)")
+      ->check(CLI::IsMember({"evt3", "evt2", "evt21", "evt21-legacy"}))
       ->capture_default_str();
   c->add_option("--max-duration", a->max_duration_s,
                 "Cut each rally after this many seconds (0: the whole rally)")

@@ -500,6 +500,17 @@ TEST_F(Cli, ConvertRoundTripsASimulatedCameraExactly) {
   // simulate's own HDF5 holds the same stream as its RAW file.
   ok({"convert", (rec / "events" / "ev_a1.hdf5").string(), from_sim_h5.string()});
   EXPECT_EQ(slurp(raw), slurp(from_sim_h5));
+  // Through each older RAW version and back: the same file again.
+  for (const char* format : {"evt2", "evt21", "evt21-legacy"}) {
+    const fs::path old_raw = dir_ / (std::string(format) + ".raw"), again = dir_ / "again.raw";
+    const json to_old =
+        json::parse(ok({"convert", raw.string(), old_raw.string(), "--format", format, "--json"}));
+    EXPECT_EQ(to_old["events"], to_h5["events"]) << format;
+    ok({"convert", old_raw.string(), again.string()});
+    EXPECT_EQ(slurp(raw), slurp(again)) << format;
+  }
+  fails({"convert", raw.string(), (dir_ / "x.h5").string(), "--format", "evt2"},
+        "the other format's extension");
 
   // A file cut inside a word: an error naming the byte, or with --skip-invalid the count.
   const std::string bytes = slurp(raw);

@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <tuple>
 
 #include <sstream>
 
@@ -351,6 +352,30 @@ TEST_F(RecordingTest, DeterministicBySeed) {
   writeRecording(cfg, dir_ / "b");
   EXPECT_EQ(io::readEventFile(dir_ / "a/events/ev_top.raw").events,
             io::readEventFile(dir_ / "b/events/ev_top.raw").events);
+}
+
+TEST_F(RecordingTest, OlderRawVersionsHoldTheSameEvents) {
+  auto cfg = smallConfig();
+  cfg.max_duration_s = 0.1;
+  cfg.event_files = EventFileKind::Evt3;
+  writeRecording(cfg, dir_ / "evt3");
+  const auto events = io::readEventFile(dir_ / "evt3/events/ev_top.raw");
+  ASSERT_FALSE(events.events.empty());
+  for (const auto& [version, format, legacy] :
+       {std::tuple{RawVersion::Evt2, io::EventFormat::Evt2, false},
+        std::tuple{RawVersion::Evt21, io::EventFormat::Evt21, false},
+        std::tuple{RawVersion::Evt21Legacy, io::EventFormat::Evt21, true}}) {
+    cfg.raw_version = version;
+    const fs::path dir = dir_ / ("v" + std::to_string(int(version)));
+    writeRecording(cfg, dir);
+    const fs::path file = readRecordingInfo(dir).event_files.at(0).second;
+    const auto reader = io::openEventFile(file);
+    EXPECT_EQ(reader->info().format, format);
+    EXPECT_EQ(reader->info().legacy_byte_order, legacy);
+    const auto back = io::readEventFile(file);
+    EXPECT_EQ(back.events, events.events) << int(version);
+    EXPECT_EQ(back.triggers, events.triggers) << int(version);
+  }
 }
 
 // A camera records the same whichever other cameras are simulated with it: its sensor draw and

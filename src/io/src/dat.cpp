@@ -67,9 +67,10 @@ void DatDecoder<Policy>::decode(const std::byte* data, std::size_t n_records, st
           // more than half the 32-bit range ahead, which the format cannot tell apart.
           const auto behind = TimeUs((std::uint64_t(last) - ts) & decltype(t_)::kMask);
           return backwards("event", last - behind, last) +
-                 fmt::format(" (its 32-bit time {} us could also be {:.1f} min ahead, more than "
-                             "the 35.8 min a DAT file can step at once)",
-                             ts, double(decltype(t_)::kMask + 1 - std::uint64_t(behind)) / 6e7);
+                 fmt::format(
+                     " (its 32-bit time {} us could also be {:.1f} min ahead, more than "
+                     "the 35.8 min a DAT file can step at once)",
+                     ts, double(decltype(t_)::kMask + 1 - std::uint64_t(behind)) / 6e7);
         });
         continue;
       } else {

@@ -13,6 +13,7 @@
 #include "rallies/io/dat.hpp"
 #include "rallies/io/evt2.hpp"
 #include "rallies/io/evt21.hpp"
+#include "rallies/io/evt2_writer.hpp"
 #include "rallies/io/evt3.hpp"
 #include "rallies/io/hdf5_events.hpp"
 
@@ -295,6 +296,22 @@ class Evt3FileWriter final : public EventWriter {
   Evt3Writer w_;
 };
 
+class Evt2FileWriter final : public EventWriter {
+ public:
+  Evt2FileWriter(const fs::path& file, SensorGeometry g, const Metadata& m, Evt2WriterOptions o)
+      : w_(file, g, m, o), format_(o.evt21 ? EventFormat::Evt21 : EventFormat::Evt2) {}
+  void write(std::span<const Event> events, std::span<const TriggerEvent> triggers) override {
+    w_.writeTriggers(triggers);
+    w_.write(events);
+  }
+  void close() override { w_.close(); }
+  [[nodiscard]] EventFormat format() const override { return format_; }
+
+ private:
+  Evt2Writer w_;
+  EventFormat format_;
+};
+
 class Hdf5FileWriter final : public EventWriter {
  public:
   Hdf5FileWriter(const fs::path& file, SensorGeometry g, const Metadata& m) : w_(file, g, m) {}
@@ -439,20 +456,28 @@ EventFormat writerFormatFor(const fs::path& file) {
 }
 
 std::unique_ptr<EventWriter> createEventWriter(const fs::path& file, EventFormat format,
-                                               SensorGeometry geometry, const Metadata& metadata) {
+                                               SensorGeometry geometry, const Metadata& metadata,
+                                               bool evt21_legacy) {
+  if (evt21_legacy && format != EventFormat::Evt21)
+    throw Error(file.string() + ": the legacy byte order is an EVT 2.1 option");
   switch (format) {
+    case EventFormat::Evt2:
+      return std::make_unique<Evt2FileWriter>(file, geometry, metadata, Evt2WriterOptions{});
+    case EventFormat::Evt21:
+      return std::make_unique<Evt2FileWriter>(file, geometry, metadata,
+                                              Evt2WriterOptions{true, evt21_legacy});
     case EventFormat::Evt3:
       return std::make_unique<Evt3FileWriter>(file, geometry, metadata);
     case EventFormat::Hdf5:
       return std::make_unique<Hdf5FileWriter>(file, geometry, metadata);
     default:
-      throw Error(fmt::format("{}: rallies writes EVT 3.0 and HDF5, not {}", file.string(),
-                              formatName(format)));
+      throw Error(fmt::format("{}: rallies writes EVT 2.0, 2.1, 3.0 and HDF5, not {}",
+                              file.string(), formatName(format)));
   }
 }
 
 ConvertSummary convertEventFile(const fs::path& in, const fs::path& out, EventFormat out_format,
-                                const ReadOptions& options) {
+                                const ReadOptions& options, bool out_evt21_legacy) {
   std::error_code ec;
   if (fs::exists(out) && fs::equivalent(in, out, ec)) {
     throw Error("input and output are the same file: '" + in.string() + "'");
@@ -463,7 +488,8 @@ ConvertSummary convertEventFile(const fs::path& in, const fs::path& out, EventFo
   s.output_format = out_format;
   const fs::path part = out.string() + ".part";
   try {
-    auto writer = createEventWriter(part, out_format, s.input.geometry, s.input.metadata);
+    auto writer =
+        createEventWriter(part, out_format, s.input.geometry, s.input.metadata, out_evt21_legacy);
     EventChunk chunk;
     TimeUs t_first = std::numeric_limits<TimeUs>::max();
     TimeUs t_last = std::numeric_limits<TimeUs>::min();

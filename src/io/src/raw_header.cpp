@@ -213,7 +213,8 @@ Metadata cameraMetadata(const Metadata& entries) {
   return out;
 }
 
-Metadata evt3HeaderEntries(SensorGeometry geometry, const Metadata& metadata, TimeUs time_base_us) {
+Metadata rawHeaderEntries(EventFormat format, SensorGeometry geometry, const Metadata& metadata,
+                          TimeUs time_base_us, bool evt21_legacy) {
   std::map<std::string, std::string> sorted;
   for (const auto& [k, v] : cameraMetadata(metadata)) {
     // Keys and values must stay on their header line.
@@ -221,11 +222,31 @@ Metadata evt3HeaderEntries(SensorGeometry geometry, const Metadata& metadata, Ti
     if (bad_key || v.find_first_of("\r\n") != std::string::npos) continue;
     sorted.emplace(k, v);
   }
-  sorted["evt"] = "3.0";
-  sorted["format"] = fmt::format("EVT3;height={};width={}", geometry.height_px, geometry.width_px);
+  const auto size = fmt::format("height={};width={}", geometry.height_px, geometry.width_px);
+  switch (format) {
+    case EventFormat::Evt2:
+      sorted["evt"] = "2.0";
+      sorted["format"] = "EVT2;" + size;
+      break;
+    case EventFormat::Evt21:
+      sorted["evt"] = "2.1";
+      sorted["format"] = std::string("EVT21;") + (evt21_legacy ? "endianness=legacy;" : "") + size;
+      break;
+    case EventFormat::Evt3:
+      sorted["evt"] = "3.0";
+      sorted["format"] = "EVT3;" + size;
+      break;
+    default:
+      throw Error("a RAW header is for EVT 2.0, 2.1 or 3.0, not " +
+                  std::string(formatName(format)));
+  }
   sorted["geometry"] = fmt::format("{}x{}", geometry.width_px, geometry.height_px);
   if (time_base_us != 0) sorted["time_base_us"] = std::to_string(time_base_us);
   return {sorted.begin(), sorted.end()};
+}
+
+Metadata evt3HeaderEntries(SensorGeometry geometry, const Metadata& metadata, TimeUs time_base_us) {
+  return rawHeaderEntries(EventFormat::Evt3, geometry, metadata, time_base_us);
 }
 
 }  // namespace rallies::io

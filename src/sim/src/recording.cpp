@@ -371,15 +371,19 @@ RecordingSummary writeRecordingInto(const RecordingConfig& cfg, const fs::path& 
                       {"serial_number", "sim-" + cam.name}};
     const SensorGeometry geom{cam.width_px, cam.height_px};
     std::string file;
-    const auto write = [&](const std::string& ext, io::EventFormat fmt) {
+    const auto write = [&](const std::string& ext, io::EventFormat fmt, bool legacy) {
       const fs::path path = dir / "events" / (cam.name + ext);
-      auto w = io::createEventWriter(path, fmt, geom, meta);
+      auto w = io::createEventWriter(path, fmt, geom, meta, legacy);
       w->write(rec.events, rec.triggers);
       w->close();
       if (file.empty()) file = "events/" + cam.name + ext;
     };
-    if (cfg.event_files != EventFileKind::Hdf5) write(".raw", io::EventFormat::Evt3);
-    if (cfg.event_files != EventFileKind::Evt3) write(".hdf5", io::EventFormat::Hdf5);
+    const io::EventFormat raw = cfg.raw_version == RawVersion::Evt2   ? io::EventFormat::Evt2
+                                : cfg.raw_version == RawVersion::Evt3 ? io::EventFormat::Evt3
+                                                                      : io::EventFormat::Evt21;
+    if (cfg.event_files != EventFileKind::Hdf5)
+      write(".raw", raw, cfg.raw_version == RawVersion::Evt21Legacy);
+    if (cfg.event_files != EventFileKind::Evt3) write(".hdf5", io::EventFormat::Hdf5, false);
     CameraSummary& cs = summary.cameras[k];
     cs.name = cam.name;
     cs.events = rec.events.size();

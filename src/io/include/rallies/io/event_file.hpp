@@ -104,10 +104,12 @@ EventFormat writerFormatFor(const std::filesystem::path& file);
 /// The same without the error: none for an extension that names no output format.
 std::optional<EventFormat> writerFormatByName(const std::filesystem::path& file);
 
-/// Creates `file` in `format` (Evt3 or Hdf5), carrying `metadata` (camera keys) over.
+/// Creates `file` in `format` (Evt2, Evt21, Evt3 or Hdf5), carrying `metadata` (camera keys)
+/// over; `evt21_legacy`: EVT 2.1 in the IMX636 legacy byte order (halves swapped).
 std::unique_ptr<EventWriter> createEventWriter(const std::filesystem::path& file,
                                                EventFormat format, SensorGeometry geometry,
-                                               const Metadata& metadata = {});
+                                               const Metadata& metadata = {},
+                                               bool evt21_legacy = false);
 
 /// What a conversion read and wrote.
 struct ConvertSummary {
@@ -124,6 +126,7 @@ struct ConvertSummary {
 /// Error on bad input (unless skipped with `options.skip_invalid`) or when `in` and `out` are
 /// the same file.
 ConvertSummary convertEventFile(const std::filesystem::path& in, const std::filesystem::path& out,
-                                EventFormat out_format, const ReadOptions& options = {});
+                                EventFormat out_format, const ReadOptions& options = {},
+                                bool out_evt21_legacy = false);
 
 }  // namespace rallies::io

@@ -70,6 +70,11 @@ Metadata cameraMetadata(const Metadata& entries);
 /// file) plus `evt 3.0`, `format EVT3;height=H;width=W`, `geometry WxH` and, when non-zero,
 /// `time_base_us`, sorted by key.
 Metadata evt3HeaderEntries(SensorGeometry geometry, const Metadata& metadata, TimeUs time_base_us);
+/// The same for EVT 2.0 (`evt 2.0`, `format EVT2;height=H;width=W`) and EVT 2.1 (`evt 2.1`,
+/// `format EVT21;endianness=legacy;height=H;width=W`, the endianness option only for the legacy
+/// byte order); `format` is Evt2, Evt21 or Evt3.
+Metadata rawHeaderEntries(EventFormat format, SensorGeometry geometry, const Metadata& metadata,
+                          TimeUs time_base_us, bool evt21_legacy = false);
 
 /// Parses "1280x720"; returns {0, 0} when `text` is not of that form.
 SensorGeometry parseGeometry(std::string_view text);

@@ -25,6 +25,9 @@
 namespace rallies::sim {
 
 enum class EventFileKind : std::uint8_t { Evt3, Hdf5, Both };
+/// The encoding of the RAW (.raw) event files (EventFileKind Evt3 or Both): EVT 3.0, as an EVK4
+/// records by default, or the older EVT 2.0 and 2.1 (normal or the IMX636's legacy byte order).
+enum class RawVersion : std::uint8_t { Evt3, Evt2, Evt21, Evt21Legacy };
 
 /// The randomisation ranges of a lab's event cameras: those of the pixel model with the contrast
 /// between 0.3 and 0.55 and shot noise from 0.02 to 0.3 Hz per pixel in lab A; lab B, lit at 45 %
@@ -77,6 +80,7 @@ struct RecordingConfig {
   RacketTimeline::Handover racket_handover = RacketTimeline::Handover::Blended;
   std::vector<std::string> event_cameras;  ///< empty: every event camera of the rig
   EventFileKind event_files = EventFileKind::Evt3;
+  RawVersion raw_version = RawVersion::Evt3;
   bool frames = false;                     ///< also simulate the frame cameras (200 Hz Bayer)
   std::vector<std::string> frame_cameras;  ///< with `frames`: empty = every frame camera
   FrameCameraSimOptions frame_options;
