@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -44,9 +45,17 @@ std::vector<std::pair<std::string, std::filesystem::path>> cameraFiles(
 }
 
 nlohmann::json fileJson(const sim::ImportedFile& f, const char* count_key) {
-  return {{"camera", f.camera},      {"source", f.source.string()}, {"file", f.file},
-          {count_key, f.count},      {"first_us", f.first_us},      {"last_us", f.last_us},
-          {"converted", f.converted}};
+  nlohmann::json j = {{"camera", f.camera},      {"source", f.source.string()},
+                      {"file", f.file},          {count_key, f.count},
+                      {"first_us", f.first_us},  {"last_us", f.last_us},
+                      {"converted", f.converted}};
+  if (std::string(count_key) == "events") {
+    j["triggers"] = f.triggers;
+  } else {
+    j["trigger_offset_us"] =
+        f.trigger_offset_us ? nlohmann::json(*f.trigger_offset_us) : nlohmann::json(nullptr);
+  }
+  return j;
 }
 
 void runImport(const ImportArgs& a) {
@@ -69,6 +78,14 @@ void runImport(const ImportArgs& a) {
                                            : "");
   };
   const sim::ImportSummary s = sim::importRecording(cfg, a.out, progress);
+  // Frames timed on another clock than the events would put every label in the wrong place.
+  constexpr double kTriggerWarnUs = 100;
+  for (const auto& f : s.frame_files)
+    if (f.trigger_offset_us && std::abs(*f.trigger_offset_us) > kTriggerWarnUs)
+      std::cerr << fmt::format(
+          "import: warning: {}'s trigger times lie a median {:.0f} us from the trigger edges "
+          "the event cameras recorded: are they on the event cameras' clock?\n",
+          f.camera, *f.trigger_offset_us);
   if (a.json) {
     nlohmann::json j = {{"recording", a.out},
                         {"lab", a.lab},
@@ -81,12 +98,16 @@ void runImport(const ImportArgs& a) {
     emitJson(j);
     return;
   }
-  Table t({"camera", "kind", "file", "events / frames", "first (us)", "last (us)", "converted"});
+  Table t({"camera", "kind", "file", "events / frames", "first (us)", "last (us)", "converted",
+           "triggers / trigger offset (us)"});
   for (const auto* files : {&s.event_files, &s.frame_files})
     for (const auto& f : *files)
       t.row({f.camera, files == &s.event_files ? "event" : "frame", f.file, std::to_string(f.count),
              std::to_string(f.first_us), std::to_string(f.last_us),
-             f.converted ? "to EVT 3.0" : "-"});
+             f.converted ? "to EVT 3.0" : "-",
+             files == &s.event_files
+                 ? std::to_string(f.triggers)
+                 : (f.trigger_offset_us ? fmt::format("{:+.0f}", *f.trigger_offset_us) : "-")});
   std::cout << fmt::format("recording {} (lab {}): {:.3f} s from t = {} us, {} files {}\n", a.out,
                            a.lab, double(s.end_us - s.start_us) * 1e-6, s.start_us,
                            s.event_files.size() + s.frame_files.size(),

@@ -111,6 +111,10 @@ TEST_F(Import, TheRecordingReadsBackWithTheSameFilesAndTimes) {
   EXPECT_EQ(frames.readFrame(3), frames0.readFrame(3));
   EXPECT_EQ(info.start_us, std::min(events.front().t_us, frames.triggerTimes().front()));
   EXPECT_EQ(info.end_us, std::max(events.back().t_us, frames.triggerTimes().back()) + 1);
+  // The frames' triggers are the ones the event camera recorded.
+  EXPECT_GT(s.event_files[0].triggers, 0u);
+  ASSERT_TRUE(s.frame_files[0].trigger_offset_us.has_value());
+  EXPECT_EQ(*s.frame_files[0].trigger_offset_us, 0.0);
   EXPECT_GE(info.start_us, original.start_us);
   EXPECT_LE(info.end_us, original.end_us + 1);
 
@@ -135,6 +139,19 @@ TEST_F(Import, TheRecordingReadsBackWithTheSameFilesAndTimes) {
     EXPECT_EQ(io::readEventFile(sized.event_files[0].second).events, events);
     EXPECT_EQ(io::openEventFile(sized.event_files[0].second)->info().geometry,
               (SensorGeometry{200, 120}));
+  }
+
+  // Frames timed 1.5 ms late: the offset says so.
+  {
+    io::Hdf5FrameWriter late(path("late.h5"), frames0.info());
+    for (std::uint64_t k = 0; k < frames0.frameCount(); ++k)
+      late.write(frames0.triggerTimes()[k] + 1500, frames0.readFrame(k));
+    late.close();
+    ImportConfig lc = config();
+    lc.frame_files = {{"fr_top", path("late.h5")}};
+    const ImportSummary ls = importRecording(lc, path("late"));
+    ASSERT_TRUE(ls.frame_files[0].trigger_offset_us.has_value());
+    EXPECT_EQ(*ls.frame_files[0].trigger_offset_us, 1500.0);
   }
 
   // Linked instead of copied; other formats by their extension.

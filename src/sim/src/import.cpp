@@ -44,7 +44,7 @@ void checkTime(TimeUs t, const fs::path& file) {
 }
 
 ImportedFile scanEvents(const std::string& camera, const fs::path& file, const CameraModel& cam,
-                        const ImportConfig& cfg) {
+                        const ImportConfig& cfg, std::vector<TimeUs>& rising_edges) {
   io::ReadOptions o;
   o.evt21_legacy = cfg.evt21_legacy;
   std::unique_ptr<io::EventReader> reader;
@@ -82,6 +82,9 @@ ImportedFile scanEvents(const std::string& camera, const fs::path& file, const C
       out.last_us = std::max(out.last_us, e.t_us);
     }
     out.count += chunk.events.size();
+    out.triggers += chunk.triggers.size();
+    for (const auto& tr : chunk.triggers)
+      if (tr.p == 1) rising_edges.push_back(tr.t_us);
   }
   if (out.count == 0) throw Error(file.string() + ": holds no events");
   checkTime(out.first_us, file);
@@ -89,7 +92,22 @@ ImportedFile scanEvents(const std::string& camera, const fs::path& file, const C
   return out;
 }
 
-ImportedFile scanFrames(const std::string& camera, const fs::path& file, const CameraModel& cam) {
+// The median of each frame's trigger time minus the nearest edge (`edges` sorted, not empty).
+double triggerOffset(const std::vector<TimeUs>& frames, const std::vector<TimeUs>& edges) {
+  std::vector<double> d;
+  d.reserve(frames.size());
+  for (const TimeUs t : frames) {
+    const auto it = std::lower_bound(edges.begin(), edges.end(), t);
+    TimeUs best = it == edges.end() ? edges.back() : *it;
+    if (it != edges.begin() && (it == edges.end() || t - *(it - 1) < *it - t)) best = *(it - 1);
+    d.push_back(double(t - best));
+  }
+  std::nth_element(d.begin(), d.begin() + std::ptrdiff_t(d.size() / 2), d.end());
+  return d[d.size() / 2];
+}
+
+ImportedFile scanFrames(const std::string& camera, const fs::path& file, const CameraModel& cam,
+                        const std::vector<TimeUs>& rising_edges) {
   const io::Hdf5FrameReader reader(file);
   const auto& info = reader.info();
   if (info.width_px != cam.width_px || info.height_px != cam.height_px)
@@ -107,6 +125,8 @@ ImportedFile scanFrames(const std::string& camera, const fs::path& file, const C
   out.last_us = reader.triggerTimes().back();
   checkTime(out.first_us, file);
   checkTime(out.last_us, file);
+  if (!rising_edges.empty())
+    out.trigger_offset_us = triggerOffset(reader.triggerTimes(), rising_edges);
   return out;
 }
 
@@ -142,6 +162,8 @@ void writeMeta(const fs::path& dir, const ImportConfig& cfg, const ImportSummary
         << f.last_us << YAML::Key << "source" << YAML::Value << fs::absolute(f.source).string();
       if (f.converted)
         y << YAML::Key << "converted" << YAML::Value << "EVT 3.0, sensor size from the rig";
+      if (f.trigger_offset_us)
+        y << YAML::Key << "trigger_offset_us" << YAML::Value << *f.trigger_offset_us;
       y << YAML::EndMap;
     }
     y << YAML::EndSeq;
@@ -173,22 +195,24 @@ ImportSummary importRecording(const ImportConfig& cfg, const fs::path& dir,
   };
 
   ImportSummary s;
+  std::vector<TimeUs> rising_edges;  // of every event file's triggers
   for (const auto& [camera, file] : cfg.event_files) {
     once(camera);
     if (!fs::is_regular_file(file)) throw Error("'" + file.string() + "' is not a file");
-    ImportedFile f =
-        scanEvents(camera, file, rigCamera(rig, camera, CameraKind::Event, cfg.rig_file), cfg);
+    ImportedFile f = scanEvents(
+        camera, file, rigCamera(rig, camera, CameraKind::Event, cfg.rig_file), cfg, rising_edges);
     std::string ext = file.extension().string();
     for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
     f.file = "events/" + camera + (ext.empty() || f.converted ? ".raw" : ext);
     s.event_files.push_back(std::move(f));
     if (progress) progress(s.event_files.back());
   }
+  std::sort(rising_edges.begin(), rising_edges.end());
   for (const auto& [camera, file] : cfg.frame_files) {
     once(camera);
     if (!fs::is_regular_file(file)) throw Error("'" + file.string() + "' is not a file");
-    ImportedFile f =
-        scanFrames(camera, file, rigCamera(rig, camera, CameraKind::Frame, cfg.rig_file));
+    ImportedFile f = scanFrames(
+        camera, file, rigCamera(rig, camera, CameraKind::Frame, cfg.rig_file), rising_edges);
     f.file = "frames/" + camera + ".h5";
     s.frame_files.push_back(std::move(f));
     if (progress) progress(s.frame_files.back());

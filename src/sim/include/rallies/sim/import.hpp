@@ -36,6 +36,11 @@ struct ImportedFile {
   /// rig camera's size in its header (every event and trigger kept), since every reader of the
   /// recording needs the size from the file.
   bool converted = false;
+  std::uint64_t triggers = 0;  ///< event files: the trigger edges they recorded
+  /// Frame files: the median of each frame's trigger time minus the nearest rising trigger edge
+  /// the event cameras recorded (0 when the frames' times are the event cameras' clock, as
+  /// formats.md asks); none when no event file holds a trigger.
+  std::optional<double> trigger_offset_us;
 };
 
 struct ImportSummary {
