@@ -142,6 +142,13 @@ TEST_F(EventFiles, Evt2WriterRefusesBadInput) {
               Evt2Writer w(path("l.raw"), kEvk4, {}, {false, true});
             }).find("an EVT 2.1 option"),
             std::string::npos);
+  EXPECT_FALSE(fs::exists(path("l.raw")));
+  EXPECT_FALSE(fs::exists(path("big.raw")));
+  // Nothing is written after close.
+  Evt2Writer w(path("c.raw"), kEvk4);
+  w.close();
+  EXPECT_NE(errorOf([&] { w.write(std::vector<Event>{}); }).find("write after close"),
+            std::string::npos);
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 
 #include "rallies/core/event.hpp"
 #include "rallies/io/raw_header.hpp"
+#include "rallies/io/raw_writer.hpp"
 
 namespace rallies::io {
 
@@ -40,8 +41,8 @@ class Evt2Writer {
   /// Writes what is queued and closes the file; throws Error on write failure.
   void close();
 
-  [[nodiscard]] std::uint64_t eventsWritten() const { return events_; }
-  [[nodiscard]] std::uint64_t triggersWritten() const { return triggers_; }
+  [[nodiscard]] std::uint64_t eventsWritten() const { return core_.events(); }
+  [[nodiscard]] std::uint64_t triggersWritten() const { return core_.triggers(); }
   [[nodiscard]] std::uint64_t wordsWritten() const { return words_; }
 
  private:
@@ -52,20 +53,14 @@ class Evt2Writer {
   void flush();
 
   static constexpr std::size_t kBufferWords = 1 << 19;
-  std::filesystem::path path_;
-  std::FILE* file_ = nullptr;
-  SensorGeometry geometry_;
+  detail::RawWriterCore core_;
   Metadata metadata_;
   Evt2WriterOptions options_;
   std::vector<std::uint32_t> buf_;
-  std::vector<TriggerEvent> pending_;
-  std::size_t pending_head_ = 0;
   bool started_ = false;
   TimeUs time_base_ = 0;
   std::int64_t th_ = -1;  // TIME_HIGH of the current time (time_base-relative time >> 6)
-  TimeUs last_written_ = 0;
-  TimeUs last_trigger_ = 0;
-  std::uint64_t events_ = 0, triggers_ = 0, words_ = 0;
+  std::uint64_t words_ = 0;
 };
 
 }  // namespace rallies::io

@@ -17,6 +17,7 @@
 
 #include "rallies/io/event_decoding.hpp"
 #include "rallies/io/raw_header.hpp"
+#include "rallies/io/raw_writer.hpp"
 
 namespace rallies::io {
 
@@ -124,8 +125,8 @@ class Evt3Writer {
   /// Writes what is queued and closes the file; throws Error on write failure.
   void close();
 
-  [[nodiscard]] std::uint64_t eventsWritten() const { return events_; }
-  [[nodiscard]] std::uint64_t triggersWritten() const { return triggers_; }
+  [[nodiscard]] std::uint64_t eventsWritten() const { return core_.events(); }
+  [[nodiscard]] std::uint64_t triggersWritten() const { return core_.triggers(); }
   [[nodiscard]] std::uint64_t wordsWritten() const { return words_; }
 
  private:
@@ -139,22 +140,16 @@ class Evt3Writer {
   void start(TimeUs first_t);
 
   static constexpr std::size_t kBufferWords = 1 << 19;
-  std::filesystem::path path_;
-  std::FILE* file_ = nullptr;
-  SensorGeometry geometry_;
+  detail::RawWriterCore core_;
   Metadata metadata_;
   Evt3WriterOptions options_;
   std::vector<std::uint16_t> buf_;
-  std::vector<TriggerEvent> pending_;
-  std::size_t pending_head_ = 0;
   bool started_ = false;
   TimeUs time_base_ = 0;
-  TimeUs t_ = -1;             ///< current time (absolute)
-  std::int64_t th_ = -1;      ///< current (time - base) >> 12
-  TimeUs last_written_ = -1;  ///< last event or trigger time written
-  TimeUs last_trigger_ = -1;  ///< last trigger time queued
+  TimeUs t_ = -1;         ///< current time (absolute)
+  std::int64_t th_ = -1;  ///< current (time - base) >> 12
   int y_ = -1;
-  std::uint64_t events_ = 0, triggers_ = 0, words_ = 0;
+  std::uint64_t words_ = 0;
 };
 
 }  // namespace rallies::io
