@@ -53,6 +53,7 @@ template <class Policy>
 void DatDecoder<Policy>::decode(const std::byte* data, std::size_t n_records, std::uint64_t offset,
                                 EventChunk& out) {
   const std::size_t events_before = out.events.size();
+  out.reserveEvents(n_records);  // one event per record
   stats_.words += n_records;
   for (std::size_t i = 0; i < n_records; ++i) {
     std::uint32_t ts, w;

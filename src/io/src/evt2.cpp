@@ -11,6 +11,7 @@ void Evt2Decoder<Policy>::decode(const std::byte* data, std::size_t n_words, std
                                  EventChunk& out) {
   using namespace evt2;
   const std::size_t events_before = out.events.size();
+  out.reserveEvents(n_words);  // at most one event per word
   const std::size_t triggers_before = out.triggers.size();
   stats_.words += n_words;
   for (std::size_t i = 0; i < n_words; ++i) {

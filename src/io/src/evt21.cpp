@@ -13,6 +13,8 @@ void Evt21Decoder<Policy>::decode(const std::byte* data, std::size_t n_words, st
                                   EventChunk& out) {
   using namespace evt21;
   const std::size_t events_before = out.events.size();
+  // A CD word carries up to 32 events; ball and edge data give a few (about 2.6 in bench_io).
+  out.reserveEvents(4 * n_words);
   const std::size_t triggers_before = out.triggers.size();
   stats_.words += n_words;
   for (std::size_t i = 0; i < n_words; ++i) {

@@ -66,6 +66,7 @@ void Evt3Decoder<Policy>::decode(const std::byte* data, std::size_t n_words, std
                                  EventChunk& out) {
   using namespace evt3;
   const std::size_t events_before = out.events.size();
+  out.reserveEvents(n_words);  // one per ADDR_X word; vectors grow it
   const std::size_t triggers_before = out.triggers.size();
   stats_.words += n_words;
   for (std::size_t i = 0; i < n_words; ++i) {

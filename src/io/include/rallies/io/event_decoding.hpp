@@ -6,6 +6,7 @@
 // `Validated` checks the grammar of the stream, the sensor geometry and the time order, and
 // `Trusted` skips those checks for files known to be good. Neither path can crash or read out of
 // bounds on any input; only `Validated` guarantees that no wrong event gets through.
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -61,6 +62,13 @@ struct EventChunk {
     triggers.clear();
   }
   [[nodiscard]] bool empty() const { return events.empty() && triggers.empty(); }
+  /// Makes room for `more` events before a decoder appends them, growing at least geometrically
+  /// (a decoder fed small pieces does not reallocate for each). Growing event by event costs
+  /// more than the decoding: fresh pages of each larger buffer, most in a virtual machine.
+  void reserveEvents(std::size_t more) {
+    const std::size_t need = events.size() + more;
+    if (events.capacity() < need) events.reserve(std::max(need, 2 * events.capacity()));
+  }
 };
 
 /// Unwraps a free-running counter of `Bits` bits into a monotonic 64-bit count. A step forward
