@@ -52,13 +52,14 @@ void addStatsCommand(CLI::App& app) {
              "(Mev/s): median over cameras / highest | highest recording's mean rate (Mev/s) | "
              "ball events | max ball speed (m/s) | max spin (rps) |\n"
              "|---|---|---|---|---|---|---|---|---|\n"
-          << fmt::format(
-                 "| simulated | {} | {:.1f} | {:.2f} | {:.2f} / {:.2f} | {:.2f} | {:.1f} % | "
-                 "{:.1f} | {:.0f} |\n",
-                 ds.recordings.size(), ds.duration_s, ds.mean_rate_mevps,
-                 ds.median_max_rate_100ms_mevps, ds.max_rate_100ms_mevps,
-                 ds.max_recording_rate_mevps, 100.0 * ds.ball_share, ds.max_speed_mps,
-                 ds.max_spin_rps)
+          << fmt::format("| {} | {} | {:.1f} | {:.2f} | {:.2f} / {:.2f} | {:.2f} | {} |\n",
+                         ds.has_truth ? "simulated" : "recorded", ds.recordings.size(),
+                         ds.duration_s, ds.mean_rate_mevps, ds.median_max_rate_100ms_mevps,
+                         ds.max_rate_100ms_mevps, ds.max_recording_rate_mevps,
+                         ds.has_truth
+                             ? fmt::format("{:.1f} % | {:.1f} | {:.0f}", 100.0 * ds.ball_share,
+                                           ds.max_speed_mps, ds.max_spin_rps)
+                             : std::string("- | - | -"))
           << paperRow(ds);
       return;
     }
