@@ -25,7 +25,9 @@ struct ConvertOptions {
 };
 
 io::EventFormat outputFormat(const ConvertOptions& o) {
-  if (o.format.empty()) return io::writerFormatFor(o.output);
+  // The extension names the kind of file (RAW or HDF5) for every later reader.
+  const io::EventFormat by_extension = io::writerFormatFor(o.output);
+  if (o.format.empty()) return by_extension;
   io::EventFormat f{};
   if (o.format == "evt3") {
     f = io::EventFormat::Evt3;
@@ -41,9 +43,7 @@ io::EventFormat outputFormat(const ConvertOptions& o) {
   }
   // A name whose extension says the other kind of file (RAW or HDF5) would mislead every later
   // reader. Every EVT version is a .raw file.
-  const bool raw = f != io::EventFormat::Hdf5;
-  if (const auto by_name = io::writerFormatByName(o.output);
-      by_name && (*by_name == io::EventFormat::Hdf5) == raw)
+  if ((by_extension == io::EventFormat::Hdf5) != (f == io::EventFormat::Hdf5))
     throw Error("--format " + o.format + " but the output is named '" + o.output +
                 "', the other format's extension");
   return f;

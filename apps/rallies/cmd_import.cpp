@@ -45,10 +45,14 @@ std::vector<std::pair<std::string, std::filesystem::path>> cameraFiles(
 }
 
 nlohmann::json fileJson(const sim::ImportedFile& f, const char* count_key) {
-  nlohmann::json j = {{"camera", f.camera},      {"source", f.source.string()},
-                      {"file", f.file},          {count_key, f.count},
-                      {"first_us", f.first_us},  {"last_us", f.last_us},
-                      {"converted", f.converted}};
+  nlohmann::json j = {
+      {"camera", f.camera},
+      {"source", f.source.string()},
+      {"file", f.file},
+      {count_key, f.count},
+      {"first_us", f.first_us},
+      {"last_us", f.last_us},
+      {"converted", f.converted.empty() ? nlohmann::json(nullptr) : nlohmann::json(f.converted)}};
   if (std::string(count_key) == "events") {
     j["triggers"] = f.triggers;
   } else {
@@ -69,13 +73,11 @@ void runImport(const ImportArgs& a) {
   cfg.version = RALLIES_VERSION;
   const auto progress = [&](const sim::ImportedFile& f) {
     if (!a.quiet)
-      std::cerr << fmt::format("import: {}: {} read, {} {} over {:.3f} s{}\n", f.camera,
-                               f.source.string(), f.count,
-                               f.file.rfind("events/", 0) == 0 ? "events" : "frames",
-                               double(f.last_us - f.first_us) * 1e-6,
-                               f.converted ? " (no sensor size in its header: to be converted "
-                                             "to EVT 3.0 with the rig's)"
-                                           : "");
+      std::cerr << fmt::format(
+          "import: {}: {} read, {} {} over {:.3f} s{}\n", f.camera, f.source.string(), f.count,
+          f.file.rfind("events/", 0) == 0 ? "events" : "frames",
+          double(f.last_us - f.first_us) * 1e-6,
+          f.converted.empty() ? std::string() : " (to be converted to " + f.converted + ")");
   };
   const sim::ImportSummary s = sim::importRecording(cfg, a.out, progress);
   // Frames timed on another clock than the events would put every label in the wrong place.
@@ -104,7 +106,7 @@ void runImport(const ImportArgs& a) {
     for (const auto& f : *files)
       t.row({f.camera, files == &s.event_files ? "event" : "frame", f.file, std::to_string(f.count),
              std::to_string(f.first_us), std::to_string(f.last_us),
-             f.converted ? "to EVT 3.0" : "-",
+             f.converted.empty() ? "-" : "to EVT 3.0",
              files == &s.event_files
                  ? std::to_string(f.triggers)
                  : (f.trigger_offset_us ? fmt::format("{:+.0f}", *f.trigger_offset_us) : "-")});

@@ -87,7 +87,8 @@ void addStatsCommand(CLI::App& app) {
         for (const auto& cs : r.cameras) {
           rj["cameras"].push_back({{"name", cs.name},
                                    {"events", cs.events},
-                                   {"ball_events", known(r.has_truth, double(cs.ball_events))},
+                                   {"ball_events", r.has_truth ? nlohmann::json(cs.ball_events)
+                                                               : nlohmann::json(nullptr)},
                                    {"mean_rate_mevps", cs.mean_rate_mevps},
                                    {"max_rate_100ms_mevps", cs.max_rate_100ms_mevps}});
         }

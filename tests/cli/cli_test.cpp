@@ -324,6 +324,9 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   fails({"convert", text.string(), (dir_ / "o.h5").string()}, "not a known event file");
   fails({"convert", text.string(), (dir_ / "o.h5").string(), "--format", "evt3"},
         "the other format's extension");
+  // A RAW file named .dat would be read back as DAT.
+  fails({"convert", text.string(), (dir_ / "o.dat").string(), "--format", "evt2"},
+        "cannot tell the output format from the extension");
 
   fails({"physics", "fit", "--trajectories", (dir_ / "no_flights").string()}, "no_flights");
   fails({"physics", "fit", "--trajectories", dir_.string(), "--fit-spin-yaw"}, "--fixed-spins");

@@ -38,6 +38,33 @@ std::uint64_t writeAll(const fs::path& file, const Flavour& f, const std::vector
   return w.wordsWritten();
 }
 
+// The TIME_HIGH values of a file we wrote, in order.
+std::vector<std::uint32_t> timeHighs(const fs::path& file, const Flavour& f) {
+  const RawHeader h = readRawHeader(file);
+  std::ifstream in(file, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::vector<std::uint32_t> out;
+  const std::size_t step = f.options.evt21 ? 8 : 4;
+  for (std::size_t at = h.size_bytes; at + step <= bytes.size(); at += step) {
+    std::uint32_t a = 0, b = 0;
+    std::memcpy(&a, bytes.data() + at, 4);
+    if (step == 8) std::memcpy(&b, bytes.data() + at + 4, 4);
+    // The word's upper half (type and TIME_HIGH value): the only half in 2.0, the second in
+    // the normal 2.1 order, the first in the legacy one.
+    const std::uint32_t top = step == 4 ? a : (f.options.legacy_order ? a : b);
+    if ((top >> 28) == 0x8) out.push_back(top & 0x0FFFFFFFu);
+  }
+  return out;
+}
+
+// Prophesee's decoders (OpenEB) follow TIME_HIGH forward and count a wrap of its 28 bits only as
+// the step from 0x0FFFFFFF to 0: every file we write must keep to that.
+void expectFollowable(const std::vector<std::uint32_t>& th, const char* name) {
+  for (std::size_t k = 1; k < th.size(); ++k)
+    ASSERT_TRUE(th[k] >= th[k - 1] || (th[k - 1] == 0x0FFFFFFFu && th[k] == 0))
+        << name << ": TIME_HIGH " << th[k - 1] << " then " << th[k];
+}
+
 TEST_F(EventFiles, Evt2RoundTripsAreExactAcrossWrapsAndAtLateTimes) {
   // Dense rows (many events of one time and row: EVT 2.1 groups them), triggers, and a start
   // beyond the 34-bit time range (the header's time base) crossing a 2^34 us wrap.
@@ -66,6 +93,12 @@ TEST_F(EventFiles, Evt2RoundTripsAreExactAcrossWrapsAndAtLateTimes) {
                           std::pair<std::string, std::string>("serial_number", "00ab")),
                 camera.end())
           << f.name;
+      const auto th = timeHighs(file, f);
+      expectFollowable(th, f.name);
+      if (t0 > kWrap34) {  // the stream crosses a multiple of 2^34 us: a wrap of TIME_HIGH
+        EXPECT_NE(std::find(th.begin(), th.end(), 0x0FFFFFFFu), th.end()) << f.name;
+        EXPECT_NE(std::find(th.begin(), th.end(), 0u), th.end()) << f.name;
+      }
       if (f.options.evt21) {
         EXPECT_LT(words, events.size()) << f.name << ": no 32-pixel groups";
       } else {
@@ -80,10 +113,18 @@ TEST_F(EventFiles, Evt2LongGapsKeepAbsoluteTimes) {
   // writer steps through it.
   const std::vector<Event> events = {
       {100, 1, 2, 1}, {100, 3, 2, 1}, {10'800'000'100, 5, 6, 0}, {10'800'000'170, 1279, 719, 1}};
+  // Around a wrap of the 34-bit time, and six hours on: wraps inside gaps are written too.
+  const std::vector<Event> wrapping = {{kWrap34 - 100'000, 1, 1, 1},
+                                       {kWrap34 + 100'000, 2, 2, 0},
+                                       {kWrap34 + 100'100, 3, 3, 1},
+                                       {kWrap34 + 100'100 + 21'600'000'000, 4, 4, 0}};
   for (const Flavour& f : kFlavours) {
-    const fs::path file = path("gap.raw");
-    (void)writeAll(file, f, events, {});
-    EXPECT_EQ(readEventFile(file).events, events) << f.name;
+    for (const auto* ev : {&events, &wrapping}) {
+      const fs::path file = path("gap.raw");
+      (void)writeAll(file, f, *ev, {});
+      EXPECT_EQ(readEventFile(file).events, *ev) << f.name;
+      expectFollowable(timeHighs(file, f), f.name);
+    }
   }
 }
 

@@ -132,7 +132,7 @@ TEST_F(Import, TheRecordingReadsBackWithTheSameFilesAndTimes) {
     sizeless.event_files = {{"ev_top", path("sizeless.raw")}};
     const ImportSummary si = importRecording(sizeless, path("sizeless"));
     ASSERT_EQ(si.event_files.size(), 1u);
-    EXPECT_TRUE(si.event_files[0].converted);
+    EXPECT_NE(si.event_files[0].converted.find("no sensor size"), std::string::npos);
     const RecordingInfo sized = readRecordingInfo(path("sizeless"));
     ASSERT_EQ(sized.event_files.size(), 1u);
     EXPECT_EQ(sized.event_files[0].second, path("sizeless/events/ev_top.raw"));
@@ -152,6 +152,29 @@ TEST_F(Import, TheRecordingReadsBackWithTheSameFilesAndTimes) {
     const ImportSummary ls = importRecording(lc, path("late"));
     ASSERT_TRUE(ls.frame_files[0].trigger_offset_us.has_value());
     EXPECT_EQ(*ls.frame_files[0].trigger_offset_us, 1500.0);
+  }
+
+  // EVT 2.1 in the legacy byte order with a header that does not say so: read as the import was
+  // told, and converted, since later readers would not be told.
+  {
+    const fs::path legacy = path("legacy21.raw");
+    (void)io::convertEventFile(sim() / "events/ev_top.raw", legacy, io::EventFormat::Evt21, {},
+                               true);
+    std::ifstream in(legacy, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    in.close();
+    const std::string key = ";endianness=legacy";
+    ASSERT_NE(bytes.find(key), std::string::npos);
+    bytes.erase(bytes.find(key), key.size());
+    std::ofstream(legacy, std::ios::binary | std::ios::trunc) << bytes;
+    ImportConfig c21 = config();
+    c21.event_files = {{"ev_top", legacy}};
+    c21.evt21_legacy = true;
+    const ImportSummary s21 = importRecording(c21, path("legacy21"));
+    EXPECT_NE(s21.event_files[0].converted.find("legacy (as given)"), std::string::npos)
+        << s21.event_files[0].converted;
+    const auto back = io::readEventFile(readRecordingInfo(path("legacy21")).event_files[0].second);
+    EXPECT_EQ(back.events, events);
   }
 
   // Linked instead of copied; other formats by their extension.

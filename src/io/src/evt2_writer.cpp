@@ -20,6 +20,7 @@ namespace {
 // Consecutive TIME_HIGH words must differ by less than half the 28-bit range for a reader to
 // tell a wrap from a step back; longer gaps get intermediate TIME_HIGH words.
 constexpr std::int64_t kMaxTimeHighStep = (std::int64_t{1} << 27) - 1;
+constexpr std::int64_t kTimeHighRange = std::int64_t{1} << 28;
 // The encoding's name; checked before the file is created.
 const char* encodingName(const std::filesystem::path& file, const Evt2WriterOptions& options) {
   if (options.legacy_order && !options.evt21)
@@ -77,14 +78,25 @@ void Evt2Writer::setTime(TimeUs t) {
     const auto bits = static_cast<std::uint64_t>(v) & 0x0FFFFFFFu;
     return options_.evt21 ? evt21::timeHighWord(bits) : std::uint64_t{evt2::timeHighWord(bits)};
   };
-  if (th_ >= 0) {
-    while (th - th_ > kMaxTimeHighStep) {
-      th_ += kMaxTimeHighStep;
-      put(word(th_));
-    }
+  if (th_ < 0) {
+    th_ = th;
+    put(word(th));
+    return;
   }
-  th_ = th;
-  put(word(th));
+  // Forward in steps a reader can follow. Prophesee's decoders count a wrap of the 28-bit
+  // TIME_HIGH only as the step from its last value, 0x0FFFFFFF, to 0, as a camera writing one
+  // every 64 us gives: a wrap is written as those two words.
+  while (th_ < th) {
+    const std::int64_t wrap_at = (th_ / kTimeHighRange + 1) * kTimeHighRange;
+    const std::int64_t next = std::min(th, th_ + kMaxTimeHighStep);
+    if (next >= wrap_at) {
+      if (th_ != wrap_at - 1) put(word(wrap_at - 1));
+      th_ = wrap_at;
+    } else {
+      th_ = next;
+    }
+    put(word(th_));
+  }
 }
 
 void Evt2Writer::flushTriggers(TimeUs up_to) {

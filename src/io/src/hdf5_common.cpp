@@ -75,7 +75,11 @@ bool readStringAttr(hid_t attr, std::string& out) {
 namespace rallies::io {
 
 std::int64_t openHdf5Objects() {
-  return std::int64_t(H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL));
+  // Objects of open files (the files, datasets, groups, named types, attributes), and the
+  // dataspaces, which belong to no file (the library keeps none of its own).
+  hsize_t spaces = 0;
+  if (H5Inmembers(H5I_DATASPACE, &spaces) < 0) spaces = 0;
+  return std::int64_t(H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL)) + std::int64_t(spaces);
 }
 
 }  // namespace rallies::io

@@ -230,7 +230,7 @@ Metadata rawHeaderEntries(EventFormat format, SensorGeometry geometry, const Met
       break;
     case EventFormat::Evt21:
       sorted["evt"] = "2.1";
-      sorted["format"] = std::string("EVT21;") + (evt21_legacy ? "endianness=legacy;" : "") + size;
+      sorted["format"] = "EVT21;" + size + (evt21_legacy ? ";endianness=legacy" : "");
       break;
     case EventFormat::Evt3:
       sorted["evt"] = "3.0";

@@ -72,7 +72,14 @@ ImportedFile scanEvents(const std::string& camera, const fs::path& file, const C
   ImportedFile out;
   out.camera = camera;
   out.source = file;
-  out.converted = sizeless;
+  if (sizeless) {
+    out.converted = "EVT 3.0: the header gives no sensor size; the rig's";
+  } else if (info.format == io::EventFormat::Evt21 &&
+             (info.byte_order_from_data || cfg.evt21_legacy.has_value())) {
+    out.converted = fmt::format("EVT 3.0: the header gives no EVT 2.1 byte order; {} ({})",
+                                info.legacy_byte_order ? "legacy" : "normal",
+                                info.byte_order_from_data ? "from the data" : "as given");
+  }
   out.first_us = std::numeric_limits<TimeUs>::max();
   out.last_us = std::numeric_limits<TimeUs>::min();
   io::EventChunk chunk;
@@ -160,8 +167,7 @@ void writeMeta(const fs::path& dir, const ImportConfig& cfg, const ImportSummary
         << YAML::Value << f.file << YAML::Key << count_key << YAML::Value << f.count << YAML::Key
         << "first_us" << YAML::Value << f.first_us << YAML::Key << "last_us" << YAML::Value
         << f.last_us << YAML::Key << "source" << YAML::Value << fs::absolute(f.source).string();
-      if (f.converted)
-        y << YAML::Key << "converted" << YAML::Value << "EVT 3.0, sensor size from the rig";
+      if (!f.converted.empty()) y << YAML::Key << "converted" << YAML::Value << f.converted;
       if (f.trigger_offset_us)
         y << YAML::Key << "trigger_offset_us" << YAML::Value << *f.trigger_offset_us;
       y << YAML::EndMap;
@@ -203,7 +209,7 @@ ImportSummary importRecording(const ImportConfig& cfg, const fs::path& dir,
         camera, file, rigCamera(rig, camera, CameraKind::Event, cfg.rig_file), cfg, rising_edges);
     std::string ext = file.extension().string();
     for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
-    f.file = "events/" + camera + (ext.empty() || f.converted ? ".raw" : ext);
+    f.file = "events/" + camera + (ext.empty() || !f.converted.empty() ? ".raw" : ext);
     s.event_files.push_back(std::move(f));
     if (progress) progress(s.event_files.back());
   }
@@ -225,14 +231,19 @@ ImportSummary importRecording(const ImportConfig& cfg, const fs::path& dir,
       s.end_us = std::max(s.end_us, f.last_us + 1);
     }
 
-  const bool made = !fs::exists(dir);
+  // The topmost folder this import creates (parents of `dir` included), removed on failure.
+  fs::path made;
+  for (fs::path p = fs::absolute(dir); !p.empty() && !fs::exists(p, ec); p = p.parent_path()) {
+    made = p;
+    if (p == p.parent_path()) break;
+  }
   try {
     fs::create_directories(dir / "events");
     if (!s.frame_files.empty()) fs::create_directories(dir / "frames");
     saveRig(rig, dir / "rig.yaml");
     for (const auto* files : {&s.event_files, &s.frame_files})
       for (const auto& f : *files) {
-        if (f.converted) {
+        if (!f.converted.empty()) {
           const CameraModel& cam = rig.camera(f.camera);
           io::ReadOptions o;
           o.evt21_legacy = cfg.evt21_legacy;
@@ -245,8 +256,8 @@ ImportSummary importRecording(const ImportConfig& cfg, const fs::path& dir,
     writeMeta(dir, cfg, s);
     (void)readRecordingInfo(dir);
   } catch (...) {
-    if (made) {
-      fs::remove_all(dir, ec);
+    if (!made.empty()) {
+      fs::remove_all(made, ec);
     } else {
       for (const auto& entry : fs::directory_iterator(dir, ec)) fs::remove_all(entry.path(), ec);
     }

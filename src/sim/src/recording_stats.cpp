@@ -139,7 +139,9 @@ void writeEventSeries(const DatasetStats& ds, const std::filesystem::path& path)
       for (std::size_t b = 0; b < cs.events_10ms.size(); ++b) {
         std::snprintf(rate, sizeof rate, "%.4f", cs.events_10ms[b] / 0.01 * 1e-6);
         out << r.dir.filename().string() << ',' << cs.name << ',' << b * 10 << ','
-            << cs.events_10ms[b] << ',' << cs.ball_events_10ms[b] << ',' << rate << '\n';
+            << cs.events_10ms[b] << ',';
+        if (r.has_truth) out << cs.ball_events_10ms[b];  // empty: not known without truth
+        out << ',' << rate << '\n';
       }
     }
   }

@@ -97,8 +97,10 @@ class Hdf5EventReader {
   std::unique_ptr<Impl> impl_;
 };
 
-/// HDF5 objects (files, datasets, groups, types, attributes) open in this process: 0 once every
-/// reader and writer is gone, also after errors (tests check that no handle leaks).
+/// HDF5 objects open in this process: files and what is open in them (datasets, groups, named
+/// types, attributes), and dataspaces; not property lists or transient types, which the library
+/// keeps its own of. 0 once every reader and writer is gone, also after errors (tests check that
+/// no such handle leaks).
 [[nodiscard]] std::int64_t openHdf5Objects();
 
 }  // namespace rallies::io

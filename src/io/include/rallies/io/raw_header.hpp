@@ -71,8 +71,8 @@ Metadata cameraMetadata(const Metadata& entries);
 /// `time_base_us`, sorted by key.
 Metadata evt3HeaderEntries(SensorGeometry geometry, const Metadata& metadata, TimeUs time_base_us);
 /// The same for EVT 2.0 (`evt 2.0`, `format EVT2;height=H;width=W`) and EVT 2.1 (`evt 2.1`,
-/// `format EVT21;endianness=legacy;height=H;width=W`, the endianness option only for the legacy
-/// byte order); `format` is Evt2, Evt21 or Evt3.
+/// `format EVT21;height=H;width=W;endianness=legacy`, the endianness option only for the legacy
+/// byte order, as Prophesee's IMX636 plugins write it); `format` is Evt2, Evt21 or Evt3.
 Metadata rawHeaderEntries(EventFormat format, SensorGeometry geometry, const Metadata& metadata,
                           TimeUs time_base_us, bool evt21_legacy = false);
 

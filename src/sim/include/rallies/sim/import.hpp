@@ -32,10 +32,11 @@ struct ImportedFile {
   std::string file;              ///< its path in the recording
   std::uint64_t count = 0;       ///< events or frames
   TimeUs first_us = 0, last_us = 0;
-  /// The file's header gives no sensor size (old RAW, DAT): it is converted to EVT 3.0 with the
-  /// rig camera's size in its header (every event and trigger kept), since every reader of the
-  /// recording needs the size from the file.
-  bool converted = false;
+  /// Converted to EVT 3.0 (every event and trigger kept) where a later reader could not read the
+  /// file as the import did: its header gives no sensor size (old RAW, DAT; the rig camera's is
+  /// written), or it is EVT 2.1 whose header does not give the byte order (taken from the data
+  /// or from ImportConfig::evt21_legacy, which later readers would not have). Why, or empty.
+  std::string converted;
   std::uint64_t triggers = 0;  ///< event files: the trigger edges they recorded
   /// Frame files: the median of each frame's trigger time minus the nearest rising trigger edge
   /// the event cameras recorded (0 when the frames' times are the event cameras' clock, as
@@ -51,10 +52,11 @@ struct ImportSummary {
 /// Checks every file against the rig (camera known and of its kind, sensor or frame size equal
 /// to the rig's, a camera named in a file's header being that one, every event read without
 /// error, times within [0, 1e15] us) and writes the recording folder `dir`: rig.yaml,
-/// recording.yaml, events/<camera>.<ext> (a file without its sensor size converted to
-/// events/<camera>.raw, EVT 3.0), frames/<camera>.h5. `dir` must not exist or be empty.
-/// Reads the result back with readRecordingInfo; on any error nothing is left behind. Throws
-/// Error naming the file or camera. `progress` (optional) hears each file as it is done.
+/// recording.yaml, events/<camera>.<ext> (a file without its sensor size or an EVT 2.1 file
+/// without its byte order converted to events/<camera>.raw, EVT 3.0), frames/<camera>.h5. `dir`
+/// must not exist or be empty. Reads the result back with readRecordingInfo; on any error nothing
+/// is left behind. Throws Error naming the file or camera. `progress` (optional) hears each file as
+/// it is done.
 ImportSummary importRecording(const ImportConfig& config, const std::filesystem::path& dir,
                               const std::function<void(const ImportedFile&)>& progress = {});
 
