@@ -13,6 +13,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "commands.hpp"
@@ -80,6 +81,18 @@ void runImport(const ImportArgs& a) {
           f.converted.empty() ? std::string() : " (to be converted to " + f.converted + ")");
   };
   const sim::ImportSummary s = sim::importRecording(cfg, a.out, progress);
+  // An event camera whose events share no time with the other files is on another clock.
+  for (const auto& f : s.event_files) {
+    bool overlaps = s.event_files.size() + s.frame_files.size() == 1;
+    for (const auto* files : {&s.event_files, &s.frame_files})
+      for (const auto& g : *files)
+        if (&g != &f && g.first_us <= f.last_us && f.first_us <= g.last_us) overlaps = true;
+    if (!overlaps)
+      std::cerr << fmt::format(
+          "import: warning: {}'s events ({} .. {} us) share no time with the other files: is it "
+          "on the same clock?\n",
+          f.camera, f.first_us, f.last_us);
+  }
   // Frames timed on another clock than the events would put every label in the wrong place.
   constexpr double kTriggerWarnUs = 100;
   for (const auto& f : s.frame_files)
@@ -125,7 +138,36 @@ struct FramesArgs {
   bool msb_aligned = false, quiet = false;
 };
 
-// The images named, or those of a folder (.png, .pgm, .tif, .tiff), sorted by name.
+// Names compared with their runs of digits as numbers ("f2" < "f10"), then as text.
+bool naturalLess(const std::string& a, const std::string& b) {
+  std::size_t i = 0, j = 0;
+  while (i < a.size() && j < b.size()) {
+    const bool da = std::isdigit(static_cast<unsigned char>(a[i])) != 0;
+    const bool db = std::isdigit(static_cast<unsigned char>(b[j])) != 0;
+    if (da && db) {
+      std::size_t i1 = i, j1 = j;
+      while (i1 < a.size() && std::isdigit(static_cast<unsigned char>(a[i1])) != 0) ++i1;
+      while (j1 < b.size() && std::isdigit(static_cast<unsigned char>(b[j1])) != 0) ++j1;
+      // Compare the numbers without their leading zeros: by length, then digit by digit.
+      std::size_t a0 = i, b0 = j;
+      while (a0 + 1 < i1 && a[a0] == '0') ++a0;
+      while (b0 + 1 < j1 && b[b0] == '0') ++b0;
+      const std::string_view na(a.data() + a0, i1 - a0), nb(b.data() + b0, j1 - b0);
+      if (na.size() != nb.size()) return na.size() < nb.size();
+      if (na != nb) return na < nb;
+      i = i1;
+      j = j1;
+    } else {
+      if (a[i] != b[j]) return a[i] < b[j];
+      ++i;
+      ++j;
+    }
+  }
+  if ((a.size() - i) != (b.size() - j)) return a.size() - i < b.size() - j;
+  return a < b;
+}
+
+// The images named, or those of a folder (.png, .pgm, .tif, .tiff), in natural name order.
 std::vector<std::filesystem::path> imageFiles(const std::vector<std::string>& args) {
   namespace fs = std::filesystem;
   if (args.size() == 1 && fs::is_directory(args[0])) {
@@ -137,12 +179,16 @@ std::vector<std::filesystem::path> imageFiles(const std::vector<std::string>& ar
           (ext == ".png" || ext == ".pgm" || ext == ".tif" || ext == ".tiff"))
         out.push_back(e.path());
     }
-    std::sort(out.begin(), out.end());
+    // Natural order: img_2 before img_10, as a camera's frame counter numbers them.
+    std::sort(out.begin(), out.end(), [](const fs::path& a, const fs::path& b) {
+      return naturalLess(a.filename().string(), b.filename().string());
+    });
     if (out.empty()) throw Error("'" + args[0] + "' holds no .png, .pgm or .tif images");
     return out;
   }
   std::vector<fs::path> out;
   for (const auto& a : args) {
+    if (!fs::exists(a)) throw Error("'" + a + "': no such file");
     if (!fs::is_regular_file(a)) throw Error("'" + a + "' is not a file");
     out.emplace_back(a);
   }
@@ -158,6 +204,7 @@ std::vector<TimeUs> readTriggerTimes(const std::string& file) {
   std::string line;
   bool first_content = true;
   for (int n = 1; std::getline(in, line); ++n) {
+    if (n == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);  // a UTF-8 BOM
     const auto first = line.find_first_not_of(" \t\r");
     if (first == std::string::npos || line[first] == '#') continue;
     const auto last = line.find_last_not_of(" \t\r");
@@ -172,10 +219,18 @@ std::vector<TimeUs> readTriggerTimes(const std::string& file) {
         number = false;
       }
     }
-    const bool header_line = first_content;
+    // A header: the first line, if it holds letters (a negative time is no header).
+    const bool header_line = first_content && std::any_of(text.begin(), text.end(), [](char ch) {
+                               return std::isalpha(static_cast<unsigned char>(ch)) != 0;
+                             });
     first_content = false;
     if (!number || used != text.size()) {
-      if (header_line) continue;  // a header
+      if (header_line) continue;
+      if (text.find_first_of(",;\t ") != std::string::npos)
+        throw Error(
+            fmt::format("{}:{}: '{}': expected one trigger time (whole microseconds) per "
+                        "line, found several fields",
+                        file, n, text));
       throw Error(
           fmt::format("{}:{}: '{}' is not a trigger time in whole microseconds", file, n, text));
     }
@@ -201,8 +256,11 @@ void runImportFrames(const FramesArgs& a) {
   info.camera_name = a.camera;
   info.exposure_us = a.exposure_us;
   const std::filesystem::path out = a.out, part = a.out + ".part";
+  if (std::filesystem::exists(out))
+    throw Error("'" + a.out + "' exists: give a new name (frame files are not overwritten)");
   std::optional<io::Hdf5FrameWriter> w;
   std::vector<std::uint16_t> frame;
+  unsigned max_value = 0;
   try {
     for (std::size_t k = 0; k < images.size(); ++k) {
       const std::string name = images[k].string();
@@ -238,16 +296,25 @@ void runImportFrames(const FramesArgs& a) {
             throw Error(fmt::format("{}: pixel ({}, {}) = {} does not fit {} bits{}", name, x, y, v,
                                     a.bit_depth,
                                     shift == 0 && m.depth() == CV_16U
-                                        ? " (for values in the top bits give --msb-aligned)"
+                                        ? " (a larger --bit-depth, or --msb-aligned for values "
+                                          "in the top bits)"
                                         : ""));
           frame[std::size_t(y) * std::size_t(m.cols) + std::size_t(x)] = std::uint16_t(v >> shift);
         }
+      for (const std::uint16_t v : frame) max_value = std::max<unsigned>(max_value, v);
       w->write(times[k], frame);
       if (!a.quiet && ((k + 1) % 200 == 0 || k + 1 == images.size()))
         std::cerr << fmt::format("import-frames: {} / {} frames\n", k + 1, images.size());
     }
     w->close();
     std::filesystem::rename(part, out);
+    // Values far below the bit depth's range: a wrong --bit-depth makes every frame look dark
+    // to the labelling's ball detector.
+    if (a.bit_depth > 8 && max_value < (1u << (a.bit_depth - 3)))
+      std::cerr << fmt::format(
+          "import-frames: warning: the largest value of all {} frames is {}, under 1/8 of the {} "
+          "bits' range: is --bit-depth {} right?\n",
+          images.size(), max_value, a.bit_depth, a.bit_depth);
   } catch (...) {
     w.reset();
     std::error_code ec;

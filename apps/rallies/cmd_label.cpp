@@ -2,11 +2,13 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <filesystem>
 #include <iostream>
 
 #include "commands.hpp"
 #include "output.hpp"
 #include "progress.hpp"
+#include "rallies/core/error.hpp"
 #include "rallies/label/check.hpp"
 #include "rallies/label/labeller.hpp"
 
@@ -154,7 +156,16 @@ void addLabelCommand(CLI::App& app) {
     nlohmann::json all = nlohmann::json::array();
     std::vector<label::SpinSegmentCheck> all_spin;
     std::size_t recordings = 0;
-    for (const auto& rec_dir : sim::findRecordings(*dir)) {
+    const auto recs = sim::findRecordings(*dir);
+    namespace fs = std::filesystem;
+    // --check compares with a simulated recording's truth: refuse before labelling anything.
+    if (*check)
+      for (const auto& rec_dir : recs)
+        if (!fs::exists(rec_dir / "truth.h5"))
+          throw Error("'" + rec_dir.string() +
+                      "' has no truth.h5: --check needs a simulated recording (an imported one "
+                      "has no truth)");
+    for (const auto& rec_dir : recs) {
       const auto info = sim::readRecordingInfo(rec_dir);
       Progress bar("label " + rec_dir.filename().string(), 1.0, !*quiet && !*json && !*md);
       const auto res = label::labelRecording(info, cfg, [&](double f) { bar.update(f); });

@@ -652,10 +652,33 @@ TEST_F(Cli, ImportFramesWritesTheImagesAsAFrameFile) {
       EXPECT_EQ(r.readFrame(std::uint64_t(k)), frames[std::size_t(k)]) << k;
     }
   }
+  // A camera's counter in the names without leading zeros: natural order (u_2 before u_10).
+  const fs::path unpadded = dir_ / "unpadded";
+  fs::create_directories(unpadded);
+  std::ofstream times12(dir_ / "times12.csv");
+  for (int k = 0; k < 12; ++k) {
+    writePgm(unpadded / ("u_" + std::to_string(k) + ".pgm"), 2, 2,
+             std::vector<std::uint16_t>(4, std::uint16_t(k)));
+    times12 << 5000 * k << "\n";
+  }
+  times12.close();
+  ok({"import-frames", unpadded.string(), "--times", (dir_ / "times12.csv").string(), "--camera",
+      "fr_x", "--out", (dir_ / "u.h5").string(), "--quiet"});
+  const io::Hdf5FrameReader u(dir_ / "u.h5");
+  for (std::uint64_t k = 0; k < 12; ++k) EXPECT_EQ(u.readFrame(k)[0], k);
+  fails({"import-frames", unpadded.string(), "--times", (dir_ / "times12.csv").string(), "--camera",
+         "fr_x", "--out", (dir_ / "u.h5").string()},
+        "exists");
+  std::ofstream(dir_ / "pairs.csv") << "0,1000\n1,6000\n";
+  fails({"import-frames", (plain / "f000.pgm").string(), "--times", (dir_ / "pairs.csv").string(),
+         "--camera", "fr_x", "--out", (dir_ / "p.h5").string()},
+        "pairs.csv:1: '0,1000': expected one trigger time");
+
   // Mistakes, each named, and no file left behind.
   const fs::path bad = dir_ / "bad.h5";
   fails({"import-frames", msb.string(), "--times", csv, "--camera", "fr_x", "--out", bad.string()},
-        "does not fit 12 bits (for values in the top bits give --msb-aligned)");
+        "does not fit 12 bits (a larger --bit-depth, or --msb-aligned for values in the top "
+        "bits)");
   fails({"import-frames", (plain / "f000.pgm").string(), "--times", csv, "--camera", "fr_x",
          "--out", bad.string()},
         "1 images but 5 trigger times");

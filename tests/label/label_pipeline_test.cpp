@@ -305,6 +305,37 @@ TEST_F(LabelPipeline, ADroppedFrameDoesNotCostTheNextOne) {
   fs::remove_all(gappy.parent_path());
 }
 
+TEST_F(LabelPipeline, TriggerTimesAFewMicrosecondsApartAreOneTrigger) {
+  // Real cameras on separate trigger inputs time the same pulse a few microseconds apart: the
+  // frames still meet at one trigger and triangulate (exact matching made no point at all).
+  auto info = sim::readRecordingInfo(dir_);
+  LabelConfig cfg;
+  cfg.contacts = ContactSource::Auto;
+  const auto exact = labelRecording(info, cfg);
+  ASSERT_GT(exact.points.size(), 20u);
+  const fs::path dir = test_support::tempPath("label_jitter");
+  fs::create_directories(dir);
+  auto jittered = info;
+  for (std::size_t c = 0; c < jittered.frame_files.size(); ++c) {
+    auto& [name, file] = jittered.frame_files[c];
+    const io::Hdf5FrameReader in(file);
+    const fs::path out = dir / (name + ".h5");
+    io::Hdf5FrameWriter w(out, in.info());
+    for (std::uint64_t i = 0; i < in.frameCount(); ++i)
+      w.write(in.triggerTimes()[i] + TimeUs((i * 7 + c * 3) % 9), in.readFrame(i));
+    w.close();
+    file = out;
+  }
+  const auto res = labelRecording(jittered, cfg);
+  EXPECT_EQ(res.points.size(), exact.points.size());
+  ASSERT_EQ(res.trajectory.size(), exact.trajectory.size());
+  double worst_mm = 0;
+  for (std::size_t i = 0; i < res.trajectory.size(); ++i)
+    worst_mm = std::max(worst_mm, 1e3 * (res.trajectory[i].p_m - exact.trajectory[i].p_m).norm());
+  EXPECT_LT(worst_mm, 2.0);
+  fs::remove_all(dir);
+}
+
 TEST_F(LabelPipeline, ARecordingAssembledFromItsFilesLabelsTheSame) {
   // What a lab of one's own does: its cameras' files and rig through `rallies import`, no truth.
   const auto info = sim::readRecordingInfo(dir_);

@@ -175,6 +175,14 @@ TEST_F(Import, TheRecordingReadsBackWithTheSameFilesAndTimes) {
         << s21.event_files[0].converted;
     const auto back = io::readEventFile(readRecordingInfo(path("legacy21")).event_files[0].second);
     EXPECT_EQ(back.events, events);
+    // With the header naming the order, the file is copied as it is.
+    ImportConfig named = config();
+    named.event_files = {{"ev_top", path("named21.raw")}};
+    named.evt21_legacy = true;
+    (void)io::convertEventFile(sim() / "events/ev_top.raw", path("named21.raw"),
+                               io::EventFormat::Evt21, {}, true);
+    const ImportSummary sn = importRecording(named, path("named21"));
+    EXPECT_TRUE(sn.event_files[0].converted.empty()) << sn.event_files[0].converted;
   }
 
   // Linked instead of copied; other formats by their extension.
@@ -234,6 +242,22 @@ TEST_F(Import, MismatchesWithTheRigAreErrorsAndLeaveNothing) {
   EXPECT_NE(errorOf(c, path("x")).find("holds the events of camera 'ev_two', not of 'ev_top'"),
             std::string::npos);
   EXPECT_FALSE(fs::exists(path("x")));
+
+  // Frame times in nanoseconds: their spacing is not the camera's rate.
+  {
+    const io::Hdf5FrameReader in(sim() / "frames/fr_top.h5");
+    io::Hdf5FrameWriter ns(path("ns.h5"), in.info());
+    for (std::uint64_t k = 0; k < in.frameCount(); ++k)
+      ns.write(in.triggerTimes()[k] * 1000, in.readFrame(k));
+    ns.close();
+    c = config();
+    c.frame_files = {{"fr_top", path("ns.h5")}};
+    const std::string msg = errorOf(c, path("x"));
+    EXPECT_NE(msg.find("its triggers are a median 5000000 us apart, but camera 'fr_top' runs at "
+                       "200 Hz in the rig (5000 us)"),
+              std::string::npos)
+        << msg;
+  }
 
   // An existing recording is not overwritten.
   fs::create_directories(path("full"));

@@ -26,6 +26,10 @@ using Clock = std::chrono::steady_clock;
 /// The oldest frame the motion filter compares with, in trigger periods: across up to two
 /// dropped frames. An older one (or none) and the next frame only primes the filter.
 constexpr double kMaxMotionReferencePeriods = 3.5;
+// Frames of different cameras whose trigger times differ by at most this are one trigger: real
+// cameras on separate trigger inputs time the same pulse a few microseconds apart. (The ball
+// moves 3 mm in 100 us at 30 m/s; a 200 Hz trigger is 5000 us apart.)
+constexpr TimeUs kTriggerToleranceUs = 100;
 
 double since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -330,8 +334,10 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
                            const std::function<void(double)>& progress) {
   const auto t_all = Clock::now();
   if (rec.frame_files.empty())
-    throw Error("recording '" + rec.dir.string() +
-                "' has no frame files (simulate it with --frames)");
+    throw Error(
+        "recording '" + rec.dir.string() +
+        "' has no frame files (simulate it with --frames, or give `rallies import` the frame "
+        "files with --frames CAMERA=FILE)");
   LabelResult res;
   const Rig& rig = rec.rig;
   struct Cam {
@@ -404,13 +410,16 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
     }
   }
 
-  // Every trigger time of any camera, in order.
-  std::vector<TimeUs> triggers;
+  // The shared trigger: every trigger time of any camera, in order, those within
+  // kTriggerToleranceUs of the first of a group taken as one trigger (cameras on separate
+  // trigger inputs jitter by microseconds). `triggers` holds each group's first time.
+  std::vector<TimeUs> all;
   for (const auto& c : cams)
-    triggers.insert(triggers.end(), c.reader->triggerTimes().begin(),
-                    c.reader->triggerTimes().end());
-  std::sort(triggers.begin(), triggers.end());
-  triggers.erase(std::unique(triggers.begin(), triggers.end()), triggers.end());
+    all.insert(all.end(), c.reader->triggerTimes().begin(), c.reader->triggerTimes().end());
+  std::sort(all.begin(), all.end());
+  std::vector<TimeUs> triggers;
+  for (const TimeUs t : all)
+    if (triggers.empty() || t - triggers.back() > kTriggerToleranceUs) triggers.push_back(t);
 
   const std::span<const CameraModel> models(rig.cameras);
   std::vector<Observation> obs;
@@ -436,7 +445,11 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
     obs.clear();
     obs_detection.clear();
     for (auto& c : cams) {
-      const auto idx = c.reader->findFrame(T);
+      // This camera's frame of the trigger: within the tolerance of its first time.
+      std::optional<std::uint64_t> idx;
+      if (const std::uint64_t i = c.reader->lowerBound(T);
+          i < c.reader->frameCount() && c.reader->triggerTimes()[i] - T <= kTriggerToleranceUs)
+        idx = i;
       // A dropped frame: the next one compares with the frame before it (the ball moved
       // further, a still orange object still did not), unless that one is too old to tell
       // the scene's motion from the ball's.
@@ -495,7 +508,7 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
       for (const auto& cand : cands) {
         FrameDetection d;
         d.camera = c.rig_index;
-        d.trigger_us = T;
+        d.trigger_us = c.reader->triggerTimes()[*idx];  // the camera's own
         d.candidate = cand;
         d.exposure_us = c.exposure_us;
         if (cfg.spin.enabled) d.dots_px = c.detector->findDots(frame, cand, cfg.spin.dots);

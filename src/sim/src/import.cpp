@@ -10,12 +10,14 @@
 #include <system_error>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <yaml-cpp/yaml.h>
 
 #include "rallies/core/error.hpp"
 #include "rallies/core/rig.hpp"
 #include "rallies/io/event_file.hpp"
 #include "rallies/io/hdf5_frames.hpp"
+#include "rallies/io/raw_header.hpp"
 #include "rallies/sim/recording.hpp"
 
 namespace rallies::sim {
@@ -72,14 +74,14 @@ ImportedFile scanEvents(const std::string& camera, const fs::path& file, const C
   ImportedFile out;
   out.camera = camera;
   out.source = file;
-  if (sizeless) {
-    out.converted = "EVT 3.0: the header gives no sensor size; the rig's";
-  } else if (info.format == io::EventFormat::Evt21 &&
-             (info.byte_order_from_data || cfg.evt21_legacy.has_value())) {
-    out.converted = fmt::format("EVT 3.0: the header gives no EVT 2.1 byte order; {} ({})",
-                                info.legacy_byte_order ? "legacy" : "normal",
-                                info.byte_order_from_data ? "from the data" : "as given");
-  }
+  std::vector<std::string> why;
+  if (sizeless) why.push_back("the header gives no sensor size; the rig's");
+  if (info.format == io::EventFormat::Evt21 &&
+      !io::rawFormat(io::readRawHeader(file), file.string()).byte_order_given)
+    why.push_back(fmt::format("the header gives no EVT 2.1 byte order; {} ({})",
+                              info.legacy_byte_order ? "legacy" : "normal",
+                              info.byte_order_from_data ? "from the data" : "as given"));
+  if (!why.empty()) out.converted = "EVT 3.0: " + fmt::format("{}", fmt::join(why, "; "));
   out.first_us = std::numeric_limits<TimeUs>::max();
   out.last_us = std::numeric_limits<TimeUs>::min();
   io::EventChunk chunk;
@@ -124,6 +126,21 @@ ImportedFile scanFrames(const std::string& camera, const fs::path& file, const C
     throw Error(fmt::format("{}: holds the frames of camera '{}', not of '{}'", file.string(),
                             info.camera_name, camera));
   if (reader.frameCount() == 0) throw Error(file.string() + ": holds no frames");
+  // The trigger's spacing against the camera's rate: times in another unit (ns, ms) or another
+  // camera's file would pass every other check.
+  if (reader.frameCount() > 2 && cam.frame_rate_hz > 0) {
+    std::vector<double> gaps;
+    const auto& tt = reader.triggerTimes();
+    for (std::size_t i = 1; i < tt.size(); ++i) gaps.push_back(double(tt[i] - tt[i - 1]));
+    std::nth_element(gaps.begin(), gaps.begin() + std::ptrdiff_t(gaps.size() / 2), gaps.end());
+    const double median_us = gaps[gaps.size() / 2], period_us = 1e6 / cam.frame_rate_hz;
+    if (median_us < 0.8 * period_us || median_us > 1.25 * period_us)
+      throw Error(fmt::format(
+          "{}: its triggers are a median {:.0f} us apart, but camera '{}' runs at {:g} Hz in "
+          "the rig ({:.0f} us): times in another unit than microseconds, or another camera's "
+          "file?",
+          file.string(), median_us, camera, cam.frame_rate_hz, period_us));
+  }
   ImportedFile out;
   out.camera = camera;
   out.source = file;
@@ -140,7 +157,7 @@ ImportedFile scanFrames(const std::string& camera, const fs::path& file, const C
 void place(const fs::path& source, const fs::path& target, bool symlink) {
   std::error_code ec;
   if (symlink) {
-    fs::create_symlink(fs::absolute(source), target, ec);
+    fs::create_symlink(fs::absolute(source).lexically_normal(), target, ec);
   } else {
     fs::copy_file(source, target, ec);
   }
@@ -166,7 +183,8 @@ void writeMeta(const fs::path& dir, const ImportConfig& cfg, const ImportSummary
       y << YAML::BeginMap << YAML::Key << "name" << YAML::Value << f.camera << YAML::Key << "file"
         << YAML::Value << f.file << YAML::Key << count_key << YAML::Value << f.count << YAML::Key
         << "first_us" << YAML::Value << f.first_us << YAML::Key << "last_us" << YAML::Value
-        << f.last_us << YAML::Key << "source" << YAML::Value << fs::absolute(f.source).string();
+        << f.last_us << YAML::Key << "source" << YAML::Value
+        << fs::absolute(f.source).lexically_normal().string();
       if (!f.converted.empty()) y << YAML::Key << "converted" << YAML::Value << f.converted;
       if (f.trigger_offset_us)
         y << YAML::Key << "trigger_offset_us" << YAML::Value << *f.trigger_offset_us;

@@ -583,8 +583,12 @@ fs::path eventFile(const RecordingInfo& info, const std::string& camera) {
               (names.empty() ? std::string("none") : names) + ")");
 }
 
-std::vector<fs::path> findRecordings(const fs::path& dir) {
-  if (!fs::is_directory(dir)) throw Error("'" + dir.string() + "' is not a folder");
+std::vector<fs::path> findRecordings(const fs::path& given) {
+  if (!fs::is_directory(given)) throw Error("'" + given.string() + "' is not a folder");
+  // "DIR/" names DIR: without the separator, so that a recording's name is its folder's.
+  fs::path dir = given.lexically_normal();
+  if (dir.filename().empty() && dir.has_parent_path() && dir != dir.root_path())
+    dir = dir.parent_path();
   if (fs::exists(dir / "recording.yaml")) return {dir};
   std::vector<fs::path> out;
   // Depth first: a recording's own folder is not searched further (its events/, frames/).
