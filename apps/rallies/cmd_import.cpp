@@ -59,6 +59,8 @@ nlohmann::json fileJson(const sim::ImportedFile& f, const char* count_key) {
   } else {
     j["trigger_offset_us"] =
         f.trigger_offset_us ? nlohmann::json(*f.trigger_offset_us) : nlohmann::json(nullptr);
+    j["trigger_offset_camera"] =
+        f.trigger_offset_us ? nlohmann::json(f.trigger_offset_camera) : nlohmann::json(nullptr);
   }
   return j;
 }
@@ -99,8 +101,8 @@ void runImport(const ImportArgs& a) {
     if (f.trigger_offset_us && std::abs(*f.trigger_offset_us) > kTriggerWarnUs)
       std::cerr << fmt::format(
           "import: warning: {}'s trigger times lie a median {:.0f} us from the trigger edges "
-          "the event cameras recorded: are they on the event cameras' clock?\n",
-          f.camera, *f.trigger_offset_us);
+          "{} recorded: are they on one clock?\n",
+          f.camera, *f.trigger_offset_us, f.trigger_offset_camera);
   if (a.json) {
     nlohmann::json j = {{"recording", a.out},
                         {"lab", a.lab},

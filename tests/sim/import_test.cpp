@@ -152,6 +152,23 @@ TEST_F(Import, TheRecordingReadsBackWithTheSameFilesAndTimes) {
     const ImportSummary ls = importRecording(lc, path("late"));
     ASSERT_TRUE(ls.frame_files[0].trigger_offset_us.has_value());
     EXPECT_EQ(*ls.frame_files[0].trigger_offset_us, 1500.0);
+    EXPECT_EQ(ls.frame_files[0].trigger_offset_camera, "ev_top");
+  }
+  // An event camera on a clock 1.5 ms ahead: named with the offset.
+  {
+    auto shifted = io::readEventFile(sim() / "events/ev_top.raw");
+    for (auto& e : shifted.events) e.t_us += 1500;
+    for (auto& t : shifted.triggers) t.t_us += 1500;
+    auto w = io::createEventWriter(path("ahead.raw"), io::EventFormat::Evt3,
+                                   SensorGeometry{200, 120}, {});
+    w->write(shifted.events, shifted.triggers);
+    w->close();
+    ImportConfig ac = config();
+    ac.event_files = {{"ev_top", path("ahead.raw")}};
+    const ImportSummary as = importRecording(ac, path("ahead"));
+    ASSERT_TRUE(as.frame_files[0].trigger_offset_us.has_value());
+    EXPECT_EQ(*as.frame_files[0].trigger_offset_us, -1500.0);
+    EXPECT_EQ(as.frame_files[0].trigger_offset_camera, "ev_top");
   }
 
   // EVT 2.1 in the legacy byte order with a header that does not say so: read as the import was

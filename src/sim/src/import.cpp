@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <fstream>
 #include <limits>
 #include <memory>
@@ -85,15 +86,21 @@ ImportedFile scanEvents(const std::string& camera, const fs::path& file, const C
   out.first_us = std::numeric_limits<TimeUs>::max();
   out.last_us = std::numeric_limits<TimeUs>::min();
   io::EventChunk chunk;
-  while (reader->next(chunk)) {
-    for (const auto& e : chunk.events) {
-      out.first_us = std::min(out.first_us, e.t_us);
-      out.last_us = std::max(out.last_us, e.t_us);
+  try {
+    while (reader->next(chunk)) {
+      for (const auto& e : chunk.events) {
+        out.first_us = std::min(out.first_us, e.t_us);
+        out.last_us = std::max(out.last_us, e.t_us);
+      }
+      out.count += chunk.events.size();
+      out.triggers += chunk.triggers.size();
+      for (const auto& tr : chunk.triggers)
+        if (tr.p == 1) rising_edges.push_back(tr.t_us);
     }
-    out.count += chunk.events.size();
-    out.triggers += chunk.triggers.size();
-    for (const auto& tr : chunk.triggers)
-      if (tr.p == 1) rising_edges.push_back(tr.t_us);
+  } catch (const Error& e) {
+    throw Error(std::string(e.what()) +
+                " (to import what can be read, first run `rallies convert " + file.string() +
+                " OUT.raw --skip-invalid`)");
   }
   if (out.count == 0) throw Error(file.string() + ": holds no events");
   checkTime(out.first_us, file);
@@ -115,8 +122,9 @@ double triggerOffset(const std::vector<TimeUs>& frames, const std::vector<TimeUs
   return d[d.size() / 2];
 }
 
-ImportedFile scanFrames(const std::string& camera, const fs::path& file, const CameraModel& cam,
-                        const std::vector<TimeUs>& rising_edges) {
+ImportedFile scanFrames(
+    const std::string& camera, const fs::path& file, const CameraModel& cam,
+    const std::vector<std::pair<std::string, std::vector<TimeUs>>>& edges_by_camera) {
   const io::Hdf5FrameReader reader(file);
   const auto& info = reader.info();
   if (info.width_px != cam.width_px || info.height_px != cam.height_px)
@@ -149,8 +157,14 @@ ImportedFile scanFrames(const std::string& camera, const fs::path& file, const C
   out.last_us = reader.triggerTimes().back();
   checkTime(out.first_us, file);
   checkTime(out.last_us, file);
-  if (!rising_edges.empty())
-    out.trigger_offset_us = triggerOffset(reader.triggerTimes(), rising_edges);
+  // Against each event camera's own edges: the one furthest off is reported.
+  for (const auto& [event_camera, edges] : edges_by_camera) {
+    const double offset = triggerOffset(reader.triggerTimes(), edges);
+    if (!out.trigger_offset_us || std::abs(offset) > std::abs(*out.trigger_offset_us)) {
+      out.trigger_offset_us = offset;
+      out.trigger_offset_camera = event_camera;
+    }
+  }
   return out;
 }
 
@@ -186,8 +200,10 @@ void writeMeta(const fs::path& dir, const ImportConfig& cfg, const ImportSummary
         << f.last_us << YAML::Key << "source" << YAML::Value
         << fs::absolute(f.source).lexically_normal().string();
       if (!f.converted.empty()) y << YAML::Key << "converted" << YAML::Value << f.converted;
-      if (f.trigger_offset_us)
+      if (f.trigger_offset_us) {
         y << YAML::Key << "trigger_offset_us" << YAML::Value << *f.trigger_offset_us;
+        y << YAML::Key << "trigger_offset_camera" << YAML::Value << f.trigger_offset_camera;
+      }
       y << YAML::EndMap;
     }
     y << YAML::EndSeq;
@@ -219,24 +235,31 @@ ImportSummary importRecording(const ImportConfig& cfg, const fs::path& dir,
   };
 
   ImportSummary s;
-  std::vector<TimeUs> rising_edges;  // of every event file's triggers
+  // Each event file's rising trigger edges, sorted (cameras without triggers left out).
+  std::vector<std::pair<std::string, std::vector<TimeUs>>> edges_by_camera;
   for (const auto& [camera, file] : cfg.event_files) {
     once(camera);
+    if (!fs::exists(file)) throw Error("'" + file.string() + "': no such file");
     if (!fs::is_regular_file(file)) throw Error("'" + file.string() + "' is not a file");
+    std::vector<TimeUs> edges;
     ImportedFile f = scanEvents(
-        camera, file, rigCamera(rig, camera, CameraKind::Event, cfg.rig_file), cfg, rising_edges);
+        camera, file, rigCamera(rig, camera, CameraKind::Event, cfg.rig_file), cfg, edges);
+    if (!edges.empty()) {
+      std::sort(edges.begin(), edges.end());
+      edges_by_camera.emplace_back(camera, std::move(edges));
+    }
     std::string ext = file.extension().string();
     for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
     f.file = "events/" + camera + (ext.empty() || !f.converted.empty() ? ".raw" : ext);
     s.event_files.push_back(std::move(f));
     if (progress) progress(s.event_files.back());
   }
-  std::sort(rising_edges.begin(), rising_edges.end());
   for (const auto& [camera, file] : cfg.frame_files) {
     once(camera);
+    if (!fs::exists(file)) throw Error("'" + file.string() + "': no such file");
     if (!fs::is_regular_file(file)) throw Error("'" + file.string() + "' is not a file");
     ImportedFile f = scanFrames(
-        camera, file, rigCamera(rig, camera, CameraKind::Frame, cfg.rig_file), rising_edges);
+        camera, file, rigCamera(rig, camera, CameraKind::Frame, cfg.rig_file), edges_by_camera);
     f.file = "frames/" + camera + ".h5";
     s.frame_files.push_back(std::move(f));
     if (progress) progress(s.frame_files.back());

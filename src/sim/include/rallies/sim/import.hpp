@@ -39,9 +39,10 @@ struct ImportedFile {
   std::string converted;
   std::uint64_t triggers = 0;  ///< event files: the trigger edges they recorded
   /// Frame files: the median of each frame's trigger time minus the nearest rising trigger edge
-  /// the event cameras recorded (0 when the frames' times are the event cameras' clock, as
-  /// formats.md asks); none when no event file holds a trigger.
+  /// an event camera recorded, for the event camera where it is furthest from 0 (0 when every
+  /// file is on one clock, as formats.md asks); none when no event file holds a trigger.
   std::optional<double> trigger_offset_us;
+  std::string trigger_offset_camera;  ///< that event camera
 };
 
 struct ImportSummary {
