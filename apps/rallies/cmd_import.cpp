@@ -21,6 +21,7 @@
 #include "rallies/core/error.hpp"
 #include "rallies/io/hdf5_frames.hpp"
 #include "rallies/sim/import.hpp"
+#include "rallies/sim/recording.hpp"
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -85,11 +86,7 @@ void runImport(const ImportArgs& a) {
   const sim::ImportSummary s = sim::importRecording(cfg, a.out, progress);
   // An event camera whose events share no time with the other files is on another clock.
   for (const auto& f : s.event_files) {
-    bool overlaps = s.event_files.size() + s.frame_files.size() == 1;
-    for (const auto* files : {&s.event_files, &s.frame_files})
-      for (const auto& g : *files)
-        if (&g != &f && g.first_us <= f.last_us && f.first_us <= g.last_us) overlaps = true;
-    if (!overlaps)
+    if (!f.shares_time)
       std::cerr << fmt::format(
           "import: warning: {}'s events ({} .. {} us) share no time with the other files: is it "
           "on the same clock?\n",
@@ -236,7 +233,7 @@ std::vector<TimeUs> readTriggerTimes(const std::string& file) {
       throw Error(
           fmt::format("{}:{}: '{}' is not a trigger time in whole microseconds", file, n, text));
     }
-    if (v > 1'000'000'000'000'000LL)
+    if (v > sim::kMaxRecordingTimeUs)
       throw Error(fmt::format("{}:{}: {} us is beyond 1e15 us", file, n, v));
     if (!out.empty() && TimeUs(v) <= out.back())
       throw Error(fmt::format("{}:{}: {} us is not after the previous trigger ({} us)", file, n, v,

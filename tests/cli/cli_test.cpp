@@ -579,6 +579,15 @@ TEST_F(Cli, ImportMakesARecordingThatDetectReadsAsTheOriginal) {
   EXPECT_EQ(st["per_recording"][0]["lab"], "tue");
   EXPECT_TRUE(st["ball_event_share"].is_null());  // no truth: not known
   EXPECT_GT(st["per_recording"][0]["cameras"][0]["events"].get<int>(), 1000);
+  // Given as "own/", it keeps its name; its series leave the unknown ball events empty.
+  const fs::path series = dir_ / "series.csv";
+  const std::string table = ok({"stats", own.string() + "/", "--series", series.string()});
+  EXPECT_NE(table.find("\nown "), std::string::npos) << table;
+  const std::string csv = slurp(series);
+  EXPECT_NE(csv.find("\nown,ev_a1,0,"), std::string::npos) << csv.substr(0, 200);
+  EXPECT_NE(csv.find(",,"), std::string::npos) << csv.substr(0, 200);
+  // --check needs a truth: refused before any labelling.
+  fails({"label", own.string(), "--check"}, "--check needs a simulated recording");
   const Args detect{"detect", "--camera", "ev_a1",
                     "--json", "--quiet",  "--threads",
                     "1",      "--model",  (kModels / "ball_w025.pt").string()};
@@ -652,6 +661,18 @@ TEST_F(Cli, ImportFramesWritesTheImagesAsAFrameFile) {
       EXPECT_EQ(r.readFrame(std::uint64_t(k)), frames[std::size_t(k)]) << k;
     }
   }
+  // 12-bit values given as 16 bits: stored, with a warning that the depth looks wrong.
+  {
+    const Result r = run({"import-frames", plain.string(), "--times", csv, "--camera", "fr_x",
+                          "--bit-depth", "16", "--out", (dir_ / "deep.h5").string(), "--quiet"});
+    EXPECT_EQ(r.rc, 0) << r.err;
+    EXPECT_NE(r.err.find("is --bit-depth 16 right?"), std::string::npos) << r.err;
+  }
+  // A header after a UTF-8 byte-order mark is still a header.
+  std::ofstream(dir_ / "bom.csv") << "\xEF\xBB\xBFtrigger_us\n1000\n";
+  ok({"import-frames", (plain / "f000.pgm").string(), "--times", (dir_ / "bom.csv").string(),
+      "--camera", "fr_x", "--out", (dir_ / "bom.h5").string(), "--quiet"});
+  EXPECT_EQ(io::Hdf5FrameReader(dir_ / "bom.h5").triggerTimes(), std::vector<TimeUs>{1000});
   // A camera's counter in the names without leading zeros: natural order (u_2 before u_10).
   const fs::path unpadded = dir_ / "unpadded";
   fs::create_directories(unpadded);

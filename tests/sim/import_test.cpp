@@ -169,6 +169,17 @@ TEST_F(Import, TheRecordingReadsBackWithTheSameFilesAndTimes) {
     ASSERT_TRUE(as.frame_files[0].trigger_offset_us.has_value());
     EXPECT_EQ(*as.frame_files[0].trigger_offset_us, -1500.0);
     EXPECT_EQ(as.frame_files[0].trigger_offset_camera, "ev_top");
+    EXPECT_TRUE(as.event_files[0].shares_time);
+    EXPECT_TRUE(s.event_files[0].shares_time);
+    // Ten seconds ahead: its events meet no frame's time.
+    for (auto& e : shifted.events) e.t_us += 10'000'000;
+    for (auto& t : shifted.triggers) t.t_us += 10'000'000;
+    auto far =
+        io::createEventWriter(path("far.raw"), io::EventFormat::Evt3, SensorGeometry{200, 120}, {});
+    far->write(shifted.events, shifted.triggers);
+    far->close();
+    ac.event_files = {{"ev_top", path("far.raw")}};
+    EXPECT_FALSE(importRecording(ac, path("far")).event_files[0].shares_time);
   }
 
   // EVT 2.1 in the legacy byte order with a header that does not say so: read as the import was

@@ -27,8 +27,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr double kMaxTimeUs = 1e15;  // as readRecordingInfo
-
 const CameraModel& rigCamera(const Rig& rig, const std::string& name, CameraKind kind,
                              const fs::path& rig_file) {
   const auto it = std::find_if(rig.cameras.begin(), rig.cameras.end(),
@@ -42,7 +40,7 @@ const CameraModel& rigCamera(const Rig& rig, const std::string& name, CameraKind
 }
 
 void checkTime(TimeUs t, const fs::path& file) {
-  if (!(double(t) >= 0 && double(t) <= kMaxTimeUs))
+  if (t < 0 || t > kMaxRecordingTimeUs)
     throw Error(fmt::format("{}: time {} us lies outside [0, 1e15] us", file.string(), t));
 }
 
@@ -263,6 +261,12 @@ ImportSummary importRecording(const ImportConfig& cfg, const fs::path& dir,
     f.file = "frames/" + camera + ".h5";
     s.frame_files.push_back(std::move(f));
     if (progress) progress(s.frame_files.back());
+  }
+  for (auto& f : s.event_files) {
+    f.shares_time = s.event_files.size() + s.frame_files.size() == 1;
+    for (const auto* files : {&s.event_files, &s.frame_files})
+      for (const auto& g : *files)
+        if (&g != &f && g.first_us <= f.last_us && f.first_us <= g.last_us) f.shares_time = true;
   }
   s.start_us = std::numeric_limits<TimeUs>::max();
   s.end_us = std::numeric_limits<TimeUs>::min();

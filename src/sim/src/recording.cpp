@@ -512,10 +512,9 @@ RecordingInfo readRecordingInfo(const fs::path& dir, FrameFiles frame_policy) {
   info.seed = root.get("seed") ? root["seed"].asUInt64() : 0;
   info.rally_index = root.get("rally") ? std::size_t(root["rally"].asUInt64()) : 0;
   // Times in microseconds, up to about 30 years: beyond that they would not fit the events'.
-  constexpr double kMaxTimeUs = 1e15;
   const auto time = [&](const char* key) {
     const double v = root[key].asDouble();
-    if (!(v >= 0 && v <= kMaxTimeUs))
+    if (!(v >= 0 && v <= double(kMaxRecordingTimeUs)))
       root[key].fail(fmt::format("{} must lie in [0, 1e15] us, got {}", key, v));
     return TimeUs(v);
   };

@@ -43,6 +43,9 @@ struct ImportedFile {
   /// file is on one clock, as formats.md asks); none when no event file holds a trigger.
   std::optional<double> trigger_offset_us;
   std::string trigger_offset_camera;  ///< that event camera
+  /// Event files: whether the time span meets another file's (false: another clock, likely;
+  /// true when it is the only file).
+  bool shares_time = true;
 };
 
 struct ImportSummary {

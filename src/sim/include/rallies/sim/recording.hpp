@@ -147,6 +147,9 @@ struct RecordingInfo {
   /// removed after labelling (`scripts/detector-data` with RALLIES_DROP_FRAMES=1).
   std::vector<std::string> missing_frame_cameras;
 };
+/// The latest time a recording may hold (us, about 30 years: beyond it, times would not fit the
+/// events'): recording.yaml's start_us and end_us, and every file `rallies import` takes.
+inline constexpr TimeUs kMaxRecordingTimeUs = 1'000'000'000'000'000;
 /// A recording's lab name: 1 to 32 letters, digits, '_' or '-' (A and B are the simulated labs;
 /// an imported recording names its own).
 bool validLabName(const std::string& name);
