@@ -132,7 +132,7 @@ void runImport(const ImportArgs& a) {
 struct FramesArgs {
   std::vector<std::string> images;
   std::string times, camera, bayer = "RGGB", out;
-  int bit_depth = 12;
+  int bit_depth = 0;  // 0: from the images (a PGM's maxval, 8 for 8-bit images, else 12)
   double exposure_us = 0;
   bool msb_aligned = false, quiet = false;
 };
@@ -243,8 +243,63 @@ std::vector<TimeUs> readTriggerTimes(const std::string& file) {
   return out;
 }
 
-void runImportFrames(const FramesArgs& a) {
+// A PGM's maxval (its header's third number), or 0 for a file that is not a PGM.
+unsigned pgmMaxval(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  char magic[2] = {};
+  if (!in.read(magic, 2) || magic[0] != 'P' || (magic[1] != '5' && magic[1] != '2')) return 0;
+  unsigned fields[3] = {};
+  for (unsigned& f : fields) {
+    int c = in.get();
+    // Whitespace and '#' comments up to the end of their line.
+    while (c != EOF && (std::isspace(c) != 0 || c == '#')) {
+      if (c == '#')
+        while (c != EOF && c != '\n' && c != '\r') c = in.get();
+      c = in.get();
+    }
+    if (c == EOF || std::isdigit(c) == 0) return 0;
+    unsigned long long v = 0;
+    while (c != EOF && std::isdigit(c) != 0 && v <= 0xFFFFFF) {
+      v = v * 10 + unsigned(c - '0');
+      c = in.get();
+    }
+    f = unsigned(std::min<unsigned long long>(v, 0xFFFFFF));
+  }
+  return fields[2] >= 1 && fields[2] <= 65535 ? fields[2] : 0;
+}
+
+// Bits needed for values up to `maxval`.
+int bitsFor(unsigned maxval) {
+  int bits = 1;
+  while ((1u << bits) - 1u < maxval) ++bits;
+  return bits;
+}
+
+void runImportFrames(FramesArgs a) {
   const auto images = imageFiles(a.images);
+  // Without --bit-depth: a PGM's maxval gives it (every PGM must agree); an 8-bit image is 8 bits,
+  // another 12 (the common raw depth).
+  std::string depth_from = fmt::format("--bit-depth {}", a.bit_depth);
+  if (a.bit_depth == 0) {
+    if (const unsigned m = pgmMaxval(images.front()); m != 0) {
+      a.bit_depth = bitsFor(m);
+      depth_from = fmt::format("from the PGM maxval {}; --bit-depth sets another", m);
+      for (const auto& f : images)
+        if (const unsigned mf = pgmMaxval(f); mf != m)
+          throw Error(fmt::format(
+              "{}: {} where {} has maxval {}: give --bit-depth for images of mixed depths",
+              f.string(), mf == 0 ? std::string("not a PGM") : fmt::format("maxval {}", mf),
+              images.front().string(), m));
+      if (a.msb_aligned)
+        throw Error(
+            "--msb-aligned needs --bit-depth: the PGM maxval gives the depth of the stored "
+            "values, not of the values in their top bits");
+    } else {
+      const cv::Mat first = cv::imread(images.front().string(), cv::IMREAD_UNCHANGED);
+      a.bit_depth = !first.empty() && first.depth() == CV_8U ? 8 : 12;
+      depth_from = a.bit_depth == 8 ? "8-bit images" : "the default; --bit-depth sets another";
+    }
+  }
   const auto times = readTriggerTimes(a.times);
   if (times.size() != images.size())
     throw Error(
@@ -312,8 +367,8 @@ void runImportFrames(const FramesArgs& a) {
     if (a.bit_depth > 8 && max_value < (1u << (a.bit_depth - 3)))
       std::cerr << fmt::format(
           "import-frames: warning: the largest value of all {} frames is {}, under 1/8 of the {} "
-          "bits' range: is --bit-depth {} right?\n",
-          images.size(), max_value, a.bit_depth, a.bit_depth);
+          "bits' range ({}): is that the camera's bit depth?\n",
+          images.size(), max_value, a.bit_depth, depth_from);
   } catch (...) {
     w.reset();
     std::error_code ec;
@@ -341,9 +396,10 @@ void addImportCommand(CLI::App& app) {
       ->required()
       ->check(CLI::ExistingFile);
   frames->add_option("--camera", f->camera, "The camera's name in the rig")->required();
-  frames->add_option("--bit-depth", f->bit_depth, "Bits per raw value")
-      ->check(CLI::Range(1, 16))
-      ->capture_default_str();
+  frames
+      ->add_option("--bit-depth", f->bit_depth,
+                   "Bits per raw value (default: a PGM's maxval, 8 for 8-bit images, else 12)")
+      ->check(CLI::Range(1, 16));
   frames->add_option("--bayer", f->bayer, "Bayer pattern of the mosaic")
       ->check(CLI::IsMember({"RGGB", "BGGR", "GRBG", "GBRG"}))
       ->capture_default_str();

@@ -609,9 +609,10 @@ TEST_F(Cli, ImportMakesARecordingThatDetectReadsAsTheOriginal) {
 
 namespace {
 // A 16-bit binary PGM (P5, big-endian values), as raw-image tools write a Bayer mosaic.
-void writePgm(const fs::path& file, int w, int h, const std::vector<std::uint16_t>& v) {
+void writePgm(const fs::path& file, int w, int h, const std::vector<std::uint16_t>& v,
+              unsigned maxval = 4095) {
   std::ofstream out(file, std::ios::binary);
-  out << "P5\n" << w << " " << h << "\n65535\n";
+  out << "P5\n# a comment\n" << w << " " << h << "\n" << maxval << "\n";
   for (const std::uint16_t x : v) out << char(x >> 8) << char(x & 0xFF);
 }
 }  // namespace
@@ -632,7 +633,7 @@ TEST_F(Cli, ImportFramesWritesTheImagesAsAFrameFile) {
     writePgm(plain / name, w, h, frames[std::size_t(k)]);
     std::vector<std::uint16_t> shifted = frames[std::size_t(k)];
     for (auto& v : shifted) v = std::uint16_t(v << 4);
-    writePgm(msb / name, w, h, shifted);
+    writePgm(msb / name, w, h, shifted, 65535);
     times << 1000 + 5000 * k << "\n";
   }
   times.close();
@@ -666,7 +667,29 @@ TEST_F(Cli, ImportFramesWritesTheImagesAsAFrameFile) {
     const Result r = run({"import-frames", plain.string(), "--times", csv, "--camera", "fr_x",
                           "--bit-depth", "16", "--out", (dir_ / "deep.h5").string(), "--quiet"});
     EXPECT_EQ(r.rc, 0) << r.err;
-    EXPECT_NE(r.err.find("is --bit-depth 16 right?"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("the 16 bits' range (--bit-depth 16): is that"), std::string::npos)
+        << r.err;
+  }
+  // Without --bit-depth a PGM's maxval gives the depth: 4095 is 12 bits, 1023 is 10.
+  EXPECT_EQ(io::Hdf5FrameReader(dir_ / "plain.h5").info().bit_depth, 12);
+  {
+    const fs::path ten = dir_ / "ten";
+    fs::create_directories(ten);
+    writePgm(ten / "a.pgm", 2, 2, {0, 1, 1023, 7}, 1023);
+    writePgm(ten / "b.pgm", 2, 2, {3, 1, 1000, 7}, 1023);
+    std::ofstream(dir_ / "two.csv") << "0\n5000\n";
+    ok({"import-frames", ten.string(), "--times", (dir_ / "two.csv").string(), "--camera", "fr_x",
+        "--out", (dir_ / "ten.h5").string(), "--quiet"});
+    const io::Hdf5FrameReader r(dir_ / "ten.h5");
+    EXPECT_EQ(r.info().bit_depth, 10);
+    EXPECT_EQ(r.readFrame(0), (std::vector<std::uint16_t>{0, 1, 1023, 7}));
+    fails({"import-frames", ten.string(), "--times", (dir_ / "two.csv").string(), "--camera",
+           "fr_x", "--msb-aligned", "--out", (dir_ / "mixed.h5").string()},
+          "--msb-aligned needs --bit-depth");
+    writePgm(ten / "b.pgm", 2, 2, {3, 1, 1000, 7}, 4095);
+    fails({"import-frames", ten.string(), "--times", (dir_ / "two.csv").string(), "--camera",
+           "fr_x", "--out", (dir_ / "mixed.h5").string()},
+          "b.pgm: maxval 4095 where");
   }
   // A header after a UTF-8 byte-order mark is still a header.
   std::ofstream(dir_ / "bom.csv") << "\xEF\xBB\xBFtrigger_us\n1000\n";
@@ -697,7 +720,8 @@ TEST_F(Cli, ImportFramesWritesTheImagesAsAFrameFile) {
 
   // Mistakes, each named, and no file left behind.
   const fs::path bad = dir_ / "bad.h5";
-  fails({"import-frames", msb.string(), "--times", csv, "--camera", "fr_x", "--out", bad.string()},
+  fails({"import-frames", msb.string(), "--times", csv, "--camera", "fr_x", "--bit-depth", "12",
+         "--out", bad.string()},
         "does not fit 12 bits (a larger --bit-depth, or --msb-aligned for values in the top "
         "bits)");
   fails({"import-frames", (plain / "f000.pgm").string(), "--times", csv, "--camera", "fr_x",
