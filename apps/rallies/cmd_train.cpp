@@ -243,9 +243,12 @@ void runTrain(const TrainArgs& a) {
       for (const auto& cam : c) cj.push_back(cam.camera);
       data["recordings"].push_back({{"path", r.string()},
                                     {"lab", info.lab},
-                                    {"preset", info.preset},
-                                    {"seed", info.seed},
-                                    {"rally", info.rally_index},
+                                    {"preset", info.preset.empty() ? nlohmann::json(nullptr)
+                                                                   : nlohmann::json(info.preset)},
+                                    {"seed", info.has_seed ? nlohmann::json(info.seed)
+                                                           : nlohmann::json(nullptr)},
+                                    {"rally", info.has_seed ? nlohmann::json(info.rally_index)
+                                                            : nlohmann::json(nullptr)},
                                     {"cameras", cj}});
       for (auto& cam : c) {
         if (a.crop > cam.width_px || a.crop > cam.height_px)

@@ -90,6 +90,8 @@ TEST_F(Import, TheRecordingReadsBackWithTheSameFilesAndTimes) {
   const RecordingInfo info = readRecordingInfo(out);
   EXPECT_EQ(info.lab, "tuebingen");
   EXPECT_TRUE(info.preset.empty());
+  EXPECT_FALSE(info.has_seed);  // a real recording has no simulator seed
+  EXPECT_TRUE(original.has_seed);
   EXPECT_EQ(info.rig.cameras.size(), original.rig.cameras.size());
   EXPECT_FALSE(fs::exists(out / "truth.h5"));
   ASSERT_EQ(info.event_files.size(), 1u);

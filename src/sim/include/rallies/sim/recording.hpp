@@ -136,6 +136,9 @@ struct RecordingInfo {
   std::string preset;
   std::uint64_t seed = 0;
   std::size_t rally_index = 0;
+  /// Whether recording.yaml gives the seed and the rally (a simulated recording does; an imported
+  /// one does not, and seed and rally_index are then 0).
+  bool has_seed = false;
   TimeUs start_us = 0;
   TimeUs end_us = 0;
   std::vector<std::pair<std::string, std::filesystem::path>> event_files;  ///< camera, file
