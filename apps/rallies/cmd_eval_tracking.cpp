@@ -36,12 +36,14 @@ struct TrackingArgs {
   bool quiet = false;
 };
 
+// Statistics of no prediction at all are null, not 0.
 nlohmann::json toJson(const eval::BounceErrors& b) {
-  return {{"error_cm_mean", b.error_cm_mean},
-          {"error_cm_std", b.error_cm_std},
-          {"rmse_cm", b.rmse_cm},
-          {"dt_ms_mean", b.dt_ms_mean},
-          {"dt_ms_std", b.dt_ms_std},
+  const auto stat = [&](double v) { return b.n > 0 ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  return {{"error_cm_mean", stat(b.error_cm_mean)},
+          {"error_cm_std", stat(b.error_cm_std)},
+          {"rmse_cm", stat(b.rmse_cm)},
+          {"dt_ms_mean", stat(b.dt_ms_mean)},
+          {"dt_ms_std", stat(b.dt_ms_std)},
           {"n", b.n},
           {"failed", b.failed}};
 }
@@ -196,7 +198,8 @@ void run(const TrackingArgs& a) {
           "\nReal SpinDOE flights ({} of {} usable; measured positions with sigma {:.1f} mm "
           "assumed; 20 ms initialisation; with spin: the measured spin as a measurement, 10 rad/s "
           "per axis):\n\n| horizon (ms) | positions: bounce error (cm) | Delta T (ms) | "
-          "positions + spin: bounce error (cm) | Delta T (ms) | n |\n|---|---|---|---|---|---|\n",
+          "positions + spin: bounce error (cm) | Delta T (ms) | n | n with spin |\n"
+          "|---|---|---|---|---|---|---|\n",
           real->usable, real->flights, 1e3 * real->position_sigma_m);
       for (std::size_t h = 0; h < real->horizons_ms.size(); ++h) {
         const auto& b = real->errors[h];
@@ -204,15 +207,15 @@ void run(const TrackingArgs& a) {
         std::cout << fmt::format(
             "| {:.0f} | {:.1f} +- {:.1f} | {:+.1f} +- {:.1f} | {:.1f} +- {:.1f} | {:+.1f} +- "
             "{:.1f} "
-            "| {} |\n",
+            "| {} | {} |\n",
             real->horizons_ms[h], b.error_cm_mean, b.error_cm_std, b.dt_ms_mean, b.dt_ms_std,
-            w.error_cm_mean, w.error_cm_std, w.dt_ms_mean, w.dt_ms_std, b.n);
+            w.error_cm_mean, w.error_cm_std, w.dt_ms_mean, w.dt_ms_std, b.n, w.n);
       }
     }
     return;
   }
-  std::cout << fmt::format("{} segments with a table bounce, {:.1f} s\n\n", res.segments,
-                           res.wall_s);
+  std::cout << fmt::format("{} segments with a table bounce (computed in {:.1f} s)\n\n",
+                           res.segments, res.wall_s);
   Table t({"measurements", "init (ms)", "horizon (ms)", "bounce error, Delta T", "failed"});
   for (int s = 0; s < eval::kMeasurementSources; ++s)
     for (std::size_t i = 0; i < res.init_ms.size(); ++i)
@@ -227,11 +230,17 @@ void run(const TrackingArgs& a) {
     r.row({fmt::format("{:.0f}", p.rate_hz), cell(p.position_velocity), cell(p.position)});
   std::cout << r.str();
   if (real) {
-    Table rt({"real flights: horizon (ms)", "bounce error, Delta T", "n"});
-    for (std::size_t h = 0; h < real->horizons_ms.size(); ++h)
-      rt.row({fmt::format("{:.0f}", real->horizons_ms[h]), cell(real->errors[h]),
-              std::to_string(real->errors[h].n)});
-    std::cout << "\n" << rt.str();
+    Table rt({"real flights: horizon (ms)", "positions: bounce error, Delta T", "n", "failed",
+              "positions + measured spin", "n", "failed"});
+    for (std::size_t h = 0; h < real->horizons_ms.size(); ++h) {
+      const auto& b = real->errors[h];
+      const auto& w = real_spin->errors[h];
+      rt.row({fmt::format("{:.0f}", real->horizons_ms[h]), cell(b), std::to_string(b.n),
+              std::to_string(b.failed), cell(w), std::to_string(w.n), std::to_string(w.failed)});
+    }
+    std::cout << fmt::format("\nreal SpinDOE flights: {} of {} usable\n", real->usable,
+                             real->flights)
+              << rt.str();
   }
 }
 

@@ -31,21 +31,80 @@ struct TrackArgs {
   bool json = false;
 };
 
-// A prediction of one true bounce made `horizon` before it.
+// The predictions of one bounce made `horizon` before it: a true bounce (a recording with truth),
+// or, without truth, the bounce as its last prediction before it gives it.
 struct BounceScore {
   TimeUs t_us = 0;
   Vec3 p_m = Vec3::Zero();
   std::vector<std::optional<track::TrackPoint>> at;  // per horizon
 };
 
+// A step whose prediction counts: measured, and its measurement updated (or started) the filter.
+bool predicts(const track::TrackPoint& p) {
+  return p.bounce && p.measurement &&
+         (p.accepted == track::Accepted::Updated || p.accepted == track::Accepted::Initialised);
+}
+
+// For each horizon, the prediction of the last counted step at least `horizon` before the bounce
+// at `tb` and after `t_from` (none when that step is more than 20 ms older: the ball was lost).
+std::vector<std::optional<track::TrackPoint>> predictionsBefore(
+    const std::vector<track::TrackPoint>& pts, double tb, double t_from,
+    const std::vector<double>& horizons_ms) {
+  std::vector<std::optional<track::TrackPoint>> out;
+  for (double h : horizons_ms) {
+    std::optional<track::TrackPoint> best;
+    for (const auto& p : pts) {
+      if (p.t_s > tb - h * 1e-3 + 1e-9) break;
+      if (p.t_s > t_from && predicts(p)) best = p;
+    }
+    if (best && tb - best->t_s > h * 1e-3 + 0.02) best.reset();
+    out.push_back(best);
+  }
+  return out;
+}
+
+// Without truth: the bounces the track reached. Consecutive counted predictions of one segment
+// within 50 ms of each other are of one bounce; a bounce counts when its last prediction came
+// at most 20 ms before it (the track followed the ball to it), and is the one that prediction
+// gives.
+std::vector<BounceScore> predictedBounces(const std::vector<track::TrackPoint>& pts,
+                                          const std::vector<double>& horizons_ms) {
+  std::vector<BounceScore> out;
+  std::optional<track::TrackPoint> last;  // the current group's last prediction
+  double group_start = -1e300, prev_end = -1e300;
+  const auto close = [&] {
+    if (last && last->bounce->t_s - last->t_s <= 0.02) {
+      BounceScore b{TimeUs(std::llround(last->bounce->t_s * 1e6)), last->bounce->p_m, {}};
+      b.at = predictionsBefore(pts, last->bounce->t_s, std::max(group_start, prev_end) - 1e-9,
+                               horizons_ms);
+      prev_end = last->bounce->t_s;
+      out.push_back(std::move(b));
+    }
+    last.reset();
+  };
+  for (const auto& p : pts) {
+    if (!predicts(p)) continue;
+    if (last && (p.segment != last->segment ||
+                 std::abs(p.bounce->t_s - last->bounce->t_s) > 0.05))
+      close();
+    if (!last) group_start = p.t_s;
+    last = p;
+  }
+  close();
+  return out;
+}
+
 void drawTopView(const std::vector<track::TrackPoint>& pts, const std::vector<BounceScore>& scores,
-                 const std::vector<double>& horizons_ms, const std::string& file) {
+                 bool has_truth, const std::vector<double>& horizons_ms, const std::string& file) {
   const TableGeometry table;
   const double hx = table.length_m / 2 + 0.6, hy = table.width_m / 2 + 0.4;
   viz::Canvas c(1000, 640);
   const viz::PlotFrame f(70, 50, 880, 520, -hx, hx, -hy, hy);
   f.drawAxes(c, "x (m, along the table)", "y (m)",
-             "measured track (grey), true bounces (black), predicted bounces (colour by horizon)");
+             has_truth ? "measured track (grey), true bounces (black), predicted bounces (colour by "
+                     "horizon)"
+                   : "measured track (grey), bounces as last predicted (black), earlier "
+                     "predictions (colour by horizon)");
   c.rect(f.toPx(-table.length_m / 2, -table.width_m / 2),
          f.toPx(table.length_m / 2, table.width_m / 2), viz::colors::kBlue, 2);
   c.line(f.toPx(0, -table.width_m / 2 - 0.15), f.toPx(0, table.width_m / 2 + 0.15),
@@ -104,33 +163,24 @@ void run(const TrackArgs& a) {
   const auto pts = track::trackDetections(cams, steps, env);
 
   // Against the truth's table bounces, when the recording has one: the prediction of the last
-  // step at least `horizon` before each bounce that updated the filter, after the flight's start.
+  // step at least `horizon` before each bounce that updated the filter, after the previous
+  // contact (a launched ball's first bounce has none: after the recording's start).
   std::vector<BounceScore> scores;
   const bool has_truth = !a.recording.empty() && fs::exists(fs::path(a.recording) / "truth.h5");
   if (has_truth && !pts.empty()) {
     const auto contacts = sim::readTruthContacts(a.recording);
-    for (std::size_t k = 1; k < contacts.size(); ++k) {
+    for (std::size_t k = 0; k < contacts.size(); ++k) {
       const auto& c = contacts[k];
       if (c.type != physics::ContactType::Table) continue;
-      const double tb = double(c.t_us) * 1e-6, t_prev = double(contacts[k - 1].t_us) * 1e-6;
+      const double tb = double(c.t_us) * 1e-6;
+      const double t_prev = k > 0 ? double(contacts[k - 1].t_us) * 1e-6 : -1e300;
       if (tb < pts.front().t_s || tb > pts.back().t_s) continue;
-      BounceScore s{c.t_us, c.p_m, {}};
-      for (double h : a.horizons_ms) {
-        std::optional<track::TrackPoint> best;
-        for (const auto& p : pts) {
-          if (p.t_s > tb - h * 1e-3 + 1e-9) break;
-          if (p.t_s <= t_prev || !p.bounce || !p.measurement) continue;
-          if (p.accepted != track::Accepted::Updated && p.accepted != track::Accepted::Initialised)
-            continue;
-          best = p;
-        }
-        if (best && tb - best->t_s > h * 1e-3 + 0.02) best.reset();  // stale: lost before it
-        s.at.push_back(best);
-      }
-      scores.push_back(std::move(s));
+      scores.push_back({c.t_us, c.p_m, predictionsBefore(pts, tb, t_prev, a.horizons_ms)});
     }
+  } else {
+    scores = predictedBounces(pts, a.horizons_ms);
   }
-  if (!a.png.empty()) drawTopView(pts, scores, a.horizons_ms, a.png);
+  if (!a.png.empty()) drawTopView(pts, scores, has_truth, a.horizons_ms, a.png);
 
   std::size_t measured = 0;
   for (const auto& p : pts) measured += p.measurement.has_value();
@@ -156,8 +206,11 @@ void run(const TrackArgs& a) {
       if (p.bounce) r["next_bounce"] = {{"t_s", p.bounce->t_s}, {"p_m", v3(p.bounce->p_m)}};
       j["track"].push_back(r);
     }
+    // With truth the true bounces; without, the bounces as their last prediction gives them.
+    nlohmann::json bounces = nlohmann::json::array();
     for (const auto& s : scores) {
       nlohmann::json b{{"t_s", double(s.t_us) * 1e-6}, {"p_m", v3(s.p_m)}};
+      b["predictions"] = nlohmann::json::array();
       for (std::size_t h = 0; h < s.at.size(); ++h) {
         nlohmann::json ph{{"horizon_ms", a.horizons_ms[h]}};
         if (s.at[h]) {
@@ -169,26 +222,42 @@ void run(const TrackArgs& a) {
         }
         b["predictions"].push_back(ph);
       }
-      j["true_bounces"].push_back(b);
+      bounces.push_back(b);
     }
+    j["true_bounces"] = has_truth ? bounces : nlohmann::json(nullptr);
+    j["predicted_bounces"] = has_truth ? nlohmann::json(nullptr) : bounces;
     emitJson(j);
     return;
   }
   std::cout << fmt::format("{} steps, {} with a 3D measurement, {} segments ({} cameras)\n",
                            pts.size(), measured, segments, cams.size());
-  if (!has_truth) return;
-  std::vector<std::string> header{"true bounce t (s)", "x, y (m)"};
-  for (double h : a.horizons_ms) header.push_back(fmt::format("{:g} ms ahead: error, dt", h));
+  // With truth: each true bounce and the error of the predictions made before it. Without: each
+  // bounce the track reached, as its last prediction gives it, and where the earlier ones put it.
+  std::vector<std::string> header{has_truth ? "true bounce t (s)" : "bounce t (s, last predicted)",
+                                  "x, y (m)"};
+  for (double h : a.horizons_ms)
+    header.push_back(has_truth ? fmt::format("{:g} ms ahead: error, dt", h)
+                               : fmt::format("{:g} ms ahead: x, y (m), dt", h));
   Table t(header);
   for (const auto& s : scores) {
     std::vector<std::string> row{fmt::format("{:.3f}", double(s.t_us) * 1e-6),
                                  fmt::format("{:+.3f}, {:+.3f}", s.p_m.x(), s.p_m.y())};
-    for (const auto& p : s.at)
-      row.push_back(p ? fmt::format("{:.1f} cm, {:+.1f} ms", 100 * (p->bounce->p_m - s.p_m).norm(),
-                                    (p->bounce->t_s - double(s.t_us) * 1e-6) * 1e3)
-                      : std::string("-"));
+    for (const auto& p : s.at) {
+      const double dt_ms = p ? (p->bounce->t_s - double(s.t_us) * 1e-6) * 1e3 : 0.0;
+      if (!p)
+        row.emplace_back("-");
+      else if (has_truth)
+        row.push_back(
+            fmt::format("{:.1f} cm, {:+.1f} ms", 100 * (p->bounce->p_m - s.p_m).norm(), dt_ms));
+      else
+        row.push_back(fmt::format("{:+.3f}, {:+.3f}, {:+.1f} ms", p->bounce->p_m.x(),
+                                  p->bounce->p_m.y(), dt_ms));
+    }
     t.row(row);
   }
+  if (!has_truth)
+    std::cout << fmt::format("no truth: {} bounces the track reached, as last predicted\n",
+                             scores.size());
   std::cout << "\n" << t.str();
 }
 
@@ -213,10 +282,11 @@ void addTrackCommand(CLI::App& app) {
   c->add_option("--physics", a->physics, "Physics YAML (default: the calibrated constants)")
       ->check(CLI::ExistingFile);
   c->add_option("--horizons-ms", a->horizons_ms,
-                "With truth: score the predictions made this long before each bounce")
+                "Report the predictions made this long before each bounce (scored with truth)")
       ->check(CLI::Range(0.0, 2000.0))
       ->capture_default_str();
-  c->add_option("--png", a->png, "Write a top view of the predicted and true bounce points")
+  c->add_option("--png", a->png,
+                "Write a top view of the track and the predicted (and true) bounce points")
       ->check(pngName());
   c->add_flag("--json", a->json, "Print the track and predictions as JSON");
   c->callback([a] { run(*a); });

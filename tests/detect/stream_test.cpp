@@ -84,6 +84,20 @@ TEST_F(DetectStream, CropsFollowTheBallAfterAWholeSensorSearch) {
   ASSERT_FALSE(ef.empty());
   std::sort(ef.begin(), ef.end());
   EXPECT_LT(ef[ef.size() / 2], 2.0);
+
+  // A start off the grid of window ends (multiples of the period plus the window) is rounded up
+  // to it: the same time stamps as without a start, so that cameras can be tracked together.
+  StreamOptions off = full;
+  off.start_us = t + 5000 + 1300;
+  off.end_us = off.start_us + 5 * 2500;
+  const auto g = detectStream(model, cam.events, cam.width_px, cam.height_px, off);
+  ASSERT_FALSE(g.detections.empty());
+  const TimeUs window = model.config().input.window_us;
+  for (const Detection& d : g.detections) {
+    EXPECT_EQ((d.t_us - window) % 2500, 0) << d.t_us;
+    EXPECT_GE(d.t_us, off.start_us);
+  }
+  EXPECT_LT(g.detections.front().t_us, off.start_us + 2500);
 }
 
 /// Two runs give the same windows and the same answers.

@@ -107,6 +107,17 @@ TEST(OfflineTracking, FollowsAFlightAndPredictsItsBounce) {
   ASSERT_TRUE(pts.back().bounce.has_value());
   EXPECT_LT((pts.back().bounce->p_m - events.front().before.p_m).norm(), 0.02);
   EXPECT_NEAR(pts.back().bounce->t_s, t_bounce, 0.003);
+  // Every estimate is of its step's time, the missing steps' too (moved on from the last update,
+  // not left where it was: at 6 m/s a step is 15 mm).
+  std::size_t missing_with_estimate = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    if (!pts[i].estimate || pts[i].t_s < 0.05) continue;
+    EXPECT_DOUBLE_EQ(pts[i].estimate->t_s, pts[i].t_s) << i;
+    const auto s = prop.propagate(s0, 0.0, pts[i].t_s).state;
+    EXPECT_LT((pts[i].estimate->state.p_m - s.p_m).norm(), 0.006) << i;
+    missing_with_estimate += steps[i].detections.empty();
+  }
+  EXPECT_GT(missing_with_estimate, 5u);
   // A hit: the ball comes back along a new flight from where it was. The gate keeps the new
   // flight's detections out at first; after a while they are taken without it and the tracker
   // starts a second segment on them.

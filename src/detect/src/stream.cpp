@@ -35,8 +35,14 @@ void StreamDetector::accept(std::span<const Event> events) {
   window_.accept(events);  // checks the time order
   if (!started_) {
     started_ = true;
-    t0_ = (events.front().t_us / o_.period_us + 1) * o_.period_us + model_.config().input.window_us;
-    if (o_.start_us >= 0) t0_ = std::max(t0_, o_.start_us);
+    // Window ends on one grid of the clock (multiples of the period plus the window), whatever
+    // the start: cameras detected alike share their time stamps (rallies track groups by them).
+    const TimeUs window = model_.config().input.window_us;
+    t0_ = (events.front().t_us / o_.period_us + 1) * o_.period_us + window;
+    if (o_.start_us > t0_) {
+      const TimeUs k = (o_.start_us - window + o_.period_us - 1) / o_.period_us;  // rounded up
+      t0_ = k * o_.period_us + window;
+    }
     next_ = t0_;
     limit_ = o_.end_us;
     if (o_.duration_us >= 0)

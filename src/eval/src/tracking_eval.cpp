@@ -102,10 +102,11 @@ TrackingEvalResult evaluateTracking(const TrackingEvalConfig& cfg,
   for (std::size_t i = 0; segs.size() < cfg.segments && i < 20 * cfg.segments + 100; ++i) {
     rallies.push_back(gen.generate(i));
     const sim::Rally& r = rallies.back();
-    for (std::size_t k = 1; k < r.contacts.size() && segs.size() < cfg.segments; ++k) {
+    for (std::size_t k = 0; k < r.contacts.size() && segs.size() < cfg.segments; ++k) {
       const auto& c = r.contacts[k];
       if (c.type != physics::ContactType::Table) continue;
-      const double start = r.contacts[k - 1].t_s;
+      // From the contact before it, or, for a launched ball's first bounce, from the launch.
+      const double start = k > 0 ? r.contacts[k - 1].t_s : r.trajectory.startTime();
       if (c.t_s - start < need_s) continue;
       segs.push_back({nullptr, start, c.t_s, c.before.p_m, (std::uint64_t(i) << 16) + k});
     }
@@ -270,7 +271,7 @@ RealFlightEval evaluateRealFlights(const std::vector<io::MeasuredFlight>& flight
 
 void drawRateStudy(const TrackingEvalResult& r, const std::filesystem::path& png) {
   if (r.rates.empty()) throw Error("no update-rate study to draw");
-  viz::Canvas c(1000, 420);
+  viz::Canvas c(1000, 436);
   double emax = 1, tmax = 1;
   for (const auto& p : r.rates) {
     emax = std::max({emax, p.position.error_cm_mean + p.position.error_cm_std,
@@ -278,8 +279,9 @@ void drawRateStudy(const TrackingEvalResult& r, const std::filesystem::path& png
     tmax = std::max({tmax, p.position.dt_ms_std, p.position_velocity.dt_ms_std});
   }
   const double x1 = r.rates.back().rate_hz * 1.05;
-  const viz::PlotFrame fe(70, 40, 400, 320, 0, x1, 0, emax * 1.1);
-  const viz::PlotFrame ft(570, 40, 400, 320, 0, x1, 0, tmax * 1.1);
+  // The titles sit 26 px above the frames: room for them.
+  const viz::PlotFrame fe(70, 56, 400, 320, 0, x1, 0, emax * 1.1);
+  const viz::PlotFrame ft(570, 56, 400, 320, 0, x1, 0, tmax * 1.1);
   fe.drawAxes(c, "measurement rate (Hz)", "bounce error (cm)", "bounce point error, 100 ms ahead");
   ft.drawAxes(c, "measurement rate (Hz)", "Delta T std (ms)", "bounce timing spread");
   const auto series = [&](bool vel, viz::Color col) {
@@ -296,8 +298,8 @@ void drawRateStudy(const TrackingEvalResult& r, const std::filesystem::path& png
   };
   series(true, viz::palette(0));
   series(false, viz::palette(1));
-  c.text(Vec2(90, 60), "position + velocity", viz::palette(0));
-  c.text(Vec2(90, 80), "position only", viz::palette(1));
+  c.text(Vec2(90, 78), "position + velocity", viz::palette(0));
+  c.text(Vec2(90, 98), "position only", viz::palette(1));
   c.savePng(png);
 }
 

@@ -47,6 +47,13 @@ std::vector<TrackPoint> trackDetections(std::span<const CameraModel> cameras,
       if (tp.accepted != Accepted::Gated) last_measured_t = step.t_s;
     }
     tp.estimate = tracker.estimate();
+    // A step without an update: the estimate moved on to the step's time (on a copy, so that the
+    // next update predicts from the filter's own time), not the last update's.
+    if (tp.estimate && tp.estimate->t_s < step.t_s) {
+      BallEkf ahead = tracker.filter();
+      ahead.predict(step.t_s);
+      tp.estimate = ahead.estimate();
+    }
     tp.segment = tracker.segments();
     if (tp.estimate) {
       const auto b = predictBounce(tracker.filter().propagator(), *tp.estimate,

@@ -25,7 +25,9 @@ struct StreamOptions {
   int crop_px = 0;  ///< 0: always the whole sensor; else a multiple of the model's largest stride
   double threshold = 0.1;
   int lost_after_periods = 4;
-  TimeUs start_us = -1;     ///< first window end; -1: one period after the first event + the window
+  /// First window end, rounded up to the grid of window ends (multiples of period_us plus the
+  /// window); -1: the first grid point a period after the first event.
+  TimeUs start_us = -1;
   TimeUs end_us = -1;       ///< last window end; -1: the last event
   TimeUs duration_us = -1;  ///< last window end at most this long after the first; -1: no limit
 };
