@@ -53,6 +53,7 @@ struct DetectInput {
   std::string camera;
   int width_px = 0, height_px = 0;
   std::unique_ptr<io::EventReader> reader;
+  std::string recording_id;  // sim::recordingId of a recording folder; empty for a bare file
 };
 
 DetectInput openDetectInput(const DetectArgs& a) {
@@ -72,6 +73,7 @@ DetectInput openDetectInput(const DetectArgs& a) {
     in.width_px = cam.width_px;
     in.height_px = cam.height_px;
     in.camera = a.camera;
+    in.recording_id = sim::recordingId(a.recording);
   } else {
     if (!a.geometry.empty()) {
       const SensorGeometry g = io::parseGeometry(a.geometry);
@@ -123,6 +125,8 @@ void runDetect(const DetectArgs& a) {
   const std::size_t windows = r.windows, full = r.full_frame_windows;
   const double infer_s = r.inference_s;
   nlohmann::json j{{"recording", a.recording},
+                   {"recording_id", cam.recording_id.empty() ? nlohmann::json(nullptr)
+                                                             : nlohmann::json(cam.recording_id)},
                    {"camera", cam.camera},
                    {"format", io::formatName(reader.info().format)},
                    {"sensor", {cam.width_px, cam.height_px}},

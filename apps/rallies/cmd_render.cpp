@@ -62,11 +62,13 @@ void renderFrame(const RenderArgs& a, const sim::RecordingInfo& info,
 // `max_dt_us` of it. Throws Error naming the file when it is not such a file or names another
 // camera.
 std::optional<detect::Detection> nearestDetection(const std::string& file,
-                                                  const std::string& camera, TimeUs t_us,
+                                                  const std::string& camera,
+                                                  const std::string& input, TimeUs t_us,
                                                   TimeUs max_dt_us) {
   const DetectionsFile f = readDetectionsFile(file);
   if (!camera.empty() && f.camera != camera)
     throw Error(file + ": detections of camera " + f.camera + ", not " + camera);
+  if (std::filesystem::is_directory(input)) checkDetectionsOfRecording(f, file, input);
   std::optional<detect::Detection> best;
   for (const detect::Detection& d : f.detections) {
     if (std::llabs(d.t_us - t_us) > max_dt_us) continue;
@@ -94,7 +96,7 @@ void finish(viz::Canvas& c, const std::string& caption, const RenderArgs& a, std
   const std::string det =
       a.detections.empty()
           ? std::string()
-          : drawDetection(c, nearestDetection(a.detections, a.camera, t1, kMaxDetectionDtUs), t1);
+          : drawDetection(c, nearestDetection(a.detections, a.camera, a.dir, t1, kMaxDetectionDtUs), t1);
   c.text({10, 22}, caption + det, {220, 220, 220}, 0.55);
   c.savePng(a.png);
   std::cout << "wrote " << a.png << " (" << events << " events)" << det << "\n";

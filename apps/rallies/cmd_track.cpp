@@ -6,6 +6,7 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <set>
 
 #include "commands.hpp"
 #include "output.hpp"
@@ -138,6 +139,10 @@ void run(const TrackArgs& a) {
   if (a.detections.size() < 2) throw Error("--detections needs the files of at least two cameras");
   std::vector<CameraModel> cams;
   std::map<TimeUs, std::vector<track::CameraDetection>> by_time;
+  std::string first_id, first_file;  // the first file naming its recording
+  long long period_us = 0;
+  std::string period_file;
+  std::size_t fewest = SIZE_MAX;  // detections in the file with the fewest
   for (const auto& file : a.detections) {
     const DetectionsFile cd = readDetectionsFile(file);
     for (const auto& c : cams)
@@ -147,6 +152,34 @@ void run(const TrackArgs& a) {
     } catch (const Error& e) {
       throw Error(file + ": " + e.what() + " (`rallies detect --camera` sets the name)");
     }
+    // Files of one recording, of the rig's cameras, on one grid of window ends.
+    if (!a.recording.empty()) checkDetectionsOfRecording(cd, file, a.recording);
+    if (!cd.recording_id.empty()) {
+      if (first_id.empty()) {
+        first_id = cd.recording_id;
+        first_file = file;
+      } else if (cd.recording_id != first_id) {
+        throw Error(fmt::format("{} and {} are detections of different recordings (recording_id "
+                                "{} and {})",
+                                first_file, file, first_id, cd.recording_id));
+      }
+    }
+    const CameraModel& cm = cams.back();
+    if (cd.width_px > 0 && (cd.width_px != cm.width_px || cd.height_px != cm.height_px))
+      throw Error(fmt::format("{}: detections on a {}x{} sensor, but camera {} is {}x{} in the rig",
+                              file, cd.width_px, cd.height_px, cm.name, cm.width_px, cm.height_px));
+    if (cd.period_us > 0) {
+      if (period_us == 0) {
+        period_us = cd.period_us;
+        period_file = file;
+      } else if (cd.period_us != period_us) {
+        throw Error(fmt::format("{} has a window every {} us, {} every {} us: the cameras' "
+                                "detections are grouped by time, so give every camera the same "
+                                "rallies detect --period-us",
+                                period_file, period_us, file, cd.period_us));
+      }
+    }
+    fewest = std::min(fewest, cd.detections.size());
     for (const detect::Detection& d : cd.detections) {
       track::CameraDetection m;
       m.camera = cams.size() - 1;
@@ -157,7 +190,21 @@ void run(const TrackArgs& a) {
     }
   }
   std::vector<track::TimedDetections> steps;
-  for (auto& [t, d] : by_time) steps.push_back({double(t) * 1e-6, std::move(d)});
+  std::size_t shared = 0;  // steps with detections of two cameras or more
+  for (auto& [t, d] : by_time) {
+    std::set<std::size_t> seen;
+    for (const auto& m : d) seen.insert(m.camera);
+    shared += seen.size() >= 2;
+    steps.push_back({double(t) * 1e-6, std::move(d)});
+  }
+  // Detections grouped by exact time: files whose windows end at other times (shifted clocks,
+  // another grid) meet rarely, and the track is empty without an error.
+  if (fewest > 0 && fewest != SIZE_MAX && shared * 2 < fewest)
+    std::cerr << fmt::format(
+        "track: warning: only {} time steps hold detections of two cameras or more, where the "
+        "sparsest file has {}: are the files' times on one grid (the same rallies detect "
+        "--period-us, one clock)?\n",
+        shared, fewest);
   const physics::Environment env =
       a.physics.empty() ? physics::Environment{} : physics::loadEnvironment(a.physics);
   const auto pts = track::trackDetections(cams, steps, env);

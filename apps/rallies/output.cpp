@@ -53,6 +53,23 @@ DetectionsFile readDetectionsFile(const std::string& file) {
   DetectionsFile out;
   try {
     out.camera = j.at("camera").get<std::string>();
+    // Written by rallies detect since it names its recording's identity; older files lack them.
+    if (j.contains("recording_id") && !j["recording_id"].is_null())
+      out.recording_id = j["recording_id"].get<std::string>();
+    if (j.contains("sensor")) {
+      const nlohmann::json& s = j["sensor"];
+      if (!s.is_array() || s.size() != 2 || !s[0].is_number_integer() ||
+          !s[1].is_number_integer() || s[0].get<int>() <= 0 || s[1].get<int>() <= 0)
+        throw Error(file + ": 'sensor' must be [width, height] in pixels, got " + s.dump());
+      out.width_px = s[0].get<int>();
+      out.height_px = s[1].get<int>();
+    }
+    if (j.contains("period_us")) {
+      if (!j["period_us"].is_number_integer() || j["period_us"].get<long long>() <= 0)
+        throw Error(file + ": 'period_us' must be a positive whole number, got " +
+                    j["period_us"].dump());
+      out.period_us = j["period_us"].get<long long>();
+    }
     const nlohmann::json& list = j.at("detections");
     if (!list.is_array()) throw Error(file + ": 'detections' must be a list");
     for (std::size_t i = 0; i < list.size(); ++i) {
@@ -83,6 +100,24 @@ DetectionsFile readDetectionsFile(const std::string& file) {
     throw Error(file + ": not a `rallies detect --json` file (" + e.what() + ")");
   }
   return out;
+}
+
+void checkDetectionsOfRecording(const DetectionsFile& d, const std::string& file,
+                                const std::filesystem::path& recording) {
+  if (!d.recording_id.empty()) {
+    const std::string id = sim::recordingId(recording);
+    if (d.recording_id != id)
+      throw Error(fmt::format(
+          "{}: detections of another recording than {} (its recording_id is {}, the "
+          "recording's {}): run rallies detect on {}",
+          file, recording.string(), d.recording_id, id, recording.string()));
+  }
+  if (d.detections.empty()) return;
+  const sim::RecordingInfo info = sim::readRecordingInfo(recording, sim::FrameFiles::Optional);
+  const TimeUs first = d.detections.front().t_us, last = d.detections.back().t_us;
+  if (first < info.start_us || last > info.end_us)
+    throw Error(fmt::format("{}: detections from {} to {} us, outside {}'s span ({} to {} us)",
+                            file, first, last, recording.string(), info.start_us, info.end_us));
 }
 
 std::string Table::str() const {

@@ -24,8 +24,16 @@ nlohmann::json detectionJson(const detect::Detection& d);
 struct DetectionsFile {
   std::string camera;
   std::vector<detect::Detection> detections;
+  std::string recording_id;  ///< sim::recordingId of its recording; empty for a bare event file
+  int width_px = 0, height_px = 0;  ///< the sensor's size (0: not given)
+  long long period_us = 0;          ///< the windows' period (0: not given)
 };
 DetectionsFile readDetectionsFile(const std::string& file);
+/// Throws Error naming `file` when its detections are of another recording than `recording` (by
+/// sim::recordingId; a file without one, of a bare event file, passes), or when a detection
+/// lies outside the recording's time span.
+void checkDetectionsOfRecording(const DetectionsFile& d, const std::string& file,
+                                const std::filesystem::path& recording);
 
 /// The recordings named on the command line: each argument is a recording or a folder of them
 /// (any depth). Throws Error naming an argument that is not a folder or holds no recording.

@@ -835,6 +835,56 @@ TEST_F(Cli, DetectFindsTheSimulatedBallAndTrackTriangulatesIt) {
         "times go backwards");
 }
 
+// A launched ball (no racket before its bounce): its bounce is scored against the truth, and
+// without the truth (a rig file) the track gives the bounce it reached, as last predicted.
+TEST_F(Cli, TrackScoresALaunchedBallAndPredictsItsBounceWithoutTruth) {
+  const fs::path rec = dir_ / "launch";
+  ok({"simulate", "--preset", "launcher", "--seed", "1", "--max-duration", "0.5", "--cameras",
+      "ev_a1", "ev_b2", "--out", rec.string(), "--quiet", "--jobs", "1"});
+  const fs::path r = rec / "rally_00000";
+  Args files;
+  for (const char* cam : {"ev_a1", "ev_b2"}) {
+    const fs::path f = dir_ / (std::string(cam) + ".json");
+    std::ofstream(f) << ok({"detect", r.string(), "--model", (kModels / "ball_w025.pt").string(),
+                            "--camera", cam, "--crop", "96", "--json", "--quiet", "--threads",
+                            "1"});
+    files.push_back(f.string());
+  }
+  const auto truth = sim::readTruthContacts(r);
+  ASSERT_FALSE(truth.empty());
+  ASSERT_EQ(truth.front().type, physics::ContactType::Table);
+  Args track{"track", r.string(), "--json", "--detections"};
+  track.insert(track.end(), files.begin(), files.end());
+  const json with_truth = json::parse(ok(track));
+  ASSERT_EQ(with_truth["true_bounces"].size(), 1u);
+  const json& b = with_truth["true_bounces"][0];
+  EXPECT_NEAR(b["t_s"].get<double>(), double(truth.front().t_us) * 1e-6, 1e-6);
+  ASSERT_EQ(b["predictions"].size(), 2u);  // 50 and 100 ms ahead
+  for (const auto& p : b["predictions"]) {
+    ASSERT_TRUE(p.contains("error_m")) << p.dump();
+    EXPECT_LT(p["error_m"].get<double>(), 0.05) << p.dump();
+  }
+  Args rig_track{"track", "--rig", (r / "rig.yaml").string(), "--json", "--detections"};
+  rig_track.insert(rig_track.end(), files.begin(), files.end());
+  const json without = json::parse(ok(rig_track));
+  ASSERT_EQ(without["predicted_bounces"].size(), 1u);
+  const json& pb = without["predicted_bounces"][0];
+  const Vec3 p_true = truth.front().p_m;
+  EXPECT_NEAR(pb["t_s"].get<double>(), double(truth.front().t_us) * 1e-6, 0.003);
+  EXPECT_LT(std::hypot(pb["p_m"][0].get<double>() - p_true.x(),
+                       pb["p_m"][1].get<double>() - p_true.y()),
+            0.02);
+  EXPECT_TRUE(pb["predictions"][0].contains("p_m"));
+  // Every step's estimate is of its own time: the JSON's steps move on.
+  const json& steps = without["track"];
+  for (std::size_t i = 1; i < steps.size(); ++i) {
+    if (steps[i].contains("p_m") && steps[i - 1].contains("p_m") &&
+        steps[i]["segment"] == steps[i - 1]["segment"]) {
+      EXPECT_NE(steps[i]["p_m"], steps[i - 1]["p_m"]) << i;
+    }
+  }
+}
+
 // A user's own cameras: `rallies detect` on bare event files (RAW, HDF5) as a camera records
 // them, `rallies track` with a rig file; the same answers as on the recording they came from.
 TEST_F(Cli, DetectRunsOnBareEventFilesAndTrackOnARigFile) {
@@ -886,7 +936,43 @@ TEST_F(Cli, DetectRunsOnBareEventFilesAndTrackOnARigFile) {
   EXPECT_EQ(from_rig["track"], from_rec["track"]);
   EXPECT_EQ(from_rig["rig"], rig.string());
   EXPECT_TRUE(from_rig["recording"].is_null());
-  EXPECT_FALSE(from_rig.contains("true_bounces"));  // no truth without a recording
+  EXPECT_TRUE(from_rig["true_bounces"].is_null());  // no truth without a recording
+  EXPECT_TRUE(from_rig["predicted_bounces"].is_array());
+  EXPECT_TRUE(from_rec["predicted_bounces"].is_null());
+  EXPECT_TRUE(from_rec["true_bounces"].is_array());
+  EXPECT_TRUE(a_file["recording_id"].is_null());  // a bare file's
+  EXPECT_EQ(a_rec["recording_id"], sim::recordingId(rec));
+  // Detections of another recording, of a sensor of another size, on another grid: errors; on
+  // shifted clocks: a warning.
+  {
+    const fs::path other = dir_ / "other_rec";
+    fs::copy(rec, other, fs::copy_options::recursive);
+    std::ofstream(other / "recording.yaml", std::ios::app) << "# another\n";
+    fails({"track", other.string(), "--detections", save(a_rec, "ar.json"), save(b_rec, "br.json")},
+          "ar.json: detections of another recording than");
+    fails({"render", other.string(), "--camera", "ev_a1", "--detections", save(a_rec, "ar.json"),
+           "--png", (dir_ / "o.png").string()},
+          "detections of another recording");
+    json odd = a_file;
+    odd["sensor"] = json::array({640, 480});
+    fails({"track", "--rig", rig.string(), "--detections", save(odd, "odd.json"), db},
+          "detections on a 640x480 sensor, but camera ev_a1 is 1280x720");
+    odd = a_file;
+    odd["period_us"] = 3000;
+    fails({"track", "--rig", rig.string(), "--detections", save(odd, "odd.json"), db},
+          "every 3000 us");
+    odd = a_file;
+    for (auto& d : odd["detections"]) d["t_us"] = d["t_us"].get<TimeUs>() + 1250;
+    const Result shifted =
+        run({"track", "--rig", rig.string(), "--detections", save(odd, "odd.json"), db});
+    EXPECT_EQ(shifted.rc, 0) << shifted.err;
+    EXPECT_NE(shifted.err.find("are the files' times on one grid"), std::string::npos)
+        << shifted.err;
+    odd = a_rec;
+    odd["detections"].back()["t_us"] = TimeUs(1'000'000'000'000);
+    fails({"track", rec.string(), "--detections", save(odd, "odd.json"), save(b_rec, "br.json")},
+          "outside");
+  }
 
   // Pictures of the answers: the detection nearest to the time, on the recording or the file.
   const json& d0 = a_rec["detections"][a_rec["detections"].size() / 2];

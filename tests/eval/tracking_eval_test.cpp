@@ -43,6 +43,19 @@ TEST(TrackingEval, FillsEveryCellDeterministically) {
   EXPECT_EQ(a.table[0][0][1].error_cm_mean, b.table[0][0][1].error_cm_mean);
 }
 
+// A launched ball's first bounce has no contact before it: its segment starts at the launch.
+TEST(TrackingEval, LaunchedBallsBounceFromTheLaunch) {
+  auto cfg = smallConfig();
+  cfg.preset = sim::loadPreset(fs::path(RALLIES_SOURCE_DIR) / "configs/presets/launcher.yaml");
+  cfg.segments = 4;
+  cfg.rates_hz = {400};
+  const auto r = evaluateTracking(cfg);
+  EXPECT_EQ(r.segments, 4u);
+  const auto& cell = r.table[std::size_t(MeasurementSource::EventPositionVelocity)][0][0];
+  EXPECT_EQ(cell.n, 4);
+  EXPECT_LT(cell.error_cm_mean, 5.0);  // 50 ms ahead of a clean, slow flight
+}
+
 TEST(TrackingEval, SpinMeasurementsCutTheBounceError) {
   auto cfg = smallConfig();
   cfg.spin_sigma_radps = 5.0;

@@ -573,6 +573,21 @@ RecordingInfo readRecordingInfo(const fs::path& dir, FrameFiles frame_policy) {
   return info;
 }
 
+std::string recordingId(const fs::path& dir) {
+  const fs::path meta = dir / "recording.yaml";
+  std::ifstream in(meta, std::ios::binary);
+  if (!in) throw Error("'" + dir.string() + "' is not a recording (no recording.yaml)");
+  std::uint64_t h = 0xcbf29ce484222325ULL;  // FNV-1a, 64 bit
+  char buf[4096];
+  while (in.read(buf, sizeof buf) || in.gcount() > 0) {
+    for (std::streamsize i = 0; i < in.gcount(); ++i) {
+      h ^= std::uint64_t(static_cast<unsigned char>(buf[i]));
+      h *= 0x100000001b3ULL;
+    }
+  }
+  return fmt::format("{:016x}", h);
+}
+
 fs::path eventFile(const RecordingInfo& info, const std::string& camera) {
   std::string names;
   for (const auto& [name, file] : info.event_files) {

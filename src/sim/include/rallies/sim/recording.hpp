@@ -164,6 +164,11 @@ enum class FrameFiles : std::uint8_t { Required, Optional };
 /// named in missing_frame_cameras).
 RecordingInfo readRecordingInfo(const std::filesystem::path& dir,
                                 FrameFiles frames = FrameFiles::Required);
+/// A recording's identity: 16 hex digits of a 64-bit FNV-1a hash of its recording.yaml (what
+/// `rallies detect` writes beside its detections, so that `track` and `render` can tell a
+/// detections file of another recording, or of an earlier one simulated into the same folder).
+/// Throws Error when the folder has no recording.yaml.
+std::string recordingId(const std::filesystem::path& dir);
 /// The event file of `camera` in `info`; throws Error naming the recording and its event cameras
 /// when it has no such camera.
 std::filesystem::path eventFile(const RecordingInfo& info, const std::string& camera);
