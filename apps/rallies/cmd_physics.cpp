@@ -190,6 +190,11 @@ void runFit(const FitArgs& a) {
       !std::isfinite(best.constants.friction))
     throw Error("physics fit: the fit on " + a.trajectories +
                 " did not converge to finite constants (no config or report written)");
+  if (best.evaluation.flights_with_bounce == 0)
+    throw Error(fmt::format(
+        "physics fit: none of the {} flights of {} has a table bounce with samples after it: the "
+        "table's restitution and friction are not determined (no config or report written)",
+        flights.size(), a.trajectories));
 
   if (a.diagnose_spin) {
     const auto d = physics::diagnoseSpin(flights, base, best.constants, opt);

@@ -332,6 +332,20 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   fails({"physics", "fit", "--trajectories", dir_.string(), "--fit-spin-yaw"}, "--fixed-spins");
   fails({"physics", "fit", "--trajectories", dir_.string(), "--cross-validate", "1"},
         "at least 2 folds");
+  {
+    // A flight without a bounce: the table's constants are not determined, and nothing is written.
+    const fs::path flat = dir_ / "flat_flights";
+    fs::create_directories(flat);
+    std::ofstream(flat / "index.csv") << "traj_file,x_spin,y_spin,z_spin\n0,1,2,3\n";
+    std::ofstream f0(flat / "000.csv");
+    for (int i = 0; i < 5; ++i) f0 << "0.00" << i << ";0.006;0.946;0.241\n";
+    f0.close();
+    const fs::path cfg = dir_ / "flat.yaml";
+    fails({"physics", "fit", "--trajectories", flat.string(), "--quiet", "--out-config",
+           cfg.string()},
+          "none of the 1 flights");
+    EXPECT_FALSE(fs::exists(cfg));
+  }
   fails({"eval", "real-crops", "--crops", (dir_ / "no_crops").string(), "--model",
          (kModels / "real_crops_w025.pt").string()},
         "no_crops");
