@@ -38,14 +38,14 @@ io::EventFormat outputFormat(const ConvertOptions& o) {
   } else if (o.format == "hdf5") {
     f = io::EventFormat::Hdf5;
   } else {
-    throw Error("--format: expected evt3, evt2, evt21, evt21-legacy or hdf5, got '" + o.format +
-                "'");
+    throw UsageError("--format: expected evt3, evt2, evt21, evt21-legacy or hdf5, got '" +
+                     o.format + "'");
   }
   // A name whose extension says the other kind of file (RAW or HDF5) would mislead every later
   // reader. Every EVT version is a .raw file.
   if ((by_extension == io::EventFormat::Hdf5) != (f == io::EventFormat::Hdf5))
-    throw Error("--format " + o.format + " but the output is named '" + o.output +
-                "', the other format's extension");
+    throw UsageError("--format " + o.format + " but the output is named '" + o.output +
+                     "', the other format's extension");
   return f;
 }
 
@@ -119,7 +119,7 @@ void runConvert(const ConvertOptions& o) {
   if (!o.geometry.empty()) {
     const SensorGeometry g = io::parseGeometry(o.geometry);
     if (!g.valid())
-      throw Error("--geometry: expected WxH, e.g. 1280x720, got '" + o.geometry + "'");
+      throw UsageError("--geometry: expected WxH, e.g. 1280x720, got '" + o.geometry + "'");
     ro.geometry = g;
   }
   const io::ConvertSummary s =

@@ -64,9 +64,11 @@ DetectInput openDetectInput(const DetectArgs& a) {
   ro.evt21_legacy = evt21ByteOrder(a.evt21_byte_order);
   if (fs::is_directory(a.recording)) {
     if (a.camera.empty())
-      throw Error(a.recording + ": a recording folder needs --camera (one of its event cameras)");
+      throw UsageError(a.recording +
+                       ": a recording folder needs --camera (one of its event cameras)");
     if (!a.geometry.empty())
-      throw Error("--geometry is for a bare event file; a recording's rig gives the sensor's size");
+      throw UsageError(
+          "--geometry is for a bare event file; a recording's rig gives the sensor's size");
     const sim::RecordingInfo info = sim::readRecordingInfo(a.recording, sim::FrameFiles::Optional);
     file = sim::eventFile(info, a.camera);
     const CameraModel& cam = info.rig.camera(a.camera);
@@ -78,7 +80,7 @@ DetectInput openDetectInput(const DetectArgs& a) {
     if (!a.geometry.empty()) {
       const SensorGeometry g = io::parseGeometry(a.geometry);
       if (!g.valid())
-        throw Error("--geometry: expected WxH, e.g. 1280x720, got '" + a.geometry + "'");
+        throw UsageError("--geometry: expected WxH, e.g. 1280x720, got '" + a.geometry + "'");
       ro.geometry = g;
     }
     in.camera = a.camera.empty() ? file.stem().string() : a.camera;

@@ -184,7 +184,7 @@ std::string shapeLine(double distance) {
 }
 
 void runSimVsReal(const SimVsRealArgs& a) {
-  if (a.samples < 1) throw Error("--samples must be at least 1");
+  if (a.samples < 1) throw UsageError("--samples must be at least 1");
   eval::SimCropOptions o;
   if (a.calibrated) o = eval::realCropsCalibration(o);
   if (!a.sensor_ranges.empty())
@@ -202,7 +202,8 @@ void runSimVsReal(const SimVsRealArgs& a) {
   if (a.plain_ball) o.look.ball_dots = false;
   if (a.speed_min_mps >= 0) o.speed_min_mps = a.speed_min_mps;
   if (a.speed_max_mps >= 0) o.speed_max_mps = a.speed_max_mps;
-  if (o.speed_max_mps < o.speed_min_mps) throw Error("--speed-max must not be below --speed-min");
+  if (o.speed_max_mps < o.speed_min_mps)
+    throw UsageError("--speed-max must not be below --speed-min");
   if (a.spin_max_rps >= 0) o.spin_max_rps = a.spin_max_rps;
   if (a.label_interval_ms >= 0)
     o.label_interval_us = TimeUs(std::llround(a.label_interval_ms * 1e3));

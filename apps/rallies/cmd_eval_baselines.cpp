@@ -112,7 +112,7 @@ std::vector<eval::AnswerAgreement> realCropsAgreement(
 
 void runEvalBaselines(const BaselinesArgs& a) {
   if (!a.real_crops_model.empty() && a.real_crops.empty())
-    throw Error("eval baselines: --real-crops-model needs --real-crops DIR");
+    throw UsageError("eval baselines: --real-crops-model needs --real-crops DIR");
   if (a.recordings.empty() && a.real_crops.empty())
     throw Error("eval baselines: give recordings, --real-crops DIR, or both");
   for (const auto& m : a.methods) (void)detect::makeBaseline(m, {64, 64});  // unknown: Error

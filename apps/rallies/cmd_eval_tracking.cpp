@@ -67,7 +67,7 @@ std::string nonDefaultOptions(const TrackingArgs& a) {
 }
 
 void run(const TrackingArgs& a) {
-  if (a.lab != "A" && a.lab != "B") throw Error("--lab must be A or B, got '" + a.lab + "'");
+  if (a.lab != "A" && a.lab != "B") throw UsageError("--lab must be A or B, got '" + a.lab + "'");
   const std::filesystem::path config_dir = RALLIES_CONFIG_DIR;
   eval::TrackingEvalConfig cfg;
   cfg.rig = loadRig(config_dir / (a.lab == "A" ? "lab_a.yaml" : "lab_b.yaml"));

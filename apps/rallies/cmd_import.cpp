@@ -291,7 +291,7 @@ void runImportFrames(FramesArgs a) {
               f.string(), mf == 0 ? std::string("not a PGM") : fmt::format("maxval {}", mf),
               images.front().string(), m));
       if (a.msb_aligned)
-        throw Error(
+        throw UsageError(
             "--msb-aligned needs --bit-depth: the PGM maxval gives the depth of the stored "
             "values, not of the values in their top bits");
     } else {

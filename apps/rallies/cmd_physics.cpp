@@ -135,13 +135,13 @@ void writeOverlay(const std::vector<io::MeasuredFlight>& flights, const physics:
 }
 
 void runFit(const FitArgs& a) {
-  if (a.trajectories.empty()) throw Error("--trajectories DIR is required");
+  if (a.trajectories.empty()) throw UsageError("--trajectories DIR is required");
   if (!a.fixed_spins && (a.fit_spin_rotation || a.fit_spin_yaw)) {
     throw Error(
         "--fit-spin-rotation and --fit-spin-yaw need --fixed-spins (a rotation of the "
         "measured spins' frame is only defined when the fit holds them fixed)");
   }
-  if (a.cross_validate == 1) throw Error("--cross-validate needs at least 2 folds (0 = off)");
+  if (a.cross_validate == 1) throw UsageError("--cross-validate needs at least 2 folds (0 = off)");
   auto flights = io::readSpinDoeTrajectories(a.trajectories);
   if (a.max_flights > 0 && std::size_t(a.max_flights) < flights.size()) {
     flights.resize(std::size_t(a.max_flights));

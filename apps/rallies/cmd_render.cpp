@@ -96,7 +96,8 @@ void finish(viz::Canvas& c, const std::string& caption, const RenderArgs& a, std
   const std::string det =
       a.detections.empty()
           ? std::string()
-          : drawDetection(c, nearestDetection(a.detections, a.camera, a.dir, t1, kMaxDetectionDtUs), t1);
+          : drawDetection(c, nearestDetection(a.detections, a.camera, a.dir, t1, kMaxDetectionDtUs),
+                          t1);
   c.text({10, 22}, caption + det, {220, 220, 220}, 0.55);
   c.savePng(a.png);
   std::cout << "wrote " << a.png << " (" << events << " events)" << det << "\n";
@@ -135,12 +136,12 @@ void runFile(const RenderArgs& a) {
 
 void run(const RenderArgs& a) {
   if (!std::filesystem::is_directory(a.dir)) return runFile(a);
-  if (a.camera.empty()) throw Error(a.dir + ": a recording folder needs --camera");
+  if (a.camera.empty()) throw UsageError(a.dir + ": a recording folder needs --camera");
   const auto info = sim::readRecordingInfo(a.dir);
   for (const auto& [name, f] : info.frame_files) {
     if (name != a.camera) continue;
     if (!a.detections.empty())
-      throw Error("--detections is for event cameras; " + name + " is a frame camera");
+      throw UsageError("--detections is for event cameras; " + name + " is a frame camera");
     return renderFrame(a, info, f);
   }
   std::filesystem::path file;

@@ -219,7 +219,7 @@ std::string toText(const ShowOptions& opt, const Rig& rig, const Coverage& cov, 
 
 void runShow(const ShowOptions& opt) {
   if (!(opt.step_m > 0.0) || !std::isfinite(opt.step_m)) {
-    throw Error(fmt::format("--step must be a positive number of metres, got {}", opt.step_m));
+    throw UsageError(fmt::format("--step must be a positive number of metres, got {}", opt.step_m));
   }
   if (!(opt.margin_px >= 0.0) || !std::isfinite(opt.margin_px)) {
     throw Error(

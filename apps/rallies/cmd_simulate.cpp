@@ -45,7 +45,7 @@ struct SimulateArgs {
 };
 
 void run(const SimulateArgs& a) {
-  if (a.lab != "A" && a.lab != "B") throw Error("--lab must be A or B, got '" + a.lab + "'");
+  if (a.lab != "A" && a.lab != "B") throw UsageError("--lab must be A or B, got '" + a.lab + "'");
   const std::filesystem::path config_dir = RALLIES_CONFIG_DIR;
   sim::RecordingConfig cfg;
   cfg.lab = a.lab[0];
@@ -63,7 +63,7 @@ void run(const SimulateArgs& a) {
   if (!a.light_dir.empty()) cfg.light_dir = Vec3(a.light_dir[0], a.light_dir[1], a.light_dir[2]);
   cfg.ambient = a.ambient;
   if (a.randomise_light && (cfg.light_dir || cfg.ambient))
-    throw Error("--randomise-light draws the light: it excludes --light-dir and --ambient");
+    throw UsageError("--randomise-light draws the light: it excludes --light-dir and --ambient");
   // VALUE or LOW HIGH: a fixed factor or the range one is drawn from per rally.
   const auto factorRange = [](const char* option, const std::vector<double>& given, double& lo,
                               double& hi) {
@@ -77,7 +77,7 @@ void run(const SimulateArgs& a) {
   factorRange("--ball-brightness", a.ball_brightness, cfg.ball_brightness_lo,
               cfg.ball_brightness_hi);
   if (!a.sensor_ranges.empty()) {
-    if (a.no_randomise) throw Error("--sensor-ranges and --no-randomise exclude each other");
+    if (a.no_randomise) throw UsageError("--sensor-ranges and --no-randomise exclude each other");
     cfg.ranges = sim::parseEventSensorRanges(config::Node::loadFile(a.sensor_ranges),
                                              sim::labSensorRanges(cfg.lab));
   }
@@ -97,7 +97,7 @@ void run(const SimulateArgs& a) {
   } else if (a.events == "both") {
     cfg.event_files = sim::EventFileKind::Both;
   } else {
-    throw Error("--events must be evt3 (or raw), hdf5 or both, got '" + a.events + "'");
+    throw UsageError("--events must be evt3 (or raw), hdf5 or both, got '" + a.events + "'");
   }
   if (a.raw_version == "evt3") {
     cfg.raw_version = sim::RawVersion::Evt3;
@@ -109,7 +109,7 @@ void run(const SimulateArgs& a) {
     cfg.raw_version = sim::RawVersion::Evt21Legacy;
   }
   if (cfg.raw_version != sim::RawVersion::Evt3 && cfg.event_files == sim::EventFileKind::Hdf5)
-    throw Error("--raw-version is for RAW files; --events hdf5 writes none");
+    throw UsageError("--raw-version is for RAW files; --events hdf5 writes none");
   Progress bar("simulate", double(a.rallies), !a.quiet);
   nlohmann::json j;
   j["out"] = a.out;

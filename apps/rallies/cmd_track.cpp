@@ -85,8 +85,7 @@ std::vector<BounceScore> predictedBounces(const std::vector<track::TrackPoint>& 
   };
   for (const auto& p : pts) {
     if (!predicts(p)) continue;
-    if (last && (p.segment != last->segment ||
-                 std::abs(p.bounce->t_s - last->bounce->t_s) > 0.05))
+    if (last && (p.segment != last->segment || std::abs(p.bounce->t_s - last->bounce->t_s) > 0.05))
       close();
     if (!last) group_start = p.t_s;
     last = p;
@@ -102,10 +101,11 @@ void drawTopView(const std::vector<track::TrackPoint>& pts, const std::vector<Bo
   viz::Canvas c(1000, 640);
   const viz::PlotFrame f(70, 50, 880, 520, -hx, hx, -hy, hy);
   f.drawAxes(c, "x (m, along the table)", "y (m)",
-             has_truth ? "measured track (grey), true bounces (black), predicted bounces (colour by "
-                     "horizon)"
-                   : "measured track (grey), bounces as last predicted (black), earlier "
-                     "predictions (colour by horizon)");
+             has_truth
+                 ? "measured track (grey), true bounces (black), predicted bounces (colour by "
+                   "horizon)"
+                 : "measured track (grey), bounces as last predicted (black), earlier "
+                   "predictions (colour by horizon)");
   c.rect(f.toPx(-table.length_m / 2, -table.width_m / 2),
          f.toPx(table.length_m / 2, table.width_m / 2), viz::colors::kBlue, 2);
   c.line(f.toPx(0, -table.width_m / 2 - 0.15), f.toPx(0, table.width_m / 2 + 0.15),
@@ -131,12 +131,14 @@ void drawTopView(const std::vector<track::TrackPoint>& pts, const std::vector<Bo
 
 void run(const TrackArgs& a) {
   if (a.recording.empty() == a.rig.empty())
-    throw Error(a.recording.empty()
-                    ? "give a recording folder or --rig RIG.yaml (the cameras' calibration)"
-                    : "give a recording folder or --rig, not both (a recording has its own rig)");
+    throw UsageError(
+        a.recording.empty()
+            ? "give a recording folder or --rig RIG.yaml (the cameras' calibration)"
+            : "give a recording folder or --rig, not both (a recording has its own rig)");
   const Rig rig = a.rig.empty() ? sim::readRecordingInfo(a.recording, sim::FrameFiles::Optional).rig
                                 : loadRig(a.rig);
-  if (a.detections.size() < 2) throw Error("--detections needs the files of at least two cameras");
+  if (a.detections.size() < 2)
+    throw UsageError("--detections needs the files of at least two cameras");
   std::vector<CameraModel> cams;
   std::map<TimeUs, std::vector<track::CameraDetection>> by_time;
   std::string first_id, first_file;  // the first file naming its recording
@@ -159,9 +161,10 @@ void run(const TrackArgs& a) {
         first_id = cd.recording_id;
         first_file = file;
       } else if (cd.recording_id != first_id) {
-        throw Error(fmt::format("{} and {} are detections of different recordings (recording_id "
-                                "{} and {})",
-                                first_file, file, first_id, cd.recording_id));
+        throw Error(
+            fmt::format("{} and {} are detections of different recordings (recording_id "
+                        "{} and {})",
+                        first_file, file, first_id, cd.recording_id));
       }
     }
     const CameraModel& cm = cams.back();
@@ -173,10 +176,11 @@ void run(const TrackArgs& a) {
         period_us = cd.period_us;
         period_file = file;
       } else if (cd.period_us != period_us) {
-        throw Error(fmt::format("{} has a window every {} us, {} every {} us: the cameras' "
-                                "detections are grouped by time, so give every camera the same "
-                                "rallies detect --period-us",
-                                period_file, period_us, file, cd.period_us));
+        throw Error(
+            fmt::format("{} has a window every {} us, {} every {} us: the cameras' "
+                        "detections are grouped by time, so give every camera the same "
+                        "rallies detect --period-us",
+                        period_file, period_us, file, cd.period_us));
       }
     }
     fewest = std::min(fewest, cd.detections.size());

@@ -32,7 +32,7 @@ namespace {
 detect::LabelSource parseLabels(const std::string& s) {
   if (s == "pipeline") return detect::LabelSource::Pipeline;
   if (s == "truth") return detect::LabelSource::Truth;
-  throw Error("--labels must be pipeline or truth, got '" + s + "'");
+  throw UsageError("--labels must be pipeline or truth, got '" + s + "'");
 }
 
 // rallies model info: the archive check, the description each model carries, and the training
@@ -141,15 +141,16 @@ struct TrainArgs {
 };
 
 void runTrain(const TrainArgs& a) {
-  if (a.out.empty()) throw Error("--out is required");
+  if (a.out.empty()) throw UsageError("--out is required");
   if (std::filesystem::is_directory(a.out))
-    throw Error("--out " + a.out + " is a folder: give the model file's name (e.g. " +
-                (std::filesystem::path(a.out) / "model.pt").string() + ")");
+    throw UsageError("--out " + a.out + " is a folder: give the model file's name (e.g. " +
+                     (std::filesystem::path(a.out) / "model.pt").string() + ")");
   detect::ModelConfig mc;
   mc.width = a.width;
   if (!a.init.empty()) {
     if (a.resume)
-      throw Error("--init and --resume exclude each other (a resumed run has its own weights)");
+      throw UsageError(
+          "--init and --resume exclude each other (a resumed run has its own weights)");
     // The network is the starting model's.
     const detect::Detector base{fs::path(a.init)};
     mc.width = base.config().width;
@@ -160,11 +161,12 @@ void runTrain(const TrainArgs& a) {
   const auto t_load = std::chrono::steady_clock::now();
   if (a.sim_crops > 0) {
     if (a.polarity_swap > 0.0)
-      throw Error("--polarity-swap needs the 2-channel surface; --sim-crops has one channel");
+      throw UsageError("--polarity-swap needs the 2-channel surface; --sim-crops has one channel");
     if (a.half_ball_dropout > 0.0)
-      throw Error("--half-ball-dropout is for recordings' windows; --sim-crops renders its own");
+      throw UsageError(
+          "--half-ball-dropout is for recordings' windows; --sim-crops renders its own");
     if (a.legacy_flip_labels)
-      throw Error(
+      throw UsageError(
           "--legacy-flip-labels is for recording labels; the simulated crops' labels are in the "
           "index convention already");
     // The real crops' representation: 1 ms binary occupancy, 64 x 64, one channel.
@@ -222,17 +224,17 @@ void runTrain(const TrainArgs& a) {
     aug.p_flip_x = aug.p_flip_y = 0.5;
     source = std::make_unique<detect::ImageSamples>(mc.input, std::move(items), 10, aug);
   } else {
-    if (a.plain_ball) throw Error("--plain-ball is for --sim-crops");
+    if (a.plain_ball) throw UsageError("--plain-ball is for --sim-crops");
     if (a.interior_thinning > 0.0)
-      throw Error(
+      throw UsageError(
           "--interior-thinning is for --sim-crops (the simulated real-crop representation)");
     if (!a.sensor_ranges.empty())
-      throw Error(
+      throw UsageError(
           "--sensor-ranges is for --sim-crops; recordings were simulated with their own "
           "sensor draws");
     if (a.data.empty()) throw Error("train: give recordings or data-set folders (or --sim-crops)");
     if (a.crop <= 0 || a.crop % 16 != 0)
-      throw Error("--crop must be a positive multiple of 16, got " + std::to_string(a.crop));
+      throw UsageError("--crop must be a positive multiple of 16, got " + std::to_string(a.crop));
     mc.input.width_px = mc.input.height_px = a.crop;
     const auto recs = expandRecordings(a.data);
     std::vector<detect::CameraData> cams;
@@ -241,15 +243,13 @@ void runTrain(const TrainArgs& a) {
       auto c = detect::loadRecordingCameras(r, parseLabels(a.labels), a.cameras);
       nlohmann::json cj = nlohmann::json::array();
       for (const auto& cam : c) cj.push_back(cam.camera);
-      data["recordings"].push_back({{"path", r.string()},
-                                    {"lab", info.lab},
-                                    {"preset", info.preset.empty() ? nlohmann::json(nullptr)
-                                                                   : nlohmann::json(info.preset)},
-                                    {"seed", info.has_seed ? nlohmann::json(info.seed)
-                                                           : nlohmann::json(nullptr)},
-                                    {"rally", info.has_seed ? nlohmann::json(info.rally_index)
-                                                            : nlohmann::json(nullptr)},
-                                    {"cameras", cj}});
+      data["recordings"].push_back(
+          {{"path", r.string()},
+           {"lab", info.lab},
+           {"preset", info.preset.empty() ? nlohmann::json(nullptr) : nlohmann::json(info.preset)},
+           {"seed", info.has_seed ? nlohmann::json(info.seed) : nlohmann::json(nullptr)},
+           {"rally", info.has_seed ? nlohmann::json(info.rally_index) : nlohmann::json(nullptr)},
+           {"cameras", cj}});
       for (auto& cam : c) {
         if (a.crop > cam.width_px || a.crop > cam.height_px)
           throw Error(fmt::format("--crop {} is larger than camera {}'s {}x{} sensor in {}", a.crop,

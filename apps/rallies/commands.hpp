@@ -7,7 +7,17 @@
 
 #include <CLI/CLI.hpp>
 
+#include "rallies/core/error.hpp"
+
 namespace rallies::cli {
+
+/// A mistake on the command line found after parsing (options that exclude each other, a value
+/// the parser's checks cannot judge): exit status 2, as the parser's own errors, where bad files
+/// and configs give 1.
+class UsageError : public Error {
+ public:
+  using Error::Error;
+};
 
 /// A file name ending in .png (checked when the command line is read, before any work).
 inline const CLI::Validator& pngName() {

@@ -94,6 +94,9 @@ int main(int argc, char** argv) {
     // A mistake on the command line: one line like every other error, and exit status 2.
     std::fprintf(stderr, "error: %s (--help lists the options)\n", e.what());
     return 2;
+  } catch (const rallies::cli::UsageError& e) {
+    std::fprintf(stderr, "error: %s (--help lists the options)\n", e.what());
+    return 2;
   } catch (const rallies::Error& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 1;

@@ -107,10 +107,10 @@ void checkDetectionsOfRecording(const DetectionsFile& d, const std::string& file
   if (!d.recording_id.empty()) {
     const std::string id = sim::recordingId(recording);
     if (d.recording_id != id)
-      throw Error(fmt::format(
-          "{}: detections of another recording than {} (its recording_id is {}, the "
-          "recording's {}): run rallies detect on {}",
-          file, recording.string(), d.recording_id, id, recording.string()));
+      throw Error(
+          fmt::format("{}: detections of another recording than {} (its recording_id is {}, the "
+                      "recording's {}): run rallies detect on {}",
+                      file, recording.string(), d.recording_id, id, recording.string()));
   }
   if (d.detections.empty()) return;
   const sim::RecordingInfo info = sim::readRecordingInfo(recording, sim::FrameFiles::Optional);

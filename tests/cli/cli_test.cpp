@@ -202,6 +202,15 @@ TEST_F(Cli, UnknownCommandsAndOptionsFailWithAMessage) {
     EXPECT_EQ(r.err.rfind("error: ", 0), 0U) << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
     EXPECT_EQ(run({"nosuch"}).rc, 2);  // an unknown command too
+    // Mistakes found after parsing: options that exclude each other, a value out of its set.
+    EXPECT_EQ(run({"simulate", "--lab", "C", "--out", (dir_ / "x").string()}).rc, 2);
+    const fs::path d = dir_ / "d.json";
+    std::ofstream(d) << "{}";
+    const std::string lab = (fs::path(RALLIES_SOURCE_DIR) / "configs/lab_a.yaml").string();
+    EXPECT_EQ(run({"track", "--rig", lab, "--detections", d.string()}).rc, 2);
+    EXPECT_EQ(run({"train", "--sim-crops", "10", "--plain-ball"}).rc, 2);  // no --out
+    // A bad file: 1.
+    EXPECT_EQ(run({"track", "--rig", d.string(), "--detections", d.string(), d.string()}).rc, 1);
   }
   // A picture's name is checked before any work is done.
   fails({"physics", "fit", "--trajectories", dir_.string(), "--png", "fit"},
@@ -885,9 +894,9 @@ TEST_F(Cli, TrackScoresALaunchedBallAndPredictsItsBounceWithoutTruth) {
   const json& pb = without["predicted_bounces"][0];
   const Vec3 p_true = truth.front().p_m;
   EXPECT_NEAR(pb["t_s"].get<double>(), double(truth.front().t_us) * 1e-6, 0.003);
-  EXPECT_LT(std::hypot(pb["p_m"][0].get<double>() - p_true.x(),
-                       pb["p_m"][1].get<double>() - p_true.y()),
-            0.02);
+  EXPECT_LT(
+      std::hypot(pb["p_m"][0].get<double>() - p_true.x(), pb["p_m"][1].get<double>() - p_true.y()),
+      0.02);
   EXPECT_TRUE(pb["predictions"][0].contains("p_m"));
   // Every step's estimate is of its own time: the JSON's steps move on.
   const json& steps = without["track"];
