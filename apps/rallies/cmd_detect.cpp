@@ -151,8 +151,13 @@ void runDetect(const DetectArgs& a) {
   std::cout << fmt::format("{} windows ({} full frame), {} with a ball, {:.1f} ms per window\n",
                            windows, full, found.size(),
                            windows ? 1e3 * infer_s / double(windows) : 0.0);
+  // A sample of about ten rows, evenly spread; --json gives them all.
+  const std::size_t step = std::max<std::size_t>(1, found.size() / 10);
+  if (step > 1)
+    std::cout << fmt::format("every {}th detection of {} (--json lists them all):\n", step,
+                             found.size());
   Table t({"t (us)", "x (px)", "y (px)", "r (px)", "v (px/ms)", "confidence"});
-  for (std::size_t i = 0; i < found.size(); i += std::max<std::size_t>(1, found.size() / 10)) {
+  for (std::size_t i = 0; i < found.size(); i += step) {
     const auto& d = found[i];
     t.row({std::to_string(d.t_us), fmt::format("{:.1f}", d.x_px), fmt::format("{:.1f}", d.y_px),
            fmt::format("{:.1f}", d.r_px),

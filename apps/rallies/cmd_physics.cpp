@@ -358,7 +358,7 @@ void addPhysicsCommand(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::Range(1, 64));
   fit->add_option("--max-flights", args->max_flights, "Use only the first N flights (0 = all)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(nonNegative());
   fit->add_option("--max-iterations", args->max_iterations, "Solver iterations per fit")
       ->check(CLI::Range(1, 10000));
   fit->add_flag("--quiet", args->quiet, "No progress output");
@@ -370,19 +370,19 @@ void addPhysicsCommand(CLI::App& app) {
                   "Evaluation: refine each flight's spin on its pre-bounce part with the measured "
                   "spin as a prior of this sigma (rad/s); 0 = use the measured spin as it is")
       ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+      ->check(nonNegative());
   fit->add_flag("--fixed-spins", args->fixed_spins,
                 "Fit: hold each flight's measured spin fixed (default: refine it, with the "
                 "measured spin as a prior of --fit-spin-prior)");
   fit->add_option("--fit-spin-prior", args->fit_spin_prior,
                   "Fit: sigma (rad/s) of the measured spin as a prior on each flight's spin")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(nonNegative(true));
   fit->add_option("--along-spin-prior", args->along_spin_prior,
                   "Sigma (rad/s) of both priors for the spin component along the flight's "
                   "horizontal direction, which no pre-bounce flight shows; 0 = as the others")
       ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+      ->check(nonNegative());
   fit->add_option("--cross-validate", args->cross_validate,
                   "Also evaluate each flight with constants fitted without it (K folds; 0 = off)")
       ->check(CLI::Range(0, 20));

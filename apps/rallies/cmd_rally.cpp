@@ -1,5 +1,6 @@
 // rallies rally: generates rallies from a preset and reports their shots.
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <string>
 
@@ -70,6 +71,9 @@ std::string summaryText(const sim::RallySummary& s) {
 }
 
 void runRally(const RallyArgs& a) {
+  if (a.rallies > 0 && a.first > std::numeric_limits<std::size_t>::max() - (a.rallies - 1))
+    throw UsageError(fmt::format("--first {} with --rallies {} runs past the largest rally index",
+                                 a.first, a.rallies));
   const auto preset_file = sim::resolvePreset(a.preset, RALLIES_CONFIG_DIR);
   const sim::RallyPreset preset = sim::loadPreset(preset_file);
   const physics::Environment env =

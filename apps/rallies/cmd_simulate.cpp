@@ -2,6 +2,7 @@
 #include <fmt/format.h>
 
 #include <iostream>
+#include <limits>
 #include <optional>
 
 #include "commands.hpp"
@@ -45,6 +46,9 @@ struct SimulateArgs {
 };
 
 void run(const SimulateArgs& a) {
+  if (a.rallies > 0 && a.first > std::numeric_limits<std::size_t>::max() - (a.rallies - 1))
+    throw UsageError(fmt::format("--first {} with --rallies {} runs past the largest rally index",
+                                 a.first, a.rallies));
   if (a.lab != "A" && a.lab != "B") throw UsageError("--lab must be A or B, got '" + a.lab + "'");
   const std::filesystem::path config_dir = RALLIES_CONFIG_DIR;
   sim::RecordingConfig cfg;
@@ -113,7 +117,7 @@ void run(const SimulateArgs& a) {
   Progress bar("simulate", double(a.rallies), !a.quiet);
   nlohmann::json j;
   j["out"] = a.out;
-  Table table({"recording", "duration (s)", "shots", "max speed (m/s)", "events (M)",
+  Table table({"recording", "duration (s)", "shots", "max shot speed (m/s)", "events (M)",
                "mean rate (Mev/s per camera)", "wall (s)"});
   for (std::size_t k = 0; k < a.rallies; ++k) {
     cfg.rally_index = a.first + k;
@@ -134,7 +138,7 @@ void run(const SimulateArgs& a) {
                                {"rally", cfg.rally_index},
                                {"duration_s", s.duration_s},
                                {"shots", s.shots},
-                               {"max_speed_mps", s.max_speed_mps},
+                               {"max_shot_speed_mps", s.max_speed_mps},
                                {"max_spin_rps", s.max_spin_rps},
                                {"cameras", cams},
                                {"wall_s", s.wall_s}});
@@ -185,7 +189,7 @@ void addSimulateCommand(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--max-duration", a->max_duration_s,
                 "Cut each rally after this many seconds (0: the whole rally)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(nonNegative());
   c->add_flag("--frames", a->frames,
               "Also simulate the frame cameras (Bayer frames at the 200 Hz trigger; slow)");
   c->add_option("--frame-cameras", a->frame_cameras,

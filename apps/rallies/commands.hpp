@@ -3,6 +3,7 @@
 // app and sets its callback; errors are thrown as rallies::Error and reported by main.
 #include <cctype>
 #include <optional>
+#include <stdexcept>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -42,6 +43,23 @@ inline const CLI::Validator& wholeNumber() {
       },
       "UINT");
   return v;
+}
+
+/// A number >= 0 (or > 0 with `strict`), with a message that says so (CLI11's own names its
+/// range's upper end, the largest double, in 300 digits).
+inline CLI::Validator nonNegative(bool strict = false) {
+  return CLI::Validator(
+      [strict](std::string& text) -> std::string {
+        try {
+          std::size_t used = 0;
+          const double v = std::stod(text, &used);
+          if (used == text.size() && (strict ? v > 0 : v >= 0)) return "";
+        } catch (const std::exception&) {
+        }
+        return std::string("expected a number ") + (strict ? "> 0" : ">= 0") + ", got '" + text +
+               "'";
+      },
+      strict ? "POSITIVE" : "NONNEGATIVE");
 }
 
 void addRigCommand(CLI::App& app);
