@@ -137,6 +137,14 @@ TEST(ConfigNode, ParseAndLoadErrors) {
   const Node n = Node::loadFile(file);
   EXPECT_EQ(n["x"].asInt(), 1);
   expectError([&] { (void)n["y"].asDouble(); }, {file.string() + ":2:", "y:"});
+  // A file of nothing (or white space) is refused; a comment or {} gives the defaults.
+  const auto blank = tmp / "blank.yaml";
+  std::ofstream(blank) << " \n\n";
+  expectError([&] { (void)Node::loadFile(blank); }, {"blank.yaml' is empty"});
+  std::ofstream(blank) << "# the defaults\n";
+  EXPECT_FALSE(Node::loadFile(blank).has("x"));
+  std::ofstream(blank) << "{}\n";
+  EXPECT_FALSE(Node::loadFile(blank).has("x"));
 }
 
 }  // namespace

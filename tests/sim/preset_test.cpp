@@ -47,6 +47,8 @@ TEST(Preset, ParsesValues) {
       "x.yaml");
   EXPECT_EQ(p.players[0], PlayerKind::Robot);
   EXPECT_EQ(p.max_shots, 7);
+  // Without a name, the file's.
+  EXPECT_EQ(parsePreset("max_shots: 3\n", "presets/my_drill.yaml").name, "my_drill");
   EXPECT_DOUBLE_EQ(p.shots.speed_mps.min, 10);
   EXPECT_DOUBLE_EQ(p.shots.spin_mix.backspin, 0);  // unlisted kinds get no weight
   EXPECT_DOUBLE_EQ(p.outcomes.net, 0.1);

@@ -17,7 +17,13 @@ std::string readTextFile(const std::filesystem::path& file, const std::string& w
   if (!in) throw Error("cannot read " + what + " '" + file.string() + "'");
   std::stringstream ss;
   ss << in.rdbuf();
-  return ss.str();
+  std::string text = ss.str();
+  // A file of nothing at all is a mistake (a failed write, the wrong file), not a choice of the
+  // defaults, which `{}` or a comment states.
+  if (text.find_first_not_of(" \t\r\n") == std::string::npos)
+    throw Error(what + " '" + file.string() +
+                "' is empty: write its settings, or {} (or a comment) for the defaults");
+  return text;
 }
 
 Node Node::loadFile(const std::filesystem::path& file) {

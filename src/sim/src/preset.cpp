@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <vector>
@@ -232,7 +233,8 @@ RallyPreset parsePreset(const std::string& yaml_text, const std::string& source)
   root.allowKeys({"name", "description", "players", "show_players", "background_people",
                   "max_shots", "shots", "serve", "outcomes", "cannon"});
   RallyPreset p;
-  p.name = root.string("name", "");
+  // Unnamed: the file's name without its extension.
+  p.name = root.string("name", std::filesystem::path(source).stem().string());
   p.description = root.string("description", "");
   if (const auto pl = root.get("players")) {
     pl->allowKeys({"a", "b"});

@@ -69,7 +69,9 @@ class Node {
   std::string source_;
 };
 
-/// The whole text of a file; throws Error "cannot read <what> '<file>'" when it cannot be read.
+/// The whole text of a file; throws Error "cannot read <what> '<file>'" when it cannot be read,
+/// and one naming it when it holds nothing but white space (a comment, or `{}`, is a choice of the
+/// defaults; nothing at all is taken for a mistake).
 std::string readTextFile(const std::filesystem::path& file, const std::string& what);
 
 /// Checks that `value` lies in [lo, hi]; else fails on `node` naming `what`.
