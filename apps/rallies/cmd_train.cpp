@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <thread>
 
 #include "commands.hpp"
@@ -36,16 +37,32 @@ detect::LabelSource parseLabels(const std::string& s) {
 }
 
 // rallies model info: the archive check, the description each model carries, and the training
-// report (M.pt.json) where one lies beside it.
+// report (M.pt.json) where one lies beside it. Every file is described; a damaged one gets its
+// error in its row, and the command fails at the end.
 void runModelInfo(const std::vector<fs::path>& models, bool as_json) {
   nlohmann::json out = nlohmann::json::array();
   Table t({"model", "size (kB)", "entries", "width", "parameters", "input", "anchor radii (px)",
            "steps (report)", "wall (s, report)"});
+  std::size_t bad = 0;
   for (const fs::path& file : models) {
-    const io::ZipCheck check = io::checkZipArchive(file);
-    const detect::Detector d(file);
-    const detect::ModelConfig& c = d.config();
-    const char* decay = c.input.decay == repr::Decay::Linear ? "linear" : "exponential";
+    io::ZipCheck check;
+    std::optional<detect::Detector> d;
+    try {
+      check = io::checkZipArchive(file);
+      d.emplace(file);
+    } catch (const Error& e) {
+      ++bad;
+      out.push_back({{"model", file.string()}, {"error", e.what()}});
+      t.row(
+          {file.filename().string(), "-", "damaged or not a model", "-", "-", "-", "-", "-", "-"});
+      std::cerr << "error: " << e.what() << "\n";
+      continue;
+    }
+    const detect::ModelConfig& c = d->config();
+    // One channel: the binary occupancy of the real crops (no time decay).
+    const char* decay = c.input.channels == 1                  ? "binary"
+                        : c.input.decay == repr::Decay::Linear ? "linear"
+                                                               : "exponential";
     nlohmann::json j = {{"model", file.string()},
                         {"bytes", fs::file_size(file)},
                         {"archive_entries", check.entries},
@@ -65,14 +82,38 @@ void runModelInfo(const std::vector<fs::path>& models, bool as_json) {
     const fs::path report_file = file.string() + ".json";
     std::string steps = "-", wall = "-";
     if (fs::is_regular_file(report_file)) {
-      const nlohmann::json r = readJsonFile(report_file.string());
-      nlohmann::json brief = {{"file", report_file.string()}};
-      for (const char* key : {"command", "steps", "seed", "wall_s", "threads"})
-        brief[key] = r.contains(key) ? r[key] : nlohmann::json(nullptr);
-      if (r.contains("steps") && r["steps"].is_number()) steps = r["steps"].dump();
-      if (r.contains("wall_s") && r["wall_s"].is_number())
-        wall = fmt::format("{:.0f}", r["wall_s"].get<double>());
-      j["report"] = brief;
+      // A report that cannot be read, or of another model (its name or its size differ), is
+      // named as such: the model itself is fine.
+      try {
+        const nlohmann::json r = readJsonFile(report_file.string());
+        nlohmann::json brief = {{"file", report_file.string()}};
+        for (const char* key : {"command", "steps", "seed", "wall_s", "threads", "averaged"})
+          brief[key] = r.contains(key) ? r[key] : nlohmann::json(nullptr);
+        const bool named = r.contains("model") && r["model"].is_string() &&
+                           fs::path(r["model"].get<std::string>()).filename() == file.filename();
+        const bool sized =
+            r.contains("parameters") && r["parameters"].is_number_integer() &&
+            r["parameters"].get<std::int64_t>() == std::int64_t(detect::parameterCount(c));
+        brief["of_this_model"] = named && sized;
+        if (!(named && sized)) {
+          steps = "? (report of another model)";
+          std::cerr << fmt::format(
+              "warning: {} does not describe {} (it names {}, {} parameters)\n",
+              report_file.string(), file.string(), r.value("model", std::string("no model")),
+              r.contains("parameters") ? r["parameters"].dump() : std::string("no count of"));
+        } else {
+          if (r.contains("steps") && r["steps"].is_number()) steps = r["steps"].dump();
+          if (r.contains("averaged") && r["averaged"].is_array())
+            steps = fmt::format("average of {}", r["averaged"].size());
+          if (r.contains("wall_s") && r["wall_s"].is_number())
+            wall = fmt::format("{:.0f}", r["wall_s"].get<double>());
+        }
+        j["report"] = brief;
+      } catch (const Error& e) {
+        std::cerr << "warning: " << e.what() << "\n";
+        j["report"] = {{"file", report_file.string()}, {"error", e.what()}};
+        steps = "? (unreadable report)";
+      }
     }
     t.row({file.filename().string(), fmt::format("{:.0f}", double(fs::file_size(file)) / 1e3),
            fmt::format("{} (CRC-32 ok)", check.entries), fmt::format("{:g}", c.width),
@@ -89,6 +130,9 @@ void runModelInfo(const std::vector<fs::path>& models, bool as_json) {
   } else {
     std::cout << t.str();
   }
+  if (bad > 0)
+    throw Error(fmt::format("{} of the {} files {} not a readable model", bad, models.size(),
+                            bad == 1 ? "is" : "are"));
 }
 
 std::string commandLine(int argc, const char* const* argv) {
@@ -140,7 +184,7 @@ struct TrainArgs {
   std::string command;
 };
 
-void runTrain(const TrainArgs& a) {
+void runTrain(const TrainArgs& a, bool width_given) {
   if (a.out.empty()) throw UsageError("--out is required");
   if (std::filesystem::is_directory(a.out))
     throw UsageError("--out " + a.out + " is a folder: give the model file's name (e.g. " +
@@ -153,6 +197,9 @@ void runTrain(const TrainArgs& a) {
           "--init and --resume exclude each other (a resumed run has its own weights)");
     // The network is the starting model's.
     const detect::Detector base{fs::path(a.init)};
+    if (width_given && std::abs(a.width - base.config().width) > 1e-12)
+      throw UsageError(fmt::format("--width {:g}: --init {} is a network of width {:g}", a.width,
+                                   a.init, base.config().width));
     mc.width = base.config().width;
     mc.heads = base.config().heads;
   }
@@ -160,6 +207,11 @@ void runTrain(const TrainArgs& a) {
   nlohmann::json data;
   const auto t_load = std::chrono::steady_clock::now();
   if (a.sim_crops > 0) {
+    if (!a.data.empty())
+      throw UsageError("--sim-crops trains on simulated crops: it excludes recordings (" +
+                       a.data.front() + ")");
+    if (!a.cameras.empty()) throw UsageError("--cameras is for recordings, not --sim-crops");
+    if (a.labels != "pipeline") throw UsageError("--labels is for recordings, not --sim-crops");
     if (a.polarity_swap > 0.0)
       throw UsageError("--polarity-swap needs the 2-channel surface; --sim-crops has one channel");
     if (a.half_ball_dropout > 0.0)
@@ -232,7 +284,8 @@ void runTrain(const TrainArgs& a) {
       throw UsageError(
           "--sensor-ranges is for --sim-crops; recordings were simulated with their own "
           "sensor draws");
-    if (a.data.empty()) throw Error("train: give recordings or data-set folders (or --sim-crops)");
+    if (a.data.empty())
+      throw UsageError("train: give recordings or data-set folders (or --sim-crops N, N > 0)");
     if (a.crop <= 0 || a.crop % 16 != 0)
       throw UsageError("--crop must be a positive multiple of 16, got " + std::to_string(a.crop));
     mc.input.width_px = mc.input.height_px = a.crop;
@@ -316,6 +369,12 @@ void runTrain(const TrainArgs& a) {
                             p.loss.radius, p.loss.velocity));
   });
   if (bar) bar->finish();
+  if (res.steps == res.first_step) {
+    // A resumed training already at its end: the model and its report stay as they are.
+    std::cout << fmt::format("{} is already trained to step {}: nothing to do ({}.json kept)\n",
+                             a.out, res.steps, a.out);
+    return;
+  }
   nlohmann::json j{{"command", a.command},
                    {"model", a.out},
                    {"width", mc.width},
@@ -358,10 +417,15 @@ void addTrainCommands(CLI::App& app, int argc, const char* const* argv) {
   ta->command = commandLine(argc, argv);
   auto* tr = app.add_subcommand("train", "Train the ball detector (LibTorch, CPU)");
   tr->add_option("data", ta->data, "Recordings or data-set folders (labelled: rallies label)");
-  tr->add_option("--out", ta->out, "Model file to write (checkpoints go there too)")->required();
-  tr->add_option("--width", ta->width, "Width multiplier (1: the paper's network)")
-      ->check(CLI::Range(0.05, 2.0))
-      ->capture_default_str();
+  tr->add_option("--out", ta->out,
+                 "Model file to write; its checkpoints are OUT (the weights), OUT.state and "
+                 "OUT.optim, its report OUT.json")
+      ->required();
+  auto* width_opt = tr->add_option("--width", ta->width,
+                                   "Width multiplier (1: the paper's network; with --init or "
+                                   "--resume the model's)")
+                        ->check(CLI::Range(0.05, 2.0))
+                        ->capture_default_str();
   tr->add_option("--crop", ta->crop, "Training crop size (px, multiple of 16)")
       ->check(CLI::Range(16, 1024))
       ->capture_default_str();
@@ -388,7 +452,8 @@ void addTrainCommands(CLI::App& app, int argc, const char* const* argv) {
       ->capture_default_str();
   tr->add_option("--cameras", ta->cameras, "Only these event cameras");
   tr->add_option("--label-stride", ta->label_stride, "Use every n-th 1 kHz label")
-      ->check(CLI::Range(1, 1000));
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
   tr->add_option("--negatives", ta->negatives,
                  "Share of negative crops (centred on events away from the ball)")
       ->check(CLI::Range(0.0, 0.8))
@@ -405,13 +470,16 @@ void addTrainCommands(CLI::App& app, int argc, const char* const* argv) {
   tr->add_flag("--legacy-flip-labels", ta->legacy_flip_labels,
                "Mirror and zoom the labels of flipped and zoomed crops as the shipped surface "
                "model was trained (about (W - 1) / 2: 1 px off along a mirrored axis)");
-  tr->add_flag("--resume", ta->resume, "Continue from the checkpoint at --out");
+  tr->add_flag("--resume", ta->resume,
+               "Continue from the checkpoint at --out (the model, OUT.state and OUT.optim)");
   tr->add_option("--init", ta->init,
                  "Fine-tune: start from this model's weights and network (its width), with a "
                  "fresh optimiser and every loss term at full weight")
       ->check(CLI::ExistingFile);
-  tr->add_option("--checkpoint-every", ta->checkpoint_every, "Steps between checkpoints")
-      ->check(CLI::Range(0, 100000000));
+  tr->add_option("--checkpoint-every", ta->checkpoint_every,
+                 "Steps between checkpoints (0: only at the end)")
+      ->check(CLI::Range(0, 100000000))
+      ->capture_default_str();
   tr->add_option("--sim-crops", ta->sim_crops,
                  "Train on this many simulated crops of the real crops' representation (1 ms "
                  "binary occupancy, 64 x 64) instead of recordings")
@@ -435,7 +503,7 @@ void addTrainCommands(CLI::App& app, int argc, const char* const* argv) {
       ->check(CLI::ExistingFile);
   tr->add_flag("--json", ta->json, "Print the training report as JSON");
   tr->add_flag("--quiet", ta->quiet, "No progress output");
-  tr->callback([ta] { runTrain(*ta); });
+  tr->callback([ta, width_opt] { runTrain(*ta, width_opt->count() > 0); });
 
   struct AverageArgs {
     std::vector<fs::path> models;
@@ -450,10 +518,21 @@ void addTrainCommands(CLI::App& app, int argc, const char* const* argv) {
       ->required()
       ->check(CLI::ExistingFile);
   avg->add_option("--out", aa->out, "Model file to write")->required();
-  avg->callback([aa] {
+  avg->callback([aa, command = ta->command] {
+    if (fs::is_directory(aa->out))
+      throw UsageError("--out " + aa->out.string() + " is a folder: give the model file's name");
     const detect::Detector m = detect::Detector::average(aa->models);
     m.save(aa->out);
-    std::cerr << fmt::format("model average: {} models -> {}\n", aa->models.size(),
+    // Its report: what it averages (a report of an earlier model of that name would describe
+    // another model).
+    nlohmann::json r{{"command", command},
+                     {"model", aa->out.string()},
+                     {"parameters", detect::parameterCount(m.config())},
+                     {"averaged", nlohmann::json::array()}};
+    for (const auto& f : aa->models) r["averaged"].push_back(f.string());
+    emitJson(r, aa->out.string() + ".json");
+    std::cerr << fmt::format("model average: {} model{} -> {} (report {}.json)\n",
+                             aa->models.size(), aa->models.size() == 1 ? "" : "s", aa->out.string(),
                              aa->out.string());
   });
 

@@ -268,6 +268,13 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   fails({"train", (dir_ / "s").string(), "--out", (dir_ / "m.pt").string(), "--resume", "--init",
          (kModels / "ball_w025.pt").string()},
         "--init and --resume");
+  fails({"train", (dir_ / "s").string(), "--sim-crops", "10", "--out", (dir_ / "m.pt").string()},
+        "--sim-crops trains on simulated crops: it excludes recordings");
+  fails({"train", "--sim-crops", "10", "--labels", "truth", "--out", (dir_ / "m.pt").string()},
+        "--labels is for recordings");
+  fails({"train", "--sim-crops", "10", "--resume", "--quiet", "--out", (dir_ / "m.pt").string()},
+        "nothing to resume");
+  EXPECT_FALSE(fs::exists(dir_ / "m.pt"));
   fails({"train", "--sim-crops", "10", "--polarity-swap", "0.5", "--out", (dir_ / "m.pt").string()},
         "--polarity-swap needs the 2-channel surface");
   fails({"train", "--sim-crops", "10", "--legacy-flip-labels", "--out", (dir_ / "m.pt").string()},
@@ -786,6 +793,35 @@ TEST_F(Cli, ModelInfoDescribesAndChecksModels) {
   const fs::path bad = dir_ / "flipped.pt";
   std::ofstream(bad, std::ios::binary).write(bytes.data(), std::streamsize(bytes.size()));
   fails({"model", "info", bad.string()}, "flipped.pt: damaged archive: entry 'ball_w025.pt/data/");
+  {
+    // Several files: each described, the damaged one named, and the command fails.
+    const Result r = run({"model", "info", bad.string(), ball.string()});
+    EXPECT_EQ(r.rc, 1);
+    EXPECT_NE(r.out.find("ball_w025.pt"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("damaged or not a model"), std::string::npos) << r.out;
+    EXPECT_NE(r.err.find("1 of the 2 files is not a readable model"), std::string::npos) << r.err;
+  }
+  {
+    // An average gets its own report; a report of another model beside a file is named as such.
+    const fs::path avg = dir_ / "avg.pt";
+    std::ofstream(avg.string() + ".json") << slurp(crops.string() + ".json");  // a stale one
+    ok({"model", "average", ball.string(), "--out", avg.string()});
+    const json rep = json::parse(slurp(avg.string() + ".json"));
+    EXPECT_EQ(rep["averaged"], json::array({ball.string()}));
+    const json info = json::parse(ok({"model", "info", avg.string(), "--json"}));
+    EXPECT_TRUE(info[0]["report"]["of_this_model"].get<bool>());
+    EXPECT_EQ(info[0]["report"]["averaged"].size(), 1u);
+    const fs::path copy = dir_ / "copy.pt";
+    fs::copy_file(ball, copy);
+    std::ofstream(copy.string() + ".json") << slurp(crops.string() + ".json");
+    const Result r = run({"model", "info", copy.string(), "--json"});
+    EXPECT_EQ(r.rc, 0) << r.err;
+    EXPECT_FALSE(json::parse(r.out)[0]["report"]["of_this_model"].get<bool>());
+    EXPECT_NE(r.err.find("does not describe"), std::string::npos) << r.err;
+    std::ofstream(copy.string() + ".json") << "{bad";
+    EXPECT_EQ(run({"model", "info", copy.string()}).rc, 0);  // the model is fine
+    fails({"model", "average", ball.string(), "--out", dir_.string()}, "is a folder");
+  }
   fs::create_directories(dir_ / "rec");
   fails({"detect", "--model", bad.string(), "--camera", "ev_a1", (dir_ / "rec").string()},
         "flipped.pt: not a readable rallies model (damaged archive");

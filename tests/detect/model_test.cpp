@@ -119,6 +119,35 @@ TEST(Model, TrainingIsDeterministicAndResumes) {
     for (std::size_t i = 0; i < oa[h].size(); ++i) ASSERT_NEAR(oa[h][i], ob[h][i], 1e-5);
   }
   EXPECT_GT(ra.wall_s, 0);
+  // Resumed at its end: nothing trained, the checkpoint left alone.
+  {
+    Detector b4(tinyConfig(), 99);
+    RingSource sb4(b4.config().input);
+    const auto before = fs::last_write_time(dir / "b.pt");
+    const TrainResult done = train(b4, sb4, rest);
+    EXPECT_EQ(done.first_step, 6);
+    EXPECT_EQ(done.steps, 6);
+    EXPECT_EQ(fs::last_write_time(dir / "b.pt"), before);
+    // Beyond the steps asked for, or without a complete checkpoint: errors, nothing overwritten.
+    TrainConfig fewer = rest;
+    fewer.steps = 4;
+    EXPECT_THROW(train(b4, sb4, fewer), Error);
+    TrainConfig none = rest;
+    none.checkpoint = dir / "none.pt";
+    EXPECT_THROW(train(b4, sb4, none), Error);
+    EXPECT_FALSE(fs::exists(dir / "none.pt"));
+    fs::copy_file(dir / "b.pt", dir / "c.pt");  // the weights without their training state
+    TrainConfig bare = rest;
+    bare.checkpoint = dir / "c.pt";
+    try {
+      train(b4, sb4, bare);
+      ADD_FAILURE() << "resumed a model without its training state";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("has no training state beside it"), std::string::npos)
+          << e.what();
+    }
+    EXPECT_EQ(fs::file_size(dir / "c.pt"), fs::file_size(dir / "b.pt"));
+  }
   // A damaged optimiser state stops the resume with an error that names it and the way out.
   std::ofstream(dir / "b.pt.optim", std::ios::trunc) << "damaged";
   Detector b3(tinyConfig(), 99);

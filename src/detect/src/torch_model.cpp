@@ -681,16 +681,34 @@ TrainResult train(Detector& model, SampleSource& source, const TrainConfig& conf
         if (!from.contains(p.key()) || from[p.key()].sizes() != p.value().sizes()) return false;
       return true;
     };
-    if (!same(net->named_parameters(), src) || !same(net->named_buffers(), srcb))
+    if (!same(net->named_parameters(), src) || !same(net->named_buffers(), srcb)) {
+      const auto g = [](double v) {
+        std::ostringstream os;
+        os << v;  // 0.25, not 0.250000
+        return os.str();
+      };
       throw Error(file.string() + ": its network differs from the one being trained (width " +
-                  std::to_string(loaded.config().width) + ", " +
-                  std::to_string(loaded.config().in_channels) + " input channels, against " +
-                  std::to_string(mc.width) + ", " + std::to_string(mc.in_channels) + ")");
+                  g(loaded.config().width) + ", " + std::to_string(loaded.config().in_channels) +
+                  " input channels, against " + g(mc.width) + ", " +
+                  std::to_string(mc.in_channels) + ")");
+    }
     for (auto& p : net->named_parameters()) p.value().copy_(src[p.key()]);
     for (auto& b : net->named_buffers()) b.value().copy_(srcb[b.key()]);
   };
-  if (config.resume && !config.checkpoint.empty() && fs::exists(config.checkpoint) &&
-      fs::exists(state_file)) {
+  // A resume needs the whole checkpoint: the model and its training state (a missing optimiser
+  // state restarts the optimiser). Without them it would train from scratch and overwrite the
+  // model it was asked to continue.
+  if (config.resume && !config.checkpoint.empty()) {
+    if (!fs::exists(config.checkpoint))
+      throw Error(config.checkpoint.string() +
+                  ": nothing to resume (no checkpoint there); train without --resume");
+    if (!fs::exists(state_file))
+      throw Error(config.checkpoint.string() + " has no training state beside it (" +
+                  state_file.filename().string() +
+                  "): it cannot be resumed; fine-tune it with --init instead, or train again "
+                  "without --resume (which overwrites it)");
+  }
+  if (config.resume && !config.checkpoint.empty()) {
     load_weights(config.checkpoint);
     if (fs::exists(optim_file)) {
       try {
@@ -710,6 +728,10 @@ TrainResult train(Detector& model, SampleSource& source, const TrainConfig& conf
     in >> key >> step;
     in >> rng;
     if (!in || key != "step") throw Error(state_file.string() + ": malformed training state");
+    if (step > config.steps)
+      throw Error(config.checkpoint.string() + ": the checkpoint is at step " +
+                  std::to_string(step) + ", beyond the " + std::to_string(config.steps) +
+                  " steps asked for");
   } else if (!config.init.empty()) {
     load_weights(config.init);
   }
@@ -795,7 +817,7 @@ TrainResult train(Detector& model, SampleSource& source, const TrainConfig& conf
     if (config.checkpoint_every > 0 && step % config.checkpoint_every == 0 && step < config.steps)
       save_checkpoint(step);
   }
-  save_checkpoint(step);
+  if (step > first) save_checkpoint(step);  // (a resumed run already at its end changes nothing)
   net->eval();
   result.steps = step;
   result.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
