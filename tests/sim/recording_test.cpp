@@ -107,6 +107,34 @@ TEST_F(RecordingTest, WritesAReadableRecordingWithTruth) {
   EXPECT_EQ(in_series, raw.events.size());
   EXPECT_EQ(ball_in_series, st.cameras[0].ball_events);
   EXPECT_GE(double(best10) / 0.1 * 1e-6, st.cameras[0].max_rate_100ms_mevps - 1e-9);
+  {
+    // A length that is no multiple of 100 ms (a real camera's): the window ending at the end
+    // counts too, so the last events are not left out of the maximum.
+    const fs::path cut = dir_ / "cut";
+    fs::copy(dir_ / "rally_00000", cut, fs::copy_options::recursive);
+    const auto cut_info = readRecordingInfo(cut);
+    std::stringstream yaml;
+    yaml << std::ifstream(cut / "recording.yaml").rdbuf();
+    std::string text = yaml.str();
+    const std::string key = "end_us: " + std::to_string(cut_info.end_us);
+    ASSERT_NE(text.find(key), std::string::npos);
+    const TimeUs end = cut_info.end_us - 35000;
+    text.replace(text.find(key), key.size(), "end_us: " + std::to_string(end));
+    std::ofstream(cut / "recording.yaml") << text;
+    // By hand: the five whole windows from the start and the one ending at the end.
+    const TimeUs span = end - cut_info.start_us;
+    std::vector<std::uint64_t> windows(6, 0);
+    for (const auto& e : raw.events) {
+      const TimeUs rel = e.t_us - cut_info.start_us;
+      if (rel < 500000) ++windows[std::size_t(rel / 100000)];
+      if (rel >= span - 100000 && rel <= span) ++windows[5];
+    }
+    const auto sc = recordingStats(cut);
+    EXPECT_DOUBLE_EQ(sc.cameras[0].max_rate_100ms_mevps,
+                     double(*std::max_element(windows.begin(), windows.end())) / 0.1 * 1e-6);
+    EXPECT_GE(sc.cameras[0].max_rate_100ms_mevps, double(windows[5]) / 0.1 * 1e-6);
+    fs::remove_all(cut);
+  }
   EXPECT_EQ(st.preset, "elite");
   EXPECT_EQ(findRecordings(dir_).size(), 1u);
   // One recording of one camera: the median of the per-camera maxima is that camera's.

@@ -48,10 +48,15 @@ RecordingStats recordingStats(const std::filesystem::path& dir, double ball_marg
     cs.events_10ms.assign(
         std::max<std::size_t>(1, std::size_t((info.end_us - info.start_us + fine - 1) / fine)), 0);
     cs.ball_events_10ms.assign(cs.events_10ms.size(), 0);
+    // The last whole window, ending at the recording's end: a recording whose length is not a
+    // multiple of the window would otherwise leave its last events out of the maximum.
+    const TimeUs span_us = info.end_us - info.start_us;
+    std::uint64_t trailing = 0;
     io::forEachEventChunk(file, io::ReadOptions{}, [&](const io::EventChunk& chunk) {
       for (const auto& e : chunk.events) {
         ++cs.events;
         const TimeUs rel = e.t_us - info.start_us;
+        if (rel >= span_us - window && rel <= span_us) ++trailing;
         std::size_t fine_bin = 0;
         if (rel >= 0) {
           bins[std::min(bins.size() - 1, std::size_t(rel / window))]++;
@@ -72,13 +77,16 @@ RecordingStats recordingStats(const std::filesystem::path& dir, double ball_marg
       }
     });
     cs.mean_rate_mevps = rs.duration_s > 0 ? double(cs.events) / rs.duration_s * 1e-6 : 0.0;
-    // Full windows only (the last, partial one would understate or overstate the rate).
+    // Whole windows only, from the start and the one ending at the end (a partial one would
+    // understate or overstate the rate).
     // A recording shorter than one window: its whole length is the only window there is.
     const std::size_t full = std::size_t((info.end_us - info.start_us) / window);
     if (full == 0) cs.max_rate_100ms_mevps = cs.mean_rate_mevps;
     for (std::size_t b = 0; b < full && b < bins.size(); ++b) {
       cs.max_rate_100ms_mevps = std::max(cs.max_rate_100ms_mevps, double(bins[b]) / 0.1 * 1e-6);
     }
+    if (full > 0)
+      cs.max_rate_100ms_mevps = std::max(cs.max_rate_100ms_mevps, double(trailing) / 0.1 * 1e-6);
     rs.cameras.push_back(cs);
   }
   return rs;

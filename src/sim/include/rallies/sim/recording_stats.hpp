@@ -16,7 +16,9 @@ struct CameraStats {
   std::uint64_t ball_events = 0;
   double duration_s = 0;
   double mean_rate_mevps = 0;
-  double max_rate_100ms_mevps = 0;  ///< over full 100 ms windows; the mean if shorter than one
+  /// Over whole 100 ms windows: those from the start and the one ending at the end; the mean if
+  /// the recording is shorter than one.
+  double max_rate_100ms_mevps = 0;
   /// Events and ball events per 10 ms bin from the recording's start (the last bin may be partial).
   std::vector<std::uint32_t> events_10ms;
   std::vector<std::uint32_t> ball_events_10ms;
