@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 
 #include "commands.hpp"
 #include "output.hpp"
@@ -60,16 +61,24 @@ struct Target {
   std::string what;
   std::string ours;
   std::string target;
-  bool met;
+  std::optional<bool> met;  ///< none: nothing to measure (0 of 0)
 };
+
+// A share of `n` of `d` as a percentage, "-" for none of none.
+std::string share(std::size_t n, std::size_t d) {
+  return d ? fmt::format("{:.2f} %", 100.0 * double(n) / double(d)) : std::string("-");
+}
 
 std::vector<Target> targets(const label::LabelCheck& c) {
   const auto& d = c.detection.back();
   std::vector<Target> t;
-  t.push_back({"frame detection recall (>= 80 % visible)",
-               fmt::format("{:.2f} %", 100 * d.recall()), ">= 99 %", d.recall() >= 0.99});
-  t.push_back({"frame detection precision (candidates)",
-               fmt::format("{:.2f} %", 100 * d.precision()), ">= 99.5 %", d.precision() >= 0.995});
+  const auto when = [](bool measured, bool ok) {
+    return measured ? std::optional<bool>(ok) : std::nullopt;
+  };
+  t.push_back({"frame detection recall (>= 80 % visible)", share(d.found, d.visible), ">= 99 %",
+               when(d.visible > 0, d.recall() >= 0.99)});
+  t.push_back({"frame detection precision (candidates)", share(d.true_candidates, d.candidates),
+               ">= 99.5 %", when(d.candidates > 0, d.precision() >= 0.995)});
   t.push_back({"triangulation mean 3D error",
                fmt::format("{:.2f} mm", c.triangulation_error_mm.mean), "<= 3 mm",
                c.triangulation_error_mm.mean <= 3.0});
@@ -102,11 +111,14 @@ std::vector<Target> targets(const label::LabelCheck& c) {
   const double found = m.reference ? double(m.found) / m.reference : 1.0;
   const double false_share = m.estimated ? double(m.false_found) / m.estimated : 0.0;
   t.push_back({"automatic contacts found within 5 ms",
-               fmt::format("{:.1f} % ({}/{})", 100 * found, m.found, m.reference), ">= 95 %",
-               found >= 0.95});
+               m.reference ? fmt::format("{:.1f} % ({}/{})", 100 * found, m.found, m.reference)
+                           : std::string("- (0/0)"),
+               ">= 95 %", when(m.reference > 0, found >= 0.95)});
   t.push_back({"automatic contacts false",
-               fmt::format("{:.1f} % ({}/{})", 100 * false_share, m.false_found, m.estimated),
-               "<= 2 %", false_share <= 0.02});
+               m.estimated
+                   ? fmt::format("{:.1f} % ({}/{})", 100 * false_share, m.false_found, m.estimated)
+                   : std::string("- (0/0)"),
+               "<= 2 %", when(m.estimated > 0, false_share <= 0.02)});
   const auto bins = label::summariseSpin(c.spin);
   const auto& b90 = bins[5];
   if (b90.magnitude_error_pct.n) {
@@ -149,6 +161,10 @@ void addLabelCommand(CLI::App& app) {
   c->add_flag("--md", *md, "With --check: print the targets as a markdown table (docs/results.md)");
   c->add_flag("--quiet", *quiet, "No progress bar");
   c->callback([=] {
+    if ((*md || *errors) && !*check)
+      throw UsageError(std::string(*md ? "--md" : "--errors") +
+                       " is for --check (the labelling alone prints its summary)");
+    if (*md && *json) throw UsageError("--md and --json exclude each other");
     label::LabelConfig cfg =
         cfg_file->empty() ? label::LabelConfig{} : label::loadLabelConfig(*cfg_file);
     if (*contacts == "auto") cfg.contacts = label::ContactSource::Auto;
@@ -170,6 +186,12 @@ void addLabelCommand(CLI::App& app) {
       Progress bar("label " + rec_dir.filename().string(), 1.0, !*quiet && !*json && !*md);
       const auto res = label::labelRecording(info, cfg, [&](double f) { bar.update(f); });
       bar.finish();
+      if (cfg.contacts == label::ContactSource::Recording &&
+          res.contacts_used != label::ContactSource::Recording)
+        std::cerr << fmt::format(
+            "label: note: {} lists no contacts in its span: the segments come from automatic "
+            "contacts\n",
+            rec_dir.filename().string());
       const auto file = label::writeLabels(rec_dir, res, info.rig);
       const double recorded_s = double(info.end_us - info.start_us) * 1e-6;
       nlohmann::json j{
@@ -291,7 +313,10 @@ void addLabelCommand(CLI::App& app) {
         const auto ts = targets(ck);
         for (const auto& t : ts)
           cj["targets"].push_back(
-              {{"what", t.what}, {"ours", t.ours}, {"target", t.target}, {"met", t.met}});
+              {{"what", t.what},
+               {"ours", t.ours},
+               {"target", t.target},
+               {"met", t.met ? nlohmann::json(*t.met) : nlohmann::json(nullptr)}});
         j["check"] = cj;
         if (*md) {
           std::cout << fmt::format(
@@ -302,7 +327,7 @@ void addLabelCommand(CLI::App& app) {
                     << "| stage | ours | target | met |\n|---|---|---|---|\n";
           for (const auto& t : ts)
             std::cout << fmt::format("| {} | {} | {} | {} |\n", t.what, t.ours, t.target,
-                                     t.met ? "yes" : "**no**");
+                                     !t.met ? "-" : *t.met ? "yes" : "**no**");
           std::cout << fmt::format("| labelling speed | {:.1f} s per recorded s | - | - |\n",
                                    recorded_s > 0 ? res.timings.total_s / recorded_s : 0.0);
         }
@@ -312,9 +337,8 @@ void addLabelCommand(CLI::App& app) {
           for (const auto& d : ck.detection)
             tab.row(
                 {d.camera.empty() ? "all" : d.camera, std::to_string(d.visible),
-                 fmt::format("{:.2f} %", 100 * d.recall()), std::to_string(d.candidates),
-                 fmt::format("{:.2f} %", 100 * d.precision()),
-                 fmt::format("{:.2f} %", 100 * d.usedPrecision()),
+                 share(d.found, d.visible), std::to_string(d.candidates),
+                 share(d.true_candidates, d.candidates), share(d.true_used, d.used),
                  fmtStats(d.centre_error_px, "px"),
                  fmt::format("{:+.3f}, {:+.3f} px", d.mean_offset_px.x(), d.mean_offset_px.y())});
           std::cout << "\nframe-camera detection (tolerance max(2 px, r))\n" << tab.str();

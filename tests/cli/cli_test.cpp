@@ -331,6 +331,9 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
         "no_such_preset");
   EXPECT_FALSE(fs::exists(dir_ / "s")) << "a failed simulate left an output folder";
 
+  fails({"label", dir_.string(), "--md"}, "--md is for --check");
+  fails({"label", dir_.string(), "--errors"}, "--errors is for --check");
+  fails({"label", dir_.string(), "--check", "--md", "--json"}, "exclude each other");
   fs::create_directories(dir_ / "empty");
   fails({"stats", (dir_ / "empty").string()}, "no recording");
   fails({"stats", (dir_ / "nothing_here").string()}, "nothing_here");
