@@ -272,20 +272,39 @@ void addDetectCommand(CLI::App& app) {
   dc->add_flag("--skip-invalid", da->skip_invalid,
                "Skip and count invalid words and events of the event file instead of failing");
   dc->add_option("--period-us", da->period_us, "Window end spacing (us; 2500 = 400 Hz)")
-      ->check(CLI::Range(100, 1000000));
+      ->check(CLI::Range(100, 1000000))
+      ->capture_default_str();
   dc->add_option("--crop", da->crop,
-                 "Crop size (px) around the last detection moved by its velocity; 0: full frames "
-                 "only (a lost ball is searched in the full frame)")
-      ->check(CLI::Range(0, 2048));
-  dc->add_option("--threshold", da->threshold, "Confidence threshold")->check(CLI::Range(0.0, 1.0));
-  dc->add_option("--threads", da->threads, "Inference threads")->check(CLI::Range(1, 256));
+                 "Crop size (px, a multiple of 16) around the last detection moved by its "
+                 "velocity; 0: full frames only (a lost ball is searched in the full frame)")
+      ->check(CLI::Range(0, 2048))
+      ->check(CLI::Validator(
+          [](std::string& t) -> std::string {
+            int v = 1;
+            try {
+              v = std::stoi(t);
+            } catch (const std::exception&) {
+            }
+            return v % 16 == 0 ? "" : "must be 0 or a multiple of 16, got " + t;
+          },
+          "MULTIPLE OF 16"))
+      ->capture_default_str();
+  dc->add_option("--threshold", da->threshold, "Confidence threshold")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  dc->add_option("--threads", da->threads, "Inference threads")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
   dc->add_option("--backend", da->backend,
                  "Inference backend: opencv (OpenCV DNN, the faster here: docs/benchmarks.md) or "
                  "libtorch")
+      ->check(CLI::IsMember({"libtorch", "opencv"}))
       ->capture_default_str();
   dc->add_option("--start", da->start_s, "First window end (s, on the events' clock)")
       ->check(CLI::Range(0.0, 4e12));  // absolute (Unix-epoch) times of a camera's file fit
-  dc->add_option("--duration", da->duration_s, "Seconds to process")->check(CLI::Range(0.0, 1e6));
+  dc->add_option("--duration", da->duration_s,
+                 "Seconds to process after the first window end (0: that window only)")
+      ->check(CLI::Range(0.0, 1e6));
   addFlipAverageOption(dc, da->flip_average);
   dc->add_flag("--json", da->json, "Print the detections as JSON");
   dc->add_flag("--quiet", da->quiet, "No progress bar");
@@ -336,17 +355,26 @@ void addBenchDetectCommand(CLI::App& bench) {
   auto* c =
       bench.add_subcommand("detect", "Detector inference: ms per window, full frame and crops");
   c->add_option("--model", a->model, "Model file (default: an untrained network of --width)");
-  c->add_option("--width", a->width, "Width multiplier without --model")
-      ->check(CLI::Range(0.05, 2.0));
-  c->add_option("--threads", a->threads, "Inference threads")->check(CLI::Range(1, 256));
+  auto* width_opt = c->add_option("--width", a->width, "Width multiplier without --model")
+                        ->check(CLI::Range(0.05, 2.0))
+                        ->capture_default_str();
+  c->add_option("--threads", a->threads, "Inference threads")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
   c->add_option("--backend", a->backend,
                 "libtorch, opencv, or both (alternating in one run; their thread pools can slow "
                 "each other, so time one alone too)")
+      ->check(CLI::IsMember({"libtorch", "opencv", "both"}))
       ->capture_default_str();
   c->add_option("--repeats", a->repeats, "Repetitions (scaled per case)")
-      ->check(CLI::Range(1, 100000));
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
   c->add_flag("--json", a->json, "Print JSON");
-  c->callback([a] { runBenchDetect(*a); });
+  c->callback([a, width_opt] {
+    if (!a->model.empty() && width_opt->count() > 0)
+      throw UsageError("--width is for the untrained network; --model has its own");
+    runBenchDetect(*a);
+  });
 }
 
 }  // namespace rallies::cli

@@ -118,7 +118,17 @@ std::string alongText(const eval::SpeedBin& b) {
   return medianText(b.median_along_px, b.angle_error_deg.n);
 }
 
-void runEvalDetector(const EvalDetArgs& a) {
+void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
+  // The command line first: the crop's and the period's multiples, options of the other mode.
+  if (a.crop % 16 != 0)
+    throw UsageError(
+        fmt::format("--crop must be a multiple of 16 (the model's stride), got {}", a.crop));
+  if (a.period_us % 1000 != 0)
+    throw UsageError(fmt::format(
+        "--period-us must be a multiple of 1000 (the labels are at 1 kHz), got {}", a.period_us));
+  if (a.full_frame && (crop_given || jitter_given))
+    throw UsageError(std::string(crop_given ? "--crop" : "--jitter") +
+                     " is for crop mode; --full-frame runs on the whole sensor");
   detect::Detector model = loadModel(a.model, a.backend, a.threads, a.flip_average);
   if (model.config().in_channels != 2)
     throw Error(a.model + ": recordings need a 2-channel surface model");
@@ -133,6 +143,11 @@ void runEvalDetector(const EvalDetArgs& a) {
       it = labs.end() - 1;
     }
     it->second.push_back(r);
+    if (!a.full_frame)
+      for (const auto& cam : sim::readRecordingInfo(r, sim::FrameFiles::Optional).rig.cameras)
+        if (cam.kind == CameraKind::Event && (a.crop > cam.width_px || a.crop > cam.height_px))
+          throw UsageError(fmt::format("--crop {} is larger than camera {}'s {}x{} sensor in {}",
+                                       a.crop, cam.name, cam.width_px, cam.height_px, r.string()));
   }
   eval::DetectorEvalConfig cfg;
   cfg.full_frame = a.full_frame;
@@ -543,18 +558,24 @@ void addEvalDetectorCommands(CLI::App& eval) {
   c->add_option("recordings", a->recordings, "Recordings or data-set folders")->required();
   c->add_option("--model", a->model, "Model file")->required();
   c->add_flag("--full-frame", a->full_frame, "Full-frame inference (default: crops)");
-  c->add_option("--crop", a->crop, "Crop size (px, multiple of 16)")
-      ->check(CLI::Range(16, 2048))
-      ->capture_default_str();
-  c->add_option("--jitter", a->jitter, "Crop placement error per axis (px)")
-      ->check(CLI::Range(0.0, 1000.0))
-      ->capture_default_str();
+  auto* crop_opt = c->add_option("--crop", a->crop, "Crop size (px, multiple of 16)")
+                       ->check(CLI::Range(16, 2048))
+                       ->capture_default_str();
+  auto* jitter_opt = c->add_option("--jitter", a->jitter, "Crop placement error per axis (px)")
+                         ->check(CLI::Range(0.0, 1000.0))
+                         ->capture_default_str();
   c->add_option("--period-us", a->period_us, "Window spacing (us, multiple of 1000)")
       ->check(CLI::Range(1000, 1000000))
       ->capture_default_str();
-  c->add_option("--max-windows", a->max_windows, "At most this many windows per camera (0: all)");
-  c->add_option("--threshold", a->threshold, "Confidence threshold")->check(CLI::Range(0.0, 1.0));
-  c->add_option("--threads", a->threads, "Inference threads")->check(CLI::Range(1, 256));
+  c->add_option("--max-windows", a->max_windows, "At most this many windows per camera (0: all)")
+      ->check(wholeNumber())
+      ->capture_default_str();
+  c->add_option("--threshold", a->threshold, "Confidence threshold")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  c->add_option("--threads", a->threads, "Inference threads")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
   addBackendOption(c, a->backend);
   addFlipAverageOption(c, a->flip_average);
   c->add_option("--seed", a->seed, "Seed of the crop placement errors")->check(wholeNumber());
@@ -574,7 +595,9 @@ void addEvalDetectorCommands(CLI::App& eval) {
   c->add_flag("--quiet", a->quiet, "No progress bar");
   c->add_option("--windows", a->windows_csv,
                 "Write every window (truth, answer, detected) to this CSV file");
-  c->callback([a] { runEvalDetector(*a); });
+  c->callback([a, crop_opt, jitter_opt] {
+    runEvalDetector(*a, crop_opt->count() > 0, jitter_opt->count() > 0);
+  });
 
   auto dt = std::make_shared<DetTrackArgs>();
   auto* dtc = eval.add_subcommand(

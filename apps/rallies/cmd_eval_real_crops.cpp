@@ -74,11 +74,15 @@ void runRealCrops(const RealCropsArgs& a) {
     out << "index,label_x,label_y,x,y,r,vx,vy,confidence,centroid_x,centroid_y\n";
     for (std::size_t i = 0; i < crops.size(); ++i) {
       const auto& p = r.per_crop[i];
-      out << fmt::format(
-          "{},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.4f},{:.3f},{:.3f}\n", i,
-          crops[i].centre_px.x(), crops[i].centre_px.y(), p.answer.x_px, p.answer.y_px,
-          p.answer.r_px, p.answer.vx_px_per_ms, p.answer.vy_px_per_ms, p.answer.confidence,
-          p.centroid_x_px, p.centroid_y_px);
+      // No answer (nothing at or above the threshold): its fields empty, not an answer at (0, 0).
+      const bool answered = p.answer.confidence > 0 && p.answer.confidence >= a.threshold;
+      const std::string answer =
+          answered ? fmt::format("{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{:.4f}", p.answer.x_px,
+                                 p.answer.y_px, p.answer.r_px, p.answer.vx_px_per_ms,
+                                 p.answer.vy_px_per_ms, p.answer.confidence)
+                   : std::string(",,,,,");
+      out << fmt::format("{},{:.3f},{:.3f},{},{:.3f},{:.3f}\n", i, crops[i].centre_px.x(),
+                         crops[i].centre_px.y(), answer, p.centroid_x_px, p.centroid_y_px);
     }
     out.close();
     if (!out) throw Error(a.per_crop + ": write failed");
@@ -198,17 +202,23 @@ void addEvalRealCropsCommand(CLI::App& eval) {
       ->required()
       ->check(CLI::ExistingDirectory);
   rc->add_option("--model", r->model, "Model trained with --sim-crops")->required();
-  rc->add_option("--threshold", r->threshold, "Confidence threshold")->check(CLI::Range(0.0, 1.0));
-  rc->add_option("--threads", r->threads, "Inference threads")->check(CLI::Range(1, 256));
+  rc->add_option("--threshold", r->threshold, "Confidence threshold")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  rc->add_option("--threads", r->threads, "Inference threads")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
   addBackendOption(rc, r->backend);
   addFlipAverageOption(rc, r->flip_average);
   rc->add_option("--per-crop", r->per_crop, "Write each crop's answer and centroid to this CSV");
-  rc->add_option("--png", r->png,
-                 "Picture of crops spread evenly over the set with their labels and the model's "
-                 "answers")
-      ->check(pngName());
+  auto* png_opt = rc->add_option("--png", r->png,
+                                 "Picture of crops spread evenly over the set with their labels "
+                                 "and the model's answers")
+                      ->check(pngName());
   rc->add_option("--png-crops", r->png_crops, "Crops in the --png picture")
-      ->check(CLI::Range(1, 60));
+      ->check(CLI::Range(1, 60))
+      ->needs(png_opt)
+      ->capture_default_str();
   rc->add_flag("--by-recording", r->by_recording,
                "Also per recording of the set: motion, offsets of the answers and centroids, and "
                "how smooth the labels are as a track");

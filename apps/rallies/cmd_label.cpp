@@ -327,7 +327,9 @@ void addLabelCommand(CLI::App& app) {
                     << "| stage | ours | target | met |\n|---|---|---|---|\n";
           for (const auto& t : ts)
             std::cout << fmt::format("| {} | {} | {} | {} |\n", t.what, t.ours, t.target,
-                                     !t.met ? "-" : *t.met ? "yes" : "**no**");
+                                     !t.met   ? "-"
+                                     : *t.met ? "yes"
+                                              : "**no**");
           std::cout << fmt::format("| labelling speed | {:.1f} s per recorded s | - | - |\n",
                                    recorded_s > 0 ? res.timings.total_s / recorded_s : 0.0);
         }

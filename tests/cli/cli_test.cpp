@@ -209,6 +209,20 @@ TEST_F(Cli, UnknownCommandsAndOptionsFailWithAMessage) {
     const std::string lab = (fs::path(RALLIES_SOURCE_DIR) / "configs/lab_a.yaml").string();
     EXPECT_EQ(run({"track", "--rig", lab, "--detections", d.string()}).rc, 2);
     EXPECT_EQ(run({"train", "--sim-crops", "10", "--plain-ball"}).rc, 2);  // no --out
+    const std::string m = (kModels / "ball_w025.pt").string();
+    for (const Args& args :
+         {Args{"detect", dir_.string(), "--model", m, "--crop", "10"},
+          Args{"detect", dir_.string(), "--model", m, "--backend", "foo"},
+          Args{"bench", "detect", "--backend", "foo"},
+          Args{"bench", "detect", "--model", m, "--width", "1"},
+          Args{"eval", "detector", dir_.string(), "--model", m, "--max-windows", "-1"},
+          Args{"eval", "detector", dir_.string(), "--model", m, "--period-us", "1500"},
+          Args{"eval", "detector", dir_.string(), "--model", m, "--crop", "50"},
+          Args{"eval", "detector", dir_.string(), "--model", m, "--full-frame", "--jitter", "3"},
+          Args{"eval", "real-crops", "--crops", dir_.string(), "--model", m, "--png-crops", "4"}}) {
+      const Result res = run(args);
+      EXPECT_EQ(res.rc, 2) << join(args) << "\n" << res.err;
+    }
     // A bad file: 1.
     EXPECT_EQ(run({"track", "--rig", d.string(), "--detections", d.string(), d.string()}).rc, 1);
   }
