@@ -44,6 +44,11 @@ struct EvalDetArgs {
   std::string windows_csv;
 };
 
+// A rate in percent, "-" when there was nothing to count.
+std::string pct(double rate, std::size_t n) {
+  return n ? fmt::format("{:.1f} %", 100 * rate) : std::string("-");
+}
+
 nlohmann::json metricsJson(const eval::DetectorMetrics& m) {
   const auto ms = [](const eval::MeanStd& v) {
     return nlohmann::json{{"mean", v.mean}, {"std", v.std}, {"n", v.n}};
@@ -304,8 +309,8 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
     for (const auto& [lab, r] : results) {
       const auto& m = r.all;
       std::cout << fmt::format(
-          "| {} | {} / {} | {} | {} | {:.1f} % | {} | {} | {} | {} / {} |\n", lab, m.visible,
-          m.absent, pm(m.error_px, 2), pm(m.iou, 2), 100 * m.detectionRate(),
+          "| {} | {} / {} | {} | {} | {} | {} | {} | {} | {} / {} |\n", lab, m.visible, m.absent,
+          pm(m.error_px, 2), pm(m.iou, 2), pct(m.detectionRate(), m.visible),
           pm(m.speed_error_px_per_ms, 2), pm(m.angle_error_deg, 1), pm(m.radius_error_px, 2),
           m.absent ? fmt::format("{:.1f} %", 100 * m.falsePositiveRate()) : std::string("-"),
           m.ball_free
@@ -319,9 +324,9 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
                  "|---|---|---|---|---|---|---|\n";
     for (const auto& [lab, r] : results)
       for (const auto& b : eval::bySpeed(r.windows, kSpeedEdges))
-        std::cout << fmt::format("| {} | {} | {} | {:.1f} % | {} | {} | {} |\n", lab,
-                                 speedBinName(b), b.visible, 100 * b.detectionRate(),
-                                 pm(b.error_px, 2), pm(b.angle_error_deg, 1), alongText(b));
+        std::cout << fmt::format("| {} | {} | {} | {} | {} | {} | {} |\n", lab, speedBinName(b),
+                                 b.visible, pct(b.detectionRate(), b.visible), pm(b.error_px, 2),
+                                 pm(b.angle_error_deg, 1), alongText(b));
     if (a.by_camera) {
       std::cout
           << "\n| lab | camera | true image speed (px/ms) | windows | detection | error (px) | "
@@ -330,8 +335,8 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
       for (const auto& [lab, r] : results)
         for (const auto& [cam, bins] : eval::bySpeedPerCamera(r.windows, kSpeedEdges))
           for (const auto& b : bins)
-            std::cout << fmt::format("| {} | {} | {} | {} | {:.1f} % | {} | {} | {} |\n", lab, cam,
-                                     speedBinName(b), b.visible, 100 * b.detectionRate(),
+            std::cout << fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} |\n", lab, cam,
+                                     speedBinName(b), b.visible, pct(b.detectionRate(), b.visible),
                                      pm(b.error_px, 2), pm(b.angle_error_deg, 1), alongText(b));
     }
     if (a.by_ball_events) {
@@ -341,10 +346,11 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
                    "|---|---|---|---|---|---|---|---|\n";
       for (const auto& [lab, r] : results)
         for (const auto& b : eval::byBallEvents(r.windows, kSpeedEdges, kBallEventEdges))
-          std::cout << fmt::format("| {} | {} | {} | {} | {:.1f} % | {} | {} | {} |\n", lab,
+          std::cout << fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} |\n", lab,
                                    speedRangeName(b.min_px_per_ms, b.max_px_per_ms),
-                                   ballEventsBinName(b), b.visible, 100 * b.detectionRate(),
-                                   pm(b.error_px, 2), medianText(b.median_along_px, b.along_n),
+                                   ballEventsBinName(b), b.visible,
+                                   pct(b.detectionRate(), b.visible), pm(b.error_px, 2),
+                                   medianText(b.median_along_px, b.along_n),
                                    medianText(b.median_centroid_along_px, b.centroid_n));
     }
     if (a.by_direction) {
@@ -355,11 +361,11 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
                    "|---|---|---|---|---|---|---|---|---|\n";
       for (const auto& [lab, r] : results)
         for (const auto& b : eval::byDirection(r.windows, kSpeedEdges, kDirectionSectors))
-          std::cout << fmt::format("| {} | {} | {} | {} | {:.1f} % | {} | {} | {} | {} |\n", lab,
+          std::cout << fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n", lab,
                                    speedRangeName(b.min_px_per_ms, b.max_px_per_ms),
                                    eval::directionName(b, kDirectionSectors), b.visible,
-                                   100 * b.detectionRate(), pm(b.error_px, 2), signedPm(b.along_px),
-                                   signedPm(b.across_px),
+                                   pct(b.detectionRate(), b.visible), pm(b.error_px, 2),
+                                   signedPm(b.along_px), signedPm(b.across_px),
                                    medianText(b.median_centroid_along_px, b.centroid_n));
       if (a.by_camera) {
         std::cout << "\n| lab | camera | true image speed (px/ms) | direction of motion (image) | "
@@ -369,10 +375,10 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
         for (const auto& [lab, r] : results)
           for (const auto& [cam, ws] : eval::byCameraName(r.windows))
             for (const auto& b : eval::byDirection(ws, kSpeedEdges, kDirectionSectors))
-              std::cout << fmt::format("| {} | {} | {} | {} | {} | {:.1f} % | {} | {} | {} |\n",
-                                       lab, cam, speedRangeName(b.min_px_per_ms, b.max_px_per_ms),
+              std::cout << fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n", lab, cam,
+                                       speedRangeName(b.min_px_per_ms, b.max_px_per_ms),
                                        eval::directionName(b, kDirectionSectors), b.visible,
-                                       100 * b.detectionRate(), pm(b.error_px, 2),
+                                       pct(b.detectionRate(), b.visible), pm(b.error_px, 2),
                                        signedPm(b.along_px), signedPm(b.across_px));
       }
     }
@@ -382,12 +388,12 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
                    "|---|---|---|---|---|---|---|---|---|---|\n";
       for (const auto& d : draws)
         std::cout << fmt::format(
-            "| {} | {} | {} | {:.1f} % | {} | {:.2f} | {:.0f} | {:.2f} | {:.0f} | {:.2f} |\n",
-            d.lab, d.camera, d.metrics.visible, 100 * d.metrics.detectionRate(),
+            "| {} | {} | {} | {} | {} | {:.2f} | {:.0f} | {:.2f} | {:.0f} | {:.2f} |\n", d.lab,
+            d.camera, d.metrics.visible, pct(d.metrics.detectionRate(), d.metrics.visible),
             pm(d.metrics.error_px, 2), d.contrast, d.cutoff_hz, d.lagMs(), d.refractory_us,
             d.shot_noise_hz);
       if (!fit) {
-        std::cout << "\nNo fit of the error on the draws: " << no_fit << "\n";
+        std::cout << "\nNo fit: " << no_fit << "\n";
         return;
       }
       std::cout << fmt::format(
@@ -407,18 +413,18 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
     auto rows = r.per_recording;
     rows.emplace_back("all", r.all);
     for (const auto& [name, m] : rows)
-      t.row({name, std::to_string(m.visible), fmt::format("{:.1f} %", 100 * m.detectionRate()),
-             pm(m.error_px, 2), pm(m.iou, 2), pm(m.speed_error_px_per_ms, 2),
-             pm(m.angle_error_deg, 1), std::to_string(m.absent),
-             fmt::format("{:.1f} %", 100 * m.falsePositiveRate()),
-             fmt::format("{:.1f} % of {}", 100 * m.ballFreeFalsePositiveRate(), m.ball_free)});
+      t.row({name, std::to_string(m.visible), pct(m.detectionRate(), m.visible), pm(m.error_px, 2),
+             pm(m.iou, 2), pm(m.speed_error_px_per_ms, 2), pm(m.angle_error_deg, 1),
+             std::to_string(m.absent), pct(m.falsePositiveRate(), m.absent),
+             m.ball_free
+                 ? fmt::format("{:.1f} % of {}", 100 * m.ballFreeFalsePositiveRate(), m.ball_free)
+                 : std::string("-")});
     std::cout << t.str() << "\n";
     Table ts({"true image speed (px/ms)", "visible", "detection", "error (px)", "angle error (deg)",
               "along the motion (px, median)"});
     for (const auto& b : eval::bySpeed(r.windows, kSpeedEdges))
-      ts.row({speedBinName(b), std::to_string(b.visible),
-              fmt::format("{:.1f} %", 100 * b.detectionRate()), pm(b.error_px, 2),
-              pm(b.angle_error_deg, 1), alongText(b)});
+      ts.row({speedBinName(b), std::to_string(b.visible), pct(b.detectionRate(), b.visible),
+              pm(b.error_px, 2), pm(b.angle_error_deg, 1), alongText(b)});
     std::cout << ts.str() << "\n";
     if (a.by_camera) {
       Table tc({"camera", "true image speed (px/ms)", "visible", "detection", "error (px)",
@@ -426,8 +432,8 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
       for (const auto& [cam, bins] : eval::bySpeedPerCamera(r.windows, kSpeedEdges))
         for (const auto& b : bins)
           tc.row({cam, speedBinName(b), std::to_string(b.visible),
-                  fmt::format("{:.1f} %", 100 * b.detectionRate()), pm(b.error_px, 2),
-                  pm(b.angle_error_deg, 1), alongText(b)});
+                  pct(b.detectionRate(), b.visible), pm(b.error_px, 2), pm(b.angle_error_deg, 1),
+                  alongText(b)});
       std::cout << tc.str() << "\n";
     }
     if (a.by_ball_events) {
@@ -435,8 +441,8 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
                 "error (px)", "along the motion (px, median)", "events' centroid along (px)"});
       for (const auto& b : eval::byBallEvents(r.windows, kSpeedEdges, kBallEventEdges))
         tb.row({speedRangeName(b.min_px_per_ms, b.max_px_per_ms), ballEventsBinName(b),
-                std::to_string(b.visible), fmt::format("{:.1f} %", 100 * b.detectionRate()),
-                pm(b.error_px, 2), medianText(b.median_along_px, b.along_n),
+                std::to_string(b.visible), pct(b.detectionRate(), b.visible), pm(b.error_px, 2),
+                medianText(b.median_along_px, b.along_n),
                 medianText(b.median_centroid_along_px, b.centroid_n)});
       std::cout << tb.str() << "\n";
     }
@@ -447,9 +453,8 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
       for (const auto& b : eval::byDirection(r.windows, kSpeedEdges, kDirectionSectors))
         tr.row({speedRangeName(b.min_px_per_ms, b.max_px_per_ms),
                 eval::directionName(b, kDirectionSectors), std::to_string(b.visible),
-                fmt::format("{:.1f} %", 100 * b.detectionRate()), pm(b.error_px, 2),
-                signedPm(b.along_px), signedPm(b.across_px),
-                medianText(b.median_centroid_along_px, b.centroid_n)});
+                pct(b.detectionRate(), b.visible), pm(b.error_px, 2), signedPm(b.along_px),
+                signedPm(b.across_px), medianText(b.median_centroid_along_px, b.centroid_n)});
       std::cout << tr.str() << "\n";
       if (a.by_camera) {
         Table tcd({"camera", "true image speed (px/ms)", "direction (image)", "visible",
@@ -459,8 +464,8 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
           for (const auto& b : eval::byDirection(ws, kSpeedEdges, kDirectionSectors))
             tcd.row({cam, speedRangeName(b.min_px_per_ms, b.max_px_per_ms),
                      eval::directionName(b, kDirectionSectors), std::to_string(b.visible),
-                     fmt::format("{:.1f} %", 100 * b.detectionRate()), pm(b.error_px, 2),
-                     signedPm(b.along_px), signedPm(b.across_px)});
+                     pct(b.detectionRate(), b.visible), pm(b.error_px, 2), signedPm(b.along_px),
+                     signedPm(b.across_px)});
         std::cout << tcd.str() << "\n";
       }
     }
@@ -470,14 +475,14 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
               "cut-off (Hz)", "lag (ms)", "refractory (us)", "shot noise (Hz)"});
     for (const auto& d : draws)
       td.row({d.lab, d.camera, std::to_string(d.metrics.visible),
-              fmt::format("{:.1f} %", 100 * d.metrics.detectionRate()), pm(d.metrics.error_px, 2),
+              pct(d.metrics.detectionRate(), d.metrics.visible), pm(d.metrics.error_px, 2),
               fmt::format("{:.2f}", d.contrast), fmt::format("{:.0f}", d.cutoff_hz),
               fmt::format("{:.2f}", d.lagMs()), fmt::format("{:.0f}", d.refractory_us),
               fmt::format("{:.2f}", d.shot_noise_hz)});
     std::cout << "every recording's cameras and the sensor parameters they were simulated with\n"
               << td.str() << "\n";
     if (!fit) {
-      std::cout << "no fit of the error on the draws: " << no_fit << "\n";
+      std::cout << "no fit: " << no_fit << "\n";
       return;
     }
     Table tf({"term", "coefficient", "standard error"});

@@ -364,7 +364,8 @@ void runTrain(const TrainArgs& a, bool width_given) {
       bar = std::make_unique<Progress>("train", double(p.steps - first), !a.quiet && !a.json);
     }
     bar->update(double(p.step - first),
-                fmt::format("step {} of {}, loss {:.3f} (obj {:.3f} pos {:.3f} r {:.3f} v {:.3f})",
+                fmt::format("step {} of {}, loss over the last 50 steps {:.3f} (obj {:.3f} pos "
+                            "{:.3f} r {:.3f} v {:.3f})",
                             p.step, p.steps, p.loss.total, p.loss.objectness, p.loss.position,
                             p.loss.radius, p.loss.velocity));
   });
@@ -404,7 +405,8 @@ void runTrain(const TrainArgs& a, bool width_given) {
     return;
   }
   std::cout << fmt::format(
-      "trained {} steps ({} to {}) in {:.0f} s: loss {:.3f} -> {:.3f}\nmodel: {} ({} "
+      "trained {} steps ({} to {}) in {:.0f} s: loss {:.3f} -> {:.3f} (means over the first "
+      "and the last 10 steps)\nmodel: {} ({} "
       "parameters), report: {}.json\n",
       res.steps - res.first_step, res.first_step, res.steps, res.wall_s, res.first_loss.total,
       res.last_loss.total, a.out, detect::parameterCount(mc), a.out);

@@ -333,7 +333,8 @@ DrawFit fitErrorOnDraws(const std::vector<CameraDraw>& cameras) {
     used.push_back(&c);
     if (std::find(labs.begin(), labs.end(), c.lab) == labs.end()) labs.push_back(c.lab);
   }
-  if (labs.empty()) throw Error("fitErrorOnDraws: no camera has a detected window");
+  if (labs.empty())
+    throw Error("fitting the error on the sensor draws: no camera has a detected window");
   DrawFit fit;
   fit.reference_lab = labs.front();
   fit.terms.push_back({"intercept"});
@@ -343,8 +344,9 @@ DrawFit fitErrorOnDraws(const std::vector<CameraDraw>& cameras) {
   const auto p = Eigen::Index(fit.terms.size());
   const auto n = Eigen::Index(used.size());
   if (n < p + 2)
-    throw Error("fitErrorOnDraws: " + std::to_string(n) + " cameras with detections for " +
-                std::to_string(p) + " terms (needs at least " + std::to_string(p + 2) + ")");
+    throw Error("fitting the error on the sensor draws: " + std::to_string(n) +
+                " cameras with detections for " + std::to_string(p) + " terms (needs at least " +
+                std::to_string(p + 2) + ")");
   Eigen::MatrixXd X = Eigen::MatrixXd::Zero(n, p);
   Eigen::VectorXd y(n), w(n);
   for (Eigen::Index i = 0; i < n; ++i) {
@@ -362,8 +364,10 @@ DrawFit fitErrorOnDraws(const std::vector<CameraDraw>& cameras) {
   const Eigen::VectorXd yw = sw.asDiagonal() * y;
   const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(Xw);
   if (qr.rank() < p)
-    throw Error("fitErrorOnDraws: the cameras' labs and draws do not vary enough to separate " +
-                std::to_string(p) + " terms");
+    throw Error(
+        "fitting the error on the sensor draws: the cameras' labs and draws do not vary enough to "
+        "separate " +
+        std::to_string(p) + " terms");
   const Eigen::VectorXd beta = qr.solve(yw);
   const Eigen::VectorXd resid = yw - Xw * beta;
   const double sigma2 = resid.squaredNorm() / double(n - p);
