@@ -321,9 +321,10 @@ void runTrain(const TrainArgs& a, bool width_given) {
     if (a.legacy_flip_labels) rc.label_pixels = detect::PixelConvention::Index;
     auto rs = std::make_unique<detect::RecordingSamples>(std::move(cams), rc);
     data["labels"] = a.labels;
+    data["label_stride"] = a.label_stride;
     data["negative_share"] = a.negatives;
-    if (a.polarity_swap > 0.0) data["polarity_swap"] = a.polarity_swap;
-    if (a.half_ball_dropout > 0.0) data["half_ball_dropout"] = a.half_ball_dropout;
+    data["polarity_swap"] = a.polarity_swap;
+    data["half_ball_dropout"] = a.half_ball_dropout;
     data["augmentation_label_pixels"] = a.legacy_flip_labels ? "index (legacy)" : "projected";
     data["positive_windows"] = rs->positives();
     data["absent_windows"] = rs->absent();
