@@ -119,6 +119,14 @@ TEST(Model, TrainingIsDeterministicAndResumes) {
     for (std::size_t i = 0; i < oa[h].size(); ++i) ASSERT_NEAR(oa[h][i], ob[h][i], 1e-5);
   }
   EXPECT_GT(ra.wall_s, 0);
+  // The optimiser state beside a checkpoint is no model, and is named as what it may be.
+  try {
+    const Detector wrong(dir / "a.pt.optim");
+    ADD_FAILURE() << "an optimiser state read as a model";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no 'rallies_meta' description"), std::string::npos)
+        << e.what();
+  }
   // Resumed at its end: nothing trained, the checkpoint left alone.
   {
     Detector b4(tinyConfig(), 99);

@@ -390,7 +390,12 @@ Detector::Detector(const fs::path& model_file) : impl_(std::make_unique<Impl>())
     torch::serialize::InputArchive archive;
     archive.load_from(model_file.string());
     torch::Tensor meta;
-    archive.read("rallies_meta", meta);
+    // Its description first: an archive without one is another kind of file (an optimiser
+    // state M.pt.optim, another program's model).
+    if (!archive.try_read("rallies_meta", meta))
+      throw Error(
+          "not a rallies model: no 'rallies_meta' description in the archive (a training's "
+          "optimiser state, .optim, or another program's model?)");
     const std::string text(static_cast<const char*>(meta.data_ptr()), std::size_t(meta.numel()));
     impl_->config = configFromJson(nlohmann::json::parse(text));
     checkConfig(impl_->config);
