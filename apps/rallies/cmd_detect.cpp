@@ -289,12 +289,8 @@ void addDetectCommand(CLI::App& app) {
           },
           "MULTIPLE OF 16"))
       ->capture_default_str();
-  dc->add_option("--threshold", da->threshold, "Confidence threshold")
-      ->check(CLI::Range(0.0, 1.0))
-      ->capture_default_str();
-  dc->add_option("--threads", da->threads, "Inference threads")
-      ->check(CLI::Range(1, 256))
-      ->capture_default_str();
+  addThresholdOption(dc, da->threshold);
+  addThreadsOption(dc, da->threads);
   dc->add_option("--backend", da->backend,
                  "Inference backend: opencv (OpenCV DNN, the faster here: docs/benchmarks.md) or "
                  "libtorch")
@@ -328,6 +324,16 @@ void addFlipAverageOption(CLI::App* command, bool& flip_average) {
                     "the inference; docs/detector.md)");
 }
 
+void addThresholdOption(CLI::App* command, double& threshold) {
+  command->add_option("--threshold", threshold, "Confidence threshold")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+}
+
+void addThreadsOption(CLI::App* command, int& threads, const std::string& what) {
+  command->add_option("--threads", threads, what)->check(CLI::Range(1, 256))->capture_default_str();
+}
+
 void addBackendOption(CLI::App* command, std::string& backend) {
   command
       ->add_option("--backend", backend,
@@ -358,9 +364,7 @@ void addBenchDetectCommand(CLI::App& bench) {
   auto* width_opt = c->add_option("--width", a->width, "Width multiplier without --model")
                         ->check(CLI::Range(0.05, 2.0))
                         ->capture_default_str();
-  c->add_option("--threads", a->threads, "Inference threads")
-      ->check(CLI::Range(1, 256))
-      ->capture_default_str();
+  addThreadsOption(c, a->threads);
   c->add_option("--backend", a->backend,
                 "libtorch, opencv, or both (alternating in one run; their thread pools can slow "
                 "each other, so time one alone too)")

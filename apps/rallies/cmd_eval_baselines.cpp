@@ -366,8 +366,7 @@ void addEvalBaselinesCommands(CLI::App& eval) {
                  "The methods' parameters (YAML, e.g. configs/baselines.yaml; default: the "
                  "documented defaults)")
       ->check(CLI::ExistingFile);
-  bc->add_option("--threads", b->threads, "Inference threads for the CNN")
-      ->check(CLI::Range(1, 256));
+  addThreadsOption(bc, b->threads, "Inference threads for the CNN");
   addBackendOption(bc, b->backend);
   bc->add_flag("--json", b->json, "Print JSON");
   bc->add_flag("--md", b->md, "Print the markdown table of docs/results.md");

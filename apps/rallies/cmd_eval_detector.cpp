@@ -575,12 +575,8 @@ void addEvalDetectorCommands(CLI::App& eval) {
   c->add_option("--max-windows", a->max_windows, "At most this many windows per camera (0: all)")
       ->check(wholeNumber())
       ->capture_default_str();
-  c->add_option("--threshold", a->threshold, "Confidence threshold")
-      ->check(CLI::Range(0.0, 1.0))
-      ->capture_default_str();
-  c->add_option("--threads", a->threads, "Inference threads")
-      ->check(CLI::Range(1, 256))
-      ->capture_default_str();
+  addThresholdOption(c, a->threshold);
+  addThreadsOption(c, a->threads);
   addBackendOption(c, a->backend);
   addFlipAverageOption(c, a->flip_average);
   c->add_option("--seed", a->seed, "Seed of the crop placement errors")->check(wholeNumber());
@@ -620,7 +616,7 @@ void addEvalDetectorCommands(CLI::App& eval) {
          "--physics", dt->physics,
          "Physics YAML the recordings were simulated with (default: the calibrated constants)")
       ->check(CLI::ExistingFile);
-  dtc->add_option("--threads", dt->threads, "Inference threads")->check(CLI::Range(1, 256));
+  addThreadsOption(dtc, dt->threads);
   addBackendOption(dtc, dt->backend);
   addFlipAverageOption(dtc, dt->flip_average);
   dtc->add_flag("--json", dt->json, "Print JSON");

@@ -202,12 +202,8 @@ void addEvalRealCropsCommand(CLI::App& eval) {
       ->required()
       ->check(CLI::ExistingDirectory);
   rc->add_option("--model", r->model, "Model trained with --sim-crops")->required();
-  rc->add_option("--threshold", r->threshold, "Confidence threshold")
-      ->check(CLI::Range(0.0, 1.0))
-      ->capture_default_str();
-  rc->add_option("--threads", r->threads, "Inference threads")
-      ->check(CLI::Range(1, 256))
-      ->capture_default_str();
+  addThresholdOption(rc, r->threshold);
+  addThreadsOption(rc, r->threads);
   addBackendOption(rc, r->backend);
   addFlipAverageOption(rc, r->flip_average);
   rc->add_option("--per-crop", r->per_crop, "Write each crop's answer and centroid to this CSV");

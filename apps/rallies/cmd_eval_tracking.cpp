@@ -474,7 +474,7 @@ void addEvalTrackingCommand(CLI::App& eval) {
         "Physics YAML the recordings were simulated with (default: the calibrated constants)")
       ->check(CLI::ExistingFile);
   dc->add_option("--seed", d->seed, "Seed of the stand-in measurement noise")->check(wholeNumber());
-  dc->add_option("--threads", d->threads, "Inference threads")->check(CLI::Range(1, 256));
+  addThreadsOption(dc, d->threads);
   addBackendOption(dc, d->backend);
   dc->add_flag("--json", d->json, "Print JSON");
   dc->add_flag("--md", d->md, "Print the markdown table of docs/results.md");

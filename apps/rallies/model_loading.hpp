@@ -19,5 +19,10 @@ detect::Detector loadRealCropsModel(const std::string& file, const std::string& 
 void addBackendOption(CLI::App* command, std::string& backend);
 /// The --flip-average flag (detect::Detector::setFlipAveraging).
 void addFlipAverageOption(CLI::App* command, bool& flip_average);
+/// The --threshold option (detection confidence, [0, 1]) with its default shown.
+void addThresholdOption(CLI::App* command, double& threshold);
+/// The --threads option (1 to 256) with its default shown; `what` is its help text.
+void addThreadsOption(CLI::App* command, int& threads,
+                      const std::string& what = "Inference threads");
 
 }  // namespace rallies::cli
