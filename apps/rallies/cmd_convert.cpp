@@ -161,7 +161,8 @@ void addConvertCommand(CLI::App& app) {
                   "output format: evt3, evt2, evt21, evt21-legacy (EVT 2.1 with the IMX636's "
                   "swapped halves) or hdf5 (default: from the output extension, .raw EVT 3.0)");
   cmd->add_flag("--skip-invalid", opt->skip_invalid,
-                "skip and count invalid words and events instead of failing");
+                "skip and count invalid words and events instead of failing (RAW, DAT; a "
+                "damaged HDF5 chunk still stops the conversion)");
   cmd->add_option("--geometry", opt->geometry,
                   "sensor size WxH for input files whose header does not give it");
   addEvt21ByteOrderOption(cmd, opt->evt21_byte_order);

@@ -26,6 +26,9 @@ struct RenderArgs {
   std::string detections;  // `rallies detect --json` output
   double time_s = -1;
   double window_ms = 5.0;
+  bool window_given = false;      // --window-ms given (an event camera's option only)
+  std::string geometry;           // a bare event file's sensor size when its header has none
+  std::string evt21_byte_order;   // a bare EVT 2.1 file's byte order
 };
 
 /// A frame camera: the frame triggered at or just before the time, debayered.
@@ -34,6 +37,11 @@ void renderFrame(const RenderArgs& a, const sim::RecordingInfo& info,
   const io::Hdf5FrameReader reader(file);
   const double duration = double(info.end_us - info.start_us) * 1e-6;
   const double t = a.time_s < 0 ? 0.5 * duration : a.time_s;
+  if (a.window_given)
+    throw UsageError("--window-ms is for event cameras; " + a.camera + " is a frame camera");
+  if (t > duration)
+    throw Error(fmt::format("--time {:.6g} s is past the end of the recording ({:.6g} s)", t,
+                            duration));
   const TimeUs at = info.start_us + TimeUs(std::llround(t * 1e6));
   std::uint64_t k = reader.lowerBound(at);
   const auto& triggers = reader.triggerTimes();
@@ -105,26 +113,51 @@ void finish(viz::Canvas& c, const std::string& caption, const RenderArgs& a, std
 
 // A bare event file: times from its first event, the sensor's size from its header.
 void runFile(const RenderArgs& a) {
-  const auto reader = io::openEventFile(a.dir);
-  const SensorGeometry g = reader->info().geometry;
+  io::ReadOptions ro;
+  ro.evt21_legacy = evt21ByteOrder(a.evt21_byte_order);
+  if (!a.geometry.empty()) {
+    const SensorGeometry g = io::parseGeometry(a.geometry);
+    if (!g.valid())
+      throw UsageError("--geometry: expected WxH, e.g. 1280x720, got '" + a.geometry + "'");
+    ro.geometry = g;
+  }
   std::optional<TimeUs> first, last;
-  io::EventChunk ch;
-  while (reader->next(ch)) {
-    if (ch.events.empty()) continue;
-    if (!first) first = ch.events.front().t_us;
-    last = ch.events.back().t_us;
+  SensorGeometry g;
+  try {
+    const auto reader = io::openEventFile(a.dir, ro);
+    g = reader->info().geometry;
+    // A camera named in the header is the one asked for.
+    for (const auto& [key, value] : reader->info().metadata)
+      if (key == "camera_name" && !a.camera.empty() && value != a.camera)
+        throw Error(a.dir + " holds the events of camera '" + value + "', not of '" + a.camera +
+                    "'");
+    io::EventChunk ch;
+    while (reader->next(ch)) {
+      if (ch.events.empty()) continue;
+      if (!first) first = ch.events.front().t_us;
+      last = ch.events.back().t_us;
+    }
+  } catch (const UsageError&) {
+    throw;
+  } catch (const Error& e) {
+    // The file is read to its end to know its span: damage anywhere stops it.
+    const std::string msg = e.what();
+    if (msg.find("holds the events of camera") != std::string::npos ||
+        msg.find("geometry") != std::string::npos)
+      throw;
+    throw Error(msg + " (render reads the whole file; `rallies convert " + a.dir +
+                " OUT.raw --skip-invalid` keeps what can be read)");
   }
   if (!first) throw Error(a.dir + ": no events");
   const double duration = double(*last - *first) * 1e-6;
   const double t = a.time_s < 0 ? 0.5 * duration : a.time_s;
   if (t > duration)
     throw Error(
-        fmt::format("--time {:.3f} s is past the file's last event ({:.3f} s after its "
-                    "first)",
-                    t, duration));
+        fmt::format("--time {:.6g} s is past the file's last event ({:.6g} s after its first)", t,
+                    duration));
   const TimeUs t1 = *first + TimeUs(std::llround(t * 1e6));
   const TimeUs t0 = t1 - TimeUs(std::llround(a.window_ms * 1e3));
-  const auto chunk = io::readEventTimeRange(a.dir, t0, t1 + 1);
+  const auto chunk = io::readEventTimeRange(a.dir, t0, t1 + 1, ro);
   viz::Canvas c(g.width_px, g.height_px, {30, 37, 52});
   for (const auto& e : chunk.events)
     c.setPixel(e.x, e.y, e.p ? viz::Color{255, 255, 255} : viz::Color{64, 126, 200});
@@ -137,6 +170,9 @@ void runFile(const RenderArgs& a) {
 void run(const RenderArgs& a) {
   if (!std::filesystem::is_directory(a.dir)) return runFile(a);
   if (a.camera.empty()) throw UsageError(a.dir + ": a recording folder needs --camera");
+  if (!a.geometry.empty() || !a.evt21_byte_order.empty())
+    throw UsageError(std::string(a.geometry.empty() ? "--evt21-byte-order" : "--geometry") +
+                     " is for a bare event file; a recording's files say it themselves");
   const auto info = sim::readRecordingInfo(a.dir);
   for (const auto& [name, f] : info.frame_files) {
     if (name != a.camera) continue;
@@ -159,7 +195,7 @@ void run(const RenderArgs& a) {
   const double t = a.time_s < 0 ? 0.5 * duration : a.time_s;
   if (t > duration) {
     throw Error(
-        fmt::format("--time {:.3f} s is past the end of the recording ({:.3f} s)", t, duration));
+        fmt::format("--time {:.6g} s is past the end of the recording ({:.6g} s)", t, duration));
   }
   const TimeUs t1 = info.start_us + TimeUs(std::llround(t * 1e6));
   const TimeUs t0 = t1 - TimeUs(std::llround(a.window_ms * 1e3));
@@ -204,15 +240,22 @@ void addRenderCommand(CLI::App& app) {
                 "Seconds from the start (an event file: from its first event; default: the "
                 "middle)")
       ->check(CLI::Range(0.0, 1e9));
-  c->add_option("--window-ms", a->window_ms, "Event window before --time")
-      ->check(CLI::Range(0.01, 1000.0))
-      ->capture_default_str();
+  auto* window_opt = c->add_option("--window-ms", a->window_ms,
+                                   "Event window before --time (event cameras)")
+                        ->check(CLI::Range(0.01, 1000.0))
+                        ->capture_default_str();
+  c->add_option("--geometry", a->geometry,
+                "Sensor size WxH of an event file whose header does not give it");
+  addEvt21ByteOrderOption(c, a->evt21_byte_order);
   c->add_option("--png", a->png, "Output PNG")->check(pngName())->required();
   c->add_option("--detections", a->detections,
                 "A `rallies detect --json` file of the camera: its detection nearest to the "
                 "time (within 5 ms) is drawn in green, with its velocity over the next 5 ms")
       ->check(CLI::ExistingFile);
-  c->callback([a] { run(*a); });
+  c->callback([a, window_opt] {
+    a->window_given = window_opt->count() > 0;
+    run(*a);
+  });
 }
 
 }  // namespace rallies::cli

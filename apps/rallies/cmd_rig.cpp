@@ -106,8 +106,9 @@ std::string vecText(const Vec3& v) {
   return fmt::format("({:+.2f}, {:+.2f}, {:+.2f})", v.x(), v.y(), v.z());
 }
 
+// Rounded down, so that 100.0% means every point (99.95% reads 99.9%).
 std::string percent(double share) {
-  return fmt::format("{:.1f}%", 100.0 * share);
+  return fmt::format("{:.1f}%", std::floor(1000.0 * share) / 10.0);
 }
 
 nlohmann::json toJson(const ShowOptions& opt, const Rig& rig, const Coverage& cov,

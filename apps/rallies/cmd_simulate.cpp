@@ -114,6 +114,16 @@ void run(const SimulateArgs& a) {
   }
   if (cfg.raw_version != sim::RawVersion::Evt3 && cfg.event_files == sim::EventFileKind::Hdf5)
     throw UsageError("--raw-version is for RAW files; --events hdf5 writes none");
+  // Before anything is written: the cameras asked for are the rig's, of their kind, and --out
+  // can be a folder.
+  for (const auto& name : a.cameras)
+    if (cfg.rig.camera(name).kind != CameraKind::Event)
+      throw UsageError("--cameras " + name + ": a frame camera (give it to --frame-cameras)");
+  for (const auto& name : a.frame_cameras)
+    if (cfg.rig.camera(name).kind != CameraKind::Frame)
+      throw UsageError("--frame-cameras " + name + ": an event camera (give it to --cameras)");
+  if (std::filesystem::exists(a.out) && !std::filesystem::is_directory(a.out))
+    throw UsageError("--out " + a.out + " is a file: give a folder for the recordings");
   Progress bar("simulate", double(a.rallies), !a.quiet);
   nlohmann::json j;
   j["out"] = a.out;

@@ -44,6 +44,7 @@ void addStatsCommand(CLI::App& app) {
   c->add_option("--series", *series,
                 "Also write events per 10 ms bin per recording and camera to this CSV file");
   c->callback([dir, json, md, series] {
+    if (*json && *md) throw UsageError("--json and --md exclude each other");
     const auto ds = sim::datasetStats(sim::findRecordings(*dir));
     if (!series->empty()) sim::writeEventSeries(ds, *series);
     if (*md) {
@@ -108,7 +109,7 @@ void addStatsCommand(CLI::App& app) {
     }
     std::cout << t.str() << "\n"
               << fmt::format(
-                     "recordings {}  duration {:.1f} s  mean rate {:.3f} Mev/s per camera  max "
+                     "recordings {}  duration {:.2f} s  mean rate {:.3f} Mev/s per camera  max "
                      "(100 ms) {:.3f} Mev/s (median over cameras {:.3f})  highest recording "
                      "{:.3f} Mev/s  {}\n",
                      ds.recordings.size(), ds.duration_s, ds.mean_rate_mevps,

@@ -400,7 +400,7 @@ void runTrain(const TrainArgs& a, bool width_given) {
                    {"wall_s", res.wall_s},
                    {"first_loss", lossJson(res.first_loss)},
                    {"last_loss", lossJson(res.last_loss)}};
-  std::ofstream(a.out + ".json") << j.dump(2) << "\n";
+  emitJson(j, a.out + ".json");
   if (a.json) {
     emitJson(j);
     return;

@@ -13,7 +13,9 @@
 namespace rallies::cli {
 
 void emitJson(const nlohmann::json& j, const std::string& file) {
-  const std::string text = j.dump(2) + "\n";
+  // File names need not be UTF-8: bytes that are not are written as U+FFFD, not an error after
+  // the work is done.
+  const std::string text = j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
   if (file.empty()) {
     if (std::fwrite(text.data(), 1, text.size(), stdout) != text.size() || std::fflush(stdout) != 0)
       throw Error("cannot write the JSON report to the standard output");

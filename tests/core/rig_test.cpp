@@ -127,7 +127,7 @@ TEST(RigParse, RotationNotOrthonormal) {
   expectRigError(withLine(15, "    rotation: [[0, 0, 1.1], [-1, 0, 0], [0, -1, 0]]"), 15,
                  "not orthonormal");
   expectRigError(withLine(15, "    rotation: [[0, 0, 1], [1, 0, 0], [0, -1, 0]]"), 15,
-                 "determinant +1");
+                 "determinant -1 (a reflection");
   expectRigError(withLine(15, "    rotation: [[0, 0, 1], [-1, 0, 0]]"), 15, "3 rows of 3 numbers");
 }
 

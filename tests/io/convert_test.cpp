@@ -128,6 +128,17 @@ TEST_F(EventFiles, WriterErrorsNameTheOutputFile) {
   EXPECT_EQ(msg.find(".part"), std::string::npos) << msg;
   EXPECT_FALSE(fs::exists(out.string() + ".part"));
   EXPECT_FALSE(fs::exists(out));
+  // An output that is a folder, or a file of the temporary's name beside it: errors before any
+  // work, and that file is kept.
+  fs::create_directories(path("a_folder.raw"));
+  EXPECT_NE(errorOf([&] { convertEventFile(in, path("a_folder.raw"), EventFormat::Evt3); })
+                .find("is a folder"),
+            std::string::npos);
+  const auto mine = writeFile("kept.raw.part", "someone's data");
+  EXPECT_NE(
+      errorOf([&] { convertEventFile(in, path("kept.raw"), EventFormat::Evt3); }).find("exists"),
+      std::string::npos);
+  EXPECT_TRUE(fs::exists(mine));
 }
 
 TEST(WriterFormat, FromTheExtension) {

@@ -89,11 +89,12 @@ CameraModel parseCamera(const config::Node& n) {
       for (int j = 0; j < 3; ++j) R(i, j) = row[static_cast<std::size_t>(j)];
     }
     const double err = (R.transpose() * R - Mat3::Identity()).cwiseAbs().maxCoeff();
-    if (err > 1e-6 || R.determinant() < 0) {
+    if (err > 1e-6) {
       std::ostringstream os;
-      os << "rotation is not orthonormal with determinant +1 (max |R^T R - I| = " << err << ")";
+      os << "rotation is not orthonormal (max |R^T R - I| = " << err << ")";
       r->fail(os.str());
     }
+    if (R.determinant() < 0) r->fail("rotation has determinant -1 (a reflection, not a rotation)");
     c.world_from_camera = Pose{R, position};
   } else {
     const Vec3 target = n["look_at"].asVec3();

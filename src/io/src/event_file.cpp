@@ -482,11 +482,19 @@ ConvertSummary convertEventFile(const fs::path& in, const fs::path& out, EventFo
   if (fs::exists(out) && fs::equivalent(in, out, ec)) {
     throw Error("input and output are the same file: '" + in.string() + "'");
   }
+  // Before any work: the output can be a file, and the temporary file beside it is not someone
+  // else's (a failed conversion removes it).
+  if (fs::is_directory(out))
+    throw Error("'" + out.string() + "' is a folder: give the output file's name");
+  const fs::path part = out.string() + ".part";
+  if (fs::exists(part))
+    throw Error("'" + part.string() +
+                "' exists (a conversion's temporary file, left by one that was killed?): remove "
+                "it first");
   auto reader = openEventFile(in, options);
   ConvertSummary s;
   s.input = reader->info();
   s.output_format = out_format;
-  const fs::path part = out.string() + ".part";
   try {
     auto writer =
         createEventWriter(part, out_format, s.input.geometry, s.input.metadata, out_evt21_legacy);

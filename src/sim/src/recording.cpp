@@ -231,7 +231,10 @@ RecordingSummary writeRecordingInto(const RecordingConfig& cfg, const fs::path& 
       }
     }
   }
-  for (const auto& want : cfg.event_cameras) (void)cfg.rig.camera(want);  // unknown name: Error
+  // An unknown name, or a camera of the other kind: an Error naming it.
+  for (const auto& want : cfg.event_cameras)
+    if (cfg.rig.camera(want).kind != CameraKind::Event)
+      throw Error("camera '" + want + "' is a frame camera, not an event camera (--frame-cameras)");
   if (cams.empty()) throw Error("the rig has no event camera to simulate");
 
   // Sensor parameters per camera, deterministic by (seed, rally, camera).
@@ -300,7 +303,9 @@ RecordingSummary writeRecordingInto(const RecordingConfig& cfg, const fs::path& 
         frame_cams.push_back(i);
       }
     }
-    for (const auto& want : cfg.frame_cameras) (void)cfg.rig.camera(want);
+    for (const auto& want : cfg.frame_cameras)
+      if (cfg.rig.camera(want).kind != CameraKind::Frame)
+        throw Error("camera '" + want + "' is an event camera, not a frame camera (--cameras)");
     // The event cameras record the frame trigger: every frame camera must run on it.
     for (std::size_t i : frame_cams) {
       const CameraModel& fc = cfg.rig.cameras[i];
@@ -599,6 +604,7 @@ fs::path eventFile(const RecordingInfo& info, const std::string& camera) {
 }
 
 std::vector<fs::path> findRecordings(const fs::path& given) {
+  if (!fs::exists(given)) throw Error("'" + given.string() + "': no such folder");
   if (!fs::is_directory(given)) throw Error("'" + given.string() + "' is not a folder");
   // "DIR/" names DIR: without the separator, so that a recording's name is its folder's.
   fs::path dir = given.lexically_normal();
