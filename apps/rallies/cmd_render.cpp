@@ -26,9 +26,9 @@ struct RenderArgs {
   std::string detections;  // `rallies detect --json` output
   double time_s = -1;
   double window_ms = 5.0;
-  bool window_given = false;      // --window-ms given (an event camera's option only)
-  std::string geometry;           // a bare event file's sensor size when its header has none
-  std::string evt21_byte_order;   // a bare EVT 2.1 file's byte order
+  bool window_given = false;     // --window-ms given (an event camera's option only)
+  std::string geometry;          // a bare event file's sensor size when its header has none
+  std::string evt21_byte_order;  // a bare EVT 2.1 file's byte order
 };
 
 /// A frame camera: the frame triggered at or just before the time, debayered.
@@ -40,8 +40,8 @@ void renderFrame(const RenderArgs& a, const sim::RecordingInfo& info,
   if (a.window_given)
     throw UsageError("--window-ms is for event cameras; " + a.camera + " is a frame camera");
   if (t > duration)
-    throw Error(fmt::format("--time {:.6g} s is past the end of the recording ({:.6g} s)", t,
-                            duration));
+    throw Error(
+        fmt::format("--time {:.6g} s is past the end of the recording ({:.6g} s)", t, duration));
   const TimeUs at = info.start_us + TimeUs(std::llround(t * 1e6));
   std::uint64_t k = reader.lowerBound(at);
   const auto& triggers = reader.triggerTimes();
@@ -152,9 +152,8 @@ void runFile(const RenderArgs& a) {
   const double duration = double(*last - *first) * 1e-6;
   const double t = a.time_s < 0 ? 0.5 * duration : a.time_s;
   if (t > duration)
-    throw Error(
-        fmt::format("--time {:.6g} s is past the file's last event ({:.6g} s after its first)", t,
-                    duration));
+    throw Error(fmt::format(
+        "--time {:.6g} s is past the file's last event ({:.6g} s after its first)", t, duration));
   const TimeUs t1 = *first + TimeUs(std::llround(t * 1e6));
   const TimeUs t0 = t1 - TimeUs(std::llround(a.window_ms * 1e3));
   const auto chunk = io::readEventTimeRange(a.dir, t0, t1 + 1, ro);
@@ -240,10 +239,10 @@ void addRenderCommand(CLI::App& app) {
                 "Seconds from the start (an event file: from its first event; default: the "
                 "middle)")
       ->check(CLI::Range(0.0, 1e9));
-  auto* window_opt = c->add_option("--window-ms", a->window_ms,
-                                   "Event window before --time (event cameras)")
-                        ->check(CLI::Range(0.01, 1000.0))
-                        ->capture_default_str();
+  auto* window_opt =
+      c->add_option("--window-ms", a->window_ms, "Event window before --time (event cameras)")
+          ->check(CLI::Range(0.01, 1000.0))
+          ->capture_default_str();
   c->add_option("--geometry", a->geometry,
                 "Sensor size WxH of an event file whose header does not give it");
   addEvt21ByteOrderOption(c, a->evt21_byte_order);

@@ -345,6 +345,15 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
         "no_such_preset");
   EXPECT_FALSE(fs::exists(dir_ / "s")) << "a failed simulate left an output folder";
 
+  fails({"simulate", "--cameras", "fi_a1", "--out", (dir_ / "kinds").string()},
+        "--cameras fi_a1: a frame camera");
+  fails({"simulate", "--frame-cameras", "ev_a1", "--out", (dir_ / "kinds").string()},
+        "--frame-cameras ev_a1: an event camera");
+  EXPECT_FALSE(fs::exists(dir_ / "kinds"));
+  std::ofstream(dir_ / "a_file") << "x";
+  fails({"simulate", "--out", (dir_ / "a_file").string()}, "is a file");
+  fails({"stats", dir_.string(), "--json", "--md"}, "exclude each other");
+  fails({"stats", (dir_ / "nowhere").string()}, "no such folder");
   fails({"label", dir_.string(), "--md"}, "--md is for --check");
   fails({"label", dir_.string(), "--errors"}, "--errors is for --check");
   fails({"label", dir_.string(), "--check", "--md", "--json"}, "exclude each other");
@@ -1066,8 +1075,14 @@ TEST_F(Cli, DetectRunsOnBareEventFilesAndTrackOnARigFile) {
   EXPECT_NE(
       ok({"render", h5.string(), "--detections", da, "--png", png.string()}).find("detection"),
       std::string::npos);
-  fails({"render", h5.string(), "--camera", "ev_b2", "--detections", da, "--png", png.string()},
+  fails({"render", raw.string(), "--camera", "ev_b2", "--detections", da, "--png", png.string()},
         "detections of camera ev_a1, not ev_b2");
+  // The camera asked for is the one the file's header names.
+  fails({"render", h5.string(), "--camera", "ev_b2", "--png", png.string()},
+        "holds the events of camera 'ev_a1', not of 'ev_b2'");
+  fails({"render", rec.string(), "--camera", "ev_a1", "--geometry", "1280x720", "--png",
+         png.string()},
+        "--geometry is for a bare event file");
 
   // A DAT file whose header gives no sensor size: an error that says so, then --geometry.
   {

@@ -131,8 +131,9 @@ TEST_F(EventFiles, WriterErrorsNameTheOutputFile) {
   // An output that is a folder, or a file of the temporary's name beside it: errors before any
   // work, and that file is kept.
   fs::create_directories(path("a_folder.raw"));
-  EXPECT_NE(errorOf([&] { convertEventFile(in, path("a_folder.raw"), EventFormat::Evt3); })
-                .find("is a folder"),
+  EXPECT_NE(errorOf([&] {
+              convertEventFile(in, path("a_folder.raw"), EventFormat::Evt3);
+            }).find("is a folder"),
             std::string::npos);
   const auto mine = writeFile("kept.raw.part", "someone's data");
   EXPECT_NE(
