@@ -116,12 +116,7 @@ void runConvert(const ConvertOptions& o) {
   io::ReadOptions ro;
   ro.skip_invalid = o.skip_invalid;
   ro.evt21_legacy = evt21ByteOrder(o.evt21_byte_order);
-  if (!o.geometry.empty()) {
-    const SensorGeometry g = io::parseGeometry(o.geometry);
-    if (!g.valid())
-      throw UsageError("--geometry: expected WxH, e.g. 1280x720, got '" + o.geometry + "'");
-    ro.geometry = g;
-  }
+  if (const auto g = geometryOption(o.geometry)) ro.geometry = *g;
   const io::ConvertSummary s =
       io::convertEventFile(o.input, o.output, outputFormat(o), ro, o.format == "evt21-legacy");
   if (o.json) {
@@ -139,6 +134,13 @@ void addEvt21ByteOrderOption(CLI::App* cmd, std::string& value) {
                   "as IMX636 cameras write them); default: the header's 'endianness', else the "
                   "order the data show")
       ->check(CLI::IsMember({"normal", "legacy"}));
+}
+
+std::optional<SensorGeometry> geometryOption(const std::string& value) {
+  if (value.empty()) return std::nullopt;
+  const SensorGeometry g = io::parseGeometry(value);
+  if (!g.valid()) throw UsageError("--geometry: expected WxH, e.g. 1280x720, got '" + value + "'");
+  return g;
 }
 
 std::optional<bool> evt21ByteOrder(const std::string& value) {

@@ -77,12 +77,7 @@ DetectInput openDetectInput(const DetectArgs& a) {
     in.camera = a.camera;
     in.recording_id = sim::recordingId(a.recording);
   } else {
-    if (!a.geometry.empty()) {
-      const SensorGeometry g = io::parseGeometry(a.geometry);
-      if (!g.valid())
-        throw UsageError("--geometry: expected WxH, e.g. 1280x720, got '" + a.geometry + "'");
-      ro.geometry = g;
-    }
+    if (const auto g = geometryOption(a.geometry)) ro.geometry = *g;
     in.camera = a.camera.empty() ? file.stem().string() : a.camera;
   }
   in.reader = io::openEventFile(file, ro);

@@ -115,12 +115,7 @@ void finish(viz::Canvas& c, const std::string& caption, const RenderArgs& a, std
 void runFile(const RenderArgs& a) {
   io::ReadOptions ro;
   ro.evt21_legacy = evt21ByteOrder(a.evt21_byte_order);
-  if (!a.geometry.empty()) {
-    const SensorGeometry g = io::parseGeometry(a.geometry);
-    if (!g.valid())
-      throw UsageError("--geometry: expected WxH, e.g. 1280x720, got '" + a.geometry + "'");
-    ro.geometry = g;
-  }
+  if (const auto g = geometryOption(a.geometry)) ro.geometry = *g;
   std::optional<TimeUs> first, last;
   SensorGeometry g;
   try {

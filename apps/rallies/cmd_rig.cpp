@@ -223,7 +223,7 @@ void runShow(const ShowOptions& opt) {
     throw UsageError(fmt::format("--step must be a positive number of metres, got {}", opt.step_m));
   }
   if (!(opt.margin_px >= 0.0) || !std::isfinite(opt.margin_px)) {
-    throw Error(
+    throw UsageError(
         fmt::format("--margin must be a non-negative number of pixels, got {}", opt.margin_px));
   }
   const Rig rig = loadRig(opt.file);

@@ -9,6 +9,7 @@
 #include <CLI/CLI.hpp>
 
 #include "rallies/core/error.hpp"
+#include "rallies/core/event.hpp"
 
 namespace rallies::cli {
 
@@ -87,5 +88,7 @@ void addBenchDetectCommand(CLI::App& bench);    ///< bench detect
 /// its value as io::ReadOptions::evt21_legacy (none when not given: the header's, or the data's).
 void addEvt21ByteOrderOption(CLI::App* cmd, std::string& value);
 std::optional<bool> evt21ByteOrder(const std::string& value);
+/// A `--geometry WxH` value (cmd_convert.cpp): none when empty; UsageError when not WxH.
+std::optional<SensorGeometry> geometryOption(const std::string& value);
 
 }  // namespace rallies::cli
