@@ -141,18 +141,20 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
   // One group per lab, in the order met.
   std::vector<std::pair<std::string, std::vector<fs::path>>> labs;
   for (const auto& r : recs) {
-    const std::string lab = sim::readRecordingInfo(r, sim::FrameFiles::Optional).lab;
+    const sim::RecordingInfo info = sim::readRecordingInfo(r, sim::FrameFiles::Optional);
+    const std::string& lab = info.lab;
     auto it = std::find_if(labs.begin(), labs.end(), [&](const auto& g) { return g.first == lab; });
     if (it == labs.end()) {
       labs.push_back({lab, {}});
       it = labs.end() - 1;
     }
     it->second.push_back(r);
+    // As train: a crop larger than a recording's sensor (a fact of the data, exit 1).
     if (!a.full_frame)
-      for (const auto& cam : sim::readRecordingInfo(r, sim::FrameFiles::Optional).rig.cameras)
+      for (const auto& cam : info.rig.cameras)
         if (cam.kind == CameraKind::Event && (a.crop > cam.width_px || a.crop > cam.height_px))
-          throw UsageError(fmt::format("--crop {} is larger than camera {}'s {}x{} sensor in {}",
-                                       a.crop, cam.name, cam.width_px, cam.height_px, r.string()));
+          throw Error(fmt::format("--crop {} is larger than camera {}'s {}x{} sensor in {}", a.crop,
+                                  cam.name, cam.width_px, cam.height_px, r.string()));
   }
   eval::DetectorEvalConfig cfg;
   cfg.full_frame = a.full_frame;

@@ -116,31 +116,24 @@ void runFile(const RenderArgs& a) {
   io::ReadOptions ro;
   ro.evt21_legacy = evt21ByteOrder(a.evt21_byte_order);
   if (const auto g = geometryOption(a.geometry)) ro.geometry = *g;
+  // The header's errors (no size, an unknown format) as they are; a camera named in it must be
+  // the one asked for.
+  const auto reader = io::openEventFile(a.dir, ro);
+  const SensorGeometry g = reader->info().geometry;
+  for (const auto& [key, value] : reader->info().metadata)
+    if (key == "camera_name" && !a.camera.empty() && value != a.camera)
+      throw Error(a.dir + " holds the events of camera '" + value + "', not of '" + a.camera + "'");
+  // The file is read to its end to know its span: damage anywhere stops it.
   std::optional<TimeUs> first, last;
-  SensorGeometry g;
   try {
-    const auto reader = io::openEventFile(a.dir, ro);
-    g = reader->info().geometry;
-    // A camera named in the header is the one asked for.
-    for (const auto& [key, value] : reader->info().metadata)
-      if (key == "camera_name" && !a.camera.empty() && value != a.camera)
-        throw Error(a.dir + " holds the events of camera '" + value + "', not of '" + a.camera +
-                    "'");
     io::EventChunk ch;
     while (reader->next(ch)) {
       if (ch.events.empty()) continue;
       if (!first) first = ch.events.front().t_us;
       last = ch.events.back().t_us;
     }
-  } catch (const UsageError&) {
-    throw;
   } catch (const Error& e) {
-    // The file is read to its end to know its span: damage anywhere stops it.
-    const std::string msg = e.what();
-    if (msg.find("holds the events of camera") != std::string::npos ||
-        msg.find("geometry") != std::string::npos)
-      throw;
-    throw Error(msg + " (render reads the whole file; `rallies convert " + a.dir +
+    throw Error(std::string(e.what()) + " (render reads the whole file; `rallies convert " + a.dir +
                 " OUT.raw --skip-invalid` keeps what can be read)");
   }
   if (!first) throw Error(a.dir + ": no events");

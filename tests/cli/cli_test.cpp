@@ -1127,6 +1127,7 @@ TEST_F(Cli, DetectRunsOnBareEventFilesAndTrackOnARigFile) {
   const fs::path cut = dir_ / "cut.raw";
   std::ofstream(cut, std::ios::binary).write(bytes.data(), std::streamsize(bytes.size() / 2 | 1));
   fails({"detect", cut.string(), "--model", model}, "truncated");
+  fails({"render", cut.string(), "--png", png.string()}, "--skip-invalid` keeps what can be read");
   const json skipped = detect({cut.string(), "--skip-invalid"});
   EXPECT_EQ(skipped["skipped_invalid"], 1);
   fails({"track", "--detections", da, db}, "give a recording folder or --rig");
