@@ -21,8 +21,21 @@ struct ConvertOptions {
   std::string geometry;
   std::string evt21_byte_order;  // "", normal or legacy
   bool skip_invalid = false;
+  bool overwrite = false;
   bool json = false;
 };
+
+// What the reader counts in DecodeStats::words: RAW words, DAT records, HDF5 rows.
+const char* wordsName(io::EventFormat format) {
+  switch (format) {
+    case io::EventFormat::Dat:
+      return "records read";
+    case io::EventFormat::Hdf5:
+      return "rows read";
+    default:
+      return "words read";
+  }
+}
 
 io::EventFormat outputFormat(const ConvertOptions& o) {
   // The extension names the kind of file (RAW or HDF5) for every later reader.
@@ -67,8 +80,9 @@ void printText(const ConvertOptions& o, const io::ConvertSummary& s) {
   line("events", std::to_string(st.events));
   line("triggers", std::to_string(st.triggers));
   line("time range", timeRange(s));
-  line("words read", std::to_string(st.words));
-  line("ignored words", fmt::format("{} (OTHERS, CONTINUED, IMU)", st.ignored_words));
+  line(wordsName(s.input.format), std::to_string(st.words));
+  if (s.input.format != io::EventFormat::Dat && s.input.format != io::EventFormat::Hdf5)
+    line("ignored words", fmt::format("{} (OTHERS, CONTINUED, IMU)", st.ignored_words));
   line("before first time", fmt::format("{} (dropped: no valid time yet)", st.before_first_time));
   line("skipped", fmt::format("{} invalid words, {} invalid events, {} truncated bytes",
                               st.invalid_words, st.invalid_events, st.truncated_bytes));
@@ -113,6 +127,12 @@ nlohmann::json toJson(const ConvertOptions& o, const io::ConvertSummary& s) {
 }
 
 void runConvert(const ConvertOptions& o) {
+  // Before any work: nothing of someone's is replaced without being asked, and every option
+  // given applies.
+  if (std::filesystem::exists(o.output) && !std::filesystem::is_directory(o.output) &&
+      !o.overwrite)
+    throw Error("'" + o.output + "' exists: give a new name, or --overwrite to replace it");
+  checkEvt21ByteOrderApplies(o.evt21_byte_order, {o.input});
   io::ReadOptions ro;
   ro.skip_invalid = o.skip_invalid;
   ro.evt21_legacy = evt21ByteOrder(o.evt21_byte_order);
@@ -148,6 +168,20 @@ std::optional<bool> evt21ByteOrder(const std::string& value) {
   return value == "legacy";
 }
 
+void checkEvt21ByteOrderApplies(const std::string& value,
+                                const std::vector<std::filesystem::path>& files) {
+  if (value.empty() || files.empty()) return;
+  std::string formats;
+  for (const auto& f : files) {
+    if (!std::filesystem::is_regular_file(f)) return;  // the command's own check names it
+    const io::EventFormat format = io::detectEventFormat(f);
+    if (format == io::EventFormat::Evt21) return;
+    formats += fmt::format("{}{} is {}", formats.empty() ? "" : ", ", f.string(),
+                           io::formatName(format));
+  }
+  throw UsageError("--evt21-byte-order is for EVT 2.1 input, and " + formats);
+}
+
 void addConvertCommand(CLI::App& app) {
   auto opt = std::make_shared<ConvertOptions>();
   CLI::App* cmd = app.add_subcommand(
@@ -168,6 +202,7 @@ void addConvertCommand(CLI::App& app) {
   cmd->add_option("--geometry", opt->geometry,
                   "sensor size WxH for input files whose header does not give it");
   addEvt21ByteOrderOption(cmd, opt->evt21_byte_order);
+  cmd->add_flag("--overwrite", opt->overwrite, "replace OUT if it exists (default: refuse)");
   cmd->add_flag("--json", opt->json, "print the summary as JSON");
   cmd->callback([opt] { runConvert(*opt); });
 }

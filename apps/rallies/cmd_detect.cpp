@@ -80,6 +80,7 @@ DetectInput openDetectInput(const DetectArgs& a) {
     if (const auto g = geometryOption(a.geometry)) ro.geometry = *g;
     in.camera = a.camera.empty() ? file.stem().string() : a.camera;
   }
+  checkEvt21ByteOrderApplies(a.evt21_byte_order, {file});
   in.reader = io::openEventFile(file, ro);
   if (in.width_px == 0) {
     in.width_px = in.reader->info().geometry.width_px;

@@ -74,6 +74,9 @@ void runImport(const ImportArgs& a) {
   cfg.frame_files = cameraFiles(a.frames, "--frames");
   cfg.symlink = a.symlink;
   cfg.evt21_legacy = evt21ByteOrder(a.evt21_byte_order);
+  std::vector<std::filesystem::path> event_paths;
+  for (const auto& [camera, file] : cfg.event_files) event_paths.push_back(file);
+  checkEvt21ByteOrderApplies(a.evt21_byte_order, event_paths);
   cfg.version = RALLIES_VERSION;
   const auto progress = [&](const sim::ImportedFile& f) {
     if (!a.quiet)

@@ -115,6 +115,7 @@ void finish(viz::Canvas& c, const std::string& caption, const RenderArgs& a, std
 void runFile(const RenderArgs& a) {
   io::ReadOptions ro;
   ro.evt21_legacy = evt21ByteOrder(a.evt21_byte_order);
+  checkEvt21ByteOrderApplies(a.evt21_byte_order, {a.dir});
   if (const auto g = geometryOption(a.geometry)) ro.geometry = *g;
   // The header's errors (no size, an unknown format) as they are; a camera named in it must be
   // the one asked for.

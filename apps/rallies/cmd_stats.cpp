@@ -30,6 +30,27 @@ std::string paperRow(const sim::DatasetStats& ds) {
   return "";
 }
 
+// What reading the files skipped, and files that hold another number of events than
+// recording.yaml says they held when they were written: one line each, on stderr.
+void warnAboutFiles(const sim::DatasetStats& ds) {
+  for (const auto& r : ds.recordings) {
+    for (const auto& cs : r.cameras) {
+      const std::string where = (r.dir / cs.name).string();
+      if (cs.decode.skipped() > 0)
+        std::cerr << fmt::format(
+            "note: {}: skipped {} invalid words, {} invalid events, {} truncated bytes (first: "
+            "{})\n",
+            where, cs.decode.invalid_words, cs.decode.invalid_events, cs.decode.truncated_bytes,
+            cs.decode.first_issue);
+      if (cs.events_expected && *cs.events_expected != cs.events)
+        std::cerr << fmt::format(
+            "warning: {}: the file holds {} events, recording.yaml says it held {} when it was "
+            "written (changed or damaged since)\n",
+            where, cs.events, *cs.events_expected);
+    }
+  }
+}
+
 }  // namespace
 
 void addStatsCommand(CLI::App& app) {
@@ -37,15 +58,30 @@ void addStatsCommand(CLI::App& app) {
   auto json = std::make_shared<bool>(false);
   auto md = std::make_shared<bool>(false);
   auto series = std::make_shared<std::string>();
+  auto skip_invalid = std::make_shared<bool>(false);
   auto* c = app.add_subcommand("stats", "Event rates of recordings: mean, max over 100 ms, ball");
   c->add_option("DIR", *dir, "A recording or a folder of recordings")->required();
   c->add_flag("--json", *json, "Print JSON");
   c->add_flag("--md", *md, "Print a markdown table against the paper's Table I");
   c->add_option("--series", *series,
                 "Also write events per 10 ms bin per recording and camera to this CSV file");
-  c->callback([dir, json, md, series] {
+  c->add_flag("--skip-invalid", *skip_invalid,
+              "count the readable events of a damaged event file (RAW, DAT) and say what was "
+              "skipped, instead of failing");
+  c->callback([dir, json, md, series, skip_invalid] {
     if (*json && *md) throw UsageError("--json and --md exclude each other");
-    const auto ds = sim::datasetStats(sim::findRecordings(*dir));
+    io::ReadOptions read;
+    read.skip_invalid = *skip_invalid;
+    const auto ds = [&] {
+      try {
+        return sim::datasetStats(sim::findRecordings(*dir), 3.0, read);
+      } catch (const sim::EventFileError& e) {
+        if (*skip_invalid) throw;
+        throw Error(std::string(e.what()) +
+                    " (--skip-invalid counts what can be read and says what was skipped)");
+      }
+    }();
+    warnAboutFiles(ds);
     if (!series->empty()) sim::writeEventSeries(ds, *series);
     if (*md) {
       std::cout
@@ -91,7 +127,16 @@ void addStatsCommand(CLI::App& app) {
                                    {"ball_events", r.has_truth ? nlohmann::json(cs.ball_events)
                                                                : nlohmann::json(nullptr)},
                                    {"mean_rate_mevps", cs.mean_rate_mevps},
-                                   {"max_rate_100ms_mevps", cs.max_rate_100ms_mevps}});
+                                   {"max_rate_100ms_mevps", cs.max_rate_100ms_mevps},
+                                   {"events_in_recording_yaml",
+                                    cs.events_expected ? nlohmann::json(*cs.events_expected)
+                                                       : nlohmann::json(nullptr)},
+                                   {"skipped",
+                                    {{"invalid_words", cs.decode.invalid_words},
+                                     {"invalid_events", cs.decode.invalid_events},
+                                     {"truncated_bytes", cs.decode.truncated_bytes},
+                                     {"total", cs.decode.skipped()},
+                                     {"first_problem", cs.decode.first_issue}}}});
         }
         j["per_recording"].push_back(rj);
       }

@@ -2,9 +2,11 @@
 // Subcommands of the `rallies` CLI. Each add*Command registers its subcommand and options on the
 // app and sets its callback; errors are thrown as rallies::Error and reported by main.
 #include <cctype>
+#include <filesystem>
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -88,6 +90,10 @@ void addBenchDetectCommand(CLI::App& bench);    ///< bench detect
 /// its value as io::ReadOptions::evt21_legacy (none when not given: the header's, or the data's).
 void addEvt21ByteOrderOption(CLI::App* cmd, std::string& value);
 std::optional<bool> evt21ByteOrder(const std::string& value);
+/// UsageError when `--evt21-byte-order` was given (`value` not empty) and none of `files` is an
+/// EVT 2.1 file: the option would be ignored.
+void checkEvt21ByteOrderApplies(const std::string& value,
+                                const std::vector<std::filesystem::path>& files);
 /// A `--geometry WxH` value (cmd_convert.cpp): none when empty; UsageError when not WxH.
 std::optional<SensorGeometry> geometryOption(const std::string& value);
 

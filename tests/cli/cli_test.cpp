@@ -507,6 +507,45 @@ TEST_F(Cli, SimulateWritesWhatItReportsAndStatsAgrees) {
   }
 }
 
+// A recording whose event file was cut: stats names it and offers --skip-invalid, which counts
+// the rest and says what was skipped and that the file no longer holds what recording.yaml says.
+TEST_F(Cli, StatsOfADamagedEventFile) {
+  const fs::path rec = simulate("rec", 0.05, {"--cameras", "ev_a1", "ev_b1"});
+  const json whole = json::parse(ok({"stats", rec.string(), "--json"}));
+  for (const auto& c : whole["per_recording"][0]["cameras"]) {
+    EXPECT_EQ(c["events_in_recording_yaml"], c["events"]);
+    EXPECT_EQ(c["skipped"]["total"], 0);
+  }
+  const fs::path file = rec / "events" / "ev_a1.raw";
+  const std::string bytes = slurp(file);
+  std::ofstream(file, std::ios::binary | std::ios::trunc)
+      .write(bytes.data(), std::streamsize(bytes.size() / 2 | 1));  // inside a 2-byte word
+  fails({"stats", rec.string()}, "--skip-invalid counts what can be read");
+  const Result r = run({"stats", rec.string(), "--json", "--skip-invalid"});
+  ASSERT_EQ(r.rc, 0) << r.err;
+  const json cut = json::parse(r.out);
+  const auto& cams = cut["per_recording"][0]["cameras"];
+  ASSERT_EQ(cams.size(), 2u);
+  for (std::size_t i = 0; i < 2; ++i) {
+    const auto& c = cams[i];
+    const bool damaged = c["name"] == "ev_a1";
+    SCOPED_TRACE(c["name"].get<std::string>());
+    EXPECT_EQ(c["skipped"]["truncated_bytes"], damaged ? 1 : 0);
+    EXPECT_EQ(c["events_in_recording_yaml"], whole["per_recording"][0]["cameras"][i]["events"]);
+    if (damaged) {
+      EXPECT_LT(c["events"].get<std::int64_t>(), c["events_in_recording_yaml"].get<std::int64_t>());
+      EXPECT_GT(c["events"].get<std::int64_t>(), 0);
+    } else {
+      EXPECT_EQ(c["events"], c["events_in_recording_yaml"]);
+    }
+  }
+  EXPECT_NE(r.err.find("ev_a1: skipped 0 invalid words, 0 invalid events, 1 truncated bytes"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("ev_a1: the file holds"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("ev_b1"), std::string::npos) << r.err;
+}
+
 // --sensor-ranges: each camera's drawn parameters (recording.yaml) lie in the file's ranges.
 TEST_F(Cli, SimulateDrawsTheSensorFromTheGivenRanges) {
   const fs::path ranges = dir_ / "ranges.yaml";
@@ -565,11 +604,28 @@ TEST_F(Cli, ConvertRoundTripsASimulatedCameraExactly) {
     const json to_old =
         json::parse(ok({"convert", raw.string(), old_raw.string(), "--format", format, "--json"}));
     EXPECT_EQ(to_old["events"], to_h5["events"]) << format;
-    ok({"convert", old_raw.string(), again.string()});
+    ok({"convert", old_raw.string(), again.string(), "--overwrite"});
     EXPECT_EQ(slurp(raw), slurp(again)) << format;
   }
   fails({"convert", raw.string(), (dir_ / "x.h5").string(), "--format", "evt2"},
         "the other format's extension");
+  // An existing output is kept unless --overwrite; a byte order for a file of another format
+  // is a mistake (exit 2), not ignored.
+  std::ofstream(dir_ / "mine.h5") << "someone's file";
+  fails({"convert", raw.string(), (dir_ / "mine.h5").string()}, "--overwrite to replace it");
+  EXPECT_EQ(slurp(dir_ / "mine.h5"), "someone's file");
+  const Result bo =
+      run({"convert", raw.string(), (dir_ / "bo.h5").string(), "--evt21-byte-order", "legacy"});
+  EXPECT_EQ(bo.rc, 2) << bo.err;
+  EXPECT_NE(bo.err.find("is EVT 3.0"), std::string::npos) << bo.err;
+  EXPECT_FALSE(fs::exists(dir_ / "bo.h5"));
+  ok({"convert", (dir_ / "evt21.raw").string(), (dir_ / "bo.h5").string(), "--evt21-byte-order",
+      "normal"});
+  // The summary counts what each format holds: HDF5 rows, no RAW word kinds.
+  const std::string text = ok({"convert", h5.string(), (dir_ / "t.raw").string()});
+  EXPECT_NE(text.find("rows read"), std::string::npos) << text;
+  EXPECT_EQ(text.find("words read"), std::string::npos) << text;
+  EXPECT_EQ(text.find("ignored words"), std::string::npos) << text;
 
   // A file cut inside a word: an error naming the byte, or with --skip-invalid the count.
   const std::string bytes = slurp(raw);
@@ -660,6 +716,9 @@ TEST_F(Cli, ImportMakesARecordingThatDetectReadsAsTheOriginal) {
   fails({"import", "--rig", (rec / "rig.yaml").string(), "--events", events, "--out", own.string()},
         "exists and is not an empty folder");
   fails({"import", "--events", events, "--out", (dir_ / "x").string()}, "--rig");
+  fails({"import", "--rig", (rec / "rig.yaml").string(), "--events", events, "--out",
+         (dir_ / "x").string(), "--evt21-byte-order", "normal"},
+        "ev_a1.raw is EVT 3.0");
   EXPECT_FALSE(fs::exists(dir_ / "x"));
 }
 
@@ -1080,6 +1139,8 @@ TEST_F(Cli, DetectRunsOnBareEventFilesAndTrackOnARigFile) {
   // The camera asked for is the one the file's header names.
   fails({"render", h5.string(), "--camera", "ev_b2", "--png", png.string()},
         "holds the events of camera 'ev_a1', not of 'ev_b2'");
+  fails({"render", h5.string(), "--evt21-byte-order", "legacy", "--png", png.string()},
+        "--evt21-byte-order is for EVT 2.1 input");
   fails({"render", rec.string(), "--camera", "ev_a1", "--geometry", "1280x720", "--png",
          png.string()},
         "--geometry is for a bare event file");

@@ -104,7 +104,7 @@ TEST_F(EventFiles, OlderFormatsConvertToTheSameEvents) {
     }
   }
   // DAT (no triggers)
-  std::string dat = "% Version 2\n% Width 304\n% Height 240\n";
+  std::string dat = "% Version 2\n% Width 304\n% Height 240\n% Date 2024-01-02 03:04:05\n";
   dat += char(dat::kTypeCd);
   dat += char(dat::kCdRecordBytes);
   dat +=
@@ -115,6 +115,17 @@ TEST_F(EventFiles, OlderFormatsConvertToTheSameEvents) {
   const auto got = readEventFile(path("d.raw"));
   EXPECT_EQ(got.events, (std::vector<Event>{{10, 303, 239, 1}, {12, 0, 0, 0}}));
   EXPECT_EQ(openEventFile(path("d.raw"))->info().geometry, (SensorGeometry{304, 240}));
+  // The DAT container's keys stay behind (the size is the geometry); the camera's are carried.
+  for (const auto* out : {"d.raw", "d.hdf5"}) {
+    if (std::string(out) == "d.hdf5") convertEventFile(fd, path(out), EventFormat::Hdf5);
+    const Metadata m = openEventFile(path(out))->info().metadata;
+    SCOPED_TRACE(out);
+    for (const auto& [key, value] : m)
+      EXPECT_TRUE(key != "Version" && key != "Width" && key != "Height") << key;
+    EXPECT_NE(std::find(m.begin(), m.end(), std::pair<std::string, std::string>(
+                                                "Date", "2024-01-02 03:04:05")),
+              m.end());
+  }
 }
 
 // What the output format cannot hold (an EVT 2.0 trigger id above EVT 3.0's 4 bits) is an error

@@ -358,6 +358,10 @@ std::unique_ptr<EventReader> openEventFile(const fs::path& file, const ReadOptio
   info.metadata = cameraMetadata(h.entries);
   info.file_bytes = fs::file_size(file);
   if (format == EventFormat::Dat) {
+    // The DAT container's own keys: its version, and the size (the geometry, carried as such).
+    std::erase_if(info.metadata, [](const auto& kv) {
+      return kv.first == "Version" || kv.first == "Width" || kv.first == "Height";
+    });
     const DatLayout d = datLayout(h, head, file.string());
     info.geometry = chooseGeometry(d.geometry, opt, file, "the DAT header");
     info.data_offset = d.data_offset;

@@ -560,6 +560,8 @@ RecordingInfo readRecordingInfo(const fs::path& dir, FrameFiles frame_policy) {
     const auto sensor = c.get("sensor");
     info.event_sensors.push_back(sensor ? std::optional(parseEventSensorConfig(*sensor))
                                         : std::nullopt);
+    const auto count = c.get("events");
+    info.event_counts.push_back(count ? std::optional(count->asUInt64()) : std::nullopt);
   }
   if (const auto frames = root.get("frame_cameras")) {
     for (std::size_t i = 0; i < frames->size(); ++i) {

@@ -12,7 +12,8 @@
 
 namespace rallies::sim {
 
-RecordingStats recordingStats(const std::filesystem::path& dir, double ball_margin_px) {
+RecordingStats recordingStats(const std::filesystem::path& dir, double ball_margin_px,
+                              const io::ReadOptions& read) {
   const RecordingInfo info = readRecordingInfo(dir, FrameFiles::Optional);
   RecordingStats rs;
   rs.dir = dir;
@@ -31,7 +32,8 @@ RecordingStats recordingStats(const std::filesystem::path& dir, double ball_marg
         rs.max_spin_rps,
         Vec3(ball.at(r, cwx), ball.at(r, cwx + 1), ball.at(r, cwx + 2)).norm() / (2 * kPi));
   }
-  for (const auto& [name, file] : info.event_files) {
+  for (std::size_t cam = 0; cam < info.event_files.size(); ++cam) {
+    const auto& [name, file] = info.event_files[cam];
     const io::Table view = rs.has_truth ? io::readTable(truth, "cameras/" + name) : io::Table{};
     const std::size_t ct = rs.has_truth ? view.column("t_us") : 0,
                       cu = rs.has_truth ? view.column("u_px") : 0,
@@ -52,7 +54,9 @@ RecordingStats recordingStats(const std::filesystem::path& dir, double ball_marg
     // multiple of the window would otherwise leave its last events out of the maximum.
     const TimeUs span_us = info.end_us - info.start_us;
     std::uint64_t trailing = 0;
-    io::forEachEventChunk(file, io::ReadOptions{}, [&](const io::EventChunk& chunk) {
+    cs.events_expected =
+        cam < info.event_counts.size() ? info.event_counts[cam] : std::nullopt;
+    const auto count = [&](const io::EventChunk& chunk) {
       for (const auto& e : chunk.events) {
         ++cs.events;
         const TimeUs rel = e.t_us - info.start_us;
@@ -75,7 +79,12 @@ RecordingStats recordingStats(const std::filesystem::path& dir, double ball_marg
           if (rel >= 0) cs.ball_events_10ms[fine_bin]++;
         }
       }
-    });
+    };
+    try {
+      cs.decode = io::forEachEventChunk(file, read, count);
+    } catch (const Error& e) {
+      throw EventFileError(e.what());
+    }
     cs.mean_rate_mevps = rs.duration_s > 0 ? double(cs.events) / rs.duration_s * 1e-6 : 0.0;
     // Whole windows only, from the start and the one ending at the end (a partial one would
     // understate or overstate the rate).
@@ -92,9 +101,10 @@ RecordingStats recordingStats(const std::filesystem::path& dir, double ball_marg
   return rs;
 }
 
-DatasetStats datasetStats(const std::vector<std::filesystem::path>& dirs, double ball_margin_px) {
+DatasetStats datasetStats(const std::vector<std::filesystem::path>& dirs, double ball_margin_px,
+                          const io::ReadOptions& read) {
   std::vector<RecordingStats> recordings;
-  for (const auto& d : dirs) recordings.push_back(recordingStats(d, ball_margin_px));
+  for (const auto& d : dirs) recordings.push_back(recordingStats(d, ball_margin_px, read));
   return datasetStats(std::move(recordings));
 }
 

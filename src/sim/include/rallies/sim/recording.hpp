@@ -145,6 +145,9 @@ struct RecordingInfo {
   /// The pixel model each event camera was simulated with (its `sensor` entry), parallel to
   /// event_files; empty where recording.yaml has none (recordings not made by the simulator).
   std::vector<std::optional<EventSensorConfig>> event_sensors;
+  /// The events each event camera's file held when it was written (its `events` entry, written by
+  /// `rallies simulate` and `rallies import`), parallel to event_files; empty where not given.
+  std::vector<std::optional<std::uint64_t>> event_counts;
   std::vector<std::pair<std::string, std::filesystem::path>> frame_files;  ///< camera, file
   /// Frame cameras whose file is gone (FrameFiles::Optional only): a recording whose frames were
   /// removed after labelling (`scripts/detector-data` with RALLIES_DROP_FRAMES=1).

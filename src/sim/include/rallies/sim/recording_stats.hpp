@@ -6,7 +6,9 @@
 #include <string>
 #include <vector>
 
+#include "rallies/core/error.hpp"
 #include "rallies/core/types.hpp"
+#include "rallies/io/event_file.hpp"
 
 namespace rallies::sim {
 
@@ -22,6 +24,11 @@ struct CameraStats {
   /// Events and ball events per 10 ms bin from the recording's start (the last bin may be partial).
   std::vector<std::uint32_t> events_10ms;
   std::vector<std::uint32_t> ball_events_10ms;
+  /// What reading the file skipped (io::ReadOptions::skip_invalid) or dropped by design.
+  io::DecodeStats decode;
+  /// The events recording.yaml says the file held when it was written; none where it does not
+  /// say. A file that holds another number was changed or damaged since.
+  std::optional<std::uint64_t> events_expected;
 };
 
 struct RecordingStats {
@@ -54,10 +61,21 @@ struct DatasetStats {
   double max_spin_rps = 0;
 };
 
+/// A recording's event file that could not be read to its end (damaged, truncated): the
+/// reader's message. A distinct type, so that a caller can tell it from other errors (a bad
+/// recording.yaml or truth file) and offer to skip the damage.
+class EventFileError : public Error {
+ public:
+  using Error::Error;
+};
+
 /// `ball_margin_px`: events within r + margin of the ball's image centre count as the ball's.
-RecordingStats recordingStats(const std::filesystem::path& dir, double ball_margin_px = 3.0);
+/// `read`: how the event files are read (with `skip_invalid`, a damaged file's readable events
+/// are counted and what was skipped is in CameraStats::decode; without, an EventFileError).
+RecordingStats recordingStats(const std::filesystem::path& dir, double ball_margin_px = 3.0,
+                              const io::ReadOptions& read = {});
 DatasetStats datasetStats(const std::vector<std::filesystem::path>& dirs,
-                          double ball_margin_px = 3.0);
+                          double ball_margin_px = 3.0, const io::ReadOptions& read = {});
 /// The same from recordings' statistics.
 DatasetStats datasetStats(std::vector<RecordingStats> recordings);
 
