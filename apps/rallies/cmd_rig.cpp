@@ -69,6 +69,18 @@ CountStats stats(const Coverage& cov, bool event) {
   return s;
 }
 
+// The share of the grid's points each camera sees (in its image, inside the margin), in the
+// rig's order (computeCoverage refuses an empty grid).
+std::vector<double> seenShares(const Rig& rig, const Coverage& cov, double margin_px) {
+  std::vector<double> out;
+  for (const auto& c : rig.cameras) {
+    std::size_t n = 0;
+    for (const auto& p : cov.points) n += sees(c, p.p_m, margin_px);
+    out.push_back(double(n) / double(std::max<std::size_t>(cov.points.size(), 1)));
+  }
+  return out;
+}
+
 Summary summarise(const Coverage& cov) {
   Summary s;
   s.event = stats(cov, true);
@@ -111,10 +123,16 @@ std::string percent(double share) {
   return fmt::format("{:.1f}%", std::floor(1000.0 * share) / 10.0);
 }
 
+template <class T>
+nlohmann::json orNull(bool none, T value) {
+  return none ? nlohmann::json(nullptr) : nlohmann::json(value);
+}
+
 nlohmann::json toJson(const ShowOptions& opt, const Rig& rig, const Coverage& cov,
-                      const Summary& s) {
+                      const Summary& s, const std::vector<double>& seen) {
   nlohmann::json cams = nlohmann::json::array();
-  for (const auto& c : rig.cameras) {
+  for (std::size_t k = 0; k < rig.cameras.size(); ++k) {
+    const CameraModel& c = rig.cameras[k];
     nlohmann::json j = {
         {"name", c.name},
         {"kind", toString(c.kind)},
@@ -125,6 +143,7 @@ nlohmann::json toJson(const ShowOptions& opt, const Rig& rig, const Coverage& co
         {"direction", vecJson(c.world_from_camera.R.col(2))},
         {"ball_radius_px_at_table_centre", apparentRadius(c, kTableCentre, kBallRadiusM)},
         {"sees_table_centre", sees(c, kTableCentre, opt.margin_px)},
+        {"share_of_play_volume_seen", seen[k]},
     };
     if (c.kind == CameraKind::Frame) {
       j["frame_rate_hz"] = c.frame_rate_hz;
@@ -167,30 +186,41 @@ nlohmann::json toJson(const ShowOptions& opt, const Rig& rig, const Coverage& co
         {"over_table",
          {{"z_max_m", kOverTableTopM},
           {"grid_points", s.over_table_points},
-          {"min_event", s.over_table_min_event},
-          {"share_event_at_least_2", s.over_table_share_event_at_least_2}}},
+          // Statistics over no point are null.
+          {"min_event", orNull(s.over_table_points == 0, s.over_table_min_event)},
+          {"share_event_at_least_2",
+           orNull(s.over_table_points == 0, s.over_table_share_event_at_least_2)}}},
         {"point_fields", {"x_m", "y_m", "z_m", "n_event", "n_frame"}},
         {"points", std::move(points)}}},
   };
 }
 
-std::string toText(const ShowOptions& opt, const Rig& rig, const Coverage& cov, const Summary& s) {
+std::string toText(const ShowOptions& opt, const Rig& rig, const Coverage& cov, const Summary& s,
+                   const std::vector<double>& seen) {
   std::string out =
       fmt::format("rig '{}'{}\n", rig.name, rig.description.empty() ? "" : ": " + rig.description);
   out +=
       fmt::format("{} cameras: {} event, {} frame\n\n", rig.cameras.size(),
                   rig.indicesOf(CameraKind::Event).size(), rig.indicesOf(CameraKind::Frame).size());
   Table cams({"name", "kind", "resolution", "fx [px]", "position [m]", "viewing direction",
-              "ball radius at table centre [px]"});
-  for (const auto& c : rig.cameras) {
+              "ball radius at table centre [px]", "play volume seen"});
+  for (std::size_t k = 0; k < rig.cameras.size(); ++k) {
+    const CameraModel& c = rig.cameras[k];
     const double r = apparentRadius(c, kTableCentre, kBallRadiusM);
     cams.row(
         {c.name, toString(c.kind), fmt::format("{}x{}", c.width_px, c.height_px),
          fmt::format("{:.1f}", c.fx_px), vecText(c.world_from_camera.t),
          vecText(c.world_from_camera.R.col(2)),
-         fmt::format("{:.2f}{}", r, sees(c, kTableCentre, opt.margin_px) ? "" : " (not in view)")});
+         fmt::format("{:.2f}{}", r, sees(c, kTableCentre, opt.margin_px) ? "" : " (not in view)"),
+         percent(seen[k])});
   }
   out += cams.str();
+  for (std::size_t k = 0; k < rig.cameras.size(); ++k)
+    if (seen[k] == 0.0)
+      out += fmt::format(
+          "warning: {} sees none of the grid's points of the play volume (check its pose; a "
+          "camera with a narrow view may need a smaller --step)\n",
+                         rig.cameras[k].name);
   const Vec3& lo = rig.volume.min_m;
   const Vec3& hi = rig.volume.max_m;
   out += fmt::format(
@@ -211,10 +241,12 @@ std::string toText(const ShowOptions& opt, const Rig& rig, const Coverage& cov, 
       fmt::format("\npoints seen by >= 3 frame cameras: {}\n", percent(cov.share_frame_at_least_3));
   out +=
       fmt::format("points seen by >= 2 event cameras: {}\n", percent(cov.share_event_at_least_2));
-  out += fmt::format(
-      "over the table (z in [0, {:.1f}] m, {} points): min {} event cameras, {} seen by >= 2\n",
-      kOverTableTopM, s.over_table_points, s.over_table_min_event,
-      percent(s.over_table_share_event_at_least_2));
+  out += s.over_table_points == 0
+             ? fmt::format("over the table (z in [0, {:.1f}] m): no grid points\n", kOverTableTopM)
+             : fmt::format("over the table (z in [0, {:.1f}] m, {} points): min {} event "
+                           "cameras, {} seen by >= 2\n",
+                           kOverTableTopM, s.over_table_points, s.over_table_min_event,
+                           percent(s.over_table_share_event_at_least_2));
   return out;
 }
 
@@ -229,11 +261,12 @@ void runShow(const ShowOptions& opt) {
   const Rig rig = loadRig(opt.file);
   const Coverage cov = computeCoverage(rig, opt.step_m, opt.margin_px);
   const Summary s = summarise(cov);
+  const std::vector<double> seen = seenShares(rig, cov, opt.margin_px);
   if (!opt.png.empty()) viz::drawRigTopView(rig, cov).savePng(opt.png);
   if (opt.json) {
-    emitJson(toJson(opt, rig, cov, s));
+    emitJson(toJson(opt, rig, cov, s, seen));
   } else {
-    std::string text = toText(opt, rig, cov, s);
+    std::string text = toText(opt, rig, cov, s, seen);
     if (!opt.png.empty()) text += "top view written to " + opt.png + "\n";
     std::fwrite(text.data(), 1, text.size(), stdout);
   }

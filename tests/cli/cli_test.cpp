@@ -248,6 +248,36 @@ TEST_F(Cli, UnknownCommandsAndOptionsFailWithAMessage) {
   fails({"simulate", "--out", (dir_ / "x").string(), "--rallies", "0"}, "--rallies");
 }
 
+// rig show: each camera's share of the play volume, a warning for a camera that sees none of it,
+// and no statistics of a grid without points.
+TEST_F(Cli, RigShowSaysWhatEachCameraSees) {
+  const std::string lab_a = (fs::path(RALLIES_SOURCE_DIR) / "configs/lab_a.yaml").string();
+  const json j = json::parse(ok({"rig", "show", lab_a, "--json", "--step", "0.2"}));
+  for (const auto& c : j["cameras"]) {
+    const double share = c["share_of_play_volume_seen"].get<double>();
+    EXPECT_TRUE(share > 0.0 && share <= 1.0) << c["name"];
+  }
+  // The spin cameras' narrow views hold none of so coarse a grid's points: a warning, each.
+  const std::string coarse = ok({"rig", "show", lab_a, "--step", "100"});
+  EXPECT_NE(coarse.find("warning: si_a sees none"), std::string::npos) << coarse;
+  EXPECT_NE(coarse.find("warning: si_b sees none"), std::string::npos) << coarse;
+  EXPECT_EQ(coarse.find("warning: ev_a1"), std::string::npos) << coarse;
+  // A play volume beside the table: nothing over the table to count (null in the JSON).
+  std::string text = slurp(lab_a);
+  text = std::regex_replace(text, std::regex("min: \\[-2.87, -1.0, -0.36\\]"),
+                            "min: [1.6, -1.0, 0.0]");
+  const fs::path beside = dir_ / "beside.yaml";
+  std::ofstream(beside) << text;
+  const json e = json::parse(ok({"rig", "show", beside.string(), "--json"}));
+  EXPECT_GT(e["coverage"]["grid_points"].get<int>(), 0);
+  EXPECT_EQ(e["coverage"]["over_table"]["grid_points"], 0);
+  EXPECT_TRUE(e["coverage"]["over_table"]["min_event"].is_null());
+  EXPECT_TRUE(e["coverage"]["over_table"]["share_event_at_least_2"].is_null());
+  const std::string none = ok({"rig", "show", beside.string()});
+  EXPECT_NE(none.find("over the table (z in [0, 1.0] m): no grid points"), std::string::npos)
+      << none;
+}
+
 TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   const fs::path missing = dir_ / "missing.yaml";
   fails({"rig", "show", missing.string()}, missing.string());
