@@ -55,8 +55,8 @@ void runSim(const BenchArgs& a) {
   const sim::DynamicScene scene(rally, sim::makePlayers(rally, a.seed), look);
   const double t_start = rally.shots.size() > 1 ? rally.shots[1].t_s : rally.trajectory.startTime();
   const double t_end = std::min(rally.trajectory.endTime(), t_start + a.seconds);
-  const double recorded = t_end - t_start;
   const TimeUs t0 = TimeUs(std::llround(t_start * 1e6)), t1 = TimeUs(std::llround(t_end * 1e6));
+  const double recorded = double(t1 - t0) / 1e6;  // on the microsecond grid simulated
   const auto events = rig.indicesOf(CameraKind::Event);
   sim::EventCameraSimOptions opt;
   opt.player_slow_step_us = a.player_slow_step_us;
@@ -146,7 +146,8 @@ void runSim(const BenchArgs& a) {
                      double(rec0.events.size()) / recorded * 1e-6)});
   t.row({fmt::format("(b) {} event cameras, {} threads", events.size(), a.jobs),
          fmt::format("{:.2f}", all / recorded),
-         fmt::format("set-up included, {:.2f} CPU s; target <= 8", all_cpu / recorded)});
+         fmt::format("set-up included ({} x about (a)'s), {:.2f} CPU s; target <= 8",
+                     events.size(), all_cpu / recorded)});
   if (!a.no_frames) {
     t.row({fmt::format("(c) {} frame cameras, {} threads", frames.size(), a.jobs),
            fmt::format("{:.2f}", all_frames / recorded),
@@ -163,7 +164,10 @@ void addBenchCommand(CLI::App& app) {
   bench->require_subcommand(1);
   auto* s =
       bench->add_subcommand("sim", "Simulator: wall seconds per recorded second, lab A elite");
-  s->add_option("--seconds", a->seconds, "Recorded seconds to simulate")
+  s->add_option("--seconds", a->seconds,
+                "Recorded seconds to simulate. Cases (b) and (c) include their renderers' set-up "
+                "(case (a) gives it apart): below about 1 s it dominates them, and they do not "
+                "compare with (a)")
       ->check(CLI::Range(0.05, 60.0))
       ->capture_default_str();
   s->add_option("--jobs", a->jobs, "Threads for case (b)")
