@@ -1,6 +1,8 @@
 // rallies eval baselines, rallies eval tune-baselines: the prior detectors against the CNN.
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <chrono>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -110,12 +112,42 @@ std::vector<eval::AnswerAgreement> realCropsAgreement(
   return eval::answerAgreement(sets, common);
 }
 
+// --methods as given, each once, in the order given; a name that is no baseline is a mistake of
+// the command line.
+std::vector<std::string> chosenMethods(const std::vector<std::string>& given) {
+  std::vector<std::string> out;
+  const auto known = detect::baselineNames();
+  for (const auto& m : given) {
+    if (std::find(known.begin(), known.end(), m) == known.end())
+      throw UsageError(fmt::format("--methods: unknown baseline '{}' (known: {})", m,
+                                   fmt::join(known, ", ")));
+    if (std::find(out.begin(), out.end(), m) == out.end()) out.push_back(m);
+  }
+  return out;
+}
+
 void runEvalBaselines(const BaselinesArgs& a) {
+  const auto t_start = std::chrono::steady_clock::now();
   if (!a.real_crops_model.empty() && a.real_crops.empty())
     throw UsageError("eval baselines: --real-crops-model needs --real-crops DIR");
   if (a.recordings.empty() && a.real_crops.empty())
-    throw Error("eval baselines: give recordings, --real-crops DIR, or both");
-  for (const auto& m : a.methods) (void)detect::makeBaseline(m, {64, 64});  // unknown: Error
+    throw UsageError("eval baselines: give recordings, --real-crops DIR, or both");
+  if (!a.model.empty() && a.recordings.empty())
+    throw UsageError("--model is the CNN on recordings; the real crops take --real-crops-model");
+  const std::vector<std::string> methods = chosenMethods(a.methods);
+  // The methods asked for that run on single crops (all of those when none is asked for).
+  std::vector<std::string> crop_methods;
+  const auto crop_capable = eval::cropBaselineNames();
+  for (const auto& m : methods)
+    if (std::find(crop_capable.begin(), crop_capable.end(), m) != crop_capable.end())
+      crop_methods.push_back(m);
+  if (!a.real_crops.empty() && !methods.empty() && crop_methods.empty()) {
+    const std::string why = fmt::format(
+        "none of --methods {} runs on single crops (median, particle and eros-hough do)",
+        fmt::join(methods, " "));
+    if (a.recordings.empty()) throw UsageError(why);
+    std::cerr << "note: " << why << ": the real crops get no method rows\n";
+  }
   std::optional<detect::Detector> cnn;
   if (!a.model.empty()) {
     cnn.emplace(loadModel(a.model, a.backend, a.threads));
@@ -128,7 +160,7 @@ void runEvalBaselines(const BaselinesArgs& a) {
   const auto recs =
       with_recordings ? expandRecordings(a.recordings) : std::vector<std::filesystem::path>{};
   eval::BaselineEvalConfig cfg;
-  if (!a.methods.empty()) cfg.methods = a.methods;
+  if (!methods.empty()) cfg.methods = methods;
   if (!a.config.empty()) cfg.configs = detect::loadBaselineConfigs(a.config);
   eval::BaselineEvalResult res;
   if (with_recordings) {
@@ -136,32 +168,47 @@ void runEvalBaselines(const BaselinesArgs& a) {
     res =
         eval::evaluateBaselines(recs, cfg, cnn ? &*cnn : nullptr, [&](double f) { bar.update(f); });
     bar.finish();
+    if (res.trajectories == 0)
+      throw Error(fmt::format(
+          "eval baselines: no ball trajectory of at least {} ms in the {} recording(s): nothing "
+          "to evaluate (are they long enough?)",
+          cfg.min_trajectory_us / 1000, recs.size()));
   }
   std::vector<eval::RealCropsBaseline> real;
   std::vector<eval::AnswerAgreement> agreement;
   std::size_t agreement_crops = 0;
   if (!a.real_crops.empty()) {
     const auto crops = io::readEventCrops(a.real_crops);
-    real = eval::baselinesOnRealCrops(crops, cfg.configs);
+    if (methods.empty() || !crop_methods.empty())
+      real = eval::baselinesOnRealCrops(crops, cfg.configs, 1, crop_methods);
     agreement = realCropsAgreement(a, crops, real, &agreement_crops);
   }
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   if (a.json) {
     nlohmann::json j{{"recordings", recs.size()},
                      {"config", a.config.empty() ? "defaults" : a.config},
                      {"trajectories", res.trajectories},
                      {"labels", res.labels},
-                     {"wall_s", res.wall_s}};
-    for (const auto& m : res.methods)
-      j["methods"].push_back({{"method", m.method},
-                              {"trajectories", m.trajectories},
-                              {"initialised", m.initialised},
-                              {"detection_rate", m.detection_rate},
-                              {"labels", m.labels},
-                              {"answered", m.answered},
-                              {"error_px", meanStdJson(m.error_px)},
-                              {"iou", meanStdJson(m.iou)},
-                              {"update_rate_hz", m.update_rate_hz},
-                              {"capped_error_px", m.capped_error_px}});
+                     {"wall_s", wall_s}};
+    for (const auto& m : res.methods) {
+      const bool is_cnn = m.method == "cnn";
+      j["methods"].push_back(
+          {{"method", m.method},
+           {"trajectories", m.trajectories},
+           {"initialised", m.initialised},
+           {"detection_rate", m.detection_rate},
+           {"labels", m.labels},
+           {"answered", m.answered},
+           {"missed", m.labels - m.answered},
+           {"error_px", meanStdJson(m.error_px)},
+           {"iou", meanStdJson(m.iou)},
+           // A method that never started has no rate; the tuning objective is the baselines'.
+           {"update_rate_hz", is_cnn || m.initialised > 0 ? nlohmann::json(m.update_rate_hz)
+                                                          : nlohmann::json(nullptr)},
+           {"capped_error_px",
+            is_cnn ? nlohmann::json(nullptr) : nlohmann::json(m.capped_error_px)}});
+    }
     const auto bias = [](const eval::LabelBias& x) {
       return nlohmann::json{{"median_offset_px", {x.median_offset_px.x(), x.median_offset_px.y()}},
                             {"median_along_px", x.median_along_px},
@@ -199,8 +246,8 @@ void runEvalBaselines(const BaselinesArgs& a) {
   if (a.md) {
     if (with_recordings)
       std::cout
-          << fmt::format("{} trajectories ({} labels) in {} recordings\n\n", res.trajectories,
-                         res.labels, recs.size())
+          << fmt::format("{} trajectories ({} labels) in {} recording{}\n\n", res.trajectories,
+                         res.labels, recs.size(), recs.size() == 1 ? "" : "s")
           << "| method | error (px) | IoU | detection rate | update rate (Hz, one thread) | "
              "paper: error | IoU | detection | rate |\n|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& m : res.methods) {
@@ -245,12 +292,15 @@ void runEvalBaselines(const BaselinesArgs& a) {
     return;
   }
   if (with_recordings) {
-    std::cout << fmt::format("{} trajectories, {} labels, {:.0f} s\n", res.trajectories, res.labels,
-                             res.wall_s);
-    Table t({"method", "error (px)", "IoU", "detection rate", "update rate (Hz)"});
+    std::cout << fmt::format("{} trajectories, {} labels, {:.0f} s of evaluation\n",
+                             res.trajectories, res.labels, res.wall_s);
+    Table t({"method", "error (px)", "IoU", "detection rate", "labels answered",
+             "update rate (Hz)"});
     for (const auto& m : res.methods)
       t.row({m.method, errorText(m), iouText(m), fmt::format("{:.1f} %", 100 * m.detection_rate),
-             fmt::format("{:.0f}", m.update_rate_hz)});
+             m.labels ? fmt::format("{} of {}", m.answered, m.labels) : "-",
+             m.method == "cnn" || m.initialised > 0 ? fmt::format("{:.0f}", m.update_rate_hz)
+                                                    : "-"});
     std::cout << t.str();
   }
   if (!real.empty()) {
@@ -296,14 +346,14 @@ struct TuneBaselinesArgs {
 };
 
 void runTuneBaselines(const TuneBaselinesArgs& a) {
+  checkOutputPlace(a.out, "--out");  // the tuning takes minutes: not lost on a mistyped name
   const auto recs = expandRecordings(a.recordings);
   eval::TuningConfig tc;
   tc.miss_penalty_px = a.miss_penalty_px;
   tc.passes = a.passes;
-  if (!a.methods.empty()) {
-    for (const auto& m : a.methods) (void)detect::makeBaseline(m, {64, 64});
+  if (const auto methods = chosenMethods(a.methods); !methods.empty()) {
     std::erase_if(tc.grid, [&](const eval::TuningParameter& p) {
-      return std::find(a.methods.begin(), a.methods.end(), p.method) == a.methods.end();
+      return std::find(methods.begin(), methods.end(), p.method) == methods.end();
     });
   }
   Progress bar("eval tune-baselines", 1.0, !a.quiet && !a.json);
@@ -329,7 +379,8 @@ void runTuneBaselines(const TuneBaselinesArgs& a) {
     for (const auto& t : res.trials)
       j["trials"].push_back({{"method", t.method},
                              {"parameter", t.name},
-                             {"value", t.value},
+                             {"value", t.name == "(start)" ? nlohmann::json(nullptr)
+                                                           : nlohmann::json(t.value)},
                              {"objective_px", t.objective_px},
                              {"detection_rate", t.detection_rate},
                              {"error_px", t.error_px}});

@@ -164,7 +164,6 @@ void addLabelCommand(CLI::App& app) {
     if ((*md || *errors) && !*check)
       throw UsageError(std::string(*md ? "--md" : "--errors") +
                        " is for --check (the labelling alone prints its summary)");
-    if (*md && *json) throw UsageError("--md and --json exclude each other");
     label::LabelConfig cfg =
         cfg_file->empty() ? label::LabelConfig{} : label::loadLabelConfig(*cfg_file);
     if (*contacts == "auto") cfg.contacts = label::ContactSource::Auto;

@@ -142,6 +142,9 @@ void runFit(const FitArgs& a) {
         "measured spins' frame is only defined when the fit holds them fixed)");
   }
   if (a.cross_validate == 1) throw UsageError("--cross-validate needs at least 2 folds (0 = off)");
+  // The fit takes minutes: its outputs' places are checked first.
+  checkOutputPlace(a.out_config, "--out-config");
+  checkOutputPlace(a.json_file, "--json-file");
   auto flights = io::readSpinDoeTrajectories(a.trajectories);
   if (a.max_flights > 0 && std::size_t(a.max_flights) < flights.size()) {
     flights.resize(std::size_t(a.max_flights));
@@ -215,6 +218,13 @@ void runFit(const FitArgs& a) {
     cv_opt.conventions = {best.convention};
     cv = physics::crossValidate(flights, base, cv_opt, a.cross_validate);
   }
+  // The flights the fit used (those with at least 4 samples before their bounce), and the others.
+  const std::size_t used = best.evaluation.flights.size();
+  std::vector<std::string> left_out;
+  for (const auto& f : flights)
+    if (std::none_of(best.evaluation.flights.begin(), best.evaluation.flights.end(),
+                     [&](const physics::FlightEvaluation& e) { return e.id == f.id; }))
+      left_out.push_back(f.id);
   if (!a.out_config.empty()) {
     std::ofstream out(a.out_config);
     if (!out) throw Error("cannot write '" + a.out_config + "'");
@@ -223,15 +233,18 @@ void runFit(const FitArgs& a) {
         "# (spin convention: {}). Median pre-bounce RMS {} mm, post-bounce (100 ms) RMS {} mm.\n"
         "flight:\n  k_drag_per_m: {:.5f}\n  k_magnus: {:.6f}\n"
         "table:\n  restitution: {:.4f}\n  friction: {:.4f}\n",
-        flights.size(), physics::toString(best.convention), mm(best.evaluation.median_pre_m),
+        used, physics::toString(best.convention), mm(best.evaluation.median_pre_m),
         mm(best.evaluation.median_post_m), best.constants.k_drag_per_m, best.constants.k_magnus,
         best.constants.restitution, best.constants.friction);
+    if (!out) throw Error("cannot write '" + a.out_config + "'");
   }
   if (!a.png.empty()) writeOverlay(flights, base, best, a.png);
 
   if (a.json || !a.json_file.empty()) {
     nlohmann::json j;
     j["flights"] = flights.size();
+    j["flights_used"] = used;
+    j["flights_left_out"] = left_out;  // fewer than 4 samples before the bounce
     j["best_convention"] = physics::toString(best.convention);
     j["constants"] = constantsJson(best.constants);
     j["summary"] = summaryJson(best.evaluation);
@@ -302,8 +315,12 @@ void runFit(const FitArgs& a) {
     addRow(physics::toString(c.convention) + std::string(&c == &best ? " (best)" : ""),
            fmt::format("{:.4g}", c.final_cost), c.constants, c.evaluation);
   }
-  std::cout << "Calibration on " << flights.size() << " flights (targets: median pre <= 5 mm, "
-            << "median post <= 20 mm)\n\n"
+  std::cout << "Calibration on "
+            << (left_out.empty() ? fmt::format("{} flights", used)
+                                 : fmt::format("{} of the {} flights read (left out, fewer than 4 "
+                                               "samples before the bounce: {})",
+                                               used, flights.size(), fmt::join(left_out, ", ")))
+            << " (targets: median pre <= 5 mm, median post <= 20 mm)\n\n"
             << conv.str() << "\n"
             << fmt::format(
                    "Post-bounce error of the best convention per world axis (median of the "

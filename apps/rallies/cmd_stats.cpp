@@ -69,7 +69,6 @@ void addStatsCommand(CLI::App& app) {
               "count the readable events of a damaged event file (RAW, DAT) and say what was "
               "skipped, instead of failing");
   c->callback([dir, json, md, series, skip_invalid] {
-    if (*json && *md) throw UsageError("--json and --md exclude each other");
     io::ReadOptions read;
     read.skip_invalid = *skip_invalid;
     const auto ds = [&] {

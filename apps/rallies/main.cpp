@@ -58,6 +58,17 @@ std::string nonFiniteArgument(int argc, char** argv) {
   return "";
 }
 
+/// In every command that prints either, JSON and markdown exclude each other (the parser says
+/// so, exit 2), rather than one of them winning unsaid.
+void excludeJsonAndMarkdown(CLI::App& app) {
+  for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) {
+    CLI::Option* json = sub->get_option_no_throw("--json");
+    CLI::Option* md = sub->get_option_no_throw("--md");
+    if (json != nullptr && md != nullptr) json->excludes(md);
+    excludeJsonAndMarkdown(*sub);
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -79,6 +90,7 @@ int main(int argc, char** argv) {
   rallies::cli::addTrackCommand(app);
   rallies::cli::addTrainCommands(app, argc, argv);
   rallies::cli::addDetectCommand(app);
+  excludeJsonAndMarkdown(app);
   if (const std::string bad = unknownCommand(app, argc, argv); !bad.empty()) {
     std::fprintf(stderr, "error: %s\n", bad.c_str());
     return 2;  // a command-line mistake, as the parser's

@@ -28,6 +28,16 @@ void emitJson(const nlohmann::json& j, const std::string& file) {
   if (!out) throw Error("cannot write '" + file + "'");
 }
 
+void checkOutputPlace(const std::string& file, const std::string& option) {
+  if (file.empty()) return;
+  const std::filesystem::path p(file);
+  if (std::filesystem::is_directory(p))
+    throw Error(option + " '" + file + "' is a folder: give a file name");
+  const std::filesystem::path dir = p.parent_path();
+  if (!dir.empty() && !std::filesystem::is_directory(dir))
+    throw Error(option + " '" + file + "': there is no folder '" + dir.string() + "'");
+}
+
 nlohmann::json readJsonFile(const std::string& file) {
   std::ifstream in(file);
   if (!in) throw Error(file + ": cannot read");

@@ -12,6 +12,10 @@ namespace rallies::cli {
 
 /// Prints JSON (indented) to stdout, or writes it to `file` when not empty.
 void emitJson(const nlohmann::json& j, const std::string& file = "");
+/// Before a long job that writes `file` (given by `option`) at its end: Error when `file` is a
+/// folder or its folder does not exist, so that the work is not lost on a mistyped name. Nothing
+/// is created. An empty `file` (the option not given) passes.
+void checkOutputPlace(const std::string& file, const std::string& option);
 
 /// Reads a JSON file; throws Error naming it when it cannot be read or is not JSON.
 nlohmann::json readJsonFile(const std::string& file);

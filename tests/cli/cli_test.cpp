@@ -382,11 +382,18 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   EXPECT_FALSE(fs::exists(dir_ / "kinds"));
   std::ofstream(dir_ / "a_file") << "x";
   fails({"simulate", "--out", (dir_ / "a_file").string()}, "is a file");
-  fails({"stats", dir_.string(), "--json", "--md"}, "exclude each other");
+  // --json and --md exclude each other in every command that has both (main.cpp), exit 2.
+  for (const Args& args : {Args{"stats", dir_.string(), "--json", "--md"},
+                           Args{"eval", "tracking", "--segments", "1", "--md", "--json"},
+                           Args{"eval", "baselines", dir_.string(), "--json", "--md"}}) {
+    const Result r = run(args);
+    EXPECT_EQ(r.rc, 2) << join(args) << "\n" << r.err;
+    EXPECT_NE(r.err.find("excludes"), std::string::npos) << r.err;
+  }
   fails({"stats", (dir_ / "nowhere").string()}, "no such folder");
   fails({"label", dir_.string(), "--md"}, "--md is for --check");
   fails({"label", dir_.string(), "--errors"}, "--errors is for --check");
-  fails({"label", dir_.string(), "--check", "--md", "--json"}, "exclude each other");
+  fails({"label", dir_.string(), "--check", "--md", "--json"}, "excludes");
   fs::create_directories(dir_ / "empty");
   fails({"stats", (dir_ / "empty").string()}, "no recording");
   fails({"stats", (dir_ / "nothing_here").string()}, "nothing_here");

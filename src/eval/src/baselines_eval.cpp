@@ -195,12 +195,24 @@ BaselineEvalResult evaluateBaselines(const std::vector<fs::path>& recordings,
   return res;
 }
 
+std::vector<std::string> cropBaselineNames() {
+  return {"median", "particle", "eros-hough"};
+}
+
 std::vector<RealCropsBaseline> baselinesOnRealCrops(const std::vector<io::EventCrop>& crops,
                                                     const detect::BaselineConfigs& configs,
-                                                    std::uint64_t seed) {
+                                                    std::uint64_t seed,
+                                                    const std::vector<std::string>& methods) {
   constexpr int S = io::kCropSizePx;
+  const auto all = cropBaselineNames();
+  for (const auto& m : methods)
+    if (std::find(all.begin(), all.end(), m) == all.end())
+      throw Error("'" + m + "' does not run on single crops (those that do: median, particle, "
+                  "eros-hough)");
   std::vector<RealCropsBaseline> out;
-  for (const std::string name : {"median", "particle", "eros-hough"}) {
+  for (const std::string& name : all) {
+    if (!methods.empty() && std::find(methods.begin(), methods.end(), name) == methods.end())
+      continue;
     RealCropsBaseline r;
     r.method = name;
     r.crops = crops.size();

@@ -120,9 +120,15 @@ struct RealCropsBaseline {
   /// Per crop, the answer's centre (none where the method gave no answer).
   std::vector<std::optional<Vec2>> answers_px;
 };
+/// The baselines that run on single crops: the trackers that start from one window (median,
+/// particle, EROS + Hough; Alberico's needs a stream).
+std::vector<std::string> cropBaselineNames();
+/// `methods`: those of cropBaselineNames() to run, in their order there (empty: all of them);
+/// Error for a name that is not one of them.
 std::vector<RealCropsBaseline> baselinesOnRealCrops(const std::vector<io::EventCrop>& crops,
                                                     const detect::BaselineConfigs& configs = {},
-                                                    std::uint64_t seed = 1);
+                                                    std::uint64_t seed = 1,
+                                                    const std::vector<std::string>& methods = {});
 
 /// One estimator's centres for a set of crops (the labels may be one of them): none where it
 /// gave no answer.
