@@ -238,6 +238,13 @@ TEST(Environment, YamlOverridesAndValidation) {
             std::string::npos);
   EXPECT_NE(errorOf("flight:\n  k_drag: 0.12\n", "typo.yaml").find("unknown key 'k_drag'"),
             std::string::npos);
+  // Table and net sizes: a table one can play on, with the key's line.
+  EXPECT_NE(errorOf("table:\n  length_m: 0.05\n", "t.yaml")
+                .find("t.yaml:2: table.length_m: value 0.05 out of range"),
+            std::string::npos);
+  EXPECT_NE(errorOf("net:\n  height_m: 5\n", "n.yaml").find("n.yaml:2: net.height_m"),
+            std::string::npos);
+  EXPECT_DOUBLE_EQ(parseEnvironment("table:\n  length_m: 1.8\n", "mini.yaml").table.length_m, 1.8);
   EXPECT_THROW((void)loadEnvironment("/nonexistent/physics.yaml"), Error);
 }
 

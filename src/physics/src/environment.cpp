@@ -39,15 +39,17 @@ Environment parseEnvironment(const std::string& yaml_text, const std::string& so
     env.table_contact.restitution =
         t->numberInRange("restitution", env.table_contact.restitution, 0.0, 1.0);
     env.table_contact.friction = t->numberInRange("friction", env.table_contact.friction, 0.0, 5.0);
-    env.table.length_m = t->number("length_m", env.table.length_m);
-    env.table.width_m = t->number("width_m", env.table.width_m);
+    // Sizes of a table one can play on (the simulated lab takes the ITTF one only, 2.74 x
+    // 1.525 m with a 0.1525 m net: sim::RallyGenerator).
+    env.table.length_m = t->numberInRange("length_m", env.table.length_m, 1.0, 4.0);
+    env.table.width_m = t->numberInRange("width_m", env.table.width_m, 0.5, 2.5);
   }
   if (const auto n = root.get("net")) {
     n->allowKeys({"face", "top", "height_m", "overhang_m"});
     if (const auto face = n->get("face")) readContact(*face, env.net_face);
     if (const auto top = n->get("top")) readContact(*top, env.net_top);
-    env.table.net_height_m = n->number("height_m", env.table.net_height_m);
-    env.table.net_overhang_m = n->number("overhang_m", env.table.net_overhang_m);
+    env.table.net_height_m = n->numberInRange("height_m", env.table.net_height_m, 0.05, 0.3);
+    env.table.net_overhang_m = n->numberInRange("overhang_m", env.table.net_overhang_m, 0.0, 0.3);
   }
   if (const auto f = root.get("floor")) readContact(*f, env.floor_contact);
   if (const auto r = root.get("racket")) readContact(*r, env.racket_contact);

@@ -259,7 +259,8 @@ RallyGenerator::RallyGenerator(RallyPreset preset, physics::Environment env, std
       t.net_height_m != ittf.net_height_m || t.net_overhang_m != ittf.net_overhang_m)
     throw Error(
         "generator: the simulated lab has the ITTF table (2.74 x 1.525 m, net 0.1525 m); the "
-        "physics' table and net sizes may not differ from it");
+        "physics file's table.length_m, table.width_m, net.height_m and net.overhang_m may not "
+        "differ from it (leave them out)");
   if (!(opt_.sample_dt_s > 0 && opt_.sample_dt_s <= 1e-3 + 1e-15)) {
     throw Error("generator: sample_dt_s must lie in (0, 1 ms]");
   }
