@@ -17,8 +17,40 @@ namespace rallies::cli {
 
 namespace {
 
+// Statistics of nothing (n = 0) are null, as "-" in the text.
 nlohmann::json toJson(const label::ErrorStats& s) {
+  if (s.n == 0) return nullptr;
   return {{"mean", s.mean}, {"median", s.median}, {"p95", s.p95}, {"max", s.max}, {"n", s.n}};
+}
+
+// The spin of each segment as the labelling estimated it (labels.h5's `spin` table).
+nlohmann::json spinsJson(const label::LabelResult& res) {
+  nlohmann::json out = nlohmann::json::array();
+  for (std::size_t k = 0; k < res.spins.size(); ++k) {
+    const label::SpinEstimate& e = res.spins[k];
+    const double rps = e.w_radps.norm() / (2 * kPi);
+    const bool has = e.status != label::SpinStatus::TooFew;
+    out.push_back({{"segment", k},
+                   {"status", label::toString(e.status)},
+                   {"orientations", e.orientations},
+                   {"used", e.used},
+                   {"spin_rps", has ? nlohmann::json(rps) : nlohmann::json(nullptr)},
+                   {"w_radps", has ? nlohmann::json({e.w_radps.x(), e.w_radps.y(), e.w_radps.z()})
+                                   : nlohmann::json(nullptr)}});
+  }
+  return out;
+}
+
+std::string spinSummary(const label::LabelResult& res) {
+  std::size_t ok = 0, flagged = 0, few = 0;
+  for (const auto& e : res.spins) {
+    ok += e.status == label::SpinStatus::Ok;
+    flagged += e.status == label::SpinStatus::Ambiguous;
+    few += e.status == label::SpinStatus::TooFew;
+  }
+  return fmt::format("  spin: {} segments: {} estimated, {} flagged (ambiguous), {} with too few "
+                     "orientations (labels.h5 `spin`; --json lists them)\n",
+                     res.spins.size(), ok, flagged, few);
 }
 
 std::string fmtStats(const label::ErrorStats& s, const char* unit, int digits = 2) {
@@ -46,8 +78,8 @@ std::string binName(const label::SpinBin& b) {
 }
 
 std::string spinTable(const std::vector<label::SpinBin>& bins) {
-  Table t({"true spin (rps)", "flights", "ok", "flagged", "too few", "wrong", "|w| error median",
-           "(rps)", "axis error median"});
+  Table t({"true spin (rps)", "flights", "ok", "flagged", "too few", "wrong",
+           "|w| error median (%)", "|w| error median (rps)", "axis error median"});
   for (const auto& b : bins)
     t.row({binName(b), std::to_string(b.segments), std::to_string(b.ok),
            std::to_string(b.ambiguous), std::to_string(b.too_few), std::to_string(b.wrong),
@@ -214,7 +246,8 @@ void addLabelCommand(CLI::App& app) {
             {"detect", res.timings.detect_s},
             {"triangulate", res.timings.triangulate_s},
             {"fit_and_project", res.timings.fit_s},
-            {"spin", res.timings.spin_s}}}};
+            {"spin", res.timings.spin_s}}},
+          {"spins", spinsJson(res)}};
       if (!*json && !*md) {
         std::cout << fmt::format(
             "{}: {} frames ({} searched whole) from {} cameras, {} detections, {} 3D points, {} "
@@ -227,6 +260,7 @@ void addLabelCommand(CLI::App& app) {
             res.trajectory.size(), file.string(), res.timings.total_s, recorded_s,
             recorded_s > 0 ? res.timings.total_s / recorded_s : 0.0, res.timings.read_s,
             res.timings.detect_s, res.timings.triangulate_s, res.timings.fit_s, res.timings.spin_s);
+        if (cfg.spin.enabled) std::cout << spinSummary(res);
       }
       if (*check) {
         const auto ck = label::checkLabels(info, res);
@@ -244,7 +278,7 @@ void addLabelCommand(CLI::App& app) {
                {"centre_error_px", toJson(d.centre_error_px)},
                {"mean_offset_px", {d.mean_offset_px.x(), d.mean_offset_px.y()}}});
         }
-        cj["detection_tolerance_px"] = ck.detection_tolerance_px;
+        cj["detection_tolerance"] = "max(2 px, the true radius) from the true centre";
         if (*errors) {
           for (const auto& e : ck.detection_errors)
             cj["detection_errors"].push_back(
@@ -399,8 +433,9 @@ void addLabelCommand(CLI::App& app) {
         std::cout
             << fmt::format("\n**spin, all {} recordings** ({} flights seen)\n\n", recordings,
                            all_spin.size())
-            << "| true spin (rps) | flights | ok | flagged | too few | wrong | |w| error "
-               "median | (rps) | axis error median |\n|---|---|---|---|---|---|---|---|---|\n";
+            << "| true spin (rps) | flights | ok | flagged | too few | wrong | \\|w\\| error "
+               "median (%) | \\|w\\| error median (rps) | axis error median |\n"
+               "|---|---|---|---|---|---|---|---|---|\n";
         for (const auto& b : bins)
           std::cout << fmt::format(
               "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n", binName(b), b.segments, b.ok,

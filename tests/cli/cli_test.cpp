@@ -583,6 +583,36 @@ TEST_F(Cli, StatsOfADamagedEventFile) {
   EXPECT_EQ(r.err.find("ev_b1"), std::string::npos) << r.err;
 }
 
+// label --json: each segment's estimated spin; the check's statistics of nothing are null.
+TEST_F(Cli, LabelReportsTheSpinOfEachSegment) {
+  const fs::path rec =
+      simulate("rec", 0.5, {"--frame-cameras", "fi_a1", "fi_b1", "--cameras", "ev_a1"});
+  const json j = json::parse(ok({"label", rec.string(), "--check", "--json", "--quiet"}));
+  ASSERT_GE(j["segments"].get<int>(), 1);
+  ASSERT_EQ(j["spins"].size(), j["segments"].get<std::size_t>());
+  for (const auto& s : j["spins"]) {
+    SCOPED_TRACE(s.dump());
+    const std::string status = s["status"];
+    EXPECT_TRUE(status == "ok" || status == "ambiguous" || status == "too_few");
+    if (status == "too_few") {
+      EXPECT_TRUE(s["spin_rps"].is_null());
+      continue;
+    }
+    const auto& w = s["w_radps"];
+    const double norm = std::hypot(w[0].get<double>(), w[1].get<double>(), w[2].get<double>());
+    EXPECT_NEAR(s["spin_rps"].get<double>(), norm / (2 * M_PI), 1e-9);
+  }
+  EXPECT_TRUE(j["check"]["detection_tolerance"].is_string());
+  std::size_t empty_bins = 0;
+  for (const auto& b : j["check"]["spin"]["bins"])
+    if (b["segments"] == 0) {
+      ++empty_bins;
+      EXPECT_TRUE(b["magnitude_error_pct"].is_null()) << b.dump();
+      EXPECT_TRUE(b["axis_error_deg"].is_null()) << b.dump();
+    }
+  EXPECT_GT(empty_bins, 0u);  // one flight leaves most of the rate bins empty
+}
+
 // --sensor-ranges: each camera's drawn parameters (recording.yaml) lie in the file's ranges.
 TEST_F(Cli, SimulateDrawsTheSensorFromTheGivenRanges) {
   const fs::path ranges = dir_ / "ranges.yaml";
