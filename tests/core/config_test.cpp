@@ -7,6 +7,7 @@
 
 #include "rallies/core/config.hpp"
 #include "rallies/core/error.hpp"
+#include "rallies/core/rig.hpp"
 #include "rallies/test_support/temp_dir.hpp"
 
 namespace rallies::config {
@@ -145,6 +146,23 @@ TEST(ConfigNode, ParseAndLoadErrors) {
   EXPECT_FALSE(Node::loadFile(blank).has("x"));
   std::ofstream(blank) << "{}\n";
   EXPECT_FALSE(Node::loadFile(blank).has("x"));
+  // A folder, or a binary file, named as a config: said so, not "empty" or a YAML parse error.
+  expectError([&] { (void)Node::loadFile(tmp.path()); }, {"is a folder, not a file"});
+  const auto binary = tmp / "model.pt";
+  std::ofstream(binary, std::ios::binary) << std::string("PK\x03\x04\0\0x: 1", 11);
+  expectError([&] { (void)Node::loadFile(binary); }, {"model.pt' is not a text (YAML) file"});
+  // A rig has no defaults: its empty file is not told to write {}.
+  std::ofstream(blank) << "\n";
+  const std::string rig_error = [&] {
+    try {
+      (void)loadRig(blank);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  }();
+  EXPECT_NE(rig_error.find("is empty"), std::string::npos) << rig_error;
+  EXPECT_EQ(rig_error.find("defaults"), std::string::npos) << rig_error;
 }
 
 }  // namespace

@@ -12,17 +12,22 @@ namespace rallies::config {
 Node::Node(YAML::Node node, std::string path, std::string source)
     : node_(std::move(node)), path_(std::move(path)), source_(std::move(source)) {}
 
-std::string readTextFile(const std::filesystem::path& file, const std::string& what) {
+std::string readTextFile(const std::filesystem::path& file, const std::string& what,
+                         Defaults defaults) {
+  if (std::filesystem::is_directory(file))
+    throw Error(what + " '" + file.string() + "' is a folder, not a file");
   std::ifstream in(file);
   if (!in) throw Error("cannot read " + what + " '" + file.string() + "'");
   std::stringstream ss;
   ss << in.rdbuf();
   std::string text = ss.str();
+  if (text.find('\0') != std::string::npos)
+    throw Error(what + " '" + file.string() + "' is not a text (YAML) file");
   // A file of nothing at all is a mistake (a failed write, the wrong file), not a choice of the
   // defaults, which `{}` or a comment states.
   if (text.find_first_not_of(" \t\r\n") == std::string::npos)
-    throw Error(what + " '" + file.string() +
-                "' is empty: write its settings, or {} (or a comment) for the defaults");
+    throw Error(what + " '" + file.string() + "' is empty: write its settings" +
+                (defaults == Defaults::Exist ? ", or {} (or a comment) for the defaults" : ""));
   return text;
 }
 

@@ -153,7 +153,7 @@ Rig parseRig(const std::string& yaml_text, const std::string& source) {
 }
 
 Rig loadRig(const std::filesystem::path& file) {
-  return parseRig(config::readTextFile(file, "rig file"), file.string());
+  return parseRig(config::readTextFile(file, "rig file", config::Defaults::None), file.string());
 }
 
 namespace {

@@ -2,6 +2,7 @@
 // Validated reading of YAML configuration. Every error names the file, line, the key path and
 // what was expected, e.g. "configs/lab_a.yaml:12: cameras[2].intrinsics: expected 4 numbers".
 // Include only from .cpp files: it pulls in yaml-cpp.
+#include <cstdint>
 #include <filesystem>
 #include <initializer_list>
 #include <optional>
@@ -69,10 +70,14 @@ class Node {
   std::string source_;
 };
 
+/// Whether a config of some kind may be `{}`: every key has a default (a rig has none).
+enum class Defaults : std::uint8_t { Exist, None };
 /// The whole text of a file; throws Error "cannot read <what> '<file>'" when it cannot be read,
-/// and one naming it when it holds nothing but white space (a comment, or `{}`, is a choice of the
-/// defaults; nothing at all is taken for a mistake).
-std::string readTextFile(const std::filesystem::path& file, const std::string& what);
+/// and one naming it when it is a folder, holds a NUL byte (not text: a model, an HDF5 file), or
+/// holds nothing but white space (a comment, or `{}`, is a choice of the defaults; nothing at all
+/// is taken for a mistake).
+std::string readTextFile(const std::filesystem::path& file, const std::string& what,
+                         Defaults defaults = Defaults::Exist);
 
 /// Checks that `value` lies in [lo, hi]; else fails on `node` naming `what`.
 double inRange(const Node& node, double value, double lo, double hi);
