@@ -40,7 +40,7 @@ std::vector<std::pair<std::string, std::filesystem::path>> cameraFiles(
   for (const std::string& a : args) {
     const auto eq = a.find('=');
     if (eq == std::string::npos || eq == 0 || eq + 1 == a.size())
-      throw Error(fmt::format("{} {}: expected CAMERA=FILE", option, a));
+      throw UsageError(fmt::format("{} {}: expected CAMERA=FILE", option, a));
     out.emplace_back(a.substr(0, eq), a.substr(eq + 1));
   }
   return out;
@@ -70,6 +70,8 @@ void runImport(const ImportArgs& a) {
   sim::ImportConfig cfg;
   cfg.rig_file = a.rig;
   cfg.lab = a.lab;
+  if (!sim::validLabName(a.lab))
+    throw UsageError("--lab '" + a.lab + "': use 1 to 32 letters, digits, '_' or '-'");
   cfg.event_files = cameraFiles(a.events, "--events");
   cfg.frame_files = cameraFiles(a.frames, "--frames");
   cfg.symlink = a.symlink;

@@ -137,7 +137,7 @@ void writeOverlay(const std::vector<io::MeasuredFlight>& flights, const physics:
 void runFit(const FitArgs& a) {
   if (a.trajectories.empty()) throw UsageError("--trajectories DIR is required");
   if (!a.fixed_spins && (a.fit_spin_rotation || a.fit_spin_yaw)) {
-    throw Error(
+    throw UsageError(
         "--fit-spin-rotation and --fit-spin-yaw need --fixed-spins (a rotation of the "
         "measured spins' frame is only defined when the fit holds them fixed)");
   }
@@ -177,7 +177,7 @@ void runFit(const FitArgs& a) {
         }
       }
       if (!found) {
-        throw Error(
+        throw UsageError(
             "unknown spin convention '" + name +
             "' (as-given, negated, swapped-xy, swapped-xy-negated, perpendicular, ignored)");
       }

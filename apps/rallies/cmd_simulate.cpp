@@ -124,6 +124,17 @@ void run(const SimulateArgs& a) {
       throw UsageError("--frame-cameras " + name + ": an event camera (give it to --cameras)");
   if (std::filesystem::exists(a.out) && !std::filesystem::is_directory(a.out))
     throw UsageError("--out " + a.out + " is a file: give a folder for the recordings");
+  // A failed simulation leaves no folder behind (writeRecording removes its rally's): nor the
+  // --out folder it made, while that holds nothing.
+  const bool out_existed = std::filesystem::exists(a.out);
+  struct RemoveNewEmptyFolder {
+    const std::string& dir;
+    bool armed;
+    ~RemoveNewEmptyFolder() {
+      std::error_code ec;
+      if (armed && std::filesystem::is_empty(dir, ec)) std::filesystem::remove(dir, ec);
+    }
+  } cleanup{a.out, !out_existed};
   Progress bar("simulate", double(a.rallies), !a.quiet);
   nlohmann::json j;
   j["out"] = a.out;
@@ -158,6 +169,7 @@ void run(const SimulateArgs& a) {
                fmt::format("{:.1f}", s.wall_s)});
   }
   bar.finish();
+  cleanup.armed = false;
   if (a.json) {
     emitJson(j);
   } else {

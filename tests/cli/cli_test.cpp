@@ -380,6 +380,13 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   fails({"simulate", "--frame-cameras", "ev_a1", "--out", (dir_ / "kinds").string()},
         "--frame-cameras ev_a1: an event camera");
   EXPECT_FALSE(fs::exists(dir_ / "kinds"));
+  // A physics file the simulated lab cannot take (another net) fails the rally: no folder left.
+  const fs::path net = dir_ / "net.yaml";
+  std::ofstream(net) << "net:\n  height_m: 0.2\n";
+  fails({"simulate", "--physics", net.string(), "--cameras", "ev_a1", "--max-duration", "0.01",
+         "--out", (dir_ / "netrec").string()},
+        "net.height_m");
+  EXPECT_FALSE(fs::exists(dir_ / "netrec"));
   std::ofstream(dir_ / "a_file") << "x";
   fails({"simulate", "--out", (dir_ / "a_file").string()}, "is a file");
   // --json and --md exclude each other in every command that has both (main.cpp), exit 2.
