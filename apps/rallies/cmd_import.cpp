@@ -12,6 +12,7 @@
 #include <iostream>
 #include <memory>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -19,6 +20,7 @@
 #include "commands.hpp"
 #include "output.hpp"
 #include "rallies/core/error.hpp"
+#include "rallies/core/rig.hpp"
 #include "rallies/io/hdf5_frames.hpp"
 #include "rallies/sim/import.hpp"
 #include "rallies/sim/recording.hpp"
@@ -215,6 +217,12 @@ std::vector<TimeUs> readTriggerTimes(const std::string& file) {
     const std::string text = line.substr(first, last - first + 1);
     std::size_t used = 0;
     long long v = 0;
+    if (text.size() > 1 && text[0] == '-' &&
+        std::all_of(text.begin() + 1, text.end(),
+                    [](char ch) { return std::isdigit(static_cast<unsigned char>(ch)) != 0; }))
+      throw Error(fmt::format("{}:{}: {} us: a trigger time may not be negative (the rig's clock "
+                              "counts from 0)",
+                              file, n, text));
     bool number = !text.empty() && (std::isdigit(static_cast<unsigned char>(text[0])) != 0);
     if (number) {
       try {
@@ -280,7 +288,39 @@ int bitsFor(unsigned maxval) {
   return bits;
 }
 
+// cv::imread, which prints a damaged image's decoder error on std::cerr and returns an empty
+// matrix: the decoder's words go into the error instead, one line like every other.
+cv::Mat readImage(const std::string& name) {
+  std::ostringstream said;
+  std::streambuf* const err = std::cerr.rdbuf(said.rdbuf());
+  cv::Mat m;
+  try {
+    m = cv::imread(name, cv::IMREAD_UNCHANGED);
+  } catch (...) {
+    std::cerr.rdbuf(err);
+    throw;
+  }
+  std::cerr.rdbuf(err);
+  if (!m.empty()) return m;
+  if (!cv::haveImageReader(name))
+    throw Error(name + ": not an image this build reads (PNG, PGM, TIFF)");
+  std::string why = said.str();
+  if (const auto at = why.find("error: ("); at != std::string::npos) {
+    // OpenCV's "... error: (-2:Unspecified error) WHAT in function 'F'": keep WHAT.
+    why = why.substr(why.find(')', at) + 1);
+    why = why.substr(0, why.find(" in function"));
+  }
+  while (!why.empty() && std::isspace(static_cast<unsigned char>(why.back()))) why.pop_back();
+  while (!why.empty() && std::isspace(static_cast<unsigned char>(why.front()))) why.erase(0, 1);
+  throw Error(name + ": a damaged or truncated image" + (why.empty() ? "" : " (" + why + ")"));
+}
+
 void runImportFrames(FramesArgs a) {
+  if (!validCameraName(a.camera))
+    throw UsageError("--camera '" + a.camera +
+                     "': use 1 to 64 letters, digits, '_', '-' or '.' (not first), as a rig names "
+                     "its cameras");
+  checkOutputPlace(a.out, "--out");
   const auto images = imageFiles(a.images);
   // Without --bit-depth: a PGM's maxval gives it (every PGM must agree); an 8-bit image is 8 bits,
   // another 12 (the common raw depth).
@@ -300,7 +340,7 @@ void runImportFrames(FramesArgs a) {
             "--msb-aligned needs --bit-depth: the PGM maxval gives the depth of the stored "
             "values, not of the values in their top bits");
     } else {
-      const cv::Mat first = cv::imread(images.front().string(), cv::IMREAD_UNCHANGED);
+      const cv::Mat first = readImage(images.front().string());
       a.bit_depth = !first.empty() && first.depth() == CV_8U ? 8 : 12;
       depth_from = a.bit_depth == 8 ? "8-bit images" : "the default; --bit-depth sets another";
     }
@@ -323,8 +363,7 @@ void runImportFrames(FramesArgs a) {
   try {
     for (std::size_t k = 0; k < images.size(); ++k) {
       const std::string name = images[k].string();
-      const cv::Mat m = cv::imread(name, cv::IMREAD_UNCHANGED);
-      if (m.empty()) throw Error(name + ": not an image this build reads (PNG, PGM, TIFF)");
+      const cv::Mat m = readImage(name);
       if (m.channels() != 1)
         throw Error(fmt::format("{}: {} channels; a raw Bayer image has one", name, m.channels()));
       if (m.depth() != CV_8U && m.depth() != CV_16U)

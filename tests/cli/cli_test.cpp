@@ -880,6 +880,31 @@ TEST_F(Cli, ImportFramesWritesTheImagesAsAFrameFile) {
            "fr_x", "--out", (dir_ / "mixed.h5").string()},
           "b.pgm: maxval 4095 where");
   }
+  // A truncated image, a negative time, a camera name no rig could hold, a missing folder: each
+  // said as such, and nothing written.
+  {
+    const std::string whole = slurp(plain / "f000.pgm");
+    std::ofstream(dir_ / "cut.pgm", std::ios::binary) << whole.substr(0, whole.size() / 2);
+    std::ofstream(dir_ / "one.csv") << "1000\n";
+    const std::string one = (dir_ / "one.csv").string(), out = (dir_ / "bad.h5").string();
+    const Result cut = run({"import-frames", (dir_ / "cut.pgm").string(), "--times", one,
+                            "--camera", "fr_x", "--out", out});
+    EXPECT_EQ(cut.rc, 1);
+    EXPECT_NE(cut.err.find("cut.pgm: a damaged or truncated image"), std::string::npos) << cut.err;
+    EXPECT_EQ(std::count(cut.err.begin(), cut.err.end(), '\n'), 1) << cut.err;  // one line
+    std::ofstream(dir_ / "neg.csv") << "-3000\n";
+    fails({"import-frames", (plain / "f000.pgm").string(), "--times", (dir_ / "neg.csv").string(),
+           "--camera", "fr_x", "--out", out},
+          "a trigger time may not be negative");
+    EXPECT_EQ(run({"import-frames", (plain / "f000.pgm").string(), "--times", one, "--camera", "",
+                   "--out", out})
+                  .rc,
+              2);
+    fails({"import-frames", (plain / "f000.pgm").string(), "--times", one, "--camera", "fr_x",
+           "--out", (dir_ / "nowhere" / "f.h5").string()},
+          "there is no folder");
+    EXPECT_FALSE(fs::exists(out));
+  }
   // A header after a UTF-8 byte-order mark is still a header.
   std::ofstream(dir_ / "bom.csv") << "\xEF\xBB\xBFtrigger_us\n1000\n";
   ok({"import-frames", (plain / "f000.pgm").string(), "--times", (dir_ / "bom.csv").string(),

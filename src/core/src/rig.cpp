@@ -37,12 +37,7 @@ CameraModel parseCamera(const config::Node& n) {
   CameraModel c;
   c.name = n["name"].asString();
   // A camera's name names its files in a recording (events/NAME.raw, frames/NAME.h5).
-  const bool name_ok =
-      !c.name.empty() && c.name.size() <= 64 && c.name.front() != '.' &&
-      std::all_of(c.name.begin(), c.name.end(), [](char ch) {
-        return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-' || ch == '.';
-      });
-  if (!name_ok)
+  if (!validCameraName(c.name))
     n["name"].fail("camera name '" + c.name +
                    "': use 1 to 64 letters, digits, '_', '-' or '.' (not first); it names the "
                    "camera's files");
@@ -150,6 +145,14 @@ Rig parseRig(const std::string& yaml_text, const std::string& source) {
     rig.cameras.push_back(std::move(c));
   }
   return rig;
+}
+
+bool validCameraName(const std::string& name) {
+  return !name.empty() && name.size() <= 64 && name.front() != '.' &&
+         std::all_of(name.begin(), name.end(), [](char ch) {
+           return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-' ||
+                  ch == '.';
+         });
 }
 
 Rig loadRig(const std::filesystem::path& file) {

@@ -29,6 +29,9 @@ struct Rig {
 };
 
 /// Reads and validates a rig file. Errors name the file, line and key.
+/// A camera's name: 1 to 64 letters, digits, '_', '-' or '.' (not first); it names the camera's
+/// files.
+bool validCameraName(const std::string& name);
 Rig loadRig(const std::filesystem::path& file);
 Rig parseRig(const std::string& yaml_text, const std::string& source);
 /// Writes a rig as YAML that parseRig reads back exactly (rotations written as matrices).
