@@ -12,6 +12,7 @@
 
 #include "commands.hpp"
 #include "output.hpp"
+#include "progress.hpp"
 #include "rallies/sim/frame_camera_sim.hpp"
 #include "rallies/sim/recording.hpp"
 
@@ -26,6 +27,7 @@ struct BenchArgs {
   bool json = false;
   bool no_frames = false;
   bool no_slow_tiles = false;
+  bool quiet = false;
 };
 
 /// CPU seconds (user + system) of this process so far, all threads.
@@ -62,6 +64,8 @@ void runSim(const BenchArgs& a) {
   opt.player_slow_step_us = a.player_slow_step_us;
   opt.slow_tiles = !a.no_slow_tiles;
 
+  // Progress by case: (a), (b), then (c).
+  Progress bar("bench sim", a.no_frames ? 2.0 : 3.0, !a.quiet && !a.json);
   // (a) one event camera, one thread (renderer set-up excluded and reported apart).
   auto s0 = std::chrono::steady_clock::now();
   const sim::CameraRenderer r0(rig.cameras[events.at(0)], sim::staticScene(look), look);
@@ -69,6 +73,7 @@ void runSim(const BenchArgs& a) {
   s0 = std::chrono::steady_clock::now();
   const auto rec0 = sim::simulateEventCamera(r0, scene, sim::EventSensorConfig{}, 1, t0, t1, opt);
   const double one = secondsSince(s0);
+  bar.update(1.0, "(a) done");
 
   // (b) all event cameras over `jobs` threads, interleaved in chunks of simulated time, set-up
   // included.
@@ -90,6 +95,7 @@ void runSim(const BenchArgs& a) {
       a.jobs);
   const double all = secondsSince(s0);
   const double all_cpu = cpuSeconds() - cpu0;
+  bar.update(2.0, "(b) done");
 
   // (c) all frame cameras at their trigger rate over `jobs` threads, set-up included.
   const auto frames = rig.indicesOf(CameraKind::Frame);
@@ -114,6 +120,7 @@ void runSim(const BenchArgs& a) {
     for (auto& t : pool) t.join();
   }
   const double all_frames = secondsSince(s0);
+  bar.finish();
 
   nlohmann::json j{
       {"recorded_s", recorded},
@@ -144,12 +151,14 @@ void runSim(const BenchArgs& a) {
   t.row({"(a) 1 event camera, 1 thread", fmt::format("{:.2f}", one / recorded),
          fmt::format("+ {:.2f} s set-up (background render), {:.2f} Mev/s", setup,
                      double(rec0.events.size()) / recorded * 1e-6)});
-  t.row({fmt::format("(b) {} event cameras, {} threads", events.size(), a.jobs),
+  const std::string threads = fmt::format("{} thread{}", a.jobs, a.jobs == 1 ? "" : "s");
+  t.row({fmt::format("(b) {} event cameras, {}", events.size(), threads),
          fmt::format("{:.2f}", all / recorded),
-         fmt::format("set-up included ({} x about (a)'s), {:.2f} CPU s; target <= 8",
+         fmt::format("set-up included ({} x about (a)'s), {:.2f} CPU s per recorded s; target "
+                     "<= 8",
                      events.size(), all_cpu / recorded)});
   if (!a.no_frames) {
-    t.row({fmt::format("(c) {} frame cameras, {} threads", frames.size(), a.jobs),
+    t.row({fmt::format("(c) {} frame cameras, {}", frames.size(), threads),
            fmt::format("{:.2f}", all_frames / recorded),
            fmt::format("{} frames of 1440x1080, set-up included", n_frames.load())});
   }
@@ -170,7 +179,7 @@ void addBenchCommand(CLI::App& app) {
                 "compare with (a)")
       ->check(CLI::Range(0.05, 60.0))
       ->capture_default_str();
-  s->add_option("--jobs", a->jobs, "Threads for case (b)")
+  s->add_option("--jobs", a->jobs, "Threads for cases (b) and (c)")
       ->check(CLI::Range(1, 64))
       ->capture_default_str();
   s->add_option("--seed", a->seed, "Rally seed")->check(wholeNumber())->capture_default_str();
@@ -181,6 +190,7 @@ void addBenchCommand(CLI::App& app) {
   s->add_flag("--no-slow-tiles", a->no_slow_tiles,
               "Render every marked tile at every step (as rallies simulate --no-slow-tiles)");
   s->add_flag("--no-frames", a->no_frames, "Skip case (c), the frame cameras");
+  s->add_flag("--quiet", a->quiet, "No progress bar");
   s->add_flag("--json", a->json, "Print JSON");
   s->callback([a] { runSim(*a); });
   addBenchDetectCommand(*bench);
