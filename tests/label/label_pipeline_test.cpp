@@ -395,6 +395,12 @@ TEST(LabelConfigFile, ReadsValuesAndRejectsMistakes) {
   EXPECT_NE(error("contacts: hand\n").find("'recording' or 'auto'"), std::string::npos);
   EXPECT_NE(error("fit: {degree: 5}\n").find("degree"), std::string::npos);
   EXPECT_NE(error("detector: {hue_min: 40, hue_max: 10}\n").find("hue"), std::string::npos);
+  // A section's own check names the section once.
+  EXPECT_EQ(error("detector: {hue_min: 40, hue_max: 10}\n").find("frame detector"),
+            std::string::npos);
+  const std::string spin = error("spin:\n  min_inliers: 1\n");
+  EXPECT_NE(spin.find("bad.yaml:2: spin: min_inliers"), std::string::npos) << spin;
+  EXPECT_EQ(spin.find("spin: spin:"), std::string::npos) << spin;
   EXPECT_NE(error("label_rate_hz: 0\n").find("label_rate_hz"), std::string::npos);
   // A value out of range names its line and key.
   EXPECT_NE(error("contacts: auto\ntriangulation:\n  robust: true\n  inlier_px: 500\n")

@@ -1,5 +1,7 @@
 // Reading and writing the baselines' parameters (BaselineConfigs) as YAML. One field list per
 // method serves both directions, so the file layout and the structs cannot drift apart.
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -109,7 +111,7 @@ void read(const config::Node& node, C& c, std::initializer_list<const char*> ext
       field = child->asUInt64();
     } else if constexpr (std::is_integral_v<T>) {
       const double x = child->asDouble();
-      if (x != std::floor(x)) child->fail("expected an integer");
+      if (x != std::floor(x)) child->fail(fmt::format("expected an integer, got {:g}", x));
       field = T(config::inRange(*child, x, double(lo), double(hi)));
     } else {
       field = config::inRange(*child, child->asDouble(), double(lo), double(hi));
@@ -138,8 +140,7 @@ void write(std::ostream& os, const char* section, C c, const std::string& indent
 
 void checkRadii(double lo, double hi, const std::string& where) {
   if (lo > hi)
-    throw Error(where + ": r_min_px (" + std::to_string(lo) + ") exceeds r_max_px (" +
-                std::to_string(hi) + ")");
+    throw Error(fmt::format("{}: r_min_px ({:g}) exceeds r_max_px ({:g})", where, lo, hi));
 }
 
 }  // namespace

@@ -35,6 +35,11 @@ double since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
+std::string withoutPrefix(std::string text, const std::string& prefix) {
+  if (text.rfind(prefix, 0) == 0) text.erase(0, prefix.size());
+  return text;
+}
+
 void readDetector(const config::Node& n, FrameDetectorConfig& d) {
   n.allowKeys({"blur_sigma_px", "gain", "hue_min", "hue_max", "saturation_min", "value_min",
                "motion_filter", "motion_threshold", "min_moving_fraction", "open_px", "close_px",
@@ -61,7 +66,7 @@ void readDetector(const config::Node& n, FrameDetectorConfig& d) {
   try {
     validate(d);
   } catch (const Error& e) {
-    n.fail(e.what());
+    n.fail(withoutPrefix(e.what(), "frame detector: "));  // the node names the section
   }
 }
 
@@ -90,7 +95,7 @@ void readSpin(const config::Node& n, SpinConfig& c) {
   try {
     validate(c);
   } catch (const Error& e) {
-    n.fail(e.what());
+    n.fail(withoutPrefix(e.what(), "spin: "));
   }
 }
 
