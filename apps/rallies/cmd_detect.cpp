@@ -241,8 +241,9 @@ void runBenchDetect(const BenchDetArgs& a) {
     emitJson(j);
     return;
   }
-  std::cout << fmt::format("width {}, {} threads (fastest of three alternating rounds)\n",
-                           model->config().width, a.threads)
+  std::cout << fmt::format("width {}, {} thread{} (fastest of three rounds{})\n",
+                           model->config().width, a.threads, a.threads == 1 ? "" : "s",
+                           backends.size() > 1 ? ", the backends alternating" : "")
             << t.str();
 }
 
