@@ -515,6 +515,9 @@ TEST_F(Cli, RealCropsByRecordingSplitsTheSetIntoItsRecordings) {
           "/dev/full: write failed");
   fails({"eval", "baselines", "--real-crops", (dir_ / "crops").string(), "--model",
          (kModels / "real_crops_w025.pt").string()},
+        "the real crops take --real-crops-model");
+  fails({"eval", "baselines", "dummy_recording", "--model",
+         (kModels / "real_crops_w025.pt").string()},
         "recordings need a 2-channel surface model");
 }
 
