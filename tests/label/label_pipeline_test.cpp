@@ -302,6 +302,33 @@ TEST_F(LabelPipeline, ADroppedFrameDoesNotCostTheNextOne) {
   }
   ASSERT_GE(before, 3) << "too few dropped frames next to a detected ball to tell";
   EXPECT_EQ(kept, before);
+
+  // Four frames dropped in a row: the frame before them is 5 periods old, too old to tell the
+  // scene's motion from the ball's, so the next frame only primes the filter again (no answer).
+  const fs::path long_gaps = gappy.parent_path() / (name + "_long.h5");
+  std::vector<TimeUs> after_long;
+  {
+    io::Hdf5FrameWriter out(long_gaps, in.info());
+    for (std::uint64_t i = 0; i < in.frameCount(); ++i) {
+      if (i % 20 >= 5 && i % 20 < 9 && i + 1 < in.frameCount()) {
+        if (i % 20 == 8) after_long.push_back(in.triggerTimes()[i + 1]);
+        continue;
+      }
+      out.write(in.triggerTimes()[i], in.readFrame(i));
+    }
+    out.close();
+  }
+  auto long_dropped = info;
+  long_dropped.frame_files.front().second = long_gaps;
+  const auto res_long = labelRecording(long_dropped, cfg);
+  int seen = 0, primed = 0;
+  for (const TimeUs t : after_long) {
+    if (!found(all, t)) continue;
+    ++seen;
+    primed += !found(res_long, t);
+  }
+  ASSERT_GE(seen, 2) << "too few long gaps next to a detected ball to tell";
+  EXPECT_EQ(primed, seen);
   fs::remove_all(gappy.parent_path());
 }
 
