@@ -593,6 +593,27 @@ TEST_F(Cli, StatsOfADamagedEventFile) {
   EXPECT_EQ(r.err.find("ev_b1"), std::string::npos) << r.err;
 }
 
+// eval baselines on a recording: answered and missed labels per method, null for what was not
+// measured (the CNN's tuning objective), and a recording without trajectories is an error.
+TEST_F(Cli, EvalBaselinesCountsTheLabelsEachMethodAnswered) {
+  const fs::path rec = simulate("rec", 0.3, {"--cameras", "ev_a1"});
+  const json j = json::parse(ok({"eval", "baselines", rec.string(), "--model",
+                                 (kModels / "ball_w025.pt").string(), "--json", "--quiet",
+                                 "--methods", "median", "alberico", "median"}));
+  ASSERT_GT(j["trajectories"].get<int>(), 0);
+  ASSERT_EQ(j["methods"].size(), 3u);  // median, alberico (each once), cnn
+  for (const auto& m : j["methods"]) {
+    SCOPED_TRACE(m.dump());
+    EXPECT_EQ(m["missed"].get<int>(), m["labels"].get<int>() - m["answered"].get<int>());
+    EXPECT_EQ(m["error_px"].is_null(), m["answered"].get<int>() == 0);
+    EXPECT_EQ(m["capped_error_px"].is_null(), m["method"] == "cnn");
+  }
+  const std::string text = ok({"eval", "baselines", rec.string(), "--quiet", "--methods", "median"});
+  EXPECT_NE(text.find("labels answered"), std::string::npos) << text;
+  const fs::path none = simulate("short", 0.02, {"--cameras", "ev_a1"});
+  fails({"eval", "baselines", none.string(), "--quiet"}, "no ball trajectory");
+}
+
 // label --json: each segment's estimated spin; the check's statistics of nothing are null.
 TEST_F(Cli, LabelReportsTheSpinOfEachSegment) {
   const fs::path rec =
