@@ -129,8 +129,7 @@ nlohmann::json toJson(const ConvertOptions& o, const io::ConvertSummary& s) {
 void runConvert(const ConvertOptions& o) {
   // Before any work: nothing of someone's is replaced without being asked, and every option
   // given applies.
-  if (std::filesystem::exists(o.output) && !std::filesystem::is_directory(o.output) &&
-      !o.overwrite)
+  if (std::filesystem::exists(o.output) && !std::filesystem::is_directory(o.output) && !o.overwrite)
     throw Error("'" + o.output + "' exists: give a new name, or --overwrite to replace it");
   checkEvt21ByteOrderApplies(o.evt21_byte_order, {o.input});
   io::ReadOptions ro;
@@ -176,8 +175,8 @@ void checkEvt21ByteOrderApplies(const std::string& value,
     if (!std::filesystem::is_regular_file(f)) return;  // the command's own check names it
     const io::EventFormat format = io::detectEventFormat(f);
     if (format == io::EventFormat::Evt21) return;
-    formats += fmt::format("{}{} is {}", formats.empty() ? "" : ", ", f.string(),
-                           io::formatName(format));
+    formats +=
+        fmt::format("{}{} is {}", formats.empty() ? "" : ", ", f.string(), io::formatName(format));
   }
   throw UsageError("--evt21-byte-order is for EVT 2.1 input, and " + formats);
 }

@@ -119,8 +119,8 @@ std::vector<std::string> chosenMethods(const std::vector<std::string>& given) {
   const auto known = detect::baselineNames();
   for (const auto& m : given) {
     if (std::find(known.begin(), known.end(), m) == known.end())
-      throw UsageError(fmt::format("--methods: unknown baseline '{}' (known: {})", m,
-                                   fmt::join(known, ", ")));
+      throw UsageError(
+          fmt::format("--methods: unknown baseline '{}' (known: {})", m, fmt::join(known, ", ")));
     if (std::find(out.begin(), out.end(), m) == out.end()) out.push_back(m);
   }
   return out;
@@ -294,13 +294,13 @@ void runEvalBaselines(const BaselinesArgs& a) {
   if (with_recordings) {
     std::cout << fmt::format("{} trajectories, {} labels, {:.0f} s of evaluation\n",
                              res.trajectories, res.labels, res.wall_s);
-    Table t({"method", "error (px)", "IoU", "detection rate", "labels answered",
-             "update rate (Hz)"});
+    Table t(
+        {"method", "error (px)", "IoU", "detection rate", "labels answered", "update rate (Hz)"});
     for (const auto& m : res.methods)
-      t.row({m.method, errorText(m), iouText(m), fmt::format("{:.1f} %", 100 * m.detection_rate),
-             m.labels ? fmt::format("{} of {}", m.answered, m.labels) : "-",
-             m.method == "cnn" || m.initialised > 0 ? fmt::format("{:.0f}", m.update_rate_hz)
-                                                    : "-"});
+      t.row(
+          {m.method, errorText(m), iouText(m), fmt::format("{:.1f} %", 100 * m.detection_rate),
+           m.labels ? fmt::format("{} of {}", m.answered, m.labels) : "-",
+           m.method == "cnn" || m.initialised > 0 ? fmt::format("{:.0f}", m.update_rate_hz) : "-"});
     std::cout << t.str();
   }
   if (!real.empty()) {
@@ -377,13 +377,13 @@ void runTuneBaselines(const TuneBaselinesArgs& a) {
   if (a.json) {
     nlohmann::json j{{"recordings", recs.size()}, {"out", a.out}, {"wall_s", res.wall_s}};
     for (const auto& t : res.trials)
-      j["trials"].push_back({{"method", t.method},
-                             {"parameter", t.name},
-                             {"value", t.name == "(start)" ? nlohmann::json(nullptr)
-                                                           : nlohmann::json(t.value)},
-                             {"objective_px", t.objective_px},
-                             {"detection_rate", t.detection_rate},
-                             {"error_px", t.error_px}});
+      j["trials"].push_back(
+          {{"method", t.method},
+           {"parameter", t.name},
+           {"value", t.name == "(start)" ? nlohmann::json(nullptr) : nlohmann::json(t.value)},
+           {"objective_px", t.objective_px},
+           {"detection_rate", t.detection_rate},
+           {"error_px", t.error_px}});
     for (const auto& [m, v] : res.objective_px)
       j["objective_px"][m] = {{"start", v.first}, {"tuned", v.second}};
     emitJson(j);

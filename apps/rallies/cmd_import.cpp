@@ -217,12 +217,13 @@ std::vector<TimeUs> readTriggerTimes(const std::string& file) {
     const std::string text = line.substr(first, last - first + 1);
     std::size_t used = 0;
     long long v = 0;
-    if (text.size() > 1 && text[0] == '-' &&
-        std::all_of(text.begin() + 1, text.end(),
-                    [](char ch) { return std::isdigit(static_cast<unsigned char>(ch)) != 0; }))
-      throw Error(fmt::format("{}:{}: {} us: a trigger time may not be negative (the rig's clock "
-                              "counts from 0)",
-                              file, n, text));
+    if (text.size() > 1 && text[0] == '-' && std::all_of(text.begin() + 1, text.end(), [](char ch) {
+          return std::isdigit(static_cast<unsigned char>(ch)) != 0;
+        }))
+      throw Error(
+          fmt::format("{}:{}: {} us: a trigger time may not be negative (the rig's clock "
+                      "counts from 0)",
+                      file, n, text));
     bool number = !text.empty() && (std::isdigit(static_cast<unsigned char>(text[0])) != 0);
     if (number) {
       try {

@@ -48,9 +48,10 @@ std::string spinSummary(const label::LabelResult& res) {
     flagged += e.status == label::SpinStatus::Ambiguous;
     few += e.status == label::SpinStatus::TooFew;
   }
-  return fmt::format("  spin: {} segments: {} estimated, {} flagged (ambiguous), {} with too few "
-                     "orientations (labels.h5 `spin`; --json lists them)\n",
-                     res.spins.size(), ok, flagged, few);
+  return fmt::format(
+      "  spin: {} segments: {} estimated, {} flagged (ambiguous), {} with too few "
+      "orientations (labels.h5 `spin`; --json lists them)\n",
+      res.spins.size(), ok, flagged, few);
 }
 
 std::string fmtStats(const label::ErrorStats& s, const char* unit, int digits = 2) {
@@ -430,12 +431,11 @@ void addLabelCommand(CLI::App& app) {
     if (*check && recordings > 1 && !*json) {
       const auto bins = label::summariseSpin(all_spin);
       if (*md) {
-        std::cout
-            << fmt::format("\n**spin, all {} recordings** ({} flights seen)\n\n", recordings,
-                           all_spin.size())
-            << "| true spin (rps) | flights | ok | flagged | too few | wrong | \\|w\\| error "
-               "median (%) | \\|w\\| error median (rps) | axis error median |\n"
-               "|---|---|---|---|---|---|---|---|---|\n";
+        std::cout << fmt::format("\n**spin, all {} recordings** ({} flights seen)\n\n", recordings,
+                                 all_spin.size())
+                  << "| true spin (rps) | flights | ok | flagged | too few | wrong | \\|w\\| error "
+                     "median (%) | \\|w\\| error median (rps) | axis error median |\n"
+                     "|---|---|---|---|---|---|---|---|---|\n";
         for (const auto& b : bins)
           std::cout << fmt::format(
               "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n", binName(b), b.segments, b.ok,

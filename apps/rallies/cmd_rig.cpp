@@ -128,8 +128,8 @@ nlohmann::json orNull(bool none, T value) {
   return none ? nlohmann::json(nullptr) : nlohmann::json(value);
 }
 
-nlohmann::json toJson(const ShowOptions& opt, const Rig& rig, const Coverage& cov,
-                      const Summary& s, const std::vector<double>& seen) {
+nlohmann::json toJson(const ShowOptions& opt, const Rig& rig, const Coverage& cov, const Summary& s,
+                      const std::vector<double>& seen) {
   nlohmann::json cams = nlohmann::json::array();
   for (std::size_t k = 0; k < rig.cameras.size(); ++k) {
     const CameraModel& c = rig.cameras[k];
@@ -220,7 +220,7 @@ std::string toText(const ShowOptions& opt, const Rig& rig, const Coverage& cov, 
       out += fmt::format(
           "warning: {} sees none of the grid's points of the play volume (check its pose; a "
           "camera with a narrow view may need a smaller --step)\n",
-                         rig.cameras[k].name);
+          rig.cameras[k].name);
   const Vec3& lo = rig.volume.min_m;
   const Vec3& hi = rig.volume.max_m;
   out += fmt::format(
@@ -243,10 +243,11 @@ std::string toText(const ShowOptions& opt, const Rig& rig, const Coverage& cov, 
       fmt::format("points seen by >= 2 event cameras: {}\n", percent(cov.share_event_at_least_2));
   out += s.over_table_points == 0
              ? fmt::format("over the table (z in [0, {:.1f}] m): no grid points\n", kOverTableTopM)
-             : fmt::format("over the table (z in [0, {:.1f}] m, {} points): min {} event "
-                           "cameras, {} seen by >= 2\n",
-                           kOverTableTopM, s.over_table_points, s.over_table_min_event,
-                           percent(s.over_table_share_event_at_least_2));
+             : fmt::format(
+                   "over the table (z in [0, {:.1f}] m, {} points): min {} event "
+                   "cameras, {} seen by >= 2\n",
+                   kOverTableTopM, s.over_table_points, s.over_table_min_event,
+                   percent(s.over_table_share_event_at_least_2));
   return out;
 }
 

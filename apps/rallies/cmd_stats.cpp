@@ -121,21 +121,21 @@ void addStatsCommand(CLI::App& app) {
                           {"max_ball_speed_mps", known(r.has_truth, r.max_speed_mps)},
                           {"max_spin_rps", known(r.has_truth, r.max_spin_rps)}};
         for (const auto& cs : r.cameras) {
-          rj["cameras"].push_back({{"name", cs.name},
-                                   {"events", cs.events},
-                                   {"ball_events", r.has_truth ? nlohmann::json(cs.ball_events)
-                                                               : nlohmann::json(nullptr)},
-                                   {"mean_rate_mevps", cs.mean_rate_mevps},
-                                   {"max_rate_100ms_mevps", cs.max_rate_100ms_mevps},
-                                   {"events_in_recording_yaml",
-                                    cs.events_expected ? nlohmann::json(*cs.events_expected)
-                                                       : nlohmann::json(nullptr)},
-                                   {"skipped",
-                                    {{"invalid_words", cs.decode.invalid_words},
-                                     {"invalid_events", cs.decode.invalid_events},
-                                     {"truncated_bytes", cs.decode.truncated_bytes},
-                                     {"total", cs.decode.skipped()},
-                                     {"first_problem", cs.decode.first_issue}}}});
+          rj["cameras"].push_back(
+              {{"name", cs.name},
+               {"events", cs.events},
+               {"ball_events",
+                r.has_truth ? nlohmann::json(cs.ball_events) : nlohmann::json(nullptr)},
+               {"mean_rate_mevps", cs.mean_rate_mevps},
+               {"max_rate_100ms_mevps", cs.max_rate_100ms_mevps},
+               {"events_in_recording_yaml",
+                cs.events_expected ? nlohmann::json(*cs.events_expected) : nlohmann::json(nullptr)},
+               {"skipped",
+                {{"invalid_words", cs.decode.invalid_words},
+                 {"invalid_events", cs.decode.invalid_events},
+                 {"truncated_bytes", cs.decode.truncated_bytes},
+                 {"total", cs.decode.skipped()},
+                 {"first_problem", cs.decode.first_issue}}}});
         }
         j["per_recording"].push_back(rj);
       }

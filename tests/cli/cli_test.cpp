@@ -597,9 +597,9 @@ TEST_F(Cli, StatsOfADamagedEventFile) {
 // measured (the CNN's tuning objective), and a recording without trajectories is an error.
 TEST_F(Cli, EvalBaselinesCountsTheLabelsEachMethodAnswered) {
   const fs::path rec = simulate("rec", 0.3, {"--cameras", "ev_a1"});
-  const json j = json::parse(ok({"eval", "baselines", rec.string(), "--model",
-                                 (kModels / "ball_w025.pt").string(), "--json", "--quiet",
-                                 "--methods", "median", "alberico", "median"}));
+  const json j = json::parse(
+      ok({"eval", "baselines", rec.string(), "--model", (kModels / "ball_w025.pt").string(),
+          "--json", "--quiet", "--methods", "median", "alberico", "median"}));
   ASSERT_GT(j["trajectories"].get<int>(), 0);
   ASSERT_EQ(j["methods"].size(), 3u);  // median, alberico (each once), cnn
   for (const auto& m : j["methods"]) {
@@ -608,7 +608,8 @@ TEST_F(Cli, EvalBaselinesCountsTheLabelsEachMethodAnswered) {
     EXPECT_EQ(m["error_px"].is_null(), m["answered"].get<int>() == 0);
     EXPECT_EQ(m["capped_error_px"].is_null(), m["method"] == "cnn");
   }
-  const std::string text = ok({"eval", "baselines", rec.string(), "--quiet", "--methods", "median"});
+  const std::string text =
+      ok({"eval", "baselines", rec.string(), "--quiet", "--methods", "median"});
   EXPECT_NE(text.find("labels answered"), std::string::npos) << text;
   const fs::path none = simulate("short", 0.02, {"--cameras", "ev_a1"});
   fails({"eval", "baselines", none.string(), "--quiet"}, "no ball trajectory");

@@ -122,8 +122,8 @@ TEST_F(EventFiles, OlderFormatsConvertToTheSameEvents) {
     SCOPED_TRACE(out);
     for (const auto& [key, value] : m)
       EXPECT_TRUE(key != "Version" && key != "Width" && key != "Height") << key;
-    EXPECT_NE(std::find(m.begin(), m.end(), std::pair<std::string, std::string>(
-                                                "Date", "2024-01-02 03:04:05")),
+    EXPECT_NE(std::find(m.begin(), m.end(),
+                        std::pair<std::string, std::string>("Date", "2024-01-02 03:04:05")),
               m.end());
   }
 }

@@ -207,7 +207,8 @@ std::vector<RealCropsBaseline> baselinesOnRealCrops(const std::vector<io::EventC
   const auto all = cropBaselineNames();
   for (const auto& m : methods)
     if (std::find(all.begin(), all.end(), m) == all.end())
-      throw Error("'" + m + "' does not run on single crops (those that do: median, particle, "
+      throw Error("'" + m +
+                  "' does not run on single crops (those that do: median, particle, "
                   "eros-hough)");
   std::vector<RealCropsBaseline> out;
   for (const std::string& name : all) {

@@ -54,8 +54,7 @@ RecordingStats recordingStats(const std::filesystem::path& dir, double ball_marg
     // multiple of the window would otherwise leave its last events out of the maximum.
     const TimeUs span_us = info.end_us - info.start_us;
     std::uint64_t trailing = 0;
-    cs.events_expected =
-        cam < info.event_counts.size() ? info.event_counts[cam] : std::nullopt;
+    cs.events_expected = cam < info.event_counts.size() ? info.event_counts[cam] : std::nullopt;
     const auto count = [&](const io::EventChunk& chunk) {
       for (const auto& e : chunk.events) {
         ++cs.events;
