@@ -25,12 +25,12 @@ namespace {
 
 /// {mean, std}, or null where there is nothing to average.
 nlohmann::json meanStdJson(const eval::MeanStd& v) {
-  return v.n ? nlohmann::json{{"mean", v.mean}, {"std", v.std}} : nlohmann::json(nullptr);
+  return rallies::cli::meanStdJson(v.mean, v.std, v.n);
 }
 
 /// A method's mean error and IoU, or "-" where it answered no label.
 std::string errorText(const eval::MethodResult& m) {
-  return m.error_px.n ? fmt::format("{:.2f} +- {:.2f}", m.error_px.mean, m.error_px.std) : "-";
+  return meanPm(m.error_px.mean, m.error_px.std, m.error_px.n, 2);
 }
 std::string iouText(const eval::MethodResult& m) {
   return m.iou.n ? fmt::format("{:.2f}", m.iou.mean) : "-";

@@ -49,26 +49,32 @@ std::string pct(double rate, std::size_t n) {
   return n ? fmt::format("{:.1f} %", 100 * rate) : std::string("-");
 }
 
+nlohmann::json ms(const eval::MeanStd& v) {
+  return meanStdJson(v.mean, v.std, v.n);
+}
+
+/// A rate over `n` cases, null where there are none.
+nlohmann::json rateJson(double rate, std::size_t n) {
+  return n ? nlohmann::json(rate) : nlohmann::json(nullptr);
+}
+
 nlohmann::json metricsJson(const eval::DetectorMetrics& m) {
-  const auto ms = [](const eval::MeanStd& v) {
-    return nlohmann::json{{"mean", v.mean}, {"std", v.std}, {"n", v.n}};
-  };
   return {{"windows", m.windows},
           {"visible", m.visible},
           {"detected", m.detected},
-          {"detection_rate", m.detectionRate()},
+          {"detection_rate", rateJson(m.detectionRate(), m.visible)},
           {"error_px", ms(m.error_px)},
-          {"median_error_px", m.median_error_px},
+          {"median_error_px", m.detected ? nlohmann::json(m.median_error_px) : nlohmann::json()},
           {"iou", ms(m.iou)},
           {"radius_error_px", ms(m.radius_error_px)},
           {"speed_error_px_per_ms", ms(m.speed_error_px_per_ms)},
           {"angle_error_deg", ms(m.angle_error_deg)},
           {"absent", m.absent},
           {"false_positives", m.false_positives},
-          {"false_positive_rate", m.falsePositiveRate()},
+          {"false_positive_rate", rateJson(m.falsePositiveRate(), m.absent)},
           {"ball_free_crops", m.ball_free},
           {"ball_free_false_positives", m.ball_free_false_positives},
-          {"ball_free_false_positive_rate", m.ballFreeFalsePositiveRate()}};
+          {"ball_free_false_positive_rate", rateJson(m.ballFreeFalsePositiveRate(), m.ball_free)}};
 }
 
 /// The speed bins of the detector evaluation's breakdown (px/ms): a ball at rest or at the top
@@ -97,9 +103,9 @@ nlohmann::json directionJson(const eval::DirectionBin& b) {
           {"direction_deg", b.centre_deg},
           {"visible", b.visible},
           {"detected", b.detected},
-          {"error_px", b.error_px.mean},
-          {"along_px", {{"mean", b.along_px.mean}, {"std", b.along_px.std}}},
-          {"across_px", {{"mean", b.across_px.mean}, {"std", b.across_px.std}}},
+          {"error_px", ms(b.error_px)},
+          {"along_px", ms(b.along_px)},
+          {"across_px", ms(b.across_px)},
           {"median_centroid_along_px", medianJson(b.median_centroid_along_px, b.centroid_n)}};
 }
 
@@ -209,7 +215,7 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
                      {"flip_average", a.flip_average},
                      {"mode", a.full_frame ? "full frame" : "crop"},
                      {"crop_px", a.crop},
-                     {"jitter_px", a.jitter},
+                     {"jitter_px", a.full_frame ? nlohmann::json(nullptr) : nlohmann::json(a.jitter)},
                      {"period_us", a.period_us},
                      {"threshold", a.threshold}};
     for (const auto& [lab, r] : results) {
@@ -229,9 +235,9 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
                                                               : nlohmann::json(nullptr)},
              {"visible", b.visible},
              {"detected", b.detected},
-             {"detection_rate", b.detectionRate()},
-             {"error_px", b.error_px.mean},
-             {"angle_error_deg", b.angle_error_deg.mean},
+             {"detection_rate", rateJson(b.detectionRate(), b.visible)},
+             {"error_px", ms(b.error_px)},
+             {"angle_error_deg", ms(b.angle_error_deg)},
              {"angle_n", b.angle_error_deg.n},
              {"median_along_px", medianJson(b.median_along_px, b.angle_error_deg.n)}});
       if (a.by_camera)
@@ -242,7 +248,7 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
                 {{"min_px_per_ms", b.min_px_per_ms},
                  {"visible", b.visible},
                  {"detected", b.detected},
-                 {"error_px", b.error_px.mean},
+                 {"error_px", ms(b.error_px)},
                  {"median_along_px", medianJson(b.median_along_px, b.angle_error_deg.n)}});
           if (a.by_direction)
             for (const auto& b : eval::byDirection(ws, kSpeedEdges, kDirectionSectors))
@@ -261,7 +267,7 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
                                   : nlohmann::json(b.max_events)},
                {"visible", b.visible},
                {"detected", b.detected},
-               {"error_px", b.error_px.mean},
+               {"error_px", ms(b.error_px)},
                {"median_along_px", medianJson(b.median_along_px, b.along_n)},
                {"median_centroid_along_px", medianJson(b.median_centroid_along_px, b.centroid_n)}});
       if (a.by_direction)
@@ -276,7 +282,7 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
                                      {"camera", d.camera},
                                      {"visible", d.metrics.visible},
                                      {"detected", d.metrics.detected},
-                                     {"error_px", d.metrics.error_px.mean},
+                                     {"error_px", ms(d.metrics.error_px)},
                                      {"contrast", d.contrast},
                                      {"cutoff_hz", d.cutoff_hz},
                                      {"lag_ms", d.lagMs()},
@@ -298,11 +304,9 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
     return;
   }
   const auto pm = [](const eval::MeanStd& v, int digits) {
-    return v.n ? fmt::format("{:.{}f} +- {:.{}f}", v.mean, digits, v.std, digits) : "-";
+    return meanPm(v.mean, v.std, v.n, digits);
   };
-  const auto signedPm = [](const eval::MeanStd& v) {
-    return v.n ? fmt::format("{:+.2f} +- {:.2f}", v.mean, v.std) : std::string("-");
-  };
+  const auto signedPm = [](const eval::MeanStd& v) { return meanPm(v.mean, v.std, v.n, 2, true); };
   if (a.md) {
     std::cout << "| lab | windows (ball visible / not) | error (px) | IoU | detection | "
                  "velocity magnitude error (px/ms) | velocity angle error (deg) | radius error "
@@ -522,9 +526,6 @@ void runDetectorTracking(const DetTrackArgs& a) {
                    {"flip_average", a.flip_average},
                    {"period_us", cfg.period_us},
                    {"placement", toString(cfg.placement)}};
-  const auto ms = [](const eval::MeanStd& v) {
-    return nlohmann::json{{"mean", v.mean}, {"std", v.std}, {"n", v.n}};
-  };
   Table t({"recording", "ticks", "measured", "3D position (mm)", "median (mm)", "3D velocity (m/s)",
            "tracked position (mm)", "tracked velocity (m/s)"});
   for (const auto& r : recs) {
@@ -534,18 +535,24 @@ void runDetectorTracking(const DetTrackArgs& a) {
                                {"measured", res.measured},
                                {"with_velocity", res.with_velocity},
                                {"position_error_mm", ms(res.position_error_mm)},
-                               {"median_position_error_mm", res.median_position_error_mm},
+                               {"median_position_error_mm",
+                                res.measured ? nlohmann::json(res.median_position_error_mm)
+                                             : nlohmann::json(nullptr)},
                                {"velocity_error_mps", ms(res.velocity_error_mps)},
                                {"tracked_position_error_mm", ms(res.tracked_position_error_mm)},
                                {"tracked_velocity_error_mps", ms(res.tracked_velocity_error_mps)},
                                {"segments", res.segments},
                                {"searches", res.searches},
                                {"lost_ticks", res.lost_ticks}});
-    const auto pm = [](const eval::MeanStd& v, int d) {
-      return fmt::format("{:.{}f} +- {:.{}f}", v.mean, d, v.std, d);
-    };
+    const auto pm = [](const eval::MeanStd& v, int d) { return meanPm(v.mean, v.std, v.n, d); };
+    if (res.measured == 0 && !a.json)
+      std::cerr << fmt::format(
+          "note: {}: no tick was measured (a 3D measurement needs the ball in at least two event "
+          "cameras; the recording has {})\n",
+          r.string(), sim::readRecordingInfo(r, sim::FrameFiles::Optional).event_files.size());
     t.row({r.string(), std::to_string(res.ticks), std::to_string(res.measured),
-           pm(res.position_error_mm, 1), fmt::format("{:.1f}", res.median_position_error_mm),
+           pm(res.position_error_mm, 1),
+           res.measured ? fmt::format("{:.1f}", res.median_position_error_mm) : "-",
            pm(res.velocity_error_mps, 2), pm(res.tracked_position_error_mm, 1),
            pm(res.tracked_velocity_error_mps, 2)});
   }

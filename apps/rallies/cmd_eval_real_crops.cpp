@@ -94,6 +94,19 @@ void runRealCrops(const RealCropsArgs& a) {
     recs = eval::realCropsByRecording(crops, r);
     within = eval::realCropsWithinRecordings(crops, r);
   }
+  // Statistics over no crop are "-" (null in the JSON), not 0: the centroid's over the crops with
+  // events, the answers' over those answered, the autocorrelation over at least three.
+  std::size_t with_events = 0;
+  for (const auto& c : crops) with_events += c.centroid().has_value();
+  const auto num = [](double v, std::size_t n) {
+    return n ? fmt::format("{:.2f}", v) : std::string("-");
+  };
+  const auto val = [](double v, std::size_t n) {
+    return n ? nlohmann::json(v) : nlohmann::json(nullptr);
+  };
+  const auto bias = [](const eval::LabelBias& b, std::size_t n) {
+    return n ? biasJson(b) : nlohmann::json(nullptr);
+  };
   if (a.json) {
     nlohmann::json rj = nlohmann::json::array();
     for (const auto& x : recs)
@@ -101,9 +114,9 @@ void runRealCrops(const RealCropsArgs& a) {
                     {"crops", x.crops},
                     {"detected", x.detected},
                     {"median_step_px", {x.median_step_px.x(), x.median_step_px.y()}},
-                    {"median_error_px", x.median_error_px},
+                    {"median_error_px", val(x.median_error_px, x.detected)},
                     {"centroid_median_error_px", x.centroid_median_error_px},
-                    {"bias", biasJson(x.bias)},
+                    {"bias", bias(x.bias, x.detected)},
                     {"centroid_bias", biasJson(x.centroid_bias)},
                     {"label_track_residual_px", x.label_track_residual_px}});
     nlohmann::json dj = nlohmann::json::array();
@@ -124,32 +137,37 @@ void runRealCrops(const RealCropsArgs& a) {
                                                {"answer_label_px", within.answer_label_px},
                                                {"centroid_label_px", within.centroid_label_px},
                                                {"answer_centroid_px", within.answer_centroid_px},
-                                               {"answer_label_lag1", within.answer_label_lag1}}
+                                               {"answer_label_lag1",
+                                                val(within.answer_label_lag1, within.crops >= 3)}}
                               : nlohmann::json()},
               {"crops", r.crops},
               {"detected", r.detected},
-              {"detection_rate", r.detectionRate()},
-              {"median_error_px", r.median_error_px},
-              {"mean_error_px", r.mean_error_px},
-              {"centroid_median_error_px", r.centroid_median_error_px},
-              {"centroid_mean_error_px", r.centroid_mean_error_px},
-              {"median_radius_px", r.median_radius_px},
-              {"bias", biasJson(r.bias)},
-              {"centroid_bias", biasJson(r.centroid_bias)},
+              {"detection_rate", val(r.detectionRate(), r.crops)},
+              {"median_error_px", val(r.median_error_px, r.detected)},
+              {"mean_error_px", val(r.mean_error_px, r.detected)},
+              {"centroid_median_error_px", val(r.centroid_median_error_px, with_events)},
+              {"centroid_mean_error_px", val(r.centroid_mean_error_px, with_events)},
+              {"median_radius_px", val(r.median_radius_px, r.detected)},
+              {"bias", bias(r.bias, r.detected)},
+              {"centroid_bias", bias(r.centroid_bias, with_events)},
               {"target_median_error_px", 1.5}});
     return;
   }
   Table t({"", "median error (px)", "mean error (px)", "detection", "median offset x, y (px)",
            "along, across the motion (px)"});
   const auto pair = [](double u, double v) { return fmt::format("{:+.2f}, {:+.2f}", u, v); };
-  t.row({"model", fmt::format("{:.2f}", r.median_error_px), fmt::format("{:.2f}", r.mean_error_px),
+  const auto pairIf = [&pair](double u, double v, std::size_t n) {
+    return n ? pair(u, v) : std::string("-");
+  };
+  t.row({"model", num(r.median_error_px, r.detected), num(r.mean_error_px, r.detected),
          fmt::format("{:.1f} %", 100 * r.detectionRate()),
-         pair(r.bias.median_offset_px.x(), r.bias.median_offset_px.y()),
-         pair(r.bias.median_along_px, r.bias.median_across_px)});
-  t.row({"event centroid", fmt::format("{:.2f}", r.centroid_median_error_px),
-         fmt::format("{:.2f}", r.centroid_mean_error_px), "-",
-         pair(r.centroid_bias.median_offset_px.x(), r.centroid_bias.median_offset_px.y()),
-         pair(r.centroid_bias.median_along_px, r.centroid_bias.median_across_px)});
+         pairIf(r.bias.median_offset_px.x(), r.bias.median_offset_px.y(), r.detected),
+         pairIf(r.bias.median_along_px, r.bias.median_across_px, r.detected)});
+  t.row({"event centroid", num(r.centroid_median_error_px, with_events),
+         num(r.centroid_mean_error_px, with_events), "-",
+         pairIf(r.centroid_bias.median_offset_px.x(), r.centroid_bias.median_offset_px.y(),
+                with_events),
+         pairIf(r.centroid_bias.median_along_px, r.centroid_bias.median_across_px, with_events)});
   std::cout << fmt::format("{} real crops; target: median <= 1.5 px; offsets: answer minus label\n",
                            r.crops)
             << t.str();
@@ -159,9 +177,9 @@ void runRealCrops(const RealCropsArgs& a) {
   for (const auto& x : recs)
     rt.row({std::to_string(x.first), std::to_string(x.crops),
             pair(x.median_step_px.x(), x.median_step_px.y()),
-            fmt::format("{:.2f}", x.median_error_px),
-            pair(x.bias.median_offset_px.x(), x.bias.median_offset_px.y()),
-            pair(x.bias.median_along_px, x.bias.median_across_px),
+            num(x.median_error_px, x.detected),
+            pairIf(x.bias.median_offset_px.x(), x.bias.median_offset_px.y(), x.detected),
+            pairIf(x.bias.median_along_px, x.bias.median_across_px, x.detected),
             pair(x.centroid_bias.median_offset_px.x(), x.centroid_bias.median_offset_px.y()),
             pair(x.centroid_bias.median_along_px, x.centroid_bias.median_across_px),
             fmt::format("{:.2f}", x.label_track_residual_px)});
@@ -182,14 +200,15 @@ void runRealCrops(const RealCropsArgs& a) {
                "recordings)\n"
             << dt.str();
   Table wt({"inside each recording, its median offset removed", "median distance (px)"});
-  wt.row({"model answer from label", fmt::format("{:.2f}", within.answer_label_px)});
-  wt.row({"event centroid from label", fmt::format("{:.2f}", within.centroid_label_px)});
-  wt.row({"model answer from event centroid", fmt::format("{:.2f}", within.answer_centroid_px)});
+  wt.row({"model answer from label", num(within.answer_label_px, within.crops)});
+  wt.row({"event centroid from label", num(within.centroid_label_px, within.crops)});
+  wt.row({"model answer from event centroid", num(within.answer_centroid_px, within.crops)});
   std::cout << fmt::format(
                    "\n{} crops with an answer and events; the answer-minus-label offset, its "
-                   "recording's mean removed, has a lag-1 autocorrelation of {:.2f} over "
+                   "recording's mean removed, has a lag-1 autocorrelation of {} over "
                    "consecutive crops (1: a smooth drift, 0: independent noise)\n",
-                   within.crops, within.answer_label_lag1)
+                   within.crops,
+                   within.crops >= 3 ? fmt::format("{:.2f}", within.answer_label_lag1) : "-")
             << wt.str();
 }
 

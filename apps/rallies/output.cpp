@@ -28,6 +28,18 @@ void emitJson(const nlohmann::json& j, const std::string& file) {
   if (!out) throw Error("cannot write '" + file + "'");
 }
 
+std::string meanPm(double mean, double stddev, std::size_t n, int digits, bool sign) {
+  if (n == 0) return "-";
+  const std::string m = sign ? fmt::format("{:+.{}f}", mean, digits) : fmt::format("{:.{}f}", mean, digits);
+  return n == 1 ? m : fmt::format("{} +- {:.{}f}", m, stddev, digits);
+}
+
+nlohmann::json meanStdJson(double mean, double stddev, std::size_t n) {
+  if (n == 0) return nullptr;
+  return {{"mean", mean}, {"std", n > 1 ? nlohmann::json(stddev) : nlohmann::json(nullptr)},
+          {"n", n}};
+}
+
 void checkOutputPlace(const std::string& file, const std::string& option) {
   if (file.empty()) return;
   const std::filesystem::path p(file);

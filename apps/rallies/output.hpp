@@ -12,6 +12,11 @@ namespace rallies::cli {
 
 /// Prints JSON (indented) to stdout, or writes it to `file` when not empty.
 void emitJson(const nlohmann::json& j, const std::string& file = "");
+/// A statistic of `n` values for a table: "mean +- std" with `digits` decimals (`sign`: the mean
+/// with its sign), the mean alone for one value (it has no spread), "-" for none.
+std::string meanPm(double mean, double stddev, std::size_t n, int digits, bool sign = false);
+/// The same as JSON: {"mean", "std", "n"}, `std` null for one value, null for none.
+nlohmann::json meanStdJson(double mean, double stddev, std::size_t n);
 /// Before a long job that writes `file` (given by `option`) at its end: Error when `file` is a
 /// folder or its folder does not exist, so that the work is not lost on a mistyped name. Nothing
 /// is created. An empty `file` (the option not given) passes.

@@ -127,6 +127,16 @@ TEST(SimCrops, TheBallFliesWithTheGivenFlightModel) {
   EXPECT_GT(moved, 0.01);
 }
 
+// The calibration is a setting, not a step: applied twice it is the same (the sweep of `eval
+// sim-vs-real --calibrated` applies it to calibrated options).
+TEST(SimCrops, CalibratingTwiceIsCalibratingOnce) {
+  const SimCropOptions once = realCropsCalibration(), twice = realCropsCalibration(once);
+  EXPECT_EQ(once.look.table_rgb, twice.look.table_rgb);
+  EXPECT_EQ(once.look.table_rgb, sim::labLook('A').table_rgb * kRealCropsTableBrightness);
+  EXPECT_EQ(once.sensor.cutoff_hz, twice.sensor.cutoff_hz);
+  EXPECT_EQ(once.label_lag_us, twice.label_lag_us);
+}
+
 // A plain ball (LabLook::ball_dots false): no dots turning inside its outline, so fewer of the
 // crop's events lie inside the ball's disc and fewer pixels fire, the draws being the same.
 TEST(SimCrops, APlainBallIsQuieterInsideThanTheDottedOne) {

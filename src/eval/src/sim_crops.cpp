@@ -65,7 +65,8 @@ SimCropOptions realCropsCalibration(SimCropOptions o) {
   o.label_lag_us = 500;
   o.sensor.cutoff_hz = 1500.0;
   o.sensor.cutoff_full_intensity = 0.5;
-  o.look.table_rgb = o.look.table_rgb * kRealCropsTableBrightness;
+  // Relative to lab A's table, not to `base`'s: calibrating twice is calibrating once.
+  o.look.table_rgb = sim::labLook('A').table_rgb * kRealCropsTableBrightness;
   o.sensor.contrast_on = o.sensor.contrast_off = 0.4;
   // Randomised (randomise_sensor) around these: thresholds 0.3-0.5, cut-off 800-3000 Hz.
   o.ranges.contrast_lo = 0.3;

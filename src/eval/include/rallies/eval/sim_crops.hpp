@@ -72,7 +72,7 @@ inline constexpr double kRealCropsTableBrightness = 2.0;
 ///   the label);
 /// - photoreceptor cut-off 1500 Hz, proportional to the intensity below I = 0.5
 ///   (cutoff_full_intensity): the leading edge reaches the ball's outline, dark pixels lag;
-/// - ball-to-background contrast: the table kRealCropsTableBrightness times brighter (luminance
+/// - ball-to-background contrast: the table kRealCropsTableBrightness times lab A's (luminance
 ///   0.23 under the ball's 0.53, a log contrast of 0.83 instead of 1.52);
 /// - thresholds C+ = C- = 0.4;
 /// - with randomise_sensor, thresholds drawn from 0.3-0.5 and cut-offs from 800-3000 Hz (the
