@@ -150,7 +150,7 @@ void runDetect(const DetectArgs& a) {
   // A sample of about ten rows, evenly spread; --json gives them all.
   const std::size_t step = std::max<std::size_t>(1, found.size() / 10);
   if (step > 1)
-    std::cout << fmt::format("every {}th detection of {} (--json lists them all):\n", step,
+    std::cout << fmt::format("one detection in {} of the {} (--json lists them all):\n", step,
                              found.size());
   Table t({"t (us)", "x (px)", "y (px)", "r (px)", "v (px/ms)", "confidence"});
   for (std::size_t i = 0; i < found.size(); i += step) {

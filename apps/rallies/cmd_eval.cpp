@@ -399,7 +399,8 @@ void addEvalCommand(CLI::App& app) {
       ->check(pngName());
   svr->add_option("--aligned-png", args->aligned_png,
                   "Write a PNG of the mean real and simulated crop in the frame of the motion, "
-                  "with their profiles along it");
+                  "with their profiles along it")
+      ->check(pngName());
   svr->add_option("--samples", args->samples, "Simulated crops")->check(CLI::Range(1, 100000));
   svr->add_option("--seed", args->seed, "Seed of the simulated crops")->check(wholeNumber());
   svr->add_option("--speed-min", args->speed_min_mps, "Lowest horizontal ball speed (m/s)")

@@ -129,7 +129,7 @@ std::string alongText(const eval::SpeedBin& b) {
   return medianText(b.median_along_px, b.angle_error_deg.n);
 }
 
-void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
+void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given, bool seed_given) {
   // The command line first: the crop's and the period's multiples, options of the other mode.
   if (a.crop % 16 != 0)
     throw UsageError(
@@ -137,9 +137,12 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
   if (a.period_us % 1000 != 0)
     throw UsageError(fmt::format(
         "--period-us must be a multiple of 1000 (the labels are at 1 kHz), got {}", a.period_us));
-  if (a.full_frame && (crop_given || jitter_given))
-    throw UsageError(std::string(crop_given ? "--crop" : "--jitter") +
-                     " is for crop mode; --full-frame runs on the whole sensor");
+  if (a.full_frame && (crop_given || jitter_given || seed_given))
+    throw UsageError(std::string(crop_given     ? "--crop"
+                                 : jitter_given ? "--jitter"
+                                                : "--seed") +
+                     " is for crop mode (the crops' size and placement); --full-frame runs on the "
+                     "whole sensor");
   detect::Detector model = loadModel(a.model, a.backend, a.threads, a.flip_average);
   if (model.config().in_channels != 2)
     throw Error(a.model + ": recordings need a 2-channel surface model");
@@ -210,14 +213,15 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
     if (!out) throw Error(a.windows_csv + ": write failed");
   }
   if (a.json) {
-    nlohmann::json j{{"model", a.model},
-                     {"backend", a.backend},
-                     {"flip_average", a.flip_average},
-                     {"mode", a.full_frame ? "full frame" : "crop"},
-                     {"crop_px", a.crop},
-                     {"jitter_px", a.full_frame ? nlohmann::json(nullptr) : nlohmann::json(a.jitter)},
-                     {"period_us", a.period_us},
-                     {"threshold", a.threshold}};
+    nlohmann::json j{
+        {"model", a.model},
+        {"backend", a.backend},
+        {"flip_average", a.flip_average},
+        {"mode", a.full_frame ? "full frame" : "crop"},
+        {"crop_px", a.crop},
+        {"jitter_px", a.full_frame ? nlohmann::json(nullptr) : nlohmann::json(a.jitter)},
+        {"period_us", a.period_us},
+        {"threshold", a.threshold}};
     for (const auto& [lab, r] : results) {
       nlohmann::json l = metricsJson(r.all);
       l["lab"] = lab;
@@ -412,8 +416,9 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given) {
     return;
   }
   for (const auto& [lab, r] : results) {
-    std::cout << fmt::format("lab {}: {} windows, {:.2f} ms inference per window, {:.0f} s\n", lab,
-                             r.all.windows, r.inference_ms_per_window, r.wall_s);
+    std::cout << fmt::format(
+        "lab {}: {} windows, {} ms inference per window, {:.1f} s in all\n", lab, r.all.windows,
+        r.all.windows ? fmt::format("{:.2f}", r.inference_ms_per_window) : "-", r.wall_s);
     Table t({"camera", "visible", "detection", "error (px)", "IoU", "speed error (px/ms)",
              "angle error (deg)", "absent", "false positives", "ball-free crops: FP"});
     auto rows = r.per_recording;
@@ -526,35 +531,58 @@ void runDetectorTracking(const DetTrackArgs& a) {
                    {"flip_average", a.flip_average},
                    {"period_us", cfg.period_us},
                    {"placement", toString(cfg.placement)}};
-  Table t({"recording", "ticks", "measured", "3D position (mm)", "median (mm)", "3D velocity (m/s)",
-           "tracked position (mm)", "tracked velocity (m/s)"});
+  // In the closed loop (crops where the tracker predicts the ball) also how often it searched the
+  // whole sensor and the ticks it had lost the ball.
+  const bool closed_loop = cfg.placement == eval::CropPlacement::Tracker;
+  std::vector<std::string> head{"recording",
+                                "ticks",
+                                "measured",
+                                "3D position (mm)",
+                                "median (mm)",
+                                "3D velocity (m/s)",
+                                "tracked position (mm)",
+                                "tracked velocity (m/s)"};
+  if (closed_loop) {
+    head.emplace_back("full-frame searches");
+    head.emplace_back("lost ticks");
+  }
+  Table t(head);
   for (const auto& r : recs) {
     const auto res = eval::evaluateDetectorTracking(model, r, cfg);
-    j["recordings"].push_back({{"path", r.string()},
-                               {"ticks", res.ticks},
-                               {"measured", res.measured},
-                               {"with_velocity", res.with_velocity},
-                               {"position_error_mm", ms(res.position_error_mm)},
-                               {"median_position_error_mm",
-                                res.measured ? nlohmann::json(res.median_position_error_mm)
-                                             : nlohmann::json(nullptr)},
-                               {"velocity_error_mps", ms(res.velocity_error_mps)},
-                               {"tracked_position_error_mm", ms(res.tracked_position_error_mm)},
-                               {"tracked_velocity_error_mps", ms(res.tracked_velocity_error_mps)},
-                               {"segments", res.segments},
-                               {"searches", res.searches},
-                               {"lost_ticks", res.lost_ticks}});
+    j["recordings"].push_back(
+        {{"path", r.string()},
+         {"ticks", res.ticks},
+         {"measured", res.measured},
+         {"with_velocity", res.with_velocity},
+         {"position_error_mm", ms(res.position_error_mm)},
+         {"median_position_error_mm",
+          res.measured ? nlohmann::json(res.median_position_error_mm) : nlohmann::json(nullptr)},
+         {"velocity_error_mps", ms(res.velocity_error_mps)},
+         {"tracked_position_error_mm", ms(res.tracked_position_error_mm)},
+         {"tracked_velocity_error_mps", ms(res.tracked_velocity_error_mps)},
+         {"segments", res.segments},
+         {"searches", res.searches},
+         {"lost_ticks", res.lost_ticks}});
     const auto pm = [](const eval::MeanStd& v, int d) { return meanPm(v.mean, v.std, v.n, d); };
     if (res.measured == 0 && !a.json)
       std::cerr << fmt::format(
           "note: {}: no tick was measured (a 3D measurement needs the ball in at least two event "
           "cameras; the recording has {})\n",
           r.string(), sim::readRecordingInfo(r, sim::FrameFiles::Optional).event_files.size());
-    t.row({r.string(), std::to_string(res.ticks), std::to_string(res.measured),
-           pm(res.position_error_mm, 1),
-           res.measured ? fmt::format("{:.1f}", res.median_position_error_mm) : "-",
-           pm(res.velocity_error_mps, 2), pm(res.tracked_position_error_mm, 1),
-           pm(res.tracked_velocity_error_mps, 2)});
+    std::vector<std::string> row{
+        r.string(),
+        std::to_string(res.ticks),
+        std::to_string(res.measured),
+        pm(res.position_error_mm, 1),
+        res.measured ? fmt::format("{:.1f}", res.median_position_error_mm) : "-",
+        pm(res.velocity_error_mps, 2),
+        pm(res.tracked_position_error_mm, 1),
+        pm(res.tracked_velocity_error_mps, 2)};
+    if (closed_loop) {
+      row.push_back(std::to_string(res.searches));
+      row.push_back(std::to_string(res.lost_ticks));
+    }
+    t.row(row);
   }
   if (a.json) {
     emitJson(j);
@@ -588,7 +616,8 @@ void addEvalDetectorCommands(CLI::App& eval) {
   addThreadsOption(c, a->threads);
   addBackendOption(c, a->backend);
   addFlipAverageOption(c, a->flip_average);
-  c->add_option("--seed", a->seed, "Seed of the crop placement errors")->check(wholeNumber());
+  auto* seed_opt =
+      c->add_option("--seed", a->seed, "Seed of the crop placement errors")->check(wholeNumber());
   c->add_flag("--json", a->json, "Print JSON");
   c->add_flag("--md", a->md, "Print the markdown table of docs/results.md");
   c->add_flag("--by-camera", a->by_camera,
@@ -605,8 +634,8 @@ void addEvalDetectorCommands(CLI::App& eval) {
   c->add_flag("--quiet", a->quiet, "No progress bar");
   c->add_option("--windows", a->windows_csv,
                 "Write every window (truth, answer, detected) to this CSV file");
-  c->callback([a, crop_opt, jitter_opt] {
-    runEvalDetector(*a, crop_opt->count() > 0, jitter_opt->count() > 0);
+  c->callback([a, crop_opt, jitter_opt, seed_opt] {
+    runEvalDetector(*a, crop_opt->count() > 0, jitter_opt->count() > 0, seed_opt->count() > 0);
   });
 
   auto dt = std::make_shared<DetTrackArgs>();

@@ -260,7 +260,18 @@ struct DetectorBouncesArgs {
   bool quiet = false;
 };
 
+// Each initialisation interval and horizon once: a value given twice would be a column twice,
+// each with its own draws of the stand-in's noise.
+void requireDistinct(const std::vector<double>& values, const char* option) {
+  for (std::size_t i = 0; i < values.size(); ++i)
+    for (std::size_t k = 0; k < i; ++k)
+      if (values[i] == values[k])
+        throw UsageError(fmt::format("{}: {:g} is given twice", option, values[i]));
+}
+
 void runDetectorBounces(const DetectorBouncesArgs& a) {
+  requireDistinct(a.init_ms, "--init-ms");
+  requireDistinct(a.horizons_ms, "--horizons-ms");
   detect::Detector model = loadModel(a.model, a.backend, a.threads);
   if (model.config().in_channels != 2)
     throw Error(a.model + ": recordings need a 2-channel surface model");

@@ -112,8 +112,9 @@ void runRally(const RallyArgs& a) {
   std::printf("preset %s (%s), seed %llu\n", preset.name.c_str(), preset_file.string().c_str(),
               static_cast<unsigned long long>(a.seed));
   for (const auto& r : rallies) {
-    std::printf("\nrally %zu: server %s, %zu shots, %.2f s, ends: %s\n", r.index,
-                sim::toString(r.server), r.shots.size(), r.duration_s(), sim::toString(r.end));
+    std::printf("\nrally %zu: server %s, %zu shot%s, %.2f s, ends: %s\n", r.index,
+                sim::toString(r.server), r.shots.size(), r.shots.size() == 1 ? "" : "s",
+                r.duration_s(), sim::toString(r.end));
     Table t({"t (s)", "hitter", "kind", "speed (m/s)", "spin (rps)", "spin kind", "target (m)",
              "landing (m)", "outcome"});
     for (const auto& s : r.shots) {

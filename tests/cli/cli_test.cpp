@@ -219,6 +219,10 @@ TEST_F(Cli, UnknownCommandsAndOptionsFailWithAMessage) {
           Args{"eval", "detector", dir_.string(), "--model", m, "--period-us", "1500"},
           Args{"eval", "detector", dir_.string(), "--model", m, "--crop", "50"},
           Args{"eval", "detector", dir_.string(), "--model", m, "--full-frame", "--jitter", "3"},
+          Args{"eval", "detector", dir_.string(), "--model", m, "--full-frame", "--seed", "3"},
+          Args{"eval", "detector-bounces", dir_.string(), "--model", m, "--horizons-ms", "50",
+               "50"},
+          Args{"eval", "sim-vs-real", "--real", dir_.string(), "--aligned-png", "a.txt"},
           Args{"eval", "real-crops", "--crops", dir_.string(), "--model", m, "--png-crops", "4"}}) {
       const Result res = run(args);
       EXPECT_EQ(res.rc, 2) << join(args) << "\n" << res.err;
@@ -470,6 +474,22 @@ TEST_F(Cli, RealCropsByRecordingSplitsTheSetIntoItsRecordings) {
   EXPECT_NE(table.find("2 recordings"), std::string::npos) << table;
   EXPECT_NE(table.find("model answer from event centroid"), std::string::npos) << table;
 
+  // Crops without a single active pixel: no answer, no centroid, so no statistics ("-", null).
+  {
+    std::vector<io::EventCrop> blank(4);
+    for (auto& c : blank) c.centre_px = Vec2(31, 31);
+    io::writeEventCrops(dir_ / "blank", blank);
+    const json e =
+        json::parse(ok({"eval", "real-crops", "--crops", (dir_ / "blank").string(), "--model",
+                        (kModels / "real_crops_w025.pt").string(), "--json", "--by-recording"}));
+    EXPECT_EQ(e["detected"], 0);
+    for (const char* key : {"median_error_px", "mean_error_px", "centroid_median_error_px", "bias"})
+      EXPECT_TRUE(e[key].is_null()) << key;
+    EXPECT_TRUE(e["within_recordings"]["answer_label_lag1"].is_null());
+    const std::string text = ok({"eval", "real-crops", "--crops", (dir_ / "blank").string(),
+                                 "--model", (kModels / "real_crops_w025.pt").string()});
+    EXPECT_EQ(text.find("0.00"), std::string::npos) << text;
+  }
   // How far the labels, the model, the crop methods and the centroids lie from each other.
   const json b =
       json::parse(ok({"eval", "baselines", "--real-crops", (dir_ / "crops").string(),
@@ -1399,6 +1419,29 @@ TEST_F(Cli, EvaluationsRunOnEitherBackendWithTheSameScores) {
   fails({"eval", "detector", rec.string(), "--model", (kModels / "ball_w025.pt").string(),
          "--backend", "cuda"},
         "--backend");
+  // No answer at all (threshold 1): the statistics of nothing are null, not 0.
+  const json none = json::parse(
+      ok({"eval", "detector", rec.string(), "--model", (kModels / "ball_w025.pt").string(),
+          "--threads", "1", "--json", "--quiet", "--threshold", "1"}));
+  const json& n0 = none["labs"][0];
+  EXPECT_EQ(n0["detected"], 0);
+  EXPECT_TRUE(n0["error_px"].is_null());
+  EXPECT_TRUE(n0["median_error_px"].is_null());
+  EXPECT_EQ(n0["detection_rate"], 0.0);
+  for (const auto& bin : n0["by_speed"]) {
+    EXPECT_TRUE(bin["error_px"].is_null()) << bin.dump();
+    EXPECT_EQ(bin["detection_rate"].is_null(), bin["visible"] == 0) << bin.dump();
+  }
+  // One camera: nothing to triangulate; said so, and no statistics.
+  const Result dt = run({"eval", "detector-tracking", rec.string(), "--model",
+                         (kModels / "ball_w025.pt").string(), "--threads", "1"});
+  EXPECT_EQ(dt.rc, 0) << dt.err;
+  EXPECT_NE(dt.err.find("no tick was measured"), std::string::npos) << dt.err;
+  const json dtj =
+      json::parse(ok({"eval", "detector-tracking", rec.string(), "--model",
+                      (kModels / "ball_w025.pt").string(), "--threads", "1", "--json"}));
+  EXPECT_TRUE(dtj["recordings"][0]["position_error_mm"].is_null());
+  EXPECT_TRUE(dtj["recordings"][0]["median_position_error_mm"].is_null());
 }
 
 // --by-recording: every camera of every recording with the sensor parameters of its

@@ -71,8 +71,11 @@ DetectorBounceResult evaluateDetectorBounces(detect::Detector& model,
     res.measurements += dm.measurements.size();
     res.ticks += dm.ticks;
     res.searches += dm.searches;
-    const detail::StandInMeasurer stand_in(detail::eventCameras(info.rig),
-                                           cfg.measure.pixel_sigma_px,
+    // The stand-in measures in the recording's event cameras, as the detector does (the rig may
+    // hold more than the recording simulated).
+    std::vector<CameraModel> recorded;
+    for (const auto& [name, file] : info.event_files) recorded.push_back(info.rig.camera(name));
+    const detail::StandInMeasurer stand_in(recorded, cfg.measure.pixel_sigma_px,
                                            cfg.measure.velocity_sigma_px_per_ms, 0.0);
     const auto state_at = [&truth](double t) { return truth.at(TimeUs(std::llround(t * 1e6))); };
     for (std::size_t k = 1; k < contacts.size(); ++k) {
