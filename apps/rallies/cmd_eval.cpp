@@ -401,17 +401,31 @@ void addEvalCommand(CLI::App& app) {
                   "Write a PNG of the mean real and simulated crop in the frame of the motion, "
                   "with their profiles along it")
       ->check(pngName());
-  svr->add_option("--samples", args->samples, "Simulated crops")->check(CLI::Range(1, 100000));
-  svr->add_option("--seed", args->seed, "Seed of the simulated crops")->check(wholeNumber());
-  svr->add_option("--speed-min", args->speed_min_mps, "Lowest horizontal ball speed (m/s)")
+  // The defaults of the options left unset (negative) are the simulator's, or --calibrated's.
+  const eval::SimCropOptions d;
+  const eval::SimCropOptions cal = eval::realCropsCalibration(d);
+  svr->add_option("--samples", args->samples, "Simulated crops")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  svr->add_option("--seed", args->seed, "Seed of the simulated crops")
+      ->check(wholeNumber())
+      ->capture_default_str();
+  svr->add_option("--speed-min", args->speed_min_mps,
+                  fmt::format("Lowest horizontal ball speed (m/s; default {:g})", d.speed_min_mps))
       ->check(CLI::Range(0.0, 60.0));
-  svr->add_option("--speed-max", args->speed_max_mps, "Highest horizontal ball speed (m/s)")
+  svr->add_option("--speed-max", args->speed_max_mps,
+                  fmt::format("Highest horizontal ball speed (m/s; default {:g})", d.speed_max_mps))
       ->check(CLI::Range(0.0, 60.0));
-  svr->add_option("--spin-max", args->spin_max_rps, "Highest spin (rev/s)")
+  svr->add_option("--spin-max", args->spin_max_rps,
+                  fmt::format("Highest spin (rev/s; default {:g})", d.spin_max_rps))
       ->check(CLI::Range(0.0, 300.0));
-  svr->add_option("--contrast", args->contrast, "Sensor thresholds C+ = C- (log units)")
+  svr->add_option("--contrast", args->contrast,
+                  fmt::format("Sensor thresholds C+ = C- (log units; default {:g}, calibrated {:g})",
+                              d.sensor.contrast_on, cal.sensor.contrast_on))
       ->check(CLI::Range(0.001, 5.0));
-  svr->add_option("--cutoff", args->cutoff_hz, "Photoreceptor cut-off (Hz, 0 = off)")
+  svr->add_option("--cutoff", args->cutoff_hz,
+                  fmt::format("Photoreceptor cut-off (Hz, 0 = off; default {:g}, calibrated {:g})",
+                              d.sensor.cutoff_hz, cal.sensor.cutoff_hz))
       ->check(CLI::Range(0.0, 1e6));
   svr->add_option("--light-level", args->light_level, "Lab light level (lab A: 1)")
       ->check(CLI::Range(0.01, 10.0));
@@ -419,7 +433,8 @@ void addEvalCommand(CLI::App& app) {
                   "Intensity at and above which the cut-off is full; below it scales down (0 = "
                   "constant cut-off)")
       ->check(CLI::Range(0.0, 1e9));
-  svr->add_option("--refractory", args->refractory_us, "Sensor refractory period (us)")
+  svr->add_option("--refractory", args->refractory_us,
+                  fmt::format("Sensor refractory period (us; default {})", d.sensor.refractory_us))
       ->check(CLI::Range(0, 1000000));
   svr->add_option("--ball-radius", args->ball_radius_px,
                   "Apparent ball radius the camera distance is chosen for (px; default 8)")
