@@ -48,10 +48,17 @@ nlohmann::json toJson(const eval::BounceErrors& b) {
           {"failed", b.failed}};
 }
 
+// A bounce cell's error and timing; one prediction has no spread, none is "-".
+std::string errText(const eval::BounceErrors& b) {
+  return meanPm(b.error_cm_mean, b.error_cm_std, std::size_t(b.n), 1);
+}
+std::string dtText(const eval::BounceErrors& b) {
+  return meanPm(b.dt_ms_mean, b.dt_ms_std, std::size_t(b.n), 1, true);
+}
+
 std::string cell(const eval::BounceErrors& b) {
   if (b.n == 0) return "-";
-  return fmt::format("{:.1f} +- {:.1f} cm, {:+.1f} +- {:.1f} ms", b.error_cm_mean, b.error_cm_std,
-                     b.dt_ms_mean, b.dt_ms_std);
+  return fmt::format("{} cm, {} ms", errText(b), dtText(b));
 }
 
 // The options of `a` that differ from their defaults (beyond those always printed), for the
@@ -159,11 +166,8 @@ void run(const TrackingArgs& a) {
       const auto& b = res.table[std::size_t(s)][i10][h100];
       std::cout << fmt::format(
           "| {} | {} | {} | {} | {} |\n", eval::toString(sources[s]),
-          b.n ? fmt::format("{:.1f} +- {:.1f} (RMSE {:.1f})", b.error_cm_mean, b.error_cm_std,
-                            b.rmse_cm)
-              : "- (no prediction)",
-          b.n ? fmt::format("{:+.1f} +- {:.1f}", b.dt_ms_mean, b.dt_ms_std) : "-", paper[s][0],
-          paper[s][1]);
+          b.n ? fmt::format("{} (RMSE {:.1f})", errText(b), b.rmse_cm) : "- (no prediction)",
+          dtText(b), paper[s][0], paper[s][1]);
     }
     std::cout << "\nBounce error (cm, mean +- std) by initialisation interval and horizon:\n\n| "
                  "measurements | init (ms) |";
@@ -176,8 +180,7 @@ void run(const TrackingArgs& a) {
         std::cout << fmt::format("| {} | {:.0f} |", eval::toString(sources[s]), res.init_ms[i]);
         for (std::size_t h = 0; h < res.horizons_ms.size(); ++h) {
           const auto& b = res.table[std::size_t(s)][i][h];
-          std::cout << (b.n ? fmt::format(" {:.1f} +- {:.1f} |", b.error_cm_mean, b.error_cm_std)
-                            : std::string(" - |"));
+          std::cout << " " << errText(b) << " |";
         }
         std::cout << "\n";
       }
@@ -186,9 +189,7 @@ void run(const TrackingArgs& a) {
            "| pos + vel Delta T (ms) | pos only (cm) | pos only Delta T (ms) |\n"
            "|---|---|---|---|---|\n";
     const auto mdCells = [](const eval::BounceErrors& b) {
-      if (b.n == 0) return std::string(" - | - |");
-      return fmt::format(" {:.1f} +- {:.1f} | {:+.1f} +- {:.1f} |", b.error_cm_mean, b.error_cm_std,
-                         b.dt_ms_mean, b.dt_ms_std);
+      return fmt::format(" {} | {} |", errText(b), dtText(b));
     };
     for (const auto& r : res.rates)
       std::cout << fmt::format("| {:.0f} |{}{}\n", r.rate_hz, mdCells(r.position_velocity),
@@ -204,12 +205,8 @@ void run(const TrackingArgs& a) {
       for (std::size_t h = 0; h < real->horizons_ms.size(); ++h) {
         const auto& b = real->errors[h];
         const auto& w = real_spin->errors[h];
-        std::cout << fmt::format(
-            "| {:.0f} | {:.1f} +- {:.1f} | {:+.1f} +- {:.1f} | {:.1f} +- {:.1f} | {:+.1f} +- "
-            "{:.1f} "
-            "| {} | {} |\n",
-            real->horizons_ms[h], b.error_cm_mean, b.error_cm_std, b.dt_ms_mean, b.dt_ms_std,
-            w.error_cm_mean, w.error_cm_std, w.dt_ms_mean, w.dt_ms_std, b.n, w.n);
+        std::cout << fmt::format("| {:.0f} | {} | {} | {} | {} | {} | {} |\n", real->horizons_ms[h],
+                                 errText(b), dtText(b), errText(w), dtText(w), b.n, w.n);
       }
     }
     return;
@@ -365,10 +362,8 @@ void runDetectorBounces(const DetectorBouncesArgs& a) {
         std::cout << fmt::format("| {} | {:g} |", eval::toString(sources[s]), res.init_ms[i]);
         for (std::size_t h = 0; h < res.horizons_ms.size(); ++h) {
           const auto& b = res.table[std::size_t(s)][i][h];
-          std::cout << (b.n ? fmt::format(" {:.1f} +- {:.1f} cm (RMSE {:.1f}), {:+.1f} +- {:.1f} "
-                                          "ms, n {} |",
-                                          b.error_cm_mean, b.error_cm_std, b.rmse_cm, b.dt_ms_mean,
-                                          b.dt_ms_std, b.n)
+          std::cout << (b.n ? fmt::format(" {} cm (RMSE {:.1f}), {} ms, n {} |", errText(b),
+                                          b.rmse_cm, dtText(b), b.n)
                             : std::string(" - |"));
         }
         std::cout << "\n";
@@ -383,8 +378,7 @@ void runDetectorBounces(const DetectorBouncesArgs& a) {
       for (const auto& rp : res.rates) {
         std::cout << fmt::format("| {:.0f} |", rp.rate_hz);
         for (const auto& b : rp.errors)
-          std::cout << (b.n ? fmt::format(" {:.1f} +- {:.1f}, {:+.1f} +- {:.1f} |", b.error_cm_mean,
-                                          b.error_cm_std, b.dt_ms_mean, b.dt_ms_std)
+          std::cout << (b.n ? fmt::format(" {}, {} |", errText(b), dtText(b))
                             : std::string(" - |"));
         std::cout << "\n";
       }
@@ -409,10 +403,12 @@ void runDetectorBounces(const DetectorBouncesArgs& a) {
     rt.row(row);
   }
   std::cout << fmt::format(
-                   "{} recordings, {} table bounces, {} detector measurements (3D position {:.1f} "
-                   "+- {:.1f} mm, median {:.1f})\n\n",
-                   res.recordings, res.segments, res.measurements, res.position_error_mm.mean,
-                   res.position_error_mm.std, res.median_position_error_mm)
+                   "{} recordings, {} table bounces, {} detector measurements (3D position {} "
+                   "mm, median {})\n\n",
+                   res.recordings, res.segments, res.measurements,
+                   meanPm(res.position_error_mm.mean, res.position_error_mm.std,
+                          res.position_error_mm.n, 1),
+                   res.measurements ? fmt::format("{:.1f}", res.median_position_error_mm) : "-")
             << t.str();
   if (!res.rates.empty())
     std::cout << "\nupdate rate (10 ms initialisation, 100 ms ahead)\n" << rt.str();
