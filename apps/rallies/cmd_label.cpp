@@ -17,6 +17,11 @@ namespace rallies::cli {
 
 namespace {
 
+// A value that means something only where `measured`; null otherwise.
+nlohmann::json orNull(bool measured, double value) {
+  return measured ? nlohmann::json(value) : nlohmann::json(nullptr);
+}
+
 // Statistics of nothing (n = 0) are null, as "-" in the text.
 nlohmann::json toJson(const label::ErrorStats& s) {
   if (s.n == 0) return nullptr;
@@ -112,16 +117,25 @@ std::vector<Target> targets(const label::LabelCheck& c) {
                when(d.visible > 0, d.recall() >= 0.99)});
   t.push_back({"frame detection precision (candidates)", share(d.true_candidates, d.candidates),
                ">= 99.5 %", when(d.candidates > 0, d.precision() >= 0.995)});
+  // A mean over nothing is no measurement: "-", and the target neither met nor missed.
+  const auto mean = [](const label::ErrorStats& e, const std::string& text) {
+    return e.n ? text : std::string("-");
+  };
   t.push_back({"triangulation mean 3D error",
-               fmt::format("{:.2f} mm", c.triangulation_error_mm.mean), "<= 3 mm",
-               c.triangulation_error_mm.mean <= 3.0});
+               mean(c.triangulation_error_mm,
+                    fmt::format("{:.2f} mm", c.triangulation_error_mm.mean)),
+               "<= 3 mm",
+               when(c.triangulation_error_mm.n > 0, c.triangulation_error_mm.mean <= 3.0)});
   t.push_back({"fit residual RMS per axis (all residuals; worst segment axis)",
-               fmt::format("{:.2f} mm ({:.2f} mm)", c.fit_rms_pooled_mm, c.fit_rms_mm.max),
-               "< 1 mm", c.fit_rms_pooled_mm < 1.0});
-  t.push_back({"1 kHz position mean error", fmt::format("{:.2f} mm", c.position_error_mm.mean),
-               "<= 2 mm", c.position_error_mm.mean <= 2.0});
-  t.push_back({"1 kHz velocity mean error", fmt::format("{:.3f} m/s", c.velocity_error_mps.mean),
-               "<= 0.1 m/s", c.velocity_error_mps.mean <= 0.1});
+               mean(c.fit_rms_mm,
+                    fmt::format("{:.2f} mm ({:.2f} mm)", c.fit_rms_pooled_mm, c.fit_rms_mm.max)),
+               "< 1 mm", when(c.fit_rms_mm.n > 0, c.fit_rms_pooled_mm < 1.0)});
+  t.push_back({"1 kHz position mean error",
+               mean(c.position_error_mm, fmt::format("{:.2f} mm", c.position_error_mm.mean)),
+               "<= 2 mm", when(c.position_error_mm.n > 0, c.position_error_mm.mean <= 2.0)});
+  t.push_back({"1 kHz velocity mean error",
+               mean(c.velocity_error_mps, fmt::format("{:.3f} m/s", c.velocity_error_mps.mean)),
+               "<= 0.1 m/s", when(c.velocity_error_mps.n > 0, c.velocity_error_mps.mean <= 0.1)});
   double ce = 0, re = 0, ae = 0;
   std::size_t n = 0, na = 0;
   for (const auto& e : c.event_cameras) {
@@ -271,13 +285,15 @@ void addLabelCommand(CLI::App& app) {
               {{"camera", d.camera.empty() ? "all" : d.camera},
                {"visible", d.visible},
                {"found", d.found},
-               {"recall", d.recall()},
+               {"recall", orNull(d.visible > 0, d.recall())},
                {"candidates", d.candidates},
-               {"precision", d.precision()},
+               {"precision", orNull(d.candidates > 0, d.precision())},
                {"used", d.used},
-               {"used_precision", d.usedPrecision()},
+               {"used_precision", orNull(d.used > 0, d.usedPrecision())},
                {"centre_error_px", toJson(d.centre_error_px)},
-               {"mean_offset_px", {d.mean_offset_px.x(), d.mean_offset_px.y()}}});
+               {"mean_offset_px", d.centre_error_px.n ? nlohmann::json({d.mean_offset_px.x(),
+                                                                        d.mean_offset_px.y()})
+                                                      : nlohmann::json(nullptr)}});
         }
         cj["detection_tolerance"] = "max(2 px, the true radius) from the true centre";
         if (*errors) {
@@ -294,12 +310,15 @@ void addLabelCommand(CLI::App& app) {
                  {"used", e.used}});
         }
         cj["triangulation_error_mm"] = toJson(ck.triangulation_error_mm);
-        cj["triangulation_mean_offset_mm"] = {ck.triangulation_mean_offset_mm.x(),
-                                              ck.triangulation_mean_offset_mm.y(),
-                                              ck.triangulation_mean_offset_mm.z()};
+        cj["triangulation_mean_offset_mm"] =
+            ck.triangulation_error_mm.n
+                ? nlohmann::json({ck.triangulation_mean_offset_mm.x(),
+                                  ck.triangulation_mean_offset_mm.y(),
+                                  ck.triangulation_mean_offset_mm.z()})
+                : nlohmann::json(nullptr);
         cj["triangulation_error_near_contact_mm"] = toJson(ck.triangulation_error_near_contact_mm);
         cj["fit_rms_mm"] = toJson(ck.fit_rms_mm);
-        cj["fit_rms_pooled_mm"] = ck.fit_rms_pooled_mm;
+        cj["fit_rms_pooled_mm"] = orNull(ck.fit_rms_mm.n > 0, ck.fit_rms_pooled_mm);
         cj["position_error_mm"] = toJson(ck.position_error_mm);
         cj["velocity_error_mps"] = toJson(ck.velocity_error_mps);
         cj["velocity_error_away_from_contacts_mps"] = toJson(ck.velocity_error_away_mps);
@@ -309,18 +328,21 @@ void addLabelCommand(CLI::App& app) {
                           {"found", ck.contacts.found},
                           {"estimated", ck.contacts.estimated},
                           {"false", ck.contacts.false_found},
-                          {"mean_abs_dt_ms", ck.contacts.mean_abs_dt_ms},
+                          {"mean_abs_dt_ms",
+                           orNull(ck.contacts.found > 0, ck.contacts.mean_abs_dt_ms)},
                           {"tolerance_ms", ck.contact_tolerance_ms}};
         for (const auto& e : ck.event_cameras) {
           cj["event_cameras"].push_back(
               {{"camera", e.camera},
                {"labels", e.labels},
                {"centre_error_px", toJson(e.centre_error_px)},
-               {"mean_offset_px", {e.mean_offset_px.x(), e.mean_offset_px.y()}},
+               {"mean_offset_px", e.centre_error_px.n ? nlohmann::json({e.mean_offset_px.x(),
+                                                                        e.mean_offset_px.y()})
+                                                      : nlohmann::json(nullptr)},
                {"radius_error_px", toJson(e.radius_error_px)},
                {"velocity_angle_deg", toJson(e.velocity_angle_deg)},
                {"velocity_error_px_per_ms", toJson(e.velocity_error_px_per_ms)},
-               {"visibility_agreement", e.visibility_agreement}});
+               {"visibility_agreement", orNull(e.labels > 0, e.visibility_agreement)}});
         }
         {
           nlohmann::json sj;
@@ -405,7 +427,8 @@ void addLabelCommand(CLI::App& app) {
                            ck.spin.size(), ck.segments)
                     << spinTable(label::summariseSpin(ck.spin));
           Table tt({"target", "ours", "wanted", "met"});
-          for (const auto& t : ts) tt.row({t.what, t.ours, t.target, t.met ? "yes" : "NO"});
+          for (const auto& t : ts)
+            tt.row({t.what, t.ours, t.target, !t.met ? "-" : *t.met ? "yes" : "NO"});
           std::cout << "\n" << tt.str();
           if (*errors) {
             Table er({"camera", "trigger (us)", "kind", "candidate (px)", "truth (px)",

@@ -663,6 +663,17 @@ TEST_F(Cli, LabelReportsTheSpinOfEachSegment) {
       EXPECT_TRUE(b["axis_error_deg"].is_null()) << b.dump();
     }
   EXPECT_GT(empty_bins, 0u);  // one flight leaves most of the rate bins empty
+  // The text's targets say met, not met or nothing to measure, as the JSON does.
+  const std::string text = ok({"label", rec.string(), "--check", "--quiet"});
+  for (const auto& t : j["check"]["targets"]) {
+    const std::string what = t["what"];
+    const auto at = text.rfind(what);
+    ASSERT_NE(at, std::string::npos) << what;
+    const std::string line = text.substr(at, text.find('\n', at) - at);
+    const std::string last = line.substr(line.find_last_not_of(' ') - 2, 3);
+    const std::string want = t["met"].is_null() ? "  -" : t["met"].get<bool>() ? "yes" : " NO";
+    EXPECT_EQ(last, want) << line;
+  }
 }
 
 // --sensor-ranges: each camera's drawn parameters (recording.yaml) lie in the file's ranges.
