@@ -419,9 +419,10 @@ void addEvalCommand(CLI::App& app) {
   svr->add_option("--spin-max", args->spin_max_rps,
                   fmt::format("Highest spin (rev/s; default {:g})", d.spin_max_rps))
       ->check(CLI::Range(0.0, 300.0));
-  svr->add_option("--contrast", args->contrast,
-                  fmt::format("Sensor thresholds C+ = C- (log units; default {:g}, calibrated {:g})",
-                              d.sensor.contrast_on, cal.sensor.contrast_on))
+  svr->add_option(
+         "--contrast", args->contrast,
+         fmt::format("Sensor thresholds C+ = C- (log units; default {:g}, calibrated {:g})",
+                     d.sensor.contrast_on, cal.sensor.contrast_on))
       ->check(CLI::Range(0.001, 5.0));
   svr->add_option("--cutoff", args->cutoff_hz,
                   fmt::format("Photoreceptor cut-off (Hz, 0 = off; default {:g}, calibrated {:g})",
@@ -430,8 +431,9 @@ void addEvalCommand(CLI::App& app) {
   svr->add_option("--light-level", args->light_level, "Lab light level (lab A: 1)")
       ->check(CLI::Range(0.01, 10.0));
   svr->add_option("--cutoff-full", args->cutoff_full_intensity,
-                  "Intensity at and above which the cut-off is full; below it scales down (0 = "
-                  "constant cut-off)")
+                  fmt::format("Intensity at and above which the cut-off is full; below it scales "
+                              "down (0 = constant cut-off; default {:g}, calibrated {:g})",
+                              d.sensor.cutoff_full_intensity, cal.sensor.cutoff_full_intensity))
       ->check(CLI::Range(0.0, 1e9));
   svr->add_option("--refractory", args->refractory_us,
                   fmt::format("Sensor refractory period (us; default {})", d.sensor.refractory_us))
@@ -440,14 +442,20 @@ void addEvalCommand(CLI::App& app) {
                   "Apparent ball radius the camera distance is chosen for (px; default 8)")
       ->check(CLI::Range(2.0, 20.0));
   svr->add_option("--table-brightness", args->table_brightness,
-                  "Factor on lab A's table colour (the ball's background)")
+                  fmt::format("Factor on lab A's table colour (the ball's background; default 1, "
+                              "calibrated {:g})",
+                              eval::kRealCropsTableBrightness))
       ->check(CLI::Range(0.01, 20.0));
-  svr->add_option("--label-interval", args->label_interval_ms,
-                  "The crop is centred on the ball this long before the label (ms)")
+  svr->add_option(
+         "--label-interval", args->label_interval_ms,
+         fmt::format("The crop is centred on the ball this long before the label (ms; "
+                     "default {:g}, calibrated {:g})",
+                     1e-3 * double(d.label_interval_us), 1e-3 * double(cal.label_interval_us)))
       ->check(CLI::Range(0.0, 5.0));
   svr->add_option("--label-lag", args->label_lag_ms,
-                  "The label is the ball this long before the end of the event window (ms; 0: at "
-                  "its end)")
+                  fmt::format("The label is the ball this long before the end of the event window "
+                              "(ms; 0: at its end; default {:g}, calibrated {:g})",
+                              1e-3 * double(d.label_lag_us), 1e-3 * double(cal.label_lag_us)))
       ->check(CLI::Range(0.0, 5.0));
   svr->add_flag("--calibrated", args->calibrated,
                 "Start from the settings calibrated on the real set (eval::realCropsCalibration); "

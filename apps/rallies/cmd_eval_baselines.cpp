@@ -362,8 +362,13 @@ void runTuneBaselines(const TuneBaselinesArgs& a) {
   bar.finish();
   std::ofstream out(a.out);
   if (!out) throw Error(a.out + ": cannot write");
+  // The whole command line, so that the file says how to make it again.
   std::string data;
   for (const auto& r : a.recordings) data += " " + r;
+  if (!a.methods.empty()) data += fmt::format(" --methods {}", fmt::join(a.methods, " "));
+  if (a.miss_penalty_px != TuneBaselinesArgs{}.miss_penalty_px)
+    data += fmt::format(" --miss-penalty {:g}", a.miss_penalty_px);
+  if (a.passes != TuneBaselinesArgs{}.passes) data += fmt::format(" --passes {}", a.passes);
   out << "# Parameters of the classical baselines (docs/baselines.md), tuned by\n"
       << "#   rallies eval tune-baselines" << data << " --out " << a.out << "\n"
       << fmt::format(

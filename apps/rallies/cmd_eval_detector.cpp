@@ -218,7 +218,7 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given, b
         {"backend", a.backend},
         {"flip_average", a.flip_average},
         {"mode", a.full_frame ? "full frame" : "crop"},
-        {"crop_px", a.crop},
+        {"crop_px", a.full_frame ? nlohmann::json(nullptr) : nlohmann::json(a.crop)},
         {"jitter_px", a.full_frame ? nlohmann::json(nullptr) : nlohmann::json(a.jitter)},
         {"period_us", a.period_us},
         {"threshold", a.threshold}};

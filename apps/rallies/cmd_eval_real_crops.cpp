@@ -118,7 +118,8 @@ void runRealCrops(const RealCropsArgs& a) {
                     {"centroid_median_error_px", x.centroid_median_error_px},
                     {"bias", bias(x.bias, x.detected)},
                     {"centroid_bias", biasJson(x.centroid_bias)},
-                    {"label_track_residual_px", x.label_track_residual_px}});
+                    // A cubic through 8 neighbours needs at least 9 crops.
+                    {"label_track_residual_px", val(x.label_track_residual_px, x.crops >= 9)}});
     nlohmann::json dj = nlohmann::json::array();
     for (const auto& g : eval::realCropsByDirection(recs))
       dj.push_back({{"direction", g.direction},
@@ -176,13 +177,12 @@ void runRealCrops(const RealCropsArgs& a) {
             "along, across", "centroid offset x, y", "along, across", "label track (px)"});
   for (const auto& x : recs)
     rt.row({std::to_string(x.first), std::to_string(x.crops),
-            pair(x.median_step_px.x(), x.median_step_px.y()),
-            num(x.median_error_px, x.detected),
+            pair(x.median_step_px.x(), x.median_step_px.y()), num(x.median_error_px, x.detected),
             pairIf(x.bias.median_offset_px.x(), x.bias.median_offset_px.y(), x.detected),
             pairIf(x.bias.median_along_px, x.bias.median_across_px, x.detected),
             pair(x.centroid_bias.median_offset_px.x(), x.centroid_bias.median_offset_px.y()),
             pair(x.centroid_bias.median_along_px, x.centroid_bias.median_across_px),
-            fmt::format("{:.2f}", x.label_track_residual_px)});
+            num(x.label_track_residual_px, x.crops >= 9)});
   std::cout << fmt::format(
                    "\n{} recordings (a recording starts at a label on the crop centre); medians "
                    "per recording; label track: how far each label lies from a cubic through its "

@@ -54,9 +54,9 @@ std::string spinSummary(const label::LabelResult& res) {
     few += e.status == label::SpinStatus::TooFew;
   }
   return fmt::format(
-      "  spin: {} segments: {} estimated, {} flagged (ambiguous), {} with too few "
+      "  spin: {} segment{}: {} estimated, {} flagged (ambiguous), {} with too few "
       "orientations (labels.h5 `spin`; --json lists them)\n",
-      res.spins.size(), ok, flagged, few);
+      res.spins.size(), res.spins.size() == 1 ? "" : "s", ok, flagged, few);
 }
 
 std::string fmtStats(const label::ErrorStats& s, const char* unit, int digits = 2) {
@@ -121,11 +121,10 @@ std::vector<Target> targets(const label::LabelCheck& c) {
   const auto mean = [](const label::ErrorStats& e, const std::string& text) {
     return e.n ? text : std::string("-");
   };
-  t.push_back({"triangulation mean 3D error",
-               mean(c.triangulation_error_mm,
-                    fmt::format("{:.2f} mm", c.triangulation_error_mm.mean)),
-               "<= 3 mm",
-               when(c.triangulation_error_mm.n > 0, c.triangulation_error_mm.mean <= 3.0)});
+  t.push_back(
+      {"triangulation mean 3D error",
+       mean(c.triangulation_error_mm, fmt::format("{:.2f} mm", c.triangulation_error_mm.mean)),
+       "<= 3 mm", when(c.triangulation_error_mm.n > 0, c.triangulation_error_mm.mean <= 3.0)});
   t.push_back({"fit residual RMS per axis (all residuals; worst segment axis)",
                mean(c.fit_rms_mm,
                     fmt::format("{:.2f} mm ({:.2f} mm)", c.fit_rms_pooled_mm, c.fit_rms_mm.max)),
@@ -291,9 +290,9 @@ void addLabelCommand(CLI::App& app) {
                {"used", d.used},
                {"used_precision", orNull(d.used > 0, d.usedPrecision())},
                {"centre_error_px", toJson(d.centre_error_px)},
-               {"mean_offset_px", d.centre_error_px.n ? nlohmann::json({d.mean_offset_px.x(),
-                                                                        d.mean_offset_px.y()})
-                                                      : nlohmann::json(nullptr)}});
+               {"mean_offset_px", d.centre_error_px.n
+                                      ? nlohmann::json({d.mean_offset_px.x(), d.mean_offset_px.y()})
+                                      : nlohmann::json(nullptr)}});
         }
         cj["detection_tolerance"] = "max(2 px, the true radius) from the true centre";
         if (*errors) {
@@ -311,11 +310,10 @@ void addLabelCommand(CLI::App& app) {
         }
         cj["triangulation_error_mm"] = toJson(ck.triangulation_error_mm);
         cj["triangulation_mean_offset_mm"] =
-            ck.triangulation_error_mm.n
-                ? nlohmann::json({ck.triangulation_mean_offset_mm.x(),
-                                  ck.triangulation_mean_offset_mm.y(),
-                                  ck.triangulation_mean_offset_mm.z()})
-                : nlohmann::json(nullptr);
+            ck.triangulation_error_mm.n ? nlohmann::json({ck.triangulation_mean_offset_mm.x(),
+                                                          ck.triangulation_mean_offset_mm.y(),
+                                                          ck.triangulation_mean_offset_mm.z()})
+                                        : nlohmann::json(nullptr);
         cj["triangulation_error_near_contact_mm"] = toJson(ck.triangulation_error_near_contact_mm);
         cj["fit_rms_mm"] = toJson(ck.fit_rms_mm);
         cj["fit_rms_pooled_mm"] = orNull(ck.fit_rms_mm.n > 0, ck.fit_rms_pooled_mm);
@@ -324,21 +322,21 @@ void addLabelCommand(CLI::App& app) {
         cj["velocity_error_away_from_contacts_mps"] = toJson(ck.velocity_error_away_mps);
         cj["truth_samples"] = ck.truth_samples;
         cj["labelled_samples"] = ck.labelled_samples;
-        cj["contacts"] = {{"reference", ck.contacts.reference},
-                          {"found", ck.contacts.found},
-                          {"estimated", ck.contacts.estimated},
-                          {"false", ck.contacts.false_found},
-                          {"mean_abs_dt_ms",
-                           orNull(ck.contacts.found > 0, ck.contacts.mean_abs_dt_ms)},
-                          {"tolerance_ms", ck.contact_tolerance_ms}};
+        cj["contacts"] = {
+            {"reference", ck.contacts.reference},
+            {"found", ck.contacts.found},
+            {"estimated", ck.contacts.estimated},
+            {"false", ck.contacts.false_found},
+            {"mean_abs_dt_ms", orNull(ck.contacts.found > 0, ck.contacts.mean_abs_dt_ms)},
+            {"tolerance_ms", ck.contact_tolerance_ms}};
         for (const auto& e : ck.event_cameras) {
           cj["event_cameras"].push_back(
               {{"camera", e.camera},
                {"labels", e.labels},
                {"centre_error_px", toJson(e.centre_error_px)},
-               {"mean_offset_px", e.centre_error_px.n ? nlohmann::json({e.mean_offset_px.x(),
-                                                                        e.mean_offset_px.y()})
-                                                      : nlohmann::json(nullptr)},
+               {"mean_offset_px", e.centre_error_px.n
+                                      ? nlohmann::json({e.mean_offset_px.x(), e.mean_offset_px.y()})
+                                      : nlohmann::json(nullptr)},
                {"radius_error_px", toJson(e.radius_error_px)},
                {"velocity_angle_deg", toJson(e.velocity_angle_deg)},
                {"velocity_error_px_per_ms", toJson(e.velocity_error_px_per_ms)},

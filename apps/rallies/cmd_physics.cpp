@@ -145,6 +145,7 @@ void runFit(const FitArgs& a) {
   // The fit takes minutes: its outputs' places are checked first.
   checkOutputPlace(a.out_config, "--out-config");
   checkOutputPlace(a.json_file, "--json-file");
+  checkOutputPlace(a.png, "--png");
   auto flights = io::readSpinDoeTrajectories(a.trajectories);
   if (a.max_flights > 0 && std::size_t(a.max_flights) < flights.size()) {
     flights.resize(std::size_t(a.max_flights));
@@ -229,13 +230,14 @@ void runFit(const FitArgs& a) {
     std::ofstream out(a.out_config);
     if (!out) throw Error("cannot write '" + a.out_config + "'");
     out << fmt::format(
-        "# Physics constants fitted by `rallies physics fit` on {} measured flights\n"
+        "# Physics constants fitted by `rallies physics fit` on {} measured flight{}\n"
         "# (spin convention: {}). Median pre-bounce RMS {} mm, post-bounce (100 ms) RMS {} mm.\n"
         "flight:\n  k_drag_per_m: {:.5f}\n  k_magnus: {:.6f}\n"
         "table:\n  restitution: {:.4f}\n  friction: {:.4f}\n",
-        used, physics::toString(best.convention), mm(best.evaluation.median_pre_m),
-        mm(best.evaluation.median_post_m), best.constants.k_drag_per_m, best.constants.k_magnus,
-        best.constants.restitution, best.constants.friction);
+        used, used == 1 ? "" : "s", physics::toString(best.convention),
+        mm(best.evaluation.median_pre_m), mm(best.evaluation.median_post_m),
+        best.constants.k_drag_per_m, best.constants.k_magnus, best.constants.restitution,
+        best.constants.friction);
     if (!out) throw Error("cannot write '" + a.out_config + "'");
   }
   if (!a.png.empty()) writeOverlay(flights, base, best, a.png);

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <iostream>
 #include <memory>
 #include <string>
 #include <utility>
@@ -215,12 +216,6 @@ std::string toText(const ShowOptions& opt, const Rig& rig, const Coverage& cov, 
          percent(seen[k])});
   }
   out += cams.str();
-  for (std::size_t k = 0; k < rig.cameras.size(); ++k)
-    if (seen[k] == 0.0)
-      out += fmt::format(
-          "warning: {} sees none of the grid's points of the play volume (check its pose; a "
-          "camera with a narrow view may need a smaller --step)\n",
-          rig.cameras[k].name);
   const Vec3& lo = rig.volume.min_m;
   const Vec3& hi = rig.volume.max_m;
   out += fmt::format(
@@ -263,6 +258,13 @@ void runShow(const ShowOptions& opt) {
   const Coverage cov = computeCoverage(rig, opt.step_m, opt.margin_px);
   const Summary s = summarise(cov);
   const std::vector<double> seen = seenShares(rig, cov, opt.margin_px);
+  // On stderr, with text or JSON alike.
+  for (std::size_t k = 0; k < rig.cameras.size(); ++k)
+    if (seen[k] == 0.0)
+      std::cerr << fmt::format(
+          "warning: {} sees none of the grid's points of the play volume (check its pose; a "
+          "camera with a narrow view may need a smaller --step)\n",
+          rig.cameras[k].name);
   if (!opt.png.empty()) viz::drawRigTopView(rig, cov).savePng(opt.png);
   if (opt.json) {
     emitJson(toJson(opt, rig, cov, s, seen));

@@ -35,7 +35,7 @@ std::string paperRow(const sim::DatasetStats& ds) {
 void warnAboutFiles(const sim::DatasetStats& ds) {
   for (const auto& r : ds.recordings) {
     for (const auto& cs : r.cameras) {
-      const std::string where = (r.dir / cs.name).string();
+      const std::string where = fmt::format("{} ({})", r.dir.string(), cs.name);
       if (cs.decode.skipped() > 0)
         std::cerr << fmt::format(
             "note: {}: skipped {} invalid words, {} invalid events, {} truncated bytes (first: "

@@ -262,10 +262,15 @@ TEST_F(Cli, RigShowSaysWhatEachCameraSees) {
     EXPECT_TRUE(share > 0.0 && share <= 1.0) << c["name"];
   }
   // The spin cameras' narrow views hold none of so coarse a grid's points: a warning, each.
-  const std::string coarse = ok({"rig", "show", lab_a, "--step", "100"});
-  EXPECT_NE(coarse.find("warning: si_a sees none"), std::string::npos) << coarse;
-  EXPECT_NE(coarse.find("warning: si_b sees none"), std::string::npos) << coarse;
-  EXPECT_EQ(coarse.find("warning: ev_a1"), std::string::npos) << coarse;
+  for (const char* as_json : {"", "--json"}) {
+    Args args{"rig", "show", lab_a, "--step", "100"};
+    if (*as_json) args.emplace_back(as_json);
+    const Result coarse = run(args);
+    EXPECT_EQ(coarse.rc, 0);
+    EXPECT_NE(coarse.err.find("warning: si_a sees none"), std::string::npos) << coarse.err;
+    EXPECT_NE(coarse.err.find("warning: si_b sees none"), std::string::npos) << coarse.err;
+    EXPECT_EQ(coarse.err.find("warning: ev_a1"), std::string::npos) << coarse.err;
+  }
   // A play volume beside the table: nothing over the table to count (null in the JSON).
   std::string text = slurp(lab_a);
   text = std::regex_replace(text, std::regex("min: \\[-2.87, -1.0, -0.36\\]"),
@@ -606,10 +611,10 @@ TEST_F(Cli, StatsOfADamagedEventFile) {
       EXPECT_EQ(c["events"], c["events_in_recording_yaml"]);
     }
   }
-  EXPECT_NE(r.err.find("ev_a1: skipped 0 invalid words, 0 invalid events, 1 truncated bytes"),
+  EXPECT_NE(r.err.find("(ev_a1): skipped 0 invalid words, 0 invalid events, 1 truncated bytes"),
             std::string::npos)
       << r.err;
-  EXPECT_NE(r.err.find("ev_a1: the file holds"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("(ev_a1): the file holds"), std::string::npos) << r.err;
   EXPECT_EQ(r.err.find("ev_b1"), std::string::npos) << r.err;
 }
 

@@ -79,7 +79,8 @@ void Evt21Decoder<Policy>::decode(const std::byte* data, std::size_t n_words, st
           report(at, stats_.invalid_words, 1, [&] {
             return fmt::format(
                 "EVT 2.1: unknown word type 0x{:x} (word {}, read in the {} byte order; "
-                "`rallies convert`, `detect` and `import` take --evt21-byte-order {} for the "
+                "`rallies convert`, `detect`, `import` and `render` take --evt21-byte-order {} for "
+                "the "
                 "other)",
                 type, hex(w, 16), legacy_ ? "legacy" : "normal", legacy_ ? "normal" : "legacy");
           });
