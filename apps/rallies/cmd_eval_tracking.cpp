@@ -403,9 +403,10 @@ void runDetectorBounces(const DetectorBouncesArgs& a) {
     rt.row(row);
   }
   std::cout << fmt::format(
-                   "{} recordings, {} table bounces, {} detector measurements (3D position {} "
+                   "{} recording{}, {} table bounce{}, {} detector measurements (3D position {} "
                    "mm, median {})\n\n",
-                   res.recordings, res.segments, res.measurements,
+                   res.recordings, res.recordings == 1 ? "" : "s", res.segments,
+                   res.segments == 1 ? "" : "s", res.measurements,
                    meanPm(res.position_error_mm.mean, res.position_error_mm.std,
                           res.position_error_mm.n, 1),
                    res.measurements ? fmt::format("{:.1f}", res.median_position_error_mm) : "-")

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -16,6 +17,8 @@
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include <unistd.h>
 
 #include "commands.hpp"
 #include "output.hpp"
@@ -289,27 +292,50 @@ int bitsFor(unsigned maxval) {
   return bits;
 }
 
-// cv::imread, which prints a damaged image's decoder error on std::cerr and returns an empty
-// matrix: the decoder's words go into the error instead, one line like every other.
+// cv::imread, whose decoders print a damaged image's problem on the standard error (OpenCV's
+// own text through std::cerr, libpng's through C stdio) and return an empty matrix: what they
+// said is caught at the file descriptor and goes into one error line instead.
 cv::Mat readImage(const std::string& name) {
-  std::ostringstream said;
-  std::streambuf* const err = std::cerr.rdbuf(said.rdbuf());
+  std::fflush(stderr);
+  std::FILE* said = std::tmpfile();
+  const int saved = said ? ::dup(2) : -1;
+  const bool captured = saved >= 0 && ::dup2(::fileno(said), 2) >= 0;
+  const auto restore = [&] {
+    if (!captured) return;
+    std::cerr.flush();
+    std::fflush(stderr);
+    ::dup2(saved, 2);
+    ::close(saved);
+  };
   cv::Mat m;
   try {
     m = cv::imread(name, cv::IMREAD_UNCHANGED);
   } catch (...) {
-    std::cerr.rdbuf(err);
+    restore();
+    if (said) std::fclose(said);
     throw;
   }
-  std::cerr.rdbuf(err);
+  restore();
+  std::string text;
+  if (said) {
+    std::rewind(said);
+    char buf[512];
+    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, said)) > 0;) text.append(buf, n);
+    std::fclose(said);
+  }
   if (!m.empty()) return m;
   if (!cv::haveImageReader(name))
     throw Error(name + ": not an image this build reads (PNG, PGM, TIFF)");
-  std::string why = said.str();
-  if (const auto at = why.find("error: ("); at != std::string::npos) {
+  std::string why;
+  if (const auto at = text.find("error: ("); at != std::string::npos) {
     // OpenCV's "... error: (-2:Unspecified error) WHAT in function 'F'": keep WHAT.
-    why = why.substr(why.find(')', at) + 1);
+    why = text.substr(text.find(')', at) + 1);
     why = why.substr(0, why.find(" in function"));
+  } else if (const auto png = text.find("libpng error: "); png != std::string::npos) {
+    why = text.substr(png + 14);
+    why = why.substr(0, why.find('\n'));
+  } else {
+    why = text.substr(0, text.find('\n'));
   }
   while (!why.empty() && std::isspace(static_cast<unsigned char>(why.back()))) why.pop_back();
   while (!why.empty() && std::isspace(static_cast<unsigned char>(why.front()))) why.erase(0, 1);
