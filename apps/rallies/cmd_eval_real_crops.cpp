@@ -125,8 +125,9 @@ void runRealCrops(const RealCropsArgs& a) {
       dj.push_back({{"direction", g.direction},
                     {"recordings", g.recordings},
                     {"crops", g.crops},
-                    {"median_error_px", g.median_error_px},
-                    {"bias", biasJson(g.bias)},
+                    {"answered_recordings", g.answered_recordings},
+                    {"median_error_px", val(g.median_error_px, g.answered_recordings)},
+                    {"bias", bias(g.bias, g.answered_recordings)},
                     {"centroid_bias", biasJson(g.centroid_bias)}});
     emitJson({{"model", a.model},
               {"backend", a.backend},
@@ -193,8 +194,8 @@ void runRealCrops(const RealCropsArgs& a) {
             "centroid along, across"});
   for (const auto& g : eval::realCropsByDirection(recs))
     dt.row({g.direction, std::to_string(g.recordings), std::to_string(g.crops),
-            fmt::format("{:.2f}", g.median_error_px),
-            pair(g.bias.median_along_px, g.bias.median_across_px),
+            num(g.median_error_px, g.answered_recordings),
+            pairIf(g.bias.median_along_px, g.bias.median_across_px, g.answered_recordings),
             pair(g.centroid_bias.median_along_px, g.centroid_bias.median_across_px)});
   std::cout << "\nby the image direction of the recording's motion (x right, y down; medians over "
                "recordings)\n"

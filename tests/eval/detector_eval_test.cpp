@@ -122,6 +122,19 @@ TEST(RealCropRecordings, SplitAtLabelsOnTheCentreAndMeasureTheLabelTrack) {
   EXPECT_EQ(dirs[1].direction, "up-left");
   EXPECT_EQ(dirs[1].crops, 15U);
   EXPECT_NEAR(dirs[1].bias.median_along_px, -2.0, 1e-9);
+  EXPECT_EQ(dirs[1].answered_recordings, 1U);
+  // A recording of the same direction without a single answer adds no error of 0 to the medians.
+  auto with_silent = by;
+  with_silent.push_back(by[1]);
+  with_silent.back().detected = 0;
+  with_silent.back().median_error_px = 0.0;
+  with_silent.back().bias = {};
+  const auto dirs2 = realCropsByDirection(with_silent);
+  ASSERT_EQ(dirs2.size(), 2U);
+  EXPECT_EQ(dirs2[1].recordings, 2U);
+  EXPECT_EQ(dirs2[1].answered_recordings, 1U);
+  EXPECT_NEAR(dirs2[1].median_error_px, 2.0, 1e-9);
+  EXPECT_NEAR(dirs2[1].bias.median_along_px, -2.0, 1e-9);
   r.per_crop.pop_back();
   EXPECT_THROW(realCropsByRecording(crops, r), Error);
 }

@@ -818,15 +818,18 @@ std::vector<RealCropDirection> realCropsByDirection(const std::vector<RealCropRe
       if (imageDirection(r.median_step_px) != name) continue;
       ++g.recordings;
       g.crops += r.crops;
+      cx.push_back(r.centroid_bias.median_offset_px.x());
+      cy.push_back(r.centroid_bias.median_offset_px.y());
+      calong.push_back(r.centroid_bias.median_along_px);
+      cacross.push_back(r.centroid_bias.median_across_px);
+      // A recording without an answer has no error to pool (its 0 would pull the median down).
+      if (r.detected == 0) continue;
+      ++g.answered_recordings;
       err.push_back(r.median_error_px);
       ox.push_back(r.bias.median_offset_px.x());
       oy.push_back(r.bias.median_offset_px.y());
       along.push_back(r.bias.median_along_px);
       across.push_back(r.bias.median_across_px);
-      cx.push_back(r.centroid_bias.median_offset_px.x());
-      cy.push_back(r.centroid_bias.median_offset_px.y());
-      calong.push_back(r.centroid_bias.median_along_px);
-      cacross.push_back(r.centroid_bias.median_across_px);
     }
     if (g.recordings == 0) continue;
     g.median_error_px = medianOf(err);

@@ -321,6 +321,9 @@ std::string imageDirection(const Vec2& motion_px);
 struct RealCropDirection {
   std::string direction;
   std::size_t recordings = 0, crops = 0;
+  /// The recordings with at least one answer: the answers' medians are over these only (0: the
+  /// error and bias mean nothing).
+  std::size_t answered_recordings = 0;
   double median_error_px = 0;
   LabelBias bias, centroid_bias;
 };
