@@ -204,10 +204,8 @@ void runEvalBaselines(const BaselinesArgs& a) {
            {"error_px", meanStdJson(m.error_px)},
            {"iou", meanStdJson(m.iou)},
            // A method that never started has no rate; the tuning objective is the baselines'.
-           {"update_rate_hz", is_cnn || m.initialised > 0 ? nlohmann::json(m.update_rate_hz)
-                                                          : nlohmann::json(nullptr)},
-           {"capped_error_px",
-            is_cnn ? nlohmann::json(nullptr) : nlohmann::json(m.capped_error_px)}});
+           {"update_rate_hz", jsonIf(is_cnn || m.initialised > 0, m.update_rate_hz)},
+           {"capped_error_px", jsonIf(!is_cnn, m.capped_error_px)}});
     }
     const auto bias = [](const eval::LabelBias& x) {
       return nlohmann::json{{"median_offset_px", {x.median_offset_px.x(), x.median_offset_px.y()}},
@@ -382,13 +380,12 @@ void runTuneBaselines(const TuneBaselinesArgs& a) {
   if (a.json) {
     nlohmann::json j{{"recordings", recs.size()}, {"out", a.out}, {"wall_s", res.wall_s}};
     for (const auto& t : res.trials)
-      j["trials"].push_back(
-          {{"method", t.method},
-           {"parameter", t.name},
-           {"value", t.name == "(start)" ? nlohmann::json(nullptr) : nlohmann::json(t.value)},
-           {"objective_px", t.objective_px},
-           {"detection_rate", t.detection_rate},
-           {"error_px", t.error_px}});
+      j["trials"].push_back({{"method", t.method},
+                             {"parameter", t.name},
+                             {"value", jsonIf(t.name != "(start)", t.value)},
+                             {"objective_px", t.objective_px},
+                             {"detection_rate", t.detection_rate},
+                             {"error_px", t.error_px}});
     for (const auto& [m, v] : res.objective_px)
       j["objective_px"][m] = {{"start", v.first}, {"tuned", v.second}};
     emitJson(j);

@@ -53,28 +53,24 @@ nlohmann::json ms(const eval::MeanStd& v) {
   return meanStdJson(v.mean, v.std, v.n);
 }
 
-/// A rate over `n` cases, null where there are none.
-nlohmann::json rateJson(double rate, std::size_t n) {
-  return n ? nlohmann::json(rate) : nlohmann::json(nullptr);
-}
-
 nlohmann::json metricsJson(const eval::DetectorMetrics& m) {
-  return {{"windows", m.windows},
-          {"visible", m.visible},
-          {"detected", m.detected},
-          {"detection_rate", rateJson(m.detectionRate(), m.visible)},
-          {"error_px", ms(m.error_px)},
-          {"median_error_px", m.detected ? nlohmann::json(m.median_error_px) : nlohmann::json()},
-          {"iou", ms(m.iou)},
-          {"radius_error_px", ms(m.radius_error_px)},
-          {"speed_error_px_per_ms", ms(m.speed_error_px_per_ms)},
-          {"angle_error_deg", ms(m.angle_error_deg)},
-          {"absent", m.absent},
-          {"false_positives", m.false_positives},
-          {"false_positive_rate", rateJson(m.falsePositiveRate(), m.absent)},
-          {"ball_free_crops", m.ball_free},
-          {"ball_free_false_positives", m.ball_free_false_positives},
-          {"ball_free_false_positive_rate", rateJson(m.ballFreeFalsePositiveRate(), m.ball_free)}};
+  return {
+      {"windows", m.windows},
+      {"visible", m.visible},
+      {"detected", m.detected},
+      {"detection_rate", jsonIf(m.visible > 0, m.detectionRate())},
+      {"error_px", ms(m.error_px)},
+      {"median_error_px", jsonIf(m.detected > 0, m.median_error_px)},
+      {"iou", ms(m.iou)},
+      {"radius_error_px", ms(m.radius_error_px)},
+      {"speed_error_px_per_ms", ms(m.speed_error_px_per_ms)},
+      {"angle_error_deg", ms(m.angle_error_deg)},
+      {"absent", m.absent},
+      {"false_positives", m.false_positives},
+      {"false_positive_rate", jsonIf(m.absent > 0, m.falsePositiveRate())},
+      {"ball_free_crops", m.ball_free},
+      {"ball_free_false_positives", m.ball_free_false_positives},
+      {"ball_free_false_positive_rate", jsonIf(m.ball_free > 0, m.ballFreeFalsePositiveRate())}};
 }
 
 /// The speed bins of the detector evaluation's breakdown (px/ms): a ball at rest or at the top
@@ -92,7 +88,7 @@ std::string medianText(double median, std::size_t n) {
 
 /// The same for JSON: null where there are none.
 nlohmann::json medianJson(double median, std::size_t n) {
-  return n ? nlohmann::json(median) : nlohmann::json(nullptr);
+  return jsonIf(n > 0, median);
 }
 
 nlohmann::json directionJson(const eval::DirectionBin& b) {
@@ -213,15 +209,14 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given, b
     if (!out) throw Error(a.windows_csv + ": write failed");
   }
   if (a.json) {
-    nlohmann::json j{
-        {"model", a.model},
-        {"backend", a.backend},
-        {"flip_average", a.flip_average},
-        {"mode", a.full_frame ? "full frame" : "crop"},
-        {"crop_px", a.full_frame ? nlohmann::json(nullptr) : nlohmann::json(a.crop)},
-        {"jitter_px", a.full_frame ? nlohmann::json(nullptr) : nlohmann::json(a.jitter)},
-        {"period_us", a.period_us},
-        {"threshold", a.threshold}};
+    nlohmann::json j{{"model", a.model},
+                     {"backend", a.backend},
+                     {"flip_average", a.flip_average},
+                     {"mode", a.full_frame ? "full frame" : "crop"},
+                     {"crop_px", jsonIf(!a.full_frame, a.crop)},
+                     {"jitter_px", jsonIf(!a.full_frame, a.jitter)},
+                     {"period_us", a.period_us},
+                     {"threshold", a.threshold}};
     for (const auto& [lab, r] : results) {
       nlohmann::json l = metricsJson(r.all);
       l["lab"] = lab;
@@ -239,7 +234,7 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given, b
                                                               : nlohmann::json(nullptr)},
              {"visible", b.visible},
              {"detected", b.detected},
-             {"detection_rate", rateJson(b.detectionRate(), b.visible)},
+             {"detection_rate", jsonIf(b.visible > 0, b.detectionRate())},
              {"error_px", ms(b.error_px)},
              {"angle_error_deg", ms(b.angle_error_deg)},
              {"angle_n", b.angle_error_deg.n},
@@ -555,8 +550,7 @@ void runDetectorTracking(const DetTrackArgs& a) {
          {"measured", res.measured},
          {"with_velocity", res.with_velocity},
          {"position_error_mm", ms(res.position_error_mm)},
-         {"median_position_error_mm",
-          res.measured ? nlohmann::json(res.median_position_error_mm) : nlohmann::json(nullptr)},
+         {"median_position_error_mm", jsonIf(res.measured > 0, res.median_position_error_mm)},
          {"velocity_error_mps", ms(res.velocity_error_mps)},
          {"tracked_position_error_mm", ms(res.tracked_position_error_mm)},
          {"tracked_velocity_error_mps", ms(res.tracked_velocity_error_mps)},

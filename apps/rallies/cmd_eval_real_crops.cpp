@@ -101,9 +101,6 @@ void runRealCrops(const RealCropsArgs& a) {
   const auto num = [](double v, std::size_t n) {
     return n ? fmt::format("{:.2f}", v) : std::string("-");
   };
-  const auto val = [](double v, std::size_t n) {
-    return n ? nlohmann::json(v) : nlohmann::json(nullptr);
-  };
   const auto bias = [](const eval::LabelBias& b, std::size_t n) {
     return n ? biasJson(b) : nlohmann::json(nullptr);
   };
@@ -114,45 +111,46 @@ void runRealCrops(const RealCropsArgs& a) {
                     {"crops", x.crops},
                     {"detected", x.detected},
                     {"median_step_px", {x.median_step_px.x(), x.median_step_px.y()}},
-                    {"median_error_px", val(x.median_error_px, x.detected)},
+                    {"median_error_px", jsonIf(x.detected > 0, x.median_error_px)},
                     {"centroid_median_error_px", x.centroid_median_error_px},
                     {"bias", bias(x.bias, x.detected)},
                     {"centroid_bias", biasJson(x.centroid_bias)},
                     // A cubic through 8 neighbours needs at least 9 crops.
-                    {"label_track_residual_px", val(x.label_track_residual_px, x.crops >= 9)}});
+                    {"label_track_residual_px", jsonIf(x.crops >= 9, x.label_track_residual_px)}});
     nlohmann::json dj = nlohmann::json::array();
     for (const auto& g : eval::realCropsByDirection(recs))
       dj.push_back({{"direction", g.direction},
                     {"recordings", g.recordings},
                     {"crops", g.crops},
                     {"answered_recordings", g.answered_recordings},
-                    {"median_error_px", val(g.median_error_px, g.answered_recordings)},
+                    {"median_error_px", jsonIf(g.answered_recordings > 0, g.median_error_px)},
                     {"bias", bias(g.bias, g.answered_recordings)},
                     {"centroid_bias", biasJson(g.centroid_bias)}});
-    emitJson({{"model", a.model},
-              {"backend", a.backend},
-              {"flip_average", a.flip_average},
-              {"recordings", rj},
-              {"directions", dj},
-              {"within_recordings",
-               a.by_recording ? nlohmann::json{{"crops", within.crops},
-                                               {"answer_label_px", within.answer_label_px},
-                                               {"centroid_label_px", within.centroid_label_px},
-                                               {"answer_centroid_px", within.answer_centroid_px},
-                                               {"answer_label_lag1",
-                                                val(within.answer_label_lag1, within.crops >= 3)}}
-                              : nlohmann::json()},
-              {"crops", r.crops},
-              {"detected", r.detected},
-              {"detection_rate", val(r.detectionRate(), r.crops)},
-              {"median_error_px", val(r.median_error_px, r.detected)},
-              {"mean_error_px", val(r.mean_error_px, r.detected)},
-              {"centroid_median_error_px", val(r.centroid_median_error_px, with_events)},
-              {"centroid_mean_error_px", val(r.centroid_mean_error_px, with_events)},
-              {"median_radius_px", val(r.median_radius_px, r.detected)},
-              {"bias", bias(r.bias, r.detected)},
-              {"centroid_bias", bias(r.centroid_bias, with_events)},
-              {"target_median_error_px", 1.5}});
+    emitJson(
+        {{"model", a.model},
+         {"backend", a.backend},
+         {"flip_average", a.flip_average},
+         {"recordings", rj},
+         {"directions", dj},
+         {"within_recordings",
+          a.by_recording ? nlohmann::json{{"crops", within.crops},
+                                          {"answer_label_px", within.answer_label_px},
+                                          {"centroid_label_px", within.centroid_label_px},
+                                          {"answer_centroid_px", within.answer_centroid_px},
+                                          {"answer_label_lag1",
+                                           jsonIf(within.crops >= 3, within.answer_label_lag1)}}
+                         : nlohmann::json()},
+         {"crops", r.crops},
+         {"detected", r.detected},
+         {"detection_rate", jsonIf(r.crops > 0, r.detectionRate())},
+         {"median_error_px", jsonIf(r.detected > 0, r.median_error_px)},
+         {"mean_error_px", jsonIf(r.detected > 0, r.mean_error_px)},
+         {"centroid_median_error_px", jsonIf(with_events > 0, r.centroid_median_error_px)},
+         {"centroid_mean_error_px", jsonIf(with_events > 0, r.centroid_mean_error_px)},
+         {"median_radius_px", jsonIf(r.detected > 0, r.median_radius_px)},
+         {"bias", bias(r.bias, r.detected)},
+         {"centroid_bias", bias(r.centroid_bias, with_events)},
+         {"target_median_error_px", 1.5}});
     return;
   }
   Table t({"", "median error (px)", "mean error (px)", "detection", "median offset x, y (px)",

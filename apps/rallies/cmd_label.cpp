@@ -17,11 +17,6 @@ namespace rallies::cli {
 
 namespace {
 
-// A value that means something only where `measured`; null otherwise.
-nlohmann::json orNull(bool measured, double value) {
-  return measured ? nlohmann::json(value) : nlohmann::json(nullptr);
-}
-
 // Statistics of nothing (n = 0) are null, as "-" in the text.
 nlohmann::json toJson(const label::ErrorStats& s) {
   if (s.n == 0) return nullptr;
@@ -39,7 +34,7 @@ nlohmann::json spinsJson(const label::LabelResult& res) {
                    {"status", label::toString(e.status)},
                    {"orientations", e.orientations},
                    {"used", e.used},
-                   {"spin_rps", has ? nlohmann::json(rps) : nlohmann::json(nullptr)},
+                   {"spin_rps", jsonIf(has, rps)},
                    {"w_radps", has ? nlohmann::json({e.w_radps.x(), e.w_radps.y(), e.w_radps.z()})
                                    : nlohmann::json(nullptr)}});
   }
@@ -284,11 +279,11 @@ void addLabelCommand(CLI::App& app) {
               {{"camera", d.camera.empty() ? "all" : d.camera},
                {"visible", d.visible},
                {"found", d.found},
-               {"recall", orNull(d.visible > 0, d.recall())},
+               {"recall", jsonIf(d.visible > 0, d.recall())},
                {"candidates", d.candidates},
-               {"precision", orNull(d.candidates > 0, d.precision())},
+               {"precision", jsonIf(d.candidates > 0, d.precision())},
                {"used", d.used},
-               {"used_precision", orNull(d.used > 0, d.usedPrecision())},
+               {"used_precision", jsonIf(d.used > 0, d.usedPrecision())},
                {"centre_error_px", toJson(d.centre_error_px)},
                {"mean_offset_px", d.centre_error_px.n
                                       ? nlohmann::json({d.mean_offset_px.x(), d.mean_offset_px.y()})
@@ -316,7 +311,7 @@ void addLabelCommand(CLI::App& app) {
                                         : nlohmann::json(nullptr);
         cj["triangulation_error_near_contact_mm"] = toJson(ck.triangulation_error_near_contact_mm);
         cj["fit_rms_mm"] = toJson(ck.fit_rms_mm);
-        cj["fit_rms_pooled_mm"] = orNull(ck.fit_rms_mm.n > 0, ck.fit_rms_pooled_mm);
+        cj["fit_rms_pooled_mm"] = jsonIf(ck.fit_rms_mm.n > 0, ck.fit_rms_pooled_mm);
         cj["position_error_mm"] = toJson(ck.position_error_mm);
         cj["velocity_error_mps"] = toJson(ck.velocity_error_mps);
         cj["velocity_error_away_from_contacts_mps"] = toJson(ck.velocity_error_away_mps);
@@ -327,7 +322,7 @@ void addLabelCommand(CLI::App& app) {
             {"found", ck.contacts.found},
             {"estimated", ck.contacts.estimated},
             {"false", ck.contacts.false_found},
-            {"mean_abs_dt_ms", orNull(ck.contacts.found > 0, ck.contacts.mean_abs_dt_ms)},
+            {"mean_abs_dt_ms", jsonIf(ck.contacts.found > 0, ck.contacts.mean_abs_dt_ms)},
             {"tolerance_ms", ck.contact_tolerance_ms}};
         for (const auto& e : ck.event_cameras) {
           cj["event_cameras"].push_back(
@@ -340,7 +335,7 @@ void addLabelCommand(CLI::App& app) {
                {"radius_error_px", toJson(e.radius_error_px)},
                {"velocity_angle_deg", toJson(e.velocity_angle_deg)},
                {"velocity_error_px_per_ms", toJson(e.velocity_error_px_per_ms)},
-               {"visibility_agreement", orNull(e.labels > 0, e.visibility_agreement)}});
+               {"visibility_agreement", jsonIf(e.labels > 0, e.visibility_agreement)}});
         }
         {
           nlohmann::json sj;

@@ -124,11 +124,6 @@ std::string percent(double share) {
   return fmt::format("{:.1f}%", std::floor(1000.0 * share) / 10.0);
 }
 
-template <class T>
-nlohmann::json orNull(bool none, T value) {
-  return none ? nlohmann::json(nullptr) : nlohmann::json(value);
-}
-
 nlohmann::json toJson(const ShowOptions& opt, const Rig& rig, const Coverage& cov, const Summary& s,
                       const std::vector<double>& seen) {
   nlohmann::json cams = nlohmann::json::array();
@@ -188,9 +183,9 @@ nlohmann::json toJson(const ShowOptions& opt, const Rig& rig, const Coverage& co
          {{"z_max_m", kOverTableTopM},
           {"grid_points", s.over_table_points},
           // Statistics over no point are null.
-          {"min_event", orNull(s.over_table_points == 0, s.over_table_min_event)},
+          {"min_event", jsonIf(s.over_table_points > 0, s.over_table_min_event)},
           {"share_event_at_least_2",
-           orNull(s.over_table_points == 0, s.over_table_share_event_at_least_2)}}},
+           jsonIf(s.over_table_points > 0, s.over_table_share_event_at_least_2)}}},
         {"point_fields", {"x_m", "y_m", "z_m", "n_event", "n_frame"}},
         {"points", std::move(points)}}},
   };

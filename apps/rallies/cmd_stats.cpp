@@ -129,7 +129,7 @@ void addStatsCommand(CLI::App& app) {
                {"mean_rate_mevps", cs.mean_rate_mevps},
                {"max_rate_100ms_mevps", cs.max_rate_100ms_mevps},
                {"events_in_recording_yaml",
-                cs.events_expected ? nlohmann::json(*cs.events_expected) : nlohmann::json(nullptr)},
+                jsonIf(cs.events_expected.has_value(), cs.events_expected.value_or(0))},
                {"skipped",
                 {{"invalid_words", cs.decode.invalid_words},
                  {"invalid_events", cs.decode.invalid_events},

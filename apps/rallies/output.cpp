@@ -30,14 +30,14 @@ void emitJson(const nlohmann::json& j, const std::string& file) {
 
 std::string meanPm(double mean, double stddev, std::size_t n, int digits, bool sign) {
   if (n == 0) return "-";
-  const std::string m = sign ? fmt::format("{:+.{}f}", mean, digits) : fmt::format("{:.{}f}", mean, digits);
+  const std::string m =
+      sign ? fmt::format("{:+.{}f}", mean, digits) : fmt::format("{:.{}f}", mean, digits);
   return n == 1 ? m : fmt::format("{} +- {:.{}f}", m, stddev, digits);
 }
 
 nlohmann::json meanStdJson(double mean, double stddev, std::size_t n) {
   if (n == 0) return nullptr;
-  return {{"mean", mean}, {"std", n > 1 ? nlohmann::json(stddev) : nlohmann::json(nullptr)},
-          {"n", n}};
+  return {{"mean", mean}, {"std", jsonIf(n > 1, stddev)}, {"n", n}};
 }
 
 void checkOutputPlace(const std::string& file, const std::string& option) {

@@ -15,6 +15,12 @@ void emitJson(const nlohmann::json& j, const std::string& file = "");
 /// A statistic of `n` values for a table: "mean +- std" with `digits` decimals (`sign`: the mean
 /// with its sign), the mean alone for one value (it has no spread), "-" for none.
 std::string meanPm(double mean, double stddev, std::size_t n, int digits, bool sign = false);
+/// `value` where it was measured (`present`), else null: a JSON report gives no number for
+/// what nobody measured.
+template <class T>
+nlohmann::json jsonIf(bool present, const T& value) {
+  return present ? nlohmann::json(value) : nlohmann::json(nullptr);
+}
 /// The same as JSON: {"mean", "std", "n"}, `std` null for one value, null for none.
 nlohmann::json meanStdJson(double mean, double stddev, std::size_t n);
 /// Before a long job that writes `file` (given by `option`) at its end: Error when `file` is a

@@ -638,6 +638,49 @@ TEST_F(Cli, EvalBaselinesCountsTheLabelsEachMethodAnswered) {
   EXPECT_NE(text.find("labels answered"), std::string::npos) << text;
   const fs::path none = simulate("short", 0.02, {"--cameras", "ev_a1"});
   fails({"eval", "baselines", none.string(), "--quiet"}, "no ball trajectory");
+  // tune-baselines: its file's header is the command that made it, and eval baselines reads it.
+  const fs::path tuned = dir_ / "tuned.yaml";
+  ok({"eval", "tune-baselines", rec.string(), "--methods", "median", "--miss-penalty", "15",
+      "--out", tuned.string(), "--quiet"});
+  const std::string header = slurp(tuned);
+  EXPECT_NE(header.find("#   rallies eval tune-baselines " + rec.string() +
+                        " --methods median --miss-penalty 15 --out " + tuned.string() + "\n"),
+            std::string::npos)
+      << header.substr(0, 300);
+  ok({"eval", "baselines", rec.string(), "--config", tuned.string(), "--methods", "median",
+      "--quiet"});
+  // A place that cannot take the result is refused before the tuning runs.
+  fails({"eval", "tune-baselines", rec.string(), "--out", (dir_ / "nowhere" / "t.yaml").string()},
+        "there is no folder");
+  fails({"eval", "tune-baselines", rec.string(), "--out", dir_.string()}, "is a folder");
+}
+
+// physics fit: how many of the flights read it used, which it left out, and its outputs' places
+// checked before the fit.
+TEST_F(Cli, PhysicsFitSaysWhichFlightsItUsed) {
+  fails({"physics", "fit", "--trajectories", dir_.string(), "--out-config",
+         (dir_ / "nowhere" / "p.yaml").string()},
+        "there is no folder");
+  fails({"physics", "fit", "--trajectories", dir_.string(), "--png",
+         (dir_ / "nowhere" / "p.png").string()},
+        "there is no folder");
+  const fs::path real = fs::path(RALLIES_SHARED_DIR) / "data/real/spindoe-trajectories";
+  if (!fs::exists(real / "index.csv")) GTEST_SKIP() << "no real flights at " << real;
+  const fs::path cfg = dir_ / "fit.yaml", report = dir_ / "fit.json";
+  const std::string text =
+      ok({"physics", "fit", "--trajectories", real.string(), "--max-flights", "3", "--conventions",
+          "negated", "--quiet", "--out-config", cfg.string(), "--json-file", report.string()});
+  const json j = json::parse(slurp(report));
+  EXPECT_EQ(j["flights"], 3);
+  const auto used = j["flights_used"].get<std::size_t>();
+  const auto& left = j["flights_left_out"];
+  EXPECT_EQ(used + left.size(), 3U);
+  EXPECT_EQ(j["per_flight"].size(), used);
+  for (const auto& id : left) {
+    EXPECT_NE(text.find(id.get<std::string>()), std::string::npos) << text.substr(0, 300);
+    for (const auto& f : j["per_flight"]) EXPECT_NE(f["id"], id);
+  }
+  EXPECT_NE(slurp(cfg).find("on " + std::to_string(used) + " measured flight"), std::string::npos);
 }
 
 // label --json: each segment's estimated spin; the check's statistics of nothing are null.
