@@ -127,6 +127,7 @@ nlohmann::json toJson(const ConvertOptions& o, const io::ConvertSummary& s) {
 }
 
 void runConvert(const ConvertOptions& o) {
+  prepareOutputFile(o.output, "OUT");
   // Before any work: nothing of someone's is replaced without being asked, and every option
   // given applies.
   if (std::filesystem::exists(o.output) && !std::filesystem::is_directory(o.output) && !o.overwrite)

@@ -184,6 +184,8 @@ std::string shapeLine(double distance) {
 }
 
 void runSimVsReal(const SimVsRealArgs& a) {
+  prepareOutputFile(a.png, "--png");
+  prepareOutputFile(a.aligned_png, "--aligned-png");
   if (a.samples < 1) throw UsageError("--samples must be at least 1");
   eval::SimCropOptions o;
   if (a.calibrated) o = eval::realCropsCalibration(o);

@@ -344,7 +344,7 @@ struct TuneBaselinesArgs {
 };
 
 void runTuneBaselines(const TuneBaselinesArgs& a) {
-  checkOutputPlace(a.out, "--out");  // the tuning takes minutes: not lost on a mistyped name
+  prepareOutputFile(a.out, "--out");  // the tuning takes minutes: not lost on a mistyped name
   const auto recs = expandRecordings(a.recordings);
   eval::TuningConfig tc;
   tc.miss_penalty_px = a.miss_penalty_px;

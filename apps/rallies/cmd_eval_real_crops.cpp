@@ -65,6 +65,7 @@ void writeRealCropsFigure(const RealCropsArgs& a, const std::vector<io::EventCro
 }
 
 void runRealCrops(const RealCropsArgs& a) {
+  prepareOutputFile(a.png, "--png");
   detect::Detector model = loadRealCropsModel(a.model, a.backend, a.threads, a.flip_average);
   const auto crops = io::readEventCrops(a.crops);
   const auto r = eval::evaluateRealCrops(model, crops, a.threshold);

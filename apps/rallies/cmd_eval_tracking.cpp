@@ -74,6 +74,7 @@ std::string nonDefaultOptions(const TrackingArgs& a) {
 }
 
 void run(const TrackingArgs& a) {
+  prepareOutputFile(a.png, "--png");
   if (a.lab != "A" && a.lab != "B") throw UsageError("--lab must be A or B, got '" + a.lab + "'");
   const std::filesystem::path config_dir = RALLIES_CONFIG_DIR;
   eval::TrackingEvalConfig cfg;

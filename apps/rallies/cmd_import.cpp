@@ -347,7 +347,7 @@ void runImportFrames(FramesArgs a) {
     throw UsageError("--camera '" + a.camera +
                      "': use 1 to 64 letters, digits, '_', '-' or '.' (not first), as a rig names "
                      "its cameras");
-  checkOutputPlace(a.out, "--out");
+  prepareOutputFile(a.out, "--out");
   const auto images = imageFiles(a.images);
   // Without --bit-depth: a PGM's maxval gives it (every PGM must agree); an 8-bit image is 8 bits,
   // another 12 (the common raw depth).

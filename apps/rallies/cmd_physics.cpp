@@ -143,9 +143,9 @@ void runFit(const FitArgs& a) {
   }
   if (a.cross_validate == 1) throw UsageError("--cross-validate needs at least 2 folds (0 = off)");
   // The fit takes minutes: its outputs' places are checked first.
-  checkOutputPlace(a.out_config, "--out-config");
-  checkOutputPlace(a.json_file, "--json-file");
-  checkOutputPlace(a.png, "--png");
+  prepareOutputFile(a.out_config, "--out-config");
+  prepareOutputFile(a.json_file, "--json-file");
+  prepareOutputFile(a.png, "--png");
   auto flights = io::readSpinDoeTrajectories(a.trajectories);
   if (a.max_flights > 0 && std::size_t(a.max_flights) < flights.size()) {
     flights.resize(std::size_t(a.max_flights));

@@ -71,6 +71,7 @@ std::string summaryText(const sim::RallySummary& s) {
 }
 
 void runRally(const RallyArgs& a) {
+  prepareOutputFile(a.png, "--png");
   if (a.rallies > 0 && a.first > std::numeric_limits<std::size_t>::max() - (a.rallies - 1))
     throw UsageError(fmt::format("--first {} with --rallies {} runs past the largest rally index",
                                  a.first, a.rallies));

@@ -156,6 +156,7 @@ void runFile(const RenderArgs& a) {
 }
 
 void run(const RenderArgs& a) {
+  prepareOutputFile(a.png, "--png");
   if (!std::filesystem::is_directory(a.dir)) return runFile(a);
   if (a.camera.empty()) throw UsageError(a.dir + ": a recording folder needs --camera");
   if (!a.geometry.empty() || !a.evt21_byte_order.empty())

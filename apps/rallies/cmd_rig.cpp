@@ -242,6 +242,7 @@ std::string toText(const ShowOptions& opt, const Rig& rig, const Coverage& cov, 
 }
 
 void runShow(const ShowOptions& opt) {
+  prepareOutputFile(opt.png, "--png");
   if (!(opt.step_m > 0.0) || !std::isfinite(opt.step_m)) {
     throw UsageError(fmt::format("--step must be a positive number of metres, got {}", opt.step_m));
   }

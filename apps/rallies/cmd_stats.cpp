@@ -69,6 +69,7 @@ void addStatsCommand(CLI::App& app) {
               "count the readable events of a damaged event file (RAW, DAT) and say what was "
               "skipped, instead of failing");
   c->callback([dir, json, md, series, skip_invalid] {
+    prepareOutputFile(*series, "--series");
     io::ReadOptions read;
     read.skip_invalid = *skip_invalid;
     const auto ds = [&] {

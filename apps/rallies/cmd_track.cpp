@@ -130,6 +130,7 @@ void drawTopView(const std::vector<track::TrackPoint>& pts, const std::vector<Bo
 }
 
 void run(const TrackArgs& a) {
+  prepareOutputFile(a.png, "--png");
   if (a.recording.empty() == a.rig.empty())
     throw UsageError(
         a.recording.empty()

@@ -40,14 +40,18 @@ nlohmann::json meanStdJson(double mean, double stddev, std::size_t n) {
   return {{"mean", mean}, {"std", jsonIf(n > 1, stddev)}, {"n", n}};
 }
 
-void checkOutputPlace(const std::string& file, const std::string& option) {
+void prepareOutputFile(const std::string& file, const std::string& option) {
   if (file.empty()) return;
   const std::filesystem::path p(file);
   if (std::filesystem::is_directory(p))
     throw Error(option + " '" + file + "' is a folder: give a file name");
   const std::filesystem::path dir = p.parent_path();
-  if (!dir.empty() && !std::filesystem::is_directory(dir))
-    throw Error(option + " '" + file + "': there is no folder '" + dir.string() + "'");
+  if (dir.empty() || std::filesystem::is_directory(dir)) return;
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec || !std::filesystem::is_directory(dir))
+    throw Error(option + " '" + file + "': cannot make the folder '" + dir.string() + "'" +
+                (ec ? " (" + ec.message() + ")" : std::string()));
 }
 
 nlohmann::json readJsonFile(const std::string& file) {

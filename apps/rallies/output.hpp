@@ -23,10 +23,11 @@ nlohmann::json jsonIf(bool present, const T& value) {
 }
 /// The same as JSON: {"mean", "std", "n"}, `std` null for one value, null for none.
 nlohmann::json meanStdJson(double mean, double stddev, std::size_t n);
-/// Before a long job that writes `file` (given by `option`) at its end: Error when `file` is a
-/// folder or its folder does not exist, so that the work is not lost on a mistyped name. Nothing
-/// is created. An empty `file` (the option not given) passes.
-void checkOutputPlace(const std::string& file, const std::string& option);
+/// Before the work of a command that writes `file` (given by `option`): Error when `file` is a
+/// folder or its folder cannot be made; a missing folder is made, as for every file a command
+/// writes (README), so that the work is not lost at its end. An empty `file` (the option
+/// not given) passes.
+void prepareOutputFile(const std::string& file, const std::string& option);
 
 /// Reads a JSON file; throws Error naming it when it cannot be read or is not JSON.
 nlohmann::json readJsonFile(const std::string& file);

@@ -287,6 +287,20 @@ TEST_F(Cli, RigShowSaysWhatEachCameraSees) {
       << none;
 }
 
+// A file a command writes has its missing folders made before the work; a place that cannot
+// take it (a folder of that name, a file where a folder should be) is refused first.
+TEST_F(Cli, OutputFilesGetTheirFoldersMade) {
+  const std::string lab_a = (fs::path(RALLIES_SOURCE_DIR) / "configs/lab_a.yaml").string();
+  const fs::path png = dir_ / "new" / "deeper" / "rig.png";
+  ok({"rig", "show", lab_a, "--step", "0.5", "--png", png.string()});
+  EXPECT_TRUE(fs::is_regular_file(png));
+  fs::create_directories(dir_ / "folder.png");
+  fails({"rig", "show", lab_a, "--png", (dir_ / "folder.png").string()}, "is a folder");
+  std::ofstream(dir_ / "plain") << "x";
+  fails({"rig", "show", lab_a, "--png", (dir_ / "plain" / "rig.png").string()},
+        "cannot make the folder");
+}
+
 TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   const fs::path missing = dir_ / "missing.yaml";
   fails({"rig", "show", missing.string()}, missing.string());
@@ -650,20 +664,22 @@ TEST_F(Cli, EvalBaselinesCountsTheLabelsEachMethodAnswered) {
   ok({"eval", "baselines", rec.string(), "--config", tuned.string(), "--methods", "median",
       "--quiet"});
   // A place that cannot take the result is refused before the tuning runs.
-  fails({"eval", "tune-baselines", rec.string(), "--out", (dir_ / "nowhere" / "t.yaml").string()},
-        "there is no folder");
+  std::ofstream(dir_ / "a_file") << "x";
+  fails({"eval", "tune-baselines", rec.string(), "--out", (dir_ / "a_file" / "t.yaml").string()},
+        "cannot make the folder");
   fails({"eval", "tune-baselines", rec.string(), "--out", dir_.string()}, "is a folder");
 }
 
 // physics fit: how many of the flights read it used, which it left out, and its outputs' places
 // checked before the fit.
 TEST_F(Cli, PhysicsFitSaysWhichFlightsItUsed) {
+  std::ofstream(dir_ / "a_file") << "x";
   fails({"physics", "fit", "--trajectories", dir_.string(), "--out-config",
-         (dir_ / "nowhere" / "p.yaml").string()},
-        "there is no folder");
+         (dir_ / "a_file" / "p.yaml").string()},
+        "cannot make the folder");
   fails({"physics", "fit", "--trajectories", dir_.string(), "--png",
-         (dir_ / "nowhere" / "p.png").string()},
-        "there is no folder");
+         (dir_ / "a_file" / "p.png").string()},
+        "cannot make the folder");
   const fs::path real = fs::path(RALLIES_SHARED_DIR) / "data/real/spindoe-trajectories";
   if (!fs::exists(real / "index.csv")) GTEST_SKIP() << "no real flights at " << real;
   const fs::path cfg = dir_ / "fit.yaml", report = dir_ / "fit.json";
@@ -1005,8 +1021,8 @@ TEST_F(Cli, ImportFramesWritesTheImagesAsAFrameFile) {
                   .rc,
               2);
     fails({"import-frames", (plain / "f000.pgm").string(), "--times", one, "--camera", "fr_x",
-           "--out", (dir_ / "nowhere" / "f.h5").string()},
-          "there is no folder");
+           "--out", (plain / "f000.pgm" / "f.h5").string()},
+          "cannot make the folder");
     EXPECT_FALSE(fs::exists(out));
   }
   // A header after a UTF-8 byte-order mark is still a header.
