@@ -122,31 +122,33 @@ void runDetect(const DetectArgs& a) {
   const std::vector<detect::Detection>& found = r.detections;
   const std::size_t windows = r.windows, full = r.full_frame_windows;
   const double infer_s = r.inference_s;
-  nlohmann::json j{{"recording", a.recording},
-                   {"recording_id", cam.recording_id.empty() ? nlohmann::json(nullptr)
-                                                             : nlohmann::json(cam.recording_id)},
-                   {"camera", cam.camera},
-                   {"format", io::formatName(reader.info().format)},
-                   {"sensor", {cam.width_px, cam.height_px}},
-                   {"events_read", stats.events},
-                   {"skipped_invalid", stats.skipped()},
-                   {"model", a.model},
-                   {"backend", a.backend},
-                   {"flip_average", a.flip_average},
-                   {"windows", windows},
-                   {"full_frame_windows", full},
-                   {"period_us", a.period_us},
-                   {"threshold", a.threshold},
-                   {"inference_ms_per_window", windows ? 1e3 * infer_s / double(windows) : 0.0}};
+  nlohmann::json j{
+      {"recording", a.recording},
+      {"recording_id",
+       cam.recording_id.empty() ? nlohmann::json(nullptr) : nlohmann::json(cam.recording_id)},
+      {"camera", cam.camera},
+      {"format", io::formatName(reader.info().format)},
+      {"sensor", {cam.width_px, cam.height_px}},
+      {"events_read", stats.events},
+      {"skipped_invalid", stats.skipped()},
+      {"model", a.model},
+      {"backend", a.backend},
+      {"flip_average", a.flip_average},
+      {"windows", windows},
+      {"full_frame_windows", full},
+      {"period_us", a.period_us},
+      {"threshold", a.threshold},
+      {"inference_ms_per_window",
+       jsonIf(windows > 0, 1e3 * infer_s / double(std::max<std::size_t>(windows, 1)))}};
   j["detections"] = nlohmann::json::array();
   for (const auto& d : found) j["detections"].push_back(detectionJson(d));
   if (a.json) {
     emitJson(j);
     return;
   }
-  std::cout << fmt::format("{} windows ({} full frame), {} with a ball, {:.1f} ms per window\n",
+  std::cout << fmt::format("{} windows ({} full frame), {} with a ball, {} ms per window\n",
                            windows, full, found.size(),
-                           windows ? 1e3 * infer_s / double(windows) : 0.0);
+                           windows ? fmt::format("{:.1f}", 1e3 * infer_s / double(windows)) : "-");
   // A sample of about ten rows, evenly spread; --json gives them all.
   const std::size_t step = std::max<std::size_t>(1, found.size() / 10);
   if (step > 1)

@@ -424,7 +424,14 @@ void addEvalBaselinesCommands(CLI::App& eval) {
   bc->add_flag("--json", b->json, "Print JSON");
   bc->add_flag("--md", b->md, "Print the markdown table of docs/results.md");
   bc->add_flag("--quiet", b->quiet, "No progress bar");
-  bc->callback([b] { runEvalBaselines(*b); });
+  bc->callback([b, bc] {
+    // --threads and --backend are the CNN's: without a model they would do nothing.
+    for (const char* opt : {"--threads", "--backend"})
+      if (bc->count(opt) > 0 && b->model.empty() && b->real_crops_model.empty())
+        throw UsageError(std::string(opt) +
+                         " is for the CNN: give --model (recordings) or --real-crops-model");
+    runEvalBaselines(*b);
+  });
 
   auto tb = std::make_shared<TuneBaselinesArgs>();
   auto* tbc = eval.add_subcommand(

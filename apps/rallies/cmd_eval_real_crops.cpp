@@ -38,6 +38,15 @@ nlohmann::json biasJson(const eval::LabelBias& b) {
           {"median_across_px", b.median_across_px}};
 }
 
+// The crop set's name in a picture's title: its folder's (the set may be simulated, written by
+// eval sim-vs-real --write-sim).
+std::string cropSetName(const std::string& crops) {
+  std::filesystem::path p(crops);
+  if (!std::filesystem::is_directory(p)) p = p.parent_path();
+  const std::string name = p.lexically_normal().filename().string();
+  return name.empty() ? std::filesystem::absolute(p).lexically_normal().filename().string() : name;
+}
+
 // `a.png_crops` crops spread evenly over the set, each with its label and the model's answer.
 void writeRealCropsFigure(const RealCropsArgs& a, const std::vector<io::EventCrop>& crops,
                           const eval::RealCropsResult& r) {
@@ -57,10 +66,10 @@ void writeRealCropsFigure(const RealCropsArgs& a, const std::vector<io::EventCro
   }
   eval::CropFigureOptions o;
   o.scale = 4;
-  eval::answerFigure(
-      picked, marks, captions,
-      fmt::format("{} of {} real crops; red: label (8 px disc), green: model", n, crops.size()), 6,
-      o)
+  eval::answerFigure(picked, marks, captions,
+                     fmt::format("{} of the {} crops of {}; red: label (8 px disc), green: model",
+                                 n, crops.size(), cropSetName(a.crops)),
+                     6, o)
       .savePng(a.png);
 }
 
@@ -108,16 +117,18 @@ void runRealCrops(const RealCropsArgs& a) {
   if (a.json) {
     nlohmann::json rj = nlohmann::json::array();
     for (const auto& x : recs)
-      rj.push_back({{"first", x.first},
-                    {"crops", x.crops},
-                    {"detected", x.detected},
-                    {"median_step_px", {x.median_step_px.x(), x.median_step_px.y()}},
-                    {"median_error_px", jsonIf(x.detected > 0, x.median_error_px)},
-                    {"centroid_median_error_px", x.centroid_median_error_px},
-                    {"bias", bias(x.bias, x.detected)},
-                    {"centroid_bias", biasJson(x.centroid_bias)},
-                    // A cubic through 8 neighbours needs at least 9 crops.
-                    {"label_track_residual_px", jsonIf(x.crops >= 9, x.label_track_residual_px)}});
+      rj.push_back(
+          {{"first", x.first},
+           {"crops", x.crops},
+           {"detected", x.detected},
+           {"median_step_px", {x.median_step_px.x(), x.median_step_px.y()}},
+           {"median_error_px", jsonIf(x.detected > 0, x.median_error_px)},
+           {"with_events", x.with_events},
+           {"centroid_median_error_px", jsonIf(x.with_events > 0, x.centroid_median_error_px)},
+           {"bias", bias(x.bias, x.detected)},
+           {"centroid_bias", bias(x.centroid_bias, x.with_events)},
+           // A cubic through 8 neighbours needs at least 9 crops.
+           {"label_track_residual_px", jsonIf(x.crops >= 9, x.label_track_residual_px)}});
     nlohmann::json dj = nlohmann::json::array();
     for (const auto& g : eval::realCropsByDirection(recs))
       dj.push_back({{"direction", g.direction},
@@ -125,8 +136,9 @@ void runRealCrops(const RealCropsArgs& a) {
                     {"crops", g.crops},
                     {"answered_recordings", g.answered_recordings},
                     {"median_error_px", jsonIf(g.answered_recordings > 0, g.median_error_px)},
+                    {"recordings_with_events", g.recordings_with_events},
                     {"bias", bias(g.bias, g.answered_recordings)},
-                    {"centroid_bias", biasJson(g.centroid_bias)}});
+                    {"centroid_bias", bias(g.centroid_bias, g.recordings_with_events)}});
     emitJson(
         {{"model", a.model},
          {"backend", a.backend},
@@ -176,13 +188,15 @@ void runRealCrops(const RealCropsArgs& a) {
   Table rt({"first crop", "crops", "step per label (px)", "model error (px)", "model offset x, y",
             "along, across", "centroid offset x, y", "along, across", "label track (px)"});
   for (const auto& x : recs)
-    rt.row({std::to_string(x.first), std::to_string(x.crops),
-            pair(x.median_step_px.x(), x.median_step_px.y()), num(x.median_error_px, x.detected),
-            pairIf(x.bias.median_offset_px.x(), x.bias.median_offset_px.y(), x.detected),
-            pairIf(x.bias.median_along_px, x.bias.median_across_px, x.detected),
-            pair(x.centroid_bias.median_offset_px.x(), x.centroid_bias.median_offset_px.y()),
-            pair(x.centroid_bias.median_along_px, x.centroid_bias.median_across_px),
-            num(x.label_track_residual_px, x.crops >= 9)});
+    rt.row(
+        {std::to_string(x.first), std::to_string(x.crops),
+         pair(x.median_step_px.x(), x.median_step_px.y()), num(x.median_error_px, x.detected),
+         pairIf(x.bias.median_offset_px.x(), x.bias.median_offset_px.y(), x.detected),
+         pairIf(x.bias.median_along_px, x.bias.median_across_px, x.detected),
+         pairIf(x.centroid_bias.median_offset_px.x(), x.centroid_bias.median_offset_px.y(),
+                x.with_events),
+         pairIf(x.centroid_bias.median_along_px, x.centroid_bias.median_across_px, x.with_events),
+         num(x.label_track_residual_px, x.crops >= 9)});
   std::cout << fmt::format(
                    "\n{} recordings (a recording starts at a label on the crop centre); medians "
                    "per recording; label track: how far each label lies from a cubic through its "
@@ -195,7 +209,8 @@ void runRealCrops(const RealCropsArgs& a) {
     dt.row({g.direction, std::to_string(g.recordings), std::to_string(g.crops),
             num(g.median_error_px, g.answered_recordings),
             pairIf(g.bias.median_along_px, g.bias.median_across_px, g.answered_recordings),
-            pair(g.centroid_bias.median_along_px, g.centroid_bias.median_across_px)});
+            pairIf(g.centroid_bias.median_along_px, g.centroid_bias.median_across_px,
+                   g.recordings_with_events)});
   std::cout << "\nby the image direction of the recording's motion (x right, y down; medians over "
                "recordings)\n"
             << dt.str();

@@ -93,8 +93,20 @@ void plotRally(const sim::Rally& rally, const physics::Environment& env,
   y_max = std::min(y_max, 3.0);
   z_max = std::min(z_max, 3.0);
 
+  // Both views at one scale (pixels per metre), the smallest that fits either, so that their x
+  // axes line up and a distance reads the same in both.
+  const double z_min = t.floor_z_m - 0.05;
+  const int view_w = W - 140, top_h = 470, side_h = 360;
+  const double px_per_m =
+      std::min({view_w / (2.0 * x_max), top_h / (2.0 * y_max), side_h / (z_max - z_min)});
+  const auto atScale = [&](int left, int top_px, int h, double y0, double y1) {
+    const double half_x = view_w / px_per_m / 2.0, half_y = h / px_per_m / 2.0;
+    const double mid_y = (y0 + y1) / 2.0;
+    return PlotFrame(left, top_px, view_w, h, -half_x, half_x, mid_y - half_y, mid_y + half_y);
+  };
+
   // Top view.
-  const auto top = PlotFrame::equalAspect(90, 85, W - 140, 470, -x_max, x_max, -y_max, y_max);
+  const auto top = atScale(90, 85, top_h, -y_max, y_max);
   c.fillPolygon({top.toPx(-hl, -hw), top.toPx(hl, -hw), top.toPx(hl, hw), top.toPx(-hl, hw)},
                 colors::kTableBlue);
   c.polyline({top.toPx(-hl, -hw), top.toPx(hl, -hw), top.toPx(hl, hw), top.toPx(-hl, hw)},
@@ -105,8 +117,7 @@ void plotRally(const sim::Rally& rally, const physics::Environment& env,
   drawTrajectory(c, top, rally, [](const Vec3& p) { return Vec2(p.x(), p.y()); });
 
   // Side view.
-  const double z_min = t.floor_z_m - 0.05;
-  const auto side = PlotFrame::equalAspect(90, 640, W - 140, 360, -x_max, x_max, z_min, z_max);
+  const auto side = atScale(90, 640, side_h, z_min, z_max);
   c.line(side.toPx(-x_max, t.floor_z_m), side.toPx(x_max, t.floor_z_m), colors::kGrey, 2);
   c.fillPolygon({side.toPx(-hl, t.surface_z_m - 0.03), side.toPx(hl, t.surface_z_m - 0.03),
                  side.toPx(hl, t.surface_z_m), side.toPx(-hl, t.surface_z_m)},

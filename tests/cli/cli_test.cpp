@@ -365,6 +365,10 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   fs::create_directories(dir_ / "crops");
   fails({"eval", "baselines", "--methods", "kalman", "--real-crops", (dir_ / "crops").string()},
         "kalman");
+  fails({"eval", "baselines", "--real-crops", (dir_ / "crops").string(), "--backend", "opencv"},
+        "--backend is for the CNN");
+  fails({"eval", "baselines", "--real-crops", (dir_ / "crops").string(), "--threads", "2"},
+        "--threads is for the CNN");
   fails({"eval", "tracking", "--pixel-noise", "0"}, "--pixel-noise");
   {
     // The markdown's command line names the options that differ from their defaults.

@@ -135,6 +135,21 @@ TEST(RealCropRecordings, SplitAtLabelsOnTheCentreAndMeasureTheLabelTrack) {
   EXPECT_EQ(dirs2[1].answered_recordings, 1U);
   EXPECT_NEAR(dirs2[1].median_error_px, 2.0, 1e-9);
   EXPECT_NEAR(dirs2[1].bias.median_along_px, -2.0, 1e-9);
+  EXPECT_EQ(by[0].with_events, 20U);
+  EXPECT_EQ(dirs2[1].recordings_with_events, 2U);
+  // Nor does a recording without a single event add a centroid offset of 0.
+  auto without_events = by;
+  without_events.push_back(by[1]);
+  without_events.back().with_events = 0;
+  without_events.back().centroid_bias = {};
+  without_events[1].centroid_bias.median_along_px = 0.5;
+  const auto dirs3 = realCropsByDirection(without_events);
+  EXPECT_EQ(dirs3[1].recordings_with_events, 1U);
+  EXPECT_NEAR(dirs3[1].centroid_bias.median_along_px, 0.5, 1e-12);
+  // A recording whose crops hold no event has no centroid statistics.
+  auto empty_crops = crops;
+  for (std::size_t i = 20; i < empty_crops.size(); ++i) empty_crops[i].active.fill(0);
+  EXPECT_EQ(realCropsByRecording(empty_crops, r)[1].with_events, 0U);
   r.per_crop.pop_back();
   EXPECT_THROW(realCropsByRecording(crops, r), Error);
 }

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <string>
 
+#include <fmt/format.h>
+
 #include "rallies/core/error.hpp"
 #include "rallies/viz/canvas.hpp"
 
@@ -177,6 +179,10 @@ void writeAlignedFigure(const AlignedMean& real, const AlignedMean& sim,
   };
   curve(pr, viz::colors::kBlack);
   curve(ps, viz::colors::kRed);
+  // The share's scale: the plot's top is the higher curve's peak, its bottom 0.
+  canvas.text({double(left + 4), double(top + 16)}, fmt::format("{:.2f}", peak),
+              viz::colors::kBlack, 0.45, 1);
+  canvas.text({double(left + 4), double(top + plot_h - 6)}, "0", viz::colors::kBlack, 0.45, 1);
   canvas.text({double(left), double(top + plot_h + 22)},
               "share active along the motion line, px from the ball centre (-" + std::to_string(h) +
                   " .. +" + std::to_string(h) + ")",

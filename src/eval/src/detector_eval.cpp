@@ -734,6 +734,7 @@ std::vector<RealCropRecording> realCropsByRecording(const std::vector<io::EventC
         err.push_back((answers.back() - label).norm());
       }
       if (crops[i].count() > 0) {
+        ++rec.with_events;
         centroids.emplace_back(p.centroid_x_px, p.centroid_y_px);
         centroid_labels.push_back(label);
         cerr.push_back((centroids.back() - label).norm());
@@ -818,10 +819,13 @@ std::vector<RealCropDirection> realCropsByDirection(const std::vector<RealCropRe
       if (imageDirection(r.median_step_px) != name) continue;
       ++g.recordings;
       g.crops += r.crops;
-      cx.push_back(r.centroid_bias.median_offset_px.x());
-      cy.push_back(r.centroid_bias.median_offset_px.y());
-      calong.push_back(r.centroid_bias.median_along_px);
-      cacross.push_back(r.centroid_bias.median_across_px);
+      if (r.with_events > 0) {
+        ++g.recordings_with_events;
+        cx.push_back(r.centroid_bias.median_offset_px.x());
+        cy.push_back(r.centroid_bias.median_offset_px.y());
+        calong.push_back(r.centroid_bias.median_along_px);
+        cacross.push_back(r.centroid_bias.median_across_px);
+      }
       // A recording without an answer has no error to pool (its 0 would pull the median down).
       if (r.detected == 0) continue;
       ++g.answered_recordings;

@@ -286,6 +286,7 @@ double labelTrackResidual(const std::vector<io::EventCrop>& crops, std::size_t b
 /// One recording of the real crops (realCropRecordings), from evaluateRealCrops' answers.
 struct RealCropRecording {
   std::size_t first = 0, crops = 0, detected = 0;
+  std::size_t with_events = 0;  ///< crops with an event: the centroid's statistics are over these
   Vec2 median_step_px = Vec2::Zero();  ///< median of label minus (31, 31): the motion per label
   double median_error_px = 0, centroid_median_error_px = 0;
   LabelBias bias, centroid_bias;
@@ -324,6 +325,8 @@ struct RealCropDirection {
   /// The recordings with at least one answer: the answers' medians are over these only (0: the
   /// error and bias mean nothing).
   std::size_t answered_recordings = 0;
+  /// The recordings with a crop that has events: the centroids' medians are over these only.
+  std::size_t recordings_with_events = 0;
   double median_error_px = 0;
   LabelBias bias, centroid_bias;
 };
