@@ -116,7 +116,7 @@ void runRally(const RallyArgs& a) {
     std::printf("\nrally %zu: server %s, %zu shot%s, %.2f s, ends: %s\n", r.index,
                 sim::toString(r.server), r.shots.size(), r.shots.size() == 1 ? "" : "s",
                 r.duration_s(), sim::toString(r.end));
-    Table t({"t (s)", "hitter", "kind", "speed (m/s)", "spin (rps)", "spin kind", "target (m)",
+    Table t({"t (s)", "hitter", "kind", "speed (m/s)", "spin (rps)", "spin kind", "aim (m)",
              "landing (m)", "outcome"});
     for (const auto& s : r.shots) {
       t.row({fmt::format("{:.3f}", s.t_s), sim::toString(s.hitter), sim::toString(s.kind),
@@ -129,6 +129,11 @@ void runRally(const RallyArgs& a) {
     }
     std::fputs(t.str().c_str(), stdout);
   }
+  std::printf(
+      "\naim: the point each shot was solved for, x and y on the table (a serve's: its first "
+      "bounce, on the server's half; a net shot's: where it meets the net's plane; an out "
+      "shot's: where it crosses the table's plane beyond the table); landing: what the ball "
+      "first met past the net (JSON: target_m, landing_m)\n");
   std::printf("\n%s", summaryText(summary).c_str());
   if (!a.png.empty()) std::printf("wrote %s\n", a.png.c_str());
 }
