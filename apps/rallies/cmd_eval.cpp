@@ -410,7 +410,7 @@ void addEvalCommand(CLI::App& app) {
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
   svr->add_option("--seed", args->seed, "Seed of the simulated crops")
-      ->check(wholeNumber())
+      ->transform(wholeNumber())
       ->capture_default_str();
   svr->add_option("--speed-min", args->speed_min_mps,
                   fmt::format("Lowest horizontal ball speed (m/s; default {:g})", d.speed_min_mps))

@@ -604,14 +604,14 @@ void addEvalDetectorCommands(CLI::App& eval) {
       ->check(CLI::Range(1000, 1000000))
       ->capture_default_str();
   c->add_option("--max-windows", a->max_windows, "At most this many windows per camera (0: all)")
-      ->check(wholeNumber())
+      ->transform(wholeNumber())
       ->capture_default_str();
   addThresholdOption(c, a->threshold);
   addThreadsOption(c, a->threads);
   addBackendOption(c, a->backend);
   addFlipAverageOption(c, a->flip_average);
-  auto* seed_opt =
-      c->add_option("--seed", a->seed, "Seed of the crop placement errors")->check(wholeNumber());
+  auto* seed_opt = c->add_option("--seed", a->seed, "Seed of the crop placement errors")
+                       ->transform(wholeNumber());
   c->add_flag("--json", a->json, "Print JSON");
   c->add_flag("--md", a->md, "Print the markdown table of docs/results.md");
   c->add_flag("--by-camera", a->by_camera,

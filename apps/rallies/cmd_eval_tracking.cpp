@@ -423,25 +423,35 @@ void addEvalTrackingCommand(CLI::App& eval) {
   auto* c = eval.add_subcommand("tracking",
                                 "Bounce prediction with the EKF: position + velocity against "
                                 "position only, update-rate study, real flights");
-  c->add_option("--lab", a->lab, "Lab: A or B");
+  c->add_option("--lab", a->lab, "Lab: A or B")->capture_default_str();
   c->add_option("--preset", a->preset,
-                "Rally preset: elite, amateur, robot, launcher (a ball launcher) or a YAML file");
+                "Rally preset: elite, amateur, robot, launcher (a ball launcher) or a YAML file")
+      ->capture_default_str();
   c->add_option("--seed", a->seed, "Seed of the rallies and the measurement noise")
-      ->check(wholeNumber());
+      ->transform(wholeNumber())
+      ->capture_default_str();
   c->add_option("--segments", a->segments, "Segments with a table bounce")
-      ->check(CLI::Range(1, 100000));
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
   c->add_option("--rate", a->rate_hz, "Event-camera measurement rate (Hz)")
-      ->check(CLI::Range(10.0, 10000.0));
+      ->check(CLI::Range(10.0, 10000.0))
+      ->capture_default_str();
   c->add_option("--mismatch", a->mismatch,
                 "Share by which the truth's drag (up) and Magnus (down) constants differ")
-      ->check(CLI::Range(0.0, 0.5));
+      ->check(CLI::Range(0.0, 0.5))
+      ->capture_default_str();
   c->add_option("--pixel-noise", a->pixel_noise_px,
-                "Detection noise per axis (px; default: the paper's 0.75 px MAE; above 0: the "
-                "triangulation weighs the cameras by it)")
-      ->check(CLI::Range(1e-3, 100.0));
+                "Detection noise per axis, Gaussian (px; the default gives the paper's mean "
+                "localisation error, 0.75 px; the triangulation weighs the cameras by it)")
+      ->check(CLI::Range(1e-3, 100.0))
+      ->capture_default_str();
+  // Above 0 too: the filter weighs the velocity measurements by it, and none without noise
+  // would be a different filter (the velocity rows would silently equal the position-only ones).
   c->add_option("--velocity-noise", a->velocity_noise_px_per_ms,
-                "Image-velocity noise per axis (px/ms; default: the paper's 0.93 px/ms MAE)")
-      ->check(CLI::Range(0.0, 100.0));
+                "Image-velocity noise per axis, Gaussian (px/ms; the default gives the paper's "
+                "mean velocity error, 0.93 px/ms)")
+      ->check(CLI::Range(1e-3, 100.0))
+      ->capture_default_str();
   c->add_option("--spin-prior", a->spin_prior_radps,
                 "The filter's initial spin prior, standard deviation per axis (rad/s)")
       ->check(CLI::Range(1.0, 10000.0))
@@ -482,7 +492,8 @@ void addEvalTrackingCommand(CLI::App& eval) {
         "--physics", d->physics,
         "Physics YAML the recordings were simulated with (default: the calibrated constants)")
       ->check(CLI::ExistingFile);
-  dc->add_option("--seed", d->seed, "Seed of the stand-in measurement noise")->check(wholeNumber());
+  dc->add_option("--seed", d->seed, "Seed of the stand-in measurement noise")
+      ->transform(wholeNumber());
   addThreadsOption(dc, d->threads);
   addBackendOption(dc, d->backend);
   dc->add_flag("--json", d->json, "Print JSON");

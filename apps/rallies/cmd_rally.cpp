@@ -150,10 +150,10 @@ void addRallyCommand(CLI::App& app) {
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
   cmd->add_option("--seed", args->seed, "Random seed (rally k depends only on seed and k)")
-      ->check(wholeNumber())
+      ->transform(wholeNumber())
       ->capture_default_str();
   cmd->add_option("--first", args->first, "Index of the first rally")
-      ->check(wholeNumber())
+      ->transform(wholeNumber())
       ->capture_default_str();
   cmd->add_flag("--json", args->json, "Print the rallies and the summary as JSON");
   cmd->add_option("--png", args->png, "Write a picture of the first rally's trajectory")

@@ -194,9 +194,11 @@ void addSimulateCommand(CLI::App& app) {
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
   c->add_option("--first", a->first, "Index of the first rally (shards: disjoint ranges)")
-      ->check(wholeNumber())
+      ->transform(wholeNumber())
       ->capture_default_str();
-  c->add_option("--seed", a->seed, "Data set seed")->check(wholeNumber())->capture_default_str();
+  c->add_option("--seed", a->seed, "Data set seed")
+      ->transform(wholeNumber())
+      ->capture_default_str();
   c->add_option("--jobs", a->jobs, "Threads (the cameras of a recording share them)")
       ->check(CLI::Range(1, 64))
       ->capture_default_str();

@@ -48,15 +48,17 @@ bool predicts(const track::TrackPoint& p) {
 
 // For each horizon, the prediction of the last counted step at least `horizon` before the bounce
 // at `tb` and after `t_from` (none when that step is more than 20 ms older: the ball was lost).
+// A step whose predicted bounce lies at or after `t_to` predicts a later bounce, not this one (a
+// filter that has already bounced, a few ms before the true bounce), and does not count.
 std::vector<std::optional<track::TrackPoint>> predictionsBefore(
-    const std::vector<track::TrackPoint>& pts, double tb, double t_from,
+    const std::vector<track::TrackPoint>& pts, double tb, double t_from, double t_to,
     const std::vector<double>& horizons_ms) {
   std::vector<std::optional<track::TrackPoint>> out;
   for (double h : horizons_ms) {
     std::optional<track::TrackPoint> best;
     for (const auto& p : pts) {
       if (p.t_s > tb - h * 1e-3 + 1e-9) break;
-      if (p.t_s > t_from && predicts(p)) best = p;
+      if (p.t_s > t_from && predicts(p) && p.bounce->t_s < t_to) best = p;
     }
     if (best && tb - best->t_s > h * 1e-3 + 0.02) best.reset();
     out.push_back(best);
@@ -76,8 +78,9 @@ std::vector<BounceScore> predictedBounces(const std::vector<track::TrackPoint>& 
   const auto close = [&] {
     if (last && last->bounce->t_s - last->t_s <= 0.02) {
       BounceScore b{TimeUs(std::llround(last->bounce->t_s * 1e6)), last->bounce->p_m, {}};
+      // The group's predictions lie within 50 ms of each other: one further is of another.
       b.at = predictionsBefore(pts, last->bounce->t_s, std::max(group_start, prev_end) - 1e-9,
-                               horizons_ms);
+                               last->bounce->t_s + 0.05, horizons_ms);
       prev_end = last->bounce->t_s;
       out.push_back(std::move(b));
     }
@@ -94,38 +97,48 @@ std::vector<BounceScore> predictedBounces(const std::vector<track::TrackPoint>& 
   return out;
 }
 
+// The picture's colours (viz::palette) tell this many horizons apart.
+constexpr std::size_t kPictureHorizons = 10;
+
 void drawTopView(const std::vector<track::TrackPoint>& pts, const std::vector<BounceScore>& scores,
                  bool has_truth, const std::vector<double>& horizons_ms, const std::string& file) {
   const TableGeometry table;
   const double hx = table.length_m / 2 + 0.6, hy = table.width_m / 2 + 0.4;
-  viz::Canvas c(1000, 640);
-  const viz::PlotFrame f(70, 50, 880, 520, -hx, hx, -hy, hy);
+  viz::Canvas c(1000, 690);
+  const viz::PlotFrame f(70, 70, 880, 520, -hx, hx, -hy, hy);
   f.drawAxes(c, "x (m, along the table)", "y (m)",
-             has_truth
-                 ? "measured track (grey), true bounces (black), predicted bounces (colour by "
-                   "horizon)"
-                 : "measured track (grey), bounces as last predicted (black), earlier "
-                   "predictions (colour by horizon)");
+             has_truth ? "from above: measured track (grey), true bounces (black), predictions"
+                       : "from above: measured track (grey), bounces as last predicted (black), "
+                         "predictions");
+  // Only what lies inside the frame is drawn (a ball flies beyond it, to the floor).
+  const auto inside = [&](const Vec3& p) { return std::abs(p.x()) <= hx && std::abs(p.y()) <= hy; };
   c.rect(f.toPx(-table.length_m / 2, -table.width_m / 2),
          f.toPx(table.length_m / 2, table.width_m / 2), viz::colors::kBlue, 2);
   c.line(f.toPx(0, -table.width_m / 2 - 0.15), f.toPx(0, table.width_m / 2 + 0.15),
          viz::colors::kGrey, 2);
   for (const auto& p : pts)
-    if (p.measurement)
+    if (p.measurement && inside(p.measurement->p_m))
       c.circle(f.toPx(p.measurement->p_m.x(), p.measurement->p_m.y()), 1.5, viz::colors::kGrey, -1);
   for (const auto& s : scores) {
+    if (!inside(s.p_m)) continue;
     const Vec2 truth = f.toPx(s.p_m.x(), s.p_m.y());
     for (std::size_t h = 0; h < s.at.size(); ++h) {
-      if (!s.at[h] || !s.at[h]->bounce) continue;
+      if (!s.at[h] || !s.at[h]->bounce || !inside(s.at[h]->bounce->p_m)) continue;
       const Vec2 q = f.toPx(s.at[h]->bounce->p_m.x(), s.at[h]->bounce->p_m.y());
       c.line(truth, q, viz::palette(h), 1);
       c.circle(q, 4, viz::palette(h), 2);
     }
     c.circle(truth, 5, viz::colors::kBlack, -1);
   }
-  for (std::size_t h = 0; h < horizons_ms.size(); ++h)
-    c.text(Vec2(90, 80 + 18 * double(h)), fmt::format("{:g} ms ahead", horizons_ms[h]),
-           viz::palette(h));
+  // The legend below the frame, where it hides nothing.
+  double x = 70;
+  c.text(Vec2(x, 670), "predicted ahead by:", viz::colors::kBlack, 0.45);
+  x += 160;
+  for (std::size_t h = 0; h < horizons_ms.size(); ++h) {
+    c.circle(Vec2(x, 666), 4, viz::palette(h), 2);
+    c.text(Vec2(x + 9, 670), fmt::format("{:g} ms", horizons_ms[h]), viz::palette(h), 0.45);
+    x += 76;
+  }
   c.savePng(file);
 }
 
@@ -140,6 +153,13 @@ void run(const TrackArgs& a) {
                                 : loadRig(a.rig);
   if (a.detections.size() < 2)
     throw UsageError("--detections needs the files of at least two cameras");
+  if (!a.png.empty() && a.horizons_ms.size() > kPictureHorizons)
+    throw UsageError(fmt::format("--png tells at most {} horizons apart by colour, got {}",
+                                 kPictureHorizons, a.horizons_ms.size()));
+  for (std::size_t i = 0; i < a.horizons_ms.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      if (a.horizons_ms[i] == a.horizons_ms[j])
+        throw UsageError(fmt::format("--horizons-ms: {:g} given twice", a.horizons_ms[i]));
   std::vector<CameraModel> cams;
   std::map<TimeUs, std::vector<track::CameraDetection>> by_time;
   std::string first_id, first_file;  // the first file naming its recording
@@ -148,6 +168,11 @@ void run(const TrackArgs& a) {
   std::size_t fewest = SIZE_MAX;  // detections in the file with the fewest
   for (const auto& file : a.detections) {
     const DetectionsFile cd = readDetectionsFile(file);
+    if (cd.detections.empty())
+      std::cerr << fmt::format(
+          "track: warning: {} has no detections (camera {}): the track has the other cameras "
+          "only\n",
+          file, cd.camera);
     for (const auto& c : cams)
       if (c.name == cd.camera) throw Error(file + ": camera " + cd.camera + " given twice");
     try {
@@ -226,8 +251,12 @@ void run(const TrackArgs& a) {
       if (c.type != physics::ContactType::Table) continue;
       const double tb = double(c.t_us) * 1e-6;
       const double t_prev = k > 0 ? double(contacts[k - 1].t_us) * 1e-6 : -1e300;
+      // A bounce predicted after the next contact, or 100 ms or more after this bounce, is of a
+      // later flight: after a table bounce the ball needs longer than that to come down again.
+      const double t_next =
+          std::min(k + 1 < contacts.size() ? double(contacts[k + 1].t_us) * 1e-6 : 1e300, tb + 0.1);
       if (tb < pts.front().t_s || tb > pts.back().t_s) continue;
-      scores.push_back({c.t_us, c.p_m, predictionsBefore(pts, tb, t_prev, a.horizons_ms)});
+      scores.push_back({c.t_us, c.p_m, predictionsBefore(pts, tb, t_prev, t_next, a.horizons_ms)});
     }
   } else {
     scores = predictedBounces(pts, a.horizons_ms);
@@ -236,6 +265,9 @@ void run(const TrackArgs& a) {
 
   std::size_t measured = 0;
   for (const auto& p : pts) measured += p.measurement.has_value();
+  if (measured == 0)
+    std::cerr << "track: warning: no time step has a 3D measurement (one needs detections of two "
+                 "cameras at the same time): there is nothing to track\n";
   const int segments = pts.empty() ? 0 : pts.back().segment;
   const auto v3 = [](const Vec3& v) { return nlohmann::json{v.x(), v.y(), v.z()}; };
   if (a.json) {
@@ -269,8 +301,11 @@ void run(const TrackArgs& a) {
           ph["predicted_at_s"] = s.at[h]->t_s;
           ph["t_s"] = s.at[h]->bounce->t_s;
           ph["p_m"] = v3(s.at[h]->bounce->p_m);
-          ph["error_m"] = (s.at[h]->bounce->p_m - s.p_m).norm();
-          ph["dt_ms"] = (s.at[h]->bounce->t_s - double(s.t_us) * 1e-6) * 1e3;
+          // Against the true bounce; without a truth, against the last prediction of it.
+          const double d_m = (s.at[h]->bounce->p_m - s.p_m).norm();
+          const double dt_ms = (s.at[h]->bounce->t_s - double(s.t_us) * 1e-6) * 1e3;
+          ph[has_truth ? "error_m" : "from_last_prediction_m"] = d_m;
+          ph[has_truth ? "dt_ms" : "dt_from_last_prediction_ms"] = dt_ms;
         }
         b["predictions"].push_back(ph);
       }
@@ -333,9 +368,11 @@ void addTrackCommand(CLI::App& app) {
       ->check(CLI::ExistingFile);
   c->add_option("--physics", a->physics, "Physics YAML (default: the calibrated constants)")
       ->check(CLI::ExistingFile);
+  // The track looks for the next bounce up to 0.5 s ahead (OfflineTrackConfig).
   c->add_option("--horizons-ms", a->horizons_ms,
-                "Report the predictions made this long before each bounce (scored with truth)")
-      ->check(CLI::Range(0.0, 2000.0))
+                "Report the predictions made this long before each bounce (scored with truth; "
+                "at most 500 ms, how far ahead the track looks for a bounce)")
+      ->check(CLI::Range(0.0, 1e3 * track::OfflineTrackConfig{}.bounce_horizon_s))
       ->capture_default_str();
   c->add_option("--png", a->png,
                 "Write a top view of the track and the predicted (and true) bounce points")

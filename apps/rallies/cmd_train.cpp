@@ -445,7 +445,7 @@ void addTrainCommands(CLI::App& app, int argc, const char* const* argv) {
       ->check(CLI::Range(1e-7, 1.0))
       ->capture_default_str();
   tr->add_option("--seed", ta->seed, "Seed (weights, samples)")
-      ->check(wholeNumber())
+      ->transform(wholeNumber())
       ->capture_default_str();
   tr->add_option("--threads", ta->threads, "LibTorch threads")
       ->check(CLI::Range(1, 256))

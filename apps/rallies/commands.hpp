@@ -1,6 +1,7 @@
 #pragma once
 // Subcommands of the `rallies` CLI. Each add*Command registers its subcommand and options on the
 // app and sets its callback; errors are thrown as rallies::Error and reported by main.
+#include <algorithm>
 #include <cctype>
 #include <filesystem>
 #include <optional>
@@ -35,13 +36,21 @@ inline const CLI::Validator& pngName() {
   return v;
 }
 
-/// A whole number >= 0 written in digits (seeds, indices): CLI11 would read "-1" into an
-/// unsigned option as its largest value.
+/// A whole number >= 0 written in decimal digits that fits 64 bits (seeds, indices): CLI11 would
+/// read "-1" into an unsigned option as its largest value, saturate a larger number at it, and
+/// read a leading zero as octal.
 inline const CLI::Validator& wholeNumber() {
   static const CLI::Validator v(
       [](std::string& text) -> std::string {
         if (text.empty() || text.find_first_not_of("0123456789") != std::string::npos)
           return "expected a whole number >= 0, got '" + text + "'";
+        // CLI11 would saturate a larger one at the largest: the run would not be the one asked.
+        const std::string largest = "18446744073709551615";  // 2^64 - 1
+        const std::string digits = text.substr(std::min(text.find_first_not_of('0'), text.size()));
+        if (digits.size() > largest.size() || (digits.size() == largest.size() && digits > largest))
+          return "'" + text + "' is larger than the largest allowed, " + largest;
+        // Leading zeros go (CLI11 would read "010" as octal 8 and refuse "09").
+        text = digits.empty() ? "0" : digits;
         return "";
       },
       "UINT");

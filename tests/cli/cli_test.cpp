@@ -370,6 +370,27 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   fails({"eval", "baselines", "--real-crops", (dir_ / "crops").string(), "--threads", "2"},
         "--threads is for the CNN");
   fails({"eval", "tracking", "--pixel-noise", "0"}, "--pixel-noise");
+  // Without noise the filter would drop the velocity measurements, silently.
+  fails({"eval", "tracking", "--velocity-noise", "0"}, "--velocity-noise");
+  // A seed past 64 bits is refused, not saturated at the largest (the run would be another).
+  fails({"rally", "--seed", "18446744073709551616"}, "larger than the largest allowed");
+  fails({"rally", "--first", "99999999999999999999"}, "larger than the largest allowed");
+  ok({"rally", "--rallies", "1", "--seed", "018446744073709551615"});
+  // Decimal, whatever its leading zeros (not octal).
+  EXPECT_NE(ok({"rally", "--rallies", "1", "--seed", "010"}).find("seed 10\n"), std::string::npos);
+  EXPECT_NE(ok({"rally", "--rallies", "1", "--seed", "09"}).find("seed 9\n"), std::string::npos);
+  {
+    const std::string rig = (fs::path(RALLIES_SOURCE_DIR) / "configs/lab_a.yaml").string();
+    fails({"track", "--rig", rig, "--detections", rig, rig, "--horizons-ms", "50", "50"},
+          "50 given twice");
+    fails({"track", "--rig", rig, "--detections", rig, rig, "--horizons-ms", "600"},
+          "--horizons-ms");
+    Args eleven{
+        "track",        "--rig", rig, "--detections", rig, rig, "--png", (dir_ / "t.png").string(),
+        "--horizons-ms"};
+    for (int h = 1; h <= 11; ++h) eleven.push_back(std::to_string(10 * h));
+    fails(eleven, "at most 10 horizons");
+  }
   {
     // The markdown's command line names the options that differ from their defaults.
     const std::string md = ok({"eval", "tracking", "--segments", "2", "--rate", "200", "--mismatch",
@@ -1231,6 +1252,15 @@ TEST_F(Cli, TrackScoresALaunchedBallAndPredictsItsBounceWithoutTruth) {
     ASSERT_TRUE(p.contains("error_m")) << p.dump();
     EXPECT_LT(p["error_m"].get<double>(), 0.05) << p.dump();
   }
+  // Right before the bounce the filter may have bounced already and predict the next flight's:
+  // such a step is not this bounce's prediction.
+  Args close = track;
+  for (const char* h : {"--horizons-ms", "0", "1", "2"}) close.emplace_back(h);
+  for (const auto& p : json::parse(ok(close))["true_bounces"][0]["predictions"]) {
+    ASSERT_TRUE(p.contains("error_m")) << p.dump();
+    EXPECT_LT(p["error_m"].get<double>(), 0.05) << p.dump();
+    EXPECT_LT(std::abs(p["dt_ms"].get<double>()), 10.0) << p.dump();
+  }
   Args rig_track{"track", "--rig", (r / "rig.yaml").string(), "--json", "--detections"};
   rig_track.insert(rig_track.end(), files.begin(), files.end());
   const json without = json::parse(ok(rig_track));
@@ -1242,6 +1272,9 @@ TEST_F(Cli, TrackScoresALaunchedBallAndPredictsItsBounceWithoutTruth) {
       std::hypot(pb["p_m"][0].get<double>() - p_true.x(), pb["p_m"][1].get<double>() - p_true.y()),
       0.02);
   EXPECT_TRUE(pb["predictions"][0].contains("p_m"));
+  // Without a truth there is no error, only the distance from the last prediction.
+  EXPECT_FALSE(pb["predictions"][0].contains("error_m"));
+  EXPECT_TRUE(pb["predictions"][0].contains("from_last_prediction_m"));
   // Every step's estimate is of its own time: the JSON's steps move on.
   const json& steps = without["track"];
   for (std::size_t i = 1; i < steps.size(); ++i) {
