@@ -2,8 +2,10 @@
 // its model files.
 #include <fmt/format.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -87,7 +89,8 @@ void runModelInfo(const std::vector<fs::path>& models, bool as_json) {
       try {
         const nlohmann::json r = readJsonFile(report_file.string());
         nlohmann::json brief = {{"file", report_file.string()}};
-        for (const char* key : {"command", "steps", "seed", "wall_s", "threads", "averaged"})
+        for (const char* key :
+             {"command", "status", "steps", "seed", "wall_s", "threads", "averaged"})
           brief[key] = r.contains(key) ? r[key] : nlohmann::json(nullptr);
         const bool named = r.contains("model") && r["model"].is_string() &&
                            fs::path(r["model"].get<std::string>()).filename() == file.filename();
@@ -107,6 +110,15 @@ void runModelInfo(const std::vector<fs::path>& models, bool as_json) {
             steps = fmt::format("average of {}", r["averaged"].size());
           if (r.contains("wall_s") && r["wall_s"].is_number())
             wall = fmt::format("{:.0f}", r["wall_s"].get<double>());
+          // A training under way (or killed without its end) and one stopped by a signal.
+          const std::string status = r.contains("status") && r["status"].is_string()
+                                         ? r["status"].get<std::string>()
+                                         : std::string("finished");
+          if (status == "training") {
+            steps = "? (in training, or stopped before writing its report)";
+          } else if (status == "interrupted") {
+            steps += " (interrupted: --resume continues it)";
+          }
         }
         j["report"] = brief;
       } catch (const Error& e) {
@@ -179,30 +191,115 @@ struct TrainArgs {
   std::string sensor_ranges;  ///< ranges of the simulated crops' sensor draws (YAML)
   double interior_thinning = 0;  ///< share of the simulated crops whose ball interior is thinned
   bool plain_ball = false;       ///< simulated crops of a ball without the dotted stencil
+  bool overwrite = false;
   bool json = false;
   bool quiet = false;
   std::string command;
 };
 
-void runTrain(const TrainArgs& a, bool width_given) {
+// The options that decide what a training computes (not where it prints or how often it saves),
+// as written into its report and compared when it is resumed. `mc`: the network trained.
+nlohmann::json trainOptions(const TrainArgs& a, const detect::ModelConfig& mc) {
+  nlohmann::json o{{"data", a.data},
+                   {"width", mc.width},
+                   {"steps", a.steps},
+                   {"batch", a.batch},
+                   {"accumulation", a.accumulation},
+                   {"lr", a.lr},
+                   {"seed", a.seed},
+                   {"threads", a.threads},
+                   {"init", a.init}};
+  if (a.sim_crops > 0) {
+    o["sim_crops"] = a.sim_crops;
+    o["physics"] = a.physics;
+    o["sensor_ranges"] = a.sensor_ranges;
+    o["interior_thinning"] = a.interior_thinning;
+    o["plain_ball"] = a.plain_ball;
+  } else {
+    o["crop"] = a.crop;
+    o["labels"] = a.labels;
+    o["cameras"] = a.cameras;
+    o["label_stride"] = a.label_stride;
+    o["negatives"] = a.negatives;
+    o["polarity_swap"] = a.polarity_swap;
+    o["half_ball_dropout"] = a.half_ball_dropout;
+    o["legacy_flip_labels"] = a.legacy_flip_labels;
+  }
+  return o;
+}
+
+// The command-line name of a trainOptions key.
+std::string optionName(const std::string& key) {
+  if (key == "data") return "the recordings";
+  std::string name = "--" + key;
+  std::replace(name.begin(), name.end(), '_', '-');
+  return name;
+}
+
+// The options in which a resumed run differs from the run that wrote the checkpoint (from its
+// report), each {option, checkpoint, now}. A report without options (from an earlier version,
+// or none at all) gives null: nothing to compare.
+nlohmann::json changedOnResume(const fs::path& report_file, const nlohmann::json& now) {
+  if (!fs::is_regular_file(report_file)) return nullptr;
+  nlohmann::json before;
+  try {
+    before = readJsonFile(report_file.string());
+  } catch (const Error&) {
+    return nullptr;
+  }
+  if (!before.is_object() || !before.contains("options") || !before["options"].is_object())
+    return nullptr;
+  nlohmann::json changed = nlohmann::json::array();
+  for (const auto& [key, value] : now.items()) {
+    const nlohmann::json was = before["options"].value(key, nlohmann::json(nullptr));
+    if (was != value) changed.push_back({{"option", key}, {"checkpoint", was}, {"now", value}});
+  }
+  for (const auto& [key, value] : before["options"].items())
+    if (!now.contains(key))
+      changed.push_back({{"option", key}, {"checkpoint", value}, {"now", nullptr}});
+  return changed;
+}
+
+// Set by SIGINT or SIGTERM during a training: it stops after its step, with a checkpoint.
+std::atomic<bool> g_stop_training{false};
+extern "C" void stopTraining(int sig) {
+  g_stop_training.store(true);
+  std::signal(sig, SIG_DFL);  // a second one ends the program at once
+}
+
+void runTrain(const TrainArgs& a, const CLI::App& cmd) {
+  const bool width_given = cmd.count("--width") > 0;
   if (a.out.empty()) throw UsageError("--out is required");
   if (std::filesystem::is_directory(a.out))
     throw UsageError("--out " + a.out + " is a folder: give the model file's name (e.g. " +
                      (std::filesystem::path(a.out) / "model.pt").string() + ")");
+  const fs::path out(a.out), state_file(a.out + ".state"), optim_file(a.out + ".optim"),
+      report_file(a.out + ".json");
+  if (a.resume && a.overwrite)
+    throw UsageError("--resume continues the model at --out; --overwrite would replace it");
+  // Nothing of someone's is replaced unasked: a model, or anything else, at --out.
+  if (!a.resume && fs::exists(out) && !a.overwrite)
+    throw UsageError("--out " + a.out +
+                     " exists: --resume continues its training, --overwrite trains a new model "
+                     "in its place; or give another name");
   detect::ModelConfig mc;
   mc.width = a.width;
-  if (!a.init.empty()) {
-    if (a.resume)
-      throw UsageError(
-          "--init and --resume exclude each other (a resumed run has its own weights)");
-    // The network is the starting model's.
-    const detect::Detector base{fs::path(a.init)};
+  // The network is the checkpoint's when resuming, else the starting model's with --init.
+  const std::string base_file = a.resume && fs::exists(out) ? a.out : a.init;
+  if (!base_file.empty()) {
+    const detect::Detector base{fs::path(base_file)};
     if (width_given && std::abs(a.width - base.config().width) > 1e-12)
-      throw UsageError(fmt::format("--width {:g}: --init {} is a network of width {:g}", a.width,
-                                   a.init, base.config().width));
+      throw UsageError(fmt::format("--width {:g}: {} {} is a network of width {:g}", a.width,
+                                   base_file == a.init ? "--init" : "the checkpoint", base_file,
+                                   base.config().width));
     mc.width = base.config().width;
     mc.heads = base.config().heads;
   }
+  if (a.resume && fs::exists(out) && !fs::exists(optim_file) && fs::exists(state_file))
+    std::cerr << fmt::format(
+        "train: warning: {} is missing: the optimiser restarts, so the result will differ from an "
+        "uninterrupted run's\n",
+        optim_file.string());
   std::unique_ptr<detect::SampleSource> source;
   nlohmann::json data;
   const auto t_load = std::chrono::steady_clock::now();
@@ -221,6 +318,11 @@ void runTrain(const TrainArgs& a, bool width_given) {
       throw UsageError(
           "--legacy-flip-labels is for recording labels; the simulated crops' labels are in the "
           "index convention already");
+    for (const char* opt : {"--crop", "--negatives", "--label-stride"})
+      if (cmd.count(opt) > 0)
+        throw UsageError(std::string(opt) +
+                         " is for recordings; --sim-crops trains on whole 64 x 64 crops of a "
+                         "ball");
     // The real crops' representation: 1 ms binary occupancy, 64 x 64, one channel.
     mc.in_channels = 1;
     mc.input.channels = 1;
@@ -277,6 +379,9 @@ void runTrain(const TrainArgs& a, bool width_given) {
     source = std::make_unique<detect::ImageSamples>(mc.input, std::move(items), 10, aug);
   } else {
     if (a.plain_ball) throw UsageError("--plain-ball is for --sim-crops");
+    if (!a.physics.empty())
+      throw UsageError(
+          "--physics is for --sim-crops; recordings were simulated with their own physics");
     if (a.interior_thinning > 0.0)
       throw UsageError(
           "--interior-thinning is for --sim-crops (the simulated real-crop representation)");
@@ -336,6 +441,7 @@ void runTrain(const TrainArgs& a, bool width_given) {
   const double load_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t_load).count();
   detect::TrainConfig tc;
+  tc.stop = &g_stop_training;
   tc.steps = a.steps;
   tc.batch = a.batch;
   tc.accumulation = a.accumulation;
@@ -355,12 +461,52 @@ void runTrain(const TrainArgs& a, bool width_given) {
     tc.w_radius = {2.0, 2.0, 0, 0};
     tc.w_velocity = {2.0, 2.0, 0, 0};
   }
+  const nlohmann::json options = trainOptions(a, mc);
+  const nlohmann::json changed =
+      a.resume ? changedOnResume(report_file, options) : nlohmann::json(nullptr);
+  if (a.resume && fs::exists(out)) {
+    if (changed.is_null()) {
+      std::cerr << fmt::format(
+          "train: note: {} does not list the options of the run that wrote the checkpoint: "
+          "they cannot be compared with these\n",
+          report_file.string());
+    } else {
+      for (const auto& c : changed)
+        std::cerr << fmt::format("train: note: resumed with {} {} (the checkpoint's run: {})\n",
+                                 optionName(c["option"].get<std::string>()), c["now"].dump(),
+                                 c["checkpoint"].dump());
+    }
+  }
+  if (!a.resume) {
+    // A new training: the former model's checkpoint state would resume the wrong run.
+    fs::remove(state_file);
+    fs::remove(optim_file);
+  }
+  // From its first step until its end the report says a training is under way (model info
+  // reads it); before that step an error leaves the former report as it was.
+  nlohmann::json j{{"command", a.command},
+                   {"model", a.out},
+                   {"status", "training"},
+                   {"options", options},
+                   {"changed_on_resume", changed}};
   detect::Detector model(mc, a.seed);
   // The bar counts this run's steps (a resumed run starts at its checkpoint's step).
   std::unique_ptr<Progress> bar;
   std::int64_t first = 0;
+  // Ctrl-C (or a SIGTERM) stops after the step in progress, with a checkpoint to resume from.
+  g_stop_training.store(false);
+  struct Handlers {
+    void (*int_handler)(int) = std::signal(SIGINT, stopTraining);
+    void (*term_handler)(int) = std::signal(SIGTERM, stopTraining);
+    ~Handlers() {
+      std::signal(SIGINT, int_handler == SIG_ERR ? SIG_DFL : int_handler);
+      std::signal(SIGTERM, term_handler == SIG_ERR ? SIG_DFL : term_handler);
+    }
+  };
+  std::optional<Handlers> handlers(std::in_place);
   const auto res = detect::train(model, *source, tc, [&](const detect::TrainProgress& p) {
     if (!bar) {
+      emitJson(j, report_file.string());
       first = p.step - 1;
       bar = std::make_unique<Progress>("train", double(p.steps - first), !a.quiet && !a.json);
     }
@@ -370,47 +516,64 @@ void runTrain(const TrainArgs& a, bool width_given) {
                             p.step, p.steps, p.loss.total, p.loss.objectness, p.loss.position,
                             p.loss.radius, p.loss.velocity));
   });
+  handlers.reset();
   if (bar) bar->finish();
   if (res.steps == res.first_step) {
-    // A resumed training already at its end: the model and its report stay as they are.
+    // A resumed training already at its end: the model and its report stay as they are (the
+    // report of the run that finished it).
+    if (a.json) {
+      emitJson(readJsonFile(report_file.string()));
+      return;
+    }
     std::cout << fmt::format("{} is already trained to step {}: nothing to do ({}.json kept)\n",
                              a.out, res.steps, a.out);
     return;
   }
-  nlohmann::json j{{"command", a.command},
-                   {"model", a.out},
-                   {"width", mc.width},
-                   {"input",
-                    {{"channels", mc.input.channels},
-                     {"width_px", mc.input.width_px},
-                     {"height_px", mc.input.height_px},
-                     {"window_us", mc.input.window_us}}},
-                   {"parameters", detect::parameterCount(mc)},
-                   {"data", data},
-                   {"init", a.init.empty() ? nlohmann::json(nullptr) : nlohmann::json(a.init)},
-                   {"data_load_s", load_s},
-                   {"steps", res.steps},
-                   {"first_step", res.first_step},
-                   {"batch", tc.batch},
-                   {"accumulation", tc.accumulation},
-                   {"lr", tc.lr},
-                   {"seed", tc.seed},
-                   {"threads", tc.threads},
-                   {"hardware_threads", std::thread::hardware_concurrency()},
-                   {"wall_s", res.wall_s},
-                   {"first_loss", lossJson(res.first_loss)},
-                   {"last_loss", lossJson(res.last_loss)}};
-  emitJson(j, a.out + ".json");
+  j = {{"command", a.command},
+       {"model", a.out},
+       {"status", res.interrupted ? "interrupted" : "finished"},
+       {"options", options},
+       {"changed_on_resume", changed},
+       {"width", mc.width},
+       {"input",
+        {{"channels", mc.input.channels},
+         {"width_px", mc.input.width_px},
+         {"height_px", mc.input.height_px},
+         {"window_us", mc.input.window_us}}},
+       {"parameters", detect::parameterCount(mc)},
+       {"data", data},
+       {"init", a.init.empty() ? nlohmann::json(nullptr) : nlohmann::json(a.init)},
+       {"data_load_s", load_s},
+       {"steps", res.steps},
+       {"first_step", res.first_step},
+       {"batch", tc.batch},
+       {"accumulation", tc.accumulation},
+       {"lr", tc.lr},
+       {"seed", tc.seed},
+       {"threads", tc.threads},
+       {"hardware_threads", std::thread::hardware_concurrency()},
+       {"wall_s", res.wall_s},
+       {"loss_steps", res.loss_steps},
+       {"first_loss", lossJson(res.first_loss)},
+       {"last_loss", lossJson(res.last_loss)}};
+  emitJson(j, report_file.string());
+  if (res.interrupted)
+    throw Error(fmt::format(
+        "training interrupted at step {} of {}: {} holds that step's checkpoint (its report "
+        "says so); the same command with --resume continues it",
+        res.steps, a.steps, a.out));
   if (a.json) {
     emitJson(j);
     return;
   }
+  const std::int64_t done = res.steps - res.first_step;
   std::cout << fmt::format(
-      "trained {} steps ({} to {}) in {:.0f} s: loss {:.3f} -> {:.3f} (means over the first "
-      "and the last 10 steps)\nmodel: {} ({} "
-      "parameters), report: {}.json\n",
-      res.steps - res.first_step, res.first_step, res.steps, res.wall_s, res.first_loss.total,
-      res.last_loss.total, a.out, detect::parameterCount(mc), a.out);
+      "trained {} step{} ({} to {}) in {}: loss {:.3f} -> {:.3f} (means over the first and the "
+      "last {} step{})\nmodel: {} ({} parameters), report: {}.json\n",
+      done, done == 1 ? "" : "s", res.first_step, res.steps,
+      res.wall_s < 10 ? fmt::format("{:.1f} s", res.wall_s) : fmt::format("{:.0f} s", res.wall_s),
+      res.first_loss.total, res.last_loss.total, res.loss_steps, res.loss_steps == 1 ? "" : "s",
+      a.out, detect::parameterCount(mc), a.out);
 }
 
 }  // namespace
@@ -424,11 +587,10 @@ void addTrainCommands(CLI::App& app, int argc, const char* const* argv) {
                  "Model file to write; its checkpoints are OUT (the weights), OUT.state and "
                  "OUT.optim, its report OUT.json")
       ->required();
-  auto* width_opt = tr->add_option("--width", ta->width,
-                                   "Width multiplier (1: the paper's network; with --init or "
-                                   "--resume the model's)")
-                        ->check(CLI::Range(0.05, 2.0))
-                        ->capture_default_str();
+  tr->add_option("--width", ta->width,
+                 "Width multiplier (1: the paper's network; with --init or --resume the model's)")
+      ->check(CLI::Range(0.05, 2.0))
+      ->capture_default_str();
   tr->add_option("--crop", ta->crop, "Training crop size (px, multiple of 16)")
       ->check(CLI::Range(16, 1024))
       ->capture_default_str();
@@ -474,10 +636,15 @@ void addTrainCommands(CLI::App& app, int argc, const char* const* argv) {
                "Mirror and zoom the labels of flipped and zoomed crops as the shipped surface "
                "model was trained (about (W - 1) / 2: 1 px off along a mirrored axis)");
   tr->add_flag("--resume", ta->resume,
-               "Continue from the checkpoint at --out (the model, OUT.state and OUT.optim)");
+               "Continue from the checkpoint at --out (the model, OUT.state and OUT.optim; its "
+               "network's width is the checkpoint's); options that differ from the checkpoint's "
+               "run are named");
+  tr->add_flag("--overwrite", ta->overwrite,
+               "Train a new model at --out although a file is there (default: refuse)");
   tr->add_option("--init", ta->init,
                  "Fine-tune: start from this model's weights and network (its width), with a "
-                 "fresh optimiser and every loss term at full weight")
+                 "fresh optimiser and every loss term at full weight (with --resume: the "
+                 "fine-tune's schedule, from its checkpoint)")
       ->check(CLI::ExistingFile);
   tr->add_option("--checkpoint-every", ta->checkpoint_every,
                  "Steps between checkpoints (0: only at the end)")
@@ -506,11 +673,12 @@ void addTrainCommands(CLI::App& app, int argc, const char* const* argv) {
       ->check(CLI::ExistingFile);
   tr->add_flag("--json", ta->json, "Print the training report as JSON");
   tr->add_flag("--quiet", ta->quiet, "No progress output");
-  tr->callback([ta, width_opt] { runTrain(*ta, width_opt->count() > 0); });
+  tr->callback([ta, tr] { runTrain(*ta, *tr); });
 
   struct AverageArgs {
     std::vector<fs::path> models;
     fs::path out;
+    bool overwrite = false;
   };
   auto aa = std::make_shared<AverageArgs>();
   auto* model_cmd = app.add_subcommand("model", "Detector model files");
@@ -521,11 +689,28 @@ void addTrainCommands(CLI::App& app, int argc, const char* const* argv) {
       ->required()
       ->check(CLI::ExistingFile);
   avg->add_option("--out", aa->out, "Model file to write")->required();
+  avg->add_flag("--overwrite", aa->overwrite,
+                "Replace the file at --out if there is one (default: refuse)");
   avg->callback([aa, command = ta->command] {
     if (fs::is_directory(aa->out))
       throw UsageError("--out " + aa->out.string() + " is a folder: give the model file's name");
+    if (fs::exists(aa->out) && !aa->overwrite)
+      throw UsageError("--out " + aa->out.string() +
+                       " exists: --overwrite replaces it, or give another name");
+    for (std::size_t i = 0; i < aa->models.size(); ++i)
+      for (std::size_t k = 0; k < i; ++k)
+        if (fs::weakly_canonical(aa->models[i]) == fs::weakly_canonical(aa->models[k])) {
+          std::cerr << fmt::format(
+              "model average: warning: {} is given more than once and counts as often\n",
+              aa->models[i].string());
+          break;
+        }
     const detect::Detector m = detect::Detector::average(aa->models);
     m.save(aa->out);
+    // A training's checkpoint state beside the file is of the model it replaced: a --resume
+    // would go on from the average with another run's optimiser.
+    fs::remove(aa->out.string() + ".state");
+    fs::remove(aa->out.string() + ".optim");
     // Its report: what it averages (a report of an earlier model of that name would describe
     // another model).
     nlohmann::json r{{"command", command},

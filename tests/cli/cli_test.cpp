@@ -332,9 +332,17 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   fails({"simulate", "--ambient", "1.2", "--out", (dir_ / "s").string()}, "--ambient");
   fails({"simulate", "--randomise-light", "--ambient", "0.5", "--out", (dir_ / "s").string()},
         "excludes --light-dir and --ambient");
-  fails({"train", (dir_ / "s").string(), "--out", (dir_ / "m.pt").string(), "--resume", "--init",
-         (kModels / "ball_w025.pt").string()},
-        "--init and --resume");
+  fails({"train", (dir_ / "s").string(), "--out", (dir_ / "m.pt").string(), "--resume",
+         "--overwrite"},
+        "--overwrite would replace it");
+  fails({"train", "--sim-crops", "10", "--crop", "96", "--out", (dir_ / "m.pt").string()},
+        "--crop is for recordings");
+  fails({"train", "--sim-crops", "10", "--negatives", "0.3", "--out", (dir_ / "m.pt").string()},
+        "--negatives is for recordings");
+  fails({"train", (dir_ / "s").string(), "--physics",
+         (fs::path(RALLIES_SOURCE_DIR) / "configs/physics.yaml").string(), "--out",
+         (dir_ / "m.pt").string()},
+        "--physics is for --sim-crops");
   fails({"train", (dir_ / "s").string(), "--sim-crops", "10", "--out", (dir_ / "m.pt").string()},
         "--sim-crops trains on simulated crops: it excludes recordings");
   fails({"train", "--sim-crops", "10", "--labels", "truth", "--out", (dir_ / "m.pt").string()},
@@ -483,6 +491,41 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   fails({"eval", "real-crops", "--crops", (dir_ / "no_crops").string(), "--model",
          (kModels / "real_crops_w025.pt").string()},
         "no_crops");
+}
+
+// rallies train: a file at --out is not replaced unasked; a resume takes the checkpoint's width
+// and names the options that changed; a fine-tune stopped half-way and resumed with its --init
+// gives the weights of one uninterrupted run.
+TEST_F(Cli, TrainReplacesNothingUnaskedAndResumesAFineTuneAsOneRun) {
+  const Args crops{"train", "--sim-crops",        "20", "--plain-ball", "--quiet", "--threads",
+                   "1",     "--checkpoint-every", "0"};
+  const auto with = [&](std::initializer_list<std::string> extra) {
+    Args a = crops;
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  };
+  const std::string base = (dir_ / "base.pt").string();
+  ok(with({"--steps", "6", "--width", "0.5", "--out", base}));
+  fails(with({"--steps", "6", "--out", base}), "exists: --resume continues its training");
+  ok(with({"--steps", "6", "--width", "0.5", "--out", base, "--overwrite"}));
+  const Result more = run(with({"--steps", "8", "--out", base, "--resume"}));
+  EXPECT_EQ(more.rc, 0) << more.err;
+  EXPECT_NE(more.err.find("resumed with --steps 8 (the checkpoint's run: 6)"), std::string::npos)
+      << more.err;
+  const json report = json::parse(slurp(base + ".json"));
+  EXPECT_EQ(report["status"], "finished");
+  EXPECT_EQ(report["width"], 0.5);
+  EXPECT_EQ(report["first_step"], 6);
+  ASSERT_EQ(report["changed_on_resume"].size(), 1u) << report["changed_on_resume"].dump();
+
+  fs::create_directories(dir_ / "one");
+  fs::create_directories(dir_ / "two");
+  const std::string one = (dir_ / "one" / "f.pt").string(), two = (dir_ / "two" / "f.pt").string();
+  ok(with({"--init", base, "--steps", "8", "--seed", "3", "--out", one}));
+  ok(with({"--init", base, "--steps", "4", "--seed", "3", "--out", two}));
+  ok(with({"--init", base, "--steps", "8", "--seed", "3", "--out", two, "--resume"}));
+  EXPECT_TRUE(slurp(one) == slurp(two)) << "the resumed fine-tune's weights differ";
+  EXPECT_EQ(json::parse(slurp(two + ".json"))["init"], base);
 }
 
 // eval real-crops --by-recording splits a crop set at its labels on the crop centre.
@@ -878,7 +921,15 @@ TEST_F(Cli, SimulateIsDeterministicBySeed) {
 TEST_F(Cli, ModelAverage) {
   const std::string ball = (kModels / "ball_w025.pt").string();
   const fs::path out = dir_ / "avg.pt";
-  ok({"model", "average", ball, ball, "--out", out.string()});
+  {
+    const Result twice = run({"model", "average", ball, ball, "--out", out.string()});
+    EXPECT_EQ(twice.rc, 0) << twice.err;
+    EXPECT_NE(twice.err.find("is given more than once"), std::string::npos) << twice.err;
+  }
+  fails({"model", "average", ball, "--out", out.string()}, "exists: --overwrite replaces it");
+  std::ofstream(out.string() + ".state") << "step 3\n";  // another training's, now stale
+  ok({"model", "average", ball, "--out", out.string(), "--overwrite"});
+  EXPECT_FALSE(fs::exists(out.string() + ".state"));
   // The mean of a model with itself is the same network: the same detections.
   const fs::path rec = simulate("rec", 0.1, {"--cameras", "ev_a1"});
   const Args detect{"detect",  rec.string(), "--camera", "ev_a1",  "--json",

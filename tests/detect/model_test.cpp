@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -170,6 +171,51 @@ TEST(Model, TrainingIsDeterministicAndResumes) {
     EXPECT_NE(msg.find("delete it"), std::string::npos) << msg;
     EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
   }
+}
+
+// A stop request (Ctrl-C in `rallies train`) ends the run after its step with a checkpoint there,
+// and resuming it gives the weights of the run that was never stopped.
+TEST(Model, AStoppedTrainingResumesToTheSameWeights) {
+  const test_support::TempDir tmp("detect_model_stop");
+  const fs::path& dir = tmp.path();
+  TrainConfig tc;
+  tc.steps = 6;
+  tc.batch = 4;
+  tc.accumulation = 2;
+  tc.threads = 1;
+  tc.checkpoint_every = 0;  // only the stop's and the end's checkpoints
+  tc.checkpoint = dir / "a.pt";
+  Detector a(tinyConfig(), 7);
+  RingSource sa(a.config().input);
+  train(a, sa, tc);
+
+  std::atomic<bool> stop{false};
+  TrainConfig stopped = tc;
+  stopped.checkpoint = dir / "b.pt";
+  stopped.stop = &stop;
+  Detector b(tinyConfig(), 7);
+  RingSource sb(b.config().input);
+  const TrainResult rs = train(b, sb, stopped, [&](const TrainProgress& p) {
+    if (p.step == 2) stop.store(true);  // as a signal during the second step would
+  });
+  EXPECT_TRUE(rs.interrupted);
+  EXPECT_EQ(rs.steps, 2);
+  EXPECT_TRUE(fs::exists(dir / "b.pt.state"));
+  stop.store(false);
+  TrainConfig rest = stopped;
+  rest.resume = true;
+  Detector b2(tinyConfig(), 99);
+  RingSource sb2(b2.config().input);
+  const TrainResult rr = train(b2, sb2, rest);
+  EXPECT_FALSE(rr.interrupted);
+  EXPECT_EQ(rr.first_step, 2);
+  std::vector<float> x(2 * 32 * 32, 0.0F);
+  x[7 * 32 + 11] = 1.0F;
+  x[1024 + 18 * 32 + 12] = 0.6F;
+  const auto oa = a.forward(x, 1, 32, 32);
+  const auto ob = b2.forward(x, 1, 32, 32);
+  for (int h = 0; h < kHeads; ++h)
+    for (std::size_t i = 0; i < oa[h].size(); ++i) ASSERT_NEAR(oa[h][i], ob[h][i], 1e-5);
 }
 
 // Fine-tuning starts from the given model's weights: the same answers before any step, a lower

@@ -805,6 +805,7 @@ TrainResult train(Detector& model, SampleSource& source, const TrainConfig& conf
     const std::int64_t edge =
         std::max<std::int64_t>(1, std::min<std::int64_t>(10, (config.steps - first) / 2));
     if (done == edge) result.first_loss = meanOf(recent.end() - std::ptrdiff_t(edge), recent.end());
+    result.loss_steps = std::min<std::int64_t>(edge, std::int64_t(recent.size()));
     result.last_loss = meanOf(
         recent.end() - std::ptrdiff_t(std::min<std::int64_t>(edge, std::int64_t(recent.size()))),
         recent.end());
@@ -821,6 +822,10 @@ TrainResult train(Detector& model, SampleSource& source, const TrainConfig& conf
     }
     if (config.checkpoint_every > 0 && step % config.checkpoint_every == 0 && step < config.steps)
       save_checkpoint(step);
+    if (config.stop != nullptr && config.stop->load() && step < config.steps) {
+      result.interrupted = true;
+      break;
+    }
   }
   if (step > first) save_checkpoint(step);  // (a resumed run already at its end changes nothing)
   net->eval();

@@ -11,6 +11,7 @@
 // leaky ReLU (0.1) everywhere except the heads' 1x1 output convs (linear, with bias; objectness
 // bias initialised at logit(0.01)).
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <filesystem>
@@ -137,6 +138,10 @@ struct TrainConfig {
   /// with a fresh optimiser at step 0; ignored when a checkpoint is resumed. Empty: initial
   /// weights from the seed.
   std::filesystem::path init;
+  /// When set and it turns true (a signal handler's flag), the training stops after the step in
+  /// progress, writes its checkpoint there and returns with `interrupted`: a --resume goes on
+  /// from it as if nothing had happened.
+  const std::atomic<bool>* stop = nullptr;
 };
 
 struct LossTerms {
@@ -153,7 +158,9 @@ struct TrainResult {
   std::int64_t steps = 0;       ///< steps done in total (resumed ones included)
   std::int64_t first_step = 0;  ///< where this run started (0, or a resumed checkpoint's step)
   double wall_s = 0;
-  LossTerms first_loss, last_loss;  ///< means over the first and last 10 steps of this run
+  LossTerms first_loss, last_loss;  ///< means over the first and last `loss_steps` of this run
+  std::int64_t loss_steps = 0;      ///< steps in each of those means (10, fewer in a short run)
+  bool interrupted = false;         ///< stopped by `TrainConfig::stop` before `config.steps`
 };
 
 /// Trains `model` on `source` (whose spec must match the model's input). Deterministic given the
