@@ -93,6 +93,10 @@ void runDetect(const DetectArgs& a) {
   detect::Detector model = loadModel(a.model, a.backend, a.threads, a.flip_average);
   const DetectInput cam = openDetectInput(a);
   io::EventReader& reader = *cam.reader;
+  if (a.crop > std::min(cam.width_px, cam.height_px))
+    throw UsageError(
+        fmt::format("--crop {} is larger than camera {}'s {}x{} sensor (0 runs the full frame)",
+                    a.crop, cam.camera, cam.width_px, cam.height_px));
   detect::StreamOptions so;
   so.period_us = a.period_us;
   so.crop_px = a.crop;
@@ -137,6 +141,10 @@ void runDetect(const DetectArgs& a) {
       {"windows", windows},
       {"full_frame_windows", full},
       {"period_us", a.period_us},
+      {"crop_px", a.crop > 0 ? nlohmann::json(a.crop) : nlohmann::json(nullptr)},
+      {"start_s", a.start_s >= 0 ? nlohmann::json(a.start_s) : nlohmann::json(nullptr)},
+      {"duration_s", a.duration_s >= 0 ? nlohmann::json(a.duration_s) : nlohmann::json(nullptr)},
+      {"threads", a.threads},
       {"threshold", a.threshold},
       {"inference_ms_per_window",
        jsonIf(windows > 0, 1e3 * infer_s / double(std::max<std::size_t>(windows, 1)))}};

@@ -292,6 +292,16 @@ void runTrain(const TrainArgs& a, const CLI::App& cmd) {
       throw UsageError(fmt::format("--width {:g}: {} {} is a network of width {:g}", a.width,
                                    base_file == a.init ? "--init" : "the checkpoint", base_file,
                                    base.config().width));
+    // Before the data are read: a model of the other representation cannot go on.
+    const int channels = a.sim_crops > 0 ? 1 : 2;
+    if (base.config().in_channels != channels)
+      throw UsageError(fmt::format("{} {} is a model of {} input channel{}; {} needs {}",
+                                   base_file == a.init ? "--init" : "the checkpoint", base_file,
+                                   base.config().in_channels,
+                                   base.config().in_channels == 1 ? "" : "s",
+                                   a.sim_crops > 0 ? "--sim-crops (the real crops' representation)"
+                                                   : "training on recordings",
+                                   channels));
     mc.width = base.config().width;
     mc.heads = base.config().heads;
   }

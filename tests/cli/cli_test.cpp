@@ -337,6 +337,9 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
         "--overwrite would replace it");
   fails({"train", "--sim-crops", "10", "--crop", "96", "--out", (dir_ / "m.pt").string()},
         "--crop is for recordings");
+  fails({"train", "--sim-crops", "10", "--init", (kModels / "ball_w025.pt").string(), "--out",
+         (dir_ / "m.pt").string()},
+        "is a model of 2 input channels; --sim-crops");
   fails({"train", "--sim-crops", "10", "--negatives", "0.3", "--out", (dir_ / "m.pt").string()},
         "--negatives is for recordings");
   fails({"train", (dir_ / "s").string(), "--physics",
@@ -1242,6 +1245,15 @@ TEST_F(Cli, DetectFindsTheSimulatedBallAndTrackTriangulatesIt) {
     EXPECT_LT(err_px[err_px.size() / 2], 1.5) << cam_name << ": median error against the truth";
   }
 
+  fails({"detect", rec.string(), "--model", (kModels / "ball_w025.pt").string(), "--camera",
+         "ev_a1", "--crop", "1024"},
+        "--crop 1024 is larger than camera ev_a1's 1280x720 sensor");
+  fails({"detect", rec.string(), "--model", (kModels / "ball_w025.pt").string(), "--camera",
+         "ev_a1", "--start", "500", "--quiet"},
+        "the events run from 0.");
+  fails({"detect", rec.parent_path().string(), "--model", (kModels / "ball_w025.pt").string(),
+         "--camera", "ev_a1"},
+        "give one of them");
   const json tr = json::parse(ok(track));
   ASSERT_GE(tr["track"].size(), 20u);
   std::size_t measured = 0;

@@ -59,6 +59,27 @@ class RecordingTest : public ::testing::Test {
   fs::path dir_ = tmp_.path();
 };
 
+// A folder of recordings given where one recording is read: the error says what it holds.
+TEST_F(RecordingTest, AFolderOfRecordingsIsNamedAsSuch) {
+  const auto message = [](const fs::path& dir) {
+    try {
+      readRecordingInfo(dir);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message(dir_).find("is not a recording (no recording.yaml)"), std::string::npos);
+  for (const char* name : {"rally_00001", "rally_00000"}) {
+    fs::create_directories(dir_ / name);
+    std::ofstream(dir_ / name / "recording.yaml") << "{}\n";
+  }
+  const std::string two = message(dir_);
+  EXPECT_NE(two.find("a folder of 2 recordings (" + (dir_ / "rally_00000").string() + ", ...)"),
+            std::string::npos)
+      << two;
+}
+
 TEST_F(RecordingTest, WritesAReadableRecordingWithTruth) {
   const auto summary = writeRecording(smallConfig(), dir_ / "rally_00000");
   ASSERT_EQ(summary.cameras.size(), 1u);

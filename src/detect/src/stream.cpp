@@ -35,6 +35,7 @@ void StreamDetector::accept(std::span<const Event> events) {
   window_.accept(events);  // checks the time order
   if (!started_) {
     started_ = true;
+    first_event_us_ = events.front().t_us;
     // Window ends on one grid of the clock (multiples of the period plus the window), whatever
     // the start: cameras detected alike share their time stamps (rallies track groups by them).
     const TimeUs window = model_.config().input.window_us;
@@ -60,7 +61,12 @@ void StreamDetector::finish() {
   if (finished_) return;
   if (!started_) throw Error("detect: no events");
   const TimeUs t1 = limit_ >= 0 ? std::min(last_event_us_, limit_) : last_event_us_;
-  if (res_.windows == 0 && t1 < t0_) throw Error("detect: no window in the requested time range");
+  if (res_.windows == 0 && t1 < t0_) {
+    const auto sec = [](TimeUs t) { return std::to_string(double(t) * 1e-6); };
+    throw Error("detect: no window in the requested time range (the events run from " +
+                sec(first_event_us_) + " s to " + sec(last_event_us_) +
+                " s; the first window would end at " + sec(t0_) + " s)");
+  }
   runUpTo(last_event_us_);
   finished_ = true;
 }

@@ -501,10 +501,31 @@ bool validLabName(const std::string& name) {
   });
 }
 
+namespace {
+
+// The error for a folder without recording.yaml; a data-set folder (recordings one level down,
+// as `rallies simulate --out` writes them) is named as such, with one of its recordings.
+[[noreturn]] void notARecording(const fs::path& dir) {
+  std::error_code ec;
+  std::size_t inside = 0;
+  fs::path example;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    if (!fs::exists(e.path() / "recording.yaml")) continue;
+    ++inside;
+    if (example.empty() || e.path() < example) example = e.path();
+  }
+  if (inside > 0)
+    throw Error("'" + dir.string() + "' is not a recording but a folder of " +
+                std::to_string(inside) + (inside == 1 ? " recording" : " recordings") + " (" +
+                example.string() + (inside == 1 ? "" : ", ...") + "): give one of them");
+  throw Error("'" + dir.string() + "' is not a recording (no recording.yaml)");
+}
+
+}  // namespace
+
 RecordingInfo readRecordingInfo(const fs::path& dir, FrameFiles frame_policy) {
   const fs::path meta = dir / "recording.yaml";
-  if (!fs::exists(meta))
-    throw Error("'" + dir.string() + "' is not a recording (no recording.yaml)");
+  if (!fs::exists(meta)) notARecording(dir);
   const auto root = config::Node::loadFile(meta);
   RecordingInfo info;
   info.dir = dir;

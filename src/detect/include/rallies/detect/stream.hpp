@@ -76,7 +76,7 @@ class StreamDetector {
   StreamOptions o_;
   repr::EventWindow window_;
   bool started_ = false, finished_ = false;
-  TimeUs t0_ = 0, next_ = 0, limit_ = -1, last_event_us_ = 0;
+  TimeUs t0_ = 0, next_ = 0, limit_ = -1, first_event_us_ = 0, last_event_us_ = 0;
   Detection last_;
   bool have_last_ = false;
   std::vector<float> input_;
