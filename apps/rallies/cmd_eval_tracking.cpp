@@ -110,7 +110,10 @@ void run(const TrackingArgs& a) {
                      {"seed", a.seed},
                      {"rate_hz", a.rate_hz},
                      {"mismatch", a.mismatch},
+                     {"pixel_noise_px", a.pixel_noise_px},
+                     {"velocity_noise_px_per_ms", a.velocity_noise_px_per_ms},
                      {"spin_prior_radps", a.spin_prior_radps},
+                     {"real", a.real.empty() ? nlohmann::json(nullptr) : nlohmann::json(a.real)},
                      {"wall_s", res.wall_s}};
     for (int s = 0; s < eval::kMeasurementSources; ++s) {
       for (std::size_t i = 0; i < res.init_ms.size(); ++i)
@@ -212,17 +215,24 @@ void run(const TrackingArgs& a) {
     }
     return;
   }
-  std::cout << fmt::format("{} segments with a table bounce (computed in {:.1f} s)\n\n",
-                           res.segments, res.wall_s);
-  Table t({"measurements", "init (ms)", "horizon (ms)", "bounce error, Delta T", "failed"});
+  std::cout << fmt::format(
+      "{} segments with a table bounce (computed in {:.1f} s); errors as mean +- std over the "
+      "segments; failed: segments without a prediction (too few measurements, no bounce "
+      "predicted)\n\n",
+      res.segments, res.wall_s);
+  Table t({"measurements", "init (ms)", "horizon (ms)", "bounce error, Delta T", "RMSE (cm)",
+           "failed"});
   for (int s = 0; s < eval::kMeasurementSources; ++s)
     for (std::size_t i = 0; i < res.init_ms.size(); ++i)
       for (std::size_t h = 0; h < res.horizons_ms.size(); ++h) {
         const auto& b = res.table[std::size_t(s)][i][h];
         t.row({eval::toString(sources[s]), fmt::format("{:.0f}", res.init_ms[i]),
-               fmt::format("{:.0f}", res.horizons_ms[h]), cell(b), std::to_string(b.failed)});
+               fmt::format("{:.0f}", res.horizons_ms[h]), cell(b),
+               b.n ? fmt::format("{:.1f}", b.rmse_cm) : "-", std::to_string(b.failed)});
       }
   std::cout << t.str() << "\n";
+  std::cout << "update rate (10 ms initialisation, 100 ms ahead; its own noise draws, so its 400 "
+               "Hz row differs from the table's 10 ms / 100 ms cell by them)\n";
   Table r({"rate (Hz)", "position + velocity", "position only"});
   for (const auto& p : res.rates)
     r.row({fmt::format("{:.0f}", p.rate_hz), cell(p.position_velocity), cell(p.position)});
