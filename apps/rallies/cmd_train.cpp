@@ -521,8 +521,8 @@ void runTrain(const TrainArgs& a, const CLI::App& cmd) {
       bar = std::make_unique<Progress>("train", double(p.steps - first), !a.quiet && !a.json);
     }
     bar->update(double(p.step - first),
-                fmt::format("step {} of {}, loss over the last 50 steps {:.3f} (obj {:.3f} pos "
-                            "{:.3f} r {:.3f} v {:.3f})",
+                fmt::format("step {}/{} loss {:.3f} (obj {:.3f} pos {:.3f} r {:.3f} v {:.3f}; "
+                            "mean over up to 50 steps)",
                             p.step, p.steps, p.loss.total, p.loss.objectness, p.loss.position,
                             p.loss.radius, p.loss.velocity));
   });

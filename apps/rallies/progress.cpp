@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstring>
 
 namespace rallies::cli {
 
@@ -24,11 +25,14 @@ void Progress::update(double done) {
   const double f = std::clamp(done / total_, 0.0, 1.0);
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  const double eta = f > 1e-6 ? elapsed * (1.0 - f) / f : 0.0;
+  // No estimate before a second of work or any progress: it would read 0 s.
+  const bool estimated = f > 1e-6 && (elapsed >= 1.0 || f >= 1.0);
+  char eta[32] = "       -";
+  if (estimated) std::snprintf(eta, sizeof eta, "%6.1f s", elapsed * (1.0 - f) / f);
   if (tty_) {
     const int width = 30;
     const int filled = int(f * width);
-    std::fprintf(stderr, "\r%s [%s%s] %5.1f%%  %6.1f s elapsed, ETA %6.1f s %s", label_.c_str(),
+    std::fprintf(stderr, "\r%s [%s%s] %5.1f%%  %6.1f s elapsed, ETA %s %s", label_.c_str(),
                  std::string(std::size_t(filled), '#').c_str(),
                  std::string(std::size_t(width - filled), '.').c_str(), 100.0 * f, elapsed, eta,
                  note_.c_str());
@@ -37,8 +41,8 @@ void Progress::update(double done) {
     const int decile = int(f * 10.0);
     if (decile != last_decile_) {
       last_decile_ = decile;
-      std::fprintf(stderr, "%s: %3d%%  %.1f s elapsed, ETA %.1f s %s\n", label_.c_str(),
-                   decile * 10, elapsed, eta, note_.c_str());
+      std::fprintf(stderr, "%s: %3d%%  %.1f s elapsed, ETA %s %s\n", label_.c_str(), decile * 10,
+                   elapsed, estimated ? eta + std::strspn(eta, " ") : "-", note_.c_str());
     }
   }
 }
