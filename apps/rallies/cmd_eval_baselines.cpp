@@ -37,7 +37,7 @@ std::string iouText(const eval::MethodResult& m) {
 }
 
 struct BaselinesArgs {
-  std::string backend = "libtorch";
+  std::string backend = "opencv";
   std::vector<std::string> recordings;
   std::string model;
   std::vector<std::string> methods;

@@ -23,7 +23,7 @@ namespace {
 
 struct EvalDetArgs {
   bool flip_average = false;
-  std::string backend = "libtorch";
+  std::string backend = "opencv";
   std::vector<std::string> recordings;
   std::string model;
   bool full_frame = false;
@@ -504,7 +504,7 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given, b
 
 struct DetTrackArgs {
   bool flip_average = false;
-  std::string backend = "libtorch";
+  std::string backend = "opencv";
   std::vector<std::string> recordings;
   std::string model;
   std::string placement = "truth";

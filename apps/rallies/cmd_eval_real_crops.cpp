@@ -20,7 +20,7 @@ namespace {
 
 struct RealCropsArgs {
   bool flip_average = false;
-  std::string backend = "libtorch";
+  std::string backend = "opencv";
   std::string crops;
   std::string per_crop;
   std::string png;

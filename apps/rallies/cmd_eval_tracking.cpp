@@ -253,7 +253,7 @@ void run(const TrackingArgs& a) {
 }
 
 struct DetectorBouncesArgs {
-  std::string backend = "libtorch";
+  std::string backend = "opencv";
   std::vector<std::string> recordings;
   std::string model;
   std::string placement = "truth";
