@@ -1540,10 +1540,10 @@ TEST_F(Cli, EvaluationsRunOnEitherBackendWithTheSameScores) {
   EXPECT_EQ(binned, a["visible"].get<int>());
   EXPECT_EQ(binned_detected, a["detected"].get<int>());
   // --by-camera: the same bins per camera name, summing to them.
-  const json per =
-      json::parse(ok({"eval", "detector", rec.string(), "--model",
-                      (kModels / "ball_w025.pt").string(), "--threads", "1", "--json", "--quiet",
-                      "--by-camera", "--by-ball-events", "--by-direction"}));
+  const json per = json::parse(
+      ok({"eval", "detector", rec.string(), "--model", (kModels / "ball_w025.pt").string(),
+          "--threads", "1", "--json", "--quiet", "--by-camera", "--by-ball-events",
+          "--by-direction", "--backend", "libtorch"}));
   const json& cams = per["labs"][0]["by_camera"];
   ASSERT_EQ(cams.size(), 1U);
   EXPECT_EQ(cams[0]["camera"], "ev_a1");
