@@ -82,16 +82,35 @@ TEST(Model, ShortTrainingReducesTheLoss) {
   EXPECT_LT(r.last_loss.objectness, r.first_loss.objectness);
 }
 
-TEST(Model, TrainingIsDeterministicAndResumes) {
-  const test_support::TempDir tmp("detect_model");
-  const fs::path& dir = tmp.path();
+// Six steps of a tiny training, checkpointed at `checkpoint` every `every` steps.
+TrainConfig sixSteps(const fs::path& checkpoint, std::int64_t every) {
   TrainConfig tc;
   tc.steps = 6;
   tc.batch = 4;
   tc.accumulation = 2;
   tc.threads = 1;
-  tc.checkpoint_every = 3;
-  tc.checkpoint = dir / "a.pt";
+  tc.checkpoint_every = every;
+  tc.checkpoint = checkpoint;
+  return tc;
+}
+
+// The two networks answer a 32 x 32 input alike, head by head.
+void expectSameAnswers(Detector& a, Detector& b) {
+  std::vector<float> x(2 * 32 * 32, 0.0F);
+  x[5 * 32 + 9] = 1.0F;
+  x[1024 + 20 * 32 + 13] = 0.7F;
+  const auto oa = a.forward(x, 1, 32, 32);
+  const auto ob = b.forward(x, 1, 32, 32);
+  for (int h = 0; h < kHeads; ++h) {
+    ASSERT_EQ(oa[h].size(), ob[h].size());
+    for (std::size_t i = 0; i < oa[h].size(); ++i) ASSERT_NEAR(oa[h][i], ob[h][i], 1e-5);
+  }
+}
+
+TEST(Model, TrainingIsDeterministicAndResumes) {
+  const test_support::TempDir tmp("detect_model");
+  const fs::path& dir = tmp.path();
+  TrainConfig tc = sixSteps(dir / "a.pt", 3);
   Detector a(tinyConfig(), 7);
   RingSource sa(a.config().input);
   const TrainResult ra = train(a, sa, tc);
@@ -110,15 +129,7 @@ TEST(Model, TrainingIsDeterministicAndResumes) {
   const TrainResult rb = train(b2, sb2, rest);
   EXPECT_EQ(rb.first_step, 3);
   EXPECT_EQ(rb.steps, 6);
-  std::vector<float> x(2 * 32 * 32, 0.0F);
-  x[5 * 32 + 9] = 1.0F;
-  x[1024 + 20 * 32 + 13] = 0.7F;
-  const auto oa = a.forward(x, 1, 32, 32);
-  const auto ob = b2.forward(x, 1, 32, 32);
-  for (int h = 0; h < kHeads; ++h) {
-    ASSERT_EQ(oa[h].size(), ob[h].size());
-    for (std::size_t i = 0; i < oa[h].size(); ++i) ASSERT_NEAR(oa[h][i], ob[h][i], 1e-5);
-  }
+  expectSameAnswers(a, b2);
   EXPECT_GT(ra.wall_s, 0);
   // The optimiser state beside a checkpoint is no model, and is named as what it may be.
   try {
@@ -178,13 +189,7 @@ TEST(Model, TrainingIsDeterministicAndResumes) {
 TEST(Model, AStoppedTrainingResumesToTheSameWeights) {
   const test_support::TempDir tmp("detect_model_stop");
   const fs::path& dir = tmp.path();
-  TrainConfig tc;
-  tc.steps = 6;
-  tc.batch = 4;
-  tc.accumulation = 2;
-  tc.threads = 1;
-  tc.checkpoint_every = 0;  // only the stop's and the end's checkpoints
-  tc.checkpoint = dir / "a.pt";
+  const TrainConfig tc = sixSteps(dir / "a.pt", 0);  // only the stop's and the end's checkpoints
   Detector a(tinyConfig(), 7);
   RingSource sa(a.config().input);
   train(a, sa, tc);
@@ -209,13 +214,7 @@ TEST(Model, AStoppedTrainingResumesToTheSameWeights) {
   const TrainResult rr = train(b2, sb2, rest);
   EXPECT_FALSE(rr.interrupted);
   EXPECT_EQ(rr.first_step, 2);
-  std::vector<float> x(2 * 32 * 32, 0.0F);
-  x[7 * 32 + 11] = 1.0F;
-  x[1024 + 18 * 32 + 12] = 0.6F;
-  const auto oa = a.forward(x, 1, 32, 32);
-  const auto ob = b2.forward(x, 1, 32, 32);
-  for (int h = 0; h < kHeads; ++h)
-    for (std::size_t i = 0; i < oa[h].size(); ++i) ASSERT_NEAR(oa[h][i], ob[h][i], 1e-5);
+  expectSameAnswers(a, b2);
 }
 
 // Fine-tuning starts from the given model's weights: the same answers before any step, a lower
