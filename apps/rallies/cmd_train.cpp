@@ -570,8 +570,8 @@ void runTrain(const TrainArgs& a, const CLI::App& cmd) {
   if (res.interrupted)
     throw Error(fmt::format(
         "training interrupted at step {} of {}: {} holds that step's checkpoint (its report "
-        "says so); the same command with --resume continues it",
-        res.steps, a.steps, a.out));
+        "says so); the same command with --resume{} continues it",
+        res.steps, a.steps, a.out, a.overwrite ? " instead of --overwrite" : ""));
   if (a.json) {
     emitJson(j);
     return;
