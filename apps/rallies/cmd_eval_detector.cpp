@@ -126,6 +126,7 @@ std::string alongText(const eval::SpeedBin& b) {
 }
 
 void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given, bool seed_given) {
+  prepareOutputFile(a.windows_csv, "--windows");
   // The command line first: the crop's and the period's multiples, options of the other mode.
   if (a.crop % 16 != 0)
     throw UsageError(

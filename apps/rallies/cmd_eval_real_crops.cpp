@@ -75,6 +75,7 @@ void writeRealCropsFigure(const RealCropsArgs& a, const std::vector<io::EventCro
 
 void runRealCrops(const RealCropsArgs& a) {
   prepareOutputFile(a.png, "--png");
+  prepareOutputFile(a.per_crop, "--per-crop");
   detect::Detector model = loadRealCropsModel(a.model, a.backend, a.threads, a.flip_average);
   const auto crops = io::readEventCrops(a.crops);
   const auto r = eval::evaluateRealCrops(model, crops, a.threshold);
@@ -181,8 +182,9 @@ void runRealCrops(const RealCropsArgs& a) {
          pairIf(r.centroid_bias.median_offset_px.x(), r.centroid_bias.median_offset_px.y(),
                 with_events),
          pairIf(r.centroid_bias.median_along_px, r.centroid_bias.median_across_px, with_events)});
-  std::cout << fmt::format("{} real crops; target: median <= 1.5 px; offsets: answer minus label\n",
-                           r.crops)
+  std::cout << fmt::format(
+                   "{} crops of {}; target: median <= 1.5 px; offsets: answer minus label\n",
+                   r.crops, cropSetName(a.crops))
             << t.str();
   if (!a.by_recording) return;
   Table rt({"first crop", "crops", "step per label (px)", "model error (px)", "model offset x, y",

@@ -277,6 +277,7 @@ void runTrain(const TrainArgs& a, const CLI::App& cmd) {
       report_file(a.out + ".json");
   if (a.resume && a.overwrite)
     throw UsageError("--resume continues the model at --out; --overwrite would replace it");
+  prepareOutputFile(a.out, "--out");  // its folder, for the report written at the first step
   // Nothing of someone's is replaced unasked: a model, or anything else, at --out.
   if (!a.resume && fs::exists(out) && !a.overwrite)
     throw UsageError("--out " + a.out +
@@ -498,7 +499,9 @@ void runTrain(const TrainArgs& a, const CLI::App& cmd) {
                    {"model", a.out},
                    {"status", "training"},
                    {"options", options},
-                   {"changed_on_resume", changed}};
+                   {"changed_on_resume", changed},
+                   {"width", mc.width},
+                   {"parameters", detect::parameterCount(mc)}};
   detect::Detector model(mc, a.seed);
   // The bar counts this run's steps (a resumed run starts at its checkpoint's step).
   std::unique_ptr<Progress> bar;
@@ -527,7 +530,7 @@ void runTrain(const TrainArgs& a, const CLI::App& cmd) {
                             p.loss.radius, p.loss.velocity));
   });
   handlers.reset();
-  if (bar) bar->finish();
+  if (bar) res.interrupted ? bar->stop() : bar->finish();
   if (res.steps == res.first_step) {
     // A resumed training already at its end: the model and its report stay as they are (the
     // report of the run that finished it).

@@ -53,4 +53,8 @@ void Progress::finish() {
   if (tty_) std::fprintf(stderr, "\n");
 }
 
+void Progress::stop() {
+  if (enabled_ && tty_) std::fprintf(stderr, "\n");
+}
+
 }  // namespace rallies::cli

@@ -15,6 +15,8 @@ class Progress {
   void update(double done, const std::string& note);
   /// Completes the bar and ends the line.
   void finish();
+  /// Ends the line where the bar stands (work stopped before its end).
+  void stop();
 
  private:
   std::string label_;

@@ -507,7 +507,7 @@ TEST_F(Cli, TrainReplacesNothingUnaskedAndResumesAFineTuneAsOneRun) {
     a.insert(a.end(), extra.begin(), extra.end());
     return a;
   };
-  const std::string base = (dir_ / "base.pt").string();
+  const std::string base = (dir_ / "new_folder" / "base.pt").string();  // its folder is made
   ok(with({"--steps", "6", "--width", "0.5", "--out", base}));
   fails(with({"--steps", "6", "--out", base}), "exists: --resume continues its training");
   ok(with({"--steps", "6", "--width", "0.5", "--out", base, "--overwrite"}));
