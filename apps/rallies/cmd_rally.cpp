@@ -115,7 +115,10 @@ void runRally(const RallyArgs& a) {
   for (const auto& r : rallies) {
     std::printf("\nrally %zu: server %s, %zu shot%s, %.2f s, ends: %s\n", r.index,
                 sim::toString(r.server), r.shots.size(), r.shots.size() == 1 ? "" : "s",
-                r.duration_s(), sim::toString(r.end));
+                r.duration_s(),
+                r.end == sim::RallyEnd::MaxShots
+                    ? "max_shots (the preset's shot limit; the last shot was not returned)"
+                    : sim::toString(r.end));
     Table t({"t (s)", "hitter", "kind", "speed (m/s)", "spin (rps)", "spin kind", "aim (m)",
              "landing (m)", "outcome"});
     for (const auto& s : r.shots) {
