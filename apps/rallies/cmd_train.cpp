@@ -92,8 +92,14 @@ void runModelInfo(const std::vector<fs::path>& models, bool as_json) {
         for (const char* key :
              {"command", "status", "steps", "seed", "wall_s", "threads", "averaged"})
           brief[key] = r.contains(key) ? r[key] : nlohmann::json(nullptr);
-        const bool named = r.contains("model") && r["model"].is_string() &&
-                           fs::path(r["model"].get<std::string>()).filename() == file.filename();
+        // A report with the weights' fingerprint is of this model when they agree, whatever
+        // its name; an older one (without) when it names the file.
+        const bool fingerprinted = r.contains("weights_id") && r["weights_id"].is_string();
+        const bool named =
+            fingerprinted
+                ? r["weights_id"].get<std::string>() == fmt::format("{:016x}", check.content_id)
+                : r.contains("model") && r["model"].is_string() &&
+                      fs::path(r["model"].get<std::string>()).filename() == file.filename();
         const bool sized =
             r.contains("parameters") && r["parameters"].is_number_integer() &&
             r["parameters"].get<std::int64_t>() == std::int64_t(detect::parameterCount(c));
@@ -145,6 +151,12 @@ void runModelInfo(const std::vector<fs::path>& models, bool as_json) {
   if (bad > 0)
     throw Error(fmt::format("{} of the {} files {} not a readable model", bad, models.size(),
                             bad == 1 ? "is" : "are"));
+}
+
+// The fingerprint of a model file's contents (io::ZipCheck::content_id), as its report holds it:
+// a copy under another name keeps it.
+std::string weightsId(const fs::path& model) {
+  return fmt::format("{:016x}", io::checkZipArchive(model).content_id);
 }
 
 std::string commandLine(int argc, const char* const* argv) {
@@ -568,7 +580,8 @@ void runTrain(const TrainArgs& a, const CLI::App& cmd) {
        {"wall_s", res.wall_s},
        {"loss_steps", res.loss_steps},
        {"first_loss", lossJson(res.first_loss)},
-       {"last_loss", lossJson(res.last_loss)}};
+       {"last_loss", lossJson(res.last_loss)},
+       {"weights_id", weightsId(out)}};
   emitJson(j, report_file.string());
   if (res.interrupted)
     throw Error(fmt::format(
@@ -729,7 +742,8 @@ void addTrainCommands(CLI::App& app, int argc, const char* const* argv) {
     nlohmann::json r{{"command", command},
                      {"model", aa->out.string()},
                      {"parameters", detect::parameterCount(m.config())},
-                     {"averaged", nlohmann::json::array()}};
+                     {"averaged", nlohmann::json::array()},
+                     {"weights_id", weightsId(aa->out)}};
     for (const auto& f : aa->models) r["averaged"].push_back(f.string());
     emitJson(r, aa->out.string() + ".json");
     std::cerr << fmt::format("model average: {} model{} -> {} (report {}.json)\n",

@@ -529,6 +529,18 @@ TEST_F(Cli, TrainReplacesNothingUnaskedAndResumesAFineTuneAsOneRun) {
   ok(with({"--init", base, "--steps", "8", "--seed", "3", "--out", two, "--resume"}));
   EXPECT_TRUE(slurp(one) == slurp(two)) << "the resumed fine-tune's weights differ";
   EXPECT_EQ(json::parse(slurp(two + ".json"))["init"], base);
+  // A report knows its model by the weights' fingerprint: a renamed copy keeps it; a model of
+  // the same network with other weights does not get it.
+  fs::copy_file(one, dir_ / "f_copy.pt");
+  fs::copy_file(one + ".json", dir_ / "f_copy.pt.json");
+  EXPECT_TRUE(json::parse(ok(
+      {"model", "info", (dir_ / "f_copy.pt").string(), "--json"}))[0]["report"]["of_this_model"]
+                  .get<bool>());
+  fs::copy_file(base, dir_ / "b_copy.pt");
+  fs::copy_file(one + ".json", dir_ / "b_copy.pt.json");
+  EXPECT_FALSE(json::parse(ok(
+      {"model", "info", (dir_ / "b_copy.pt").string(), "--json"}))[0]["report"]["of_this_model"]
+                   .get<bool>());
 }
 
 // eval real-crops --by-recording splits a crop set at its labels on the crop centre.
@@ -1194,6 +1206,19 @@ TEST_F(Cli, ModelInfoDescribesAndChecksModels) {
     const json info = json::parse(ok({"model", "info", avg.string(), "--json"}));
     EXPECT_TRUE(info[0]["report"]["of_this_model"].get<bool>());
     EXPECT_EQ(info[0]["report"]["averaged"].size(), 1u);
+    // Its report names the weights' fingerprint: a copy under another name keeps its report,
+    // and another model beside that report does not get it.
+    const fs::path renamed = dir_ / "renamed.pt";
+    fs::copy_file(avg, renamed);
+    fs::copy_file(avg.string() + ".json", renamed.string() + ".json");
+    EXPECT_TRUE(
+        json::parse(ok({"model", "info", renamed.string(), "--json"}))[0]["report"]["of_this_model"]
+            .get<bool>());
+    fs::copy_file(crops, dir_ / "other.pt");
+    fs::copy_file(avg.string() + ".json", dir_ / "other.pt.json");
+    EXPECT_FALSE(json::parse(ok(
+        {"model", "info", (dir_ / "other.pt").string(), "--json"}))[0]["report"]["of_this_model"]
+                     .get<bool>());
     const fs::path copy = dir_ / "copy.pt";
     fs::copy_file(ball, copy);
     std::ofstream(copy.string() + ".json") << slurp(crops.string() + ".json");

@@ -143,6 +143,21 @@ TEST_F(ZipArchives, WellFormedArchivesPass) {
   }
 }
 
+// The contents' fingerprint: the same under another top folder (a model saved under another
+// name) and in another entry order; another entry's data change it.
+TEST_F(ZipArchives, TheFingerprintIsOfTheContentsNotTheName) {
+  const ZipCheck a = checkZipArchive(writeFile("a.zip", zipOf(sampleEntries(), false)));
+  auto renamed = sampleEntries();
+  for (auto& e : renamed) e.name = "other_name" + e.name.substr(1);
+  std::swap(renamed[0], renamed[2]);
+  const ZipCheck b = checkZipArchive(writeFile("b.zip", zipOf(renamed, true)));
+  EXPECT_EQ(a.content_id, b.content_id);
+  auto changed = sampleEntries();
+  changed[0].data[17] = char(changed[0].data[17] ^ 1);
+  const ZipCheck c = checkZipArchive(writeFile("c.zip", zipOf(changed, false)));
+  EXPECT_NE(a.content_id, c.content_id);
+}
+
 TEST_F(ZipArchives, AFlippedDataByteNamesTheEntry) {
   const std::string good = zipOf(sampleEntries(), true);
   // The stored entry's data starts after its 30-byte header, 8-byte name and 3-byte extra.

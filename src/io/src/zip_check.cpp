@@ -10,6 +10,7 @@
 #include <fstream>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
@@ -239,6 +240,23 @@ ZipCheck checkZipArchive(const std::filesystem::path& file) {
     ++out.entries;
     out.bytes += e.size;
   }
+  std::vector<std::pair<std::string, std::uint32_t>> named;
+  for (const Entry& e : entries) {
+    const std::size_t slash = e.name.find('/');
+    named.emplace_back(slash == std::string::npos ? e.name : e.name.substr(slash + 1), e.crc);
+  }
+  std::sort(named.begin(), named.end());
+  std::uint64_t h = 0xcbf29ce484222325ULL;  // FNV-1a, 64 bit
+  const auto mix = [&h](unsigned char c) {
+    h ^= c;
+    h *= 0x100000001b3ULL;
+  };
+  for (const auto& [name, crc] : named) {
+    for (const char c : name) mix(static_cast<unsigned char>(c));
+    mix(0);
+    for (int k = 0; k < 4; ++k) mix(static_cast<unsigned char>(crc >> (8 * k)));
+  }
+  out.content_id = h;
   return out;
 }
 

@@ -10,6 +10,10 @@ namespace rallies::io {
 struct ZipCheck {
   std::uint64_t entries = 0;  ///< entries checked
   std::uint64_t bytes = 0;    ///< uncompressed bytes checked
+  /// A fingerprint of the contents: FNV-1a over every entry's name, without its first path
+  /// component, and CRC-32, in name order. A LibTorch archive names its top folder after its
+  /// file, so the same model saved under another name keeps its fingerprint.
+  std::uint64_t content_id = 0;
 };
 
 /// Checks every entry of the archive `file` (stored or deflated; ZIP64 records understood).
