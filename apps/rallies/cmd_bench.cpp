@@ -182,7 +182,7 @@ void addBenchCommand(CLI::App& app) {
   s->add_option("--jobs", a->jobs, "Threads for cases (b) and (c)")
       ->check(CLI::Range(1, 64))
       ->capture_default_str();
-  s->add_option("--seed", a->seed, "Rally seed")->transform(wholeNumber())->capture_default_str();
+  addWholeNumberOption(s, "--seed", a->seed, "Rally seed");
   s->add_option("--player-slow-step-us", a->player_slow_step_us,
                 "Render period of players while they barely move (1000: render every 1 ms)")
       ->check(CLI::Range(1000, 10000))

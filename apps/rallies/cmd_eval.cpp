@@ -409,9 +409,7 @@ void addEvalCommand(CLI::App& app) {
   svr->add_option("--samples", args->samples, "Simulated crops")
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
-  svr->add_option("--seed", args->seed, "Seed of the simulated crops")
-      ->transform(wholeNumber())
-      ->capture_default_str();
+  addWholeNumberOption(svr, "--seed", args->seed, "Seed of the simulated crops");
   svr->add_option("--speed-min", args->speed_min_mps,
                   fmt::format("Lowest horizontal ball speed (m/s; default {:g})", d.speed_min_mps))
       ->check(CLI::Range(0.0, 60.0));

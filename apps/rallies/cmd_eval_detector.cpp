@@ -604,15 +604,13 @@ void addEvalDetectorCommands(CLI::App& eval) {
   c->add_option("--period-us", a->period_us, "Window spacing (us, multiple of 1000)")
       ->check(CLI::Range(1000, 1000000))
       ->capture_default_str();
-  c->add_option("--max-windows", a->max_windows, "At most this many windows per camera (0: all)")
-      ->transform(wholeNumber())
-      ->capture_default_str();
+  addWholeNumberOption(c, "--max-windows", a->max_windows,
+                       "At most this many windows per camera (0: all)");
   addThresholdOption(c, a->threshold);
   addThreadsOption(c, a->threads);
   addBackendOption(c, a->backend);
   addFlipAverageOption(c, a->flip_average);
-  auto* seed_opt = c->add_option("--seed", a->seed, "Seed of the crop placement errors")
-                       ->transform(wholeNumber());
+  auto* seed_opt = addWholeNumberOption(c, "--seed", a->seed, "Seed of the crop placement errors");
   c->add_flag("--json", a->json, "Print JSON");
   c->add_flag("--md", a->md, "Print the markdown table of docs/results.md");
   c->add_flag("--by-camera", a->by_camera,

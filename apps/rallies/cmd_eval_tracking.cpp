@@ -437,9 +437,7 @@ void addEvalTrackingCommand(CLI::App& eval) {
   c->add_option("--preset", a->preset,
                 "Rally preset: elite, amateur, robot, launcher (a ball launcher) or a YAML file")
       ->capture_default_str();
-  c->add_option("--seed", a->seed, "Seed of the rallies and the measurement noise")
-      ->transform(wholeNumber())
-      ->capture_default_str();
+  addWholeNumberOption(c, "--seed", a->seed, "Seed of the rallies and the measurement noise");
   c->add_option("--segments", a->segments, "Segments with a table bounce")
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
@@ -502,8 +500,7 @@ void addEvalTrackingCommand(CLI::App& eval) {
         "--physics", d->physics,
         "Physics YAML the recordings were simulated with (default: the calibrated constants)")
       ->check(CLI::ExistingFile);
-  dc->add_option("--seed", d->seed, "Seed of the stand-in measurement noise")
-      ->transform(wholeNumber());
+  addWholeNumberOption(dc, "--seed", d->seed, "Seed of the stand-in measurement noise");
   addThreadsOption(dc, d->threads);
   addBackendOption(dc, d->backend);
   dc->add_flag("--json", d->json, "Print JSON");

@@ -152,12 +152,9 @@ void addRallyCommand(CLI::App& app) {
   cmd->add_option("--rallies", args->rallies, "Number of rallies")
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
-  cmd->add_option("--seed", args->seed, "Random seed (rally k depends only on seed and k)")
-      ->transform(wholeNumber())
-      ->capture_default_str();
-  cmd->add_option("--first", args->first, "Index of the first rally")
-      ->transform(wholeNumber())
-      ->capture_default_str();
+  addWholeNumberOption(cmd, "--seed", args->seed,
+                       "Random seed (rally k depends only on seed and k)");
+  addWholeNumberOption(cmd, "--first", args->first, "Index of the first rally");
   cmd->add_flag("--json", args->json, "Print the rallies and the summary as JSON");
   cmd->add_option("--png", args->png, "Write a picture of the first rally's trajectory")
       ->check(pngName());

@@ -193,12 +193,9 @@ void addSimulateCommand(CLI::App& app) {
   c->add_option("--rallies", a->rallies, "Number of rallies")
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
-  c->add_option("--first", a->first, "Index of the first rally (shards: disjoint ranges)")
-      ->transform(wholeNumber())
-      ->capture_default_str();
-  c->add_option("--seed", a->seed, "Data set seed")
-      ->transform(wholeNumber())
-      ->capture_default_str();
+  addWholeNumberOption(c, "--first", a->first,
+                       "Index of the first rally (shards: disjoint ranges)");
+  addWholeNumberOption(c, "--seed", a->seed, "Data set seed");
   c->add_option("--jobs", a->jobs, "Threads (the cameras of a recording share them)")
       ->check(CLI::Range(1, 64))
       ->capture_default_str();

@@ -632,9 +632,7 @@ void addTrainCommands(CLI::App& app, int argc, const char* const* argv) {
   tr->add_option("--lr", ta->lr, "AdamW learning rate")
       ->check(CLI::Range(1e-7, 1.0))
       ->capture_default_str();
-  tr->add_option("--seed", ta->seed, "Seed (weights, samples)")
-      ->transform(wholeNumber())
-      ->capture_default_str();
+  addWholeNumberOption(tr, "--seed", ta->seed, "Seed (weights, samples)");
   tr->add_option("--threads", ta->threads, "LibTorch threads")
       ->check(CLI::Range(1, 256))
       ->capture_default_str();

@@ -57,6 +57,14 @@ inline const CLI::Validator& wholeNumber() {
   return v;
 }
 
+/// A seed or an index: a whole number (wholeNumber, which also drops leading zeros) with its
+/// default shown.
+template <typename T>
+CLI::Option* addWholeNumberOption(CLI::App* command, const std::string& name, T& value,
+                                  const std::string& help) {
+  return command->add_option(name, value, help)->transform(wholeNumber())->capture_default_str();
+}
+
 /// A number >= 0 (or > 0 with `strict`), with a message that says so (CLI11's own names its
 /// range's upper end, the largest double, in 300 digits).
 inline CLI::Validator nonNegative(bool strict = false) {
