@@ -409,6 +409,15 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
     EXPECT_NE(md.find("--velocity-noise 0.74 --rate 200 --mismatch 0.1 --spin-prior 300 --md`"),
               std::string::npos)
         << md.substr(0, 400);
+    // The JSON names the noise it drew with; the text gives each cell's RMSE.
+    const json j = json::parse(ok({"eval", "tracking", "--segments", "2", "--pixel-noise", "0.9",
+                                   "--velocity-noise", "0.5", "--json", "--quiet"}));
+    EXPECT_EQ(j["pixel_noise_px"], 0.9);
+    EXPECT_EQ(j["velocity_noise_px_per_ms"], 0.5);
+    EXPECT_TRUE(j["real"].is_null());
+    const std::string text = ok({"eval", "tracking", "--segments", "2", "--quiet"});
+    EXPECT_NE(text.find("RMSE (cm)"), std::string::npos) << text.substr(0, 400);
+    EXPECT_NE(text.find("failed: segments without a prediction"), std::string::npos);
   }
   fails({"convert", bad_rig.string(), (dir_ / "o.h5").string(), "--evt21-byte-order", "big"},
         "--evt21-byte-order");
@@ -541,6 +550,55 @@ TEST_F(Cli, TrainReplacesNothingUnaskedAndResumesAFineTuneAsOneRun) {
   EXPECT_FALSE(json::parse(ok(
       {"model", "info", (dir_ / "b_copy.pt").string(), "--json"}))[0]["report"]["of_this_model"]
                    .get<bool>());
+}
+
+// Ctrl-C during a training: it stops after its step with a checkpoint, a report marked
+// interrupted (model info says so) and an error saying how to go on; --resume finishes it.
+TEST_F(Cli, AnInterruptedTrainingSavesACheckpointAndResumes) {
+  const std::string out = (dir_ / "m.pt").string();
+  const Args train{
+      "train", "--sim-crops",        "20", "--plain-ball", "--steps", "100000", "--threads",
+      "1",     "--checkpoint-every", "0",  "--out",        out};
+  std::string cmd = quoted(RALLIES_BIN);
+  for (const auto& a : train) {
+    cmd.push_back(' ');
+    cmd.append(quoted(a));
+  }
+  // SIGINT once the report says the training runs (its first step is done).
+  const fs::path err = dir_ / "train.err";
+  std::string script = cmd;
+  script.append(" 2> ").append(quoted(err.string()));
+  script.append(" & pid=$!; i=0; until grep -q '\"training\"' ").append(quoted(out + ".json"));
+  script.append(" 2> /dev/null; do i=$((i+1)); [ $i -gt 600 ] && break; sleep 0.1; done; ");
+  // A training that did not stop is killed after a minute (exit 137), not waited for.
+  script.append("kill -INT $pid; i=0; while kill -0 $pid 2> /dev/null; do i=$((i+1)); ");
+  script.append("[ $i -gt 600 ] && kill -KILL $pid; sleep 0.1; done; wait $pid; exit $?");
+  std::string shell = "sh -c ";
+  shell.append(test::quoted(script));
+  const int status = std::system(shell.c_str());
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 1) << slurp(err);
+  EXPECT_NE(slurp(err).find("training interrupted at step"), std::string::npos) << slurp(err);
+  EXPECT_NE(slurp(err).find("with --resume continues it"), std::string::npos);
+  const json report = json::parse(slurp(out + ".json"));
+  EXPECT_EQ(report["status"], "interrupted");
+  const int stopped_at = report["steps"].get<int>();
+  EXPECT_GT(stopped_at, 0);
+  EXPECT_LT(stopped_at, 100000);
+  EXPECT_TRUE(fs::exists(out + ".state"));
+  EXPECT_NE(ok({"model", "info", out}).find("(interrupted: --resume continues it)"),
+            std::string::npos);
+  // The same command resumed (here with ten steps more than it had done, to be short).
+  Args resume = train;
+  resume[5] = std::to_string(stopped_at + 10);
+  resume.emplace_back("--resume");
+  resume.emplace_back("--quiet");
+  const Result r = run(resume);
+  EXPECT_EQ(r.rc, 0) << r.err;
+  const json done = json::parse(slurp(out + ".json"));
+  EXPECT_EQ(done["status"], "finished");
+  EXPECT_EQ(done["first_step"], stopped_at);
+  EXPECT_EQ(done["steps"], stopped_at + 10);
 }
 
 // eval real-crops --by-recording splits a crop set at its labels on the crop centre.
@@ -1254,6 +1312,11 @@ TEST_F(Cli, DetectFindsTheSimulatedBallAndTrackTriangulatesIt) {
 
     const json det = json::parse(out);
     EXPECT_EQ(det["camera"], cam_name);
+    // What ran: full frames (no crop), from the start, to the end, on one thread.
+    EXPECT_TRUE(det["crop_px"].is_null());
+    EXPECT_TRUE(det["start_s"].is_null());
+    EXPECT_TRUE(det["duration_s"].is_null());
+    EXPECT_EQ(det["threads"], 1);
     const CameraModel& cam = rig.camera(cam_name);
     std::vector<double> err_px;
     for (const auto& d : det["detections"]) {
@@ -1326,6 +1389,7 @@ TEST_F(Cli, TrackScoresALaunchedBallAndPredictsItsBounceWithoutTruth) {
                             "1"});
     files.push_back(f.string());
   }
+  EXPECT_EQ(json::parse(slurp(files.front()))["crop_px"], 96);
   const auto truth = sim::readTruthContacts(r);
   ASSERT_FALSE(truth.empty());
   ASSERT_EQ(truth.front().type, physics::ContactType::Table);
