@@ -50,8 +50,8 @@ void runModelInfo(const std::vector<fs::path>& models, bool as_json) {
     io::ZipCheck check;
     std::optional<detect::Detector> d;
     try {
-      check = io::checkZipArchive(file);
-      d.emplace(file);
+      d.emplace(file);  // checks the archive's CRC-32s first
+      check = d->archiveCheck();
     } catch (const Error& e) {
       ++bad;
       out.push_back({{"model", file.string()}, {"error", e.what()}});

@@ -1245,7 +1245,8 @@ TEST_F(Cli, ModelInfoDescribesAndChecksModels) {
   bytes[bytes.size() / 2] = char(bytes[bytes.size() / 2] ^ 0x20);
   const fs::path bad = dir_ / "flipped.pt";
   std::ofstream(bad, std::ios::binary).write(bytes.data(), std::streamsize(bytes.size()));
-  fails({"model", "info", bad.string()}, "flipped.pt: damaged archive: entry 'ball_w025.pt/data/");
+  fails({"model", "info", bad.string()},
+        "flipped.pt: not a readable rallies model (damaged archive: entry 'ball_w025.pt/data/");
   {
     // Several files: each described, the damaged one named, and the command fails.
     const Result r = run({"model", "info", bad.string(), ball.string()});

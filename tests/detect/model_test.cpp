@@ -10,6 +10,7 @@
 
 #include "rallies/core/error.hpp"
 #include "rallies/detect/model.hpp"
+#include "rallies/io/zip_check.hpp"
 #include "rallies/test_support/temp_dir.hpp"
 
 namespace rallies::detect {
@@ -270,6 +271,12 @@ TEST(Model, SaveLoadRoundTripAndShapes) {
   Detector a(cfg, 3);
   a.save(file);
   Detector b(file);
+  // The loaded model keeps its archive's check: that of the file itself.
+  const io::ZipCheck direct = io::checkZipArchive(file);
+  EXPECT_GT(b.archiveCheck().entries, 10U);
+  EXPECT_EQ(b.archiveCheck().entries, direct.entries);
+  EXPECT_EQ(b.archiveCheck().content_id, direct.content_id);
+  EXPECT_EQ(a.archiveCheck().entries, 0U);  // fresh weights: no file
   EXPECT_EQ(b.config().heads.radii_px, cfg.heads.radii_px);
   EXPECT_EQ(b.config().input, cfg.input);
   std::vector<float> x(2 * 2 * 48 * 64);
@@ -386,6 +393,7 @@ TEST(Model, AverageIsTheMeanOfTheWeights) {
   // A model averaged with itself is itself.
   const std::vector<fs::path> aa{dir / "a.pt", dir / "a.pt"};  // (a + a) / 2 = a exactly
   EXPECT_EQ(exportedWeights(Detector::average(aa), dir / "waa"), wa);
+  EXPECT_EQ(Detector::average(aa).archiveCheck().content_id, 0U);  // not the first file's
   // Models of another network are refused, naming the file.
   ModelConfig wide = tinyConfig();
   wide.width *= 2;

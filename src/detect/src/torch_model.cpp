@@ -314,6 +314,7 @@ struct Detector::Impl {
   Backend backend = Backend::LibTorch;
   std::unique_ptr<internal::DarknetNet> darknet;
   bool flip_average = false;
+  io::ZipCheck archive;  ///< of the file it was loaded from
 };
 
 const char* toString(Backend backend) {
@@ -381,7 +382,7 @@ Detector::Detector(const fs::path& model_file) : impl_(std::make_unique<Impl>())
   if (!fs::exists(model_file)) throw Error(model_file.string() + ": model file not found");
   // LibTorch does not check the archive's CRC-32s: a damaged weight would load silently.
   try {
-    io::checkZipArchive(model_file);
+    impl_->archive = io::checkZipArchive(model_file);
   } catch (const Error& e) {
     throw Error(model_file.string() + ": not a readable rallies model (" +
                 withoutFilePrefix(e.what(), model_file) + ")");
@@ -420,6 +421,10 @@ const ModelConfig& Detector::config() const {
   return impl_->config;
 }
 
+const io::ZipCheck& Detector::archiveCheck() const {
+  return impl_->archive;
+}
+
 Detector Detector::average(std::span<const fs::path> model_files) {
   if (model_files.empty()) throw Error("model averaging needs at least one model");
   Detector out(model_files.front());
@@ -444,6 +449,7 @@ Detector Detector::average(std::span<const fs::path> model_files) {
   for (auto& p : sum_params) p.value().div_(n);
   for (auto& b : sum_buffers)
     if (b.value().is_floating_point()) b.value().div_(n);
+  out.impl_->archive = {};  // no file holds the average yet
   return out;
 }
 

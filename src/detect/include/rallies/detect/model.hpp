@@ -23,6 +23,7 @@
 
 #include "rallies/detect/heads.hpp"
 #include "rallies/detect/samples.hpp"
+#include "rallies/io/zip_check.hpp"
 
 namespace rallies::detect {
 
@@ -55,6 +56,9 @@ class Detector {
   Detector& operator=(Detector&&) noexcept;
 
   [[nodiscard]] const ModelConfig& config() const;
+  /// The archive check of the file it was loaded from (entries, fingerprint); all zero for a
+  /// model with fresh weights or an average.
+  [[nodiscard]] const io::ZipCheck& archiveCheck() const;
   void save(const std::filesystem::path& model_file) const;
 
   /// The mean of several models' weights and batch-norm statistics (weight averaging, as in
