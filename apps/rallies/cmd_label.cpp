@@ -1,6 +1,7 @@
 // rallies label: frame cameras -> 1 kHz event-camera labels, and --check against the truth.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <iostream>
@@ -10,6 +11,7 @@
 #include "output.hpp"
 #include "progress.hpp"
 #include "rallies/core/error.hpp"
+#include "rallies/io/hdf5_tables.hpp"
 #include "rallies/label/check.hpp"
 #include "rallies/label/labeller.hpp"
 
@@ -102,7 +104,12 @@ std::string share(std::size_t n, std::size_t d) {
   return d ? fmt::format("{:.2f} %", 100.0 * double(n) / double(d)) : std::string("-");
 }
 
-std::vector<Target> targets(const label::LabelCheck& c) {
+// The label rate as the check's rows name it: "1 kHz" by default.
+std::string rateName(TimeUs period_us) {
+  return period_us == 1000 ? std::string("1 kHz") : fmt::format("{:g} Hz", 1e6 / double(period_us));
+}
+
+std::vector<Target> targets(const label::LabelCheck& c, const std::string& rate) {
   const auto& d = c.detection.back();
   std::vector<Target> t;
   const auto when = [](bool measured, bool ok) {
@@ -124,10 +131,10 @@ std::vector<Target> targets(const label::LabelCheck& c) {
                mean(c.fit_rms_mm,
                     fmt::format("{:.2f} mm ({:.2f} mm)", c.fit_rms_pooled_mm, c.fit_rms_mm.max)),
                "< 1 mm", when(c.fit_rms_mm.n > 0, c.fit_rms_pooled_mm < 1.0)});
-  t.push_back({"1 kHz position mean error",
+  t.push_back({rate + " position mean error",
                mean(c.position_error_mm, fmt::format("{:.2f} mm", c.position_error_mm.mean)),
                "<= 2 mm", when(c.position_error_mm.n > 0, c.position_error_mm.mean <= 2.0)});
-  t.push_back({"1 kHz velocity mean error",
+  t.push_back({rate + " velocity mean error",
                mean(c.velocity_error_mps, fmt::format("{:.3f} m/s", c.velocity_error_mps.mean)),
                "<= 0.1 m/s", when(c.velocity_error_mps.n > 0, c.velocity_error_mps.mean <= 0.1)});
   double ce = 0, re = 0, ae = 0;
@@ -139,15 +146,16 @@ std::vector<Target> targets(const label::LabelCheck& c) {
     ae += e.velocity_angle_deg.mean * double(e.velocity_angle_deg.n);
     na += e.velocity_angle_deg.n;
   }
-  if (n) {
-    t.push_back({"event-camera centre mean error", fmt::format("{:.3f} px", ce / double(n)),
-                 "<= 0.3 px", ce / double(n) <= 0.3});
-    t.push_back({"event-camera radius mean error", fmt::format("{:.3f} px", re / double(n)),
-                 "<= 0.3 px", re / double(n) <= 0.3});
-  }
-  if (na)
-    t.push_back({"event-camera velocity angle mean error",
-                 fmt::format("{:.2f} deg", ae / double(na)), "<= 3 deg", ae / double(na) <= 3.0});
+  // Every row, "-" where nothing was measured: the table keeps its shape.
+  const auto pooled = [&](const char* what, double sum, std::size_t count, const char* unit,
+                          int digits, double limit, const char* wanted) {
+    const double v = count ? sum / double(count) : 0.0;
+    t.push_back({what, count ? fmt::format("{:.{}f} {}", v, digits, unit) : std::string("-"),
+                 wanted, when(count > 0, v <= limit)});
+  };
+  pooled("event-camera centre mean error", ce, n, "px", 3, 0.3, "<= 0.3 px");
+  pooled("event-camera radius mean error", re, n, "px", 3, 0.3, "<= 0.3 px");
+  pooled("event-camera velocity angle mean error", ae, na, "deg", 2, 3.0, "<= 3 deg");
   const auto& m = c.contacts;
   const double found = m.reference ? double(m.found) / m.reference : 1.0;
   const double false_share = m.estimated ? double(m.false_found) / m.estimated : 0.0;
@@ -174,6 +182,14 @@ std::vector<Target> targets(const label::LabelCheck& c) {
   return t;
 }
 
+// Whether a recording carries a contact list (truth.h5 `contacts`, written by the simulator).
+bool hasContactList(const std::filesystem::path& rec_dir) {
+  const std::filesystem::path truth = rec_dir / "truth.h5";
+  if (!std::filesystem::exists(truth)) return false;
+  const auto names = io::listTables(truth);
+  return std::find(names.begin(), names.end(), "contacts") != names.end();
+}
+
 }  // namespace
 
 void addLabelCommand(CLI::App& app) {
@@ -188,23 +204,34 @@ void addLabelCommand(CLI::App& app) {
   auto* c = app.add_subcommand(
       "label",
       "Label a recording from its frame cameras: 3D trajectory and 1 kHz event-camera labels");
-  c->add_option("REC", *dir, "A recording folder (simulated with --frames) or a folder of them")
+  c->add_option("REC", *dir,
+                "A recording folder (simulated with --frames) or a folder of them (searched "
+                "through its subfolders). Every recording is checked before any is labelled; "
+                "one that fails while it is labelled is named, the others are labelled, and the "
+                "command exits 1. An earlier REC/labels/labels.h5 is replaced.")
       ->required();
   c->add_option("--config", *cfg_file,
                 "Label configuration YAML (default: built-in, see "
                 "configs/label.yaml)");
-  c->add_option("--contacts", *contacts, "Segment at the recording's contacts or automatic ones")
+  c->add_option("--contacts", *contacts,
+                "Segment at the recording's contacts (truth.h5 of a simulated recording; "
+                "refused for a recording without them) or at automatic ones (default: the "
+                "config's `contacts`, recording; automatic where a recording has none)")
       ->check(CLI::IsMember({"recording", "auto"}));
   c->add_flag("--check", *check, "Compare every stage with the recording's truth");
-  c->add_flag("--json", *json, "Print the summary (and the check) as JSON");
+  c->add_flag("--json", *json, "Print the summary (and the check) as JSON (no progress bar)");
   c->add_flag("--errors", *errors,
               "With --check: list every missed ball and false candidate of the frame cameras");
-  c->add_flag("--md", *md, "With --check: print the targets as a markdown table (docs/results.md)");
+  c->add_flag("--md", *md,
+              "With --check: print the targets as a markdown table (docs/results.md; no progress "
+              "bar)");
   c->add_flag("--quiet", *quiet, "No progress bar");
   c->callback([=] {
     if ((*md || *errors) && !*check)
       throw UsageError(std::string(*md ? "--md" : "--errors") +
                        " is for --check (the labelling alone prints its summary)");
+    if (*md && *errors)
+      throw UsageError("--errors lists them in the text or the --json output, not with --md");
     label::LabelConfig cfg =
         cfg_file->empty() ? label::LabelConfig{} : label::loadLabelConfig(*cfg_file);
     if (*contacts == "auto") cfg.contacts = label::ContactSource::Auto;
@@ -214,237 +241,281 @@ void addLabelCommand(CLI::App& app) {
     std::size_t recordings = 0;
     const auto recs = sim::findRecordings(*dir);
     namespace fs = std::filesystem;
-    // --check compares with a simulated recording's truth: refuse before labelling anything.
-    if (*check)
-      for (const auto& rec_dir : recs)
-        if (!fs::exists(rec_dir / "truth.h5"))
-          throw Error("'" + rec_dir.string() +
-                      "' has no truth.h5: --check needs a simulated recording (an imported one "
-                      "has no truth)");
+    // A recording's name in the output: its folder's, or its path below REC where REC holds
+    // several (recordings in nested folders may share a folder name).
+    fs::path top = fs::path(*dir).lexically_normal();
+    if (top.filename().empty() && top.has_parent_path()) top = top.parent_path();
+    const auto nameOf = [&](const fs::path& rec_dir) {
+      const fs::path rel = rec_dir.lexically_relative(top);
+      return recs.size() == 1 || rel.empty() || *rel.begin() == ".." ? rec_dir.filename().string()
+                                                                     : rel.string();
+    };
+    // Everything that can be known before the work is checked for every recording first: its
+    // description, where its labels go, the truth --check needs, the contacts --contacts
+    // recording asks for.
+    std::vector<sim::RecordingInfo> infos;
     for (const auto& rec_dir : recs) {
-      const auto info = sim::readRecordingInfo(rec_dir);
-      Progress bar("label " + rec_dir.filename().string(), 1.0, !*quiet && !*json && !*md);
-      const auto res = label::labelRecording(info, cfg, [&](double f) { bar.update(f); });
-      bar.finish();
-      if (cfg.contacts == label::ContactSource::Recording &&
-          res.contacts_used != label::ContactSource::Recording)
-        std::cerr << fmt::format(
-            "label: note: {} lists no contacts in its span: the segments come from automatic "
-            "contacts\n",
-            rec_dir.filename().string());
-      const auto file = label::writeLabels(rec_dir, res, info.rig);
-      const double recorded_s = double(info.end_us - info.start_us) * 1e-6;
-      nlohmann::json j{
-          {"recording", rec_dir.string()},
-          {"labels", file.string()},
-          {"frame_cameras", res.frame_cameras.size()},
-          {"frames", res.frames},
-          {"full_frames", res.full_frames},
-          {"detections", res.detections.size()},
-          {"points", res.points.size()},
-          {"segments", res.segments.size()},
-          {"contacts_used",
-           res.contacts_used == label::ContactSource::Recording ? "recording" : "auto"},
-          {"auto_contacts", res.auto_contacts.size()},
-          {"label_samples", res.trajectory.size()},
-          {"recorded_s", recorded_s},
-          {"wall_s", res.timings.total_s},
-          {"wall_s_per_recorded_s", recorded_s > 0 ? res.timings.total_s / recorded_s : 0},
-          {"timings_s",
-           {{"read", res.timings.read_s},
-            {"detect", res.timings.detect_s},
-            {"triangulate", res.timings.triangulate_s},
-            {"fit_and_project", res.timings.fit_s},
-            {"spin", res.timings.spin_s}}},
-          {"spins", spinsJson(res)}};
-      if (!*json && !*md) {
-        std::cout << fmt::format(
-            "{}: {} frames ({} searched whole) from {} cameras, {} detections, {} 3D points, {} "
-            "segments ({} contacts), {} label samples -> {}\n"
-            "  {:.1f} s for {:.2f} recorded s ({:.1f} s per s: read {:.1f}, detect {:.1f}, "
-            "triangulate {:.2f}, fit {:.2f}, spin {:.2f})\n",
-            rec_dir.filename().string(), res.frames, res.full_frames, res.frame_cameras.size(),
-            res.detections.size(), res.points.size(), res.segments.size(),
-            res.contacts_used == label::ContactSource::Recording ? "recording's" : "automatic",
-            res.trajectory.size(), file.string(), res.timings.total_s, recorded_s,
-            recorded_s > 0 ? res.timings.total_s / recorded_s : 0.0, res.timings.read_s,
-            res.timings.detect_s, res.timings.triangulate_s, res.timings.fit_s, res.timings.spin_s);
-        if (cfg.spin.enabled) std::cout << spinSummary(res);
-      }
-      if (*check) {
-        const auto ck = label::checkLabels(info, res);
-        nlohmann::json cj;
-        for (const auto& d : ck.detection) {
-          cj["detection"].push_back(
-              {{"camera", d.camera.empty() ? "all" : d.camera},
-               {"visible", d.visible},
-               {"found", d.found},
-               {"recall", jsonIf(d.visible > 0, d.recall())},
-               {"candidates", d.candidates},
-               {"precision", jsonIf(d.candidates > 0, d.precision())},
-               {"used", d.used},
-               {"used_precision", jsonIf(d.used > 0, d.usedPrecision())},
-               {"centre_error_px", toJson(d.centre_error_px)},
-               {"mean_offset_px", d.centre_error_px.n
-                                      ? nlohmann::json({d.mean_offset_px.x(), d.mean_offset_px.y()})
-                                      : nlohmann::json(nullptr)}});
-        }
-        cj["detection_tolerance"] = "max(2 px, the true radius) from the true centre";
-        if (*errors) {
-          for (const auto& e : ck.detection_errors)
-            cj["detection_errors"].push_back(
-                {{"camera", e.camera},
-                 {"trigger_us", e.trigger_us},
-                 {"kind", e.kind == label::DetectionError::Kind::Miss ? "miss" : "false"},
-                 {"candidate_px", {e.candidate_px.x(), e.candidate_px.y()}},
-                 {"candidate_radius_px", e.candidate_radius_px},
-                 {"truth_px", {e.truth_px.x(), e.truth_px.y()}},
-                 {"truth_radius_px", e.truth_radius_px},
-                 {"truth_occluded", e.truth_occluded},
-                 {"used", e.used}});
-        }
-        cj["triangulation_error_mm"] = toJson(ck.triangulation_error_mm);
-        cj["triangulation_mean_offset_mm"] =
-            ck.triangulation_error_mm.n ? nlohmann::json({ck.triangulation_mean_offset_mm.x(),
-                                                          ck.triangulation_mean_offset_mm.y(),
-                                                          ck.triangulation_mean_offset_mm.z()})
-                                        : nlohmann::json(nullptr);
-        cj["triangulation_error_near_contact_mm"] = toJson(ck.triangulation_error_near_contact_mm);
-        cj["fit_rms_mm"] = toJson(ck.fit_rms_mm);
-        cj["fit_rms_pooled_mm"] = jsonIf(ck.fit_rms_mm.n > 0, ck.fit_rms_pooled_mm);
-        cj["position_error_mm"] = toJson(ck.position_error_mm);
-        cj["velocity_error_mps"] = toJson(ck.velocity_error_mps);
-        cj["velocity_error_away_from_contacts_mps"] = toJson(ck.velocity_error_away_mps);
-        cj["truth_samples"] = ck.truth_samples;
-        cj["labelled_samples"] = ck.labelled_samples;
-        cj["contacts"] = {
-            {"reference", ck.contacts.reference},
-            {"found", ck.contacts.found},
-            {"estimated", ck.contacts.estimated},
-            {"false", ck.contacts.false_found},
-            {"mean_abs_dt_ms", jsonIf(ck.contacts.found > 0, ck.contacts.mean_abs_dt_ms)},
-            {"tolerance_ms", ck.contact_tolerance_ms}};
-        for (const auto& e : ck.event_cameras) {
-          cj["event_cameras"].push_back(
-              {{"camera", e.camera},
-               {"labels", e.labels},
-               {"centre_error_px", toJson(e.centre_error_px)},
-               {"mean_offset_px", e.centre_error_px.n
-                                      ? nlohmann::json({e.mean_offset_px.x(), e.mean_offset_px.y()})
-                                      : nlohmann::json(nullptr)},
-               {"radius_error_px", toJson(e.radius_error_px)},
-               {"velocity_angle_deg", toJson(e.velocity_angle_deg)},
-               {"velocity_error_px_per_ms", toJson(e.velocity_error_px_per_ms)},
-               {"visibility_agreement", jsonIf(e.labels > 0, e.visibility_agreement)}});
-        }
-        {
-          nlohmann::json sj;
-          sj["segments_fitted"] = ck.segments;
-          sj["segments"] = nlohmann::json::array();
-          for (const auto& r : ck.spin)
-            sj["segments"].push_back(
-                {{"segment", r.segment},
-                 {"truth_rps", r.truth_rps},
-                 {"status", label::toString(r.status)},
-                 {"orientations", r.orientations},
-                 {"magnitude_error_rps", r.magnitude_error_rps},
-                 {"magnitude_error_pct", std::isfinite(r.magnitude_error_pct)
-                                             ? nlohmann::json(r.magnitude_error_pct)
-                                             : nlohmann::json()},
-                 {"axis_error_deg", std::isfinite(r.axis_error_deg)
-                                        ? nlohmann::json(r.axis_error_deg)
-                                        : nlohmann::json()},
-                 {"wrong", r.wrong()}});
-          for (const auto& b : label::summariseSpin(ck.spin)) sj["bins"].push_back(toJson(b));
-          cj["spin"] = sj;
-          all_spin.insert(all_spin.end(), ck.spin.begin(), ck.spin.end());
-        }
-        const auto ts = targets(ck);
-        for (const auto& t : ts)
-          cj["targets"].push_back(
-              {{"what", t.what},
-               {"ours", t.ours},
-               {"target", t.target},
-               {"met", t.met ? nlohmann::json(*t.met) : nlohmann::json(nullptr)}});
-        j["check"] = cj;
-        if (*md) {
-          std::cout << fmt::format(
-                           "\n**{}** ({} frame cameras, {:.2f} s, {} contacts)\n\n",
-                           rec_dir.filename().string(), res.frame_cameras.size(), recorded_s,
-                           res.contacts_used == label::ContactSource::Recording ? "the recording's"
-                                                                                : "automatic")
-                    << "| stage | ours | target | met |\n|---|---|---|---|\n";
-          for (const auto& t : ts)
-            std::cout << fmt::format("| {} | {} | {} | {} |\n", t.what, t.ours, t.target,
-                                     !t.met   ? "-"
-                                     : *t.met ? "yes"
-                                              : "**no**");
-          std::cout << fmt::format("| labelling speed | {:.1f} s per recorded s | - | - |\n",
-                                   recorded_s > 0 ? res.timings.total_s / recorded_s : 0.0);
-        }
+      infos.push_back(sim::readRecordingInfo(rec_dir));
+      prepareOutputFile((rec_dir / "labels" / "labels.h5").string(), "labels");
+      if (*check) label::requireCheckTruth(infos.back());
+      if (*contacts == "recording" && !hasContactList(rec_dir))
+        throw Error("--contacts recording: '" + rec_dir.string() +
+                         "' has no contact list (truth.h5 `contacts`, written by the simulator; "
+                         "an imported recording has none): use --contacts auto");
+    }
+    std::size_t failed = 0;
+    for (const auto& info : infos) {
+      const fs::path& rec_dir = info.dir;
+      const std::string name = nameOf(rec_dir);
+      try {
+        Progress bar("label " + name, 1.0, !*quiet && !*json && !*md);
+        const auto res = label::labelRecording(info, cfg, [&](double f) { bar.update(f); });
+        bar.finish();
+        if (cfg.contacts == label::ContactSource::Recording &&
+            res.contacts_used != label::ContactSource::Recording)
+          std::cerr << (hasContactList(rec_dir)
+                            ? fmt::format("label: note: {} lists no contacts in its span: the "
+                                          "segments come from automatic contacts\n",
+                                          name)
+                            : fmt::format("label: note: {} has no contact list (truth.h5 "
+                                          "`contacts`, written by the simulator): the segments "
+                                          "come from automatic contacts\n",
+                                          name));
+        const bool replaced = fs::exists(rec_dir / "labels" / "labels.h5");
+        const auto file = label::writeLabels(rec_dir, res, info.rig);
+        const double recorded_s = double(info.end_us - info.start_us) * 1e-6;
+        nlohmann::json j{
+            {"recording", rec_dir.string()},
+            {"labels", file.string()},
+            {"replaced", replaced},
+            {"frame_cameras", res.frame_cameras.size()},
+            {"frames", res.frames},
+            {"full_frames", res.full_frames},
+            {"detections", res.detections.size()},
+            {"points", res.points.size()},
+            {"segments", res.segments.size()},
+            {"contacts_used",
+             res.contacts_used == label::ContactSource::Recording ? "recording" : "auto"},
+            {"auto_contacts", res.auto_contacts.size()},
+            {"label_samples", res.trajectory.size()},
+            {"recorded_s", recorded_s},
+            {"wall_s", res.timings.total_s},
+            {"wall_s_per_recorded_s", recorded_s > 0 ? res.timings.total_s / recorded_s : 0},
+            {"timings_s",
+             {{"read", res.timings.read_s},
+              {"detect", res.timings.detect_s},
+              {"triangulate", res.timings.triangulate_s},
+              {"fit_and_project", res.timings.fit_s},
+              {"spin", res.timings.spin_s}}},
+            {"spins", spinsJson(res)}};
         if (!*json && !*md) {
-          Table tab({"camera", "visible", "recall", "candidates", "precision", "used precision",
-                     "centre error mean/median/p95", "mean offset x, y"});
-          for (const auto& d : ck.detection)
-            tab.row(
-                {d.camera.empty() ? "all" : d.camera, std::to_string(d.visible),
-                 share(d.found, d.visible), std::to_string(d.candidates),
-                 share(d.true_candidates, d.candidates), share(d.true_used, d.used),
-                 fmtStats(d.centre_error_px, "px"),
-                 fmt::format("{:+.3f}, {:+.3f} px", d.mean_offset_px.x(), d.mean_offset_px.y())});
-          std::cout << "\nframe-camera detection (tolerance max(2 px, r))\n" << tab.str();
-          std::cout << "\ntriangulation error  " << fmtStats(ck.triangulation_error_mm, "mm")
-                    << "   within 5 ms of a contact "
-                    << fmtStats(ck.triangulation_error_near_contact_mm, "mm")
-                    << fmt::format("\n  mean offset        {:+.2f}, {:+.2f}, {:+.2f} mm (x, y, z)",
-                                   ck.triangulation_mean_offset_mm.x(),
-                                   ck.triangulation_mean_offset_mm.y(),
-                                   ck.triangulation_mean_offset_mm.z())
-                    << "\nfit residual RMS     " << fmtStats(ck.fit_rms_mm, "mm")
-                    << "\n1 kHz position error " << fmtStats(ck.position_error_mm, "mm")
-                    << "\n1 kHz velocity error " << fmtStats(ck.velocity_error_mps, "m/s", 3)
-                    << "   away from contacts " << fmtStats(ck.velocity_error_away_mps, "m/s", 3)
-                    << fmt::format("\ncovered              {} of {} truth samples\n",
-                                   ck.labelled_samples, ck.truth_samples);
-          Table et({"event camera", "labels", "centre error", "mean offset x, y", "radius error",
-                    "velocity angle", "visibility agreement"});
-          for (const auto& e : ck.event_cameras)
-            et.row({e.camera, std::to_string(e.labels), fmtStats(e.centre_error_px, "px", 3),
-                    fmt::format("{:+.3f}, {:+.3f} px", e.mean_offset_px.x(), e.mean_offset_px.y()),
-                    fmtStats(e.radius_error_px, "px", 3), fmtStats(e.velocity_angle_deg, "deg"),
-                    fmt::format("{:.1f} %", 100 * e.visibility_agreement)});
-          std::cout << "\n" << et.str();
           std::cout << fmt::format(
-                           "\nspin: {} of {} flights seen by the spin cameras (at least one "
-                           "identified orientation)\n",
-                           ck.spin.size(), ck.segments)
-                    << spinTable(label::summariseSpin(ck.spin));
-          Table tt({"target", "ours", "wanted", "met"});
-          for (const auto& t : ts)
-            tt.row({t.what, t.ours, t.target, !t.met ? "-" : *t.met ? "yes" : "NO"});
-          std::cout << "\n" << tt.str();
+              "{}: {} frames ({} searched whole) from {} cameras, {} detections, {} 3D points, {} "
+              "segment{} ({} contacts), {} label samples -> {}{}\n"
+              "  {:.1f} s for {:.2f} recorded s ({:.1f} s per s: read {:.1f}, detect {:.1f}, "
+              "triangulate {:.2f}, fit {:.2f}, spin {:.2f})\n",
+              name, res.frames, res.full_frames, res.frame_cameras.size(), res.detections.size(),
+              res.points.size(), res.segments.size(), res.segments.size() == 1 ? "" : "s",
+              res.contacts_used == label::ContactSource::Recording ? "recording's" : "automatic",
+              res.trajectory.size(), file.string(), replaced ? " (replaced)" : "",
+              res.timings.total_s, recorded_s,
+              recorded_s > 0 ? res.timings.total_s / recorded_s : 0.0, res.timings.read_s,
+              res.timings.detect_s, res.timings.triangulate_s, res.timings.fit_s,
+              res.timings.spin_s);
+          if (cfg.spin.enabled) std::cout << spinSummary(res);
+        }
+        if (*check) {
+          const auto ck = label::checkLabels(info, res);
+          nlohmann::json cj;
+          for (const auto& d : ck.detection) {
+            cj["detection"].push_back(
+                {{"camera", d.camera.empty() ? "all" : d.camera},
+                 {"visible", d.visible},
+                 {"found", d.found},
+                 {"recall", jsonIf(d.visible > 0, d.recall())},
+                 {"candidates", d.candidates},
+                 {"precision", jsonIf(d.candidates > 0, d.precision())},
+                 {"used", d.used},
+                 {"used_precision", jsonIf(d.used > 0, d.usedPrecision())},
+                 {"centre_error_px", toJson(d.centre_error_px)},
+                 {"mean_offset_px",
+                  d.centre_error_px.n ? nlohmann::json({d.mean_offset_px.x(), d.mean_offset_px.y()})
+                                      : nlohmann::json(nullptr)}});
+          }
+          cj["detection_tolerance"] = "max(2 px, the true radius) from the true centre";
           if (*errors) {
-            Table er({"camera", "trigger (us)", "kind", "candidate (px)", "truth (px)",
-                      "truth r (px)", "occluded"});
             for (const auto& e : ck.detection_errors)
-              er.row({e.camera, std::to_string(e.trigger_us),
-                      e.kind == label::DetectionError::Kind::Miss
-                          ? "miss"
-                          : (e.used ? "false, used" : "false"),
-                      e.kind == label::DetectionError::Kind::Miss
-                          ? "-"
-                          : fmt::format("{:.1f}, {:.1f}", e.candidate_px.x(), e.candidate_px.y()),
-                      fmt::format("{:.1f}, {:.1f}", e.truth_px.x(), e.truth_px.y()),
-                      fmt::format("{:.1f}", e.truth_radius_px),
-                      fmt::format("{:.2f}", e.truth_occluded)});
-            std::cout << "\n" << er.str();
+              cj["detection_errors"].push_back(
+                  {{"camera", e.camera},
+                   {"trigger_us", e.trigger_us},
+                   {"kind", e.kind == label::DetectionError::Kind::Miss ? "miss" : "false"},
+                   {"candidate_px", {e.candidate_px.x(), e.candidate_px.y()}},
+                   {"candidate_radius_px", e.candidate_radius_px},
+                   {"truth_px", {e.truth_px.x(), e.truth_px.y()}},
+                   {"truth_radius_px", e.truth_radius_px},
+                   {"truth_occluded", e.truth_occluded},
+                   {"used", e.used}});
+          }
+          cj["triangulation_error_mm"] = toJson(ck.triangulation_error_mm);
+          cj["triangulation_mean_offset_mm"] =
+              ck.triangulation_error_mm.n ? nlohmann::json({ck.triangulation_mean_offset_mm.x(),
+                                                            ck.triangulation_mean_offset_mm.y(),
+                                                            ck.triangulation_mean_offset_mm.z()})
+                                          : nlohmann::json(nullptr);
+          cj["triangulation_error_near_contact_mm"] =
+              toJson(ck.triangulation_error_near_contact_mm);
+          cj["fit_rms_mm"] = toJson(ck.fit_rms_mm);
+          cj["fit_rms_pooled_mm"] = jsonIf(ck.fit_rms_mm.n > 0, ck.fit_rms_pooled_mm);
+          cj["position_error_mm"] = toJson(ck.position_error_mm);
+          cj["velocity_error_mps"] = toJson(ck.velocity_error_mps);
+          cj["velocity_error_away_from_contacts_mps"] = toJson(ck.velocity_error_away_mps);
+          cj["truth_samples"] = ck.truth_samples;
+          cj["labelled_samples"] = ck.labelled_samples;
+          cj["contacts"] = {
+              {"reference", ck.contacts.reference},
+              {"found", ck.contacts.found},
+              {"estimated", ck.contacts.estimated},
+              {"false", ck.contacts.false_found},
+              {"mean_abs_dt_ms", jsonIf(ck.contacts.found > 0, ck.contacts.mean_abs_dt_ms)},
+              {"tolerance_ms", ck.contact_tolerance_ms}};
+          for (const auto& e : ck.event_cameras) {
+            cj["event_cameras"].push_back(
+                {{"camera", e.camera},
+                 {"labels", e.labels},
+                 {"centre_error_px", toJson(e.centre_error_px)},
+                 {"mean_offset_px",
+                  e.centre_error_px.n ? nlohmann::json({e.mean_offset_px.x(), e.mean_offset_px.y()})
+                                      : nlohmann::json(nullptr)},
+                 {"radius_error_px", toJson(e.radius_error_px)},
+                 {"velocity_angle_deg", toJson(e.velocity_angle_deg)},
+                 {"velocity_error_px_per_ms", toJson(e.velocity_error_px_per_ms)},
+                 {"visibility_agreement", jsonIf(e.labels > 0, e.visibility_agreement)}});
+          }
+          {
+            nlohmann::json sj;
+            sj["segments_fitted"] = ck.segments;
+            sj["segments"] = nlohmann::json::array();
+            for (const auto& r : ck.spin)
+              sj["segments"].push_back(
+                  {{"segment", r.segment},
+                   {"truth_rps", r.truth_rps},
+                   {"status", label::toString(r.status)},
+                   {"orientations", r.orientations},
+                   {"magnitude_error_rps", r.magnitude_error_rps},
+                   {"magnitude_error_pct", std::isfinite(r.magnitude_error_pct)
+                                               ? nlohmann::json(r.magnitude_error_pct)
+                                               : nlohmann::json()},
+                   {"axis_error_deg", std::isfinite(r.axis_error_deg)
+                                          ? nlohmann::json(r.axis_error_deg)
+                                          : nlohmann::json()},
+                   {"wrong", r.wrong()}});
+            for (const auto& b : label::summariseSpin(ck.spin)) sj["bins"].push_back(toJson(b));
+            cj["spin"] = sj;
+            all_spin.insert(all_spin.end(), ck.spin.begin(), ck.spin.end());
+          }
+          const std::string rate = rateName(cfg.label_period_us);
+          const auto ts = targets(ck, rate);
+          for (const auto& t : ts)
+            cj["targets"].push_back(
+                {{"what", t.what},
+                 {"ours", t.ours},
+                 {"target", t.target},
+                 {"met", t.met ? nlohmann::json(*t.met) : nlohmann::json(nullptr)}});
+          j["check"] = cj;
+          if (*md) {
+            std::cout << fmt::format("\n**{}** ({} frame cameras, {:.2f} s, {} contacts)\n\n", name,
+                                     res.frame_cameras.size(), recorded_s,
+                                     res.contacts_used == label::ContactSource::Recording
+                                         ? "the recording's"
+                                         : "automatic")
+                      << "| stage | ours | target | met |\n|---|---|---|---|\n";
+            for (const auto& t : ts)
+              std::cout << fmt::format("| {} | {} | {} | {} |\n", t.what, t.ours, t.target,
+                                       !t.met   ? "-"
+                                       : *t.met ? "yes"
+                                                : "**no**");
+            std::cout << fmt::format("| labelling speed | {:.1f} s per recorded s | - | - |\n",
+                                     recorded_s > 0 ? res.timings.total_s / recorded_s : 0.0);
+          }
+          if (!*json && !*md) {
+            Table tab({"camera", "visible", "recall", "candidates", "precision", "used precision",
+                       "centre error mean/median/p95", "mean offset x, y"});
+            for (const auto& d : ck.detection)
+              tab.row(
+                  {d.camera.empty() ? "all" : d.camera, std::to_string(d.visible),
+                   share(d.found, d.visible), std::to_string(d.candidates),
+                   share(d.true_candidates, d.candidates), share(d.true_used, d.used),
+                   fmtStats(d.centre_error_px, "px"),
+                   fmt::format("{:+.3f}, {:+.3f} px", d.mean_offset_px.x(), d.mean_offset_px.y())});
+            std::cout << "\nframe-camera detection (tolerance max(2 px, r))\n" << tab.str();
+            std::cout << "\ntriangulation error  " << fmtStats(ck.triangulation_error_mm, "mm")
+                      << "   within 5 ms of a contact "
+                      << fmtStats(ck.triangulation_error_near_contact_mm, "mm")
+                      << fmt::format(
+                             "\n  mean offset        {:+.2f}, {:+.2f}, {:+.2f} mm (x, y, z)",
+                             ck.triangulation_mean_offset_mm.x(),
+                             ck.triangulation_mean_offset_mm.y(),
+                             ck.triangulation_mean_offset_mm.z())
+                      << "\nfit residual RMS     " << fmtStats(ck.fit_rms_mm, "mm")
+                      << fmt::format("\n{:<21}", rate + " position error")
+                      << fmtStats(ck.position_error_mm, "mm")
+                      << fmt::format("\n{:<21}", rate + " velocity error")
+                      << fmtStats(ck.velocity_error_mps, "m/s", 3) << "   away from contacts "
+                      << fmtStats(ck.velocity_error_away_mps, "m/s", 3)
+                      << fmt::format(
+                             "\ncovered              {} of {} truth samples (a label every {} us; "
+                             "those at a truth sample's time are compared)\n",
+                             ck.labelled_samples, ck.truth_samples, cfg.label_period_us);
+            Table et({"event camera", "labels", "centre error", "mean offset x, y", "radius error",
+                      "velocity angle", "visibility agreement"});
+            for (const auto& e : ck.event_cameras)
+              et.row(
+                  {e.camera, std::to_string(e.labels), fmtStats(e.centre_error_px, "px", 3),
+                   fmt::format("{:+.3f}, {:+.3f} px", e.mean_offset_px.x(), e.mean_offset_px.y()),
+                   fmtStats(e.radius_error_px, "px", 3), fmtStats(e.velocity_angle_deg, "deg"),
+                   fmt::format("{:.1f} %", 100 * e.visibility_agreement)});
+            std::cout << "\n" << et.str();
+            if (cfg.spin.enabled)
+              std::cout << fmt::format(
+                               "\nspin: {} of {} flights seen by the spin cameras (at least one "
+                               "identified orientation)\n",
+                               ck.spin.size(), ck.segments)
+                        << spinTable(label::summariseSpin(ck.spin));
+            else
+              std::cout << "\nspin: not estimated (the label config's spin: enabled: false)\n";
+            Table tt({"target", "ours", "wanted", "met"});
+            for (const auto& t : ts)
+              tt.row({t.what, t.ours, t.target, !t.met ? "-" : *t.met ? "yes" : "NO"});
+            std::cout << "\n" << tt.str();
+            if (*errors) {
+              Table er({"camera", "trigger (us)", "kind", "candidate (px)", "truth (px)",
+                        "truth r (px)", "occluded"});
+              for (const auto& e : ck.detection_errors)
+                er.row({e.camera, std::to_string(e.trigger_us),
+                        e.kind == label::DetectionError::Kind::Miss
+                            ? "miss"
+                            : (e.used ? "false, used" : "false"),
+                        e.kind == label::DetectionError::Kind::Miss
+                            ? "-"
+                            : fmt::format("{:.1f}, {:.1f}", e.candidate_px.x(), e.candidate_px.y()),
+                        fmt::format("{:.1f}, {:.1f}", e.truth_px.x(), e.truth_px.y()),
+                        fmt::format("{:.1f}", e.truth_radius_px),
+                        fmt::format("{:.2f}", e.truth_occluded)});
+              std::cout << "\n" << er.str();
+            }
           }
         }
+        all.push_back(j);
+        ++recordings;
+      } catch (const Error& e) {
+        // One recording: its error is the command's. Several: named, and the others go on.
+        if (infos.size() == 1) throw;
+        ++failed;
+        std::cerr << "error: " << name << ": " << e.what() << "\n";
+        all.push_back({{"recording", rec_dir.string()}, {"error", e.what()}});
       }
-      all.push_back(j);
-      ++recordings;
     }
-    if (*check && recordings > 1 && !*json) {
+    if (*check && cfg.spin.enabled && recordings > 1 && !*json) {
       const auto bins = label::summariseSpin(all_spin);
       if (*md) {
         std::cout << fmt::format("\n**spin, all {} recordings** ({} flights seen)\n\n", recordings,
@@ -465,7 +536,12 @@ void addLabelCommand(CLI::App& app) {
                   << spinTable(bins);
       }
     }
-    if (*json) emitJson(all.size() == 1 ? all[0] : all);
+    if (*json) emitJson(infos.size() == 1 ? all[0] : all);
+    if (failed > 0)
+      throw Error(
+          fmt::format("{} of the {} recordings could not be labelled (named above); the "
+                      "other {} were",
+                      failed, infos.size(), infos.size() - failed));
   });
 }
 

@@ -469,6 +469,7 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   fails({"label", dir_.string(), "--md"}, "--md is for --check");
   fails({"label", dir_.string(), "--errors"}, "--errors is for --check");
   fails({"label", dir_.string(), "--check", "--md", "--json"}, "excludes");
+  fails({"label", dir_.string(), "--check", "--md", "--errors"}, "not with --md");
   fs::create_directories(dir_ / "empty");
   fails({"stats", (dir_ / "empty").string()}, "no recording");
   fails({"stats", (dir_ / "nothing_here").string()}, "nothing_here");
@@ -879,6 +880,39 @@ TEST_F(Cli, LabelReportsTheSpinOfEachSegment) {
     const std::string want = t["met"].is_null() ? "  -" : t["met"].get<bool>() ? "yes" : " NO";
     EXPECT_EQ(last, want) << line;
   }
+
+  // A folder of recordings, nested: each checked before any is labelled, named by its path.
+  // a/x keeps the labels of `rec`.
+  const fs::path set = dir_ / "set";
+  for (const char* sub : {"a/x", "b/x"}) {
+    fs::create_directories((set / sub).parent_path());
+    fs::copy(rec, set / sub, fs::copy_options::recursive);
+  }
+  const auto labelled_at = fs::last_write_time(set / "a/x/labels/labels.h5");
+  // A file where b/x's labels folder should be: refused before any work.
+  fs::remove_all(set / "b/x/labels");
+  std::ofstream(set / "b/x/labels") << "x";
+  fails({"label", set.string(), "--quiet"}, "cannot make the folder");
+  EXPECT_EQ(fs::last_write_time(set / "a/x/labels/labels.h5"), labelled_at);
+  fs::remove(set / "b/x/labels");
+  // One that fails while labelled (its frames beyond its span): named, the other labelled.
+  {
+    const std::string yaml = slurp(set / "b/x/recording.yaml");
+    const std::regex end_re("end_us: [0-9]+");
+    ASSERT_TRUE(std::regex_search(yaml, end_re)) << yaml;
+    std::ofstream(set / "b/x/recording.yaml") << std::regex_replace(yaml, end_re, "end_us: 1000");
+  }
+  const Result r = run({"label", set.string(), "--json", "--quiet"});
+  EXPECT_EQ(r.rc, 1) << r.err;
+  EXPECT_NE(r.err.find("error: b/x: "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("beyond the recording's span"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("1 of the 2 recordings could not be labelled"), std::string::npos) << r.err;
+  const json js = json::parse(r.out);
+  ASSERT_EQ(js.size(), 2U);
+  EXPECT_FALSE(js[0].contains("error"));
+  EXPECT_TRUE(js[0]["replaced"].get<bool>());  // a/x's labels, made again
+  EXPECT_TRUE(js[1]["error"].is_string());
+  EXPECT_FALSE(fs::exists(set / "b/x/labels/labels.h5"));
 }
 
 // --sensor-ranges: each camera's drawn parameters (recording.yaml) lie in the file's ranges.
@@ -1043,6 +1077,7 @@ TEST_F(Cli, ImportMakesARecordingThatDetectReadsAsTheOriginal) {
   EXPECT_NE(csv.find(",,"), std::string::npos) << csv.substr(0, 200);
   // --check needs a truth: refused before any labelling.
   fails({"label", own.string(), "--check"}, "--check needs a simulated recording");
+  fails({"label", own.string(), "--contacts", "recording"}, "has no contact list");
   const Args detect{"detect", "--camera", "ev_a1",
                     "--json", "--quiet",  "--threads",
                     "1",      "--model",  (kModels / "ball_w025.pt").string()};

@@ -197,6 +197,36 @@ TEST_F(LabelPipeline, LabelsMatchTheTruth) {
   EXPECT_EQ(io::readTable(file, "orientations").rows(), res.orientations.size());
   EXPECT_NO_THROW((void)t.column("vx_px_per_ms"));
   EXPECT_EQ(io::readTable(file, "trajectory").rows(), res.trajectory.size());
+  // The trajectory stays within the recording, though a segment's labels reach 10 ms beyond
+  // its points.
+  ASSERT_FALSE(res.trajectory.empty());
+  EXPECT_GE(res.trajectory.front().t_us, info.start_us);
+  EXPECT_LE(res.trajectory.back().t_us, info.end_us);
+  // The spin table has NaN, not 0, for what a segment without enough orientations lacks.
+  const io::Table spin = io::readTable(file, "spin");
+  const auto c_status = spin.column("status"), c_rms = spin.column("rms_deg"),
+             c_runner = spin.column("runner_up_mismatch_mps2"), c_cands = spin.column("candidates");
+  for (std::size_t r = 0; r < spin.rows(); ++r) {
+    const bool too_few = int(spin.at(r, c_status)) == int(SpinStatus::TooFew);
+    EXPECT_EQ(std::isfinite(spin.at(r, c_rms)), !too_few) << r;
+    EXPECT_EQ(std::isfinite(spin.at(r, c_runner)), !too_few && spin.at(r, c_cands) >= 2) << r;
+  }
+}
+
+TEST_F(LabelPipeline, FramesBeyondTheRecordingAreAnError) {
+  // Frames in nanoseconds, or of another clock, lie far beyond the recording's span.
+  auto info = sim::readRecordingInfo(dir_);
+  info.end_us = info.start_us + 1000;
+  try {
+    (void)labelRecording(info, LabelConfig{});
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("beyond the recording's span"), std::string::npos)
+        << e.what();
+    EXPECT_NE(std::string(e.what()).find(info.frame_files.front().second.string()),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 TEST_F(LabelPipeline, ARecordingWithoutFramesIsAClearError) {
@@ -429,6 +459,10 @@ TEST(LabelConfigFile, ReadsValuesAndRejectsMistakes) {
   EXPECT_NE(spin.find("bad.yaml:2: spin: min_inliers"), std::string::npos) << spin;
   EXPECT_EQ(spin.find("spin: spin:"), std::string::npos) << spin;
   EXPECT_NE(error("label_rate_hz: 0\n").find("label_rate_hz"), std::string::npos);
+  // Labels on a whole-microsecond grid only: 300 Hz would be 3333.3 us.
+  EXPECT_NE(error("label_rate_hz: 300\n").find("3333.33 us is not a whole number"),
+            std::string::npos);
+  EXPECT_EQ(parseLabelConfig("label_rate_hz: 250\n", "ok.yaml").label_period_us, 4000);
   // A value out of range names its line and key.
   EXPECT_NE(error("contacts: auto\ntriangulation:\n  robust: true\n  inlier_px: 500\n")
                 .find("bad.yaml:4: triangulation.inlier_px: value 500 out of range"),

@@ -39,12 +39,29 @@ bool hasTable(const std::vector<std::string>& names, const std::string& n) {
   return std::find(names.begin(), names.end(), n) != names.end();
 }
 
+std::string frameTruthMissing(const fs::path& truth_file, const std::string& table) {
+  return truth_file.string() + ": no table '" + table +
+         "' (recordings simulated before frame-camera truth existed: simulate again)";
+}
+
 }  // namespace
+
+void requireCheckTruth(const sim::RecordingInfo& rec) {
+  const fs::path truth_file = rec.dir / "truth.h5";
+  if (!fs::exists(truth_file))
+    throw Error("'" + rec.dir.string() +
+                "' has no truth.h5: --check needs a simulated recording (an imported one has no "
+                "truth)");
+  const auto names = io::listTables(truth_file);
+  if (!hasTable(names, "ball")) throw Error(truth_file.string() + ": no table 'ball'");
+  for (const auto& [name, file] : rec.frame_files)
+    if (!hasTable(names, "frame_cameras/" + name))
+      throw Error(frameTruthMissing(truth_file, "frame_cameras/" + name));
+}
 
 LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
   const fs::path truth_file = rec.dir / "truth.h5";
-  if (!fs::exists(truth_file))
-    throw Error("'" + rec.dir.string() + "' has no truth.h5: --check needs a simulated recording");
+  requireCheckTruth(rec);
   const auto names = io::listTables(truth_file);
   LabelCheck out;
   const sim::TruthBall ball(io::readTable(truth_file, "ball"));
@@ -61,9 +78,7 @@ LabelCheck checkLabels(const sim::RecordingInfo& rec, const LabelResult& res) {
   Vec2 all_offset(0, 0);
   for (const auto& name : res.frame_cameras) {
     const std::string tname = "frame_cameras/" + name;
-    if (!hasTable(names, tname))
-      throw Error(truth_file.string() + ": no table '" + tname +
-                  "' (recordings simulated before frame-camera truth existed: simulate again)");
+    if (!hasTable(names, tname)) throw Error(frameTruthMissing(truth_file, tname));
     const io::Table fv = io::readTable(truth_file, tname);
     const auto c_trig = fv.column("trigger_us"), c_u = fv.column("u_px"), c_r = fv.column("r_px"),
                c_in = fv.column("in_image"), c_occ = fv.column("occluded");

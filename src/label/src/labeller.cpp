@@ -30,6 +30,9 @@ constexpr double kMaxMotionReferencePeriods = 3.5;
 // cameras on separate trigger inputs time the same pulse a few microseconds apart. (The ball
 // moves 3 mm in 100 us at 30 m/s; a 200 Hz trigger is 5000 us apart.)
 constexpr TimeUs kTriggerToleranceUs = 100;
+// How far beyond the recording's span a frame may lie before its file is taken for one on another
+// time base (one trigger period at 10 Hz).
+constexpr TimeUs kFrameSpanToleranceUs = 100'000;
 
 double since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -169,7 +172,15 @@ LabelConfig parseLabelConfig(const std::string& text, const std::string& source)
   if (root.has("label_rate_hz")) {
     const double hz =
         config::inRange(root["label_rate_hz"], root["label_rate_hz"].asDouble(), 1, 1e6);
-    c.label_period_us = TimeUs(std::llround(1e6 / hz));
+    // Labels on a whole-microsecond grid (the truth's and the events' unit): 1000, 500, 250 Hz
+    // and so on, not 300 (3333.3 us).
+    const double period = 1e6 / hz;
+    if (std::abs(period - std::round(period)) > 1e-6)
+      root["label_rate_hz"].fail("a label period of 1/" + (std::ostringstream() << hz).str() +
+                                 " s = " + (std::ostringstream() << period).str() +
+                                 " us is not a whole number of microseconds (1000, 500, 250, "
+                                 "200 Hz and so on divide a second into whole microseconds)");
+    c.label_period_us = TimeUs(std::llround(period));
   }
   c.roi_tracking = root.boolean("roi_tracking", c.roi_tracking);
   c.roi_margin_px = root.numberInRange("roi_margin_px", c.roi_margin_px, 0, 5000);
@@ -385,6 +396,18 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
                   (std::ostringstream() << cfg.black_level_dn).str() +
                   " is not below the full scale of " + file.string() + "'s " +
                   std::to_string(fi.bit_depth) + "-bit frames");
+    // Frames on another time base than the events (nanoseconds, another clock) would give no
+    // point, or points of the wrong time: the frames must lie within the recording's span
+    // (recording.yaml; an import spans every file).
+    if (const auto& tt = c.reader->triggerTimes();
+        !tt.empty() && (tt.front() < rec.start_us - kFrameSpanToleranceUs ||
+                        tt.back() > rec.end_us + kFrameSpanToleranceUs))
+      throw Error(file.string() + ": its " + std::to_string(tt.size()) + " frames lie at " +
+                  std::to_string(tt.front()) + " to " + std::to_string(tt.back()) +
+                  " us, beyond the recording's span (" + std::to_string(rec.start_us) + " to " +
+                  std::to_string(rec.end_us) +
+                  " us, recording.yaml): frame times on another clock, or in other units than "
+                  "microseconds?");
     c.detector = std::make_unique<FrameBallDetector>(model, bf, cfg.detector);
     c.exposure_us = TimeUs(std::llround(fi.exposure_us > 0 ? fi.exposure_us : model.exposure_us));
     res.frame_cameras.push_back(name);
@@ -570,8 +593,11 @@ LabelResult labelRecording(const sim::RecordingInfo& rec, const LabelConfig& cfg
   res.segments =
       fitSegments(clean, use_recording ? res.recording_contacts : res.auto_contacts, fit);
   if (!res.segments.empty()) {
-    res.trajectory = upsample(res.segments, res.segments.front().start_us,
-                              res.segments.back().end_us, cfg.label_period_us, cfg.velocity);
+    // Within the recording: the segments' extrapolation may reach beyond its ends, where no
+    // event camera recorded.
+    res.trajectory = upsample(res.segments, std::max(res.segments.front().start_us, rec.start_us),
+                              std::min(res.segments.back().end_us, rec.end_us), cfg.label_period_us,
+                              cfg.velocity);
   }
   res.timings.fit_s = since(t_fit);
   const auto t_spin = Clock::now();
@@ -648,11 +674,14 @@ fs::path writeLabels(const fs::path& dir, const LabelResult& res, const Rig& rig
                 {}};
     for (std::size_t i = 0; i < res.spins.size(); ++i) {
       const auto& e = res.spins[i];
+      // NaN for what was not measured (a 0 would read as a perfect fit): the fit of a segment
+      // with too few orientations, the runner-up of a single candidate.
       const bool has = e.status != SpinStatus::TooFew;
       t.addRow({double(i), double(int(e.status)), has ? e.w_radps.x() : nan,
                 has ? e.w_radps.y() : nan, has ? e.w_radps.z() : nan, double(e.orientations),
-                double(e.used), e.rms_rad * 180.0 / kPi, double(e.candidates),
-                e.magnus_mismatch_mps2, e.runner_up_mismatch_mps2});
+                double(e.used), has ? e.rms_rad * 180.0 / kPi : nan, double(e.candidates),
+                has ? e.magnus_mismatch_mps2 : nan,
+                has && e.candidates >= 2 ? e.runner_up_mismatch_mps2 : nan});
     }
     tables.push_back({"spin", std::move(t)});
   }

@@ -120,6 +120,11 @@ struct LabelCheck {
   std::vector<SpinSegmentCheck> spin;  ///< segments with at least one identified orientation
 };
 
+/// Throws the Error checkLabels would throw for a recording without the truth it needs: truth.h5,
+/// its `ball` table and the frame-camera truth of each of its frame cameras (written by `rallies
+/// simulate --frames`). For a check to be refused before the labelling's work.
+void requireCheckTruth(const sim::RecordingInfo& recording);
+
 /// Compares a result with the recording's truth. Throws Error when truth.h5 (or the frame-camera
 /// truth, written by `rallies simulate --frames`) is missing.
 LabelCheck checkLabels(const sim::RecordingInfo& recording, const LabelResult& result);
