@@ -116,11 +116,21 @@ void run(const SimulateArgs& a) {
     throw UsageError("--raw-version is for RAW files; --events hdf5 writes none");
   // Before anything is written: the cameras asked for are the rig's, of their kind, and --out
   // can be a folder.
+  // A name the rig lacks is a mistake on the command line (exit 2), as a wrong kind is.
+  const auto cameraKind = [&](const std::string& option, const std::string& name) {
+    std::string names;
+    for (const CameraModel& m : cfg.rig.cameras) {
+      if (m.name == name) return m.kind;
+      names += (names.empty() ? "" : ", ") + m.name;
+    }
+    throw UsageError(option + " " + name + ": rig '" + cfg.rig.name +
+                     "' has no camera of that name (it has " + names + ")");
+  };
   for (const auto& name : a.cameras)
-    if (cfg.rig.camera(name).kind != CameraKind::Event)
+    if (cameraKind("--cameras", name) != CameraKind::Event)
       throw UsageError("--cameras " + name + ": a frame camera (give it to --frame-cameras)");
   for (const auto& name : a.frame_cameras)
-    if (cfg.rig.camera(name).kind != CameraKind::Frame)
+    if (cameraKind("--frame-cameras", name) != CameraKind::Frame)
       throw UsageError("--frame-cameras " + name + ": an event camera (give it to --cameras)");
   if (std::filesystem::exists(a.out) && !std::filesystem::is_directory(a.out))
     throw UsageError("--out " + a.out + " is a file: give a folder for the recordings");

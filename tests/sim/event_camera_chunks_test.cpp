@@ -6,6 +6,7 @@
 #include <cmath>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "rallies/core/error.hpp"
@@ -74,6 +75,8 @@ TEST(EventCameraSimulation, InterleavedCamerasGiveTheirOwnEvents) {
     std::vector<std::vector<Event>> got(names.size());
     std::atomic<int> others{0};
     std::vector<std::function<void()>> jobs(3, [&] { ++others; });
+    const std::thread::id caller = std::this_thread::get_id();
+    std::vector<double> reported;
     simulateEventCameras(
         names.size(),
         [&](std::size_t k) {
@@ -82,8 +85,21 @@ TEST(EventCameraSimulation, InterleavedCamerasGiveTheirOwnEvents) {
                                        lab.t0, lab.t1);
         },
         [&](std::size_t k, EventCameraRecording&& rec) { got[k] = std::move(rec.events); }, threads,
-        jobs, 7000);
+        jobs, 7000,
+        [&](double f) {
+          EXPECT_EQ(std::this_thread::get_id(), caller);  // the calling thread only
+          reported.push_back(f);
+        });
     EXPECT_EQ(others.load(), 3) << threads << " threads";
+    // The progress rises through the cameras' spans to the end.
+    ASSERT_GT(reported.size(), 5U) << threads << " threads";
+    for (std::size_t i = 1; i < reported.size(); ++i)
+      EXPECT_LE(reported[i - 1], reported[i] + 1e-12) << i;
+    EXPECT_GT(reported.front(), 0.0);
+    EXPECT_LT(reported[reported.size() / 2], 1.0);
+    if (threads == 1) {
+      EXPECT_DOUBLE_EQ(reported.back(), 1.0);  // it did all the work
+    }
     for (std::size_t k = 0; k < names.size(); ++k) {
       EXPECT_EQ(got[k], ref[k]) << names[k] << ", " << threads << " threads";
     }

@@ -456,6 +456,11 @@ bool EventCameraSimulation::done() const {
   return impl_->now_us >= impl_->t1_us;
 }
 
+double EventCameraSimulation::doneFraction() const {
+  const TimeUs span = impl_->t1_us - impl_->t0_us;
+  return span > 0 ? std::clamp(double(time() - impl_->t0_us) / double(span), 0.0, 1.0) : 1.0;
+}
+
 void EventCameraSimulation::advanceTo(TimeUs t_us) {
   if (impl_->finished) throw Error("EventCameraSimulation::advanceTo after finish");
   while (impl_->now_us < impl_->t1_us && impl_->now_us < t_us) impl_->stepOnce();
@@ -489,24 +494,39 @@ void simulateEventCameras(std::size_t n,
                           const std::function<EventCameraSimulation(std::size_t)>& make,
                           const std::function<void(std::size_t, EventCameraRecording&&)>& finished,
                           int threads, const std::vector<std::function<void()>>& other_jobs,
-                          TimeUs chunk_us) {
+                          TimeUs chunk_us, const std::function<void(double)>& progress) {
   if (chunk_us <= 0) throw Error("simulateEventCameras: chunk_us must be positive");
   struct Slot {
     std::optional<EventCameraSimulation> sim;
     bool busy = false, finished = false;
     TimeUs time_us = std::numeric_limits<TimeUs>::min();  // not made yet: first in line
+    double fraction = 0;                                  // of its span, as of its last chunk
   };
   std::vector<Slot> slots(n);
   std::mutex m;
   std::condition_variable cv;
-  std::size_t next_other = 0, left = n;
+  std::size_t next_other = 0, left = n, others_done = 0;
   std::string first_error;
   bool failed = false;
   const auto fail = [&](const std::exception& e) {  // with m held
     if (!failed) first_error = e.what();
     failed = true;
   };
-  const auto worker = [&] {
+  const std::size_t work = n + other_jobs.size();
+  // With m held: the share done, reported (unlocked) by the calling thread only.
+  const auto doneShare = [&] {
+    double done = double(others_done);
+    for (const Slot& s : slots) done += s.finished ? 1.0 : s.fraction;
+    return work ? done / double(work) : 1.0;
+  };
+  const auto report = [&](std::unique_lock<std::mutex>& lock, bool caller) {
+    if (!caller || !progress) return;
+    const double f = doneShare();
+    lock.unlock();
+    progress(f);
+    lock.lock();
+  };
+  const auto worker = [&](bool caller) {
     std::unique_lock<std::mutex> lock(m);
     while (!failed) {
       if (next_other < other_jobs.size()) {
@@ -515,10 +535,12 @@ void simulateEventCameras(std::size_t n,
         try {
           other_jobs[j]();
           lock.lock();
+          ++others_done;
         } catch (const std::exception& e) {
           lock.lock();
           fail(e);
         }
+        report(lock, caller);
         continue;
       }
       std::size_t k = n;
@@ -536,6 +558,7 @@ void simulateEventCameras(std::size_t n,
       lock.unlock();
       bool complete = false;
       TimeUs t = 0;
+      double fraction = 0;
       try {
         if (!slot.sim) slot.sim.emplace(make(k));
         slot.sim->advanceTo(slot.sim->time() + chunk_us);
@@ -546,6 +569,7 @@ void simulateEventCameras(std::size_t n,
           complete = true;
         } else {
           t = slot.sim->time();
+          fraction = slot.sim->doneFraction();
         }
         lock.lock();
       } catch (const std::exception& e) {
@@ -556,20 +580,21 @@ void simulateEventCameras(std::size_t n,
       }
       slot.busy = false;
       slot.time_us = t;
+      slot.fraction = fraction;
       if (complete) {
         slot.finished = true;
         --left;
       }
       cv.notify_all();
+      report(lock, caller);
     }
     cv.notify_all();
   };
-  const std::size_t work = n + other_jobs.size();
   const int n_threads =
       int(std::max<std::size_t>(1, std::min<std::size_t>(std::max(threads, 1), work)));
   std::vector<std::thread> pool;
-  for (int i = 1; i < n_threads; ++i) pool.emplace_back(worker);
-  worker();
+  for (int i = 1; i < n_threads; ++i) pool.emplace_back(worker, false);
+  worker(true);
   for (auto& th : pool) th.join();
   if (failed) throw Error(first_error);
 }

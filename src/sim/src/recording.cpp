@@ -414,7 +414,11 @@ RecordingSummary writeRecordingInto(const RecordingConfig& cfg, const fs::path& 
   for (std::size_t f = 0; f < frame_cams.size(); ++f) frame_jobs.push_back([&, f] { frameJob(f); });
   if (progress) progress(0.0);
   try {
-    simulateEventCameras(cams.size(), makeCamera, cameraDone, cfg.threads, frame_jobs);
+    // The cameras are nearly all of the work: the tables after them count for the rest.
+    simulateEventCameras(cams.size(), makeCamera, cameraDone, cfg.threads, frame_jobs,
+                         kCameraChunkUs, [&](double f) {
+                           if (progress) progress(0.97 * f);
+                         });
   } catch (const std::exception& e) {
     throw Error(dir.string() + ": " + e.what());
   }

@@ -81,6 +81,8 @@ class EventCameraSimulation {
 
   [[nodiscard]] TimeUs time() const;  ///< simulated up to here
   [[nodiscard]] bool done() const;    ///< time() has reached t1_us
+  /// The share of the span simulated, in [0, 1].
+  [[nodiscard]] double doneFraction() const;
   /// Whole steps until time() >= t_us or the end (steps are player_step_us or
   /// player_slow_step_us long, so time() may pass t_us).
   void advanceTo(TimeUs t_us);
@@ -92,17 +94,24 @@ class EventCameraSimulation {
   std::unique_ptr<Impl> impl_;
 };
 
+/// simulateEventCameras's default piece of simulated time per camera (us).
+inline constexpr TimeUs kCameraChunkUs = 100000;
+
 /// Simulates `n` event cameras over the same span on `threads` threads: camera k is made by
 /// make(k) (on a worker thread, when first needed), advanced `chunk_us` of simulated time at a
 /// time, the one furthest behind first, and handed to finished(k, recording) on the thread that
 /// completes it. `other_jobs` (say, frame cameras) run first, the cameras' chunks filling the
 /// threads around them, so that no thread idles while another still has a whole camera left. The
 /// first exception stops the work and is thrown again as an Error with its message.
+/// `progress(done_fraction)`, where given, is called from the calling thread after each piece of
+/// its work: the share of the jobs and of the cameras' spans done (each job and camera counts
+/// one).
 void simulateEventCameras(std::size_t n,
                           const std::function<EventCameraSimulation(std::size_t)>& make,
                           const std::function<void(std::size_t, EventCameraRecording&&)>& finished,
                           int threads, const std::vector<std::function<void()>>& other_jobs = {},
-                          TimeUs chunk_us = 100000);
+                          TimeUs chunk_us = kCameraChunkUs,
+                          const std::function<void(double)>& progress = {});
 
 /// What an event camera sees of the ball at one time: exact truth for labels and evaluation.
 struct BallView {
