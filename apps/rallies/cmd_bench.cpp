@@ -49,9 +49,11 @@ void runSim(const BenchArgs& a) {
   const sim::RallyGenerator gen(preset, physics::Environment{}, a.seed);
   // The first rally that lasts long enough, from its second shot on (players moving).
   sim::Rally rally = gen.generate(0);
+  std::size_t rally_index = 0;
   for (std::size_t k = 1; k < 50 && (rally.shots.size() < 2 || rally.duration_s() < a.seconds + 1);
        ++k) {
     rally = gen.generate(k);
+    rally_index = k;
   }
   const auto look = sim::labLook('A');
   const sim::DynamicScene scene(rally, sim::makePlayers(rally, a.seed), look);
@@ -59,6 +61,11 @@ void runSim(const BenchArgs& a) {
   const double t_end = std::min(rally.trajectory.endTime(), t_start + a.seconds);
   const TimeUs t0 = TimeUs(std::llround(t_start * 1e6)), t1 = TimeUs(std::llround(t_end * 1e6));
   const double recorded = double(t1 - t0) / 1e6;  // on the microsecond grid simulated
+  if (recorded < a.seconds - 1e-3)
+    std::cerr << fmt::format(
+        "bench sim: note: no rally of seed {} among its first 50 lasts {:.2f} s after its second "
+        "shot; rally {} gives {:.2f} s, which are simulated\n",
+        a.seed, a.seconds, rally_index, recorded);
   const auto events = rig.indicesOf(CameraKind::Event);
   sim::EventCameraSimOptions opt;
   opt.player_slow_step_us = a.player_slow_step_us;
@@ -120,9 +127,15 @@ void runSim(const BenchArgs& a) {
     for (auto& t : pool) t.join();
   }
   const double all_frames = secondsSince(s0);
+  if (!a.no_frames) bar.update(3.0, "(c) done");
   bar.finish();
 
   nlohmann::json j{
+      {"lab", "A"},
+      {"preset", "elite"},
+      {"seed", a.seed},
+      {"rally", rally_index},
+      {"seconds_asked", a.seconds},
       {"recorded_s", recorded},
       {"machine_threads", std::thread::hardware_concurrency()},
       {"jobs", a.jobs},
@@ -162,7 +175,12 @@ void runSim(const BenchArgs& a) {
            fmt::format("{:.2f}", all_frames / recorded),
            fmt::format("{} frames of 1440x1080, set-up included", n_frames.load())});
   }
-  std::cout << fmt::format("lab A, elite rally, {:.2f} s recorded\n", recorded) << t.str();
+  std::cout << fmt::format(
+                   "lab A, elite rally {} of seed {}, {:.2f} s recorded from its second shot; "
+                   "players' slow step {} us, slow tiles {}\n",
+                   rally_index, a.seed, recorded, a.player_slow_step_us,
+                   opt.slow_tiles ? "on" : "off")
+            << t.str();
 }
 
 }  // namespace
@@ -174,9 +192,11 @@ void addBenchCommand(CLI::App& app) {
   auto* s =
       bench->add_subcommand("sim", "Simulator: wall seconds per recorded second, lab A elite");
   s->add_option("--seconds", a->seconds,
-                "Recorded seconds to simulate. Cases (b) and (c) include their renderers' set-up "
-                "(case (a) gives it apart): below about 1 s it dominates them, and they do not "
-                "compare with (a)")
+                "Recorded seconds to simulate, from the second shot of the seed's first rally "
+                "that lasts that long (of its first 50; otherwise the last of them, with a note: "
+                "elite rallies last up to about 12 s). Cases (b) and (c) include their "
+                "renderers' set-up (case (a) gives it apart): below about 1 s it dominates them, "
+                "and they do not compare with (a)")
       ->check(CLI::Range(0.05, 60.0))
       ->capture_default_str();
   s->add_option("--jobs", a->jobs, "Threads for cases (b) and (c)")

@@ -181,7 +181,7 @@ struct BenchDetArgs {
   double width = 0.25;
   int threads = 2;
   int repeats = 20;
-  std::string backend = "both";
+  std::string backend = "opencv";
   bool json = false;
 };
 
@@ -209,6 +209,9 @@ void runBenchDetect(const BenchDetArgs& a) {
   nlohmann::json j{{"model", a.model.empty() ? "untrained" : a.model},
                    {"width", model->config().width},
                    {"threads", a.threads},
+                   {"backend", a.backend},
+                   {"repeats", a.repeats},
+                   {"rounds", 3},
                    {"parameters", detect::parameterCount(model->config())}};
   std::vector<detect::Backend> backends;
   if (a.backend == "both") {
@@ -251,9 +254,13 @@ void runBenchDetect(const BenchDetArgs& a) {
     emitJson(j);
     return;
   }
-  std::cout << fmt::format("width {}, {} thread{} (fastest of three rounds{})\n",
+  std::cout << fmt::format("{}, width {}, {} thread{} (fastest of three rounds{})\n",
+                           a.model.empty() ? std::string("untrained network") : a.model,
                            model->config().width, a.threads, a.threads == 1 ? "" : "s",
-                           backends.size() > 1 ? ", the backends alternating" : "")
+                           backends.size() > 1
+                               ? ", the backends alternating: their thread pools slow each "
+                                 "other, time each alone for figures"
+                               : "")
             << t.str();
 }
 
@@ -373,8 +380,9 @@ void addBenchDetectCommand(CLI::App& bench) {
                         ->capture_default_str();
   addThreadsOption(c, a->threads);
   c->add_option("--backend", a->backend,
-                "libtorch, opencv, or both (alternating in one run; their thread pools can slow "
-                "each other, so time one alone too)")
+                "libtorch, opencv (the default, as rallies detect's), or both (alternating in one "
+                "run to compare them; their thread pools slow each other, so time each alone for "
+                "figures)")
       ->check(CLI::IsMember({"libtorch", "opencv", "both"}))
       ->capture_default_str();
   c->add_option("--repeats", a->repeats, "Repetitions (scaled per case)")

@@ -1261,6 +1261,29 @@ TEST_F(Cli, ImportFramesWritesTheImagesAsAFrameFile) {
   EXPECT_FALSE(fs::exists(bad.string() + ".part"));
 }
 
+// rallies bench: the figures with what they were measured on (backend, seed, rally).
+TEST_F(Cli, BenchReportsWhatItMeasured) {
+  const json d = json::parse(
+      ok({"bench", "detect", "--width", "0.0625", "--repeats", "1", "--threads", "1", "--json"}));
+  EXPECT_EQ(d["backend"], "opencv");  // the default, as rallies detect's
+  EXPECT_EQ(d["model"], "untrained");
+  EXPECT_EQ(d["repeats"], 1);
+  ASSERT_EQ(d["cases"].size(), 5U);
+  for (const auto& c : d["cases"]) {
+    EXPECT_GT(c["opencv_ms_per_window"].get<double>(), 0.0) << c.dump();
+    EXPECT_FALSE(c.contains("libtorch_ms_per_window")) << c.dump();
+  }
+  const json s = json::parse(ok({"bench", "sim", "--seconds", "0.05", "--no-frames", "--seed", "3",
+                                 "--jobs", "1", "--json", "--quiet"}));
+  EXPECT_EQ(s["seed"], 3);
+  EXPECT_EQ(s["lab"], "A");
+  EXPECT_EQ(s["seconds_asked"], 0.05);
+  EXPECT_NEAR(s["recorded_s"].get<double>(), 0.05, 1e-6);
+  EXPECT_TRUE(s["rally"].is_number_integer());
+  EXPECT_TRUE(s["frame_cameras_wall_s_per_recorded_s"].is_null());  // --no-frames
+  EXPECT_GT(s["one_event_camera_events_per_s"].get<double>(), 0.0);
+}
+
 TEST_F(Cli, ModelInfoDescribesAndChecksModels) {
   const fs::path ball = kModels / "ball_w025.pt", crops = kModels / "real_crops_w025.pt";
   const json j = json::parse(ok({"model", "info", ball.string(), crops.string(), "--json"}));
