@@ -233,9 +233,11 @@ void run(const TrackingArgs& a) {
   std::cout << t.str() << "\n";
   std::cout << "update rate (10 ms initialisation, 100 ms ahead; its own noise draws, so its 400 "
                "Hz row differs from the table's 10 ms / 100 ms cell by them)\n";
-  Table r({"rate (Hz)", "position + velocity", "position only"});
+  Table r({"rate (Hz)", "position + velocity", "failed", "position only", "failed"});
   for (const auto& p : res.rates)
-    r.row({fmt::format("{:.0f}", p.rate_hz), cell(p.position_velocity), cell(p.position)});
+    r.row({fmt::format("{:.0f}", p.rate_hz), cell(p.position_velocity),
+           std::to_string(p.position_velocity.failed), cell(p.position),
+           std::to_string(p.position.failed)});
   std::cout << r.str();
   if (real) {
     Table rt({"real flights: horizon (ms)", "positions: bounce error, Delta T", "n", "failed",

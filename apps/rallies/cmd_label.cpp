@@ -260,8 +260,8 @@ void addLabelCommand(CLI::App& app) {
       if (*check) label::requireCheckTruth(infos.back());
       if (*contacts == "recording" && !hasContactList(rec_dir))
         throw Error("--contacts recording: '" + rec_dir.string() +
-                         "' has no contact list (truth.h5 `contacts`, written by the simulator; "
-                         "an imported recording has none): use --contacts auto");
+                    "' has no contact list (truth.h5 `contacts`, written by the simulator; "
+                    "an imported recording has none): use --contacts auto");
     }
     std::size_t failed = 0;
     for (const auto& info : infos) {
@@ -457,6 +457,7 @@ void addLabelCommand(CLI::App& app) {
                              ck.triangulation_mean_offset_mm.y(),
                              ck.triangulation_mean_offset_mm.z())
                       << "\nfit residual RMS     " << fmtStats(ck.fit_rms_mm, "mm")
+                      << "   (of each segment's axes; the targets' figure pools the residuals)"
                       << fmt::format("\n{:<21}", rate + " position error")
                       << fmtStats(ck.position_error_mm, "mm")
                       << fmt::format("\n{:<21}", rate + " velocity error")

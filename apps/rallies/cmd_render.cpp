@@ -98,15 +98,45 @@ std::string drawDetection(viz::Canvas& c, const std::optional<detect::Detection>
 
 constexpr TimeUs kMaxDetectionDtUs = 5000;
 
-// Draws the detection (with --detections) and the caption, writes the PNG and says so.
+// A square of `c` around `centre`, magnified, with a frame, in the top right corner: a ball is a
+// few pixels of a megapixel picture.
+void pasteMagnified(viz::Canvas& c, const Vec2& centre) {
+  constexpr int kHalf = 24, kZoom = 4, kSide = 2 * kHalf * kZoom;
+  if (c.width() < kSide + 20 || c.height() < kSide + 60) return;
+  viz::Canvas inset(kSide, kSide, {30, 37, 52});
+  const int x0 = int(std::lround(centre.x())) - kHalf, y0 = int(std::lround(centre.y())) - kHalf;
+  for (int y = 0; y < 2 * kHalf; ++y)
+    for (int x = 0; x < 2 * kHalf; ++x) {
+      if (x0 + x < 0 || y0 + y < 0 || x0 + x >= c.width() || y0 + y >= c.height()) continue;
+      const viz::Color p = c.pixel(x0 + x, y0 + y);
+      for (int dy = 0; dy < kZoom; ++dy)
+        for (int dx = 0; dx < kZoom; ++dx) inset.setPixel(x * kZoom + dx, y * kZoom + dy, p);
+    }
+  const int left = c.width() - kSide - 10, top = 40;
+  c.rect({double(x0), double(y0)}, {double(x0 + 2 * kHalf), double(y0 + 2 * kHalf)},
+         {150, 150, 150}, 1);
+  c.paste(inset, left, top);
+  c.rect({double(left - 1), double(top - 1)}, {double(left + kSide), double(top + kSide)},
+         {150, 150, 150}, 1);
+  c.text({double(left), double(top + kSide + 16)},
+         fmt::format("x{} around ({}, {})", kZoom, x0 + kHalf, y0 + kHalf), {200, 200, 200}, 0.45);
+}
+
+// Draws the detection (with --detections), the caption, the colours' key and a magnified view
+// of the ball (the detection's, else the true one at `ball`), writes the PNG and says so.
 void finish(viz::Canvas& c, const std::string& caption, const RenderArgs& a, std::size_t events,
-            TimeUs t1) {
-  const std::string det =
-      a.detections.empty()
-          ? std::string()
-          : drawDetection(c, nearestDetection(a.detections, a.camera, a.dir, t1, kMaxDetectionDtUs),
-                          t1);
+            TimeUs t1, const std::optional<Vec2>& ball = std::nullopt) {
+  const auto found = a.detections.empty()
+                         ? std::optional<detect::Detection>()
+                         : nearestDetection(a.detections, a.camera, a.dir, t1, kMaxDetectionDtUs);
+  const std::string det = a.detections.empty() ? std::string() : drawDetection(c, found, t1);
+  const std::optional<Vec2> at = found ? std::optional(Vec2(found->x_px, found->y_px)) : ball;
+  if (at) pasteMagnified(c, *at);
   c.text({10, 22}, caption + det, {220, 220, 220}, 0.55);
+  std::string key = "white: ON events, blue: OFF events";
+  if (ball) key += ", red: the true ball";
+  if (!a.detections.empty()) key += ", green: the detection (its line: 5 ms of its velocity)";
+  c.text({10, 44}, key, {200, 200, 200}, 0.45);
   c.savePng(a.png);
   std::cout << "wrote " << a.png << " (" << events << " events)" << det << "\n";
 }
@@ -197,18 +227,19 @@ void run(const RenderArgs& a) {
   const std::filesystem::path truth = std::filesystem::path(a.dir) / "truth.h5";
   const io::Table view =
       std::filesystem::exists(truth) ? io::readTable(truth, "cameras/" + a.camera) : io::Table{};
+  std::optional<Vec2> ball;
   if (view.rows() > 1) {
     const double dt = view.at(1, 0) - view.at(0, 0);
     const auto row = std::size_t(
         std::clamp(std::round((double(t1) - view.at(0, 0)) / dt), 0.0, double(view.rows() - 1)));
     if (view.at(row, view.column("in_image")) > 0.5) {
-      const Vec2 uv(view.at(row, view.column("u_px")), view.at(row, view.column("v_px")));
-      c.circle(uv, view.at(row, view.column("r_px")) + 2.0, {255, 90, 60}, 1);
+      ball = Vec2(view.at(row, view.column("u_px")), view.at(row, view.column("v_px")));
+      c.circle(*ball, view.at(row, view.column("r_px")) + 2.0, {255, 90, 60}, 1);
     }
   }
   const std::string caption = fmt::format("{}  t = {:.3f} s  window {:.1f} ms  {} events", a.camera,
                                           t, a.window_ms, chunk.events.size());
-  finish(c, caption, a, chunk.events.size(), t1);
+  finish(c, caption, a, chunk.events.size(), t1, ball);
 }
 
 }  // namespace

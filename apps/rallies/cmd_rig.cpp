@@ -198,7 +198,7 @@ std::string toText(const ShowOptions& opt, const Rig& rig, const Coverage& cov, 
   out +=
       fmt::format("{} cameras: {} event, {} frame\n\n", rig.cameras.size(),
                   rig.indicesOf(CameraKind::Event).size(), rig.indicesOf(CameraKind::Frame).size());
-  Table cams({"name", "kind", "resolution", "fx [px]", "position [m]", "viewing direction",
+  Table cams({"name", "kind", "resolution", "fx (px)", "position (m)", "viewing direction",
               "ball radius at table centre [px]", "play volume seen"});
   for (std::size_t k = 0; k < rig.cameras.size(); ++k) {
     const CameraModel& c = rig.cameras[k];

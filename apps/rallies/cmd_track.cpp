@@ -107,15 +107,18 @@ void drawTopView(const std::vector<track::TrackPoint>& pts, const std::vector<Bo
   viz::Canvas c(1000, 690);
   const viz::PlotFrame f(70, 70, 880, 520, -hx, hx, -hy, hy);
   f.drawAxes(c, "x (m, along the table)", "y (m)",
-             has_truth ? "from above: measured track (grey), true bounces (black), predictions"
-                       : "from above: measured track (grey), bounces as last predicted (black), "
-                         "predictions");
+             has_truth ? "from above: table and net (blue), measured track (grey), true bounces "
+                         "(black), predictions"
+                       : "from above: table and net (blue), measured track (grey), bounces as "
+                         "last predicted (black), predictions");
   // Only what lies inside the frame is drawn (a ball flies beyond it, to the floor).
   const auto inside = [&](const Vec3& p) { return std::abs(p.x()) <= hx && std::abs(p.y()) <= hy; };
   c.rect(f.toPx(-table.length_m / 2, -table.width_m / 2),
          f.toPx(table.length_m / 2, table.width_m / 2), viz::colors::kBlue, 2);
-  c.line(f.toPx(0, -table.width_m / 2 - 0.15), f.toPx(0, table.width_m / 2 + 0.15),
-         viz::colors::kGrey, 2);
+  // The table in blue, its net dashed (the track is grey).
+  for (double y = -table.width_m / 2 - 0.15; y < table.width_m / 2 + 0.15; y += 0.08)
+    c.line(f.toPx(0, y), f.toPx(0, std::min(y + 0.04, table.width_m / 2 + 0.15)),
+           viz::colors::kBlue, 2);
   for (const auto& p : pts)
     if (p.measurement && inside(p.measurement->p_m))
       c.circle(f.toPx(p.measurement->p_m.x(), p.measurement->p_m.y()), 1.5, viz::colors::kGrey, -1);

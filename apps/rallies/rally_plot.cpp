@@ -19,7 +19,7 @@ namespace colors = viz::colors;
 Color contactColor(physics::ContactType t) {
   switch (t) {
     case physics::ContactType::Table:
-      return colors::kGreen;
+      return colors::kBlack;
     case physics::ContactType::Net:
       return colors::kRed;
     case physics::ContactType::Floor:
@@ -34,7 +34,9 @@ void marker(Canvas& c, const Vec2& at, physics::ContactType t) {
   const Color col = contactColor(t);
   switch (t) {
     case physics::ContactType::Table:
-      c.circle(at, 5, col, -1);
+      // White with a dark rim: no shot's line colour (viz::palette), seen on the table's blue.
+      c.circle(at, 5, colors::kWhite, -1);
+      c.circle(at, 5, col, 1);
       break;
     case physics::ContactType::Net:
       c.line(at + Vec2(-6, -6), at + Vec2(6, 6), col, 2);
@@ -142,6 +144,15 @@ void plotRally(const sim::Rally& rally, const physics::Environment& env,
     c.text({lx + 12, 28}, physics::toString(type), colors::kBlack, 0.5);
     lx += 110;
   }
+  // The shots' colours (viz::palette, which repeats after ten).
+  c.text({760, 52}, "shots:", colors::kBlack, 0.5);
+  lx = 820;
+  for (std::size_t k = 0; k < std::min<std::size_t>(rally.shots.size(), 10); ++k) {
+    c.line({lx, 47}, {lx + 18, 47}, viz::palette(k), 3);
+    c.text({lx + 22, 52}, std::to_string(k + 1), colors::kBlack, 0.5);
+    lx += 46;
+  }
+  if (rally.shots.size() > 10) c.text({lx, 52}, "(colours repeat)", colors::kBlack, 0.45);
   c.savePng(png);
 }
 

@@ -61,6 +61,9 @@ struct Box2 {
   }
 };
 
+/// A camera's viewing direction: neither the net's black nor the play volume's grey.
+constexpr Color kViewLine{110, 60, 170};
+
 /// Colour of a cell seen by `n` frame cameras at worst.
 Color coverageColor(int n) {
   static constexpr Color kScale[] = {{215, 48, 39},   {245, 150, 60},  {250, 215, 90},
@@ -113,7 +116,7 @@ Canvas drawRigTopView(const Rig& rig, const Coverage& coverage, const RigViewOpt
   using namespace colors;
   const PlotFrame frame = rigTopViewFrame(rig, options);
   Canvas c(options.width_px, options.height_px);
-  frame.drawAxes(c, "x [m]", "y [m]", "Rig '" + rig.name + "' seen from above");
+  frame.drawAxes(c, "x (m)", "y (m)", "Rig '" + rig.name + "' seen from above");
 
   // The plot area is drawn on its own canvas, which clips footprints and labels to it; its frame
   // has the same data ranges as `frame`, only the offset differs.
@@ -182,7 +185,7 @@ Canvas drawRigTopView(const Rig& rig, const Coverage& coverage, const RigViewOpt
     const Vec2 at = toPxV(cam->world_from_camera.t.head<2>());
     const Vec3 dir = cam->world_from_camera.R.col(2);
     const Vec2 tip = toPxV(cam->world_from_camera.t.head<2>() + 0.6 * dir.head<2>());
-    area.line(at, tip, kBlack, 2);
+    area.line(at, tip, kViewLine, 2);
     const double radius = event ? 5.0 : 7.0;
     area.circle(at, radius, event ? kGreen : kPink, -1);
     area.circle(at, radius, kBlack, 1);
@@ -214,6 +217,12 @@ Canvas drawRigTopView(const Rig& rig, const Coverage& coverage, const RigViewOpt
   ly += 24;
   c.line(Vec2(lx, ly - 4), Vec2(lx + 16, ly - 4), kGrey, 2);
   c.text(Vec2(lx + 24, ly), "play volume", kBlack, 0.45);
+  ly += 24;
+  c.line(Vec2(lx, ly - 4), Vec2(lx + 16, ly - 4), kViewLine, 2);
+  c.text(Vec2(lx + 24, ly), "viewing direction (0.6 m)", kBlack, 0.45);
+  ly += 24;
+  c.rect(Vec2(lx, ly - 10), Vec2(lx + 16, ly + 2), kTableBlue, -1);
+  c.text(Vec2(lx + 24, ly), "table", kBlack, 0.45);
   ly += 24;
   c.line(Vec2(lx, ly - 4), Vec2(lx + 16, ly - 4), kBlack, 3);
   c.text(Vec2(lx + 24, ly), "net", kBlack, 0.45);
