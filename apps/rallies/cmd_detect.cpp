@@ -125,7 +125,14 @@ void runDetect(const DetectArgs& a) {
   const detect::StreamResult& r = sd.result();
   const std::vector<detect::Detection>& found = r.detections;
   const std::size_t windows = r.windows, full = r.full_frame_windows;
+  // Windows without events get no inference: the time per window is over those that had it.
+  const std::size_t inferred = windows - r.empty_windows;
   const double infer_s = r.inference_s;
+  if (r.empty_windows > 0)
+    std::cerr << fmt::format(
+        "note: {} of the {} windows hold no event (a gap in the stream: a damaged time?); they "
+        "have no detection\n",
+        r.empty_windows, windows);
   nlohmann::json j{
       {"recording", a.recording},
       {"recording_id",
@@ -139,6 +146,7 @@ void runDetect(const DetectArgs& a) {
       {"backend", a.backend},
       {"flip_average", a.flip_average},
       {"windows", windows},
+      {"empty_windows", r.empty_windows},
       {"full_frame_windows", full},
       {"period_us", a.period_us},
       {"crop_px", a.crop > 0 ? nlohmann::json(a.crop) : nlohmann::json(nullptr)},
@@ -147,16 +155,16 @@ void runDetect(const DetectArgs& a) {
       {"threads", a.threads},
       {"threshold", a.threshold},
       {"inference_ms_per_window",
-       jsonIf(windows > 0, 1e3 * infer_s / double(std::max<std::size_t>(windows, 1)))}};
+       jsonIf(inferred > 0, 1e3 * infer_s / double(std::max<std::size_t>(inferred, 1)))}};
   j["detections"] = nlohmann::json::array();
   for (const auto& d : found) j["detections"].push_back(detectionJson(d));
   if (a.json) {
     emitJson(j);
     return;
   }
-  std::cout << fmt::format("{} windows ({} full frame), {} with a ball, {} ms per window\n",
-                           windows, full, found.size(),
-                           windows ? fmt::format("{:.1f}", 1e3 * infer_s / double(windows)) : "-");
+  std::cout << fmt::format(
+      "{} windows ({} full frame), {} with a ball, {} ms per window\n", windows, full, found.size(),
+      inferred ? fmt::format("{:.1f}", 1e3 * infer_s / double(inferred)) : "-");
   // A sample of about ten rows, evenly spread; --json gives them all.
   const std::size_t step = std::max<std::size_t>(1, found.size() / 10);
   if (step > 1)

@@ -4,6 +4,7 @@
 
 #include "event_test_util.hpp"
 #include "rallies/io/event_file.hpp"
+#include "rallies/io/evt2_writer.hpp"
 #include "rallies/io/evt3.hpp"
 #include "rallies/io/raw_header.hpp"
 
@@ -148,6 +149,29 @@ TEST_F(EventFiles, Evt3WriterRefusesBadInput) {
       w.writeTriggers(std::vector<TriggerEvent>{{200, 1, 16}});
     });
     EXPECT_NE(id.find("id 0 to 15"), std::string::npos) << id;
+  }
+  {
+    // A gap of more than a day, a damaged time (2^62 us would be terabytes of time words), is
+    // refused in both RAW writers, for events and for triggers; a day is written.
+    Evt3Writer w(file, kEvk4);
+    Evt2Writer w2(path("bad2.raw"), kEvk4);
+    const std::vector<Event> first{{100, 1, 1, 1}}, day{{100 + 86'400'000'000, 1, 1, 1}};
+    w.write(first);
+    w2.write(first);
+    EXPECT_NO_THROW(w.write(day));
+    for (const std::string& msg :
+         {errorOf([&] {
+            w.write(std::vector<Event>{{TimeUs{1} << 62, 1, 1, 1}});
+          }),
+          errorOf([&] {
+            w2.write(std::vector<Event>{{200 + 86'400'000'000, 1, 1, 1}});
+          }),
+          errorOf([&] {
+            w2.writeTriggers(std::vector<TriggerEvent>{{200 + 86'400'000'000, 1, 0}});
+          })}) {
+      EXPECT_NE(msg.find("h after the last event or trigger"), std::string::npos) << msg;
+      EXPECT_NE(msg.find("a damaged time in the input?"), std::string::npos) << msg;
+    }
   }
   EXPECT_NE(errorOf([] { Evt3Writer w("/nonexistent/dir/x.raw", kEvk4); }).find("cannot write"),
             std::string::npos);

@@ -131,6 +131,28 @@ TEST_F(EventFiles, Hdf5RefusesUnsortedEventsAndNonHdf5Files) {
   EXPECT_NE(msg.find("fake.hdf5: not an HDF5 file"), std::string::npos) << msg;
 }
 
+TEST_F(EventFiles, Hdf5ReaderRefusesNegativeTimesAndBadTriggers) {
+  // The HDF5 writer stores what it is given: a file another tool wrote may hold these.
+  const fs::path file = path("bad_values.hdf5");
+  {
+    Hdf5EventWriter w(file, kEvk4);
+    w.write(std::vector<Event>{{-5, 1, 1, 1}, {10, 2, 2, 0}, {20, 3, 3, 1}});
+    w.writeTriggers(std::vector<TriggerEvent>{{12, 3, 0}, {15, 1, -2}, {18, 1, 0}});
+    w.close();
+  }
+  const std::string msg = errorOf([&] { (void)readEventFile(file); });
+  EXPECT_NE(msg.find("bad_values.hdf5: event 0: event at the negative time t = -5 us"),
+            std::string::npos)
+      << msg;
+  ReadOptions skip;
+  skip.skip_invalid = true;
+  DecodeStats stats;
+  const EventChunk c = readEventFile(file, skip, &stats);
+  EXPECT_EQ(c.events, (std::vector<Event>{{10, 2, 2, 0}, {20, 3, 3, 1}}));
+  EXPECT_EQ(c.triggers, (std::vector<TriggerEvent>{{18, 1, 0}}));  // value 3, id -2 dropped
+  EXPECT_EQ(stats.invalid_events, 3U);
+}
+
 TEST_F(EventFiles, EmptyHdf5FileReadsEmpty) {
   Hdf5EventWriter w(path("empty.h5"), SensorGeometry{640, 480});
   w.close();

@@ -82,6 +82,15 @@ void StreamDetector::runUpTo(TimeUs t_last) {
 
 void StreamDetector::runWindow(TimeUs t) {
   const auto ev = window_.advanceTo(t);
+  if (ev.empty()) {
+    // Nothing to see: no inference (a gap in the stream, say a damaged far-future time, costs a
+    // counter per window instead of a network pass).
+    ++res_.windows;
+    ++res_.empty_windows;
+    if (have_last_ && t - last_.t_us > TimeUs(o_.lost_after_periods) * o_.period_us)
+      have_last_ = false;
+    return;
+  }
   InputSpec spec = model_.config().input;
   int x0 = 0, y0 = 0;
   if (o_.crop_px > 0 && have_last_) {

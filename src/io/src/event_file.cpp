@@ -217,6 +217,11 @@ class Hdf5StreamReader final : public EventReader {
     for (std::size_t i = 0; i < chunk.events.size(); ++i) {
       const Event& e = chunk.events[i];
       const std::uint64_t index = first + i;
+      if (e.t_us < 0) {
+        report(index, "event",
+               [&] { return fmt::format("event at the negative time t = {} us", e.t_us); });
+        continue;
+      }
       if (e.t_us < last_t_) {
         const TimeUs last = last_t_;
         report(index, "event", [&] {
@@ -244,6 +249,15 @@ class Hdf5StreamReader final : public EventReader {
     kept = 0;
     for (std::size_t i = 0; i < chunk.triggers.size(); ++i) {
       const TriggerEvent& tr = chunk.triggers[i];
+      if (tr.t_us < 0 || (tr.p != 0 && tr.p != 1) || tr.id < 0) {
+        report(trigger_index_ + i, "trigger", [&] {
+          return fmt::format(
+              "trigger at t = {} us with value {} and id {} (expected a time of at "
+              "least 0, value 0 or 1, id 0 or more)",
+              tr.t_us, tr.p, tr.id);
+        });
+        continue;
+      }
       if (tr.t_us < last_trigger_t_) {
         const TimeUs last = last_trigger_t_;
         report(trigger_index_ + i, "trigger", [&] {

@@ -426,6 +426,9 @@ Hdf5EventReader::Hdf5EventReader(const std::filesystem::path& file)
         }
       }
       m.n_triggers = rowCount(m.triggers.get());
+    } else {
+      // Named but unreadable: its triggers would be lost without a word.
+      fail(file, "/EXT_TRIGGER/events cannot be opened (a damaged file?)");
     }
   }
   m.cd_mem = cdType(false);

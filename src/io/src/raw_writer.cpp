@@ -29,6 +29,18 @@ void RawWriterCore::checkOpen() const {
   if (file_ == nullptr) throw Error(path_.string() + ": write after close");
 }
 
+void RawWriterCore::checkGap(TimeUs t_us, const char* what) const {
+  // Time words fill a gap (EVT 3.0: a few per 16.7 s of it): 2^62 us of one, a damaged time,
+  // would be terabytes of them. A sensor emits noise events every few microseconds.
+  const TimeUs last = std::max(last_written_, last_trigger_);
+  if (last >= 0 && t_us - last > kMaxRawGapUs)
+    throw Error(
+        fmt::format("{}: {} at t = {} us comes {:.1f} h after the last event or trigger "
+                    "(t = {} us): a damaged time in the input? (RAW files are written "
+                    "with gaps of up to 24 h)",
+                    path_.string(), what, t_us, double(t_us - last) / 3.6e9, last));
+}
+
 void RawWriterCore::checkEvent(const Event& e) const {
   checkOpen();
   if (e.t_us < 0 || e.t_us < last_written_) {
@@ -37,6 +49,7 @@ void RawWriterCore::checkEvent(const Event& e) const {
                     "events must be time-sorted and not negative",
                     path_.string(), events_, e.t_us, last_written_));
   }
+  checkGap(e.t_us, "event");
   if (!geometry_.contains(e.x, e.y) || (e.p != 0 && e.p != 1)) {
     throw Error(fmt::format(
         "{}: event {} at t = {} us: (x {}, y {}, p {}) is not a pixel of the {}x{} sensor with "
@@ -60,6 +73,7 @@ void RawWriterCore::queueTriggers(std::span<const TriggerEvent> triggers, int ma
                       "triggers and events must be time-sorted",
                       path_.string(), tr.t_us, std::max(last_trigger_, last_written_)));
     }
+    checkGap(tr.t_us, "trigger");
     last_trigger_ = tr.t_us;
     pending_.push_back(tr);
   }

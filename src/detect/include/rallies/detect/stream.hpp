@@ -35,6 +35,7 @@ struct StreamOptions {
 struct StreamResult {
   std::vector<Detection> detections;  ///< the best one of each window that has one
   std::size_t windows = 0;
+  std::size_t empty_windows = 0;  ///< windows without any event: no inference, no detection
   std::size_t full_frame_windows = 0;
   double inference_s = 0;
 };

@@ -13,6 +13,10 @@
 
 namespace rallies::io::detail {
 
+/// The longest gap without an event or trigger the RAW writers write (24 h; longer is taken for
+/// a damaged time).
+inline constexpr TimeUs kMaxRawGapUs = 86'400'000'000;
+
 class RawWriterCore {
  public:
   /// Opens `file` for writing; throws Error when `geometry` is not 1 to `max_side` pixels per
@@ -26,9 +30,12 @@ class RawWriterCore {
 
   /// Throws Error once the file is closed.
   void checkOpen() const;
-  /// Throws Error after close, or for an event out of time order, off the sensor, with a
-  /// polarity other than 0/1 or a negative time.
+  /// Throws Error after close, or for an event out of time order, more than kMaxRawGapUs after
+  /// the last event or trigger, off the sensor, with a polarity other than 0/1 or a negative
+  /// time.
   void checkEvent(const Event& e) const;
+  /// Throws Error for a time more than kMaxRawGapUs after the last event or trigger.
+  void checkGap(TimeUs t_us, const char* what) const;
   /// Checks and queues triggers (id 0..max_id, value 0/1, time-sorted, not before written
   /// events).
   void queueTriggers(std::span<const TriggerEvent> triggers, int max_id);
