@@ -2,6 +2,10 @@
 // index, and chunked reading through the format-agnostic front.
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <iterator>
+#include <string>
+
 #include "event_test_util.hpp"
 #include "rallies/io/event_file.hpp"
 #include "rallies/io/hdf5_events.hpp"
@@ -151,6 +155,33 @@ TEST_F(EventFiles, Hdf5ReaderRefusesNegativeTimesAndBadTriggers) {
   EXPECT_EQ(c.events, (std::vector<Event>{{10, 2, 2, 0}, {20, 3, 3, 1}}));
   EXPECT_EQ(c.triggers, (std::vector<TriggerEvent>{{18, 1, 0}}));  // value 3, id -2 dropped
   EXPECT_EQ(stats.invalid_events, 3U);
+}
+
+TEST_F(EventFiles, Hdf5DamagedChunkSizeIsAnErrorNotACrash) {
+  // One bit of /CD/events' chunk size flipped in its layout message (16384 -> 49152 rows):
+  // libhdf5 1.10 reads past its buffers on such a file; the reader refuses it first.
+  const fs::path file = path("chunks.hdf5");
+  const auto events = randomEvents(40000, 0, 200'000, kEvk4, 3);
+  {
+    Hdf5EventWriter w(file, kEvk4);
+    w.write(events);
+    w.close();
+  }
+  ASSERT_EQ(readEventFile(file).events, events);
+  std::string bytes;
+  {
+    std::ifstream in(file, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  // The chunk size (16384 = 0x4000, 4 bytes) then the record size (16), little-endian.
+  const std::string layout("\x00\x40\x00\x00\x10\x00\x00\x00", 8);
+  const auto at = bytes.find(layout);
+  ASSERT_NE(at, std::string::npos);
+  bytes[at + 1] = char(0xC0);
+  std::ofstream(file, std::ios::binary | std::ios::trunc) << bytes;
+  const std::string msg = errorOf([&] { (void)readEventFile(file); });
+  EXPECT_NE(msg.find("chunks.hdf5: /CD/events:"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("(a damaged chunk layout)"), std::string::npos) << msg;
 }
 
 TEST_F(EventFiles, EmptyHdf5FileReadsEmpty) {

@@ -132,6 +132,38 @@ bool readRows(hid_t ds, hid_t type, std::uint64_t first, std::size_t n, void* da
   return H5Dread(ds, type, ms.get(), fs.get(), H5P_DEFAULT, data) >= 0;
 }
 
+// A chunked dataset's chunk size must agree with its chunks as stored: libhdf5 1.10 reads past
+// its buffers (and crashes) when a damaged layout message gives another size. The first chunks'
+// offsets must be multiples of the size, and there must not be more chunks than the rows need.
+void checkChunks(hid_t ds, const std::filesystem::path& file, const char* name) {
+  Plist dcpl(H5Dget_create_plist(ds));
+  if (!dcpl.ok() || H5Pget_layout(dcpl.get()) != H5D_CHUNKED) return;
+  hsize_t dim[1] = {0};
+  const auto damaged = [&](const std::string& what) {
+    fail(file, fmt::format("{}: {} (a damaged chunk layout)", name, what));
+  };
+  if (H5Pget_chunk(dcpl.get(), 1, dim) != 1 || dim[0] == 0) damaged("no readable chunk size");
+  Space space(H5Dget_space(ds));
+  hsize_t rows[1] = {0};
+  if (H5Sget_simple_extent_ndims(space.get()) != 1) return;  // refused by its reader
+  H5Sget_simple_extent_dims(space.get(), rows, nullptr);
+  hsize_t chunks = 0;
+  if (H5Dget_num_chunks(ds, space.get(), &chunks) < 0) damaged("its chunks cannot be counted");
+  if (chunks > (rows[0] + dim[0] - 1) / dim[0])
+    damaged(fmt::format("{} chunks stored for {} rows in chunks of {}", chunks, rows[0], dim[0]));
+  for (hsize_t i = 0; i < std::min<hsize_t>(chunks, 4); ++i) {
+    hsize_t offset[1] = {0};
+    unsigned mask = 0;
+    haddr_t addr = 0;
+    hsize_t bytes = 0;
+    if (H5Dget_chunk_info(ds, space.get(), i, offset, &mask, &addr, &bytes) < 0)
+      damaged(fmt::format("chunk {} cannot be located", i));
+    if (offset[0] % dim[0] != 0)
+      damaged(fmt::format("chunk {} starts at row {}, not on its chunk size of {} rows", i,
+                          offset[0], dim[0]));
+  }
+}
+
 std::uint64_t rowCount(hid_t ds) {
   Space s(H5Dget_space(ds));
   hsize_t dims[1] = {0};
@@ -404,11 +436,13 @@ Hdf5EventReader::Hdf5EventReader(const std::filesystem::path& file)
       }
     }
   }
+  checkChunks(m.events.get(), file, "/CD/events");
   m.n_events = rowCount(m.events.get());
   if (H5Lexists(m.file.get(), "/CD/indexes", H5P_DEFAULT) > 0) {
     m.indexes = Dataset(H5Dopen2(m.file.get(), "/CD/indexes", H5P_DEFAULT));
     Type ft(m.indexes.ok() ? H5Dget_type(m.indexes.get()) : -1);
     if (m.indexes.ok() && hasMember(ft.get(), "id") && hasMember(ft.get(), "ts")) {
+      checkChunks(m.indexes.get(), file, "/CD/indexes");
       m.n_index = rowCount(m.indexes.get());
     } else {
       m.indexes.reset();
@@ -425,6 +459,7 @@ Hdf5EventReader::Hdf5EventReader(const std::filesystem::path& file)
                fmt::format("/EXT_TRIGGER/events has no member '{}' (expected p, t, id)", member));
         }
       }
+      checkChunks(m.triggers.get(), file, "/EXT_TRIGGER/events");
       m.n_triggers = rowCount(m.triggers.get());
     } else {
       // Named but unreadable: its triggers would be lost without a word.
