@@ -139,6 +139,15 @@ void runConvert(const ConvertOptions& o) {
   if (const auto g = geometryOption(o.geometry)) ro.geometry = *g;
   const io::ConvertSummary s =
       io::convertEventFile(o.input, o.output, outputFormat(o), ro, o.format == "evt21-legacy");
+  // Skipping is for a few damaged words: skipping more than was kept (or everything before a
+  // time that never came) reads like a file of another format, or no event file at all.
+  const auto& st = s.stats;
+  if (st.skipped() + st.before_first_time > st.events + st.triggers)
+    std::cerr << fmt::format(
+        "warning: {} words, events or bytes were skipped or dropped before a valid time, more "
+        "than the {} events and triggers kept: is {} in the format its header says ({})?\n",
+        st.skipped() + st.before_first_time, st.events + st.triggers, o.input,
+        io::formatName(s.input.format));
   if (o.json) {
     emitJson(toJson(o, s));
   } else {

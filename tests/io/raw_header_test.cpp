@@ -91,7 +91,34 @@ TEST(RawHeader, ATimeBaseThatWouldOverflowTheTimesIsAnError) {
 TEST(RawHeader, UnterminatedLineInALongHeaderIsAnError) {
   const std::string msg =
       errorOf([] { parseRawHeader("% evt 3.0\n% serial 123", false, "d.raw"); });
-  EXPECT_NE(msg.find("d.raw: header line at byte 10 is not terminated"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("d.raw: the header runs past the first 22 bytes (its line at byte 10"),
+            std::string::npos)
+      << msg;
+}
+
+TEST(RawHeader, DamagedHeadersAreErrors) {
+  // Cut inside a line: a truncated file, not an empty one.
+  std::string msg = errorOf([] { parseRawHeader("% evt 3.0\n% geom", true, "cut.raw"); });
+  EXPECT_NE(msg.find("cut.raw: the file ends inside its header (the line at byte 10"),
+            std::string::npos)
+      << msg;
+  // A flipped bit in the newline after "% end" (0x0a -> 0x2a): the data would be read as part
+  // of a header line.
+  msg = errorOf([] { parseRawHeader(std::string("% end*\x01\x80\x00\x12\n", 11), true, "f.raw"); });
+  EXPECT_NE(msg.find("f.raw: the header line at byte 0 holds a non-text byte (0x01 at byte 6)"),
+            std::string::npos)
+      << msg;
+  // Thousands of lines: no camera's header.
+  std::string many = "% evt 3.0\n";
+  for (int i = 0; i < 5000; ++i) many += "% key" + std::to_string(i) + " x\n";
+  msg = errorOf([&] { parseRawHeader(many, true, "m.raw"); });
+  EXPECT_NE(msg.find("m.raw: the header has more than 4096 lines"), std::string::npos) << msg;
+  // A key given twice: the same value is fine, another is an error.
+  EXPECT_EQ(parseRawHeader("% evt 3.0\n% evt 3.0\n% end\n", true, "d.raw").entries.size(), 2U);
+  msg = errorOf([] { parseRawHeader("% evt 3.0\n% evt 2.0\n% end\n", true, "d.raw"); });
+  EXPECT_NE(msg.find("d.raw: the header gives 'evt' twice, as '3.0' and as '2.0'"),
+            std::string::npos)
+      << msg;
 }
 
 TEST(RawHeader, WritesAnEvk4LikeHeaderThatParsesBack) {

@@ -5,6 +5,7 @@
 #include <charconv>
 #include <fstream>
 #include <map>
+#include <unordered_map>
 
 #include <fmt/format.h>
 
@@ -15,6 +16,7 @@ namespace rallies::io {
 namespace {
 
 constexpr std::size_t kMaxHeaderBytes = 1 << 20;
+constexpr std::size_t kMaxHeaderEntries = 4096;
 
 std::string_view trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
@@ -83,16 +85,35 @@ const std::string* RawHeader::find(std::string_view key) const {
 
 RawHeader parseRawHeader(std::string_view bytes, bool at_eof, const std::string& source) {
   RawHeader h;
+  std::unordered_map<std::string_view, std::string_view> seen;  // views into `bytes`
   std::size_t pos = 0;
   while (pos + 2 <= bytes.size() && bytes[pos] == '%' && bytes[pos + 1] == ' ') {
     const std::size_t nl = bytes.find('\n', pos);
-    if (nl == std::string_view::npos && !at_eof) {
-      throw Error(fmt::format("{}: header line at byte {} is not terminated within {} bytes",
-                              source, pos, bytes.size()));
+    if (nl == std::string_view::npos) {
+      if (!at_eof)
+        throw Error(
+            fmt::format("{}: the header runs past the first {} bytes (its line at byte {} "
+                        "has no end there): a damaged or foreign file?",
+                        source, bytes.size(), pos));
+      // Every header line ends with one: a file cut inside its header.
+      throw Error(
+          fmt::format("{}: the file ends inside its header (the line at byte {} has no "
+                      "end of line): a truncated file?",
+                      source, pos));
     }
-    const std::size_t end = nl == std::string_view::npos ? bytes.size() : nl;
-    const std::string_view line = trim(bytes.substr(pos + 2, end - pos - 2));
-    pos = nl == std::string_view::npos ? bytes.size() : nl + 1;
+    // A header is text: a line with other bytes is a damaged header (say, a flipped bit in the
+    // newline after `% end`, which would take the first data bytes for a header line).
+    for (std::size_t i = pos; i < nl; ++i) {
+      const auto c = static_cast<unsigned char>(bytes[i]);
+      if ((c < 0x20 && c != '\t' && c != '\r') || c == 0x7F)
+        throw Error(
+            fmt::format("{}: the header line at byte {} holds a non-text byte (0x{:02x} at "
+                        "byte {}): a damaged header?",
+                        source, pos, c, i));
+    }
+    const std::string_view line = trim(bytes.substr(pos + 2, nl - pos - 2));
+    const std::size_t line_at = pos;
+    pos = nl + 1;
     const std::size_t sp = line.find_first_of(" \t");
     const std::string_view key = line.substr(0, sp);
     const std::string_view value = sp == std::string_view::npos ? "" : trim(line.substr(sp + 1));
@@ -100,7 +121,19 @@ RawHeader parseRawHeader(std::string_view bytes, bool at_eof, const std::string&
       h.has_end = true;
       break;
     }
-    if (!key.empty()) h.entries.emplace_back(std::string(key), std::string(value));
+    if (key.empty()) continue;
+    // The same key twice must say the same: which one would count?
+    if (const auto [it, fresh] = seen.try_emplace(key, value); !fresh && it->second != value)
+      throw Error(
+          fmt::format("{}: the header gives '{}' twice, as '{}' and as '{}' (line at "
+                      "byte {}): a damaged header?",
+                      source, key, it->second, value, line_at));
+    // A camera's header has a few dozen lines; each becomes an HDF5 attribute in a conversion,
+    // and libhdf5 slows down quadratically with tens of thousands of them.
+    if (h.entries.size() == kMaxHeaderEntries)
+      throw Error(fmt::format("{}: the header has more than {} lines: a damaged or foreign file?",
+                              source, kMaxHeaderEntries));
+    h.entries.emplace_back(std::string(key), std::string(value));
   }
   h.size_bytes = pos;
   return h;
