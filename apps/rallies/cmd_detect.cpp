@@ -320,8 +320,9 @@ void addDetectCommand(CLI::App& app) {
   addThresholdOption(dc, da->threshold);
   addThreadsOption(dc, da->threads);
   dc->add_option("--backend", da->backend,
-                 "Inference backend: opencv (OpenCV DNN, the faster here: docs/benchmarks.md) or "
-                 "libtorch")
+                 "Inference backend: opencv (OpenCV DNN, the faster here for crops and on one "
+                 "thread) or libtorch (the faster here for full frames on two threads; "
+                 "docs/benchmarks.md)")
       ->check(CLI::IsMember({"libtorch", "opencv"}))
       ->capture_default_str();
   dc->add_option("--start", da->start_s, "First window end (s, on the events' clock)")
@@ -366,7 +367,7 @@ void addBackendOption(CLI::App* command, std::string& backend) {
   command
       ->add_option("--backend", backend,
                    "Inference backend: libtorch or opencv (OpenCV DNN on the same weights; the "
-                   "faster here, docs/benchmarks.md)")
+                   "faster here for crops, docs/benchmarks.md)")
       ->check(CLI::IsMember({"libtorch", "opencv"}))
       ->capture_default_str();
 }
