@@ -343,7 +343,12 @@ class Hdf5FileWriter final : public EventWriter {
 }  // namespace
 
 EventFormat detectEventFormat(const fs::path& file) {
-  if (!fs::is_regular_file(file)) throw Error("cannot read '" + file.string() + "'");
+  if (!fs::is_regular_file(file))
+    throw Error("cannot read '" + file.string() + "' (" +
+                (fs::is_directory(file) ? "a folder"
+                 : fs::exists(file)     ? "not a file"
+                                        : "missing") +
+                ")");
   bool at_eof = false;
   const std::string prefix = readPrefix(file, 4096, at_eof);
   if (hasHdf5Signature(prefix)) return EventFormat::Hdf5;

@@ -121,7 +121,7 @@ Table readTable(const std::filesystem::path& path, const std::string& name) {
     throw Error("cannot read '" + path.string() + "' (missing, or not a file)");
   if (H5Fis_hdf5(path.string().c_str()) <= 0) throw Error(path.string() + ": not an HDF5 file");
   File file(H5Fopen(path.string().c_str(), H5F_ACC_RDONLY, H5P_DEFAULT));
-  if (!file.ok()) throw Error(path.string() + ": cannot open");
+  if (!file.ok()) throw Error(path.string() + ": cannot open the HDF5 file (truncated or damaged)");
   if (H5Lexists(file.get(), name.c_str(), H5P_DEFAULT) <= 0) throw Error(where + " not found");
   Dataset ds(H5Dopen2(file.get(), name.c_str(), H5P_DEFAULT));
   if (!ds.ok()) throw Error(where + " is not a dataset");
@@ -156,7 +156,7 @@ std::vector<std::string> listTables(const std::filesystem::path& path) {
     throw Error("cannot read '" + path.string() + "' (missing, or not a file)");
   if (H5Fis_hdf5(path.string().c_str()) <= 0) throw Error(path.string() + ": not an HDF5 file");
   File file(H5Fopen(path.string().c_str(), H5F_ACC_RDONLY, H5P_DEFAULT));
-  if (!file.ok()) throw Error(path.string() + ": cannot open");
+  if (!file.ok()) throw Error(path.string() + ": cannot open the HDF5 file (truncated or damaged)");
   std::vector<std::string> out;
   std::pair<std::vector<std::string>*, std::string> ctx{&out, ""};
   H5Literate(file.get(), H5_INDEX_NAME, H5_ITER_INC, nullptr, collect, &ctx);
