@@ -246,6 +246,16 @@ std::string datFile(const std::vector<std::pair<std::uint32_t, std::uint32_t>>& 
   return s + bytesOf(w);
 }
 
+TEST_F(EventFiles, DatSensorBeyond2048PixelsIsAnError) {
+  std::string text = datFile({{5, dat::cdData(1, 2, 1)}});
+  text.replace(text.find("Width 640"), 9, "Width 20000");
+  const auto file = writeFile("wide.dat", text);
+  const std::string msg = errorOf([&] { (void)openEventFile(file); });
+  EXPECT_NE(msg.find("wide.dat: header: Width 20000 x Height 480 (expected 1 to 2048"),
+            std::string::npos)
+      << msg;
+}
+
 TEST_F(EventFiles, DatCdRecordsAndThe32BitWrap) {
   const auto file = writeFile("a.dat", datFile({{5, dat::cdData(1, 2, 1)},
                                                 {0x70000000u, dat::cdData(639, 479, 0)},

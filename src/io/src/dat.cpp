@@ -27,6 +27,10 @@ DatLayout datLayout(const RawHeader& header, std::string_view bytes, const std::
   const int w = headerInt(header, "Width");
   const int h = headerInt(header, "Height");
   if (w < 0 || h < 0) throw Error(source + ": header: bad Width or Height");
+  // The record's 14-bit coordinates address at most 16384; sensors, as in RAW headers, 2048.
+  if (w > 2048 || h > 2048)
+    throw Error(fmt::format("{}: header: Width {} x Height {} (expected 1 to 2048 pixels each)",
+                            source, w, h));
   if (w > 0 && h > 0) {
     d.geometry = {w, h};
   } else if (const std::string* g = header.find("geometry")) {
