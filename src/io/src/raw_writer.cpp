@@ -64,8 +64,11 @@ void RawWriterCore::queueTriggers(std::span<const TriggerEvent> triggers, int ma
     if (tr.id < 0 || tr.id > max_id || (tr.p != 0 && tr.p != 1)) {
       throw Error(
           fmt::format("{}: trigger at t = {} us: id {} / value {} do not fit {} (id 0 to {}, "
-                      "value 0 or 1)",
-                      path_.string(), tr.t_us, tr.id, tr.p, format_, max_id));
+                      "value 0 or 1{})",
+                      path_.string(), tr.t_us, tr.id, tr.p, format_, max_id,
+                      tr.id > max_id && tr.id <= 31 && (tr.p == 0 || tr.p == 1)
+                          ? "; EVT 2.0 and 2.1 take ids up to 31, HDF5 any"
+                          : ""));
     }
     if (tr.t_us < 0 || tr.t_us < last_trigger_ || tr.t_us < last_written_) {
       throw Error(
