@@ -370,9 +370,9 @@ void runTuneBaselines(const TuneBaselinesArgs& a) {
   out << "# Parameters of the classical baselines (docs/baselines.md), tuned by\n"
       << "#   rallies eval tune-baselines" << data << " --out " << a.out << "\n"
       << fmt::format(
-             "# ({} recordings, miss penalty {:g} px, {} pass(es), {:.0f} s). Objective "
+             "# ({} recording{}, miss penalty {:g} px, {} pass(es), {:.0f} s). Objective "
              "(px) per method, start -> tuned:",
-             recs.size(), a.miss_penalty_px, a.passes, res.wall_s);
+             recs.size(), recs.size() == 1 ? "" : "s", a.miss_penalty_px, a.passes, res.wall_s);
   for (const auto& [m, j] : res.objective_px)
     out << fmt::format(" {} {:.2f} -> {:.2f};", m, j.first, j.second);
   out << "\n" << detect::toYaml(res.configs);
@@ -430,6 +430,7 @@ void addEvalBaselinesCommands(CLI::App& eval) {
       if (bc->count(opt) > 0 && b->model.empty() && b->real_crops_model.empty())
         throw UsageError(std::string(opt) +
                          " is for the CNN: give --model (recordings) or --real-crops-model");
+    requireDistinct(b->methods, "--methods");
     runEvalBaselines(*b);
   });
 
@@ -444,15 +445,19 @@ void addEvalBaselinesCommands(CLI::App& eval) {
   tbc->add_option("--methods", tb->methods,
                   "Only these methods (median, particle, eros-hough, alberico)");
   tbc->add_option("--miss-penalty", tb->miss_penalty_px,
-                  "Error counted for an unanswered label (px)")
-      ->check(CLI::Range(0.0, 10000.0))
+                  "Error counted for an unanswered label (px), and the cap of an answer's "
+                  "error (a far-off answer costs no more than none)")
+      ->check(CLI::Range(0.5, 10000.0))
       ->capture_default_str();
   tbc->add_option("--passes", tb->passes, "Coordinate-descent rounds")
       ->check(CLI::Range(1, 10))
       ->capture_default_str();
   tbc->add_flag("--json", tb->json, "Print JSON");
   tbc->add_flag("--quiet", tb->quiet, "No progress bar");
-  tbc->callback([tb] { runTuneBaselines(*tb); });
+  tbc->callback([tb] {
+    requireDistinct(tb->methods, "--methods");
+    runTuneBaselines(*tb);
+  });
 }
 
 }  // namespace rallies::cli

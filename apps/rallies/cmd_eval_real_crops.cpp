@@ -183,8 +183,8 @@ void runRealCrops(const RealCropsArgs& a) {
                 with_events),
          pairIf(r.centroid_bias.median_along_px, r.centroid_bias.median_across_px, with_events)});
   std::cout << fmt::format(
-                   "{} crops of {}; target: median <= 1.5 px; offsets: answer minus label\n",
-                   r.crops, cropSetName(a.crops))
+                   "{} crop{} of {}; target: median <= 1.5 px; offsets: answer minus label\n",
+                   r.crops, r.crops == 1 ? "" : "s", cropSetName(a.crops))
             << t.str();
   if (!a.by_recording) return;
   Table rt({"first crop", "crops", "step per label (px)", "model error (px)", "model offset x, y",
@@ -200,10 +200,10 @@ void runRealCrops(const RealCropsArgs& a) {
          pairIf(x.centroid_bias.median_along_px, x.centroid_bias.median_across_px, x.with_events),
          num(x.label_track_residual_px, x.crops >= 9)});
   std::cout << fmt::format(
-                   "\n{} recordings (a recording starts at a label on the crop centre); medians "
+                   "\n{} recording{} (a recording starts at a label on the crop centre); medians "
                    "per recording; label track: how far each label lies from a cubic through its "
                    "8 neighbours\n",
-                   recs.size())
+                   recs.size(), recs.size() == 1 ? "" : "s")
             << rt.str();
   Table dt({"direction of motion", "recordings", "crops", "model error (px)", "model along, across",
             "centroid along, across"});

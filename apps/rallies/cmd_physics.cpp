@@ -96,8 +96,8 @@ void writeOverlay(const std::vector<io::MeasuredFlight>& flights, const physics:
   const int rows = std::max(1, int((pick.size() + 1) / 2));
   viz::Canvas canvas(cols * panel_w, rows * panel_h + 40);
   canvas.text({20, 28},
-              fmt::format("Measured (dots) vs model (line): pre-bounce fit, then predicted through "
-                          "the bounce. Spin {}.",
+              fmt::format("Measured (dots: blue before the bounce, green after) vs model (red "
+                          "line): pre-bounce fit, then predicted through the bounce. Spin {}.",
                           physics::toString(best.convention)),
               viz::colors::kBlack, 0.55);
   for (std::size_t k = 0; k < pick.size(); ++k) {
@@ -142,6 +142,7 @@ void runFit(const FitArgs& a) {
         "measured spins' frame is only defined when the fit holds them fixed)");
   }
   if (a.cross_validate == 1) throw UsageError("--cross-validate needs at least 2 folds (0 = off)");
+  requireDistinct(a.conventions, "--conventions");
   // The fit takes minutes: its outputs' places are checked first.
   prepareOutputFile(a.out_config, "--out-config");
   prepareOutputFile(a.json_file, "--json-file");
@@ -226,6 +227,17 @@ void runFit(const FitArgs& a) {
     if (std::none_of(best.evaluation.flights.begin(), best.evaluation.flights.end(),
                      [&](const physics::FlightEvaluation& e) { return e.id == f.id; }))
       left_out.push_back(f.id);
+  // Six constants and a tilt from a handful of flights: possible, not meaningful.
+  if (used < 10)
+    std::cerr << fmt::format(
+        "warning: the fit used {} flight{}: its constants are poorly determined (the shipped "
+        "config comes from 96)\n",
+        used, used == 1 ? "" : "s");
+  if (best.constants.k_magnus < 0)
+    std::cerr << fmt::format(
+        "warning: k_magnus = {:.6f} is negative: a Magnus force against the spin's lift, not "
+        "physical (too few flights, or a wrong spin convention)\n",
+        best.constants.k_magnus);
   if (!a.out_config.empty()) {
     std::ofstream out(a.out_config);
     if (!out) throw Error("cannot write '" + a.out_config + "'");

@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "commands.hpp"
 #include "rallies/core/error.hpp"
 #include "rallies/sim/recording.hpp"
 
@@ -38,6 +39,13 @@ std::string meanPm(double mean, double stddev, std::size_t n, int digits, bool s
 nlohmann::json meanStdJson(double mean, double stddev, std::size_t n) {
   if (n == 0) return nullptr;
   return {{"mean", mean}, {"std", jsonIf(n > 1, stddev)}, {"n", n}};
+}
+
+void requireDistinct(const std::vector<std::string>& names, const std::string& option) {
+  for (std::size_t i = 0; i < names.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      if (names[i] == names[j])
+        throw UsageError(fmt::format("{}: '{}' is given twice", option, names[i]));
 }
 
 void prepareOutputFile(const std::string& file, const std::string& option) {

@@ -28,6 +28,9 @@ nlohmann::json meanStdJson(double mean, double stddev, std::size_t n);
 /// writes (README), so that the work is not lost at its end. An empty `file` (the option
 /// not given) passes.
 void prepareOutputFile(const std::string& file, const std::string& option);
+/// UsageError (exit 2) when a name is given twice to `option` (a method or convention run twice
+/// would be a row twice, at twice the cost).
+void requireDistinct(const std::vector<std::string>& names, const std::string& option);
 
 /// Reads a JSON file; throws Error naming it when it cannot be read or is not JSON.
 nlohmann::json readJsonFile(const std::string& file);

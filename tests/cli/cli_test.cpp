@@ -380,6 +380,26 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
         "--backend is for the CNN");
   fails({"eval", "baselines", "--real-crops", (dir_ / "crops").string(), "--threads", "2"},
         "--threads is for the CNN");
+  // A method or convention named twice (a row twice, at twice the cost): exit 2.
+  for (const Args& args : {Args{"eval", "baselines", "--real-crops", (dir_ / "crops").string(),
+                                "--methods", "median", "median"},
+                           Args{"eval", "tune-baselines", dir_.string(), "--out",
+                                (dir_ / "t.yaml").string(), "--methods", "median", "median"},
+                           Args{"physics", "fit", "--trajectories", dir_.string(), "--conventions",
+                                "ignored", "ignored"}}) {
+    const Result r = run(args);
+    EXPECT_EQ(r.rc, 2) << join(args) << "\n" << r.err;
+    EXPECT_TRUE(r.err.find("'median' is given twice") != std::string::npos ||
+                r.err.find("'ignored' is given twice") != std::string::npos)
+        << r.err;
+  }
+  fails({"eval", "tune-baselines", dir_.string(), "--out", (dir_ / "t.yaml").string(),
+         "--miss-penalty", "0"},
+        "--miss-penalty");
+  // Event crops given where recordings are wanted: named as such.
+  fs::create_directories(dir_ / "crop_set");
+  std::ofstream(dir_ / "crop_set" / "gt.csv") << "x\n";
+  fails({"eval", "baselines", (dir_ / "crop_set").string()}, "it holds event crops");
   fails({"eval", "tracking", "--pixel-noise", "0"}, "--pixel-noise");
   // Without noise the filter would drop the velocity measurements, silently.
   fails({"eval", "tracking", "--velocity-noise", "0"}, "--velocity-noise");

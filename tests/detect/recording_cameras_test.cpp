@@ -55,6 +55,19 @@ TEST(LoadRecordingCameras, ReadsPipelineLabelsAndTruthColumns) {
   EXPECT_DOUBLE_EQ(truth[0].labels[3].ball.x_px, view.at(3, view.column("u_px")));
   EXPECT_DOUBLE_EQ(truth[0].labels[3].ball.vy_px_per_ms, view.at(3, view.column("vv_px_per_ms")));
   EXPECT_THROW(loadRecordingCameras(dir, LabelSource::Truth, {"ev_zz"}), Error);
+  // An event file cut at a word's boundary reads without an error; its count in
+  // recording.yaml tells.
+  const fs::path raw = dir / "events/ev_a1.raw";
+  const auto size = fs::file_size(raw);
+  ASSERT_GT(size, 20000U);
+  fs::resize_file(raw, size - 4096);  // whole 16-bit words off its end
+  try {
+    (void)loadRecordingCameras(dir, LabelSource::Truth);
+    FAIL() << "a truncated file read as whole";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("but recording.yaml says it held"), std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace

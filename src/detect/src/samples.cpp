@@ -118,7 +118,8 @@ std::vector<CameraData> loadRecordingCameras(const fs::path& recording_dir, Labe
                                    "has none)")));
   for (const std::string& want : only_cameras) (void)sim::eventFile(info, want);
   std::vector<CameraData> out;
-  for (const auto& [name, file] : info.event_files) {
+  for (std::size_t k = 0; k < info.event_files.size(); ++k) {
+    const auto& [name, file] = info.event_files[k];
     if (!only_cameras.empty() &&
         std::find(only_cameras.begin(), only_cameras.end(), name) == only_cameras.end())
       continue;
@@ -131,6 +132,14 @@ std::vector<CameraData> loadRecordingCameras(const fs::path& recording_dir, Labe
         cam.height_px = c.height_px;
       }
     io::EventChunk chunk = io::readEventFile(file);
+    // A file cut at a word's boundary reads without an error: its count, as recording.yaml
+    // gives it, tells (training or scoring on part of a camera would go unnoticed).
+    if (k < info.event_counts.size() && info.event_counts[k] &&
+        *info.event_counts[k] != chunk.events.size())
+      throw Error(file.string() + ": holds " + std::to_string(chunk.events.size()) +
+                  " events, but recording.yaml says it held " +
+                  std::to_string(*info.event_counts[k]) +
+                  " when it was written (truncated or changed since?)");
     cam.events = std::move(chunk.events);
     const io::Table t = io::readTable(label_file, "cameras/" + name);
     const bool pipe = labels == LabelSource::Pipeline;

@@ -42,7 +42,8 @@ void check(const SimCropOptions& o) {
     throw Error("simulated crops: window must be positive, warm-up and label interval >= 0");
   }
   if (o.label_lag_us < 0 || o.label_lag_us > o.window_us) {
-    throw Error("simulated crops: the label lag must lie within the window");
+    throw Error("simulated crops: the label lag (" + std::to_string(o.label_lag_us) +
+                " us) must lie within the window (" + std::to_string(o.window_us) + " us)");
   }
   if (o.label_interval_us + o.label_lag_us > o.warmup_us + o.window_us) {
     throw Error(

@@ -629,7 +629,8 @@ CrossValidation crossValidate(const std::vector<io::MeasuredFlight>& flights,
                               const Environment& base, const CalibrationOptions& opt, int folds) {
   if (folds < 2) throw Error("cross-validation needs at least 2 folds");
   if (flights.size() < std::size_t(folds)) {
-    throw Error("cross-validation needs at least as many flights as folds");
+    throw Error("cross-validation needs at least as many flights as folds (" +
+                std::to_string(flights.size()) + " flights, " + std::to_string(folds) + " folds)");
   }
   CalibrationOptions fold_opt = opt;
   fold_opt.verbose = false;

@@ -649,7 +649,15 @@ std::vector<fs::path> findRecordings(const fs::path& given) {
     }
   }
   std::sort(out.begin(), out.end());
-  if (out.empty()) throw Error("no recording found in '" + dir.string() + "'");
+  if (out.empty()) {
+    // Real event crops, or flights, given where recordings are wanted: say which they are.
+    std::string hint;
+    if (fs::exists(dir / "crops.bin") || fs::exists(dir / "gt.csv"))
+      hint = " (it holds event crops: commands take them as --real-crops or --crops)";
+    else if (fs::exists(dir / "index.csv"))
+      hint = " (it holds flights: physics fit --trajectories and eval tracking --real take them)";
+    throw Error("no recording found in '" + dir.string() + "'" + hint);
+  }
   return out;
 }
 
