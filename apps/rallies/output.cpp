@@ -51,8 +51,9 @@ void requireDistinct(const std::vector<std::string>& names, const std::string& o
 void prepareOutputFile(const std::string& file, const std::string& option) {
   if (file.empty()) return;
   const std::filesystem::path p(file);
+  // The name given is a folder's: a mistake on the command line (exit 2).
   if (std::filesystem::is_directory(p))
-    throw Error(option + " '" + file + "' is a folder: give a file name");
+    throw UsageError(option + " '" + file + "' is a folder: give a file name");
   const std::filesystem::path dir = p.parent_path();
   if (dir.empty() || std::filesystem::is_directory(dir)) return;
   std::error_code ec;

@@ -296,6 +296,7 @@ TEST_F(Cli, OutputFilesGetTheirFoldersMade) {
   EXPECT_TRUE(fs::is_regular_file(png));
   fs::create_directories(dir_ / "folder.png");
   fails({"rig", "show", lab_a, "--png", (dir_ / "folder.png").string()}, "is a folder");
+  EXPECT_EQ(run({"rig", "show", lab_a, "--png", (dir_ / "folder.png").string()}).rc, 2);
   std::ofstream(dir_ / "plain") << "x";
   fails({"rig", "show", lab_a, "--png", (dir_ / "plain" / "rig.png").string()},
         "cannot make the folder");
@@ -800,9 +801,9 @@ TEST_F(Cli, EvalBaselinesCountsTheLabelsEachMethodAnswered) {
   const fs::path rec = simulate("rec", 0.3, {"--cameras", "ev_a1"});
   const json j = json::parse(
       ok({"eval", "baselines", rec.string(), "--model", (kModels / "ball_w025.pt").string(),
-          "--json", "--quiet", "--methods", "median", "alberico", "median"}));
+          "--json", "--quiet", "--methods", "median", "alberico"}));
   ASSERT_GT(j["trajectories"].get<int>(), 0);
-  ASSERT_EQ(j["methods"].size(), 3u);  // median, alberico (each once), cnn
+  ASSERT_EQ(j["methods"].size(), 3u);  // median, alberico, cnn (a name twice is refused)
   for (const auto& m : j["methods"]) {
     SCOPED_TRACE(m.dump());
     EXPECT_EQ(m["missed"].get<int>(), m["labels"].get<int>() - m["answered"].get<int>());
