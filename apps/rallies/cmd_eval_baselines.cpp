@@ -341,10 +341,15 @@ struct TuneBaselinesArgs {
   int passes = 1;
   bool json = false;
   bool quiet = false;
+  bool overwrite = false;
 };
 
 void runTuneBaselines(const TuneBaselinesArgs& a) {
   prepareOutputFile(a.out, "--out");  // the tuning takes minutes: not lost on a mistyped name
+  // A config of someone's (the shipped configs/baselines.yaml among them) is replaced only when
+  // asked, before the minutes of work.
+  if (std::filesystem::exists(a.out) && !a.overwrite)
+    throw Error("--out '" + a.out + "' exists: give a new name, or --overwrite to replace it");
   const auto recs = expandRecordings(a.recordings);
   eval::TuningConfig tc;
   tc.miss_penalty_px = a.miss_penalty_px;
@@ -454,6 +459,7 @@ void addEvalBaselinesCommands(CLI::App& eval) {
       ->capture_default_str();
   tbc->add_flag("--json", tb->json, "Print JSON");
   tbc->add_flag("--quiet", tb->quiet, "No progress bar");
+  tbc->add_flag("--overwrite", tb->overwrite, "Replace an existing --out file");
   tbc->callback([tb] {
     requireDistinct(tb->methods, "--methods");
     runTuneBaselines(*tb);

@@ -190,15 +190,16 @@ void runRealCrops(const RealCropsArgs& a) {
   Table rt({"first crop", "crops", "step per label (px)", "model error (px)", "model offset x, y",
             "along, across", "centroid offset x, y", "along, across", "label track (px)"});
   for (const auto& x : recs)
-    rt.row(
-        {std::to_string(x.first), std::to_string(x.crops),
-         pair(x.median_step_px.x(), x.median_step_px.y()), num(x.median_error_px, x.detected),
-         pairIf(x.bias.median_offset_px.x(), x.bias.median_offset_px.y(), x.detected),
-         pairIf(x.bias.median_along_px, x.bias.median_across_px, x.detected),
-         pairIf(x.centroid_bias.median_offset_px.x(), x.centroid_bias.median_offset_px.y(),
-                x.with_events),
-         pairIf(x.centroid_bias.median_along_px, x.centroid_bias.median_across_px, x.with_events),
-         num(x.label_track_residual_px, x.crops >= 9)});
+    rt.row({std::to_string(x.first), std::to_string(x.crops),
+            pair(x.median_step_px.x(), x.median_step_px.y()), num(x.median_error_px, x.detected),
+            pairIf(x.bias.median_offset_px.x(), x.bias.median_offset_px.y(), x.detected),
+            // Along and across need the motion: two labels at least.
+            pairIf(x.bias.median_along_px, x.bias.median_across_px, x.detected && x.crops >= 2),
+            pairIf(x.centroid_bias.median_offset_px.x(), x.centroid_bias.median_offset_px.y(),
+                   x.with_events),
+            pairIf(x.centroid_bias.median_along_px, x.centroid_bias.median_across_px,
+                   x.with_events && x.crops >= 2),
+            num(x.label_track_residual_px, x.crops >= 9)});
   std::cout << fmt::format(
                    "\n{} recording{} (a recording starts at a label on the crop centre); medians "
                    "per recording; label track: how far each label lies from a cubic through its "

@@ -831,6 +831,10 @@ TEST_F(Cli, EvalBaselinesCountsTheLabelsEachMethodAnswered) {
   fails({"eval", "tune-baselines", rec.string(), "--out", (dir_ / "a_file" / "t.yaml").string()},
         "cannot make the folder");
   fails({"eval", "tune-baselines", rec.string(), "--out", dir_.string()}, "is a folder");
+  // An existing config is replaced only with --overwrite (checked before the tuning).
+  fails({"eval", "tune-baselines", rec.string(), "--methods", "median", "--out", tuned.string()},
+        "exists: give a new name, or --overwrite");
+  EXPECT_EQ(slurp(tuned), header);
 }
 
 // physics fit: how many of the flights read it used, which it left out, and its outputs' places
