@@ -291,6 +291,51 @@ TEST_F(DetectStream, FlipAveragingAnswersAMirroredCropWithTheMirroredAnswer) {
   EXPECT_GE(compared, 5);
 }
 
+TEST_F(DetectStream, WindowsWithoutEventsGetNoInference) {
+  const auto cams = loadRecordingCameras(dir_, LabelSource::Truth, {"ev_a1"});
+  const CameraData& cam = cams.front();
+  const TimeUs t = firstFlight(cam);
+  ASSERT_GT(t, 0) << "the ball never flies in view";
+  Detector model(fs::path(RALLIES_SOURCE_DIR) / "models/ball_w025.pt");
+  // 50 ms of flight, then the same again a second later: about 0.95 s without any event.
+  std::vector<Event> part;
+  for (const Event& e : cam.events)
+    if (e.t_us >= t && e.t_us < t + 50000) part.push_back(e);
+  ASSERT_GT(part.size(), 1000U);
+  constexpr TimeUs kShift = 1'000'000;
+  std::vector<Event> gapped = part;
+  for (const Event& e : part) gapped.push_back({e.t_us + kShift, e.x, e.y, e.p});
+  StreamOptions o;
+  o.crop_px = 96;
+  const auto alone = detectStream(model, part, cam.width_px, cam.height_px, o);
+  const auto both = detectStream(model, gapped, cam.width_px, cam.height_px, o);
+  EXPECT_EQ(alone.empty_windows, 0U);
+  const TimeUs window = model.config().input.window_us;
+  const TimeUs last = part.back().t_us, next = part.front().t_us + kShift;
+  // The empty windows, counted over the stream's grid of window ends ([end - window, end]).
+  const TimeUs first_end = (gapped.front().t_us / o.period_us + 1) * o.period_us + window;
+  std::size_t ends = 0, empty = 0;
+  for (TimeUs end = first_end; end <= gapped.back().t_us; end += o.period_us) {
+    ++ends;
+    const auto it = std::lower_bound(gapped.begin(), gapped.end(), end - window,
+                                     [](const Event& e, TimeUs v) { return e.t_us < v; });
+    empty += it == gapped.end() || it->t_us > end;
+  }
+  EXPECT_EQ(both.windows, ends);
+  EXPECT_EQ(both.empty_windows, empty);
+  EXPECT_GT(double(empty), 0.9 * double(next - last) / double(o.period_us));  // the gap's
+  // None in the gap answers.
+  for (const Detection& d : both.detections)
+    EXPECT_FALSE(d.t_us > last + window && d.t_us < next) << d.t_us;
+  // Before the gap, the same answers as the first part alone.
+  ASSERT_GE(both.detections.size(), alone.detections.size());
+  ASSERT_FALSE(alone.detections.empty());
+  for (std::size_t i = 0; i < alone.detections.size(); ++i) {
+    EXPECT_EQ(both.detections[i].t_us, alone.detections[i].t_us) << i;
+    EXPECT_EQ(both.detections[i].x_px, alone.detections[i].x_px) << i;
+  }
+}
+
 TEST_F(DetectStream, BadOptionsAreClearErrors) {
   const auto cams = loadRecordingCameras(dir_, LabelSource::Truth, {"ev_a1"});
   const CameraData& cam = cams.front();

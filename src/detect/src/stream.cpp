@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <string>
 
 #include "rallies/core/error.hpp"
@@ -82,15 +83,25 @@ void StreamDetector::runUpTo(TimeUs t_last) {
 
 void StreamDetector::runWindow(TimeUs t) {
   const auto ev = window_.advanceTo(t);
+  ++res_.windows;
+  // A window without events has no ball to find: no inference (a gap in the stream, say a
+  // damaged far-future time, costs a counter per window instead of a network pass).
+  std::optional<Detection> found;
   if (ev.empty()) {
-    // Nothing to see: no inference (a gap in the stream, say a damaged far-future time, costs a
-    // counter per window instead of a network pass).
-    ++res_.windows;
     ++res_.empty_windows;
-    if (have_last_ && t - last_.t_us > TimeUs(o_.lost_after_periods) * o_.period_us)
-      have_last_ = false;
-    return;
+  } else {
+    found = infer(ev, t);
   }
+  if (found) {
+    res_.detections.push_back(*found);
+    last_ = *found;
+    have_last_ = true;
+  } else if (have_last_ && t - last_.t_us > TimeUs(o_.lost_after_periods) * o_.period_us) {
+    have_last_ = false;  // lost: search the whole sensor again
+  }
+}
+
+std::optional<Detection> StreamDetector::infer(std::span<const Event> ev, TimeUs t) {
   InputSpec spec = model_.config().input;
   int x0 = 0, y0 = 0;
   if (o_.crop_px > 0 && have_last_) {
@@ -110,14 +121,8 @@ void StreamDetector::runWindow(TimeUs t) {
   const auto s0 = std::chrono::steady_clock::now();
   const auto dets = model_.detect(std::span(&in, 1), spec.height_px, spec.width_px, o_.threshold);
   res_.inference_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - s0).count();
-  ++res_.windows;
-  if (!dets[0].empty()) {
-    res_.detections.push_back(dets[0].front());
-    last_ = dets[0].front();
-    have_last_ = true;
-  } else if (have_last_ && t - last_.t_us > TimeUs(o_.lost_after_periods) * o_.period_us) {
-    have_last_ = false;  // lost: search the whole sensor again
-  }
+  if (dets[0].empty()) return std::nullopt;
+  return dets[0].front();
 }
 
 StreamResult detectStream(Detector& model, std::span<const Event> events, int width_px,

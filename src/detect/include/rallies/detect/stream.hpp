@@ -10,6 +10,7 @@
 // on events already in memory; both give the same detections for the same events, however they
 // are cut into chunks.
 #include <functional>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -71,6 +72,9 @@ class StreamDetector {
  private:
   void runUpTo(TimeUs t_last);  // every window with end <= t_last (and <= limit_)
   void runWindow(TimeUs t);
+  /// The network's best answer for the window `ev` ending at t (a crop around the last answer,
+  /// or the full sensor); none below the threshold.
+  std::optional<Detection> infer(std::span<const Event> ev, TimeUs t);
 
   Detector& model_;
   int width_px_, height_px_, full_w_, full_h_;
