@@ -1,7 +1,6 @@
 // rallies label: frame cameras -> 1 kHz event-camera labels, and --check against the truth.
 #include <fmt/format.h>
 
-#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <iostream>
@@ -11,7 +10,6 @@
 #include "output.hpp"
 #include "progress.hpp"
 #include "rallies/core/error.hpp"
-#include "rallies/io/hdf5_tables.hpp"
 #include "rallies/label/check.hpp"
 #include "rallies/label/labeller.hpp"
 
@@ -182,14 +180,6 @@ std::vector<Target> targets(const label::LabelCheck& c, const std::string& rate)
   return t;
 }
 
-// Whether a recording carries a contact list (truth.h5 `contacts`, written by the simulator).
-bool hasContactList(const std::filesystem::path& rec_dir) {
-  const std::filesystem::path truth = rec_dir / "truth.h5";
-  if (!std::filesystem::exists(truth)) return false;
-  const auto names = io::listTables(truth);
-  return std::find(names.begin(), names.end(), "contacts") != names.end();
-}
-
 }  // namespace
 
 void addLabelCommand(CLI::App& app) {
@@ -258,7 +248,7 @@ void addLabelCommand(CLI::App& app) {
       infos.push_back(sim::readRecordingInfo(rec_dir));
       prepareOutputFile((rec_dir / "labels" / "labels.h5").string(), "labels");
       if (*check) label::requireCheckTruth(infos.back());
-      if (*contacts == "recording" && !hasContactList(rec_dir))
+      if (*contacts == "recording" && !label::hasContactList(rec_dir))
         throw Error("--contacts recording: '" + rec_dir.string() +
                     "' has no contact list (truth.h5 `contacts`, written by the simulator; "
                     "an imported recording has none): use --contacts auto");
@@ -273,7 +263,7 @@ void addLabelCommand(CLI::App& app) {
         bar.finish();
         if (cfg.contacts == label::ContactSource::Recording &&
             res.contacts_used != label::ContactSource::Recording)
-          std::cerr << (hasContactList(rec_dir)
+          std::cerr << (label::hasContactList(rec_dir)
                             ? fmt::format("label: note: {} lists no contacts in its span: the "
                                           "segments come from automatic contacts\n",
                                           name)

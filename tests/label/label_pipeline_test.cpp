@@ -213,6 +213,18 @@ TEST_F(LabelPipeline, LabelsMatchTheTruth) {
   }
 }
 
+TEST_F(LabelPipeline, TheContactListIsTheTruthsContacts) {
+  EXPECT_TRUE(hasContactList(dir_));
+  EXPECT_FALSE(readRecordingContacts(dir_).empty());  // the ball bounces
+  EXPECT_EQ(readRecordingContacts(dir_).size(),
+            io::readTable(dir_ / "truth.h5", "contacts").rows());
+  // A recording without a truth (an imported one) has none.
+  const fs::path bare = dir_.parent_path() / "bare";
+  fs::create_directories(bare);
+  EXPECT_FALSE(hasContactList(bare));
+  EXPECT_TRUE(readRecordingContacts(bare).empty());
+}
+
 TEST_F(LabelPipeline, FramesBeyondTheRecordingAreAnError) {
   // Frames in nanoseconds, or of another clock, lie far beyond the recording's span.
   auto info = sim::readRecordingInfo(dir_);

@@ -196,13 +196,17 @@ LabelConfig loadLabelConfig(const fs::path& file) {
   return parseLabelConfig(config::readTextFile(file, "label config"), file.string());
 }
 
-std::vector<ContactEstimate> readRecordingContacts(const fs::path& dir) {
+bool hasContactList(const fs::path& dir) {
   const fs::path truth = dir / "truth.h5";
-  std::vector<ContactEstimate> out;
-  if (!fs::exists(truth)) return out;
+  if (!fs::exists(truth)) return false;
   const auto names = io::listTables(truth);
-  if (std::find(names.begin(), names.end(), "contacts") == names.end()) return out;
-  const io::Table t = io::readTable(truth, "contacts");
+  return std::find(names.begin(), names.end(), "contacts") != names.end();
+}
+
+std::vector<ContactEstimate> readRecordingContacts(const fs::path& dir) {
+  std::vector<ContactEstimate> out;
+  if (!hasContactList(dir)) return out;
+  const io::Table t = io::readTable(dir / "truth.h5", "contacts");
   const auto ct = t.column("t_us"), cty = t.column("type"), cx = t.column("x_m"),
              cy = t.column("y_m"), cz = t.column("z_m");
   for (std::size_t r = 0; r < t.rows(); ++r) {

@@ -129,6 +129,9 @@ struct LabelResult {
 LabelResult labelRecording(const sim::RecordingInfo& recording, const LabelConfig& config,
                            const std::function<void(double)>& progress = {});
 
+/// Whether the recording carries a contact list (truth.h5 `contacts`, written by the simulator;
+/// an imported recording has none).
+bool hasContactList(const std::filesystem::path& recording_dir);
 /// The recording's contact list (truth.h5), empty when there is none.
 std::vector<ContactEstimate> readRecordingContacts(const std::filesystem::path& recording_dir);
 
