@@ -168,14 +168,8 @@ void runDetect(const DetectArgs& a) {
   // A sample of about ten rows, evenly spread; --json gives them all.
   const std::size_t step = std::max<std::size_t>(1, found.size() / 10);
   if (step > 1)
-    std::cout << fmt::format("every {}{} of the {} detections ({} rows; --json lists them all):\n",
-                             step,
-                             step % 100 / 10 == 1 ? "th"
-                             : step % 10 == 1     ? "st"
-                             : step % 10 == 2     ? "nd"
-                             : step % 10 == 3     ? "rd"
-                                                  : "th",
-                             found.size(), (found.size() + step - 1) / step);
+    std::cout << fmt::format("{} of the {} detections, one in {} (--json lists them all):\n",
+                             (found.size() + step - 1) / step, found.size(), step);
   Table t({"t (us)", "x (px)", "y (px)", "r (px)", "v (px/ms)", "confidence"});
   for (std::size_t i = 0; i < found.size(); i += step) {
     const auto& d = found[i];

@@ -103,15 +103,8 @@ constexpr TimeUs kMaxDetectionDtUs = 5000;
 void pasteMagnified(viz::Canvas& c, const Vec2& centre) {
   constexpr int kHalf = 24, kZoom = 4, kSide = 2 * kHalf * kZoom;
   if (c.width() < kSide + 20 || c.height() < kSide + 60) return;
-  viz::Canvas inset(kSide, kSide, {30, 37, 52});
   const int x0 = int(std::lround(centre.x())) - kHalf, y0 = int(std::lround(centre.y())) - kHalf;
-  for (int y = 0; y < 2 * kHalf; ++y)
-    for (int x = 0; x < 2 * kHalf; ++x) {
-      if (x0 + x < 0 || y0 + y < 0 || x0 + x >= c.width() || y0 + y >= c.height()) continue;
-      const viz::Color p = c.pixel(x0 + x, y0 + y);
-      for (int dy = 0; dy < kZoom; ++dy)
-        for (int dx = 0; dx < kZoom; ++dx) inset.setPixel(x * kZoom + dx, y * kZoom + dy, p);
-    }
+  const viz::Canvas inset = c.magnified(x0, y0, 2 * kHalf, 2 * kHalf, kZoom, {30, 37, 52});
   const int left = c.width() - kSide - 10, top = 40;
   c.rect({double(x0), double(y0)}, {double(x0 + 2 * kHalf), double(y0 + 2 * kHalf)},
          {150, 150, 150}, 1);

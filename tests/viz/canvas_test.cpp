@@ -74,6 +74,26 @@ TEST(Canvas, PasteCopiesAndClips) {
   EXPECT_TRUE(same(big.pixel(39, 5), colors::kWhite));
 }
 
+TEST(Canvas, MagnifiedRepeatsEachPixelAndFillsWhatIsOff) {
+  Canvas c(100, 80, colors::kBlack);
+  c.setPixel(10, 20, colors::kRed);
+  const Canvas m = c.magnified(8, 18, 6, 6, 3, colors::kBlue);
+  EXPECT_EQ(m.width(), 18);
+  EXPECT_EQ(m.height(), 18);
+  for (int y = 0; y < 18; ++y)
+    for (int x = 0; x < 18; ++x) {
+      const bool red = x / 3 == 2 && y / 3 == 2;  // (10, 20) is the region's (2, 2)
+      EXPECT_TRUE(same(m.pixel(x, y), red ? colors::kRed : colors::kBlack)) << x << ", " << y;
+    }
+  // A region over the corner: off the canvas is `outside`.
+  const Canvas corner = c.magnified(-2, -1, 4, 4, 2, colors::kBlue);
+  EXPECT_TRUE(same(corner.pixel(0, 0), colors::kBlue));
+  EXPECT_TRUE(same(corner.pixel(3, 7), colors::kBlue));   // x -1
+  EXPECT_TRUE(same(corner.pixel(4, 2), colors::kBlack));  // (0, 0)
+  EXPECT_THROW((void)c.magnified(0, 0, 0, 4, 2, colors::kBlue), Error);
+  EXPECT_THROW((void)c.magnified(0, 0, 4, 4, 0, colors::kBlue), Error);
+}
+
 TEST(Canvas, SavePngWritesAPng) {
   Canvas c(32, 16);
   c.circle(Vec2(16, 8), 5, colors::kGreen, -1);

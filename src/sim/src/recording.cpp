@@ -415,10 +415,10 @@ RecordingSummary writeRecordingInto(const RecordingConfig& cfg, const fs::path& 
   if (progress) progress(0.0);
   try {
     // The cameras are nearly all of the work: the tables after them count for the rest.
+    std::function<void(double)> camera_progress;
+    if (progress) camera_progress = [&](double f) { progress(0.97 * f); };
     simulateEventCameras(cams.size(), makeCamera, cameraDone, cfg.threads, frame_jobs,
-                         kCameraChunkUs, [&](double f) {
-                           if (progress) progress(0.97 * f);
-                         });
+                         kCameraChunkUs, camera_progress);
   } catch (const std::exception& e) {
     throw Error(dir.string() + ": " + e.what());
   }

@@ -116,6 +116,16 @@ void Canvas::paste(const Canvas& other, int x, int y) {
   other.impl_->img(src).copyTo(impl_->img(inside));
 }
 
+Canvas Canvas::magnified(int x0, int y0, int width, int height, int zoom, Color outside) const {
+  if (width <= 0 || height <= 0 || zoom < 1)
+    throw Error("magnified: the region and the zoom must be positive");
+  Canvas region(width, height, outside);
+  region.paste(*this, -x0, -y0);  // clipped to the region
+  Canvas out(width * zoom, height * zoom, outside);
+  cv::resize(region.impl_->img, out.impl_->img, out.impl_->img.size(), 0, 0, cv::INTER_NEAREST);
+  return out;
+}
+
 void Canvas::savePng(const std::filesystem::path& file) const {
   std::string ext = file.extension().string();
   for (char& ch : ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));

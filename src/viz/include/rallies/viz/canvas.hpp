@@ -52,6 +52,10 @@ class Canvas {
   [[nodiscard]] Color pixel(int x, int y) const;
   /// Pastes another canvas with its top-left corner at (x, y).
   void paste(const Canvas& other, int x, int y);
+  /// The region of `width` x `height` pixels from (x0, y0), each pixel a `zoom` x `zoom` block;
+  /// what lies off this canvas is `outside`. Throws Error for an empty region or a zoom below 1.
+  [[nodiscard]] Canvas magnified(int x0, int y0, int width, int height, int zoom,
+                                 Color outside) const;
 
   /// Writes a PNG; throws Error if the file cannot be written.
   void savePng(const std::filesystem::path& file) const;
