@@ -401,6 +401,9 @@ TEST_F(Cli, BadInputsGiveAnErrorNamingWhatIsWrong) {
   fs::create_directories(dir_ / "crop_set");
   std::ofstream(dir_ / "crop_set" / "gt.csv") << "x\n";
   fails({"eval", "baselines", (dir_ / "crop_set").string()}, "it holds event crops");
+  fs::create_directories(dir_ / "flight_set");
+  std::ofstream(dir_ / "flight_set" / "index.csv") << "x\n";
+  fails({"eval", "baselines", (dir_ / "flight_set").string()}, "it holds flights");
   fails({"eval", "tracking", "--pixel-noise", "0"}, "--pixel-noise");
   // Without noise the filter would drop the velocity measurements, silently.
   fails({"eval", "tracking", "--velocity-noise", "0"}, "--velocity-noise");
