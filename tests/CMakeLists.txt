@@ -1,6 +1,6 @@
 include(GoogleTest)
 rallies_test(core)
-rallies_test(io DEPS ZLIB::ZLIB)
+rallies_test(io DEPS ZLIB::ZLIB fmt::fmt)
 rallies_test(physics)
 rallies_test(sim)
 rallies_test(viz)

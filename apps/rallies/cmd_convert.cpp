@@ -86,6 +86,9 @@ void printText(const ConvertOptions& o, const io::ConvertSummary& s) {
   line("before first time", fmt::format("{} (dropped: no valid time yet)", st.before_first_time));
   line("skipped", fmt::format("{} invalid words, {} invalid events, {} truncated bytes",
                               st.invalid_words, st.invalid_events, st.truncated_bytes));
+  if (st.damaged_jumps > 0)
+    line("damaged times", fmt::format("{} (jumps ahead undone: the time went on from before them)",
+                                      st.damaged_jumps));
   if (!st.first_issue.empty()) line("first problem", st.first_issue);
   if (s.input.format == io::EventFormat::Evt21)
     line("byte order", fmt::format("{}{}", s.input.legacy_byte_order ? "legacy" : "normal",
@@ -112,6 +115,7 @@ nlohmann::json toJson(const ConvertOptions& o, const io::ConvertSummary& s) {
        {{"invalid_words", st.invalid_words},
         {"invalid_events", st.invalid_events},
         {"truncated_bytes", st.truncated_bytes},
+        {"damaged_jumps", st.damaged_jumps},
         {"total", st.skipped()}}},
       {"first_problem", st.first_issue},
   };

@@ -147,10 +147,7 @@ void runFit(const FitArgs& a) {
   prepareOutputFile(a.out_config, "--out-config");
   prepareOutputFile(a.json_file, "--json-file");
   prepareOutputFile(a.png, "--png");
-  auto flights = io::readSpinDoeTrajectories(a.trajectories);
-  if (a.max_flights > 0 && std::size_t(a.max_flights) < flights.size()) {
-    flights.resize(std::size_t(a.max_flights));
-  }
+  auto flights = io::readSpinDoeTrajectories(a.trajectories, std::size_t(a.max_flights));
   physics::Environment base =
       a.physics_file.empty() ? physics::Environment{} : physics::loadEnvironment(a.physics_file);
   physics::CalibrationOptions opt;
@@ -388,7 +385,9 @@ void addPhysicsCommand(CLI::App& app) {
                   "Solver threads (more than 1 is faster but not bit-for-bit repeatable)")
       ->capture_default_str()
       ->check(CLI::Range(1, 64));
-  fit->add_option("--max-flights", args->max_flights, "Use only the first N flights (0 = all)")
+  fit->add_option(
+         "--max-flights", args->max_flights,
+         "Use only the first N flights listed in index.csv (the rest are not read; 0 = all)")
       ->check(nonNegative());
   fit->add_option("--max-iterations", args->max_iterations, "Solver iterations per fit")
       ->check(CLI::Range(1, 10000));

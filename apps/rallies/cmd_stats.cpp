@@ -135,6 +135,7 @@ void addStatsCommand(CLI::App& app) {
                 {{"invalid_words", cs.decode.invalid_words},
                  {"invalid_events", cs.decode.invalid_events},
                  {"truncated_bytes", cs.decode.truncated_bytes},
+                 {"damaged_jumps", cs.decode.damaged_jumps},
                  {"total", cs.decode.skipped()},
                  {"first_problem", cs.decode.first_issue}}}});
         }

@@ -1,10 +1,13 @@
 // Malformed event files: each problem gives an Error naming the file and the byte, or, with
 // skip_invalid, is skipped and counted; never a crash and never a wrong event.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include "event_test_util.hpp"
+#include "rallies/io/dat.hpp"
 #include "rallies/io/event_file.hpp"
 #include "rallies/io/evt2.hpp"
+#include "rallies/io/evt21.hpp"
 #include "rallies/io/evt3.hpp"
 #include "rallies/io/hdf5_events.hpp"
 
@@ -153,6 +156,112 @@ TEST_F(BadFiles, TimeGoingBackwards) {
   const auto all = readEventFile(f3, trusted).events;
   ASSERT_EQ(all.size(), 3u);
   EXPECT_EQ(all[1].t_us, (0x0E << 6) | 6);
+}
+
+TEST_F(BadFiles, OneTimeWordJumpingAheadIsUndoneWhenTheNextGoesOnFromBeforeIt) {
+  // One flipped high bit of a time word moves the time far ahead: the good words after it would
+  // all go backwards until the recording caught up. The next time word goes on from before the
+  // jump, so the jump is undone: strictly the damaged word is named; skipping, only what lies
+  // between it and the next time word is lost.
+  const std::string h2 = "% evt 2.0\n% geometry 1280x720\n";  // 30 bytes
+  {
+    // EVT 2.0, TIME_HIGH 0x11 with bit 20 flipped (64 us x 2^20 ahead).
+    const std::vector<std::uint32_t> w = {
+        evt2::timeHighWord(0x10),   evt2::cdWord(1, 1, 1, 5),           evt2::timeHighWord(0x11),
+        evt2::cdWord(1, 2, 2, 6),   evt2::timeHighWord(0x11 | 1 << 20), evt2::cdWord(1, 3, 3, 7),
+        evt2::triggerWord(1, 2, 7), evt2::timeHighWord(0x12),           evt2::cdWord(0, 4, 4, 9),
+        evt2::timeHighWord(0x13),   evt2::cdWord(1, 5, 5, 10)};
+    const auto file = writeFile("jump2.raw", h2 + bytesOf(w));
+    const std::string msg = strictError(file);
+    EXPECT_NE(msg.find("jump2.raw: byte 46: TIME_HIGH jumps the time 67108864 us ahead, and the "
+                       "TIME_HIGH at byte 58 goes on from before it: a damaged TIME_HIGH"),
+              std::string::npos)
+        << msg;
+    DecodeStats st;
+    const auto out = skipRead(file, st);
+    const std::vector<Event> expected = {{(0x10 << 6) | 5, 1, 1, 1},
+                                         {(0x11 << 6) | 6, 2, 2, 1},
+                                         {(0x12 << 6) | 9, 4, 4, 0},
+                                         {(0x13 << 6) | 10, 5, 5, 1}};
+    EXPECT_EQ(out.events, expected);
+    EXPECT_TRUE(out.triggers.empty());
+    EXPECT_EQ(st.damaged_jumps, 1u);
+    EXPECT_EQ(st.invalid_words, 1u);   // the damaged TIME_HIGH
+    EXPECT_EQ(st.invalid_events, 2u);  // the event and the trigger under it
+    EXPECT_NE(st.first_issue.find("(undone: the 2 event(s) and trigger(s) from it to there "
+                                  "dropped)"),
+              std::string::npos)
+        << st.first_issue;
+  }
+  {
+    // EVT 2.1: the same TIME_HIGH handling.
+    using namespace evt21;
+    const std::vector<std::uint64_t> w = {timeHighWord(0x10),       cdWord(1, 8, 1, 5, 0b101),
+                                          timeHighWord(0x11),       timeHighWord(0x11 | 1 << 18),
+                                          cdWord(1, 8, 2, 6, 0b11), timeHighWord(0x12),
+                                          cdWord(0, 8, 3, 7, 1)};
+    const auto file = writeFile(
+        "jump21.raw", "% evt 2.1\n% format EVT21;height=720;width=1280\n% end\n" + bytesOf(w));
+    DecodeStats st;
+    const auto out = skipRead(file, st);
+    const std::vector<Event> expected = {
+        {(0x10 << 6) | 5, 8, 1, 1}, {(0x10 << 6) | 5, 10, 1, 1}, {(0x12 << 6) | 7, 8, 3, 0}};
+    EXPECT_EQ(out.events, expected);
+    EXPECT_EQ(st.damaged_jumps, 1u);
+    EXPECT_EQ(st.invalid_events, 2u);
+  }
+  {
+    // EVT 3.0, TIME_HIGH 0x011 with bit 8 flipped (4096 us x 256 ahead); its TIME_LOW goes too.
+    const W16 w = {timeHigh(0x010), timeLow(5),      addrY(3),   addrX(4, 1), timeHigh(0x011),
+                   addrX(5, 1),     timeHigh(0x111), timeLow(7), addrX(6, 1), timeHigh(0x012),
+                   addrX(7, 1),     timeHigh(0x013), addrX(8, 1)};
+    const auto file = writeFile("jump3.raw", kEvt3Header + bytesOf(w));
+    const std::string msg = strictError(file);
+    EXPECT_NE(msg.find(fmt::format("jump3.raw: byte {}: TIME_HIGH jumps the time 1048576 us "
+                                   "ahead, and the TIME_HIGH at byte {} goes on from before it",
+                                   kHeaderBytes + 12, kHeaderBytes + 18)),
+              std::string::npos)
+        << msg;
+    DecodeStats st;
+    const auto out = skipRead(file, st);
+    const std::vector<Event> expected = {
+        {0x10005, 4, 3, 1}, {0x11000, 5, 3, 1}, {0x12000, 7, 3, 1}, {0x13000, 8, 3, 1}};
+    EXPECT_EQ(out.events, expected);
+    EXPECT_EQ(st.damaged_jumps, 1u);
+    EXPECT_EQ(st.invalid_words, 1u);
+    EXPECT_EQ(st.invalid_events, 1u);
+  }
+  {
+    // DAT: one record's time with bit 24 flipped; its event is the one dropped.
+    std::string dat = "% Date 2020-01-01 00:00:00\n% Version 2\n% Width 640\n% Height 480\n";
+    dat += char(dat::kTypeCd);
+    dat += char(dat::kCdRecordBytes);
+    const std::vector<std::uint32_t> r = {
+        100, dat::cdData(1, 1, 1), 110 | 1u << 24, dat::cdData(2, 2, 1), 120, dat::cdData(3, 3, 0),
+        130, dat::cdData(4, 4, 1)};
+    const auto file = writeFile("jump.dat", dat + bytesOf(r));
+    const std::string msg = strictError(file);
+    EXPECT_NE(msg.find("event time jumps the time 16777226 us ahead, and the event time at byte"),
+              std::string::npos)
+        << msg;
+    DecodeStats st;
+    const auto out = skipRead(file, st);
+    const std::vector<Event> expected = {{100, 1, 1, 1}, {120, 3, 3, 0}, {130, 4, 4, 1}};
+    EXPECT_EQ(out.events, expected);
+    EXPECT_EQ(st.damaged_jumps, 1u);
+    EXPECT_EQ(st.invalid_words, 0u);
+    EXPECT_EQ(st.invalid_events, 1u);
+  }
+  {
+    // A real gap (2 s without events) followed by words going on from it stays.
+    const std::vector<std::uint32_t> w = {
+        evt2::timeHighWord(0x10),         evt2::cdWord(1, 1, 1, 5),
+        evt2::timeHighWord(0x10 + 31250), evt2::cdWord(1, 2, 2, 6),
+        evt2::timeHighWord(0x11 + 31250), evt2::cdWord(1, 3, 3, 7)};
+    const auto out = readEventFile(writeFile("gap2.raw", h2 + bytesOf(w)));
+    EXPECT_EQ(out.events.size(), 3u);
+    EXPECT_EQ(out.events[2].t_us, ((0x11 + 31250) << 6) | 7);
+  }
 }
 
 TEST_F(BadFiles, CoordinatesOutsideTheSensor) {

@@ -37,6 +37,22 @@ TEST_F(FlightFiles, ReadsAndConvertsToTheWorldFrame) {
   EXPECT_TRUE(f.has_spin);
 }
 
+TEST_F(FlightFiles, MaxFlightsReadsOnlyTheFirstListed) {
+  // Only 001 and 004 exist: a folder cut down to the first two flights still reads with 2.
+  write("index.csv", "traj_file,x_spin,y_spin,z_spin\n1,0,0,0\n4,1,2,3\n7,0,0,0\nbad line\n");
+  write("001.csv", "0.000;0.1;0.9;0.3\n0.007;0.11;0.85;0.31\n");
+  write("004.csv", "0.000;0.2;0.9;0.3\n0.007;0.21;0.85;0.31\n");
+  const auto two = readSpinDoeTrajectories(dir_, 2);
+  ASSERT_EQ(two.size(), 2u);
+  EXPECT_EQ(two[0].id, "001");
+  EXPECT_EQ(two[1].id, "004");
+  EXPECT_EQ(two[1].spin_radps, Vec3(2, -1, 3));
+  const std::string e = errorOf([&] { (void)readSpinDoeTrajectories(dir_, 3); });
+  EXPECT_NE(e.find("007.csv"), std::string::npos) << e;
+  EXPECT_NE(errorOf([&] { (void)readSpinDoeTrajectories(dir_); }).find("007.csv"),
+            std::string::npos);
+}
+
 TEST_F(FlightFiles, ErrorsNameTheFileAndLine) {
   write("index.csv", "traj_file,x_spin,y_spin,z_spin\n1,1,2,3\n");
   write("001.csv", "0.000;0.1;0.9;0.3\n0.007;0.11;oops;0.31\n");
@@ -51,6 +67,13 @@ TEST_F(FlightFiles, ErrorsNameTheFileAndLine) {
   write("001.csv", "0.010;0.1;0.9;0.3\n0.007;0.11;0.8;0.31\n");
   e = errorOf([&] { (void)readSpinDoeTrajectories(dir_); });
   EXPECT_NE(e.find("time goes backwards"), std::string::npos) << e;
+
+  // One sample 5 s early: a damaged time, named (it had left the flight out as too short).
+  write("001.csv", "-5.000;0.1;0.9;0.3\n0.007;0.11;0.8;0.31\n0.014;0.12;0.7;0.31\n");
+  e = errorOf([&] { (void)readSpinDoeTrajectories(dir_); });
+  EXPECT_NE(e.find("001.csv:2: time 0.007 s comes 5.01 s after the previous sample"),
+            std::string::npos)
+      << e;
 
   write("001.csv", "0.010;0.1;0.9;nan\n0.017;0.11;0.8;0.31\n");
   e = errorOf([&] { (void)readSpinDoeTrajectories(dir_); });

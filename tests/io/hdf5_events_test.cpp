@@ -2,6 +2,9 @@
 // index, and chunked reading through the format-agnostic front.
 #include <gtest/gtest.h>
 
+#include <fmt/format.h>
+
+#include <cstring>
 #include <fstream>
 #include <iterator>
 #include <string>
@@ -135,15 +138,60 @@ TEST_F(EventFiles, Hdf5RefusesUnsortedEventsAndNonHdf5Files) {
   EXPECT_NE(msg.find("fake.hdf5: not an HDF5 file"), std::string::npos) << msg;
 }
 
+TEST_F(EventFiles, Hdf5WriterRefusesWhatTheReaderRefuses) {
+  Hdf5EventWriter w(path("values.hdf5"), kEvk4);
+  std::string msg = errorOf([&] { w.write(std::vector<Event>{{-5, 1, 1, 1}}); });
+  EXPECT_NE(msg.find("values.hdf5: event 0 at the negative time t = -5 us"), std::string::npos)
+      << msg;
+  for (const TriggerEvent& bad :
+       {TriggerEvent{-1, 1, 0}, TriggerEvent{5, 3, 0}, TriggerEvent{5, 1, -2}}) {
+    msg = errorOf([&] { w.writeTriggers(std::vector<TriggerEvent>{bad}); });
+    EXPECT_NE(msg.find(fmt::format("trigger 0 at t = {} us with value {} and id {}: expected",
+                                   bad.t_us, bad.p, bad.id)),
+              std::string::npos)
+        << msg;
+  }
+  w.write(std::vector<Event>{{10, 2, 2, 0}});
+  w.writeTriggers(std::vector<TriggerEvent>{{12, 0, 4}});
+  w.close();
+  EXPECT_EQ(readEventFile(path("values.hdf5")).triggers, (std::vector<TriggerEvent>{{12, 0, 4}}));
+}
+
+/// Overwrites the 8 bytes of `from` (little-endian, found once in `bytes`) at `at_offset` from it
+/// with `to`'s lowest `width` bytes.
+void patchNear(std::string& bytes, std::int64_t from, std::ptrdiff_t at_offset, std::int64_t to,
+               std::size_t width) {
+  const std::string key(reinterpret_cast<const char*>(&from), 8);
+  const auto at = bytes.find(key);
+  ASSERT_NE(at, std::string::npos) << from;
+  ASSERT_EQ(bytes.find(key, at + 1), std::string::npos) << from;
+  std::memcpy(bytes.data() + std::ptrdiff_t(at) + at_offset, &to, width);
+}
+
 TEST_F(EventFiles, Hdf5ReaderRefusesNegativeTimesAndBadTriggers) {
-  // The HDF5 writer stores what it is given: a file another tool wrote may hold these.
+  // A file another tool wrote may hold values this writer refuses: written valid and
+  // uncompressed, then patched (records: events {x, y, p, pad, t}, triggers {p, pad, t, id, pad}).
   const fs::path file = path("bad_values.hdf5");
+  Hdf5WriterOptions plain;
+  plain.deflate_level = 0;
+  plain.shuffle = false;
   {
-    Hdf5EventWriter w(file, kEvk4);
-    w.write(std::vector<Event>{{-5, 1, 1, 1}, {10, 2, 2, 0}, {20, 3, 3, 1}});
-    w.writeTriggers(std::vector<TriggerEvent>{{12, 3, 0}, {15, 1, -2}, {18, 1, 0}});
+    Hdf5EventWriter w(file, kEvk4, {}, plain);
+    w.write(std::vector<Event>{{1'000'001, 1, 1, 1}, {1'000'010, 2, 2, 0}, {1'000'020, 3, 3, 1}});
+    w.writeTriggers(
+        std::vector<TriggerEvent>{{2'000'003, 1, 0}, {2'000'005, 1, 7}, {2'000'018, 1, 0}});
     w.close();
   }
+  std::string bytes;
+  {
+    std::ifstream in(file, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  patchNear(bytes, 1'000'001, 0, -5, 8);  // the first event's time
+  patchNear(bytes, 2'000'003, -8, 3, 2);  // the first trigger's value
+  patchNear(bytes, 2'000'005, 8, -2, 2);  // the second trigger's id
+  std::ofstream(file, std::ios::binary | std::ios::trunc) << bytes;
+
   const std::string msg = errorOf([&] { (void)readEventFile(file); });
   EXPECT_NE(msg.find("bad_values.hdf5: event 0: event at the negative time t = -5 us"),
             std::string::npos)
@@ -152,9 +200,44 @@ TEST_F(EventFiles, Hdf5ReaderRefusesNegativeTimesAndBadTriggers) {
   skip.skip_invalid = true;
   DecodeStats stats;
   const EventChunk c = readEventFile(file, skip, &stats);
-  EXPECT_EQ(c.events, (std::vector<Event>{{10, 2, 2, 0}, {20, 3, 3, 1}}));
-  EXPECT_EQ(c.triggers, (std::vector<TriggerEvent>{{18, 1, 0}}));  // value 3, id -2 dropped
+  EXPECT_EQ(c.events, (std::vector<Event>{{1'000'010, 2, 2, 0}, {1'000'020, 3, 3, 1}}));
+  EXPECT_EQ(c.triggers, (std::vector<TriggerEvent>{{2'000'018, 1, 0}}));  // value 3, id -2 dropped
   EXPECT_EQ(stats.invalid_events, 3U);
+}
+
+TEST_F(EventFiles, Hdf5OneEventTimeJumpingAheadIsUndone) {
+  // Bit 32 of one event's time flipped: the events after it go on from before it, so that event
+  // is the one dropped (strictly: named), not every later one.
+  const fs::path file = path("jump.hdf5");
+  Hdf5WriterOptions plain;
+  plain.deflate_level = 0;
+  plain.shuffle = false;
+  {
+    Hdf5EventWriter w(file, kEvk4, {}, plain);
+    w.write(std::vector<Event>{
+        {2'000'000, 1, 1, 1}, {2'000'010, 2, 2, 0}, {2'000'020, 3, 3, 1}, {2'000'030, 4, 4, 1}});
+    w.close();
+  }
+  std::string bytes;
+  {
+    std::ifstream in(file, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  patchNear(bytes, 2'000'010, 0, 2'000'010 + (std::int64_t{1} << 32), 8);
+  std::ofstream(file, std::ios::binary | std::ios::trunc) << bytes;
+  const std::string msg = errorOf([&] { (void)readEventFile(file); });
+  EXPECT_NE(msg.find("jump.hdf5: event 1: event time jumps the time 4294967306 us ahead, and "
+                     "event 2 goes on from before it: a damaged event time"),
+            std::string::npos)
+      << msg;
+  ReadOptions skip;
+  skip.skip_invalid = true;
+  DecodeStats stats;
+  const EventChunk c = readEventFile(file, skip, &stats);
+  EXPECT_EQ(c.events,
+            (std::vector<Event>{{2'000'000, 1, 1, 1}, {2'000'020, 3, 3, 1}, {2'000'030, 4, 4, 1}}));
+  EXPECT_EQ(stats.damaged_jumps, 1U);
+  EXPECT_EQ(stats.invalid_events, 1U);
 }
 
 TEST_F(EventFiles, Hdf5DamagedChunkSizeIsAnErrorNotACrash) {

@@ -59,28 +59,31 @@ void DatDecoder<Policy>::decode(const std::byte* data, std::size_t n_records, st
   const std::size_t events_before = out.events.size();
   out.reserveEvents(n_records);  // one event per record
   stats_.words += n_records;
+  undo_.forget();
   for (std::size_t i = 0; i < n_records; ++i) {
     std::uint32_t ts, w;
     std::memcpy(&ts, data + i * kWordBytes, 4);
     std::memcpy(&w, data + i * kWordBytes + 4, 4);
     const std::uint64_t at = offset + i * kWordBytes;
     const std::int64_t last = t_.value();
-    if (!t_.step(ts)) {
-      if constexpr (Policy::kValidate) {
-        report(at, stats_.invalid_events, 1, [&] {
-          // The time it would have, unwrapped: behind the last one (raw times are 32-bit), or
-          // more than half the 32-bit range ahead, which the format cannot tell apart.
-          const auto behind = TimeUs((std::uint64_t(last) - ts) & decltype(t_)::kMask);
-          return backwards("event", last - behind, last) +
-                 fmt::format(
-                     " (its 32-bit time {} us could also be {:.1f} min ahead, more than "
-                     "the 35.8 min a DAT file can step at once)",
-                     ts, double(decltype(t_)::kMask + 1 - std::uint64_t(behind)) / 6e7);
-        });
+    if constexpr (Policy::kValidate) {
+      // Each record carries its own time: one damaged record's time is undone when the next
+      // goes on from before it; its event is the one dropped.
+      TimeUs unused_last_t = 0;
+      if (!stepChecked(t_, undo_, ts, at, unused_last_t, out, "event time", 1, true, [&] {
+            // The time it would have, unwrapped: behind the last one (raw times are 32-bit), or
+            // more than half the 32-bit range ahead, which the format cannot tell apart.
+            const auto behind = TimeUs((std::uint64_t(last) - ts) & decltype(t_)::kMask);
+            return backwards("event", last - behind, last) +
+                   fmt::format(
+                       " (its 32-bit time {} us could also be {:.1f} min ahead, more than "
+                       "the 35.8 min a DAT file can step at once)",
+                       ts, double(decltype(t_)::kMask + 1 - std::uint64_t(behind)) / 6e7);
+          })) {
         continue;
-      } else {
-        t_.force(ts);
       }
+    } else if (!t_.step(ts)) {
+      t_.force(ts);
     }
     const int x = int(w & 0x3FFFu);
     const int y = int((w >> 14) & 0x3FFFu);

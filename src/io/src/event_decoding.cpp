@@ -32,6 +32,19 @@ std::string DecoderBase::timeHighBackwards(std::uint64_t raw, std::uint64_t prev
       hex(raw & 0x0FFFFFFFu, 7), hex(prev & 0x0FFFFFFFu, 7));
 }
 
+std::string DecoderBase::damagedJump(const char* word, TimeUs jump_us, std::uint64_t next,
+                                     std::size_t dropped) const {
+  std::string msg = fmt::format(
+      "{} jumps the time {} us ahead, and the {} at byte {} goes on from before it: a damaged "
+      "{}",
+      word, jump_us, word, next, word);
+  if (skip_) {
+    msg +=
+        fmt::format(" (undone: the {} event(s) and trigger(s) from it to there dropped)", dropped);
+  }
+  return msg;
+}
+
 std::string DecoderBase::backwards(const char* what, TimeUs t, TimeUs last) {
   return fmt::format("time goes backwards: {} at t = {} us after t = {} us", what, t, last);
 }

@@ -222,6 +222,23 @@ class Hdf5StreamReader final : public EventReader {
                [&] { return fmt::format("event at the negative time t = {} us", e.t_us); });
         continue;
       }
+      if (e.t_us < last_t_ && kept > 0 && e.t_us >= before_last_t_ &&
+          last_t_ - before_last_t_ > kMinDamagedJumpUs) {
+        // The last event kept jumped the time ahead and this one goes on from before it: that
+        // event's time was damaged (docs/formats.md, "Bad files"); it is replaced by this one.
+        const TimeUs jump_us = last_t_ - before_last_t_;
+        report(last_kept_, "event", [&] {
+          return fmt::format(
+              "event time jumps the time {} us ahead, and event {} goes on from before it: a "
+              "damaged event time{}",
+              jump_us, index, opt_.skip_invalid ? " (undone: the event dropped)" : "");
+        });
+        ++stats_.damaged_jumps;
+        chunk.events[kept - 1] = e;
+        last_t_ = e.t_us;
+        last_kept_ = index;
+        continue;
+      }
       if (e.t_us < last_t_) {
         const TimeUs last = last_t_;
         report(index, "event", [&] {
@@ -242,7 +259,9 @@ class Hdf5StreamReader final : public EventReader {
                [&] { return fmt::format("event with polarity {} (expected 0 or 1)", e.p); });
         continue;
       }
+      before_last_t_ = last_t_;
       last_t_ = e.t_us;
+      last_kept_ = index;
       chunk.events[kept++] = e;
     }
     chunk.events.resize(kept);
@@ -280,6 +299,8 @@ class Hdf5StreamReader final : public EventReader {
   std::uint64_t next_trigger_ = 0, end_trigger_ = 0;
   std::uint64_t trigger_index_ = 0;
   TimeUs last_t_ = std::numeric_limits<TimeUs>::min();
+  TimeUs before_last_t_ = std::numeric_limits<TimeUs>::min();  ///< last_t_ before its event
+  std::uint64_t last_kept_ = 0;                                ///< index of last_t_'s event
   TimeUs last_trigger_t_ = std::numeric_limits<TimeUs>::min();
 };
 

@@ -14,6 +14,7 @@ void Evt2Decoder<Policy>::decode(const std::byte* data, std::size_t n_words, std
   out.reserveEvents(n_words);  // at most one event per word
   const std::size_t triggers_before = out.triggers.size();
   stats_.words += n_words;
+  undo_.forget();
   for (std::size_t i = 0; i < n_words; ++i) {
     std::uint32_t w;
     std::memcpy(&w, data + i * kWordBytes, sizeof w);
@@ -60,7 +61,7 @@ void Evt2Decoder<Policy>::decode(const std::byte* data, std::size_t n_words, std
         break;
       }
       case kTimeHigh:
-        time_valid_ = stepTimeHigh28<Policy>(th_, w & 0x0FFFFFFFu, at);
+        time_valid_ = stepTimeHigh28<Policy>(th_, undo_, w & 0x0FFFFFFFu, at, last_t_, out);
         break;
       case kImu:
       case kOthers:

@@ -17,6 +17,7 @@ void Evt21Decoder<Policy>::decode(const std::byte* data, std::size_t n_words, st
   out.reserveEvents(4 * n_words);
   const std::size_t triggers_before = out.triggers.size();
   stats_.words += n_words;
+  undo_.forget();
   for (std::size_t i = 0; i < n_words; ++i) {
     std::uint32_t first, second;
     std::memcpy(&first, data + i * kWordBytes, 4);
@@ -68,7 +69,7 @@ void Evt21Decoder<Policy>::decode(const std::byte* data, std::size_t n_words, st
         break;
       }
       case kTimeHigh:
-        time_valid_ = stepTimeHigh28<Policy>(th_, (w >> 32) & 0x0FFFFFFFu, at);
+        time_valid_ = stepTimeHigh28<Policy>(th_, undo_, (w >> 32) & 0x0FFFFFFFu, at, last_t_, out);
         break;
       case kOthers:
       case kContinued:

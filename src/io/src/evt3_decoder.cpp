@@ -69,6 +69,7 @@ void Evt3Decoder<Policy>::decode(const std::byte* data, std::size_t n_words, std
   out.reserveEvents(n_words);  // one per ADDR_X word; vectors grow it
   const std::size_t triggers_before = out.triggers.size();
   stats_.words += n_words;
+  undo_.forget();
   for (std::size_t i = 0; i < n_words; ++i) {
     std::uint16_t w;
     std::memcpy(&w, data + i * kWordBytes, sizeof w);
@@ -126,20 +127,20 @@ void Evt3Decoder<Policy>::decode(const std::byte* data, std::size_t n_words, std
         const unsigned raw = w & 0xFFFu;
         const bool started = th_.started();
         const std::int64_t prev = th_.value();
-        if (!th_.step(raw)) {
-          if constexpr (Policy::kValidate) {
-            report(at, stats_.invalid_words, 1, [&] {
-              return fmt::format(
-                  "time goes backwards: TIME_HIGH {} after {} (behind it by less than half the "
-                  "24-bit range: a step back, not a wrap)",
-                  hex(raw, 3), hex(std::uint64_t(prev) & 0xFFFu, 3));
-            });
+        if constexpr (Policy::kValidate) {
+          // The time itself is the last time: an undone step restores it.
+          if (!stepChecked(th_, undo_, raw, at, t_, out, "TIME_HIGH", 4096, false, [&] {
+                return fmt::format(
+                    "time goes backwards: TIME_HIGH {} after {} (behind it by less than half the "
+                    "24-bit range: a step back, not a wrap)",
+                    hex(raw, 3), hex(std::uint64_t(prev) & 0xFFFu, 3));
+              })) {
             th_valid_ = false;
             time_valid_ = false;
             break;
-          } else {
-            th_.force(raw);
           }
+        } else if (!th_.step(raw)) {
+          th_.force(raw);
         }
         // A repeated TIME_HIGH keeps the time low bits; a new one starts its period.
         if (!started || th_.value() != prev) t_ = base_ + (th_.value() << 12);

@@ -1,5 +1,7 @@
 #include "rallies/io/flights.hpp"
 
+#include <fmt/format.h>
+
 #include <charconv>
 #include <cmath>
 #include <fstream>
@@ -70,6 +72,14 @@ MeasuredFlight readSpinDoeFlight(const std::filesystem::path& file) {
     if (!f.t_s.empty() && t < f.t_s.back()) {
       throw Error(where + ": time goes backwards (" + cols[0] + ")");
     }
+    // One flight lasts a second or two, sampled every few milliseconds (the real set's widest
+    // gap is 95 ms): a second between two samples is a damaged time, not a pause.
+    if (!f.t_s.empty() && t - f.t_s.back() > kMaxFlightGapS) {
+      throw Error(
+          fmt::format("{}: time {} s comes {:.3g} s after the previous sample (more than "
+                      "{} s within one flight: a damaged time?)",
+                      where, cols[0], t - f.t_s.back(), kMaxFlightGapS));
+    }
     f.t_s.push_back(t);
     f.p_m.push_back(spinDoeToWorld(p));
   }
@@ -77,7 +87,8 @@ MeasuredFlight readSpinDoeFlight(const std::filesystem::path& file) {
   return f;
 }
 
-std::vector<MeasuredFlight> readSpinDoeTrajectories(const std::filesystem::path& dir) {
+std::vector<MeasuredFlight> readSpinDoeTrajectories(const std::filesystem::path& dir,
+                                                    std::size_t max_flights) {
   const auto index = dir / "index.csv";
   std::ifstream in(index);
   if (!in)
@@ -86,7 +97,7 @@ std::vector<MeasuredFlight> readSpinDoeTrajectories(const std::filesystem::path&
   int line_no = 0;
   std::vector<MeasuredFlight> out;
   std::map<int, int> listed;  // trajectory number -> its line
-  while (std::getline(in, line)) {
+  while ((max_flights == 0 || out.size() < max_flights) && std::getline(in, line)) {
     ++line_no;
     if (line.empty() || line == "\r") continue;
     const std::string where = index.string() + ":" + std::to_string(line_no);

@@ -287,6 +287,12 @@ void Hdf5EventWriter::write(std::span<const Event> events) {
   if (!m.file.ok()) fail(m.path, "write after close");
   QuietErrors quiet;
   for (const Event& e : events) {
+    // What the reader refuses is not written (docs/formats.md, "Bad files").
+    if (e.t_us < 0) {
+      fail(m.path, fmt::format("event {} at the negative time t = {} us (event files start at t = "
+                               "0)",
+                               m.n_events, e.t_us));
+    }
     if (e.t_us < m.last_t) {
       fail(m.path, fmt::format("event {} at t = {} us is out of time order (after t = {} us); "
                                "events must be time-sorted",
@@ -330,6 +336,11 @@ void Hdf5EventWriter::writeTriggers(std::span<const TriggerEvent> triggers) {
   if (!m.file.ok()) fail(m.path, "write after close");
   QuietErrors quiet;
   for (const TriggerEvent& tr : triggers) {
+    if (tr.t_us < 0 || (tr.p != 0 && tr.p != 1) || tr.id < 0) {
+      fail(m.path, fmt::format("trigger {} at t = {} us with value {} and id {}: expected a time "
+                               "of at least 0, value 0 or 1, id 0 or more",
+                               m.n_triggers, tr.t_us, tr.p, tr.id));
+    }
     if (tr.t_us < m.last_trigger_t) {
       fail(m.path, fmt::format("trigger {} at t = {} us is out of time order (after t = {} us)",
                                m.n_triggers, tr.t_us, m.last_trigger_t));

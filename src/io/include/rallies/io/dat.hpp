@@ -45,6 +45,7 @@ class DatDecoder : public DecoderBase {
 
  private:
   CounterUnwrapper<32> t_;
+  StepUndo<32> undo_;
 };
 
 extern template class DatDecoder<Validated>;

@@ -44,7 +44,11 @@ struct DecodeStats {
   std::uint64_t invalid_words = 0;      ///< skipped words: unknown type, bad time, bad grammar
   std::uint64_t invalid_events = 0;     ///< dropped events: off the sensor, time going backwards
   std::uint64_t truncated_bytes = 0;    ///< bytes of a partial word at the end of the file
-  std::string first_issue;              ///< message of the first skipped problem, if any
+  /// Of invalid_words (DAT, HDF5: invalid_events), time words or event times that jumped the
+  /// time ahead and proved damaged when the next one went on from before them; what followed
+  /// them up to that next one is counted in invalid_events (docs/formats.md, "Bad files").
+  std::uint64_t damaged_jumps = 0;
+  std::string first_issue;  ///< message of the first skipped problem, if any
 
   /// Everything that was skipped because it was invalid (not the by-design drops).
   [[nodiscard]] std::uint64_t skipped() const {
@@ -99,6 +103,13 @@ class CounterUnwrapper {
     last_ = raw;
     return true;
   }
+  /// Sets `to` to the count `raw` would step to, without moving; false for a step backwards.
+  [[nodiscard]] bool wouldStep(std::uint64_t raw, std::int64_t& to) const {
+    CounterUnwrapper c = *this;
+    if (!c.step(raw)) return false;
+    to = c.value();
+    return true;
+  }
   /// Moves to `raw` even when that is backwards (the unchecked path).
   void force(std::uint64_t raw) {
     raw &= kMask;
@@ -111,6 +122,11 @@ class CounterUnwrapper {
   std::uint64_t last_ = 0;
   std::int64_t value_ = 0;
 };
+
+/// Only a time step of more than this can be undone as a damaged word (DecoderBase::StepUndo): a
+/// smaller one loses little when left (the time catches up within it), and may be a file's own
+/// small disorder.
+inline constexpr TimeUs kMinDamagedJumpUs = 1000;
 
 /// State shared by the stream decoders: geometry, counters and the handling of bad input, which
 /// throws an Error "SOURCE: byte OFFSET: WHAT" or, with skip_invalid, counts it and keeps the
@@ -149,18 +165,84 @@ class DecoderBase {
   /// "time goes backwards: ... t = A us after t = B us".
   [[nodiscard]] static std::string backwards(const char* what, TimeUs t, TimeUs last);
 
+  /// A time counter's state before its last step, kept to undo that step when it proves to have
+  /// been a damaged word: one flipped bit can move the time far ahead, and every good word after
+  /// it would then be refused as going backwards until the recording caught up. A later word
+  /// that the counter refuses, but which goes on from before the step and lands short of where
+  /// the step went, shows the step to be the damage (docs/formats.md, "Bad files").
+  template <int Bits>
+  struct StepUndo {
+    bool armed = false;
+    CounterUnwrapper<Bits> before;  ///< the counter before the step
+    TimeUs last_t = 0;              ///< the decoder's last time before the step
+    std::size_t events = 0;         ///< the output's sizes before the step
+    std::size_t triggers = 0;
+    std::uint64_t offset = 0;  ///< byte of the word that made the step
+    /// Called at the start of every decode call: what an earlier call appended may already be
+    /// delivered, and what was delivered is not taken back.
+    void forget() { armed = false; }
+  };
+
+  /// Steps `counter` to `raw`, the value of the word at byte `offset`, checking it: returns
+  /// true when the time moved on (also by undoing a damaged step), false after a step back,
+  /// reported with `refused()`'s message. `last_t` is the decoder's last time, `unit_us` the
+  /// counter's unit and `word` its word's name (messages). An undone step is reported at its
+  /// own word; what `out` gained since it is dropped and counted as invalid events. With
+  /// `word_is_event` (DAT: each record holds its time) a refused word counts as an invalid event,
+  /// and an undone one through its dropped event.
+  template <int Bits, class Refused>
+  bool stepChecked(CounterUnwrapper<Bits>& counter, StepUndo<Bits>& undo, std::uint64_t raw,
+                   std::uint64_t offset, TimeUs& last_t, EventChunk& out, const char* word,
+                   TimeUs unit_us, bool word_is_event, Refused&& refused) {
+    const CounterUnwrapper<Bits> before = counter;
+    if (counter.step(raw)) {
+      // Only a large step is kept to be undone (the common small one costs one store).
+      if (before.started() && (counter.value() - before.value()) * unit_us > kMinDamagedJumpUs) {
+        undo = {true, before, last_t, out.events.size(), out.triggers.size(), offset};
+      } else {
+        undo.armed = false;
+      }
+      return true;
+    }
+    std::int64_t to = 0;
+    if (undo.armed && undo.before.wouldStep(raw, to) && to < counter.value() &&
+        out.events.size() >= undo.events && out.triggers.size() >= undo.triggers) {
+      const TimeUs jump_us = (counter.value() - undo.before.value()) * unit_us;
+      const std::size_t dropped =
+          out.events.size() - undo.events + out.triggers.size() - undo.triggers;
+      report(undo.offset, stats_.invalid_words, word_is_event ? 0 : 1,
+             [&] { return damagedJump(word, jump_us, offset, dropped); });
+      ++stats_.damaged_jumps;
+      stats_.invalid_events += dropped;
+      out.events.resize(undo.events);
+      out.triggers.resize(undo.triggers);
+      counter = undo.before;
+      last_t = undo.last_t;
+      counter.step(raw);
+      undo.armed = false;
+      return true;
+    }
+    report(offset, word_is_event ? stats_.invalid_events : stats_.invalid_words, 1, refused);
+    return false;
+  }
+
+  /// "WORD jumps the time N us ahead, and the one at byte B goes on from before it: ...".
+  [[nodiscard]] std::string damagedJump(const char* word, TimeUs jump_us, std::uint64_t next,
+                                        std::size_t dropped) const;
+
   /// Applies the 28-bit value `raw` of an EVT 2.0 / 2.1 TIME_HIGH word at byte `offset` to `th`.
   /// Returns whether the events that follow have a valid time: false after a step backwards,
   /// which the validated policy reports (and leaves `th` as it was); the trusted one follows it.
+  /// The validated policy undoes a damaged step (`stepChecked`).
   template <class Policy>
-  bool stepTimeHigh28(CounterUnwrapper<28>& th, std::uint64_t raw, std::uint64_t offset) {
-    if (th.step(raw)) return true;
+  bool stepTimeHigh28(CounterUnwrapper<28>& th, StepUndo<28>& undo, std::uint64_t raw,
+                      std::uint64_t offset, TimeUs& last_t, EventChunk& out) {
     if constexpr (Policy::kValidate) {
       const std::uint64_t prev = static_cast<std::uint64_t>(th.value());
-      report(offset, stats_.invalid_words, 1, [&] { return timeHighBackwards(raw, prev); });
-      return false;
+      return stepChecked(th, undo, raw, offset, last_t, out, "TIME_HIGH", 64, false,
+                         [&] { return timeHighBackwards(raw, prev); });
     } else {
-      th.force(raw);
+      if (!th.step(raw)) th.force(raw);
       return true;
     }
   }

@@ -52,6 +52,7 @@ class Evt2Decoder : public DecoderBase {
 
  private:
   CounterUnwrapper<28> th_;
+  StepUndo<28> undo_;
   bool time_valid_ = false;
   TimeUs base_ = 0;
   TimeUs last_t_ = INT64_MIN;

@@ -74,6 +74,7 @@ class Evt21Decoder : public DecoderBase {
  private:
   bool legacy_;
   CounterUnwrapper<28> th_;
+  StepUndo<28> undo_;
   bool time_valid_ = false;
   TimeUs base_ = 0;
   TimeUs last_t_ = INT64_MIN;

@@ -85,6 +85,7 @@ class Evt3Decoder : public DecoderBase {
   void dropNoTime(std::uint64_t n);
 
   CounterUnwrapper<12> th_;
+  StepUndo<12> undo_;
   bool th_valid_ = false;    ///< false before the first TIME_HIGH and after a bad one
   bool time_valid_ = false;  ///< false also after a bad TIME_LOW
   TimeUs base_ = 0;

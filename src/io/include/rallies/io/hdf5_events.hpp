@@ -40,10 +40,10 @@ class Hdf5EventWriter {
   /// Closes the file if close() was not called (errors are then lost).
   ~Hdf5EventWriter();
 
-  /// Appends events; they must be time-sorted (also across calls), on the sensor, with
-  /// polarity 0 or 1 (Error otherwise).
+  /// Appends events; they must be time-sorted (also across calls), at t >= 0, on the sensor,
+  /// with polarity 0 or 1 (Error otherwise).
   void write(std::span<const Event> events);
-  /// Appends triggers; they must be time-sorted.
+  /// Appends triggers; they must be time-sorted, at t >= 0, with value 0 or 1 and id >= 0.
   void writeTriggers(std::span<const TriggerEvent> triggers);
   /// Writes what is buffered and closes the file.
   void close();
