@@ -157,6 +157,19 @@ TEST_F(EventFiles, Hdf5WriterRefusesWhatTheReaderRefuses) {
   EXPECT_EQ(readEventFile(path("values.hdf5")).triggers, (std::vector<TriggerEvent>{{12, 0, 4}}));
 }
 
+std::string fileBytes(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+/// Records stored as they are, so that a test can find and patch them in the file's bytes.
+Hdf5WriterOptions uncompressed() {
+  Hdf5WriterOptions o;
+  o.deflate_level = 0;
+  o.shuffle = false;
+  return o;
+}
+
 /// Overwrites the 8 bytes of `from` (little-endian, found once in `bytes`) at `at_offset` from it
 /// with `to`'s lowest `width` bytes.
 void patchNear(std::string& bytes, std::int64_t from, std::ptrdiff_t at_offset, std::int64_t to,
@@ -172,21 +185,14 @@ TEST_F(EventFiles, Hdf5ReaderRefusesNegativeTimesAndBadTriggers) {
   // A file another tool wrote may hold values this writer refuses: written valid and
   // uncompressed, then patched (records: events {x, y, p, pad, t}, triggers {p, pad, t, id, pad}).
   const fs::path file = path("bad_values.hdf5");
-  Hdf5WriterOptions plain;
-  plain.deflate_level = 0;
-  plain.shuffle = false;
   {
-    Hdf5EventWriter w(file, kEvk4, {}, plain);
+    Hdf5EventWriter w(file, kEvk4, {}, uncompressed());
     w.write(std::vector<Event>{{1'000'001, 1, 1, 1}, {1'000'010, 2, 2, 0}, {1'000'020, 3, 3, 1}});
     w.writeTriggers(
         std::vector<TriggerEvent>{{2'000'003, 1, 0}, {2'000'005, 1, 7}, {2'000'018, 1, 0}});
     w.close();
   }
-  std::string bytes;
-  {
-    std::ifstream in(file, std::ios::binary);
-    bytes.assign(std::istreambuf_iterator<char>(in), {});
-  }
+  std::string bytes = fileBytes(file);
   patchNear(bytes, 1'000'001, 0, -5, 8);  // the first event's time
   patchNear(bytes, 2'000'003, -8, 3, 2);  // the first trigger's value
   patchNear(bytes, 2'000'005, 8, -2, 2);  // the second trigger's id
@@ -209,20 +215,13 @@ TEST_F(EventFiles, Hdf5OneEventTimeJumpingAheadIsUndone) {
   // Bit 32 of one event's time flipped: the events after it go on from before it, so that event
   // is the one dropped (strictly: named), not every later one.
   const fs::path file = path("jump.hdf5");
-  Hdf5WriterOptions plain;
-  plain.deflate_level = 0;
-  plain.shuffle = false;
   {
-    Hdf5EventWriter w(file, kEvk4, {}, plain);
+    Hdf5EventWriter w(file, kEvk4, {}, uncompressed());
     w.write(std::vector<Event>{
         {2'000'000, 1, 1, 1}, {2'000'010, 2, 2, 0}, {2'000'020, 3, 3, 1}, {2'000'030, 4, 4, 1}});
     w.close();
   }
-  std::string bytes;
-  {
-    std::ifstream in(file, std::ios::binary);
-    bytes.assign(std::istreambuf_iterator<char>(in), {});
-  }
+  std::string bytes = fileBytes(file);
   patchNear(bytes, 2'000'010, 0, 2'000'010 + (std::int64_t{1} << 32), 8);
   std::ofstream(file, std::ios::binary | std::ios::trunc) << bytes;
   const std::string msg = errorOf([&] { (void)readEventFile(file); });
@@ -251,11 +250,7 @@ TEST_F(EventFiles, Hdf5DamagedChunkSizeIsAnErrorNotACrash) {
     w.close();
   }
   ASSERT_EQ(readEventFile(file).events, events);
-  std::string bytes;
-  {
-    std::ifstream in(file, std::ios::binary);
-    bytes.assign(std::istreambuf_iterator<char>(in), {});
-  }
+  std::string bytes = fileBytes(file);
   // The chunk size (16384 = 0x4000, 4 bytes) then the record size (16), little-endian.
   const std::string layout("\x00\x40\x00\x00\x10\x00\x00\x00", 8);
   const auto at = bytes.find(layout);
