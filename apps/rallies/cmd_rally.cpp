@@ -79,6 +79,7 @@ void runRally(const RallyArgs& a) {
   const sim::RallyPreset preset = sim::loadPreset(preset_file);
   const physics::Environment env =
       a.physics_file.empty() ? physics::Environment{} : physics::loadEnvironment(a.physics_file);
+  if (!a.physics_file.empty()) sim::requireIttfTable(env, a.physics_file);
   const sim::RallyGenerator gen(preset, env, a.seed);
   const auto rallies = gen.generate(a.first, a.rallies);
   const sim::RallySummary summary = sim::summarize(rallies);

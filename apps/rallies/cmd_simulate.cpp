@@ -59,6 +59,7 @@ void run(const SimulateArgs& a) {
   cfg.preset = sim::loadPreset(sim::resolvePreset(a.preset, config_dir));
   cfg.environment =
       a.physics.empty() ? physics::Environment{} : physics::loadEnvironment(a.physics);
+  if (!a.physics.empty()) sim::requireIttfTable(cfg.environment, a.physics);
   cfg.seed = a.seed;
   cfg.randomise_sensor = !a.no_randomise;
   cfg.randomise_look = a.randomise_look;

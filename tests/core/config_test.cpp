@@ -121,6 +121,15 @@ TEST(ConfigNode, MissingAndUnknownKeys) {
   EXPECT_NO_THROW(r["nested"].allowKeys({"value", "list", "enabled"}));
 }
 
+TEST(ConfigNode, AKeyWithoutAValueIsNamedAtItsOwnLine) {
+  // yaml-cpp places the missing value (a null node) on the next line.
+  const Node r = Node::parse("a: 1\nempty:\nb: 2\nsection:\n  inner:\n  after: 3\n", "e.yaml");
+  expectError([&] { (void)r["empty"].asDouble(); }, {"e.yaml:2:", "empty:", "expected a number"});
+  expectError([&] { (void)r["section"]["inner"].asDoubles(3); },
+              {"e.yaml:5:", "section.inner:", "expected a list of 3 numbers"});
+  EXPECT_EQ(r["b"].asInt(), 2);
+}
+
 TEST(ConfigNode, ParseAndLoadErrors) {
   expectError([] { Node::parse("a: [1, 2\nb: 3\n", "broken.yaml"); },
               {"broken.yaml:", "invalid YAML"});

@@ -12,6 +12,7 @@
 #include "rallies/core/error.hpp"
 #include "rallies/core/rig.hpp"
 #include "rallies/core/table.hpp"
+#include "rallies/test_support/error_of.hpp"
 #include "rallies/test_support/temp_dir.hpp"
 
 namespace rallies {
@@ -120,7 +121,22 @@ TEST(RigParse, WrongLengthIntrinsics) {
                  "cameras[1].intrinsics: expected 4 numbers, got 3");
   expectRigError(withLine(7, "    distortion: [-0.08, 0.05]"), 7, "expected 4 numbers, got 2");
   expectRigError(withLine(5, "    resolution: [1280.5, 720]"), 5, "two positive integers");
-  expectRigError(withLine(5, "    resolution: [3000000000, 720]"), 5, "at most 65535");
+  expectRigError(withLine(5, "    resolution: [3000000000, 720]"), 5, "at most 16384");
+  expectRigError(withLine(5, "    resolution: [65535, 720]"), 5, "at most 16384");
+}
+
+TEST(RigParse, ValuesBeyondAnyLabAreNamedAtTheirKey) {
+  // A typo's 1e300 (or 1e-300) had passed, or failed as a folding distortion or a zero viewing
+  // direction: each is named at its own key.
+  expectRigError(withLine(6, "    intrinsics: [1e300, 850, 640, 360]"), 6,
+                 "focal lengths fx = 1e+300, fy = 850 px: expected 1 to 100000 px");
+  expectRigError(withLine(6, "    intrinsics: [850, 1e-300, 640, 360]"), 6, "expected 1 to 100000");
+  expectRigError(withLine(8, "    position: [1e300, 1.6, 1.9]"), 8,
+                 "cameras[0].position: more than 100 m from the world's origin");
+  expectRigError(withLine(9, "    look_at: [0, -1e9, 0]"), 9,
+                 "cameras[0].look_at: more than 100 m");
+  expectRigError("name: x\nplay_volume:\n  min: [0, 0, 0]\n  max: [1e300, 1, 1]\ncameras: []\n", 4,
+                 "play_volume.max: more than 100 m");
 }
 
 TEST(RigParse, RotationNotOrthonormal) {
@@ -341,7 +357,11 @@ TEST(Coverage, RejectsBadSteps) {
   EXPECT_THROW(computeCoverage(rig, 0.0), Error);
   EXPECT_THROW(computeCoverage(rig, -0.1), Error);
   EXPECT_THROW(computeCoverage(rig, std::nan("")), Error);
-  EXPECT_THROW(computeCoverage(rig, 1e-4), Error);  // too many points
+  // Too many points: the message gives the play volume's size.
+  EXPECT_NE(test_support::errorOf([&] {
+              (void)computeCoverage(rig, 1e-4);
+            }).find("m play volume; use a coarser"),
+            std::string::npos);
 }
 
 // ---- shipped rigs -----------------------------------------------------------------------------

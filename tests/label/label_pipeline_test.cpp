@@ -487,6 +487,28 @@ TEST(LabelConfigFile, ReadsValuesAndRejectsMistakes) {
             std::string::npos);
   EXPECT_NE(error("fit: {degree: 2}\nfit: {degree: 3}\n").find("bad.yaml:2: key 'fit' given twice"),
             std::string::npos);
+  // The spin section's dot keys are named as written, at their own lines; values no lab uses
+  // (a typo's 1e300) are refused at theirs.
+  const std::string dots = error("spin:\n  enabled: true\n  min_dot_area_px: 0\n");
+  EXPECT_NE(dots.find("bad.yaml:3: spin.min_dot_area_px: value 0 out of range"), std::string::npos)
+      << dots;
+  EXPECT_NE(error("spin:\n  max_dot_area_fraction: 2\n").find("spin.max_dot_area_fraction"),
+            std::string::npos);
+  for (const char* text :
+       {"detector:\n  gain: 1e300\n", "detector:\n  min_area_px: 1e300\n",
+        "detector:\n  max_distance_m: 1e300\n", "detector:\n  motion_threshold: 1e300\n",
+        "spin:\n  magnus_margin_mps2: 1e300\n"}) {
+    const std::string msg = error(text);
+    EXPECT_NE(msg.find("bad.yaml:2: "), std::string::npos) << text << ": " << msg;
+    EXPECT_NE(msg.find("value 1e+300 out of range"), std::string::npos) << text << ": " << msg;
+  }
+  EXPECT_NE(error("fit:\n  min_points: 2000000000\n").find("bad.yaml:2: fit.min_points"),
+            std::string::npos);
+  EXPECT_NE(error("contact_detection:\n  break_m: 0.01\n  window: 2000000000\n")
+                .find("bad.yaml:3: contact_detection.window"),
+            std::string::npos);
+  EXPECT_NE(error("contact_detection:\n  confirm: 0\n").find("contact_detection.confirm"),
+            std::string::npos);
   // Empty, or comments only: the defaults.
   EXPECT_EQ(parseLabelConfig("# nothing set\n", "empty.yaml").fit.degree, LabelConfig{}.fit.degree);
   EXPECT_THROW((void)loadLabelConfig("/nonexistent/label.yaml"), Error);

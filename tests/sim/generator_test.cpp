@@ -89,9 +89,21 @@ TEST(RallyGenerator, RefusesATableOtherThanTheLabs) {
   physics::Environment env;
   env.table.length_m = 3.5;
   EXPECT_THROW(RallyGenerator(preset("elite"), env, 1), Error);
-  env = physics::Environment{};
   env.table.net_height_m = 0.3;
   EXPECT_THROW(RallyGenerator(preset("elite"), env, 1), Error);
+  // The message names each size that differs and its value, after the source.
+  try {
+    requireIttfTable(env, "p.yaml");
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("p.yaml: table.length_m = 3.5 m (ITTF: 2.74 m), net.height_m = 0.3 m "
+                       "(ITTF: 0.1525 m): the simulated lab"),
+              std::string::npos)
+        << msg;
+    EXPECT_EQ(msg.find("width_m"), std::string::npos) << msg;
+  }
+  EXPECT_NO_THROW(requireIttfTable(physics::Environment{}, "p.yaml"));
   env = physics::Environment{};
   env.table.net_overhang_m = -0.5;
   EXPECT_THROW(physics::validate(env), Error);

@@ -77,8 +77,8 @@ Node Node::parse(const std::string& text, const std::string& source) {
 void Node::fail(const std::string& message) const {
   std::ostringstream os;
   os << source_;
-  const auto mark = node_.Mark();
-  if (mark.line >= 0) os << ":" << (mark.line + 1);
+  const int line = line_ >= 0 ? line_ : node_.Mark().line;
+  if (line >= 0) os << ":" << (line + 1);
   os << ": ";
   if (!path_.empty()) os << path_ << ": ";
   os << message;
@@ -93,7 +93,16 @@ Node Node::operator[](const std::string& key) const {
   if (!node_.IsMap()) fail("expected a mapping");
   YAML::Node child = node_[key];
   if (!child) fail("missing field '" + key + "'");
-  return Node(child, path_.empty() ? key : path_ + "." + key, source_);
+  Node out(child, path_.empty() ? key : path_ + "." + key, source_);
+  if (child.IsNull()) {
+    for (const auto& kv : node_) {
+      if (kv.first.IsScalar() && kv.first.Scalar() == key) {
+        out.line_ = kv.first.Mark().line;
+        break;
+      }
+    }
+  }
+  return out;
 }
 
 std::optional<Node> Node::get(const std::string& key) const {

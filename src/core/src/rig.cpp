@@ -8,6 +8,8 @@
 #include <set>
 #include <sstream>
 
+#include <fmt/format.h>
+
 #include "rallies/core/config.hpp"
 #include "rallies/core/error.hpp"
 #include "rallies/core/table.hpp"
@@ -51,14 +53,22 @@ CameraModel parseCamera(const config::Node& n) {
   }
   const auto res = n["resolution"].asDoubles(2);
   if (res[0] != std::floor(res[0]) || res[1] != std::floor(res[1]) || res[0] <= 0 || res[1] <= 0 ||
-      res[0] > 65535 || res[1] > 65535) {
-    n["resolution"].fail("expected two positive integers [width, height], at most 65535");
+      res[0] > kMaxResolutionPx || res[1] > kMaxResolutionPx) {
+    n["resolution"].fail(fmt::format("expected two positive integers [width, height], at most {}",
+                                     kMaxResolutionPx));
   }
   c.width_px = static_cast<int>(res[0]);
   c.height_px = static_cast<int>(res[1]);
   const auto k = n["intrinsics"].asDoubles(4);
   if (!(k[0] > 0) || !(k[1] > 0)) {
     n["intrinsics"].fail("focal lengths fx, fy must be positive");
+  }
+  // A focal length is about the image's size in pixels (a 90 to 10 degree view); beyond these
+  // bounds the number is a typo, and the distortion check would be the one to fail on it.
+  if (k[0] < kMinFocalPx || k[1] < kMinFocalPx || k[0] > kMaxFocalPx || k[1] > kMaxFocalPx) {
+    n["intrinsics"].fail(
+        fmt::format("focal lengths fx = {:g}, fy = {:g} px: expected {:g} to {:g} px", k[0], k[1],
+                    kMinFocalPx, kMaxFocalPx));
   }
   c.fx_px = k[0];
   c.fy_px = k[1];
@@ -73,6 +83,12 @@ CameraModel parseCamera(const config::Node& n) {
     c.distortion = RadTan{v[0], v[1], v[2], v[3]};
   }
   const Vec3 position = n["position"].asVec3();
+  if (position.cwiseAbs().maxCoeff() > kMaxLabDistanceM) {
+    n["position"].fail(
+        fmt::format("more than {:g} m from the world's origin (a lab's cameras are "
+                    "within metres of its table)",
+                    kMaxLabDistanceM));
+  }
   if (n.has("rotation") == n.has("look_at")) {
     n.fail("give exactly one of 'rotation' (world from camera) and 'look_at'");
   }
@@ -93,6 +109,9 @@ CameraModel parseCamera(const config::Node& n) {
     c.world_from_camera = Pose{R, position};
   } else {
     const Vec3 target = n["look_at"].asVec3();
+    if (target.cwiseAbs().maxCoeff() > kMaxLabDistanceM) {
+      n["look_at"].fail(fmt::format("more than {:g} m from the world's origin", kMaxLabDistanceM));
+    }
     const Vec3 up = n.has("up") ? n["up"].asVec3() : Vec3::UnitZ();
     try {
       c.world_from_camera = lookAt(position, target, up);
@@ -134,6 +153,14 @@ Rig parseRig(const std::string& yaml_text, const std::string& source) {
     rig.volume.exclude_under_table = v->boolean("exclude_under_table", true);
     if ((rig.volume.max_m - rig.volume.min_m).minCoeff() <= 0) {
       v->fail("max must exceed min on every axis");
+    }
+    for (const char* key : {"min", "max"}) {
+      if ((*v)[key].asVec3().cwiseAbs().maxCoeff() > kMaxLabDistanceM) {
+        (*v)[key].fail(
+            fmt::format("more than {:g} m from the world's origin (the box of ball "
+                        "positions around the table)",
+                        kMaxLabDistanceM));
+      }
     }
   }
   const config::Node cams = root["cameras"];
@@ -243,8 +270,9 @@ Coverage computeCoverage(const Rig& rig, double step_m, double margin_px) {
     n_points *= intervals + 1;
     if (n_points > 2e7) {
       std::ostringstream os;
-      os << "coverage grid step " << step_m
-         << " m gives more than 2e7 points over the play volume; use a coarser step";
+      os << "coverage grid step " << step_m << " m gives more than 2e7 points over the rig's "
+         << span.x() << " x " << span.y() << " x " << span.z()
+         << " m play volume; use a coarser step";
       throw Error(os.str());
     }
     cov.size[a] = static_cast<int>(intervals) + 1;

@@ -7,6 +7,8 @@
 #include <memory>
 #include <sstream>
 
+#include <fmt/format.h>
+
 #include "rallies/core/config.hpp"
 #include "rallies/core/error.hpp"
 #include "rallies/core/table.hpp"
@@ -49,23 +51,24 @@ void readDetector(const config::Node& n, FrameDetectorConfig& d) {
                "min_area_px", "min_circularity", "min_circularity_still", "min_distance_m",
                "max_distance_m", "radius_tolerance", "max_blur_px"});
   d.blur_sigma_px = n.number("blur_sigma_px", d.blur_sigma_px);
-  d.gain = n.number("gain", d.gain);
+  // Upper bounds read at the key (its line): beyond them a value is a typo, not a setting.
+  d.gain = n.numberInRange("gain", d.gain, 1e-6, 100);
   d.hue_min = n.integer("hue_min", d.hue_min);
   d.hue_max = n.integer("hue_max", d.hue_max);
   d.saturation_min = n.integer("saturation_min", d.saturation_min);
   d.value_min = n.integer("value_min", d.value_min);
   d.motion_filter = n.boolean("motion_filter", d.motion_filter);
-  d.motion_threshold = n.number("motion_threshold", d.motion_threshold);
+  d.motion_threshold = n.numberInRange("motion_threshold", d.motion_threshold, 0, 255);
   d.min_moving_fraction = n.number("min_moving_fraction", d.min_moving_fraction);
   d.open_px = n.integer("open_px", d.open_px);
   d.close_px = n.integer("close_px", d.close_px);
-  d.min_area_px = n.number("min_area_px", d.min_area_px);
+  d.min_area_px = n.numberInRange("min_area_px", d.min_area_px, 1, 1e6);
   d.min_circularity = n.number("min_circularity", d.min_circularity);
   d.min_circularity_still = n.number("min_circularity_still", d.min_circularity_still);
-  d.min_distance_m = n.number("min_distance_m", d.min_distance_m);
-  d.max_distance_m = n.number("max_distance_m", d.max_distance_m);
+  d.min_distance_m = n.numberInRange("min_distance_m", d.min_distance_m, 1e-3, 100);
+  d.max_distance_m = n.numberInRange("max_distance_m", d.max_distance_m, 1e-3, 100);
   d.radius_tolerance = n.number("radius_tolerance", d.radius_tolerance);
-  d.max_blur_px = n.number("max_blur_px", d.max_blur_px);
+  d.max_blur_px = n.numberInRange("max_blur_px", d.max_blur_px, 0, 1000);
   try {
     validate(d);
   } catch (const Error& e) {
@@ -83,8 +86,10 @@ void readSpin(const config::Node& n, SpinConfig& c) {
   c.dots.min_ball_radius_px = n.number("min_ball_radius_px", c.dots.min_ball_radius_px);
   c.dots.dark_ratio = n.number("dark_ratio", c.dots.dark_ratio);
   c.dots.limb_fraction = n.number("limb_fraction", c.dots.limb_fraction);
-  c.dots.min_area_px = n.number("min_dot_area_px", c.dots.min_area_px);
-  c.dots.max_area_fraction = n.number("max_dot_area_fraction", c.dots.max_area_fraction);
+  // The dot detector's own names (min_area_px, max_area_fraction) are not the keys: checked here.
+  c.dots.min_area_px = n.numberInRange("min_dot_area_px", c.dots.min_area_px, 1, 1e6);
+  c.dots.max_area_fraction =
+      n.numberInRange("max_dot_area_fraction", c.dots.max_area_fraction, 1e-6, 1);
   c.hash_bin_rad = deg * n.number("hash_bin_deg", c.hash_bin_rad / deg);
   c.pair_tolerance_rad = deg * n.number("pair_tolerance_deg", c.pair_tolerance_rad / deg);
   c.inlier_rad = deg * n.number("inlier_deg", c.inlier_rad / deg);
@@ -92,7 +97,7 @@ void readSpin(const config::Node& n, SpinConfig& c) {
   c.min_orientations = n.integer("min_orientations", c.min_orientations);
   c.max_spin_rps = n.number("max_spin_rps", c.max_spin_rps);
   c.outlier_rad = deg * n.number("outlier_deg", c.outlier_rad / deg);
-  c.magnus_margin_mps2 = n.number("magnus_margin_mps2", c.magnus_margin_mps2);
+  c.magnus_margin_mps2 = n.numberInRange("magnus_margin_mps2", c.magnus_margin_mps2, 0, 1000);
   c.magnus_ratio = n.number("magnus_ratio", c.magnus_ratio);
   c.pool_tolerance_us = TimeUs(n.integer("pool_tolerance_us", int(c.pool_tolerance_us)));
   try {
@@ -119,6 +124,10 @@ LabelConfig parseLabelConfig(const std::string& text, const std::string& source)
     c.triangulation.inlier_px = t->numberInRange("inlier_px", c.triangulation.inlier_px, 0.1, 100);
     c.triangulation.min_views = t->integer("min_views", c.triangulation.min_views);
     if (c.triangulation.min_views < 2) t->fail("min_views must be at least 2");
+    if (c.triangulation.min_views > 1000) {
+      (*t)["min_views"].fail(
+          fmt::format("value {} out of range [2, 1000]", c.triangulation.min_views));
+    }
     c.detection_sigma_px = t->numberInRange("sigma_px", c.detection_sigma_px, 0.01, 10);
     c.triangulation.robust = t->boolean("robust", c.triangulation.robust);
   }
@@ -137,9 +146,11 @@ LabelConfig parseLabelConfig(const std::string& text, const std::string& source)
     auto& d = c.contact_detection;
     d.break_m = cd->numberInRange("break_m", d.break_m, 1e-4, 1.0);
     d.window = cd->integer("window", d.window);
-    if (d.window < 4) cd->fail("window must be at least 4");
+    if (d.window < 4 || d.window > 10000)
+      (*cd)["window"].fail(fmt::format("value {} out of range [4, 10000]", d.window));
     d.confirm = cd->integer("confirm", d.confirm);
-    if (d.confirm < 1) cd->fail("confirm must be at least 1");
+    if (d.confirm < 1 || d.confirm > 10000)
+      (*cd)["confirm"].fail(fmt::format("value {} out of range [1, 10000]", d.confirm));
     d.max_gap_us =
         TimeUs(1000 * cd->numberInRange("max_gap_ms", double(d.max_gap_us) / 1000, 1, 1e4));
     d.table_band_m = cd->numberInRange("table_band_m", d.table_band_m, 0, 1);
@@ -153,7 +164,9 @@ LabelConfig parseLabelConfig(const std::string& text, const std::string& source)
     d.degree = f->integer("degree", d.degree);
     if (d.degree < 1 || d.degree > 3) f->fail("degree must be 1, 2 or 3");
     d.min_points = f->integer("min_points", d.min_points);
-    if (d.min_points < 3) f->fail("min_points must be at least 3");
+    if (d.min_points < 3 || d.min_points > 100000) {
+      (*f)["min_points"].fail(fmt::format("value {} out of range [3, 100000]", d.min_points));
+    }
     d.contact_guard_us = TimeUs(
         1000 * f->numberInRange("contact_guard_ms", double(d.contact_guard_us) / 1000, 0, 100));
     d.outlier_m = f->numberInRange("outlier_m", d.outlier_m, 1e-4, 10);

@@ -5,6 +5,8 @@
 #include <limits>
 #include <optional>
 
+#include <fmt/format.h>
+
 #include "rallies/core/error.hpp"
 
 namespace rallies::sim {
@@ -242,6 +244,26 @@ std::mt19937_64 rallyRng(std::uint64_t seed, std::size_t index) {
   return std::mt19937_64(seq);
 }
 
+void requireIttfTable(const physics::Environment& env, const std::string& source) {
+  const TableGeometry ittf;
+  const auto& t = env.table;
+  std::string differing;
+  const auto check = [&](const char* key, double value, double standard) {
+    if (value == standard) return;
+    differing += fmt::format("{}{} = {:g} m (ITTF: {:g} m)", differing.empty() ? "" : ", ", key,
+                             value, standard);
+  };
+  check("table.length_m", t.length_m, ittf.length_m);
+  check("table.width_m", t.width_m, ittf.width_m);
+  check("net.height_m", t.net_height_m, ittf.net_height_m);
+  check("net.overhang_m", t.net_overhang_m, ittf.net_overhang_m);
+  if (!differing.empty())
+    throw Error(fmt::format(
+        "{}: {}: the simulated lab is built around the ITTF table (2.74 x 1.525 m, net 0.1525 m): "
+        "leave the table's and net's sizes out of a physics file used to simulate",
+        source, differing));
+}
+
 RallyGenerator::RallyGenerator(RallyPreset preset, physics::Environment env, std::uint64_t seed,
                                GeneratorOptions options)
     : preset_(std::move(preset)),
@@ -251,16 +273,8 @@ RallyGenerator::RallyGenerator(RallyPreset preset, physics::Environment env, std
       propagator_(env_),
       solver_(env_) {
   validate(preset_);
-  // The lab (its rendered table, the players' places, the presets' targets) is built around the
-  // ITTF table: a physics file may change the ball's constants, not the table's size.
-  const TableGeometry ittf;
-  const auto& t = env_.table;
-  if (t.length_m != ittf.length_m || t.width_m != ittf.width_m ||
-      t.net_height_m != ittf.net_height_m || t.net_overhang_m != ittf.net_overhang_m)
-    throw Error(
-        "generator: the simulated lab has the ITTF table (2.74 x 1.525 m, net 0.1525 m); the "
-        "physics file's table.length_m, table.width_m, net.height_m and net.overhang_m may not "
-        "differ from it (leave them out)");
+  // A physics file may change the ball's constants, not the table's size.
+  requireIttfTable(env_, "generator");
   if (!(opt_.sample_dt_s > 0 && opt_.sample_dt_s <= 1e-3 + 1e-15)) {
     throw Error("generator: sample_dt_s must lie in (0, 1 ms]");
   }

@@ -136,7 +136,9 @@ void readCannon(const Node& n, CannonParams& c) {
   }
   if (const auto d = n.get("direction")) {
     c.direction = d->asVec3();
-    if (!(c.direction.norm() > 1e-9)) d->fail("expected a non-zero direction");
+    const double norm = c.direction.norm();
+    if (!(norm > 1e-9) || !std::isfinite(norm))
+      d->fail("expected a non-zero direction of finite length (it is normalised)");
   }
   c.direction.normalize();
   c.speed_mps = readNumber(n, "speed_mps", c.speed_mps, 0.5, 40.0);
@@ -220,7 +222,7 @@ void validate(const RallyPreset& p) {
   }
   if (p.hasCannon()) {
     if (!(std::abs(p.cannon.direction.norm() - 1.0) < 1e-9)) {
-      throw Error("cannon.direction must be a unit vector");
+      throw Error("cannon.direction must be a unit vector (a preset file's is normalised)");
     }
     if (!(p.cannon.speed_mps > p.cannon.speed_jitter_mps && p.cannon.speed_jitter_mps >= 0)) {
       throw Error("cannon.speed_mps must exceed cannon.speed_jitter_mps >= 0");
@@ -285,6 +287,8 @@ std::filesystem::path resolvePreset(const std::string& name_or_path,
   const bool looks_like_path =
       name_or_path.find('/') != std::string::npos || ext == ".yaml" || ext == ".yml";
   if (looks_like_path) {
+    if (fs::is_directory(asPath))
+      throw Error("preset file '" + name_or_path + "' is a folder, not a file");
     if (!fs::is_regular_file(asPath)) throw Error("preset file '" + name_or_path + "' not found");
     return asPath;
   }

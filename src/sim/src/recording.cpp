@@ -419,6 +419,22 @@ RecordingSummary writeRecordingInto(const RecordingConfig& cfg, const fs::path& 
     if (progress) camera_progress = [&](double f) { progress(0.97 * f); };
     simulateEventCameras(cams.size(), makeCamera, cameraDone, cfg.threads, frame_jobs,
                          kCameraChunkUs, camera_progress);
+  } catch (const std::bad_alloc&) {
+    // A rig's largest camera sets the memory: say which, not only "std::bad_alloc".
+    const CameraModel* largest = nullptr;
+    for (const auto* list : {&cams, &frame_cams}) {
+      for (const std::size_t i : *list) {
+        const CameraModel& c = cfg.rig.cameras[i];
+        if (!largest || std::int64_t(c.width_px) * c.height_px >
+                            std::int64_t(largest->width_px) * largest->height_px)
+          largest = &c;
+      }
+    }
+    throw Error(fmt::format(
+        "{}: out of memory while simulating the cameras of rig '{}' (its largest, '{}', has "
+        "{}x{} pixels; fewer cameras, --cameras, or fewer --jobs need less)",
+        dir.string(), cfg.rig.name, largest ? largest->name : "-", largest ? largest->width_px : 0,
+        largest ? largest->height_px : 0));
   } catch (const std::exception& e) {
     throw Error(dir.string() + ": " + e.what());
   }

@@ -68,6 +68,9 @@ class Node {
   YAML::Node node_;
   std::string path_;
   std::string source_;
+  /// Line (0-based) errors name instead of the node's own: a key without a value is a null node
+  /// that yaml-cpp places on the next line, so its key's line is used.
+  int line_ = -1;
 };
 
 /// Whether a config of some kind may be `{}`: every key has a default (a rig has none).

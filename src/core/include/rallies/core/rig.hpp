@@ -28,6 +28,12 @@ struct Rig {
   [[nodiscard]] const CameraModel& camera(const std::string& name) const;  ///< throws Error
 };
 
+/// Bounds of a rig file's values (docs/formats.md, "Rigs"): beyond them a number is a typo.
+inline constexpr int kMaxResolutionPx = 16384;     ///< per side
+inline constexpr double kMinFocalPx = 1.0;         ///< fx, fy
+inline constexpr double kMaxFocalPx = 1e5;         ///< fx, fy
+inline constexpr double kMaxLabDistanceM = 100.0;  ///< |coordinate| of positions, look_at, volume
+
 /// Reads and validates a rig file. Errors name the file, line and key.
 /// A camera's name: 1 to 64 letters, digits, '_', '-' or '.' (not first); it names the camera's
 /// files.

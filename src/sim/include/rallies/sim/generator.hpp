@@ -14,6 +14,7 @@
 // on how many rallies are generated.
 #include <cstdint>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "rallies/physics/environment.hpp"
@@ -33,6 +34,11 @@ struct GeneratorOptions {
 
 /// The random stream of rally `index`.
 std::mt19937_64 rallyRng(std::uint64_t seed, std::size_t index);
+
+/// The simulated lab (its rendered table, the players' places, the presets' targets) is built
+/// around the ITTF table: throws Error "SOURCE: ..." naming each of `env`'s table.length_m,
+/// table.width_m, net.height_m and net.overhang_m that differs from it.
+void requireIttfTable(const physics::Environment& env, const std::string& source);
 
 class RallyGenerator {
  public:
