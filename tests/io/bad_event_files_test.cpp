@@ -3,6 +3,8 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "event_test_util.hpp"
 #include "rallies/io/dat.hpp"
 #include "rallies/io/event_file.hpp"
@@ -158,11 +160,11 @@ TEST_F(BadFiles, TimeGoingBackwards) {
   EXPECT_EQ(all[1].t_us, (0x0E << 6) | 6);
 }
 
-TEST_F(BadFiles, OneTimeWordJumpingAheadIsUndoneWhenTheNextGoesOnFromBeforeIt) {
+TEST_F(BadFiles, OneTimeWordJumpingAheadIsUndoneWhenTheNextTwoGoOnFromBeforeIt) {
   // One flipped high bit of a time word moves the time far ahead: the good words after it would
-  // all go backwards until the recording caught up. The next time word goes on from before the
-  // jump, so the jump is undone: strictly the damaged word is named; skipping, only what lies
-  // between it and the next time word is lost.
+  // all go backwards until the recording caught up. When the next two time words go on from
+  // before the jump, the jump is undone: strictly the first of them is refused naming the jump as
+  // the likely damage; skipping, only what lies between the damaged word and the second is lost.
   const std::string h2 = "% evt 2.0\n% geometry 1280x720\n";  // 30 bytes
   {
     // EVT 2.0, TIME_HIGH 0x11 with bit 20 flipped (64 us x 2^20 ahead).
@@ -170,87 +172,166 @@ TEST_F(BadFiles, OneTimeWordJumpingAheadIsUndoneWhenTheNextGoesOnFromBeforeIt) {
         evt2::timeHighWord(0x10),   evt2::cdWord(1, 1, 1, 5),           evt2::timeHighWord(0x11),
         evt2::cdWord(1, 2, 2, 6),   evt2::timeHighWord(0x11 | 1 << 20), evt2::cdWord(1, 3, 3, 7),
         evt2::triggerWord(1, 2, 7), evt2::timeHighWord(0x12),           evt2::cdWord(0, 4, 4, 9),
-        evt2::timeHighWord(0x13),   evt2::cdWord(1, 5, 5, 10)};
+        evt2::timeHighWord(0x13),   evt2::cdWord(1, 5, 5, 10),          evt2::timeHighWord(0x14),
+        evt2::cdWord(1, 6, 6, 11)};
     const auto file = writeFile("jump2.raw", h2 + bytesOf(w));
     const std::string msg = strictError(file);
-    EXPECT_NE(msg.find("jump2.raw: byte 46: TIME_HIGH jumps the time 67108864 us ahead, and the "
-                       "TIME_HIGH at byte 58 goes on from before it: a damaged TIME_HIGH"),
+    EXPECT_NE(msg.find("jump2.raw: byte 58: time goes backwards: TIME_HIGH 0x0000012 after "
+                       "0x0100011"),
+              std::string::npos)
+        << msg;
+    EXPECT_NE(msg.find("(or the TIME_HIGH at byte 46 before it, which jumped the time 67108864 us "
+                       "ahead, was damaged)"),
               std::string::npos)
         << msg;
     DecodeStats st;
     const auto out = skipRead(file, st);
     const std::vector<Event> expected = {{(0x10 << 6) | 5, 1, 1, 1},
                                          {(0x11 << 6) | 6, 2, 2, 1},
-                                         {(0x12 << 6) | 9, 4, 4, 0},
-                                         {(0x13 << 6) | 10, 5, 5, 1}};
+                                         {(0x13 << 6) | 10, 5, 5, 1},
+                                         {(0x14 << 6) | 11, 6, 6, 1}};
     EXPECT_EQ(out.events, expected);
     EXPECT_TRUE(out.triggers.empty());
     EXPECT_EQ(st.damaged_jumps, 1u);
-    EXPECT_EQ(st.invalid_words, 1u);   // the damaged TIME_HIGH
-    EXPECT_EQ(st.invalid_events, 2u);  // the event and the trigger under it
-    EXPECT_NE(st.first_issue.find("(undone: the 2 event(s) and trigger(s) from it to there "
-                                  "dropped)"),
-              std::string::npos)
-        << st.first_issue;
+    EXPECT_EQ(st.invalid_words, 2u);   // the damaged TIME_HIGH and the first after it
+    EXPECT_EQ(st.invalid_events, 3u);  // the event and trigger under it, the event under 0x12
+
+    // Decoded one word per call, each call delivers its events: nothing is undone, and the
+    // events stay in time order (the good ones after the jump are refused, as going backwards).
+    Evt2Decoder<Validated> d(kEvk4, DecodeOptions{true, true}, "jump2.raw");
+    const auto one_by_one = decodeAll(d, bytesOf(w), 1);
+    EXPECT_EQ(d.stats().damaged_jumps, 0u);
+    ASSERT_EQ(one_by_one.events.size(), 3u);
+    EXPECT_TRUE(std::is_sorted(one_by_one.events.begin(), one_by_one.events.end(),
+                               [](const Event& a, const Event& b) { return a.t_us < b.t_us; }));
   }
   {
-    // EVT 2.1: the same TIME_HIGH handling.
-    using namespace evt21;
-    const std::vector<std::uint64_t> w = {timeHighWord(0x10),       cdWord(1, 8, 1, 5, 0b101),
-                                          timeHighWord(0x11),       timeHighWord(0x11 | 1 << 18),
-                                          cdWord(1, 8, 2, 6, 0b11), timeHighWord(0x12),
-                                          cdWord(0, 8, 3, 7, 1)};
-    const auto file = writeFile(
-        "jump21.raw", "% evt 2.1\n% format EVT21;height=720;width=1280\n% end\n" + bytesOf(w));
+    // A word damaged backwards right after a real gap (4 ms) goes on from before the gap, but the
+    // word after it goes on from the gap's end: nothing is undone, no event gets a wrong time.
+    const std::vector<std::uint32_t> w = {evt2::timeHighWord(0x10), evt2::cdWord(1, 1, 1, 5),
+                                          evt2::timeHighWord(0x50), evt2::cdWord(1, 2, 2, 6),
+                                          evt2::timeHighWord(0x41), evt2::cdWord(1, 3, 3, 7),
+                                          evt2::timeHighWord(0x52), evt2::cdWord(1, 4, 4, 8)};
     DecodeStats st;
-    const auto out = skipRead(file, st);
+    const auto out = skipRead(writeFile("gapdmg.raw", h2 + bytesOf(w)), st);
     const std::vector<Event> expected = {
-        {(0x10 << 6) | 5, 8, 1, 1}, {(0x10 << 6) | 5, 10, 1, 1}, {(0x12 << 6) | 7, 8, 3, 0}};
+        {(0x10 << 6) | 5, 1, 1, 1}, {(0x50 << 6) | 6, 2, 2, 1}, {(0x52 << 6) | 8, 4, 4, 1}};
     EXPECT_EQ(out.events, expected);
-    EXPECT_EQ(st.damaged_jumps, 1u);
-    EXPECT_EQ(st.invalid_events, 2u);
-  }
-  {
-    // EVT 3.0, TIME_HIGH 0x011 with bit 8 flipped (4096 us x 256 ahead); its TIME_LOW goes too.
-    const W16 w = {timeHigh(0x010), timeLow(5),      addrY(3),   addrX(4, 1), timeHigh(0x011),
-                   addrX(5, 1),     timeHigh(0x111), timeLow(7), addrX(6, 1), timeHigh(0x012),
-                   addrX(7, 1),     timeHigh(0x013), addrX(8, 1)};
-    const auto file = writeFile("jump3.raw", kEvt3Header + bytesOf(w));
-    const std::string msg = strictError(file);
-    EXPECT_NE(msg.find(fmt::format("jump3.raw: byte {}: TIME_HIGH jumps the time 1048576 us "
-                                   "ahead, and the TIME_HIGH at byte {} goes on from before it",
-                                   kHeaderBytes + 12, kHeaderBytes + 18)),
-              std::string::npos)
-        << msg;
-    DecodeStats st;
-    const auto out = skipRead(file, st);
-    const std::vector<Event> expected = {
-        {0x10005, 4, 3, 1}, {0x11000, 5, 3, 1}, {0x12000, 7, 3, 1}, {0x13000, 8, 3, 1}};
-    EXPECT_EQ(out.events, expected);
-    EXPECT_EQ(st.damaged_jumps, 1u);
+    EXPECT_EQ(st.damaged_jumps, 0u);
     EXPECT_EQ(st.invalid_words, 1u);
     EXPECT_EQ(st.invalid_events, 1u);
   }
   {
-    // DAT: one record's time with bit 24 flipped; its event is the one dropped.
-    std::string dat = "% Date 2020-01-01 00:00:00\n% Version 2\n% Width 640\n% Height 480\n";
-    dat += char(dat::kTypeCd);
-    dat += char(dat::kCdRecordBytes);
-    const std::vector<std::uint32_t> r = {
-        100, dat::cdData(1, 1, 1), 110 | 1u << 24, dat::cdData(2, 2, 1), 120, dat::cdData(3, 3, 0),
-        130, dat::cdData(4, 4, 1)};
-    const auto file = writeFile("jump.dat", dat + bytesOf(r));
+    // A jump of 1 ms or less (15 x 64 us) is never undone: the words after it are refused until
+    // the time catches up.
+    const std::vector<std::uint32_t> w = {evt2::timeHighWord(0x10), evt2::cdWord(1, 1, 1, 5),
+                                          evt2::timeHighWord(0x1F), evt2::cdWord(1, 2, 2, 6),
+                                          evt2::timeHighWord(0x11), evt2::cdWord(1, 3, 3, 7),
+                                          evt2::timeHighWord(0x12), evt2::cdWord(1, 4, 4, 8),
+                                          evt2::timeHighWord(0x20), evt2::cdWord(1, 5, 5, 9)};
+    DecodeStats st;
+    const auto out = skipRead(writeFile("small.raw", h2 + bytesOf(w)), st);
+    ASSERT_EQ(out.events.size(), 3u);
+    EXPECT_EQ(out.events[2].t_us, (0x20 << 6) | 9);
+    EXPECT_EQ(st.damaged_jumps, 0u);
+  }
+  {
+    // EVT 2.1: the same TIME_HIGH handling.
+    using namespace evt21;
+    const std::vector<std::uint64_t> w = {
+        timeHighWord(0x10),           cdWord(1, 8, 1, 5, 0b101), timeHighWord(0x11),
+        timeHighWord(0x11 | 1 << 18), cdWord(1, 8, 2, 6, 0b11),  timeHighWord(0x12),
+        cdWord(0, 8, 3, 7, 1),        timeHighWord(0x13),        cdWord(0, 8, 4, 2, 1)};
+    const auto file = writeFile(
+        "jump21.raw", "% evt 2.1\n% format EVT21;height=720;width=1280\n% end\n" + bytesOf(w));
+    EXPECT_NE(strictError(file).find("which jumped the time 16777216 us ahead, was damaged)"),
+              std::string::npos);
+    DecodeStats st;
+    const auto out = skipRead(file, st);
+    const std::vector<Event> expected = {
+        {(0x10 << 6) | 5, 8, 1, 1}, {(0x10 << 6) | 5, 10, 1, 1}, {(0x13 << 6) | 2, 8, 4, 0}};
+    EXPECT_EQ(out.events, expected);
+    EXPECT_EQ(st.damaged_jumps, 1u);
+    EXPECT_EQ(st.invalid_events, 3u);
+  }
+  {
+    // EVT 3.0, TIME_HIGH 0x011 with bit 8 flipped (4096 us x 256 ahead); its TIME_LOW goes too.
+    const W16 w = {timeHigh(0x010), timeLow(5),      addrY(3),    addrX(4, 1),     timeHigh(0x011),
+                   addrX(5, 1),     timeHigh(0x111), timeLow(7),  addrX(6, 1),     timeHigh(0x012),
+                   addrX(7, 1),     timeHigh(0x013), addrX(8, 1), timeHigh(0x014), addrX(9, 1)};
+    const auto file = writeFile("jump3.raw", kEvt3Header + bytesOf(w));
     const std::string msg = strictError(file);
-    EXPECT_NE(msg.find("event time jumps the time 16777226 us ahead, and the event time at byte"),
+    EXPECT_NE(msg.find(fmt::format("jump3.raw: byte {}: time goes backwards: TIME_HIGH 0x012 after "
+                                   "0x111",
+                                   kHeaderBytes + 18)),
+              std::string::npos)
+        << msg;
+    EXPECT_NE(msg.find(fmt::format("(or the TIME_HIGH at byte {} before it, which jumped the time "
+                                   "1048576 us ahead, was damaged)",
+                                   kHeaderBytes + 12)),
               std::string::npos)
         << msg;
     DecodeStats st;
     const auto out = skipRead(file, st);
-    const std::vector<Event> expected = {{100, 1, 1, 1}, {120, 3, 3, 0}, {130, 4, 4, 1}};
+    const std::vector<Event> expected = {
+        {0x10005, 4, 3, 1}, {0x11000, 5, 3, 1}, {0x13000, 8, 3, 1}, {0x14000, 9, 3, 1}};
+    EXPECT_EQ(out.events, expected);
+    EXPECT_EQ(st.damaged_jumps, 1u);
+    EXPECT_EQ(st.invalid_words, 2u);
+    EXPECT_EQ(st.invalid_events, 2u);
+  }
+  {
+    // EVT 3.0: the words after the damage repeat the TIME_HIGH before it: the time goes on from
+    // where it was (0x10800), not from that TIME_HIGH's start, so no event goes back in time.
+    const W16 w = {timeHigh(0x010), timeLow(0x800), addrY(3),        addrX(4, 1),
+                   timeHigh(0x110), addrX(5, 1),    timeHigh(0x010), addrX(6, 1),
+                   timeHigh(0x010), addrX(7, 1),    timeLow(0x700),  addrX(8, 1),
+                   timeLow(0x900),  addrX(9, 1)};
+    DecodeStats st;
+    const auto out = skipRead(writeFile("repeat3.raw", kEvt3Header + bytesOf(w)), st);
+    const std::vector<Event> expected = {
+        {0x10800, 4, 3, 1}, {0x10800, 7, 3, 1}, {0x10900, 9, 3, 1}};
+    EXPECT_EQ(out.events, expected);
+    EXPECT_EQ(st.damaged_jumps, 1u);
+  }
+  {
+    // DAT: one record's time with bit 24 flipped; its event and the next one are dropped.
+    std::string dat = "% Date 2020-01-01 00:00:00\n% Version 2\n% Width 640\n% Height 480\n";
+    dat += char(dat::kTypeCd);
+    dat += char(dat::kCdRecordBytes);
+    const std::vector<std::uint32_t> r = {100,
+                                          dat::cdData(1, 1, 1),
+                                          110 | 1u << 24,
+                                          dat::cdData(2, 2, 1),
+                                          120,
+                                          dat::cdData(3, 3, 0),
+                                          130,
+                                          dat::cdData(4, 4, 1),
+                                          140,
+                                          dat::cdData(5, 5, 1)};
+    const auto file = writeFile("jump.dat", dat + bytesOf(r));
+    const std::string msg = strictError(file);
+    EXPECT_NE(msg.find("time goes backwards: event at t = 120 us after t = 16777326 us"),
+              std::string::npos)
+        << msg;
+    EXPECT_NE(msg.find("which jumped the time 16777226 us ahead, was damaged)"), std::string::npos)
+        << msg;
+    DecodeStats st;
+    const auto out = skipRead(file, st);
+    const std::vector<Event> expected = {{100, 1, 1, 1}, {130, 4, 4, 1}, {140, 5, 5, 1}};
     EXPECT_EQ(out.events, expected);
     EXPECT_EQ(st.damaged_jumps, 1u);
     EXPECT_EQ(st.invalid_words, 0u);
-    EXPECT_EQ(st.invalid_events, 1u);
+    EXPECT_EQ(st.invalid_events, 2u);
+    // A step back after a 32-bit wrap, then on: the wrap itself is no damage.
+    const std::vector<std::uint32_t> wrap = {
+        0xFFFFFF00u, dat::cdData(1, 1, 1), 0x1000, dat::cdData(2, 2, 1),
+        0xFFFFFF10u, dat::cdData(3, 3, 1), 0x1010, dat::cdData(4, 4, 1)};
+    DecodeStats sw;
+    const auto wrapped = skipRead(writeFile("wrap.dat", dat + bytesOf(wrap)), sw);
+    ASSERT_EQ(wrapped.events.size(), 3u);
+    EXPECT_EQ(wrapped.events[2].t_us, (TimeUs{1} << 32) + 0x1010);
+    EXPECT_EQ(sw.damaged_jumps, 0u);
   }
   {
     // A real gap (2 s without events) followed by words going on from it stays.

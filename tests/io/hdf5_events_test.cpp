@@ -162,6 +162,16 @@ std::string fileBytes(const fs::path& file) {
   return {std::istreambuf_iterator<char>(in), {}};
 }
 
+void overwrite(const fs::path& file, const std::string& bytes) {
+  std::ofstream(file, std::ios::binary | std::ios::trunc) << bytes;
+}
+
+EventChunk readSkipping(const fs::path& file, DecodeStats& stats) {
+  ReadOptions skip;
+  skip.skip_invalid = true;
+  return readEventFile(file, skip, &stats);
+}
+
 /// Records stored as they are, so that a test can find and patch them in the file's bytes.
 Hdf5WriterOptions uncompressed() {
   Hdf5WriterOptions o;
@@ -196,47 +206,49 @@ TEST_F(EventFiles, Hdf5ReaderRefusesNegativeTimesAndBadTriggers) {
   patchNear(bytes, 1'000'001, 0, -5, 8);  // the first event's time
   patchNear(bytes, 2'000'003, -8, 3, 2);  // the first trigger's value
   patchNear(bytes, 2'000'005, 8, -2, 2);  // the second trigger's id
-  std::ofstream(file, std::ios::binary | std::ios::trunc) << bytes;
+  overwrite(file, bytes);
 
   const std::string msg = errorOf([&] { (void)readEventFile(file); });
   EXPECT_NE(msg.find("bad_values.hdf5: event 0: event at the negative time t = -5 us"),
             std::string::npos)
       << msg;
-  ReadOptions skip;
-  skip.skip_invalid = true;
   DecodeStats stats;
-  const EventChunk c = readEventFile(file, skip, &stats);
+  const EventChunk c = readSkipping(file, stats);
   EXPECT_EQ(c.events, (std::vector<Event>{{1'000'010, 2, 2, 0}, {1'000'020, 3, 3, 1}}));
   EXPECT_EQ(c.triggers, (std::vector<TriggerEvent>{{2'000'018, 1, 0}}));  // value 3, id -2 dropped
   EXPECT_EQ(stats.invalid_events, 3U);
 }
 
 TEST_F(EventFiles, Hdf5OneEventTimeJumpingAheadIsUndone) {
-  // Bit 32 of one event's time flipped: the events after it go on from before it, so that event
-  // is the one dropped (strictly: named), not every later one.
+  // Bit 32 of one event's time flipped: the next two events go on from before it, so that event
+  // and the first of them are dropped, not every later one (strictly: the first is refused,
+  // naming the jump). The event that undoes the jump is checked as any other: here it is off the
+  // sensor (x patched to 60000) and dropped.
   const fs::path file = path("jump.hdf5");
   {
     Hdf5EventWriter w(file, kEvk4, {}, uncompressed());
-    w.write(std::vector<Event>{
-        {2'000'000, 1, 1, 1}, {2'000'010, 2, 2, 0}, {2'000'020, 3, 3, 1}, {2'000'030, 4, 4, 1}});
+    w.write(std::vector<Event>{{2'000'000, 1, 1, 1},
+                               {2'000'010, 2, 2, 0},
+                               {2'000'020, 3, 3, 1},
+                               {2'000'030, 4, 4, 1},
+                               {2'000'040, 5, 5, 1}});
     w.close();
   }
   std::string bytes = fileBytes(file);
   patchNear(bytes, 2'000'010, 0, 2'000'010 + (std::int64_t{1} << 32), 8);
-  std::ofstream(file, std::ios::binary | std::ios::trunc) << bytes;
+  patchNear(bytes, 2'000'030, -8, 60000, 2);  // the record's x
+  overwrite(file, bytes);
   const std::string msg = errorOf([&] { (void)readEventFile(file); });
-  EXPECT_NE(msg.find("jump.hdf5: event 1: event time jumps the time 4294967306 us ahead, and "
-                     "event 2 goes on from before it: a damaged event time"),
+  EXPECT_NE(msg.find("jump.hdf5: event 2: time goes backwards: event at t = 2000020 us after t = "
+                     "4296967306 us (or event 1 before it, which jumped the time 4294967306 us "
+                     "ahead, was damaged)"),
             std::string::npos)
       << msg;
-  ReadOptions skip;
-  skip.skip_invalid = true;
   DecodeStats stats;
-  const EventChunk c = readEventFile(file, skip, &stats);
-  EXPECT_EQ(c.events,
-            (std::vector<Event>{{2'000'000, 1, 1, 1}, {2'000'020, 3, 3, 1}, {2'000'030, 4, 4, 1}}));
+  const EventChunk c = readSkipping(file, stats);
+  EXPECT_EQ(c.events, (std::vector<Event>{{2'000'000, 1, 1, 1}, {2'000'040, 5, 5, 1}}));
   EXPECT_EQ(stats.damaged_jumps, 1U);
-  EXPECT_EQ(stats.invalid_events, 1U);
+  EXPECT_EQ(stats.invalid_events, 3U);  // the jumped event, the first after it, the off-sensor one
 }
 
 TEST_F(EventFiles, Hdf5DamagedChunkSizeIsAnErrorNotACrash) {
@@ -256,7 +268,7 @@ TEST_F(EventFiles, Hdf5DamagedChunkSizeIsAnErrorNotACrash) {
   const auto at = bytes.find(layout);
   ASSERT_NE(at, std::string::npos);
   bytes[at + 1] = char(0xC0);
-  std::ofstream(file, std::ios::binary | std::ios::trunc) << bytes;
+  overwrite(file, bytes);
   const std::string msg = errorOf([&] { (void)readEventFile(file); });
   EXPECT_NE(msg.find("chunks.hdf5: /CD/events:"), std::string::npos) << msg;
   EXPECT_NE(msg.find("(a damaged chunk layout)"), std::string::npos) << msg;

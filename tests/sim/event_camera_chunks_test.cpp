@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <new>
 #include <optional>
 #include <string>
 #include <thread>
@@ -126,6 +127,12 @@ TEST(EventCameraSimulation, AFailureStopsTheWorkAndIsThrown) {
   EXPECT_THROW(simulateEventCameras(
                    1, make, [](std::size_t, EventCameraRecording&&) {}, 1, {}, 0),
                Error);  // chunk of no time
+  // The first failure keeps its type: running out of memory stays std::bad_alloc, which
+  // writeRecording turns into a message naming the largest camera.
+  const auto no_memory = [&](std::size_t) -> EventCameraSimulation { throw std::bad_alloc(); };
+  EXPECT_THROW(simulateEventCameras(
+                   2, no_memory, [](std::size_t, EventCameraRecording&&) {}, 2),
+               std::bad_alloc);
 }
 
 }  // namespace

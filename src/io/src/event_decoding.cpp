@@ -32,17 +32,26 @@ std::string DecoderBase::timeHighBackwards(std::uint64_t raw, std::uint64_t prev
       hex(raw & 0x0FFFFFFFu, 7), hex(prev & 0x0FFFFFFFu, 7));
 }
 
-std::string DecoderBase::damagedJump(const char* word, TimeUs jump_us, std::uint64_t next,
-                                     std::size_t dropped) const {
+std::string DecoderBase::damagedJump(const char* word, TimeUs jump_us, std::uint64_t first,
+                                     std::uint64_t second, std::size_t dropped) const {
   std::string msg = fmt::format(
-      "{} jumps the time {} us ahead, and the {} at byte {} goes on from before it: a damaged "
-      "{}",
-      word, jump_us, word, next, word);
+      "{} jumps the time {} us ahead, and the {}s at bytes {} and {} go on from before it: a "
+      "damaged {}",
+      word, jump_us, word, first, second, word);
   if (skip_) {
-    msg +=
-        fmt::format(" (undone: the {} event(s) and trigger(s) from it to there dropped)", dropped);
+    msg += fmt::format(
+        " (undone: the {} event(s) and trigger(s) from it to the first of them "
+        "dropped)",
+        dropped);
   }
   return msg;
+}
+
+std::string DecoderBase::jumpHint(const char* word, std::uint64_t jump_offset, TimeUs jump_us) {
+  return fmt::format(
+      " (or the {} at byte {} before it, which jumped the time {} us ahead, was "
+      "damaged)",
+      word, jump_offset, jump_us);
 }
 
 std::string DecoderBase::backwards(const char* what, TimeUs t, TimeUs last) {

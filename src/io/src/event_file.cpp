@@ -222,30 +222,46 @@ class Hdf5StreamReader final : public EventReader {
                [&] { return fmt::format("event at the negative time t = {} us", e.t_us); });
         continue;
       }
-      if (e.t_us < last_t_ && kept > 0 && e.t_us >= before_last_t_ &&
-          last_t_ - before_last_t_ > kMinDamagedJumpUs) {
-        // The last event kept jumped the time ahead and this one goes on from before it: that
-        // event's time was damaged (docs/formats.md, "Bad files"); it is replaced by this one.
-        const TimeUs jump_us = last_t_ - before_last_t_;
-        report(last_kept_, "event", [&] {
-          return fmt::format(
-              "event time jumps the time {} us ahead, and event {} goes on from before it: a "
-              "damaged event time{}",
-              jump_us, index, opt_.skip_invalid ? " (undone: the event dropped)" : "");
-        });
-        ++stats_.damaged_jumps;
-        chunk.events[kept - 1] = e;
-        last_t_ = e.t_us;
-        last_kept_ = index;
-        continue;
-      }
       if (e.t_us < last_t_) {
-        const TimeUs last = last_t_;
-        report(index, "event", [&] {
-          return fmt::format("time goes backwards: event at t = {} us after t = {} us", e.t_us,
-                             last);
-        });
-        continue;
+        // After a jump ahead of more than 1 ms by the last event kept (in this chunk), two events
+        // in a row that go on from before it show its time to be the damaged one
+        // (docs/formats.md, "Bad files"): the first is dropped as going backwards, the second
+        // undoes the jump.
+        const bool from_before = jump_armed_ && kept > 0 && e.t_us >= before_last_t_;
+        if (from_before && pending_ && e.t_us >= pending_t_) {
+          const TimeUs jump_us = last_t_ - before_last_t_;
+          report(last_kept_, "event", [&] {
+            return fmt::format(
+                "event time jumps the time {} us ahead, and events {} and {} go on from before "
+                "it: a damaged event time{}",
+                jump_us, pending_index_, index,
+                opt_.skip_invalid ? " (undone: the event dropped)" : "");
+          });
+          ++stats_.damaged_jumps;
+          --kept;
+          last_t_ = before_last_t_;
+          jump_armed_ = false;
+          pending_ = false;
+          // On to the checks below, as any event.
+        } else {
+          pending_ = from_before;
+          pending_t_ = e.t_us;
+          pending_index_ = index;
+          const TimeUs last = last_t_;
+          const TimeUs jump_us = from_before ? last_t_ - before_last_t_ : 0;
+          const std::uint64_t jump_index = last_kept_;
+          report(index, "event", [&] {
+            std::string msg = fmt::format("time goes backwards: event at t = {} us after t = {} us",
+                                          e.t_us, last);
+            if (from_before)
+              msg += fmt::format(
+                  " (or event {} before it, which jumped the time {} us ahead, was "
+                  "damaged)",
+                  jump_index, jump_us);
+            return msg;
+          });
+          continue;
+        }
       }
       if (!g.contains(e.x, e.y)) {
         report(index, "event", [&] {
@@ -259,6 +275,9 @@ class Hdf5StreamReader final : public EventReader {
                [&] { return fmt::format("event with polarity {} (expected 0 or 1)", e.p); });
         continue;
       }
+      jump_armed_ =
+          last_t_ != std::numeric_limits<TimeUs>::min() && e.t_us - last_t_ > kMinDamagedJumpUs;
+      pending_ = false;
       before_last_t_ = last_t_;
       last_t_ = e.t_us;
       last_kept_ = index;
@@ -299,8 +318,13 @@ class Hdf5StreamReader final : public EventReader {
   std::uint64_t next_trigger_ = 0, end_trigger_ = 0;
   std::uint64_t trigger_index_ = 0;
   TimeUs last_t_ = std::numeric_limits<TimeUs>::min();
+  // The undoing of one damaged event time (validate()).
   TimeUs before_last_t_ = std::numeric_limits<TimeUs>::min();  ///< last_t_ before its event
   std::uint64_t last_kept_ = 0;                                ///< index of last_t_'s event
+  bool jump_armed_ = false;  ///< last_t_'s event jumped the time ahead by more than 1 ms
+  bool pending_ = false;     ///< an event refused since went on from before that jump
+  TimeUs pending_t_ = 0;
+  std::uint64_t pending_index_ = 0;
   TimeUs last_trigger_t_ = std::numeric_limits<TimeUs>::min();
 };
 

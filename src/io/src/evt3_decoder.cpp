@@ -139,11 +139,16 @@ void Evt3Decoder<Policy>::decode(const std::byte* data, std::size_t n_words, std
             time_valid_ = false;
             break;
           }
-        } else if (!th_.step(raw)) {
-          th_.force(raw);
+          // A repeated TIME_HIGH keeps the time low bits; a new one starts its period. After an
+          // undone step t_ is the time before it, and the TIME_HIGH may repeat that one's: the
+          // later of the two, so that time never goes back.
+          const TimeUs start = base_ + (th_.value() << 12);
+          t_ = started ? std::max(t_, start) : start;
+        } else {
+          if (!th_.step(raw)) th_.force(raw);
+          // Unchecked, the time follows the words, also backwards.
+          if (!started || th_.value() != prev) t_ = base_ + (th_.value() << 12);
         }
-        // A repeated TIME_HIGH keeps the time low bits; a new one starts its period.
-        if (!started || th_.value() != prev) t_ = base_ + (th_.value() << 12);
         th_valid_ = true;
         time_valid_ = true;
         break;

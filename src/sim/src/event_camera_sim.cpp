@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <condition_variable>
+#include <exception>
 #include <limits>
 #include <mutex>
 #include <optional>
@@ -506,10 +507,11 @@ void simulateEventCameras(std::size_t n,
   std::mutex m;
   std::condition_variable cv;
   std::size_t next_other = 0, left = n, others_done = 0;
-  std::string first_error;
+  // The first failure, rethrown as it was (its type too: out of memory stays std::bad_alloc).
+  std::exception_ptr first_error;
   bool failed = false;
-  const auto fail = [&](const std::exception& e) {  // with m held
-    if (!failed) first_error = e.what();
+  const auto fail = [&](const std::exception&) {  // with m held, inside the handler
+    if (!failed) first_error = std::current_exception();
     failed = true;
   };
   const std::size_t work = n + other_jobs.size();
@@ -596,7 +598,7 @@ void simulateEventCameras(std::size_t n,
   for (int i = 1; i < n_threads; ++i) pool.emplace_back(worker, false);
   worker(true);
   for (auto& th : pool) th.join();
-  if (failed) throw Error(first_error);
+  if (failed) std::rethrow_exception(first_error);
 }
 
 BallView viewBall(const CameraRenderer& renderer, const DynamicScene& scene, double t_s) {

@@ -165,11 +165,13 @@ class DecoderBase {
   /// "time goes backwards: ... t = A us after t = B us".
   [[nodiscard]] static std::string backwards(const char* what, TimeUs t, TimeUs last);
 
-  /// A time counter's state before its last step, kept to undo that step when it proves to have
-  /// been a damaged word: one flipped bit can move the time far ahead, and every good word after
-  /// it would then be refused as going backwards until the recording caught up. A later word
-  /// that the counter refuses, but which goes on from before the step and lands short of where
-  /// the step went, shows the step to be the damage (docs/formats.md, "Bad files").
+  /// A time counter's state before its last large step, kept to undo that step when it proves
+  /// to have been a damaged word: one flipped bit can move the time far ahead, and every good
+  /// word after it would then be refused as going backwards until the recording caught up.
+  /// Proof takes two time words in a row that the counter refuses but that go on from before the
+  /// step (each at or after the one before it, both short of where the step went): one such word
+  /// may itself be the damaged one (a word damaged backwards after a real gap), two consistent
+  /// ones are the recording's own timeline (docs/formats.md, "Bad files").
   template <int Bits>
   struct StepUndo {
     bool armed = false;
@@ -177,7 +179,10 @@ class DecoderBase {
     TimeUs last_t = 0;              ///< the decoder's last time before the step
     std::size_t events = 0;         ///< the output's sizes before the step
     std::size_t triggers = 0;
-    std::uint64_t offset = 0;  ///< byte of the word that made the step
+    std::uint64_t offset = 0;        ///< byte of the word that made the step
+    bool pending = false;            ///< one refused word went on from before the step
+    CounterUnwrapper<Bits> chain;    ///< `before` stepped to that word
+    std::uint64_t chain_offset = 0;  ///< its byte
     /// Called at the start of every decode call: what an earlier call appended may already be
     /// delivered, and what was delivered is not taken back.
     void forget() { armed = false; }
@@ -186,49 +191,78 @@ class DecoderBase {
   /// Steps `counter` to `raw`, the value of the word at byte `offset`, checking it: returns
   /// true when the time moved on (also by undoing a damaged step), false after a step back,
   /// reported with `refused()`'s message. `last_t` is the decoder's last time, `unit_us` the
-  /// counter's unit and `word` its word's name (messages). An undone step is reported at its
-  /// own word; what `out` gained since it is dropped and counted as invalid events. With
+  /// counter's unit and `word` its word's name (messages). A refused word that goes on from before
+  /// the last large step is refused all the same (what follows it is dropped), but the next such
+  /// word undoes the step: it is reported at its own word, what `out` gained since it is dropped
+  /// and counted as invalid events, and the counter goes on from the two words. With
   /// `word_is_event` (DAT: each record holds its time) a refused word counts as an invalid event,
   /// and an undone one through its dropped event.
   template <int Bits, class Refused>
   bool stepChecked(CounterUnwrapper<Bits>& counter, StepUndo<Bits>& undo, std::uint64_t raw,
                    std::uint64_t offset, TimeUs& last_t, EventChunk& out, const char* word,
                    TimeUs unit_us, bool word_is_event, Refused&& refused) {
-    const CounterUnwrapper<Bits> before = counter;
+    const CounterUnwrapper<Bits> previous = counter;
     if (counter.step(raw)) {
       // Only a large step is kept to be undone (the common small one costs one store).
-      if (before.started() && (counter.value() - before.value()) * unit_us > kMinDamagedJumpUs) {
-        undo = {true, before, last_t, out.events.size(), out.triggers.size(), offset};
+      if (previous.started() &&
+          (counter.value() - previous.value()) * unit_us > kMinDamagedJumpUs) {
+        undo.armed = true;
+        undo.before = previous;
+        undo.last_t = last_t;
+        undo.events = out.events.size();
+        undo.triggers = out.triggers.size();
+        undo.offset = offset;
+        undo.pending = false;
       } else {
         undo.armed = false;
       }
       return true;
     }
-    std::int64_t to = 0;
-    if (undo.armed && undo.before.wouldStep(raw, to) && to < counter.value() &&
-        out.events.size() >= undo.events && out.triggers.size() >= undo.triggers) {
-      const TimeUs jump_us = (counter.value() - undo.before.value()) * unit_us;
+    std::uint64_t& refused_count = word_is_event ? stats_.invalid_events : stats_.invalid_words;
+    if (!undo.armed) {
+      report(offset, refused_count, 1, refused);
+      return false;
+    }
+    const TimeUs jump_us = (counter.value() - undo.before.value()) * unit_us;
+    // Does `raw` go on from `from`, short of the jumped time?
+    const auto goesOn = [&](const CounterUnwrapper<Bits>& from, CounterUnwrapper<Bits>& to) {
+      to = from;
+      return to.step(raw) && to.value() < counter.value();
+    };
+    CounterUnwrapper<Bits> next;
+    if (undo.pending && goesOn(undo.chain, next) && out.events.size() >= undo.events &&
+        out.triggers.size() >= undo.triggers) {
       const std::size_t dropped =
           out.events.size() - undo.events + out.triggers.size() - undo.triggers;
       report(undo.offset, stats_.invalid_words, word_is_event ? 0 : 1,
-             [&] { return damagedJump(word, jump_us, offset, dropped); });
+             [&] { return damagedJump(word, jump_us, undo.chain_offset, offset, dropped); });
       ++stats_.damaged_jumps;
       stats_.invalid_events += dropped;
       out.events.resize(undo.events);
       out.triggers.resize(undo.triggers);
-      counter = undo.before;
+      counter = next;
       last_t = undo.last_t;
-      counter.step(raw);
       undo.armed = false;
       return true;
     }
-    report(offset, word_is_event ? stats_.invalid_events : stats_.invalid_words, 1, refused);
+    undo.pending = goesOn(undo.before, undo.chain);
+    undo.chain_offset = offset;
+    if (!undo.pending) {
+      report(offset, refused_count, 1, refused);
+    } else {
+      report(offset, refused_count, 1,
+             [&] { return refused() + jumpHint(word, undo.offset, jump_us); });
+    }
     return false;
   }
 
-  /// "WORD jumps the time N us ahead, and the one at byte B goes on from before it: ...".
-  [[nodiscard]] std::string damagedJump(const char* word, TimeUs jump_us, std::uint64_t next,
-                                        std::size_t dropped) const;
+  /// "WORD at byte J jumps the time N us ahead, and the WORDs at bytes A and B go on from before
+  /// it: a damaged WORD ...".
+  [[nodiscard]] std::string damagedJump(const char* word, TimeUs jump_us, std::uint64_t first,
+                                        std::uint64_t second, std::size_t dropped) const;
+  /// " (or the WORD at byte J before it, which jumped the time N us ahead, was damaged)".
+  [[nodiscard]] static std::string jumpHint(const char* word, std::uint64_t jump_offset,
+                                            TimeUs jump_us);
 
   /// Applies the 28-bit value `raw` of an EVT 2.0 / 2.1 TIME_HIGH word at byte `offset` to `th`.
   /// Returns whether the events that follow have a valid time: false after a step backwards,

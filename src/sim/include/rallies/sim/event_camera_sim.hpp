@@ -102,7 +102,7 @@ inline constexpr TimeUs kCameraChunkUs = 100000;
 /// time, the one furthest behind first, and handed to finished(k, recording) on the thread that
 /// completes it. `other_jobs` (say, frame cameras) run first, the cameras' chunks filling the
 /// threads around them, so that no thread idles while another still has a whole camera left. The
-/// first exception stops the work and is thrown again as an Error with its message.
+/// first exception stops the work and is thrown again as it was (std::bad_alloc included).
 /// `progress(done_fraction)`, where given, is called from the calling thread after each piece of
 /// its work: the share of the jobs and of the cameras' spans done (each job and camera counts
 /// one).
