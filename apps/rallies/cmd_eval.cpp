@@ -189,6 +189,12 @@ void runSimVsReal(const SimVsRealArgs& a) {
   if (a.samples < 1) throw UsageError("--samples must be at least 1");
   eval::SimCropOptions o;
   if (a.calibrated) o = eval::realCropsCalibration(o);
+  // A command-line mistake, found before the real crops are read.
+  if (a.label_lag_ms * 1e3 > double(o.window_us))
+    throw UsageError(
+        fmt::format("--label-lag {:g} ms: the label must lie within the {:g} ms event "
+                    "window",
+                    a.label_lag_ms, 1e-3 * double(o.window_us)));
   if (!a.sensor_ranges.empty())
     o.ranges = sim::parseEventSensorRanges(config::Node::loadFile(a.sensor_ranges), o.ranges);
   const auto real_crops = io::readEventCrops(a.real);
@@ -454,7 +460,8 @@ void addEvalCommand(CLI::App& app) {
       ->check(CLI::Range(0.0, 5.0));
   svr->add_option("--label-lag", args->label_lag_ms,
                   fmt::format("The label is the ball this long before the end of the event window "
-                              "(ms; 0: at its end; default {:g}, calibrated {:g})",
+                              "(ms; 0: at its end; at most the window's 1 ms; default {:g}, "
+                              "calibrated {:g})",
                               1e-3 * double(d.label_lag_us), 1e-3 * double(cal.label_lag_us)))
       ->check(CLI::Range(0.0, 5.0));
   svr->add_flag("--calibrated", args->calibrated,

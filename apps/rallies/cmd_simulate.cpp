@@ -4,6 +4,7 @@
 #include <iostream>
 #include <limits>
 #include <optional>
+#include <utility>
 
 #include "commands.hpp"
 #include "output.hpp"
@@ -33,6 +34,9 @@ struct SimulateArgs {
   bool no_randomise = false;
   std::vector<double> light_scale;
   std::vector<double> ball_brightness;
+  // Times each was given: two of one value would otherwise read as a LOW HIGH range.
+  int light_scale_given = 0;
+  int ball_brightness_given = 0;
   bool randomise_look = false;
   bool randomise_light = false;
   std::vector<double> light_dir;
@@ -78,6 +82,12 @@ void run(const SimulateArgs& a) {
     if (lo > hi)
       throw Error(fmt::format("{} {} {}: the low end is above the high end", option, lo, hi));
   };
+  for (const auto& [option, given] : {std::pair{"--light-scale", a.light_scale_given},
+                                      std::pair{"--ball-brightness", a.ball_brightness_given}}) {
+    if (given > 1)
+      throw UsageError(fmt::format("{} is given {} times: give one factor, or LOW HIGH once",
+                                   option, given));
+  }
   factorRange("--light-scale", a.light_scale, cfg.light_scale_lo, cfg.light_scale_hi);
   factorRange("--ball-brightness", a.ball_brightness, cfg.ball_brightness_lo,
               cfg.ball_brightness_hi);
@@ -227,15 +237,28 @@ void addSimulateCommand(CLI::App& app) {
   c->add_option("--frame-cameras", a->frame_cameras,
                 "Only these frame cameras (names; implies --frames)");
   c->add_flag("--no-randomise", a->no_randomise, "Use the nominal sensor parameters everywhere");
-  c->add_option("--light-scale", a->light_scale,
-                "Scale the lab's light by this factor, or by one drawn per rally in LOW HIGH "
-                "(training data: lighting randomised)")
+  // Called at each occurrence (trigger_on_parse), so that the occurrences can be counted.
+  c->add_option_function<std::vector<double>>(
+       "--light-scale",
+       [a](const std::vector<double>& v) {
+         a->light_scale = v;
+         ++a->light_scale_given;
+       },
+       "Scale the lab's light by this factor, or by one drawn per rally in LOW HIGH "
+       "(training data: lighting randomised)")
       ->expected(1, 2)
+      ->trigger_on_parse()
       ->check(CLI::Range(0.05, 4.0));
-  c->add_option("--ball-brightness", a->ball_brightness,
-                "Scale the ball's colour by this factor, or by one drawn per rally in LOW HIGH "
-                "(training data: the ball's contrast randomised)")
+  c->add_option_function<std::vector<double>>(
+       "--ball-brightness",
+       [a](const std::vector<double>& v) {
+         a->ball_brightness = v;
+         ++a->ball_brightness_given;
+       },
+       "Scale the ball's colour by this factor, or by one drawn per rally in LOW HIGH "
+       "(training data: the ball's contrast randomised)")
       ->expected(1, 2)
+      ->trigger_on_parse()
       ->check(CLI::Range(0.05, 1.5));
   c->add_flag("--randomise-look", a->randomise_look,
               "Draw the table, floor and wall colours per rally (training data)");

@@ -718,6 +718,7 @@ void addTrainCommands(CLI::App& app, int argc, const char* const* argv) {
   avg->callback([aa, command = ta->command] {
     if (fs::is_directory(aa->out))
       throw UsageError("--out " + aa->out.string() + " is a folder: give the model file's name");
+    prepareOutputFile(aa->out.string(), "--out");  // a name ending in '/'; a missing folder
     if (fs::exists(aa->out) && !aa->overwrite)
       throw UsageError("--out " + aa->out.string() +
                        " exists: --overwrite replaces it, or give another name");

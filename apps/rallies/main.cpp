@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <exception>
 #include <string>
 
@@ -43,15 +44,28 @@ std::string nonFiniteArgument(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     // "--opt=value" carries its value after the '='.
-    const std::size_t eq = arg[0] == '-' ? arg.find('=') : std::string::npos;
+    const std::size_t eq = !arg.empty() && arg[0] == '-' ? arg.find('=') : std::string::npos;
     const std::string value = eq == std::string::npos ? arg : arg.substr(eq + 1);
-    if (value.empty()) continue;
+    // The option a value belongs to, for messages: "--opt=value", or the argument before it.
+    std::string option;
+    if (eq != std::string::npos) {
+      option = arg.substr(0, eq);
+    } else if (i > 1 && argv[i - 1][0] == '-' && std::strchr(argv[i - 1], '=') == nullptr) {
+      option = argv[i - 1];
+    }
+    const std::string which =
+        "argument " + std::to_string(i) + (option.empty() ? "" : ", the value of " + option);
+    // An empty value ('' from a shell variable that was not set) would be taken as "not given"
+    // by some options, as a path by others (the current folder): no option takes one.
+    if (value.empty()) {
+      return "an empty value (" + which + "): options take a value (--help lists the options)";
+    }
     char* end = nullptr;
     errno = 0;
     const double v = std::strtod(value.c_str(), &end);
     if (end == value.c_str() || *end != '\0') continue;  // not a number
     if (std::isfinite(v)) continue;                      // (a tiny number rounds to 0: fine)
-    return "'" + arg + "' (argument " + std::to_string(i) +
+    return "'" + arg + "' (" + which +
            "): not a finite number; options take finite values (a file of that name: write ./" +
            value + ") (--help lists the options)";
   }

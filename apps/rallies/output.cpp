@@ -54,6 +54,8 @@ void prepareOutputFile(const std::string& file, const std::string& option) {
   // The name given is a folder's: a mistake on the command line (exit 2).
   if (std::filesystem::is_directory(p))
     throw UsageError(option + " '" + file + "' is a folder: give a file name");
+  // "dir/" names no file (and its folder would be made before the file's name is found wanting).
+  if (!p.has_filename()) throw UsageError(option + " '" + file + "' ends in '/': give a file name");
   const std::filesystem::path dir = p.parent_path();
   if (dir.empty() || std::filesystem::is_directory(dir)) return;
   std::error_code ec;

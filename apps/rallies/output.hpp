@@ -24,9 +24,9 @@ nlohmann::json jsonIf(bool present, const T& value) {
 /// The same as JSON: {"mean", "std", "n"}, `std` null for one value, null for none.
 nlohmann::json meanStdJson(double mean, double stddev, std::size_t n);
 /// Before the work of a command that writes `file` (given by `option`): UsageError when `file`
-/// is a folder, Error when its folder cannot be made; a missing folder is made, as for every file a
-/// command writes (README), so that the work is not lost at its end. An empty `file` (the option
-/// not given) passes.
+/// is a folder or ends in '/', Error when its folder cannot be made; a missing folder is made, as
+/// for every file a command writes (README), so that the work is not lost at its end. An empty
+/// `file` (the option not given) passes.
 void prepareOutputFile(const std::string& file, const std::string& option);
 /// UsageError (exit 2) when a name is given twice to `option` (a method or convention run twice
 /// would be a row twice, at twice the cost).

@@ -245,11 +245,30 @@ TEST_F(Cli, UnknownCommandsAndOptionsFailWithAMessage) {
   }
   fails({"render", dir_.string(), "--camera", "ev_a1", "--png", (dir_ / "x.png").string(),
          "--time=nan"},
-        "'--time=nan' (argument 7): not a finite number");
+        "'--time=nan' (argument 7, the value of --time): not a finite number");
+  fails({"render", dir_.string(), "--camera", "ev_a1", "--png", (dir_ / "x.png").string(), "--time",
+         "inf"},
+        "'inf' (argument 8, the value of --time): not a finite number");
+  // An empty value (an unset shell variable) is no option's value: '' had written a recording
+  // into the current folder (simulate --out '') or been taken as 0 (rig show --margin '').
+  fails({"simulate", "--out", ""}, "an empty value (argument 3, the value of --out)");
+  fails({"rig", "show", "x.yaml", "--margin="},
+        "an empty value (argument 4, the value of --margin)");
   fails({"render", dir_.string(), "--camera", "ev_a1", "--png", (dir_ / "x.png").string(), "--time",
          "-1"},
         "--time");
   fails({"simulate", "--out", (dir_ / "x").string(), "--rallies", "0"}, "--rallies");
+  // An output name ending in '/' names no file: refused before any folder is made.
+  const std::string model = (kModels / "ball_w025.pt").string();
+  fails({"model", "average", model, model, "--out", (dir_ / "avg" / "").string()},
+        "ends in '/': give a file name");
+  EXPECT_FALSE(fs::exists(dir_ / "avg"));
+  // One factor given twice is no LOW HIGH range (it had drawn a light scale between the two).
+  fails({"simulate", "--out", (dir_ / "twice").string(), "--light-scale", "0.5", "--light-scale",
+         "2"},
+        "--light-scale is given 2 times: give one factor, or LOW HIGH once");
+  fails({"eval", "sim-vs-real", "--real", dir_.string(), "--label-lag", "2"},
+        "--label-lag 2 ms: the label must lie within the 1 ms event window");
 }
 
 // rig show: each camera's share of the play volume, a warning for a camera that sees none of it,

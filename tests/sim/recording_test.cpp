@@ -666,6 +666,16 @@ TEST_F(RecordingTest, SetLightIsUsedAndRecorded) {
   EXPECT_THROW(writeRecording(cfg, dir_ / "bright"), Error);
   EXPECT_FALSE(fs::exists(dir_ / "below"));
   EXPECT_FALSE(fs::exists(dir_ / "bright"));
+  // A direction whose norm overflows (or underflows) is the same direction (it had become zero:
+  // no directional light).
+  cfg.ambient = 0.45;
+  for (const double scale : {1e300, 1e-300}) {
+    cfg.light_dir = Vec3(-0.3, 0.4, 1.0) * scale;
+    const fs::path out = dir_ / (scale > 1 ? "huge" : "tiny");
+    writeRecording(cfg, out);
+    const auto got = look(out)["light_dir"].asDoubles(3);
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(got[k], want[k], 1e-9) << scale;
+  }
 }
 
 TEST_F(RecordingTest, RandomisedLookIsRecordedAndDeterministic) {

@@ -175,9 +175,10 @@ RecordingSummary writeRecordingInto(const RecordingConfig& cfg, const fs::path& 
   if (cfg.light_dir) {
     const Vec3& d = *cfg.light_dir;
     if (!(d.allFinite() && d.z() > 0.0))
-      throw Error("light direction (" + std::to_string(d.x()) + ", " + std::to_string(d.y()) +
-                  ", " + std::to_string(d.z()) +
-                  "): needs a positive z (a light above the horizon)");
+      throw Error(
+          fmt::format("light direction ({:g}, {:g}, {:g}): needs a positive z (a light "
+                      "above the horizon)",
+                      d.x(), d.y(), d.z()));
   }
   if (cfg.ambient && !(*cfg.ambient >= 0.0 && *cfg.ambient <= 1.0))
     throw Error("ambient share " + std::to_string(*cfg.ambient) + ": needs 0 <= ambient <= 1");
@@ -196,7 +197,12 @@ RecordingSummary writeRecordingInto(const RecordingConfig& cfg, const fs::path& 
     std::mt19937_64 rng(mix(mix(cfg.seed, cfg.rally_index), 0x4c4f4f4b));
     look = randomiseLook(look, rng);
   }
-  if (cfg.light_dir) look.light_dir = cfg.light_dir->normalized();
+  // Scaled to its largest component first: a direction of 1e300 or 1e-300 would overflow or
+  // underflow its norm, and normalized() would give zero (no directional light, unsaid).
+  if (cfg.light_dir) {
+    const Vec3& d = *cfg.light_dir;
+    look.light_dir = (d / d.cwiseAbs().maxCoeff()).normalized();
+  }
   if (cfg.ambient) look.ambient = *cfg.ambient;
   if (cfg.randomise_light) {
     std::mt19937_64 rng(mix(mix(cfg.seed, cfg.rally_index), 0x53554e));
