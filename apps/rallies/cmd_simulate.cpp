@@ -85,8 +85,8 @@ void run(const SimulateArgs& a) {
   for (const auto& [option, given] : {std::pair{"--light-scale", a.light_scale_given},
                                       std::pair{"--ball-brightness", a.ball_brightness_given}}) {
     if (given > 1)
-      throw UsageError(fmt::format("{} is given {} times: give one factor, or LOW HIGH once",
-                                   option, given));
+      throw UsageError(
+          fmt::format("{} is given {} times: give one factor, or LOW HIGH once", option, given));
   }
   factorRange("--light-scale", a.light_scale, cfg.light_scale_lo, cfg.light_scale_hi);
   factorRange("--ball-brightness", a.ball_brightness, cfg.ball_brightness_lo,
