@@ -176,6 +176,12 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given, b
     results.emplace_back(labs[g].first, eval::evaluateDetector(model, labs[g].second, cfg,
                                                                [&](double f) { bar.update(f); }));
     bar.finish();
+    // A table of no windows would read as a result.
+    if (results.back().second.windows.empty())
+      throw Error(fmt::format(
+          "eval detector: lab {}'s recordings give no window at --period-us {} (shorter than one "
+          "period, or no labelled time)",
+          labs[g].first, a.period_us));
   }
   std::vector<eval::CameraDraw> draws;
   std::optional<eval::DrawFit> fit;

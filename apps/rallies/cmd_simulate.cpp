@@ -137,6 +137,8 @@ void run(const SimulateArgs& a) {
     throw UsageError(option + " " + name + ": rig '" + cfg.rig.name +
                      "' has no camera of that name (it has " + names + ")");
   };
+  requireDistinct(a.cameras, "--cameras");
+  requireDistinct(a.frame_cameras, "--frame-cameras");
   for (const auto& name : a.cameras)
     if (cameraKind("--cameras", name) != CameraKind::Event)
       throw UsageError("--cameras " + name + ": a frame camera (give it to --frame-cameras)");

@@ -323,6 +323,7 @@ void runTrain(const TrainArgs& a, const CLI::App& cmd) {
         "train: warning: {} is missing: the optimiser restarts, so the result will differ from an "
         "uninterrupted run's\n",
         optim_file.string());
+  requireDistinct(a.cameras, "--cameras");
   std::unique_ptr<detect::SampleSource> source;
   nlohmann::json data;
   const auto t_load = std::chrono::steady_clock::now();

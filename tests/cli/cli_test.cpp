@@ -267,6 +267,8 @@ TEST_F(Cli, UnknownCommandsAndOptionsFailWithAMessage) {
   fails({"simulate", "--out", (dir_ / "twice").string(), "--light-scale", "0.5", "--light-scale",
          "2"},
         "--light-scale is given 2 times: give one factor, or LOW HIGH once");
+  fails({"simulate", "--out", (dir_ / "dup").string(), "--cameras", "ev_a1", "ev_a1"},
+        "--cameras: 'ev_a1' is given twice");
   fails({"eval", "sim-vs-real", "--real", dir_.string(), "--label-lag", "2"},
         "--label-lag 2 ms: the label must lie within the 1 ms event window");
 }
@@ -1789,6 +1791,10 @@ TEST_F(Cli, EvaluationsRunOnEitherBackendWithTheSameScores) {
   fails({"eval", "detector", rec.string(), "--model", (kModels / "ball_w025.pt").string(),
          "--backend", "cuda"},
         "--backend");
+  // A period longer than the recording gives no window: an error, not a table of nothing.
+  fails({"eval", "detector", rec.string(), "--model", (kModels / "ball_w025.pt").string(),
+         "--period-us", "1000000", "--quiet"},
+        "give no window at --period-us 1000000");
   // No answer at all (threshold 1): the statistics of nothing are null, not 0.
   const json none = json::parse(
       ok({"eval", "detector", rec.string(), "--model", (kModels / "ball_w025.pt").string(),

@@ -134,7 +134,8 @@ DetectorBounceResult evaluateDetectorBounces(detect::Detector& model,
   if (res.segments == 0)
     throw Error("detector bounce study: no table bounce with " +
                 std::to_string(int(std::lround(need_s * 1e3))) +
-                " ms of flight before it in the recordings");
+                " ms of flight before it in the recordings (the longest --init-ms plus the longest "
+                "--horizons-ms, at least the update-rate study's, plus 2 ms)");
   res.table.assign(kDetectorBounceSources,
                    std::vector<std::vector<BounceErrors>>(ni, std::vector<BounceErrors>(nh)));
   for (int s = 0; s < kDetectorBounceSources; ++s)
