@@ -4,7 +4,6 @@
 #include <iostream>
 #include <limits>
 #include <optional>
-#include <utility>
 
 #include "commands.hpp"
 #include "output.hpp"
@@ -15,6 +14,29 @@
 
 namespace rallies::cli {
 namespace {
+
+/// A factor, or a LOW HIGH range to draw it from, and the times its option was given: the same
+/// option twice would otherwise read as a range.
+struct FactorOption {
+  std::vector<double> values;
+  int given = 0;
+};
+
+/// Adds `name` taking 1 or 2 values in [0.05, hi] into `f`, counting its occurrences (the
+/// callback runs at each: trigger_on_parse).
+void addFactorOption(CLI::App* c, const std::string& name, FactorOption& f, const std::string& help,
+                     double hi) {
+  c->add_option_function<std::vector<double>>(
+       name,
+       [&f](const std::vector<double>& v) {
+         f.values = v;
+         ++f.given;
+       },
+       help)
+      ->expected(1, 2)
+      ->trigger_on_parse()
+      ->check(CLI::Range(0.05, hi));
+}
 
 struct SimulateArgs {
   std::string lab = "A";
@@ -32,11 +54,8 @@ struct SimulateArgs {
   int jobs = 2;
   double max_duration_s = 0;
   bool no_randomise = false;
-  std::vector<double> light_scale;
-  std::vector<double> ball_brightness;
-  // Times each was given: two of one value would otherwise read as a LOW HIGH range.
-  int light_scale_given = 0;
-  int ball_brightness_given = 0;
+  FactorOption light_scale;
+  FactorOption ball_brightness;
   bool randomise_look = false;
   bool randomise_light = false;
   std::vector<double> light_dir;
@@ -74,20 +93,16 @@ void run(const SimulateArgs& a) {
   if (a.randomise_light && (cfg.light_dir || cfg.ambient))
     throw UsageError("--randomise-light draws the light: it excludes --light-dir and --ambient");
   // VALUE or LOW HIGH: a fixed factor or the range one is drawn from per rally.
-  const auto factorRange = [](const char* option, const std::vector<double>& given, double& lo,
-                              double& hi) {
-    if (given.empty()) return;
-    lo = given.front();
-    hi = given.back();
+  const auto factorRange = [](const char* option, const FactorOption& f, double& lo, double& hi) {
+    if (f.given > 1)
+      throw UsageError(
+          fmt::format("{} is given {} times: give one factor, or LOW HIGH once", option, f.given));
+    if (f.values.empty()) return;
+    lo = f.values.front();
+    hi = f.values.back();
     if (lo > hi)
       throw Error(fmt::format("{} {} {}: the low end is above the high end", option, lo, hi));
   };
-  for (const auto& [option, given] : {std::pair{"--light-scale", a.light_scale_given},
-                                      std::pair{"--ball-brightness", a.ball_brightness_given}}) {
-    if (given > 1)
-      throw UsageError(
-          fmt::format("{} is given {} times: give one factor, or LOW HIGH once", option, given));
-  }
   factorRange("--light-scale", a.light_scale, cfg.light_scale_lo, cfg.light_scale_hi);
   factorRange("--ball-brightness", a.ball_brightness, cfg.ball_brightness_lo,
               cfg.ball_brightness_hi);
@@ -239,29 +254,14 @@ void addSimulateCommand(CLI::App& app) {
   c->add_option("--frame-cameras", a->frame_cameras,
                 "Only these frame cameras (names; implies --frames)");
   c->add_flag("--no-randomise", a->no_randomise, "Use the nominal sensor parameters everywhere");
-  // Called at each occurrence (trigger_on_parse), so that the occurrences can be counted.
-  c->add_option_function<std::vector<double>>(
-       "--light-scale",
-       [a](const std::vector<double>& v) {
-         a->light_scale = v;
-         ++a->light_scale_given;
-       },
-       "Scale the lab's light by this factor, or by one drawn per rally in LOW HIGH "
-       "(training data: lighting randomised)")
-      ->expected(1, 2)
-      ->trigger_on_parse()
-      ->check(CLI::Range(0.05, 4.0));
-  c->add_option_function<std::vector<double>>(
-       "--ball-brightness",
-       [a](const std::vector<double>& v) {
-         a->ball_brightness = v;
-         ++a->ball_brightness_given;
-       },
-       "Scale the ball's colour by this factor, or by one drawn per rally in LOW HIGH "
-       "(training data: the ball's contrast randomised)")
-      ->expected(1, 2)
-      ->trigger_on_parse()
-      ->check(CLI::Range(0.05, 1.5));
+  addFactorOption(c, "--light-scale", a->light_scale,
+                  "Scale the lab's light by this factor, or by one drawn per rally in LOW HIGH "
+                  "(training data: lighting randomised)",
+                  4.0);
+  addFactorOption(c, "--ball-brightness", a->ball_brightness,
+                  "Scale the ball's colour by this factor, or by one drawn per rally in LOW HIGH "
+                  "(training data: the ball's contrast randomised)",
+                  1.5);
   c->add_flag("--randomise-look", a->randomise_look,
               "Draw the table, floor and wall colours per rally (training data)");
   c->add_flag("--randomise-light", a->randomise_light,

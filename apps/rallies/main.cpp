@@ -38,9 +38,10 @@ std::string unknownCommand(CLI::App& app, int argc, char** argv) {
   return "";
 }
 
-/// An argument that reads as a number but not a finite one ("nan", "inf", "1e999"): no option
-/// takes such a value, and range checks let NaN through. Returns an error message ("" if none).
-std::string nonFiniteArgument(int argc, char** argv) {
+/// An empty argument, or one that reads as a number but not a finite one ("nan", "inf",
+/// "1e999"): no option takes such a value, and range checks let NaN through. Returns an error
+/// message naming the option the value belongs to ("" if none).
+std::string badArgumentValue(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     // "--opt=value" carries its value after the '='.
@@ -109,7 +110,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "error: %s\n", bad.c_str());
     return 2;  // a command-line mistake, as the parser's
   }
-  if (const std::string bad = nonFiniteArgument(argc, argv); !bad.empty()) {
+  if (const std::string bad = badArgumentValue(argc, argv); !bad.empty()) {
     std::fprintf(stderr, "error: %s\n", bad.c_str());
     return 2;
   }

@@ -109,6 +109,16 @@ TEST(ConfigNode, OutOfRange) {
   expectError([&] { inRange(v, std::nan(""), 0, 5); }, {"out of range"});
 }
 
+TEST(ConfigNode, IntegerInRange) {
+  const Node r = root();
+  EXPECT_EQ(r["nested"].integerInRange("value", 3, 0, 10), 7);
+  EXPECT_EQ(r["nested"].integerInRange("absent", 3, 0, 10), 3);
+  expectError([&] { (void)r["nested"].integerInRange("value", 3, 8, 10); },
+              {"settings.yaml:11:", "nested.value:", "value 7 out of range [8, 10]"});
+  expectError([&] { (void)r.integerInRange("half", 3, 0, 10); },
+              {"settings.yaml:2:", "expected an integer, got '1.5'"});
+}
+
 TEST(ConfigNode, MissingAndUnknownKeys) {
   const Node r = root();
   expectError([&] { (void)r["nested"]["valeu"]; },

@@ -192,6 +192,13 @@ double Node::number(const std::string& key, double fallback) const {
   const auto n = get(key);
   return n ? n->asDouble() : fallback;
 }
+int Node::integerInRange(const std::string& key, int fallback, int lo, int hi) const {
+  const auto n = get(key);
+  if (!n) return fallback;
+  const int v = n->asInt();
+  inRange(*n, v, lo, hi);
+  return v;
+}
 int Node::integer(const std::string& key, int fallback) const {
   const auto n = get(key);
   return n ? n->asInt() : fallback;

@@ -7,8 +7,6 @@
 #include <memory>
 #include <sstream>
 
-#include <fmt/format.h>
-
 #include "rallies/core/config.hpp"
 #include "rallies/core/error.hpp"
 #include "rallies/core/table.hpp"
@@ -122,12 +120,7 @@ LabelConfig parseLabelConfig(const std::string& text, const std::string& source)
   if (const auto t = root.get("triangulation")) {
     t->allowKeys({"inlier_px", "min_views", "sigma_px", "robust"});
     c.triangulation.inlier_px = t->numberInRange("inlier_px", c.triangulation.inlier_px, 0.1, 100);
-    c.triangulation.min_views = t->integer("min_views", c.triangulation.min_views);
-    if (c.triangulation.min_views < 2) t->fail("min_views must be at least 2");
-    if (c.triangulation.min_views > 1000) {
-      (*t)["min_views"].fail(
-          fmt::format("value {} out of range [2, 1000]", c.triangulation.min_views));
-    }
+    c.triangulation.min_views = t->integerInRange("min_views", c.triangulation.min_views, 2, 1000);
     c.detection_sigma_px = t->numberInRange("sigma_px", c.detection_sigma_px, 0.01, 10);
     c.triangulation.robust = t->boolean("robust", c.triangulation.robust);
   }
@@ -145,12 +138,8 @@ LabelConfig parseLabelConfig(const std::string& text, const std::string& source)
                    "min_repeat_ms"});
     auto& d = c.contact_detection;
     d.break_m = cd->numberInRange("break_m", d.break_m, 1e-4, 1.0);
-    d.window = cd->integer("window", d.window);
-    if (d.window < 4 || d.window > 10000)
-      (*cd)["window"].fail(fmt::format("value {} out of range [4, 10000]", d.window));
-    d.confirm = cd->integer("confirm", d.confirm);
-    if (d.confirm < 1 || d.confirm > 10000)
-      (*cd)["confirm"].fail(fmt::format("value {} out of range [1, 10000]", d.confirm));
+    d.window = cd->integerInRange("window", d.window, 4, 10000);
+    d.confirm = cd->integerInRange("confirm", d.confirm, 1, 10000);
     d.max_gap_us =
         TimeUs(1000 * cd->numberInRange("max_gap_ms", double(d.max_gap_us) / 1000, 1, 1e4));
     d.table_band_m = cd->numberInRange("table_band_m", d.table_band_m, 0, 1);
@@ -163,10 +152,7 @@ LabelConfig parseLabelConfig(const std::string& text, const std::string& source)
     auto& d = c.fit;
     d.degree = f->integer("degree", d.degree);
     if (d.degree < 1 || d.degree > 3) f->fail("degree must be 1, 2 or 3");
-    d.min_points = f->integer("min_points", d.min_points);
-    if (d.min_points < 3 || d.min_points > 100000) {
-      (*f)["min_points"].fail(fmt::format("value {} out of range [3, 100000]", d.min_points));
-    }
+    d.min_points = f->integerInRange("min_points", d.min_points, 3, 100000);
     d.contact_guard_us = TimeUs(
         1000 * f->numberInRange("contact_guard_ms", double(d.contact_guard_us) / 1000, 0, 100));
     d.outlier_m = f->numberInRange("outlier_m", d.outlier_m, 1e-4, 10);

@@ -50,6 +50,9 @@ class Node {
   [[nodiscard]] double numberInRange(const std::string& key, double fallback, double lo,
                                      double hi) const;
   [[nodiscard]] int integer(const std::string& key, int fallback) const;
+  /// An optional integer that must lie in [lo, hi]; out of range fails naming the key's line
+  /// and path, as numberInRange.
+  [[nodiscard]] int integerInRange(const std::string& key, int fallback, int lo, int hi) const;
   [[nodiscard]] std::string string(const std::string& key, const std::string& fallback) const;
   [[nodiscard]] bool boolean(const std::string& key, bool fallback) const;
 

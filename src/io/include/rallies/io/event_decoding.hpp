@@ -45,8 +45,8 @@ struct DecodeStats {
   std::uint64_t invalid_events = 0;     ///< dropped events: off the sensor, time going backwards
   std::uint64_t truncated_bytes = 0;    ///< bytes of a partial word at the end of the file
   /// Of invalid_words (DAT, HDF5: invalid_events), time words or event times that jumped the
-  /// time ahead and proved damaged when the next one went on from before them; what followed
-  /// them up to that next one is counted in invalid_events (docs/formats.md, "Bad files").
+  /// time ahead and proved damaged when the next two went on from before them; what followed
+  /// them up to the second is counted as invalid (docs/formats.md, "Bad files").
   std::uint64_t damaged_jumps = 0;
   std::string first_issue;  ///< message of the first skipped problem, if any
 
@@ -101,13 +101,6 @@ class CounterUnwrapper {
     if (d >= kHalf) return false;
     value_ += static_cast<std::int64_t>(d);
     last_ = raw;
-    return true;
-  }
-  /// Sets `to` to the count `raw` would step to, without moving; false for a step backwards.
-  [[nodiscard]] bool wouldStep(std::uint64_t raw, std::int64_t& to) const {
-    CounterUnwrapper c = *this;
-    if (!c.step(raw)) return false;
-    to = c.value();
     return true;
   }
   /// Moves to `raw` even when that is backwards (the unchecked path).
