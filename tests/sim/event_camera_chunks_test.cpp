@@ -92,13 +92,18 @@ TEST(EventCameraSimulation, InterleavedCamerasGiveTheirOwnEvents) {
           reported.push_back(f);
         });
     EXPECT_EQ(others.load(), 3) << threads << " threads";
-    // The progress rises through the cameras' spans to the end.
-    ASSERT_GT(reported.size(), 5U) << threads << " threads";
+    // The progress rises through the cameras' spans. How many pieces the calling thread does
+    // beside a second thread depends on the scheduler (under load it can be only a few), so only
+    // one thread's reports are counted: one per job and one per piece of each camera's span,
+    // which takes several 7 ms pieces (a piece can end past its 7 ms, at the step it falls in).
+    ASSERT_FALSE(reported.empty()) << threads << " threads";
     for (std::size_t i = 1; i < reported.size(); ++i)
       EXPECT_LE(reported[i - 1], reported[i] + 1e-12) << i;
     EXPECT_GT(reported.front(), 0.0);
-    EXPECT_LT(reported[reported.size() / 2], 1.0);
+    EXPECT_LE(reported.back(), 1.0 + 1e-12);
     if (threads == 1) {
+      EXPECT_GT(reported.size(), jobs.size() + 10 * names.size());
+      EXPECT_LT(reported[reported.size() / 2], 1.0);
       EXPECT_DOUBLE_EQ(reported.back(), 1.0);  // it did all the work
     }
     for (std::size_t k = 0; k < names.size(); ++k) {
