@@ -67,15 +67,19 @@ void renderFrame(const RenderArgs& a, const sim::RecordingInfo& info,
 }
 
 // The detection of `file` (`rallies detect --json`) nearest to t_us, if one lies within
-// `max_dt_us` of it. Throws Error naming the file when it is not such a file or names another
-// camera.
+// `max_dt_us` of it. Throws Error naming the file when it is not such a file, names another
+// camera than `camera` (where known) or another sensor size than the picture's.
 std::optional<detect::Detection> nearestDetection(const std::string& file,
                                                   const std::string& camera,
+                                                  const SensorGeometry& sensor,
                                                   const std::string& input, TimeUs t_us,
                                                   TimeUs max_dt_us) {
   const DetectionsFile f = readDetectionsFile(file);
   if (!camera.empty() && f.camera != camera)
     throw Error(file + ": detections of camera " + f.camera + ", not " + camera);
+  if (f.width_px > 0 && (f.width_px != sensor.width_px || f.height_px != sensor.height_px))
+    throw Error(fmt::format("{}: detections on a {}x{} sensor, but {} is {}x{}", file, f.width_px,
+                            f.height_px, input, sensor.width_px, sensor.height_px));
   if (std::filesystem::is_directory(input)) checkDetectionsOfRecording(f, file, input);
   std::optional<detect::Detection> best;
   for (const detect::Detection& d : f.detections) {
@@ -117,11 +121,14 @@ void pasteMagnified(viz::Canvas& c, const Vec2& centre) {
 
 // Draws the detection (with --detections), the caption, the colours' key and a magnified view
 // of the ball (the detection's, else the true one at `ball`), writes the PNG and says so.
-void finish(viz::Canvas& c, const std::string& caption, const RenderArgs& a, std::size_t events,
-            TimeUs t1, const std::optional<Vec2>& ball = std::nullopt) {
-  const auto found = a.detections.empty()
-                         ? std::optional<detect::Detection>()
-                         : nearestDetection(a.detections, a.camera, a.dir, t1, kMaxDetectionDtUs);
+// `camera`: the picture's camera, where known (a bare file may not name it).
+void finish(viz::Canvas& c, const std::string& caption, const RenderArgs& a,
+            const std::string& camera, std::size_t events, TimeUs t1,
+            const std::optional<Vec2>& ball = std::nullopt) {
+  const SensorGeometry sensor{c.width(), c.height()};
+  const auto found = a.detections.empty() ? std::optional<detect::Detection>()
+                                          : nearestDetection(a.detections, camera, sensor, a.dir,
+                                                             t1, kMaxDetectionDtUs);
   const std::string det = a.detections.empty() ? std::string() : drawDetection(c, found, t1);
   const std::optional<Vec2> at = found ? std::optional(Vec2(found->x_px, found->y_px)) : ball;
   if (at) pasteMagnified(c, *at);
@@ -144,9 +151,13 @@ void runFile(const RenderArgs& a) {
   // the one asked for.
   const auto reader = io::openEventFile(a.dir, ro);
   const SensorGeometry g = reader->info().geometry;
-  for (const auto& [key, value] : reader->info().metadata)
-    if (key == "camera_name" && !a.camera.empty() && value != a.camera)
+  std::string camera = a.camera;  // the one asked for, else the one the header names
+  for (const auto& [key, value] : reader->info().metadata) {
+    if (key != "camera_name") continue;
+    if (!a.camera.empty() && value != a.camera)
       throw Error(a.dir + " holds the events of camera '" + value + "', not of '" + a.camera + "'");
+    camera = value;
+  }
   // The file is read to its end to know its span: damage anywhere stops it.
   std::optional<TimeUs> first, last;
   try {
@@ -175,7 +186,7 @@ void runFile(const RenderArgs& a) {
   const std::string caption = fmt::format("{}  t = {} us  window {:.1f} ms  {} events",
                                           std::filesystem::path(a.dir).filename().string(), t1,
                                           a.window_ms, chunk.events.size());
-  finish(c, caption, a, chunk.events.size(), t1);
+  finish(c, caption, a, camera, chunk.events.size(), t1);
 }
 
 void run(const RenderArgs& a) {
@@ -232,7 +243,7 @@ void run(const RenderArgs& a) {
   }
   const std::string caption = fmt::format("{}  t = {:.3f} s  window {:.1f} ms  {} events", a.camera,
                                           t, a.window_ms, chunk.events.size());
-  finish(c, caption, a, chunk.events.size(), t1, ball);
+  finish(c, caption, a, a.camera, chunk.events.size(), t1, ball);
 }
 
 }  // namespace

@@ -70,14 +70,17 @@ std::vector<std::optional<track::TrackPoint>> predictionsBefore(
 // within 50 ms of each other are of one bounce; a bounce counts when its last prediction came
 // at most 20 ms before it (the track followed the ball to it), and is the one that prediction
 // gives.
+// The track's times are seconds after `origin_us`.
 std::vector<BounceScore> predictedBounces(const std::vector<track::TrackPoint>& pts,
-                                          const std::vector<double>& horizons_ms) {
+                                          const std::vector<double>& horizons_ms,
+                                          TimeUs origin_us) {
   std::vector<BounceScore> out;
   std::optional<track::TrackPoint> last;  // the current group's last prediction
   double group_start = -1e300, prev_end = -1e300;
   const auto close = [&] {
     if (last && last->bounce->t_s - last->t_s <= 0.02) {
-      BounceScore b{TimeUs(std::llround(last->bounce->t_s * 1e6)), last->bounce->p_m, {}};
+      BounceScore b{
+          origin_us + TimeUs(std::llround(last->bounce->t_s * 1e6)), last->bounce->p_m, {}};
       // The group's predictions lie within 50 ms of each other: one further is of another.
       b.at = predictionsBefore(pts, last->bounce->t_s, std::max(group_start, prev_end) - 1e-9,
                                last->bounce->t_s + 0.05, horizons_ms);
@@ -152,8 +155,9 @@ void run(const TrackArgs& a) {
         a.recording.empty()
             ? "give a recording folder or --rig RIG.yaml (the cameras' calibration)"
             : "give a recording folder or --rig, not both (a recording has its own rig)");
-  const Rig rig = a.rig.empty() ? sim::readRecordingInfo(a.recording, sim::FrameFiles::Optional).rig
-                                : loadRig(a.rig);
+  std::optional<sim::RecordingInfo> info;
+  if (!a.recording.empty()) info = sim::readRecordingInfo(a.recording, sim::FrameFiles::Optional);
+  const Rig rig = info ? info->rig : loadRig(a.rig);
   if (a.detections.size() < 2)
     throw UsageError("--detections needs the files of at least two cameras");
   if (!a.png.empty() && a.horizons_ms.size() > kPictureHorizons)
@@ -183,6 +187,9 @@ void run(const TrackArgs& a) {
     } catch (const Error& e) {
       throw Error(file + ": " + e.what() + " (`rallies detect --camera` sets the name)");
     }
+    if (cams.back().kind != CameraKind::Event)
+      throw Error(file + ": camera " + cd.camera +
+                  " is a frame camera: track takes event cameras' detections (rallies detect)");
     // Files of one recording, of the rig's cameras, on one grid of window ends.
     if (!a.recording.empty()) checkDetectionsOfRecording(cd, file, a.recording);
     if (!cd.recording_id.empty()) {
@@ -213,6 +220,13 @@ void run(const TrackArgs& a) {
       }
     }
     fewest = std::min(fewest, cd.detections.size());
+    std::size_t outside = 0;  // off the camera's image: no detector's answer, and never measured
+    for (const detect::Detection& d : cd.detections)
+      outside += !(d.x_px >= 0 && d.x_px < cm.width_px && d.y_px >= 0 && d.y_px < cm.height_px);
+    if (outside > 0)
+      std::cerr << fmt::format(
+          "track: warning: {} of the {} detections of {} lie outside camera {}'s {}x{} image\n",
+          outside, cd.detections.size(), file, cm.name, cm.width_px, cm.height_px);
     for (const detect::Detection& d : cd.detections) {
       track::CameraDetection m;
       m.camera = cams.size() - 1;
@@ -222,13 +236,18 @@ void run(const TrackArgs& a) {
       by_time[d.t_us].push_back(m);
     }
   }
+  // The track runs in seconds from the first detection: absolute times (a camera's Unix-epoch
+  // microseconds) would lose the steps' microseconds in a double.
+  const TimeUs origin_us = by_time.empty() ? 0 : by_time.begin()->first;
+  const auto sinceOrigin = [&](TimeUs t) { return double(t - origin_us) * 1e-6; };
+  const auto absolute = [&](double t_s) { return double(origin_us) * 1e-6 + t_s; };
   std::vector<track::TimedDetections> steps;
   std::size_t shared = 0;  // steps with detections of two cameras or more
   for (auto& [t, d] : by_time) {
     std::set<std::size_t> seen;
     for (const auto& m : d) seen.insert(m.camera);
     shared += seen.size() >= 2;
-    steps.push_back({double(t) * 1e-6, std::move(d)});
+    steps.push_back({sinceOrigin(t), std::move(d)});
   }
   // Detections grouped by exact time: files whose windows end at other times (shifted clocks,
   // another grid) meet rarely, and the track is empty without an error.
@@ -247,30 +266,50 @@ void run(const TrackArgs& a) {
   // contact (a launched ball's first bounce has none: after the recording's start).
   std::vector<BounceScore> scores;
   const bool has_truth = !a.recording.empty() && fs::exists(fs::path(a.recording) / "truth.h5");
+  if (info && !info->truth_file.empty() && !has_truth)
+    std::cerr << fmt::format(
+        "track: warning: {}'s recording.yaml names its truth {}, which is missing: the bounces "
+        "are those the track reached, not scored\n",
+        a.recording, info->truth_file);
   if (has_truth && !pts.empty()) {
     const auto contacts = sim::readTruthContacts(a.recording);
     for (std::size_t k = 0; k < contacts.size(); ++k) {
       const auto& c = contacts[k];
       if (c.type != physics::ContactType::Table) continue;
-      const double tb = double(c.t_us) * 1e-6;
-      const double t_prev = k > 0 ? double(contacts[k - 1].t_us) * 1e-6 : -1e300;
+      const double tb = sinceOrigin(c.t_us);
+      const double t_prev = k > 0 ? sinceOrigin(contacts[k - 1].t_us) : -1e300;
       // A bounce predicted after the next contact, or 100 ms or more after this bounce, is of a
       // later flight: after a table bounce the ball needs longer than that to come down again.
       const double t_next =
-          std::min(k + 1 < contacts.size() ? double(contacts[k + 1].t_us) * 1e-6 : 1e300, tb + 0.1);
+          std::min(k + 1 < contacts.size() ? sinceOrigin(contacts[k + 1].t_us) : 1e300, tb + 0.1);
       if (tb < pts.front().t_s || tb > pts.back().t_s) continue;
       scores.push_back({c.t_us, c.p_m, predictionsBefore(pts, tb, t_prev, t_next, a.horizons_ms)});
     }
   } else {
-    scores = predictedBounces(pts, a.horizons_ms);
+    scores = predictedBounces(pts, a.horizons_ms, origin_us);
   }
   if (!a.png.empty()) drawTopView(pts, scores, has_truth, a.horizons_ms, a.png);
 
-  std::size_t measured = 0;
-  for (const auto& p : pts) measured += p.measurement.has_value();
+  std::size_t measured = 0, estimated = 0, without_velocity = 0;
+  for (const auto& p : pts) {
+    measured += p.measurement.has_value();
+    estimated += p.estimate.has_value();
+    without_velocity += p.velocity_dropped;
+  }
   if (measured == 0)
     std::cerr << "track: warning: no time step has a 3D measurement (one needs detections of two "
-                 "cameras at the same time): there is nothing to track\n";
+                 "cameras at the same time that meet in 3D): there is nothing to track\n";
+  if (without_velocity > 0)
+    std::cerr << fmt::format(
+        "track: warning: at {} of the {} measured steps the cameras' image velocities give a "
+        "speed above {:g} m/s, and the step was used without its velocity (are vx_px_per_ms and "
+        "vy_px_per_ms in pixels per millisecond?)\n",
+        without_velocity, measured, track::AssociationConfig{}.max_speed_mps);
+  if (measured > 0 && estimated == 0)
+    std::cerr << fmt::format(
+        "track: warning: the {} measured steps start no flight (no ball flight fits their "
+        "positions and velocities): the track is empty\n",
+        measured);
   const int segments = pts.empty() ? 0 : pts.back().segment;
   const auto v3 = [](const Vec3& v) { return nlohmann::json{v.x(), v.y(), v.z()}; };
   if (a.json) {
@@ -283,14 +322,17 @@ void run(const TrackArgs& a) {
     for (const auto& c : cams) j["cameras"].push_back(c.name);
     j["track"] = nlohmann::json::array();
     for (const auto& p : pts) {
-      nlohmann::json r{{"t_s", p.t_s}, {"segment", p.segment}};
+      nlohmann::json r{{"t_s", absolute(p.t_s)},
+                       {"t_us", origin_us + TimeUs(std::llround(p.t_s * 1e6))},
+                       {"segment", p.segment}};
       if (p.measurement) r["measured_p_m"] = v3(p.measurement->p_m);
       if (p.estimate) {
         r["p_m"] = v3(p.estimate->state.p_m);
         r["v_mps"] = v3(p.estimate->state.v_mps);
         r["w_radps"] = v3(p.estimate->state.w_radps);
       }
-      if (p.bounce) r["next_bounce"] = {{"t_s", p.bounce->t_s}, {"p_m", v3(p.bounce->p_m)}};
+      if (p.bounce)
+        r["next_bounce"] = {{"t_s", absolute(p.bounce->t_s)}, {"p_m", v3(p.bounce->p_m)}};
       j["track"].push_back(r);
     }
     // With truth the true bounces; without, the bounces as their last prediction gives them.
@@ -301,12 +343,12 @@ void run(const TrackArgs& a) {
       for (std::size_t h = 0; h < s.at.size(); ++h) {
         nlohmann::json ph{{"horizon_ms", a.horizons_ms[h]}};
         if (s.at[h]) {
-          ph["predicted_at_s"] = s.at[h]->t_s;
-          ph["t_s"] = s.at[h]->bounce->t_s;
+          ph["predicted_at_s"] = absolute(s.at[h]->t_s);
+          ph["t_s"] = absolute(s.at[h]->bounce->t_s);
           ph["p_m"] = v3(s.at[h]->bounce->p_m);
           // Against the true bounce; without a truth, against the last prediction of it.
           const double d_m = (s.at[h]->bounce->p_m - s.p_m).norm();
-          const double dt_ms = (s.at[h]->bounce->t_s - double(s.t_us) * 1e-6) * 1e3;
+          const double dt_ms = (s.at[h]->bounce->t_s - sinceOrigin(s.t_us)) * 1e3;
           ph[has_truth ? "error_m" : "from_last_prediction_m"] = d_m;
           ph[has_truth ? "dt_ms" : "dt_from_last_prediction_ms"] = dt_ms;
         }
@@ -333,7 +375,7 @@ void run(const TrackArgs& a) {
     std::vector<std::string> row{fmt::format("{:.3f}", double(s.t_us) * 1e-6),
                                  fmt::format("{:+.3f}, {:+.3f}", s.p_m.x(), s.p_m.y())};
     for (const auto& p : s.at) {
-      const double dt_ms = p ? (p->bounce->t_s - double(s.t_us) * 1e-6) * 1e3 : 0.0;
+      const double dt_ms = p ? (p->bounce->t_s - sinceOrigin(s.t_us)) * 1e3 : 0.0;
       if (!p)
         row.emplace_back("-");
       else if (has_truth)

@@ -9,6 +9,7 @@
 
 #include "commands.hpp"
 #include "rallies/core/error.hpp"
+#include "rallies/core/rig.hpp"
 #include "rallies/sim/recording.hpp"
 
 namespace rallies::cli {
@@ -68,13 +69,12 @@ void prepareOutputFile(const std::string& file, const std::string& option) {
 nlohmann::json readJsonFile(const std::string& file) {
   std::ifstream in(file);
   if (!in) throw Error(file + ": cannot read");
-  nlohmann::json j;
   try {
-    in >> j;
+    // parse() reads to the end: text after the JSON value (two files joined) is an error.
+    return nlohmann::json::parse(in);
   } catch (const std::exception& e) {
     throw Error(file + ": not JSON (" + e.what() + ")");
   }
-  return j;
 }
 
 nlohmann::json detectionJson(const detect::Detection& d) {
@@ -89,54 +89,74 @@ nlohmann::json detectionJson(const detect::Detection& d) {
 
 DetectionsFile readDetectionsFile(const std::string& file) {
   const nlohmann::json j = readJsonFile(file);
+  const auto bad = [&](const std::string& what) { return Error(file + ": " + what); };
+  if (!j.is_object())
+    throw bad("not a `rallies detect --json` file (its top level is not an object)");
+  const auto text = [&](const char* key, bool required) -> std::string {
+    if (!j.contains(key) || j[key].is_null()) {
+      if (required) throw bad(fmt::format("'{}' is missing", key));
+      return {};
+    }
+    if (!j[key].is_string())
+      throw bad(fmt::format("'{}' must be a string, got {}", key, j[key].dump()));
+    const std::string v = j[key].get<std::string>();
+    for (const char c : v)
+      if (static_cast<unsigned char>(c) < 0x20)
+        throw bad(fmt::format("'{}' holds a control character: {}", key, j[key].dump()));
+    return v;
+  };
   DetectionsFile out;
-  try {
-    out.camera = j.at("camera").get<std::string>();
-    // Written by rallies detect since it names its recording's identity; older files lack them.
-    if (j.contains("recording_id") && !j["recording_id"].is_null())
-      out.recording_id = j["recording_id"].get<std::string>();
-    if (j.contains("sensor")) {
-      const nlohmann::json& s = j["sensor"];
-      if (!s.is_array() || s.size() != 2 || !s[0].is_number_integer() ||
-          !s[1].is_number_integer() || s[0].get<int>() <= 0 || s[1].get<int>() <= 0)
-        throw Error(file + ": 'sensor' must be [width, height] in pixels, got " + s.dump());
-      out.width_px = s[0].get<int>();
-      out.height_px = s[1].get<int>();
-    }
-    if (j.contains("period_us")) {
-      if (!j["period_us"].is_number_integer() || j["period_us"].get<long long>() <= 0)
-        throw Error(file + ": 'period_us' must be a positive whole number, got " +
-                    j["period_us"].dump());
-      out.period_us = j["period_us"].get<long long>();
-    }
-    const nlohmann::json& list = j.at("detections");
-    if (!list.is_array()) throw Error(file + ": 'detections' must be a list");
-    for (std::size_t i = 0; i < list.size(); ++i) {
-      const nlohmann::json& d = list[i];
-      const auto bad = [&](const std::string& what) {
-        return Error(fmt::format("{}: detections[{}]: {}", file, i, what));
-      };
-      const nlohmann::json& t = d.at("t_us");
-      // Up to 4e18 us: absolute (Unix-epoch) times of a camera's own file fit, overflow does not.
-      if (!t.is_number_integer() || t.get<double>() < 0 || t.get<double>() > 4e18)
-        throw bad("t_us must be a whole number of microseconds in [0, 4e18], got " + t.dump());
-      const auto number = [&](const char* key, double lo, double hi) {
-        const double v = d.at(key).get<double>();
-        if (!(v >= lo && v <= hi))
-          throw bad(
-              fmt::format("{} must lie in [{:g}, {:g}], got {}", key, lo, hi, d.at(key).dump()));
-        return v;
-      };
-      out.detections.push_back({t.get<TimeUs>(), number("x_px", -1e5, 1e5),
-                                number("y_px", -1e5, 1e5), number("r_px", 0, 1e5),
-                                number("vx_px_per_ms", -1e5, 1e5),
-                                number("vy_px_per_ms", -1e5, 1e5), number("confidence", 0, 1)});
-      if (out.detections.size() > 1 &&
-          out.detections.back().t_us < out.detections[out.detections.size() - 2].t_us)
-        throw bad("times go backwards (the detections must be in time order)");
-    }
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(file + ": not a `rallies detect --json` file (" + e.what() + ")");
+  out.camera = text("camera", true);
+  if (out.camera.empty()) throw bad("'camera' is empty");
+  // Written by rallies detect since it names its recording's identity; older files lack them.
+  out.recording_id = text("recording_id", false);
+  if (j.contains("sensor")) {
+    const nlohmann::json& s = j["sensor"];
+    const auto side = [&](std::size_t k) {
+      return s[k].is_number_integer() && s[k].get<long long>() > 0 &&
+             s[k].get<long long>() <= kMaxResolutionPx;
+    };
+    if (!s.is_array() || s.size() != 2 || !side(0) || !side(1))
+      throw bad(fmt::format("'sensor' must be [width, height] in pixels (1 to {} each), got {}",
+                            kMaxResolutionPx, s.dump()));
+    out.width_px = s[0].get<int>();
+    out.height_px = s[1].get<int>();
+  }
+  if (j.contains("period_us")) {
+    if (!j["period_us"].is_number_integer() || j["period_us"].get<long long>() <= 0)
+      throw bad("'period_us' must be a positive whole number, got " + j["period_us"].dump());
+    out.period_us = j["period_us"].get<long long>();
+  }
+  if (!j.contains("detections")) throw bad("'detections' is missing");
+  const nlohmann::json& list = j["detections"];
+  if (!list.is_array()) throw bad("'detections' must be a list");
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const nlohmann::json& d = list[i];
+    const auto badAt = [&](const std::string& what) {
+      return bad(fmt::format("detections[{}]: {}", i, what));
+    };
+    if (!d.is_object()) throw badAt("not an object, got " + d.dump());
+    const auto field = [&](const char* key) -> const nlohmann::json& {
+      if (!d.contains(key)) throw badAt(fmt::format("'{}' is missing", key));
+      return d[key];
+    };
+    const nlohmann::json& t = field("t_us");
+    // Up to 4e18 us: absolute (Unix-epoch) times of a camera's own file fit, overflow does not.
+    if (!t.is_number_integer() || t.get<double>() < 0 || t.get<double>() > 4e18)
+      throw badAt("t_us must be a whole number of microseconds in [0, 4e18], got " + t.dump());
+    const auto number = [&](const char* key, double lo, double hi) {
+      const nlohmann::json& v = field(key);
+      if (!v.is_number() || !(v.get<double>() >= lo && v.get<double>() <= hi))
+        throw badAt(
+            fmt::format("{} must be a number in [{:g}, {:g}], got {}", key, lo, hi, v.dump()));
+      return v.get<double>();
+    };
+    out.detections.push_back({t.get<TimeUs>(), number("x_px", -1e5, 1e5), number("y_px", -1e5, 1e5),
+                              number("r_px", 0, 1e5), number("vx_px_per_ms", -1e5, 1e5),
+                              number("vy_px_per_ms", -1e5, 1e5), number("confidence", 0, 1)});
+    if (out.detections.size() > 1 &&
+        out.detections.back().t_us < out.detections[out.detections.size() - 2].t_us)
+      throw badAt("times go backwards (the detections must be in time order)");
   }
   return out;
 }

@@ -1581,6 +1581,17 @@ TEST_F(Cli, DetectRunsOnBareEventFilesAndTrackOnARigFile) {
   fs::copy(rec, bare_rec, fs::copy_options::recursive);
   fs::remove(bare_rec / "truth.h5");
   EXPECT_EQ(detect({bare_rec.string(), "--camera", "ev_b2"})["detections"], b_rec["detections"]);
+  {
+    // Its recording.yaml still names the truth it lost: track says so.
+    std::ofstream(dir_ / "ar.json") << a_rec.dump();
+    std::ofstream(dir_ / "br.json") << b_rec.dump();
+    const Result r = run({"track", bare_rec.string(), "--detections", (dir_ / "ar.json").string(),
+                          (dir_ / "br.json").string()});
+    EXPECT_EQ(r.rc, 0) << r.err;
+    EXPECT_NE(r.err.find("recording.yaml names its truth truth.h5, which is missing"),
+              std::string::npos)
+        << r.err;
+  }
 
   const auto save = [&](const json& j, const std::string& name) {
     const fs::path f = dir_ / name;
@@ -1652,6 +1663,15 @@ TEST_F(Cli, DetectRunsOnBareEventFilesAndTrackOnARigFile) {
       std::string::npos);
   fails({"render", raw.string(), "--camera", "ev_b2", "--detections", da, "--png", png.string()},
         "detections of camera ev_a1, not ev_b2");
+  // Without --camera, the camera the file's header names; the picture's sensor size.
+  fails({"render", h5.string(), "--detections", db, "--png", png.string()},
+        "detections of camera ev_b2, not ev_a1");
+  {
+    json odd = a_file;
+    odd["sensor"] = json::array({640, 480});
+    fails({"render", h5.string(), "--detections", save(odd, "odd.json"), "--png", png.string()},
+          "detections on a 640x480 sensor, but " + h5.string() + " is 1280x720");
+  }
   // The camera asked for is the one the file's header names.
   fails({"render", h5.string(), "--camera", "ev_b2", "--png", png.string()},
         "holds the events of camera 'ev_a1', not of 'ev_b2'");
@@ -1712,6 +1732,144 @@ TEST_F(Cli, DetectRunsOnBareEventFilesAndTrackOnARigFile) {
   const json renamed = detect({raw.string(), "--camera", "cam1", "--duration", "0.02"});
   fails({"track", "--rig", rig.string(), "--detections", da, save(renamed, "c.json")},
         "no camera named 'cam1'");
+}
+
+// Detections files made here from a thrown ball projected into two of lab A's event cameras
+// (the exact image positions and velocities), tracked with the rig file: what `track` does with
+// odd and damaged files.
+TEST_F(Cli, TrackReadsDetectionsFilesStrictlyAndKeepsItsTimes) {
+  const std::string rig = std::string(RALLIES_SOURCE_DIR) + "/configs/lab_a.yaml";
+  const Rig lab = loadRig(rig);
+  const auto ball = [](double t) {  // a free flight, no drag: only its images matter here
+    return Vec3(-1.2 + 5.0 * t, 0.3 * t, 0.3 + 1.0 * t - 4.905 * t * t);
+  };
+  const auto file = [&](const std::string& camera, TimeUs t0_us) {
+    const CameraModel& cam = lab.camera(camera);
+    json j{{"camera", camera},
+           {"recording_id", nullptr},
+           {"sensor", json::array({cam.width_px, cam.height_px})},
+           {"period_us", 2500}};
+    j["detections"] = json::array();
+    for (int k = 0; k <= 80; ++k) {
+      const double t = 2.5e-3 * k;
+      const auto uv = project(cam, ball(t));
+      const auto ahead = project(cam, ball(t + 1e-4)), behind = project(cam, ball(t - 1e-4));
+      if (!uv || !ahead || !behind) continue;
+      const Vec2 v_px_per_ms = (*ahead - *behind) / 0.2;
+      j["detections"].push_back({{"t_us", t0_us + TimeUs(k) * 2500},
+                                 {"x_px", uv->x()},
+                                 {"y_px", uv->y()},
+                                 {"r_px", 8.0},
+                                 {"vx_px_per_ms", v_px_per_ms.x()},
+                                 {"vy_px_per_ms", v_px_per_ms.y()},
+                                 {"confidence", 0.9}});
+    }
+    return j;
+  };
+  const auto save = [&](const json& j, const std::string& name) {
+    const fs::path f = dir_ / name;
+    std::ofstream(f) << j.dump();
+    return f.string();
+  };
+  const auto track = [&](const json& a, const json& b) {
+    return run(
+        {"track", "--rig", rig, "--json", "--detections", save(a, "a.json"), save(b, "b.json")});
+  };
+  const json a = file("ev_a1", 1'000'000), b = file("ev_b1", 1'000'000);
+  ASSERT_GE(a["detections"].size(), 60u);
+  ASSERT_GE(b["detections"].size(), 60u);
+  const Result plain = track(a, b);
+  ASSERT_EQ(plain.rc, 0) << plain.err;
+  const json base = json::parse(plain.out);
+  EXPECT_GE(base["measured"].get<int>(), 60);
+  EXPECT_TRUE(plain.err.empty()) << plain.err;
+  std::size_t estimated = 0;
+  for (const auto& p : base["track"]) {
+    EXPECT_EQ(p["t_us"].get<TimeUs>() % 2500, 0) << p;
+    if (!p.contains("v_mps")) continue;
+    ++estimated;
+    EXPECT_LT(std::abs(p["v_mps"][0].get<double>() - 5.0), 0.5) << p;
+  }
+  EXPECT_GE(estimated, 50u);
+
+  // Absolute times (Unix-epoch microseconds, and near the 4e18 limit) give the same track: it
+  // runs from the first detection, and each step keeps its whole microseconds.
+  for (const TimeUs t0 : {TimeUs(1'700'000'000'000'000), TimeUs(3'900'000'000'000'000'000)}) {
+    const Result shifted = track(file("ev_a1", t0), file("ev_b1", t0));
+    ASSERT_EQ(shifted.rc, 0) << shifted.err;
+    const json j = json::parse(shifted.out);
+    ASSERT_EQ(j["track"].size(), base["track"].size());
+    for (std::size_t i = 0; i < j["track"].size(); ++i) {
+      const json &p = j["track"][i], &q = base["track"][i];
+      EXPECT_EQ(p["t_us"].get<TimeUs>() - t0, q["t_us"].get<TimeUs>() - 1'000'000) << i;
+      EXPECT_EQ(p.value("v_mps", json()), q.value("v_mps", json())) << i;
+      EXPECT_EQ(p.value("p_m", json()), q.value("p_m", json())) << i;
+    }
+  }
+
+  // Image velocities in px/s instead of px/ms: a 3D speed no ball has. The steps are used
+  // without them, the JSON on stdout stays JSON, and a warning says so.
+  {
+    json fa = a, fb = b;
+    for (json* f : {&fa, &fb})
+      for (auto& d : (*f)["detections"]) {
+        d["vx_px_per_ms"] = d["vx_px_per_ms"].get<double>() * 1000;
+        d["vy_px_per_ms"] = d["vy_px_per_ms"].get<double>() * 1000;
+      }
+    const Result fast = track(fa, fb);
+    ASSERT_EQ(fast.rc, 0) << fast.err;
+    const json j = json::parse(fast.out);
+    EXPECT_EQ(j["measured"], base["measured"]);
+    EXPECT_NE(fast.err.find("give a speed above 60 m/s, and the step was used without its "
+                            "velocity"),
+              std::string::npos)
+        << fast.err;
+    std::size_t with_estimate = 0;
+    for (const auto& p : j["track"]) with_estimate += p.contains("v_mps");
+    EXPECT_GE(with_estimate, 50u);
+  }
+
+  // Detections off the camera's image: a warning naming the file.
+  {
+    json off = a;
+    for (auto& d : off["detections"]) d["x_px"] = 5000.0;
+    const Result r = track(off, b);
+    EXPECT_EQ(r.rc, 0) << r.err;
+    EXPECT_NE(r.err.find("lie outside camera ev_a1's 1280x720 image"), std::string::npos) << r.err;
+  }
+
+  // Damaged files: each named, with the detection's index where one is at fault.
+  const std::string db = save(b, "b.json");
+  const auto refused = [&](const json& j, const std::string& needle) {
+    fails({"track", "--rig", rig, "--detections", save(j, "bad.json"), db}, needle);
+  };
+  json bad = a;
+  bad["detections"][5]["x_px"] = "1.0";
+  refused(bad, "bad.json: detections[5]: x_px must be a number in [-100000, 100000], got \"1.0\"");
+  bad = a;
+  bad["detections"][3].erase("confidence");
+  refused(bad, "detections[3]: 'confidence' is missing");
+  bad = a;
+  bad["detections"][2] = 7;
+  refused(bad, "detections[2]: not an object, got 7");
+  bad = a;
+  bad["camera"] = 5;
+  refused(bad, "'camera' must be a string, got 5");
+  bad["camera"] = std::string("ev_a1") + '\n';
+  refused(bad, "'camera' holds a control character");
+  bad = a;
+  bad["sensor"] = json::array({4294968576LL, 720});  // 2^32 + 1280
+  refused(bad, "'sensor' must be [width, height] in pixels (1 to 16384 each)");
+  bad = a;
+  bad["camera"] = "fi_a1";
+  bad.erase("sensor");
+  refused(bad, "camera fi_a1 is a frame camera");
+  bad = json::array({a});
+  refused(bad, "its top level is not an object");
+  // Two files joined: the second is not ignored.
+  const fs::path joined = dir_ / "joined.json";
+  std::ofstream(joined) << a.dump() << "\n" << a.dump() << "\n";
+  fails({"track", "--rig", rig, "--detections", joined.string(), db}, "not JSON");
 }
 
 TEST_F(Cli, EvaluationsRunOnEitherBackendWithTheSameScores) {

@@ -90,6 +90,30 @@ TEST(ConfigNode, NotAnInteger) {
   expectError([&] { (void)r["map"].asString(); }, {"settings.yaml:14:", "expected a string"});
 }
 
+// A quoted value is text, even when it reads as a number or a boolean; a plain one with an
+// explicit tag, and a quoted string, read as before.
+TEST(ConfigNode, AQuotedNumberIsText) {
+  const Node r = Node::parse(
+      "f: '851'\n"
+      "g: \"1.5\"\n"
+      "n: \"7\"\n"
+      "b: 'true'\n"
+      "l: [1, \"2\", 3]\n"
+      "ok: !!float 2.5\n"
+      "s: '851'\n",
+      "rig.yaml");
+  expectError([&] { (void)r["f"].asDouble(); },
+              {"rig.yaml:1:", "expected a number, got the quoted text '851'"});
+  expectError([&] { (void)r["g"].asDouble(); }, {"rig.yaml:2:", "quoted text '1.5'"});
+  expectError([&] { (void)r["n"].asInt(); }, {"rig.yaml:3:", "expected an integer"});
+  expectError([&] { (void)r["n"].asUInt64(); }, {"rig.yaml:3:", "quoted text '7'"});
+  expectError([&] { (void)r["b"].asBool(); }, {"rig.yaml:4:", "expected true or false"});
+  expectError([&] { (void)r["l"].asDoubles(3); }, {"rig.yaml:5:", "l[1]", "quoted text '2'"});
+  EXPECT_DOUBLE_EQ(r["ok"].asDouble(), 2.5);
+  EXPECT_EQ(r["s"].asString(), "851");
+  EXPECT_DOUBLE_EQ(root()["half"].asDouble(), 1.5);
+}
+
 TEST(ConfigNode, WrongListLength) {
   const Node r = root();
   expectError([&] { (void)r["short"].asDoubles(3); },

@@ -61,6 +61,24 @@ TEST(Association, GatesAFalseDetectionAndSurvivesMissingCameras) {
   EXPECT_FALSE(associate(cams, weak, 0.0, std::nullopt).measurement.has_value());
 }
 
+// Image velocities that give a speed no ball has (px/s read as px/ms) are left out; the
+// position stays.
+TEST(Association, LeavesOutAnImpossibleVelocity) {
+  const auto cams = eventCameras();
+  const Vec3 p(0.4, -0.2, 0.3);
+  for (const double speed : {55.0, 65.0, 7000.0}) {
+    const Vec3 v = speed * Vec3(-1, 0.1, 0.1).normalized();
+    std::vector<CameraDetection> d;
+    for (std::size_t k = 0; k < cams.size(); ++k) d.push_back(exact(cams, k, p, v));
+    const auto a = associate(cams, d, 0.5, std::nullopt);
+    ASSERT_TRUE(a.measurement.has_value()) << speed;
+    EXPECT_LT((a.measurement->p_m - p).norm(), 1e-6) << speed;
+    const bool kept = speed <= AssociationConfig{}.max_speed_mps;
+    EXPECT_EQ(a.measurement->v_mps.has_value(), kept) << speed;
+    EXPECT_EQ(a.velocity_dropped, !kept) << speed;
+  }
+}
+
 }  // namespace
 }  // namespace rallies::track
 

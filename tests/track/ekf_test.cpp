@@ -167,6 +167,25 @@ TEST(Initialisation, FailsOnAWindowNoFlightExplains) {
   EXPECT_THROW((void)tracker.accept(m[2]), Error);
 }
 
+// A velocity measurement no ball has (a detector's px/ms taken for px/s): the fit starts from
+// it, its flight overflows, and the fit fails or ends finite without the solver's libraries
+// writing anything (they had printed their errors to stdout and stderr).
+TEST(Initialisation, AnImpossibleVelocityFailsQuietly) {
+  const physics::Propagator prop{physics::Environment{}};
+  std::mt19937_64 rng(5);
+  auto m = measure(prop, serve(), 0.0025, 8, 0.001, rng, 0.1);
+  m.front().v_mps = Vec3(3e5, 0, 0);
+  testing::internal::CaptureStdout();
+  testing::internal::CaptureStderr();
+  const InitResult r = fitInitialState(prop, m);
+  const std::string out = testing::internal::GetCapturedStdout();
+  const std::string err = testing::internal::GetCapturedStderr();
+  EXPECT_EQ(out, "");
+  EXPECT_EQ(err, "");
+  EXPECT_TRUE(!r.ok || (r.estimate.state.p_m.allFinite() && r.estimate.cov.allFinite()));
+  EXPECT_FALSE(r.ok);  // no flight from 300 km/s through eight measurements 1 mm apart
+}
+
 TEST(Prediction, BounceMatchesThePropagatorAndItsSpread) {
   const physics::Propagator prop{physics::Environment{}};
   BallEstimate e;

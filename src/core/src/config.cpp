@@ -121,8 +121,17 @@ Node Node::at(std::size_t i) const {
   return Node(node_[i], path_ + "[" + std::to_string(i) + "]", source_);
 }
 
+// A quoted scalar is text in YAML ('851' or "851"; yaml-cpp gives it the non-specific tag "!"),
+// even where it reads as a number: a value of the wrong type, refused as such.
+void Node::refuseQuoted(const char* expected) const {
+  if (node_.Tag() == "!")
+    fail(std::string("expected ") + expected + ", got the quoted text '" + node_.Scalar() +
+         "' (write it without quotes)");
+}
+
 double Node::asDouble() const {
   if (!node_.IsScalar()) fail("expected a number");
+  refuseQuoted("a number");
   try {
     const double v = node_.as<double>();
     if (!std::isfinite(v)) fail("expected a finite number, got '" + node_.Scalar() + "'");
@@ -134,6 +143,7 @@ double Node::asDouble() const {
 
 int Node::asInt() const {
   if (!node_.IsScalar()) fail("expected an integer");
+  refuseQuoted("an integer");
   try {
     return node_.as<int>();
   } catch (const YAML::Exception&) {
@@ -143,6 +153,7 @@ int Node::asInt() const {
 
 std::uint64_t Node::asUInt64() const {
   if (!node_.IsScalar()) fail("expected a non-negative integer");
+  refuseQuoted("a non-negative integer");
   try {
     return node_.as<std::uint64_t>();
   } catch (const YAML::Exception&) {
@@ -152,6 +163,7 @@ std::uint64_t Node::asUInt64() const {
 
 bool Node::asBool() const {
   if (!node_.IsScalar()) fail("expected true or false");
+  refuseQuoted("true or false");
   try {
     return node_.as<bool>();
   } catch (const YAML::Exception&) {

@@ -564,6 +564,7 @@ RecordingInfo readRecordingInfo(const fs::path& dir, FrameFiles frame_policy) {
   info.seed = root.get("seed") ? root["seed"].asUInt64() : 0;
   info.rally_index = root.get("rally") ? std::size_t(root["rally"].asUInt64()) : 0;
   info.has_seed = root.get("seed") && root.get("rally");
+  info.truth_file = root.string("truth", "");
   // Times in microseconds, up to about 30 years: beyond that they would not fit the events'.
   const auto time = [&](const char* key) {
     const double v = root[key].asDouble();

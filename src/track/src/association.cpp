@@ -50,8 +50,12 @@ Association associate(std::span<const CameraModel> cameras, std::span<const Came
   }
   Mat3 cov_v;
   if (const auto v = triangulateVelocity(cameras, tr.p_m, vel, &cov_v)) {
-    m.v_mps = *v;
-    m.cov_v_m2ps2 = cov_v;
+    if (v->allFinite() && v->norm() <= c.max_speed_mps) {
+      m.v_mps = *v;
+      m.cov_v_m2ps2 = cov_v;
+    } else {
+      out.velocity_dropped = true;
+    }
   }
   out.measurement = m;
   return out;

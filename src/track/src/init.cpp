@@ -43,6 +43,11 @@ struct FitCost {
       }
     }
     for (int k = 0; k < 3; ++k) residuals[r++] = x(6 + k) / spin_sigma;
+    // A state whose flight is not finite (a step far off, an impossible speed) is one the solver
+    // must not take: false rejects it, where non-finite residuals would be reported and passed to
+    // the covariance's linear algebra.
+    for (std::size_t i = 0; i < r; ++i)
+      if (!std::isfinite(residuals[i])) return false;
     return true;
   }
 };
@@ -98,11 +103,13 @@ InitResult fitInitialState(const physics::Propagator& prop, const std::vector<Me
   out.estimate.t_s = m.front().t_s;
   out.estimate.state = toState(x);
   // Covariance (J^T J)^-1 of the whitened problem.
+  // No covariance of a failed fit (its values need not be finite, and the covariance's sparse
+  // linear algebra prints its errors on non-finite ones to the standard output).
   ceres::Covariance::Options copt;
   ceres::Covariance covariance(copt);
   std::vector<std::pair<const double*, const double*>> blocks{{x.data(), x.data()}};
   Mat9 cov = Mat9::Identity();
-  if (covariance.Compute(blocks, &problem)) {
+  if (out.ok && x.allFinite() && covariance.Compute(blocks, &problem)) {
     Eigen::Matrix<double, 9, 9, Eigen::RowMajor> c;
     covariance.GetCovarianceBlock(x.data(), x.data(), c.data());
     cov = c;

@@ -40,6 +40,7 @@ std::vector<TrackPoint> trackDetections(std::span<const CameraModel> cameras,
       a = associate(cameras, step.detections, step.t_s, std::nullopt, cfg.association);
     if (a.measurement) {
       tp.measurement = a.measurement;
+      tp.velocity_dropped = a.velocity_dropped;
       tp.accepted = tracker.accept(*a.measurement);
       // Only a measurement the tracker kept restarts the wait for the ungated association: while
       // it rejects them (after a hit, a new flight), each step associates without the gate, so

@@ -68,6 +68,8 @@ class Node {
   [[nodiscard]] const YAML::Node& raw() const { return node_; }
 
  private:
+  /// fail()s when the value is quoted (text, not the number or boolean `expected`).
+  void refuseQuoted(const char* expected) const;
   YAML::Node node_;
   std::string path_;
   std::string source_;

@@ -152,6 +152,9 @@ struct RecordingInfo {
   /// Frame cameras whose file is gone (FrameFiles::Optional only): a recording whose frames were
   /// removed after labelling (`scripts/detector-data` with RALLIES_DROP_FRAMES=1).
   std::vector<std::string> missing_frame_cameras;
+  /// The truth file recording.yaml names (`truth`: a simulated recording's truth.h5), empty where
+  /// it names none (an imported recording); whether it is there is the reader's to check.
+  std::string truth_file;
 };
 /// The latest time a recording may hold (us, about 30 years: beyond it, times would not fit the
 /// events'): recording.yaml's start_us and end_us, and every file `rallies import` takes.

@@ -29,6 +29,10 @@ struct AssociationConfig {
   /// 2 dof: 13.8 = 99.9 %).
   double gate_chi2 = 13.8;
   double inlier_px = 3.0;  ///< triangulation consistency across cameras
+  /// A velocity from the cameras' image velocities faster than this is left out (the position
+  /// is kept): no table-tennis ball flies at half of it, and an impossible speed would throw the
+  /// filter's flight model far off (image velocities in another unit, a damaged file).
+  double max_speed_mps = 60.0;
 };
 
 /// The prediction to gate with: position and its covariance.
@@ -41,6 +45,8 @@ struct Association {
   std::optional<Measurement> measurement;  ///< empty: fewer than two consistent cameras
   std::vector<std::size_t> used;           ///< indices of the detections used
   int gated_out = 0;                       ///< detections outside the gate
+  /// The image velocities gave a speed above max_speed_mps: the measurement has no velocity.
+  bool velocity_dropped = false;
 };
 
 /// Associates and triangulates the detections of one time step `t_s`. Without a prediction every

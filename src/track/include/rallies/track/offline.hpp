@@ -37,7 +37,9 @@ struct OfflineTrackConfig {
 /// What the tracker knew after one time step.
 struct TrackPoint {
   double t_s = 0;
-  std::optional<Measurement> measurement;   ///< the step's 3D measurement, if any
+  std::optional<Measurement> measurement;  ///< the step's 3D measurement, if any
+  /// Its velocity was left out, faster than AssociationConfig::max_speed_mps.
+  bool velocity_dropped = false;
   Accepted accepted = Accepted::Collected;  ///< what the tracker did with it (when measured)
   std::optional<BallEstimate> estimate;     ///< after the step (when tracking)
   int segment = 0;                          ///< the tracker's segment count so far
