@@ -38,21 +38,59 @@ std::string unknownCommand(CLI::App& app, int argc, char** argv) {
   return "";
 }
 
-/// An empty argument, or one that reads as a number but not a finite one ("nan", "inf",
-/// "1e999"): no option takes such a value, and range checks let NaN through. Returns an error
-/// message naming the option the value belongs to ("" if none).
-std::string badArgumentValue(int argc, char** argv) {
+/// The command the leading words of the command line name (the app itself if none).
+CLI::App* commandOf(CLI::App& app, int argc, char** argv) {
+  CLI::App* cmd = &app;
+  for (int i = 1; i < argc; ++i) {
+    const std::string word = argv[i];
+    if (word.empty() || word[0] == '-') break;
+    CLI::App* next = nullptr;
+    for (auto* s : cmd->get_subcommands([](CLI::App*) { return true; }))
+      if (s->check_name(word)) next = s;
+    if (next == nullptr) break;
+    cmd = next;
+  }
+  return cmd;
+}
+
+/// Whether `option` ("--name") of `cmd` (or of a command above it) takes numbers.
+bool takesNumbers(CLI::App* cmd, const std::string& option) {
+  for (; cmd != nullptr; cmd = cmd->get_parent()) {
+    if (const CLI::Option* o = cmd->get_option_no_throw(option)) {
+      const std::string type = o->get_type_name();
+      return type.rfind("FLOAT", 0) == 0 || type.rfind("INT", 0) == 0 ||
+             type.rfind("UINT", 0) == 0 || type.rfind("NUMBER", 0) == 0;
+    }
+  }
+  return false;
+}
+
+/// An empty argument, or the value of a numeric option that reads as a number but not a finite
+/// one ("nan", "inf", "1e999"): range checks let NaN through. Returns an error message naming the
+/// option the value belongs to ("" if none). A name ("nan" as a camera, a file or a folder) is
+/// not a number.
+std::string badArgumentValue(CLI::App& app, int argc, char** argv) {
+  CLI::App* const cmd = commandOf(app, argc, argv);
+  const auto number = [](const std::string& text, double& v) {
+    char* end = nullptr;
+    errno = 0;
+    v = std::strtod(text.c_str(), &end);
+    return end != text.c_str() && *end == '\0';
+  };
+  std::string current;  // the option the next values belong to ("--opt VALUE [VALUE...]")
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
-    // "--opt=value" carries its value after the '='.
-    const std::size_t eq = !arg.empty() && arg[0] == '-' ? arg.find('=') : std::string::npos;
-    const std::string value = eq == std::string::npos ? arg : arg.substr(eq + 1);
-    // The option a value belongs to, for messages: "--opt=value", or the argument before it.
-    std::string option;
-    if (eq != std::string::npos) {
-      option = arg.substr(0, eq);
-    } else if (i > 1 && argv[i - 1][0] == '-' && std::strchr(argv[i - 1], '=') == nullptr) {
-      option = argv[i - 1];
+    double v = 0;
+    const bool numeric = number(arg, v);
+    std::string option, value = arg;
+    if (!arg.empty() && arg[0] == '-' && !numeric) {  // an option ("-1" and "-inf" are values)
+      const std::size_t eq = arg.find('=');
+      current = eq == std::string::npos ? arg : std::string();
+      if (eq == std::string::npos) continue;
+      option = arg.substr(0, eq);  // "--opt=value" carries its value after the '='
+      value = arg.substr(eq + 1);
+    } else {
+      option = current;
     }
     const std::string which =
         "argument " + std::to_string(i) + (option.empty() ? "" : ", the value of " + option);
@@ -61,14 +99,10 @@ std::string badArgumentValue(int argc, char** argv) {
     if (value.empty()) {
       return "an empty value (" + which + "): options take a value (--help lists the options)";
     }
-    char* end = nullptr;
-    errno = 0;
-    const double v = std::strtod(value.c_str(), &end);
-    if (end == value.c_str() || *end != '\0') continue;  // not a number
-    if (std::isfinite(v)) continue;                      // (a tiny number rounds to 0: fine)
+    if (option.empty() || !takesNumbers(cmd, option)) continue;
+    if (!number(value, v) || std::isfinite(v)) continue;  // (a tiny number rounds to 0: fine)
     return "'" + arg + "' (" + which +
-           "): not a finite number; options take finite values (a file of that name: write ./" +
-           value + ") (--help lists the options)";
+           "): not a finite number; options take finite values (--help lists the options)";
   }
   return "";
 }
@@ -110,7 +144,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "error: %s\n", bad.c_str());
     return 2;  // a command-line mistake, as the parser's
   }
-  if (const std::string bad = badArgumentValue(argc, argv); !bad.empty()) {
+  if (const std::string bad = badArgumentValue(app, argc, argv); !bad.empty()) {
     std::fprintf(stderr, "error: %s\n", bad.c_str());
     return 2;
   }

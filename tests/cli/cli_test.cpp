@@ -249,6 +249,17 @@ TEST_F(Cli, UnknownCommandsAndOptionsFailWithAMessage) {
   fails({"render", dir_.string(), "--camera", "ev_a1", "--png", (dir_ / "x.png").string(), "--time",
          "inf"},
         "'inf' (argument 8, the value of --time): not a finite number");
+  // Values of multi-value options too; a name that reads as "nan" or "inf" (a camera, a file)
+  // is a name, not a number.
+  fails({"simulate", "--out", (dir_ / "x").string(), "--light-scale", "0.4", "nan"},
+        "'nan' (argument 6, the value of --light-scale): not a finite number");
+  fails({"rig", "show", "nan"}, "cannot read rig file 'nan'");
+  {
+    const Result r =
+        run({"render", dir_.string(), "--camera", "inf", "--png", (dir_ / "x.png").string()});
+    EXPECT_EQ(r.err.find("not a finite number"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("is not a recording"), std::string::npos) << r.err;  // the next check
+  }
   // An empty value (an unset shell variable) is no option's value: '' had written a recording
   // into the current folder (simulate --out '') or been taken as 0 (rig show --margin '').
   fails({"simulate", "--out", ""}, "an empty value (argument 3, the value of --out)");
