@@ -82,6 +82,17 @@ DetectInput openDetectInput(const DetectArgs& a) {
   }
   checkEvt21ByteOrderApplies(a.evt21_byte_order, {file});
   in.reader = io::openEventFile(file, ro);
+  // A bare file whose header names its camera (the simulator's and rallies convert's files do):
+  // that camera, and --camera may not name another (render and import check the same).
+  if (!fs::is_directory(a.recording)) {
+    for (const auto& [key, value] : in.reader->info().metadata) {
+      if (key != "camera_name") continue;
+      if (!a.camera.empty() && value != a.camera)
+        throw Error(a.recording + " holds the events of camera '" + value + "', not of '" +
+                    a.camera + "'");
+      in.camera = value;
+    }
+  }
   if (in.width_px == 0) {
     in.width_px = in.reader->info().geometry.width_px;
     in.height_px = in.reader->info().geometry.height_px;

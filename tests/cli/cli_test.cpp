@@ -1740,7 +1740,15 @@ TEST_F(Cli, DetectRunsOnBareEventFilesAndTrackOnARigFile) {
   EXPECT_EQ(skipped["skipped_invalid"], 1);
   fails({"track", "--detections", da, db}, "give a recording folder or --rig");
   fails({"track", rec.string(), "--rig", rig.string(), "--detections", da, db}, "not both");
-  const json renamed = detect({raw.string(), "--camera", "cam1", "--duration", "0.02"});
+  // A file whose header names its camera keeps that name; a file of a camera the rig lacks is
+  // named in track's error.
+  fails({"detect", raw.string(), "--camera", "cam1", "--model", model},
+        "holds the events of camera 'ev_b2', not of 'cam1'");
+  const fs::path h5_copy = dir_ / "copy_of_a.hdf5";
+  fs::copy_file(h5, h5_copy);
+  EXPECT_EQ(detect({h5_copy.string(), "--duration", "0.02"})["camera"], "ev_a1");
+  json renamed = b_file;
+  renamed["camera"] = "cam1";
   fails({"track", "--rig", rig.string(), "--detections", da, save(renamed, "c.json")},
         "no camera named 'cam1'");
 }
