@@ -104,6 +104,12 @@ void runImport(const ImportArgs& a) {
   }
   // Frames timed on another clock than the events would put every label in the wrong place.
   constexpr double kTriggerWarnUs = 100;
+  for (const auto& f : s.event_files)
+    if (f.trigger_offset_us && std::abs(*f.trigger_offset_us) > kTriggerWarnUs)
+      std::cerr << fmt::format(
+          "import: warning: {}'s trigger edges lie a median {:.0f} us from those {} recorded: "
+          "are the event cameras on one clock?\n",
+          f.camera, *f.trigger_offset_us, f.trigger_offset_camera);
   for (const auto& f : s.frame_files)
     if (f.trigger_offset_us && std::abs(*f.trigger_offset_us) > kTriggerWarnUs)
       std::cerr << fmt::format(
@@ -352,6 +358,11 @@ void runImportFrames(FramesArgs a) {
   // Without --bit-depth: a PGM's maxval gives it (every PGM must agree); an 8-bit image is 8 bits,
   // another 12 (the common raw depth).
   std::string depth_from = fmt::format("--bit-depth {}", a.bit_depth);
+  // The values' depth in their top bits is not the stored one: no image says it.
+  if (a.msb_aligned && a.bit_depth == 0)
+    throw UsageError(
+        "--msb-aligned needs --bit-depth: the images' depth (and a PGM's maxval) is that of the "
+        "stored values, not of the values in their top bits");
   if (a.bit_depth == 0) {
     if (const unsigned m = pgmMaxval(images.front()); m != 0) {
       a.bit_depth = bitsFor(m);
@@ -362,11 +373,14 @@ void runImportFrames(FramesArgs a) {
               "{}: {} where {} has maxval {}: give --bit-depth for images of mixed depths",
               f.string(), mf == 0 ? std::string("not a PGM") : fmt::format("maxval {}", mf),
               images.front().string(), m));
-      if (a.msb_aligned)
-        throw UsageError(
-            "--msb-aligned needs --bit-depth: the PGM maxval gives the depth of the stored "
-            "values, not of the values in their top bits");
     } else {
+      // A PGM later on gives a depth of its own, which the first image's kind would override.
+      for (const auto& f : images)
+        if (const unsigned mf = pgmMaxval(f); mf != 0)
+          throw Error(fmt::format(
+              "{}: a PGM (maxval {}) where {} is not one: give --bit-depth for images of mixed "
+              "kinds",
+              f.string(), mf, images.front().string()));
       const cv::Mat first = readImage(images.front().string());
       a.bit_depth = !first.empty() && first.depth() == CV_8U ? 8 : 12;
       depth_from = a.bit_depth == 8 ? "8-bit images" : "the default; --bit-depth sets another";

@@ -1243,6 +1243,15 @@ TEST_F(Cli, ImportFramesWritesTheImagesAsAFrameFile) {
     fails({"import-frames", ten.string(), "--times", (dir_ / "two.csv").string(), "--camera",
            "fr_x", "--out", (dir_ / "mixed.h5").string()},
           "b.pgm: maxval 4095 where");
+    // A PGM after an image of another kind: its maxval would go unread. --msb-aligned needs
+    // --bit-depth whatever the images (both refused before any image is decoded).
+    std::ofstream(ten / "0.png") << "not read";
+    fails({"import-frames", ten.string(), "--times", (dir_ / "two.csv").string(), "--camera",
+           "fr_x", "--out", (dir_ / "mixed.h5").string()},
+          "a.pgm: a PGM (maxval 1023) where " + (ten / "0.png").string() + " is not one");
+    fails({"import-frames", (ten / "0.png").string(), "--times", (dir_ / "two.csv").string(),
+           "--camera", "fr_x", "--msb-aligned", "--out", (dir_ / "mixed.h5").string()},
+          "--msb-aligned needs --bit-depth");
   }
   // A truncated image, a negative time, a camera name no rig could hold, a missing folder: each
   // said as such, and nothing written.

@@ -11,6 +11,7 @@
 
 #include "rallies/core/error.hpp"
 #include "rallies/core/rig.hpp"
+#include "rallies/io/dat.hpp"
 #include "rallies/io/event_file.hpp"
 #include "rallies/io/hdf5_frames.hpp"
 #include "rallies/sim/recording.hpp"
@@ -171,6 +172,26 @@ TEST_F(Import, TheRecordingReadsBackWithTheSameFilesAndTimes) {
     ASSERT_TRUE(as.frame_files[0].trigger_offset_us.has_value());
     EXPECT_EQ(*as.frame_files[0].trigger_offset_us, -1500.0);
     EXPECT_EQ(as.frame_files[0].trigger_offset_camera, "ev_top");
+    EXPECT_FALSE(as.event_files[0].trigger_offset_us.has_value());  // the only event camera
+    // Beside an event camera on the frames' clock: the two cameras' edges are 1.5 ms apart.
+    {
+      Rig two = loadRig(sim() / "rig.yaml");
+      CameraModel copy = two.cameras[0];
+      copy.name = "ev_two";
+      two.cameras.push_back(copy);
+      saveRig(two, path("two_rig.yaml"));
+      ImportConfig tc = config();
+      tc.rig_file = path("two_rig.yaml");
+      tc.event_files = {{"ev_top", sim() / "events/ev_top.raw"}, {"ev_two", path("ahead.raw")}};
+      const ImportSummary ts = importRecording(tc, path("two"));
+      ASSERT_EQ(ts.event_files.size(), 2u);
+      ASSERT_TRUE(ts.event_files[1].trigger_offset_us.has_value());
+      EXPECT_EQ(*ts.event_files[1].trigger_offset_us, 1500.0);
+      EXPECT_EQ(ts.event_files[1].trigger_offset_camera, "ev_top");
+      EXPECT_EQ(*ts.event_files[0].trigger_offset_us, -1500.0);
+      EXPECT_EQ(*ts.frame_files[0].trigger_offset_us, -1500.0);  // the camera furthest off
+      EXPECT_EQ(ts.frame_files[0].trigger_offset_camera, "ev_two");
+    }
     EXPECT_TRUE(as.event_files[0].shares_time);
     EXPECT_TRUE(s.event_files[0].shares_time);
     // Ten seconds ahead: its events meet no frame's time.
@@ -287,6 +308,63 @@ TEST_F(Import, MismatchesWithTheRigAreErrorsAndLeaveNothing) {
                        "200 Hz in the rig (5000 us)"),
               std::string::npos)
         << msg;
+  }
+
+  // Frames of another mosaic or exposure than the rig's camera (the labelling takes both from
+  // the file: the first finds no ball, the second moves every frame's time).
+  {
+    const io::Hdf5FrameReader in(sim() / "frames/fr_top.h5");
+    for (const bool bayer : {true, false}) {
+      io::FrameFileInfo info = in.info();
+      if (bayer)
+        info.bayer_pattern = "BGGR";
+      else
+        info.exposure_us = 200;
+      const fs::path f = path(bayer ? "bggr.h5" : "short.h5");
+      io::Hdf5FrameWriter w(f, info);
+      for (std::uint64_t k = 0; k < in.frameCount(); ++k)
+        w.write(in.triggerTimes()[k], in.readFrame(k));
+      w.close();
+      c = config();
+      c.frame_files = {{"fr_top", f}};
+      const std::string msg = errorOf(c, path("x"));
+      EXPECT_NE(msg.find(bayer ? "a BGGR mosaic, but camera 'fr_top' is RGGB in the rig"
+                               : "frames exposed 200 us, but camera 'fr_top' is exposed 1000 us"),
+                std::string::npos)
+          << msg;
+    }
+    EXPECT_FALSE(fs::exists(path("x")));
+  }
+
+  // A read error names what the import chose where that is the likelier cause than damage: a
+  // byte order against the header's; the rig's sensor size for a file that gives none.
+  {
+    (void)io::convertEventFile(sim() / "events/ev_top.raw", path("legacy.raw"),
+                               io::EventFormat::Evt21, {}, true);
+    c = config();
+    c.event_files = {{"ev_top", path("legacy.raw")}};
+    c.evt21_legacy = false;
+    const std::string msg = errorOf(c, path("x"));
+    EXPECT_NE(msg.find("its header gives the legacy byte order, which --evt21-byte-order normal "
+                       "overrode: leave the option out"),
+              std::string::npos)
+        << msg;
+    std::string dat = "% Version 2\n";
+    dat += char(io::dat::kTypeCd);
+    dat += char(io::dat::kCdRecordBytes);
+    for (std::uint32_t i = 0; i < 100; ++i) {
+      const std::uint32_t record[2] = {i * 10, io::dat::cdData(150 + i % 20, 100 + i % 40, 1)};
+      dat.append(reinterpret_cast<const char*>(record), sizeof record);
+    }
+    std::ofstream(path("sizeless.dat"), std::ios::binary) << dat;
+    c = config();
+    c.event_files = {{"ev_top", path("sizeless.dat")}};
+    const std::string dat_msg = errorOf(c, path("x"));
+    EXPECT_NE(dat_msg.find("the file's header gives no sensor size, and camera 'ev_top' is "
+                           "200x120 in the rig: is that its size?"),
+              std::string::npos)
+        << dat_msg;
+    EXPECT_FALSE(fs::exists(path("x")));
   }
 
   // An existing recording is not overwritten.

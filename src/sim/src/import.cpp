@@ -96,6 +96,24 @@ ImportedFile scanEvents(const std::string& camera, const fs::path& file, const C
         if (tr.p == 1) rising_edges.push_back(tr.t_us);
     }
   } catch (const Error& e) {
+    // What the import chose is the likelier cause than damage: a byte order against the
+    // header's, or the rig's sensor size for a file that gives none.
+    if (info.format == io::EventFormat::Evt21 && cfg.evt21_legacy) {
+      const io::RawFormat rf = io::rawFormat(io::readRawHeader(file), file.string());
+      if (rf.byte_order_given && rf.legacy_byte_order != *cfg.evt21_legacy)
+        throw Error(fmt::format(
+            "{} (its header gives the {} byte order, which --evt21-byte-order {} overrode: "
+            "leave the option out)",
+            e.what(), rf.legacy_byte_order ? "legacy" : "normal",
+            *cfg.evt21_legacy ? "legacy" : "normal"));
+    }
+    if (sizeless)
+      throw Error(fmt::format(
+          "{} (the file's header gives no sensor size, and camera '{}' is {}x{} in the rig: is "
+          "that its size? If it is, `rallies convert {} OUT.raw --skip-invalid --geometry {}x{}` "
+          "keeps what can be read)",
+          e.what(), camera, cam.width_px, cam.height_px, file.string(), cam.width_px,
+          cam.height_px));
     throw Error(std::string(e.what()) +
                 " (to import what can be read, first run `rallies convert " + file.string() +
                 " OUT.raw --skip-invalid`)");
@@ -131,6 +149,19 @@ ImportedFile scanFrames(
   if (!info.camera_name.empty() && info.camera_name != camera)
     throw Error(fmt::format("{}: holds the frames of camera '{}', not of '{}'", file.string(),
                             info.camera_name, camera));
+  // The mosaic and the exposure the labelling takes from the file: they must be the rig's (a
+  // pattern of another camera finds no ball; another exposure moves every frame's time).
+  if (!cam.bayer_pattern.empty() && info.bayer_pattern != cam.bayer_pattern)
+    throw Error(fmt::format(
+        "{}: a {} mosaic, but camera '{}' is {} in the rig (rallies import-frames --bayer sets "
+        "the file's)",
+        file.string(), info.bayer_pattern, camera, cam.bayer_pattern));
+  if (info.exposure_us > 0 && cam.exposure_us > 0 &&
+      std::abs(info.exposure_us - cam.exposure_us) > 0.5)
+    throw Error(fmt::format(
+        "{}: frames exposed {:g} us, but camera '{}' is exposed {:g} us in the rig (rallies "
+        "import-frames --exposure-us sets the file's; 0, its default, leaves it to the rig)",
+        file.string(), info.exposure_us, camera, cam.exposure_us));
   if (reader.frameCount() == 0) throw Error(file.string() + ": holds no frames");
   // The trigger's spacing against the camera's rate: times in another unit (ns, ms) or another
   // camera's file would pass every other check.
@@ -251,6 +282,21 @@ ImportSummary importRecording(const ImportConfig& cfg, const fs::path& dir,
     f.file = "events/" + camera + (ext.empty() || !f.converted.empty() ? ".raw" : ext);
     s.event_files.push_back(std::move(f));
     if (progress) progress(s.event_files.back());
+  }
+  // Each event camera's edges against the others': on one clock the same trigger lands within
+  // microseconds in every camera (a camera shifted by whole trigger periods passes unseen).
+  for (auto& f : s.event_files) {
+    const auto own = std::find_if(edges_by_camera.begin(), edges_by_camera.end(),
+                                  [&](const auto& e) { return e.first == f.camera; });
+    if (own == edges_by_camera.end()) continue;
+    for (const auto& [other, edges] : edges_by_camera) {
+      if (other == f.camera) continue;
+      const double offset = triggerOffset(own->second, edges);
+      if (!f.trigger_offset_us || std::abs(offset) > std::abs(*f.trigger_offset_us)) {
+        f.trigger_offset_us = offset;
+        f.trigger_offset_camera = other;
+      }
+    }
   }
   for (const auto& [camera, file] : cfg.frame_files) {
     once(camera);

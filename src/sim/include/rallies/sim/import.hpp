@@ -40,7 +40,9 @@ struct ImportedFile {
   std::uint64_t triggers = 0;  ///< event files: the trigger edges they recorded
   /// Frame files: the median of each frame's trigger time minus the nearest rising trigger edge
   /// an event camera recorded, for the event camera where it is furthest from 0 (0 when every
-  /// file is on one clock, as formats.md asks); none when no event file holds a trigger.
+  /// file is on one clock, as formats.md asks); none when no event file holds a trigger. Event
+  /// files: the same for their own rising edges against each other event camera's; none unless
+  /// two event files hold triggers.
   std::optional<double> trigger_offset_us;
   std::string trigger_offset_camera;  ///< that event camera
   /// Event files: whether the time span meets another file's (false: another clock, likely;
