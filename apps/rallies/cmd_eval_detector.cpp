@@ -223,7 +223,13 @@ void runEvalDetector(const EvalDetArgs& a, bool crop_given, bool jitter_given, b
                      {"crop_px", jsonIf(!a.full_frame, a.crop)},
                      {"jitter_px", jsonIf(!a.full_frame, a.jitter)},
                      {"period_us", a.period_us},
-                     {"threshold", a.threshold}};
+                     {"threshold", a.threshold},
+                     // What else the numbers depend on: the crops' placement errors (seed),
+                     // the windows taken, the recordings.
+                     {"seed", jsonIf(!a.full_frame, a.seed)},
+                     {"max_windows_per_camera", jsonIf(a.max_windows > 0, a.max_windows)},
+                     {"threads", a.threads},
+                     {"recordings", a.recordings}};
     for (const auto& [lab, r] : results) {
       nlohmann::json l = metricsJson(r.all);
       l["lab"] = lab;

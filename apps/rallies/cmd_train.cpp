@@ -46,7 +46,42 @@ void runModelInfo(const std::vector<fs::path>& models, bool as_json) {
   Table t({"model", "size (kB)", "entries", "width", "parameters", "input", "anchor radii (px)",
            "steps (report)", "wall (s, report)"});
   std::size_t bad = 0;
+  // The step of the last checkpoint a training wrote beside `file` (M.pt.state), if any.
+  const auto checkpointStep = [](const fs::path& file) -> std::optional<long long> {
+    std::ifstream in(file.string() + ".state");
+    std::string key;
+    long long step = -1;
+    if (in >> key >> step && key == "step" && step >= 0) return step;
+    return std::nullopt;
+  };
   for (const fs::path& file : models) {
+    // A training under way before its first checkpoint: its report is there, its model not yet.
+    if (!fs::exists(file)) {
+      const fs::path report_file = file.string() + ".json";
+      nlohmann::json r;
+      try {
+        r = readJsonFile(report_file.string());
+      } catch (const Error&) {
+        r = nullptr;
+      }
+      if (r.is_object() && r.value("status", std::string()) == "training") {
+        out.push_back({{"model", file.string()},
+                       {"in_training", true},
+                       {"report",
+                        {{"file", report_file.string()},
+                         {"command", r.value("command", std::string())},
+                         {"status", "training"}}}});
+        t.row({file.filename().string(), "-", "no model yet", "-", "-", "-", "-",
+               "? (in training, before its first checkpoint)", "-"});
+        continue;
+      }
+      ++bad;
+      const std::string why = file.string() + ": model file not found";
+      out.push_back({{"model", file.string()}, {"error", why}});
+      t.row({file.filename().string(), "-", "not found", "-", "-", "-", "-", "-", "-"});
+      std::cerr << "error: " << why << "\n";
+      continue;
+    }
     io::ZipCheck check;
     std::optional<detect::Detector> d;
     try {
@@ -121,7 +156,12 @@ void runModelInfo(const std::vector<fs::path>& models, bool as_json) {
                                          ? r["status"].get<std::string>()
                                          : std::string("finished");
           if (status == "training") {
-            steps = "? (in training, or stopped before writing its report)";
+            const auto at = checkpointStep(file);
+            steps = at ? fmt::format(
+                             "? (in training, checkpoint at step {}, or stopped before "
+                             "writing its report)",
+                             *at)
+                       : "? (in training, or stopped before writing its report)";
           } else if (status == "interrupted") {
             steps += " (interrupted: --resume continues it)";
           }
@@ -760,7 +800,17 @@ void addTrainCommands(CLI::App& app, int argc, const char* const* argv) {
       "info",
       "Check model files (every archive entry against its CRC-32) and describe them: "
       "network, input representation, anchors, and the training report beside them");
-  info->add_option("models", ia->models, "Model files")->required()->check(CLI::ExistingFile);
+  // A model of a training before its first checkpoint is not there yet, its report is.
+  info->add_option("models", ia->models,
+                   "Model files (or a training's, before its first checkpoint)")
+      ->required()
+      ->check(CLI::Validator(
+          [](const std::string& f) {
+            return fs::is_regular_file(f) || fs::is_regular_file(f + ".json")
+                       ? std::string()
+                       : "File does not exist: " + f;
+          },
+          "FILE"));
   info->add_flag("--json", ia->json, "Print the descriptions as JSON");
   info->callback([ia] { runModelInfo(ia->models, ia->json); });
 }

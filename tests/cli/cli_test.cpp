@@ -627,6 +627,11 @@ TEST_F(Cli, AnInterruptedTrainingSavesACheckpointAndResumes) {
   script.append(" 2> ").append(quoted(err.string()));
   script.append(" & pid=$!; i=0; until grep -q '\"training\"' ").append(quoted(out + ".json"));
   script.append(" 2> /dev/null; do i=$((i+1)); [ $i -gt 600 ] && break; sleep 0.1; done; ");
+  // Before its first checkpoint (none until it stops, --checkpoint-every 0) model info names
+  // the training, from its report.
+  const fs::path info = dir_ / "info.txt";
+  script.append(quoted(RALLIES_BIN)).append(" model info ").append(quoted(out));
+  script.append(" > ").append(quoted(info.string())).append(" 2>&1; ");
   // A training that did not stop is killed after a minute (exit 137), not waited for.
   script.append("kill -INT $pid; i=0; while kill -0 $pid 2> /dev/null; do i=$((i+1)); ");
   script.append("[ $i -gt 600 ] && kill -KILL $pid; sleep 0.1; done; wait $pid; exit $?");
@@ -636,6 +641,8 @@ TEST_F(Cli, AnInterruptedTrainingSavesACheckpointAndResumes) {
   ASSERT_TRUE(WIFEXITED(status));
   EXPECT_EQ(WEXITSTATUS(status), 1) << slurp(err);
   EXPECT_NE(slurp(err).find("training interrupted at step"), std::string::npos) << slurp(err);
+  EXPECT_NE(slurp(info).find("? (in training, before its first checkpoint)"), std::string::npos)
+      << slurp(info);
   EXPECT_NE(slurp(err).find("with --resume continues it"), std::string::npos);
   const json report = json::parse(slurp(out + ".json"));
   EXPECT_EQ(report["status"], "interrupted");
@@ -1908,6 +1915,11 @@ TEST_F(Cli, EvaluationsRunOnEitherBackendWithTheSameScores) {
         ok({"eval", "detector", rec.string(), "--model", (kModels / "ball_w025.pt").string(),
             "--backend", backend, "--threads", "1", "--json", "--quiet"})));
     EXPECT_EQ(results.back()["backend"], backend);
+    // What else the numbers depend on, to repeat the run.
+    EXPECT_EQ(results.back()["seed"], 1);
+    EXPECT_EQ(results.back()["threads"], 1);
+    EXPECT_TRUE(results.back()["max_windows_per_camera"].is_null());
+    EXPECT_EQ(results.back()["recordings"], json::array({rec.string()}));
   }
   const json &a = results[0]["labs"][0], &b = results[1]["labs"][0];
   EXPECT_GT(a["visible"].get<int>(), 10);

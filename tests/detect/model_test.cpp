@@ -17,6 +17,11 @@ namespace rallies::detect {
 namespace {
 namespace fs = std::filesystem;
 
+std::string slurpBytes(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
 ModelConfig tinyConfig() {
   ModelConfig c;
   c.width = 0.125;
@@ -169,6 +174,49 @@ TEST(Model, TrainingIsDeterministicAndResumes) {
     }
     EXPECT_EQ(fs::file_size(dir / "c.pt"), fs::file_size(dir / "b.pt"));
   }
+  // The optimiser state of another network (another width) loads without complaint in LibTorch
+  // and fails at the first step: it is named, with the way out, before any step.
+  {
+    ModelConfig wide = tinyConfig();
+    wide.width = 0.25;
+    Detector w(wide, 3);
+    RingSource sw(w.config().input);
+    TrainConfig one = sixSteps(dir / "w.pt", 0);
+    one.steps = 1;
+    train(w, sw, one);
+    fs::copy_file(dir / "w.pt.optim", dir / "b.pt.optim", fs::copy_options::overwrite_existing);
+    Detector b5(tinyConfig(), 99);
+    RingSource sb5(b5.config().input);
+    try {
+      train(b5, sb5, rest);
+      ADD_FAILURE() << "resumed from the optimiser state of another network";
+    } catch (const Error& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find((dir / "b.pt.optim").string() +
+                         ": cannot resume from this optimiser state (the state of another "
+                         "network: parameter 0 is "),
+                std::string::npos)
+          << msg;
+      EXPECT_NE(msg.find("delete it"), std::string::npos) << msg;
+    }
+    fs::remove(dir / "b.pt.optim");  // a resume without it restarts the optimiser
+  }
+  // A negative step in the training state is no state.
+  {
+    const std::string state = slurpBytes(dir / "b.pt.state");
+    std::ofstream(dir / "b.pt.state", std::ios::trunc) << "step -5\n"
+                                                       << state.substr(state.find('\n') + 1);
+    Detector b6(tinyConfig(), 99);
+    RingSource sb6(b6.config().input);
+    try {
+      train(b6, sb6, rest);
+      ADD_FAILURE() << "resumed from step -5";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("b.pt.state: malformed training state"),
+                std::string::npos)
+          << e.what();
+    }
+  }
   // A damaged optimiser state stops the resume with an error that names it and the way out.
   std::ofstream(dir / "b.pt.optim", std::ios::trunc) << "damaged";
   Detector b3(tinyConfig(), 99);
@@ -291,6 +339,43 @@ TEST(Model, SaveLoadRoundTripAndShapes) {
   EXPECT_GT(parameterCount(ModelConfig{}), 3 * parameterCount(cfg));  // about quadratic in width
 }
 
+std::uint32_t crc32Of(const char* data, std::size_t n) {
+  std::uint32_t c = 0xFFFFFFFFu;
+  for (std::size_t i = 0; i < n; ++i) {
+    c ^= std::uint8_t(data[i]);
+    for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
+  }
+  return ~c;
+}
+
+/// Recomputes the CRC-32 of the stored ZIP entry holding byte `at` where readers take it: in its
+/// central directory record, and in its local header where that gives one (an archive edited on
+/// purpose, as another tool would write it).
+void fixZipCrcAround(std::string& zip, std::size_t at) {
+  const auto u16 = [&](std::size_t i) {
+    return std::size_t(std::uint8_t(zip[i])) | (std::size_t(std::uint8_t(zip[i + 1])) << 8);
+  };
+  const auto u32 = [&](std::size_t i) { return u16(i) | (u16(i + 2) << 16); };
+  const auto put32 = [&](std::size_t i, std::uint32_t v) {
+    for (int k = 0; k < 4; ++k) zip[i + std::size_t(k)] = char((v >> (8 * k)) & 0xFFu);
+  };
+  const std::size_t local = zip.rfind(std::string("PK\x03\x04"), at);
+  ASSERT_NE(local, std::string::npos);
+  const std::size_t data = local + 30 + u16(local + 26) + u16(local + 28);
+  bool fixed = false;
+  for (std::size_t c = zip.find("PK\x01\x02"); c != std::string::npos;
+       c = zip.find("PK\x01\x02", c + 4)) {
+    if (u32(c + 42) != local) continue;
+    const std::size_t size = u32(c + 20);
+    ASSERT_LT(at, data + size);
+    const std::uint32_t crc = crc32Of(zip.data() + data, size);
+    put32(c + 16, crc);
+    if (u32(local + 14) != 0) put32(local + 14, crc);
+    fixed = true;
+  }
+  ASSERT_TRUE(fixed);
+}
+
 TEST(Model, BadModelFileIsAnError) {
   EXPECT_THROW(Detector("/nonexistent/model.pt"), Error);
   const test_support::TempDir tmp("detect_bad");
@@ -332,6 +417,30 @@ TEST(Model, BadModelFileIsAnError) {
         0u)
         << msg;
     EXPECT_NE(msg.find("fails its CRC-32 check"), std::string::npos) << msg;
+  }
+  // A description that disagrees with the weights (width 0.25 over the weights of 0.125), with
+  // the archive's CRC-32s made right: LibTorch loads the weights as they are stored, whatever
+  // shape the description gives.
+  {
+    std::string other = slurpBytes(good);
+    const std::string from = "\"width\":0.125", to = "\"width\":0.250";
+    const std::size_t at = other.find(from);
+    ASSERT_NE(at, std::string::npos);
+    other.replace(at, from.size(), to);
+    fixZipCrcAround(other, at);
+    const fs::path wider = tmp / "wider.pt";
+    std::ofstream(wider, std::ios::binary).write(other.data(), std::streamsize(other.size()));
+    try {
+      Detector d{wider};
+      ADD_FAILURE() << "a model loaded with weights of another network than its description's";
+    } catch (const Error& e) {
+      const std::string msg = e.what();
+      EXPECT_EQ(msg.rfind(wider.string() + ": its weights are not of the network its "
+                                           "description gives: '",
+                          0),
+                0u)
+          << msg;
+    }
   }
   ModelConfig bad = tinyConfig();
   bad.in_channels = 3;

@@ -11,6 +11,7 @@
 #include <sstream>
 #include <tuple>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "darknet_net.hpp"
@@ -27,8 +28,46 @@ namespace {
 /// LibTorch's message without the C++ backtrace that what() appends: its first line, at most 200
 /// characters.
 std::string torchMessage(const c10::Error& e) {
-  const std::string why = e.what_without_backtrace();
-  return why.substr(0, std::min(why.find('\n'), std::size_t(200)));
+  std::string why = e.what_without_backtrace();
+  why = why.substr(0, std::min(why.find('\n'), std::size_t(200)));
+  // LibTorch's plea for a better message is not ours to pass on.
+  if (const auto plea = why.find(" (Could this error message be improved?");
+      plea != std::string::npos)
+    why.erase(plea);
+  // A ZIP archive that LibTorch did not write.
+  if (why.find("hasRecord(\"version\")") != std::string::npos)
+    return "a ZIP archive, but not one LibTorch wrote: no version record";
+  return why;
+}
+
+/// Throws Error when the loaded tensors of `net` are not those of the network `fresh` (built
+/// from the description): a shape other than the description's, or less stored data than the
+/// shape needs (LibTorch's load takes a stored tensor's shape as it is).
+void checkLoadedTensors(const torch::OrderedDict<std::string, torch::Tensor>& loaded,
+                        const std::vector<std::pair<std::string, std::vector<std::int64_t>>>& fresh,
+                        const char* what) {
+  if (loaded.size() != fresh.size())
+    throw Error(fmt::format("its weights hold {} {}, the network its description gives {}",
+                            loaded.size(), what, fresh.size()));
+  for (const auto& [name, sizes] : fresh) {
+    const torch::Tensor* t = loaded.find(name);
+    if (t == nullptr) throw Error(fmt::format("its weights have no '{}'", name));
+    if (t->sizes().vec() != sizes)
+      throw Error(fmt::format(
+          "its weights are not of the network its description gives: '{}' is {}, not {}", name,
+          fmt::join(t->sizes().vec(), "x"), fmt::join(sizes, "x")));
+    const std::size_t need = std::size_t(t->storage_offset() + t->numel()) * t->element_size();
+    if (!t->has_storage() || t->storage().nbytes() < need)
+      throw Error(fmt::format("its weight '{}' holds {} bytes where its shape needs {}", name,
+                              t->has_storage() ? t->storage().nbytes() : 0, need));
+  }
+}
+
+std::vector<std::pair<std::string, std::vector<std::int64_t>>> shapesOf(
+    const torch::OrderedDict<std::string, torch::Tensor>& tensors) {
+  std::vector<std::pair<std::string, std::vector<std::int64_t>>> out;
+  for (const auto& t : tensors) out.emplace_back(t.key(), t.value().sizes().vec());
+  return out;
 }
 
 /// An error message without the "FILE: " it starts with, to be wrapped in another.
@@ -401,7 +440,11 @@ Detector::Detector(const fs::path& model_file) : impl_(std::make_unique<Impl>())
     impl_->config = configFromJson(nlohmann::json::parse(text));
     checkConfig(impl_->config);
     impl_->net = BallNet(impl_->config.width, impl_->config.in_channels);
+    const auto params = shapesOf(impl_->net->named_parameters());
+    const auto buffers = shapesOf(impl_->net->named_buffers());
     impl_->net->load(archive);
+    checkLoadedTensors(impl_->net->named_parameters(), params, "parameters");
+    checkLoadedTensors(impl_->net->named_buffers(), buffers, "buffers");
   } catch (const Error& e) {
     throw Error(model_file.string() + ": " + e.what());
   } catch (const c10::Error& e) {
@@ -725,6 +768,22 @@ TrainResult train(Detector& model, SampleSource& source, const TrainConfig& conf
       try {
         io::checkZipArchive(optim_file);
         torch::load(opt, optim_file.string());
+        // The state of another network (another width or input) loads without complaint and
+        // fails at the first step: each moment must have its parameter's shape.
+        std::size_t k = 0;
+        for (const auto& p : opt.param_groups().front().params()) {
+          const auto it = opt.state().find(c10::guts::to_string(p.unsafeGetTensorImpl()));
+          if (it == opt.state().end()) {
+            ++k;
+            continue;
+          }
+          const auto& st = static_cast<const torch::optim::AdamWParamState&>(*it->second);
+          if (st.exp_avg().sizes() != p.sizes() || st.exp_avg_sq().sizes() != p.sizes())
+            throw Error(fmt::format(
+                "the state of another network: parameter {} is {} in it, {} in the model", k,
+                fmt::join(st.exp_avg().sizes().vec(), "x"), fmt::join(p.sizes().vec(), "x")));
+          ++k;
+        }
       } catch (const Error& e) {
         throw Error(optim_file.string() + ": cannot resume from this optimiser state (" +
                     withoutFilePrefix(e.what(), optim_file) +
@@ -738,7 +797,8 @@ TrainResult train(Detector& model, SampleSource& source, const TrainConfig& conf
     std::string key;
     in >> key >> step;
     in >> rng;
-    if (!in || key != "step") throw Error(state_file.string() + ": malformed training state");
+    if (!in || key != "step" || step < 0)
+      throw Error(state_file.string() + ": malformed training state");
     if (step > config.steps)
       throw Error(config.checkpoint.string() + ": the checkpoint is at step " +
                   std::to_string(step) + ", beyond the " + std::to_string(config.steps) +
