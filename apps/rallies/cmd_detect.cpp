@@ -298,7 +298,8 @@ void addDetectCommand(CLI::App& app) {
   dc->add_option("--model", da->model, "Model file")->required();
   dc->add_option("--camera", da->camera,
                  "Event camera name: required for a recording folder; for an event file, the "
-                 "name written in the output (default: the file's name without extension)");
+                 "name written in the output (default: the camera its header names, else the "
+                 "file's name without extension; a header's camera may not be renamed)");
   dc->add_option("--geometry", da->geometry,
                  "Sensor size WxH for an event file whose header does not give it");
   addEvt21ByteOrderOption(dc, da->evt21_byte_order);

@@ -102,20 +102,17 @@ void runImport(const ImportArgs& a) {
           "on the same clock?\n",
           f.camera, f.first_us, f.last_us);
   }
-  // Frames timed on another clock than the events would put every label in the wrong place.
+  // Frames or an event camera timed on another clock than the events would put every label in
+  // the wrong place.
   constexpr double kTriggerWarnUs = 100;
-  for (const auto& f : s.event_files)
-    if (f.trigger_offset_us && std::abs(*f.trigger_offset_us) > kTriggerWarnUs)
-      std::cerr << fmt::format(
-          "import: warning: {}'s trigger edges lie a median {:.0f} us from those {} recorded: "
-          "are the event cameras on one clock?\n",
-          f.camera, *f.trigger_offset_us, f.trigger_offset_camera);
-  for (const auto& f : s.frame_files)
-    if (f.trigger_offset_us && std::abs(*f.trigger_offset_us) > kTriggerWarnUs)
-      std::cerr << fmt::format(
-          "import: warning: {}'s trigger times lie a median {:.0f} us from the trigger edges "
-          "{} recorded: are they on one clock?\n",
-          f.camera, *f.trigger_offset_us, f.trigger_offset_camera);
+  for (const auto* files : {&s.event_files, &s.frame_files})
+    for (const auto& f : *files)
+      if (f.trigger_offset_us && std::abs(*f.trigger_offset_us) > kTriggerWarnUs)
+        std::cerr << fmt::format(
+            "import: warning: {}'s trigger {} lie a median {:.0f} us from the trigger edges {} "
+            "recorded: are they on one clock?\n",
+            f.camera, files == &s.event_files ? "edges" : "times", *f.trigger_offset_us,
+            f.trigger_offset_camera);
   if (a.json) {
     nlohmann::json j = {{"recording", a.out},
                         {"lab", a.lab},

@@ -220,12 +220,18 @@ void run(const TrackArgs& a) {
       }
     }
     fewest = std::min(fewest, cd.detections.size());
-    std::size_t outside = 0;  // off the camera's image: no detector's answer, and never measured
-    for (const detect::Detection& d : cd.detections)
-      outside += !(d.x_px >= 0 && d.x_px < cm.width_px && d.y_px >= 0 && d.y_px < cm.height_px);
+    // Off the camera's image by more than the ball's radius: a ball cut by the image's border
+    // can be answered a little beyond it (pixel centres at 0 .. size - 1), not further.
+    std::size_t outside = 0;
+    for (const detect::Detection& d : cd.detections) {
+      const double m = 0.5 + d.r_px;
+      outside += !(d.x_px >= -m && d.x_px <= cm.width_px - 1 + m && d.y_px >= -m &&
+                   d.y_px <= cm.height_px - 1 + m);
+    }
     if (outside > 0)
       std::cerr << fmt::format(
-          "track: warning: {} of the {} detections of {} lie outside camera {}'s {}x{} image\n",
+          "track: warning: {} of the {} detections of {} lie outside camera {}'s {}x{} image "
+          "(by more than the ball's radius)\n",
           outside, cd.detections.size(), file, cm.name, cm.width_px, cm.height_px);
     for (const detect::Detection& d : cd.detections) {
       track::CameraDetection m;

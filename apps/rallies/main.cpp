@@ -53,22 +53,26 @@ CLI::App* commandOf(CLI::App& app, int argc, char** argv) {
   return cmd;
 }
 
-/// Whether `option` ("--name") of `cmd` (or of a command above it) takes numbers.
-bool takesNumbers(CLI::App* cmd, const std::string& option) {
-  for (; cmd != nullptr; cmd = cmd->get_parent()) {
-    if (const CLI::Option* o = cmd->get_option_no_throw(option)) {
-      const std::string type = o->get_type_name();
-      return type.rfind("FLOAT", 0) == 0 || type.rfind("INT", 0) == 0 ||
-             type.rfind("UINT", 0) == 0 || type.rfind("NUMBER", 0) == 0;
-    }
-  }
-  return false;
+/// The option `name` ("--name") of `cmd` or of a command above it (nullptr if none).
+const CLI::Option* optionOf(CLI::App* cmd, const std::string& name) {
+  for (; cmd != nullptr; cmd = cmd->get_parent())
+    if (const CLI::Option* o = cmd->get_option_no_throw(name)) return o;
+  return nullptr;
+}
+
+/// Whether the option takes numbers.
+bool takesNumbers(const CLI::Option* o) {
+  if (o == nullptr) return false;
+  const std::string type = o->get_type_name();
+  return type.rfind("FLOAT", 0) == 0 || type.rfind("INT", 0) == 0 || type.rfind("UINT", 0) == 0 ||
+         type.rfind("NUMBER", 0) == 0;
 }
 
 /// An empty argument, or the value of a numeric option that reads as a number but not a finite
 /// one ("nan", "inf", "1e999"): range checks let NaN through. Returns an error message naming the
 /// option the value belongs to ("" if none). A name ("nan" as a camera, a file or a folder) is
-/// not a number.
+/// not a number: an option owns as many of the arguments after it as it takes values (a flag
+/// none), the rest are positionals.
 std::string badArgumentValue(CLI::App& app, int argc, char** argv) {
   CLI::App* const cmd = commandOf(app, argc, argv);
   const auto number = [](const std::string& text, double& v) {
@@ -77,20 +81,33 @@ std::string badArgumentValue(CLI::App& app, int argc, char** argv) {
     v = std::strtod(text.c_str(), &end);
     return end != text.c_str() && *end == '\0';
   };
-  std::string current;  // the option the next values belong to ("--opt VALUE [VALUE...]")
+  // The option the next values belong to ("--opt VALUE [VALUE...]"), and how many it may take.
+  const CLI::Option* current = nullptr;
+  std::string current_name;
+  int left = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     double v = 0;
     const bool numeric = number(arg, v);
     std::string option, value = arg;
-    if (!arg.empty() && arg[0] == '-' && !numeric) {  // an option ("-1" and "-inf" are values)
+    const CLI::Option* owner = nullptr;
+    if (arg == "--") {  // everything after it is positional
+      break;
+    } else if (!arg.empty() && arg[0] == '-' && !numeric) {  // "-1" and "-inf" are values
       const std::size_t eq = arg.find('=');
-      current = eq == std::string::npos ? arg : std::string();
+      current_name = arg.substr(0, eq);
+      current = optionOf(cmd, current_name);
+      // An unknown option is the parser's to name; a value after it is taken as its own.
+      left = current == nullptr ? 1 : current->get_items_expected_max();
       if (eq == std::string::npos) continue;
-      option = arg.substr(0, eq);  // "--opt=value" carries its value after the '='
+      option = current_name;  // "--opt=value" carries its (first) value after the '='
+      owner = current;
       value = arg.substr(eq + 1);
-    } else {
-      option = current;
+      --left;
+    } else if (left > 0) {
+      option = current_name;
+      owner = current;
+      --left;
     }
     const std::string which =
         "argument " + std::to_string(i) + (option.empty() ? "" : ", the value of " + option);
@@ -99,10 +116,11 @@ std::string badArgumentValue(CLI::App& app, int argc, char** argv) {
     if (value.empty()) {
       return "an empty value (" + which + "): options take a value (--help lists the options)";
     }
-    if (option.empty() || !takesNumbers(cmd, option)) continue;
+    if (!takesNumbers(owner)) continue;
     if (!number(value, v) || std::isfinite(v)) continue;  // (a tiny number rounds to 0: fine)
     return "'" + arg + "' (" + which +
-           "): not a finite number; options take finite values (--help lists the options)";
+           "): not a finite number; options take finite values (a file of that name: write ./" +
+           value + ") (--help lists the options)";
   }
   return "";
 }

@@ -253,7 +253,11 @@ TEST_F(Cli, UnknownCommandsAndOptionsFailWithAMessage) {
   // is a name, not a number.
   fails({"simulate", "--out", (dir_ / "x").string(), "--light-scale", "0.4", "nan"},
         "'nan' (argument 6, the value of --light-scale): not a finite number");
+  fails({"simulate", "--out", (dir_ / "x").string(), "--light-scale=0.4", "inf"},
+        "'inf' (argument 5, the value of --light-scale): not a finite number");
   fails({"rig", "show", "nan"}, "cannot read rig file 'nan'");
+  fails({"rig", "show", "--margin", "0.1", "nan"}, "cannot read rig file 'nan'");
+  fails({"rig", "show", "--json", "inf"}, "cannot read rig file 'inf'");
   {
     const Result r =
         run({"render", dir_.string(), "--camera", "inf", "--png", (dir_ / "x.png").string()});
@@ -1864,7 +1868,15 @@ TEST_F(Cli, TrackReadsDetectionsFilesStrictlyAndKeepsItsTimes) {
     EXPECT_GE(with_estimate, 50u);
   }
 
-  // Detections off the camera's image: a warning naming the file.
+  // Detections off the camera's image: a warning naming the file; a ball cut by the border,
+  // answered a few pixels beyond it, is none.
+  {
+    json edge = a;
+    edge["detections"][0]["x_px"] = -3.0;
+    const Result r = track(edge, b);
+    EXPECT_EQ(r.rc, 0) << r.err;
+    EXPECT_EQ(r.err.find("lie outside"), std::string::npos) << r.err;
+  }
   {
     json off = a;
     for (auto& d : off["detections"]) d["x_px"] = 5000.0;

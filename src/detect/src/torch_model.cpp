@@ -40,26 +40,25 @@ std::string torchMessage(const c10::Error& e) {
   return why;
 }
 
-/// Throws Error when the loaded tensors of `net` are not those of the network `fresh` (built
-/// from the description): a shape other than the description's, or less stored data than the
-/// shape needs (LibTorch's load takes a stored tensor's shape as it is).
-void checkLoadedTensors(const torch::OrderedDict<std::string, torch::Tensor>& loaded,
-                        const std::vector<std::pair<std::string, std::vector<std::int64_t>>>& fresh,
-                        const char* what) {
-  if (loaded.size() != fresh.size())
-    throw Error(fmt::format("its weights hold {} {}, the network its description gives {}",
-                            loaded.size(), what, fresh.size()));
+/// Throws Error when the loaded tensors (`loaded`, the network's after LibTorch's load) are not
+/// those of the network the description gives (`fresh`: its names and shapes before the load): a
+/// shape other than the description's, or less stored data than the shape needs (LibTorch's load
+/// takes a stored tensor's shape and strides as they are).
+void checkLoadedTensors(
+    const torch::OrderedDict<std::string, torch::Tensor>& loaded,
+    const std::vector<std::pair<std::string, std::vector<std::int64_t>>>& fresh) {
   for (const auto& [name, sizes] : fresh) {
-    const torch::Tensor* t = loaded.find(name);
-    if (t == nullptr) throw Error(fmt::format("its weights have no '{}'", name));
-    if (t->sizes().vec() != sizes)
+    const torch::Tensor& t = loaded[name];
+    if (t.sizes().vec() != sizes)
       throw Error(fmt::format(
           "its weights are not of the network its description gives: '{}' is {}, not {}", name,
-          fmt::join(t->sizes().vec(), "x"), fmt::join(sizes, "x")));
-    const std::size_t need = std::size_t(t->storage_offset() + t->numel()) * t->element_size();
-    if (!t->has_storage() || t->storage().nbytes() < need)
+          fmt::join(t.sizes().vec(), "x"), fmt::join(sizes, "x")));
+    if (!t.is_contiguous())
+      throw Error(fmt::format("its weight '{}' is not stored contiguously", name));
+    const std::size_t need = std::size_t(t.storage_offset() + t.numel()) * t.element_size();
+    if (!t.has_storage() || t.storage().nbytes() < need)
       throw Error(fmt::format("its weight '{}' holds {} bytes where its shape needs {}", name,
-                              t->has_storage() ? t->storage().nbytes() : 0, need));
+                              t.has_storage() ? t.storage().nbytes() : 0, need));
   }
 }
 
@@ -443,8 +442,8 @@ Detector::Detector(const fs::path& model_file) : impl_(std::make_unique<Impl>())
     const auto params = shapesOf(impl_->net->named_parameters());
     const auto buffers = shapesOf(impl_->net->named_buffers());
     impl_->net->load(archive);
-    checkLoadedTensors(impl_->net->named_parameters(), params, "parameters");
-    checkLoadedTensors(impl_->net->named_buffers(), buffers, "buffers");
+    checkLoadedTensors(impl_->net->named_parameters(), params);
+    checkLoadedTensors(impl_->net->named_buffers(), buffers);
   } catch (const Error& e) {
     throw Error(model_file.string() + ": " + e.what());
   } catch (const c10::Error& e) {
