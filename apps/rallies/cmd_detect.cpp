@@ -84,14 +84,12 @@ DetectInput openDetectInput(const DetectArgs& a) {
   in.reader = io::openEventFile(file, ro);
   // A bare file whose header names its camera (the simulator's and rallies convert's files do):
   // that camera, and --camera may not name another (render and import check the same).
-  if (!fs::is_directory(a.recording)) {
-    for (const auto& [key, value] : in.reader->info().metadata) {
-      if (key != "camera_name") continue;
-      if (!a.camera.empty() && value != a.camera)
-        throw Error(a.recording + " holds the events of camera '" + value + "', not of '" +
-                    a.camera + "'");
-      in.camera = value;
-    }
+  if (const std::string named = in.reader->info().cameraName();
+      !named.empty() && !fs::is_directory(a.recording)) {
+    if (!a.camera.empty() && named != a.camera)
+      throw Error(a.recording + " holds the events of camera '" + named + "', not of '" + a.camera +
+                  "'");
+    in.camera = named;
   }
   if (in.width_px == 0) {
     in.width_px = in.reader->info().geometry.width_px;

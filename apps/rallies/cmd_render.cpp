@@ -152,11 +152,10 @@ void runFile(const RenderArgs& a) {
   const auto reader = io::openEventFile(a.dir, ro);
   const SensorGeometry g = reader->info().geometry;
   std::string camera = a.camera;  // the one asked for, else the one the header names
-  for (const auto& [key, value] : reader->info().metadata) {
-    if (key != "camera_name") continue;
-    if (!a.camera.empty() && value != a.camera)
-      throw Error(a.dir + " holds the events of camera '" + value + "', not of '" + a.camera + "'");
-    camera = value;
+  if (const std::string named = reader->info().cameraName(); !named.empty()) {
+    if (!a.camera.empty() && named != a.camera)
+      throw Error(a.dir + " holds the events of camera '" + named + "', not of '" + a.camera + "'");
+    camera = named;
   }
   // The file is read to its end to know its span: damage anywhere stops it.
   std::optional<TimeUs> first, last;

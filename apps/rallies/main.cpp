@@ -6,42 +6,19 @@
 #include <cstring>
 #include <exception>
 #include <string>
+#include <utility>
 
 #include "commands.hpp"
 #include "rallies/core/error.hpp"
 
 namespace {
 
-/// The leading words of the command line name commands; returns an error message when one of
-/// them is not a subcommand of the command before it ("" when they all are). CLI11 alone would
-/// only say that a subcommand is required.
-std::string unknownCommand(CLI::App& app, int argc, char** argv) {
+/// The command the leading words of the command line name (the app itself if none), and the
+/// index of the first argument after them.
+std::pair<CLI::App*, int> commandOf(CLI::App& app, int argc, char** argv) {
   CLI::App* cmd = &app;
-  std::string path = "rallies";
-  for (int i = 1; i < argc; ++i) {
-    const std::string word = argv[i];
-    if (word.empty() || word[0] == '-') return "";
-    const auto subs = cmd->get_subcommands([](CLI::App*) { return true; });
-    if (subs.empty()) return "";
-    CLI::App* next = nullptr;
-    std::string names;
-    for (auto* s : subs) {
-      if (s->check_name(word)) next = s;
-      names += (names.empty() ? "" : ", ") + s->get_name();
-    }
-    if (next == nullptr) {
-      return "'" + path + " " + word + "': no such command (" + path + " has: " + names + ")";
-    }
-    cmd = next;
-    path += " " + word;
-  }
-  return "";
-}
-
-/// The command the leading words of the command line name (the app itself if none).
-CLI::App* commandOf(CLI::App& app, int argc, char** argv) {
-  CLI::App* cmd = &app;
-  for (int i = 1; i < argc; ++i) {
+  int i = 1;
+  for (; i < argc; ++i) {
     const std::string word = argv[i];
     if (word.empty() || word[0] == '-') break;
     CLI::App* next = nullptr;
@@ -50,7 +27,21 @@ CLI::App* commandOf(CLI::App& app, int argc, char** argv) {
     if (next == nullptr) break;
     cmd = next;
   }
-  return cmd;
+  return {cmd, i};
+}
+
+/// The leading words of the command line name commands; returns an error message when one of
+/// them is not a subcommand of the command before it ("" when they all are). CLI11 alone would
+/// only say that a subcommand is required.
+std::string unknownCommand(CLI::App& app, int argc, char** argv) {
+  const auto [cmd, i] = commandOf(app, argc, argv);
+  if (i >= argc || argv[i][0] == '\0' || argv[i][0] == '-') return "";
+  const auto subs = cmd->get_subcommands([](CLI::App*) { return true; });
+  if (subs.empty()) return "";  // a command's positional argument
+  std::string path = "rallies", names;
+  for (int k = 1; k < i; ++k) path += std::string(" ") + argv[k];
+  for (auto* s : subs) names += (names.empty() ? "" : ", ") + s->get_name();
+  return "'" + path + " " + argv[i] + "': no such command (" + path + " has: " + names + ")";
 }
 
 /// The option `name` ("--name") of `cmd` or of a command above it (nullptr if none).
@@ -74,7 +65,7 @@ bool takesNumbers(const CLI::Option* o) {
 /// not a number: an option owns as many of the arguments after it as it takes values (a flag
 /// none), the rest are positionals.
 std::string badArgumentValue(CLI::App& app, int argc, char** argv) {
-  CLI::App* const cmd = commandOf(app, argc, argv);
+  CLI::App* const cmd = commandOf(app, argc, argv).first;
   const auto number = [](const std::string& text, double& v) {
     char* end = nullptr;
     errno = 0;

@@ -28,6 +28,7 @@
 #include "rallies/io/hdf5_frames.hpp"
 #include "rallies/sim/recording.hpp"
 #include "rallies/sim/truth.hpp"
+#include "rallies/test_support/dat_file.hpp"
 #include "rallies/test_support/temp_dir.hpp"
 
 namespace rallies::cli::test {
@@ -1714,16 +1715,11 @@ TEST_F(Cli, DetectRunsOnBareEventFilesAndTrackOnARigFile) {
 
   // A DAT file whose header gives no sensor size: an error that says so, then --geometry.
   {
-    std::string dat = "% Version 2\n";
-    dat += char(io::dat::kTypeCd);
-    dat += char(io::dat::kCdRecordBytes);
-    for (std::uint32_t i = 0; i < 3000; ++i) {
-      const std::uint32_t record[2] = {i * 10,
-                                       io::dat::cdData(600 + i % 20, 300 + (i / 20) % 20, i % 2)};
-      dat.append(reinterpret_cast<const char*>(record), sizeof record);
-    }
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> records;
+    for (std::uint32_t i = 0; i < 3000; ++i)
+      records.emplace_back(i * 10, io::dat::cdData(600 + i % 20, 300 + (i / 20) % 20, i % 2));
     const fs::path f = dir_ / "old.dat";
-    std::ofstream(f, std::ios::binary) << dat;
+    std::ofstream(f, std::ios::binary) << test_support::datFile("% Version 2\n", records);
     fails({"detect", f.string(), "--model", model}, "gives no sensor geometry");
     const json j = detect({f.string(), "--geometry", "1280x720"});
     EXPECT_EQ(j["format"], "DAT");

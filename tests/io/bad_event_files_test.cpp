@@ -12,6 +12,7 @@
 #include "rallies/io/evt21.hpp"
 #include "rallies/io/evt3.hpp"
 #include "rallies/io/hdf5_events.hpp"
+#include "rallies/test_support/dat_file.hpp"
 
 namespace rallies::io::test {
 namespace {
@@ -296,20 +297,14 @@ TEST_F(BadFiles, OneTimeWordJumpingAheadIsUndoneWhenTheNextTwoGoOnFromBeforeIt) 
   }
   {
     // DAT: one record's time with bit 24 flipped; its event and the next one are dropped.
-    std::string dat = "% Date 2020-01-01 00:00:00\n% Version 2\n% Width 640\n% Height 480\n";
-    dat += char(dat::kTypeCd);
-    dat += char(dat::kCdRecordBytes);
-    const std::vector<std::uint32_t> r = {100,
-                                          dat::cdData(1, 1, 1),
-                                          110 | 1u << 24,
-                                          dat::cdData(2, 2, 1),
-                                          120,
-                                          dat::cdData(3, 3, 0),
-                                          130,
-                                          dat::cdData(4, 4, 1),
-                                          140,
-                                          dat::cdData(5, 5, 1)};
-    const auto file = writeFile("jump.dat", dat + bytesOf(r));
+    const std::string header =
+        "% Date 2020-01-01 00:00:00\n% Version 2\n% Width 640\n% Height 480\n";
+    const auto file =
+        writeFile("jump.dat", test_support::datFile(header, {{100, dat::cdData(1, 1, 1)},
+                                                             {110 | 1u << 24, dat::cdData(2, 2, 1)},
+                                                             {120, dat::cdData(3, 3, 0)},
+                                                             {130, dat::cdData(4, 4, 1)},
+                                                             {140, dat::cdData(5, 5, 1)}}));
     const std::string msg = strictError(file);
     EXPECT_NE(msg.find("time goes backwards: event at t = 120 us after t = 16777326 us"),
               std::string::npos)
@@ -324,11 +319,13 @@ TEST_F(BadFiles, OneTimeWordJumpingAheadIsUndoneWhenTheNextTwoGoOnFromBeforeIt) 
     EXPECT_EQ(st.invalid_words, 0u);
     EXPECT_EQ(st.invalid_events, 2u);
     // A step back after a 32-bit wrap, then on: the wrap itself is no damage.
-    const std::vector<std::uint32_t> wrap = {
-        0xFFFFFF00u, dat::cdData(1, 1, 1), 0x1000, dat::cdData(2, 2, 1),
-        0xFFFFFF10u, dat::cdData(3, 3, 1), 0x1010, dat::cdData(4, 4, 1)};
     DecodeStats sw;
-    const auto wrapped = skipRead(writeFile("wrap.dat", dat + bytesOf(wrap)), sw);
+    const auto wrapped = skipRead(
+        writeFile("wrap.dat", test_support::datFile(header, {{0xFFFFFF00u, dat::cdData(1, 1, 1)},
+                                                             {0x1000, dat::cdData(2, 2, 1)},
+                                                             {0xFFFFFF10u, dat::cdData(3, 3, 1)},
+                                                             {0x1010, dat::cdData(4, 4, 1)}})),
+        sw);
     ASSERT_EQ(wrapped.events.size(), 3u);
     EXPECT_EQ(wrapped.events[2].t_us, (TimeUs{1} << 32) + 0x1010);
     EXPECT_EQ(sw.damaged_jumps, 0u);

@@ -8,6 +8,7 @@
 #include "rallies/io/evt2.hpp"
 #include "rallies/io/evt21.hpp"
 #include "rallies/io/evt3.hpp"
+#include "rallies/test_support/dat_file.hpp"
 
 namespace rallies::io::test {
 namespace {
@@ -235,15 +236,8 @@ TEST(Evt21ByteOrder, ConstantTimeHighLookalikesDoNotOutvoteTheRealChain) {
 }
 
 std::string datFile(const std::vector<std::pair<std::uint32_t, std::uint32_t>>& records) {
-  std::string s = "% Date 2020-01-01 00:00:00\n% Version 2\n% Width 640\n% Height 480\n";
-  s += char(dat::kTypeCd);
-  s += char(dat::kCdRecordBytes);
-  std::vector<std::uint32_t> w;
-  for (const auto& [t, d] : records) {
-    w.push_back(t);
-    w.push_back(d);
-  }
-  return s + bytesOf(w);
+  return test_support::datFile(
+      "% Date 2020-01-01 00:00:00\n% Version 2\n% Width 640\n% Height 480\n", records);
 }
 
 TEST_F(EventFiles, DatSensorBeyond2048PixelsIsAnError) {

@@ -4,6 +4,7 @@
 #include "rallies/sim/import.hpp"
 
 #include <fstream>
+#include <functional>
 #include <iterator>
 #include <sstream>
 
@@ -15,6 +16,7 @@
 #include "rallies/io/event_file.hpp"
 #include "rallies/io/hdf5_frames.hpp"
 #include "rallies/sim/recording.hpp"
+#include "rallies/test_support/dat_file.hpp"
 #include "rallies/test_support/temp_dir.hpp"
 
 namespace rallies::sim {
@@ -68,6 +70,18 @@ class Import : public ::testing::Test {
     c.frame_files = {{"fr_top", sim() / "frames/fr_top.h5"}};
     c.version = "test";
     return c;
+  }
+  /// The simulated frame file rewritten to `to`, its description edited by `edit` and each
+  /// trigger time mapped by `time`.
+  static void copyFrames(const fs::path& to, const std::function<void(io::FrameFileInfo&)>& edit,
+                         const std::function<TimeUs(TimeUs)>& time) {
+    const io::Hdf5FrameReader in(sim() / "frames/fr_top.h5");
+    io::FrameFileInfo info = in.info();
+    edit(info);
+    io::Hdf5FrameWriter w(to, info);
+    for (std::uint64_t k = 0; k < in.frameCount(); ++k)
+      w.write(time(in.triggerTimes()[k]), in.readFrame(k));
+    w.close();
   }
   static std::string errorOf(const ImportConfig& c, const fs::path& out) {
     try {
@@ -146,10 +160,8 @@ TEST_F(Import, TheRecordingReadsBackWithTheSameFilesAndTimes) {
 
   // Frames timed 1.5 ms late: the offset says so.
   {
-    io::Hdf5FrameWriter late(path("late.h5"), frames0.info());
-    for (std::uint64_t k = 0; k < frames0.frameCount(); ++k)
-      late.write(frames0.triggerTimes()[k] + 1500, frames0.readFrame(k));
-    late.close();
+    copyFrames(
+        path("late.h5"), [](io::FrameFileInfo&) {}, [](TimeUs t) { return t + 1500; });
     ImportConfig lc = config();
     lc.frame_files = {{"fr_top", path("late.h5")}};
     const ImportSummary ls = importRecording(lc, path("late"));
@@ -296,11 +308,8 @@ TEST_F(Import, MismatchesWithTheRigAreErrorsAndLeaveNothing) {
 
   // Frame times in nanoseconds: their spacing is not the camera's rate.
   {
-    const io::Hdf5FrameReader in(sim() / "frames/fr_top.h5");
-    io::Hdf5FrameWriter ns(path("ns.h5"), in.info());
-    for (std::uint64_t k = 0; k < in.frameCount(); ++k)
-      ns.write(in.triggerTimes()[k] * 1000, in.readFrame(k));
-    ns.close();
+    copyFrames(
+        path("ns.h5"), [](io::FrameFileInfo&) {}, [](TimeUs t) { return t * 1000; });
     c = config();
     c.frame_files = {{"fr_top", path("ns.h5")}};
     const std::string msg = errorOf(c, path("x"));
@@ -313,18 +322,17 @@ TEST_F(Import, MismatchesWithTheRigAreErrorsAndLeaveNothing) {
   // Frames of another mosaic or exposure than the rig's camera (the labelling takes both from
   // the file: the first finds no ball, the second moves every frame's time).
   {
-    const io::Hdf5FrameReader in(sim() / "frames/fr_top.h5");
     for (const bool bayer : {true, false}) {
-      io::FrameFileInfo info = in.info();
-      if (bayer)
-        info.bayer_pattern = "BGGR";
-      else
-        info.exposure_us = 200;
       const fs::path f = path(bayer ? "bggr.h5" : "short.h5");
-      io::Hdf5FrameWriter w(f, info);
-      for (std::uint64_t k = 0; k < in.frameCount(); ++k)
-        w.write(in.triggerTimes()[k], in.readFrame(k));
-      w.close();
+      copyFrames(
+          f,
+          [&](io::FrameFileInfo& info) {
+            if (bayer)
+              info.bayer_pattern = "BGGR";
+            else
+              info.exposure_us = 200;
+          },
+          [](TimeUs t) { return t; });
       c = config();
       c.frame_files = {{"fr_top", f}};
       const std::string msg = errorOf(c, path("x"));
@@ -349,14 +357,11 @@ TEST_F(Import, MismatchesWithTheRigAreErrorsAndLeaveNothing) {
                        "overrode: leave the option out"),
               std::string::npos)
         << msg;
-    std::string dat = "% Version 2\n";
-    dat += char(io::dat::kTypeCd);
-    dat += char(io::dat::kCdRecordBytes);
-    for (std::uint32_t i = 0; i < 100; ++i) {
-      const std::uint32_t record[2] = {i * 10, io::dat::cdData(150 + i % 20, 100 + i % 40, 1)};
-      dat.append(reinterpret_cast<const char*>(record), sizeof record);
-    }
-    std::ofstream(path("sizeless.dat"), std::ios::binary) << dat;
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> records;
+    for (std::uint32_t i = 0; i < 100; ++i)
+      records.emplace_back(i * 10, io::dat::cdData(150 + i % 20, 100 + i % 40, 1));
+    std::ofstream(path("sizeless.dat"), std::ios::binary)
+        << test_support::datFile("% Version 2\n", records);
     c = config();
     c.event_files = {{"ev_top", path("sizeless.dat")}};
     const std::string dat_msg = errorOf(c, path("x"));

@@ -769,19 +769,16 @@ TrainResult train(Detector& model, SampleSource& source, const TrainConfig& conf
         torch::load(opt, optim_file.string());
         // The state of another network (another width or input) loads without complaint and
         // fails at the first step: each moment must have its parameter's shape.
-        std::size_t k = 0;
-        for (const auto& p : opt.param_groups().front().params()) {
+        const auto& params = opt.param_groups().front().params();
+        for (std::size_t k = 0; k < params.size(); ++k) {
+          const torch::Tensor& p = params[k];
           const auto it = opt.state().find(c10::guts::to_string(p.unsafeGetTensorImpl()));
-          if (it == opt.state().end()) {
-            ++k;
-            continue;
-          }
+          if (it == opt.state().end()) continue;
           const auto& st = static_cast<const torch::optim::AdamWParamState&>(*it->second);
           if (st.exp_avg().sizes() != p.sizes() || st.exp_avg_sq().sizes() != p.sizes())
             throw Error(fmt::format(
                 "the state of another network: parameter {} is {} in it, {} in the model", k,
                 fmt::join(st.exp_avg().sizes().vec(), "x"), fmt::join(p.sizes().vec(), "x")));
-          ++k;
         }
       } catch (const Error& e) {
         throw Error(optim_file.string() + ": cannot resume from this optimiser state (" +

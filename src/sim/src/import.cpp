@@ -66,10 +66,9 @@ ImportedFile scanEvents(const std::string& camera, const fs::path& file, const C
     throw Error(fmt::format("{}: a {}x{} sensor, but camera '{}' is {}x{} in the rig",
                             file.string(), info.geometry.width_px, info.geometry.height_px, camera,
                             cam.width_px, cam.height_px));
-  for (const auto& [key, value] : info.metadata)
-    if (key == "camera_name" && value != camera)
-      throw Error(fmt::format("{}: holds the events of camera '{}', not of '{}'", file.string(),
-                              value, camera));
+  if (const std::string named = info.cameraName(); !named.empty() && named != camera)
+    throw Error(fmt::format("{}: holds the events of camera '{}', not of '{}'", file.string(),
+                            named, camera));
   ImportedFile out;
   out.camera = camera;
   out.source = file;

@@ -600,10 +600,10 @@ RecordingInfo readRecordingInfo(const fs::path& dir, FrameFiles frame_policy) {
     if (!fs::exists(file)) c["file"].fail("file '" + file.string() + "' is missing");
     // The simulator names the camera in the file too: a file of another camera is refused.
     const auto reader = io::openEventFile(file);  // (a temporary would not outlive the loop)
-    for (const auto& [key, value] : reader->info().metadata)
-      if (key == "camera_name" && value != c["name"].asString())
-        c["file"].fail("file '" + file.string() + "' holds the events of camera '" + value +
-                       "', not of '" + c["name"].asString() + "'");
+    if (const std::string named = reader->info().cameraName();
+        !named.empty() && named != c["name"].asString())
+      c["file"].fail("file '" + file.string() + "' holds the events of camera '" + named +
+                     "', not of '" + c["name"].asString() + "'");
     info.event_files.emplace_back(c["name"].asString(), file);
     const auto sensor = c.get("sensor");
     info.event_sensors.push_back(sensor ? std::optional(parseEventSensorConfig(*sensor))

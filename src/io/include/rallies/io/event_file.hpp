@@ -12,6 +12,7 @@
 #include <memory>
 #include <optional>
 #include <span>
+#include <string>
 
 #include "rallies/core/event.hpp"
 #include "rallies/io/event_decoding.hpp"
@@ -45,6 +46,13 @@ struct EventFileInfo {
   TimeUs time_base_us = 0;        ///< RAW `time_base_us` key, added to every time
   std::uint64_t data_offset = 0;  ///< RAW, DAT: first byte after the header
   std::uint64_t file_bytes = 0;
+  /// The camera the metadata names (`camera_name`: the simulator's and rallies convert's files),
+  /// empty where none.
+  [[nodiscard]] std::string cameraName() const {
+    for (const auto& [key, value] : metadata)
+      if (key == "camera_name") return value;
+    return {};
+  }
 };
 
 /// A file opened for reading, chunk by chunk.
